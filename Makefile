@@ -1,0 +1,52 @@
+# snakelab: the two commands (`make reproduce`, `make test`) and friends.
+# Every target uses the virtual environment .venv, built from environment.txt on
+# first use and re-installed whenever environment.txt or pyproject.toml change.
+
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+# Two cores on CI: keep BLAS/OpenMP from oversubscribing (K-means is badly hit).
+export OMP_NUM_THREADS      ?= 1
+export OPENBLAS_NUM_THREADS ?= 1
+export MKL_NUM_THREADS      ?= 1
+export PYDEVD_DISABLE_FILE_VALIDATION := 1
+# Notebooks select their backend with %matplotlib inline; an inherited Agg would hide figures.
+unexport MPLBACKEND
+
+.PHONY: venv test lint unit nbval lab notebooks clean-venv
+
+venv: $(STAMP)
+
+$(STAMP): environment.txt pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -r environment.txt
+	$(BIN)/python -m ipykernel install --sys-prefix --name python3 >/dev/null
+	@touch $(STAMP)
+
+## make test: lint, then pytest over tests/ (unit + property) and notebooks/ (nbval) in one run
+test: venv lint
+	$(BIN)/python -m pytest
+
+lint: venv
+	$(BIN)/ruff check snakelab tests benchmarks notebooks
+
+unit: venv
+	$(BIN)/python -m pytest tests
+
+nbval: venv
+	$(BIN)/python -m pytest notebooks
+
+## make lab: JupyterLab on notebooks/ (also when run as root)
+lab: venv
+	$(BIN)/jupyter lab --notebook-dir=notebooks --allow-root --no-browser
+
+## make notebooks: re-execute every notebook in place so the committed outputs are fresh
+notebooks: venv
+	$(BIN)/jupyter nbconvert --to notebook --execute --inplace \
+	    --ExecutePreprocessor.timeout=1200 notebooks/[0-9]*.ipynb
+
+clean-venv:
+	rm -rf $(VENV)

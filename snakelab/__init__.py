@@ -1,0 +1,10 @@
+"""snakelab: learning-based configuration estimation of a multi-segment continuum robot.
+
+A research workbook reproducing Reiter et al., BioRob 2012, on synthetic stereo views.
+One module per stage of the data flow (see the README): ``kinematics``, ``robot``,
+``camera``, ``render``, ``dataset``, ``physics``, ``segmentation``, ``descriptors``,
+``estimation``, ``pipeline``, ``experiments``; ``style`` holds the shared figure style.
+Importing the package has no side effects; import the stage you need.
+"""
+
+__version__ = "0.1.0"

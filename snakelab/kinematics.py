@@ -1,0 +1,304 @@
+"""Kinematics of a multi-segment multi-backbone continuum robot (paper Sec. II).
+
+Configuration of segment k: ``psi_k = [theta_L, delta]`` (eq. 1), ``theta_L`` the
+angle of the backbone tangent at the end disk, ``delta`` the bending plane. With
+``theta0 = pi/2`` a straight segment has ``theta_L = pi/2``; the *bending angle* is
+``phi = theta0 - theta_L`` and is accepted in ``[0, pi]`` (so ``theta_L`` in
+``[-pi/2, pi/2]``).
+
+Conventions (radians everywhere, arrays batched on leading axes):
+
+* End-disk rotation, eq. (2): ``R = Rz(-delta) Ry(theta0 - theta_L) Rz(-delta)^T``.
+  Its third column (the end tangent) is ``[cos(delta) sin(phi), -sin(delta) sin(phi),
+  cos(phi)]``: the segment bends towards the direction ``[cos(delta), -sin(delta), 0]``.
+* Backbone, at arc-length fraction ``s`` in ``[0, 1]``: frame ``R(s) = Rz(-delta)
+  Ry(s phi) Rz(-delta)^T`` and position ``p(s) = (L / phi) [cos(delta) (1 - cos(s phi)),
+  -sin(delta) (1 - cos(s phi)), sin(s phi)]``. The companion paper's position formula
+  (its eq. 5, written with ``Theta = theta_L - pi/2 = -phi``) has the opposite sign in
+  z: with ``Theta < 0`` it puts the tip *below* the base while the rotation bends the
+  tangent upwards. We keep the rotation (the paper's eq. 2) and derive the position
+  from it, so that ``dp/ds = L * R(s)[:, 2]`` holds exactly (tested).
+* Secondary backbones ``i = 1, 2, 3`` pass through the base disk at angle
+  ``(i - 1) beta`` from ``x_b`` at pitch radius ``r``; their lengths are
+  ``L_i = L + Delta_i Theta`` with ``Delta_i = r cos(sigma_i)``, ``sigma_i = delta +
+  (i - 1) beta`` and ``Theta = theta_L - pi/2`` (companion eq. 2): the backbone on the
+  inside of the bend shortens.
+* Chain, eq. (5): ``R^0_k = R^0_1 R^1_2 ... R^{k-1}_k`` (each segment's base is the
+  previous end disk).
+* ZYX Euler angles, eqs. (6)-(9): ``R = Rz(alpha) Ry(beta) Rx(gamma)``. The default
+  ``euler_zyx(R)`` is the robust atan2 form, identical to
+  ``scipy.spatial.transform.Rotation.as_euler("ZYX")``; ``method="paper"`` is the
+  paper's arcsin form, which folds ``alpha`` and ``gamma`` into ``[-90, 90]`` deg.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import as_float_array, check_last_axes, check_range
+
+THETA0 = np.pi / 2
+"""Tangent angle of a straight segment (the paper's ``theta_0``)."""
+
+BETA = 2 * np.pi / 3
+"""Separation angle of the three secondary backbones."""
+
+_SMALL = 1e-4  # below this bending angle the arc formulas switch to their Taylor series
+
+
+# ---------------------------------------------------------------- elementary rotations
+
+def rot_x(a) -> np.ndarray:
+    """Rotation by ``a`` about x, batched: ``(..., 3, 3)``."""
+    a = np.asarray(a, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
+
+
+def rot_y(a) -> np.ndarray:
+    """Rotation by ``a`` about y, batched: ``(..., 3, 3)``."""
+    a = np.asarray(a, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+
+
+def rot_z(a) -> np.ndarray:
+    """Rotation by ``a`` about z, batched: ``(..., 3, 3)``."""
+    a = np.asarray(a, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+
+
+# ---------------------------------------------------------------- input checks
+
+def _check_config(theta_L, delta):
+    theta_L = as_float_array(theta_L, "theta_L")
+    delta = as_float_array(delta, "delta")
+    check_range(theta_L, THETA0 - np.pi, THETA0, "theta_L",
+                unit="rad (bending angle theta0 - theta_L in [0, pi])")
+    try:
+        theta_L, delta = np.broadcast_arrays(theta_L, delta)
+    except ValueError as exc:
+        raise ValueError(f"theta_L {theta_L.shape} and delta {delta.shape} must broadcast") from exc
+    return theta_L, delta
+
+
+def _check_rotation(R, name="R") -> np.ndarray:
+    R = check_last_axes(as_float_array(R, name), (3, 3), name, "rotation matrices")
+    return R
+
+
+def _check_configs(configs, name="configs") -> np.ndarray:
+    configs = check_last_axes(as_float_array(configs, name), (None, 2), name,
+                              "n_seg x [theta_L, delta]")
+    if configs.shape[-2] < 1:
+        raise ValueError(f"{name} must hold at least one segment, got shape {configs.shape}")
+    check_range(configs[..., 0], THETA0 - np.pi, THETA0, f"{name}[..., 0] (theta_L)",
+                unit="rad (bending angle theta0 - theta_L in [0, pi])")
+    return configs
+
+
+# ---------------------------------------------------------------- one segment, eqs. (2)-(4)
+
+def segment_rotation(theta_L, delta) -> np.ndarray:
+    """End-disk rotation ``R^{k-1}_k`` of one segment, eq. (2): ``(..., 3, 3)``.
+
+    ``R = Rz(-delta) Ry(theta0 - theta_L) Rz(-delta)^T`` with ``theta0 = pi/2``;
+    ``theta_L`` and ``delta`` broadcast against each other.
+    """
+    theta_L, delta = _check_config(theta_L, delta)
+    Rz = rot_z(-delta)
+    return Rz @ rot_y(THETA0 - theta_L) @ np.swapaxes(Rz, -1, -2)
+
+
+def segment_configuration(R) -> tuple[np.ndarray, np.ndarray]:
+    """Configuration ``(theta_L, delta)`` of an end-disk rotation, eqs. (3), (4).
+
+    ``theta_L = theta0 - atan2(sqrt(R13^2 + R23^2), R33)``,
+    ``delta = -atan2(R23, R13)`` (in ``(-pi, pi]``). For a straight segment the bending
+    plane is undefined and ``delta = 0`` is returned.
+    """
+    R = _check_rotation(R)
+    r13, r23, r33 = R[..., 0, 2], R[..., 1, 2], R[..., 2, 2]
+    sin_phi = np.hypot(r13, r23)
+    theta_L = THETA0 - np.arctan2(sin_phi, r33)
+    delta = np.where(sin_phi > 1e-12, -np.arctan2(r23, r13), 0.0)
+    # -atan2 maps (-pi, pi] to [-pi, pi); keep the half-open (-pi, pi] range of atan2.
+    delta = np.where(delta <= -np.pi, delta + 2 * np.pi, delta)
+    return theta_L, delta
+
+
+# ---------------------------------------------------------------- the chain, eq. (5)
+
+def chain(configs) -> np.ndarray:
+    """Base-frame rotations ``R^0_k`` of every segment's end disk, eq. (5).
+
+    ``configs``: ``(..., n_seg, 2)`` rows ``[theta_L, delta]``, proximal first.
+    Returns ``(..., n_seg, 3, 3)`` with ``R^0_k = R^0_1 R^1_2 ... R^{k-1}_k``.
+    """
+    configs = _check_configs(configs)
+    local = segment_rotation(configs[..., 0], configs[..., 1])
+    out = np.empty_like(local)
+    acc = local[..., 0, :, :]
+    out[..., 0, :, :] = acc
+    for k in range(1, configs.shape[-2]):  # loop over segments only, never over frames
+        acc = acc @ local[..., k, :, :]
+        out[..., k, :, :] = acc
+    return out
+
+
+# ---------------------------------------------------------------- Euler angles, eqs. (6)-(9)
+
+def euler_zyx(R, method: str = "atan2") -> np.ndarray:
+    """ZYX Euler angles ``[alpha, beta, gamma]`` with ``R = Rz(alpha) Ry(beta) Rx(gamma)``.
+
+    ``method="atan2"`` (default): ``alpha = atan2(R21, R11)``, ``beta = atan2(-R31,
+    eta)``, ``gamma = atan2(R32, R33)``, ``eta = sqrt(R11^2 + R21^2)`` (eq. 9); it
+    covers ``alpha, gamma`` in ``(-pi, pi]``, ``beta`` in ``[-pi/2, pi/2]`` and agrees
+    with scipy's ``as_euler("ZYX")``. At gimbal lock (``eta ~ 0``, ``beta = +-pi/2``)
+    only ``alpha - gamma`` (or ``alpha + gamma``) is defined; like scipy we return
+    ``gamma = 0`` and put the whole rotation in ``alpha``, never NaN.
+
+    ``method="paper"``: the arcsin form of eqs. (6)-(8), ``alpha = arcsin(R21/eta)``,
+    ``beta = arcsin(-R31)``, ``gamma = arcsin(R32/eta)``. It equals the atan2 form while
+    ``|alpha|, |gamma| <= pi/2`` and otherwise *folds* them (``alpha -> pi - alpha``),
+    so the returned angles no longer rebuild ``R``.
+    """
+    R = _check_rotation(R)
+    r11, r21, r31 = R[..., 0, 0], R[..., 1, 0], R[..., 2, 0]
+    r32, r33 = R[..., 2, 1], R[..., 2, 2]
+    eta = np.hypot(r11, r21)
+    locked = eta < 1e-9
+    if method == "atan2":
+        alpha = np.arctan2(r21, r11)
+        beta = np.arctan2(-r31, eta)
+        gamma = np.arctan2(r32, r33)
+        # gimbal lock: R = Rz(alpha) Ry(+-pi/2) with gamma = 0 -> alpha = atan2(-R12, R22)
+        alpha = np.where(locked, np.arctan2(-R[..., 0, 1], R[..., 1, 1]), alpha)
+        gamma = np.where(locked, 0.0, gamma)
+    elif method == "paper":
+        safe = np.where(locked, 1.0, eta)
+        beta = np.arcsin(np.clip(-r31, -1.0, 1.0))
+        alpha = np.arcsin(np.clip(r21 / safe, -1.0, 1.0))
+        gamma = np.arcsin(np.clip(r32 / safe, -1.0, 1.0))
+        alpha = np.where(locked, np.arcsin(np.clip(-R[..., 0, 1], -1.0, 1.0)), alpha)
+        gamma = np.where(locked, 0.0, gamma)
+    else:
+        raise ValueError(f"method must be 'atan2' or 'paper', got {method!r}")
+    return np.stack([alpha, beta, gamma], axis=-1)
+
+
+def rotation_from_euler_zyx(e) -> np.ndarray:
+    """Rotation ``Rz(alpha) Ry(beta) Rx(gamma)`` from ZYX Euler angles ``(..., 3)``."""
+    e = check_last_axes(as_float_array(e, "e"), (3,), "e", "[alpha, beta, gamma]")
+    return rot_z(e[..., 0]) @ rot_y(e[..., 1]) @ rot_x(e[..., 2])
+
+
+# ---------------------------------------------------------------- backbone arc
+
+def _arc_terms(phi):
+    """``(1 - cos phi)/phi`` and ``sin(phi)/phi``, smooth through ``phi = 0``."""
+    small = np.abs(phi) < _SMALL
+    safe = np.where(small, 1.0, phi)
+    f = np.where(small, phi / 2 - phi**3 / 24, (1 - np.cos(phi)) / safe)
+    g = np.where(small, 1 - phi**2 / 6, np.sin(phi) / safe)
+    return f, g
+
+
+def _arc_term_derivatives(phi):
+    """Derivatives of ``(1 - cos phi)/phi`` and ``sin(phi)/phi`` in ``phi``."""
+    small = np.abs(phi) < _SMALL
+    safe = np.where(small, 1.0, phi)
+    df = np.where(small, 0.5 - phi**2 / 8, (phi * np.sin(phi) - (1 - np.cos(phi))) / safe**2)
+    dg = np.where(small, -phi / 3 + phi**3 / 30, (phi * np.cos(phi) - np.sin(phi)) / safe**2)
+    return df, dg
+
+
+def backbone(theta_L, delta, s, length=1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and frames along one segment's primary backbone, in its base frame.
+
+    ``theta_L``, ``delta``: the configuration, shape ``B`` (broadcast together);
+    ``s``: arc-length fractions in ``[0, 1]``, shape ``(n_s,)``; ``length``: the
+    backbone length ``L`` (any unit, broadcast with ``B``).
+
+    Returns ``positions`` ``B + (n_s, 3)`` and ``frames`` ``B + (n_s, 3, 3)``, with
+    ``p(s) = s L [cos(delta) f, -sin(delta) f, g]`` where ``f = (1 - cos(s phi))/(s phi)``
+    and ``g = sin(s phi)/(s phi)`` (smooth at ``phi = 0``) and
+    ``frames[..., -1, :, :] == segment_rotation(theta_L, delta)`` when ``s[-1] = 1``.
+    """
+    theta_L, delta = _check_config(theta_L, delta)
+    s = as_float_array(s, "s")
+    if s.ndim != 1:
+        raise ValueError(f"s must be a 1-D array of arc-length fractions, got shape {s.shape}")
+    check_range(s, 0.0, 1.0, "s", unit="(arc-length fraction)")
+    length = as_float_array(length, "length")
+    if np.any(length <= 0):
+        raise ValueError("length must be > 0")
+    phi = (THETA0 - theta_L)[..., None] * s  # B + (n_s,)
+    f, g = _arc_terms(phi)
+    c, sn = np.cos(delta)[..., None], np.sin(delta)[..., None]
+    scale = np.asarray(length)[..., None] * s
+    positions = np.stack([scale * c * f, -scale * sn * f, scale * g], axis=-1)
+    Rz = rot_z(-delta)[..., None, :, :]
+    frames = Rz @ rot_y(phi) @ np.swapaxes(Rz, -1, -2)
+    return positions, frames
+
+
+def tip_position(theta_L, delta, length=1.0) -> np.ndarray:
+    """End-disk position ``p(1)`` of one segment in its base frame, ``(..., 3)``."""
+    pos, _ = backbone(theta_L, delta, np.array([1.0]), length)
+    return pos[..., 0, :]
+
+
+# ---------------------------------------------------------------- joint space and Jacobians
+
+def backbone_lengths(theta_L, delta, length=1.0, pitch_radius=1.0, beta=BETA) -> np.ndarray:
+    """Secondary-backbone lengths ``L_i = L + r cos(delta + (i-1) beta) Theta``, ``(..., 3)``.
+
+    ``Theta = theta_L - pi/2`` (companion paper eq. 2); the joint values are
+    ``q_i = L_i - L``.
+    """
+    theta_L, delta = _check_config(theta_L, delta)
+    sigma = delta[..., None] + np.arange(3) * beta
+    Theta = (theta_L - THETA0)[..., None]
+    return np.asarray(length, dtype=float)[..., None] + pitch_radius * np.cos(sigma) * Theta
+
+
+def jacobian_q_psi(theta_L, delta, pitch_radius=1.0, beta=BETA) -> np.ndarray:
+    """``J_q_psi = dq/dpsi`` (companion eq. 4), ``(..., 3, 2)``: rows ``[r c_sigma_i,
+    -r Theta s_sigma_i]``. Defined everywhere, the straight case included."""
+    theta_L, delta = _check_config(theta_L, delta)
+    sigma = delta[..., None] + np.arange(3) * beta
+    Theta = (theta_L - THETA0)[..., None]
+    return np.stack([pitch_radius * np.cos(sigma), -pitch_radius * Theta * np.sin(sigma)], -1)
+
+
+def jacobian_x_psi(theta_L, delta, length=1.0) -> np.ndarray:
+    """Instantaneous direct kinematics ``[v; omega] = J_x_psi psi_dot``, ``(..., 6, 2)``.
+
+    Rows 0-2: derivative of the end position ``p(1)`` (this module's sign convention,
+    see the module docstring); rows 3-5: angular velocity of the end disk in the base
+    frame, ``omega_theta = [-s_delta, -c_delta, 0]`` and ``omega_delta = [c_delta
+    c_thetaL, -s_delta c_thetaL, s_thetaL - 1]`` (companion eqs. 6-8). At the straight
+    configuration this is the companion's eq. (9): ``[-L/2 c_delta, L/2 s_delta, 0,
+    -s_delta, -c_delta, 0]^T`` and a zero second column; no division by zero.
+    """
+    theta_L, delta = _check_config(theta_L, delta)
+    L = np.asarray(length, dtype=float)
+    phi = THETA0 - theta_L
+    f, _ = _arc_terms(phi)
+    df, dg = _arc_term_derivatives(phi)
+    c, s = np.cos(delta), np.sin(delta)
+    z = np.zeros_like(phi)
+    # dphi/dtheta_L = -1
+    dp_dtheta = np.stack([-L * c * df, L * s * df, -L * dg + z], -1)
+    dp_ddelta = np.stack([-L * s * f, -L * c * f, z], -1)
+    cth, sth = np.cos(theta_L), np.sin(theta_L)
+    w_theta = np.stack([-s, -c, z], -1)
+    w_delta = np.stack([c * cth, -s * cth, sth - 1], -1)
+    col_theta = np.concatenate([dp_dtheta, w_theta], -1)
+    col_delta = np.concatenate([dp_ddelta, w_delta], -1)
+    return np.stack([col_theta, col_delta], -1)

@@ -1,0 +1,14 @@
+"""pytest set-up shared by all tests: thread limits and the hypothesis profile."""
+
+import os
+
+# Two cores on CI: K-means / BLAS oversubscription slows everything down.
+for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(var, "1")
+
+from hypothesis import HealthCheck, settings  # noqa: E402
+
+# No per-example deadline: timing on a shared 2-core machine is not behaviour.
+settings.register_profile("snakelab", deadline=None, max_examples=60,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("snakelab")
