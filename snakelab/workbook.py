@@ -1,0 +1,77 @@
+"""The workbook's table of contents: the notebook map, read from the notebook files.
+
+``notebook_map()`` lists ``notebooks/NN-kebab-title.ipynb`` in order with the title and
+aim taken from each notebook's first markdown cell, so the overview notebook and the
+README check never rely on a hand-kept list.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+NOTEBOOK_PATTERN = re.compile(r"^(\d\d[a-z]?)-([a-z0-9]+(?:-[a-z0-9]+)*)\.ipynb$")
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class NotebookEntry:
+    """One chapter: its number (``"02b"``), file name, title and one-line aim."""
+
+    number: str
+    path: Path
+    title: str
+    aim: str
+
+
+def _first_markdown(path: Path) -> str:
+    with open(path, encoding="utf-8") as fh:
+        nb = json.load(fh)
+    for cell in nb.get("cells", []):
+        if cell.get("cell_type") == "markdown":
+            src = cell.get("source", "")
+            return "".join(src) if isinstance(src, list) else src
+    return ""
+
+
+def _title_and_aim(text: str) -> tuple[str, str]:
+    title, aim = "", ""
+    lines = [ln.strip() for ln in text.splitlines()]
+    for ln in lines:
+        if ln.startswith("#"):
+            title = ln.lstrip("#").strip()
+            break
+    for i, ln in enumerate(lines):
+        m = re.match(r"^\**aim\**[:.]?\**\s*(.*)$", ln, flags=re.IGNORECASE)
+        if m:
+            aim = m.group(1).strip(" *:")
+            if not aim:  # the aim is the next non-empty line
+                aim = next((x for x in lines[i + 1:] if x), "")
+            break
+    return title, aim
+
+
+def notebook_map(notebooks_dir: str | Path | None = None) -> list[NotebookEntry]:
+    """The ordered chapters found in ``notebooks_dir`` (default: the repo's ``notebooks/``)."""
+    folder = Path(notebooks_dir) if notebooks_dir is not None else REPO_ROOT / "notebooks"
+    if not folder.is_dir():
+        raise ValueError(f"notebooks_dir must be an existing folder, got {str(folder)!r}")
+    entries = []
+    for path in sorted(folder.glob("*.ipynb")):
+        m = NOTEBOOK_PATTERN.match(path.name)
+        if not m:
+            continue
+        title, aim = _title_and_aim(_first_markdown(path))
+        entries.append(NotebookEntry(m.group(1), path, title or m.group(2), aim))
+    return entries
+
+
+def notebook_map_markdown(notebooks_dir: str | Path | None = None) -> str:
+    """The notebook map as a markdown table (file, title, aim)."""
+    rows = ["| notebook | title | aim |", "|---|---|---|"]
+    for e in notebook_map(notebooks_dir):
+        rows.append(f"| `{e.path.name}` | {e.title} | {e.aim} |")
+    return "\n".join(rows)
