@@ -31,7 +31,7 @@ test: venv lint
 	$(BIN)/python -m pytest
 
 lint: venv
-	$(BIN)/ruff check snakelab tests benchmarks notebooks
+	$(BIN)/ruff check .
 
 unit: venv
 	$(BIN)/python -m pytest tests
