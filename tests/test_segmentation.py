@@ -1,0 +1,343 @@
+"""Segmentation: K-means in CIELAB (a, b), the look-up table, masks, Sobel edges, errors."""
+
+import warnings
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from sklearn.exceptions import NotFittedError
+
+from snakelab.robot import DEFAULT_COLORS_BGR
+from snakelab.segmentation import (
+    ColorSegmenter,
+    _ab_index,
+    bgr_to_ab,
+    image_ab,
+    mask_iou,
+    sobel_edge_points,
+)
+
+COLORS = DEFAULT_COLORS_BGR[:3]
+
+
+def draw_scene(rng, size=(320, 240), colors=COLORS, noise=4.0, n_vertices=6):
+    """A grey textured background with one filled convex polygon per colour, drawn by cv2.
+
+    Returns the BGR image and the true masks (later polygons occlude earlier ones).
+    """
+    W, H = size
+    tex = cv2.resize(rng.normal(0.0, 1.0, (H // 8, W // 8)).astype(np.float32), (W, H),
+                     interpolation=cv2.INTER_CUBIC)
+    grey = np.clip(125.0 + 30.0 * tex, 0, 255)
+    img = np.repeat(grey[..., None], 3, axis=2)
+    truth = np.zeros((len(colors), H, W), dtype=bool)
+    for k, color in enumerate(colors):
+        center = rng.uniform([40, 40], [W - 40, H - 40])
+        pts = np.rint(center + rng.normal(0.0, 22.0, (n_vertices, 2))).astype(np.int32)
+        poly = np.zeros((H, W), np.uint8)
+        cv2.fillPoly(poly, [cv2.convexHull(pts)], 1)
+        inside = poly.astype(bool)
+        truth[:k, inside] = False
+        truth[k] = inside
+        img[inside] = color
+    img = np.clip(img + rng.normal(0.0, noise, img.shape), 0, 255).astype(np.uint8)
+    return img, truth
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return draw_scene(np.random.default_rng(3))
+
+
+@pytest.fixture(scope="module")
+def fitted(scene):
+    return ColorSegmenter(segment_colors=COLORS).fit(scene[0])
+
+
+# ---------------------------------------------------------------- colour conversion
+def test_bgr_to_ab_matches_cvtcolor_and_grey_is_neutral():
+    colors = np.array([[128, 128, 128], [0, 0, 0], [255, 255, 255], [40, 40, 230]])
+    ab = bgr_to_ab(colors)
+    lab = cv2.cvtColor(colors.astype(np.uint8)[None], cv2.COLOR_BGR2LAB)[0]
+    np.testing.assert_array_equal(ab, lab[:, 1:])
+    np.testing.assert_array_equal(ab[:3], 128)
+    assert ab[3, 0] > 170  # red: large a
+
+
+def test_ab_index_is_a_plus_256_b(scene):
+    img = scene[0]
+    lab = cv2.cvtColor(img, cv2.COLOR_BGR2LAB)
+    expected = lab[..., 1].astype(np.int64) + 256 * lab[..., 2].astype(np.int64)
+    np.testing.assert_array_equal(_ab_index(lab), expected.ravel())
+    np.testing.assert_array_equal(image_ab(img), lab[..., 1:])
+
+
+# ---------------------------------------------------------------- fitting / matching
+def test_kmeans_recovers_marker_colours_and_assigns_segments(fitted):
+    seg = fitted
+    marker_ab = bgr_to_ab(COLORS)
+    for k in range(3):
+        (idx,) = np.nonzero(seg.cluster_segment_ == k)
+        assert idx.size >= 1
+        d = np.linalg.norm(seg.cluster_centers_[idx] - marker_ab[k], axis=1)
+        assert d.min() < 3.0  # noise is symmetric: the cluster centre sits on the marker
+    # the most neutral cluster (index 0 by the chroma ordering) is background
+    assert seg.cluster_segment_[0] == -1
+    chroma = np.hypot(*(seg.cluster_centers_ - 128).T)
+    assert np.all(np.diff(chroma) >= 0)
+    assert seg.n_clusters_ == 5 and seg.image_size_ == (320, 240)
+
+
+def test_masks_match_truth_on_fit_frame_and_on_a_new_frame(fitted, scene):
+    np.testing.assert_array_less(0.99, mask_iou(fitted.masks(scene[0]), scene[1]))
+    img2, truth2 = draw_scene(np.random.default_rng(11))
+    np.testing.assert_array_less(0.99, mask_iou(fitted.masks(img2), truth2))
+
+
+def test_predict_labels_and_masks_agree(fitted, scene):
+    labels = fitted.predict(scene[0])
+    assert labels.shape == (240, 320) and labels.dtype == np.uint8
+    assert set(np.unique(labels)) <= {0, 1, 2, 3}
+    masks = fitted.masks(scene[0])
+    assert masks.shape == (3, 240, 320) and masks.dtype == np.bool_
+    for k in range(3):
+        np.testing.assert_array_equal(masks[k], labels == k + 1)
+
+
+def test_lookup_table_equals_kmeans_predict_per_pixel(fitted, scene):
+    """Oracle: per-pixel KMeans.predict on (a, b), mapped through the cluster->segment map."""
+    seg = fitted
+    ab = image_ab(scene[0]).reshape(-1, 2).astype(np.float64)
+    km_cluster = seg.kmeans_.predict(ab)
+    order = np.argsort(np.hypot(*(seg.kmeans_.cluster_centers_ - 128).T), kind="stable")
+    rank = np.argsort(order)
+    expected = (seg.cluster_segment_[rank[km_cluster]] + 1).reshape(240, 320)
+    np.testing.assert_array_equal(seg.predict(scene[0]), expected)
+    np.testing.assert_array_equal(seg.label_lut_[ab[:, 0].astype(int), ab[:, 1].astype(int)],
+                                  expected.ravel())
+
+
+def test_manual_cluster_choice_equals_automatic_matching(fitted, scene):
+    manual = [np.flatnonzero(fitted.cluster_segment_ == k).tolist() for k in range(3)]
+    seg = ColorSegmenter(segment_clusters=manual, n_clusters=fitted.n_clusters_).fit(scene[0])
+    np.testing.assert_array_equal(seg.cluster_segment_, fitted.cluster_segment_)
+    np.testing.assert_array_equal(seg.predict(scene[0]), fitted.predict(scene[0]))
+    assert np.all(np.isnan(seg.segment_ab_))
+    single = ColorSegmenter(segment_clusters=[m[0] for m in manual], n_clusters=5).fit(scene[0])
+    assert single.n_segments_ == 3
+
+
+def test_fit_is_deterministic(scene):
+    a = ColorSegmenter(segment_colors=COLORS, random_state=7).fit(scene[0])
+    b = ColorSegmenter(segment_colors=COLORS, random_state=7).fit(scene[0])
+    np.testing.assert_array_equal(a.cluster_centers_, b.cluster_centers_)
+    np.testing.assert_array_equal(a.label_lut_, b.label_lut_)
+
+
+def test_constructor_stores_parameters_untouched():
+    colors = [[1, 2, 3]]
+    seg = ColorSegmenter(colors, n_clusters=4, morphology="open", random_state=5)
+    assert seg.segment_colors is colors and seg.n_clusters == 4 and seg.morphology == "open"
+    assert not hasattr(seg, "label_lut_")
+
+
+def test_far_cluster_is_never_a_segment_and_unseen_segment_is_empty():
+    """Two markers drawn, three given; an extra brown patch must stay background."""
+    rng = np.random.default_rng(5)
+    brown = (30, 80, 140)  # far (> 30 in a, b) from red, green and blue
+    img, truth = draw_scene(rng, colors=(COLORS[0], COLORS[1], brown))
+    with pytest.warns(RuntimeWarning, match=r"segment\(s\) \[2\]"):
+        seg = ColorSegmenter(segment_colors=COLORS, n_clusters=6).fit(img)
+    masks = seg.masks(img)
+    np.testing.assert_array_less(0.99, mask_iou(masks[:2], truth[:2]))
+    assert not masks[2].any()
+    assert not np.any(seg.predict(img)[truth[2]] > 0)  # the brown patch is background
+    edges = seg.edge_points(img)
+    assert edges[2].shape == (0, 2) and edges[2].dtype == np.float64
+    assert edges[0].shape[0] > 0
+
+
+def test_max_color_distance_rejects_a_cluster_off_the_marker(scene):
+    shifted = np.clip(np.asarray(COLORS) + [[0, 0, 0], [0, 0, 0], [0, 90, 0]], 0, 255)
+    with pytest.warns(RuntimeWarning, match="max_color_distance"):
+        seg = ColorSegmenter(segment_colors=shifted, max_color_distance=10.0).fit(scene[0])
+    assert not seg.masks(scene[0])[2].any()
+
+
+# ---------------------------------------------------------------- morphology
+def test_morphology_open_removes_specks_and_close_fills_holes(scene):
+    img, truth = scene[0].copy(), scene[1]
+    rng = np.random.default_rng(9)
+    bg = np.argwhere(~truth.any(0))
+    specks = bg[rng.choice(len(bg), 40, replace=False)]
+    img[specks[:, 0], specks[:, 1]] = COLORS[0]
+    inner = np.argwhere(cv2.erode(truth[1].view(np.uint8), np.ones((7, 7), np.uint8)) > 0)
+    hole = inner[len(inner) // 2]
+    img[hole[0], hole[1]] = (128, 128, 128)
+
+    raw = ColorSegmenter(segment_colors=COLORS).fit(scene[0])
+    m_raw = raw.masks(img)
+    assert m_raw[0][specks[:, 0], specks[:, 1]].all() and not m_raw[1][tuple(hole)]
+
+    opened = ColorSegmenter(segment_colors=COLORS, morphology="open").fit(scene[0])
+    m_open = opened.masks(img)
+    assert not m_open[0][specks[:, 0], specks[:, 1]].any()
+    np.testing.assert_array_less(0.95, mask_iou(m_open, truth))
+
+    closed = ColorSegmenter(segment_colors=COLORS, morphology="close").fit(scene[0])
+    assert closed.masks(img)[1][tuple(hole)]
+
+    both = ColorSegmenter(segment_colors=COLORS, morphology="open-close", kernel_size=5)
+    both.fit(scene[0])
+    m_both, e_both = both.masks_and_edges(img)
+    labels = both.predict(img)
+    for k in range(3):
+        np.testing.assert_array_equal(labels == k + 1, m_both[k] & ~m_both[:k].any(0))
+        np.testing.assert_array_equal(e_both[k], sobel_edge_points(m_both[k]))
+
+
+def test_morphology_on_the_bounding_box_equals_whole_image(scene):
+    seg = ColorSegmenter(segment_colors=COLORS, morphology="open-close", kernel_size=5)
+    seg.fit(scene[0])
+    labels = seg._raw_labels(scene[0])
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+    for k, mask in enumerate(seg.masks(scene[0])):
+        m = (labels == k + 1).view(np.uint8)
+        full = cv2.morphologyEx(cv2.morphologyEx(m, cv2.MORPH_OPEN, kernel), cv2.MORPH_CLOSE,
+                                kernel)
+        np.testing.assert_array_equal(mask, full.astype(bool))
+
+
+# ---------------------------------------------------------------- edges
+def _full_sobel_points(mask):
+    m = mask.astype(np.uint8)
+    gx = cv2.Sobel(m, cv2.CV_16S, 1, 0, ksize=3)
+    gy = cv2.Sobel(m, cv2.CV_16S, 0, 1, ksize=3)
+    y, x = np.nonzero(np.hypot(gx.astype(float), gy.astype(float)) > 0)
+    return np.column_stack([x, y]).astype(float)
+
+
+def test_edges_of_a_rectangle_by_hand():
+    mask = np.zeros((20, 30), bool)
+    mask[5:10, 8:20] = True  # 5 rows x 12 columns
+    pts = sobel_edge_points(mask)
+    # the nonzero-gradient band: the 7 x 14 ring around the outline minus the 3 x 10 core
+    # (the diagonal neighbour makes even the ring's outer corners nonzero)
+    assert len(pts) == 7 * 14 - 3 * 10
+    assert pts[:, 0].min() == 7 and pts[:, 0].max() == 20
+    assert pts[:, 1].min() == 4 and pts[:, 1].max() == 10
+    np.testing.assert_array_equal(pts, _full_sobel_points(mask))
+
+
+@given(st.integers(0, 2**32 - 1), st.integers(1, 6), st.booleans())
+def test_edges_on_bounding_box_equal_whole_image_sobel(seed, n_shapes, at_border):
+    rng = np.random.default_rng(seed)
+    H, W = 40, 50
+    mask = np.zeros((H, W), np.uint8)
+    for _ in range(n_shapes):
+        c = rng.integers([0, 0], [W, H])
+        cv2.circle(mask, (int(c[0]), int(c[1])), int(rng.integers(1, 8)), 1, -1)
+    if at_border:
+        mask[:, :3] = 1
+    pts = sobel_edge_points(mask.astype(bool))
+    np.testing.assert_array_equal(pts, _full_sobel_points(mask))
+    np.testing.assert_array_equal(sobel_edge_points(mask * 255), pts)
+    # every edge pixel has an 8-neighbour (or is itself) on the other side of the outline
+    x, y = pts.T.astype(int)
+    dil = cv2.dilate(mask, np.ones((3, 3), np.uint8))
+    ero = cv2.erode(mask, np.ones((3, 3), np.uint8))
+    assert np.all(dil[y, x] == 1) and np.all(ero[y, x] == 0)
+
+
+def test_empty_mask_gives_empty_points_and_method_delegates(fitted):
+    empty = np.zeros((10, 12), bool)
+    for pts in (sobel_edge_points(empty), fitted.edges(empty)):
+        assert pts.shape == (0, 2) and pts.dtype == np.float64
+
+
+def test_edge_points_of_every_segment(fitted, scene):
+    pts = fitted.edge_points(scene[0])
+    masks, pts2 = fitted.masks_and_edges(scene[0])
+    assert len(pts) == 3
+    for k in range(3):
+        np.testing.assert_array_equal(pts[k], _full_sobel_points(masks[k]))
+        np.testing.assert_array_equal(pts[k], pts2[k])
+
+
+# ---------------------------------------------------------------- IoU
+def test_mask_iou_by_hand():
+    a = np.zeros((2, 4, 4), bool)
+    b = np.zeros((2, 4, 4), bool)
+    a[0, :2, :2] = True  # 4 px
+    b[0, :2, 1:3] = True  # 4 px, 2 shared -> 2 / 6
+    assert mask_iou(a, b)[0] == pytest.approx(1 / 3)
+    assert mask_iou(a, b)[1] == 1.0  # both empty
+    with pytest.raises(ValueError, match="pred and truth"):
+        mask_iou(a, b[0])
+
+
+# ---------------------------------------------------------------- errors
+def test_predict_before_fit_raises(scene):
+    with pytest.raises(NotFittedError, match="fit"):
+        ColorSegmenter(segment_colors=COLORS).predict(scene[0])
+
+
+@pytest.mark.parametrize("bad, exc, match", [
+    (np.zeros((8, 8, 3), np.float32), TypeError, r"image must have dtype uint8"),
+    (np.zeros((8, 8), np.uint8), ValueError, r"image must have shape \(H, W, 3\)"),
+    (np.zeros((8, 8, 4), np.uint8), ValueError, r"3-channel"),
+    ([[1, 2, 3]], TypeError, r"image must be a numpy array"),
+])
+def test_bad_images_are_rejected(fitted, bad, exc, match):
+    with pytest.raises(exc, match=match):
+        fitted.predict(bad)
+    with pytest.raises(exc, match=match):
+        ColorSegmenter(segment_colors=COLORS).fit(bad)
+
+
+def test_image_of_another_size_is_rejected(fitted, scene):
+    with pytest.raises(ValueError, match=r"fitted size \(width, height\) = \(320, 240\)"):
+        fitted.masks(scene[0][:200])
+    with pytest.raises(ValueError, match="fitted size"):
+        fitted.edge_points(np.ascontiguousarray(scene[0].transpose(1, 0, 2)))
+
+
+@pytest.mark.parametrize("kwargs, exc, match", [
+    ({}, ValueError, "give segment_colors"),
+    ({"segment_colors": [[1, 2]]}, ValueError, r"segment_colors must have shape \(n_seg, 3\)"),
+    ({"segment_colors": [[1, 2, 300]]}, ValueError, "0..255"),
+    ({"segment_colors": COLORS, "n_clusters": 3}, ValueError, "n_clusters must be an integer >= 4"),
+    ({"segment_colors": COLORS, "n_clusters": 4.5}, TypeError, "n_clusters"),
+    ({"segment_clusters": [1, 7], "n_clusters": 5}, ValueError, r"indices in 0\.\.4"),
+    ({"segment_clusters": [1, [2, 1]], "n_clusters": 5}, ValueError, "two segments"),
+    ({"segment_clusters": 3}, TypeError, "segment_clusters must be a sequence"),
+    ({"segment_clusters": [1, []]}, TypeError, r"segment_clusters\[1\]"),
+    ({"segment_clusters": [1, 2], "segment_colors": COLORS}, ValueError, "3 colours"),
+    ({"segment_colors": COLORS, "morphology": "erode"}, ValueError, "morphology must be one of"),
+    ({"segment_colors": COLORS, "morphology": "open", "kernel_size": 4}, ValueError, "odd"),
+    ({"segment_colors": COLORS, "max_color_distance": -1}, ValueError, "max_color_distance"),
+    ({"segment_colors": COLORS, "n_init": 0}, ValueError, "n_init"),
+])
+def test_bad_parameters_are_rejected_at_fit(scene, kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        ColorSegmenter(**kwargs).fit(scene[0])
+
+
+def test_flat_image_has_too_few_colours():
+    with pytest.raises(ValueError, match="distinct"):
+        ColorSegmenter(segment_colors=COLORS).fit(np.full((10, 10, 3), 128, np.uint8))
+
+
+def test_bad_masks_are_rejected():
+    with pytest.raises(ValueError, match=r"mask must be a 2-D"):
+        sobel_edge_points(np.zeros((2, 3, 3), bool))
+    with pytest.raises(TypeError, match="mask must have dtype bool or uint8"):
+        sobel_edge_points(np.zeros((3, 3), np.float64))
+
+
+def test_no_warning_when_all_segments_are_seen(scene):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ColorSegmenter(segment_colors=COLORS).fit(scene[0])
