@@ -17,7 +17,10 @@ Conventions (radians everywhere, arrays batched on leading axes):
   (its eq. 5, written with ``Theta = theta_L - pi/2 = -phi``) has the opposite sign in
   z: with ``Theta < 0`` it puts the tip *below* the base while the rotation bends the
   tangent upwards. We keep the rotation (the paper's eq. 2) and derive the position
-  from it, so that ``dp/ds = L * R(s)[:, 2]`` holds exactly (tested).
+  from it, so that ``dp/ds = L * R(s)[:, 2]`` holds exactly (tested). The slip is in
+  that z entry alone: its x, y entries equal ours, its orientation (eq. 6) is our eq. (2)
+  rotation, and its Jacobian (eqs. 8, 9) is the derivative of *our* z, ``L (Theta
+  s_thetaL + c_thetaL) / Theta^2``.
 * Secondary backbones ``i = 1, 2, 3`` pass through the base disk at angle
   ``(i - 1) beta`` from ``x_b`` at pitch radius ``r``; their lengths are
   ``L_i = L + Delta_i Theta`` with ``Delta_i = r cos(sigma_i)``, ``sigma_i = delta +
@@ -44,6 +47,7 @@ BETA = 2 * np.pi / 3
 """Separation angle of the three secondary backbones."""
 
 _SMALL = 1e-4  # below this bending angle the arc formulas switch to their Taylor series
+_REVERSED = 1e-6  # sin(phi) below this with R33 < 0: read delta from the symmetric part
 
 
 # ---------------------------------------------------------------- elementary rotations
@@ -86,6 +90,21 @@ def _check_config(theta_L, delta):
     return theta_L, delta
 
 
+def _check_positive(x, name, meaning="a length") -> np.ndarray:
+    x = as_float_array(x, name)
+    if np.any(x <= 0):
+        raise ValueError(f"{name} must be > 0 ({meaning}), got minimum {np.min(x):.6g}")
+    return x
+
+
+def _broadcast_with(theta_L, delta, other, name):
+    try:
+        return np.broadcast_arrays(theta_L, delta, other)
+    except ValueError as exc:
+        raise ValueError(f"{name} {other.shape} must broadcast with the configuration "
+                         f"{theta_L.shape}") from exc
+
+
 def _check_rotation(R, name="R") -> np.ndarray:
     R = check_last_axes(as_float_array(R, name), (3, 3), name, "rotation matrices")
     return R
@@ -119,15 +138,27 @@ def segment_configuration(R) -> tuple[np.ndarray, np.ndarray]:
 
     ``theta_L = theta0 - atan2(sqrt(R13^2 + R23^2), R33)``,
     ``delta = -atan2(R23, R13)`` (in ``(-pi, pi]``). For a straight segment the bending
-    plane is undefined and ``delta = 0`` is returned.
+    plane is undefined and ``delta = 0`` is returned. Eq. (4) loses precision as the
+    segment approaches full reversal (``theta_L -> -pi/2``, where only ``delta`` modulo
+    ``pi`` is defined); within ``1e-6`` of ``sin(phi) = 0`` there ``delta`` is read from
+    the symmetric part of ``R`` (see the code), so ``segment_rotation`` rebuilds ``R``.
     """
     R = _check_rotation(R)
     r13, r23, r33 = R[..., 0, 2], R[..., 1, 2], R[..., 2, 2]
     sin_phi = np.hypot(r13, r23)
     theta_L = THETA0 - np.arctan2(sin_phi, r33)
     delta = np.where(sin_phi > 1e-12, -np.arctan2(r23, r13), 0.0)
+    # Fully reversed (phi -> pi): the third column tends to -z and loses delta, but the
+    # bend about the axis [sin(delta), cos(delta), 0] still fixes 2 delta through
+    # R12 + R21 = sin(2 delta) (1 - cos phi), R22 - R11 = cos(2 delta) (1 - cos phi).
+    reversed_ = (sin_phi < _REVERSED) & (r33 < 0)
+    if np.any(reversed_):
+        delta_sym = 0.5 * np.arctan2(R[..., 0, 1] + R[..., 1, 0], R[..., 1, 1] - R[..., 0, 0])
+        branch = np.round((delta - delta_sym) / np.pi)  # nearest to eq. (4) when it is usable
+        delta = np.where(reversed_, delta_sym + branch * np.pi, delta)
     # -atan2 maps (-pi, pi] to [-pi, pi); keep the half-open (-pi, pi] range of atan2.
     delta = np.where(delta <= -np.pi, delta + 2 * np.pi, delta)
+    delta = np.where(delta > np.pi, delta - 2 * np.pi, delta)
     return theta_L, delta
 
 
@@ -203,7 +234,8 @@ def _arc_terms(phi):
     """``(1 - cos phi)/phi`` and ``sin(phi)/phi``, smooth through ``phi = 0``."""
     small = np.abs(phi) < _SMALL
     safe = np.where(small, 1.0, phi)
-    f = np.where(small, phi / 2 - phi**3 / 24, (1 - np.cos(phi)) / safe)
+    # 1 - cos(phi) = 2 sin^2(phi/2): no cancellation just above the Taylor switch
+    f = np.where(small, phi / 2 - phi**3 / 24, 2 * np.sin(phi / 2) ** 2 / safe)
     g = np.where(small, 1 - phi**2 / 6, np.sin(phi) / safe)
     return f, g
 
@@ -212,7 +244,8 @@ def _arc_term_derivatives(phi):
     """Derivatives of ``(1 - cos phi)/phi`` and ``sin(phi)/phi`` in ``phi``."""
     small = np.abs(phi) < _SMALL
     safe = np.where(small, 1.0, phi)
-    df = np.where(small, 0.5 - phi**2 / 8, (phi * np.sin(phi) - (1 - np.cos(phi))) / safe**2)
+    df = np.where(small, 0.5 - phi**2 / 8,
+                  (phi * np.sin(phi) - 2 * np.sin(phi / 2) ** 2) / safe**2)
     dg = np.where(small, -phi / 3 + phi**3 / 30, (phi * np.cos(phi) - np.sin(phi)) / safe**2)
     return df, dg
 
@@ -234,13 +267,12 @@ def backbone(theta_L, delta, s, length=1.0) -> tuple[np.ndarray, np.ndarray]:
     if s.ndim != 1:
         raise ValueError(f"s must be a 1-D array of arc-length fractions, got shape {s.shape}")
     check_range(s, 0.0, 1.0, "s", unit="(arc-length fraction)")
-    length = as_float_array(length, "length")
-    if np.any(length <= 0):
-        raise ValueError("length must be > 0")
+    length = _check_positive(length, "length", "the backbone length L")
+    theta_L, delta, length = _broadcast_with(theta_L, delta, length, "length")
     phi = (THETA0 - theta_L)[..., None] * s  # B + (n_s,)
     f, g = _arc_terms(phi)
     c, sn = np.cos(delta)[..., None], np.sin(delta)[..., None]
-    scale = np.asarray(length)[..., None] * s
+    scale = length[..., None] * s
     positions = np.stack([scale * c * f, -scale * sn * f, scale * g], axis=-1)
     Rz = rot_z(-delta)[..., None, :, :]
     frames = Rz @ rot_y(phi) @ np.swapaxes(Rz, -1, -2)
@@ -262,18 +294,23 @@ def backbone_lengths(theta_L, delta, length=1.0, pitch_radius=1.0, beta=BETA) ->
     ``q_i = L_i - L``.
     """
     theta_L, delta = _check_config(theta_L, delta)
+    length = _check_positive(length, "length", "the backbone length L")
+    pitch_radius = _check_positive(pitch_radius, "pitch_radius", "the pitch-circle radius r")
+    beta = as_float_array(beta, "beta")
     sigma = delta[..., None] + np.arange(3) * beta
     Theta = (theta_L - THETA0)[..., None]
-    return np.asarray(length, dtype=float)[..., None] + pitch_radius * np.cos(sigma) * Theta
+    return length[..., None] + pitch_radius[..., None] * np.cos(sigma) * Theta
 
 
 def jacobian_q_psi(theta_L, delta, pitch_radius=1.0, beta=BETA) -> np.ndarray:
     """``J_q_psi = dq/dpsi`` (companion eq. 4), ``(..., 3, 2)``: rows ``[r c_sigma_i,
     -r Theta s_sigma_i]``. Defined everywhere, the straight case included."""
     theta_L, delta = _check_config(theta_L, delta)
+    r = _check_positive(pitch_radius, "pitch_radius", "the pitch-circle radius r")[..., None]
+    beta = as_float_array(beta, "beta")
     sigma = delta[..., None] + np.arange(3) * beta
     Theta = (theta_L - THETA0)[..., None]
-    return np.stack([pitch_radius * np.cos(sigma), -pitch_radius * Theta * np.sin(sigma)], -1)
+    return np.stack([r * np.cos(sigma), -r * Theta * np.sin(sigma)], -1)
 
 
 def jacobian_x_psi(theta_L, delta, length=1.0) -> np.ndarray:
@@ -287,7 +324,8 @@ def jacobian_x_psi(theta_L, delta, length=1.0) -> np.ndarray:
     -s_delta, -c_delta, 0]^T`` and a zero second column; no division by zero.
     """
     theta_L, delta = _check_config(theta_L, delta)
-    L = np.asarray(length, dtype=float)
+    L = _check_positive(length, "length", "the backbone length L")
+    theta_L, delta, L = _broadcast_with(theta_L, delta, L, "length")
     phi = THETA0 - theta_L
     f, _ = _arc_terms(phi)
     df, dg = _arc_term_derivatives(phi)
