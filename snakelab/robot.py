@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import kinematics
-from ._checks import check_positive_int
+from ._checks import as_float_array, check_positive_int
 
 DEFAULT_COLORS_BGR = ((40, 40, 230), (40, 200, 40), (230, 110, 30), (0, 200, 230),
                       (200, 40, 200), (230, 200, 0))
@@ -64,15 +64,20 @@ class Robot:
 
     def __post_init__(self):
         n = check_positive_int(self.n_segments, "n_segments")
-        lengths = np.broadcast_to(np.asarray(self.segment_lengths, dtype=float), (n,))
-        if lengths.shape != (n,) or np.any(~np.isfinite(lengths)) or np.any(lengths <= 0):
-            raise ValueError(f"segment_lengths must be {n} positive lengths in metres, "
-                             f"got {self.segment_lengths!r}")
+        bad_lengths = ValueError(f"segment_lengths must be one or {n} positive lengths in "
+                                 f"metres, got {self.segment_lengths!r}")
+        try:
+            lengths = np.broadcast_to(np.asarray(self.segment_lengths, dtype=float), (n,))
+        except (TypeError, ValueError) as exc:
+            raise bad_lengths from exc
+        if np.any(~np.isfinite(lengths)) or np.any(lengths <= 0):
+            raise bad_lengths
         object.__setattr__(self, "segment_lengths", tuple(float(x) for x in lengths))
         check_positive_int(self.n_disks, "n_disks", minimum=2)
         for name in ("disk_radius", "disk_thickness", "pitch_radius"):
             value = getattr(self, name)
-            if not np.isfinite(value) or value <= 0:
+            if (isinstance(value, bool) or not isinstance(value, (int, float, np.number))
+                    or not np.isfinite(value) or value <= 0):
                 raise ValueError(f"{name} must be a positive length in metres, got {value!r}")
         if self.pitch_radius >= self.disk_radius:
             raise ValueError("pitch_radius must be smaller than disk_radius "
@@ -82,9 +87,14 @@ class Robot:
             if n > len(DEFAULT_COLORS_BGR):
                 raise ValueError(f"give colors explicitly for more than {len(DEFAULT_COLORS_BGR)} segments")
             colors = DEFAULT_COLORS_BGR[:n]
-        colors = tuple(tuple(int(c) for c in col) for col in colors)
+        bad_colors = ValueError(f"colors must be {n} BGR triples with values in 0..255, "
+                                f"got {self.colors!r}")
+        try:
+            colors = tuple(tuple(int(c) for c in col) for col in colors)
+        except (TypeError, ValueError) as exc:
+            raise bad_colors from exc
         if len(colors) != n or any(len(c) != 3 or min(c) < 0 or max(c) > 255 for c in colors):
-            raise ValueError(f"colors must be {n} BGR triples with values in 0..255, got {self.colors!r}")
+            raise bad_colors
         object.__setattr__(self, "colors", colors)
 
     @property
@@ -111,7 +121,13 @@ class Robot:
         ``disk_fractions()``); pass a fine grid to sample the backbone densely.
         """
         configs = self.check_configs(configs)
-        s = self.disk_fractions() if s is None else np.asarray(s, dtype=float)
+        if s is None:
+            s = self.disk_fractions()
+        else:
+            s = as_float_array(s, "s")
+            if s.ndim != 1:
+                raise ValueError(f"s must be a 1-D array of arc-length fractions in [0, 1], "
+                                 f"got shape {s.shape}")
         batch = configs.shape[:-2]
         n_s = s.shape[0]
         centers = np.empty(batch + (self.n_segments, n_s, 3))
