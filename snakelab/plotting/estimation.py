@@ -1,0 +1,184 @@
+"""Figures of the PCA and RBF-estimation chapters (notebooks 05 and 06).
+
+``plot_explained_variance`` (cumulative variance against the number of eigen-features),
+``plot_eigen_features`` (the leading principal directions over the 2 x 120 bins),
+``plot_feature_manifold`` (eigen-features coloured by an angle, 2D or 3D),
+``plot_error_histograms`` (wrapped errors per segment or per axis), ``plot_estimated_vs_true``
+(one panel per axis), ``plot_lookup_memory`` (table bytes against degrees of freedom) and
+``error_table`` (a small text table of median errors). Angles are shown in degrees.
+"""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..estimation import angle_errors, geodesic_errors, median_rotational_error_deg
+from ..style import segment_color
+
+AXIS_NAMES = ("alpha", "beta", "gamma")
+AXIS_LABELS = (r"$\alpha$", r"$\beta$", r"$\gamma$")
+
+
+def plot_explained_variance(ax, explained_variance_ratio, marks=(0.8, 0.85, 0.95)):
+    """Cumulative explained variance [%] against the number of eigen-features.
+
+    ``explained_variance_ratio``: per-component ratios of a PCA fitted with all
+    components (``PCA().fit(H).explained_variance_ratio_``). Each fraction in ``marks``
+    gets a dotted guide at the fewest components reaching it. Returns
+    ``{fraction: n_components}``.
+    """
+    ratio = np.asarray(explained_variance_ratio, dtype=float)
+    cum = np.cumsum(ratio)
+    n = np.arange(1, ratio.size + 1)
+    ax.plot(n, 100 * cum, color="C0")
+    found = {}
+    for j, f in enumerate(marks):
+        k = int(min(np.searchsorted(cum, f - 1e-12) + 1, ratio.size))
+        found[f] = k
+        ax.axhline(100 * f, color="0.5", lw=0.8, ls=":")
+        ax.axvline(k, color=f"C{j + 1}", lw=1.0, ls="--", label=f"{100 * f:.0f} %: {k} dims")
+    ax.set(xlabel="number of eigen-features b", ylabel="explained variance [%]",
+           xscale="log", ylim=(0, 101))
+    ax.legend(loc="lower right")
+    return found
+
+
+def plot_eigen_features(ax, components, n_show=4, n_bins=None):
+    """The first ``n_show`` principal directions (rows of ``components``, ``(b, 2 n_bins)``)
+    over the bin angle [deg], the left camera's half solid and the right's dashed."""
+    comps = np.asarray(components, dtype=float)
+    n_bins = comps.shape[1] // 2 if n_bins is None else n_bins
+    ang = -180 + (np.arange(n_bins) + 0.5) * 360.0 / n_bins
+    for j in range(min(n_show, comps.shape[0])):
+        ax.plot(ang, comps[j, :n_bins], color=f"C{j}", label=f"PC {j + 1}")
+        ax.plot(ang, comps[j, n_bins:2 * n_bins], color=f"C{j}", ls="--", lw=1.0)
+    ax.set(xlabel="histogram bin angle [deg] (solid: left camera, dashed: right)",
+           ylabel="component weight", xlim=(-180, 180), xticks=np.arange(-180, 181, 60))
+    ax.legend(ncol=min(n_show, 4), loc="lower center", bbox_to_anchor=(0.5, 1.0))
+    return ax
+
+
+def plot_feature_manifold(ax, L, values, label="angle [deg]", dims=(0, 1), s=4, cmap="coolwarm",
+                          vmin=None, vmax=None):
+    """Eigen-features ``L`` ``(n, b)`` scattered on ``dims`` (two or three of them),
+    coloured by ``values`` (e.g. an Euler angle in degrees; colour range symmetric about 0
+    at the 98th percentile of ``|values|`` unless ``vmin``/``vmax`` are given). ``ax`` must
+    be a 3D axes for three dims. Returns the scatter."""
+    L = np.asarray(L, dtype=float)
+    values = np.asarray(values, dtype=float)
+    ok = np.isfinite(L[:, list(dims)]).all(1) & np.isfinite(values)
+    if vmin is None or vmax is None:
+        top = float(np.percentile(np.abs(values[ok]), 98)) if ok.any() else 1.0
+        vmin = -top if vmin is None else vmin
+        vmax = top if vmax is None else vmax
+    coords = [L[ok, d] for d in dims]
+    sc = ax.scatter(*coords, c=values[ok], s=s, cmap=cmap, vmin=vmin, vmax=vmax, lw=0)
+    ax.set_xlabel(f"eigen-feature {dims[0] + 1}")
+    ax.set_ylabel(f"eigen-feature {dims[1] + 1}")
+    if len(dims) == 3:
+        ax.set_zlabel(f"eigen-feature {dims[2] + 1}")
+    plt.colorbar(sc, ax=ax, label=label, shrink=0.8)
+    return sc
+
+
+def plot_error_histograms(ax, E_est, E_true, by="segment", bins=None, max_deg=None):
+    """Histograms of the wrapped absolute angle errors [deg].
+
+    ``by="segment"``: one curve per segment (input ``(n, n_seg, 3)``, three axes pooled);
+    ``by="axis"``: one per Euler angle (all segments pooled); ``by="geodesic"``: the
+    geodesic angle per segment. Medians are given in the legend.
+    """
+    err = np.degrees(angle_errors(E_est, E_true))
+    if by == "segment":
+        groups = [(f"segment {k + 1}", err[..., k, :].ravel(), segment_color(k))
+                  for k in range(err.shape[-2])]
+    elif by == "axis":
+        groups = [(AXIS_LABELS[a], err[..., a].ravel(), f"C{a}") for a in range(3)]
+    elif by == "geodesic":
+        geo = np.degrees(geodesic_errors(E_est, E_true))
+        groups = [(f"segment {k + 1}", geo[..., k].ravel(), segment_color(k))
+                  for k in range(geo.shape[-1])]
+    else:
+        raise ValueError(f"by must be 'segment', 'axis' or 'geodesic', got {by!r}")
+    pooled = np.concatenate([g[1] for g in groups])
+    pooled = pooled[np.isfinite(pooled)]
+    if max_deg is None:
+        max_deg = float(np.percentile(pooled, 97)) if pooled.size else 1.0
+    bins = np.linspace(0, max_deg, 40) if bins is None else bins
+    for name, e, color in groups:
+        e = e[np.isfinite(e)]
+        ax.hist(np.clip(e, 0, max_deg), bins=bins, histtype="step", lw=1.5, color=color,
+                density=True, label=f"{name} (median {np.median(e):.2f} deg)")
+    xlabel = "geodesic error [deg]" if by == "geodesic" else "absolute angle error [deg]"
+    ax.set(xlabel=xlabel + " (last bin: larger)", ylabel="density")
+    ax.legend()
+    return ax
+
+
+def plot_estimated_vs_true(axes, E_est, E_true, max_points=3000, rng=0):
+    """Estimated against true angle [deg], one panel per Euler angle (``axes``: 3 Axes),
+    coloured by segment for ``(n, n_seg, 3)`` input."""
+    E_est = np.asarray(E_est, dtype=float)
+    E_true = np.asarray(E_true, dtype=float)
+    if E_est.ndim == 2:
+        E_est, E_true = E_est[:, None], E_true[:, None]
+    gen = np.random.default_rng(rng)
+    n = E_est.shape[0]
+    idx = gen.choice(n, size=min(n, max_points), replace=False)
+    for a, ax in enumerate(axes):
+        lim = 0.0
+        for k in range(E_est.shape[1]):
+            t, e = np.degrees(E_true[idx, k, a]), np.degrees(E_est[idx, k, a])
+            ax.scatter(t, e, s=3, color=segment_color(k), label=f"segment {k + 1}", lw=0)
+            lim = max(lim, np.nanmax(np.abs(t)))
+        ax.plot([-lim, lim], [-lim, lim], color="0.3", lw=0.8)
+        ax.set(xlabel=f"true {AXIS_LABELS[a]} [deg]", ylabel=f"estimated {AXIS_LABELS[a]} [deg]",
+               aspect="equal")
+    axes[0].legend(markerscale=3)
+    return axes
+
+
+def plot_lookup_memory(ax, n_dof, table_bytes, measured=None, budget_bytes=None):
+    """Look-up-table memory [bytes, log scale] against degrees of freedom.
+
+    ``table_bytes``: full-grid sizes for ``n_dof`` (``estimation.lookup_table_bytes``);
+    ``measured``: optional ``{n_dof: bytes}`` of fitted (pruned) tables;
+    ``budget_bytes``: optional horizontal line (e.g. a machine's memory).
+    """
+    ax.semilogy(n_dof, table_bytes, "o-", color="C0", label="full grid")
+    if measured:
+        k = sorted(measured)
+        ax.semilogy(k, [measured[j] for j in k], "s", color="C1", ms=7,
+                    label="fitted table (grid pruned to the data)")
+    if budget_bytes:
+        ax.axhline(budget_bytes, color="C3", ls="--", lw=1.0,
+                   label=f"{budget_bytes / 2**30:.0f} GiB")
+    ax.set(xlabel="degrees of freedom in the table", ylabel="table memory [bytes]",
+           xticks=list(n_dof))
+    ax.legend()
+    return ax
+
+
+def error_table(results: dict, decimals=1) -> str:
+    """A small fixed-width text table of median errors [deg].
+
+    ``results``: ``{row name: (E_est, E_true)}`` with ``(n, n_seg, 3)`` arrays; columns:
+    overall, then each segment, then the geodesic median.
+    """
+    rows = []
+    n_seg = None
+    for name, (est, true) in results.items():
+        est, true = np.asarray(est, float), np.asarray(true, float)
+        n_seg = est.shape[-2]
+        seg = [median_rotational_error_deg(est[..., k, :], true[..., k, :]) for k in range(n_seg)]
+        geo = geodesic_errors(est, true)
+        geo = float(np.degrees(np.median(geo[np.isfinite(geo)]))) if np.isfinite(geo).any() \
+            else float("nan")
+        rows.append((name, median_rotational_error_deg(est, true), *seg, geo))
+    head = ["method", "overall"] + [f"seg {k + 1}" for k in range(n_seg or 0)] + ["geodesic"]
+    width = max(12, *(len(r[0]) for r in rows)) if rows else 12
+    lines = [f"{head[0]:<{width}}" + "".join(f"{h:>10}" for h in head[1:])]
+    for r in rows:
+        lines.append(f"{r[0]:<{width}}" + "".join(f"{v:>10.{decimals}f}" for v in r[1:]))
+    return "\n".join(lines)
