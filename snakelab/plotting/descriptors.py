@@ -1,0 +1,126 @@
+"""Figures of chapter 04 (descriptors): radial bins over edge points, histograms, stability, HoG.
+
+Every function draws on a given ``Axes`` and returns it; axes carry units (pixels,
+degrees, percent). Images are BGR (OpenCV) and are shown as RGB.
+"""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .. import descriptors as D
+
+
+def plot_radial_bins(ax, points, n_bins: int = 14, center=None, image=None, *,
+                     color="tab:cyan", pad: float = 5.0, label_bins: bool = True,
+                     point_size: float = 2.0):
+    """The paper's Fig. 4: the edge points of a segment and the radial bins about their centre.
+
+    ``points``: ``(n, 2)`` pixel (x, y) edge points; ``center`` default: their median;
+    ``image``: optional BGR image drawn underneath (cropped to the points). Bin ``i``'s
+    boundary rays are drawn from the centre; with ``label_bins`` the bins are numbered.
+    """
+    pts = np.asarray(points, dtype=float)
+    c = np.median(pts, axis=0) if center is None else np.asarray(center, dtype=float)
+    radius = 1.05 * np.max(np.hypot(*(pts - c).T)) if len(pts) else pad
+    lo, hi = c - radius - pad, c + radius + pad  # the whole fan of bins
+    if image is not None:
+        ax.imshow(np.asarray(image)[..., ::-1], interpolation="nearest")
+    ax.scatter(pts[:, 0], pts[:, 1], s=point_size, c=color, lw=0, label="edge points")
+    for a in D.bin_edges(n_bins)[:-1]:
+        ax.plot([c[0], c[0] + radius * np.cos(a)], [c[1], c[1] + radius * np.sin(a)],
+                color="0.25", lw=0.8, alpha=0.8)
+    if label_bins:
+        for i, a in enumerate(D.bin_centers(n_bins)):
+            ax.text(c[0] + 0.8 * radius * np.cos(a), c[1] + 0.8 * radius * np.sin(a), str(i),
+                    ha="center", va="center", fontsize=7, color="0.1")
+    ax.plot(*c, marker="+", color="k", ms=10, mew=2, label="median centre")
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(hi[1], lo[1])  # image coordinates: y down
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [px]")
+    ax.set_ylabel("y [px]")
+    ax.grid(False)
+    return ax
+
+
+def plot_radial_histogram(ax, hist, *, label=None, color=None, kind="step", **kwargs):
+    """A radial histogram against the bin-centre angle [deg] (``kind``: "step" or "bar")."""
+    h = np.asarray(hist, dtype=float)
+    centers = np.degrees(D.bin_centers(h.shape[-1]))
+    width = 360.0 / h.shape[-1]
+    if kind == "bar":
+        ax.bar(centers, h, width=width, color=color, label=label, **kwargs)
+    elif kind == "step":
+        ax.stairs(h, np.degrees(D.bin_edges(h.shape[-1])), color=color, label=label, **kwargs)
+    else:
+        raise ValueError(f"kind must be 'step' or 'bar', got {kind!r}")
+    ax.set_xlim(-180, 180)
+    ax.set_xticks(np.arange(-180, 181, 90))
+    ax.set_xlabel("angle about the centre [deg] (0 = right, +90 = down)")
+    ax.set_ylabel("votes [edge pixels]")
+    return ax
+
+
+def plot_stability(ax, result, *, paper=D.PAPER_STABILITY, label="snakelab",
+                   color="tab:blue", show_fit=True):
+    """The paper's Fig. 7: mean percent difference against centre noise, with the best fit.
+
+    ``result``: the dict of ``descriptors.descriptor_stability``; the band is +-1 standard
+    deviation over the trials. ``paper``: the paper's two reported points and slope
+    (``None`` to omit).
+    """
+    x, y, s = result["noise_levels"], result["mean_pd"], result["std_pd"]
+    ax.fill_between(x, y - s, y + s, color=color, alpha=0.15, lw=0)
+    ax.plot(x, y, "o", color=color, ms=4, label=f"{label} (mean of {result['n_trials']} trials)")
+    if show_fit:
+        xx = np.linspace(0, x.max(), 50)
+        ax.plot(xx, result["slope"] * xx + result["intercept"], "-", color=color, lw=1.2,
+                label=f"best fit: {result['slope']:.1f} %/px, intercept "
+                      f"{result['intercept']:.1f} %")
+    if paper is not None:
+        ax.plot([0.5, 2.0], [paper["pd_0.5px"], paper["pd_2px"]], "s", color="k", ms=6, mfc="none",
+                label=f"paper: {paper['pd_0.5px']} % at 0.5 px, {paper['pd_2px']} % at 2 px "
+                      f"(slope {paper['slope']} %/px)")
+    ax.set_xlim(0, x.max() * 1.03)
+    ax.set_ylim(bottom=0)
+    ax.set_xlabel("centre noise (std per axis) [px]")
+    ax.set_ylabel("percent difference PD [%]")
+    ax.legend(fontsize=8, loc="upper left")
+    return ax
+
+
+def plot_hog(ax, patch, hog_image, *, title=None):
+    """A segment's gray window with its HoG cells drawn over it (skimage's visualisation)."""
+    ax.imshow(patch, cmap="gray", interpolation="nearest")
+    if hog_image is not None:
+        shown = np.ma.masked_less_equal(hog_image, 0.05 * hog_image.max())
+        ax.imshow(shown, cmap="autumn", alpha=0.9, interpolation="nearest")
+    ax.set_xlabel("window x [px]")
+    ax.set_ylabel("window y [px]")
+    ax.grid(False)
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+def plot_descriptor_change(ax, rotation_deg, changes: dict, *, xlabel="rotation [deg]"):
+    """Relative descriptor change against a rotation, one line per descriptor (``changes``)."""
+    for name, values in changes.items():
+        ax.plot(rotation_deg, values, "o-", ms=3, label=name)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(r"relative change $\|H - H_0\| / \|H_0\|$")
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def stability_figure(results: dict, *, paper=D.PAPER_STABILITY, figsize=(7.0, 4.2)):
+    """One Fig. 7-style axes with several stability results (``{label: result}``)."""
+    fig, ax = plt.subplots(figsize=figsize)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (name, res) in enumerate(results.items()):
+        plot_stability(ax, res, paper=paper if i == 0 else None, label=name,
+                       color=colors[i % len(colors)])
+    return fig, ax
