@@ -429,6 +429,19 @@ def percent_difference(h, h_ref, empty: str = "floor", floor: float = 1.0) -> np
     raise ValueError(f"empty must be 'floor' or 'exclude', got {empty!r}")
 
 
+def relative_change(h, h_ref) -> np.ndarray:
+    """``||h - h_ref|| / ||h_ref||`` (Euclidean, over the last axis): how far a descriptor moved.
+
+    ``h``: ``(..., D)``, ``h_ref``: ``(D,)``; NaN where either is NaN (invisible segment).
+    """
+    h = as_float_array(h, "h", finite=False)
+    ref = as_float_array(h_ref, "h_ref", finite=False)
+    if ref.ndim != 1 or h.shape[-1:] != ref.shape:
+        raise ValueError(f"h must have shape (..., D) matching h_ref (D,), got {h.shape} and "
+                         f"{ref.shape}")
+    return np.linalg.norm(h - ref, axis=-1) / np.linalg.norm(ref)
+
+
 def _fit_lines(x, y):
     slope0 = float(np.dot(x, y) / np.dot(x, x))
     slope, intercept = np.polyfit(x, y, 1)

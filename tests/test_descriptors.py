@@ -343,3 +343,11 @@ def test_stability_errors():
         D.descriptor_stability(np.empty((0, 2)), rng=0)
     with pytest.raises(ValueError, match="empty must be"):
         D.descriptor_stability(pts, rng=0, empty="zero")
+
+
+def test_relative_change():
+    ref = np.array([3.0, 4.0])
+    np.testing.assert_allclose(D.relative_change([[3.0, 4.0], [0.0, 4.0]], ref), [0.0, 0.6])
+    assert np.isnan(D.relative_change([np.nan, 1.0], ref))
+    with pytest.raises(ValueError, match="matching h_ref"):
+        D.relative_change([1.0, 2.0, 3.0], ref)
