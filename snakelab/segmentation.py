@@ -71,6 +71,25 @@ def image_ab(image) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_BGR2LAB)[..., 1:]
 
 
+def shading_distance(ab, marker_ab, min_chroma_fraction=0.3) -> np.ndarray:
+    """Distance ``(n, n_markers)`` from (a, b) points to each marker's shading segment.
+
+    The shading segment of a marker ``m`` is ``g + t (m - g)`` for ``t`` in
+    ``[min_chroma_fraction, 1]``, ``g = (128, 128)`` neutral grey: the colours of the
+    marker in shadow (same hue, less chroma). A point whose projection ``t`` falls below
+    ``min_chroma_fraction`` (too grey, or the opposite hue) gets ``inf``.
+    """
+    ab = np.asarray(ab, dtype=np.float64)
+    m = np.asarray(marker_ab, dtype=np.float64)
+    v = m - NEUTRAL_AB                                    # (k, 2)
+    w = ab[:, None, :] - NEUTRAL_AB                       # (n, 1, 2)
+    vv = np.maximum(np.sum(v * v, axis=-1), 1e-12)        # (k,)
+    t = np.sum(w * v, axis=-1) / vv                       # (n, k)
+    closest = np.clip(t, min_chroma_fraction, 1.0)[..., None] * v
+    d = np.linalg.norm(w - closest, axis=-1)
+    return np.where(t >= min_chroma_fraction, d, np.inf)
+
+
 def _ab_index(lab: np.ndarray) -> np.ndarray:
     """``a + 256 * b`` of every pixel of a contiguous (H, W, 3) uint8 Lab image, no copy.
 
@@ -134,11 +153,12 @@ class ColorSegmenter:
     Parameters
     ----------
     segment_colors:
-        One BGR marker colour (0..255) per segment, ``(n_seg, 3)``. Each K-means cluster
-        whose centre lies within ``max_color_distance`` of some marker colour in (a, b)
-        belongs to the nearest such segment; all other clusters are background. A segment
-        that gets no cluster (not visible in the fit frame) triggers a warning and always
-        yields an empty mask.
+        One BGR marker colour (0..255) per segment, ``(n_seg, 3)``. Each K-means cluster is
+        matched to the marker colour it is nearest to in (a, b), measured to the marker's
+        *shading segment* (see Notes); a cluster farther than ``max_color_distance`` from
+        every marker, or less saturated than ``min_chroma_fraction`` of it, is background.
+        A segment that gets no cluster (not visible in the fit frame) triggers a warning
+        and always yields an empty mask.
     n_clusters:
         Number of K-means clusters. Default ``n_seg + 2`` (one per segment, the neutral
         background and one spare for background colour or anti-aliased blends).
@@ -156,9 +176,12 @@ class ColorSegmenter:
     kernel_size:
         Odd size in pixels of the morphology kernel.
     max_color_distance:
-        Largest (a, b) distance (CIELAB units) between a cluster centre and a marker
-        colour for the cluster to count as that segment: a cluster far from every marker
-        colour is never a segment, however few clusters there are.
+        Largest (a, b) distance (CIELAB units) between a cluster centre and a marker's
+        shading segment for the cluster to count as that segment: a cluster far from every
+        marker colour is never a segment, however few clusters there are.
+    min_chroma_fraction:
+        Darkest shading accepted, as the fraction ``t`` of the marker's chroma (see Notes);
+        it also keeps the near-neutral background clusters from matching any marker.
     n_init, random_state:
         K-means restarts and seed (``sklearn.cluster.KMeans``, k-means++ initialisation):
         the same image and settings give the same clusters.
@@ -177,20 +200,32 @@ class ColorSegmenter:
 
     Notes
     -----
+    Shading: a surface in shadow has the marker's hue but less chroma, because CIELAB a
+    and b shrink with lightness (an 8-bit BGR colour scaled by 0.5 keeps ~0.58 of its
+    (a, b) distance to neutral grey, scaled by 0.38 about 0.47). So a segment's pixels lie
+    on the line from neutral grey ``g = (128, 128)`` to its marker ``m`` and a dark
+    cluster centre can be 40 units from ``m``. A cluster centre ``c`` is therefore
+    compared with the shading segment ``g + t (m - g)``, ``t`` in
+    ``[min_chroma_fraction, 1]``: its projection ``t(c) = (c - g).(m - g) / |m - g|^2``
+    must be at least ``min_chroma_fraction`` and its distance to the segment at most
+    ``max_color_distance``; for a cluster at the marker colour this is the plain
+    (a, b) distance.
+
     K-means runs on the histogram of the fit frame's (a, b) values (each distinct pair once,
     weighted by its pixel count), which is the same objective as clustering every pixel but
     costs a few thousand points instead of ``H * W``: no subsampling is needed.
     """
 
     def __init__(self, segment_colors=None, n_clusters=None, segment_clusters=None, *,
-                 morphology=None, kernel_size=3, max_color_distance=30.0, n_init=4,
-                 random_state=0):
+                 morphology=None, kernel_size=3, max_color_distance=15.0,
+                 min_chroma_fraction=0.3, n_init=4, random_state=0):
         self.segment_colors = segment_colors
         self.n_clusters = n_clusters
         self.segment_clusters = segment_clusters
         self.morphology = morphology
         self.kernel_size = kernel_size
         self.max_color_distance = max_color_distance
+        self.min_chroma_fraction = min_chroma_fraction
         self.n_init = n_init
         self.random_state = random_state
 
@@ -251,13 +286,17 @@ class ColorSegmenter:
         if not np.isfinite(dist) or dist <= 0:
             raise ValueError(f"max_color_distance must be a positive (a, b) distance, "
                              f"got {self.max_color_distance!r}")
+        frac = float(self.min_chroma_fraction)
+        if not 0.0 <= frac <= 1.0:
+            raise ValueError(f"min_chroma_fraction must lie in [0, 1] (fraction of the marker's "
+                             f"chroma), got {self.min_chroma_fraction!r}")
         check_positive_int(self.n_init, "n_init")
-        return colors, clusters, n_seg, n_clusters, dist
+        return colors, clusters, n_seg, n_clusters, dist, frac
 
     # ------------------------------------------------------------------ fitting
     def fit(self, image, y=None):
         """Learn the K-means clusters of one BGR uint8 frame and the (a, b) -> label table."""
-        colors, clusters, n_seg, n_clusters, max_dist = self._check_params()
+        colors, clusters, n_seg, n_clusters, max_dist, min_frac = self._check_params()
         image = check_image(image)
         lab = cv2.cvtColor(image, cv2.COLOR_BGR2LAB)
         counts = np.bincount(_ab_index(lab), minlength=65536)
@@ -280,7 +319,7 @@ class ColorSegmenter:
             for k, idx in enumerate(clusters):
                 cluster_segment[idx] = k
         else:
-            d = np.linalg.norm(centers[:, None, :] - colors[None, :, :], axis=-1)
+            d = shading_distance(centers, colors, min_frac)
             nearest = np.argmin(d, axis=1)
             ok = d[np.arange(n_clusters), nearest] <= max_dist
             cluster_segment[ok] = nearest[ok]

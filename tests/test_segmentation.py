@@ -16,6 +16,7 @@ from snakelab.segmentation import (
     bgr_to_ab,
     image_ab,
     mask_iou,
+    shading_distance,
     sobel_edge_points,
 )
 
@@ -146,7 +147,7 @@ def test_constructor_stores_parameters_untouched():
 def test_far_cluster_is_never_a_segment_and_unseen_segment_is_empty():
     """Two markers drawn, three given; an extra brown patch must stay background."""
     rng = np.random.default_rng(5)
-    brown = (30, 80, 140)  # far (> 30 in a, b) from red, green and blue
+    brown = (30, 80, 140)  # 20 from red's shading line in (a, b), more from green and blue
     img, truth = draw_scene(rng, colors=(COLORS[0], COLORS[1], brown))
     with pytest.warns(RuntimeWarning, match=r"segment\(s\) \[2\]"):
         seg = ColorSegmenter(segment_colors=COLORS, n_clusters=6).fit(img)
@@ -164,6 +165,30 @@ def test_max_color_distance_rejects_a_cluster_off_the_marker(scene):
     with pytest.warns(RuntimeWarning, match="max_color_distance"):
         seg = ColorSegmenter(segment_colors=shifted, max_color_distance=10.0).fit(scene[0])
     assert not seg.masks(scene[0])[2].any()
+
+
+def test_shading_distance_by_hand():
+    marker = np.array([[188.0, 208.0]])  # v = (60, 80), |v| = 100
+    pts = np.array([[188.0, 208.0],     # the marker: 0
+                    [158.0, 168.0],     # half chroma, on the line: 0
+                    [158.0 + 8, 168.0 - 6],  # 10 off the line, perpendicular
+                    [248.0, 288.0],     # twice the chroma: 100 past the marker
+                    [131.0, 132.0],     # t = 0.05 < 0.3: too grey
+                    [68.0, 48.0]])      # opposite hue
+    d = shading_distance(pts, marker, 0.3)[:, 0]
+    np.testing.assert_allclose(d[:4], [0.0, 0.0, 10.0, 100.0], atol=1e-12)
+    assert np.isinf(d[4]) and np.isinf(d[5])
+    # t = 0.2 is accepted with min_chroma_fraction 0.1
+    assert shading_distance([[140.0, 144.0]], marker, 0.1)[0, 0] == pytest.approx(0.0)
+
+
+def test_a_segment_in_shadow_is_still_matched():
+    """A marker drawn at 45 % brightness: far from the marker in (a, b), on its shading line."""
+    dark = tuple(int(0.45 * c) for c in COLORS[1])
+    img, truth = draw_scene(np.random.default_rng(8), colors=(COLORS[0], dark, COLORS[2]))
+    assert np.linalg.norm(bgr_to_ab([dark])[0] - bgr_to_ab([COLORS[1]])[0]) > 30
+    seg = ColorSegmenter(segment_colors=COLORS).fit(img)
+    np.testing.assert_array_less(0.99, mask_iou(seg.masks(img), truth))
 
 
 # ---------------------------------------------------------------- morphology
@@ -318,6 +343,7 @@ def test_image_of_another_size_is_rejected(fitted, scene):
     ({"segment_colors": COLORS, "morphology": "erode"}, ValueError, "morphology must be one of"),
     ({"segment_colors": COLORS, "morphology": "open", "kernel_size": 4}, ValueError, "odd"),
     ({"segment_colors": COLORS, "max_color_distance": -1}, ValueError, "max_color_distance"),
+    ({"segment_colors": COLORS, "min_chroma_fraction": 1.5}, ValueError, r"min_chroma_fraction"),
     ({"segment_colors": COLORS, "n_init": 0}, ValueError, "n_init"),
 ])
 def test_bad_parameters_are_rejected_at_fit(scene, kwargs, exc, match):
