@@ -413,7 +413,8 @@ class ConfigurationEstimator(RegressorMixin, BaseEstimator):
     feature_scale_ (the standardize step), component_scale_ (whitening), rbf_
     (the fitted ``RBFInterpolator``), epsilon_ (shape parameter used), n_train_ (samples
     used), n_skipped_ (NaN rows skipped); with ``per_segment=True``: segments_ (segment
-    indices) and estimators_ (one fitted pooled estimator per segment).
+    indices), estimators_ (one fitted pooled estimator per segment, holding the
+    attributes above) and n_components_ (an int array, one per segment).
 
     ``predict`` returns angles in ``(-pi, pi]``; ``score`` is the *negative* overall median
     rotational error in degrees (higher is better, as scikit-learn's model selection expects).
@@ -506,6 +507,7 @@ class ConfigurationEstimator(RegressorMixin, BaseEstimator):
                 except ValueError as exc:
                     raise ValueError(f"segment {k}: {exc}") from exc
                 self.estimators_.append(sub)
+            self.n_components_ = np.array([e.n_components_ for e in self.estimators_])
             self.n_train_ = int(sum(e.n_train_ for e in self.estimators_))
             self.n_skipped_ = int(sum(e.n_skipped_ for e in self.estimators_))
             return self
@@ -683,6 +685,7 @@ class ConfigurationEstimator(RegressorMixin, BaseEstimator):
                 sub._set_state(arrays, m, prefix=f"seg{k}/")
                 est.estimators_.append(sub)
             est.n_features_in_ = est.estimators_[0].n_features_in_
+            est.n_components_ = np.array([e.n_components_ for e in est.estimators_])
             est.n_train_, est.n_skipped_ = int(fitted["n_train_"]), int(fitted["n_skipped_"])
         else:
             est._set_state(arrays, fitted)
@@ -705,19 +708,23 @@ def lookup_table_bytes(n_dof: int, grid_step, span, n_features: int,
                        itemsize: int = 8) -> int:
     """Bytes of a full look-up table over ``n_dof`` configuration coordinates.
 
-    A grid with step ``grid_step`` (rad) over a range ``span`` (rad) per coordinate has
-    ``floor(span / step) + 1`` nodes per axis; each entry stores ``n_features``
-    eigen-features and its ``n_dof`` coordinates as ``itemsize``-byte floats. This is the
-    paper's argument against the table (Sec. III): it grows as ``(span/step)^n_dof``.
+    A grid with step ``grid_step`` (rad) over a range ``span`` (rad; a scalar for every
+    coordinate or one value per coordinate) has ``floor(span / step) + 1`` nodes per axis;
+    each entry stores ``n_features`` eigen-features and its ``n_dof`` coordinates as
+    ``itemsize``-byte floats. This is the paper's argument against the table (Sec. III):
+    it grows as ``(span/step)^n_dof``.
     """
     n_dof = check_positive_int(n_dof, "n_dof")
     n_features = check_positive_int(n_features, "n_features")
-    if not np.isfinite(grid_step) or grid_step <= 0:
+    if not np.isscalar(grid_step) or not np.isfinite(grid_step) or grid_step <= 0:
         raise ValueError(f"grid_step must be a positive angle in rad, got {grid_step!r}")
-    if not np.isfinite(span) or span < 0:
-        raise ValueError(f"span must be a non-negative angle in rad, got {span!r}")
-    per_axis = int(np.floor(span / grid_step + 1e-9)) + 1
-    return int(per_axis ** n_dof * (n_features + n_dof) * itemsize)
+    spans = np.broadcast_to(np.asarray(span, dtype=float), (n_dof,)) if np.ndim(span) == 0 \
+        else np.asarray(span, dtype=float)
+    if spans.shape != (n_dof,) or not np.all(np.isfinite(spans)) or np.any(spans < 0):
+        raise ValueError(f"span must be a non-negative angle in rad or {n_dof} of them, "
+                         f"got {span!r}")
+    per_axis = np.floor(spans / grid_step + 1e-9).astype(np.int64) + 1
+    return int(np.prod(per_axis, dtype=object) * (n_features + n_dof) * itemsize)
 
 
 class LookupTableEstimator(BaseEstimator):
@@ -743,9 +750,9 @@ class LookupTableEstimator(BaseEstimator):
         configuration (the forward map is not trusted far from the data); None keeps
         the whole bounding box.
     kernel, epsilon, smoothing, degree, neighbors :
-        The forward RBF (see ``ConfigurationEstimator``). ``smoothing`` defaults to 1.0
-        because pooled samples with equal configurations but different shapes (distal
-        segments) make exact interpolation of ``G`` ill-posed.
+        The forward RBF (see ``ConfigurationEstimator``); the default interpolates the
+        training samples exactly (``smoothing=0``), which on the standard benchmark was
+        also more accurate than smoothing.
     max_entries : int, default 2_000_000
         Refuse to build a table with more grid nodes than this (memory guard).
 
@@ -755,7 +762,7 @@ class LookupTableEstimator(BaseEstimator):
     """
 
     def __init__(self, n_components=0.85, grid_step=DEFAULT_GRID_STEP, n_neighbors=4,
-                 max_distance=1.5, kernel="thin_plate_spline", epsilon=None, smoothing=1.0,
+                 max_distance=1.5, kernel="thin_plate_spline", epsilon=None, smoothing=0.0,
                  degree=1, neighbors=None, max_entries=2_000_000):
         self.n_components = n_components
         self.grid_step = grid_step

@@ -384,10 +384,14 @@ def test_lookup_table_bytes_hand_computed():
     assert lookup_table_bytes(1, D(3), D(90), 10) == 31 * 11 * 8
     assert lookup_table_bytes(2, D(3), D(90), 10) == 31 ** 2 * 12 * 8
     assert lookup_table_bytes(3, D(3), D(90), 10) == 31 ** 3 * 13 * 8
+    # one span per coordinate: a segment's [theta_L, delta] over 45 and 360 deg
+    assert lookup_table_bytes(2, D(3), [D(45), D(360)], 10) == 16 * 121 * 12 * 8
     sizes = [lookup_table_bytes(q, D(3), D(90), 30) for q in range(1, 7)]
     assert all(b / a > 30 for a, b in zip(sizes, sizes[1:], strict=False))
     with pytest.raises(ValueError, match="grid_step"):
         lookup_table_bytes(2, 0.0, 1.0, 10)
+    with pytest.raises(ValueError, match="span must be"):
+        lookup_table_bytes(2, 0.1, [1.0, 2.0, 3.0], 10)
 
 
 def two_dof_problem(n, seed):
@@ -401,7 +405,7 @@ def two_dof_problem(n, seed):
 
 def test_lookup_table_recovers_two_dof_configurations():
     H, C = two_dof_problem(700, 0)
-    lut = LookupTableEstimator(n_components=None, grid_step=D(1.0), smoothing=0.0)
+    lut = LookupTableEstimator(n_components=None, grid_step=D(1.0))
     lut.fit(H[:600], C[:600])
     assert lut.table_configs_.shape[1] == 2
     assert lut.table_bytes_ == lut.table_configs_.nbytes + lut.table_features_.nbytes
