@@ -1,0 +1,87 @@
+"""Command line of the workbook: ``python -m snakelab <command>`` (or the ``snakelab`` script).
+
+``generate`` builds (or loads from the cache) a synthetic data set, e.g. the paper's
+3483 frames: ``python -m snakelab generate --frames 3483 --seed 0 --workspace standard``.
+Each command is a subparser with a handler in ``COMMANDS``; add more beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+
+def _generate(args: argparse.Namespace) -> int:
+    from .dataset import make_dataset
+
+    options = {"background": args.background, "noise_sigma": args.noise_sigma,
+               "blur_sigma": args.blur_sigma, "brightness": args.brightness,
+               "occluder": None if args.occluder == "none" else args.occluder}
+    start = time.perf_counter()
+    ds = make_dataset(args.frames, args.seed, args.workspace, render_options=options,
+                      shapes=args.shapes, cache_dir=args.cache_dir, n_jobs=args.jobs,
+                      progress=not args.no_progress, chunk_size=args.chunk_size)
+    elapsed = time.perf_counter() - start
+    how = "loaded from cache" if ds.from_cache else "generated"
+    print(f"dataset {ds.key}: {len(ds)} frames, {ds.workspace} workspace, {ds.shapes} shapes, "
+          f"seed {ds.seed} ({how} in {elapsed:.1f} s)")
+    print(f"cache: {ds.path}")
+    visible = ds.visible().mean(axis=0) * 100
+    print("visible in both cameras: " + ", ".join(
+        f"segment {k + 1} {v:.1f} %" for k, v in enumerate(visible)))
+    lo, hi = np.rad2deg(ds.targets.min(axis=(0, 1))), np.rad2deg(ds.targets.max(axis=(0, 1)))
+    print("targets (deg): " + ", ".join(
+        f"{name} [{a:.1f}, {b:.1f}]" for name, a, b in zip(("alpha", "beta", "gamma"), lo, hi,
+                                                            strict=True)))
+    return 0
+
+
+COMMANDS = {"generate": _generate}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with one subparser per command."""
+    parser = argparse.ArgumentParser(prog="snakelab", description=(
+        "Learning-based configuration estimation of a multi-segment continuum robot "
+        "(Reiter et al., BioRob 2012) on synthetic stereo views."))
+    sub = parser.add_subparsers(dest="command", required=True, metavar="command")
+
+    gen = sub.add_parser("generate", help="generate (or load) a cached synthetic data set",
+                         description="Generate a synthetic stereo data set into the cache "
+                                     "(frames are re-rendered on demand, not stored).")
+    gen.add_argument("--frames", type=int, default=3483, help="number of frames (default 3483)")
+    gen.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    gen.add_argument("--workspace", choices=("standard", "wide"), default="standard",
+                     help="bending up to 45 deg (standard) or 70 deg (wide)")
+    gen.add_argument("--shapes", choices=("model", "physics"), default="model",
+                     help="constant-curvature model shapes or physics-settled shapes")
+    gen.add_argument("--background", choices=("plain", "bench"), default="plain")
+    gen.add_argument("--noise-sigma", type=float, default=0.0, help="sensor noise [grey levels]")
+    gen.add_argument("--blur-sigma", type=float, default=0.0, help="optical blur [px]")
+    gen.add_argument("--brightness", type=float, default=1.0, help="image gain")
+    gen.add_argument("--occluder", choices=("none", "random"), default="none",
+                     help="a random grey shaft in front of the robot in every frame")
+    gen.add_argument("--cache-dir", default=None,
+                     help="cache folder (default $SNAKELAB_CACHE or <repo>/data/cache)")
+    gen.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    gen.add_argument("--chunk-size", type=int, default=64, help="frames per resumable chunk")
+    gen.add_argument("--no-progress", action="store_true", help="no progress bar")
+    gen.set_defaults(handler=COMMANDS["generate"])
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``python -m snakelab`` and the ``snakelab`` script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.handler(args)
+    except (ValueError, TypeError) as exc:
+        parser.exit(2, f"snakelab {args.command}: error: {exc}\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
