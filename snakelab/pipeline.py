@@ -134,6 +134,36 @@ class StereoPipeline(BaseEstimator):
             out[i] = self.descriptors(left, right)
         return out
 
+    @classmethod
+    def from_fitted(cls, segmenter: ColorSegmenter, estimator: ConfigurationEstimator,
+                    **descriptor_options) -> StereoPipeline:
+        """A ready pipeline from an already fitted segmenter and estimator.
+
+        For estimators trained on cached descriptors (``snakelab.features``): pass the
+        segmenter that made them (``features.fit_segmenter(dataset)``) and the same
+        descriptor options (``n_bins``, ``sigma``, ``normalize``, ``min_points``).
+        """
+        if not isinstance(segmenter, ColorSegmenter) or not hasattr(segmenter, "label_lut_"):
+            raise TypeError("segmenter must be a fitted snakelab.segmentation.ColorSegmenter")
+        if not isinstance(estimator, ConfigurationEstimator):
+            raise TypeError("estimator must be a fitted ConfigurationEstimator, got "
+                            f"{type(estimator).__name__}")
+        check_is_fitted(estimator, "n_features_in_")
+        unknown = set(descriptor_options) - {"n_bins", "sigma", "normalize", "min_points"}
+        if unknown:
+            raise TypeError(f"unknown descriptor options {sorted(unknown)} (accepted: n_bins, "
+                            "sigma, normalize, min_points)")
+        pipe = cls(segment_colors=segmenter.segment_colors, n_clusters=segmenter.n_clusters,
+                   estimator=estimator, **descriptor_options)
+        if estimator.n_features_in_ != 2 * pipe.n_bins:
+            raise ValueError(f"the estimator expects {estimator.n_features_in_} features, the "
+                             f"descriptor gives 2 * n_bins = {2 * pipe.n_bins}")
+        pipe.segmenter_ = segmenter
+        pipe.estimator_ = estimator
+        pipe.n_segments_ = segmenter.n_segments_
+        pipe.image_size_ = segmenter.image_size_
+        return pipe
+
     # ------------------------------------------------------------------ fit / predict
     def fit(self, lefts, rights, E):
         """Fit the segmenter on frame ``fit_frame``, compute every training descriptor and

@@ -144,3 +144,16 @@ def test_bad_input(drawn_set):
     with pytest.raises(TypeError, match="uint8"):
         StereoPipeline(segment_colors=COLORS).fit([x.astype(float) for x in lefts[:10]],
                                                   rights[:10], E[:10])
+
+
+def test_from_fitted_matches_the_fitted_pipeline(drawn_set, fitted):
+    lefts, rights, _, _ = drawn_set
+    pipe = StereoPipeline.from_fitted(fitted.segmenter_, fitted.estimator_)
+    np.testing.assert_array_equal(pipe.predict_many(lefts[150:155], rights[150:155]),
+                                  fitted.predict_many(lefts[150:155], rights[150:155]))
+    with pytest.raises(ValueError, match="2 \\* n_bins"):
+        StereoPipeline.from_fitted(fitted.segmenter_, fitted.estimator_, n_bins=60)
+    with pytest.raises(TypeError, match="unknown descriptor options"):
+        StereoPipeline.from_fitted(fitted.segmenter_, fitted.estimator_, bins=60)
+    with pytest.raises(TypeError, match="fitted snakelab.segmentation.ColorSegmenter"):
+        StereoPipeline.from_fitted(object(), fitted.estimator_)
