@@ -9,7 +9,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 from sklearn.exceptions import NotFittedError
 
-from snakelab.robot import DEFAULT_COLORS_BGR
+from snakelab.camera import StereoRig
+from snakelab.dataset import sample_workspace
+from snakelab.render import render_stereo
+from snakelab.robot import DEFAULT_COLORS_BGR, Robot
 from snakelab.segmentation import (
     ColorSegmenter,
     _ab_index,
@@ -367,3 +370,62 @@ def test_no_warning_when_all_segments_are_seen(scene):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         ColorSegmenter(segment_colors=COLORS).fit(scene[0])
+
+
+# ---------------------------------------------------------------- rendered frames
+@pytest.fixture(scope="module")
+def rendered():
+    """20 stereo frames of the standard workspace, textured bench, sensor noise on."""
+    robot = Robot()
+    configs = sample_workspace(20, np.random.default_rng(2012))
+    frames = render_stereo(robot, StereoRig.default(), configs, rng=5, background="bench",
+                           noise_sigma=4.0)
+    return robot, frames, ColorSegmenter(segment_colors=robot.colors).fit(frames[0].left)
+
+
+def test_kmeans_recovers_marker_colours_on_a_rendered_frame(rendered):
+    robot, frames, seg = rendered
+    marker_ab = bgr_to_ab(robot.colors)
+    for k in range(robot.n_segments):
+        centres = seg.cluster_centers_[seg.cluster_segment_ == k]
+        assert len(centres) >= 1
+        # the shaded sleeve keeps the marker's hue: centres sit on its shading line
+        assert shading_distance(centres, marker_ab[k:k + 1]).max() < 3.0
+        hue = np.degrees(np.arctan2(*(centres - 128).T[::-1]))
+        marker_hue = np.degrees(np.arctan2(*(marker_ab[k] - 128)[::-1]))
+        np.testing.assert_allclose(hue, marker_hue, atol=3.0)
+
+
+def test_automatic_assignment_matches_the_rendered_segments(rendered):
+    """Oracle: each cluster's pixels in the fit frame mostly belong to its assigned segment."""
+    robot, frames, seg = rendered
+    img, truth = frames[0].left, frames[0].masks_left
+    gt_label = np.zeros(img.shape[:2], np.intp)
+    for k in range(robot.n_segments):
+        gt_label[truth[k]] = k + 1
+    ab = image_ab(img).reshape(-1, 2)
+    cluster = seg.cluster_lut_[ab[:, 0], ab[:, 1]]
+    for c in range(seg.n_clusters_):
+        votes = np.bincount(gt_label.ravel()[cluster == c], minlength=robot.n_segments + 1)
+        assert np.argmax(votes) - 1 == seg.cluster_segment_[c]
+    assert sorted(set(seg.cluster_segment_.tolist()) - {-1}) == [0, 1, 2]
+
+
+def test_iou_against_rendered_masks_is_at_least_0_9(rendered):
+    robot, frames, seg = rendered
+    iou = np.array([[mask_iou(seg.masks(img), gt)
+                     for img, gt in ((f.left, f.masks_left), (f.right, f.masks_right))]
+                    for f in frames])  # (20 frames, 2 cameras, 3 segments)
+    assert np.all(iou.mean(axis=(0, 1)) >= 0.9)
+    assert np.all(iou >= 0.85)
+
+
+def test_rendered_edges_hug_the_true_outline(rendered):
+    robot, frames, seg = rendered
+    f = frames[3]
+    for k, pts in enumerate(seg.edge_points(f.right)):
+        truth = f.masks_right[k].view(np.uint8)
+        outline = cv2.morphologyEx(truth, cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8))
+        dist = cv2.distanceTransform(1 - outline, cv2.DIST_L2, 3)
+        x, y = pts.T.astype(int)
+        assert len(pts) > 100 and np.median(dist[y, x]) <= 1.0
