@@ -445,3 +445,42 @@ def mask_iou(pred, truth) -> np.ndarray:
     inter = np.count_nonzero(pred & truth, axis=(-2, -1))
     union = np.count_nonzero(pred | truth, axis=(-2, -1))
     return np.where(union > 0, inter / np.maximum(union, 1), 1.0)
+
+
+def stereo_iou(segmenter: ColorSegmenter, frames) -> np.ndarray:
+    """IoU of the predicted masks against the true ones for stereo frames: ``(n, 2, n_seg)``.
+
+    ``frames``: an iterable of objects with ``left``, ``right``, ``masks_left`` and
+    ``masks_right`` (e.g. ``snakelab.render.StereoFrame``); axis 1 is (left, right).
+    """
+    out = []
+    for f in frames:
+        out.append([mask_iou(segmenter.masks(f.left), f.masks_left),
+                    mask_iou(segmenter.masks(f.right), f.masks_right)])
+    if not out:
+        raise ValueError("frames must hold at least one stereo frame")
+    return np.asarray(out)
+
+
+def boundary_error_profile(pred, truth, max_distance: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Where mask errors sit: false positives and negatives by distance to the true outline.
+
+    ``pred``, ``truth``: boolean masks ``(H, W)``. Returns ``(fp, fn)``, each
+    ``(max_distance + 1,)`` pixel counts; bin ``d`` holds errors whose distance (pixels,
+    city-block) to the nearest pixel on the other side of the true outline is ``d + 1``,
+    the last bin everything farther. A one-pixel-wide disagreement along the outline
+    lands in bin 0.
+    """
+    pred = np.asarray(pred, dtype=bool)
+    truth = np.asarray(truth, dtype=bool)
+    if pred.shape != truth.shape or pred.ndim != 2:
+        raise ValueError(f"pred and truth must be (H, W) boolean masks of one shape, "
+                         f"got {pred.shape} and {truth.shape}")
+    max_distance = check_positive_int(max_distance, "max_distance", minimum=0)
+    t = truth.view(np.uint8)
+    inside = cv2.distanceTransform(t, cv2.DIST_L1, 3)       # to the nearest outside pixel
+    outside = cv2.distanceTransform(1 - t, cv2.DIST_L1, 3)  # to the nearest inside pixel
+    fp = np.minimum(outside[pred & ~truth].astype(np.intp) - 1, max_distance)
+    fn = np.minimum(inside[~pred & truth].astype(np.intp) - 1, max_distance)
+    n = max_distance + 1
+    return np.bincount(fp, minlength=n), np.bincount(fn, minlength=n)

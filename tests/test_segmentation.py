@@ -17,10 +17,12 @@ from snakelab.segmentation import (
     ColorSegmenter,
     _ab_index,
     bgr_to_ab,
+    boundary_error_profile,
     image_ab,
     mask_iou,
     shading_distance,
     sobel_edge_points,
+    stereo_iou,
 )
 
 COLORS = DEFAULT_COLORS_BGR[:3]
@@ -306,6 +308,19 @@ def test_mask_iou_by_hand():
         mask_iou(a, b[0])
 
 
+def test_boundary_error_profile_by_hand():
+    truth = np.zeros((20, 20), bool)
+    truth[5:15, 5:15] = True
+    pred = np.zeros_like(truth)
+    pred[5:15, 6:16] = True  # shifted right by one pixel: a 1-px FP and FN column
+    pred[1, 1] = True        # a speck 4 + 4 px (city block) from the square
+    fp, fn = boundary_error_profile(pred, truth, max_distance=3)
+    np.testing.assert_array_equal(fp, [10, 0, 0, 1])
+    np.testing.assert_array_equal(fn, [10, 0, 0, 0])
+    with pytest.raises(ValueError, match="pred and truth"):
+        boundary_error_profile(pred, truth[:5])
+
+
 # ---------------------------------------------------------------- errors
 def test_predict_before_fit_raises(scene):
     with pytest.raises(NotFittedError, match="fit"):
@@ -413,9 +428,10 @@ def test_automatic_assignment_matches_the_rendered_segments(rendered):
 
 def test_iou_against_rendered_masks_is_at_least_0_9(rendered):
     robot, frames, seg = rendered
-    iou = np.array([[mask_iou(seg.masks(img), gt)
-                     for img, gt in ((f.left, f.masks_left), (f.right, f.masks_right))]
-                    for f in frames])  # (20 frames, 2 cameras, 3 segments)
+    iou = stereo_iou(seg, frames)  # (20 frames, 2 cameras, 3 segments)
+    assert iou.shape == (20, 2, 3)
+    np.testing.assert_array_equal(iou[4, 1], mask_iou(seg.masks(frames[4].right),
+                                                      frames[4].masks_right))
     assert np.all(iou.mean(axis=(0, 1)) >= 0.9)
     assert np.all(iou >= 0.85)
 

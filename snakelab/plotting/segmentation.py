@@ -42,10 +42,17 @@ def show_image(ax, image_bgr, title=None):
     return ax
 
 
-def show_labels(ax, labels, segmenter, title="K-means labels"):
-    """Show a label image (0 background, k + 1 segment k) in the segments' marker colours."""
+def show_labels(ax, labels, segmenter, title="K-means labels", crop=None):
+    """Show a label image (0 background, k + 1 segment k) in the segments' marker colours.
+
+    ``crop``: optional ``(x0, x1, y0, y1)`` pixel window to zoom into.
+    """
     ax.imshow(labels, cmap=label_colormap(segmenter), vmin=-0.5,
               vmax=segmenter.n_segments_ + 0.5, interpolation="nearest")
+    if crop is not None:
+        x0, x1, y0, y1 = crop
+        ax.set_xlim(x0 - 0.5, x1 - 0.5)
+        ax.set_ylim(y1 - 0.5, y0 - 0.5)
     ax.set(xlabel="x [px]", ylabel="y [px]", title=title)
     ax.grid(False)
     return ax
@@ -70,6 +77,39 @@ def show_mask_edges(ax, mask, edge_points, title=None, crop=None):
     if title:
         ax.set_title(title)
     return ax
+
+
+def show_mask_errors(ax, pred, truth, title=None, crop=None):
+    """Predicted vs true mask: agreement white, false positives orange, false negatives cyan.
+
+    ``crop``: optional ``(x0, x1, y0, y1)`` pixel window to zoom into.
+    """
+    pred = np.asarray(pred, dtype=bool)
+    truth = np.asarray(truth, dtype=bool)
+    rgb = np.zeros(pred.shape + (3,))
+    rgb[pred & truth] = 1.0
+    rgb[pred & ~truth] = (1.0, 0.55, 0.0)
+    rgb[~pred & truth] = (0.0, 0.8, 1.0)
+    ax.imshow(rgb, interpolation="nearest")
+    if crop is not None:
+        x0, x1, y0, y1 = crop
+        ax.set_xlim(x0 - 0.5, x1 - 0.5)
+        ax.set_ylim(y1 - 0.5, y0 - 0.5)
+    ax.set(xlabel="x [px]", ylabel="y [px]")
+    ax.grid(False)
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+def bbox_crop(mask, pad=12):
+    """``(x0, x1, y0, y1)`` window around a mask's nonzero pixels, grown by ``pad`` (or None)."""
+    mask = np.asarray(mask)
+    if not mask.any():
+        return None
+    H, W = mask.shape
+    x, y, w, h = cv2.boundingRect(mask.astype(np.uint8))
+    return (max(x - pad, 0), min(x + w + pad, W), max(y - pad, 0), min(y + h + pad, H))
 
 
 def plot_ab_clusters(ax, image, segmenter, n_points=6000, rng=0, window=None):
@@ -119,22 +159,19 @@ def plot_ab_clusters(ax, image, segmenter, n_points=6000, rng=0, window=None):
 def segmentation_figure(image, segmenter, titles=None, crop_pad=12):
     """The paper's Fig. 3: (a) K-means labels, (b)... one mask per segment with Sobel edges.
 
-    Each mask panel is zoomed on the segment's bounding box grown by ``crop_pad`` pixels.
+    Each mask panel is zoomed on the segment's bounding box grown by ``crop_pad`` pixels,
+    the label panel on the robot's, grown by ``3 * crop_pad``.
     Returns the figure.
     """
     labels = segmenter.predict(image)
     masks, edges = segmenter.masks_and_edges(image)
     n = segmenter.n_segments_
     fig, axes = plt.subplots(1, n + 1, figsize=(3.2 * (n + 1), 3.4))
-    show_labels(axes[0], labels, segmenter, title="(a) K-means labels")
-    H, W = labels.shape
+    show_labels(axes[0], labels, segmenter, title="(a) K-means labels",
+                crop=bbox_crop(labels > 0, 3 * crop_pad))
     for k in range(n):
-        crop = None
-        if masks[k].any():
-            x, y, w, h = cv2.boundingRect(masks[k].view(np.uint8))
-            crop = (max(x - crop_pad, 0), min(x + w + crop_pad, W),
-                    max(y - crop_pad, 0), min(y + h + crop_pad, H))
         title = titles[k] if titles else f"({chr(ord('b') + k)}) segment {k + 1}"
-        show_mask_edges(axes[k + 1], masks[k], edges[k], title=title, crop=crop)
+        show_mask_edges(axes[k + 1], masks[k], edges[k], title=title,
+                        crop=bbox_crop(masks[k], crop_pad))
     fig.tight_layout()
     return fig
