@@ -13,8 +13,8 @@ from .. import descriptors as D
 
 
 def plot_radial_bins(ax, points, n_bins: int = 14, center=None, image=None, *,
-                     color="tab:cyan", pad: float = 5.0, label_bins: bool = True,
-                     point_size: float = 2.0):
+                     color="yellow", pad: float = 5.0, label_bins: bool = True,
+                     point_size: float = 3.0):
     """The paper's Fig. 4: the edge points of a segment and the radial bins about their centre.
 
     ``points``: ``(n, 2)`` pixel (x, y) edge points; ``center`` default: their median;
@@ -95,8 +95,8 @@ def plot_hog(ax, patch, hog_image, *, title=None):
     """A segment's gray window with its HoG cells drawn over it (skimage's visualisation)."""
     ax.imshow(patch, cmap="gray", interpolation="nearest")
     if hog_image is not None:
-        shown = np.ma.masked_less_equal(hog_image, 0.05 * hog_image.max())
-        ax.imshow(shown, cmap="autumn", alpha=0.9, interpolation="nearest")
+        shown = np.ma.masked_less_equal(hog_image, 0.15 * hog_image.max())
+        ax.imshow(shown, cmap="autumn", alpha=0.75, interpolation="nearest")
     ax.set_xlabel("window x [px]")
     ax.set_ylabel("window y [px]")
     ax.grid(False)
@@ -105,10 +105,18 @@ def plot_hog(ax, patch, hog_image, *, title=None):
     return ax
 
 
-def plot_descriptor_change(ax, rotation_deg, changes: dict, *, xlabel="rotation [deg]"):
-    """Relative descriptor change against a rotation, one line per descriptor (``changes``)."""
-    for name, values in changes.items():
-        ax.plot(rotation_deg, values, "o-", ms=3, label=name)
+def plot_descriptor_change(ax, rotation_deg, changes: dict, *, floors: dict | None = None,
+                           xlabel="rotation [deg]"):
+    """Relative descriptor change against a rotation, one line per descriptor (``changes``).
+
+    ``floors`` (optional, same keys): a noise floor per descriptor, drawn dashed.
+    """
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (name, values) in enumerate(changes.items()):
+        c = colors[i % len(colors)]
+        ax.plot(rotation_deg, values, "o-", ms=3, color=c, label=name)
+        if floors is not None and name in floors:
+            ax.axhline(floors[name], color=c, ls="--", lw=1, label=f"noise floor: {floors[name]:.2f}")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(r"relative change $\|H - H_0\| / \|H_0\|$")
     ax.set_ylim(bottom=0)
