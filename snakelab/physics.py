@@ -1,0 +1,866 @@
+"""Physics-perturbed robot shapes: settle a pymunk vertebra chain under gravity, tip load, contact.
+
+The constant-curvature model (``snakelab.kinematics``) is what the *commands* assume;
+a real segment sags under its own weight, bends further under a load at its tip and
+deforms around an obstacle it presses against. ``settle(robot, config, ...)`` turns one
+commanded configuration ``(n_seg, 2)`` into the *true* shape, a
+``snakelab.robot.RobotShape`` with the same layout as ``Robot.shape(config)``, so the
+renderer and the dataset treat both alike; its ``end_rotations`` are the end-disk
+rotations ``R^0_k`` the paper's magnetic trackers would measure.
+
+Model
+-----
+Each segment is a planar chain in its commanded bending plane (the plane spanned by the
+segment's base axis ``z`` and the bending direction ``[cos(delta), -sin(delta), 0]`` of
+its base frame). Its ``n_disks`` spacer disks are rigid pymunk bodies (in-plane
+cross-section ``2 disk_radius x disk_thickness``); the base disk is fixed. Neighbouring
+disks are joined by a ``PivotJoint`` and a ``DampedRotarySpring`` of stiffness
+``k = EI / ds`` [N m/rad] (``EI``: the segment's bending stiffness [N m^2], ``ds =
+L / n_disks``: the backbone length between disks [m]) whose rest angle is the commanded
+bend per disk ``phi / n_disks`` (``phi = theta0 - theta_L``); optional
+``RotaryLimitJoint``\\ s bound the bend of each joint. The pivot sits where the
+commanded tangents of the two disks intersect, at ``h = (ds / a) tan(a / 2)`` from each
+disk centre (``a`` the rest angle; ``ds / 2`` when straight), so that the unloaded chain
+puts every disk exactly on the constant-curvature arc of ``Robot.shape``.
+
+Loads, in the robot's base frame (z along the straight robot, metres, newtons):
+
+* gravity ``g`` [m/s^2] on every disk of mass ``disk_mass`` [kg] (a disk with its share
+  of the backbones), applied at the disk centre;
+* a tip load [N] at the centre of the last end disk: a number is a force of that size
+  along the base frame's ``-z`` (the default gravity direction), a 3-vector is the force;
+* an optional rigid, frictionless obstacle (``SphereObstacle`` or ``PlaneObstacle``, or
+  their ``to_dict()`` form), intersected with each segment's bending plane into a pymunk
+  ``Circle`` (sphere) or half-plane ``Poly`` (plane) that the disks collide with
+  (``space.on_collision`` records the contact forces).
+
+Coupling of the segments
+------------------------
+Every segment has its own pymunk ``Space`` in its own bending plane, and the spaces are
+stepped side by side. Every ``_COUPLE_EVERY`` steps the chains are coupled through
+their current shapes: a segment's base frame (hence its plane in the world, the
+in-plane gravity and the obstacle's cross-section) is the proximal segment's current end
+disk, and a segment's end disk carries the resultant force and moment of everything
+distal to it (the distal disks' weights, their contact forces and the tip load). At the
+common rest point each segment is in equilibrium under the in-plane part of all loads
+acting on it, which is the stationary point of the robot's potential energy (springs,
+gravity, tip load) over shapes in which every segment bends in its commanded plane.
+
+Approximations (stated, not hidden): only the component of each load's moment about a
+segment's bending-plane normal bends it; the out-of-plane bending moment and the torsion
+about the backbone are neglected (the segment keeps its commanded bending plane; the
+settled ``SettleResult.base_moments`` report how large the neglected parts are); each
+inter-disk backbone piece is a lumped rotary spring (inextensible backbone, no shear);
+contact is computed on the bending-plane cross-section of the disks and the backbone
+and is frictionless; the actuation is locked, so ``EI`` is an *effective* stiffness.
+The simulation's inertia and damping are fictitious (dynamic relaxation): they only
+shape the path to equilibrium, never the equilibrium itself; the result depends on the
+input alone (deterministic).
+
+Default parameters (a 3 x 30 mm NiTi multi-backbone robot): ``DEFAULT_BENDING_STIFFNESS``
+and ``DEFAULT_DISK_MASS``, chosen so that gravity alone bends a typical configuration by
+a degree or a few and a tip load of 0.05-0.2 N clearly more (see their docstrings).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import pymunk
+from tqdm.auto import tqdm
+
+from . import kinematics
+from ._checks import as_float_array, check_positive_int
+from .robot import Robot, RobotShape
+
+DEFAULT_BENDING_STIFFNESS = 1.5e-3
+"""Effective bending stiffness ``EI`` of one segment [N m^2].
+
+A central NiTi backbone and three secondary NiTi backbones of 0.6 mm diameter
+(``E`` about 60 GPa) give ``4 E pi d^4 / 64 = 1.5e-3 N m^2``. With the default disk
+mass, gravity alone then tilts the end disks of the standard workspace (bends up to
+45 deg, robot pointing up) by about 1 deg (median; 2-3 deg at the 90th percentile) and a
+0.1 N tip load by about 5-7 deg (notebook 02b shows the figures).
+"""
+
+DEFAULT_DISK_MASS = 0.3e-3
+"""Mass of one spacer disk with its share of the backbones [kg].
+
+An aluminium disk of 4.5 mm radius and 1.2 mm thickness (0.21 g) plus 3.75 mm of the
+four NiTi backbones (0.02 g) and screws/markers: about 0.3 g, 7.2 g for 24 disks.
+"""
+
+GRAVITY = (0.0, 0.0, -9.81)
+"""Standard gravity along the base frame's ``-z`` [m/s^2] (the robot points up)."""
+
+# ---- numerical relaxation (fictitious dynamics; never changes the equilibrium) ----
+_DT = 1.0 / 60.0            # time step of the (fictitious) clock [s]
+_INERTIA = 0.7              # disk moment of inertia = _INERTIA * k * dt^2
+_SPRING_DAMPING = 1.0       # rotary-spring damping = _SPRING_DAMPING * k * dt
+_SPACE_DAMPING = 1.0e-4     # pymunk's per-second velocity damping of the fictitious clock
+_TRANSLATIONAL = 1.0e-3      # disk mass = _TRANSLATIONAL * moment / ds^2 (fictitious)
+_TRANSLATIONAL_CONTACT = 0.3  # the same with an obstacle
+_ITERATIONS = 10            # pymunk solver iterations per step
+_COUPLE_EVERY = 10          # steps between two coupling updates of the segments
+_TOL = 2.0e-7               # converged: every disk angle moved < _TOL rad per coupling window
+_MAX_STEPS = 6000
+_FORCE_TOL = 1.0e-4         # contact loads passed on change by less than this [N]: done
+_INNER_STEPS = 600          # step cap of one relaxation between two contact-load updates
+_MOMENT_ARM = 0.1           # moments / this arm [m] -> newtons in the contact fixed point
+_FAR = 1.0e3                # where an obstacle without a cross-section is parked [m]
+_SLOP = 1.0e-6              # pymunk collision slop (allowed overlap) [m]
+_DISK, _OBSTACLE = 1, 2     # pymunk collision types
+
+
+# ---------------------------------------------------------------- obstacles
+
+@dataclass(frozen=True)
+class SphereObstacle:
+    """A rigid sphere the robot may press against (base frame, metres).
+
+    ``center`` ``(3,)`` and ``radius`` (> 0). ``to_dict()`` gives the JSON form
+    ``{"type": "sphere", "center": [x, y, z], "radius": r}`` accepted by ``settle``.
+    """
+
+    center: tuple
+    radius: float
+
+    def __post_init__(self):
+        c = as_float_array(self.center, "obstacle center")
+        if c.shape != (3,):
+            raise ValueError(f"obstacle center must be 3 coordinates in metres, got shape {c.shape}")
+        r = _positive_float(self.radius, "obstacle radius", "a radius in metres")
+        object.__setattr__(self, "center", tuple(float(x) for x in c))
+        object.__setattr__(self, "radius", r)
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable form (for ``physics_options`` and cache manifests)."""
+        return {"type": "sphere", "center": list(self.center), "radius": self.radius}
+
+    def contains(self, points) -> np.ndarray:
+        """Signed distance of ``points`` ``(..., 3)`` outside the surface [m] (< 0 inside)."""
+        p = np.asarray(points, dtype=float)
+        return np.linalg.norm(p - np.asarray(self.center), axis=-1) - self.radius
+
+
+@dataclass(frozen=True)
+class PlaneObstacle:
+    """A rigid half-space ``{x : (x - point) . normal < 0}`` (base frame, metres).
+
+    ``normal`` points from the solid into free space (it is normalised). ``to_dict()``
+    gives ``{"type": "plane", "point": [...], "normal": [...]}``.
+    """
+
+    point: tuple
+    normal: tuple
+
+    def __post_init__(self):
+        p = as_float_array(self.point, "obstacle point")
+        n = as_float_array(self.normal, "obstacle normal")
+        if p.shape != (3,) or n.shape != (3,):
+            raise ValueError("obstacle point and normal must be 3 coordinates each, got shapes "
+                             f"{p.shape} and {n.shape}")
+        norm = float(np.linalg.norm(n))
+        if norm < 1e-12:
+            raise ValueError("obstacle normal must be a non-zero vector")
+        object.__setattr__(self, "point", tuple(float(x) for x in p))
+        object.__setattr__(self, "normal", tuple(float(x) for x in n / norm))
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable form (for ``physics_options`` and cache manifests)."""
+        return {"type": "plane", "point": list(self.point), "normal": list(self.normal)}
+
+    def contains(self, points) -> np.ndarray:
+        """Signed distance of ``points`` ``(..., 3)`` outside the solid [m] (< 0 inside)."""
+        p = np.asarray(points, dtype=float)
+        return (p - np.asarray(self.point)) @ np.asarray(self.normal)
+
+
+def as_obstacle(obstacle) -> SphereObstacle | PlaneObstacle | None:
+    """Normalise ``obstacle``: ``None``, an obstacle instance or its ``to_dict()`` form."""
+    if obstacle is None or isinstance(obstacle, (SphereObstacle, PlaneObstacle)):
+        return obstacle
+    if not isinstance(obstacle, dict):
+        raise TypeError("obstacle must be None, a SphereObstacle/PlaneObstacle or a dict like "
+                        "{'type': 'sphere', 'center': [x, y, z], 'radius': r}, got "
+                        f"{type(obstacle).__name__}")
+    kind = obstacle.get("type")
+    keys = {"sphere": {"type", "center", "radius"}, "plane": {"type", "point", "normal"}}
+    if kind not in keys:
+        raise ValueError(f"obstacle['type'] must be 'sphere' or 'plane', got {kind!r}")
+    if set(obstacle) != keys[kind]:
+        raise ValueError(f"a {kind} obstacle needs exactly the keys {sorted(keys[kind])}, "
+                         f"got {sorted(obstacle)}")
+    if kind == "sphere":
+        return SphereObstacle(obstacle["center"], obstacle["radius"])
+    return PlaneObstacle(obstacle["point"], obstacle["normal"])
+
+
+def _base_clearance(obstacle, robot) -> float:
+    """Gap [m] between the obstacle and the fixed base disk (a flat cylinder at the origin)."""
+    r, half = robot.disk_radius, robot.disk_thickness / 2
+    if isinstance(obstacle, SphereObstacle):
+        c = np.asarray(obstacle.center)
+        radial = max(float(np.hypot(c[0], c[1])) - r, 0.0)
+        axial = max(abs(float(c[2])) - half, 0.0)
+        return float(np.hypot(radial, axial)) - obstacle.radius
+    n = np.asarray(obstacle.normal)
+    lowest = -r * float(np.hypot(n[0], n[1])) - half * abs(float(n[2]))
+    return float(-np.asarray(obstacle.point) @ n) + lowest
+
+
+# ---------------------------------------------------------------- argument checks
+
+def _positive_float(value, name, meaning) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise TypeError(f"{name} must be a number ({meaning}), got {type(value).__name__}")
+    value = float(value)
+    if not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be > 0 ({meaning}), got {value!r}")
+    return value
+
+
+def _per_segment(value, n_seg, name, meaning, *, allow_zero=False) -> np.ndarray:
+    arr = as_float_array(value, name)
+    try:
+        arr = np.broadcast_to(arr, (n_seg,)).astype(float)
+    except ValueError as exc:
+        raise ValueError(f"{name} must be one value or {n_seg} values (one per segment; "
+                         f"{meaning}), got shape {arr.shape}") from exc
+    if np.any(arr < 0) or (not allow_zero and np.any(arr == 0)):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be {bound} ({meaning}), got {value!r}")
+    return arr
+
+
+def _check_vector(value, name, meaning) -> np.ndarray:
+    arr = as_float_array(value, name)
+    if arr.shape != (3,):
+        raise ValueError(f"{name} must be a 3-vector in the base frame ({meaning}), "
+                         f"got shape {arr.shape}")
+    return arr
+
+
+def _check_tip_load(tip_load) -> np.ndarray:
+    arr = as_float_array(tip_load, "tip_load")
+    if arr.ndim == 0:
+        if arr < 0:
+            raise ValueError("tip_load must be >= 0 N (a force along the base frame's -z) "
+                             f"or a 3-vector in newtons, got {float(arr)!r}")
+        return np.array([0.0, 0.0, -float(arr)])
+    if arr.shape != (3,):
+        raise ValueError("tip_load must be a number >= 0 [N] (along -z) or a 3-vector [N] in "
+                         f"the base frame, got shape {arr.shape}")
+    return arr
+
+
+def _check_joint_limit(joint_limit, robot: Robot) -> np.ndarray | None:
+    """Per-segment bound on the bend of each joint [rad], or ``None`` (no limits)."""
+    if joint_limit is None:
+        return None
+    if isinstance(joint_limit, str):
+        if joint_limit != "disks":
+            raise ValueError(f"joint_limit must be None, a positive angle in radians or "
+                             f"'disks', got {joint_limit!r}")
+        ds = np.asarray(robot.segment_lengths) / robot.n_disks
+        gap = ds - robot.disk_thickness
+        if np.any(gap <= 0):
+            raise ValueError("joint_limit='disks' needs disks thinner than their spacing "
+                             f"(disk_thickness {robot.disk_thickness} m >= spacing {ds.min()} m)")
+        return 2 * np.arctan(gap / (2 * robot.disk_radius))
+    limit = _positive_float(joint_limit, "joint_limit", "radians per joint")
+    if limit >= np.pi:
+        raise ValueError(f"joint_limit must be < pi rad, got {limit!r}")
+    return np.full(robot.n_segments, limit)
+
+
+# ---------------------------------------------------------------- geometry of the chains
+
+def _pivot_offsets(rest, ds) -> np.ndarray:
+    """Distance ``h = (ds / a) tan(a / 2)`` from a disk centre to the pivot (``a`` = rest)."""
+    a = np.asarray(rest, dtype=float)
+    small = np.abs(a) < 1e-4
+    safe = np.where(small, 1.0, a)
+    return np.where(small, ds / 2 * (1 + a**2 / 12), ds / safe * np.tan(a / 2))
+
+
+def plane_chain(angles, offsets) -> np.ndarray:
+    """Disk centres in each bending plane, ``(n_seg, n_disks, 2)`` [m].
+
+    ``angles`` ``(n_seg, n_disks)``: tangent angle of each disk from the segment's base
+    axis towards its bending direction [rad]; ``offsets`` ``(n_seg,)``: pivot offset ``h``.
+    Plane coordinates are ``(along the bending direction, along the base axis)``; the
+    base disk is at the origin with angle 0.
+    """
+    th = np.asarray(angles, dtype=float)
+    full = np.concatenate([np.zeros(th.shape[:-1] + (1,)), th], axis=-1)
+    t = np.stack([np.sin(full), np.cos(full)], axis=-1)
+    steps = np.asarray(offsets, dtype=float)[..., None, None] * (t[..., :-1, :] + t[..., 1:, :])
+    return np.cumsum(steps, axis=-2)
+
+
+def _cross(a, b) -> np.ndarray:
+    """``np.cross`` over the last axis without its overhead (small arrays, hot loop)."""
+    a, b = np.broadcast_arrays(a, b)
+    out = np.empty(a.shape)
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def _bend_frames(angles, delta) -> np.ndarray:
+    """``Rz(-delta) Ry(angle) Rz(-delta)^T``, ``(n_seg, n, 3, 3)``: a bend by ``angle`` about
+    the bending-plane normal ``[sin(delta), cos(delta), 0]`` (Rodrigues' formula)."""
+    c, s = np.cos(angles), np.sin(angles)
+    sd, cd = np.sin(delta)[:, None], np.cos(delta)[:, None]
+    v = 1.0 - c
+    out = np.empty(angles.shape + (3, 3))
+    out[..., 0, 0] = c + v * sd * sd
+    out[..., 0, 1] = v * sd * cd
+    out[..., 0, 2] = s * cd
+    out[..., 1, 0] = v * sd * cd
+    out[..., 1, 1] = c + v * cd * cd
+    out[..., 1, 2] = -s * sd
+    out[..., 2, 0] = -s * cd
+    out[..., 2, 1] = s * sd
+    out[..., 2, 2] = c
+    return out
+
+
+def _chain_shape(angles, offsets, delta):
+    """World geometry of the chains: centres, frames, end frames and each segment's base."""
+    n_seg, n_disks = angles.shape
+    local2 = plane_chain(angles, offsets)
+    u = np.stack([np.cos(delta), -np.sin(delta), np.zeros_like(delta)], axis=-1)
+    local3 = local2[..., 0:1] * u[:, None, :]
+    local3[..., 2] += local2[..., 1]
+    local_frames = _bend_frames(angles, delta)
+    centers = np.empty((n_seg, n_disks, 3))
+    frames = np.empty((n_seg, n_disks, 3, 3))
+    bases_R = np.empty((n_seg, 3, 3))
+    bases_p = np.empty((n_seg, 3))
+    R, p = np.eye(3), np.zeros(3)
+    for k in range(n_seg):  # the chain of segments (eq. 5), a loop over segments only
+        bases_R[k], bases_p[k] = R, p
+        centers[k] = p + local3[k] @ R.T
+        frames[k] = R @ local_frames[k]
+        R, p = frames[k, -1], centers[k, -1]
+    return centers, frames, bases_R, bases_p
+
+
+def rotation_angle(R_a, R_b) -> np.ndarray:
+    """Geodesic angle between rotations, ``arccos((tr(R_a^T R_b) - 1) / 2)`` [rad], batched."""
+    R_a = kinematics._check_rotation(R_a, "R_a")
+    R_b = kinematics._check_rotation(R_b, "R_b")
+    trace = np.einsum("...ij,...ij->...", R_a, R_b)
+    # the sine from the skew part keeps precision for small angles
+    rel = np.swapaxes(R_a, -1, -2) @ R_b
+    skew = np.stack([rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0],
+                     rel[..., 1, 0] - rel[..., 0, 1]], axis=-1)
+    return np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), 0.5 * (trace - 1.0))
+
+
+# ---------------------------------------------------------------- the settled result
+
+@dataclass(frozen=True)
+class SettleResult:
+    """Everything ``settle_detailed`` found (base frame, SI units, radians).
+
+    ``shape``/``commanded``: true and constant-curvature ``RobotShape``;
+    ``disk_angles``/``commanded_angles`` ``(n_seg, n_disks)``: each disk's tangent angle
+    in its segment's bending plane; ``pivot_offsets`` ``(n_seg,)`` [m];
+    ``planes`` ``(n_seg, 3, 3)``: columns bending direction, base axis and in-plane
+    rotation axis of each segment's plane in the base frame, ``plane_origins``
+    ``(n_seg, 3)`` (the settled segment bases); ``steps``, ``converged``, ``residual``
+    (largest disk-angle change over the last coupling window [rad]);
+    ``base_moments`` ``(n_seg, 3)`` [N m]: moment of all loads distal to each segment's
+    base about it, split into the in-plane bending part (simulated) and the neglected
+    out-of-plane bending and torsion parts; ``contact_points``/``contact_forces``
+    ``(n_c, 3)`` and ``contact_segments`` ``(n_c,)``: the obstacle's forces on the disks;
+    ``history_steps`` ``(n_snap,)`` and ``history_angles`` ``(n_snap, n_seg, n_disks)``:
+    snapshots of the relaxation when requested; ``sections``: per segment ``None`` or
+    the obstacle's cross-section in plane coordinates (a dict).
+    """
+
+    shape: RobotShape
+    commanded: RobotShape
+    disk_angles: np.ndarray
+    commanded_angles: np.ndarray
+    pivot_offsets: np.ndarray
+    planes: np.ndarray
+    plane_origins: np.ndarray
+    steps: int
+    converged: bool
+    residual: float
+    base_moments: np.ndarray
+    contact_points: np.ndarray
+    contact_forces: np.ndarray
+    contact_segments: np.ndarray
+    history_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    history_angles: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    sections: tuple = ()
+
+    def model_error(self) -> np.ndarray:
+        """Orientation error of the constant-curvature model per segment [rad]: the
+        geodesic angle between commanded and true end-disk rotations ``R^0_k``."""
+        return rotation_angle(self.commanded.end_rotations, self.shape.end_rotations)
+
+    def plane_centers(self, angles=None) -> np.ndarray:
+        """Disk centres in each bending plane ``(n_seg, n_disks, 2)`` for ``angles``
+        (default: the settled ones), e.g. for a snapshot of ``history_angles``."""
+        return plane_chain(self.disk_angles if angles is None else angles, self.pivot_offsets)
+
+
+# ---------------------------------------------------------------- one segment's pymunk chain
+
+class _SegmentChain:
+    """The pymunk ``Space`` of one segment: disks, pivots, springs, limits, obstacle."""
+
+    def __init__(self, k, robot, rest, offset, stiffness, mass, limit, obstacle):
+        self.k = k
+        n = robot.n_disks
+        ds = robot.segment_lengths[k] / n
+        kj = stiffness / ds  # rotary stiffness of one joint [N m/rad]
+        self.mass = mass
+        space = pymunk.Space()
+        space.iterations = _ITERATIONS
+        space.damping = _SPACE_DAMPING
+        space.collision_slop = _SLOP
+        # pymunk damps the spring impulse with the velocities (not gravity or forces):
+        # divide the stiffness by that factor so the equilibrium is the true one
+        self.kj = kj
+        spring_k = kj / (_SPACE_DAMPING ** _DT)
+        # fictitious inertia for a fast, stable relaxation; the weight enters as a force
+        moment = _INERTIA * kj * _DT**2
+        # a light disk relaxes fastest; contact needs a heavier one to be resolved well
+        light = _TRANSLATIONAL if obstacle is None else _TRANSLATIONAL_CONTACT
+        self.body_mass = light * moment / (ds * ds)
+        self.bodies = []
+        theta = rest * np.arange(1, n + 1)
+        centres = plane_chain(theta[None], np.array([offset]))[0]
+        prev = space.static_body
+        no_self = pymunk.ShapeFilter(group=1)
+        for j in range(n):
+            body = pymunk.Body(self.body_mass, moment)
+            body.position = (float(centres[j, 0]), float(centres[j, 1]))
+            body.angle = -float(theta[j])
+            space.add(body)
+            pivot = pymunk.PivotJoint(prev, body, (0.0, offset), (0.0, -offset))
+            spring = pymunk.DampedRotarySpring(prev, body, float(rest), spring_k,
+                                               _SPRING_DAMPING * kj * _DT)
+            space.add(pivot, spring)
+            if limit is not None:
+                space.add(pymunk.RotaryLimitJoint(prev, body, -float(limit), float(limit)))
+            if obstacle is not None:
+                half = (robot.disk_radius, robot.disk_thickness / 2)
+                disk = pymunk.Poly.create_box(body, (2 * half[0], 2 * half[1]))
+                core = pymunk.Segment(body, (0.0, -offset), (0.0, offset),
+                                      robot.pitch_radius / 4)
+                for shape in (disk, core):
+                    shape.collision_type = _DISK
+                    shape.friction = 0.0
+                    shape.filter = no_self
+                    space.add(shape)
+            self.bodies.append(body)
+            prev = body
+        self.end = self.bodies[-1]
+        self.space = space
+        self.gravity_force = (0.0, 0.0)
+        self.end_force = (0.0, 0.0)
+        self.end_torque = 0.0
+        self.contacts = []
+        self.obstacle_body = None
+        if obstacle is not None:
+            self._add_obstacle(obstacle)
+
+    def _add_obstacle(self, obstacle):
+        body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        body.position = (_FAR, _FAR)
+        if isinstance(obstacle, SphereObstacle):
+            shape = pymunk.Circle(body, obstacle.radius)
+        else:  # a 1 m slab whose face (local y = 0) is the plane's trace, solid below
+            shape = pymunk.Poly(body, [(-1.0, -1.0), (1.0, -1.0), (1.0, 0.0), (-1.0, 0.0)])
+        shape.collision_type = _OBSTACLE
+        shape.friction = 0.0
+        self.space.add(body, shape)
+        self.obstacle_body, self.obstacle_shape = body, shape
+
+        index = {body: j for j, body in enumerate(self.bodies)}
+
+        def record(arbiter, space, data):
+            disk_shape = arbiter.shapes[0]
+            points = arbiter.contact_point_set.points
+            if points:
+                px = sum(p.point_a.x for p in points) / len(points)
+                py = sum(p.point_a.y for p in points) / len(points)
+                j = arbiter.total_impulse  # the impulse on shapes[0], the disk
+                self.contacts.append((index[disk_shape.body], (px, py), (j.x / _DT, j.y / _DT)))
+
+        self.space.on_collision(_DISK, _OBSTACLE, post_solve=record)
+
+    def set_section(self, section):
+        """Place the obstacle's cross-section (plane coordinates) or park it far away."""
+        body = self.obstacle_body
+        if section is None:
+            body.position = (_FAR, _FAR)
+        elif section["type"] == "circle":
+            body.position = tuple(section["center"])
+            self.obstacle_shape.unsafe_set_radius(section["radius"])
+        else:
+            body.position = tuple(section["point"])
+            nx, ny = section["normal"]
+            body.angle = math.atan2(-nx, ny)  # local +y along the normal
+        self.space.reindex_shapes_for_body(body)
+
+    def angles(self) -> np.ndarray:
+        return np.array([-b.angle for b in self.bodies])
+
+    def step(self, n_steps, record_last):
+        space, end, gravity = self.space, self.end, self.gravity_force
+        space.gravity = gravity
+        for i in range(n_steps):
+            if record_last and i == n_steps - 1:
+                self.contacts = []
+            end.force = self.end_force
+            end.torque = self.end_torque
+            space.step(_DT)
+
+
+# ---------------------------------------------------------------- settle
+
+def _sections(obstacle, planes, origins):
+    """The obstacle's cross-section with each segment's bending plane (plane coordinates)."""
+    out = []
+    for (U, Z, E3), p0 in zip(np.swapaxes(planes, -1, -2), origins, strict=True):
+        if obstacle is None:
+            out.append(None)
+            continue
+        if isinstance(obstacle, SphereObstacle):
+            rel = np.asarray(obstacle.center) - p0
+            off = rel @ E3
+            if abs(off) >= obstacle.radius:
+                out.append(None)
+                continue
+            out.append({"type": "circle", "center": (float(rel @ U), float(rel @ Z)),
+                        "radius": float(math.sqrt(obstacle.radius**2 - off**2))})
+        else:
+            n = np.asarray(obstacle.normal)
+            n2 = np.array([n @ U, n @ Z])
+            norm = float(np.linalg.norm(n2))
+            if norm < 1e-9:  # plane parallel to the bending plane: no trace in it
+                out.append(None)
+                continue
+            n2 /= norm
+            dist = (p0 - np.asarray(obstacle.point)) @ n / norm  # signed, in the plane
+            foot = -dist * n2
+            out.append({"type": "half-plane", "point": (float(foot[0]), float(foot[1])),
+                        "normal": (float(n2[0]), float(n2[1]))})
+    return tuple(out)
+
+
+def _planes(bases_R, u):
+    """Columns ``[U, Z, U x Z]`` of each segment's bending plane in the base frame."""
+    U = np.einsum("kij,kj->ki", bases_R, u)
+    Z = bases_R[:, :, 2]
+    return np.stack([U, Z, _cross(U, Z)], axis=-1)
+
+
+def _distal_loads(centers, masses, gravity, tip, contact_loads):
+    """Own and distal resultant loads of each segment (force, moment about the origin).
+
+    ``contact_loads`` ``(n_seg, 2, 3)``: the obstacle's force on each segment and its
+    moment about the origin. Returns ``own_F, own_M`` (each segment's weight and
+    contact) and ``dist_F, dist_M`` (everything distal to its end disk, tip load
+    included), all ``(n_seg, 3)``.
+    """
+    weights = masses[:, None] * gravity  # (n_seg, 3) per disk
+    own_F = centers.shape[1] * weights + contact_loads[:, 0]
+    own_M = _cross(centers.sum(axis=1), weights) + contact_loads[:, 1]
+    tip_point = centers[-1, -1]
+    dist_F = np.cumsum(own_F[::-1], axis=0)[::-1]
+    dist_M = np.cumsum(own_M[::-1], axis=0)[::-1]
+    dist_F = np.concatenate([dist_F[1:], np.zeros((1, 3))]) + tip
+    dist_M = np.concatenate([dist_M[1:], np.zeros((1, 3))]) + _cross(tip_point, tip)
+    return own_F, own_M, dist_F, dist_M
+
+
+class _CoSimulation:
+    """The segments' spaces stepped side by side and coupled every ``_COUPLE_EVERY`` steps."""
+
+    def __init__(self, chains, angles, offsets, delta, masses, gravity, tip, obstacle):
+        self.chains, self.angles = chains, angles
+        self.offsets, self.delta, self.masses = offsets, delta, masses
+        self.gravity, self.tip, self.obstacle = gravity, tip, obstacle
+        self.u = np.stack([np.cos(delta), -np.sin(delta), np.zeros_like(delta)], axis=-1)
+        n_seg = len(chains)
+        self.transmitted = np.zeros((n_seg, 2, 3))  # contact loads passed to proximal segments
+        self.contacts = []                          # (segment, point, force) in the base frame
+        self.steps = self.windows = 0
+        self.residual = np.inf
+
+    def geometry(self):
+        centers, frames, bases_R, bases_p = _chain_shape(self.angles, self.offsets, self.delta)
+        return centers, frames, _planes(bases_R, self.u), bases_p
+
+    def contact_loads(self) -> np.ndarray:
+        """The obstacle's force and moment (about the origin) on each segment, last step."""
+        out = np.zeros((len(self.chains), 2, 3))
+        for k, point, force, _ in self.contacts:
+            out[k, 0] += force
+            out[k, 1] += _cross(point, force)
+        return out
+
+    def couple(self):
+        """Hand each chain its in-plane gravity, distal end load and obstacle section."""
+        centers, _, planes, bases_p = self.geometry()
+        _, _, dist_F, dist_M = _distal_loads(centers, self.masses, self.gravity, self.tip,
+                                             self.transmitted)
+        torque = dist_M - _cross(centers[:, -1], dist_F)  # about each end-disk centre
+        g_in = self.gravity @ planes            # (n_seg, 3): along U, Z, U x Z
+        f_in = np.einsum("ki,kij->kj", dist_F, planes)
+        t_in = np.einsum("ki,ki->k", torque, planes[:, :, 2])
+        sections = _sections(self.obstacle, planes, bases_p)
+        for ch in self.chains:
+            k, scale = ch.k, ch.mass / ch.body_mass
+            ch.gravity_force = (float(g_in[k, 0]) * scale, float(g_in[k, 1]) * scale)
+            ch.end_force = (float(f_in[k, 0]), float(f_in[k, 1]))
+            ch.end_torque = float(t_in[k])
+            if self.obstacle is not None:
+                ch.set_section(sections[k])
+        return planes, bases_p
+
+    def relax(self, max_steps, record_every=None, history=None) -> bool:
+        """Step until every disk angle rests (two calm windows in a row) or ``max_steps``."""
+        calm = 0
+        while self.steps < max_steps:
+            planes, origins = self.couple()
+            for ch in self.chains:
+                ch.step(_COUPLE_EVERY, record_last=self.obstacle is not None)
+            self.steps += _COUPLE_EVERY
+            self.windows += 1
+            new = np.stack([ch.angles() for ch in self.chains])
+            self.residual = float(np.max(np.abs(new - self.angles)))
+            self.angles = new
+            if self.obstacle is not None:
+                self.contacts = [(ch.k, origins[ch.k] + px * planes[ch.k][:, 0]
+                                  + py * planes[ch.k][:, 1],
+                                  fx * planes[ch.k][:, 0] + fy * planes[ch.k][:, 1], j)
+                                 for ch in self.chains for j, (px, py), (fx, fy) in ch.contacts]
+            if history is not None and self.windows % record_every == 0:
+                history.append((self.steps, self.angles.copy()))
+            calm = calm + 1 if self.residual < _TOL else 0
+            if calm >= 2:
+                return True
+        return False
+
+    def contact_relaxation(self) -> float:
+        """Relaxation factor for the contact loads passed to the proximal segments.
+
+        The segment touching the obstacle resolves the contact with its base held
+        fixed, so it over-estimates the force by ``1 + C_prox / C_own`` (``C``: the
+        compliance of the contact point along the contact normal due to the segment's
+        own joints proximal to it and due to all proximal segments' joints, ``sum of
+        ((axis x (x - pivot)) . n)^2 / k``). Passing on ``C_own / (C_own + C_prox)``
+        of the residual solves the linearised interface in one update; the smallest
+        factor over the contacts keeps every update from overshooting.
+        """
+        centers, frames, planes, _ = self.geometry()
+        pivots = centers - self.offsets[:, None, None] * frames[..., :, 2]
+        stiff = np.array([ch.kj for ch in self.chains])
+        factor = 1.0
+        for k, point, force, j in self.contacts:
+            norm = float(np.linalg.norm(force))
+            if norm == 0.0:
+                continue
+            n = force / norm
+            arms = _cross(planes[:, None, :, 2], point - pivots) @ n  # (n_seg, n_disks)
+            c_own = float(np.sum(arms[k, :j + 1] ** 2)) / stiff[k]
+            c_prox = float(np.sum(arms[:k] ** 2 / stiff[:k, None]))
+            if c_own + c_prox > 0:
+                factor = min(factor, c_own / (c_own + c_prox))
+        return factor
+
+    def settle(self, max_steps, record_every=None, history=None) -> bool:
+        """Relax; with an obstacle, iterate the contact loads passed to the proximal
+        segments to their fixed point (a partitioned coupling, as in fluid-structure
+        co-simulation; see ``contact_relaxation``), relaxing again after each update."""
+        if self.obstacle is None:
+            return self.relax(max_steps, record_every, history)
+        # an inner relaxation may jam while the contact loads are far off: cap it
+        rested = self.relax(min(max_steps, self.steps + _INNER_STEPS), record_every, history)
+        scale = np.array([1.0, 1.0 / _MOMENT_ARM])[None, :, None]  # moments -> newtons
+        n_seg = len(self.chains)
+        low, high = np.zeros(n_seg), np.full(n_seg, np.inf)  # bracket of each load's size
+        omega = 1.0
+        while True:
+            raw = self.contact_loads()
+            if self.contacts:
+                omega = self.contact_relaxation()
+            # the size of each segment's contact load is relaxed (safeguarded by bisection
+            # of its bracket), its direction and point of application (geometry, no
+            # feedback gain) are taken as found
+            size_raw = np.linalg.norm(raw[:, 0], axis=-1)
+            size_old = np.linalg.norm(self.transmitted[:, 0], axis=-1)
+            low = np.where(size_raw > size_old, np.maximum(low, size_old), low)
+            high = np.where(size_raw < size_old, np.minimum(high, size_old), high)
+            size_new = size_old + omega * (size_raw - size_old)
+            lost = (size_raw == 0) & (size_old > 0)
+            outside = (size_new < low) | (size_new > high) | lost
+            size_new = np.where(outside & np.isfinite(high), 0.5 * (low + high), size_new)
+            touching = size_raw > 0
+            ratio = np.where(touching, size_new / np.where(touching, size_raw, 1.0), 0.0)
+            kept = np.where(size_old > 0, size_new / np.where(size_old > 0, size_old, 1.0), 0.0)
+            update = np.where(touching[:, None, None], ratio[:, None, None] * raw,
+                              kept[:, None, None] * self.transmitted)
+            if rested and np.max(np.abs((update - self.transmitted) * scale)) < _FORCE_TOL:
+                return True
+            if self.steps >= max_steps:
+                return False
+            self.transmitted = update
+            rested = self.relax(min(max_steps, self.steps + _INNER_STEPS), record_every, history)
+
+
+def settle_detailed(robot: Robot, configs, gravity=GRAVITY, tip_load=0.0, obstacle=None, *,
+                    bending_stiffness=DEFAULT_BENDING_STIFFNESS, disk_mass=DEFAULT_DISK_MASS,
+                    joint_limit=None, max_steps=_MAX_STEPS, record_every=None) -> SettleResult:
+    """Settle one configuration and return the full ``SettleResult``.
+
+    Parameters (base frame of the robot, SI units, radians)
+    ----------
+    robot: the ``Robot`` (lengths, disk count/size).
+    configs: one configuration ``(n_seg, 2)``, rows ``[theta_L, delta]``.
+    gravity: ``(3,)`` [m/s^2]; default ``(0, 0, -9.81)`` (robot pointing up).
+    tip_load: ``>= 0`` [N] along ``-z``, or a ``(3,)`` force [N], at the last end disk.
+    obstacle: ``None``, ``SphereObstacle``/``PlaneObstacle`` or its ``to_dict()`` dict.
+    bending_stiffness: ``EI`` [N m^2], one value or one per segment (> 0).
+    disk_mass: mass per disk [kg], one value or one per segment (>= 0).
+    joint_limit: ``None`` (no limits), the largest bend per joint [rad] (< pi), or
+        ``"disks"``: where neighbouring disk rims touch, ``2 atan((ds - t) / (2 r))``.
+    max_steps: step budget (a ``RuntimeWarning`` from ``settle`` when exceeded).
+    record_every: ``None`` or a number of coupling windows between history snapshots.
+    """
+    if not isinstance(robot, Robot):
+        raise TypeError(f"robot must be a snakelab.robot.Robot, got {type(robot).__name__}")
+    configs = robot.check_configs(configs)
+    if configs.shape != (robot.n_segments, 2):
+        raise ValueError(f"configs must be ONE configuration of shape ({robot.n_segments}, 2), "
+                         f"got {configs.shape} (settle a batch frame by frame)")
+    n_seg, n_disks = robot.n_segments, robot.n_disks
+    g = _check_vector(gravity, "gravity", "m/s^2")
+    tip = _check_tip_load(tip_load)
+    obstacle = as_obstacle(obstacle)
+    EI = _per_segment(bending_stiffness, n_seg, "bending_stiffness", "EI in N m^2")
+    masses = _per_segment(disk_mass, n_seg, "disk_mass", "kg per disk", allow_zero=True)
+    limits = _check_joint_limit(joint_limit, robot)
+    max_steps = check_positive_int(max_steps, "max_steps")
+    if record_every is not None:
+        record_every = check_positive_int(record_every, "record_every")
+
+    phi = kinematics.THETA0 - configs[:, 0]
+    delta = configs[:, 1]
+    rest = phi / n_disks
+    if limits is not None and np.any(np.abs(rest) > limits + 1e-12):
+        k = int(np.argmax(np.abs(rest) - limits))
+        raise ValueError(f"configs: segment {k} bends {np.degrees(rest[k]):.2f} deg per joint, "
+                         f"beyond joint_limit {np.degrees(limits[k]):.2f} deg")
+    if obstacle is not None and _base_clearance(obstacle, robot) <= 0:
+        raise ValueError("obstacle must leave the robot's fixed base disk (radius "
+                         f"{robot.disk_radius} m at the origin) free, got {obstacle.to_dict()}")
+    ds = np.asarray(robot.segment_lengths) / n_disks
+    offsets = _pivot_offsets(rest, ds)
+    commanded_angles = rest[:, None] * np.arange(1, n_disks + 1)
+
+    chains = [_SegmentChain(k, robot, rest[k], offsets[k], EI[k], masses[k],
+                            None if limits is None else limits[k], obstacle)
+              for k in range(n_seg)]
+    sim = _CoSimulation(chains, commanded_angles.copy(), offsets, delta, masses, g, tip,
+                        obstacle)
+    history = [(0, sim.angles.copy())] if record_every is not None else None
+    converged = sim.settle(max_steps, record_every, history)
+    if history is not None and history[-1][0] != sim.steps:
+        history.append((sim.steps, sim.angles.copy()))
+
+    # final geometry and diagnostics at the settled angles
+    centers, frames, planes, bases_p = sim.geometry()
+    contact_loads = sim.contact_loads()
+    own_F, own_M, dist_F, dist_M = _distal_loads(centers, masses, g, tip, contact_loads)
+    base_M = own_M + dist_M - _cross(bases_p, own_F + dist_F)
+    # [in-plane bending (about U x Z), out-of-plane bending (about U), torsion (about Z)]
+    base_moments = np.einsum("ki,kij->kj", base_M, planes)[:, [2, 0, 1]]
+    shape = RobotShape(centers, frames, frames[:, -1].copy(), centers[:, -1].copy())
+    if sim.contacts:
+        c_seg = np.array([c[0] for c in sim.contacts], dtype=int)  # (k, point, force, disk)
+        c_pts = np.array([c[1] for c in sim.contacts])
+        c_F = np.array([c[2] for c in sim.contacts])
+    else:
+        c_seg, c_pts, c_F = np.zeros(0, dtype=int), np.zeros((0, 3)), np.zeros((0, 3))
+    return SettleResult(
+        shape=shape, commanded=robot.shape(configs), disk_angles=sim.angles,
+        commanded_angles=commanded_angles, pivot_offsets=offsets, planes=planes,
+        plane_origins=bases_p, steps=sim.steps, converged=converged, residual=sim.residual,
+        base_moments=base_moments, contact_points=c_pts, contact_forces=c_F,
+        contact_segments=c_seg,
+        history_steps=np.array([h[0] for h in history or []], dtype=int),
+        history_angles=(np.stack([h[1] for h in history]) if history
+                        else np.zeros((0, n_seg, n_disks))),
+        sections=_sections(obstacle, planes, bases_p))
+
+
+def settle(robot: Robot, configs, gravity=GRAVITY, tip_load=0.0, obstacle=None, *,
+           bending_stiffness=DEFAULT_BENDING_STIFFNESS, disk_mass=DEFAULT_DISK_MASS,
+           joint_limit=None, max_steps=_MAX_STEPS) -> RobotShape:
+    """The true (settled) shape of one commanded configuration ``(n_seg, 2)``.
+
+    Returns a ``RobotShape`` laid out exactly like ``robot.shape(configs)``:
+    ``disk_centers`` ``(n_seg, n_disks, 3)``, ``disk_frames`` ``(n_seg, n_disks, 3, 3)``,
+    ``end_rotations`` ``(n_seg, 3, 3)`` (the true ``R^0_k``) and ``end_positions``
+    ``(n_seg, 3)``, in the base frame [m]. Every keyword is a plain JSON value (numbers,
+    lists, ``None``, strings, the obstacle's dict), so ``physics_options`` can go into a
+    cache manifest. Parameters and units: see ``settle_detailed`` and the module
+    docstring. With gravity, tip load and obstacle off this is the constant-curvature
+    shape. Warns (``RuntimeWarning``) if the chain did not come to rest in ``max_steps``.
+    """
+    result = settle_detailed(robot, configs, gravity, tip_load, obstacle,
+                             bending_stiffness=bending_stiffness, disk_mass=disk_mass,
+                             joint_limit=joint_limit, max_steps=max_steps)
+    if not result.converged:
+        warnings.warn(f"physics.settle: the chain did not come to rest within {max_steps} steps "
+                      f"(last disk-angle change {result.residual:.2e} rad)", RuntimeWarning,
+                      stacklevel=2)
+    return result.shape
+
+
+def model_error_sweep(robot: Robot, configs, name: str, values, *, progress=True,
+                      **options) -> np.ndarray:
+    """Constant-curvature model error as one physics option grows.
+
+    For every value ``v`` of option ``name`` (``"tip_load"``, ``"gravity"`` (a scale of
+    the ``gravity`` vector in ``options``, default ``GRAVITY``), ``"disk_mass"``, ...) and
+    every configuration in ``configs`` ``(n, n_seg, 2)``, settles with ``options`` plus
+    ``name=v`` and returns the geodesic angle between commanded and true end-disk
+    rotations, ``(len(values), n, n_seg)`` [rad].
+    """
+    configs = robot.check_configs(configs)
+    if configs.ndim != 3:
+        raise ValueError(f"configs must be a stack (n, {robot.n_segments}, 2), got {configs.shape}")
+    values = list(values)
+    out = np.empty((len(values), configs.shape[0], robot.n_segments))
+    commanded = robot.end_rotations(configs)
+    base_gravity = np.asarray(options.pop("gravity", GRAVITY), dtype=float)
+    total = len(values) * configs.shape[0]
+    with tqdm(total=total, desc=f"settle ({name})", disable=not progress) as bar:
+        for i, v in enumerate(values):
+            opts = dict(options, gravity=base_gravity)
+            if name == "gravity":
+                opts["gravity"] = base_gravity * float(v)
+            else:
+                opts[name] = v
+            for n, config in enumerate(configs):
+                shape = settle(robot, config, **opts)
+                out[i, n] = rotation_angle(commanded[n], shape.end_rotations)
+                bar.update()
+    return out
