@@ -157,3 +157,63 @@ def test_from_fitted_matches_the_fitted_pipeline(drawn_set, fitted):
         StereoPipeline.from_fitted(fitted.segmenter_, fitted.estimator_, bins=60)
     with pytest.raises(TypeError, match="fitted snakelab.segmentation.ColorSegmenter"):
         StereoPipeline.from_fitted(object(), fitted.estimator_)
+
+
+# ---------------------------------------------------------------- on snakelab's own renderings
+
+@pytest.fixture(scope="module")
+def rendered_set():
+    from snakelab.camera import StereoRig
+    from snakelab.dataset import sample_workspace
+    from snakelab.render import render_stereo
+    from snakelab.robot import Robot
+
+    robot, rig = Robot(), StereoRig.default()
+    configs = sample_workspace(170, np.random.default_rng(11))
+    frames = render_stereo(robot, rig, configs, rng=3, noise_sigma=2.0)
+    return frames, robot.euler_targets(configs)
+
+
+def blank_segment(frame, k, side="both"):
+    """Copies of the frame's images with segment k painted over by the plain background."""
+    out = []
+    for image, masks, name in ((frame.left, frame.masks_left, "left"),
+                               (frame.right, frame.masks_right, "right")):
+        image = image.copy()
+        if side in ("both", name):
+            grown = cv2.dilate(masks[k].astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+            image[grown] = (182, 182, 182)
+        out.append(image)
+    return out
+
+
+@pytest.fixture(scope="module")
+def rendered_pipeline(rendered_set):
+    frames, E = rendered_set
+    pipe = StereoPipeline()  # the robot's default marker colours
+    return pipe.fit([f.left for f in frames[:140]], [f.right for f in frames[:140]], E[:140])
+
+
+def test_rendered_set_beats_predict_the_mean_by_far(rendered_set, rendered_pipeline):
+    frames, E = rendered_set
+    P = rendered_pipeline.predict_many([f.left for f in frames[140:]],
+                                       [f.right for f in frames[140:]])
+    err = median_rotational_error_deg(P, E[140:])
+    mean = np.broadcast_to(E[:140].reshape(-1, 3).mean(0), E[140:].shape)
+    baseline = median_rotational_error_deg(mean, E[140:])
+    assert err < 0.35 * baseline, (err, baseline)
+
+
+def test_rendered_blanked_segment_is_nan_only_there(rendered_set, rendered_pipeline):
+    frames, _ = rendered_set
+    frame = frames[150]
+    full = rendered_pipeline.predict(frame.left, frame.right)
+    assert np.isfinite(full).all()
+    for k in range(3):
+        P = rendered_pipeline.predict(*blank_segment(frame, k))
+        others = [j for j in range(3) if j != k]
+        assert np.isnan(P[k]).all(), k
+        assert np.isfinite(P[others]).all(), k
+    # hidden in one camera only: still not estimable (the descriptor needs both views)
+    P = rendered_pipeline.predict(*blank_segment(frame, 2, side="right"))
+    assert np.isnan(P[2]).all() and np.isfinite(P[:2]).all()
