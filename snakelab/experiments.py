@@ -1,0 +1,444 @@
+"""The paper's studies (Sec. V, Figs. 5-7) and the ones that go beyond it, as tidy results.
+
+Every function here takes arrays (stereo descriptors ``H`` ``(n_frames, n_seg, D)`` and
+Euler targets ``E`` ``(n_frames, n_seg, 3)``, radians) or a dataset, runs one study and
+returns a plain dict of numbers and lists (JSON-serialisable, degrees for errors), so the
+notebooks and ``make reproduce`` show the same computation. Splits are by *frame*: the
+three segments of a frame are either all in training or all in testing, and every
+setting is averaged over ``n_permutations`` random permutations (the paper uses 3).
+
+* ``training_size_study`` -- Fig. 5: median error against the training fraction.
+* ``pca_dimensionality_study`` -- Fig. 6: median error against the PCA variance kept,
+  then the high-dimensional settings retrained with more data.
+* ``stability_study`` -- Fig. 7: descriptor percent difference against centre noise.
+* ``descriptor_comparison`` -- Sec. V-D: the same pipeline on HoG descriptors.
+* ``kernel_study`` -- RBF kernels side by side (accuracy and time).
+* ``lookup_table_study`` -- the predecessor's look-up table against the RBF inverse map.
+* ``physics_study`` -- the constant-curvature model's error beside the vision estimator's.
+
+``PAPER`` holds the paper's headline figures for the side-by-side tables.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from sklearn.base import clone
+
+from . import descriptors, estimation, features
+from ._checks import as_float_array, as_generator, check_positive_int
+from .dataset import Dataset, make_dataset
+from .estimation import ConfigurationEstimator, LookupTableEstimator
+from .physics import rotation_angle
+
+PAPER = {
+    "n_samples": 3483,
+    "n_bins": 120,
+    "descriptor_dim": 240,
+    "median_error_deg_at_10pct": 2.77,
+    "n_train_at_10pct": 348,
+    "best_median_error_deg": 1.43,
+    "best_pca_dims": 30,
+    "best_pca_variance": (0.80, 0.85),
+    "stability_pd_pct_at_0_5px": 4.3,
+    "stability_pd_pct_at_2px": 12.8,
+    "stability_slope_pct_per_px": 5.2,
+    "stability_trials": 400,
+    "hog_median_error_deg": 100.0,
+    "n_permutations": 3,
+}
+"""The paper's headline figures (Sec. V; see DESIGN.md "Reading the paper")."""
+
+STANDARD_BENCHMARK = {"n_frames": 3483, "seed": 0, "workspace": "standard",
+                      "render_options": {"background": "bench", "noise_sigma": 3.0}}
+"""The standard benchmark: the paper's 3483 frames, standard workspace (every segment bent
+by up to 45 deg), seed 0, textured bench background with sensor noise."""
+
+PHYSICS_BENCHMARK = {"n_frames": 1000, "seed": 1,
+                     "physics_options": {"tip_load": 0.1}}
+"""Physics-perturbed frames: gravity (default) plus a 0.1 N tip load, rendered like the
+standard benchmark (``make_dataset(..., shapes="physics")``)."""
+
+DEFAULT_FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
+DEFAULT_VARIANCES = (0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 0.97, 0.99)
+DEFAULT_KERNELS = ("thin_plate_spline", "multiquadric", "gaussian", "linear", "cubic")
+
+
+# ---------------------------------------------------------------- shared plumbing
+
+def _check_data(H, E):
+    H = as_float_array(H, "H", finite=False)
+    E = as_float_array(E, "E", finite=False)
+    if H.ndim != 3:
+        raise ValueError(f"H must have shape (n_frames, n_seg, D) (stereo descriptors), got {H.shape}")
+    if E.shape != H.shape[:2] + (3,):
+        raise ValueError(f"E must have shape {H.shape[:2] + (3,)} (ZYX Euler angles in rad) "
+                         f"to match H {H.shape}, got {E.shape}")
+    return H, E
+
+
+def _check_fraction(f, name="train_fraction"):
+    if isinstance(f, (bool, str)) or not np.isscalar(f) or not (0.0 < float(f) < 1.0):
+        raise ValueError(f"{name} must lie strictly between 0 and 1, got {f!r}")
+    return float(f)
+
+
+def permutations(n_frames: int, n_permutations: int, seed) -> list[np.ndarray]:
+    """``n_permutations`` random orders of the frames, reproducible from ``seed``."""
+    n_frames = check_positive_int(n_frames, "n_frames", minimum=2)
+    n_permutations = check_positive_int(n_permutations, "n_permutations")
+    rng = as_generator(seed)
+    return [rng.permutation(n_frames) for _ in range(n_permutations)]
+
+
+def split(order: np.ndarray, train_fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """The first ``round(train_fraction * n)`` frames of ``order`` train, the rest test."""
+    train_fraction = _check_fraction(train_fraction)
+    n_train = int(round(train_fraction * len(order)))
+    n_train = min(max(n_train, 1), len(order) - 1)
+    return order[:n_train], order[n_train:]
+
+
+def evaluate(estimator, H, E, train, test) -> dict:
+    """Fit a clone of ``estimator`` on frames ``train``, score it on frames ``test``.
+
+    Returns the error summary of ``estimation.error_summary`` (degrees) plus
+    ``fit_s``/``predict_s`` wall times, ``n_train_samples`` and ``n_components``.
+    """
+    model = clone(estimator)
+    t0 = time.perf_counter()
+    model.fit(H[train], E[train])
+    t1 = time.perf_counter()
+    E_hat = model.predict(H[test])
+    t2 = time.perf_counter()
+    out = estimation.error_summary(E_hat, E[test])
+    out.update(fit_s=t1 - t0, predict_s=t2 - t1, n_train_frames=int(len(train)),
+               n_train_samples=int(getattr(model, "n_train_", len(train) * H.shape[1])),
+               n_components=int(getattr(model, "n_components_", 0)))
+    return out
+
+
+def _mean(values) -> float:
+    v = np.asarray(values, dtype=float)
+    return float(np.nanmean(v)) if np.any(np.isfinite(v)) else float("nan")
+
+
+def _progress(iterable, total, desc, progress):
+    if not progress:
+        return iterable
+    from tqdm.auto import tqdm
+    return tqdm(iterable, total=total, desc=desc, leave=False)
+
+
+# ---------------------------------------------------------------- Fig. 5
+
+def training_size_study(H, E, fractions=DEFAULT_FRACTIONS, n_permutations: int = 3, seed=0,
+                        estimator=None, progress: bool = True) -> dict:
+    """Fig. 5: overall median rotational error against the fraction of frames used to train.
+
+    For each of ``n_permutations`` random frame orders and each fraction, the first
+    frames train a clone of ``estimator`` (default: the paper-faithful pooled
+    ``ConfigurationEstimator``) and the rest test it. Returns lists per fraction:
+    ``median_error_deg`` (mean over permutations), ``median_error_deg_std``,
+    ``per_segment_median_error_deg`` (``[fraction][segment]``), ``n_train_frames``,
+    ``n_train_samples``, ``fit_s`` and ``per_permutation`` errors.
+    """
+    H, E = _check_data(H, E)
+    fractions = [_check_fraction(f, "fractions") for f in fractions]
+    estimator = ConfigurationEstimator() if estimator is None else estimator
+    orders = permutations(H.shape[0], n_permutations, seed)
+    runs = [[None] * len(orders) for _ in fractions]
+    jobs = [(i, j) for i in range(len(fractions)) for j in range(len(orders))]
+    for i, j in _progress(jobs, len(jobs), "training size", progress):
+        train, test = split(orders[j], fractions[i])
+        runs[i][j] = evaluate(estimator, H, E, train, test)
+    return {
+        "study": "training_size",
+        "fractions": fractions,
+        "n_permutations": len(orders),
+        "n_frames": int(H.shape[0]),
+        "n_train_frames": [runs[i][0]["n_train_frames"] for i in range(len(fractions))],
+        "n_train_samples": [_mean([r["n_train_samples"] for r in row]) for row in runs],
+        "median_error_deg": [_mean([r["overall"] for r in row]) for row in runs],
+        "median_error_deg_std": [float(np.std([r["overall"] for r in row])) for row in runs],
+        "geodesic_error_deg": [_mean([r["geodesic"] for r in row]) for row in runs],
+        "per_segment_median_error_deg": [
+            np.nanmean([r["per_segment"] for r in row], axis=0).tolist() for row in runs],
+        "n_components": [_mean([r["n_components"] for r in row]) for row in runs],
+        "fit_s": [_mean([r["fit_s"] for r in row]) for row in runs],
+        "per_permutation": [[r["overall"] for r in row] for row in runs],
+    }
+
+
+# ---------------------------------------------------------------- Fig. 6
+
+def pca_dimensionality_study(H, E, variances=DEFAULT_VARIANCES, train_fraction: float = 0.5,
+                             n_permutations: int = 3, followup_fraction: float = 0.9, seed=0,
+                             estimator=None, progress: bool = True) -> dict:
+    """Fig. 6: overall median error against the PCA variance kept (eq. 11), 50/50 split.
+
+    Then the paper's follow-up: every setting with more dimensions than the best one is
+    retrained on ``followup_fraction`` of the frames (tested on the rest) to see whether
+    the over-fitting dip recovers with more data. Returns per variance level
+    ``dims`` (mean eigen-feature count), ``median_error_deg``, ``per_segment...``, the
+    best level (``best_variance``, ``best_dims``, ``best_median_error_deg``) and
+    ``followup`` (the levels retrained, their errors at ``train_fraction`` and at
+    ``followup_fraction``).
+    """
+    H, E = _check_data(H, E)
+    train_fraction = _check_fraction(train_fraction)
+    followup_fraction = _check_fraction(followup_fraction, "followup_fraction")
+    variances = [float(v) for v in variances]
+    if any(not (0.0 < v <= 1.0) for v in variances):
+        raise ValueError(f"variances must lie in (0, 1], got {variances!r}")
+    base = ConfigurationEstimator() if estimator is None else estimator
+    orders = permutations(H.shape[0], n_permutations, seed)
+
+    def run(fraction, desc):
+        rows = [[None] * len(orders) for _ in variances]
+        jobs = [(i, j) for i in range(len(variances)) for j in range(len(orders))]
+        for i, j in _progress(jobs, len(jobs), desc, progress):
+            est = clone(base).set_params(n_components=variances[i])
+            rows[i][j] = evaluate(est, H, E, *split(orders[j], fraction))
+        return rows
+
+    rows = run(train_fraction, "PCA variance")
+    errors = [_mean([r["overall"] for r in row]) for row in rows]
+    dims = [_mean([r["n_components"] for r in row]) for row in rows]
+    best = int(np.nanargmin(errors))
+    higher = [i for i in range(len(variances)) if dims[i] > dims[best]]
+    follow = {"variances": [variances[i] for i in higher], "dims": [dims[i] for i in higher],
+              "median_error_deg_at_train_fraction": [errors[i] for i in higher],
+              "median_error_deg": [], "dims_followup": [], "train_fraction": followup_fraction}
+    if higher:
+        sub_var = [variances[i] for i in higher]
+        saved, variances = variances, sub_var
+        frows = run(followup_fraction, "PCA follow-up")
+        variances = saved
+        follow["median_error_deg"] = [_mean([r["overall"] for r in row]) for row in frows]
+        follow["dims_followup"] = [_mean([r["n_components"] for r in row]) for row in frows]
+    return {
+        "study": "pca_dimensionality",
+        "variances": variances,
+        "train_fraction": train_fraction,
+        "n_permutations": len(orders),
+        "dims": dims,
+        "median_error_deg": errors,
+        "per_segment_median_error_deg": [
+            np.nanmean([r["per_segment"] for r in row], axis=0).tolist() for row in rows],
+        "best_variance": variances[best],
+        "best_dims": dims[best],
+        "best_median_error_deg": errors[best],
+        "followup": follow,
+    }
+
+
+# ---------------------------------------------------------------- Sec. V-D and beyond
+
+def descriptor_comparison(features: dict, E, train_fraction: float = 0.5, n_permutations: int = 3,
+                          seed=0, estimator=None, progress: bool = True) -> dict:
+    """Sec. V-D: the same estimator and splits on several descriptors.
+
+    ``features`` maps a name (``"radial"``, ``"hog"``, ...) to its ``(n_frames, n_seg, D)``
+    array. Returns per name the mean median error, per segment errors and the
+    descriptor length.
+    """
+    if not isinstance(features, dict) or not features:
+        raise TypeError("features must be a non-empty dict name -> (n_frames, n_seg, D) array")
+    estimator = ConfigurationEstimator() if estimator is None else estimator
+    out = {"study": "descriptor_comparison", "train_fraction": _check_fraction(train_fraction),
+           "n_permutations": int(n_permutations), "names": [], "dims": [],
+           "median_error_deg": [], "per_segment_median_error_deg": [], "geodesic_error_deg": []}
+    first = next(iter(features.values()))
+    orders = permutations(np.shape(first)[0], n_permutations, seed)
+    for name, H in features.items():
+        H, E_ = _check_data(H, E)
+        runs = [evaluate(estimator, H, E_, *split(o, train_fraction))
+                for o in _progress(orders, len(orders), name, progress)]
+        out["names"].append(name)
+        out["dims"].append(int(H.shape[2]))
+        out["median_error_deg"].append(_mean([r["overall"] for r in runs]))
+        out["geodesic_error_deg"].append(_mean([r["geodesic"] for r in runs]))
+        out["per_segment_median_error_deg"].append(
+            np.nanmean([r["per_segment"] for r in runs], axis=0).tolist())
+    return out
+
+
+def kernel_study(H, E, kernels=DEFAULT_KERNELS, train_fraction: float = 0.5, n_permutations: int = 3,
+                 seed=0, estimator=None, progress: bool = True) -> dict:
+    """RBF kernels (eq. 12) side by side on the same splits: error, fit and predict time."""
+    H, E = _check_data(H, E)
+    base = ConfigurationEstimator() if estimator is None else estimator
+    orders = permutations(H.shape[0], n_permutations, seed)
+    out = {"study": "kernels", "kernels": list(kernels), "train_fraction": _check_fraction(train_fraction),
+           "n_permutations": len(orders), "median_error_deg": [], "geodesic_error_deg": [],
+           "per_segment_median_error_deg": [], "fit_s": [], "predict_ms_per_sample": []}
+    for kernel in _progress(list(kernels), len(kernels), "kernels", progress):
+        est = clone(base).set_params(kernel=kernel)
+        runs = [evaluate(est, H, E, *split(o, train_fraction)) for o in orders]
+        n_test = [H.shape[0] - r["n_train_frames"] for r in runs]
+        out["median_error_deg"].append(_mean([r["overall"] for r in runs]))
+        out["geodesic_error_deg"].append(_mean([r["geodesic"] for r in runs]))
+        out["per_segment_median_error_deg"].append(
+            np.nanmean([r["per_segment"] for r in runs], axis=0).tolist())
+        out["fit_s"].append(_mean([r["fit_s"] for r in runs]))
+        out["predict_ms_per_sample"].append(
+            _mean([1e3 * r["predict_s"] / (n * H.shape[1]) for r, n in zip(runs, n_test, strict=True)]))
+    return out
+
+
+def lookup_table_study(H, E, train_fraction: float = 0.5, seed=0, grid_step_deg: float = 6.0,
+                       n_components=0.85, max_dof: int = 6, span_deg: float = 90.0) -> dict:
+    """The predecessor's look-up table (Sec. III) against the RBF inverse map.
+
+    Both are trained on the same frames (pooled segments; the table is built over the
+    three Euler angles, the configuration coordinates of the pooled problem) and tested
+    on the rest: median error, fit and predict time, model memory (the table's bytes
+    against the RBF's nodes and coefficients). ``memory_vs_dof`` gives the full table's
+    bytes for 1..``max_dof`` degrees of freedom at the same grid step over
+    ``span_deg`` per coordinate (the paper's argument: fine with 2 DOF, not with more).
+    """
+    H, E = _check_data(H, E)
+    train, test = split(permutations(H.shape[0], 1, seed)[0], train_fraction)
+    Htr, Etr, _ = estimation.pool_segments(H[train], E[train])
+    Hte, Ete, _ = estimation.pool_segments(H[test], E[test])
+    step = float(np.radians(grid_step_deg))
+    rows = {}
+    for name, model in (("rbf", ConfigurationEstimator(n_components=n_components)),
+                        ("lookup_table", LookupTableEstimator(n_components=n_components, grid_step=step))):
+        t0 = time.perf_counter()
+        model.fit(Htr, Etr)
+        t1 = time.perf_counter()
+        E_hat = model.predict(Hte)
+        t2 = time.perf_counter()
+        if name == "rbf":
+            # the nodes and one coefficient per node and output (the size of the data values)
+            nbytes = int(model.rbf_.y.nbytes + model.rbf_.d.nbytes)
+        else:
+            nbytes = int(model.table_bytes_)
+        rows[name] = {"median_error_deg": estimation.median_rotational_error_deg(E_hat, Ete),
+                      "geodesic_error_deg": estimation.median_geodesic_error_deg(E_hat, Ete),
+                      "fit_s": t1 - t0, "predict_ms_per_sample": 1e3 * (t2 - t1) / max(len(Hte), 1),
+                      "model_bytes": nbytes}
+    n_feat = int(model.n_components_)
+    dof = list(range(1, check_positive_int(max_dof, "max_dof") + 1))
+    mem = [estimation.lookup_table_bytes(d, step, np.radians(span_deg), n_feat) for d in dof]
+    return {"study": "lookup_table", "train_fraction": float(train_fraction),
+            "grid_step_deg": float(grid_step_deg), "n_components": n_feat,
+            "table_entries": int(model.table_configs_.shape[0]), "rbf": rows["rbf"],
+            "lookup_table": rows["lookup_table"],
+            "memory_vs_dof": {"dof": dof, "bytes": mem, "span_deg": float(span_deg)}}
+
+
+# ---------------------------------------------------------------- data
+
+def benchmark_dataset(n_frames: int | None = None, seed: int | None = None, *, shapes: str = "model",
+                      physics_options: dict | None = None, cache_dir=None, n_jobs: int = 2,
+                      progress: bool = True) -> Dataset:
+    """The standard benchmark's data set (``STANDARD_BENCHMARK``), cached; ``n_frames`` and
+    ``seed`` override its size and seed (a smaller set is a prefix of the full one)."""
+    n = STANDARD_BENCHMARK["n_frames"] if n_frames is None else n_frames
+    sd = STANDARD_BENCHMARK["seed"] if seed is None else seed
+    kw = {"physics_options": physics_options} if shapes == "physics" else {}
+    return make_dataset(n, sd, STANDARD_BENCHMARK["workspace"],
+                        render_options=STANDARD_BENCHMARK["render_options"], shapes=shapes,
+                        cache_dir=cache_dir, n_jobs=n_jobs, progress=progress, **kw)
+
+
+def benchmark_features(dataset: Dataset, method: str = "radial", *, n_jobs: int = 2,
+                       progress: bool = True, **options) -> np.ndarray:
+    """Descriptors ``(n_frames, n_seg, D)`` of ``dataset`` (K-means segmentation), cached
+    next to it (``features.dataset_descriptors``)."""
+    return features.dataset_descriptors(dataset, method, n_jobs=n_jobs, progress=progress, **options)
+
+
+# ---------------------------------------------------------------- Fig. 7
+
+def stability_study(dataset: Dataset, n_examples: int = 6, noise_levels=descriptors.DEFAULT_NOISE_LEVELS,
+                    n_trials: int = 400, seed=0, **stability_options) -> dict:
+    """Fig. 7: the descriptor's percent difference (eqs. 18-19) against centre noise [px].
+
+    The paper measures one segment in one camera; we take the left-camera K-means edge
+    points of every segment of the first frames until ``n_examples`` segment views are
+    collected, run ``descriptors.descriptor_stability`` (``n_trials`` noisy centres per
+    level) on each and average the curves. Returns ``noise_levels``, ``mean_pd`` (mean
+    over examples), ``std_pd`` (spread over examples), ``per_example`` curves, the
+    best-fit line of the mean curve (``slope`` [%/px] and ``intercept`` [%]; also
+    ``slope_origin`` through the origin), ``pd_0.5px``/``pd_2px`` (mean over examples)
+    and the examples' own slopes.
+    """
+    n_examples = check_positive_int(n_examples, "n_examples")
+    segmenter = features.fit_segmenter(dataset)
+    rng = as_generator(seed)
+    results, where = [], []
+    for i in range(len(dataset)):
+        edges = segmenter.edge_points(dataset.frame(i).left)
+        for k, pts in enumerate(edges):
+            if len(pts) >= 20 and len(results) < n_examples:
+                results.append(descriptors.descriptor_stability(
+                    pts, rng=rng, noise_levels=noise_levels, n_trials=n_trials, **stability_options))
+                where.append((i, k))
+        if len(results) >= n_examples:
+            break
+    if not results:
+        raise ValueError("dataset has no visible segment to run the stability study on")
+    levels = np.asarray(results[0]["noise_levels"], dtype=float)
+    curves = np.array([r["mean_pd"] for r in results])
+    mean = curves.mean(axis=0)
+    slope0 = float(np.sum(levels * mean) / np.sum(levels * levels))
+    A = np.stack([levels, np.ones_like(levels)], 1)
+    (slope, intercept), *_ = np.linalg.lstsq(A, mean, rcond=None)
+    return {
+        "study": "stability", "noise_levels": levels.tolist(), "n_trials": int(n_trials),
+        "n_examples": len(results), "examples": [{"frame": i, "segment": k} for i, k in where],
+        "mean_pd": mean.tolist(), "std_pd": curves.std(axis=0).tolist(), "per_example": curves.tolist(),
+        "slope": float(slope), "intercept": float(intercept), "slope_origin": slope0,
+        "slopes_per_example": [float(r["slope_origin"]) for r in results],
+        "pd_0.5px": float(np.mean([r["pd_0.5px"] for r in results])),
+        "pd_2px": float(np.mean([r["pd_2px"] for r in results])),
+        "empty": results[0]["empty"], "floor": results[0]["floor"], "sigma": results[0]["sigma"],
+    }
+
+
+# ---------------------------------------------------------------- physics
+
+def physics_study(dataset: Dataset, H, train_fraction: float = 0.5, n_permutations: int = 3, seed=0,
+                  estimator=None, progress: bool = True) -> dict:
+    """The constant-curvature model's error beside the vision estimator's, on physics frames.
+
+    ``dataset`` was made with ``shapes="physics"`` (true, settled end rotations) and ``H``
+    are its descriptors. The model's error of a frame is the geodesic angle between the
+    commanded (constant-curvature) and the true end-disk rotations; the vision
+    estimator is trained on the true targets of ``train_fraction`` of the frames and
+    tested on the rest (same permutations as elsewhere). Both are reported on the
+    *same test frames*, per segment, in degrees.
+    """
+    if dataset.shapes != "physics":
+        raise ValueError(f"dataset must be made with shapes='physics', got shapes={dataset.shapes!r}")
+    H, E = _check_data(H, dataset.targets)
+    estimator = ConfigurationEstimator() if estimator is None else estimator
+    commanded_R = dataset.robot.end_rotations(dataset.configs)
+    model_err = np.degrees(rotation_angle(commanded_R, dataset.end_rotations))  # (n, n_seg)
+    orders = permutations(H.shape[0], n_permutations, seed)
+    model_rows, vision_rows, vision_overall, model_overall = [], [], [], []
+    for order in _progress(orders, len(orders), "physics", progress):
+        train, test = split(order, train_fraction)
+        model = clone(estimator).fit(H[train], E[train])
+        E_hat = model.predict(H[test])
+        vis = np.degrees(estimation.geodesic_errors(E_hat, E[test]))
+        vision_rows.append(np.nanmedian(vis, axis=0))
+        model_rows.append(np.median(model_err[test], axis=0))
+        vision_overall.append(estimation.median_rotational_error_deg(E_hat, E[test]))
+        cmd_E = dataset.commanded_targets[test]
+        model_overall.append(estimation.median_rotational_error_deg(cmd_E, E[test]))
+    return {
+        "study": "physics", "n_frames": len(dataset), "physics_options": dataset.manifest.get("physics_options"),
+        "train_fraction": float(train_fraction), "n_permutations": len(orders),
+        "model_error_deg_per_segment": np.mean(model_rows, axis=0).tolist(),
+        "vision_error_deg_per_segment": np.mean(vision_rows, axis=0).tolist(),
+        "model_median_error_deg": _mean(model_overall),
+        "vision_median_error_deg": _mean(vision_overall),
+        "model_error_deg_all_frames": np.median(model_err, axis=0).tolist(),
+    }
+

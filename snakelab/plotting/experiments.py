@@ -1,0 +1,154 @@
+"""Figures of the paper's studies (Figs. 5-7 analogues and beyond), our numbers beside the paper's.
+
+Each function takes the tidy dict returned by the matching ``snakelab.experiments``
+function and an ``Axes`` (created when omitted), draws the study with labelled axes
+and the paper's reported figures marked, and returns the ``Axes``.
+"""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+from ..experiments import PAPER
+from ..style import segment_color
+from .descriptors import plot_stability as _plot_stability
+
+PAPER_STYLE = {"color": "0.25", "marker": "*", "markersize": 11, "linestyle": "none", "zorder": 5}
+
+
+def _axes(ax, figsize=(6.4, 4.0)):
+    if ax is None:
+        _, ax = plt.subplots(figsize=figsize)
+    return ax
+
+
+def plot_training_size(result: dict, ax=None, per_segment: bool = True):
+    """Fig. 5: median rotational error [deg] against the training fraction [%]."""
+    ax = _axes(ax)
+    frac = 100 * np.asarray(result["fractions"])
+    err = np.asarray(result["median_error_deg"])
+    std = np.asarray(result["median_error_deg_std"])
+    ax.errorbar(frac, err, yerr=std, marker="o", capsize=3, color="k",
+                label=f"snakelab, all segments (mean of {result['n_permutations']} permutations)")
+    if per_segment:
+        seg = np.asarray(result["per_segment_median_error_deg"])
+        for k in range(seg.shape[1]):
+            ax.plot(frac, seg[:, k], marker=".", lw=1, color=segment_color(k), label=f"segment {k + 1}")
+    ax.plot([10], [PAPER["median_error_deg_at_10pct"]], label="paper: 2.77° at 10 %", **PAPER_STYLE)
+    ax.axhline(PAPER["best_median_error_deg"], color="0.4", ls="--", lw=1, label="paper: best ≈ 1.43°")
+    ax.set_xlabel("training data [% of frames]")
+    ax.set_ylabel("median rotational error [deg]")
+    ax.set_title(f"Training-set size (Fig. 5), {result['n_frames']} frames")
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_pca_dimensionality(result: dict, ax=None):
+    """Fig. 6: median error [deg] against the eigen-feature count, variance annotated."""
+    ax = _axes(ax)
+    dims = np.asarray(result["dims"])
+    err = np.asarray(result["median_error_deg"])
+    ax.plot(dims, err, marker="o", color="k",
+            label=f"snakelab, {int(100 * result['train_fraction'])} % training")
+    for d, e, v in zip(dims, err, result["variances"], strict=True):
+        ax.annotate(f"{100 * v:.0f}%", (d, e), textcoords="offset points", xytext=(3, 5), fontsize=7)
+    fu = result["followup"]
+    if fu["median_error_deg"]:
+        ax.plot(fu["dims_followup"], fu["median_error_deg"], marker="s", color="tab:red",
+                label=f"same settings, {int(100 * fu['train_fraction'])} % training")
+    ax.axvline(PAPER["best_pca_dims"], color="0.4", ls="--", lw=1, label="paper: best ≈ 30 dims (80-85 %)")
+    ax.set_xscale("log")
+    ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xticks([t for t in (2, 5, 10, 20, 30, 50, 100, 200) if dims.min() / 1.5 <= t <= dims.max() * 1.5])
+    ax.set_xlabel("PCA dimensions kept (eigen-features)")
+    ax.set_ylabel("median rotational error [deg]")
+    ax.set_title("PCA dimensionality (Fig. 6)")
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_descriptor_comparison(result: dict, ax=None):
+    """Sec. V-D: median error per descriptor (log scale), the paper's HoG ~100 deg marked."""
+    ax = _axes(ax, (5.0, 3.6))
+    names = result["names"]
+    err = result["median_error_deg"]
+    bars = ax.bar(names, err, color=["tab:blue", "tab:orange", "tab:green", "tab:purple"][: len(names)])
+    ax.bar_label(bars, fmt="%.2f°", fontsize=8)
+    ax.axhline(PAPER["hog_median_error_deg"], color="0.4", ls="--", lw=1, label="paper: HoG ~100°")
+    ax.axhline(PAPER["best_median_error_deg"], color="0.4", ls=":", lw=1, label="paper: radial ≈ 1.43°")
+    ax.set_yscale("log")
+    ax.set_ylabel("median rotational error [deg]")
+    ax.set_title("Radial histogram vs HoG (Sec. V-D)")
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_kernels(result: dict, ax=None):
+    """RBF kernels: median error [deg] bars with the fit time [s] written on each."""
+    ax = _axes(ax, (6.0, 3.6))
+    bars = ax.bar(result["kernels"], result["median_error_deg"], color="tab:blue")
+    ax.bar_label(bars, labels=[f"{e:.2f}°\n{t:.1f} s" for e, t in
+                               zip(result["median_error_deg"], result["fit_s"], strict=True)], fontsize=7)
+    ax.set_ylabel("median rotational error [deg]")
+    ax.set_title("RBF kernel (eq. 12), same splits; label: error and fit time")
+    ax.tick_params(axis="x", labelrotation=20)
+    ax.margins(y=0.2)
+    return ax
+
+
+def plot_lookup_table(result: dict, axes=None):
+    """Look-up table vs RBF: table memory [bytes] against DOF, and the two errors [deg]."""
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(9.5, 3.6))
+    ax0, ax1 = axes
+    mem = result["memory_vs_dof"]
+    ax0.semilogy(mem["dof"], mem["bytes"], marker="o", color="k",
+                 label=f"full table, {result['grid_step_deg']:.0f}° grid, {mem['span_deg']:.0f}° span")
+    ax0.axhline(result["rbf"]["model_bytes"], color="tab:blue", ls="--", label="RBF inverse map (measured)")
+    ax0.axhline(result["lookup_table"]["model_bytes"], color="tab:orange", ls=":",
+                label="pruned 3-DOF table (measured)")
+    ax0.set_xlabel("degrees of freedom tabulated")
+    ax0.set_ylabel("memory [bytes]")
+    ax0.set_title("Look-up table memory (Sec. III)")
+    ax0.legend(fontsize=7)
+    names = ["RBF inverse map", "look-up table"]
+    vals = [result["rbf"]["median_error_deg"], result["lookup_table"]["median_error_deg"]]
+    bars = ax1.bar(names, vals, color=["tab:blue", "tab:orange"])
+    ax1.bar_label(bars, fmt="%.2f°", fontsize=8)
+    ax1.set_ylabel("median rotational error [deg]")
+    ax1.set_title("Accuracy on the same split")
+    return axes
+
+
+def plot_physics(result: dict, ax=None):
+    """Per segment: the constant-curvature model's error vs the vision estimator's [deg]."""
+    ax = _axes(ax, (6.0, 3.8))
+    n = len(result["model_error_deg_per_segment"])
+    x = np.arange(n)
+    w = 0.38
+    b0 = ax.bar(x - w / 2, result["model_error_deg_per_segment"], w, color="0.6",
+                label="constant-curvature model (commanded)")
+    b1 = ax.bar(x + w / 2, result["vision_error_deg_per_segment"], w, color="tab:blue",
+                label="vision estimator")
+    ax.bar_label(b0, fmt="%.2f", fontsize=7)
+    ax.bar_label(b1, fmt="%.2f", fontsize=7)
+    ax.set_xticks(x, [f"segment {k + 1}" for k in range(n)])
+    ax.set_ylabel("median geodesic error [deg]")
+    ax.set_title("Physics-perturbed shapes: model vs vision")
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_stability(result: dict, ax=None):
+    """Fig. 7: percent difference [%] against centre noise [px], mean over segment views."""
+    ax = _axes(ax)
+    arrays = {k: np.asarray(result[k], dtype=float) for k in ("noise_levels", "mean_pd", "std_pd")}
+    shown = {**result, **arrays, "n_trials": f"{result['n_examples']} segment views x {result['n_trials']}"}
+    _plot_stability(ax, shown)
+    ax.set_title("Descriptor stability (Fig. 7)")
+    return ax

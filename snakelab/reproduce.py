@@ -1,0 +1,271 @@
+"""The one-command reproduction: every study of ``snakelab.experiments``, the table
+"paper vs snakelab", the figures and ``results/summary.{md,json}``.
+
+``reproduce(level="full")`` generates (or loads from the cache) the standard benchmark,
+its radial and HoG descriptors and the physics frames, runs each study, caching every
+study's result as JSON under ``<cache>/experiments/`` keyed by its manifest (the data
+set's and features' keys, the study's parameters and the code digest), so an
+interrupted run resumes and a second run with the same seed prints the same table.
+``level="quick"`` is a small smoke run of the same code. ``python -m snakelab
+reproduce`` and ``make reproduce`` call it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import cache, experiments
+from .experiments import PAPER
+
+LEVELS = {
+    "full": {
+        "n_frames": experiments.STANDARD_BENCHMARK["n_frames"], "n_permutations": 3,
+        "fractions": experiments.DEFAULT_FRACTIONS, "variances": experiments.DEFAULT_VARIANCES,
+        "kernels": experiments.DEFAULT_KERNELS, "stability_examples": 6, "stability_trials": 400,
+        "physics_frames": experiments.PHYSICS_BENCHMARK["n_frames"], "lookup_grid_deg": 6.0,
+    },
+    "quick": {
+        "n_frames": 600, "n_permutations": 1, "fractions": (0.1, 0.3, 0.5, 0.7, 0.9),
+        "variances": (0.5, 0.7, 0.8, 0.85, 0.9, 0.95, 0.99),
+        "kernels": experiments.DEFAULT_KERNELS, "stability_examples": 2, "stability_trials": 100,
+        "physics_frames": 200, "lookup_grid_deg": 9.0,
+    },
+}
+"""Study sizes per level: ``full`` is the paper's scale, ``quick`` a smoke run."""
+
+_CODE_MODULES = ("experiments", "estimation", "descriptors", "features", "segmentation")
+
+SUMMARY_KEYS = ("median_error_deg_at_10pct", "median_error_deg_at_50pct", "best_median_error_deg",
+                "best_training_fraction", "per_segment_median_error_deg", "best_pca_dims",
+                "best_pca_variance", "stability_slope_pct_per_px", "stability_pd_pct_at_0_5px",
+                "stability_pd_pct_at_2px", "hog_median_error_deg", "wall_time_s")
+
+
+def _code_digest() -> dict:
+    here = Path(__file__).resolve().parent
+    return {m: hashlib.sha256((here / f"{m}.py").read_bytes()).hexdigest()[:12] for m in _CODE_MODULES}
+
+
+def _check_level(level: str) -> dict:
+    if level not in LEVELS:
+        raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
+    return LEVELS[level]
+
+
+def cached_study(name: str, manifest: dict, run, cache_dir=None) -> dict:
+    """``run()``'s result, cached as JSON under ``<cache>/experiments/<name>-<key>.json``.
+
+    A stored result is used only when its manifest equals ``manifest``; an unreadable
+    file is reported and recomputed; the write is atomic (temporary file, then rename).
+    """
+    manifest = cache.canonical_manifest({"study": name, "code": _code_digest(), **manifest})
+    folder = cache.resolve_cache_dir(cache_dir) / "experiments"
+    path = folder / f"{name}-{cache.manifest_key(manifest)}.json"
+    if path.exists():
+        try:
+            stored = json.loads(path.read_text())
+            if stored.get("manifest") == manifest:
+                return stored["result"]
+        except (OSError, ValueError) as exc:
+            import warnings
+            warnings.warn(f"cached study {path} is unreadable ({exc}); recomputing",
+                          cache.CacheCorruptWarning, stacklevel=2)
+    result = run()
+    folder.mkdir(parents=True, exist_ok=True)
+    text = json.dumps({"manifest": manifest, "result": result}, default=_jsonable, indent=1)
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=path.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+    return json.loads(text)["result"]
+
+
+def _jsonable(obj):
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"not JSON-serialisable: {type(obj).__name__}")
+
+
+def run_studies(level: str = "full", seed: int = 0, cache_dir=None, progress: bool = True,
+                n_jobs: int = 2) -> dict:
+    """Run (or load) every study at ``level``; returns ``{study name: result dict}``."""
+    cfg = _check_level(level)
+    ds = experiments.benchmark_dataset(cfg["n_frames"], seed, cache_dir=cache_dir, n_jobs=n_jobs,
+                                       progress=progress)
+    H = experiments.benchmark_features(ds, "radial", n_jobs=n_jobs, progress=progress, cache_dir=cache_dir)
+    E = ds.targets
+    base = {"dataset": ds.key, "seed": seed, "level": level}
+    nperm = cfg["n_permutations"]
+    out = {}
+    out["training_size"] = cached_study(
+        "training_size", {**base, "fractions": cfg["fractions"], "n_permutations": nperm},
+        lambda: experiments.training_size_study(H, E, cfg["fractions"], nperm, seed, progress=progress),
+        cache_dir)
+    out["pca_dimensionality"] = cached_study(
+        "pca_dimensionality", {**base, "variances": cfg["variances"], "n_permutations": nperm},
+        lambda: experiments.pca_dimensionality_study(H, E, cfg["variances"], n_permutations=nperm,
+                                                     seed=seed, progress=progress), cache_dir)
+    out["stability"] = cached_study(
+        "stability", {**base, "examples": cfg["stability_examples"], "trials": cfg["stability_trials"]},
+        lambda: experiments.stability_study(ds, cfg["stability_examples"], n_trials=cfg["stability_trials"],
+                                            seed=seed), cache_dir)
+
+    def hog():
+        H_hog = experiments.benchmark_features(ds, "hog", n_jobs=n_jobs, progress=progress, cache_dir=cache_dir)
+        return experiments.descriptor_comparison({"radial histogram": H, "HoG": H_hog}, E,
+                                                 n_permutations=nperm, seed=seed, progress=progress)
+    out["descriptors"] = cached_study("descriptors", {**base, "n_permutations": nperm}, hog, cache_dir)
+    out["kernels"] = cached_study(
+        "kernels", {**base, "kernels": cfg["kernels"], "n_permutations": nperm},
+        lambda: experiments.kernel_study(H, E, cfg["kernels"], n_permutations=nperm, seed=seed,
+                                         progress=progress), cache_dir)
+    out["lookup_table"] = cached_study(
+        "lookup_table", {**base, "grid_deg": cfg["lookup_grid_deg"]},
+        lambda: experiments.lookup_table_study(H, E, seed=seed, grid_step_deg=cfg["lookup_grid_deg"]),
+        cache_dir)
+
+    def physics():
+        phys = experiments.PHYSICS_BENCHMARK
+        ds_p = experiments.benchmark_dataset(cfg["physics_frames"], phys["seed"] + seed, shapes="physics",
+                                             physics_options=phys["physics_options"], cache_dir=cache_dir,
+                                             n_jobs=n_jobs, progress=progress)
+        H_p = experiments.benchmark_features(ds_p, "radial", n_jobs=n_jobs, progress=progress,
+                                             cache_dir=cache_dir)
+        return experiments.physics_study(ds_p, H_p, n_permutations=nperm, seed=seed, progress=progress)
+    out["physics"] = cached_study("physics", {**base, "frames": cfg["physics_frames"],
+                                              "physics": experiments.PHYSICS_BENCHMARK}, physics, cache_dir)
+    out["_meta"] = {"level": level, "seed": seed, "n_frames": len(ds), "descriptor_dim": int(H.shape[2]),
+                    "n_samples": int(np.sum(np.all(np.isfinite(H), axis=2)))}
+    return out
+
+
+def summarize(results: dict, wall_time_s: float) -> dict:
+    """The headline figures (``SUMMARY_KEYS`` and a few more) from the studies' results."""
+    ts, pca, st = results["training_size"], results["pca_dimensionality"], results["stability"]
+    fr = np.asarray(ts["fractions"])
+    err = np.asarray(ts["median_error_deg"])
+    i10, i50 = int(np.argmin(np.abs(fr - 0.1))), int(np.argmin(np.abs(fr - 0.5)))
+    best = int(np.nanargmin(err))
+    desc = results["descriptors"]
+    hog = desc["median_error_deg"][desc["names"].index("HoG")]
+    phys = results["physics"]
+    return {
+        "level": results["_meta"]["level"], "seed": results["_meta"]["seed"],
+        "n_frames": results["_meta"]["n_frames"], "descriptor_dim": results["_meta"]["descriptor_dim"],
+        "n_train_frames_at_10pct": int(ts["n_train_frames"][i10]),
+        "median_error_deg_at_10pct": float(err[i10]),
+        "median_error_deg_at_50pct": float(err[i50]),
+        "best_median_error_deg": float(err[best]),
+        "best_training_fraction": float(fr[best]),
+        "per_segment_median_error_deg": list(map(float, ts["per_segment_median_error_deg"][i50])),
+        "best_pca_dims": float(pca["best_dims"]),
+        "best_pca_variance": float(pca["best_variance"]),
+        "pca_best_median_error_deg": float(pca["best_median_error_deg"]),
+        "stability_slope_pct_per_px": float(st["slope"]),
+        "stability_pd_pct_at_0_5px": float(st["pd_0.5px"]),
+        "stability_pd_pct_at_2px": float(st["pd_2px"]),
+        "hog_median_error_deg": float(hog),
+        "physics_model_error_deg": float(phys["model_median_error_deg"]),
+        "physics_vision_error_deg": float(phys["vision_median_error_deg"]),
+        "n_permutations": int(ts["n_permutations"]),
+        "wall_time_s": float(wall_time_s),
+    }
+
+
+def paper_table(summary: dict) -> list[tuple[str, str, str]]:
+    """Rows ``(quantity, paper, snakelab)`` of the side-by-side table (no timings, so a
+    second run with the same seed gives the same table)."""
+    s = summary
+    seg = ", ".join(f"{e:.2f}" for e in s["per_segment_median_error_deg"])
+    return [
+        ("samples (frames)", f"{PAPER['n_samples']}", f"{s['n_frames']}"),
+        ("stereo descriptor dimension", f"{PAPER['descriptor_dim']}", f"{s['descriptor_dim']}"),
+        ("random permutations per setting", f"{PAPER['n_permutations']}", f"{s['n_permutations']}"),
+        ("median error, 10 % training [deg]", f"{PAPER['median_error_deg_at_10pct']:.2f} (348 frames)",
+         f"{s['median_error_deg_at_10pct']:.2f} ({s['n_train_frames_at_10pct']} frames)"),
+        ("median error, 50 % training [deg]", "-", f"{s['median_error_deg_at_50pct']:.2f}"),
+        ("median error per segment, 50 % [deg]", "- (pooled only)", seg),
+        ("best median error [deg]", f"~{PAPER['best_median_error_deg']:.2f} (most data)",
+         f"{s['best_median_error_deg']:.2f} ({100 * s['best_training_fraction']:.0f} % training)"),
+        ("best PCA dimensions (variance)", "~30 (80-85 %)",
+         f"{s['best_pca_dims']:.0f} ({100 * s['best_pca_variance']:.0f} %)"),
+        ("stability PD at 0.5 px [%]", f"{PAPER['stability_pd_pct_at_0_5px']}",
+         f"{s['stability_pd_pct_at_0_5px']:.1f}"),
+        ("stability PD at 2 px [%]", f"{PAPER['stability_pd_pct_at_2px']}", f"{s['stability_pd_pct_at_2px']:.1f}"),
+        ("stability slope [%/px]", f"~{PAPER['stability_slope_pct_per_px']}", f"{s['stability_slope_pct_per_px']:.1f}"),
+        ("HoG median error [deg]", "~100 and more", f"{s['hog_median_error_deg']:.1f}"),
+        ("physics: model / vision error [deg]", "- (motivation only)",
+         f"{s['physics_model_error_deg']:.2f} / {s['physics_vision_error_deg']:.2f}"),
+    ]
+
+
+def format_table(rows, markdown: bool = False) -> str:
+    """The table as aligned text (``markdown=False``) or a markdown table."""
+    head = ("quantity", "paper", "snakelab")
+    if markdown:
+        lines = ["| " + " | ".join(head) + " |", "|---|---|---|"]
+        lines += ["| " + " | ".join(r) + " |" for r in rows]
+        return "\n".join(lines)
+    w = [max(len(r[i]) for r in [head, *rows]) for i in range(3)]
+    fmt = "  ".join(f"{{:<{x}}}" for x in w)
+    return "\n".join([fmt.format(*head), fmt.format(*("-" * x for x in w))] + [fmt.format(*r) for r in rows])
+
+
+def write_figures(results: dict, out_dir: Path) -> list[Path]:
+    """Every study's figure as PNG in ``out_dir``; returns the paths."""
+    import matplotlib.pyplot as plt
+
+    from .plotting import experiments as P
+    from .style import use_style
+    use_style()
+    jobs = [("fig5-training-size.png", P.plot_training_size, results["training_size"]),
+            ("fig6-pca-dimensionality.png", P.plot_pca_dimensionality, results["pca_dimensionality"]),
+            ("fig7-stability.png", P.plot_stability, results["stability"]),
+            ("hog-vs-radial.png", P.plot_descriptor_comparison, results["descriptors"]),
+            ("rbf-kernels.png", P.plot_kernels, results["kernels"]),
+            ("lookup-table.png", P.plot_lookup_table, results["lookup_table"]),
+            ("physics-model-vs-vision.png", P.plot_physics, results["physics"])]
+    paths = []
+    for name, fn, res in jobs:
+        ax = fn(res)
+        fig = (ax[0] if isinstance(ax, (list, tuple, np.ndarray)) else ax).figure
+        fig.savefig(out_dir / name)
+        plt.close(fig)
+        paths.append(out_dir / name)
+    return paths
+
+
+def reproduce(level: str = "full", seed: int = 0, out_dir="results", cache_dir=None,
+              progress: bool = True, figures: bool = True, echo: bool = True) -> dict:
+    """Run everything, print the table, write ``out_dir`` (figures, summary.md/json)."""
+    _check_level(level)
+    t0 = time.perf_counter()
+    results = run_studies(level, seed, cache_dir, progress)
+    summary = summarize(results, time.perf_counter() - t0)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    if figures:
+        write_figures(results, out)
+    summary["wall_time_s"] = time.perf_counter() - t0
+    rows = paper_table(summary)
+    stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    md = (f"# snakelab: paper vs snakelab\n\nlevel `{level}`, seed {seed}, {stamp}, "
+          f"{os.cpu_count()} cores, wall time {summary['wall_time_s']:.0f} s\n\n"
+          + format_table(rows, markdown=True) + "\n")
+    (out / "summary.md").write_text(md)
+    (out / "summary.json").write_text(json.dumps({**summary, "studies": {k: v for k, v in results.items()
+                                                                          if not k.startswith("_")}},
+                                                 indent=1, default=_jsonable))
+    if echo:
+        print(format_table(rows))
+        print(f"\nwall time {summary['wall_time_s']:.1f} s; results in {out}/")
+    return summary

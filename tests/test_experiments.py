@@ -1,0 +1,115 @@
+"""The studies of snakelab.experiments and the reproduction's caching and tables.
+
+The array-level studies run on a smooth synthetic descriptor map (an RBF can learn it),
+so the tests check behaviour in seconds: more training data helps, splits are by frame
+and reproducible, the follow-up retrains the high-dimensional settings, a pure-noise
+descriptor is much worse than a smooth one, the cached study is reused or rebuilt.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from snakelab import experiments as X
+from snakelab import reproduce as R
+
+
+@pytest.fixture(scope="module")
+def smooth_data():
+    rng = np.random.default_rng(0)
+    n, n_seg, d = 240, 3, 40
+    E = rng.uniform(-1.0, 1.0, (n, n_seg, 3))
+    W = rng.normal(size=(3, d))
+    H = np.tanh(E @ W) + 0.002 * rng.normal(size=(n, n_seg, d))
+    return H, E
+
+
+def test_permutations_and_split_are_reproducible_and_disjoint():
+    a = X.permutations(50, 3, seed=4)
+    b = X.permutations(50, 3, seed=4)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert not np.array_equal(a[0], a[1])
+    train, test = X.split(a[0], 0.3)
+    assert len(train) == 15 and len(test) == 35
+    assert set(train).isdisjoint(test) and set(train) | set(test) == set(range(50))
+
+
+@pytest.mark.parametrize("bad", [0.0, 1.0, -0.2, 1.5, "half"])
+def test_split_rejects_bad_fraction(bad):
+    with pytest.raises(ValueError, match="train_fraction"):
+        X.split(np.arange(10), bad)
+
+
+def test_training_size_error_falls_with_more_data(smooth_data):
+    H, E = smooth_data
+    r = X.training_size_study(H, E, fractions=(0.1, 0.5, 0.9), n_permutations=2, seed=1, progress=False)
+    err = r["median_error_deg"]
+    assert err[0] > err[1] > 0 and err[0] > err[2]
+    assert r["n_train_frames"] == [24, 120, 216]
+    assert np.array(r["per_segment_median_error_deg"]).shape == (3, 3)
+    assert len(r["per_permutation"][0]) == 2
+    again = X.training_size_study(H, E, fractions=(0.1, 0.5, 0.9), n_permutations=2, seed=1, progress=False)
+    assert again["median_error_deg"] == err
+
+
+def test_pca_study_reports_dims_and_followup(smooth_data):
+    H, E = smooth_data
+    r = X.pca_dimensionality_study(H, E, variances=(0.3, 0.9, 0.999), n_permutations=1, progress=False)
+    assert r["dims"] == sorted(r["dims"]) and r["dims"][0] < r["dims"][-1]
+    assert r["best_median_error_deg"] == min(r["median_error_deg"])
+    fu = r["followup"]
+    assert all(d > r["best_dims"] for d in fu["dims"])
+    assert len(fu["median_error_deg"]) == len(fu["variances"])
+
+
+def test_descriptor_comparison_tells_smooth_from_noise(smooth_data):
+    H, E = smooth_data
+    noise = np.random.default_rng(1).normal(size=H.shape)
+    r = X.descriptor_comparison({"smooth": H, "noise": noise}, E, n_permutations=1, progress=False)
+    smooth, noisy = r["median_error_deg"]
+    assert noisy > 5 * smooth
+    with pytest.raises(TypeError, match="features"):
+        X.descriptor_comparison({}, E)
+
+
+def test_kernel_and_lookup_studies(smooth_data):
+    H, E = smooth_data
+    k = X.kernel_study(H, E, kernels=("thin_plate_spline", "linear"), n_permutations=1, progress=False)
+    assert len(k["median_error_deg"]) == 2 and all(e > 0 for e in k["median_error_deg"])
+    lt = X.lookup_table_study(H[:, :, :], E, grid_step_deg=12.0, max_dof=4)
+    mem = lt["memory_vs_dof"]["bytes"]
+    assert all(b2 > 5 * b1 for b1, b2 in zip(mem, mem[1:], strict=False))  # exponential in DOF
+    assert lt["rbf"]["median_error_deg"] < lt["lookup_table"]["median_error_deg"]
+
+
+def test_check_data_names_arguments():
+    with pytest.raises(ValueError, match="H must have shape"):
+        X.training_size_study(np.zeros((5, 3)), np.zeros((5, 3)))
+    with pytest.raises(ValueError, match="E must have shape"):
+        X.training_size_study(np.zeros((5, 3, 4)), np.zeros((5, 2, 3)))
+
+
+def test_cached_study_reuses_and_recomputes(tmp_path):
+    calls = []
+
+    def run():
+        calls.append(1)
+        return {"value": np.float64(1.5), "list": np.arange(3)}
+
+    a = R.cached_study("demo", {"p": 1}, run, tmp_path)
+    b = R.cached_study("demo", {"p": 1}, run, tmp_path)
+    assert a == b == {"value": 1.5, "list": [0, 1, 2]} and len(calls) == 1
+    R.cached_study("demo", {"p": 2}, run, tmp_path)  # another manifest: recomputed
+    assert len(calls) == 2
+    (path,) = [p for p in (tmp_path / "experiments").glob("demo-*.json")
+               if json.loads(p.read_text())["manifest"]["p"] == 1]
+    path.write_text("{not json")
+    with pytest.warns(UserWarning, match="unreadable"):
+        R.cached_study("demo", {"p": 1}, run, tmp_path)
+    assert len(calls) == 3
+
+
+def test_level_is_checked():
+    with pytest.raises(ValueError, match="level must be one of"):
+        R.run_studies("huge")
