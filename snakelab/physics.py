@@ -104,6 +104,7 @@ _SPACE_DAMPING = 1.0e-4     # pymunk's per-second velocity damping of the fictit
 _TRANSLATIONAL = 1.0e-3      # disk mass = _TRANSLATIONAL * moment / ds^2 (fictitious)
 _TRANSLATIONAL_CONTACT = 0.3  # the same with an obstacle
 _ITERATIONS = 10            # pymunk solver iterations per step
+_ITERATIONS_LIMITS = 60     # the same with rotary limits
 _COUPLE_EVERY = 10          # steps between two coupling updates of the segments
 _TOL = 2.0e-7               # converged: every disk angle moved < _TOL rad per coupling window
 _MAX_STEPS = 6000
@@ -427,7 +428,8 @@ class _SegmentChain:
         kj = stiffness / ds  # rotary stiffness of one joint [N m/rad]
         self.mass = mass
         space = pymunk.Space()
-        space.iterations = _ITERATIONS
+        # hard joint limits need more solver passes to rest without chatter
+        space.iterations = _ITERATIONS if limit is None else _ITERATIONS_LIMITS
         space.damping = _SPACE_DAMPING
         space.collision_slop = _SLOP
         # pymunk damps the spring impulse with the velocities (not gravity or forces):
