@@ -102,14 +102,22 @@ def show_mask_errors(ax, pred, truth, title=None, crop=None):
     return ax
 
 
-def bbox_crop(mask, pad=12):
-    """``(x0, x1, y0, y1)`` window around a mask's nonzero pixels, grown by ``pad`` (or None)."""
+def bbox_crop(mask, pad=12, square=False):
+    """``(x0, x1, y0, y1)`` window around a mask's nonzero pixels, grown by ``pad`` (or None).
+
+    ``square``: grow the shorter side to the longer one (panels of equal scale and shape).
+    """
     mask = np.asarray(mask)
     if not mask.any():
         return None
     H, W = mask.shape
     x, y, w, h = cv2.boundingRect(mask.astype(np.uint8))
-    return (max(x - pad, 0), min(x + w + pad, W), max(y - pad, 0), min(y + h + pad, H))
+    x0, x1, y0, y1 = x - pad, x + w + pad, y - pad, y + h + pad
+    if square:
+        side = max(x1 - x0, y1 - y0)
+        cx, cy = (x0 + x1) // 2, (y0 + y1) // 2
+        x0, x1, y0, y1 = cx - side // 2, cx + side - side // 2, cy - side // 2, cy + side - side // 2
+    return (max(x0, 0), min(x1, W), max(y0, 0), min(y1, H))
 
 
 def plot_ab_clusters(ax, image, segmenter, n_points=6000, rng=0, window=None):
@@ -168,10 +176,10 @@ def segmentation_figure(image, segmenter, titles=None, crop_pad=12):
     n = segmenter.n_segments_
     fig, axes = plt.subplots(1, n + 1, figsize=(3.2 * (n + 1), 3.4))
     show_labels(axes[0], labels, segmenter, title="(a) K-means labels",
-                crop=bbox_crop(labels > 0, 3 * crop_pad))
+                crop=bbox_crop(labels > 0, 3 * crop_pad, square=True))
     for k in range(n):
         title = titles[k] if titles else f"({chr(ord('b') + k)}) segment {k + 1}"
         show_mask_edges(axes[k + 1], masks[k], edges[k], title=title,
-                        crop=bbox_crop(masks[k], crop_pad))
+                        crop=bbox_crop(masks[k], crop_pad, square=True))
     fig.tight_layout()
     return fig
