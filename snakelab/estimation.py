@@ -634,6 +634,13 @@ class ConfigurationEstimator(RegressorMixin, BaseEstimator):
         self.n_skipped_ = int(meta["n_skipped_"])
         self.rbf_ = _rbf_restore(arrays, meta["rbf"], f"{prefix}rbf_")
 
+    def nbytes(self) -> int:
+        """Bytes of the learned arrays (PCA, scaling, RBF nodes, values and coefficients):
+        what ``save`` writes, the estimator's memory beside a look-up table's."""
+        check_is_fitted(self, "n_features_in_")
+        models = self.estimators_ if self.per_segment else [self]
+        return int(sum(a.nbytes for m in models for a in m._state()[0].values()))
+
     def save(self, path) -> tuple[Path, Path]:
         """Write the fitted estimator as ``<path>.npz`` (arrays) + ``<path>.json`` (params).
 

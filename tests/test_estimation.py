@@ -318,6 +318,9 @@ def test_save_load_gives_identical_predictions(tmp_path, params):
     assert manifest["params"] == est.get_params()
     with np.load(npz, allow_pickle=False) as data:  # plain arrays, no pickled objects
         assert all(data[k].dtype != object for k in data.files)
+    with np.load(npz, allow_pickle=False) as data:
+        stored = sum(data[k].nbytes for k in data.files if k != "segments_")
+    assert est.nbytes() == stored
     back = ConfigurationEstimator.load(tmp_path / "model.npz")
     assert back.get_params() == est.get_params()
     Hq = smooth_problem(3 * 30, seed=7)[0].reshape(30, 3, -1)

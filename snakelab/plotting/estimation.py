@@ -78,7 +78,7 @@ def plot_feature_manifold(ax, L, values, label="angle [deg]", dims=(0, 1), s=4, 
     ax.set_ylabel(f"eigen-feature {dims[1] + 1}")
     if len(dims) == 3:
         ax.set_zlabel(f"eigen-feature {dims[2] + 1}")
-    plt.colorbar(sc, ax=ax, label=label, shrink=0.8)
+    plt.colorbar(sc, ax=ax, label=label, shrink=0.8, pad=0.12 if len(dims) == 3 else 0.05)
     return sc
 
 
