@@ -23,6 +23,7 @@ import warnings
 
 import cv2
 import numpy as np
+from sklearn.base import BaseEstimator
 from sklearn.cluster import KMeans
 from sklearn.exceptions import NotFittedError
 
@@ -147,8 +148,12 @@ def sobel_edge_points(mask) -> np.ndarray:
     return out
 
 
-class ColorSegmenter:
+class ColorSegmenter(BaseEstimator):
     """K-means colour segmentation of the robot's segments (paper Sec. IV-A).
+
+    A scikit-learn estimator: the constructor stores its arguments untouched
+    (``get_params`` / ``set_params`` / ``sklearn.base.clone`` work), ``fit`` learns and
+    returns ``self``, learned state ends in ``_``.
 
     Parameters
     ----------

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 
 from snakelab.camera import StereoRig
@@ -147,6 +148,14 @@ def test_constructor_stores_parameters_untouched():
     seg = ColorSegmenter(colors, n_clusters=4, morphology="open", random_state=5)
     assert seg.segment_colors is colors and seg.n_clusters == 4 and seg.morphology == "open"
     assert not hasattr(seg, "label_lut_")
+    assert seg.get_params()["max_color_distance"] == 15.0
+    copy = clone(seg.set_params(kernel_size=5))
+    assert copy.kernel_size == 5 and copy.segment_colors == colors
+
+
+def test_non_contiguous_views_are_accepted(fitted, scene):
+    flipped = scene[0][:, ::-1]
+    np.testing.assert_array_equal(fitted.predict(flipped), fitted.predict(scene[0])[:, ::-1])
 
 
 def test_far_cluster_is_never_a_segment_and_unseen_segment_is_empty():
