@@ -726,25 +726,9 @@ class _CoSimulation:
             rested = self.relax(min(max_steps, self.steps + _INNER_STEPS), record_every, history)
 
 
-def settle_detailed(robot: Robot, configs, gravity=GRAVITY, tip_load=0.0, obstacle=None, *,
-                    bending_stiffness=DEFAULT_BENDING_STIFFNESS, disk_mass=DEFAULT_DISK_MASS,
-                    joint_limit=None, max_steps=_MAX_STEPS, record_every=None) -> SettleResult:
-    """Settle one configuration and return the full ``SettleResult``.
-
-    Parameters (base frame of the robot, SI units, radians)
-    ----------
-    robot: the ``Robot`` (lengths, disk count/size).
-    configs: one configuration ``(n_seg, 2)``, rows ``[theta_L, delta]``.
-    gravity: ``(3,)`` [m/s^2]; default ``(0, 0, -9.81)`` (robot pointing up).
-    tip_load: ``>= 0`` [N] along ``-z``, or a ``(3,)`` force [N], at the last end disk.
-    obstacle: ``None``, ``SphereObstacle``/``PlaneObstacle`` or its ``to_dict()`` dict.
-    bending_stiffness: ``EI`` [N m^2], one value or one per segment (> 0).
-    disk_mass: mass per disk [kg], one value or one per segment (>= 0).
-    joint_limit: ``None`` (no limits), the largest bend per joint [rad] (< pi), or
-        ``"disks"``: where neighbouring disk rims touch, ``2 atan((ds - t) / (2 r))``.
-    max_steps: step budget (a ``RuntimeWarning`` from ``settle`` when exceeded).
-    record_every: ``None`` or a number of coupling windows between history snapshots.
-    """
+def _simulate(robot, configs, gravity, tip_load, obstacle, bending_stiffness, disk_mass,
+              joint_limit, max_steps, record_every) -> dict:
+    """Check the arguments, build the chains and settle them (``settle``'s common part)."""
     if not isinstance(robot, Robot):
         raise TypeError(f"robot must be a snakelab.robot.Robot, got {type(robot).__name__}")
     configs = robot.check_configs(configs)
@@ -786,6 +770,33 @@ def settle_detailed(robot: Robot, configs, gravity=GRAVITY, tip_load=0.0, obstac
     if history is not None and history[-1][0] != sim.steps:
         history.append((sim.steps, sim.angles.copy()))
 
+    return {"sim": sim, "converged": converged, "history": history, "configs": configs,
+            "commanded_angles": commanded_angles, "g": g, "tip": tip, "masses": masses}
+
+
+def settle_detailed(robot: Robot, configs, gravity=GRAVITY, tip_load=0.0, obstacle=None, *,
+                    bending_stiffness=DEFAULT_BENDING_STIFFNESS, disk_mass=DEFAULT_DISK_MASS,
+                    joint_limit=None, max_steps=_MAX_STEPS, record_every=None) -> SettleResult:
+    """Settle one configuration and return the full ``SettleResult``.
+
+    Parameters (base frame of the robot, SI units, radians)
+    ----------
+    robot: the ``Robot`` (lengths, disk count/size).
+    configs: one configuration ``(n_seg, 2)``, rows ``[theta_L, delta]``.
+    gravity: ``(3,)`` [m/s^2]; default ``(0, 0, -9.81)`` (robot pointing up).
+    tip_load: ``>= 0`` [N] along ``-z``, or a ``(3,)`` force [N], at the last end disk.
+    obstacle: ``None``, ``SphereObstacle``/``PlaneObstacle`` or its ``to_dict()`` dict.
+    bending_stiffness: ``EI`` [N m^2], one value or one per segment (> 0).
+    disk_mass: mass per disk [kg], one value or one per segment (>= 0).
+    joint_limit: ``None`` (no limits), the largest bend per joint [rad] (< pi), or
+        ``"disks"``: where neighbouring disk rims touch, ``2 atan((ds - t) / (2 r))``.
+    max_steps: step budget (a ``RuntimeWarning`` from ``settle`` when exceeded).
+    record_every: ``None`` or a number of coupling windows between history snapshots.
+    """
+    run = _simulate(robot, configs, gravity, tip_load, obstacle, bending_stiffness, disk_mass,
+                    joint_limit, max_steps, record_every)
+    sim, history, g, tip, masses = run["sim"], run["history"], run["g"], run["tip"], run["masses"]
+    n_seg, n_disks = robot.n_segments, robot.n_disks
     # final geometry and diagnostics at the settled angles
     centers, frames, planes, bases_p = sim.geometry()
     contact_loads = sim.contact_loads()
@@ -801,15 +812,16 @@ def settle_detailed(robot: Robot, configs, gravity=GRAVITY, tip_load=0.0, obstac
     else:
         c_seg, c_pts, c_F = np.zeros(0, dtype=int), np.zeros((0, 3)), np.zeros((0, 3))
     return SettleResult(
-        shape=shape, commanded=robot.shape(configs), disk_angles=sim.angles,
-        commanded_angles=commanded_angles, pivot_offsets=offsets, planes=planes,
-        plane_origins=bases_p, steps=sim.steps, converged=converged, residual=sim.residual,
+        shape=shape, commanded=robot.shape(run["configs"]), disk_angles=sim.angles,
+        commanded_angles=run["commanded_angles"], pivot_offsets=sim.offsets, planes=planes,
+        plane_origins=bases_p, steps=sim.steps, converged=run["converged"],
+        residual=sim.residual,
         base_moments=base_moments, contact_points=c_pts, contact_forces=c_F,
         contact_segments=c_seg,
         history_steps=np.array([h[0] for h in history or []], dtype=int),
         history_angles=(np.stack([h[1] for h in history]) if history
                         else np.zeros((0, n_seg, n_disks))),
-        sections=_sections(obstacle, planes, bases_p))
+        sections=_sections(sim.obstacle, planes, bases_p))
 
 
 def settle(robot: Robot, configs, gravity=GRAVITY, tip_load=0.0, obstacle=None, *,
@@ -826,14 +838,68 @@ def settle(robot: Robot, configs, gravity=GRAVITY, tip_load=0.0, obstacle=None, 
     docstring. With gravity, tip load and obstacle off this is the constant-curvature
     shape. Warns (``RuntimeWarning``) if the chain did not come to rest in ``max_steps``.
     """
-    result = settle_detailed(robot, configs, gravity, tip_load, obstacle,
-                             bending_stiffness=bending_stiffness, disk_mass=disk_mass,
-                             joint_limit=joint_limit, max_steps=max_steps)
-    if not result.converged:
+    run = _simulate(robot, configs, gravity, tip_load, obstacle, bending_stiffness, disk_mass,
+                    joint_limit, max_steps, None)
+    sim = run["sim"]
+    if not run["converged"]:
         warnings.warn(f"physics.settle: the chain did not come to rest within {max_steps} steps "
-                      f"(last disk-angle change {result.residual:.2e} rad)", RuntimeWarning,
+                      f"(last disk-angle change {sim.residual:.2e} rad)", RuntimeWarning,
                       stacklevel=2)
-    return result.shape
+    centers, frames, _, _ = sim.geometry()
+    return RobotShape(centers, frames, frames[:, -1].copy(), centers[:, -1].copy())
+
+
+def sphere_against(robot: Robot, configs, segment: int = -1, disk: int | None = None,
+                   radius: float = 0.008, depth: float = 0.001, side: int = 1) -> SphereObstacle:
+    """A sphere pressing ``depth`` [m] into the side of one disk of the *commanded* shape.
+
+    The sphere (``radius`` [m]) lies in ``segment``'s bending plane, beside ``disk``
+    (default: the middle one), on the side of the bending direction (``side=1``, the
+    inside of the bend) or opposite (``side=-1``); ``depth = 0`` just touches the rim.
+    """
+    configs = robot.check_configs(configs)
+    if configs.shape != (robot.n_segments, 2):
+        raise ValueError(f"configs must be one configuration ({robot.n_segments}, 2), "
+                         f"got {configs.shape}")
+    k = range(robot.n_segments)[segment]
+    j = robot.n_disks // 2 if disk is None else range(robot.n_disks)[disk]
+    radius = _positive_float(radius, "radius", "metres")
+    depth = float(as_float_array(depth, "depth"))
+    if side not in (1, -1):
+        raise ValueError(f"side must be 1 or -1, got {side!r}")
+    shape = robot.shape(configs)
+    base_R = np.eye(3) if k == 0 else shape.end_rotations[k - 1]
+    u = base_R @ np.array([np.cos(configs[k, 1]), -np.sin(configs[k, 1]), 0.0])
+    normal = _cross(u, base_R[:, 2])
+    lateral = side * _cross(shape.disk_frames[k, j][:, 2], normal)
+    centre = shape.disk_centers[k, j] + lateral * (robot.disk_radius + radius - depth)
+    return SphereObstacle(tuple(centre), radius)
+
+
+def model_error_vs_contact(robot: Robot, configs, depths, *, segment: int = -1,
+                           disk: int | None = None, radius: float = 0.008, side: int = 1,
+                           progress=True, **options) -> np.ndarray:
+    """Model error as an obstacle presses deeper: ``(len(depths), n, n_seg)`` [rad].
+
+    For every configuration of ``configs`` ``(n, n_seg, 2)`` and depth, the obstacle is
+    ``sphere_against(robot, config, segment, disk, radius, depth, side)``; ``options``
+    go to ``settle`` (gravity etc.).
+    """
+    configs = robot.check_configs(configs)
+    if configs.ndim != 3:
+        raise ValueError(f"configs must be a stack (n, {robot.n_segments}, 2), got {configs.shape}")
+    depths = [float(d) for d in depths]
+    commanded = robot.end_rotations(configs)
+    out = np.empty((len(depths), configs.shape[0], robot.n_segments))
+    with tqdm(total=out.shape[0] * out.shape[1], desc="settle (contact)",
+              disable=not progress) as bar:
+        for i, d in enumerate(depths):
+            for n, config in enumerate(configs):
+                obstacle = sphere_against(robot, config, segment, disk, radius, d, side)
+                shape = settle(robot, config, obstacle=obstacle.to_dict(), **options)
+                out[i, n] = rotation_angle(commanded[n], shape.end_rotations)
+                bar.update()
+    return out
 
 
 def model_error_sweep(robot: Robot, configs, name: str, values, *, progress=True,

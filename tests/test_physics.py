@@ -440,3 +440,20 @@ def test_physics_dataset_targets_are_the_settled_shapes(tmp_path):
     off = make_dataset(**common, physics_options={"gravity": [0.0, 0.0, 0.0], "tip_load": 0.0,
                                                   "obstacle": None})
     assert np.max(np.abs(deg(off.targets - off.commanded_targets))) < 0.1
+
+
+def test_sphere_against_touches_the_commanded_rim_at_zero_depth():
+    for side in (1, -1):
+        obstacle = physics.sphere_against(ROBOT, BENT, segment=1, disk=3, radius=0.006, depth=0.0,
+                                          side=side)
+        shape = ROBOT.shape(BENT)
+        gap = obstacle.contains(shape.disk_centers[1, 3])
+        assert gap == pytest.approx(ROBOT.disk_radius, abs=1e-12)
+    with pytest.raises(ValueError, match="side must be 1 or -1"):
+        physics.sphere_against(ROBOT, BENT, side=0)
+
+
+def test_contact_sweep_grows_with_depth():
+    err = physics.model_error_vs_contact(ROBOT, COPLANAR[None], [0.0, 0.001, 0.002],
+                                         progress=False)
+    assert np.all(np.diff(err[:, 0, -1]) > 0)
