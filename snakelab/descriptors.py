@@ -19,14 +19,15 @@ where each Gaussian is centred on the point's exact (fractional) bin position in
 Raw counts, as in the paper: a histogram of ``n`` points sums to ``n``. Points exactly
 at the centre have no angle; they are dropped (and so do not count towards the sum).
 
-Default ``sigma = 1`` bin (3 deg): a centre error of ``e`` px moves the angle of an edge
-point at radius ``r`` px by at most ``e / r`` rad, i.e. about 0.6 bin per pixel at the
-typical radius of a segment's outline (30 px in the 640x480 views, where a segment is
-roughly 60-120 px long). A Gaussian of one bin absorbs shifts of that order (a vote that
-moves by one bin changes its bins by ~40 % instead of 100 %), while its full width at
-half maximum (2.4 bins = 7 deg) keeps the descriptor as sharp as the paper's advice
-("densely binned so that small changes in shape are captured"). Notebook 04 shows the
-trade-off (stability against sigma).
+Default ``sigma = 1`` bin (3 deg; the paper gives no value): a centre error of ``e`` px
+moves the angle of an edge point at radius ``r`` px by at most ``e / r`` rad, about 0.6 bin
+per pixel at the 20-40 px radii of a segment's outline in the default 640x480 views (a
+segment there is about 75 x 20 px). A Gaussian of one bin absorbs shifts of that order
+(a vote that moves by one bin changes its bins by ~40 % instead of 100 %), while its full
+width at half maximum (2.4 bins = 7 deg) keeps the descriptor as sharp as the paper asks
+("densely binned so that small changes in shape are captured"). Notebook 04 measures the
+trade-off: most of the stability is gained by sigma = 1, larger sigma blurs shape and
+noise alike.
 
 The stereo descriptor of a segment is its left histogram followed by its right one
 (240-D at 120 bins); a segment without edge points in either camera gives all NaN.
