@@ -9,10 +9,15 @@ and a ``ConfigurationEstimator`` (pooled segments, PCA, thin-plate RBF by defaul
 every segment's end disk in the base frame, with a NaN row for a segment that is not
 visible in either camera while the others are still estimated (Sec. V). Nothing in it
 depends on snakelab's renderer: any image pair with the marker colours works.
+
+Optionally (``roi``) only a fixed image region is processed, e.g. the region the robot
+covered in the training frames (``roi="auto"``): the per-pixel colour conversion and
+labelling dominate the cost of a frame, and the robot fills only part of the view.
 """
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 from sklearn.base import BaseEstimator, clone
 from sklearn.utils.validation import check_is_fitted
@@ -64,18 +69,31 @@ class StereoPipeline(BaseEstimator):
         pooled PCA + thin-plate RBF).
     fit_frame : int
         Index of the training frame the segmenter is fitted on (default the first).
+    roi : None, "auto" or (x0, y0, x1, y1)
+        Image region to process, the same in both cameras, in pixels (half-open:
+        columns ``x0 <= x < x1``, rows ``y0 <= y < y1``). None (default): the whole
+        image. "auto": the bounding box of every pixel labelled as a segment in the
+        training images (found with a first segmenter fitted on the whole first frame),
+        grown by ``roi_margin``; anything of the robot outside it is not seen at predict
+        time. The segmenter is fitted on the region of the first frame. The descriptors
+        do not depend on where the region starts (the histogram is taken about the
+        median of the edge points).
+    roi_margin : int
+        Pixels added on every side of the "auto" region (default 16).
     progress : bool
         Show a tqdm bar while computing the training descriptors.
 
-    Attributes (after ``fit``): ``segmenter_`` (fitted ``ColorSegmenter``), ``estimator_``
-    (fitted ``ConfigurationEstimator``), ``n_segments_``, ``image_size_`` ``(W, H)``,
-    ``n_train_frames_``, ``n_invisible_train_`` (training segment samples with NaN
-    descriptors, skipped).
+    Attributes (after ``fit``): ``segmenter_`` (fitted ``ColorSegmenter``, on the region),
+    ``estimator_`` (fitted ``ConfigurationEstimator``), ``n_segments_``, ``image_size_``
+    ``(W, H)`` of the full frames, ``roi_`` (``(x0, y0, x1, y1)``, the whole image when
+    ``roi`` is None), ``n_train_frames_``, ``n_invisible_train_`` (training segment
+    samples with NaN descriptors, skipped).
     """
 
     def __init__(self, segment_colors=None, n_clusters=None, segmenter_options=None,
                  n_bins=_desc.DEFAULT_N_BINS, sigma=_desc.DEFAULT_SIGMA, normalize=False,
-                 min_points=1, estimator=None, fit_frame=0, progress=False):
+                 min_points=1, estimator=None, fit_frame=0, roi=None, roi_margin=16,
+                 progress=False):
         self.segment_colors = segment_colors
         self.n_clusters = n_clusters
         self.segmenter_options = segmenter_options
@@ -85,6 +103,8 @@ class StereoPipeline(BaseEstimator):
         self.min_points = min_points
         self.estimator = estimator
         self.fit_frame = fit_frame
+        self.roi = roi
+        self.roi_margin = roi_margin
         self.progress = progress
 
     # ------------------------------------------------------------------ pieces
@@ -111,11 +131,52 @@ class StereoPipeline(BaseEstimator):
         return {"n_bins": self.n_bins, "sigma": self.sigma, "normalize": self.normalize,
                 "min_points": self.min_points}
 
+    @staticmethod
+    def _check_roi(roi, image_size) -> tuple[int, int, int, int]:
+        """Validate an ``(x0, y0, x1, y1)`` region inside an image of ``(W, H)`` pixels."""
+        W, H = image_size
+        try:
+            x0, y0, x1, y1 = (int(v) for v in roi)
+            ok = all(float(v) == int(v) for v in roi)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok or not (0 <= x0 < x1 <= W and 0 <= y0 < y1 <= H):
+            raise ValueError(f"roi must be None, 'auto' or integer pixels (x0, y0, x1, y1) with "
+                             f"0 <= x0 < x1 <= {W} and 0 <= y0 < y1 <= {H}, got {roi!r}")
+        return x0, y0, x1, y1
+
+    def _crop(self, image, name):
+        image = check_image(image, name)
+        if (image.shape[1], image.shape[0]) != self.image_size_:
+            raise ValueError(f"{name} must have the fitted size (width, height) = "
+                             f"{self.image_size_}, got {(image.shape[1], image.shape[0])}")
+        x0, y0, x1, y1 = self.roi_
+        if (x0, y0, x1, y1) == (0, 0) + self.image_size_:
+            return image
+        return image[y0:y1, x0:x1]
+
+    def _auto_roi(self, lefts, rights, first) -> tuple[int, int, int, int]:
+        """Bounding box (grown by ``roi_margin``) of all segment pixels in the training images."""
+        margin = check_positive_int(self.roi_margin, "roi_margin", minimum=0)
+        seg = self._make_segmenter(self.n_segments_).fit(first)
+        lo, hi = np.array([np.inf, np.inf]), np.array([-np.inf, -np.inf])
+        for image in tqdm([*lefts, *rights], disable=not self.progress, desc="region"):
+            x, y, w, h = cv2.boundingRect((seg.predict(image) > 0).view(np.uint8))
+            if w > 0 and h > 0:
+                lo = np.minimum(lo, [x, y])
+                hi = np.maximum(hi, [x + w, y + h])
+        W, H = self.image_size_
+        if not np.all(np.isfinite(lo)):
+            return 0, 0, W, H
+        return (max(int(lo[0]) - margin, 0), max(int(lo[1]) - margin, 0),
+                min(int(hi[0]) + margin, W), min(int(hi[1]) + margin, H))
+
     def descriptors(self, left, right) -> np.ndarray:
         """Stereo descriptors ``(n_seg, 2 n_bins)`` of one pair (NaN rows: not visible)."""
         check_is_fitted(self, "segmenter_")
         seg = self.segmenter_
-        return _desc.frame_descriptors(seg.edge_points(left), seg.edge_points(right),
+        return _desc.frame_descriptors(seg.edge_points(self._crop(left, "left")),
+                                       seg.edge_points(self._crop(right, "right")),
                                        **self._descriptor_options())
 
     def descriptors_many(self, lefts, rights, progress=None) -> np.ndarray:
@@ -136,12 +197,14 @@ class StereoPipeline(BaseEstimator):
 
     @classmethod
     def from_fitted(cls, segmenter: ColorSegmenter, estimator: ConfigurationEstimator,
-                    **descriptor_options) -> StereoPipeline:
+                    roi=None, image_size=None, **descriptor_options) -> StereoPipeline:
         """A ready pipeline from an already fitted segmenter and estimator.
 
         For estimators trained on cached descriptors (``snakelab.features``): pass the
         segmenter that made them (``features.fit_segmenter(dataset)``) and the same
         descriptor options (``n_bins``, ``sigma``, ``normalize``, ``min_points``).
+        With ``roi=(x0, y0, x1, y1)`` the segmenter must have been fitted on that region
+        of a frame and ``image_size`` gives the full frames' ``(W, H)``.
         """
         if not isinstance(segmenter, ColorSegmenter) or not hasattr(segmenter, "label_lut_"):
             raise TypeError("segmenter must be a fitted snakelab.segmentation.ColorSegmenter")
@@ -161,7 +224,19 @@ class StereoPipeline(BaseEstimator):
         pipe.segmenter_ = segmenter
         pipe.estimator_ = estimator
         pipe.n_segments_ = segmenter.n_segments_
-        pipe.image_size_ = segmenter.image_size_
+        if roi is None:
+            pipe.image_size_ = tuple(segmenter.image_size_)
+            pipe.roi_ = (0, 0) + pipe.image_size_
+        else:
+            if image_size is None:
+                raise ValueError("image_size (W, H) of the full frames is needed with roi")
+            pipe.image_size_ = (int(image_size[0]), int(image_size[1]))
+            pipe.roi_ = cls._check_roi(roi, pipe.image_size_)
+            x0, y0, x1, y1 = pipe.roi_
+            if (x1 - x0, y1 - y0) != tuple(segmenter.image_size_):
+                raise ValueError(f"the segmenter was fitted on {segmenter.image_size_} pixels, "
+                                 f"the roi is {(x1 - x0, y1 - y0)}")
+            pipe.roi = pipe.roi_
         return pipe
 
     # ------------------------------------------------------------------ fit / predict
@@ -191,11 +266,18 @@ class StereoPipeline(BaseEstimator):
                             f"{type(self.estimator).__name__}")
         first = check_image(lefts[fit_frame], "lefts[fit_frame]")
         self.n_segments_ = E.shape[1]
-        self.segmenter_ = self._make_segmenter(self.n_segments_).fit(first)
+        self.image_size_ = (first.shape[1], first.shape[0])
+        if self.roi is None:
+            self.roi_ = (0, 0) + self.image_size_
+        elif isinstance(self.roi, str) and self.roi == "auto":
+            self.roi_ = self._auto_roi(lefts, rights, first)
+        else:
+            self.roi_ = self._check_roi(self.roi, self.image_size_)
+        x0, y0, x1, y1 = self.roi_
+        self.segmenter_ = self._make_segmenter(self.n_segments_).fit(first[y0:y1, x0:x1])
         if self.segmenter_.n_segments_ != self.n_segments_:
             raise ValueError(f"the segmenter has {self.segmenter_.n_segments_} segments, E has "
                              f"{self.n_segments_}")
-        self.image_size_ = self.segmenter_.image_size_
         H = self.descriptors_many(lefts, rights)
         est = ConfigurationEstimator() if self.estimator is None else clone(self.estimator)
         self.estimator_ = est.fit(H, E)

@@ -217,3 +217,40 @@ def test_rendered_blanked_segment_is_nan_only_there(rendered_set, rendered_pipel
     # hidden in one camera only: still not estimable (the descriptor needs both views)
     P = rendered_pipeline.predict(*blank_segment(frame, 2, side="right"))
     assert np.isnan(P[2]).all() and np.isfinite(P[:2]).all()
+
+
+def test_auto_region_covers_the_robot_and_keeps_the_estimates(rendered_set, rendered_pipeline):
+    frames, E = rendered_set
+    lefts, rights = [f.left for f in frames[:140]], [f.right for f in frames[:140]]
+    pipe = StereoPipeline(roi="auto", roi_margin=8).fit(lefts, rights, E[:140])
+    x0, y0, x1, y1 = pipe.roi_
+    W, H = pipe.image_size_
+    assert (x1 - x0) * (y1 - y0) < 0.8 * W * H
+    assert pipe.segmenter_.image_size_ == (x1 - x0, y1 - y0)
+    for f in frames[:140]:  # every training pixel of the robot lies inside the region
+        for masks in (f.masks_left, f.masks_right):
+            ys, xs = np.nonzero(masks.any(axis=0))
+            assert xs.min() >= x0 and xs.max() < x1 and ys.min() >= y0 and ys.max() < y1
+    P = pipe.predict_many([f.left for f in frames[140:]], [f.right for f in frames[140:]])
+    ref = rendered_pipeline.predict_many([f.left for f in frames[140:]],
+                                         [f.right for f in frames[140:]])
+    assert median_rotational_error_deg(P, ref) < 0.5
+    # the same region given explicitly, and through from_fitted
+    again = StereoPipeline.from_fitted(pipe.segmenter_, pipe.estimator_, roi=pipe.roi_,
+                                       image_size=pipe.image_size_)
+    np.testing.assert_array_equal(again.predict(frames[150].left, frames[150].right),
+                                  pipe.predict(frames[150].left, frames[150].right))
+    with pytest.raises(ValueError, match="fitted size"):
+        pipe.predict(frames[150].left[:200], frames[150].right[:200])
+    with pytest.raises(ValueError, match="segmenter was fitted on"):
+        StereoPipeline.from_fitted(pipe.segmenter_, pipe.estimator_, roi=(0, 0, 100, 100),
+                                   image_size=pipe.image_size_)
+    with pytest.raises(ValueError, match="image_size"):
+        StereoPipeline.from_fitted(pipe.segmenter_, pipe.estimator_, roi=pipe.roi_)
+
+
+@pytest.mark.parametrize("roi", ["all", (0, 0, 700, 100), (10, 10, 5, 50), (0.5, 0, 10, 10)])
+def test_bad_region(drawn_set, roi):
+    lefts, rights, E, _ = drawn_set
+    with pytest.raises(ValueError, match="roi must be None, 'auto' or integer pixels"):
+        StereoPipeline(segment_colors=COLORS, roi=roi).fit(lefts[:10], rights[:10], E[:10])
