@@ -407,11 +407,17 @@ def _build_scene(robot: Robot, shape: RobotShape, occluder: Occluder | None) -> 
 # ---------------------------------------------------------------- rasterisation
 
 def _draw_camera(scene: _Scene, camera: PinholeCamera, name: str, n_seg: int,
-                 image: np.ndarray | None) -> np.ndarray:
-    """Draw the scene into ``image`` (in place, if given) and return the (H, W) label image."""
+                 image: np.ndarray | None) -> tuple[np.ndarray, tuple]:
+    """Draw the scene into ``image`` (in place, if given).
+
+    Returns the (H, W) label image and the pixel box ``(u_min, u_max, v_min, v_max)``
+    of every projected point (nothing is drawn outside it).
+    """
     w, h = camera.image_size
     n_prim = scene.points.shape[0]
     uv = camera.project(scene.points.reshape(-1, 3), name=name)
+    lo, hi = uv.min(axis=0), uv.max(axis=0)
+    box = (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
     lim = 8.0 * max(w, h)  # keep far-off vertices in cv2's fixed-point range
     pts = np.rint(np.clip(uv, -lim, lim) * _SCALE).astype(np.int32).reshape(n_prim, 2 * N_RING, 2)
     depth = camera.depth(scene.centres)
@@ -422,7 +428,7 @@ def _draw_camera(scene: _Scene, camera: PinholeCamera, name: str, n_seg: int,
         for i in order.tolist():
             hull = cv2.convexHull(pts[i])
             cv2.fillConvexPoly(labels, hull, label_list[i], cv2.LINE_8, _SHIFT)
-        return labels
+        return labels, box
     # the visible end face: the one whose outward normal points to the camera
     facing = np.einsum("ij,ij->i", scene.axes, camera.center - scene.centres) > 0
     sign = np.where(facing, 1.0, -1.0)
@@ -438,7 +444,7 @@ def _draw_camera(scene: _Scene, camera: PinholeCamera, name: str, n_seg: int,
         if has_cap[i]:
             j = cap_ring[i] * N_RING
             cv2.fillConvexPoly(image, pts[i, j:j + N_RING], cap_colors[i], cv2.LINE_AA, _SHIFT)
-    return labels
+    return labels, box
 
 
 def _masks(labels: np.ndarray, n_seg: int) -> np.ndarray:
@@ -456,10 +462,29 @@ def _background(kind: str, width: int, height: int, u: np.ndarray) -> np.ndarray
     return bank[y:y + height, x:x + width].copy()
 
 
-def _finish(image: np.ndarray, noise: float, blur: float, gain: float, u: np.ndarray) -> np.ndarray:
+def _blur(image: np.ndarray, sigma: float, box: tuple | None) -> np.ndarray:
+    """Gaussian blur; with ``box`` (drawing box on a uniform background) only around it.
+
+    Outside ``box`` the image is uniform, so blurring the box plus a margin wider than
+    the kernel gives exactly the full-image result, several times faster.
+    """
+    if box is None:
+        return cv2.GaussianBlur(image, (0, 0), sigma)
+    h, w = image.shape[:2]
+    margin = int(np.ceil(4 * sigma)) + 3  # > the 8-bit kernel radius, about 3 sigma
+    u0, u1 = max(int(np.floor(box[0])) - margin, 0), min(int(np.ceil(box[1])) + margin + 1, w)
+    v0, v1 = max(int(np.floor(box[2])) - margin, 0), min(int(np.ceil(box[3])) + margin + 1, h)
+    if u1 <= u0 or v1 <= v0:
+        return image
+    image[v0:v1, u0:u1] = cv2.GaussianBlur(np.ascontiguousarray(image[v0:v1, u0:u1]), (0, 0), sigma)
+    return image
+
+
+def _finish(image: np.ndarray, noise: float, blur: float, gain: float, u: np.ndarray,
+            box: tuple | None = None) -> np.ndarray:
     """Blur (optics), then gain and sensor noise (one pass)."""
     if blur > 0:
-        image = cv2.GaussianBlur(image, (0, 0), blur)
+        image = _blur(image, blur, box)
     if noise > 0:
         h, w = image.shape[:2]
         bank = _bank("noise", w, h)
@@ -496,7 +521,7 @@ def _render(robot: Robot, rig: StereoRig, shape: RobotShape, rng, opts: _Options
     n_seg = robot.n_segments
     w, h = rig.image_size
     if not colour:
-        return tuple(_masks(_draw_camera(scene, cam, name, n_seg, None), n_seg)
+        return tuple(_masks(_draw_camera(scene, cam, name, n_seg, None)[0], n_seg)
                      for cam, name in zip(rig.cameras, ("left camera", "right camera"), strict=True))
     u = look_rng.random(3 + 2 * 5)  # fixed consumption, whatever the options
     noise = _uniform(opts.noise_sigma, u[0])
@@ -506,8 +531,9 @@ def _render(robot: Robot, rig: StereoRig, shape: RobotShape, rng, opts: _Options
     for c, (cam, name) in enumerate(zip(rig.cameras, ("left camera", "right camera"), strict=True)):
         uc = u[3 + 5 * c: 8 + 5 * c]
         image = _background(opts.background, w, h, uc[:2])
-        labels = _draw_camera(scene, cam, name, n_seg, image)
-        images.append(_finish(image, noise, blur, gain, uc[2:]))
+        labels, box = _draw_camera(scene, cam, name, n_seg, image)
+        uniform = opts.background == "plain"
+        images.append(_finish(image, noise, blur, gain, uc[2:], box if uniform else None))
         masks.append(_masks(labels, n_seg))
     return StereoFrame(images[0], images[1], masks[0], masks[1])
 

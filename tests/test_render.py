@@ -99,6 +99,19 @@ def test_same_seed_identical_bytes_other_seed_differs():
         render_stereo(ROBOT, RIG, CONFIG, rng=0).left.tobytes()
 
 
+def test_frames_are_identical_in_worker_processes():
+    # the noise / bench banks come from a constant seed: every process draws the same bytes
+    from joblib import Parallel, delayed
+
+    def one(seed):
+        f = render_stereo(Robot(), StereoRig.default(), CONFIG, rng=seed, background="bench",
+                          noise_sigma=3.0)
+        return f.left.tobytes() + f.right.tobytes()
+
+    remote = Parallel(n_jobs=2)(delayed(one)(s) for s in (1, 2))
+    assert remote == [one(1), one(2)]
+
+
 def test_batch_renders_one_frame_per_spawned_generator():
     configs = _configs(3, seed=1)
     frames = render_stereo(ROBOT, RIG, configs, rng=4, noise_sigma=3.0)
@@ -182,6 +195,17 @@ def test_noise_brightness_and_blur_do_what_they_say():
     blurred = render_stereo(ROBOT, RIG, CONFIG, blur_sigma=2.0)
     grad = [np.abs(np.diff(x.left.astype(int), axis=1)).max() for x in (clean, blurred)]
     assert grad[1] < 0.6 * grad[0]
+
+
+@pytest.mark.parametrize("sigma", [0.5, 1.3, 3.0])
+def test_blur_equals_a_full_frame_gaussian_blur(sigma):
+    # on the plain background only the robot's box is blurred: exactly the full-frame result
+    occ = Occluder.across(RIG, [0.0, 0.0, 0.04], angle=0.2, length=0.05)
+    for kw in ({}, {"occluder": occ}):
+        sharp = render_stereo(ROBOT, RIG, CONFIG, **kw)
+        soft = render_stereo(ROBOT, RIG, CONFIG, blur_sigma=sigma, **kw)
+        for a, b in ((sharp.left, soft.left), (sharp.right, soft.right)):
+            np.testing.assert_array_equal(b, cv2.GaussianBlur(a, (0, 0), sigma))
 
 
 def test_bench_background_is_textured_and_unsaturated():
