@@ -582,10 +582,6 @@ def render_stereo(robot: Robot, rig: StereoRig, configs, rng=None, *, background
     rng = _default_rng(rng)
     if configs.ndim == 2:
         return _render(robot, rig, robot.shape(configs), rng, opts)
-    shapes = robot.shape(configs)
-    out = []
-    for i, child in enumerate(rng.spawn(configs.shape[0])):
-        one = RobotShape(shapes.disk_centers[i], shapes.disk_frames[i], shapes.end_rotations[i],
-                         shapes.end_positions[i], shapes.base_position)
-        out.append(_render(robot, rig, one, child, opts))
-    return out
+    # one shape per frame: exactly the arrays a single-configuration call would draw
+    return [_render(robot, rig, robot.shape(cfg), child, opts)
+            for cfg, child in zip(configs, rng.spawn(configs.shape[0]), strict=True)]
