@@ -46,6 +46,16 @@ common rest point each segment is in equilibrium under the in-plane part of all 
 acting on it, which is the stationary point of the robot's potential energy (springs,
 gravity, tip load) over shapes in which every segment bends in its commanded plane.
 
+Contact is resolved by pymunk inside the touching segment's space, with that
+segment's base held where the proximal segments put it; the contact force is passed to
+the proximal segments as a load. Because the touching segment alone is much stiffer
+than the chain behind it, passing the force on at once would overshoot, so the size of
+each segment's transmitted contact load is iterated to its fixed point (relaxed by the
+ratio of the contact point's compliances, then regula falsi once bracketed), relaxing
+the chains after every update. This costs tens of milliseconds; a contact within a disk
+or two of a segment's base can jam the touching segment and not come to rest, in which
+case ``settle`` warns.
+
 Approximations (stated, not hidden): only the component of each load's moment about a
 segment's bending-plane normal bends it; the out-of-plane bending moment and the torsion
 about the backbone are neglected (the segment keeps its commanded bending plane; the
@@ -696,23 +706,34 @@ class _CoSimulation:
         rested = self.relax(min(max_steps, self.steps + _INNER_STEPS), record_every, history)
         scale = np.array([1.0, 1.0 / _MOMENT_ARM])[None, :, None]  # moments -> newtons
         n_seg = len(self.chains)
-        low, high = np.zeros(n_seg), np.full(n_seg, np.inf)  # bracket of each load's size
+        # bracket [low, high] of each load's size with the residuals at its ends
+        low, high = np.zeros(n_seg), np.full(n_seg, np.inf)
+        r_low, r_high = np.full(n_seg, np.nan), np.full(n_seg, np.nan)
+        side = np.zeros(n_seg, dtype=int)  # the end that moved last: -1 low, +1 high
         omega = 1.0
         while True:
             raw = self.contact_loads()
             if self.contacts:
                 omega = self.contact_relaxation()
-            # the size of each segment's contact load is relaxed (safeguarded by bisection
-            # of its bracket), its direction and point of application (geometry, no
-            # feedback gain) are taken as found
+            # the size of each segment's contact load is iterated, its direction and point
+            # of application (geometry, no feedback gain) are taken as found: relaxed by
+            # the compliance ratio until the fixed point is bracketed, then regula falsi
+            # (Illinois variant) inside the bracket
             size_raw = np.linalg.norm(raw[:, 0], axis=-1)
             size_old = np.linalg.norm(self.transmitted[:, 0], axis=-1)
-            low = np.where(size_raw > size_old, np.maximum(low, size_old), low)
-            high = np.where(size_raw < size_old, np.minimum(high, size_old), high)
-            size_new = size_old + omega * (size_raw - size_old)
-            lost = (size_raw == 0) & (size_old > 0)
-            outside = (size_new < low) | (size_new > high) | lost
-            size_new = np.where(outside & np.isfinite(high), 0.5 * (low + high), size_new)
+            r = size_raw - size_old
+            up, down = r > 0, r < 0
+            r_high = np.where(up & (side == -1), r_high / 2, r_high)
+            r_low = np.where(down & (side == 1), r_low / 2, r_low)
+            low, r_low = np.where(up, np.maximum(low, size_old), low), np.where(up, r, r_low)
+            high, r_high = (np.where(down, np.minimum(high, size_old), high),
+                            np.where(down, r, r_high))
+            side = np.where(up, -1, np.where(down, 1, side))
+            size_new = size_old + omega * r
+            bracketed = np.isfinite(high) & np.isfinite(r_low) & (high > low)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                falsi = low - r_low * (high - low) / (r_high - r_low)
+            size_new = np.where(bracketed & np.isfinite(falsi), falsi, size_new)
             touching = size_raw > 0
             ratio = np.where(touching, size_new / np.where(touching, size_raw, 1.0), 0.0)
             kept = np.where(size_old > 0, size_new / np.where(size_old > 0, size_old, 1.0), 0.0)

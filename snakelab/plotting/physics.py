@@ -219,3 +219,34 @@ def plot_neglected_moments(ax, base_moments, robot: Robot | None = None):
     ax.set_title("out-of-plane bending (dark) and torsion (light) at each segment base",
                  fontsize=9)
     return parts
+
+
+def mask_shift_image(masks_commanded, masks_true) -> np.ndarray:
+    """An RGB image [0, 1] of where the robot moved in one camera: pixels covered only by
+    the commanded shape in red, only by the true shape in blue, by both in grey."""
+    c = np.asarray(masks_commanded, bool).any(axis=0)
+    t = np.asarray(masks_true, bool).any(axis=0)
+    img = np.ones(c.shape + (3,))
+    img[c & t] = (0.55, 0.55, 0.55)
+    img[c & ~t] = (0.85, 0.15, 0.15)
+    img[t & ~c] = (0.15, 0.35, 0.9)
+    return img
+
+
+def plot_mask_shift(ax, frame_commanded, frame_true, *, camera: str = "left", crop=None,
+                    title=None):
+    """``mask_shift_image`` of one camera on ``ax`` (pixels); ``crop`` = (u0, u1, v0, v1)."""
+    if camera not in ("left", "right"):
+        raise ValueError(f"camera must be 'left' or 'right', got {camera!r}")
+    name = f"masks_{camera}"
+    commanded, true = getattr(frame_commanded, name), getattr(frame_true, name)
+    img = mask_shift_image(commanded, true)
+    ax.imshow(img, interpolation="nearest")
+    ax.grid(False)
+    ax.set_xlabel("u [px]")
+    ax.set_ylabel("v [px]")
+    if crop is not None:
+        ax.set_xlim(crop[0], crop[1])
+        ax.set_ylim(crop[3], crop[2])
+    ax.set_title(title or f"{camera}: commanded only (red), true only (blue)", fontsize=9)
+    return int(np.sum(np.any(commanded, axis=0) ^ np.any(true, axis=0)))  # pixels that moved
