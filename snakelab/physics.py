@@ -481,7 +481,7 @@ class _SegmentChain:
             prev = body
         self.end = self.bodies[-1]
         self.space = space
-        self.gravity_force = (0.0, 0.0)
+        self.space_gravity = (0.0, 0.0)
         self.end_force = (0.0, 0.0)
         self.end_torque = 0.0
         self.contacts = []
@@ -532,7 +532,7 @@ class _SegmentChain:
         return np.array([-b.angle for b in self.bodies])
 
     def step(self, n_steps, record_last):
-        space, end, gravity = self.space, self.end, self.gravity_force
+        space, end, gravity = self.space, self.end, self.space_gravity
         space.gravity = gravity
         for i in range(n_steps):
             if record_last and i == n_steps - 1:
@@ -638,7 +638,7 @@ class _CoSimulation:
         sections = _sections(self.obstacle, planes, bases_p)
         for ch in self.chains:
             k, scale = ch.k, ch.mass / ch.body_mass
-            ch.gravity_force = (float(g_in[k, 0]) * scale, float(g_in[k, 1]) * scale)
+            ch.space_gravity = (float(g_in[k, 0]) * scale, float(g_in[k, 1]) * scale)
             ch.end_force = (float(f_in[k, 0]), float(f_in[k, 1]))
             ch.end_torque = float(t_in[k])
             if self.obstacle is not None:

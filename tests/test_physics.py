@@ -457,3 +457,38 @@ def test_contact_sweep_grows_with_depth():
     err = physics.model_error_vs_contact(ROBOT, COPLANAR[None], [0.0, 0.001, 0.002],
                                          progress=False)
     assert np.all(np.diff(err[:, 0, -1]) > 0)
+
+
+# ---------------------------------------------------------------- figures (smoke)
+
+def test_chapter_figures_draw_from_real_results():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from snakelab.plotting import physics as pp
+    from snakelab.render import StereoFrame
+
+    cfg, obstacle = side_sphere()
+    result = physics.settle_detailed(ROBOT, cfg, obstacle=obstacle, record_every=10)
+    axes = pp.plot_relaxation(result, ROBOT, n_snapshots=3)
+    assert len(axes) == 3 and axes[1].get_xlabel() == "bending direction [mm]"
+    fig, axes3d = pp.shapes_figure(ROBOT, [result])
+    assert "model error" in axes3d[0].get_title()
+    fig, ax = plt.subplots()
+    err = physics.model_error_sweep(ROBOT, BENT[None], "tip_load", [0.0, 0.1], progress=False)
+    lines = pp.plot_model_error(ax, [0.0, 0.1], err, xlabel="tip load [N]")
+    assert len(lines) == 3 and ax.get_ylabel() == "model orientation error [deg]"
+    pp.plot_neglected_moments(ax, result.base_moments[None])
+    masks_a = np.zeros((3, 4, 5), bool)
+    masks_b = masks_a.copy()
+    masks_a[0, 1, 1] = masks_b[0, 1, 1] = True
+    masks_b[1, 2, 3] = True
+    image = np.zeros((4, 5, 3), np.uint8)
+    moved = pp.plot_mask_shift(ax, StereoFrame(image, image, masks_a, masks_a),
+                               StereoFrame(image, image, masks_b, masks_b))
+    assert moved == 1
+    with pytest.raises(ValueError, match="record_every"):
+        pp.plot_relaxation(physics.settle_detailed(ROBOT, BENT), ROBOT)
+    plt.close("all")
