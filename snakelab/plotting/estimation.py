@@ -156,7 +156,7 @@ def plot_lookup_memory(ax, n_dof, table_bytes, measured=None, budget_bytes=None)
                    label=f"{budget_bytes / 2**30:.0f} GiB")
     ax.set(xlabel="degrees of freedom in the table", ylabel="table memory [bytes]",
            xticks=list(n_dof))
-    ax.legend()
+    ax.legend(loc="upper left")
     return ax
 
 
