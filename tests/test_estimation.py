@@ -430,3 +430,30 @@ def test_lookup_table_refuses_huge_tables():
         LookupTableEstimator(grid_step=0).fit(H, E)
     with pytest.raises(ValueError, match=r"C must have shape \(200, q\)"):
         LookupTableEstimator().fit(H, E[:10])
+
+
+# ---------------------------------------------------------------- properties of the maths
+
+euler = st.tuples(st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-3.1, 3.1))
+
+
+@given(st.lists(euler, min_size=1, max_size=8))
+def test_target_encodings_round_trip(rows):
+    from snakelab.estimation import _decode_targets, _encode_targets
+
+    E = np.array(rows)
+    for target in ("euler", "sincos", "rotation"):
+        back = _decode_targets(_encode_targets(E, target), target)
+        np.testing.assert_allclose(np.degrees(angle_errors(back, E)), 0, atol=1e-6)
+
+
+@given(euler, euler)
+def test_error_metrics_are_symmetric_and_bounded(a, b):
+    a, b = np.array([a]), np.array([b])
+    ea, eb = angle_errors(a, b), angle_errors(b, a)
+    np.testing.assert_allclose(ea, eb, atol=1e-12)
+    assert np.all(ea >= 0) and np.all(ea <= np.pi)
+    g = geodesic_errors(a, b)
+    np.testing.assert_allclose(g, geodesic_errors(b, a), atol=1e-9)
+    assert 0 <= g[0] <= np.pi + 1e-12
+    assert geodesic_errors(a, a)[0] == pytest.approx(0, abs=1e-7)
