@@ -156,3 +156,46 @@ def test_bad_arc_grid_is_rejected():
         robot.shape(configs, s=np.zeros((2, 2)))
     with pytest.raises(ValueError, match=r"s must lie in \[0, 1\]"):
         robot.shape(configs, s=[0.5, 1.2])
+
+
+# ------------------------------------------------------------ the robot drawn (snakelab.plotting.kinematics)
+
+def test_drawn_robot_matches_its_shape():
+    import matplotlib.pyplot as plt
+
+    from snakelab.plotting import kinematics as pk
+    from snakelab.style import segment_color
+
+    robot = Robot()
+    config = random_configs(np.random.default_rng(5), ())
+    fig = plt.figure()
+    try:
+        ax = pk.new_3d_axes(fig)
+        shape = pk.draw_robot(ax, robot, config, n_arc=25)
+        np.testing.assert_allclose(shape.end_positions, robot.shape(config).end_positions)
+        backbones = [ln for ln in ax.get_lines() if ln.get_label().startswith("segment")]
+        assert [ln.get_label() for ln in backbones] == ["segment 1", "segment 2", "segment 3"]
+        for k, ln in enumerate(backbones):
+            assert ln.get_color() == segment_color(k, robot.colors)
+            x, y, z = ln.get_data_3d()
+            np.testing.assert_allclose([x[-1], y[-1], z[-1]], shape.end_positions[k] * 1e3)
+        assert (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()) == ("x [mm]", "y [mm]", "z [mm]")
+        spans = [np.ptp(lim) for lim in (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())]
+        np.testing.assert_allclose(spans, spans[0])  # equal aspect
+        with pytest.raises(ValueError, match="config must be one configuration"):
+            pk.draw_robot(ax, robot, np.stack([config, config]))
+    finally:
+        plt.close(fig)
+
+
+def test_explorer_renders_once_and_redraws():
+    from snakelab.plotting import kinematics as pk
+
+    robot = Robot(n_segments=2, colors=DEFAULT_COLORS_BGR[:2])
+    explorer = pk.robot_explorer(robot, [[HALF_PI, 0.0], [0.5, 1.0]])
+    image = explorer.children[1]
+    first = image.value
+    assert first[:8] == b"\x89PNG\r\n\x1a\n"
+    explorer.kwargs_widgets[0].value = 10.0  # theta_L1 [deg]
+    assert image.value != first
+    assert not explorer.out.outputs  # nothing routed through the Output widget

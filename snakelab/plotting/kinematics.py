@@ -1,0 +1,238 @@
+"""Figures of the kinematics chapter (notebook 01): the robot in 3D, joint space, Euler folds.
+
+``draw_robot`` draws one configuration on a 3D ``Axes`` (each segment's backbone in its
+marker colour, the spacer disks as circles, every end-disk frame as an RGB triad, equal
+aspect, millimetres); ``plot_robot`` makes a figure of several configurations;
+``plot_backbone_lengths`` shows the secondary-backbone lengths against an angle;
+``plot_euler_fold`` compares recovered Euler angles with the true ones (where the
+paper's arcsin form folds); ``robot_explorer`` is an ipywidgets slider explorer that
+renders once when run headless. Inputs are in metres and radians; axes show mm and deg.
+"""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..style import segment_color
+
+MM = 1e3
+"""Metres to millimetres."""
+
+TRIAD_COLORS = ("#b2182b", "#1b7837", "#2166ac")
+"""Colours of a frame's x, y and z axes (RGB triad)."""
+
+_BASE_GREY = (0.45, 0.45, 0.45)
+
+
+def new_3d_axes(fig=None, position=111, *, elev=22.0, azim=-58.0):
+    """A 3D ``Axes`` on ``fig`` (a new figure if ``None``) at subplot ``position``."""
+    fig = plt.figure(figsize=(5.0, 5.0)) if fig is None else fig
+    if isinstance(position, tuple):
+        ax = fig.add_subplot(*position, projection="3d")
+    else:
+        ax = fig.add_subplot(position, projection="3d")
+    ax.view_init(elev=elev, azim=azim)
+    return ax
+
+
+def set_equal_aspect(ax, points, margin=0.08):
+    """Cubic limits around ``points`` ``(n, 3)`` (plot units) and a 1:1:1 box."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    center, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1e-9) * (1 + margin)
+    ax.set_xlim(center[0] - half, center[0] + half)
+    ax.set_ylim(center[1] - half, center[1] + half)
+    ax.set_zlim(center[2] - half, center[2] + half)
+    ax.set_box_aspect((1, 1, 1))
+    return ax
+
+
+def draw_frame(ax, origin, R, length, *, label=None, linewidth=1.4):
+    """An RGB triad of arrows: the columns of ``R`` (3, 3) from ``origin`` (3,), plot units."""
+    origin = np.asarray(origin, dtype=float)
+    R = np.asarray(R, dtype=float)
+    arrows = ax.quiver(*np.repeat(origin[:, None], 3, axis=1), *(length * R),
+                       colors=TRIAD_COLORS, linewidths=linewidth, arrow_length_ratio=0.25)
+    if label:
+        ax.text(*(origin + 1.3 * length * R[:, 0]), label, fontsize=8, color=TRIAD_COLORS[0])
+    return arrows
+
+
+def _circle(center, frame, radius, n=32):
+    t = np.linspace(0, 2 * np.pi, n)
+    return (center[None, :] + radius * (np.cos(t)[:, None] * frame[:, 0]
+                                        + np.sin(t)[:, None] * frame[:, 1]))
+
+
+def draw_robot(ax, robot, config, *, n_arc=40, disks=True, frames=True, base_frame=True,
+               frame_length=None, legend=False, equal_aspect=True, alpha=1.0):
+    """Draw ``robot`` in configuration ``config`` ``(n_seg, 2)`` on the 3D ``ax`` (mm).
+
+    The backbone of segment ``k`` in ``segment_color(k, robot.colors)``, its disks as
+    circles of ``robot.disk_radius``, each end disk's frame ``R^0_k`` as an RGB triad
+    (x red, y green, z blue) of ``frame_length`` metres (default 40 % of the shortest
+    segment), the base frame ``{0}`` likewise. Returns the ``RobotShape`` drawn.
+    """
+    config = robot.check_configs(config)
+    if config.ndim != 2:
+        raise ValueError(f"config must be one configuration (n_seg, 2), got shape {config.shape}")
+    dense = robot.shape(config, s=np.linspace(0.0, 1.0, n_arc))
+    shape = robot.shape(config)
+    if frame_length is None:
+        frame_length = 0.4 * min(robot.segment_lengths)
+    points = [np.zeros((1, 3))]
+    base_circle = _circle(np.zeros(3), np.eye(3), robot.disk_radius) * MM
+    ax.plot(*base_circle.T, color=_BASE_GREY, linewidth=1.2, alpha=alpha)
+    points.append(base_circle)
+    for k in range(robot.n_segments):
+        color = segment_color(k, robot.colors)
+        arc = dense.disk_centers[k] * MM
+        ax.plot(*arc.T, color=color, linewidth=3.0, alpha=alpha, label=f"segment {k + 1}")
+        points.append(arc)
+        if disks:
+            for j in range(robot.n_disks):
+                circ = _circle(shape.disk_centers[k, j], shape.disk_frames[k, j],
+                               robot.disk_radius) * MM
+                ax.plot(*circ.T, color=color, linewidth=0.9, alpha=0.45 * alpha)
+                points.append(circ)
+        if frames:
+            draw_frame(ax, shape.end_positions[k] * MM, shape.end_rotations[k],
+                       frame_length * MM, label=f"{{{k + 1}}}")
+            points.append(shape.end_positions[k][None] * MM
+                          + frame_length * MM * shape.end_rotations[k].T)
+    if base_frame:
+        draw_frame(ax, np.zeros(3), np.eye(3), frame_length * MM, label="{0}")
+        points.append(frame_length * MM * np.eye(3))
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_zlabel("z [mm]")
+    if equal_aspect:
+        set_equal_aspect(ax, np.vstack(points))
+    if legend:
+        ax.legend(loc="upper left", fontsize=8)
+    return shape
+
+
+def config_title(config) -> str:
+    """Short title for a configuration: theta_L / delta of each segment in degrees."""
+    config = np.asarray(config, dtype=float)
+    return "\n".join(f"{k + 1}: θL={np.degrees(t):+.0f}°, δ={np.degrees(d):+.0f}°"
+                     for k, (t, d) in enumerate(config))
+
+
+def plot_robot(robot, configs, titles=None, *, ncols=None, size=4.2, **draw_kwargs):
+    """One 3D panel per configuration of ``configs`` ``(n, n_seg, 2)`` (or ``(n_seg, 2)``).
+
+    ``titles``: one string per panel (default: the configuration in degrees). Extra
+    keyword arguments go to ``draw_robot``. Returns the figure.
+    """
+    configs = robot.check_configs(configs)
+    configs = configs.reshape((-1,) + configs.shape[-2:])
+    n = len(configs)
+    ncols = min(n, 3 if n != 4 else 2) if ncols is None else ncols
+    nrows = int(np.ceil(n / ncols))
+    fig = plt.figure(figsize=(size * ncols, size * nrows + 0.6))
+    for i, config in enumerate(configs):
+        ax = new_3d_axes(fig, (nrows, ncols, i + 1))
+        draw_robot(ax, robot, config, legend=(i == 0), **draw_kwargs)
+        ax.set_title(titles[i] if titles is not None else config_title(config), fontsize=8)
+    return fig
+
+
+def plot_backbone_lengths(ax, angle, lengths, *, length=None,
+                          xlabel="bending angle θ0 − θL [deg]", colors=None, legend=True):
+    """Secondary-backbone lengths ``lengths`` ``(n, 3)`` [m] against ``angle`` ``(n,)`` [rad].
+
+    Drawn in mm against degrees, one line per backbone ``L_1, L_2, L_3``; ``length``
+    (the primary backbone ``L``) as a dashed reference. Returns ``ax``.
+    """
+    angle = np.degrees(np.asarray(angle, dtype=float))
+    lengths = np.asarray(lengths, dtype=float)
+    if lengths.shape != angle.shape + (3,):
+        raise ValueError(f"lengths must have shape {angle.shape + (3,)} to match angle, "
+                         f"got {lengths.shape}")
+    for i in range(3):
+        kw = {} if colors is None else {"color": colors[i]}
+        ax.plot(angle, lengths[:, i] * MM, label=f"$L_{i + 1}$", **kw)
+    if length is not None:
+        ax.axhline(length * MM, color="k", linestyle="--", linewidth=1, label="$L$")
+    ax.set(xlabel=xlabel, ylabel="backbone length [mm]")
+    if legend:
+        ax.legend()
+    return ax
+
+
+def plot_euler_fold(ax, true_angle, recovered, *, name="α"):
+    """Recovered angle vs true angle (both in rad, drawn in degrees).
+
+    ``recovered``: a mapping ``label -> (n,)`` array (e.g. the atan2 and the paper's
+    arcsin form). The zone ``|true| > 90 deg``, where arcsin folds, is shaded.
+    """
+    x = np.degrees(np.asarray(true_angle, dtype=float))
+    for side in (-1, 1):
+        ax.axvspan(90 * side, 180 * side, color="0.9", zorder=0)
+    ax.plot(x, x, color="k", linewidth=0.8, linestyle=":", label="true")
+    styles = ("-", "--", "-.", ":")
+    for i, (label, values) in enumerate(recovered.items()):
+        ax.plot(x, np.degrees(np.asarray(values, dtype=float)), linestyle=styles[i % 4],
+                linewidth=2.2 - 0.5 * i, label=label)
+    ax.set(xlabel=f"true {name} [deg]", ylabel=f"recovered {name} [deg]",
+           xlim=(x.min(), x.max()), xticks=np.arange(-180, 181, 45),
+           yticks=np.arange(-180, 181, 45))
+    ax.text(135, -160, f"|{name}| > 90°:\narcsin folds", ha="center", fontsize=8)
+    ax.legend(loc="upper left")
+    return ax
+
+
+def robot_explorer(robot, config=None, *, step_deg=1.0, continuous_update=False, dpi=90,
+                   **draw_kwargs):
+    """An ipywidgets explorer: sliders for ``theta_L`` and ``delta`` of every segment.
+
+    Returns an ``ipywidgets.interactive`` (display it in a notebook): each slider change
+    redraws the 3D view into an ``Image`` widget and lists the end-disk Euler angles.
+    It renders once when built, so a headless run (nbval, nbconvert) just shows the
+    initial configuration. The figure goes to the ``Image`` widget, not through the
+    interactive's ``Output`` widget: nbclient mirrors Output-widget content back to the
+    kernel on the shell channel, which can deadlock a headless execution
+    (jupyter/nbclient#312, jupyter/nbconvert#2029).
+    """
+    import io
+
+    import ipywidgets as widgets  # optional at import time of the package
+    from matplotlib.figure import Figure
+
+    if config is None:
+        config = np.tile([np.pi / 2, 0.0], (robot.n_segments, 1))
+    config = robot.check_configs(config)
+    if config.ndim != 2:
+        raise ValueError(f"config must be one configuration (n_seg, 2), got shape {config.shape}")
+    sliders = {}
+    for k in range(robot.n_segments):
+        sliders[f"theta_L{k + 1}"] = widgets.FloatSlider(
+            value=round(float(np.degrees(config[k, 0])), 6), min=-90.0, max=90.0,
+            step=step_deg, description=f"θL{k + 1} [deg]", continuous_update=continuous_update)
+        sliders[f"delta{k + 1}"] = widgets.FloatSlider(
+            value=round(float(np.degrees(config[k, 1])), 6), min=-180.0, max=180.0,
+            step=step_deg, description=f"δ{k + 1} [deg]", continuous_update=continuous_update)
+    image = widgets.Image(format="png")
+    text = widgets.HTML()
+
+    def show(**values):
+        cfg = np.radians([[values[f"theta_L{k + 1}"], values[f"delta{k + 1}"]]
+                          for k in range(robot.n_segments)])
+        fig = Figure(figsize=(5.5, 5.5), dpi=dpi)  # not pyplot: nothing goes to the Output
+        ax = new_3d_axes(fig)
+        draw_robot(ax, robot, cfg, legend=True, **draw_kwargs)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png")
+        image.value = buf.getvalue()
+        e = np.degrees(robot.euler_targets(cfg))
+        text.value = ("<pre>end-disk ZYX Euler angles e_k = [alpha, beta, gamma] [deg]\n"
+                      + "\n".join(f"e{k + 1} = [{a:+7.1f}, {b:+6.1f}, {g:+7.1f}]"
+                                   for k, (a, b, g) in enumerate(e)) + "</pre>")
+
+    explorer = widgets.interactive(show, **sliders)
+    explorer.children = (widgets.HBox([widgets.VBox(list(explorer.children[:-1])),
+                                       widgets.VBox([text])]), image, explorer.out)
+    return explorer
