@@ -18,9 +18,10 @@ Conventions (radians everywhere, arrays batched on leading axes):
   z: with ``Theta < 0`` it puts the tip *below* the base while the rotation bends the
   tangent upwards. We keep the rotation (the paper's eq. 2) and derive the position
   from it, so that ``dp/ds = L * R(s)[:, 2]`` holds exactly (tested). The slip is in
-  that z entry alone: its x, y entries equal ours, its orientation (eq. 6) is our eq. (2)
-  rotation, and its Jacobian (eqs. 8, 9) is the derivative of *our* z, ``L (Theta
-  s_thetaL + c_thetaL) / Theta^2``.
+  that z entry alone: the companion's x, y entries equal ours, its orientation
+  (companion eq. 6; the extracted (2,1) entry lost its minus sign) is our eq. (2)
+  rotation, and its Jacobian (companion eqs. 8, 9) is the derivative of *our* z,
+  ``L (Theta s_thetaL + c_thetaL) / Theta^2``.
 * Secondary backbones ``i = 1, 2, 3`` pass through the base disk at angle
   ``(i - 1) beta`` from ``x_b`` at pitch radius ``r``; their lengths are
   ``L_i = L + Delta_i Theta`` with ``Delta_i = r cos(sigma_i)``, ``sigma_i = delta +
