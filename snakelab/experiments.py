@@ -404,7 +404,7 @@ def stability_study(dataset: Dataset, n_examples: int = 6, noise_levels=descript
 # ---------------------------------------------------------------- physics
 
 def physics_study(dataset: Dataset, H, train_fraction: float = 0.5, n_permutations: int = 3, seed=0,
-                  estimator=None, progress: bool = True) -> dict:
+                  estimator=None, extra_train=None, progress: bool = True) -> dict:
     """The constant-curvature model's error beside the vision estimator's, on physics frames.
 
     ``dataset`` was made with ``shapes="physics"`` (true, settled end rotations) and ``H``
@@ -413,6 +413,12 @@ def physics_study(dataset: Dataset, H, train_fraction: float = 0.5, n_permutatio
     estimator is trained on the true targets of ``train_fraction`` of the frames and
     tested on the rest (same permutations as elsewhere). Both are reported on the
     *same test frames*, per segment, in degrees.
+
+    ``extra_train`` (optional ``(H_extra, E_extra)``, e.g. the standard benchmark's
+    constant-curvature frames): a second vision estimator is trained on these *plus* the
+    physics training frames. The image-to-rotation map does not depend on what bent the
+    robot, so frames of ideal shapes are valid training data for perturbed ones; this
+    shows how much of the vision error is just a lack of training frames.
     """
     if dataset.shapes != "physics":
         raise ValueError(f"dataset must be made with shapes='physics', got shapes={dataset.shapes!r}")
@@ -421,7 +427,13 @@ def physics_study(dataset: Dataset, H, train_fraction: float = 0.5, n_permutatio
     commanded_R = dataset.robot.end_rotations(dataset.configs)
     model_err = np.degrees(rotation_angle(commanded_R, dataset.end_rotations))  # (n, n_seg)
     orders = permutations(H.shape[0], n_permutations, seed)
+    if extra_train is not None:
+        H_x, E_x = _check_data(*extra_train)
+        if H_x.shape[1:] != H.shape[1:]:
+            raise ValueError(f"extra_train descriptors must have shape (n, {H.shape[1]}, {H.shape[2]}) "
+                             f"like H, got {H_x.shape}")
     model_rows, vision_rows, vision_overall, model_overall = [], [], [], []
+    extra_rows, extra_overall = [], []
     for order in _progress(orders, len(orders), "physics", progress):
         train, test = split(order, train_fraction)
         model = clone(estimator).fit(H[train], E[train])
@@ -432,6 +444,16 @@ def physics_study(dataset: Dataset, H, train_fraction: float = 0.5, n_permutatio
         vision_overall.append(estimation.median_rotational_error_deg(E_hat, E[test]))
         cmd_E = dataset.commanded_targets[test]
         model_overall.append(estimation.median_rotational_error_deg(cmd_E, E[test]))
+        if extra_train is not None:
+            big = clone(estimator).fit(np.concatenate([H_x, H[train]]), np.concatenate([E_x, E[train]]))
+            E_big = big.predict(H[test])
+            extra_rows.append(np.nanmedian(np.degrees(estimation.geodesic_errors(E_big, E[test])), axis=0))
+            extra_overall.append(estimation.median_rotational_error_deg(E_big, E[test]))
+    extra = {}
+    if extra_train is not None:
+        extra = {"n_extra_train_frames": int(H_x.shape[0]),
+                 "vision_extra_error_deg_per_segment": np.mean(extra_rows, axis=0).tolist(),
+                 "vision_extra_median_error_deg": _mean(extra_overall)}
     return {
         "study": "physics", "n_frames": len(dataset), "physics_options": dataset.manifest.get("physics_options"),
         "train_fraction": float(train_fraction), "n_permutations": len(orders),
@@ -440,5 +462,6 @@ def physics_study(dataset: Dataset, H, train_fraction: float = 0.5, n_permutatio
         "model_median_error_deg": _mean(model_overall),
         "vision_median_error_deg": _mean(vision_overall),
         "model_error_deg_all_frames": np.median(model_err, axis=0).tolist(),
+        **extra,
     }
 

@@ -140,7 +140,8 @@ def run_studies(level: str = "full", seed: int = 0, cache_dir=None, progress: bo
                                              n_jobs=n_jobs, progress=progress)
         H_p = experiments.benchmark_features(ds_p, "radial", n_jobs=n_jobs, progress=progress,
                                              cache_dir=cache_dir)
-        return experiments.physics_study(ds_p, H_p, n_permutations=nperm, seed=seed, progress=progress)
+        return experiments.physics_study(ds_p, H_p, n_permutations=nperm, seed=seed, extra_train=(H, E),
+                                         progress=progress)
     out["physics"] = cached_study("physics", {**base, "frames": cfg["physics_frames"],
                                               "physics": experiments.PHYSICS_BENCHMARK}, physics, cache_dir)
     out["_meta"] = {"level": level, "seed": seed, "n_frames": len(ds), "descriptor_dim": int(H.shape[2]),
@@ -176,6 +177,10 @@ def summarize(results: dict, wall_time_s: float) -> dict:
         "hog_median_error_deg": float(hog),
         "physics_model_error_deg": float(phys["model_median_error_deg"]),
         "physics_vision_error_deg": float(phys["vision_median_error_deg"]),
+        "physics_vision_extra_error_deg": float(phys["vision_extra_median_error_deg"]),
+        "physics_model_error_deg_per_segment": list(map(float, phys["model_error_deg_per_segment"])),
+        "physics_vision_error_deg_per_segment": list(map(float, phys["vision_error_deg_per_segment"])),
+        "physics_vision_extra_error_deg_per_segment": list(map(float, phys["vision_extra_error_deg_per_segment"])),
         "n_permutations": int(ts["n_permutations"]),
         "wall_time_s": float(wall_time_s),
     }
@@ -203,8 +208,13 @@ def paper_table(summary: dict) -> list[tuple[str, str, str]]:
         ("stability PD at 2 px [%]", f"{PAPER['stability_pd_pct_at_2px']}", f"{s['stability_pd_pct_at_2px']:.1f}"),
         ("stability slope [%/px]", f"~{PAPER['stability_slope_pct_per_px']}", f"{s['stability_slope_pct_per_px']:.1f}"),
         ("HoG median error [deg]", "~100 and more", f"{s['hog_median_error_deg']:.1f}"),
-        ("physics: model / vision error [deg]", "- (motivation only)",
-         f"{s['physics_model_error_deg']:.2f} / {s['physics_vision_error_deg']:.2f}"),
+        ("physics: model / vision / vision + benchmark [deg]", "- (motivation only)",
+         f"{s['physics_model_error_deg']:.2f} / {s['physics_vision_error_deg']:.2f} / "
+         f"{s['physics_vision_extra_error_deg']:.2f}"),
+        ("physics per segment, geodesic, same [deg]", "-",
+         ", ".join(f"{a:.1f}/{b:.1f}/{c:.1f}" for a, b, c in zip(
+             s["physics_model_error_deg_per_segment"], s["physics_vision_error_deg_per_segment"],
+             s["physics_vision_extra_error_deg_per_segment"], strict=True))),
     ]
 
 

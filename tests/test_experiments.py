@@ -113,3 +113,41 @@ def test_cached_study_reuses_and_recomputes(tmp_path):
 def test_level_is_checked():
     with pytest.raises(ValueError, match="level must be one of"):
         R.run_studies("huge")
+
+
+@pytest.fixture(scope="module")
+def tiny_physics(tmp_path_factory):
+    cache_dir = tmp_path_factory.mktemp("cache")
+    ds = X.benchmark_dataset(16, seed=3, shapes="physics", physics_options={"tip_load": 0.1},
+                             cache_dir=cache_dir, n_jobs=1, progress=False)
+    H = X.benchmark_features(ds, n_jobs=1, progress=False, cache_dir=cache_dir)
+    ideal = X.benchmark_dataset(16, seed=4, cache_dir=cache_dir, n_jobs=1, progress=False)
+    H_ideal = X.benchmark_features(ideal, n_jobs=1, progress=False, cache_dir=cache_dir)
+    return ds, H, (H_ideal, ideal.targets)
+
+
+def test_physics_study_compares_model_and_vision_on_the_same_frames(tiny_physics, smooth_data):
+    ds, H, extra = tiny_physics
+    r = X.physics_study(ds, H, n_permutations=1, progress=False, extra_train=extra)
+    # a 0.1 N tip load bends the robot away from its commanded arcs, more at the tip
+    model = r["model_error_deg_per_segment"]
+    assert min(model) > 0.5 and model[2] > model[0]
+    assert len(r["vision_error_deg_per_segment"]) == 3
+    assert r["n_extra_train_frames"] == 16
+    with pytest.raises(ValueError, match="extra_train"):
+        X.physics_study(ds, H, n_permutations=1, progress=False, extra_train=smooth_data)
+
+
+def test_physics_study_needs_physics_frames(tmp_path):
+    ds = X.benchmark_dataset(4, seed=3, cache_dir=tmp_path, n_jobs=1, progress=False)
+    with pytest.raises(ValueError, match="shapes='physics'"):
+        X.physics_study(ds, np.zeros((4, 3, 240)))
+
+
+def test_stability_study_on_rendered_segments(tiny_physics):
+    ds, _, _ = tiny_physics
+    r = X.stability_study(ds, n_examples=2, noise_levels=(0.5, 1.0, 2.0, 4.0), n_trials=40, seed=0)
+    assert r["n_examples"] == 2 and len(r["mean_pd"]) == 4
+    assert np.all(np.diff(r["mean_pd"]) > 0) and r["slope"] > 0  # PD grows with centre noise
+    again = X.stability_study(ds, n_examples=2, noise_levels=(0.5, 1.0, 2.0, 4.0), n_trials=40, seed=0)
+    assert again["mean_pd"] == r["mean_pd"]

@@ -127,16 +127,19 @@ def plot_lookup_table(result: dict, axes=None):
 
 def plot_physics(result: dict, ax=None):
     """Per segment: the constant-curvature model's error vs the vision estimator's [deg]."""
-    ax = _axes(ax, (6.0, 3.8))
+    ax = _axes(ax, (6.4, 3.8))
     n = len(result["model_error_deg_per_segment"])
     x = np.arange(n)
-    w = 0.38
-    b0 = ax.bar(x - w / 2, result["model_error_deg_per_segment"], w, color="0.6",
-                label="constant-curvature model (commanded)")
-    b1 = ax.bar(x + w / 2, result["vision_error_deg_per_segment"], w, color="tab:blue",
-                label="vision estimator")
-    ax.bar_label(b0, fmt="%.2f", fontsize=7)
-    ax.bar_label(b1, fmt="%.2f", fontsize=7)
+    series = [("model_error_deg_per_segment", "0.6", "constant-curvature model (commanded)"),
+              ("vision_error_deg_per_segment", "tab:blue",
+               f"vision, trained on {int(result['train_fraction'] * result['n_frames'])} physics frames")]
+    if "vision_extra_error_deg_per_segment" in result:
+        series.append(("vision_extra_error_deg_per_segment", "tab:green",
+                       f"vision, + {result['n_extra_train_frames']} benchmark frames"))
+    w = 0.8 / len(series)
+    for j, (key, color, label) in enumerate(series):
+        bars = ax.bar(x + (j - (len(series) - 1) / 2) * w, result[key], w, color=color, label=label)
+        ax.bar_label(bars, fmt="%.1f", fontsize=7)
     ax.set_xticks(x, [f"segment {k + 1}" for k in range(n)])
     ax.set_ylabel("median geodesic error [deg]")
     ax.set_title("Physics-perturbed shapes: model vs vision")
