@@ -5,8 +5,9 @@ less on the 2-core machine. The script renders the frames exactly as
 ``Dataset.frame(i)`` does (configuration ``i`` of seed 0, options, ``frame_rng``) and
 prints frames/s, the time for 3483 frames, and the ratio of one stereo frame to one
 ``cv2.cvtColor(BGR2LAB)`` of a 640 x 480 frame measured in the same run (so the
-ratio is comparable between machines). It also times ``make_dataset`` (masks of every
-frame, into a temporary cache).
+ratio is comparable between machines). The worker pool is started before the rows are
+timed. It also times ``make_dataset`` end to end (worker start-up included; masks of
+every frame, into a temporary cache).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_render.py            # 3483 frames
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_render.py --frames 500
@@ -75,6 +76,8 @@ def main() -> None:
     lab_s = _time(lambda: [cv2.cvtColor(frame, cv2.COLOR_BGR2LAB) for _ in range(200)], 5) / 200
     print(f"cv2.cvtColor(BGR2LAB) of one 640x480 frame: {lab_s * 1e3:.3f} ms")
     print(f"{n} stereo frames, seed 0, standard workspace, machine load {os.getloadavg()[0]:.2f}")
+    # start the worker pool once (loky reuses it), so the rows compare rendering only
+    Parallel(n_jobs=args.jobs)(delayed(_render_range)(0, 2, configs, {}) for _ in range(args.jobs))
     print(f"{'setting':28s} {'1 process':>22s} {f'{args.jobs} workers':>22s}  stereo frame / cvtColor")
     for name, options in SETTINGS.items():
         t1 = time.perf_counter()
