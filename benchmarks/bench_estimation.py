@@ -50,11 +50,11 @@ from snakelab.estimation import (  # noqa: E402
     pool_segments,
     unpool_segments,
 )
+from snakelab.experiments import STANDARD_BENCHMARK  # noqa: E402
 from snakelab.pipeline import StereoPipeline  # noqa: E402
 
-BENCHMARK = {"n_frames": 3483, "seed": 0, "workspace": "standard",
-             "render_options": {"background": "bench", "noise_sigma": 3.0}}
-"""The standard benchmark's data set (``make_dataset`` arguments)."""
+BENCHMARK = STANDARD_BENCHMARK
+"""The standard benchmark's data set (``make_dataset`` arguments), shared with ``make reproduce``."""
 
 TUNING_GRID = {"n_components": [0.8, 0.85, 0.9, 0.95, 0.97], "smoothing": [0.0, 1.0, 10.0]}
 """Paper-faithful settings searched by cross-validation on the training half."""

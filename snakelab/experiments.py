@@ -312,11 +312,7 @@ def lookup_table_study(H, E, train_fraction: float = 0.5, seed=0, grid_step_deg:
         t1 = time.perf_counter()
         E_hat = model.predict(Hte)
         t2 = time.perf_counter()
-        if name == "rbf":
-            # the nodes and one coefficient per node and output (the size of the data values)
-            nbytes = int(model.rbf_.y.nbytes + model.rbf_.d.nbytes)
-        else:
-            nbytes = int(model.table_bytes_)
+        nbytes = int(model.nbytes() if name == "rbf" else model.table_bytes_)
         rows[name] = {"median_error_deg": estimation.median_rotational_error_deg(E_hat, Ete),
                       "geodesic_error_deg": estimation.median_geodesic_error_deg(E_hat, Ete),
                       "fit_s": t1 - t0, "predict_ms_per_sample": 1e3 * (t2 - t1) / max(len(Hte), 1),
