@@ -15,7 +15,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 # Notebooks select their backend with %matplotlib inline; an inherited Agg would hide figures.
 unexport MPLBACKEND
 
-.PHONY: venv test lint unit nbval lab notebooks clean-venv
+.PHONY: venv test lint unit nbval lab notebooks reproduce reproduce-quick clean-venv
 
 venv: $(STAMP)
 
@@ -25,6 +25,14 @@ $(STAMP): environment.txt pyproject.toml
 	$(BIN)/python -m pip install --quiet -r environment.txt
 	$(BIN)/python -m ipykernel install --sys-prefix --name python3 >/dev/null
 	@touch $(STAMP)
+
+## make reproduce: the paper-scale benchmark, every study, the table "paper vs snakelab", results/
+reproduce: venv
+	$(BIN)/python -m snakelab reproduce
+
+## make reproduce-quick: the same code on a small benchmark (a smoke run)
+reproduce-quick: venv
+	$(BIN)/python -m snakelab reproduce --quick
 
 ## make test: lint, then pytest over tests/ (unit + property) and notebooks/ (nbval) in one run
 test: venv lint

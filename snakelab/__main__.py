@@ -2,6 +2,8 @@
 
 ``generate`` builds (or loads from the cache) a synthetic data set, e.g. the paper's
 3483 frames: ``python -m snakelab generate --frames 3483 --seed 0 --workspace standard``.
+``reproduce`` runs every study and prints the table "paper vs snakelab" (``make reproduce``);
+``--quick`` is a small smoke run of the same code.
 Each command is a subparser with a handler in ``COMMANDS``; add more beside it.
 """
 
@@ -39,7 +41,15 @@ def _generate(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"generate": _generate}
+def _reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce
+
+    reproduce(level="quick" if args.quick else "full", seed=args.seed, out_dir=args.out,
+              cache_dir=args.cache_dir, progress=not args.no_progress)
+    return 0
+
+
+COMMANDS = {"generate": _generate, "reproduce": _reproduce}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -70,6 +80,19 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--chunk-size", type=int, default=64, help="frames per resumable chunk")
     gen.add_argument("--no-progress", action="store_true", help="no progress bar")
     gen.set_defaults(handler=COMMANDS["generate"])
+
+    rep = sub.add_parser("reproduce", help="run every study of the paper and print 'paper vs snakelab'",
+                         description="Generate (or load) the standard benchmark, run the paper's "
+                                     "experiments and the ones beyond it, print the side-by-side table "
+                                     "and write figures and summary.md/summary.json to --out.")
+    rep.add_argument("--quick", action="store_true",
+                     help="a small smoke run of the same code (600 frames, one permutation)")
+    rep.add_argument("--seed", type=int, default=0, help="seed of the benchmark and the splits (default 0)")
+    rep.add_argument("--out", default="results", help="output folder (default results/)")
+    rep.add_argument("--cache-dir", default=None,
+                     help="cache folder (default $SNAKELAB_CACHE or <repo>/data/cache)")
+    rep.add_argument("--no-progress", action="store_true", help="no progress bars")
+    rep.set_defaults(handler=COMMANDS["reproduce"])
     return parser
 
 

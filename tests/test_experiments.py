@@ -151,3 +151,12 @@ def test_stability_study_on_rendered_segments(tiny_physics):
     assert np.all(np.diff(r["mean_pd"]) > 0) and r["slope"] > 0  # PD grows with centre noise
     again = X.stability_study(ds, n_examples=2, noise_levels=(0.5, 1.0, 2.0, 4.0), n_trials=40, seed=0)
     assert again["mean_pd"] == r["mean_pd"]
+
+
+def test_cli_reproduce_rejects_a_bad_seed(capsys):
+    from snakelab.__main__ import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "--quick", "--seed", "-1", "--no-progress"])
+    assert exc.value.code == 2
+    assert "seed must be a non-negative integer" in capsys.readouterr().err
