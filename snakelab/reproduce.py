@@ -59,6 +59,9 @@ def _check_level(level: str) -> dict:
     return LEVELS[level]
 
 
+_TIMINGS: dict = {}
+
+
 def cached_study(name: str, manifest: dict, run, cache_dir=None) -> dict:
     """``run()``'s result, cached as JSON under ``<cache>/experiments/<name>-<key>.json``.
 
@@ -77,7 +80,9 @@ def cached_study(name: str, manifest: dict, run, cache_dir=None) -> dict:
             import warnings
             warnings.warn(f"cached study {path} is unreadable ({exc}); recomputing",
                           cache.CacheCorruptWarning, stacklevel=2)
+    t0 = time.perf_counter()
     result = run()
+    _TIMINGS[name] = time.perf_counter() - t0
     folder.mkdir(parents=True, exist_ok=True)
     text = json.dumps({"manifest": manifest, "result": result}, default=_jsonable, indent=1)
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=path.name, suffix=".tmp")
@@ -99,10 +104,13 @@ def run_studies(level: str = "full", seed: int = 0, cache_dir=None, progress: bo
                 n_jobs: int = 2) -> dict:
     """Run (or load) every study at ``level``; returns ``{study name: result dict}``."""
     cfg = _check_level(level)
+    _TIMINGS.clear()
+    t0 = time.perf_counter()
     ds = experiments.benchmark_dataset(cfg["n_frames"], seed, cache_dir=cache_dir, n_jobs=n_jobs,
                                        progress=progress)
     H = experiments.benchmark_features(ds, "radial", n_jobs=n_jobs, progress=progress, cache_dir=cache_dir)
     E = ds.targets
+    _TIMINGS["benchmark data and radial descriptors"] = time.perf_counter() - t0
     base = {"dataset": ds.key, "seed": seed, "level": level}
     nperm = cfg["n_permutations"]
     out = {}
@@ -145,7 +153,8 @@ def run_studies(level: str = "full", seed: int = 0, cache_dir=None, progress: bo
     out["physics"] = cached_study("physics", {**base, "frames": cfg["physics_frames"],
                                               "physics": experiments.PHYSICS_BENCHMARK}, physics, cache_dir)
     out["_meta"] = {"level": level, "seed": seed, "n_frames": len(ds), "descriptor_dim": int(H.shape[2]),
-                    "n_samples": int(np.sum(np.all(np.isfinite(H), axis=2)))}
+                    "n_samples": int(np.sum(np.all(np.isfinite(H), axis=2))),
+                    "seconds": dict(_TIMINGS)}
     return out
 
 
@@ -277,5 +286,7 @@ def reproduce(level: str = "full", seed: int = 0, out_dir="results", cache_dir=N
                                                  indent=1, default=_jsonable))
     if echo:
         print(format_table(rows))
-        print(f"\nwall time {summary['wall_time_s']:.1f} s; results in {out}/")
+        spent = results["_meta"]["seconds"]
+        print("\ncomputed this run: " + (", ".join(f"{k} {v:.0f} s" for k, v in spent.items()) or "nothing"))
+        print(f"wall time {summary['wall_time_s']:.1f} s; results in {out}/")
     return summary
