@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import cache, experiments
+from .estimation import ConfigurationEstimator
 from .experiments import PAPER
 
 LEVELS = {
@@ -176,6 +177,9 @@ def summarize(results: dict, wall_time_s: float) -> dict:
         "median_error_deg_at_50pct": float(err[i50]),
         "best_median_error_deg": float(err[best]),
         "best_training_fraction": float(fr[best]),
+        "default_pca_variance": float(ConfigurationEstimator().n_components),
+        "best_median_error_deg_any_setting": float(np.nanmin(
+            [err[best], pca["best_median_error_deg"], *pca["followup"]["median_error_deg"]])),
         "per_segment_median_error_deg": list(map(float, ts["per_segment_median_error_deg"][i50])),
         "best_pca_dims": float(pca["best_dims"]),
         "best_pca_variance": float(pca["best_variance"]),
@@ -208,8 +212,11 @@ def paper_table(summary: dict) -> list[tuple[str, str, str]]:
          f"{s['median_error_deg_at_10pct']:.2f} ({s['n_train_frames_at_10pct']} frames)"),
         ("median error, 50 % training [deg]", "-", f"{s['median_error_deg_at_50pct']:.2f}"),
         ("median error per segment, 50 % [deg]", "- (pooled only)", seg),
-        ("best median error [deg]", f"~{PAPER['best_median_error_deg']:.2f} (most data)",
+        (f"best median error, training sizes, PCA {100 * s['default_pca_variance']:.0f} % [deg]",
+         f"~{PAPER['best_median_error_deg']:.2f} (most data)",
          f"{s['best_median_error_deg']:.2f} ({100 * s['best_training_fraction']:.0f} % training)"),
+        ("best median error, any study setting [deg]", f"~{PAPER['best_median_error_deg']:.2f}",
+         f"{s['best_median_error_deg_any_setting']:.2f}"),
         ("best PCA dimensions (variance)", "~30 (80-85 %)",
          f"{s['best_pca_dims']:.0f} ({100 * s['best_pca_variance']:.0f} %)"),
         ("stability PD at 0.5 px [%]", f"{PAPER['stability_pd_pct_at_0_5px']}",
@@ -217,10 +224,11 @@ def paper_table(summary: dict) -> list[tuple[str, str, str]]:
         ("stability PD at 2 px [%]", f"{PAPER['stability_pd_pct_at_2px']}", f"{s['stability_pd_pct_at_2px']:.1f}"),
         ("stability slope [%/px]", f"~{PAPER['stability_slope_pct_per_px']}", f"{s['stability_slope_pct_per_px']:.1f}"),
         ("HoG median error [deg]", "~100 and more", f"{s['hog_median_error_deg']:.1f}"),
-        ("physics: model / vision / vision + benchmark [deg]", "- (motivation only)",
+        ("physics, median per-axis error: model / vision / vision + benchmark frames [deg]",
+         "- (motivation only)",
          f"{s['physics_model_error_deg']:.2f} / {s['physics_vision_error_deg']:.2f} / "
          f"{s['physics_vision_extra_error_deg']:.2f}"),
-        ("physics per segment, geodesic, same [deg]", "-",
+        ("physics, median geodesic error per segment: model/vision/vision + benchmark [deg]", "-",
          ", ".join(f"{a:.1f}/{b:.1f}/{c:.1f}" for a, b, c in zip(
              s["physics_model_error_deg_per_segment"], s["physics_vision_error_deg_per_segment"],
              s["physics_vision_extra_error_deg_per_segment"], strict=True))),

@@ -47,9 +47,18 @@ def _title_and_aim(text: str) -> tuple[str, str]:
     for i, ln in enumerate(lines):
         m = re.match(r"^\**aim\**[:.]?\**\s*(.*)$", ln, flags=re.IGNORECASE)
         if m:
-            aim = m.group(1).strip(" *:")
-            if not aim:  # the aim is the next non-empty line
-                aim = next((x for x in lines[i + 1:] if x), "")
+            rest = lines[i + 1:]
+            first = m.group(1).strip(" *:")
+            if not first:  # the aim starts on the next non-empty line
+                while rest and not rest[0]:
+                    rest = rest[1:]
+                first, rest = (rest[0], rest[1:]) if rest else ("", [])
+            paragraph = [first]
+            for x in rest:  # the aim is the whole paragraph, up to a blank line or heading
+                if not x or x.startswith("#"):
+                    break
+                paragraph.append(x)
+            aim = " ".join(paragraph).strip()
             break
     return title, aim
 

@@ -17,7 +17,7 @@ def _write_nb(path, markdown):
 
 
 def test_notebook_map_reads_title_and_aim(tmp_path):
-    _write_nb(tmp_path / "02-two.ipynb", "# 02 · Two\n\n**Aim:** show two things.\n")
+    _write_nb(tmp_path / "02-two.ipynb", "# 02 · Two\n\n**Aim:** show two\nthings.\n\nMore text.\n")
     _write_nb(tmp_path / "01-one.ipynb", ["# 01 · One\n", "\n", "**Aim**\n", "\n", "First.\n"])
     _write_nb(tmp_path / "Untitled.ipynb", "# stray\n")
     entries = notebook_map(tmp_path)

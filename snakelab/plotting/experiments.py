@@ -92,7 +92,7 @@ def plot_kernels(result: dict, ax=None):
     """RBF kernels: median error [deg] bars with the fit time [s] written on each."""
     ax = _axes(ax, (6.0, 3.6))
     bars = ax.bar(result["kernels"], result["median_error_deg"], color="tab:blue")
-    ax.bar_label(bars, labels=[f"{e:.2f}°\n{t:.1f} s" for e, t in
+    ax.bar_label(bars, labels=[f"{e:.2f}°\n{t:.2f} s" for e, t in
                                zip(result["median_error_deg"], result["fit_s"], strict=True)], fontsize=7)
     ax.set_ylabel("median rotational error [deg]")
     ax.set_title("RBF kernel (eq. 12), same splits; label: error and fit time")
