@@ -94,7 +94,8 @@ def plot_error_histograms(ax, E_est, E_true, by="segment", bins=None, max_deg=No
         groups = [(f"segment {k + 1}", err[..., k, :].ravel(), segment_color(k))
                   for k in range(err.shape[-2])]
     elif by == "axis":
-        groups = [(AXIS_LABELS[a], err[..., a].ravel(), f"C{a}") for a in range(3)]
+        # C3-C5 (orange, purple, brown): not the red/green/blue of the segments
+        groups = [(AXIS_LABELS[a], err[..., a].ravel(), f"C{a + 3}") for a in range(3)]
     elif by == "geodesic":
         geo = np.degrees(geodesic_errors(E_est, E_true))
         groups = [(f"segment {k + 1}", geo[..., k].ravel(), segment_color(k))
