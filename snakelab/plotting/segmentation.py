@@ -58,15 +58,8 @@ def show_labels(ax, labels, segmenter, title="K-means labels", crop=None):
     return ax
 
 
-def show_mask_edges(ax, mask, edge_points, title=None, crop=None):
-    """A binary mask in white on black with its Sobel edge pixels painted red (pixel exact).
-
-    ``crop``: optional ``(x0, x1, y0, y1)`` pixel window to zoom into.
-    """
-    rgb = np.repeat(np.asarray(mask, dtype=np.float64)[..., None], 3, axis=2)
-    if len(edge_points):
-        x, y = np.asarray(edge_points, dtype=np.intp).T
-        rgb[y, x] = (0.9, 0.0, 0.0)
+def _show_pixels(ax, rgb, title=None, crop=None):
+    """Show an RGB pixel image (pixel exact), zoomed to ``crop`` = ``(x0, x1, y0, y1)``."""
     ax.imshow(rgb, interpolation="nearest")
     if crop is not None:
         x0, x1, y0, y1 = crop
@@ -77,6 +70,18 @@ def show_mask_edges(ax, mask, edge_points, title=None, crop=None):
     if title:
         ax.set_title(title)
     return ax
+
+
+def show_mask_edges(ax, mask, edge_points, title=None, crop=None):
+    """A binary mask in white on black with its Sobel edge pixels painted red (pixel exact).
+
+    ``crop``: optional ``(x0, x1, y0, y1)`` pixel window to zoom into.
+    """
+    rgb = np.repeat(np.asarray(mask, dtype=np.float64)[..., None], 3, axis=2)
+    if len(edge_points):
+        x, y = np.asarray(edge_points, dtype=np.intp).T
+        rgb[y, x] = (0.9, 0.0, 0.0)
+    return _show_pixels(ax, rgb, title, crop)
 
 
 def show_mask_errors(ax, pred, truth, title=None, crop=None):
@@ -90,16 +95,7 @@ def show_mask_errors(ax, pred, truth, title=None, crop=None):
     rgb[pred & truth] = 1.0
     rgb[pred & ~truth] = (1.0, 0.55, 0.0)
     rgb[~pred & truth] = (0.0, 0.8, 1.0)
-    ax.imshow(rgb, interpolation="nearest")
-    if crop is not None:
-        x0, x1, y0, y1 = crop
-        ax.set_xlim(x0 - 0.5, x1 - 0.5)
-        ax.set_ylim(y1 - 0.5, y0 - 0.5)
-    ax.set(xlabel="x [px]", ylabel="y [px]")
-    ax.grid(False)
-    if title:
-        ax.set_title(title)
-    return ax
+    return _show_pixels(ax, rgb, title, crop)
 
 
 def bbox_crop(mask, pad=12, square=False):
