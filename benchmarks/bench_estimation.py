@@ -184,11 +184,8 @@ def speed(ds, H, E, train, test, n_frames: int, repeats: int, n_roi_frames: int)
     probe = StereoPipeline(roi="auto", estimator=ConfigurationEstimator(n_components=3))
     probe.fit([f.left for f in roi_train], [f.right for f in roi_train], E[train[:n_roi_frames]])
     del roi_train
-    roi = StereoPipeline.from_fitted(probe.segmenter_, est, roi=probe.roi_,
-                                     image_size=probe.image_size_)
-    # its own training descriptors (the region's segmenter), frame by frame, and estimator
-    H_roi = np.stack([roi.descriptors(f.left, f.right) for f in ds.frames(train)])
-    roi.estimator_ = ConfigurationEstimator().fit(H_roi, E[train])
+    # the same segmenter and estimator, labelling only that region of each frame
+    roi = StereoPipeline.from_fitted(full.segmenter_, est, roi=probe.roi_)
     frames = [ds.frame(int(i)) for i in test[:n_frames]]
     lefts = [f.left for f in frames]
     rights = [f.right for f in frames]
@@ -239,8 +236,9 @@ def speed(ds, H, E, train, test, n_frames: int, repeats: int, n_roi_frames: int)
     lost = int(np.sum(np.isnan(P_roi).any(-1) & ~np.isnan(P_full).any(-1)))
     print(f"  on these frames: median error whole image "
           f"{median_rotational_error_deg(P_full, truth):.3f} deg, roi "
-          f"{median_rotational_error_deg(P_roi, truth):.3f} deg (its estimator refitted on "
-          f"descriptors of the region); segments lost by the roi: {lost}")
+          f"{median_rotational_error_deg(P_roi, truth):.3f} deg (same segmenter and estimator), "
+          f"largest difference {np.degrees(np.nanmax(np.abs(P_roi - P_full))):.2g} deg; "
+          f"segments lost by the roi: {lost}")
     print(f"estimator alone, one batch of {Hb.shape[0]} samples: {1e6 * batch_t:6.1f} us/sample")
 
 

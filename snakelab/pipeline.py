@@ -12,7 +12,9 @@ depends on snakelab's renderer: any image pair with the marker colours works.
 
 Optionally (``roi``) only a fixed image region is processed, e.g. the region the robot
 covered in the training frames (``roi="auto"``): the per-pixel colour conversion and
-labelling dominate the cost of a frame, and the robot fills only part of the view.
+labelling dominate the cost of a frame, and the robot fills only part of the view. The
+segmenter is still fitted on the whole first frame, and labelling is per pixel, so a
+robot inside the region gets exactly the descriptors (and estimates) of the whole image.
 """
 
 from __future__ import annotations
@@ -145,20 +147,17 @@ class StereoPipeline(BaseEstimator):
                              f"0 <= x0 < x1 <= {W} and 0 <= y0 < y1 <= {H}, got {roi!r}")
         return x0, y0, x1, y1
 
-    def _crop(self, image, name):
+    def _edge_points(self, image, name):
         image = check_image(image, name)
         if (image.shape[1], image.shape[0]) != self.image_size_:
             raise ValueError(f"{name} must have the fitted size (width, height) = "
                              f"{self.image_size_}, got {(image.shape[1], image.shape[0])}")
-        x0, y0, x1, y1 = self.roi_
-        if (x0, y0, x1, y1) == (0, 0) + self.image_size_:
-            return image
-        return image[y0:y1, x0:x1]
+        whole = tuple(self.roi_) == (0, 0) + tuple(self.image_size_)
+        return self.segmenter_.edge_points(image, region=None if whole else self.roi_)
 
-    def _auto_roi(self, lefts, rights, first) -> tuple[int, int, int, int]:
+    def _auto_roi(self, lefts, rights, seg) -> tuple[int, int, int, int]:
         """Bounding box (grown by ``roi_margin``) of all segment pixels in the training images."""
         margin = check_positive_int(self.roi_margin, "roi_margin", minimum=0)
-        seg = self._make_segmenter(self.n_segments_).fit(first)
         lo, hi = np.array([np.inf, np.inf]), np.array([-np.inf, -np.inf])
         for image in tqdm([*lefts, *rights], disable=not self.progress, desc="region"):
             x, y, w, h = cv2.boundingRect((seg.predict(image) > 0).view(np.uint8))
@@ -174,9 +173,7 @@ class StereoPipeline(BaseEstimator):
     def descriptors(self, left, right) -> np.ndarray:
         """Stereo descriptors ``(n_seg, 2 n_bins)`` of one pair (NaN rows: not visible)."""
         check_is_fitted(self, "segmenter_")
-        seg = self.segmenter_
-        return _desc.frame_descriptors(seg.edge_points(self._crop(left, "left")),
-                                       seg.edge_points(self._crop(right, "right")),
+        return _desc.frame_descriptors(self._edge_points(left, "left"), self._edge_points(right, "right"),
                                        **self._descriptor_options())
 
     def descriptors_many(self, lefts, rights, progress=None) -> np.ndarray:
@@ -197,14 +194,13 @@ class StereoPipeline(BaseEstimator):
 
     @classmethod
     def from_fitted(cls, segmenter: ColorSegmenter, estimator: ConfigurationEstimator,
-                    roi=None, image_size=None, **descriptor_options) -> StereoPipeline:
+                    roi=None, **descriptor_options) -> StereoPipeline:
         """A ready pipeline from an already fitted segmenter and estimator.
 
         For estimators trained on cached descriptors (``snakelab.features``): pass the
         segmenter that made them (``features.fit_segmenter(dataset)``) and the same
         descriptor options (``n_bins``, ``sigma``, ``normalize``, ``min_points``).
-        With ``roi=(x0, y0, x1, y1)`` the segmenter must have been fitted on that region
-        of a frame and ``image_size`` gives the full frames' ``(W, H)``.
+        ``roi=(x0, y0, x1, y1)``: only that region of the (full-size) frames is labelled.
         """
         if not isinstance(segmenter, ColorSegmenter) or not hasattr(segmenter, "label_lut_"):
             raise TypeError("segmenter must be a fitted snakelab.segmentation.ColorSegmenter")
@@ -224,18 +220,11 @@ class StereoPipeline(BaseEstimator):
         pipe.segmenter_ = segmenter
         pipe.estimator_ = estimator
         pipe.n_segments_ = segmenter.n_segments_
+        pipe.image_size_ = tuple(segmenter.image_size_)
         if roi is None:
-            pipe.image_size_ = tuple(segmenter.image_size_)
             pipe.roi_ = (0, 0) + pipe.image_size_
         else:
-            if image_size is None:
-                raise ValueError("image_size (W, H) of the full frames is needed with roi")
-            pipe.image_size_ = (int(image_size[0]), int(image_size[1]))
             pipe.roi_ = cls._check_roi(roi, pipe.image_size_)
-            x0, y0, x1, y1 = pipe.roi_
-            if (x1 - x0, y1 - y0) != tuple(segmenter.image_size_):
-                raise ValueError(f"the segmenter was fitted on {segmenter.image_size_} pixels, "
-                                 f"the roi is {(x1 - x0, y1 - y0)}")
             pipe.roi = pipe.roi_
         return pipe
 
@@ -267,14 +256,13 @@ class StereoPipeline(BaseEstimator):
         first = check_image(lefts[fit_frame], "lefts[fit_frame]")
         self.n_segments_ = E.shape[1]
         self.image_size_ = (first.shape[1], first.shape[0])
+        self.segmenter_ = self._make_segmenter(self.n_segments_).fit(first)
         if self.roi is None:
             self.roi_ = (0, 0) + self.image_size_
         elif isinstance(self.roi, str) and self.roi == "auto":
-            self.roi_ = self._auto_roi(lefts, rights, first)
+            self.roi_ = self._auto_roi(lefts, rights, self.segmenter_)
         else:
             self.roi_ = self._check_roi(self.roi, self.image_size_)
-        x0, y0, x1, y1 = self.roi_
-        self.segmenter_ = self._make_segmenter(self.n_segments_).fit(first[y0:y1, x0:x1])
         if self.segmenter_.n_segments_ != self.n_segments_:
             raise ValueError(f"the segmenter has {self.segmenter_.n_segments_} segments, E has "
                              f"{self.n_segments_}")

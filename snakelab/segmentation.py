@@ -419,15 +419,36 @@ class ColorSegmenter(BaseEstimator):
         """Sobel edge pixels ``(n, 2)`` float (x, y) of one binary mask (see ``sobel_edge_points``)."""
         return sobel_edge_points(mask)
 
-    def edge_points(self, image) -> list[np.ndarray]:
+    def check_region(self, region) -> tuple[int, int, int, int]:
+        """``region`` as integer pixels ``(x0, y0, x1, y1)`` inside the fitted image size."""
+        W, H = self.image_size_
+        try:
+            x0, y0, x1, y1 = (int(v) for v in region)
+            ok = all(float(v) == int(v) for v in region)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok or not (0 <= x0 < x1 <= W and 0 <= y0 < y1 <= H):
+            raise ValueError(f"region must be integer pixels (x0, y0, x1, y1) with 0 <= x0 < x1 <= {W} "
+                             f"and 0 <= y0 < y1 <= {H}, got {region!r}")
+        return x0, y0, x1, y1
+
+    def edge_points(self, image, region=None) -> list[np.ndarray]:
         """Sobel edge pixels of every segment's mask: a list of ``(n_k, 2)`` float (x, y) arrays.
 
-        A segment with no pixels gives an empty ``(0, 2)`` array.
+        A segment with no pixels gives an empty ``(0, 2)`` array. ``region`` (optional
+        ``(x0, y0, x1, y1)``): label only that window of the (fitted-size) image, which is
+        faster when the robot fills part of the view; the points are still in full-image
+        coordinates, and equal those of the whole image for a segment lying inside the
+        window (labelling is per pixel).
         """
         image = self._check_fitted_image(image)
-        labels = self._raw_labels(image)
-        return [sobel_edge_points(self._segment_mask_u8(labels, k))
-                for k in range(self.n_segments_)]
+        if region is None:
+            labels, offset = self._raw_labels(image), None
+        else:
+            x0, y0, x1, y1 = self.check_region(region)
+            labels, offset = self._raw_labels(image[y0:y1, x0:x1]), np.array([x0, y0], dtype=float)
+        points = [sobel_edge_points(self._segment_mask_u8(labels, k)) for k in range(self.n_segments_)]
+        return points if offset is None else [p + offset for p in points]
 
     def masks_and_edges(self, image) -> tuple[np.ndarray, list[np.ndarray]]:
         """``masks(image)`` and ``edge_points(image)`` from one labelling of the frame."""

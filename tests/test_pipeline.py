@@ -226,7 +226,7 @@ def test_auto_region_covers_the_robot_and_keeps_the_estimates(rendered_set, rend
     x0, y0, x1, y1 = pipe.roi_
     W, H = pipe.image_size_
     assert (x1 - x0) * (y1 - y0) < 0.8 * W * H
-    assert pipe.segmenter_.image_size_ == (x1 - x0, y1 - y0)
+    assert pipe.segmenter_.image_size_ == (W, H)  # fitted on the whole frame, applied to the region
     for f in frames[:140]:  # every training pixel of the robot lies inside the region
         for masks in (f.masks_left, f.masks_right):
             ys, xs = np.nonzero(masks.any(axis=0))
@@ -234,19 +234,18 @@ def test_auto_region_covers_the_robot_and_keeps_the_estimates(rendered_set, rend
     P = pipe.predict_many([f.left for f in frames[140:]], [f.right for f in frames[140:]])
     ref = rendered_pipeline.predict_many([f.left for f in frames[140:]],
                                          [f.right for f in frames[140:]])
-    assert median_rotational_error_deg(P, ref) < 0.5
+    # labelling is per pixel and the robot lies inside the region: the very same estimates
+    # (the estimator is refitted on the same descriptors, so equal up to round-off)
+    np.testing.assert_allclose(P, ref, atol=1e-9)
+    assert median_rotational_error_deg(P, ref) < 1e-6
     # the same region given explicitly, and through from_fitted
-    again = StereoPipeline.from_fitted(pipe.segmenter_, pipe.estimator_, roi=pipe.roi_,
-                                       image_size=pipe.image_size_)
+    again = StereoPipeline.from_fitted(pipe.segmenter_, pipe.estimator_, roi=pipe.roi_)
     np.testing.assert_array_equal(again.predict(frames[150].left, frames[150].right),
                                   pipe.predict(frames[150].left, frames[150].right))
     with pytest.raises(ValueError, match="fitted size"):
         pipe.predict(frames[150].left[:200], frames[150].right[:200])
-    with pytest.raises(ValueError, match="segmenter was fitted on"):
-        StereoPipeline.from_fitted(pipe.segmenter_, pipe.estimator_, roi=(0, 0, 100, 100),
-                                   image_size=pipe.image_size_)
-    with pytest.raises(ValueError, match="image_size"):
-        StereoPipeline.from_fitted(pipe.segmenter_, pipe.estimator_, roi=pipe.roi_)
+    with pytest.raises(ValueError, match="roi must be None"):
+        StereoPipeline.from_fitted(pipe.segmenter_, pipe.estimator_, roi=(0, 0, 10_000, 100))
 
 
 @pytest.mark.parametrize("roi", ["all", (0, 0, 700, 100), (10, 10, 5, 50), (0.5, 0, 10, 10)])

@@ -305,6 +305,28 @@ def test_edge_points_of_every_segment(fitted, scene):
         np.testing.assert_array_equal(pts[k], pts2[k])
 
 
+def test_edge_points_in_a_region_equal_the_whole_image(fitted, scene):
+    image, truth = scene
+    ys, xs = np.nonzero(truth.any(axis=0))
+    region = (int(xs.min()) - 3, int(ys.min()) - 3, int(xs.max()) + 4, int(ys.max()) + 4)
+    whole = fitted.edge_points(image)
+    part = fitted.edge_points(image, region=region)
+    for a, b in zip(whole, part, strict=True):
+        np.testing.assert_array_equal(a, b)
+    # a region missing a segment sees none of it, the others unchanged
+    x_split = int(np.nonzero(truth[0])[1].max()) + 3
+    left_part = fitted.edge_points(image, region=(0, 0, x_split, image.shape[0]))
+    inside = [k for k in range(3) if np.nonzero(truth[k])[1].max() < x_split - 3]
+    for k in inside:
+        np.testing.assert_array_equal(left_part[k], whole[k])
+
+
+@pytest.mark.parametrize("region", [(0, 0, 10_000, 10), (5, 5, 5, 10), (0.5, 0, 10, 10), "all"])
+def test_bad_region_is_named(fitted, scene, region):
+    with pytest.raises(ValueError, match="region must be integer pixels"):
+        fitted.edge_points(scene[0], region=region)
+
+
 # ---------------------------------------------------------------- IoU
 def test_mask_iou_by_hand():
     a = np.zeros((2, 4, 4), bool)
