@@ -203,15 +203,8 @@ def geodesic_errors(E_est, E_true) -> np.ndarray:
     ok = np.all(np.isfinite(E_est), -1) & np.all(np.isfinite(E_true), -1)
     out = np.full(E_est.shape[:-1], np.nan)
     if np.any(ok):
-        Ra = kinematics.rotation_from_euler_zyx(E_est[ok])
-        Rb = kinematics.rotation_from_euler_zyx(E_true[ok])
-        cos = (np.einsum("nij,nij->n", Ra, Rb) - 1.0) / 2.0  # trace(Ra^T Rb)
-        # arctan2 form: accurate for small angles too (arccos loses digits near 1)
-        rel = np.swapaxes(Ra, -1, -2) @ Rb
-        sin = 0.5 * np.linalg.norm(np.stack([rel[:, 2, 1] - rel[:, 1, 2],
-                                             rel[:, 0, 2] - rel[:, 2, 0],
-                                             rel[:, 1, 0] - rel[:, 0, 1]], -1), axis=-1)
-        out[ok] = np.arctan2(sin, cos)
+        out[ok] = kinematics.rotation_angle(kinematics.rotation_from_euler_zyx(E_est[ok]),
+                                            kinematics.rotation_from_euler_zyx(E_true[ok]))
     return out
 
 

@@ -30,7 +30,7 @@ from . import descriptors, estimation, features
 from ._checks import as_float_array, as_generator, check_positive_int
 from .dataset import Dataset, make_dataset
 from .estimation import ConfigurationEstimator, LookupTableEstimator
-from .physics import rotation_angle
+from .kinematics import rotation_angle
 
 PAPER = {
     "n_samples": 3483,

@@ -229,6 +229,19 @@ def rotation_from_euler_zyx(e) -> np.ndarray:
     return rot_z(e[..., 0]) @ rot_y(e[..., 1]) @ rot_x(e[..., 2])
 
 
+def rotation_angle(R_a, R_b) -> np.ndarray:
+    """Geodesic angle between rotations, ``arccos((tr(R_a^T R_b) - 1) / 2)`` in ``[0, pi]``
+    [rad], batched ``(..., 3, 3) -> (...)``; computed as ``atan2(|skew|, cos)`` so that small
+    angles keep their precision (``arccos`` loses digits near 1)."""
+    R_a = _check_rotation(R_a, "R_a")
+    R_b = _check_rotation(R_b, "R_b")
+    trace = np.einsum("...ij,...ij->...", R_a, R_b)
+    rel = np.swapaxes(R_a, -1, -2) @ R_b
+    skew = np.stack([rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0],
+                     rel[..., 1, 0] - rel[..., 0, 1]], axis=-1)
+    return np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), 0.5 * (trace - 1.0))
+
+
 # ---------------------------------------------------------------- backbone arc
 
 def _arc_terms(phi):

@@ -84,6 +84,7 @@ from tqdm.auto import tqdm
 
 from . import kinematics
 from ._checks import as_float_array, check_positive_int
+from .kinematics import rotation_angle  # noqa: F401  (re-exported: physics.rotation_angle)
 from .robot import Robot, RobotShape
 
 DEFAULT_BENDING_STIFFNESS = 1.5e-3
@@ -361,18 +362,6 @@ def _chain_shape(angles, offsets, delta):
         frames[k] = R @ local_frames[k]
         R, p = frames[k, -1], centers[k, -1]
     return centers, frames, bases_R, bases_p
-
-
-def rotation_angle(R_a, R_b) -> np.ndarray:
-    """Geodesic angle between rotations, ``arccos((tr(R_a^T R_b) - 1) / 2)`` [rad], batched."""
-    R_a = kinematics._check_rotation(R_a, "R_a")
-    R_b = kinematics._check_rotation(R_b, "R_b")
-    trace = np.einsum("...ij,...ij->...", R_a, R_b)
-    # the sine from the skew part keeps precision for small angles
-    rel = np.swapaxes(R_a, -1, -2) @ R_b
-    skew = np.stack([rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0],
-                     rel[..., 1, 0] - rel[..., 0, 1]], axis=-1)
-    return np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), 0.5 * (trace - 1.0))
 
 
 # ---------------------------------------------------------------- the settled result

@@ -495,3 +495,11 @@ def test_paper_arcsin_form_agrees_inside_and_folds_outside():
 def test_bad_input_is_rejected_with_the_argument_named(call, exc, match):
     with pytest.raises(exc, match=match):
         call()
+
+
+@given(st.floats(-3.1, 3.1), st.floats(-np.pi, np.pi), st.floats(0.0, np.pi / 2))
+def test_rotation_angle_of_a_known_relative_turn(angle, delta, theta):
+    R = kin.segment_rotation(np.pi / 2 - theta, delta)
+    axis_turn = Rotation.from_rotvec(angle * np.array([0.6, 0.0, 0.8])).as_matrix()
+    assert np.isclose(kin.rotation_angle(R, R @ axis_turn), abs(angle), atol=1e-9)
+    assert kin.rotation_angle(R, R) == pytest.approx(0.0, abs=1e-12)
