@@ -86,7 +86,7 @@ def main(argv=None) -> float:
         parts = {
             "input checks": lambda img=img: seg._check_fitted_image(img),
             "cvtColor BGR2LAB": lambda img=img: cv2.cvtColor(img, cv2.COLOR_BGR2LAB),
-            "cvtColor + (a,b)->label gather": lambda img=img: seg._raw_labels(img),
+            "labels (BGRA word -> label table)": lambda img=img: seg._raw_labels(img),
             "masks (labels == k+1) x n_seg": lambda labels=labels: [
                 seg._segment_mask_u8(labels, k) for k in range(seg.n_segments_)],
             "Sobel edge points x n_seg": lambda masks=masks: [sobel_edge_points(m) for m in masks],

@@ -12,14 +12,20 @@ Colour conventions are OpenCV's 8-bit ones: ``cv2.cvtColor(image, cv2.COLOR_BGR2
 a uint8 BGR image gives a and b in 0..255 with 128 neutral (grey); one unit is one CIELAB
 unit, so distances in (a, b) are CIELAB chroma differences (Delta E_ab without lightness).
 
-Speed: ``fit`` turns the clustering into a 256 x 256 look-up table from (a, b) to label,
-so labelling a frame is one ``cvtColor`` plus one table gather (``predict``); masks,
-optional morphology and the Sobel edges work inside each segment's bounding box.
+Speed: ``fit`` turns the clustering into a 256 x 256 look-up table from (a, b) to label.
+Composed with OpenCV's own BGR -> Lab conversion of every 24-bit colour (computed once
+per process, ``bgr_ab_index``), it becomes a 16 MB table from the BGR colour to the label,
+so labelling a frame is one ``cvtColor(BGR2BGRA)`` (to read a pixel as one 32-bit word)
+and one table gather, giving exactly the labels of ``cvtColor(BGR2LAB)`` plus the (a, b)
+table at less than half the cost; masks, optional morphology and the Sobel edges work
+inside each segment's bounding box.
 """
 
 from __future__ import annotations
 
+import sys
 import warnings
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -99,6 +105,21 @@ def _ab_index(lab: np.ndarray) -> np.ndarray:
     """
     n = lab.shape[0] * lab.shape[1]
     return np.ndarray((n,), dtype="<u2", buffer=lab, offset=1, strides=(3,))
+
+
+@lru_cache(maxsize=1)
+def bgr_ab_index() -> np.ndarray:
+    """For every 24-bit colour ``b + 256 g + 65536 r``, the ``a + 256 b`` index of its 8-bit
+    CIELAB chromaticity, as ``cv2.cvtColor(BGR2LAB)`` computes it (``(2**24,)`` uint16,
+    32 MB; built once per process in about a second, read-only)."""
+    codes = np.arange(1 << 24, dtype=np.uint32).view(np.uint8).reshape(4096, 4096, 4)
+    lab = cv2.cvtColor(np.ascontiguousarray(codes[..., :3]), cv2.COLOR_BGR2LAB)
+    index = _ab_index(lab).reshape(-1).astype(np.uint16)
+    index.setflags(write=False)
+    return index
+
+
+_LITTLE_ENDIAN = sys.byteorder == "little"
 
 
 def _bbox(mask_u8: np.ndarray, pad: int):
@@ -347,6 +368,7 @@ class ColorSegmenter(BaseEstimator):
         self.label_lut_ = label_lut
         # predict indexes by a + 256 b (the uint16 view of the (a, b) bytes): table [b, a]
         self._lut_ba = np.ascontiguousarray(label_lut.T).reshape(-1)
+        self._bgr_label_lut = None  # composed with BGR -> (a, b) on first use
         self.image_size_ = (image.shape[1], image.shape[0])
         self.n_segments_ = n_seg
         self.n_clusters_ = n_clusters
@@ -366,10 +388,21 @@ class ColorSegmenter(BaseEstimator):
                              f"{self.image_size_}, got {(image.shape[1], image.shape[0])}")
         return image
 
+    def _bgr_lut(self) -> np.ndarray:
+        """The fitted (a, b) -> label table composed with BGR -> (a, b): 2**24 uint8 labels."""
+        lut = getattr(self, "_bgr_label_lut", None)
+        if lut is None:
+            lut = np.take(self._lut_ba, bgr_ab_index())
+            self._bgr_label_lut = lut
+        return lut
+
     def _raw_labels(self, image) -> np.ndarray:
         """Per-pixel labels from the look-up table, (H, W) uint8, no morphology."""
-        lab = cv2.cvtColor(image, cv2.COLOR_BGR2LAB)
-        return np.take(self._lut_ba, _ab_index(lab)).reshape(image.shape[:2])
+        if not _LITTLE_ENDIAN:  # the 32-bit word trick below reads bytes as B, G, R, A
+            lab = cv2.cvtColor(image, cv2.COLOR_BGR2LAB)
+            return np.take(self._lut_ba, _ab_index(lab)).reshape(image.shape[:2])
+        words = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA).view(np.uint32)[..., 0]
+        return np.take(self._bgr_lut(), words & np.uint32(0xFFFFFF))
 
     def _segment_mask_u8(self, labels, k):
         """Segment k's 0/1 uint8 mask (cleaned if morphology is on)."""

@@ -305,6 +305,18 @@ def test_edge_points_of_every_segment(fitted, scene):
         np.testing.assert_array_equal(pts[k], pts2[k])
 
 
+def test_bgr_table_gives_exactly_the_lab_labels(fitted, scene):
+    """The 24-bit BGR -> label table is cvtColor(BGR2LAB) + the (a, b) table, pixel for pixel."""
+    from snakelab.segmentation import _ab_index
+
+    rng = np.random.default_rng(11)
+    noise = rng.integers(0, 256, size=(64, 96, 3), dtype=np.uint8)
+    for image in (scene[0], noise, scene[0][5:60, 7:90]):  # also a non-contiguous crop
+        lab = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_BGR2LAB)
+        expected = np.take(fitted._lut_ba, _ab_index(lab)).reshape(image.shape[:2])
+        np.testing.assert_array_equal(fitted._raw_labels(image), expected)
+
+
 def test_edge_points_in_a_region_equal_the_whole_image(fitted, scene):
     image, truth = scene
     ys, xs = np.nonzero(truth.any(axis=0))
