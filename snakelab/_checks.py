@@ -61,3 +61,20 @@ def as_generator(rng) -> np.random.Generator:
     if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
         return np.random.default_rng(int(rng))
     raise TypeError(f"rng must be a numpy.random.Generator or an integer seed, got {type(rng).__name__}")
+
+
+def check_pixel_box(box, image_size, name: str, accepted: str = "") -> tuple[int, int, int, int]:
+    """An image region ``(x0, y0, x1, y1)`` of integer pixels inside ``image_size = (W, H)``.
+
+    ``accepted`` names other accepted values for the message (e.g. ``"None, 'auto' or "``).
+    """
+    W, H = image_size
+    try:
+        x0, y0, x1, y1 = (int(v) for v in box)
+        ok = all(float(v) == int(v) for v in box)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok or not (0 <= x0 < x1 <= W and 0 <= y0 < y1 <= H):
+        raise ValueError(f"{name} must be {accepted}integer pixels (x0, y0, x1, y1) with "
+                         f"0 <= x0 < x1 <= {W} and 0 <= y0 < y1 <= {H}, got {box!r}")
+    return x0, y0, x1, y1

@@ -26,7 +26,7 @@ from sklearn.utils.validation import check_is_fitted
 from tqdm.auto import tqdm
 
 from . import descriptors as _desc
-from ._checks import as_float_array, check_positive_int
+from ._checks import as_float_array, check_pixel_box, check_positive_int
 from .estimation import ConfigurationEstimator, error_summary
 from .robot import DEFAULT_COLORS_BGR
 from .segmentation import ColorSegmenter, check_image
@@ -136,16 +136,7 @@ class StereoPipeline(BaseEstimator):
     @staticmethod
     def _check_roi(roi, image_size) -> tuple[int, int, int, int]:
         """Validate an ``(x0, y0, x1, y1)`` region inside an image of ``(W, H)`` pixels."""
-        W, H = image_size
-        try:
-            x0, y0, x1, y1 = (int(v) for v in roi)
-            ok = all(float(v) == int(v) for v in roi)
-        except (TypeError, ValueError):
-            ok = False
-        if not ok or not (0 <= x0 < x1 <= W and 0 <= y0 < y1 <= H):
-            raise ValueError(f"roi must be None, 'auto' or integer pixels (x0, y0, x1, y1) with "
-                             f"0 <= x0 < x1 <= {W} and 0 <= y0 < y1 <= {H}, got {roi!r}")
-        return x0, y0, x1, y1
+        return check_pixel_box(roi, image_size, "roi", accepted="None, 'auto' or ")
 
     def _edge_points(self, image, name):
         image = check_image(image, name)

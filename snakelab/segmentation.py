@@ -33,7 +33,7 @@ from sklearn.base import BaseEstimator
 from sklearn.cluster import KMeans
 from sklearn.exceptions import NotFittedError
 
-from ._checks import check_positive_int
+from ._checks import check_pixel_box, check_positive_int
 
 NEUTRAL_AB = 128
 """The 8-bit value of a and b for a colourless (grey) pixel."""
@@ -454,16 +454,7 @@ class ColorSegmenter(BaseEstimator):
 
     def check_region(self, region) -> tuple[int, int, int, int]:
         """``region`` as integer pixels ``(x0, y0, x1, y1)`` inside the fitted image size."""
-        W, H = self.image_size_
-        try:
-            x0, y0, x1, y1 = (int(v) for v in region)
-            ok = all(float(v) == int(v) for v in region)
-        except (TypeError, ValueError):
-            ok = False
-        if not ok or not (0 <= x0 < x1 <= W and 0 <= y0 < y1 <= H):
-            raise ValueError(f"region must be integer pixels (x0, y0, x1, y1) with 0 <= x0 < x1 <= {W} "
-                             f"and 0 <= y0 < y1 <= {H}, got {region!r}")
-        return x0, y0, x1, y1
+        return check_pixel_box(region, self.image_size_, "region")
 
     def edge_points(self, image, region=None) -> list[np.ndarray]:
         """Sobel edge pixels of every segment's mask: a list of ``(n_k, 2)`` float (x, y) arrays.
