@@ -45,12 +45,11 @@ from snakelab.dataset import make_dataset  # noqa: E402
 from snakelab.estimation import (  # noqa: E402
     ConfigurationEstimator,
     LookupTableEstimator,
-    error_summary,
-    median_rotational_error_deg,
     pool_segments,
     unpool_segments,
 )
 from snakelab.experiments import STANDARD_BENCHMARK  # noqa: E402
+from snakelab.metrics import error_summary, median_rotational_error_deg  # noqa: E402
 from snakelab.pipeline import StereoPipeline  # noqa: E402
 
 BENCHMARK = STANDARD_BENCHMARK

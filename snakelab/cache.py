@@ -28,7 +28,6 @@ import json
 import logging
 import os
 import shutil
-import uuid
 import warnings
 import zipfile
 from collections.abc import Callable, Mapping
@@ -39,6 +38,7 @@ from joblib import Parallel, delayed
 from tqdm.auto import tqdm
 
 from ._checks import check_positive_int
+from ._files import atomic_write, json_default
 
 log = logging.getLogger(__name__)
 
@@ -74,16 +74,6 @@ def resolve_cache_dir(cache_dir=None) -> Path:
     return Path(cache_dir).expanduser()
 
 
-def _json_default(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, os.PathLike):
-        return os.fspath(obj)
-    raise TypeError(f"manifest values must be JSON-serialisable, got {type(obj).__name__}: {obj!r}")
-
-
 def canonical_manifest(manifest: Mapping) -> dict:
     """``manifest`` as plain JSON types (tuples -> lists, numpy scalars -> numbers)."""
     if not isinstance(manifest, Mapping):
@@ -92,7 +82,7 @@ def canonical_manifest(manifest: Mapping) -> dict:
 
 
 def _dumps(manifest) -> str:
-    return json.dumps(manifest, sort_keys=True, default=_json_default, allow_nan=False)
+    return json.dumps(manifest, sort_keys=True, default=json_default, allow_nan=False)
 
 
 def manifest_key(manifest: Mapping, length: int = 16) -> str:
@@ -107,20 +97,6 @@ def chunk_dir(path) -> Path:
 
 
 # ---------------------------------------------------------------- atomic writes and reads
-
-def _atomic_write(path: Path, write: Callable) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f"{path.name}.tmp{os.getpid()}-{uuid.uuid4().hex[:8]}")
-    try:
-        with open(tmp, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
 
 def _check_arrays(arrays: Mapping) -> dict:
     if not isinstance(arrays, Mapping):
@@ -146,10 +122,10 @@ def save_arrays(path, arrays: Mapping, manifest: Mapping, *, sidecar: bool = Tru
     arrays = _check_arrays(arrays)
     text = _dumps(canonical_manifest(manifest))
     payload = {**arrays, MANIFEST_KEY: np.array(text)}
-    _atomic_write(path, lambda f: np.savez(f, **payload))
+    atomic_write(path, lambda f: np.savez(f, **payload))
     if sidecar:
         pretty = json.dumps(json.loads(text), indent=1, sort_keys=True).encode()
-        _atomic_write(path.with_suffix(".json"), lambda f: f.write(pretty))
+        atomic_write(path.with_suffix(".json"), lambda f: f.write(pretty))
     return path
 
 

@@ -19,7 +19,6 @@ produced the data), so a changed parameter makes a different cache.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -30,6 +29,7 @@ import numpy as np
 
 from . import cache, kinematics
 from ._checks import as_generator, check_positive_int
+from ._files import code_digest
 from .camera import StereoRig
 from .render import StereoFrame, check_render_options, render_masks, render_shape
 from .robot import Robot, RobotShape
@@ -163,11 +163,6 @@ class Dataset:
 
 # ---------------------------------------------------------------- building
 
-def _code_digest() -> dict:
-    """Short digests of the source files whose behaviour the cached arrays depend on."""
-    here = Path(__file__).resolve().parent
-    return {name: hashlib.sha256((here / f"{name}.py").read_bytes()).hexdigest()[:12]
-            for name in _CODE_MODULES}
 
 
 def _physics_module():
@@ -176,11 +171,7 @@ def _physics_module():
 
 
 def _manifest(n_frames, seed, workspace, robot, rig, render_options, shapes, physics_options):
-    code = _code_digest()
-    if shapes == "physics":
-        source = getattr(_physics_module(), "__file__", None)
-        code["physics"] = (hashlib.sha256(Path(source).read_bytes()).hexdigest()[:12]
-                           if source and Path(source).exists() else "unknown")
+    code = code_digest(_CODE_MODULES + (("physics",) if shapes == "physics" else ()))
     return {
         "kind": "snakelab.dataset", "generator_version": GENERATOR_VERSION, "code": code,
         "n_frames": n_frames, "seed": seed, "workspace": workspace,

@@ -18,20 +18,15 @@ ZYX Euler angles ``e`` of that segment's end disk in the base frame, and score t
   ``G: configuration -> eigen-features`` tabulated on a configuration grid, estimates by
   the distance-weighted (circular) mean of the nearest table entries;
   ``lookup_table_bytes`` gives its memory as the number of degrees of freedom grows.
-* Metrics: the paper's overall median rotational error (absolute angle errors of all
-  three axes pooled, each wrapped to [0, 180] deg), per axis, per segment, and the
-  geodesic angle between the estimated and the true rotations.
 * ``pool_segments`` / ``unpool_segments`` turn ``(n_frames, n_seg, ...)`` arrays into
   samples and back.
 
-Angles are radians everywhere; the ``*_deg`` metrics report degrees.
+Angles are radians everywhere; the error measures live in ``snakelab.metrics``.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import warnings
 from pathlib import Path
 
@@ -44,7 +39,9 @@ from sklearn.neighbors import NearestNeighbors
 from sklearn.utils.validation import check_is_fitted
 
 from . import kinematics
-from ._checks import as_float_array, check_last_axes, check_positive_int
+from ._checks import as_float_array, check_positive_int
+from ._files import atomic_write, atomic_write_text, json_default
+from .metrics import finite_median, median_rotational_error_deg, wrap_angle
 
 KERNELS = ("thin_plate_spline", "multiquadric", "inverse_multiquadric", "inverse_quadratic",
            "gaussian", "linear", "cubic", "quintic")
@@ -68,13 +65,6 @@ DEFAULT_GRID_STEP = float(np.radians(3.0))
 
 
 # ====================================================================== angles and pooling
-
-def wrap_angle(a):
-    """Angles wrapped to ``(-pi, pi]`` (NaN stays NaN)."""
-    a = np.asarray(a, dtype=float)
-    w = np.remainder(a + np.pi, 2 * np.pi) - np.pi
-    return np.where(w == -np.pi, np.pi, w)
-
 
 def pool_segments(H, E=None):
     """Pool ``(n_frames, n_seg, d)`` descriptors (and ``(n_frames, n_seg, 3)`` targets)
@@ -136,101 +126,6 @@ def _decode_targets(Y: np.ndarray, target: str) -> np.ndarray:
         return np.arctan2(Y[..., 1], Y[..., 0])
     R = _nearest_rotation(Y.reshape(Y.shape[0], 3, 3))
     return kinematics.euler_zyx(R)
-
-
-# ====================================================================== metrics
-
-def _check_pair(E_est, E_true):
-    E_est = check_last_axes(as_float_array(E_est, "E_est", finite=False), (3,), "E_est",
-                            "ZYX Euler angles [alpha, beta, gamma] in rad")
-    E_true = check_last_axes(as_float_array(E_true, "E_true", finite=False), (3,), "E_true",
-                             "ZYX Euler angles [alpha, beta, gamma] in rad")
-    if E_est.shape != E_true.shape:
-        raise ValueError(f"E_est {E_est.shape} and E_true {E_true.shape} must have the same shape")
-    return E_est, E_true
-
-
-def angle_errors(E_est, E_true) -> np.ndarray:
-    """Absolute per-axis angle errors, each wrapped to ``[0, pi]`` rad, shape ``(..., 3)``.
-
-    NaN where either side is NaN (a segment that was not estimated).
-    """
-    E_est, E_true = _check_pair(E_est, E_true)
-    return np.abs(wrap_angle(E_est - E_true))
-
-
-def _nanmedian(x) -> float:
-    x = np.asarray(x, dtype=float)
-    x = x[np.isfinite(x)]
-    return float(np.median(x)) if x.size else float("nan")
-
-
-def median_rotational_error_deg(E_est, E_true) -> float:
-    """The paper's "overall median rotational error" in degrees (Sec. V-A, Figs. 5-6).
-
-    The median of the absolute angle errors of all three axes (and all segments, for
-    ``(..., n_seg, 3)`` input) pooled together, each wrapped to ``[0, 180]`` deg. Rows with
-    NaN (not estimated) are left out; NaN if nothing is left.
-    """
-    return float(np.degrees(_nanmedian(angle_errors(E_est, E_true))))
-
-
-def median_error_per_axis_deg(E_est, E_true) -> np.ndarray:
-    """Median wrapped absolute error of alpha, beta, gamma separately, ``(3,)`` degrees."""
-    err = angle_errors(E_est, E_true).reshape(-1, 3)
-    return np.degrees([_nanmedian(err[:, a]) for a in range(3)])
-
-
-def median_error_per_segment_deg(E_est, E_true) -> np.ndarray:
-    """Median wrapped absolute error per segment (three axes pooled), ``(n_seg,)`` degrees.
-
-    Input ``(..., n_seg, 3)``; the segment is the second-to-last axis.
-    """
-    err = angle_errors(E_est, E_true)
-    if err.ndim < 2:
-        raise ValueError("E_est and E_true must have shape (..., n_seg, 3) for per-segment errors")
-    err = np.moveaxis(err, -2, 0).reshape(err.shape[-2], -1)
-    return np.degrees([_nanmedian(e) for e in err])
-
-
-def geodesic_errors(E_est, E_true) -> np.ndarray:
-    """Angle of the relative rotation ``R_est^T R_true`` in ``[0, pi]`` rad, shape ``(...,)``.
-
-    The rotations are rebuilt from the Euler angles with
-    ``kinematics.rotation_from_euler_zyx``; NaN where either side is NaN.
-    """
-    E_est, E_true = _check_pair(E_est, E_true)
-    ok = np.all(np.isfinite(E_est), -1) & np.all(np.isfinite(E_true), -1)
-    out = np.full(E_est.shape[:-1], np.nan)
-    if np.any(ok):
-        out[ok] = kinematics.rotation_angle(kinematics.rotation_from_euler_zyx(E_est[ok]),
-                                            kinematics.rotation_from_euler_zyx(E_true[ok]))
-    return out
-
-
-def median_geodesic_error_deg(E_est, E_true) -> float:
-    """Median geodesic (relative-rotation) angle in degrees; NaN rows left out."""
-    return float(np.degrees(_nanmedian(geodesic_errors(E_est, E_true))))
-
-
-def error_summary(E_est, E_true) -> dict:
-    """All metrics at once (degrees): ``overall``, ``per_axis`` (alpha, beta, gamma),
-    ``per_segment`` (for ``(..., n_seg, 3)`` input), ``geodesic``, ``per_segment_geodesic``,
-    ``n_estimated`` and ``n_missing`` (rows with NaN estimates)."""
-    E_est, E_true = _check_pair(E_est, E_true)
-    missing = ~np.all(np.isfinite(E_est), -1)
-    out = {
-        "overall": median_rotational_error_deg(E_est, E_true),
-        "per_axis": median_error_per_axis_deg(E_est, E_true).tolist(),
-        "geodesic": median_geodesic_error_deg(E_est, E_true),
-        "n_estimated": int(np.sum(~missing)),
-        "n_missing": int(np.sum(missing)),
-    }
-    if E_est.ndim >= 3:
-        out["per_segment"] = median_error_per_segment_deg(E_est, E_true).tolist()
-        geo = np.moveaxis(geodesic_errors(E_est, E_true), -1, 0).reshape(E_est.shape[-2], -1)
-        out["per_segment_geodesic"] = [float(np.degrees(_nanmedian(g))) for g in geo]
-    return out
 
 
 # ====================================================================== shared checks
@@ -336,29 +231,6 @@ def _rbf_restore(arrays: dict, meta: dict, prefix: str) -> RBFInterpolator:
                                smoothing=smoothing, degree=degree, neighbors=neighbors)
 
 
-def _atomic_savez(path: Path, arrays: dict) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    os.close(fd)
-    try:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def _paths(path) -> tuple[Path, Path]:
     path = Path(path)
     stem = path.with_suffix("") if path.suffix in (".npz", ".json") else path
@@ -425,6 +297,38 @@ class ConfigurationEstimator(RegressorMixin, BaseEstimator):
         self.per_segment = per_segment
         self.target = target
         self.scaling = scaling
+
+    @classmethod
+    def paper(cls, **overrides) -> ConfigurationEstimator:
+        """The paper-faithful estimator (Sec. IV-C, IV-D, V), by name.
+
+        Pooled segments, PCA keeping 85 % of the variance (the paper's best 80-85 %),
+        a global thin-plate RBF with a linear tail (eq. 13), Euler-angle targets, no
+        feature scaling. The paper's figures use this preset whatever the default is.
+
+        Parameters
+        ----------
+        **overrides
+            Constructor arguments that replace the preset's (e.g. ``n_components=30``).
+
+        Returns
+        -------
+        ConfigurationEstimator
+            Unfitted.
+
+        Examples
+        --------
+        >>> ConfigurationEstimator.paper().get_params()["n_components"]
+        0.85
+        """
+        params = {"n_components": 0.85, "kernel": "thin_plate_spline", "epsilon": None,
+                  "smoothing": 0.0, "degree": 1, "neighbors": None, "per_segment": False,
+                  "target": "euler", "scaling": "none"}
+        unknown = set(overrides) - set(params)
+        if unknown:
+            raise TypeError(f"unknown ConfigurationEstimator parameters {sorted(unknown)} "
+                            f"(accepted: {sorted(params)})")
+        return cls(**{**params, **overrides})
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
@@ -656,8 +560,8 @@ class ConfigurationEstimator(RegressorMixin, BaseEstimator):
             arrays, fitted = self._state()
         manifest = {"format": "snakelab.ConfigurationEstimator", "version": _FORMAT_VERSION,
                     "params": self.get_params(), "fitted": fitted}
-        _atomic_savez(npz_path, arrays)
-        _atomic_write_text(json_path, json.dumps(manifest, indent=1, default=_json_default))
+        atomic_write(npz_path, lambda fh: np.savez(fh, **arrays))
+        atomic_write_text(json_path, json.dumps(manifest, indent=1, default=json_default))
         return npz_path, json_path
 
     @classmethod
@@ -690,16 +594,6 @@ class ConfigurationEstimator(RegressorMixin, BaseEstimator):
         else:
             est._set_state(arrays, fitted)
         return est
-
-
-def _json_default(obj):
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.floating):
-        return float(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    raise TypeError(f"cannot store {type(obj).__name__} in the JSON manifest")
 
 
 # ====================================================================== the predecessor
@@ -865,4 +759,4 @@ class LookupTableEstimator(BaseEstimator):
         C = as_float_array(C, "C", finite=False)
         C = C[:, None] if C.ndim == 1 else C
         err = np.abs(wrap_angle(self.predict(H) - C))
-        return -float(np.degrees(_nanmedian(err)))
+        return -float(np.degrees(finite_median(err)))

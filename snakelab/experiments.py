@@ -26,7 +26,7 @@ import time
 import numpy as np
 from sklearn.base import clone
 
-from . import descriptors, estimation, features
+from . import descriptors, estimation, features, metrics
 from ._checks import as_float_array, as_generator, check_positive_int
 from .dataset import Dataset, make_dataset
 from .estimation import ConfigurationEstimator, LookupTableEstimator
@@ -103,7 +103,7 @@ def split(order: np.ndarray, train_fraction: float) -> tuple[np.ndarray, np.ndar
 def evaluate(estimator, H, E, train, test) -> dict:
     """Fit a clone of ``estimator`` on frames ``train``, score it on frames ``test``.
 
-    Returns the error summary of ``estimation.error_summary`` (degrees) plus
+    Returns the error summary of ``metrics.error_summary`` (degrees) plus
     ``fit_s``/``predict_s`` wall times, ``n_train_samples`` and ``n_components``.
     """
     model = clone(estimator)
@@ -112,7 +112,7 @@ def evaluate(estimator, H, E, train, test) -> dict:
     t1 = time.perf_counter()
     E_hat = model.predict(H[test])
     t2 = time.perf_counter()
-    out = estimation.error_summary(E_hat, E[test])
+    out = metrics.error_summary(E_hat, E[test])
     out.update(fit_s=t1 - t0, predict_s=t2 - t1, n_train_frames=int(len(train)),
                n_train_samples=int(getattr(model, "n_train_", len(train) * H.shape[1])),
                n_components=int(getattr(model, "n_components_", 0)))
@@ -313,8 +313,8 @@ def lookup_table_study(H, E, train_fraction: float = 0.5, seed=0, grid_step_deg:
         E_hat = model.predict(Hte)
         t2 = time.perf_counter()
         nbytes = int(model.nbytes() if name == "rbf" else model.table_bytes_)
-        rows[name] = {"median_error_deg": estimation.median_rotational_error_deg(E_hat, Ete),
-                      "geodesic_error_deg": estimation.median_geodesic_error_deg(E_hat, Ete),
+        rows[name] = {"median_error_deg": metrics.median_rotational_error_deg(E_hat, Ete),
+                      "geodesic_error_deg": metrics.median_geodesic_error_deg(E_hat, Ete),
                       "fit_s": t1 - t0, "predict_ms_per_sample": 1e3 * (t2 - t1) / max(len(Hte), 1),
                       "model_bytes": nbytes}
     n_feat = int(model.n_components_)
@@ -434,17 +434,17 @@ def physics_study(dataset: Dataset, H, train_fraction: float = 0.5, n_permutatio
         train, test = split(order, train_fraction)
         model = clone(estimator).fit(H[train], E[train])
         E_hat = model.predict(H[test])
-        vis = np.degrees(estimation.geodesic_errors(E_hat, E[test]))
+        vis = np.degrees(metrics.geodesic_errors(E_hat, E[test]))
         vision_rows.append(np.nanmedian(vis, axis=0))
         model_rows.append(np.median(model_err[test], axis=0))
-        vision_overall.append(estimation.median_rotational_error_deg(E_hat, E[test]))
+        vision_overall.append(metrics.median_rotational_error_deg(E_hat, E[test]))
         cmd_E = dataset.commanded_targets[test]
-        model_overall.append(estimation.median_rotational_error_deg(cmd_E, E[test]))
+        model_overall.append(metrics.median_rotational_error_deg(cmd_E, E[test]))
         if extra_train is not None:
             big = clone(estimator).fit(np.concatenate([H_x, H[train]]), np.concatenate([E_x, E[train]]))
             E_big = big.predict(H[test])
-            extra_rows.append(np.nanmedian(np.degrees(estimation.geodesic_errors(E_big, E[test])), axis=0))
-            extra_overall.append(estimation.median_rotational_error_deg(E_big, E[test]))
+            extra_rows.append(np.nanmedian(np.degrees(metrics.geodesic_errors(E_big, E[test])), axis=0))
+            extra_overall.append(metrics.median_rotational_error_deg(E_big, E[test]))
     extra = {}
     if extra_train is not None:
         extra = {"n_extra_train_frames": int(H_x.shape[0]),

@@ -17,7 +17,6 @@ new file; frames are computed in resumable chunks over joblib workers with a
 
 from __future__ import annotations
 
-import hashlib
 from functools import partial
 from pathlib import Path
 
@@ -26,6 +25,7 @@ import numpy as np
 from . import cache
 from . import descriptors as D
 from ._checks import check_positive_int
+from ._files import code_digest
 from .dataset import Dataset
 from .segmentation import ColorSegmenter, sobel_edge_points
 
@@ -37,10 +37,6 @@ FEATURES_VERSION = 1
 _CODE_MODULES = ("descriptors", "segmentation", "features")
 
 
-def _code_digest() -> dict:
-    here = Path(__file__).resolve().parent
-    return {name: hashlib.sha256((here / f"{name}.py").read_bytes()).hexdigest()[:12]
-            for name in _CODE_MODULES}
 
 
 def _check_options(method, segmentation, n_bins, sigma, normalize, subbin, min_points,
@@ -142,7 +138,7 @@ def features_manifest(dataset, method: str = "radial", *, n_bins: int = D.DEFAUL
         raise ValueError(f"fit_frame must lie in [0, {len(dataset)}), got {fit_frame}")
     manifest = {
         "kind": "snakelab.features", "features_version": FEATURES_VERSION,
-        "code": _code_digest(), "dataset_key": dataset.key, "n_frames": len(dataset),
+        "code": code_digest(_CODE_MODULES), "dataset_key": dataset.key, "n_frames": len(dataset),
         "n_segments": dataset.robot.n_segments, "method": method,
         "descriptor": opts["descriptor"], "segmentation": segmentation,
         "segmenter": ({"segment_colors": dataset.robot.colors, **opts["segmenter"]}

@@ -27,7 +27,8 @@ from tqdm.auto import tqdm
 
 from . import descriptors as _desc
 from ._checks import as_float_array, check_pixel_box, check_positive_int
-from .estimation import ConfigurationEstimator, error_summary
+from .estimation import ConfigurationEstimator
+from .metrics import error_summary
 from .robot import DEFAULT_COLORS_BGR
 from .segmentation import ColorSegmenter, check_image
 
@@ -279,5 +280,5 @@ class StereoPipeline(BaseEstimator):
         return -self.evaluate(lefts, rights, E)["overall"]
 
     def evaluate(self, lefts, rights, E) -> dict:
-        """``snakelab.estimation.error_summary`` of the predictions against ``E`` (degrees)."""
+        """``snakelab.metrics.error_summary`` of the predictions against ``E`` (degrees)."""
         return error_summary(self.predict_many(lefts, rights), as_float_array(E, "E"))

@@ -12,16 +12,15 @@ reproduce`` and ``make reproduce`` call it.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 from . import cache, experiments
+from ._files import atomic_write_text, code_digest, json_default
 from .estimation import ConfigurationEstimator
 from .experiments import PAPER
 
@@ -49,11 +48,6 @@ SUMMARY_KEYS = ("median_error_deg_at_10pct", "median_error_deg_at_50pct", "best_
                 "stability_pd_pct_at_2px", "hog_median_error_deg", "wall_time_s")
 
 
-def _code_digest() -> dict:
-    here = Path(__file__).resolve().parent
-    return {m: hashlib.sha256((here / f"{m}.py").read_bytes()).hexdigest()[:12] for m in _CODE_MODULES}
-
-
 def _check_level(level: str) -> dict:
     if level not in LEVELS:
         raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
@@ -69,7 +63,7 @@ def cached_study(name: str, manifest: dict, run, cache_dir=None) -> dict:
     A stored result is used only when its manifest equals ``manifest``; an unreadable
     file is reported and recomputed; the write is atomic (temporary file, then rename).
     """
-    manifest = cache.canonical_manifest({"study": name, "code": _code_digest(), **manifest})
+    manifest = cache.canonical_manifest({"study": name, "code": code_digest(_CODE_MODULES), **manifest})
     folder = cache.resolve_cache_dir(cache_dir) / "experiments"
     path = folder / f"{name}-{cache.manifest_key(manifest)}.json"
     if path.exists():
@@ -85,20 +79,9 @@ def cached_study(name: str, manifest: dict, run, cache_dir=None) -> dict:
     result = run()
     _TIMINGS[name] = time.perf_counter() - t0
     folder.mkdir(parents=True, exist_ok=True)
-    text = json.dumps({"manifest": manifest, "result": result}, default=_jsonable, indent=1)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    text = json.dumps({"manifest": manifest, "result": result}, default=json_default, indent=1)
+    atomic_write_text(path, text)
     return json.loads(text)["result"]
-
-
-def _jsonable(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON-serialisable: {type(obj).__name__}")
 
 
 def run_studies(level: str = "full", seed: int = 0, cache_dir=None, progress: bool = True,
@@ -291,7 +274,7 @@ def reproduce(level: str = "full", seed: int = 0, out_dir="results", cache_dir=N
     (out / "summary.md").write_text(md)
     (out / "summary.json").write_text(json.dumps({**summary, "studies": {k: v for k, v in results.items()
                                                                           if not k.startswith("_")}},
-                                                 indent=1, default=_jsonable))
+                                                 indent=1, default=json_default))
     if echo:
         print(format_table(rows))
         spent = results["_meta"]["seconds"]

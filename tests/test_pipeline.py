@@ -6,7 +6,8 @@ import pytest
 from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 
-from snakelab.estimation import ConfigurationEstimator, median_rotational_error_deg
+from snakelab.estimation import ConfigurationEstimator
+from snakelab.metrics import median_rotational_error_deg
 from snakelab.pipeline import StereoPipeline
 
 COLORS = ((40, 40, 230), (40, 200, 40), (230, 110, 30))  # BGR red, green, blue

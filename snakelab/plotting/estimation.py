@@ -13,7 +13,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..estimation import angle_errors, geodesic_errors, median_rotational_error_deg
+from ..metrics import angle_errors, geodesic_errors, median_rotational_error_deg
 from ..style import segment_color
 
 AXIS_NAMES = ("alpha", "beta", "gamma")

@@ -1,0 +1,138 @@
+"""File plumbing shared by every module that writes to disk: one copy of each helper.
+
+* ``atomic_write(path, write)`` / ``atomic_write_text(path, text)``: write through a
+  temporary file in the target's folder, ``fsync`` it, then ``os.replace`` it onto
+  ``path``; on any failure the temporary file is removed and ``path`` is untouched.
+* ``json_default(obj)``: the ``default=`` hook of ``json.dumps`` for numpy scalars and
+  arrays and paths; anything else is a ``TypeError`` naming the type.
+* ``code_digest(modules)``: short SHA-256 digests of snakelab source files, the part of
+  a cache manifest that makes a cache stale when the code that made it changes.
+
+Private to the package (the leading underscore): the public modules import these
+names; users never need them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import uuid
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["atomic_write", "atomic_write_text", "code_digest", "json_default"]
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def atomic_write(path, write: Callable) -> Path:
+    """Write ``path`` atomically: ``write(binary_file)`` fills a temporary file first.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Destination; its folder is created if missing.
+    write : callable
+        Called once with a file object opened for binary writing.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    Exception
+        Whatever ``write`` or the file system raises; the temporary file is removed
+        and an existing ``path`` keeps its old content.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> atomic_write(d / "a.bin", lambda f: f.write(b"abc")).read_bytes()
+    b'abc'
+    >>> sorted(p.name for p in d.iterdir())
+    ['a.bin']
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}-{uuid.uuid4().hex[:8]}")
+    try:
+        with open(tmp, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def atomic_write_text(path, text: str) -> Path:
+    """``atomic_write`` of a UTF-8 text.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "m.json"
+    >>> atomic_write_text(p, '{"a": 1}').read_text()
+    '{"a": 1}'
+    """
+    data = text.encode("utf-8")
+    return atomic_write(path, lambda fh: fh.write(data))
+
+
+def json_default(obj):
+    """``json.dumps(..., default=json_default)``: numpy scalars/arrays and paths as JSON.
+
+    Raises
+    ------
+    TypeError
+        For any other type (named in the message).
+
+    Examples
+    --------
+    >>> import json
+    >>> json.dumps({"n": np.int64(3), "x": np.arange(2.0)}, default=json_default)
+    '{"n": 3, "x": [0.0, 1.0]}'
+    """
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    raise TypeError(f"values stored as JSON must be JSON-serialisable, got {type(obj).__name__}: {obj!r}")
+
+
+def code_digest(modules: Iterable[str], length: int = 12) -> dict:
+    """Short SHA-256 digests of snakelab source files, ``{module: hex}``.
+
+    Parameters
+    ----------
+    modules : iterable of str
+        Module names relative to the package, with dots for subpackages
+        (``"descriptors"``, ``"plotting.stereo"``).
+    length : int
+        Hex digits kept per digest.
+
+    Raises
+    ------
+    FileNotFoundError
+        A module that is not a file of the package.
+
+    Examples
+    --------
+    >>> d = code_digest(["kinematics"])
+    >>> list(d), len(d["kinematics"])
+    (['kinematics'], 12)
+    """
+    out = {}
+    for name in modules:
+        file = _PACKAGE_DIR.joinpath(*name.split(".")).with_suffix(".py")
+        out[name] = hashlib.sha256(file.read_bytes()).hexdigest()[:length]
+    return out
