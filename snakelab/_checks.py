@@ -2,16 +2,56 @@
 
 Every public function validates its input through these helpers so that a bad call
 fails with a ``ValueError``/``TypeError`` saying *which* argument was wrong and
-what is accepted, instead of a numpy broadcasting error three frames deeper.
+what is accepted, instead of a numpy broadcasting error three frames deeper (or,
+worse, a silently wrong number).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["as_float_array", "as_generator", "check_last_axes", "check_pixel_box",
+           "check_positive_int", "check_range"]
+
 
 def as_float_array(x, name: str, *, finite: bool = True) -> np.ndarray:
-    """Return ``x`` as a float64 array; reject non-numeric input and (by default) NaN/inf."""
+    """``x`` as a float64 array, refusing what cannot be a real number.
+
+    Parameters
+    ----------
+    x : array_like
+        Real numbers (bools and integers are converted).
+    name : str
+        The argument's name, used in the error messages.
+    finite : bool, default True
+        Also refuse NaN and inf.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``x`` as float64 (no copy when it already is one).
+
+    Raises
+    ------
+    TypeError
+        ``x`` is complex (the imaginary part would be dropped silently) or not numeric.
+    ValueError
+        ``finite`` and ``x`` holds NaN or inf.
+
+    Examples
+    --------
+    >>> as_float_array([1, 2], "x")
+    array([1., 2.])
+    >>> as_float_array([1 + 2j], "x")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    TypeError: x must be real-valued, got complex values (complex128); pass x.real ...
+    """
+    if np.iscomplexobj(x) or (isinstance(x, np.ndarray) and x.dtype == object
+                              and any(isinstance(v, complex) for v in x.flat)):
+        dtype = getattr(x, "dtype", None) or np.asarray(x).dtype
+        raise TypeError(f"{name} must be real-valued, got complex values ({dtype}); pass "
+                        f"{name}.real or abs({name}) explicitly if that is what you mean")
     try:
         arr = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -22,7 +62,38 @@ def as_float_array(x, name: str, *, finite: bool = True) -> np.ndarray:
 
 
 def check_last_axes(arr: np.ndarray, shape: tuple, name: str, meaning: str = "") -> np.ndarray:
-    """Require the trailing axes of ``arr`` to equal ``shape`` (``None`` matches any length)."""
+    """Require the trailing axes of ``arr`` to equal ``shape`` (``None`` matches any length).
+
+    Parameters
+    ----------
+    arr : numpy.ndarray
+        The array to check.
+    shape : tuple of int or None
+        The required trailing axes.
+    name : str
+        The argument's name, used in the error message.
+    meaning : str, default ""
+        What the axes hold, added to the error message.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``arr`` unchanged.
+
+    Raises
+    ------
+    ValueError
+        The trailing axes differ.
+
+    Examples
+    --------
+    >>> check_last_axes(np.zeros((4, 3)), (3,), "E").shape
+    (4, 3)
+    >>> check_last_axes(np.zeros((4, 2)), (3,), "E", "Euler angles")
+    Traceback (most recent call last):
+    ...
+    ValueError: E must have shape (..., 3) (Euler angles), got (4, 2)
+    """
     tail = arr.shape[arr.ndim - len(shape):] if arr.ndim >= len(shape) else None
     ok = tail is not None and all(s is None or s == t for s, t in zip(shape, tail, strict=True))
     if not ok:
@@ -34,7 +105,36 @@ def check_last_axes(arr: np.ndarray, shape: tuple, name: str, meaning: str = "")
 
 def check_range(arr: np.ndarray, lo: float, hi: float, name: str, unit: str = "rad",
                 tol: float = 1e-9) -> np.ndarray:
-    """Require ``lo <= arr <= hi`` (with a small tolerance for round-off)."""
+    """Require ``lo <= arr <= hi`` (with a small tolerance for round-off).
+
+    Parameters
+    ----------
+    arr : numpy.ndarray
+        The values to check.
+    lo, hi : float
+        The accepted range.
+    name : str
+        The argument's name, used in the error message.
+    unit : str, default "rad"
+        Unit shown in the error message.
+    tol : float, default 1e-9
+        Round-off allowed beyond either end.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``arr`` unchanged.
+
+    Raises
+    ------
+    ValueError
+        A value lies outside ``[lo - tol, hi + tol]``.
+
+    Examples
+    --------
+    >>> check_range(np.array([0.5]), 0.0, 1.0, "theta").tolist()
+    [0.5]
+    """
     if arr.size and (np.min(arr) < lo - tol or np.max(arr) > hi + tol):
         raise ValueError(
             f"{name} must lie in [{lo:.6g}, {hi:.6g}] {unit}, "
@@ -44,7 +144,38 @@ def check_range(arr: np.ndarray, lo: float, hi: float, name: str, unit: str = "r
 
 
 def check_positive_int(value, name: str, minimum: int = 1) -> int:
-    """Require an integer ``>= minimum`` (bools are rejected)."""
+    """Require an integer ``>= minimum`` (bools are rejected).
+
+    Parameters
+    ----------
+    value : int
+        The value to check.
+    name : str
+        The argument's name, used in the error message.
+    minimum : int, default 1
+        Smallest accepted value.
+
+    Returns
+    -------
+    int
+        ``value`` as a Python int.
+
+    Raises
+    ------
+    TypeError
+        ``value`` is not an integer (or is a bool).
+    ValueError
+        ``value < minimum``.
+
+    Examples
+    --------
+    >>> check_positive_int(np.int64(3), "n")
+    3
+    >>> check_positive_int(0, "n")
+    Traceback (most recent call last):
+    ...
+    ValueError: n must be an integer >= 1, got 0
+    """
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"{name} must be an integer >= {minimum}, got {value!r}")
     if value < minimum:
@@ -53,7 +184,27 @@ def check_positive_int(value, name: str, minimum: int = 1) -> int:
 
 
 def as_generator(rng) -> np.random.Generator:
-    """Accept a ``numpy.random.Generator`` or an integer seed; never touch global state."""
+    """Accept a ``numpy.random.Generator`` or an integer seed; never touch global state.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator or int
+        A generator (returned as is) or a seed for ``numpy.random.default_rng``.
+
+    Returns
+    -------
+    numpy.random.Generator
+
+    Raises
+    ------
+    TypeError
+        Anything else (including None and bools).
+
+    Examples
+    --------
+    >>> as_generator(0).integers(10) == np.random.default_rng(0).integers(10)
+    np.True_
+    """
     if isinstance(rng, np.random.Generator):
         return rng
     if rng is None:
@@ -66,7 +217,31 @@ def as_generator(rng) -> np.random.Generator:
 def check_pixel_box(box, image_size, name: str, accepted: str = "") -> tuple[int, int, int, int]:
     """An image region ``(x0, y0, x1, y1)`` of integer pixels inside ``image_size = (W, H)``.
 
-    ``accepted`` names other accepted values for the message (e.g. ``"None, 'auto' or "``).
+    Parameters
+    ----------
+    box : sequence of 4 int
+        Half-open pixel box ``(x0, y0, x1, y1)``.
+    image_size : tuple of int
+        ``(W, H)`` of the image.
+    name : str
+        The argument's name, used in the error message.
+    accepted : str, default ""
+        Other accepted values for the message (e.g. ``"None, 'auto' or "``).
+
+    Returns
+    -------
+    tuple of int
+        ``(x0, y0, x1, y1)``.
+
+    Raises
+    ------
+    ValueError
+        Not four integers with ``0 <= x0 < x1 <= W`` and ``0 <= y0 < y1 <= H``.
+
+    Examples
+    --------
+    >>> check_pixel_box((0, 0, 10, 5), (640, 480), "roi")
+    (0, 0, 10, 5)
     """
     W, H = image_size
     try:
