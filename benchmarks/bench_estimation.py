@@ -42,13 +42,9 @@ from sklearn.model_selection import GridSearchCV, KFold  # noqa: E402
 
 from snakelab import features  # noqa: E402
 from snakelab.dataset import make_dataset  # noqa: E402
-from snakelab.estimation import (  # noqa: E402
-    ConfigurationEstimator,
-    LookupTableEstimator,
-    pool_segments,
-    unpool_segments,
-)
+from snakelab.estimation import ConfigurationEstimator, pool_segments, unpool_segments  # noqa: E402
 from snakelab.experiments import STANDARD_BENCHMARK  # noqa: E402
+from snakelab.lookup_table import LookupTableEstimator  # noqa: E402
 from snakelab.metrics import error_summary, median_rotational_error_deg  # noqa: E402
 from snakelab.pipeline import StereoPipeline  # noqa: E402
 

@@ -1,47 +1,54 @@
-"""Configuration estimation from stereo descriptors (paper Sec. III, IV-C, IV-D, V).
+"""Configuration estimation from stereo descriptors: PCA eigen-features, then an RBF inverse map.
 
 One job: map per-segment stereo descriptors ``H`` (240-D at 120 bins per camera) to the
-ZYX Euler angles ``e`` of that segment's end disk in the base frame, and score the result.
+ZYX Euler angles ``e`` of that segment's end disk in the base frame (paper Sec. IV-C,
+IV-D, V).
 
-* ``ConfigurationEstimator`` -- the paper's method, a scikit-learn regressor: PCA
-  eigen-features ``L = E^T (H - c)`` (eq. 11, by variance fraction or component count),
-  then ``scipy.interpolate.RBFInterpolator`` for the inverse map ``e = G^-1(L)``
-  (eqs. 12-15), one set of coefficients per output. Training pools every segment of
-  every frame as one sample (Sec. V); ``per_segment=True`` fits one model per segment.
-  Rows with a NaN descriptor (a segment not visible) are skipped in ``fit`` and give NaN
-  in ``predict``. ``target`` chooses what the RBF regresses: the three angles as the paper
-  does (``"euler"``), their ``(cos, sin)`` pairs (``"sincos"``, no jump at +-180 deg) or the
-  nine rotation-matrix entries projected back onto SO(3) (``"rotation"``). ``scaling``
-  chooses the feature scaling seen by the (Euclidean-only) RBF; the default ``"none"``
-  is the paper's plain PCA projection. ``save``/``load`` use ``.npz`` + JSON, no pickle.
-* ``LookupTableEstimator`` -- the predecessor ([20], Sec. III): an RBF *forward* map
-  ``G: configuration -> eigen-features`` tabulated on a configuration grid, estimates by
-  the distance-weighted (circular) mean of the nearest table entries;
-  ``lookup_table_bytes`` gives its memory as the number of degrees of freedom grows.
+* ``ConfigurationEstimator`` -- the paper's method as a scikit-learn regressor: PCA
+  eigen-features ``L = E^T (H - c)`` (eq. 11, ``sklearn.decomposition.PCA``, by variance
+  fraction or component count), then ``scipy.interpolate.RBFInterpolator`` for the
+  inverse map ``e = G^-1(L)`` (eqs. 12-15). Training pools every segment of every frame
+  as one sample (Sec. V); ``per_segment=True`` fits one model per segment. Rows with a
+  NaN descriptor (a segment not visible) are skipped in ``fit`` and give NaN in
+  ``predict``. ``save``/``load`` write ``.npz`` + JSON through ``snakelab.persistence``.
+* ``make_pca`` and ``fit_rbf`` -- the two stages with this module's checks and defaults,
+  shared with the look-up-table predecessor (``snakelab.lookup_table``).
 * ``pool_segments`` / ``unpool_segments`` turn ``(n_frames, n_seg, ...)`` arrays into
   samples and back.
 
 Angles are radians everywhere; the error measures live in ``snakelab.metrics``.
+
+Examples
+--------
+>>> import numpy as np
+>>> rng = np.random.default_rng(0)
+>>> E = rng.uniform(-0.5, 0.5, (200, 3))
+>>> H = np.tanh(E @ rng.normal(size=(3, 12)))
+>>> est = ConfigurationEstimator(n_components=6).fit(H[:150], E[:150])
+>>> bool(-est.score(H[150:], E[150:]) < 1.0)  # median error below 1 deg
+True
 """
 
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import RBFInterpolator
 from scipy.spatial import cKDTree
-from sklearn.base import BaseEstimator, RegressorMixin, clone
+from sklearn.base import BaseEstimator, RegressorMixin, TransformerMixin, clone
 from sklearn.decomposition import PCA
-from sklearn.neighbors import NearestNeighbors
-from sklearn.utils.validation import check_is_fitted
+from sklearn.preprocessing import StandardScaler
+from sklearn.utils.validation import check_array, check_consistent_length, check_is_fitted, validate_data
 
-from . import kinematics
+from . import kinematics, persistence
 from ._checks import as_float_array, check_positive_int
-from ._files import atomic_write, atomic_write_text, json_default
-from .metrics import finite_median, median_rotational_error_deg, wrap_angle
+from .metrics import median_angle_error_deg, wrap_angle
+
+__all__ = ["KERNELS", "SCALE_INVARIANT_KERNELS", "SCALINGS", "TARGETS", "ConfigurationEstimator",
+           "check_n_components", "check_rbf_params", "fit_rbf", "make_pca", "pool_segments",
+           "unpool_segments"]
 
 KERNELS = ("thin_plate_spline", "multiquadric", "inverse_multiquadric", "inverse_quadratic",
            "gaussian", "linear", "cubic", "quintic")
@@ -55,24 +62,43 @@ TARGETS = ("euler", "sincos", "rotation")
 """What the RBF regresses: the angles (paper), their (cos, sin) pairs, or R's entries."""
 
 SCALINGS = ("none", "standardize", "whiten")
-"""Feature scaling: none (paper), z-score every descriptor bin before PCA, or whiten
-the eigen-features (unit variance per component)."""
+"""Feature scaling: none (paper), z-score every descriptor bin before PCA
+(``StandardScaler``), or whiten the eigen-features (``PCA(whiten=True)``)."""
 
-_FORMAT_VERSION = 1
-
-DEFAULT_GRID_STEP = float(np.radians(3.0))
-"""Default look-up-table grid spacing: 3 deg [rad]."""
+_KIND = "ConfigurationEstimator"
+_PROBE_ROWS = 4
 
 
 # ====================================================================== angles and pooling
 
 def pool_segments(H, E=None):
-    """Pool ``(n_frames, n_seg, d)`` descriptors (and ``(n_frames, n_seg, 3)`` targets)
-    into samples, as the paper does: every segment of every frame is one sample.
+    """Pool per-frame arrays into samples, as the paper does: every segment of every frame.
 
-    Returns ``(H_pooled (n_frames*n_seg, d), E_pooled (n_frames*n_seg, 3) or None,
-    segments (n_frames*n_seg,) int)``; row ``i * n_seg + k`` is segment ``k`` of frame
-    ``i``. ``unpool_segments`` inverts it.
+    Parameters
+    ----------
+    H : array_like, shape (n_frames, n_seg, d)
+        Descriptors per frame and segment.
+    E : array_like, shape (n_frames, n_seg, k), optional
+        Targets per frame and segment (e.g. ZYX Euler angles in rad).
+
+    Returns
+    -------
+    H_pooled : numpy.ndarray, shape (n_frames * n_seg, d)
+        Row ``i * n_seg + k`` is segment ``k`` of frame ``i``.
+    E_pooled : numpy.ndarray, shape (n_frames * n_seg, k), or None
+    segments : numpy.ndarray of int, shape (n_frames * n_seg,)
+        The segment index of each row.
+
+    Raises
+    ------
+    ValueError
+        ``H`` is not 3-D or ``E`` does not match it.
+
+    Examples
+    --------
+    >>> Hp, Ep, seg = pool_segments(np.zeros((2, 3, 5)), np.zeros((2, 3, 3)))
+    >>> Hp.shape, Ep.shape, seg.tolist()
+    ((6, 5), (6, 3), [0, 1, 2, 0, 1, 2])
     """
     H = as_float_array(H, "H", finite=False)
     if H.ndim != 3:
@@ -90,7 +116,27 @@ def pool_segments(H, E=None):
 
 
 def unpool_segments(Y, n_segments: int):
-    """Inverse of ``pool_segments``: ``(n_frames*n_seg, k)`` rows -> ``(n_frames, n_seg, k)``."""
+    """Inverse of ``pool_segments``: pooled rows back to frames and segments.
+
+    Parameters
+    ----------
+    Y : array_like, shape (n_frames * n_segments, k)
+    n_segments : int
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_frames, n_segments, k)
+
+    Raises
+    ------
+    ValueError
+        ``Y`` is not 2-D or its rows are not a multiple of ``n_segments``.
+
+    Examples
+    --------
+    >>> unpool_segments(np.zeros((6, 3)), 3).shape
+    (2, 3, 3)
+    """
     n_segments = check_positive_int(n_segments, "n_segments")
     Y = np.asarray(Y)
     if Y.ndim != 2 or Y.shape[0] % n_segments:
@@ -99,11 +145,11 @@ def unpool_segments(Y, n_segments: int):
 
 
 def _encode_targets(E: np.ndarray, target: str) -> np.ndarray:
-    """Euler angles ``(n, 3)`` -> the values the RBF interpolates."""
+    """Angles ``(n, k)`` -> the values the RBF interpolates."""
     if target == "euler":
         return E
     if target == "sincos":
-        return np.stack([np.cos(E), np.sin(E)], axis=-1).reshape(E.shape[0], 6)
+        return np.stack([np.cos(E), np.sin(E)], axis=-1).reshape(E.shape[0], 2 * E.shape[1])
     R = kinematics.rotation_from_euler_zyx(E)
     return R.reshape(E.shape[0], 9)
 
@@ -118,19 +164,42 @@ def _nearest_rotation(M: np.ndarray) -> np.ndarray:
 
 
 def _decode_targets(Y: np.ndarray, target: str) -> np.ndarray:
-    """The RBF's outputs -> Euler angles ``(n, 3)`` in ``(-pi, pi]`` (finite rows only)."""
+    """The RBF's outputs -> angles ``(n, k)`` in ``(-pi, pi]`` (finite rows only)."""
     if target == "euler":
         return wrap_angle(Y)
     if target == "sincos":
-        Y = Y.reshape(Y.shape[0], 3, 2)
+        Y = Y.reshape(Y.shape[0], Y.shape[1] // 2, 2)
         return np.arctan2(Y[..., 1], Y[..., 0])
     R = _nearest_rotation(Y.reshape(Y.shape[0], 3, 3))
     return kinematics.euler_zyx(R)
 
 
-# ====================================================================== shared checks
+# ====================================================================== the two stages
 
-def _check_n_components(n_components):
+def check_n_components(n_components):
+    """Validate a PCA size: a variance fraction in ``(0, 1]``, a count ``>= 1`` or None.
+
+    Parameters
+    ----------
+    n_components : float, int or None
+
+    Returns
+    -------
+    float, int or None
+        The value (a float fraction, an int count, or None for all components).
+
+    Raises
+    ------
+    TypeError
+        Not a number (or a bool).
+    ValueError
+        A fraction outside ``(0, 1]`` or a count below 1.
+
+    Examples
+    --------
+    >>> check_n_components(0.85), check_n_components(30)
+    (0.85, 30)
+    """
     if n_components is None:
         return None
     if isinstance(n_components, bool):
@@ -146,20 +215,71 @@ def _check_n_components(n_components):
     raise TypeError(f"n_components must be a float in (0, 1] or an int >= 1, got {n_components!r}")
 
 
-def _pca_n_components(n_comp):
-    """sklearn's PCA argument: a variance fraction of 1.0 (or None) keeps every component."""
-    if n_comp is None or (isinstance(n_comp, float) and n_comp == 1.0):
-        return None
-    return n_comp
+def make_pca(n_components, *, whiten: bool = False) -> PCA:
+    """The unfitted PCA of eq. (11) for a checked ``n_components``.
+
+    Parameters
+    ----------
+    n_components : float in (0, 1], int >= 1 or None
+        Variance fraction kept (1.0 or None keep every component) or component count.
+    whiten : bool, default False
+        Scale the eigen-features to unit variance.
+
+    Returns
+    -------
+    sklearn.decomposition.PCA
+        With the exact ("full") SVD solver, so that results do not depend on a seed.
+
+    Raises
+    ------
+    TypeError, ValueError
+        As ``check_n_components``.
+
+    Examples
+    --------
+    >>> make_pca(0.85).n_components, make_pca(1.0).n_components
+    (0.85, None)
+    """
+    n_comp = check_n_components(n_components)
+    if isinstance(n_comp, float) and n_comp == 1.0:
+        n_comp = None
+    return PCA(n_components=n_comp, whiten=bool(whiten), svd_solver="full")
 
 
-def _check_rbf_params(kernel, epsilon, smoothing, degree, neighbors, prefix=""):
+def check_rbf_params(kernel, epsilon, smoothing, degree, neighbors, prefix: str = "") -> None:
+    """Validate the RBF options of ``fit_rbf``.
+
+    Parameters
+    ----------
+    kernel : str
+        One of ``KERNELS``.
+    epsilon : float > 0 or None
+    smoothing : float >= 0
+    degree : int >= -1 or None
+    neighbors : int >= 1 or None
+    prefix : str, default ""
+        Prepended to the argument names in the messages.
+
+    Raises
+    ------
+    ValueError, TypeError
+        The first option outside its range, named.
+
+    Examples
+    --------
+    >>> check_rbf_params("sinc", None, 0.0, 1, None)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: kernel must be one of ('thin_plate_spline', ..., 'quintic'), got 'sinc'
+    """
     if kernel not in KERNELS:
         raise ValueError(f"{prefix}kernel must be one of {KERNELS}, got {kernel!r}")
-    if epsilon is not None and (not np.isscalar(epsilon) or not np.isfinite(epsilon)
+    if epsilon is not None and (isinstance(epsilon, bool) or not np.isscalar(epsilon)
+                                or not np.isreal(epsilon) or not np.isfinite(epsilon)
                                 or epsilon <= 0):
         raise ValueError(f"{prefix}epsilon must be None or a positive float, got {epsilon!r}")
-    if not np.isscalar(smoothing) or not np.isfinite(smoothing) or smoothing < 0:
+    if (isinstance(smoothing, bool) or not np.isscalar(smoothing) or not np.isreal(smoothing)
+            or not np.isfinite(smoothing) or smoothing < 0):
         raise ValueError(f"{prefix}smoothing must be a float >= 0, got {smoothing!r}")
     if degree is not None:
         if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or degree < -1:
@@ -177,70 +297,160 @@ def _default_epsilon(nodes: np.ndarray) -> float:
     return 1.0 / med if med > 0 else 1.0
 
 
-def _fit_rbf(nodes, values, kernel, epsilon, smoothing, degree, neighbors):
-    """``RBFInterpolator`` with this module's defaults; returns ``(rbf, epsilon_used)``."""
+def _first_occurrence(X: np.ndarray) -> np.ndarray:
+    """For every row of finite ``X``, the index of the first row equal to it.
+
+    Rows are compared by their bytes (``+ 0.0`` turns -0.0 into 0.0), which is several
+    times faster than ``np.unique(X, axis=0)`` on long descriptors.
+    """
+    X = np.ascontiguousarray(X, dtype=np.float64) + 0.0
+    seen: dict = {}
+    return np.fromiter((seen.setdefault(row.tobytes(), i) for i, row in enumerate(X)),
+                       dtype=np.intp, count=X.shape[0])
+
+
+def _duplicates_message(what: str, n_dup: int, pair, n: int, detail: str = "") -> str:
+    return (f"{what} has {n_dup} duplicate training sample(s) among {n} (identical rows{detail}, "
+            f"e.g. rows {pair[0]} and {pair[1]}): an interpolating RBF (smoothing=0) must pass "
+            "through every sample, so its linear system is singular. Use smoothing > 0 "
+            "(e.g. smoothing=1e-6) or drop the duplicate rows")
+
+
+def fit_rbf(nodes, values, *, kernel="thin_plate_spline", epsilon=None, smoothing=0.0,
+            degree=1, neighbors=None) -> tuple[RBFInterpolator, float]:
+    """``scipy.interpolate.RBFInterpolator`` with this module's defaults and clear errors.
+
+    Parameters
+    ----------
+    nodes : array_like, shape (n, b)
+        Where the function is known (eigen-features, or configurations for the
+        look-up table's forward map).
+    values : array_like, shape (n, m)
+        Its values there.
+    kernel : str, default "thin_plate_spline"
+        One of ``KERNELS``.
+    epsilon : float > 0 or None, default None
+        Shape parameter; None: 1 for the scale-invariant kernels, else
+        ``1 / (median distance from a node to its nearest neighbour)``.
+    smoothing : float >= 0, default 0.0
+        0 interpolates exactly (eq. 13).
+    degree : int >= -1 or None, default 1
+        Polynomial tail (1: ``C0 + C1 x``); a degree below the kernel's minimum is a
+        deliberate choice here and not warned about.
+    neighbors : int >= 1 or None, default None
+        Local interpolation over this many nearest nodes.
+
+    Returns
+    -------
+    rbf : scipy.interpolate.RBFInterpolator
+    epsilon : float
+        The shape parameter used.
+
+    Raises
+    ------
+    ValueError
+        Bad options; duplicate nodes with ``smoothing=0``; a singular system (nodes
+        that coincide, or that lie in a lower-dimensional subspace than the polynomial
+        tail needs); fewer nodes than the tail's terms.
+
+    Examples
+    --------
+    >>> rbf, eps = fit_rbf(np.arange(5.0)[:, None], np.arange(5.0)[:, None] ** 2)
+    >>> float(rbf([[2.0]])[0, 0]), eps
+    (4.0, 1.0)
+    >>> fit_rbf(np.zeros((4, 1)), np.arange(4.0)[:, None])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: nodes has 3 duplicate training sample(s) among 4 ... Use smoothing > 0 ...
+    """
+    check_rbf_params(kernel, epsilon, smoothing, degree, neighbors)
+    nodes = as_float_array(nodes, "nodes")
+    values = as_float_array(values, "values")
+    if nodes.ndim != 2 or values.ndim != 2 or values.shape[0] != nodes.shape[0]:
+        raise ValueError(f"nodes must have shape (n, b) and values (n, m), got {nodes.shape} "
+                         f"and {values.shape}")
+    if smoothing == 0:
+        origin = _first_occurrence(nodes)
+        repeats = np.flatnonzero(origin != np.arange(nodes.shape[0]))
+        if repeats.size:
+            raise ValueError(_duplicates_message("nodes", repeats.size,
+                                                 (origin[repeats[0]], repeats[0]), nodes.shape[0]))
     eps = epsilon
     if eps is None:
         eps = 1.0 if kernel in SCALE_INVARIANT_KERNELS else _default_epsilon(nodes)
-    with warnings.catch_warnings():
-        # degree below the kernel's minimum is a documented, deliberate choice here
-        warnings.filterwarnings("ignore", message=".*degree.*should not be below.*")
-        rbf = RBFInterpolator(nodes, values, kernel=kernel, epsilon=float(eps),
-                              smoothing=float(smoothing), degree=degree, neighbors=neighbors)
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=".*degree.*should not be below.*")
+            rbf = RBFInterpolator(nodes, values, kernel=kernel, epsilon=float(eps),
+                                  smoothing=float(smoothing), degree=degree, neighbors=neighbors)
+    except np.linalg.LinAlgError as exc:
+        n_unique = np.unique(nodes, axis=0).shape[0]
+        raise ValueError(
+            f"the RBF system is singular ({exc}): the {nodes.shape[0]} training samples have "
+            f"{n_unique} distinct eigen-feature vectors and may coincide or lie on a "
+            f"lower-dimensional subspace than the degree-{degree} polynomial tail needs "
+            "(constant or duplicate descriptors). Drop duplicate samples, use smoothing > 0, "
+            "fewer components or a lower degree") from None
     return rbf, float(eps)
 
 
-def _rbf_state(rbf: RBFInterpolator, prefix: str) -> tuple[dict, dict]:
-    """Arrays and JSON-able scalars that rebuild ``rbf`` exactly (see ``_rbf_restore``)."""
-    arrays = {f"{prefix}y": rbf.y, f"{prefix}d": rbf.d, f"{prefix}smoothing": rbf.smoothing,
-              f"{prefix}powers": rbf.powers}
-    meta = {"kernel": rbf.kernel, "epsilon": float(rbf.epsilon),
-            "neighbors": None if rbf.neighbors is None else int(rbf.neighbors),
-            "d_shape": list(rbf.d_shape)}
-    if rbf.neighbors is None:
-        arrays[f"{prefix}shift"] = rbf._shift
-        arrays[f"{prefix}scale"] = rbf._scale
-        arrays[f"{prefix}coeffs"] = rbf._coeffs
-    return arrays, meta
+# ====================================================================== input checks
+
+def _ndim(X):
+    """Number of axes of array-like ``X`` without validating it (None if it has none)."""
+    ndim = getattr(X, "ndim", None)
+    if ndim is None:
+        try:
+            ndim = np.asarray(X).ndim
+        except (TypeError, ValueError):
+            return None
+    return ndim
 
 
-def _rbf_restore(arrays: dict, meta: dict, prefix: str) -> RBFInterpolator:
-    """Rebuild a fitted ``RBFInterpolator`` from ``_rbf_state`` output.
+def _check_segments(segments, n: int) -> np.ndarray:
+    segments = np.asarray(segments)
+    if segments.shape != (n,) or not np.issubdtype(segments.dtype, np.integer):
+        raise ValueError(f"segments must be {n} integer segment indices, got shape "
+                         f"{segments.shape} dtype {segments.dtype}")
+    return segments
 
-    Uses the interpolator's own state protocol (``__setstate__``, what pickling uses) fed
-    with the stored coefficients, so predictions are bit-identical and nothing is
-    re-solved; if this SciPy's state layout differs, the interpolator is refitted from the
-    stored nodes (same nodes, values and parameters, hence the same interpolant).
+
+def _pool_frames(X, y, segments, estimator):
+    """3-D ``(n_frames, n_seg, d)`` input -> pooled rows, segment indices and frame shape.
+
+    The rows come back as a float64 array without infinities: ``validate_data`` only has
+    to check their count of features (the per-frame ``predict`` of the pipeline is hot).
     """
-    y, d = arrays[f"{prefix}y"], arrays[f"{prefix}d"]
-    smoothing, powers = arrays[f"{prefix}smoothing"], arrays[f"{prefix}powers"]
-    neighbors = meta["neighbors"]
-    try:
-        rbf = RBFInterpolator.__new__(RBFInterpolator)
-        head = (y, d, tuple(meta["d_shape"]), np.dtype(np.float64), neighbors, smoothing,
-                meta["kernel"], float(meta["epsilon"]), powers)
-        tail = ((arrays[f"{prefix}shift"], arrays[f"{prefix}scale"], arrays[f"{prefix}coeffs"])
-                if neighbors is None else (cKDTree(y),))
-        rbf.__setstate__((head, tail))
-        rbf(y[:1])  # smoke-evaluate: raises if the layout is not what this SciPy expects
-        return rbf
-    except (TypeError, ValueError, AttributeError, KeyError):
-        degree = int(powers.sum(axis=1).max()) if powers.size else -1
-        return RBFInterpolator(y, d.reshape((d.shape[0],) + tuple(meta["d_shape"])),
-                               kernel=meta["kernel"], epsilon=float(meta["epsilon"]),
-                               smoothing=smoothing, degree=degree, neighbors=neighbors)
-
-
-def _paths(path) -> tuple[Path, Path]:
-    path = Path(path)
-    stem = path.with_suffix("") if path.suffix in (".npz", ".json") else path
-    return stem.with_name(stem.name + ".npz"), stem.with_name(stem.name + ".json")
+    if segments is not None:
+        raise ValueError("segments must be None when X is (n_frames, n_seg, d): the segment "
+                         "is X's second axis")
+    X = as_float_array(X, "X", finite=False)
+    if np.isinf(X).any():
+        raise ValueError("Input X contains infinity or a value too large for dtype('float64'); "
+                         "use NaN for a segment that is not visible")
+    n_frames, n_seg, d = X.shape
+    if min(X.shape) == 0:
+        raise ValueError(f"X of shape {X.shape} holds no descriptors")
+    if y is not None:
+        y = check_array(y, allow_nd=True, ensure_2d=False, dtype=np.float64,
+                        ensure_all_finite="allow-nan", input_name="y", estimator=estimator)
+        if y.ndim != 3 or y.shape[:2] != (n_frames, n_seg):
+            raise ValueError(f"y must have shape ({n_frames}, {n_seg}, k) (angles in rad per "
+                             f"frame and segment) to match X {X.shape}, got {y.shape}")
+        y = y.reshape(n_frames * n_seg, y.shape[2])
+    return X.reshape(n_frames * n_seg, d), y, np.tile(np.arange(n_seg), n_frames), (n_frames, n_seg)
 
 
 # ====================================================================== the paper's estimator
 
-class ConfigurationEstimator(RegressorMixin, BaseEstimator):
+class ConfigurationEstimator(RegressorMixin, TransformerMixin, BaseEstimator):
     """Stereo descriptors -> ZYX Euler angles: PCA eigen-features, then an RBF inverse map.
+
+    A multi-output scikit-learn regressor (it passes ``check_estimator``), and a
+    transformer whose ``transform`` gives the eigen-features. ``X`` is ``(n_samples, d)``
+    or ``(n_frames, n_seg, d)`` (pooled here, as the paper does); ``y`` the matching
+    angles in radians: ``(n_samples, 3)`` ZYX Euler angles, or any ``(n_samples, k)``
+    / ``(n_samples,)`` angles for ``target="euler"`` and ``"sincos"``.
 
     Parameters
     ----------
@@ -253,7 +463,9 @@ class ConfigurationEstimator(RegressorMixin, BaseEstimator):
         RBF shape parameter. None: 1 for the scale-invariant kernels; for the others
         ``1 / (median distance from a training node to its nearest neighbour)``.
     smoothing : float >= 0, default 0.0
-        RBF smoothing (0 interpolates the training samples exactly, as in eq. 13).
+        RBF smoothing (0 interpolates the training samples exactly, as in eq. 13: a
+        repeated (descriptor, angles) pair is one node, equal descriptors with different
+        angles are an error).
     degree : int >= -1 or None, default 1
         Degree of the polynomial tail; 1 is eq. (13)'s ``C0 + C1 x``. None: SciPy's default.
     neighbors : int or None, default None
@@ -264,25 +476,54 @@ class ConfigurationEstimator(RegressorMixin, BaseEstimator):
         segment index; ``fit``/``predict`` then need ``(n_frames, n_seg, d)`` input or
         ``segments=``.
     target : {"euler", "sincos", "rotation"}, default "euler"
-        What the RBF regresses: the three angles (paper), ``(cos, sin)`` of each angle
-        (6 outputs, back with atan2: no jump at +-180 deg), or the nine entries of R
-        (projected back to the nearest rotation, then ZYX Euler angles).
+        What the RBF regresses: the angles (paper), ``(cos, sin)`` of each angle
+        (back with atan2: no jump at +-180 deg), or the nine entries of R (projected
+        back to the nearest rotation, then ZYX Euler angles; needs ``k = 3``).
     scaling : {"none", "standardize", "whiten"}, default "none"
         Feature scaling for the Euclidean RBF: none (paper: the PCA projection as is),
-        z-score each descriptor bin before PCA, or whiten the eigen-features.
+        ``StandardScaler`` on each descriptor bin before PCA, or ``PCA(whiten=True)``.
 
-    Attributes (after ``fit``)
-    --------------------------
-    n_features_in_, n_components_ (kept eigen-features), explained_variance_ratio_,
-    mean_ (PCA centre c), components_ (b x d, the rows of E^T), feature_mean_ and
-    feature_scale_ (the standardize step), component_scale_ (whitening), rbf_
-    (the fitted ``RBFInterpolator``), epsilon_ (shape parameter used), n_train_ (samples
-    used), n_skipped_ (NaN rows skipped); with ``per_segment=True``: segments_ (segment
-    indices), estimators_ (one fitted pooled estimator per segment, holding the
-    attributes above) and n_components_ (an int array, one per segment).
+    Attributes
+    ----------
+    n_features_in_ : int
+        Descriptor length ``d``.
+    n_outputs_ : int
+        Angles per sample ``k``.
+    outputs_2d_ : bool
+        Whether ``y`` was 2-D in ``fit`` (``predict`` returns the same layout).
+    scaler_ : sklearn.preprocessing.StandardScaler or None
+        The "standardize" step.
+    pca_ : sklearn.decomposition.PCA
+        The eigen-space (eq. 11).
+    mean_, components_, explained_variance_ratio_ : numpy.ndarray
+        ``pca_``'s centre ``c``, rows of ``E^T`` ``(b, d)`` and variance fractions.
+    n_components_ : int
+        Eigen-features kept ``b`` (per-segment models: an int array, one per segment).
+    rbf_ : scipy.interpolate.RBFInterpolator
+        The inverse map.
+    epsilon_ : float
+        Shape parameter used.
+    n_train_, n_skipped_ : int
+        Samples used, and NaN rows skipped.
+    segments_, estimators_ : numpy.ndarray, list of ConfigurationEstimator
+        ``per_segment=True`` only: segment indices and one fitted pooled model each
+        (the attributes above live in those).
 
-    ``predict`` returns angles in ``(-pi, pi]``; ``score`` is the *negative* overall median
-    rotational error in degrees (higher is better, as scikit-learn's model selection expects).
+    Notes
+    -----
+    ``predict`` returns angles in ``(-pi, pi]``; ``score`` is the *negative* median
+    absolute wrapped angle error in degrees, all outputs pooled (for Euler angles the
+    paper's overall median rotational error; higher is better, as scikit-learn's model
+    selection expects). A ``fit`` that fails leaves a fitted estimator as it was.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(1)
+    >>> E = rng.uniform(-0.5, 0.5, (60, 3, 3))            # 60 frames, 3 segments
+    >>> H = np.tanh(E @ rng.normal(size=(3, 10)))          # (60, 3, 10) descriptors
+    >>> est = ConfigurationEstimator(n_components=5).fit(H, E)
+    >>> est.predict(H[:2]).shape, est.transform(H[:2]).shape, est.n_train_
+    ((2, 3, 3), (2, 3, 5), 180)
     """
 
     def __init__(self, n_components=0.85, kernel="thin_plate_spline", epsilon=None,
@@ -316,6 +557,11 @@ class ConfigurationEstimator(RegressorMixin, BaseEstimator):
         ConfigurationEstimator
             Unfitted.
 
+        Raises
+        ------
+        TypeError
+            An argument the constructor does not take.
+
         Examples
         --------
         >>> ConfigurationEstimator.paper().get_params()["n_components"]
@@ -332,163 +578,254 @@ class ConfigurationEstimator(RegressorMixin, BaseEstimator):
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
-        tags.input_tags.allow_nan = True
+        tags.input_tags.allow_nan = True  # a NaN descriptor row is a segment not seen
         tags.target_tags.multi_output = True
+        tags.target_tags.single_output = True
         return tags
 
     # ------------------------------------------------------------------ validation
     def _validate_params(self):
-        _check_n_components(self.n_components)
-        _check_rbf_params(self.kernel, self.epsilon, self.smoothing, self.degree, self.neighbors)
+        check_n_components(self.n_components)
+        check_rbf_params(self.kernel, self.epsilon, self.smoothing, self.degree, self.neighbors)
         if not isinstance(self.per_segment, (bool, np.bool_)):
             raise TypeError(f"per_segment must be True or False, got {self.per_segment!r}")
-        if self.target not in TARGETS:
+        if not isinstance(self.target, str) or self.target not in TARGETS:
             raise ValueError(f"target must be one of {TARGETS}, got {self.target!r}")
-        if self.scaling not in SCALINGS:
+        if not isinstance(self.scaling, str) or self.scaling not in SCALINGS:
             raise ValueError(f"scaling must be one of {SCALINGS}, got {self.scaling!r}")
 
-    @staticmethod
-    def _as_samples(H, E=None, segments=None):
-        """Accept ``(n, d)`` or ``(n_frames, n_seg, d)``; return pooled 2-D arrays."""
-        H = as_float_array(H, "H", finite=False)
-        if np.any(np.isinf(H)):
-            raise ValueError("H must not contain inf (use NaN for a missing segment)")
-        if H.ndim == 3:
-            if segments is not None:
-                raise ValueError("segments must be None when H is (n_frames, n_seg, d): "
-                                 "the segment is H's second axis")
-            if E is not None:
-                E = as_float_array(E, "E", finite=False)
-                if E.shape != H.shape[:2] + (3,):
-                    raise ValueError(f"E must have shape {H.shape[:2] + (3,)} to match H "
-                                     f"{H.shape}, got {E.shape}")
-            Hp, Ep, seg = pool_segments(H, E)
-            return Hp, Ep, seg, H.shape[:2]
-        if H.ndim != 2:
-            raise ValueError("H must have shape (n_samples, d) or (n_frames, n_seg, d), "
-                             f"got {H.shape}")
-        if E is not None:
-            E = as_float_array(E, "E", finite=False)
-            if E.shape != (H.shape[0], 3):
-                raise ValueError(f"E must have shape ({H.shape[0]}, 3) (ZYX Euler angles in "
-                                 f"rad) to match H {H.shape}, got {E.shape}")
+    def _fit_input(self, X, y, segments):
+        """Validate ``fit``'s input on a scratch copy (``self`` is untouched until the end)."""
+        scratch = clone(self)
+        if _ndim(X) == 3:
+            X, y, segments, _ = _pool_frames(X, y, segments, self)
+        X, y = validate_data(scratch, X, y, validate_separately=(
+            {"dtype": np.float64, "ensure_all_finite": "allow-nan"},
+            {"dtype": np.float64, "ensure_2d": False, "ensure_all_finite": "allow-nan"}))
+        check_consistent_length(X, y)
         if segments is not None:
-            segments = np.asarray(segments)
-            if segments.shape != (H.shape[0],) or not np.issubdtype(segments.dtype, np.integer):
-                raise ValueError(f"segments must be {H.shape[0]} integer segment indices, "
-                                 f"got shape {segments.shape} dtype {segments.dtype}")
-        return H, E, segments, None
+            segments = _check_segments(segments, X.shape[0])
+        fitted = {k: v for k, v in vars(scratch).items() if k in ("n_features_in_", "feature_names_in_")}
+        outputs_2d = y.ndim == 2
+        y = y if outputs_2d else y[:, None]
+        if self.target == "rotation" and y.shape[1] != 3:
+            raise ValueError(f"target='rotation' needs y with 3 columns (ZYX Euler angles "
+                             f"[alpha, beta, gamma] in rad), got {y.shape[1]}")
+        fitted.update(n_outputs_=int(y.shape[1]), outputs_2d_=bool(outputs_2d))
+        return X, y, segments, fitted
+
+    def _predict_input(self, X, segments):
+        check_is_fitted(self)
+        if _ndim(X) == 3:
+            X, _, segments, frame_shape = _pool_frames(X, None, segments, self)
+            X = validate_data(self, X, reset=False, skip_check_array=True)
+        else:
+            frame_shape = None
+            X = validate_data(self, X, reset=False, dtype=np.float64, ensure_all_finite="allow-nan")
+        if segments is not None:
+            segments = _check_segments(segments, X.shape[0])
+        return X, segments, frame_shape
+
+    def _commit(self, fitted: dict) -> None:
+        """Replace every fitted attribute at once (a failed fit never gets here)."""
+        for name in [k for k in vars(self) if k.endswith("_") and not k.startswith("_")]:
+            delattr(self, name)
+        for name, value in fitted.items():
+            setattr(self, name, value)
 
     # ------------------------------------------------------------------ fitting
-    def fit(self, H, E, segments=None):
-        """Learn PCA and the RBF inverse map from descriptors ``H`` and Euler targets ``E``.
+    def fit(self, X, y, segments=None):
+        """Learn PCA and the RBF inverse map from descriptors ``X`` and angles ``y``.
 
-        ``H``: ``(n, d)`` samples or ``(n_frames, n_seg, d)`` (pooled here); ``E``: the
-        matching ``(n, 3)`` or ``(n_frames, n_seg, 3)`` angles in radians. Rows of ``H``
-        with NaN are skipped. ``segments`` (``(n,)`` ints) is needed only for
-        ``per_segment=True`` with 2-D input. Returns ``self``.
+        Parameters
+        ----------
+        X : array_like, shape (n_samples, d) or (n_frames, n_seg, d)
+            Descriptors; rows with NaN (segments not visible) are skipped.
+        y : array_like, shape (n_samples, k), (n_samples,) or (n_frames, n_seg, k)
+            Angles [rad] (ZYX Euler angles: ``k = 3``); may be NaN where ``X`` is.
+        segments : array_like of int, shape (n_samples,), optional
+            Segment index per row, for ``per_segment=True`` with 2-D ``X``.
+
+        Returns
+        -------
+        ConfigurationEstimator
+            ``self``, fitted. If ``fit`` raises, the estimator keeps its previous fit.
+
+        Raises
+        ------
+        ValueError
+            Bad parameters or shapes, ``y`` None, complex or infinite input, NaN in ``y``
+            where ``X`` is finite, too few samples, equal training descriptors with
+            different angles and ``smoothing=0``, constant descriptors.
+        TypeError
+            Bad parameter types.
+
+        Examples
+        --------
+        >>> ConfigurationEstimator().fit(np.zeros((5, 2)), None)
+        Traceback (most recent call last):
+        ...
+        ValueError: This ConfigurationEstimator estimator requires y to be passed, but the target y is None.
         """
         self._validate_params()
-        H, E, segments, _ = self._as_samples(H, E, segments)
-        self.n_features_in_ = H.shape[1]
+        X, y, segments, fitted = self._fit_input(X, y, segments)
         if self.per_segment:
             if segments is None:
-                raise ValueError("per_segment=True needs H of shape (n_frames, n_seg, d) or "
+                raise ValueError("per_segment=True needs X of shape (n_frames, n_seg, d) or "
                                  "segments= (one segment index per row)")
-            self.segments_ = np.unique(segments)
-            self.estimators_ = []
-            for k in self.segments_:
+            segs = np.unique(segments)
+            subs = []
+            for k in segs:
                 sub = clone(self).set_params(per_segment=False)
                 try:
-                    sub.fit(H[segments == k], E[segments == k])
+                    sub.fit(X[segments == k], y[segments == k])
                 except ValueError as exc:
-                    raise ValueError(f"segment {k}: {exc}") from exc
-                self.estimators_.append(sub)
-            self.n_components_ = np.array([e.n_components_ for e in self.estimators_])
-            self.n_train_ = int(sum(e.n_train_ for e in self.estimators_))
-            self.n_skipped_ = int(sum(e.n_skipped_ for e in self.estimators_))
-            return self
-        self._fit_pooled(H, E)
+                    raise ValueError(f"segment index {k}: {exc}") from exc
+                subs.append(sub)
+            fitted.update(segments_=segs, estimators_=subs,
+                          n_components_=np.array([e.n_components_ for e in subs]),
+                          n_train_=int(sum(e.n_train_ for e in subs)),
+                          n_skipped_=int(sum(e.n_skipped_ for e in subs)))
+        else:
+            fitted.update(self._fit_pooled(X, y))
+        self._commit(fitted)
         return self
 
-    def _fit_pooled(self, H, E):
-        ok = np.all(np.isfinite(H), axis=1)
-        if not np.all(np.isfinite(E[ok])):
-            raise ValueError("E must be finite (ZYX Euler angles in rad) for every row whose "
-                             "descriptor is finite")
-        Hk, Ek = H[ok], E[ok]
-        n, d = Hk.shape
-        n_comp = _check_n_components(self.n_components)
+    def _fit_pooled(self, X: np.ndarray, y: np.ndarray) -> dict:
+        ok = np.all(np.isfinite(X), axis=1)
+        if not np.all(np.isfinite(y[ok])):
+            raise ValueError("Input y contains NaN or infinity in rows whose descriptor is "
+                             "finite: y must be finite (angles in rad) wherever X is")
+        Xk, yk = X[ok], y[ok]
+        n, d = Xk.shape
+        n_comp = check_n_components(self.n_components)
+        if n >= 2 and np.all(Xk == Xk[0]):
+            raise ValueError(f"X is constant: all {n} training descriptors are identical, so "
+                             "they carry no information about the angles")
+        if self.smoothing == 0:  # a repeated (descriptor, angles) pair is one RBF node
+            origin = _first_occurrence(Xk)
+            repeats = np.flatnonzero(origin != np.arange(n))
+            conflicts = repeats[np.any(yk[repeats] != yk[origin[repeats]], axis=1)]
+            if conflicts.size:
+                rows = np.flatnonzero(ok)
+                raise ValueError(_duplicates_message(
+                    "X", conflicts.size, (rows[origin[conflicts[0]]], rows[conflicts[0]]), n,
+                    " with different angles in y"))
+            if repeats.size:
+                Xk, yk = np.delete(Xk, repeats, axis=0), np.delete(yk, repeats, axis=0)
+        m = Xk.shape[0]
         need = max(3, (n_comp if isinstance(n_comp, int) else 1) + 2)
-        if n < need:
-            raise ValueError(f"fit needs at least {need} samples with finite descriptors, "
-                             f"got {n} (of {H.shape[0]})")
-        if isinstance(n_comp, int) and n_comp > min(n, d):
+        if m < need:
+            distinct = f", {m} distinct" if m < n else ""
+            raise ValueError(f"fit needs at least {need} samples with finite descriptors, got "
+                             f"n_samples={n}{distinct} (of {X.shape[0]} rows)")
+        if isinstance(n_comp, int) and n_comp > min(m, d):
             raise ValueError(f"n_components={n_comp} must be <= min(n_samples, n_features) = "
-                             f"{min(n, d)}")
-        if self.scaling == "standardize":
-            self.feature_mean_ = Hk.mean(axis=0)
-            std = Hk.std(axis=0)
-            self.feature_scale_ = np.where(std > 1e-12 * max(1.0, float(std.max())), std, 1.0)
-        else:
-            self.feature_mean_ = np.zeros(d)
-            self.feature_scale_ = np.ones(d)
-        X = (Hk - self.feature_mean_) / self.feature_scale_
-        pca = PCA(n_components=_pca_n_components(n_comp), svd_solver="full").fit(X)
-        self.mean_ = pca.mean_
-        self.components_ = pca.components_
-        self.explained_variance_ratio_ = pca.explained_variance_ratio_
-        self.n_components_ = int(pca.n_components_)
-        if self.scaling == "whiten":
-            sd = np.sqrt(pca.explained_variance_)
-            self.component_scale_ = np.where(sd > 0, sd, 1.0)
-        else:
-            self.component_scale_ = np.ones(self.n_components_)
-        L = self._project(Hk)
-        self.rbf_, self.epsilon_ = _fit_rbf(L, _encode_targets(Ek, self.target), self.kernel,
-                                            self.epsilon, self.smoothing, self.degree,
-                                            self.neighbors)
-        self.n_train_ = int(n)
-        self.n_skipped_ = int(H.shape[0] - n)
+                             f"{min(m, d)}")
+        scaler = StandardScaler().fit(Xk) if self.scaling == "standardize" else None
+        Z = Xk if scaler is None else scaler.transform(Xk)
+        pca = make_pca(n_comp, whiten=self.scaling == "whiten").fit(Z)
+        rbf, eps = fit_rbf(pca.transform(Z), _encode_targets(yk, self.target), kernel=self.kernel,
+                           epsilon=self.epsilon, smoothing=self.smoothing, degree=self.degree,
+                           neighbors=self.neighbors)
+        return {"scaler_": scaler, "pca_": pca, **self._pca_aliases(pca), "rbf_": rbf,
+                "epsilon_": eps, "n_train_": int(n), "n_skipped_": int(X.shape[0] - n)}
 
-    def _project(self, H):
-        """Eigen-features ``E^T (H - c)`` (eq. 11) of finite rows, after the chosen scaling."""
-        X = (H - self.feature_mean_) / self.feature_scale_
-        return ((X - self.mean_) @ self.components_.T) / self.component_scale_
+    @staticmethod
+    def _pca_aliases(pca: PCA) -> dict:
+        return {"mean_": pca.mean_, "components_": pca.components_,
+                "explained_variance_ratio_": pca.explained_variance_ratio_,
+                "n_components_": int(pca.n_components_)}
 
     # ------------------------------------------------------------------ inference
-    def _check_predict_input(self, H, segments):
-        check_is_fitted(self, "n_features_in_")
-        H, _, segments, frame_shape = self._as_samples(H, None, segments)
-        if H.shape[1] != self.n_features_in_:
-            raise ValueError(f"H has {H.shape[1]} features per sample, the estimator was "
-                             f"fitted with {self.n_features_in_}")
-        return H, segments, frame_shape
+    def _eigen(self, X: np.ndarray) -> np.ndarray:
+        """Eigen-features of finite rows (eq. 11) after the chosen scaling."""
+        return self.pca_.transform(X if self.scaler_ is None else self.scaler_.transform(X))
 
-    def transform(self, H, segments=None):
-        """Eigen-features of ``H`` (``(n, d)`` -> ``(n, b)``, or per frame for 3-D input);
-        NaN rows stay NaN. Pooled models only (per-segment models differ in ``b``)."""
+    def _decision(self, X: np.ndarray) -> np.ndarray:
+        """The RBF's raw outputs (encoded targets) for finite rows."""
+        return self.rbf_(self._eigen(X))
+
+    def _shape_output(self, out: np.ndarray, frame_shape) -> np.ndarray:
+        if not self.outputs_2d_:
+            out = out[:, 0]
+        return out if frame_shape is None else out.reshape(frame_shape + out.shape[1:])
+
+    def transform(self, X, segments=None):
+        """Eigen-features of ``X`` (eq. 11); NaN rows stay NaN. Pooled models only.
+
+        Parameters
+        ----------
+        X : array_like, shape (n_samples, d) or (n_frames, n_seg, d)
+        segments : None
+            Accepted for symmetry with ``predict``; not used.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_samples, b) or (n_frames, n_seg, b)
+
+        Raises
+        ------
+        ValueError
+            ``per_segment=True`` (each segment has its own eigen-space: use
+            ``estimators_[k]``), or a feature count other than ``n_features_in_``.
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+
+        Examples
+        --------
+        >>> rng = np.random.default_rng(0)
+        >>> est = ConfigurationEstimator(n_components=2).fit(rng.normal(size=(20, 4)),
+        ...                                                  rng.normal(size=(20, 3)))
+        >>> est.transform(np.full((1, 4), np.nan)).tolist()
+        [[nan, nan]]
+        """
         if self.per_segment:
             raise ValueError("transform is defined for per_segment=False only (each "
                              "per-segment model has its own eigen-space; use estimators_[k])")
-        H, _, frame_shape = self._check_predict_input(H, segments)
-        out = np.full((H.shape[0], self.n_components_), np.nan)
-        ok = np.all(np.isfinite(H), axis=1)
+        X, _, frame_shape = self._predict_input(X, segments)
+        out = np.full((X.shape[0], self.n_components_), np.nan)
+        ok = np.all(np.isfinite(X), axis=1)
         if np.any(ok):
-            out[ok] = self._project(H[ok])
+            out[ok] = self._eigen(X[ok])
         return out if frame_shape is None else out.reshape(frame_shape + (-1,))
 
-    def predict(self, H, segments=None):
-        """ZYX Euler angles (rad, in ``(-pi, pi]``) for descriptors ``H``.
+    def predict(self, X, segments=None):
+        """Angles (rad, in ``(-pi, pi]``) for descriptors ``X``; NaN rows give NaN rows.
 
-        ``(n, d)`` -> ``(n, 3)``; ``(n_frames, n_seg, d)`` -> ``(n_frames, n_seg, 3)``.
-        Rows with NaN descriptors give NaN rows.
+        Parameters
+        ----------
+        X : array_like, shape (n_samples, d) or (n_frames, n_seg, d)
+        segments : array_like of int, shape (n_samples,), optional
+            Segment index per row, for ``per_segment=True`` with 2-D ``X``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n_samples, k)`` or ``(n_frames, n_seg, k)`` (without the last axis if
+            ``y`` was 1-D in ``fit``).
+
+        Raises
+        ------
+        ValueError
+            A feature count other than ``n_features_in_``, infinite or complex input,
+            segments missing or not seen in ``fit``.
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+
+        Examples
+        --------
+        >>> rng = np.random.default_rng(0)
+        >>> est = ConfigurationEstimator(n_components=3).fit(rng.normal(size=(30, 4)),
+        ...                                                  rng.uniform(-1, 1, (30, 3)))
+        >>> est.predict(rng.normal(size=(2, 4))).shape
+        (2, 3)
         """
-        H, segments, frame_shape = self._check_predict_input(H, segments)
-        out = np.full((H.shape[0], 3), np.nan)
+        X, segments, frame_shape = self._predict_input(X, segments)
+        out = np.full((X.shape[0], self.n_outputs_), np.nan)
         if self.per_segment:
             if segments is None:
-                raise ValueError("per_segment=True needs H of shape (n_frames, n_seg, d) or "
+                raise ValueError("per_segment=True needs X of shape (n_frames, n_seg, d) or "
                                  "segments= (one segment index per row)")
             unknown = np.setdiff1d(np.unique(segments), self.segments_)
             if unknown.size:
@@ -497,266 +834,271 @@ class ConfigurationEstimator(RegressorMixin, BaseEstimator):
             for k, est in zip(self.segments_, self.estimators_, strict=True):
                 rows = segments == k
                 if np.any(rows):
-                    out[rows] = est.predict(H[rows])
+                    out[rows] = est.predict(X[rows])
         else:
-            ok = np.all(np.isfinite(H), axis=1)
+            ok = np.all(np.isfinite(X), axis=1)
             if np.any(ok):
-                out[ok] = _decode_targets(self.rbf_(self._project(H[ok])), self.target)
-        return out if frame_shape is None else out.reshape(frame_shape + (3,))
+                out[ok] = _decode_targets(self._decision(X[ok]), self.target)
+        return self._shape_output(out, frame_shape)
 
-    def score(self, H, E, segments=None):
-        """Negative overall median rotational error in degrees (higher is better)."""
-        E = as_float_array(E, "E", finite=False)
-        return -median_rotational_error_deg(self.predict(H, segments), E)
+    def score(self, X, y, segments=None):
+        """Negative median absolute angle error in degrees, all outputs pooled.
+
+        For ZYX Euler angles this is minus the paper's overall median rotational
+        error (``metrics.median_rotational_error_deg``); higher is better.
+
+        Parameters
+        ----------
+        X : array_like, shape (n_samples, d) or (n_frames, n_seg, d)
+        y : array_like
+            True angles [rad], shaped like ``predict(X)``.
+        segments : array_like of int, optional
+            As in ``predict``.
+
+        Returns
+        -------
+        float
+            Degrees, <= 0; NaN if nothing was estimated.
+
+        Raises
+        ------
+        ValueError
+            ``y`` not shaped like the predictions, or ``predict``'s errors.
+
+        Examples
+        --------
+        >>> rng = np.random.default_rng(0)
+        >>> X, y = rng.normal(size=(30, 4)), rng.uniform(-1, 1, (30, 3))
+        >>> est = ConfigurationEstimator(n_components=3).fit(X, y)
+        >>> abs(est.score(X, y)) < 1e-6   # exact at the training samples
+        True
+        """
+        pred = self.predict(X, segments)
+        y = as_float_array(y, "y", finite=False)
+        if y.shape != pred.shape:
+            raise ValueError(f"y must have shape {pred.shape} to match the predictions, got {y.shape}")
+        return -median_angle_error_deg(pred, y)
 
     # ------------------------------------------------------------------ persistence
-    def _state(self, prefix=""):
-        arrays = {f"{prefix}{name}": getattr(self, name) for name in
-                  ("feature_mean_", "feature_scale_", "mean_", "components_",
-                   "explained_variance_ratio_", "component_scale_")}
-        rbf_arrays, rbf_meta = _rbf_state(self.rbf_, f"{prefix}rbf_")
-        arrays.update(rbf_arrays)
-        meta = {"n_components_": self.n_components_, "epsilon_": self.epsilon_,
-                "n_train_": self.n_train_, "n_skipped_": self.n_skipped_, "rbf": rbf_meta}
-        return arrays, meta
+    def _probe_inputs(self) -> np.ndarray:
+        """Fixed descriptors near the training data, for checking a loaded model."""
+        sd = np.sqrt(self.pca_.explained_variance_)
+        L = np.random.default_rng(0).standard_normal((_PROBE_ROWS, sd.size)) * sd
+        Z = self.pca_.inverse_transform(L)
+        return Z if self.scaler_ is None else self.scaler_.inverse_transform(Z)
 
-    def _set_state(self, arrays, meta, prefix=""):
-        for name in ("feature_mean_", "feature_scale_", "mean_", "components_",
-                     "explained_variance_ratio_", "component_scale_"):
-            setattr(self, name, arrays[f"{prefix}{name}"])
-        self.n_features_in_ = int(self.components_.shape[1])
-        self.n_components_ = int(meta["n_components_"])
-        self.epsilon_ = float(meta["epsilon_"])
-        self.n_train_ = int(meta["n_train_"])
-        self.n_skipped_ = int(meta["n_skipped_"])
-        self.rbf_ = _rbf_restore(arrays, meta["rbf"], f"{prefix}rbf_")
+    def _model_state(self, prefix: str) -> tuple[dict, dict]:
+        """JSON-able metadata and arrays of a pooled model (``prefix`` names its arrays)."""
+        pca_meta, arrays = persistence.sklearn_state(self.pca_, f"{prefix}pca.")
+        rbf_meta, rbf_arrays = persistence.rbf_state(self.rbf_, f"{prefix}rbf.")
+        arrays.update(rbf_arrays)
+        scaler_meta = None
+        if self.scaler_ is not None:
+            scaler_meta, scaler_arrays = persistence.sklearn_state(self.scaler_, f"{prefix}scaler.")
+            arrays.update(scaler_arrays)
+        meta = {"epsilon_": self.epsilon_, "n_train_": self.n_train_, "n_skipped_": self.n_skipped_,
+                "n_features_in_": self.n_features_in_, "n_outputs_": self.n_outputs_,
+                "outputs_2d_": self.outputs_2d_, "pca": pca_meta, "scaler": scaler_meta,
+                "rbf": rbf_meta}
+        return meta, arrays
+
+    def _restore_model(self, meta, arrays, prefix: str, where: str) -> dict:
+        """The fitted attributes of a pooled model from ``_model_state`` output, checked."""
+        req = persistence.require
+        fitted = {"epsilon_": req(meta, "epsilon_", "float", where),
+                  "n_train_": req(meta, "n_train_", "int", where),
+                  "n_skipped_": req(meta, "n_skipped_", "int", where),
+                  "n_features_in_": req(meta, "n_features_in_", "int", where),
+                  "n_outputs_": req(meta, "n_outputs_", "int", where),
+                  "outputs_2d_": req(meta, "outputs_2d_", "bool", where)}
+        pca = persistence.sklearn_restore(req(meta, "pca", "dict", where), arrays, {"PCA": PCA},
+                                          f"{where}.pca")
+        if pca.whiten != (self.scaling == "whiten"):
+            raise ValueError(f"{where}.pca: whiten={pca.whiten} contradicts scaling={self.scaling!r}")
+        scaler = None
+        if self.scaling == "standardize":
+            scaler = persistence.sklearn_restore(req(meta, "scaler", "dict", where), arrays,
+                                                 {"StandardScaler": StandardScaler}, f"{where}.scaler")
+        elif req(meta, "scaler", "dict_or_none", where) is not None:
+            raise ValueError(f"{where}: a saved scaler contradicts scaling={self.scaling!r}")
+        rbf = persistence.rbf_restore(req(meta, "rbf", "dict", where), arrays, f"{where}.rbf")
+        fitted.update(scaler_=scaler, pca_=pca, rbf_=rbf)
+        try:
+            fitted.update(self._pca_aliases(pca))
+        except (AttributeError, TypeError) as exc:
+            raise ValueError(f"{where}.pca: incomplete PCA state ({exc})") from None
+        return fitted
 
     def nbytes(self) -> int:
-        """Bytes of the learned arrays (PCA, scaling, RBF nodes, values and coefficients):
-        what ``save`` writes, the estimator's memory beside a look-up table's."""
-        check_is_fitted(self, "n_features_in_")
+        """Bytes of the learned arrays (scaling, PCA, RBF nodes, values and coefficients).
+
+        What ``save`` writes besides a few probe rows: the estimator's memory beside a
+        look-up table's.
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+
+        Examples
+        --------
+        >>> rng = np.random.default_rng(0)
+        >>> est = ConfigurationEstimator(n_components=2).fit(rng.normal(size=(20, 4)),
+        ...                                                  rng.normal(size=(20, 3)))
+        >>> est.nbytes() > est.components_.nbytes + est.mean_.nbytes   # PCA and more
+        True
+        """
+        check_is_fitted(self)
         models = self.estimators_ if self.per_segment else [self]
-        return int(sum(a.nbytes for m in models for a in m._state()[0].values()))
+        return int(sum(a.nbytes for m in models for a in m._model_state("")[1].values()))
 
     def save(self, path) -> tuple[Path, Path]:
-        """Write the fitted estimator as ``<path>.npz`` (arrays) + ``<path>.json`` (params).
+        """Write the fitted estimator as ``<path>.npz`` (arrays) + ``<path>.json`` (manifest).
 
-        No pickle: PCA centre/components, scaling and the RBF's nodes, values and
-        coefficients are plain arrays; ``load`` rebuilds an estimator whose predictions
-        are identical. Writes are atomic. Returns the two paths.
+        No pickle: the scaler's and PCA's public fitted attributes and the RBF's SciPy
+        state (nodes, values, coefficients) are plain arrays; a few probe descriptors and
+        the model's outputs on them are stored too, so that ``load`` can prove it rebuilt
+        the same model. Both files are written as one unit (``persistence.save_model``).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            With or without the ``.npz`` / ``.json`` suffix; folders are created.
+
+        Returns
+        -------
+        tuple of pathlib.Path
+            ``(npz_path, json_path)``.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> rng = np.random.default_rng(0)
+        >>> X, y = rng.normal(size=(20, 4)), rng.uniform(-1, 1, (20, 3))
+        >>> est = ConfigurationEstimator(n_components=3).fit(X, y)
+        >>> npz, js = est.save(pathlib.Path(tempfile.mkdtemp()) / "model")
+        >>> back = ConfigurationEstimator.load(npz)
+        >>> bool(np.array_equal(back.predict(X), est.predict(X)))
+        True
         """
-        check_is_fitted(self, "n_features_in_")
-        npz_path, json_path = _paths(path)
-        npz_path.parent.mkdir(parents=True, exist_ok=True)
+        check_is_fitted(self)
+        models = (list(zip(self.segments_.tolist(), self.estimators_, strict=True))
+                  if self.per_segment else [(None, self)])
+        arrays, metas = {}, []
+        for k, est in models:
+            prefix = "" if k is None else f"seg{int(k)}/"
+            meta, model_arrays = est._model_state(prefix)
+            probe = est._probe_inputs()
+            model_arrays[f"{prefix}probe.X"] = probe
+            model_arrays[f"{prefix}probe.Y"] = est._decision(probe)
+            arrays.update(model_arrays)
+            metas.append(meta)
+        fitted = {"n_features_in_": self.n_features_in_, "n_outputs_": self.n_outputs_,
+                  "outputs_2d_": self.outputs_2d_, "n_train_": self.n_train_,
+                  "n_skipped_": self.n_skipped_}
         if self.per_segment:
-            arrays, metas = {"segments_": self.segments_}, []
-            for k, est in zip(self.segments_, self.estimators_, strict=True):
-                a, m = est._state(prefix=f"seg{int(k)}/")
-                arrays.update(a)
-                metas.append(m)
-            fitted = {"segments": [int(k) for k in self.segments_], "models": metas,
-                      "n_train_": self.n_train_, "n_skipped_": self.n_skipped_}
+            fitted.update(segments=[int(k) for k, _ in models], models=metas)
         else:
-            arrays, fitted = self._state()
-        manifest = {"format": "snakelab.ConfigurationEstimator", "version": _FORMAT_VERSION,
-                    "params": self.get_params(), "fitted": fitted}
-        atomic_write(npz_path, lambda fh: np.savez(fh, **arrays))
-        atomic_write_text(json_path, json.dumps(manifest, indent=1, default=json_default))
-        return npz_path, json_path
+            fitted.update(model=metas[0])
+        if hasattr(self, "feature_names_in_"):
+            arrays["feature_names_in_"] = np.asarray(self.feature_names_in_, dtype=str)
+        return persistence.save_model(path, _KIND, {"params": self.get_params(), "fitted": fitted},
+                                      arrays)
 
     @classmethod
     def load(cls, path) -> ConfigurationEstimator:
-        """Rebuild an estimator written by ``save`` (path with or without the suffix)."""
-        npz_path, json_path = _paths(path)
+        """Rebuild an estimator written by ``save``; its predictions equal the saved model's.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            As given to ``save`` (with or without the suffix).
+
+        Returns
+        -------
+        ConfigurationEstimator
+            Fitted.
+
+        Raises
+        ------
+        FileNotFoundError
+            No manifest or arrays file.
+        ValueError
+            The two files do not belong together or were modified, another format
+            version, a manifest field missing or of the wrong type, a saved parameter
+            that fails validation, or a model this software cannot restore exactly.
+
+        Examples
+        --------
+        >>> ConfigurationEstimator.load("/nonexistent/model")
+        Traceback (most recent call last):
+        ...
+        FileNotFoundError: no ConfigurationEstimator manifest at /nonexistent/model.json
+        """
+        manifest, arrays = persistence.load_model(path, _KIND)
+        where = manifest["json_path"]
+        req = persistence.require
+        params = req(manifest, "params", "dict", where)
         try:
-            manifest = json.loads(json_path.read_text())
-        except FileNotFoundError:
-            raise FileNotFoundError(f"no estimator manifest at {json_path}") from None
-        if manifest.get("format") != "snakelab.ConfigurationEstimator":
-            raise ValueError(f"{json_path} is not a saved ConfigurationEstimator")
-        if manifest.get("version") != _FORMAT_VERSION:
-            raise ValueError(f"{json_path} has format version {manifest.get('version')}, "
-                             f"this snakelab reads version {_FORMAT_VERSION}")
-        with np.load(npz_path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-        est = cls(**manifest["params"])
-        fitted = manifest["fitted"]
+            est = cls(**params)
+        except TypeError as exc:
+            raise ValueError(f"{where}: 'params' do not fit {cls.__name__} ({exc})") from None
+        try:
+            est._validate_params()
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{where}: a saved parameter fails validation: {exc}") from None
+        fitted_meta = req(manifest, "fitted", "dict", where)
+        fitted = {"n_features_in_": req(fitted_meta, "n_features_in_", "int", where),
+                  "n_outputs_": req(fitted_meta, "n_outputs_", "int", where),
+                  "outputs_2d_": req(fitted_meta, "outputs_2d_", "bool", where),
+                  "n_train_": req(fitted_meta, "n_train_", "int", where),
+                  "n_skipped_": req(fitted_meta, "n_skipped_", "int", where)}
+        if "feature_names_in_" in arrays:
+            fitted["feature_names_in_"] = arrays["feature_names_in_"].astype(object)
         if est.per_segment:
-            est.segments_ = arrays["segments_"]
-            est.estimators_ = []
-            for k, m in zip(fitted["segments"], fitted["models"], strict=True):
-                sub = cls(**{**manifest["params"], "per_segment": False})
-                sub._set_state(arrays, m, prefix=f"seg{k}/")
-                est.estimators_.append(sub)
-            est.n_features_in_ = est.estimators_[0].n_features_in_
-            est.n_components_ = np.array([e.n_components_ for e in est.estimators_])
-            est.n_train_, est.n_skipped_ = int(fitted["n_train_"]), int(fitted["n_skipped_"])
+            segs = req(fitted_meta, "segments", "list", where)
+            metas = req(fitted_meta, "models", "list", where)
+            if len(segs) != len(metas) or not all(isinstance(k, int) and not isinstance(k, bool)
+                                                  for k in segs):
+                raise ValueError(f"{where}: 'segments' must be one integer per entry of 'models'")
+            models = [(k, cls(**{**params, "per_segment": False}), m, f"seg{k}/")
+                      for k, m in zip(segs, metas, strict=True)]
         else:
-            est._set_state(arrays, fitted)
+            models = [(None, est, req(fitted_meta, "model", "dict", where), "")]
+        subs = []
+        for k, sub, meta, prefix in models:
+            label = where if k is None else f"{where} (segment index {k})"
+            sub_fitted = sub._restore_model(meta, arrays, prefix, label)
+            for name in ("n_features_in_", "n_outputs_"):
+                if sub_fitted[name] != fitted[name]:
+                    raise ValueError(f"{label}: {name}={sub_fitted[name]} differs from the "
+                                     f"estimator's {fitted[name]}")
+            sub._commit({**sub_fitted, **fitted} if k is None else sub_fitted)
+            probe = persistence.require_array(arrays, f"{prefix}probe.X", label, ndim=2)
+            expected = persistence.require_array(arrays, f"{prefix}probe.Y", label, ndim=2)
+            try:
+                actual = sub._decision(probe)
+                angles = _decode_targets(actual, sub.target)
+                if angles.shape != (probe.shape[0], fitted["n_outputs_"]):
+                    raise ValueError(f"{angles.shape[1]} angles per sample, not n_outputs_="
+                                     f"{fitted['n_outputs_']}")
+            except Exception as exc:  # a state that does not even evaluate is "not restored"
+                raise ValueError(f"{label}: the restored model cannot predict ({type(exc).__name__}: "
+                                 f"{exc}); the saved model cannot be restored with this "
+                                 "software, or its manifest was edited") from None
+            persistence.check_restored(actual, expected, label)
+            subs.append(sub)
+        if est.per_segment:
+            fitted.update(segments_=np.array(segs, dtype=np.int64), estimators_=subs,
+                          n_components_=np.array([s.n_components_ for s in subs]))
+            est._commit(fitted)
         return est
-
-
-# ====================================================================== the predecessor
-
-def lookup_table_bytes(n_dof: int, grid_step, span, n_features: int,
-                       itemsize: int = 8) -> int:
-    """Bytes of a full look-up table over ``n_dof`` configuration coordinates.
-
-    A grid with step ``grid_step`` (rad) over a range ``span`` (rad; a scalar for every
-    coordinate or one value per coordinate) has ``floor(span / step) + 1`` nodes per axis;
-    each entry stores ``n_features`` eigen-features and its ``n_dof`` coordinates as
-    ``itemsize``-byte floats. This is the paper's argument against the table (Sec. III):
-    it grows as ``(span/step)^n_dof``.
-    """
-    n_dof = check_positive_int(n_dof, "n_dof")
-    n_features = check_positive_int(n_features, "n_features")
-    if not np.isscalar(grid_step) or not np.isfinite(grid_step) or grid_step <= 0:
-        raise ValueError(f"grid_step must be a positive angle in rad, got {grid_step!r}")
-    spans = np.broadcast_to(np.asarray(span, dtype=float), (n_dof,)) if np.ndim(span) == 0 \
-        else np.asarray(span, dtype=float)
-    if spans.shape != (n_dof,) or not np.all(np.isfinite(spans)) or np.any(spans < 0):
-        raise ValueError(f"span must be a non-negative angle in rad or {n_dof} of them, "
-                         f"got {span!r}")
-    per_axis = np.floor(spans / grid_step + 1e-9).astype(np.int64) + 1
-    return int(np.prod(per_axis, dtype=object) * (n_features + n_dof) * itemsize)
-
-
-class LookupTableEstimator(BaseEstimator):
-    """The predecessor ([20]): tabulated forward map, nearest-neighbour look-up.
-
-    ``fit(H, C)`` projects descriptors to eigen-features ``L`` (PCA as in
-    ``ConfigurationEstimator``), learns the forward map ``G: C -> L`` (eq. 10) with an RBF,
-    evaluates ``G`` on a grid over the configuration coordinates ``C`` (``(n, q)``, rad;
-    the three Euler angles for the paper's pooled problem, or ``[theta_L, delta]`` for the
-    predecessor's single 2-DOF segment) and stores the table. ``predict(H)`` finds the
-    ``n_neighbors`` table entries nearest to ``L`` and returns the inverse-distance-weighted
-    mean of their configurations (circular mean, so angles average across +-pi).
-
-    Parameters
-    ----------
-    n_components : PCA size, as in ``ConfigurationEstimator`` (default 0.85).
-    grid_step : float, default radians(3)
-        Grid spacing in every coordinate [rad].
-    n_neighbors : int, default 4
-        Table entries averaged per estimate.
-    max_distance : float or None, default 1.5
-        Keep only grid nodes within ``max_distance * grid_step`` of a training
-        configuration (the forward map is not trusted far from the data); None keeps
-        the whole bounding box.
-    kernel, epsilon, smoothing, degree, neighbors :
-        The forward RBF (see ``ConfigurationEstimator``); the default interpolates the
-        training samples exactly (``smoothing=0``), which on the standard benchmark was
-        also more accurate than smoothing.
-    max_entries : int, default 2_000_000
-        Refuse to build a table with more grid nodes than this (memory guard).
-
-    Attributes: n_features_in_, mean_, components_, n_components_, grid_axes_ (list of
-    per-coordinate grids), table_configs_ (m, q), table_features_ (m, b), table_bytes_,
-    full_table_entries_ (nodes of the unpruned box), forward_ (RBF of G).
-    """
-
-    def __init__(self, n_components=0.85, grid_step=DEFAULT_GRID_STEP, n_neighbors=4,
-                 max_distance=1.5, kernel="thin_plate_spline", epsilon=None, smoothing=0.0,
-                 degree=1, neighbors=None, max_entries=2_000_000):
-        self.n_components = n_components
-        self.grid_step = grid_step
-        self.n_neighbors = n_neighbors
-        self.max_distance = max_distance
-        self.kernel = kernel
-        self.epsilon = epsilon
-        self.smoothing = smoothing
-        self.degree = degree
-        self.neighbors = neighbors
-        self.max_entries = max_entries
-
-    def _validate_params(self):
-        _check_n_components(self.n_components)
-        _check_rbf_params(self.kernel, self.epsilon, self.smoothing, self.degree, self.neighbors)
-        step = self.grid_step
-        if not np.isscalar(step) or not np.isfinite(step) or step <= 0:
-            raise ValueError(f"grid_step must be a positive angle in rad, got {self.grid_step!r}")
-        check_positive_int(self.n_neighbors, "n_neighbors")
-        check_positive_int(self.max_entries, "max_entries")
-        if self.max_distance is not None and (not np.isscalar(self.max_distance)
-                                              or not self.max_distance > 0):
-            raise ValueError(f"max_distance must be None or > 0 (grid steps), got "
-                             f"{self.max_distance!r}")
-
-    def fit(self, H, C):
-        """Fit PCA and the forward map on descriptors ``H`` ``(n, d)`` and configurations
-        ``C`` ``(n, q)`` (rad), then tabulate ``G`` on the grid. Returns ``self``."""
-        self._validate_params()
-        H = as_float_array(H, "H", finite=False)
-        C = as_float_array(C, "C", finite=False)
-        if H.ndim != 2:
-            raise ValueError(f"H must have shape (n_samples, d), got {H.shape}")
-        if C.ndim == 1:
-            C = C[:, None]
-        if C.ndim != 2 or C.shape[0] != H.shape[0]:
-            raise ValueError(f"C must have shape ({H.shape[0]}, q) (configuration coordinates "
-                             f"in rad), got {C.shape}")
-        ok = np.all(np.isfinite(H), axis=1)
-        if not np.all(np.isfinite(C[ok])):
-            raise ValueError("C must be finite for every row whose descriptor is finite")
-        Hk, Ck = H[ok], C[ok]
-        if Hk.shape[0] < 4:
-            raise ValueError("fit needs at least 4 samples with finite descriptors, "
-                             f"got {Hk.shape[0]}")
-        self.n_features_in_ = H.shape[1]
-        n_comp = _check_n_components(self.n_components)
-        pca = PCA(n_components=_pca_n_components(n_comp), svd_solver="full").fit(Hk)
-        self.mean_, self.components_ = pca.mean_, pca.components_
-        self.n_components_ = int(pca.n_components_)
-        L = (Hk - self.mean_) @ self.components_.T
-        q = Ck.shape[1]
-        step = float(self.grid_step)
-        lo, hi = Ck.min(axis=0), Ck.max(axis=0)
-        self.grid_axes_ = [np.arange(lo[j], hi[j] + step / 2, step) for j in range(q)]
-        self.full_table_entries_ = int(np.prod([len(a) for a in self.grid_axes_], dtype=float))
-        if self.full_table_entries_ > self.max_entries:
-            raise ValueError(
-                f"the look-up table would have {self.full_table_entries_} grid nodes over "
-                f"{q} DOF at grid_step={step:.4g} rad (> max_entries={self.max_entries}); "
-                "increase grid_step or max_entries -- this growth is why the paper drops the table")
-        grid = np.stack(np.meshgrid(*self.grid_axes_, indexing="ij"), -1).reshape(-1, q)
-        if self.max_distance is not None:
-            dist, _ = cKDTree(Ck).query(grid, k=1)
-            grid = grid[dist <= self.max_distance * step]
-        self.forward_, self.epsilon_ = _fit_rbf(Ck, L, self.kernel, self.epsilon,
-                                                self.smoothing, self.degree, self.neighbors)
-        feats = np.empty((grid.shape[0], self.n_components_))
-        for i in range(0, grid.shape[0], 20_000):
-            feats[i:i + 20_000] = self.forward_(grid[i:i + 20_000])
-        self.table_configs_ = grid
-        self.table_features_ = feats
-        self.table_bytes_ = int(grid.nbytes + feats.nbytes)
-        k = min(self.n_neighbors, grid.shape[0])
-        self.nn_ = NearestNeighbors(n_neighbors=k).fit(feats)
-        return self
-
-    def predict(self, H):
-        """Configurations ``(n, q)`` (rad) for descriptors ``H`` ``(n, d)``; NaN rows -> NaN."""
-        check_is_fitted(self, "table_features_")
-        H = as_float_array(H, "H", finite=False)
-        if H.ndim != 2 or H.shape[1] != self.n_features_in_:
-            raise ValueError(f"H must have shape (n, {self.n_features_in_}), got {H.shape}")
-        q = self.table_configs_.shape[1]
-        out = np.full((H.shape[0], q), np.nan)
-        ok = np.all(np.isfinite(H), axis=1)
-        if np.any(ok):
-            L = (H[ok] - self.mean_) @ self.components_.T
-            dist, idx = self.nn_.kneighbors(L)
-            w = 1.0 / (dist + 1e-12)
-            w /= w.sum(axis=1, keepdims=True)
-            conf = self.table_configs_[idx]  # (m, k, q)
-            s = np.einsum("mk,mkq->mq", w, np.sin(conf))
-            c = np.einsum("mk,mkq->mq", w, np.cos(conf))
-            out[ok] = np.arctan2(s, c)
-        return out
-
-    def score(self, H, C):
-        """Negative overall median wrapped absolute error in degrees (all coordinates)."""
-        C = as_float_array(C, "C", finite=False)
-        C = C[:, None] if C.ndim == 1 else C
-        err = np.abs(wrap_angle(self.predict(H) - C))
-        return -float(np.degrees(finite_median(err)))

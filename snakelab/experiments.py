@@ -26,11 +26,12 @@ import time
 import numpy as np
 from sklearn.base import clone
 
-from . import descriptors, estimation, features, metrics
+from . import descriptors, estimation, features, lookup_table, metrics
 from ._checks import as_float_array, as_generator, check_positive_int
 from .dataset import Dataset, make_dataset
-from .estimation import ConfigurationEstimator, LookupTableEstimator
+from .estimation import ConfigurationEstimator
 from .kinematics import rotation_angle
+from .lookup_table import LookupTableEstimator
 
 PAPER = {
     "n_samples": 3483,
@@ -319,7 +320,7 @@ def lookup_table_study(H, E, train_fraction: float = 0.5, seed=0, grid_step_deg:
                       "model_bytes": nbytes}
     n_feat = int(model.n_components_)
     dof = list(range(1, check_positive_int(max_dof, "max_dof") + 1))
-    mem = [estimation.lookup_table_bytes(d, step, np.radians(span_deg), n_feat) for d in dof]
+    mem = [lookup_table.lookup_table_bytes(d, step, np.radians(span_deg), n_feat) for d in dof]
     return {"study": "lookup_table", "train_fraction": float(train_fraction),
             "grid_step_deg": float(grid_step_deg), "n_components": n_feat,
             "table_entries": int(model.table_configs_.shape[0]), "rbf": rows["rbf"],

@@ -40,7 +40,7 @@ LEVELS = {
 }
 """Study sizes per level: ``full`` is the paper's scale, ``quick`` a smoke run."""
 
-_CODE_MODULES = ("experiments", "estimation", "descriptors", "features", "segmentation")
+_CODE_MODULES = ("experiments", "estimation", "lookup_table", "descriptors", "features", "segmentation")
 
 SUMMARY_KEYS = ("median_error_deg_at_10pct", "median_error_deg_at_50pct", "best_median_error_deg",
                 "best_training_fraction", "per_segment_median_error_deg", "best_pca_dims",

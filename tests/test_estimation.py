@@ -1,32 +1,27 @@
-"""Tests of snakelab.estimation: PCA + RBF estimator, look-up table baseline."""
-
-import json
+"""Tests of snakelab.estimation: the PCA + RBF estimator, its inputs, refits and bad data."""
 
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from scipy.interpolate import RBFInterpolator
 from sklearn.base import clone
 from sklearn.decomposition import PCA
 from sklearn.exceptions import NotFittedError
 from sklearn.model_selection import GridSearchCV, KFold, cross_val_score
-from sklearn.utils.estimator_checks import (
-    check_no_attributes_set_in_init,
-    check_parameters_default_constructible,
-)
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
 
-from snakelab import kinematics
+from snakelab import estimation
 from snakelab.estimation import (
     KERNELS,
     ConfigurationEstimator,
-    LookupTableEstimator,
-    lookup_table_bytes,
+    fit_rbf,
+    make_pca,
     pool_segments,
     unpool_segments,
 )
 from snakelab.metrics import angle_errors, median_rotational_error_deg, wrap_angle
-
-D = np.radians
 
 
 def smooth_problem(n, d=24, seed=0, span=0.8):
@@ -70,14 +65,12 @@ def test_reproduces_linear_functions_of_the_eigen_features_exactly():
     # thin-plate RBF with degree-1 tail (eq. 13) reproduces affine maps everywhere
     rng = np.random.default_rng(1)
     H = rng.normal(size=(150, 12))
-    est0 = ConfigurationEstimator(n_components=5)
     L = PCA(n_components=5, svd_solver="full").fit(H).transform(H)
     W = rng.normal(size=(5, 3)) * 0.1
-    E = L @ W + 0.2
-    est0.fit(H, E)
+    est = ConfigurationEstimator(n_components=5).fit(H, L @ W + 0.2)
     Hq = rng.normal(size=(40, 12))
     Lq = PCA(n_components=5, svd_solver="full").fit(H).transform(Hq)
-    np.testing.assert_allclose(est0.predict(Hq), wrap_angle(Lq @ W + 0.2), atol=1e-8)
+    np.testing.assert_allclose(est.predict(Hq), wrap_angle(Lq @ W + 0.2), atol=1e-8)
 
 
 def test_eigen_features_are_eq_11():
@@ -86,6 +79,38 @@ def test_eigen_features_are_eq_11():
     pca = PCA(n_components=6, svd_solver="full").fit(H)
     np.testing.assert_allclose(est.transform(H), pca.transform(H), atol=1e-9)
     np.testing.assert_allclose(est.transform(H), (H - H.mean(0)) @ est.components_.T, atol=1e-9)
+    assert isinstance(est.pca_, PCA) and est.mean_ is est.pca_.mean_
+
+
+def _hand_written_estimator(H, E, Hq, n_components, scaling):
+    """The estimator as it was written before it used StandardScaler / PCA.transform:
+    hand-made z-scores, (X - c) E (eq. 11), hand-made whitening, then the RBF."""
+    if scaling == "standardize":
+        mean, std = H.mean(axis=0), H.std(axis=0)
+        scale = np.where(std > 1e-12 * max(1.0, float(std.max())), std, 1.0)
+    else:
+        mean, scale = np.zeros(H.shape[1]), np.ones(H.shape[1])
+    pca = PCA(n_components=n_components, svd_solver="full").fit((H - mean) / scale)
+    comp_scale = (np.sqrt(pca.explained_variance_) if scaling == "whiten"
+                  else np.ones(pca.n_components_))
+
+    def project(X):
+        return (((X - mean) / scale - pca.mean_) @ pca.components_.T) / comp_scale
+
+    rbf = RBFInterpolator(project(H), E, kernel="thin_plate_spline", epsilon=1.0,
+                          smoothing=0.0, degree=1)
+    return wrap_angle(rbf(project(Hq)))
+
+
+@pytest.mark.parametrize("scaling", ["none", "standardize", "whiten"])
+def test_library_scaling_and_projection_predict_as_the_hand_written_code(scaling):
+    H, E = smooth_problem(400)
+    H = H * np.linspace(0.5, 3.0, H.shape[1]) + 1.0  # unequal bin scales: standardize matters
+    est = ConfigurationEstimator(n_components=0.95, scaling=scaling).fit(H[:300], E[:300])
+    assert isinstance(est.scaler_, StandardScaler) == (scaling == "standardize")
+    assert est.pca_.whiten == (scaling == "whiten")
+    ref = _hand_written_estimator(H[:300], E[:300], H[300:], 0.95, scaling)
+    np.testing.assert_allclose(est.predict(H[300:]), ref, rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("fraction", [0.5, 0.8, 0.95])
@@ -135,6 +160,19 @@ def test_sincos_target_handles_the_wrap_at_180():
     assert errs["euler"] > 20.0
 
 
+@pytest.mark.parametrize("target", ["euler", "sincos"])
+def test_any_number_of_angles(target):
+    # one angle (1-D y) and two angles: predictions keep y's layout
+    H, E = smooth_problem(300)
+    one = ConfigurationEstimator(n_components=10, target=target).fit(H[:250], E[:250, 0])
+    assert one.predict(H[250:]).shape == (50,) and one.n_outputs_ == 1 and not one.outputs_2d_
+    assert -one.score(H[250:], E[250:, 0]) < 1.0
+    two = ConfigurationEstimator(n_components=10, target=target).fit(H[:250], E[:250, :2])
+    assert two.predict(H[250:]).shape == (50, 2)
+    with pytest.raises(ValueError, match="target='rotation' needs y with 3 columns"):
+        ConfigurationEstimator(target="rotation").fit(H, E[:, :2])
+
+
 # ---------------------------------------------------------------- NaN handling
 
 def test_nan_rows_are_skipped_in_fit_and_nan_in_predict():
@@ -159,7 +197,7 @@ def test_nan_descriptor_rows_may_have_nan_targets_but_others_may_not():
     E[0] = np.nan
     ConfigurationEstimator(n_components=5).fit(H, E)
     E[1] = np.nan
-    with pytest.raises(ValueError, match="E must be finite"):
+    with pytest.raises(ValueError, match="y must be finite"):
         ConfigurationEstimator(n_components=5).fit(H, E)
 
 
@@ -171,6 +209,9 @@ def test_frame_input_pools_segments():
     est = ConfigurationEstimator(n_components=8).fit(H3, E3)
     flat = ConfigurationEstimator(n_components=8).fit(H, E)
     np.testing.assert_allclose(est.predict(H3), flat.predict(H).reshape(120, 3, 3))
+    assert est.transform(H3).shape == (120, 3, 8)
+    with pytest.raises(ValueError, match=r"y must have shape \(120, 3, k\)"):
+        ConfigurationEstimator().fit(H3, E)
 
 
 def test_per_segment_models():
@@ -202,9 +243,6 @@ def test_per_segment_models():
 
 def test_sklearn_conventions():
     est = ConfigurationEstimator(n_components=7, kernel="cubic", smoothing=0.1)
-    check_parameters_default_constructible("ConfigurationEstimator", est)
-    check_no_attributes_set_in_init("ConfigurationEstimator", est)
-    check_no_attributes_set_in_init("LookupTableEstimator", LookupTableEstimator())
     c = clone(est)
     assert c.get_params() == est.get_params() and c is not est
     H, E = smooth_problem(120)
@@ -212,9 +250,10 @@ def test_sklearn_conventions():
     assert not hasattr(c, "rbf_")
     with pytest.raises(NotFittedError):
         c.predict(H)
+    assert ConfigurationEstimator().get_params() == ConfigurationEstimator.paper().get_params()
 
 
-def test_cross_val_score_and_grid_search():
+def test_cross_val_score_grid_search_and_pipeline():
     H, E = smooth_problem(3 * 100)
     H3, E3 = H.reshape(100, 3, -1), E.reshape(100, 3, 3)
     scores = cross_val_score(ConfigurationEstimator(n_components=8), H3, E3,
@@ -224,46 +263,104 @@ def test_cross_val_score_and_grid_search():
                         {"n_components": [1, 10], "smoothing": [0.0, 1e-3]}, cv=3).fit(H, E)
     assert grid.best_params_["n_components"] == 10  # one eigen-feature cannot hold 3 angles
     assert grid.best_estimator_.predict(H[:5]).shape == (5, 3)
+    # as a transformer: eigen-features feed another model
+    pipe = make_pipeline(ConfigurationEstimator(n_components=4), StandardScaler()).fit(H, E)
+    assert pipe.transform(H[:5]).shape == (5, 4)
 
 
-# ---------------------------------------------------------------- persistence
+def test_score_is_the_negative_paper_error():
+    H, E = smooth_problem(300)
+    est = ConfigurationEstimator(n_components=8).fit(H[:200], E[:200])
+    assert est.score(H[200:], E[200:]) == -median_rotational_error_deg(est.predict(H[200:]), E[200:])
+    with pytest.raises(ValueError, match=r"y must have shape \(100, 3\)"):
+        est.score(H[200:], E[200:, :2])
 
-@pytest.mark.parametrize("params", [
-    {},
-    {"n_components": 5, "kernel": "gaussian", "smoothing": 1e-3, "target": "sincos"},
-    {"n_components": 0.9, "target": "rotation", "scaling": "standardize"},
-    {"n_components": 6, "scaling": "whiten", "neighbors": 30},
-    {"n_components": 6, "per_segment": True},
+
+# ---------------------------------------------------------------- a failed refit (issue 10, item 1)
+
+def _fitted_state(est):
+    return {k: v for k, v in vars(est).items() if k.endswith("_")}
+
+
+@pytest.mark.parametrize("bad", [
+    # fails in the RBF step, after PCA: degree-3 tail in 5-D needs 56 samples
+    {"params": {"n_components": 5, "degree": 3}, "n": 20, "d": 24},
+    # other data: 10 constant features (the old code had already set n_features_in_ = 10)
+    {"params": {}, "constant": True, "n": 50, "d": 10},
 ])
-def test_save_load_gives_identical_predictions(tmp_path, params):
-    H, E = smooth_problem(3 * 80)
-    H3, E3 = H.reshape(80, 3, -1), E.reshape(80, 3, 3)
-    H3[3, 2] = np.nan
-    est = ConfigurationEstimator(**params).fit(H3, E3)
-    npz, js = est.save(tmp_path / "model")
-    assert npz.suffix == ".npz" and js.suffix == ".json"
-    manifest = json.loads(js.read_text())
-    assert manifest["params"] == est.get_params()
-    with np.load(npz, allow_pickle=False) as data:  # plain arrays, no pickled objects
-        assert all(data[k].dtype != object for k in data.files)
-    with np.load(npz, allow_pickle=False) as data:
-        stored = sum(data[k].nbytes for k in data.files if k != "segments_")
-    assert est.nbytes() == stored
-    back = ConfigurationEstimator.load(tmp_path / "model.npz")
-    assert back.get_params() == est.get_params()
-    Hq = smooth_problem(3 * 30, seed=7)[0].reshape(30, 3, -1)
-    Hq[0, 0] = np.nan
-    np.testing.assert_array_equal(back.predict(Hq), est.predict(Hq))
+def test_a_failed_refit_leaves_the_old_model_intact(bad):
+    H, E = smooth_problem(200)
+    est = ConfigurationEstimator(n_components=6).fit(H, E)
+    before, state = est.predict(H[:30]), _fitted_state(est)
+    Hb, Eb = smooth_problem(bad["n"], d=bad["d"], seed=3)
+    if bad.get("constant"):
+        Hb = np.ones_like(Hb)
+    with pytest.raises(ValueError):
+        est.set_params(**bad["params"]).fit(Hb, Eb)
+    est.set_params(n_components=6, degree=1)
+    assert _fitted_state(est).keys() == state.keys()
+    assert all(_fitted_state(est)[k] is v for k, v in state.items())
+    np.testing.assert_array_equal(est.predict(H[:30]), before)
 
 
-def test_load_rejects_foreign_files(tmp_path):
-    with pytest.raises(FileNotFoundError, match="manifest"):
-        ConfigurationEstimator.load(tmp_path / "missing")
-    (tmp_path / "x.json").write_text(json.dumps({"format": "other"}))
-    with pytest.raises(ValueError, match="not a saved ConfigurationEstimator"):
-        ConfigurationEstimator.load(tmp_path / "x")
-    with pytest.raises(NotFittedError):
-        ConfigurationEstimator().save(tmp_path / "y")
+def test_a_failed_per_segment_refit_leaves_the_old_model_intact():
+    H, E = smooth_problem(3 * 60)
+    H3, E3 = H.reshape(60, 3, -1), E.reshape(60, 3, 3)
+    est = ConfigurationEstimator(n_components=4, per_segment=True).fit(H3, E3)
+    before, state = est.predict(H3), _fitted_state(est)
+    H_bad = H3.copy()
+    H_bad[:, 2] = np.nan  # segment 3 never visible: its model cannot be fitted
+    with pytest.raises(ValueError, match="segment index 2"):
+        est.fit(H_bad, E3)
+    assert all(_fitted_state(est)[k] is v for k, v in state.items())
+    np.testing.assert_array_equal(est.predict(H3), before)
+
+
+def test_a_refit_leaves_no_stale_attributes():
+    H, E = smooth_problem(3 * 60)
+    H3, E3 = H.reshape(60, 3, -1), E.reshape(60, 3, 3)
+    est = ConfigurationEstimator(n_components=4, per_segment=True).fit(H3, E3)
+    est.set_params(per_segment=False).fit(H3, E3)
+    assert not hasattr(est, "estimators_") and not hasattr(est, "segments_")
+    est.set_params(scaling="standardize").fit(H3, E3)
+    est.set_params(scaling="none").fit(H3, E3)
+    assert est.scaler_ is None
+
+
+# ---------------------------------------------------------------- duplicates (issue 10, item 7)
+
+def test_duplicate_descriptors_with_other_angles_say_what_to_do():
+    H, E = smooth_problem(100)
+    Hd, Ed = np.concatenate([H, H[:5]]), np.concatenate([E, E[:5] + 0.1])
+    with pytest.raises(ValueError, match=r"5 duplicate training sample.*rows 0 and 100.*"
+                                         r"smoothing > 0.*drop the duplicate rows"):
+        ConfigurationEstimator(n_components=5).fit(Hd, Ed)
+    # smoothing > 0 is a well-posed least-squares fit of the same data
+    est = ConfigurationEstimator(n_components=5, smoothing=1e-3).fit(Hd, Ed)
+    assert np.isfinite(est.predict(H)).all()
+
+
+def test_repeated_samples_are_one_node():
+    H, E = smooth_problem(100)
+    rep = ConfigurationEstimator(n_components=5).fit(np.concatenate([H, H[:5]]),
+                                                     np.concatenate([E, E[:5]]))
+    ref = ConfigurationEstimator(n_components=5).fit(H, E)
+    Hq = smooth_problem(20, seed=8)[0]
+    np.testing.assert_allclose(rep.predict(Hq), ref.predict(Hq), atol=1e-9)
+
+
+@pytest.mark.parametrize("smoothing", [0.0, 1.0])
+def test_constant_descriptors_are_refused_by_name(smoothing):
+    H, E = smooth_problem(50)
+    with pytest.raises(ValueError, match="X is constant: all 50 training descriptors are identical"):
+        ConfigurationEstimator(smoothing=smoothing).fit(np.ones_like(H), E)
+
+
+def test_fit_rbf_turns_a_singular_system_into_advice():
+    with pytest.raises(ValueError, match="RBF system is singular.*smoothing > 0"):
+        fit_rbf(np.zeros((5, 2)), np.arange(10.0).reshape(5, 2), smoothing=1.0)
+    with pytest.raises(ValueError, match="nodes has 4 duplicate"):
+        fit_rbf(np.zeros((5, 2)), np.arange(10.0).reshape(5, 2))
 
 
 # ---------------------------------------------------------------- bad input
@@ -275,6 +372,7 @@ def test_load_rejects_foreign_files(tmp_path):
     ({"kernel": "sinc"}, "kernel must be one of"),
     ({"epsilon": -1.0}, "epsilon must be None or a positive float"),
     ({"smoothing": -0.1}, "smoothing must be a float >= 0"),
+    ({"smoothing": 1j}, "smoothing must be a float >= 0"),
     ({"degree": 1.5}, "degree must be None or an integer >= -1"),
     ({"neighbors": 0}, "neighbors must be an integer >= 1"),
     ({"target": "quaternion"}, "target must be one of"),
@@ -291,73 +389,37 @@ def test_bad_parameters_fail_in_fit(params, match):
 def test_bad_arrays():
     H, E = smooth_problem(50)
     est = ConfigurationEstimator(n_components=4)
-    with pytest.raises(ValueError, match=r"E must have shape \(50, 3\)"):
-        est.fit(H, E[:, :2])
-    with pytest.raises(ValueError, match="H must have shape"):
+    with pytest.raises(ValueError, match="inconsistent numbers of samples"):
+        est.fit(H, E[:40])
+    with pytest.raises(ValueError, match="Expected 2D array, got 1D array"):
         est.fit(H[0], E)
-    with pytest.raises(ValueError, match="inf"):
+    with pytest.raises(ValueError, match="Input X contains infinity"):
         est.fit(np.where(H > 0.5, np.inf, H), E)
-    with pytest.raises(TypeError, match="H must be numeric"):
+    with pytest.raises(ValueError, match="could not convert"):
         est.fit([["a"] * 3] * 50, E)
+    with pytest.raises(ValueError, match="Complex data not supported"):
+        est.fit(H + 1j, E)
+    with pytest.raises(ValueError, match="requires y to be passed, but the target y is None"):
+        est.fit(H, None)
     with pytest.raises(ValueError, match="at least"):
         est.fit(np.full_like(H, np.nan), E)
     with pytest.raises(ValueError, match="n_components=30 must be <="):
         ConfigurationEstimator(n_components=30).fit(H, E)
     est.fit(H, E)
-    with pytest.raises(ValueError, match="fitted with 24"):
+    with pytest.raises(ValueError, match="X has 5 features, but ConfigurationEstimator is "
+                                         "expecting 24 features as input"):
         est.predict(H[:, :5])
+    with pytest.raises(ValueError, match="X has 5 features"):
+        est.predict(H[:, :5].reshape(10, 5, 5))
+    with pytest.raises(ValueError, match="Complex data not supported"):
+        est.predict(H + 0j)
 
 
-# ---------------------------------------------------------------- the look-up table predecessor
-
-def test_lookup_table_bytes_hand_computed():
-    # 90 deg at 3 deg: 31 nodes per axis; 10 features + q coordinates, 8 bytes each
-    assert lookup_table_bytes(1, D(3), D(90), 10) == 31 * 11 * 8
-    assert lookup_table_bytes(2, D(3), D(90), 10) == 31 ** 2 * 12 * 8
-    assert lookup_table_bytes(3, D(3), D(90), 10) == 31 ** 3 * 13 * 8
-    # one span per coordinate: a segment's [theta_L, delta] over 45 and 360 deg
-    assert lookup_table_bytes(2, D(3), [D(45), D(360)], 10) == 16 * 121 * 12 * 8
-    sizes = [lookup_table_bytes(q, D(3), D(90), 30) for q in range(1, 7)]
-    assert all(b / a > 30 for a, b in zip(sizes, sizes[1:], strict=False))
-    with pytest.raises(ValueError, match="grid_step"):
-        lookup_table_bytes(2, 0.0, 1.0, 10)
-    with pytest.raises(ValueError, match="span must be"):
-        lookup_table_bytes(2, 0.1, [1.0, 2.0, 3.0], 10)
-
-
-def two_dof_problem(n, seed):
-    """The predecessor's setting: one segment, psi = [theta_L, delta] -> descriptors."""
-    rng = np.random.default_rng(seed)
-    C = np.stack([rng.uniform(D(45), D(90), n), rng.uniform(-0.8, 0.8, n)], -1)
-    R = kinematics.segment_rotation(C[:, 0], C[:, 1])
-    H = np.concatenate([R.reshape(n, 9), np.tanh(R.reshape(n, 9) @ np.ones((9, 6)))], 1)
-    return H, C
-
-
-def test_lookup_table_recovers_two_dof_configurations():
-    H, C = two_dof_problem(700, 0)
-    lut = LookupTableEstimator(n_components=None, grid_step=D(1.0))
-    lut.fit(H[:600], C[:600])
-    assert lut.table_configs_.shape[1] == 2
-    assert lut.table_bytes_ == lut.table_configs_.nbytes + lut.table_features_.nbytes
-    assert lut.table_configs_.shape[0] <= lut.full_table_entries_
-    err = np.degrees(np.abs(wrap_angle(lut.predict(H[600:]) - C[600:])))
-    assert np.median(err) < 1.0
-    assert lut.score(H[600:], C[600:]) == pytest.approx(-np.median(err))
-    Hq = H[600:605].copy()
-    Hq[1] = np.nan
-    P = lut.predict(Hq)
-    assert np.isnan(P[1]).all() and np.isfinite(P[[0, 2, 3, 4]]).all()
-
-
-def test_lookup_table_refuses_huge_tables():
-    H, E = smooth_problem(200)
-    with pytest.raises(ValueError, match="max_entries"):
-        LookupTableEstimator(grid_step=D(0.5), max_entries=10_000).fit(H, E)
-    with pytest.raises(ValueError, match="grid_step must be a positive angle"):
-        LookupTableEstimator(grid_step=0).fit(H, E)
-    with pytest.raises(ValueError, match=r"C must have shape \(200, q\)"):
-        LookupTableEstimator().fit(H, E[:10])
+def test_make_pca_reads_the_variance_fraction():
+    assert make_pca(1.0).n_components is None and make_pca(7).n_components == 7
+    assert make_pca(0.9, whiten=True).whiten
+    with pytest.raises(ValueError, match=r"\(0, 1\]"):
+        make_pca(0.0)
 
 
 # ---------------------------------------------------------------- properties of the maths
@@ -367,9 +429,7 @@ euler = st.tuples(st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-3.1, 3.
 
 @given(st.lists(euler, min_size=1, max_size=8))
 def test_target_encodings_round_trip(rows):
-    from snakelab.estimation import _decode_targets, _encode_targets
-
     E = np.array(rows)
     for target in ("euler", "sincos", "rotation"):
-        back = _decode_targets(_encode_targets(E, target), target)
+        back = estimation._decode_targets(estimation._encode_targets(E, target), target)
         np.testing.assert_allclose(np.degrees(angle_errors(back, E)), 0, atol=1e-6)
