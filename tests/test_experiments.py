@@ -12,7 +12,9 @@ import numpy as np
 import pytest
 
 from snakelab import experiments as X
+from snakelab import metrics
 from snakelab import reproduce as R
+from snakelab.estimation import ConfigurationEstimator
 
 
 @pytest.fixture(scope="module")
@@ -25,20 +27,55 @@ def smooth_data():
     return H, E
 
 
-def test_permutations_and_split_are_reproducible_and_disjoint():
-    a = X.permutations(50, 3, seed=4)
-    b = X.permutations(50, 3, seed=4)
-    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
-    assert not np.array_equal(a[0], a[1])
-    train, test = X.split(a[0], 0.3)
+def test_frame_splits_are_reproducible_disjoint_and_nested():
+    H = np.zeros((50, 3, 4))
+    a = list(X.frame_splitter(0.3, 3, seed=4).split(H))
+    b = list(X.frame_splitter(0.3, 3, seed=4).split(H))
+    assert all(np.array_equal(x[0], y[0]) and np.array_equal(x[1], y[1])
+               for x, y in zip(a, b, strict=True))
+    assert not np.array_equal(a[0][0], a[1][0])
+    train, test = a[0]
     assert len(train) == 15 and len(test) == 35
     assert set(train).isdisjoint(test) and set(train) | set(test) == set(range(50))
+    # the same seed, a larger fraction: the training frames grow, the test frames shrink
+    big_train, _ = next(X.frame_splitter(0.6, 1, seed=4).split(H))
+    assert set(train) <= set(big_train)
+    # a generator seed draws the splitter's seed: reproducible from the generator's seed
+    g1 = X.frame_splitter(0.3, 1, np.random.default_rng(9)).random_state
+    assert g1 == X.frame_splitter(0.3, 1, np.random.default_rng(9)).random_state
 
 
 @pytest.mark.parametrize("bad", [0.0, 1.0, -0.2, 1.5, "half"])
-def test_split_rejects_bad_fraction(bad):
+def test_frame_splitter_rejects_bad_fraction(bad):
     with pytest.raises(ValueError, match="train_fraction"):
-        X.split(np.arange(10), bad)
+        X.frame_splitter(bad)
+
+
+@pytest.mark.parametrize("seed, error", [(-1, ValueError), (2**32, ValueError), (1.5, TypeError),
+                                         (None, TypeError), (True, TypeError)])
+def test_frame_splitter_rejects_bad_seeds(seed, error):
+    with pytest.raises(error, match="seed"):
+        X.frame_splitter(0.5, seed=seed)
+
+
+def test_cross_validate_frames_scores_each_split(smooth_data):
+    H, E = smooth_data
+    cv = X.frame_splitter(0.5, 2, seed=3)
+    runs = X.cross_validate_frames(ConfigurationEstimator(), H, E, cv)
+    assert len(runs) == 2 and all(r["n_train_frames"] == 120 for r in runs)
+    # the same number as fitting and scoring by hand on the same frames
+    train, test = next(cv.split(H))
+    est = ConfigurationEstimator().fit(H[train], E[train])
+    assert runs[0]["overall"] == metrics.median_rotational_error_deg(est.predict(H[test]), E[test])
+    assert runs[0]["per_segment"] == metrics.median_error_per_segment_deg(
+        est.predict(H[test]), E[test]).tolist()
+    assert runs[0]["n_train_samples"] == est.n_train_ and runs[0]["n_components"] == est.n_components_
+
+
+def test_a_failing_fit_raises_instead_of_a_nan_score(smooth_data):
+    H, E = smooth_data
+    with pytest.raises(ValueError, match="fit needs at least 502 samples"):
+        X.cross_validate_frames(ConfigurationEstimator(n_components=500), H, E, X.frame_splitter(0.5, 1))
 
 
 def test_training_size_error_falls_with_more_data(smooth_data):
