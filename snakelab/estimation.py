@@ -46,7 +46,8 @@ from . import kinematics, persistence
 from ._checks import as_float_array, check_positive_int
 from .metrics import median_angle_error_deg, wrap_angle
 
-__all__ = ["KERNELS", "SCALE_INVARIANT_KERNELS", "SCALINGS", "TARGETS", "ConfigurationEstimator",
+__all__ = ["KERNELS", "SCALE_INVARIANT_KERNELS", "SCALINGS", "TARGETS", "AngleRegressorMixin",
+           "ConfigurationEstimator",
            "check_n_components", "check_rbf_params", "fit_rbf", "make_pca", "pool_segments",
            "unpool_segments"]
 
@@ -441,9 +442,66 @@ def _pool_frames(X, y, segments, estimator):
     return X.reshape(n_frames * n_seg, d), y, np.tile(np.arange(n_seg), n_frames), (n_frames, n_seg)
 
 
+# ====================================================================== shared by the estimators
+
+class AngleRegressorMixin:
+    """What snakelab's angle regressors share (this one and ``lookup_table``'s).
+
+    Multi-output regressor tags with NaN rows allowed (a segment not seen), the
+    validation of ``fit``'s ``X`` and ``y`` on a scratch copy, the commit of a finished
+    fit in one step (a fit that raises never gets there, so the old model stays), and
+    ``score`` as the negative median wrapped angle error in degrees. Put it first among
+    the bases: ``class Est(AngleRegressorMixin, RegressorMixin, BaseEstimator)``.
+
+    Examples
+    --------
+    >>> from sklearn.utils import get_tags
+    >>> tags = get_tags(ConfigurationEstimator())
+    >>> tags.target_tags.multi_output, tags.input_tags.allow_nan
+    (True, True)
+    """
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.allow_nan = True  # a NaN descriptor row is a segment not seen
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = True
+        return tags
+
+    def _fit_arrays(self, X, y, what: str = "angles"):
+        """``X`` (n, d) and ``y`` (n, k) as float64 (``y`` finite wherever ``X`` is), and the
+        fitted attributes of the input (``n_features_in_``, ``outputs_2d_``, ...)."""
+        scratch = clone(self)
+        X, y = validate_data(scratch, X, y, validate_separately=(
+            {"dtype": np.float64, "ensure_all_finite": "allow-nan"},
+            {"dtype": np.float64, "ensure_2d": False, "ensure_all_finite": "allow-nan"}))
+        check_consistent_length(X, y)
+        fitted = {k: v for k, v in vars(scratch).items() if k in ("n_features_in_", "feature_names_in_")}
+        fitted["outputs_2d_"] = bool(y.ndim == 2)
+        y = y if y.ndim == 2 else y[:, None]
+        if not np.all(np.isfinite(y[np.all(np.isfinite(X), axis=1)])):
+            raise ValueError("Input y contains NaN or infinity in rows whose descriptor is "
+                             f"finite: y must be finite ({what} in rad) wherever X is")
+        return X, y, fitted
+
+    def _commit(self, fitted: dict) -> None:
+        """Replace every fitted attribute at once."""
+        for name in [k for k in vars(self) if k.endswith("_") and not k.startswith("_")]:
+            delattr(self, name)
+        for name, value in fitted.items():
+            setattr(self, name, value)
+
+    @staticmethod
+    def _angle_score(pred: np.ndarray, y) -> float:
+        y = as_float_array(y, "y", finite=False)
+        if y.shape != pred.shape:
+            raise ValueError(f"y must have shape {pred.shape} to match the predictions, got {y.shape}")
+        return -median_angle_error_deg(pred, y)
+
+
 # ====================================================================== the paper's estimator
 
-class ConfigurationEstimator(RegressorMixin, TransformerMixin, BaseEstimator):
+class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMixin, BaseEstimator):
     """Stereo descriptors -> ZYX Euler angles: PCA eigen-features, then an RBF inverse map.
 
     A multi-output scikit-learn regressor (it passes ``check_estimator``), and a
@@ -576,13 +634,6 @@ class ConfigurationEstimator(RegressorMixin, TransformerMixin, BaseEstimator):
                             f"(accepted: {sorted(params)})")
         return cls(**{**params, **overrides})
 
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.input_tags.allow_nan = True  # a NaN descriptor row is a segment not seen
-        tags.target_tags.multi_output = True
-        tags.target_tags.single_output = True
-        return tags
-
     # ------------------------------------------------------------------ validation
     def _validate_params(self):
         check_n_components(self.n_components)
@@ -595,23 +646,16 @@ class ConfigurationEstimator(RegressorMixin, TransformerMixin, BaseEstimator):
             raise ValueError(f"scaling must be one of {SCALINGS}, got {self.scaling!r}")
 
     def _fit_input(self, X, y, segments):
-        """Validate ``fit``'s input on a scratch copy (``self`` is untouched until the end)."""
-        scratch = clone(self)
+        """Validate ``fit``'s input (``self`` is untouched until the fit is committed)."""
         if _ndim(X) == 3:
             X, y, segments, _ = _pool_frames(X, y, segments, self)
-        X, y = validate_data(scratch, X, y, validate_separately=(
-            {"dtype": np.float64, "ensure_all_finite": "allow-nan"},
-            {"dtype": np.float64, "ensure_2d": False, "ensure_all_finite": "allow-nan"}))
-        check_consistent_length(X, y)
+        X, y, fitted = self._fit_arrays(X, y)
         if segments is not None:
             segments = _check_segments(segments, X.shape[0])
-        fitted = {k: v for k, v in vars(scratch).items() if k in ("n_features_in_", "feature_names_in_")}
-        outputs_2d = y.ndim == 2
-        y = y if outputs_2d else y[:, None]
         if self.target == "rotation" and y.shape[1] != 3:
             raise ValueError(f"target='rotation' needs y with 3 columns (ZYX Euler angles "
                              f"[alpha, beta, gamma] in rad), got {y.shape[1]}")
-        fitted.update(n_outputs_=int(y.shape[1]), outputs_2d_=bool(outputs_2d))
+        fitted["n_outputs_"] = int(y.shape[1])
         return X, y, segments, fitted
 
     def _predict_input(self, X, segments):
@@ -625,13 +669,6 @@ class ConfigurationEstimator(RegressorMixin, TransformerMixin, BaseEstimator):
         if segments is not None:
             segments = _check_segments(segments, X.shape[0])
         return X, segments, frame_shape
-
-    def _commit(self, fitted: dict) -> None:
-        """Replace every fitted attribute at once (a failed fit never gets here)."""
-        for name in [k for k in vars(self) if k.endswith("_") and not k.startswith("_")]:
-            delattr(self, name)
-        for name, value in fitted.items():
-            setattr(self, name, value)
 
     # ------------------------------------------------------------------ fitting
     def fit(self, X, y, segments=None):
@@ -693,9 +730,6 @@ class ConfigurationEstimator(RegressorMixin, TransformerMixin, BaseEstimator):
 
     def _fit_pooled(self, X: np.ndarray, y: np.ndarray) -> dict:
         ok = np.all(np.isfinite(X), axis=1)
-        if not np.all(np.isfinite(y[ok])):
-            raise ValueError("Input y contains NaN or infinity in rows whose descriptor is "
-                             "finite: y must be finite (angles in rad) wherever X is")
         Xk, yk = X[ok], y[ok]
         n, d = Xk.shape
         n_comp = check_n_components(self.n_components)
@@ -873,11 +907,7 @@ class ConfigurationEstimator(RegressorMixin, TransformerMixin, BaseEstimator):
         >>> abs(est.score(X, y)) < 1e-6   # exact at the training samples
         True
         """
-        pred = self.predict(X, segments)
-        y = as_float_array(y, "y", finite=False)
-        if y.shape != pred.shape:
-            raise ValueError(f"y must have shape {pred.shape} to match the predictions, got {y.shape}")
-        return -median_angle_error_deg(pred, y)
+        return self._angle_score(self.predict(X, segments), y)
 
     # ------------------------------------------------------------------ persistence
     def _probe_inputs(self) -> np.ndarray:

@@ -18,13 +18,12 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import cKDTree
-from sklearn.base import BaseEstimator, RegressorMixin, clone
+from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.neighbors import NearestNeighbors
-from sklearn.utils.validation import check_consistent_length, check_is_fitted, validate_data
+from sklearn.utils.validation import check_is_fitted, validate_data
 
-from ._checks import as_float_array, check_positive_int
-from .estimation import check_n_components, check_rbf_params, fit_rbf, make_pca
-from .metrics import median_angle_error_deg
+from ._checks import check_positive_int
+from .estimation import AngleRegressorMixin, check_n_components, check_rbf_params, fit_rbf, make_pca
 
 __all__ = ["DEFAULT_GRID_STEP", "LookupTableEstimator", "lookup_table_bytes"]
 
@@ -94,7 +93,7 @@ def lookup_table_bytes(n_dof: int, grid_step, span, n_features: int, itemsize: i
     return int(np.prod(per_axis, dtype=object) * (n_features + n_dof) * itemsize)
 
 
-class LookupTableEstimator(RegressorMixin, BaseEstimator):
+class LookupTableEstimator(AngleRegressorMixin, RegressorMixin, BaseEstimator):
     """The predecessor ([20]): tabulated forward map, nearest-neighbour look-up.
 
     ``fit(X, y)`` projects descriptors ``X`` to eigen-features ``L`` (PCA as in
@@ -173,13 +172,6 @@ class LookupTableEstimator(RegressorMixin, BaseEstimator):
         self.neighbors = neighbors
         self.max_entries = max_entries
 
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.input_tags.allow_nan = True  # a NaN descriptor row is a segment not seen
-        tags.target_tags.multi_output = True
-        tags.target_tags.single_output = True
-        return tags
-
     def _validate_params(self):
         check_n_components(self.n_components)
         check_rbf_params(self.kernel, self.epsilon, self.smoothing, self.degree, self.neighbors)
@@ -221,18 +213,8 @@ class LookupTableEstimator(RegressorMixin, BaseEstimator):
         ValueError: This LookupTableEstimator estimator requires y to be passed, but the target y is None.
         """
         self._validate_params()
-        scratch = clone(self)
-        X, y = validate_data(scratch, X, y, validate_separately=(
-            {"dtype": np.float64, "ensure_all_finite": "allow-nan"},
-            {"dtype": np.float64, "ensure_2d": False, "ensure_all_finite": "allow-nan"}))
-        check_consistent_length(X, y)
-        fitted = {k: v for k, v in vars(scratch).items() if k in ("n_features_in_", "feature_names_in_")}
-        fitted["outputs_2d_"] = y.ndim == 2
-        C = y if y.ndim == 2 else y[:, None]
+        X, C, fitted = self._fit_arrays(X, y, "configurations")
         ok = np.all(np.isfinite(X), axis=1)
-        if not np.all(np.isfinite(C[ok])):
-            raise ValueError("Input y contains NaN or infinity in rows whose descriptor is "
-                             "finite: y must be finite (configurations in rad) wherever X is")
         Xk, Ck = X[ok], C[ok]
         if Xk.shape[0] < 4:
             raise ValueError("fit needs at least 4 samples with finite descriptors, got "
@@ -270,10 +252,7 @@ class LookupTableEstimator(RegressorMixin, BaseEstimator):
                       n_components_=int(pca.n_components_), forward_=forward, epsilon_=eps,
                       grid_axes_=axes, full_table_entries_=full, table_configs_=grid,
                       table_features_=feats, table_bytes_=int(grid.nbytes + feats.nbytes), nn_=nn)
-        for name in [k for k in vars(self) if k.endswith("_") and not k.startswith("_")]:
-            delattr(self, name)
-        for name, value in fitted.items():
-            setattr(self, name, value)
+        self._commit(fitted)
         return self
 
     def predict(self, X):
@@ -344,8 +323,4 @@ class LookupTableEstimator(RegressorMixin, BaseEstimator):
         >>> bool(-lut.score(np.hstack([C, C ** 2]), C) < 1.0)
         True
         """
-        pred = self.predict(X)
-        y = as_float_array(y, "y", finite=False)
-        if y.shape != pred.shape:
-            raise ValueError(f"y must have shape {pred.shape} to match the predictions, got {y.shape}")
-        return -median_angle_error_deg(pred, y)
+        return self._angle_score(self.predict(X), y)
