@@ -15,7 +15,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 # Notebooks select their backend with %matplotlib inline; an inherited Agg would hide figures.
 unexport MPLBACKEND
 
-.PHONY: venv test lint unit nbval lab notebooks reproduce reproduce-quick clean-venv
+.PHONY: venv test lint unit nbval lab notebooks reproduce reproduce-quick wheel-check clean-venv
 
 venv: $(STAMP)
 
@@ -46,6 +46,23 @@ unit: venv
 
 nbval: venv
 	$(BIN)/python -m pytest notebooks
+
+## make wheel-check: build the wheel, install it into a fresh venv (which sees the pinned
+## dependencies of .venv, so nothing is downloaded), import every module of the source tree from
+## it and run the CLI's --help. setuptools' build/ and egg-info folders are removed first (a stale
+## SOURCES.txt or build/lib would put modules into the wheel that discovery misses).
+WHEEL_DIR := $(VENV)/wheel-check
+wheel-check: venv
+	rm -rf $(WHEEL_DIR) build snakelab.egg-info
+	$(BIN)/python -m pip wheel --quiet --no-deps --no-build-isolation --wheel-dir $(WHEEL_DIR)/dist .
+	rm -rf build
+	$(BIN)/python -m venv --without-pip $(WHEEL_DIR)/venv
+	$(BIN)/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])" > \
+	    "$$($(WHEEL_DIR)/venv/bin/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")/pinned-deps.pth"
+	$(BIN)/python -m pip --python $(WHEEL_DIR)/venv/bin/python install --quiet --no-deps --no-index \
+	    $(WHEEL_DIR)/dist/snakelab-*.whl
+	$(BIN)/python -m pip --python $(WHEEL_DIR)/venv/bin/python check
+	cd $(WHEEL_DIR) && venv/bin/python -I $(CURDIR)/.ci/check_wheel.py $(CURDIR)/snakelab
 
 ## make lab: JupyterLab on notebooks/ (also when run as root)
 lab: venv
