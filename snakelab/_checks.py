@@ -78,3 +78,48 @@ def check_pixel_box(box, image_size, name: str, accepted: str = "") -> tuple[int
         raise ValueError(f"{name} must be {accepted}integer pixels (x0, y0, x1, y1) with "
                          f"0 <= x0 < x1 <= {W} and 0 <= y0 < y1 <= {H}, got {box!r}")
     return x0, y0, x1, y1
+
+
+def check_int_range(value, name: str, lo: int, hi: int) -> int:
+    """Require an integer in ``[lo, hi]`` (bools are rejected); the message names the range.
+
+    For size-like arguments (frame counts, chunk sizes, step budgets): an upper bound that
+    means something turns a typo into an error instead of a hang or a memory blow-up.
+
+    Examples
+    --------
+    >>> check_int_range(64, "chunk_size", 1, 10_000)
+    64
+    >>> check_int_range(0, "chunk_size", 1, 10_000)
+    Traceback (most recent call last):
+    ...
+    ValueError: chunk_size must be an integer in [1, 10000], got 0
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+    if not lo <= value <= hi:
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value}")
+    return int(value)
+
+
+def check_number_range(value, name: str, lo: float, hi: float, unit: str = "", *,
+                       low_open: bool = False) -> float:
+    """Require a finite real number in ``[lo, hi]`` (``(lo, hi]`` with ``low_open``).
+
+    Examples
+    --------
+    >>> check_number_range(1.5, "blur_sigma", 0.0, 20.0, "px")
+    1.5
+    >>> check_number_range(1e4, "blur_sigma", 0.0, 20.0, "px")
+    Traceback (most recent call last):
+    ...
+    ValueError: blur_sigma must be a number in [0, 20] px, got 10000.0
+    """
+    bracket = "(" if low_open else "["
+    span = f"{bracket}{lo:g}, {hi:g}]" + (f" {unit}" if unit else "")
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a number in {span}, got {value!r}")
+    x = float(value)
+    if not (np.isfinite(x) and (lo < x if low_open else lo <= x) and x <= hi):
+        raise ValueError(f"{name} must be a number in {span}, got {x!r}")
+    return x

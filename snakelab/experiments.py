@@ -461,3 +461,146 @@ def physics_study(dataset: Dataset, H, train_fraction: float = 0.5, n_permutatio
         **extra,
     }
 
+
+
+# ---------------------------------------------------------------- physics: the model's error as a load grows
+# (moved here from snakelab.physics, which settles ONE shape; these loops are studies of it)
+
+def _settle_study(robot, configs, n_settings: int, desc: str, progress: bool, settle_one):
+    """``(n_settings, n, n_seg)`` geodesic angles [rad] between commanded and settled end disks.
+
+    ``settle_one(i, config)`` settles ``config`` at setting ``i`` and returns the shape.
+    """
+    from tqdm.auto import tqdm
+
+    from .kinematics import rotation_angle as geodesic
+    from .robot import Robot
+
+    if not isinstance(robot, Robot):
+        raise TypeError(f"robot must be a snakelab.robot.Robot, got {type(robot).__name__}")
+    configs = robot.check_configs(configs)
+    if configs.ndim != 3:
+        raise ValueError(f"configs must be a stack (n, {robot.n_segments}, 2), got {configs.shape}")
+    commanded = robot.end_rotations(configs)
+    out = np.empty((n_settings, configs.shape[0], robot.n_segments))
+    with tqdm(total=out.shape[0] * out.shape[1], desc=desc, disable=not progress) as bar:
+        for i in range(n_settings):
+            for n, config in enumerate(configs):
+                out[i, n] = geodesic(commanded[n], settle_one(i, config).end_rotations)
+                bar.update()
+    return out
+
+
+def model_error_sweep(robot, configs, name: str, values, *, progress: bool = True,
+                      **options) -> np.ndarray:
+    """Constant-curvature model error as one physics option of ``physics.settle`` grows.
+
+    Parameters
+    ----------
+    robot : snakelab.robot.Robot
+        The robot.
+    configs : array_like of float, shape (n, n_seg, 2)
+        Commanded configurations [rad].
+    name : str
+        The option that grows: ``"gravity"`` (then each value scales the ``gravity``
+        vector of ``options``, default ``physics.GRAVITY``) or any keyword of
+        ``physics.settle`` (``"tip_load"``, ``"disk_mass"``, ...).
+    values : iterable
+        The values of the option.
+    progress : bool
+        Show a ``tqdm.auto`` bar.
+    **options
+        Further keywords of ``physics.settle``, the same for every value.
+
+    Returns
+    -------
+    numpy.ndarray of float, shape (len(values), n, n_seg)
+        Geodesic angle [rad] between the commanded and the true end-disk rotations.
+
+    Raises
+    ------
+    ValueError
+        ``configs`` is not a stack, or ``physics.settle`` rejects an option.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snakelab.robot import Robot
+    >>> configs = np.array([[[np.pi / 2 - 0.6, 0.3], [np.pi / 2 - 0.4, 2.4], [np.pi / 2 - 0.7, -1.0]]])
+    >>> err = model_error_sweep(Robot(), configs, "tip_load", [0.0, 0.1], progress=False)
+    >>> err.shape, bool(np.all(err[1] > err[0]))  # a tip load bends every segment further
+    ((2, 1, 3), True)
+    """
+    from . import physics
+
+    values = list(values)
+    base_gravity = np.asarray(options.pop("gravity", physics.GRAVITY), dtype=float)
+
+    def settle_one(i, config):
+        opts = dict(options, gravity=base_gravity)
+        if name == "gravity":
+            opts["gravity"] = base_gravity * float(values[i])
+        else:
+            opts[name] = values[i]
+        return physics.settle(robot, config, **opts)
+
+    return _settle_study(robot, configs, len(values), f"settle ({name})", progress, settle_one)
+
+
+def model_error_vs_contact(robot, configs, depths, *, segment: int = -1, disk: int | None = None,
+                           radius: float = 0.008, side: int = 1, progress: bool = True,
+                           **options) -> np.ndarray:
+    """Constant-curvature model error as a sphere presses deeper into the robot.
+
+    For every configuration and depth the obstacle is ``physics.sphere_against(robot,
+    config, segment, disk, radius, depth, side)``.
+
+    Parameters
+    ----------
+    robot : snakelab.robot.Robot
+        The robot.
+    configs : array_like of float, shape (n, n_seg, 2)
+        Commanded configurations [rad].
+    depths : iterable of float
+        How far [m] the sphere reaches into the commanded disk's rim.
+    segment : int
+        Segment the sphere presses on (0-based; negative counts from the tip).
+    disk : int or None
+        Disk of that segment; ``None`` is the middle one.
+    radius : float
+        Radius of the sphere [m].
+    side : {1, -1}
+        Inside (``1``) or outside (``-1``) of the bend.
+    progress : bool
+        Show a ``tqdm.auto`` bar.
+    **options
+        Further keywords of ``physics.settle`` (gravity, tip load, ...).
+
+    Returns
+    -------
+    numpy.ndarray of float, shape (len(depths), n, n_seg)
+        Geodesic angle [rad] between the commanded and the true end-disk rotations.
+
+    Raises
+    ------
+    ValueError
+        ``configs`` is not a stack, or an argument of ``sphere_against``/``settle`` is bad.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snakelab.robot import Robot
+    >>> configs = np.array([[[np.pi / 2 - 0.5, 0.0], [np.pi / 2 - 0.35, 0.0], [np.pi / 2 - 0.6, 0.0]]])
+    >>> err = model_error_vs_contact(Robot(), configs, [0.0, 0.002], progress=False)
+    >>> bool(err[1, 0, -1] > err[0, 0, -1])  # pressed deeper, the tip turns further
+    True
+    """
+    from . import physics
+
+    depths = [float(d) for d in depths]
+
+    def settle_one(i, config):
+        obstacle = physics.sphere_against(robot, config, segment, disk, radius, depths[i], side)
+        return physics.settle(robot, config, obstacle=obstacle.to_dict(), **options)
+
+    return _settle_study(robot, configs, len(depths), "settle (contact)", progress, settle_one)

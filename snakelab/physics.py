@@ -77,15 +77,30 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 import pymunk
-from tqdm.auto import tqdm
 
 from . import kinematics
-from ._checks import as_float_array, check_positive_int
-from .kinematics import rotation_angle  # noqa: F401  (re-exported: physics.rotation_angle)
+from ._checks import as_float_array, check_int_range
+from .kinematics import rotation_angle
 from .robot import Robot, RobotShape
+
+__all__ = [
+    "DEFAULT_BENDING_STIFFNESS",
+    "DEFAULT_DISK_MASS",
+    "GRAVITY",
+    "LIMITS",
+    "PlaneObstacle",
+    "SettleResult",
+    "SphereObstacle",
+    "as_obstacle",
+    "plane_chain",
+    "settle",
+    "settle_detailed",
+    "sphere_against",
+]
 
 DEFAULT_BENDING_STIFFNESS = 1.5e-3
 """Effective bending stiffness ``EI`` of one segment [N m^2].
@@ -106,6 +121,26 @@ four NiTi backbones (0.02 g) and screws/markers: about 0.3 g, 7.2 g for 24 disks
 
 GRAVITY = (0.0, 0.0, -9.81)
 """Standard gravity along the base frame's ``-z`` [m/s^2] (the robot points up)."""
+
+LIMITS = MappingProxyType({
+    "max_steps": (1, 100_000),
+    "disks": (1, 1_000),
+    "gravity": 100.0,
+    "tip_load": 10.0,
+    "bending_stiffness": (1.0e-6, 1.0),
+    "disk_mass": (0.0, 0.05),
+    "obstacle_radius": 1.0,
+    "contact_depth": 0.01,
+})
+"""Accepted ranges of the size-like arguments of ``settle`` (outside them: ``ValueError``).
+
+``max_steps``: step budget (the default 6000 settles every load of the studies; the bound
+is about 17 times that); ``disks``: disks in the whole robot (``n_segments * n_disks``),
+each a pymunk body; ``gravity`` [m/s^2] and ``tip_load`` [N]: largest magnitude (10 g, and
+about 140 times the default robot's weight); ``bending_stiffness`` [N m^2] per segment (silicone
+to steel rod); ``disk_mass`` [kg] per disk; ``obstacle_radius`` [m]: largest sphere;
+``contact_depth`` [m]: largest ``|depth|`` of ``sphere_against``.
+"""
 
 # ---- numerical relaxation (fictitious dynamics; never changes the equilibrium) ----
 _DT = 1.0 / 60.0            # time step of the (fictitious) clock [s]
@@ -133,8 +168,29 @@ _DISK, _OBSTACLE = 1, 2     # pymunk collision types
 class SphereObstacle:
     """A rigid sphere the robot may press against (base frame, metres).
 
-    ``center`` ``(3,)`` and ``radius`` (> 0). ``to_dict()`` gives the JSON form
-    ``{"type": "sphere", "center": [x, y, z], "radius": r}`` accepted by ``settle``.
+    Parameters
+    ----------
+    center : array_like of float, shape (3,)
+        Centre of the sphere [m].
+    radius : float
+        Radius [m], in ``(0, LIMITS["obstacle_radius"]]``.
+
+    Raises
+    ------
+    ValueError
+        A centre that is not 3 finite coordinates, or a radius out of range.
+
+    See Also
+    --------
+    PlaneObstacle, sphere_against, settle
+
+    Examples
+    --------
+    >>> ball = SphereObstacle((0.01, 0.0, 0.05), 0.004)
+    >>> ball.to_dict()
+    {'type': 'sphere', 'center': [0.01, 0.0, 0.05], 'radius': 0.004}
+    >>> round(float(ball.contains([0.01, 0.0, 0.06])), 6)  # 1 cm from the centre: 6 mm outside
+    0.006
     """
 
     center: tuple
@@ -144,16 +200,34 @@ class SphereObstacle:
         c = as_float_array(self.center, "obstacle center")
         if c.shape != (3,):
             raise ValueError(f"obstacle center must be 3 coordinates in metres, got shape {c.shape}")
-        r = _positive_float(self.radius, "obstacle radius", "a radius in metres")
+        r = _bounded_float(self.radius, "obstacle radius", LIMITS["obstacle_radius"], "m")
         object.__setattr__(self, "center", tuple(float(x) for x in c))
         object.__setattr__(self, "radius", r)
 
     def to_dict(self) -> dict:
-        """JSON-serialisable form (for ``physics_options`` and cache manifests)."""
+        """The JSON form, for ``physics_options`` and cache manifests.
+
+        Returns
+        -------
+        dict
+            ``{"type": "sphere", "center": [x, y, z], "radius": r}``, accepted by
+            ``as_obstacle`` and ``settle``.
+        """
         return {"type": "sphere", "center": list(self.center), "radius": self.radius}
 
     def contains(self, points) -> np.ndarray:
-        """Signed distance of ``points`` ``(..., 3)`` outside the surface [m] (< 0 inside)."""
+        """Signed distance of points outside the sphere's surface.
+
+        Parameters
+        ----------
+        points : array_like of float, shape (..., 3)
+            Points [m] in the base frame.
+
+        Returns
+        -------
+        numpy.ndarray of float, shape (...)
+            Distance [m] outside the surface; negative inside.
+        """
         p = np.asarray(points, dtype=float)
         return np.linalg.norm(p - np.asarray(self.center), axis=-1) - self.radius
 
@@ -162,8 +236,29 @@ class SphereObstacle:
 class PlaneObstacle:
     """A rigid half-space ``{x : (x - point) . normal < 0}`` (base frame, metres).
 
-    ``normal`` points from the solid into free space (it is normalised). ``to_dict()``
-    gives ``{"type": "plane", "point": [...], "normal": [...]}``.
+    Parameters
+    ----------
+    point : array_like of float, shape (3,)
+        A point of the bounding plane [m].
+    normal : array_like of float, shape (3,)
+        Direction from the solid into free space; it is normalised.
+
+    Raises
+    ------
+    ValueError
+        Arguments that are not 3 coordinates each, or a zero normal.
+
+    See Also
+    --------
+    SphereObstacle, settle
+
+    Examples
+    --------
+    >>> wall = PlaneObstacle((0.0, 0.0, 0.08), (0.0, 0.0, -2.0))
+    >>> wall.normal
+    (0.0, 0.0, -1.0)
+    >>> float(wall.contains([0.0, 0.0, 0.07]))  # 1 cm below the ceiling: in free space
+    0.01
     """
 
     point: tuple
@@ -182,17 +277,59 @@ class PlaneObstacle:
         object.__setattr__(self, "normal", tuple(float(x) for x in n / norm))
 
     def to_dict(self) -> dict:
-        """JSON-serialisable form (for ``physics_options`` and cache manifests)."""
+        """The JSON form, for ``physics_options`` and cache manifests.
+
+        Returns
+        -------
+        dict
+            ``{"type": "plane", "point": [...], "normal": [...]}``, accepted by
+            ``as_obstacle`` and ``settle``.
+        """
         return {"type": "plane", "point": list(self.point), "normal": list(self.normal)}
 
     def contains(self, points) -> np.ndarray:
-        """Signed distance of ``points`` ``(..., 3)`` outside the solid [m] (< 0 inside)."""
+        """Signed distance of points outside the solid.
+
+        Parameters
+        ----------
+        points : array_like of float, shape (..., 3)
+            Points [m] in the base frame.
+
+        Returns
+        -------
+        numpy.ndarray of float, shape (...)
+            Distance [m] from the plane on the free side; negative inside the solid.
+        """
         p = np.asarray(points, dtype=float)
         return (p - np.asarray(self.point)) @ np.asarray(self.normal)
 
 
 def as_obstacle(obstacle) -> SphereObstacle | PlaneObstacle | None:
-    """Normalise ``obstacle``: ``None``, an obstacle instance or its ``to_dict()`` form."""
+    """Normalise an obstacle given as an instance or in its ``to_dict()`` form.
+
+    Parameters
+    ----------
+    obstacle : None, SphereObstacle, PlaneObstacle or dict
+        A dict needs exactly the keys of ``SphereObstacle.to_dict()`` or
+        ``PlaneObstacle.to_dict()``.
+
+    Returns
+    -------
+    SphereObstacle, PlaneObstacle or None
+        The obstacle (``None`` stays ``None``).
+
+    Raises
+    ------
+    TypeError
+        Anything else than the accepted types.
+    ValueError
+        A dict with an unknown ``type``, missing or extra keys, or bad values.
+
+    Examples
+    --------
+    >>> as_obstacle({"type": "sphere", "center": [0.0, 0.0, 0.05], "radius": 0.01})
+    SphereObstacle(center=(0.0, 0.0, 0.05), radius=0.01)
+    """
     if obstacle is None or isinstance(obstacle, (SphereObstacle, PlaneObstacle)):
         return obstacle
     if not isinstance(obstacle, dict):
@@ -226,16 +363,18 @@ def _base_clearance(obstacle, robot) -> float:
 
 # ---------------------------------------------------------------- argument checks
 
-def _positive_float(value, name, meaning) -> float:
+def _bounded_float(value, name, hi, unit, *, hi_name=None, high_open=False) -> float:
+    """A number in ``(0, hi]`` (``(0, hi)`` with ``high_open``): a radius, a joint limit."""
+    top = f"{'<' if high_open else '<='} {hi_name or format(hi, 'g')}"
     if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        raise TypeError(f"{name} must be a number ({meaning}), got {type(value).__name__}")
+        raise TypeError(f"{name} must be a number > 0 and {top} {unit}, got {type(value).__name__}")
     value = float(value)
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be > 0 ({meaning}), got {value!r}")
+    if not math.isfinite(value) or not (0 < value < hi if high_open else 0 < value <= hi):
+        raise ValueError(f"{name} must be > 0 and {top} {unit}, got {value!r}")
     return value
 
 
-def _per_segment(value, n_seg, name, meaning, *, allow_zero=False) -> np.ndarray:
+def _per_segment(value, n_seg, name, meaning, lo, hi, *, allow_zero=False) -> np.ndarray:
     arr = as_float_array(value, name)
     try:
         arr = np.broadcast_to(arr, (n_seg,)).astype(float)
@@ -245,28 +384,35 @@ def _per_segment(value, n_seg, name, meaning, *, allow_zero=False) -> np.ndarray
     if np.any(arr < 0) or (not allow_zero and np.any(arr == 0)):
         bound = ">= 0" if allow_zero else "> 0"
         raise ValueError(f"{name} must be {bound} ({meaning}), got {value!r}")
+    if np.any(arr > hi) or np.any((arr > 0) & (arr < lo)):
+        span = f"[{lo:g}, {hi:g}]" + (" (or 0)" if allow_zero and lo > 0 else "")
+        raise ValueError(f"{name} must lie in {span} ({meaning}), got {value!r}")
     return arr
 
 
-def _check_vector(value, name, meaning) -> np.ndarray:
+def _check_vector(value, name, meaning, limit) -> np.ndarray:
     arr = as_float_array(value, name)
     if arr.shape != (3,):
         raise ValueError(f"{name} must be a 3-vector in the base frame ({meaning}), "
                          f"got shape {arr.shape}")
+    if np.linalg.norm(arr) > limit:
+        raise ValueError(f"{name} must have a magnitude <= {limit:g} {meaning}, got "
+                         f"{np.linalg.norm(arr):.6g}")
     return arr
 
 
 def _check_tip_load(tip_load) -> np.ndarray:
     arr = as_float_array(tip_load, "tip_load")
+    limit = LIMITS["tip_load"]
     if arr.ndim == 0:
-        if arr < 0:
-            raise ValueError("tip_load must be >= 0 N (a force along the base frame's -z) "
-                             f"or a 3-vector in newtons, got {float(arr)!r}")
+        if not 0 <= arr <= limit:
+            raise ValueError(f"tip_load must be >= 0 and <= {limit:g} N (a force along the base "
+                             f"frame's -z) or a 3-vector in newtons, got {float(arr)!r}")
         return np.array([0.0, 0.0, -float(arr)])
     if arr.shape != (3,):
         raise ValueError("tip_load must be a number >= 0 [N] (along -z) or a 3-vector [N] in "
                          f"the base frame, got shape {arr.shape}")
-    return arr
+    return _check_vector(arr, "tip_load", "N", limit)
 
 
 def _check_joint_limit(joint_limit, robot: Robot) -> np.ndarray | None:
@@ -283,9 +429,8 @@ def _check_joint_limit(joint_limit, robot: Robot) -> np.ndarray | None:
             raise ValueError("joint_limit='disks' needs disks thinner than their spacing "
                              f"(disk_thickness {robot.disk_thickness} m >= spacing {ds.min()} m)")
         return 2 * np.arctan(gap / (2 * robot.disk_radius))
-    limit = _positive_float(joint_limit, "joint_limit", "radians per joint")
-    if limit >= np.pi:
-        raise ValueError(f"joint_limit must be < pi rad, got {limit!r}")
+    limit = _bounded_float(joint_limit, "joint_limit", math.pi, "rad per joint", hi_name="pi",
+                           high_open=True)
     return np.full(robot.n_segments, limit)
 
 
@@ -300,12 +445,30 @@ def _pivot_offsets(rest, ds) -> np.ndarray:
 
 
 def plane_chain(angles, offsets) -> np.ndarray:
-    """Disk centres in each bending plane, ``(n_seg, n_disks, 2)`` [m].
+    """Disk centres of the chains in their bending planes, from the disks' tangent angles.
 
-    ``angles`` ``(n_seg, n_disks)``: tangent angle of each disk from the segment's base
-    axis towards its bending direction [rad]; ``offsets`` ``(n_seg,)``: pivot offset ``h``.
-    Plane coordinates are ``(along the bending direction, along the base axis)``; the
-    base disk is at the origin with angle 0.
+    Plane coordinates are ``(along the bending direction, along the base axis)``; the base
+    disk is at the origin with angle 0, and consecutive disks are joined by pivots ``h``
+    from each disk centre along its tangent.
+
+    Parameters
+    ----------
+    angles : array_like of float, shape (n_seg, n_disks)
+        Tangent angle of each disk from the segment's base axis towards its bending
+        direction [rad].
+    offsets : array_like of float, shape (n_seg,)
+        Pivot offset ``h`` [m] of each segment.
+
+    Returns
+    -------
+    numpy.ndarray of float, shape (n_seg, n_disks, 2)
+        Disk centres [m] in each bending plane.
+
+    Examples
+    --------
+    >>> plane_chain([[0.0, 0.0]], [0.005])  # straight: 2 h = 1 cm apart along the axis
+    array([[[0.  , 0.01],
+            [0.  , 0.02]]])
     """
     th = np.asarray(angles, dtype=float)
     full = np.concatenate([np.zeros(th.shape[:-1] + (1,)), th], axis=-1)
@@ -370,20 +533,55 @@ def _chain_shape(angles, offsets, delta):
 class SettleResult:
     """Everything ``settle_detailed`` found (base frame, SI units, radians).
 
-    ``shape``/``commanded``: true and constant-curvature ``RobotShape``;
-    ``disk_angles``/``commanded_angles`` ``(n_seg, n_disks)``: each disk's tangent angle
-    in its segment's bending plane; ``pivot_offsets`` ``(n_seg,)`` [m];
-    ``planes`` ``(n_seg, 3, 3)``: columns bending direction, base axis and in-plane
-    rotation axis of each segment's plane in the base frame, ``plane_origins``
-    ``(n_seg, 3)`` (the settled segment bases); ``steps``, ``converged``, ``residual``
-    (largest disk-angle change over the last coupling window [rad]);
-    ``base_moments`` ``(n_seg, 3)`` [N m]: moment of all loads distal to each segment's
-    base about it, split into the in-plane bending part (simulated) and the neglected
-    out-of-plane bending and torsion parts; ``contact_points``/``contact_forces``
-    ``(n_c, 3)`` and ``contact_segments`` ``(n_c,)``: the obstacle's forces on the disks;
-    ``history_steps`` ``(n_snap,)`` and ``history_angles`` ``(n_snap, n_seg, n_disks)``:
-    snapshots of the relaxation when requested; ``sections``: per segment ``None`` or
-    the obstacle's cross-section in plane coordinates (a dict).
+    Parameters
+    ----------
+    shape : snakelab.robot.RobotShape
+        The true (settled) shape.
+    commanded : snakelab.robot.RobotShape
+        The constant-curvature shape of the commanded configuration.
+    disk_angles : numpy.ndarray of float, shape (n_seg, n_disks)
+        Settled tangent angle of each disk in its segment's bending plane [rad].
+    commanded_angles : numpy.ndarray of float, shape (n_seg, n_disks)
+        The same for the commanded shape.
+    pivot_offsets : numpy.ndarray of float, shape (n_seg,)
+        Distance ``h`` [m] from a disk centre to its pivots.
+    planes : numpy.ndarray of float, shape (n_seg, 3, 3)
+        Columns: bending direction, base axis and in-plane rotation axis of each segment's
+        bending plane, in the base frame.
+    plane_origins : numpy.ndarray of float, shape (n_seg, 3)
+        The settled segment bases [m].
+    steps : int
+        Steps of the (fictitious) relaxation.
+    converged : bool
+        Whether the chain came to rest within the step budget.
+    residual : float
+        Largest disk-angle change over the last coupling window [rad].
+    base_moments : numpy.ndarray of float, shape (n_seg, 3)
+        Moment [N m] of all loads distal to each segment's base about it: the in-plane
+        bending part (simulated), then the neglected out-of-plane bending and torsion.
+    contact_points : numpy.ndarray of float, shape (n_c, 3)
+        Where the obstacle touches the disks [m].
+    contact_forces : numpy.ndarray of float, shape (n_c, 3)
+        The obstacle's force on the disks there [N].
+    contact_segments : numpy.ndarray of int, shape (n_c,)
+        Segment index of each contact.
+    history_steps : numpy.ndarray of int, shape (n_snap,)
+        Step of each snapshot of the relaxation (empty unless requested).
+    history_angles : numpy.ndarray of float, shape (n_snap, n_seg, n_disks)
+        Disk angles at each snapshot [rad].
+    sections : tuple
+        Per segment ``None`` or the obstacle's cross-section in plane coordinates (a dict).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snakelab.robot import Robot
+    >>> config = np.array([[np.pi / 2 - 0.5, 0.0]] * 3)
+    >>> result = settle_detailed(Robot(), config, record_every=5)
+    >>> result.converged, result.history_angles.shape[1:]
+    (True, (3, 8))
+    >>> bool(np.all(np.abs(result.base_moments[:, 1:]) < 1e-12))  # one plane: nothing neglected
+    True
     """
 
     shape: RobotShape
@@ -405,13 +603,29 @@ class SettleResult:
     sections: tuple = ()
 
     def model_error(self) -> np.ndarray:
-        """Orientation error of the constant-curvature model per segment [rad]: the
-        geodesic angle between commanded and true end-disk rotations ``R^0_k``."""
+        """Orientation error of the constant-curvature model per segment.
+
+        Returns
+        -------
+        numpy.ndarray of float, shape (n_seg,)
+            Geodesic angle [rad] between commanded and true end-disk rotations ``R^0_k``.
+        """
         return rotation_angle(self.commanded.end_rotations, self.shape.end_rotations)
 
     def plane_centers(self, angles=None) -> np.ndarray:
-        """Disk centres in each bending plane ``(n_seg, n_disks, 2)`` for ``angles``
-        (default: the settled ones), e.g. for a snapshot of ``history_angles``."""
+        """Disk centres in each bending plane for given disk angles.
+
+        Parameters
+        ----------
+        angles : array_like of float, shape (n_seg, n_disks), optional
+            Disk angles [rad], e.g. a snapshot of ``history_angles``; default the settled
+            ones.
+
+        Returns
+        -------
+        numpy.ndarray of float, shape (n_seg, n_disks, 2)
+            ``plane_chain(angles, pivot_offsets)`` [m].
+        """
         return plane_chain(self.disk_angles if angles is None else angles, self.pivot_offsets)
 
 
@@ -736,25 +950,36 @@ class _CoSimulation:
             rested = self.relax(min(max_steps, self.steps + _INNER_STEPS), record_every, history)
 
 
+def _check_robot(robot) -> Robot:
+    if not isinstance(robot, Robot):
+        raise TypeError(f"robot must be a snakelab.robot.Robot, got {type(robot).__name__}")
+    lo, hi = LIMITS["disks"]
+    if robot.n_segments * robot.n_disks > hi:
+        raise ValueError(f"robot must have at most {hi} disks in all to settle (each is a pymunk "
+                         f"body), got {robot.n_segments} segments x {robot.n_disks} disks")
+    return robot
+
+
 def _simulate(robot, configs, gravity, tip_load, obstacle, bending_stiffness, disk_mass,
               joint_limit, max_steps, record_every) -> dict:
     """Check the arguments, build the chains and settle them (``settle``'s common part)."""
-    if not isinstance(robot, Robot):
-        raise TypeError(f"robot must be a snakelab.robot.Robot, got {type(robot).__name__}")
+    _check_robot(robot)
     configs = robot.check_configs(configs)
     if configs.shape != (robot.n_segments, 2):
         raise ValueError(f"configs must be ONE configuration of shape ({robot.n_segments}, 2), "
                          f"got {configs.shape} (settle a batch frame by frame)")
     n_seg, n_disks = robot.n_segments, robot.n_disks
-    g = _check_vector(gravity, "gravity", "m/s^2")
+    g = _check_vector(gravity, "gravity", "m/s^2", LIMITS["gravity"])
     tip = _check_tip_load(tip_load)
     obstacle = as_obstacle(obstacle)
-    EI = _per_segment(bending_stiffness, n_seg, "bending_stiffness", "EI in N m^2")
-    masses = _per_segment(disk_mass, n_seg, "disk_mass", "kg per disk", allow_zero=True)
+    EI = _per_segment(bending_stiffness, n_seg, "bending_stiffness", "EI in N m^2",
+                      *LIMITS["bending_stiffness"])
+    masses = _per_segment(disk_mass, n_seg, "disk_mass", "kg per disk", *LIMITS["disk_mass"],
+                          allow_zero=True)
     limits = _check_joint_limit(joint_limit, robot)
-    max_steps = check_positive_int(max_steps, "max_steps")
+    max_steps = check_int_range(max_steps, "max_steps", *LIMITS["max_steps"])
     if record_every is not None:
-        record_every = check_positive_int(record_every, "record_every")
+        record_every = check_int_range(record_every, "record_every", 1, max_steps)
 
     phi = kinematics.THETA0 - configs[:, 0]
     delta = configs[:, 1]
@@ -784,24 +1009,72 @@ def _simulate(robot, configs, gravity, tip_load, obstacle, bending_stiffness, di
             "commanded_angles": commanded_angles, "g": g, "tip": tip, "masses": masses}
 
 
+_SETTLE_PARAMETERS = """robot : snakelab.robot.Robot
+        Segment lengths, disk count and size; at most ``LIMITS["disks"][1]`` disks in all.
+    configs : array_like of float, shape (n_seg, 2)
+        ONE commanded configuration, rows ``[theta_L, delta]`` [rad].
+    gravity : array_like of float, shape (3,)
+        Gravity [m/s^2] in the base frame, magnitude at most ``LIMITS["gravity"]``; the
+        default ``(0, 0, -9.81)`` has the robot pointing up.
+    tip_load : float or array_like of float, shape (3,)
+        At the centre of the last end disk: a number ``>= 0`` is a force [N] along the base
+        frame's ``-z``, a 3-vector the force [N]; magnitude at most ``LIMITS["tip_load"]``.
+    obstacle : None, SphereObstacle, PlaneObstacle or dict
+        A rigid, frictionless obstacle (or its ``to_dict()`` form); it must leave the fixed
+        base disk free.
+    bending_stiffness : float or array_like of float, shape (n_seg,)
+        ``EI`` [N m^2], one value or one per segment, in ``LIMITS["bending_stiffness"]``.
+    disk_mass : float or array_like of float, shape (n_seg,)
+        Mass per disk [kg], one value or one per segment, in ``LIMITS["disk_mass"]``.
+    joint_limit : None, float or {'disks'}
+        ``None`` (no limits), the largest bend per joint [rad] in ``(0, pi)``, or
+        ``"disks"``: where neighbouring disk rims touch, ``2 atan((ds - t) / (2 r))``.
+    max_steps : int
+        Step budget of the relaxation, in ``LIMITS["max_steps"]``."""
+
+
 def settle_detailed(robot: Robot, configs, gravity=GRAVITY, tip_load=0.0, obstacle=None, *,
                     bending_stiffness=DEFAULT_BENDING_STIFFNESS, disk_mass=DEFAULT_DISK_MASS,
                     joint_limit=None, max_steps=_MAX_STEPS, record_every=None) -> SettleResult:
-    """Settle one configuration and return the full ``SettleResult``.
+    """Settle one configuration and return everything found, as a ``SettleResult``.
 
-    Parameters (base frame of the robot, SI units, radians)
+    Base frame of the robot, SI units, radians (see the module docstring for the model).
+
+    Parameters
     ----------
-    robot: the ``Robot`` (lengths, disk count/size).
-    configs: one configuration ``(n_seg, 2)``, rows ``[theta_L, delta]``.
-    gravity: ``(3,)`` [m/s^2]; default ``(0, 0, -9.81)`` (robot pointing up).
-    tip_load: ``>= 0`` [N] along ``-z``, or a ``(3,)`` force [N], at the last end disk.
-    obstacle: ``None``, ``SphereObstacle``/``PlaneObstacle`` or its ``to_dict()`` dict.
-    bending_stiffness: ``EI`` [N m^2], one value or one per segment (> 0).
-    disk_mass: mass per disk [kg], one value or one per segment (>= 0).
-    joint_limit: ``None`` (no limits), the largest bend per joint [rad] (< pi), or
-        ``"disks"``: where neighbouring disk rims touch, ``2 atan((ds - t) / (2 r))``.
-    max_steps: step budget (a ``RuntimeWarning`` from ``settle`` when exceeded).
-    record_every: ``None`` or a number of coupling windows between history snapshots.
+    {parameters}
+    record_every : int or None
+        ``None``, or the number of coupling windows (of 10 steps) between two snapshots of
+        the disk angles in ``SettleResult.history_angles`` (at most ``max_steps``).
+
+    Returns
+    -------
+    SettleResult
+        The settled and the commanded shape, the relaxation's diagnostics, the contact
+        forces and the moments the planar model neglects.
+
+    Raises
+    ------
+    TypeError
+        ``robot`` is not a ``Robot``, or an argument has the wrong type.
+    ValueError
+        An argument out of its range (``LIMITS``), a configuration beyond ``joint_limit``,
+        or an obstacle that touches the fixed base disk.
+
+    See Also
+    --------
+    settle : only the settled shape, with a warning when the chain did not come to rest.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snakelab.robot import Robot
+    >>> config = np.array([[np.pi / 2 - 0.6, 0.3], [np.pi / 2 - 0.4, 2.4], [np.pi / 2 - 0.7, -1.0]])
+    >>> result = settle_detailed(Robot(), config, tip_load=0.1)
+    >>> result.converged, result.disk_angles.shape
+    (True, (3, 8))
+    >>> bool(np.degrees(result.model_error()).max() > 1.0)  # the load bends the robot
+    True
     """
     run = _simulate(robot, configs, gravity, tip_load, obstacle, bending_stiffness, disk_mass,
                     joint_limit, max_steps, record_every)
@@ -837,16 +1110,47 @@ def settle_detailed(robot: Robot, configs, gravity=GRAVITY, tip_load=0.0, obstac
 def settle(robot: Robot, configs, gravity=GRAVITY, tip_load=0.0, obstacle=None, *,
            bending_stiffness=DEFAULT_BENDING_STIFFNESS, disk_mass=DEFAULT_DISK_MASS,
            joint_limit=None, max_steps=_MAX_STEPS) -> RobotShape:
-    """The true (settled) shape of one commanded configuration ``(n_seg, 2)``.
+    """The true (settled) shape of one commanded configuration.
 
-    Returns a ``RobotShape`` laid out exactly like ``robot.shape(configs)``:
-    ``disk_centers`` ``(n_seg, n_disks, 3)``, ``disk_frames`` ``(n_seg, n_disks, 3, 3)``,
-    ``end_rotations`` ``(n_seg, 3, 3)`` (the true ``R^0_k``) and ``end_positions``
-    ``(n_seg, 3)``, in the base frame [m]. Every keyword is a plain JSON value (numbers,
-    lists, ``None``, strings, the obstacle's dict), so ``physics_options`` can go into a
-    cache manifest. Parameters and units: see ``settle_detailed`` and the module
-    docstring. With gravity, tip load and obstacle off this is the constant-curvature
-    shape. Warns (``RuntimeWarning``) if the chain did not come to rest in ``max_steps``.
+    Every keyword is a plain JSON value (numbers, lists, ``None``, strings, the obstacle's
+    dict), so ``physics_options`` can go into a cache manifest. With gravity, tip load and
+    obstacle off this is the constant-curvature shape.
+
+    Parameters
+    ----------
+    {parameters}
+
+    Returns
+    -------
+    snakelab.robot.RobotShape
+        Laid out exactly like ``robot.shape(configs)``: ``disk_centers`` ``(n_seg,
+        n_disks, 3)``, ``disk_frames`` ``(n_seg, n_disks, 3, 3)``, ``end_rotations``
+        ``(n_seg, 3, 3)`` (the true ``R^0_k``) and ``end_positions`` ``(n_seg, 3)``, in the
+        base frame [m].
+
+    Raises
+    ------
+    TypeError, ValueError
+        As ``settle_detailed``.
+
+    Warns
+    -----
+    RuntimeWarning
+        The chain did not come to rest within ``max_steps``.
+
+    See Also
+    --------
+    settle_detailed : the same with every diagnostic.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snakelab.robot import Robot
+    >>> robot = Robot()
+    >>> straight = np.array([[np.pi / 2, 0.0]] * 3)
+    >>> shape = settle(robot, straight, gravity=(0.0, 0.0, 0.0))
+    >>> bool(np.allclose(shape.disk_centers, robot.shape(straight).disk_centers))
+    True
     """
     run = _simulate(robot, configs, gravity, tip_load, obstacle, bending_stiffness, disk_mass,
                     joint_limit, max_steps, None)
@@ -859,22 +1163,68 @@ def settle(robot: Robot, configs, gravity=GRAVITY, tip_load=0.0, obstacle=None, 
     return RobotShape(centers, frames, frames[:, -1].copy(), centers[:, -1].copy())
 
 
+for _fn in (settle_detailed, settle):  # one text for the parameters both take
+    if _fn.__doc__:  # None under python -OO
+        _fn.__doc__ = _fn.__doc__.replace("{parameters}", _SETTLE_PARAMETERS)
+del _fn
+
+
 def sphere_against(robot: Robot, configs, segment: int = -1, disk: int | None = None,
                    radius: float = 0.008, depth: float = 0.001, side: int = 1) -> SphereObstacle:
-    """A sphere pressing ``depth`` [m] into the side of one disk of the *commanded* shape.
+    """A sphere pressing ``depth`` into the side of one disk of the *commanded* shape.
 
-    The sphere (``radius`` [m]) lies in ``segment``'s bending plane, beside ``disk``
-    (default: the middle one), on the side of the bending direction (``side=1``, the
-    inside of the bend) or opposite (``side=-1``); ``depth = 0`` just touches the rim.
+    Parameters
+    ----------
+    robot : snakelab.robot.Robot
+        The robot.
+    configs : array_like of float, shape (n_seg, 2)
+        One commanded configuration [rad].
+    segment : int
+        Index of the segment (0-based; negative counts from the tip).
+    disk : int or None
+        Index of the disk within the segment; ``None`` is the middle one.
+    radius : float
+        Radius of the sphere [m], in ``(0, LIMITS["obstacle_radius"]]``.
+    depth : float
+        How far [m] the sphere reaches into the disk's rim; ``0`` just touches it, a
+        negative depth leaves a gap; ``|depth| <= LIMITS["contact_depth"]``.
+    side : {1, -1}
+        ``1``: on the side of the bending direction (the inside of the bend); ``-1``:
+        opposite.
+
+    Returns
+    -------
+    SphereObstacle
+        The sphere, in the segment's bending plane.
+
+    Raises
+    ------
+    ValueError
+        A bad configuration, index, radius, depth or side.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snakelab.robot import Robot
+    >>> robot = Robot()
+    >>> straight = np.array([[np.pi / 2, 0.0]] * 3)
+    >>> ball = sphere_against(robot, straight, segment=1, disk=3, radius=0.01, depth=0.0)
+    >>> centre = robot.shape(straight).disk_centers[1, 3]
+    >>> round(float(ball.contains(centre)) / robot.disk_radius, 9)  # the rim just touches it
+    1.0
     """
+    _check_robot(robot)
     configs = robot.check_configs(configs)
     if configs.shape != (robot.n_segments, 2):
         raise ValueError(f"configs must be one configuration ({robot.n_segments}, 2), "
                          f"got {configs.shape}")
     k = range(robot.n_segments)[segment]
     j = robot.n_disks // 2 if disk is None else range(robot.n_disks)[disk]
-    radius = _positive_float(radius, "radius", "metres")
+    radius = _bounded_float(radius, "radius", LIMITS["obstacle_radius"], "m")
     depth = float(as_float_array(depth, "depth"))
+    if abs(depth) > LIMITS["contact_depth"]:
+        raise ValueError(f"depth must lie in [-{LIMITS['contact_depth']:g}, "
+                         f"{LIMITS['contact_depth']:g}] m, got {depth!r}")
     if side not in (1, -1):
         raise ValueError(f"side must be 1 or -1, got {side!r}")
     shape = robot.shape(configs)
@@ -884,61 +1234,3 @@ def sphere_against(robot: Robot, configs, segment: int = -1, disk: int | None = 
     lateral = side * _cross(shape.disk_frames[k, j][:, 2], normal)
     centre = shape.disk_centers[k, j] + lateral * (robot.disk_radius + radius - depth)
     return SphereObstacle(tuple(centre), radius)
-
-
-def model_error_vs_contact(robot: Robot, configs, depths, *, segment: int = -1,
-                           disk: int | None = None, radius: float = 0.008, side: int = 1,
-                           progress=True, **options) -> np.ndarray:
-    """Model error as an obstacle presses deeper: ``(len(depths), n, n_seg)`` [rad].
-
-    For every configuration of ``configs`` ``(n, n_seg, 2)`` and depth, the obstacle is
-    ``sphere_against(robot, config, segment, disk, radius, depth, side)``; ``options``
-    go to ``settle`` (gravity etc.).
-    """
-    configs = robot.check_configs(configs)
-    if configs.ndim != 3:
-        raise ValueError(f"configs must be a stack (n, {robot.n_segments}, 2), got {configs.shape}")
-    depths = [float(d) for d in depths]
-    commanded = robot.end_rotations(configs)
-    out = np.empty((len(depths), configs.shape[0], robot.n_segments))
-    with tqdm(total=out.shape[0] * out.shape[1], desc="settle (contact)",
-              disable=not progress) as bar:
-        for i, d in enumerate(depths):
-            for n, config in enumerate(configs):
-                obstacle = sphere_against(robot, config, segment, disk, radius, d, side)
-                shape = settle(robot, config, obstacle=obstacle.to_dict(), **options)
-                out[i, n] = rotation_angle(commanded[n], shape.end_rotations)
-                bar.update()
-    return out
-
-
-def model_error_sweep(robot: Robot, configs, name: str, values, *, progress=True,
-                      **options) -> np.ndarray:
-    """Constant-curvature model error as one physics option grows.
-
-    For every value ``v`` of option ``name`` (``"tip_load"``, ``"gravity"`` (a scale of
-    the ``gravity`` vector in ``options``, default ``GRAVITY``), ``"disk_mass"``, ...) and
-    every configuration in ``configs`` ``(n, n_seg, 2)``, settles with ``options`` plus
-    ``name=v`` and returns the geodesic angle between commanded and true end-disk
-    rotations, ``(len(values), n, n_seg)`` [rad].
-    """
-    configs = robot.check_configs(configs)
-    if configs.ndim != 3:
-        raise ValueError(f"configs must be a stack (n, {robot.n_segments}, 2), got {configs.shape}")
-    values = list(values)
-    out = np.empty((len(values), configs.shape[0], robot.n_segments))
-    commanded = robot.end_rotations(configs)
-    base_gravity = np.asarray(options.pop("gravity", GRAVITY), dtype=float)
-    total = len(values) * configs.shape[0]
-    with tqdm(total=total, desc=f"settle ({name})", disable=not progress) as bar:
-        for i, v in enumerate(values):
-            opts = dict(options, gravity=base_gravity)
-            if name == "gravity":
-                opts["gravity"] = base_gravity * float(v)
-            else:
-                opts[name] = v
-            for n, config in enumerate(configs):
-                shape = settle(robot, config, **opts)
-                out[i, n] = rotation_angle(commanded[n], shape.end_rotations)
-                bar.update()
-    return out

@@ -1,6 +1,7 @@
 """Tests of snakelab.physics: settled shapes against the constant-curvature model, statics
 oracles (moment balance at every joint, an independent energy minimisation), loads,
-contact, determinism and argument errors."""
+contact, determinism and argument errors (the sweeps over loads are in
+test_experiments_physics.py)."""
 
 import json
 import warnings
@@ -12,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation
 
-from snakelab import kinematics, physics
+from snakelab import experiments, kinematics, physics
 from snakelab.robot import Robot, RobotShape
 
 ROBOT = Robot()
@@ -143,7 +144,7 @@ def test_unloaded_equals_constant_curvature(rows):
     cfg = np.array([[kinematics.THETA0 - b, d] for b, d in rows])
     shape = physics.settle(ROBOT, cfg, gravity=NO_GRAVITY)
     ideal = ROBOT.shape(cfg)
-    assert np.max(deg(physics.rotation_angle(ideal.end_rotations, shape.end_rotations))) < 0.1
+    assert np.max(deg(kinematics.rotation_angle(ideal.end_rotations, shape.end_rotations))) < 0.1
     np.testing.assert_allclose(shape.end_rotations, ideal.end_rotations, atol=1e-9)
     np.testing.assert_allclose(shape.disk_centers, ideal.disk_centers, atol=1e-9)
     np.testing.assert_allclose(shape.disk_frames, ideal.disk_frames, atol=1e-9)
@@ -168,7 +169,7 @@ def test_massless_robot_and_a_robot_in_free_fall_do_not_bend():
     ideal = ROBOT.shape(BENT).end_rotations
     for opts in ({"disk_mass": 0.0}, {"gravity": NO_GRAVITY, "tip_load": [0.0, 0.0, 0.0]}):
         shape = physics.settle(ROBOT, BENT, **opts)
-        assert np.max(deg(physics.rotation_angle(ideal, shape.end_rotations))) < 1e-6
+        assert np.max(deg(kinematics.rotation_angle(ideal, shape.end_rotations))) < 1e-6
 
 
 # ---------------------------------------------------------------- statics oracles
@@ -189,9 +190,9 @@ def test_settled_shape_matches_an_independent_energy_minimisation():
     gravity, tip = np.array([2.0, -1.0, -9.5]), np.array([0.0, 0.03, -0.08])
     shape = physics.settle(ROBOT, BENT, gravity=gravity, tip_load=tip)
     oracle = energy_oracle(ROBOT, BENT, gravity, tip)
-    err = deg(physics.rotation_angle(oracle, shape.end_rotations))
+    err = deg(kinematics.rotation_angle(oracle, shape.end_rotations))
     assert np.max(err) < 0.01
-    assert np.max(deg(physics.rotation_angle(ROBOT.end_rotations(BENT), oracle))) > 1.0
+    assert np.max(deg(kinematics.rotation_angle(ROBOT.end_rotations(BENT), oracle))) > 1.0
 
 
 def test_coplanar_loads_leave_no_neglected_moments():
@@ -206,21 +207,6 @@ def test_coplanar_loads_leave_no_neglected_moments():
 
 
 # ---------------------------------------------------------------- loads
-
-def test_deviation_grows_monotonically_with_tip_load():
-    loads = [0.0, 0.02, 0.05, 0.1, 0.2]
-    err = deg(physics.model_error_sweep(ROBOT, BENT[None], "tip_load", loads, progress=False))
-    err = err[:, 0, :]  # (load, segment)
-    assert np.all(np.diff(err, axis=0) > 0), err
-    assert err[-1, -1] > 5 * err[0, -1]
-
-
-def test_deviation_grows_with_gravity():
-    scales = [0.0, 0.5, 1.0, 2.0]
-    err = deg(physics.model_error_sweep(ROBOT, BENT[None], "gravity", scales, progress=False))
-    assert np.all(np.diff(err[:, 0, -1]) > 0)
-    assert err[0].max() < 1e-6
-
 
 def test_default_gravity_bends_modestly_and_a_tip_load_clearly_more():
     gravity = deg(physics.settle_detailed(ROBOT, BENT).model_error())
@@ -257,7 +243,7 @@ def test_joint_limits_bound_every_joint():
     assert free.converged and limited.converged
     assert np.max(np.abs(joints(free))) > limit + 0.01
     assert np.max(np.abs(joints(limited))) < limit + 2e-3
-    assert np.max(deg(physics.rotation_angle(free.shape.end_rotations,
+    assert np.max(deg(kinematics.rotation_angle(free.shape.end_rotations,
                                              limited.shape.end_rotations))) > 0.5
 
 
@@ -309,7 +295,7 @@ def test_obstacle_out_of_reach_changes_nothing():
     far = physics.SphereObstacle((0.2, 0.2, 0.2), 0.01)
     shape = physics.settle(ROBOT, BENT, obstacle=far)
     ideal = physics.settle(ROBOT, BENT)
-    assert np.max(deg(physics.rotation_angle(ideal.end_rotations, shape.end_rotations))) < 1e-3
+    assert np.max(deg(kinematics.rotation_angle(ideal.end_rotations, shape.end_rotations))) < 1e-3
 
 
 def test_contact_reaction_reaches_the_proximal_segments():
@@ -360,7 +346,7 @@ def test_history_records_the_relaxation():
 def test_rotation_angle_is_the_geodesic_distance(a, b):
     Ra, Rb = Rotation.from_rotvec(a), Rotation.from_rotvec(b)
     expected = (Ra.inv() * Rb).magnitude()
-    got = physics.rotation_angle(Ra.as_matrix(), Rb.as_matrix())
+    got = kinematics.rotation_angle(Ra.as_matrix(), Rb.as_matrix())
     assert got == pytest.approx(expected, abs=1e-9)
 
 
@@ -390,7 +376,7 @@ def test_plane_chain_puts_unloaded_disks_on_the_arc():
     ({"disk_mass": -1e-3}, ValueError, "disk_mass must be >= 0"),
     ({"joint_limit": "rims"}, ValueError, "joint_limit must be None"),
     ({"joint_limit": 0.01}, ValueError, "beyond joint_limit"),
-    ({"joint_limit": 4.0}, ValueError, "joint_limit must be < pi"),
+    ({"joint_limit": 4.0}, ValueError, "joint_limit must be > 0 and < pi"),
     ({"max_steps": 0}, ValueError, "max_steps must be"),
     ({"obstacle": [0, 0, 0.05]}, TypeError, "obstacle must be None"),
     ({"obstacle": {"type": "cube"}}, ValueError, "'sphere' or 'plane'"),
@@ -402,6 +388,18 @@ def test_plane_chain_puts_unloaded_disks_on_the_arc():
     ({"obstacle": {"type": "plane", "point": [0, 0, 0], "normal": [0, 0, 0]}}, ValueError,
      "non-zero"),
     ({"record_every": 0}, ValueError, "record_every must be"),
+    # size-like options are bounded to ranges that mean something (issue 10, item 6)
+    ({"max_steps": 10**9}, ValueError, r"max_steps must be an integer in \[1, 100000\]"),
+    ({"record_every": 10**7}, ValueError, r"record_every must be an integer in \[1, 6000\]"),
+    ({"gravity": (0, 0, -1e4)}, ValueError, "gravity must have a magnitude <= 100 m/s"),
+    ({"tip_load": 50.0}, ValueError, "tip_load must be >= 0 and <= 10 N"),
+    ({"tip_load": [0, 0, -50.0]}, ValueError, "tip_load must have a magnitude <= 10 N"),
+    ({"bending_stiffness": 1e3}, ValueError, r"bending_stiffness must lie in \[1e-06, 1\]"),
+    ({"bending_stiffness": 1e-9}, ValueError, r"bending_stiffness must lie in \[1e-06, 1\]"),
+    ({"disk_mass": 5.0}, ValueError, r"disk_mass must lie in \[0, 0.05\]"),
+    ({"obstacle": {"type": "sphere", "center": [0, 0, 9.0], "radius": 5.0}}, ValueError,
+     "obstacle radius must be > 0 and <= 1 m"),
+    ({"robot": Robot(n_disks=400)}, ValueError, "at most 1000 disks"),
 ])
 def test_bad_input_is_rejected_with_a_named_argument(kwargs, error, match):
     args = {"robot": ROBOT, "configs": BENT}
@@ -409,11 +407,6 @@ def test_bad_input_is_rejected_with_a_named_argument(kwargs, error, match):
     robot, cfg = args.pop("robot"), args.pop("configs")
     with pytest.raises(error, match=match):
         physics.settle_detailed(robot, cfg, **args)
-
-
-def test_sweep_rejects_a_single_configuration():
-    with pytest.raises(ValueError, match="stack"):
-        physics.model_error_sweep(ROBOT, BENT, "tip_load", [0.0], progress=False)
 
 
 def test_no_warnings_on_the_default_path():
@@ -430,7 +423,7 @@ def test_physics_dataset_targets_are_the_settled_shapes(tmp_path):
     common = {"n_frames": 4, "seed": 0, "shapes": "physics", "cache_dir": tmp_path,
               "n_jobs": 1, "progress": False}
     loaded = make_dataset(**common)
-    gap = deg(physics.rotation_angle(loaded.robot.end_rotations(loaded.configs),
+    gap = deg(kinematics.rotation_angle(loaded.robot.end_rotations(loaded.configs),
                                      loaded.end_rotations))
     assert gap.max() > 0.2  # gravity bends the true shapes away from the commands
     assert np.max(np.abs(deg(loaded.targets - loaded.commanded_targets))) > 0.1
@@ -451,12 +444,10 @@ def test_sphere_against_touches_the_commanded_rim_at_zero_depth():
         assert gap == pytest.approx(ROBOT.disk_radius, abs=1e-12)
     with pytest.raises(ValueError, match="side must be 1 or -1"):
         physics.sphere_against(ROBOT, BENT, side=0)
-
-
-def test_contact_sweep_grows_with_depth():
-    err = physics.model_error_vs_contact(ROBOT, COPLANAR[None], [0.0, 0.001, 0.002],
-                                         progress=False)
-    assert np.all(np.diff(err[:, 0, -1]) > 0)
+    with pytest.raises(ValueError, match=r"depth must lie in \[-0.01, 0.01\] m"):
+        physics.sphere_against(ROBOT, BENT, depth=1.0)
+    with pytest.raises(ValueError, match="radius must be > 0 and <= 1 m"):
+        physics.sphere_against(ROBOT, BENT, radius=1e3)
 
 
 # ---------------------------------------------------------------- figures (smoke)
@@ -477,7 +468,7 @@ def test_chapter_figures_draw_from_real_results():
     fig, axes3d = pp.shapes_figure(ROBOT, [result])
     assert "model error" in axes3d[0].get_title()
     fig, ax = plt.subplots()
-    err = physics.model_error_sweep(ROBOT, BENT[None], "tip_load", [0.0, 0.1], progress=False)
+    err = experiments.model_error_sweep(ROBOT, BENT[None], "tip_load", [0.0, 0.1], progress=False)
     lines = pp.plot_model_error(ax, [0.0, 0.1], err, xlabel="tip load [N]")
     assert len(lines) == 3 and ax.get_ylabel() == "model orientation error [deg]"
     pp.plot_neglected_moments(ax, result.base_moments[None])

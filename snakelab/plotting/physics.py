@@ -1,9 +1,9 @@
 """Figures of chapter 02b (physics-perturbed shapes): the settling chains, commanded vs true
 shapes, the constant-curvature model's error as loads grow, the neglected moments.
 
-Inputs come from ``snakelab.physics`` (``SettleResult``, ``model_error_sweep``) in metres
-and radians; the axes show millimetres and degrees. Every function draws on given axes
-(or makes a figure) and returns what it drew.
+Inputs come from ``snakelab.physics`` (``SettleResult``) and ``snakelab.experiments``
+(``model_error_sweep``) in metres and radians; the axes show millimetres and degrees.
+Every function draws on given axes (or makes a figure) and returns what it drew.
 """
 
 from __future__ import annotations
@@ -172,7 +172,7 @@ def plot_model_error(ax, values, errors, *, xlabel: str, robot: Robot | None = N
     """Median model error per segment [deg] against a growing load, with the IQR band.
 
     ``values`` ``(n_values,)``; ``errors`` ``(n_values, n_configs, n_seg)`` [rad] from
-    ``physics.model_error_sweep`` (geodesic angle between commanded and true ``R^0_k``).
+    ``experiments.model_error_sweep`` (geodesic angle between commanded and true ``R^0_k``).
     """
     robot = Robot() if robot is None else robot
     values = np.asarray(values, dtype=float)

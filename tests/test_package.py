@@ -1,0 +1,224 @@
+"""Package-wide conventions, for every public module found by walking ``snakelab``.
+
+Checked for each public module (no ``_`` in its dotted name):
+
+* a module docstring whose first line is a one-line sentence (ends with a period) saying
+  what the module does;
+* ``__all__`` is present, every name in it exists, and every public function and class
+  defined in the module is listed in it (nothing public escapes the checks below);
+* for every function and class in ``__all__`` defined in the module, and every public method
+  and property of those classes: ``numpydoc.validate`` reports none of ``NUMPYDOC_CHECKS``
+  (a docstring with a one-line summary ending in a period; a Parameters section naming every
+  argument of the signature, no unknown ones, each with a type and a description; a Returns
+  or Yields section with a description when the function returns or yields a value);
+* every public class has an Examples section with a ``>>>`` doctest; the doctests of every
+  module run in CI through pytest's ``--doctest-modules`` on ``snakelab/`` (checked here
+  in the pytest configuration).
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import pkgutil
+import tomllib
+from pathlib import Path
+
+import pytest
+from numpydoc.docscrape import get_doc_object
+from numpydoc.validate import validate
+
+import snakelab
+
+# Modules that the other engineers of issue 10 bring into line on their own branches. The lead
+# removes this list (and its use below) when the branches are merged.
+PENDING_OTHER_BRANCHES = {
+    "snakelab.descriptors",
+    "snakelab.estimation",
+    "snakelab.experiments",
+    "snakelab.features",
+    "snakelab.kinematics",
+    "snakelab.metrics",
+    "snakelab.pipeline",
+    "snakelab.plotting",
+    "snakelab.plotting.descriptors",
+    "snakelab.plotting.estimation",
+    "snakelab.plotting.experiments",
+    "snakelab.plotting.kinematics",
+    "snakelab.plotting.physics",
+    "snakelab.plotting.segmentation",
+    "snakelab.plotting.stereo",
+    "snakelab.robot",
+    "snakelab.segmentation",
+}
+
+NUMPYDOC_CHECKS = {
+    "GL08": "no docstring",
+    "SS01": "no summary",
+    "SS03": "summary does not end with a period",
+    "SS06": "summary longer than one line",
+    "PR01": "parameters not documented",
+    "PR02": "unknown parameters documented",
+    "PR04": "parameter without a type",
+    "PR07": "parameter without a description",
+    "PR10": "no space before the colon of a parameter",
+    "RT01": "no Returns section for a function that returns a value",
+    "RT03": "return value without a description",
+    "YD01": "no Yields section for a generator",
+}
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _all_modules() -> list[str]:
+    names = ["snakelab"] + [m.name for m in pkgutil.walk_packages(snakelab.__path__, "snakelab.")]
+    return sorted(names)
+
+
+def _is_public(name: str) -> bool:
+    return not any(part.startswith("_") for part in name.split("."))
+
+
+PUBLIC = [name for name in _all_modules() if _is_public(name)]
+
+
+def _params(names):
+    return [pytest.param(n, marks=pytest.mark.skip(reason="pending on another branch of issue 10"))
+            if n in PENDING_OTHER_BRANCHES else n for n in names]
+
+
+def _own(module, obj) -> bool:
+    """Whether ``obj`` is a function or class defined in ``module`` (not imported into it)."""
+    return (inspect.isfunction(obj) or inspect.isclass(obj)) and obj.__module__ == module.__name__
+
+
+def _documented_objects(module) -> list[tuple[str, object]]:
+    """``(qualified name, object)`` of every function/class in ``__all__`` and their members."""
+    out = []
+    for name in getattr(module, "__all__", ()):
+        obj = getattr(module, name, None)
+        if not _own(module, obj):
+            continue
+        out.append((f"{module.__name__}.{name}", obj))
+        if inspect.isclass(obj):
+            for member, value in vars(obj).items():
+                if member.startswith("_"):
+                    continue
+                if inspect.isfunction(value) or isinstance(value, (property, classmethod, staticmethod)):
+                    out.append((f"{module.__name__}.{name}.{member}", value))
+    return out
+
+
+def test_the_module_walk_finds_the_package():
+    for name in ("snakelab.cache", "snakelab.render", "snakelab.plotting", "snakelab.plotting.stereo"):
+        assert name in PUBLIC
+    assert "snakelab._checks" not in PUBLIC and "snakelab.__main__" not in PUBLIC
+    assert PENDING_OTHER_BRANCHES <= set(PUBLIC), "stale names in PENDING_OTHER_BRANCHES"
+
+
+@pytest.mark.parametrize("name", _params(PUBLIC))
+def test_module_docstring_states_its_job_in_one_sentence(name):
+    doc = inspect.getdoc(importlib.import_module(name))
+    assert doc, f"{name} has no module docstring"
+    lines = doc.splitlines()
+    assert lines[0].strip().endswith("."), (
+        f"{name}: the first docstring line is not one sentence: {lines[0]!r}")
+    assert len(lines) == 1 or not lines[1].strip(), (
+        f"{name}: the first docstring line must stand alone (a blank line after it)")
+
+
+@pytest.mark.parametrize("name", _params(PUBLIC))
+def test_module_has_a_complete_all(name):
+    module = importlib.import_module(name)
+    assert hasattr(module, "__all__"), f"{name} has no __all__"
+    names = list(module.__all__)
+    assert len(names) == len(set(names)), f"{name}.__all__ lists a name twice"
+    missing = [n for n in names if not hasattr(module, n)]
+    assert not missing, f"{name}.__all__ names what the module does not define: {missing}"
+    public = [n for n, obj in vars(module).items() if not n.startswith("_") and _own(module, obj)]
+    unlisted = sorted(set(public) - set(names))
+    assert not unlisted, f"{name} defines public functions/classes missing from __all__: {unlisted}"
+
+
+@pytest.mark.parametrize("name", _params(PUBLIC))
+def test_public_docstrings_follow_numpydoc(name):
+    module = importlib.import_module(name)
+    problems = []
+    for qualname, _ in _documented_objects(module):
+        report = validate(qualname)
+        problems += [f"{qualname}: {code} {msg}" for code, msg in report["errors"] if code in NUMPYDOC_CHECKS]
+    assert not problems, "\n".join(problems)
+
+
+@pytest.mark.parametrize("name", _params(PUBLIC))
+def test_every_public_class_has_a_doctest_example(name):
+    module = importlib.import_module(name)
+    lacking = []
+    for qualname, obj in _documented_objects(module):
+        if inspect.isclass(obj):
+            examples = "\n".join(get_doc_object(obj)["Examples"])
+            if ">>>" not in examples:
+                lacking.append(qualname)
+    assert not lacking, f"public classes without a doctest in an Examples section: {lacking}"
+
+
+def test_doctests_of_the_package_run_under_pytest():
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["pytest"]["ini_options"]
+    assert "--doctest-modules" in config["addopts"]
+    assert "snakelab" in config["testpaths"]
+
+
+def test_the_checks_catch_a_badly_documented_module(tmp_path, monkeypatch):
+    """The checks above are not vacuous: a module with the usual faults fails each of them."""
+    source = '''"""does things
+    over two lines"""
+
+    __all__ = ["f", "ghost"]
+
+
+    def f(x, y):
+        """add two numbers"""
+        return x + y
+
+
+    def g(x):
+        """Negate x.
+
+        Parameters
+        ----------
+        x
+            A number.
+        """
+        return -x
+
+
+    class Thing:
+        """A thing.
+
+        Parameters
+        ----------
+        size : int
+            Its size.
+        """
+
+        def __init__(self, size):
+            self.size = size
+    '''
+    (tmp_path / "badly_documented.py").write_text(inspect.cleandoc(source) + "\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = importlib.import_module("badly_documented")
+    monkeypatch.setattr(module, "__all__", ["f", "ghost"])
+    with pytest.raises(AssertionError, match="first docstring line"):
+        test_module_docstring_states_its_job_in_one_sentence("badly_documented")
+    with pytest.raises(AssertionError, match="does not define.*ghost"):
+        test_module_has_a_complete_all("badly_documented")
+    module.__all__ = ["f", "g", "Thing"]
+    with pytest.raises(AssertionError) as info:
+        test_public_docstrings_follow_numpydoc("badly_documented")
+    for expected in ("f: PR01", "f: RT01", "f: SS03", "g: PR04", "g: RT01"):
+        assert expected in str(info.value)
+    with pytest.raises(AssertionError, match="without a doctest.*Thing"):
+        test_every_public_class_has_a_doctest_example("badly_documented")
+    module.__all__ = ["f", "Thing"]
+    with pytest.raises(AssertionError, match=r"missing from __all__: \['g'\]"):
+        test_module_has_a_complete_all("badly_documented")
