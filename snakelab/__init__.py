@@ -7,4 +7,6 @@ One module per stage of the data flow (see the README): ``kinematics``, ``robot`
 Importing the package has no side effects; import the stage you need.
 """
 
+__all__ = ["__version__"]
+
 __version__ = "0.1.0"

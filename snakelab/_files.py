@@ -7,6 +7,8 @@
   arrays and paths; anything else is a ``TypeError`` naming the type.
 * ``code_digest(modules)``: short SHA-256 digests of snakelab source files, the part of
   a cache manifest that makes a cache stale when the code that made it changes.
+* ``check_folder(path, name)``: a folder argument as a ``Path``; an empty string (which
+  would silently mean the current directory) or an existing file is refused.
 
 Private to the package (the leading underscore): the public modules import these
 names; users never need them.
@@ -22,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_write", "atomic_write_text", "code_digest", "json_default"]
+__all__ = ["atomic_write", "atomic_write_text", "check_folder", "code_digest", "json_default"]
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
@@ -136,3 +138,49 @@ def code_digest(modules: Iterable[str], length: int = 12) -> dict:
         file = _PACKAGE_DIR.joinpath(*name.split(".")).with_suffix(".py")
         out[name] = hashlib.sha256(file.read_bytes()).hexdigest()[:length]
     return out
+
+
+def check_folder(path, name: str) -> Path:
+    """A folder argument as a ``Path`` (``~`` expanded); refuse what cannot be meant.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The folder; it need not exist yet.
+    name : str
+        The argument's name, for the messages.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder.
+
+    Raises
+    ------
+    TypeError
+        ``path`` is not a str or os.PathLike of str.
+    ValueError
+        An empty (or blank) string: ``Path("")`` is the current directory, never what a
+        user who typed ``--cache-dir ""`` meant.
+    NotADirectoryError
+        ``path`` exists and is not a folder.
+
+    Examples
+    --------
+    >>> check_folder("results", "out_dir")
+    PosixPath('results')
+    >>> check_folder("", "cache_dir")
+    Traceback (most recent call last):
+    ...
+    ValueError: cache_dir must be a folder path, got an empty string (which would mean the current directory)
+    """
+    text = os.fspath(path) if isinstance(path, (str, os.PathLike)) else None
+    if not isinstance(text, str):
+        raise TypeError(f"{name} must be a folder path (str or os.PathLike), got {type(path).__name__}")
+    if not text.strip():
+        raise ValueError(f"{name} must be a folder path, got an empty string (which would mean the "
+                         "current directory)")
+    folder = Path(text).expanduser()
+    if folder.exists() and not folder.is_dir():
+        raise NotADirectoryError(f"{name} {str(folder)!r} is a file, not a folder")
+    return folder

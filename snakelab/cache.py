@@ -1,14 +1,18 @@
-"""On-disk cache shared by every stage: ``.npz`` arrays keyed by a JSON manifest.
+"""On-disk cache shared by every stage: ``.npz`` arrays keyed by a JSON manifest, checked on load.
 
 Rules (DESIGN.md, "Conventions"):
 
 * A cache file is an ``.npz`` (read with ``allow_pickle=False``) holding the arrays and,
-  under ``__manifest__``, the JSON manifest of every parameter that made them; a
-  readable copy of the manifest sits beside it as ``<name>.json``.
+  under ``__manifest__``, the JSON manifest of every parameter that made them, and under
+  ``__digests__`` the SHA-256 of every array (dtype, shape and bytes); a readable copy of
+  the manifest sits beside it as ``<name>.json``.
+* Reading checks everything: the zip members' CRCs, the manifest, and every array
+  against its digest, so an array edited (or damaged) behind an intact manifest is found.
+  A file that fails any check raises ``CacheCorruptError``.
 * Writes are atomic: a temporary file in the same folder, then ``os.replace``.
 * ``load_or_build(path, manifest, build_fn)`` returns the cached arrays if the stored
   manifest equals ``manifest``, and otherwise calls ``build_fn()`` and writes its
-  result. A file that cannot be read is reported (``CacheCorruptWarning`` naming the
+  result. A file that fails a check is reported (``CacheCorruptWarning`` naming the
   file) and rebuilt.
 * ``build_chunked(path, manifest, n_items, compute_chunk, ...)`` computes per-item
   arrays in chunks over ``n_jobs`` joblib workers with a ``tqdm.auto`` bar; each
@@ -16,9 +20,11 @@ Rules (DESIGN.md, "Conventions"):
   interrupted build resumes where it stopped. ``load_or_build`` removes the chunk
   folder once the final file is written.
 
-The default cache folder is ``data/cache`` at the repository root (found from this
-package's location, not the working directory); the environment variable
-``SNAKELAB_CACHE`` or an explicit ``cache_dir`` argument overrides it.
+The default cache folder is ``data/cache`` of the repository checkout the package runs
+from (found from this package's location, not the working directory); an installed
+package (a wheel, no checkout around it) uses ``$XDG_CACHE_HOME/snakelab`` (default
+``~/.cache/snakelab``). The environment variable ``SNAKELAB_CACHE`` or an explicit
+``cache_dir`` argument overrides both.
 """
 
 from __future__ import annotations
@@ -32,50 +38,162 @@ import warnings
 import zipfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 from joblib import Parallel, delayed
 from tqdm.auto import tqdm
 
-from ._checks import check_positive_int
-from ._files import atomic_write, json_default
+from ._checks import check_int_range
+from ._files import atomic_write, check_folder, json_default
+
+__all__ = [
+    "DIGEST_KEY",
+    "ENV_VAR",
+    "LIMITS",
+    "MANIFEST_KEY",
+    "CacheCorruptError",
+    "CacheCorruptWarning",
+    "array_digest",
+    "build_chunked",
+    "canonical_manifest",
+    "chunk_dir",
+    "default_cache_dir",
+    "load_arrays",
+    "load_or_build",
+    "manifest_key",
+    "read_manifest",
+    "resolve_cache_dir",
+    "save_arrays",
+]
 
 log = logging.getLogger(__name__)
 
 MANIFEST_KEY = "__manifest__"
+"""Name of the ``.npz`` member holding the JSON manifest."""
+
+DIGEST_KEY = "__digests__"
+"""Name of the ``.npz`` member holding the JSON ``{array name: SHA-256}`` of every array."""
+
 ENV_VAR = "SNAKELAB_CACHE"
+"""Environment variable naming the cache folder."""
+
+LIMITS = MappingProxyType({"n_items": (1, 10_000_000), "chunk_size": (1, 100_000), "n_jobs": (1, 64)})
+"""Accepted ranges of ``build_chunked``'s sizes (``n_jobs`` may also be -1: every core)."""
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
 
 
 class CacheCorruptWarning(UserWarning):
-    """A cache file could not be read; it is rebuilt."""
+    """A cache file could not be read or failed a check; it is rebuilt.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     warnings.warn("cache x.npz is unreadable; rebuilding it", CacheCorruptWarning)
+    >>> caught[0].category.__name__
+    'CacheCorruptWarning'
+    """
 
 
 class CacheCorruptError(OSError):
-    """Raised by ``load_arrays`` for a cache file that cannot be read."""
+    """Raised by ``load_arrays`` for a cache file that cannot be read or fails a check.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> bad = pathlib.Path(tempfile.mkdtemp()) / "bad.npz"
+    >>> _ = bad.write_bytes(b"not a zip file")
+    >>> try:
+    ...     load_arrays(bad)
+    ... except CacheCorruptError as exc:
+    ...     print("unreadable" in str(exc))
+    True
+    """
 
 
 # ---------------------------------------------------------------- locations and manifests
 
 def default_cache_dir() -> Path:
-    """``$SNAKELAB_CACHE`` if set, else ``<repository root>/data/cache``."""
+    """The cache folder used when none is given.
+
+    Returns
+    -------
+    pathlib.Path
+        ``$SNAKELAB_CACHE`` if set; else ``<repository>/data/cache`` when the package runs
+        from a checkout (a ``pyproject.toml`` and a ``data/`` folder beside it); else
+        ``$XDG_CACHE_HOME/snakelab`` (default ``~/.cache/snakelab``), never a folder
+        inside an installed package.
+    """
     env = os.environ.get(ENV_VAR)
     if env:
         return Path(env).expanduser()
-    return Path(__file__).resolve().parent.parent / "data" / "cache"
+    root = _PACKAGE_DIR.parent
+    if (root / "pyproject.toml").is_file() and (root / "data").is_dir():
+        return root / "data" / "cache"
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg).expanduser() if xdg else Path.home() / ".cache") / "snakelab"
 
 
 def resolve_cache_dir(cache_dir=None) -> Path:
-    """``cache_dir`` as a ``Path`` (``None``: ``default_cache_dir()``)."""
+    """The cache folder a ``cache_dir`` argument means.
+
+    Parameters
+    ----------
+    cache_dir : str, os.PathLike or None
+        A folder, or ``None`` for ``default_cache_dir()``.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder (``~`` expanded); it need not exist yet.
+
+    Raises
+    ------
+    TypeError
+        Not a path.
+    ValueError
+        An empty string (it would silently mean the current directory).
+    NotADirectoryError
+        An existing file.
+
+    Examples
+    --------
+    >>> resolve_cache_dir("/tmp/snakelab-cache")
+    PosixPath('/tmp/snakelab-cache')
+    """
     if cache_dir is None:
         return default_cache_dir()
-    if not isinstance(cache_dir, (str, os.PathLike)):
-        raise TypeError(f"cache_dir must be a path (str or os.PathLike) or None, got "
-                        f"{type(cache_dir).__name__}")
-    return Path(cache_dir).expanduser()
+    return check_folder(cache_dir, "cache_dir")
 
 
 def canonical_manifest(manifest: Mapping) -> dict:
-    """``manifest`` as plain JSON types (tuples -> lists, numpy scalars -> numbers)."""
+    """A manifest in plain JSON types, the form that is stored and compared.
+
+    Parameters
+    ----------
+    manifest : Mapping
+        Parameters (numbers, strings, lists, tuples, dicts, numpy scalars and arrays, paths).
+
+    Returns
+    -------
+    dict
+        Tuples as lists, numpy values as numbers and lists.
+
+    Raises
+    ------
+    TypeError
+        Not a mapping, or a value JSON cannot hold.
+    ValueError
+        NaN or infinity (not valid JSON).
+
+    Examples
+    --------
+    >>> canonical_manifest({"range": (0.5, 2.0), "n": np.int64(3)})
+    {'n': 3, 'range': [0.5, 2.0]}
+    """
     if not isinstance(manifest, Mapping):
         raise TypeError(f"manifest must be a dict, got {type(manifest).__name__}")
     return json.loads(_dumps(manifest))
@@ -86,25 +204,88 @@ def _dumps(manifest) -> str:
 
 
 def manifest_key(manifest: Mapping, length: int = 16) -> str:
-    """A short hex digest (SHA-256) of the canonical manifest: equal manifests, equal keys."""
+    """A short hex digest (SHA-256) of the canonical manifest: equal manifests, equal keys.
+
+    Parameters
+    ----------
+    manifest : Mapping
+        As for ``canonical_manifest``.
+    length : int
+        Hex digits kept.
+
+    Returns
+    -------
+    str
+        The key, e.g. a cache file's name.
+
+    Examples
+    --------
+    >>> manifest_key({"a": (1, 2)}) == manifest_key({"a": [1, 2]})
+    True
+    """
     return hashlib.sha256(_dumps(canonical_manifest(manifest)).encode()).hexdigest()[:length]
 
 
 def chunk_dir(path) -> Path:
-    """The folder holding the finished chunks of a chunked build of ``path``."""
+    """The folder holding the finished chunks of a chunked build.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The final cache file.
+
+    Returns
+    -------
+    pathlib.Path
+        ``<path>.chunks`` beside it.
+
+    Examples
+    --------
+    >>> chunk_dir("/tmp/cache/dataset-ab12.npz")
+    PosixPath('/tmp/cache/dataset-ab12.npz.chunks')
+    """
     path = Path(path)
     return path.with_name(path.name + ".chunks")
 
 
-# ---------------------------------------------------------------- atomic writes and reads
+# ---------------------------------------------------------------- digests, atomic writes and reads
+
+def array_digest(array) -> str:
+    """SHA-256 of an array's dtype, shape and bytes (C order), as hex.
+
+    Parameters
+    ----------
+    array : array_like
+        Any array without Python objects.
+
+    Returns
+    -------
+    str
+        64 hex digits; equal for arrays equal in dtype, shape and every element's bytes.
+
+    Examples
+    --------
+    >>> array_digest(np.arange(3)) == array_digest(np.array([0, 1, 2]))
+    True
+    >>> array_digest(np.arange(3)) == array_digest(np.arange(3.0))  # another dtype
+    False
+    """
+    arr = np.ascontiguousarray(array)
+    h = hashlib.sha256(f"{arr.dtype.str}{arr.shape}".encode())
+    h.update(arr.view(np.uint8).reshape(-1) if arr.size else b"")
+    return h.hexdigest()
+
+
+_RESERVED = (MANIFEST_KEY, DIGEST_KEY)
+
 
 def _check_arrays(arrays: Mapping) -> dict:
     if not isinstance(arrays, Mapping):
         raise TypeError(f"arrays must be a dict of numpy arrays, got {type(arrays).__name__}")
     out = {}
     for name, value in arrays.items():
-        if not isinstance(name, str) or not name.isidentifier() or name == MANIFEST_KEY:
-            raise ValueError(f"array names must be identifiers other than {MANIFEST_KEY!r}, got {name!r}")
+        if not isinstance(name, str) or not name.isidentifier() or name in _RESERVED:
+            raise ValueError(f"array names must be identifiers other than {_RESERVED}, got {name!r}")
         arr = np.asarray(value)
         if arr.dtype.hasobject:
             raise TypeError(f"array {name!r} has dtype object, which cannot be stored without pickle")
@@ -113,15 +294,46 @@ def _check_arrays(arrays: Mapping) -> dict:
 
 
 def save_arrays(path, arrays: Mapping, manifest: Mapping, *, sidecar: bool = True) -> Path:
-    """Write ``arrays`` and ``manifest`` to ``path`` (.npz) atomically.
+    """Write arrays, their digests and their manifest to an ``.npz`` file, atomically.
 
-    With ``sidecar`` a readable copy of the manifest is written to ``<name>.json`` too
-    (for people; the copy inside the ``.npz`` is the one that is checked).
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.npz`` file; its folder is created if missing.
+    arrays : Mapping of str to array_like
+        The arrays; names must be identifiers other than the reserved ``MANIFEST_KEY`` and
+        ``DIGEST_KEY``; no object dtype.
+    manifest : Mapping
+        The parameters that made the arrays (JSON values).
+    sidecar : bool
+        Also write a readable copy of the manifest to ``<name>.json`` (for people; the
+        copy inside the ``.npz`` is the one that is checked).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Bad names, object arrays, or a manifest that is not JSON.
+    OSError
+        The file cannot be written (an existing file keeps its old content).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "a.npz"
+    >>> _ = save_arrays(path, {"x": np.arange(3.0)}, {"n": 3})
+    >>> load_arrays(path, {"n": 3})["x"]
+    array([0., 1., 2.])
     """
     path = Path(path)
     arrays = _check_arrays(arrays)
     text = _dumps(canonical_manifest(manifest))
-    payload = {**arrays, MANIFEST_KEY: np.array(text)}
+    digests = json.dumps({name: array_digest(arr) for name, arr in arrays.items()}, sort_keys=True)
+    payload = {**arrays, MANIFEST_KEY: np.array(text), DIGEST_KEY: np.array(digests)}
     atomic_write(path, lambda f: np.savez(f, **payload))
     if sidecar:
         pretty = json.dumps(json.loads(text), indent=1, sort_keys=True).encode()
@@ -130,7 +342,23 @@ def save_arrays(path, arrays: Mapping, manifest: Mapping, *, sidecar: bool = Tru
 
 
 def read_manifest(path) -> dict:
-    """The manifest stored in a cache file (raises ``CacheCorruptError`` if unreadable)."""
+    """The manifest stored in a cache file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.npz`` file.
+
+    Returns
+    -------
+    dict
+        The canonical manifest it was written with.
+
+    Raises
+    ------
+    CacheCorruptError
+        The file cannot be read or fails a check.
+    """
     return _read(Path(path))[1]
 
 
@@ -139,16 +367,48 @@ def _read(path: Path) -> tuple[dict, dict]:
         with np.load(path, allow_pickle=False) as z:
             data = {name: z[name] for name in z.files}  # reading checks every member's CRC
         stored = json.loads(str(data.pop(MANIFEST_KEY)))
+        if DIGEST_KEY not in data:
+            raise ValueError("it holds no array digests (written by an older snakelab)")
+        digests = json.loads(str(data.pop(DIGEST_KEY)))
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
         raise CacheCorruptError(f"cache file {path} is unreadable: {type(exc).__name__}: {exc}") from exc
+    if not isinstance(digests, dict) or set(digests) != set(data):
+        raise CacheCorruptError(f"cache file {path} does not hold the arrays its digests list "
+                                f"(arrays {sorted(data)}, digests of {sorted(digests)})")
+    edited = sorted(name for name, arr in data.items() if array_digest(arr) != digests[name])
+    if edited:
+        raise CacheCorruptError(f"cache file {path}: array(s) {edited} do not match their stored "
+                                "digests (edited or damaged)")
     return data, stored
 
 
 def load_arrays(path, manifest: Mapping | None = None) -> dict | None:
-    """The arrays of ``path``, or ``None`` if it does not exist or its manifest differs.
+    """The arrays of a cache file, if it exists and was made with a given manifest.
 
-    ``manifest=None`` skips the comparison. Raises ``CacheCorruptError`` if the file
-    exists but cannot be read.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.npz`` file.
+    manifest : Mapping or None
+        The expected manifest; ``None`` skips the comparison.
+
+    Returns
+    -------
+    dict or None
+        ``{name: array}``; ``None`` if the file does not exist or its manifest differs.
+
+    Raises
+    ------
+    CacheCorruptError
+        The file exists but cannot be read, or an array does not match its digest.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "a.npz"
+    >>> _ = save_arrays(path, {"x": np.zeros(2)}, {"n": 2})
+    >>> load_arrays(path, {"n": 3}) is None  # made with other parameters
+    True
     """
     path = Path(path)
     if not path.exists():
@@ -169,10 +429,39 @@ def _load_or_report(path: Path, manifest) -> dict | None:
 
 
 def load_or_build(path, manifest: Mapping, build_fn: Callable[[], Mapping]) -> dict:
-    """Cached arrays of ``path`` if made with ``manifest``, else ``build_fn()`` written there.
+    """Cached arrays of a file if made with a manifest, else ``build_fn()`` written there.
 
-    A corrupt file is reported with a ``CacheCorruptWarning`` and rebuilt. After a
-    build, the chunk folder of a chunked build (``chunk_dir(path)``) is removed.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.npz`` file.
+    manifest : Mapping
+        Every parameter the arrays depend on.
+    build_fn : callable
+        ``build_fn()`` returns the arrays (a dict) when the cache cannot be used.
+
+    Returns
+    -------
+    dict
+        ``{name: array}``, loaded or built.
+
+    Warns
+    -----
+    CacheCorruptWarning
+        The file could not be read or failed a check; it is rebuilt.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "a.npz"
+    >>> calls = []
+    >>> def build():
+    ...     calls.append(1)
+    ...     return {"x": np.arange(4)}
+    >>> a = load_or_build(path, {"n": 4}, build)
+    >>> b = load_or_build(path, {"n": 4}, build)  # from the file
+    >>> len(calls), b["x"].tolist()
+    (1, [0, 1, 2, 3])
     """
     path = Path(path)
     manifest = canonical_manifest(manifest)
@@ -213,19 +502,58 @@ def build_chunked(path, manifest: Mapping, n_items: int, compute_chunk: Callable
                   desc: str | None = None) -> dict:
     """Compute per-item arrays for items ``0 .. n_items - 1`` in resumable chunks.
 
-    ``compute_chunk(start, stop)`` returns a dict of arrays whose leading axis has
-    length ``stop - start`` (it runs in joblib worker processes when ``n_jobs > 1``, so
-    it must be picklable, e.g. a module-level function or ``functools.partial``).
     Each finished chunk is written atomically to ``chunk_dir(path)`` with its manifest;
-    chunks already there with the same manifest are reused, unreadable ones are
-    reported and recomputed. Returns the chunks concatenated along axis 0.
+    chunks already there with the same manifest are reused, unreadable or edited ones
+    are reported (``CacheCorruptWarning``) and recomputed.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The final cache file (its chunks go to ``chunk_dir(path)``).
+    manifest : Mapping
+        Every parameter the arrays depend on.
+    n_items : int
+        Number of items, in ``LIMITS["n_items"]``.
+    compute_chunk : callable
+        ``compute_chunk(start, stop)`` returns a dict of arrays whose leading axis has
+        length ``stop - start``; it runs in joblib worker processes when ``n_jobs > 1``,
+        so it must be picklable (a module-level function or ``functools.partial``).
+    chunk_size : int
+        Items per chunk, in ``LIMITS["chunk_size"]``.
+    n_jobs : int
+        Worker processes, in ``LIMITS["n_jobs"]``, or -1 for every core.
+    progress : bool
+        Show a ``tqdm.auto`` bar.
+    desc : str or None
+        The bar's label.
+
+    Returns
+    -------
+    dict
+        ``{name: array}``, the chunks concatenated along axis 0.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Bad sizes, or chunks of the wrong length or with different keys.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "squares.npz"
+    >>> def squares(start, stop):
+    ...     return {"y": np.arange(start, stop) ** 2}
+    >>> build_chunked(path, {"kind": "squares"}, 5, squares, chunk_size=2, n_jobs=1,
+    ...               progress=False)["y"].tolist()
+    [0, 1, 4, 9, 16]
     """
     path = Path(path)
     manifest = canonical_manifest(manifest)
-    n_items = check_positive_int(n_items, "n_items")
-    chunk_size = check_positive_int(chunk_size, "chunk_size")
-    if not (n_jobs == -1 or (isinstance(n_jobs, int) and not isinstance(n_jobs, bool) and n_jobs >= 1)):
-        raise ValueError(f"n_jobs must be an integer >= 1 (or -1 for all cores), got {n_jobs!r}")
+    n_items = check_int_range(n_items, "n_items", *LIMITS["n_items"])
+    chunk_size = check_int_range(chunk_size, "chunk_size", *LIMITS["chunk_size"])
+    lo, hi = LIMITS["n_jobs"]
+    if not (n_jobs == -1 or (isinstance(n_jobs, int) and not isinstance(n_jobs, bool) and lo <= n_jobs <= hi)):
+        raise ValueError(f"n_jobs must be an integer in [{lo}, {hi}] (or -1 for all cores), got {n_jobs!r}")
     folder = chunk_dir(path)
     bounds = [(a, min(a + chunk_size, n_items)) for a in range(0, n_items, chunk_size)]
     files = [folder / f"chunk-{a:08d}-{b:08d}.npz" for a, b in bounds]

@@ -13,30 +13,59 @@ middle of the workspace (about 13 deg of vergence), so that every disk of every
 configuration of the *wide* workspace (each segment bent up to 70 deg, any bending
 plane) lies inside both images, with a margin of about 60 px.
 World frame: the robot's base frame (metres, z along the straight robot).
+
+Sizes are bounded to ranges that mean something (``LIMITS``): a typo of an image size or a
+focal length is an error naming the argument, not an image of gigabytes.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import cv2
 import numpy as np
 
 from ._checks import as_float_array, check_last_axes
 
+__all__ = ["LIMITS", "PinholeCamera", "StereoRig"]
+
+LIMITS = MappingProxyType({
+    "image_size": (16, 8192),
+    "focal_px": (1.0, 1.0e5),
+    "distance": (0.01, 10.0),
+    "baseline": (1.0e-4, 1.0),
+})
+"""Accepted ranges (outside them: ``ValueError``).
+
+``image_size``: width and height [px] (an 8192 x 8192 BGR image is 200 MB);
+``focal_px``: ``fx``, ``fy`` and ``focal_px`` [px] (1 px is a 175 deg field of view of a
+640 px image, 1e5 px a 0.4 deg one); ``distance`` of the default rig from its target [m];
+``baseline`` [m].
+"""
+
 _DIST_LENGTHS = (4, 5, 8, 12, 14)  # the distortion-vector lengths OpenCV accepts
 
 
 def _check_image_size(image_size) -> tuple[int, int]:
+    lo, hi = LIMITS["image_size"]
     try:
         w, h = image_size
     except (TypeError, ValueError) as exc:
         raise ValueError(f"image_size must be (width, height) in pixels, got {image_size!r}") from exc
     ok = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in (w, h))
-    if not ok or w < 1 or h < 1:
-        raise ValueError(f"image_size must be two integers >= 1 (width, height) in pixels, "
+    if not ok or not (lo <= w <= hi and lo <= h <= hi):
+        raise ValueError(f"image_size must be two integers in [{lo}, {hi}] (width, height) in pixels, "
                          f"got {image_size!r}")
     return int(w), int(h)
+
+
+def _check_length(value, name: str, unit: str) -> float:
+    lo, hi = LIMITS[name]
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(value) or not lo <= value <= hi:
+        raise ValueError(f"{name} must be a number in [{lo:g}, {hi:g}] {unit}, got {value!r}")
+    return float(value)
 
 
 def _check_rotation_matrix(R, name: str) -> np.ndarray:
@@ -54,10 +83,36 @@ class PinholeCamera:
 
     Parameters
     ----------
-    K: intrinsic matrix ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]`` in pixels.
-    dist: distortion coefficients (length 4, 5, 8, 12 or 14; ``None`` = no distortion).
-    image_size: ``(width, height)`` in pixels.
-    R, t: world-to-camera rotation (3x3) and translation (3,) [m].
+    K : array_like of float, shape (3, 3)
+        Intrinsic matrix ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]`` in pixels, with ``fx``
+        and ``fy`` in ``LIMITS["focal_px"]``.
+    dist : array_like of float or None
+        Distortion coefficients in OpenCV order (length 4, 5, 8, 12 or 14); ``None`` is no
+        distortion.
+    image_size : tuple of int
+        ``(width, height)`` in pixels, each in ``LIMITS["image_size"]``.
+    R : array_like of float, shape (3, 3)
+        World-to-camera rotation.
+    t : array_like of float, shape (3,)
+        World-to-camera translation [m]: a world point ``X`` has camera coordinates
+        ``R X + t``.
+
+    Raises
+    ------
+    ValueError
+        A malformed or out-of-range argument (named in the message).
+
+    See Also
+    --------
+    StereoRig.default : the workbook's rig.
+
+    Examples
+    --------
+    >>> cam = PinholeCamera.look_at([0.0, -0.3, 0.03], [0.0, 0.0, 0.03], focal_px=800.0)
+    >>> cam.project([0.0, 0.0, 0.03])  # the target lands on the principal point
+    array([319.5, 239.5])
+    >>> cam.image_size
+    (640, 480)
     """
 
     K: np.ndarray
@@ -68,10 +123,11 @@ class PinholeCamera:
 
     def __post_init__(self):
         K = as_float_array(self.K, "K")
-        if K.shape != (3, 3) or K[0, 0] <= 0 or K[1, 1] <= 0 or not np.allclose(K[2], [0, 0, 1]) \
-                or K[1, 0] != 0:
+        lo, hi = LIMITS["focal_px"]
+        if K.shape != (3, 3) or not (lo <= K[0, 0] <= hi and lo <= K[1, 1] <= hi) \
+                or not np.allclose(K[2], [0, 0, 1]) or K[1, 0] != 0:
             raise ValueError("K must be a 3x3 intrinsic matrix [[fx, s, cx], [0, fy, cy], [0, 0, 1]] "
-                             f"with fx, fy > 0, got {np.asarray(self.K).tolist()}")
+                             f"with fx, fy in [{lo:g}, {hi:g}] px, got {np.asarray(self.K).tolist()}")
         dist = np.zeros(5) if self.dist is None else as_float_array(self.dist, "dist").ravel()
         if dist.shape[0] not in _DIST_LENGTHS:
             raise ValueError(f"dist must hold 4, 5, 8, 12 or 14 coefficients, got {dist.shape[0]}")
@@ -90,18 +146,43 @@ class PinholeCamera:
     @classmethod
     def look_at(cls, eye, target, *, focal_px: float = 860.0, image_size=(640, 480),
                 up=(0.0, 0.0, 1.0), principal_point=None, dist=None) -> PinholeCamera:
-        """A camera at ``eye`` [m] whose optical axis passes through ``target`` [m].
+        """A camera at a point whose optical axis passes through a target.
 
         Image x points along ``forward x up`` (to the right when ``up`` is up) and image
-        y downwards; ``focal_px`` is ``fx = fy``; the principal point defaults to the
-        image centre ``((W - 1) / 2, (H - 1) / 2)``.
+        y downwards.
+
+        Parameters
+        ----------
+        eye : array_like of float, shape (3,)
+            Optical centre [m].
+        target : array_like of float, shape (3,)
+            A point [m] on the optical axis.
+        focal_px : float
+            ``fx = fy`` [px], in ``LIMITS["focal_px"]``.
+        image_size : tuple of int
+            ``(width, height)`` [px].
+        up : array_like of float, shape (3,)
+            The world direction that is up in the image.
+        principal_point : tuple of float or None
+            ``(cx, cy)`` [px]; default the image centre ``((W - 1) / 2, (H - 1) / 2)``.
+        dist : array_like of float or None
+            Distortion coefficients (OpenCV order).
+
+        Returns
+        -------
+        PinholeCamera
+            The camera.
+
+        Raises
+        ------
+        ValueError
+            Equal ``eye`` and ``target``, ``up`` along the view, or a bad size.
         """
         eye = check_last_axes(as_float_array(eye, "eye").ravel(), (3,), "eye", "position [m]")
         target = check_last_axes(as_float_array(target, "target").ravel(), (3,), "target")
         up = check_last_axes(as_float_array(up, "up").ravel(), (3,), "up", "direction")
         w, h = _check_image_size(image_size)
-        if not np.isfinite(focal_px) or focal_px <= 0:
-            raise ValueError(f"focal_px must be a positive focal length in pixels, got {focal_px!r}")
+        focal_px = _check_length(focal_px, "focal_px", "px")
         forward = target - eye
         if np.linalg.norm(forward) < 1e-12:
             raise ValueError("eye and target must be different points")
@@ -119,30 +200,80 @@ class PinholeCamera:
     # ------------------------------------------------------------ geometry
     @property
     def center(self) -> np.ndarray:
-        """Optical centre in world coordinates [m]: ``-R^T t``."""
+        """Optical centre in world coordinates [m]: ``-R^T t``.
+
+        Returns
+        -------
+        numpy.ndarray of float, shape (3,)
+            The centre.
+        """
         return -self.R.T @ self.t
 
     @property
     def optical_axis(self) -> np.ndarray:
-        """Unit viewing direction in world coordinates (the camera's z axis)."""
+        """Unit viewing direction in world coordinates (the camera's z axis).
+
+        Returns
+        -------
+        numpy.ndarray of float, shape (3,)
+            The direction.
+        """
         return self.R[2].copy()
 
     def to_camera(self, points) -> np.ndarray:
-        """Camera coordinates ``R X + t`` of world points ``(..., 3)``."""
+        """Camera coordinates ``R X + t`` of world points.
+
+        Parameters
+        ----------
+        points : array_like of float, shape (..., 3)
+            World points [m].
+
+        Returns
+        -------
+        numpy.ndarray of float, shape (..., 3)
+            Camera coordinates [m] (x right, y down, z along the optical axis).
+        """
         points = check_last_axes(as_float_array(points, "points"), (3,), "points", "x, y, z [m]")
         return points @ self.R.T + self.t
 
     def depth(self, points) -> np.ndarray:
-        """Camera-z (distance along the optical axis) of world points ``(..., 3)`` -> ``(...)``."""
+        """Camera-z (distance along the optical axis) of world points.
+
+        Parameters
+        ----------
+        points : array_like of float, shape (..., 3)
+            World points [m].
+
+        Returns
+        -------
+        numpy.ndarray of float, shape (...)
+            Depth [m].
+        """
         points = check_last_axes(as_float_array(points, "points"), (3,), "points", "x, y, z [m]")
         return points @ self.R[2] + self.t[2]
 
     def project(self, points, *, name: str = "camera") -> np.ndarray:
-        """Pixel coordinates ``(..., 2)`` (x right, y down) of world points ``(..., 3)``.
+        """Pixel coordinates (x right, y down) of world points, with ``cv2.projectPoints``.
 
-        One ``cv2.projectPoints`` call for the whole batch. Raises ``ValueError`` if a
-        point is not in front of the camera (camera-z <= 0), where the pinhole model
-        has no meaning.
+        One ``cv2.projectPoints`` call for the whole batch.
+
+        Parameters
+        ----------
+        points : array_like of float, shape (..., 3)
+            World points [m].
+        name : str
+            The camera's name in error messages.
+
+        Returns
+        -------
+        numpy.ndarray of float, shape (..., 2)
+            Pixel coordinates.
+
+        Raises
+        ------
+        ValueError
+            A point not in front of the camera (camera-z <= 0), where the pinhole model
+            has no meaning.
         """
         points = check_last_axes(as_float_array(points, "points"), (3,), "points", "x, y, z [m]")
         flat = np.ascontiguousarray(points.reshape(-1, 3))
@@ -158,15 +289,38 @@ class PinholeCamera:
         return uv.reshape(points.shape[:-1] + (2,))
 
     def in_image(self, uv, margin: float = 0.0) -> np.ndarray:
-        """Whether pixel coordinates ``(..., 2)`` lie inside the image by ``margin`` px."""
+        """Whether pixel coordinates lie inside the image by a margin.
+
+        Parameters
+        ----------
+        uv : array_like of float, shape (..., 2)
+            Pixel coordinates (NaN allowed: outside).
+        margin : float
+            Least distance [px] from the image border.
+
+        Returns
+        -------
+        numpy.ndarray of bool, shape (...)
+            True inside.
+        """
         uv = check_last_axes(as_float_array(uv, "uv", finite=False), (2,), "uv", "x, y [px]")
         w, h = self.image_size
         return ((uv[..., 0] >= margin - 0.5) & (uv[..., 0] <= w - 0.5 - margin)
                 & (uv[..., 1] >= margin - 0.5) & (uv[..., 1] <= h - 0.5 - margin))
 
     def frustum(self, depth: float) -> np.ndarray:
-        """World coordinates ``(5, 3)`` of the optical centre and the four image corners
-        back-projected to camera-z ``depth`` [m] (distortion ignored): for drawing."""
+        """The optical centre and the image corners back-projected to a depth, for drawing.
+
+        Parameters
+        ----------
+        depth : float
+            Camera-z [m] of the corners (distortion ignored).
+
+        Returns
+        -------
+        numpy.ndarray of float, shape (5, 3)
+            World coordinates [m] of the centre and the four corners.
+        """
         w, h = self.image_size
         corners = np.array([[-0.5, -0.5], [w - 0.5, -0.5], [w - 0.5, h - 0.5], [-0.5, h - 0.5]])
         rays = np.linalg.solve(self.K, np.column_stack([corners, np.ones(4)]).T).T
@@ -176,20 +330,58 @@ class PinholeCamera:
 
     # ------------------------------------------------------------ serialisation
     def to_dict(self) -> dict:
-        """Plain-JSON description (lists of floats), e.g. for a cache manifest."""
+        """Plain-JSON description (lists of floats), e.g. for a cache manifest.
+
+        Returns
+        -------
+        dict
+            ``K``, ``dist``, ``image_size``, ``R``, ``t``.
+        """
         return {"K": self.K.tolist(), "dist": self.dist.tolist(),
                 "image_size": list(self.image_size), "R": self.R.tolist(), "t": self.t.tolist()}
 
     @classmethod
     def from_dict(cls, d: dict) -> PinholeCamera:
-        """Inverse of ``to_dict``."""
+        """The camera described by a ``to_dict()`` result.
+
+        Parameters
+        ----------
+        d : dict
+            As returned by ``to_dict``.
+
+        Returns
+        -------
+        PinholeCamera
+            The camera.
+        """
         return cls(np.array(d["K"]), np.array(d["dist"]), tuple(d["image_size"]),
                    np.array(d["R"]), np.array(d["t"]))
 
 
 @dataclass(frozen=True, eq=False)
 class StereoRig:
-    """A left and a right ``PinholeCamera`` with the same image size."""
+    """A left and a right ``PinholeCamera`` with the same image size.
+
+    Parameters
+    ----------
+    left, right : PinholeCamera
+        The two cameras.
+
+    Raises
+    ------
+    TypeError
+        A camera that is not a ``PinholeCamera``.
+    ValueError
+        Different image sizes.
+
+    Examples
+    --------
+    >>> rig = StereoRig.default()
+    >>> rig.image_size, round(rig.baseline, 6)
+    ((640, 480), 0.07)
+    >>> StereoRig.from_dict(rig.to_dict()).to_dict() == rig.to_dict()
+    True
+    """
 
     left: PinholeCamera
     right: PinholeCamera
@@ -206,19 +398,46 @@ class StereoRig:
     def default(cls, image_size=(640, 480), *, focal_px: float = 860.0, distance: float = 0.30,
                 baseline: float = 0.07, elevation: float = np.deg2rad(15.0),
                 azimuth: float = 0.0, target=(0.0, 0.0, 0.032)) -> StereoRig:
-        """The workbook's rig: a verged pair looking at ``target`` [m] from the side.
+        """The workbook's rig: a verged pair looking at the robot from the side.
 
-        The midpoint of the two optical centres sits ``distance`` [m] from ``target``
-        on the ``-y`` side of the robot (rotated by ``azimuth`` about z), raised by
-        ``elevation`` [rad]; the cameras are ``baseline`` [m] apart along the
-        horizontal perpendicular to the view, and both look at ``target`` (vergence
-        ``2 atan(baseline / (2 distance))``). ``focal_px`` scales with the image width
-        (860 px at 640 px wide), so a larger image sees the same field of view.
+        The midpoint of the two optical centres sits ``distance`` from ``target`` on the
+        ``-y`` side of the robot (rotated by ``azimuth`` about z), raised by
+        ``elevation``; the cameras are ``baseline`` apart along the horizontal
+        perpendicular to the view, and both look at ``target`` (vergence
+        ``2 atan(baseline / (2 distance))``).
+
+        Parameters
+        ----------
+        image_size : tuple of int
+            ``(width, height)`` [px], each in ``LIMITS["image_size"]``.
+        focal_px : float
+            Focal length [px] at 640 px wide; it scales with the width, so a larger image
+            sees the same field of view.
+        distance : float
+            Distance [m] of the cameras' midpoint from ``target``, in ``LIMITS["distance"]``.
+        baseline : float
+            Distance [m] between the optical centres, in ``LIMITS["baseline"]``.
+        elevation : float
+            Angle [rad] above the horizontal, in ``(-pi/2, pi/2)``.
+        azimuth : float
+            Rotation [rad] of the viewpoint about z.
+        target : array_like of float, shape (3,)
+            The point [m] both cameras look at.
+
+        Returns
+        -------
+        StereoRig
+            The rig.
+
+        Raises
+        ------
+        ValueError
+            An argument out of its range (named in the message).
         """
         w, h = _check_image_size(image_size)
-        for name, value in (("distance", distance), ("baseline", baseline), ("focal_px", focal_px)):
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"{name} must be positive, got {value!r}")
+        distance = _check_length(distance, "distance", "m")
+        baseline = _check_length(baseline, "baseline", "m")
+        focal_px = _check_length(focal_px, "focal_px", "px")
         if not abs(elevation) < np.pi / 2:
             raise ValueError(f"elevation must lie in (-pi/2, pi/2) rad, got {elevation!r}")
         target = check_last_axes(as_float_array(target, "target").ravel(), (3,), "target")
@@ -233,40 +452,110 @@ class StereoRig:
 
     @property
     def image_size(self) -> tuple[int, int]:
-        """``(width, height)`` in pixels, shared by both cameras."""
+        """``(width, height)`` in pixels, shared by both cameras.
+
+        Returns
+        -------
+        tuple of int
+            The size.
+        """
         return self.left.image_size
 
     @property
     def cameras(self) -> tuple[PinholeCamera, PinholeCamera]:
-        """``(left, right)``."""
+        """Both cameras.
+
+        Returns
+        -------
+        tuple of PinholeCamera
+            ``(left, right)``.
+        """
         return (self.left, self.right)
 
     @property
     def baseline(self) -> float:
-        """Distance between the optical centres [m]."""
+        """Distance between the optical centres [m].
+
+        Returns
+        -------
+        float
+            The baseline.
+        """
         return float(np.linalg.norm(self.right.center - self.left.center))
 
     @property
     def vergence(self) -> float:
-        """Angle between the two optical axes [rad]."""
+        """Angle between the two optical axes [rad].
+
+        Returns
+        -------
+        float
+            The vergence.
+        """
         c = np.clip(self.left.optical_axis @ self.right.optical_axis, -1.0, 1.0)
         return float(np.arccos(c))
 
     def project(self, points) -> tuple[np.ndarray, np.ndarray]:
-        """``(uv_left, uv_right)``, each ``(..., 2)`` px, of world points ``(..., 3)``."""
+        """Pixel coordinates of world points in both cameras.
+
+        Parameters
+        ----------
+        points : array_like of float, shape (..., 3)
+            World points [m].
+
+        Returns
+        -------
+        uv_left, uv_right : numpy.ndarray of float, shape (..., 2)
+            Pixel coordinates in the left and the right image.
+
+        Raises
+        ------
+        ValueError
+            A point behind a camera (the message names which).
+        """
         return (self.left.project(points, name="left camera"),
                 self.right.project(points, name="right camera"))
 
     def in_both_images(self, points, margin: float = 0.0) -> np.ndarray:
-        """Whether world points ``(..., 3)`` project inside both images by ``margin`` px."""
+        """Whether world points project inside both images by a margin.
+
+        Parameters
+        ----------
+        points : array_like of float, shape (..., 3)
+            World points [m].
+        margin : float
+            Least distance [px] from the image borders.
+
+        Returns
+        -------
+        numpy.ndarray of bool, shape (...)
+            True where inside both.
+        """
         uv_l, uv_r = self.project(points)
         return self.left.in_image(uv_l, margin) & self.right.in_image(uv_r, margin)
 
     def to_dict(self) -> dict:
-        """Plain-JSON description of both cameras."""
+        """Plain-JSON description of both cameras.
+
+        Returns
+        -------
+        dict
+            ``{"left": ..., "right": ...}``, each ``PinholeCamera.to_dict()``.
+        """
         return {"left": self.left.to_dict(), "right": self.right.to_dict()}
 
     @classmethod
     def from_dict(cls, d: dict) -> StereoRig:
-        """Inverse of ``to_dict``."""
+        """The rig described by a ``to_dict()`` result.
+
+        Parameters
+        ----------
+        d : dict
+            As returned by ``to_dict``.
+
+        Returns
+        -------
+        StereoRig
+            The rig.
+        """
         return cls(PinholeCamera.from_dict(d["left"]), PinholeCamera.from_dict(d["right"]))

@@ -24,20 +24,44 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
 from . import cache, kinematics
-from ._checks import as_generator, check_positive_int
+from ._checks import as_generator, check_int_range, check_positive_int
 from ._files import code_digest
 from .camera import StereoRig
 from .render import StereoFrame, check_render_options, render_masks, render_shape
 from .robot import Robot, RobotShape
 
-WORKSPACES = {"standard": np.deg2rad(45.0), "wide": np.deg2rad(70.0)}
-"""Maximum bending angle ``theta0 - theta_L`` of every segment [rad], per workspace."""
+__all__ = [
+    "GENERATOR_VERSION",
+    "LIMITS",
+    "SHAPES",
+    "WORKSPACES",
+    "Dataset",
+    "config_rng",
+    "frame_rng",
+    "make_dataset",
+    "max_bend",
+    "sample_workspace",
+]
+
+WORKSPACES = MappingProxyType({"standard": float(np.deg2rad(45.0)), "wide": float(np.deg2rad(70.0))})
+"""Maximum bending angle ``theta0 - theta_L`` of every segment [rad], per workspace (read-only)."""
 
 SHAPES = ("model", "physics")
+"""What the frames show: the constant-curvature ``"model"`` or ``"physics"``-settled shapes."""
+
+LIMITS = MappingProxyType({"n_frames": (1, 1_000_000), "n_samples": (1, 10_000_000),
+                           "n_segments": (1, 20), "chunk_size": (1, 10_000)})
+"""Accepted ranges of the data set's sizes (outside them: ``ValueError``).
+
+``n_frames`` of ``make_dataset`` (the paper has 3483; a million frames take days to
+render), ``n_samples`` and ``n_segments`` of ``sample_workspace``, ``chunk_size`` (frames
+per resumable chunk); worker counts follow ``cache.LIMITS["n_jobs"]``.
+"""
 
 GENERATOR_VERSION = 1
 """Bumped by hand when the meaning of cached data changes beyond the code digest."""
@@ -54,33 +78,117 @@ def _check_seed(seed) -> int:
 
 
 def config_rng(seed: int) -> np.random.Generator:
-    """The generator of a data set's configurations (independent of every frame's)."""
+    """The generator of a data set's configurations (independent of every frame's).
+
+    Parameters
+    ----------
+    seed : int
+        The data set's seed (>= 0).
+
+    Returns
+    -------
+    numpy.random.Generator
+        A fresh generator, the same for the same seed.
+
+    Examples
+    --------
+    >>> config_rng(0).random() == config_rng(0).random()
+    True
+    """
     return np.random.default_rng(np.random.SeedSequence(_check_seed(seed), spawn_key=(0,)))
 
 
 def frame_rng(seed: int, index: int) -> np.random.Generator:
-    """The generator of frame ``index`` of the data set with ``seed`` (noise, occluder, ...)."""
+    """The generator of one frame of a data set (noise, occluder, ...).
+
+    Parameters
+    ----------
+    seed : int
+        The data set's seed (>= 0).
+    index : int
+        The frame's index (>= 0).
+
+    Returns
+    -------
+    numpy.random.Generator
+        A fresh generator that depends only on ``(seed, index)``.
+
+    Examples
+    --------
+    >>> frame_rng(0, 5).random() == frame_rng(0, 5).random() != frame_rng(0, 6).random()
+    True
+    """
     index = check_positive_int(index, "index", minimum=0)
     return np.random.default_rng(np.random.SeedSequence(_check_seed(seed), spawn_key=(1, index)))
 
 
 def max_bend(workspace) -> float:
-    """Maximum bending angle [rad] of ``workspace`` (a name in ``WORKSPACES``)."""
+    """Maximum bending angle of a workspace.
+
+    Parameters
+    ----------
+    workspace : {'standard', 'wide'}
+        A name in ``WORKSPACES``.
+
+    Returns
+    -------
+    float
+        The largest ``theta0 - theta_L`` of every segment [rad].
+
+    Raises
+    ------
+    ValueError
+        An unknown workspace.
+
+    Examples
+    --------
+    >>> round(float(np.degrees(max_bend("wide"))), 6)
+    70.0
+    """
     if workspace not in WORKSPACES:
         raise ValueError(f"workspace must be one of {sorted(WORKSPACES)}, got {workspace!r}")
     return float(WORKSPACES[workspace])
 
 
 def sample_workspace(n, rng, n_segments: int = 3, workspace: str = "standard") -> np.ndarray:
-    """``n`` random configurations ``(n, n_segments, 2)`` of ``[theta_L, delta]`` [rad].
+    """Random configurations of the workspace, uniform in bend and bending plane.
 
     Bending ``theta0 - theta_L`` uniform in ``[0, max_bend(workspace)]``, ``delta``
     uniform in ``[-pi, pi)``, independently per segment. One ``rng.random`` call of
     shape ``(n, n_segments, 2)``, so the first ``m`` of ``n`` samples equal a sample of
     ``m`` from the same generator state.
+
+    Parameters
+    ----------
+    n : int
+        Number of configurations, in ``LIMITS["n_samples"]``.
+    rng : numpy.random.Generator or int
+        Generator or seed.
+    n_segments : int
+        Segments per configuration, in ``LIMITS["n_segments"]``.
+    workspace : {'standard', 'wide'}
+        Bending up to 45 or 70 deg.
+
+    Returns
+    -------
+    numpy.ndarray of float, shape (n, n_segments, 2)
+        Rows ``[theta_L, delta]`` [rad].
+
+    Raises
+    ------
+    TypeError, ValueError
+        Bad sizes, generator or workspace.
+
+    Examples
+    --------
+    >>> configs = sample_workspace(4, 0)
+    >>> configs.shape
+    (4, 3, 2)
+    >>> bool(np.array_equal(sample_workspace(2, 0), configs[:2]))  # a prefix
+    True
     """
-    n = check_positive_int(n, "n")
-    n_segments = check_positive_int(n_segments, "n_segments")
+    n = check_int_range(n, "n", *LIMITS["n_samples"])
+    n_segments = check_int_range(n_segments, "n_segments", *LIMITS["n_segments"])
     top = max_bend(workspace)
     rng = as_generator(rng)
     u = rng.random((n, n_segments, 2))
@@ -95,13 +203,52 @@ def sample_workspace(n, rng, n_segments: int = 3, workspace: str = "standard") -
 class Dataset:
     """A cached synthetic data set; frames are rendered on demand.
 
-    ``configs`` ``(n, n_seg, 2)``; ``targets`` ``(n, n_seg, 3)`` ZYX Euler angles [rad]
-    of the end disks of the shapes that are rendered (the settled ones for physics
-    shapes); ``commanded_targets`` those of the commanded configurations (equal to
-    ``targets`` for model shapes); ``end_rotations`` ``(n, n_seg, 3, 3)`` of the
-    rendered shapes; ``visibility`` ``(n, 2, n_seg)`` visible pixel counts (left, right)
-    of each segment. ``manifest`` holds every parameter, ``key`` its hash (later
-    caches use it), ``path`` the cache file.
+    Made by ``make_dataset``; the arrays come from the cache file ``path``.
+
+    Parameters
+    ----------
+    configs : numpy.ndarray of float, shape (n, n_seg, 2)
+        Commanded configurations [rad].
+    targets : numpy.ndarray of float, shape (n, n_seg, 3)
+        ZYX Euler angles [rad] of the end disks of the shapes that are rendered (the
+        settled ones for physics shapes).
+    commanded_targets : numpy.ndarray of float, shape (n, n_seg, 3)
+        Those of the commanded configurations (equal to ``targets`` for model shapes).
+    end_rotations : numpy.ndarray of float, shape (n, n_seg, 3, 3)
+        End-disk rotations ``R^0_k`` of the rendered shapes.
+    visibility : numpy.ndarray of int, shape (n, 2, n_seg)
+        Visible pixel count of each segment in the left and the right image.
+    seed : int
+        The seed; frame ``i`` depends only on ``(seed, i)``.
+    robot : snakelab.robot.Robot
+        The robot.
+    rig : snakelab.camera.StereoRig
+        The cameras.
+    render_options : dict
+        Options of every frame (``render.check_render_options`` form).
+    shapes : {'model', 'physics'}
+        What the frames show.
+    workspace : {'standard', 'wide'}
+        The sampled workspace.
+    manifest : dict
+        Every parameter, and the code digest.
+    key : str
+        The manifest's hash (later caches use it).
+    path : pathlib.Path
+        The cache file.
+    from_cache : bool
+        Whether the arrays were loaded rather than generated.
+    shape_arrays : dict or None
+        The settled shapes' arrays (physics shapes only).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> ds = make_dataset(3, seed=0, cache_dir=tempfile.mkdtemp(), n_jobs=1, progress=False)
+    >>> len(ds), ds.targets.shape, ds.from_cache
+    (3, (3, 3, 3), False)
+    >>> ds.frame(1).left.tobytes() == ds.frame(1).left.tobytes()  # rendered from (seed, 1)
+    True
     """
 
     configs: np.ndarray
@@ -137,7 +284,23 @@ class Dataset:
         return int(i) % n
 
     def shape(self, i) -> RobotShape:
-        """The 3D shape rendered in frame ``i`` (model or settled)."""
+        """The 3D shape rendered in one frame (model or settled).
+
+        Parameters
+        ----------
+        i : int
+            Frame index (negative counts from the end).
+
+        Returns
+        -------
+        snakelab.robot.RobotShape
+            The shape of frame ``i``.
+
+        Raises
+        ------
+        TypeError, IndexError
+            Not an integer, or out of range.
+        """
         i = self._index(i)
         if self.shape_arrays is None:
             return self.robot.shape(self.configs[i])
@@ -146,18 +309,51 @@ class Dataset:
                           a["end_positions"][i], a["base_positions"][i])
 
     def frame(self, i) -> StereoFrame:
-        """Frame ``i`` rendered from ``(seed, i)``: the same bytes on every call."""
+        """One frame, rendered from ``(seed, i)``: the same bytes on every call.
+
+        Parameters
+        ----------
+        i : int
+            Frame index (negative counts from the end).
+
+        Returns
+        -------
+        snakelab.render.StereoFrame
+            Images and masks of frame ``i``.
+        """
         i = self._index(i)
         return render_shape(self.robot, self.rig, self.shape(i), frame_rng(self.seed, i),
                             **self.render_options)
 
     def frames(self, indices: Iterable[int] | None = None) -> Iterator[StereoFrame]:
-        """Frames ``indices`` (default: all), rendered one at a time."""
+        """Several frames, rendered one at a time.
+
+        Parameters
+        ----------
+        indices : iterable of int, optional
+            Frame indices; default all frames in order.
+
+        Yields
+        ------
+        snakelab.render.StereoFrame
+            One frame per index.
+        """
         for i in range(len(self)) if indices is None else indices:
             yield self.frame(i)
 
     def visible(self, min_pixels: int = 1) -> np.ndarray:
-        """``(n, n_seg)`` bool: segment seen by at least ``min_pixels`` px in BOTH cameras."""
+        """Which segments both cameras see by at least a number of pixels.
+
+        Parameters
+        ----------
+        min_pixels : int
+            Least visible pixels in EACH camera.
+
+        Returns
+        -------
+        numpy.ndarray of bool, shape (n, n_seg)
+            True where the segment is seen by both.
+        """
         return self.visibility.min(axis=1) >= min_pixels
 
 
@@ -225,23 +421,70 @@ def make_dataset(n_frames: int, seed: int, workspace: str = "standard", *, robot
                  rig: StereoRig | None = None, render_options: dict | None = None,
                  shapes: str = "model", physics_options: dict | None = None, cache_dir=None,
                  n_jobs: int = 2, progress: bool = True, chunk_size: int = 64) -> Dataset:
-    """Generate (or load from the cache) a synthetic data set of ``n_frames`` stereo frames.
+    """Generate (or load from the cache) a synthetic data set of stereo frames.
+
+    Configuration ``i`` and frame ``i`` depend only on ``(seed, i)``, so a smaller set is a
+    prefix of a larger one with the same seed. A cache file that fails a check (an array
+    edited behind its manifest, a damaged file) is reported and rebuilt.
 
     Parameters
     ----------
-    n_frames, seed: size and seed; configuration ``i`` and frame ``i`` depend only on
-        ``(seed, i)`` (a smaller set is a prefix of a larger one with the same seed).
-    workspace: ``"standard"`` (bending up to 45 deg) or ``"wide"`` (70 deg).
-    robot, rig: default ``Robot()`` and ``StereoRig.default()``.
-    render_options: keyword arguments of ``render_stereo`` used for every frame
-        (``background``, ``noise_sigma``, ``blur_sigma``, ``brightness``, ``occluder``).
-    shapes: ``"model"`` (constant-curvature kinematics) or ``"physics"``
-        (``snakelab.physics.settle(robot, configs[i], **physics_options)`` per frame).
-    cache_dir: folder of the cache (default ``$SNAKELAB_CACHE`` or ``<repo>/data/cache``).
-    n_jobs, chunk_size: joblib workers and frames per resumable chunk.
-    progress: show a ``tqdm.auto`` bar while generating.
+    n_frames : int
+        Number of frames, in ``LIMITS["n_frames"]``.
+    seed : int
+        Seed (>= 0).
+    workspace : {'standard', 'wide'}
+        Bending up to 45 deg or 70 deg.
+    robot : snakelab.robot.Robot or None
+        Default ``Robot()``.
+    rig : snakelab.camera.StereoRig or None
+        Default ``StereoRig.default()``.
+    render_options : dict or None
+        Keyword arguments of ``render_stereo`` used for every frame (``background``,
+        ``noise_sigma``, ``blur_sigma``, ``brightness``, ``occluder``).
+    shapes : {'model', 'physics'}
+        Constant-curvature kinematics, or ``snakelab.physics.settle(robot, configs[i],
+        **physics_options)`` per frame.
+    physics_options : dict or None
+        Keywords of ``physics.settle`` (JSON values); only with ``shapes="physics"``.
+    cache_dir : str, os.PathLike or None
+        Folder of the cache (default ``cache.default_cache_dir()``); an empty string is
+        refused.
+    n_jobs : int
+        Worker processes, in ``cache.LIMITS["n_jobs"]`` (or -1: every core).
+    progress : bool
+        Show a ``tqdm.auto`` bar while generating.
+    chunk_size : int
+        Frames per resumable chunk, in ``LIMITS["chunk_size"]``.
+
+    Returns
+    -------
+    Dataset
+        The data set (``from_cache`` says whether it was loaded).
+
+    Raises
+    ------
+    TypeError, ValueError
+        A bad argument (named in the message, with its accepted range).
+    OSError
+        The cache folder cannot be written.
+
+    Warns
+    -----
+    snakelab.cache.CacheCorruptWarning
+        The cache file failed a check; it is rebuilt.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = tempfile.mkdtemp()
+    >>> a = make_dataset(4, seed=1, cache_dir=folder, n_jobs=1, progress=False)
+    >>> b = make_dataset(4, seed=1, cache_dir=folder, n_jobs=1, progress=False)
+    >>> b.from_cache, a.key == b.key
+    (True, True)
     """
-    n_frames = check_positive_int(n_frames, "n_frames")
+    n_frames = check_int_range(n_frames, "n_frames", *LIMITS["n_frames"])
+    chunk_size = check_int_range(chunk_size, "chunk_size", *LIMITS["chunk_size"])
     seed = _check_seed(seed)
     max_bend(workspace)
     robot = Robot() if robot is None else robot
@@ -267,7 +510,8 @@ def make_dataset(n_frames: int, seed: int, workspace: str = "standard", *, robot
     manifest = cache.canonical_manifest(_manifest(n_frames, seed, workspace, robot, rig, options,
                                                   shapes, phys_json))
     key = cache.manifest_key(manifest)
-    path = cache.resolve_cache_dir(cache_dir) / f"dataset-{key}.npz"
+    folder = cache.resolve_cache_dir(cache_dir)  # before any work: refuse "" or a file at once
+    path = folder / f"dataset-{key}.npz"
     configs = sample_workspace(n_frames, config_rng(seed), robot.n_segments, workspace)
 
     built = []

@@ -21,13 +21,17 @@ Options (all random choices come from the ``rng`` argument; same rng, same bytes
 ``background`` ``"plain"`` (uniform light grey) or ``"bench"`` (a low-saturation
 textured bench top); ``noise_sigma`` (Gaussian sensor noise, grey levels),
 ``blur_sigma`` (Gaussian optical blur, px), ``brightness`` (gain on the whole image);
-each of the three is a number or a ``(low, high)`` range drawn uniformly per frame;
+each of the three is a number or a ``(low, high)`` range drawn uniformly per frame, inside
+the bounds of ``LIMITS`` (a blur of 1e4 px would take hours, not make a picture);
 ``occluder`` ``None``, an ``Occluder``, its ``to_dict()``, or ``"random"`` (a shaft
 placed in front of a random disk of the robot, per frame).
 
+Pixel boxes are ``(x0, y0, x1, y1)``, half-open integer pixels, as everywhere in the package.
+
 Speed: per-pixel random numbers for a 640 x 480 x 3 image cost several milliseconds,
-so sensor noise and the bench texture are taken from fixed banks (made once per
-process and image size from a constant seed, never from global state); the frame's
+so sensor noise and the bench texture are taken from fixed, read-only banks (made once per
+process and image size from a constant seed and memoised; nothing mutable at module
+level); the frame's
 ``rng`` picks an offset into the bank (and a sign for the noise). Noise and brightness
 are then one ``cv2.addWeighted`` pass.
 """
@@ -35,13 +39,37 @@ are then one ``cv2.addWeighted`` pass.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
+from types import MappingProxyType
 
 import cv2
 import numpy as np
 
-from ._checks import as_float_array, as_generator, check_last_axes
+from ._checks import as_float_array, as_generator, check_int_range, check_last_axes
 from .camera import PinholeCamera, StereoRig
 from .robot import Robot, RobotShape
+
+__all__ = [
+    "AMBIENT",
+    "BACKGROUNDS",
+    "DIFFUSE",
+    "LABEL_MOUNT",
+    "LABEL_OCCLUDER",
+    "LIGHT_DIRECTION",
+    "LIMITS",
+    "MOUNT_COLOR",
+    "MOUNT_LENGTH",
+    "MOUNT_RADIUS_FRACTION",
+    "N_RING",
+    "Occluder",
+    "PLAIN_BACKGROUND",
+    "StereoFrame",
+    "TUBE_RADIUS_FRACTION",
+    "check_render_options",
+    "render_masks",
+    "render_shape",
+    "render_stereo",
+]
 
 # ---------------------------------------------------------------- scene constants
 N_RING = 16
@@ -60,6 +88,7 @@ MOUNT_COLOR = (95, 95, 100)
 """BGR colour of the mount (the base disk is its top face)."""
 
 LIGHT_DIRECTION = np.array([-0.35, -0.75, 0.55]) / np.linalg.norm([-0.35, -0.75, 0.55])
+LIGHT_DIRECTION.setflags(write=False)
 """Unit vector towards the light (world frame): from the cameras' side, above, left."""
 
 AMBIENT, DIFFUSE = 0.38, 0.62
@@ -73,25 +102,66 @@ BACKGROUNDS = ("plain", "bench")
 LABEL_MOUNT, LABEL_OCCLUDER = 254, 255
 """Label-image values of the non-robot objects (0 is background, k + 1 is segment k)."""
 
+LIMITS = MappingProxyType({
+    "noise_sigma": 64.0,
+    "blur_sigma": 20.0,
+    "brightness": 4.0,
+    "disks": 2_000,
+    "occluder_radius": 0.05,
+    "occluder_length": 2.0,
+    "occluder_offset": 1.0,
+    "occluder_pieces": 256,
+})
+"""Upper bounds of the renderer's size-like options (outside them: ``ValueError``).
+
+``noise_sigma`` [grey levels] (64 already clips a quarter of the pixels), ``blur_sigma``
+[px] (20 px smears a 9 mm disk over the whole robot at the default rig; the kernel's cost
+grows with sigma), ``brightness`` (gain, > 0), ``disks``: disks of the robot drawn
+(``n_segments * n_disks``, each three cylinders); an occluder's ``radius`` [m], length
+``|end - start|`` [m], ``offset`` from the point it crosses [m] and ``n_pieces``.
+"""
+
 _SHIFT = 4
 _SCALE = 1 << _SHIFT
 _NOISE_UNIT = 32.0      # noise bank: int8 values round(32 * N(0, 1)), clipped at +-127
 _BANK_PAD = 128         # the banks are this many pixels larger than the image, per axis
 _BANK_SEED = 20120514   # constant seed of the banks (not a global state)
-_BANKS: dict = {}
 
 _ANGLES = np.linspace(0.0, 2.0 * np.pi, N_RING, endpoint=False)
 _COS, _SIN = np.cos(_ANGLES), np.sin(_ANGLES)
+for _a in (_ANGLES, _COS, _SIN):
+    _a.setflags(write=False)
+del _a
 
 
 # ---------------------------------------------------------------- frames and occluders
 
 @dataclass(frozen=True, eq=False)
 class StereoFrame:
-    """One rendered stereo frame.
+    """One rendered stereo frame: both images and the ground-truth masks of each segment.
 
-    ``left``, ``right``: ``(H, W, 3)`` uint8 BGR images; ``masks_left``,
-    ``masks_right``: ``(n_seg, H, W)`` bool, the visible pixels of each segment.
+    Parameters
+    ----------
+    left, right : numpy.ndarray of uint8, shape (H, W, 3)
+        The left and right BGR images.
+    masks_left, masks_right : numpy.ndarray of bool, shape (n_seg, H, W)
+        The pixels of each segment that the left / right camera sees.
+
+    See Also
+    --------
+    render_stereo, render_shape
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snakelab.camera import StereoRig
+    >>> from snakelab.robot import Robot
+    >>> config = np.array([[np.pi / 2 - 0.5, 0.3], [np.pi / 2 - 0.4, 2.0], [np.pi / 2 - 0.6, -1.2]])
+    >>> frame = render_stereo(Robot(), StereoRig.default(), config, rng=0)
+    >>> frame.left.shape, frame.left.dtype, frame.masks_left.shape
+    ((480, 640, 3), dtype('uint8'), (3, 480, 640))
+    >>> bool(np.all(frame.visible_pixels > 100))  # every segment seen by both cameras
+    True
     """
 
     left: np.ndarray
@@ -101,7 +171,13 @@ class StereoFrame:
 
     @property
     def visible_pixels(self) -> np.ndarray:
-        """Visible pixel count of each segment, ``(2, n_seg)`` int (row 0 left, row 1 right)."""
+        """Visible pixel count of each segment, row 0 the left camera, row 1 the right.
+
+        Returns
+        -------
+        numpy.ndarray of int, shape (2, n_seg)
+            Pixels of each mask.
+        """
         return np.stack([self.masks_left.sum(axis=(1, 2)), self.masks_right.sum(axis=(1, 2))])
 
 
@@ -118,10 +194,38 @@ def _perpendicular_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True, eq=False)
 class Occluder:
-    """A grey instrument shaft: a cylinder from ``start`` to ``end`` [m] of ``radius`` [m].
+    """A grey instrument shaft: a cylinder that can hide parts of the robot.
 
     It is drawn in ``n_pieces`` short pieces, each depth-sorted with the robot's parts,
     so the shaft can pass in front of one segment and behind another.
+
+    Parameters
+    ----------
+    start, end : array_like of float, shape (3,)
+        The axis' end points [m], at most ``LIMITS["occluder_length"]`` apart.
+    radius : float
+        Radius [m], in ``(0, LIMITS["occluder_radius"]]``.
+    color : tuple of int
+        BGR colour, each in 0..255.
+    n_pieces : int
+        Pieces drawn, in ``[1, LIMITS["occluder_pieces"]]``.
+
+    Raises
+    ------
+    ValueError
+        Equal end points, or a value out of range.
+
+    See Also
+    --------
+    render_shape : takes ``occluder=`` an ``Occluder``, its ``to_dict()`` or ``"random"``.
+
+    Examples
+    --------
+    >>> shaft = Occluder([0.0, -0.05, 0.03], [0.0, 0.05, 0.03], radius=0.002)
+    >>> Occluder.from_dict(shaft.to_dict()).to_dict() == shaft.to_dict()
+    True
+    >>> shaft.to_dict()["n_pieces"]
+    12
     """
 
     start: np.ndarray
@@ -136,29 +240,68 @@ class Occluder:
                                 "point [m]")
             v.setflags(write=False)
             object.__setattr__(self, name, v)
-        if np.linalg.norm(self.end - self.start) < 1e-9:
+        length = float(np.linalg.norm(self.end - self.start))
+        if length < 1e-9:
             raise ValueError("Occluder start and end must be different points")
-        if not np.isfinite(self.radius) or self.radius <= 0:
-            raise ValueError(f"Occluder radius must be a positive length in metres, got {self.radius!r}")
+        if length > LIMITS["occluder_length"]:
+            raise ValueError(f"Occluder start and end must be at most {LIMITS['occluder_length']:g} m "
+                             f"apart, got {length:.6g} m")
+        if not np.isfinite(self.radius) or not 0 < self.radius <= LIMITS["occluder_radius"]:
+            raise ValueError(f"Occluder radius must be > 0 and <= {LIMITS['occluder_radius']:g} m, "
+                             f"got {self.radius!r}")
         color = tuple(int(c) for c in self.color)
         if len(color) != 3 or min(color) < 0 or max(color) > 255:
             raise ValueError(f"Occluder color must be a BGR triple in 0..255, got {self.color!r}")
         object.__setattr__(self, "color", color)
-        if isinstance(self.n_pieces, bool) or not isinstance(self.n_pieces, (int, np.integer)) \
-                or self.n_pieces < 1:
-            raise ValueError(f"Occluder n_pieces must be an integer >= 1, got {self.n_pieces!r}")
-        object.__setattr__(self, "n_pieces", int(self.n_pieces))
+        try:
+            pieces = check_int_range(self.n_pieces, "Occluder n_pieces", 1, LIMITS["occluder_pieces"])
+        except TypeError as exc:
+            raise ValueError(str(exc)) from None
+        object.__setattr__(self, "n_pieces", pieces)
 
     @classmethod
     def across(cls, rig: StereoRig, point, angle: float, *, offset: float = 0.01,
                radius: float = 0.003, length: float = 0.2, **kwargs) -> Occluder:
-        """A shaft crossing the view in front of ``point`` [m].
+        """A shaft crossing the view in front of a point.
 
         The shaft is perpendicular to the rig's mean viewing direction, tilted by
-        ``angle`` [rad] in the image plane (0: horizontal in the images), centred on
-        ``point`` moved ``offset`` [m] towards the cameras (negative: behind it).
+        ``angle`` in the image plane, centred on ``point`` moved ``offset`` towards the
+        cameras.
+
+        Parameters
+        ----------
+        rig : snakelab.camera.StereoRig
+            The rig whose view the shaft crosses.
+        point : array_like of float, shape (3,)
+            The point [m] the shaft passes in front of.
+        angle : float
+            Tilt [rad] in the image plane; 0 is horizontal in the images.
+        offset : float
+            Distance [m] from ``point`` towards the cameras (negative: behind it), at most
+            ``LIMITS["occluder_offset"]`` in size.
+        radius : float
+            Radius of the shaft [m].
+        length : float
+            Length of the shaft [m].
+        **kwargs
+            ``color``, ``n_pieces`` of the ``Occluder``.
+
+        Returns
+        -------
+        Occluder
+            The shaft.
+
+        Examples
+        --------
+        >>> from snakelab.camera import StereoRig
+        >>> shaft = Occluder.across(StereoRig.default(), [0.0, 0.0, 0.03], angle=0.0)
+        >>> round(float(np.linalg.norm(shaft.end - shaft.start)), 6)
+        0.2
         """
         point = check_last_axes(as_float_array(point, "point").ravel(), (3,), "point")
+        if not np.isfinite(offset) or abs(offset) > LIMITS["occluder_offset"]:
+            raise ValueError(f"offset must lie in [-{LIMITS['occluder_offset']:g}, "
+                             f"{LIMITS['occluder_offset']:g}] m, got {offset!r}")
         view = _unit(rig.left.optical_axis + rig.right.optical_axis)
         right = _unit(rig.left.R[0] + rig.right.R[0])
         right = _unit(right - (right @ view) * view)
@@ -171,14 +314,49 @@ class Occluder:
     @classmethod
     def random(cls, rng, rig: StereoRig, shape: RobotShape, *, disk_radius: float = 0.0045,
                radius=(0.002, 0.0035), max_gap: float = 0.012, length: float = 0.2) -> Occluder:
-        """A shaft in front of a random disk of ``shape`` (one configuration).
+        """A shaft in front of a random disk of one robot shape, hiding part of the robot.
 
         Picks a disk uniformly, a tilt uniformly in ``[0, pi)``, a radius uniformly in
-        ``radius`` [m] and a clearance uniformly in ``[0, max_gap]`` [m] between the
-        rim of the disk (of ``disk_radius`` [m]) and the shaft on the cameras' side, so
-        the shaft hides part of the robot.
+        ``radius`` and a clearance uniformly in ``[0, max_gap]`` between the rim of the
+        disk and the shaft on the cameras' side.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator or int
+            Generator (or seed) of the random choices.
+        rig : snakelab.camera.StereoRig
+            The rig.
+        shape : snakelab.robot.RobotShape
+            The shape of ONE configuration.
+        disk_radius : float
+            Radius of the robot's disks [m].
+        radius : tuple of float
+            ``(low, high)`` range of the shaft's radius [m].
+        max_gap : float
+            Largest clearance [m] between the disk's rim and the shaft.
+        length : float
+            Length of the shaft [m].
+
+        Returns
+        -------
+        Occluder
+            The shaft.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from snakelab.camera import StereoRig
+        >>> from snakelab.robot import Robot
+        >>> robot = Robot()
+        >>> shape = robot.shape(np.array([[np.pi / 2 - 0.5, 0.0]] * 3))
+        >>> a = Occluder.random(7, StereoRig.default(), shape)
+        >>> b = Occluder.random(7, StereoRig.default(), shape)
+        >>> a.to_dict() == b.to_dict()  # same seed, same shaft
+        True
         """
         rng = as_generator(rng)
+        if not 0 <= max_gap <= LIMITS["occluder_offset"]:
+            raise ValueError(f"max_gap must lie in [0, {LIMITS['occluder_offset']:g}] m, got {max_gap!r}")
         centers = np.asarray(shape.disk_centers).reshape(-1, 3)
         u = rng.random(4)
         point = centers[min(int(u[0] * len(centers)), len(centers) - 1)]
@@ -187,13 +365,30 @@ class Occluder:
                           radius=r, length=length)
 
     def to_dict(self) -> dict:
-        """Plain-JSON description."""
+        """Plain-JSON description, for render options and cache manifests.
+
+        Returns
+        -------
+        dict
+            ``start``, ``end`` (lists), ``radius``, ``color`` (list), ``n_pieces``.
+        """
         return {"start": self.start.tolist(), "end": self.end.tolist(), "radius": float(self.radius),
                 "color": list(self.color), "n_pieces": self.n_pieces}
 
     @classmethod
     def from_dict(cls, d: dict) -> Occluder:
-        """Inverse of ``to_dict``."""
+        """The occluder described by a ``to_dict()`` result.
+
+        Parameters
+        ----------
+        d : dict
+            As returned by ``to_dict``.
+
+        Returns
+        -------
+        Occluder
+            The occluder.
+        """
         return cls(np.array(d["start"]), np.array(d["end"]), radius=float(d["radius"]),
                    color=tuple(d["color"]), n_pieces=int(d["n_pieces"]))
 
@@ -217,10 +412,11 @@ def _scalar_or_range(value, name: str, unit: str, *, positive: bool = False) -> 
         lo, hi = (float(v) for v in arr)
     else:
         raise ValueError(f"{name} must be a number or a (low, high) range in {unit}, got {value!r}")
+    top = LIMITS[name]
     bad = (lo <= 0) if positive else (lo < 0)
-    if bad or hi < lo:
-        bound = "> 0" if positive else ">= 0"
-        raise ValueError(f"{name} must be {bound} (or a range low <= high, low {bound}) in {unit}, "
+    if bad or hi < lo or hi > top:
+        span = f"{'(' if positive else '['}0, {top:g}]"
+        raise ValueError(f"{name} must lie in {span} {unit} (or be a range low <= high inside it), "
                          f"got {value!r}")
     return lo, hi
 
@@ -242,12 +438,36 @@ def _parse_options(background="plain", noise_sigma=0.0, blur_sigma=0.0, brightne
 
 
 def check_render_options(options: dict | None) -> dict:
-    """Validate a render-options dict and return it in plain-JSON form (for manifests).
+    """Validate a render-options dict and return it in plain-JSON form, for manifests.
 
-    Accepted keys: ``background``, ``noise_sigma``, ``blur_sigma``, ``brightness``,
-    ``occluder`` (see the module docstring). Ranges become ``[low, high]`` lists, an
-    ``Occluder`` becomes its ``to_dict()``; the result can be passed back to
-    ``render_stereo(..., **options)``.
+    Parameters
+    ----------
+    options : dict or None
+        Keyword arguments of ``render_stereo``: ``background``, ``noise_sigma``,
+        ``blur_sigma``, ``brightness``, ``occluder`` (see the module docstring).
+
+    Returns
+    -------
+    dict
+        Every option: ranges as ``[low, high]`` lists, single values as numbers, an
+        ``Occluder`` as its ``to_dict()``; it can be passed back to
+        ``render_stereo(..., **options)``.
+
+    Raises
+    ------
+    TypeError
+        ``options`` is not a dict.
+    ValueError
+        An unknown key or a value out of range (``LIMITS``).
+
+    Examples
+    --------
+    >>> check_render_options({"noise_sigma": (1, 3)})
+    {'background': 'plain', 'noise_sigma': [1.0, 3.0], 'blur_sigma': 0.0, 'brightness': 1.0, 'occluder': None}
+    >>> check_render_options({"blur_sigma": 1e4})
+    Traceback (most recent call last):
+    ...
+    ValueError: blur_sigma must lie in [0, 20] px (or be a range low <= high inside it), got 10000.0
     """
     options = {} if options is None else options
     if not isinstance(options, dict):
@@ -268,18 +488,21 @@ def check_render_options(options: dict | None) -> dict:
 
 # ---------------------------------------------------------------- banks (noise, bench)
 
+@lru_cache(maxsize=8)
 def _bank(kind: str, width: int, height: int) -> np.ndarray:
-    """The fixed noise or bench bank for an image size (made once per process)."""
-    key = (kind, width, height)
-    if key not in _BANKS:
+    """The fixed, read-only noise / bench / plain bank of an image size (memoised)."""
+    if kind == "plain":
+        bank = np.full((height, width, 3), PLAIN_BACKGROUND, np.uint8)
+    else:
         rng = np.random.default_rng([_BANK_SEED, 0 if kind == "noise" else 1, width, height])
         shape = (height + _BANK_PAD, width + _BANK_PAD)
         if kind == "noise":
             normal = rng.standard_normal(shape + (3,), dtype=np.float32)
-            _BANKS[key] = np.clip(np.rint(normal * _NOISE_UNIT), -127, 127).astype(np.int8)
+            bank = np.clip(np.rint(normal * _NOISE_UNIT), -127, 127).astype(np.int8)
         else:
-            _BANKS[key] = _bench_texture(rng, *shape)
-    return _BANKS[key]
+            bank = _bench_texture(rng, *shape)
+    bank.setflags(write=False)
+    return bank
 
 
 def _bench_texture(rng: np.random.Generator, height: int, width: int) -> np.ndarray:
@@ -323,6 +546,9 @@ def _check_shape(robot: Robot, shape: RobotShape) -> tuple[np.ndarray, np.ndarra
                          f"configuration of this robot, got {centers.shape}")
     if frames.shape != centers.shape + (3,):
         raise ValueError(f"shape.disk_frames must have shape {centers.shape + (3,)}, got {frames.shape}")
+    if centers.shape[0] * centers.shape[1] > LIMITS["disks"]:
+        raise ValueError(f"the robot must have at most {LIMITS['disks']} disks in all to render, got "
+                         f"{centers.shape[0]} segments x {centers.shape[1]} disks")
     base = check_last_axes(as_float_array(shape.base_position, "shape.base_position").ravel(), (3,),
                            "shape.base_position")
     return centers, frames, base
@@ -406,29 +632,52 @@ def _build_scene(robot: Robot, shape: RobotShape, occluder: Occluder | None) -> 
 
 # ---------------------------------------------------------------- rasterisation
 
-def _draw_camera(scene: _Scene, camera: PinholeCamera, name: str, n_seg: int,
-                 image: np.ndarray | None) -> tuple[np.ndarray, tuple]:
-    """Draw the scene into ``image`` (in place, if given).
+def _drawing_box(uv: np.ndarray, image_size) -> tuple[int, int, int, int] | None:
+    """Pixel box ``(x0, y0, x1, y1)`` (half-open) of every pixel a drawing of ``uv`` can touch.
 
-    Returns the (H, W) label image and the pixel box ``(u_min, u_max, v_min, v_max)``
-    of every projected point (nothing is drawn outside it).
+    The pixels spanned by the points plus the one-pixel fringe of anti-aliasing, clipped
+    to the image; ``None`` when nothing of it falls inside the image.
     """
+    w, h = image_size
+    lo, hi = np.floor(uv.min(axis=0)) - 1, np.ceil(uv.max(axis=0)) + 2
+    x0, y0 = int(max(lo[0], 0)), int(max(lo[1], 0))
+    x1, y1 = int(min(hi[0], w)), int(min(hi[1], h))
+    return (x0, y0, x1, y1) if x0 < x1 and y0 < y1 else None
+
+
+def _project_scene(scene: _Scene, camera: PinholeCamera, name: str):
+    """Fixed-point polygon vertices, far-to-near drawing order and drawing box of the scene."""
     w, h = camera.image_size
     n_prim = scene.points.shape[0]
     uv = camera.project(scene.points.reshape(-1, 3), name=name)
-    lo, hi = uv.min(axis=0), uv.max(axis=0)
-    box = (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
     lim = 8.0 * max(w, h)  # keep far-off vertices in cv2's fixed-point range
     pts = np.rint(np.clip(uv, -lim, lim) * _SCALE).astype(np.int32).reshape(n_prim, 2 * N_RING, 2)
-    depth = camera.depth(scene.centres)
-    order = np.argsort(-depth, kind="stable")
+    order = np.argsort(-camera.depth(scene.centres), kind="stable").tolist()
+    return pts, order, _drawing_box(uv, camera.image_size)
+
+
+def _draw_labels(scene: _Scene, camera: PinholeCamera, name: str) -> np.ndarray:
+    """The (H, W) uint8 label image of the scene seen by ``camera`` (no anti-aliasing)."""
+    w, h = camera.image_size
+    pts, order, _ = _project_scene(scene, camera, name)
     labels = np.zeros((h, w), np.uint8)
     label_list = scene.labels.tolist()
-    if image is None:
-        for i in order.tolist():
-            hull = cv2.convexHull(pts[i])
-            cv2.fillConvexPoly(labels, hull, label_list[i], cv2.LINE_8, _SHIFT)
-        return labels, box
+    for i in order:
+        cv2.fillConvexPoly(labels, cv2.convexHull(pts[i]), label_list[i], cv2.LINE_8, _SHIFT)
+    return labels
+
+
+def _draw_colour(scene: _Scene, camera: PinholeCamera, name: str,
+                 image: np.ndarray) -> tuple[np.ndarray, tuple[int, int, int, int] | None]:
+    """Draw the shaded scene into ``image`` (in place) and its label image alongside.
+
+    Returns the (H, W) label image and the pixel box ``(x0, y0, x1, y1)`` (half-open,
+    clipped to the image; ``None`` if nothing is inside it) outside which nothing was drawn.
+    """
+    w, h = camera.image_size
+    pts, order, box = _project_scene(scene, camera, name)
+    labels = np.zeros((h, w), np.uint8)
+    label_list = scene.labels.tolist()
     # the visible end face: the one whose outward normal points to the camera
     facing = np.einsum("ij,ij->i", scene.axes, camera.center - scene.centres) > 0
     sign = np.where(facing, 1.0, -1.0)
@@ -437,7 +686,7 @@ def _draw_camera(scene: _Scene, camera: PinholeCamera, name: str, n_seg: int,
     side_colors = scene.side_colors.tolist()
     has_cap = scene.has_cap.tolist()
     cap_ring = np.where(facing, 1, 0).tolist()
-    for i in order.tolist():
+    for i in order:
         hull = cv2.convexHull(pts[i])
         cv2.fillConvexPoly(image, hull, side_colors[i], cv2.LINE_AA, _SHIFT)
         cv2.fillConvexPoly(labels, hull, label_list[i], cv2.LINE_8, _SHIFT)
@@ -453,38 +702,46 @@ def _masks(labels: np.ndarray, n_seg: int) -> np.ndarray:
 
 def _background(kind: str, width: int, height: int, u: np.ndarray) -> np.ndarray:
     if kind == "plain":
-        key = ("plain", width, height)
-        if key not in _BANKS:
-            _BANKS[key] = np.full((height, width, 3), PLAIN_BACKGROUND, np.uint8)
-        return _BANKS[key].copy()
+        return _bank("plain", width, height).copy()
     bank = _bank("bench", width, height)
     y, x = int(u[0] * (_BANK_PAD + 1)), int(u[1] * (_BANK_PAD + 1))
     return bank[y:y + height, x:x + width].copy()
 
 
-def _blur(image: np.ndarray, sigma: float, box: tuple | None) -> np.ndarray:
-    """Gaussian blur; with ``box`` (drawing box on a uniform background) only around it.
+def _blur_region(box: tuple[int, int, int, int] | None, sigma: float, image_size,
+                 uniform_background: bool) -> tuple[int, int, int, int] | None:
+    """The pixel box ``(x0, y0, x1, y1)`` whose Gaussian blur equals the full image's.
 
-    Outside ``box`` the image is uniform, so blurring the box plus a margin wider than
-    the kernel gives exactly the full-image result, several times faster.
+    On a non-uniform background that is the whole image. On a uniform one, outside the
+    drawing ``box`` the image is constant, so ``box`` grown by more than the kernel's
+    radius (about 3 sigma) suffices; ``None``: nothing was drawn, nothing changes.
     """
+    w, h = image_size
+    if not uniform_background:
+        return (0, 0, w, h)
     if box is None:
-        return cv2.GaussianBlur(image, (0, 0), sigma)
-    h, w = image.shape[:2]
-    margin = int(np.ceil(4 * sigma)) + 3  # > the 8-bit kernel radius, about 3 sigma
-    u0, u1 = max(int(np.floor(box[0])) - margin, 0), min(int(np.ceil(box[1])) + margin + 1, w)
-    v0, v1 = max(int(np.floor(box[2])) - margin, 0), min(int(np.ceil(box[3])) + margin + 1, h)
-    if u1 <= u0 or v1 <= v0:
+        return None
+    margin = int(np.ceil(4 * sigma)) + 3
+    x0, y0, x1, y1 = box
+    return (max(x0 - margin, 0), max(y0 - margin, 0), min(x1 + margin, w), min(y1 + margin, h))
+
+
+def _blur(image: np.ndarray, sigma: float, region: tuple[int, int, int, int] | None) -> np.ndarray:
+    """Gaussian blur of ``image`` inside ``region`` (``(x0, y0, x1, y1)``; ``None``: nothing)."""
+    if region is None:
         return image
-    image[v0:v1, u0:u1] = cv2.GaussianBlur(np.ascontiguousarray(image[v0:v1, u0:u1]), (0, 0), sigma)
+    x0, y0, x1, y1 = region
+    if (x0, y0, x1, y1) == (0, 0, image.shape[1], image.shape[0]):
+        return cv2.GaussianBlur(image, (0, 0), sigma)
+    image[y0:y1, x0:x1] = cv2.GaussianBlur(np.ascontiguousarray(image[y0:y1, x0:x1]), (0, 0), sigma)
     return image
 
 
 def _finish(image: np.ndarray, noise: float, blur: float, gain: float, u: np.ndarray,
-            box: tuple | None = None) -> np.ndarray:
-    """Blur (optics), then gain and sensor noise (one pass)."""
+            blur_region: tuple[int, int, int, int] | None) -> np.ndarray:
+    """Blur (optics) inside ``blur_region``, then gain and sensor noise (one pass)."""
     if blur > 0:
-        image = _blur(image, blur, box)
+        image = _blur(image, blur, blur_region)
     if noise > 0:
         h, w = image.shape[:2]
         bank = _bank("noise", w, h)
@@ -506,8 +763,11 @@ def _default_rng(rng) -> np.random.Generator:
     return np.random.default_rng(0) if rng is None else as_generator(rng)
 
 
-def _render(robot: Robot, rig: StereoRig, shape: RobotShape, rng, opts: _Options,
-            colour: bool = True):
+_CAMERA_NAMES = ("left camera", "right camera")
+
+
+def _scene_and_look(robot: Robot, rig: StereoRig, shape: RobotShape, rng, opts: _Options):
+    """The frame's scene (occluder drawn from ``rng``) and the generator of its look."""
     if not isinstance(robot, Robot):
         raise TypeError(f"robot must be a snakelab.robot.Robot, got {type(robot).__name__}")
     if not isinstance(rig, StereoRig):
@@ -517,61 +777,171 @@ def _render(robot: Robot, rig: StereoRig, shape: RobotShape, rng, opts: _Options
     occluder = opts.occluder
     if occluder == "random":
         occluder = Occluder.random(scene_rng, rig, shape, disk_radius=robot.disk_radius)
-    scene = _build_scene(robot, shape, occluder)
-    n_seg = robot.n_segments
-    w, h = rig.image_size
-    if not colour:
-        return tuple(_masks(_draw_camera(scene, cam, name, n_seg, None)[0], n_seg)
-                     for cam, name in zip(rig.cameras, ("left camera", "right camera"), strict=True))
+    return _build_scene(robot, shape, occluder), look_rng
+
+
+def _render_masks(robot: Robot, rig: StereoRig, shape: RobotShape, rng,
+                  opts: _Options) -> tuple[np.ndarray, np.ndarray]:
+    """``(masks_left, masks_right)`` of one shape: the label images only, no colour."""
+    scene, _ = _scene_and_look(robot, rig, shape, rng, opts)
+    return tuple(_masks(_draw_labels(scene, cam, name), robot.n_segments)
+                 for cam, name in zip(rig.cameras, _CAMERA_NAMES, strict=True))
+
+
+def _render_frame(robot: Robot, rig: StereoRig, shape: RobotShape, rng, opts: _Options) -> StereoFrame:
+    """The ``StereoFrame`` of one shape: shaded images, blur, gain, noise and the masks."""
+    scene, look_rng = _scene_and_look(robot, rig, shape, rng, opts)
     u = look_rng.random(3 + 2 * 5)  # fixed consumption, whatever the options
     noise = _uniform(opts.noise_sigma, u[0])
     blur = _uniform(opts.blur_sigma, u[1])
     gain = _uniform(opts.brightness, u[2])
+    w, h = rig.image_size
     images, masks = [], []
-    for c, (cam, name) in enumerate(zip(rig.cameras, ("left camera", "right camera"), strict=True)):
+    for c, (cam, name) in enumerate(zip(rig.cameras, _CAMERA_NAMES, strict=True)):
         uc = u[3 + 5 * c: 8 + 5 * c]
         image = _background(opts.background, w, h, uc[:2])
-        labels, box = _draw_camera(scene, cam, name, n_seg, image)
-        uniform = opts.background == "plain"
-        images.append(_finish(image, noise, blur, gain, uc[2:], box if uniform else None))
-        masks.append(_masks(labels, n_seg))
+        labels, box = _draw_colour(scene, cam, name, image)
+        region = _blur_region(box, blur, (w, h), uniform_background=opts.background == "plain")
+        images.append(_finish(image, noise, blur, gain, uc[2:], region))
+        masks.append(_masks(labels, robot.n_segments))
     return StereoFrame(images[0], images[1], masks[0], masks[1])
 
 
 # ---------------------------------------------------------------- public API
+
+_RENDER_PARAMETERS = """robot : snakelab.robot.Robot
+        The robot (colours, disk size).
+    rig : snakelab.camera.StereoRig
+        The cameras.
+    {subject}
+    rng : numpy.random.Generator, int or None
+        Generator or seed of the frame's random choices (occluder, noise, bench offset);
+        ``None`` is seed 0, so the call is deterministic.
+    background : {{'plain', 'bench'}}
+        Uniform light grey, or a low-saturation textured bench top.
+    noise_sigma : float or tuple of float
+        Gaussian sensor noise [grey levels], or a ``(low, high)`` range drawn per frame,
+        in ``[0, LIMITS["noise_sigma"]]``.
+    blur_sigma : float or tuple of float
+        Gaussian optical blur [px] (or a range), in ``[0, LIMITS["blur_sigma"]]``.
+    brightness : float or tuple of float
+        Gain on the whole image (or a range), in ``(0, LIMITS["brightness"]]``.
+    occluder : None, Occluder, dict or {{'random'}}
+        A grey shaft in front of the robot: an ``Occluder``, its ``to_dict()``, or
+        ``"random"`` (in front of a random disk, drawn from ``rng``)."""
+
+
+def _fill_parameters(fn, subject: str) -> None:
+    if fn.__doc__:  # None under python -OO
+        fn.__doc__ = fn.__doc__.replace("{parameters}", _RENDER_PARAMETERS.format(subject=subject))
+
 
 def render_shape(robot: Robot, rig: StereoRig, shape: RobotShape, rng=None, *,
                  background="plain", noise_sigma=0.0, blur_sigma=0.0, brightness=1.0,
                  occluder=None) -> StereoFrame:
     """Render one arbitrary robot shape (e.g. a physics-settled one) as a ``StereoFrame``.
 
-    ``shape``: a ``RobotShape`` of ONE configuration (``disk_centers`` ``(n_seg,
-    n_disks, 3)``). ``rng``: a Generator or seed (``None``: seed 0, so the call is
-    deterministic). Options: see the module docstring.
+    Parameters
+    ----------
+    {parameters}
+
+    Returns
+    -------
+    StereoFrame
+        Both images and the per-segment masks.
+
+    Raises
+    ------
+    TypeError
+        ``robot``, ``rig`` or ``shape`` of the wrong type.
+    ValueError
+        An option out of range (``LIMITS``), a shape of another robot, or a part of the
+        robot behind a camera.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snakelab.camera import StereoRig
+    >>> from snakelab.robot import Robot
+    >>> robot, rig = Robot(), StereoRig.default()
+    >>> shape = robot.shape(np.array([[np.pi / 2 - 0.5, 0.3]] * 3))
+    >>> a = render_shape(robot, rig, shape, rng=1, noise_sigma=3.0)
+    >>> b = render_shape(robot, rig, shape, rng=1, noise_sigma=3.0)
+    >>> a.left.tobytes() == b.left.tobytes()  # same seed, same bytes
+    True
     """
     opts = _parse_options(background, noise_sigma, blur_sigma, brightness, occluder)
-    return _render(robot, rig, shape, rng, opts)
+    return _render_frame(robot, rig, shape, rng, opts)
 
 
 def render_masks(robot: Robot, rig: StereoRig, shape: RobotShape, rng=None,
                  **options) -> tuple[np.ndarray, np.ndarray]:
-    """Only the masks ``(masks_left, masks_right)`` of ``render_shape`` with the same arguments.
+    """Only the masks of ``render_shape`` with the same arguments, several times faster.
 
-    Same geometry, occluder and depth order, no colour image: several times faster,
-    for visibility statistics.
+    Same geometry, occluder and depth order, no colour image: for visibility statistics.
+
+    Parameters
+    ----------
+    robot : snakelab.robot.Robot
+        The robot.
+    rig : snakelab.camera.StereoRig
+        The cameras.
+    shape : snakelab.robot.RobotShape
+        The shape of ONE configuration.
+    rng : numpy.random.Generator, int or None
+        As for ``render_shape`` (only the occluder draws from it).
+    **options
+        The options of ``render_shape``; they are validated alike.
+
+    Returns
+    -------
+    masks_left, masks_right : numpy.ndarray of bool, shape (n_seg, H, W)
+        Exactly the masks of ``render_shape(robot, rig, shape, rng, **options)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snakelab.camera import StereoRig
+    >>> from snakelab.robot import Robot
+    >>> robot, rig = Robot(), StereoRig.default()
+    >>> shape = robot.shape(np.array([[np.pi / 2 - 0.5, 0.3]] * 3))
+    >>> left, right = render_masks(robot, rig, shape, rng=2, occluder="random")
+    >>> bool(np.array_equal(left, render_shape(robot, rig, shape, rng=2, occluder="random").masks_left))
+    True
     """
     opts = _parse_options(**options)
-    return _render(robot, rig, shape, rng, opts, colour=False)
+    return _render_masks(robot, rig, shape, rng, opts)
 
 
 def render_stereo(robot: Robot, rig: StereoRig, configs, rng=None, *, background="plain",
                   noise_sigma=0.0, blur_sigma=0.0, brightness=1.0, occluder=None):
-    """Render configurations of ``robot`` seen by ``rig``.
+    """Render configurations of a robot seen by a stereo rig.
 
-    ``configs``: ``(n_seg, 2)`` -> one ``StereoFrame`` (``render_shape(robot, rig,
-    robot.shape(configs), rng, ...)``); ``(n, n_seg, 2)`` -> a list of ``n`` frames,
-    frame ``i`` drawn with the ``i``-th of ``n`` generators spawned from ``rng``.
-    ``rng``: a Generator or seed (``None``: seed 0). Options: see the module docstring.
+    Parameters
+    ----------
+    {parameters}
+
+    Returns
+    -------
+    StereoFrame or list of StereoFrame
+        For ONE configuration ``(n_seg, 2)`` the frame ``render_shape(robot, rig,
+        robot.shape(configs), rng, ...)``; for a stack ``(n, n_seg, 2)`` a list of ``n``
+        frames, frame ``i`` drawn with the ``i``-th of ``n`` generators spawned from ``rng``.
+
+    Raises
+    ------
+    TypeError, ValueError
+        As ``render_shape``; configurations of another shape.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snakelab.camera import StereoRig
+    >>> from snakelab.robot import Robot
+    >>> configs = np.array([[[np.pi / 2 - 0.5, 0.3]] * 3, [[np.pi / 2 - 0.2, -1.0]] * 3])
+    >>> frames = render_stereo(Robot(), StereoRig.default(), configs, rng=0, blur_sigma=0.8)
+    >>> len(frames), frames[1].right.shape
+    (2, (480, 640, 3))
     """
     if not isinstance(robot, Robot):
         raise TypeError(f"robot must be a snakelab.robot.Robot, got {type(robot).__name__}")
@@ -581,7 +951,13 @@ def render_stereo(robot: Robot, rig: StereoRig, configs, rng=None, *, background
     opts = _parse_options(background, noise_sigma, blur_sigma, brightness, occluder)
     rng = _default_rng(rng)
     if configs.ndim == 2:
-        return _render(robot, rig, robot.shape(configs), rng, opts)
+        return _render_frame(robot, rig, robot.shape(configs), rng, opts)
     # one shape per frame: exactly the arrays a single-configuration call would draw
-    return [_render(robot, rig, robot.shape(cfg), child, opts)
+    return [_render_frame(robot, rig, robot.shape(cfg), child, opts)
             for cfg, child in zip(configs, rng.spawn(configs.shape[0]), strict=True)]
+
+
+_fill_parameters(render_shape, """shape : snakelab.robot.RobotShape
+        The shape of ONE configuration (``disk_centers`` ``(n_seg, n_disks, 3)``).""")
+_fill_parameters(render_stereo, """configs : array_like of float, shape (n_seg, 2) or (n, n_seg, 2)
+        One configuration or a stack of them [rad].""")

@@ -12,14 +12,36 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+__all__ = ["NOTEBOOK_PATTERN", "REPO_ROOT", "NotebookEntry", "notebook_map", "notebook_map_markdown"]
+
 NOTEBOOK_PATTERN = re.compile(r"^(\d\d[a-z]?)-([a-z0-9]+(?:-[a-z0-9]+)*)\.ipynb$")
+"""File names of the chapters: ``NN-kebab-title.ipynb`` (``NN`` may carry a letter, ``02b``)."""
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
+"""The repository checkout the package runs from (its ``notebooks/`` is the default folder)."""
 
 
 @dataclass(frozen=True)
 class NotebookEntry:
-    """One chapter: its number (``"02b"``), file name, title and one-line aim."""
+    """One chapter of the workbook.
+
+    Parameters
+    ----------
+    number : str
+        The chapter's number, e.g. ``"02b"``.
+    path : pathlib.Path
+        The notebook file.
+    title : str
+        The first heading of its first markdown cell.
+    aim : str
+        The paragraph after "Aim" in that cell.
+
+    Examples
+    --------
+    >>> entries = notebook_map()
+    >>> entries[0].number, entries[0].path.name
+    ('00', '00-overview.ipynb')
+    """
 
     number: str
     path: Path
@@ -64,7 +86,23 @@ def _title_and_aim(text: str) -> tuple[str, str]:
 
 
 def notebook_map(notebooks_dir: str | Path | None = None) -> list[NotebookEntry]:
-    """The ordered chapters found in ``notebooks_dir`` (default: the repo's ``notebooks/``)."""
+    """The ordered chapters found in a folder, with the title and aim of each.
+
+    Parameters
+    ----------
+    notebooks_dir : str, pathlib.Path or None
+        The folder; default the repository's ``notebooks/``.
+
+    Returns
+    -------
+    list of NotebookEntry
+        One entry per file named like ``NOTEBOOK_PATTERN``, in name order.
+
+    Raises
+    ------
+    ValueError
+        The folder does not exist (e.g. an installed package has no ``notebooks/``).
+    """
     folder = Path(notebooks_dir) if notebooks_dir is not None else REPO_ROOT / "notebooks"
     if not folder.is_dir():
         raise ValueError(f"notebooks_dir must be an existing folder, got {str(folder)!r}")
@@ -79,7 +117,23 @@ def notebook_map(notebooks_dir: str | Path | None = None) -> list[NotebookEntry]
 
 
 def notebook_map_markdown(notebooks_dir: str | Path | None = None) -> str:
-    """The notebook map as a markdown table (file, title, aim)."""
+    """The notebook map as a markdown table (file, title, aim).
+
+    Parameters
+    ----------
+    notebooks_dir : str, pathlib.Path or None
+        As for ``notebook_map``.
+
+    Returns
+    -------
+    str
+        The table, one row per chapter.
+
+    Examples
+    --------
+    >>> notebook_map_markdown().splitlines()[0]
+    '| notebook | title | aim |'
+    """
     rows = ["| notebook | title | aim |", "|---|---|---|"]
     for e in notebook_map(notebooks_dir):
         rows.append(f"| `{e.path.name}` | {e.title} | {e.aim} |")

@@ -38,7 +38,7 @@ def test_round_trip_with_manifest_and_sidecar(tmp_path):
     assert json.loads((tmp_path / "a.json").read_text()) == canonical_manifest(MANIFEST)
     # the stored file loads with allow_pickle=False (no object arrays inside)
     with np.load(path, allow_pickle=False) as z:
-        assert set(z.files) == {"x", "m", cache.MANIFEST_KEY}
+        assert set(z.files) == {"x", "m", cache.MANIFEST_KEY, cache.DIGEST_KEY}
     assert load_arrays(tmp_path / "missing.npz", MANIFEST) is None
     assert load_arrays(path, {**MANIFEST, "n": 11}) is None
 
@@ -177,10 +177,17 @@ def test_bad_chunks_and_arguments_are_clear_errors(tmp_path):
     with pytest.raises(ValueError, match="leading axis 5"):
         build_chunked(tmp_path / "c.npz", MANIFEST, 5, lambda a, b: {"v": np.zeros(3)},
                       chunk_size=5, n_jobs=1, progress=False)
-    with pytest.raises(ValueError, match="n_items must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"n_items must be an integer in \[1, 10000000\]"):
         build_chunked(tmp_path / "c.npz", MANIFEST, 0, _square_chunk, progress=False)
     with pytest.raises(ValueError, match="n_jobs"):
         build_chunked(tmp_path / "c.npz", MANIFEST, 5, _square_chunk, n_jobs=0, progress=False)
+    # size-like arguments have upper bounds too (issue 10, item 6)
+    with pytest.raises(ValueError, match=r"n_items must be an integer in \[1, 10000000\], got 10000000000"):
+        build_chunked(tmp_path / "c.npz", MANIFEST, 10**10, _square_chunk, progress=False)
+    with pytest.raises(ValueError, match=r"chunk_size must be an integer in \[1, 100000\]"):
+        build_chunked(tmp_path / "c.npz", MANIFEST, 5, _square_chunk, chunk_size=10**9, progress=False)
+    with pytest.raises(ValueError, match=r"n_jobs must be an integer in \[1, 64\]"):
+        build_chunked(tmp_path / "c.npz", MANIFEST, 5, _square_chunk, n_jobs=10**5, progress=False)
     with pytest.raises(TypeError, match="manifest must be a dict"):
         load_or_build(tmp_path / "c.npz", [1, 2], dict)
 
@@ -203,5 +210,90 @@ def test_default_cache_dir_is_the_repo_data_folder_or_the_env_var(tmp_path, monk
     monkeypatch.setenv(cache.ENV_VAR, str(tmp_path / "elsewhere"))
     assert cache.resolve_cache_dir(None) == tmp_path / "elsewhere"
     assert cache.resolve_cache_dir(tmp_path / "x") == tmp_path / "x"
-    with pytest.raises(TypeError, match="cache_dir must be a path"):
+    with pytest.raises(TypeError, match="cache_dir must be a folder path"):
         cache.resolve_cache_dir(3)
+
+
+@pytest.mark.parametrize("blank", ["", "   "])
+def test_an_empty_cache_dir_is_refused_not_the_current_directory(tmp_path, monkeypatch, blank):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ValueError, match="cache_dir must be a folder path, got an empty string"):
+        cache.resolve_cache_dir(blank)
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_cache_dir_that_is_a_file_is_a_clear_error(tmp_path):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(NotADirectoryError, match="cache_dir .*file.* is a file, not a folder"):
+        cache.resolve_cache_dir(tmp_path / "file")
+
+
+def test_an_installed_package_caches_in_the_user_cache_not_beside_itself(tmp_path, monkeypatch):
+    # a wheel install: site-packages/snakelab with no pyproject.toml or data/ beside it
+    site = tmp_path / "site-packages"
+    (site / "snakelab").mkdir(parents=True)
+    monkeypatch.setattr(cache, "_PACKAGE_DIR", site / "snakelab")
+    monkeypatch.delenv(cache.ENV_VAR, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache.default_cache_dir() == tmp_path / "xdg" / "snakelab"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert cache.default_cache_dir() == tmp_path / "home" / ".cache" / "snakelab"
+
+
+# ---------------------------------------------------------------- edited arrays (issue 10, item 10)
+
+def _rewrite(path, **changes):
+    """Rewrite an .npz with some members replaced and everything else (manifest, digests) kept."""
+    with np.load(path, allow_pickle=False) as z:
+        members = {name: z[name] for name in z.files}
+    members.update(changes)
+    np.savez(path, **members)
+
+
+def test_an_edited_array_behind_an_intact_manifest_is_reported_and_rebuilt(tmp_path):
+    path = tmp_path / "a.npz"
+    save_arrays(path, _arrays(), MANIFEST)
+    edited = np.arange(10.0)
+    edited[3] = 99.0
+    _rewrite(path, x=edited)  # a valid zip, valid CRCs, the same manifest
+    with np.load(path, allow_pickle=False) as z:  # the manifest alone still looks right
+        assert json.loads(str(z[cache.MANIFEST_KEY])) == canonical_manifest(MANIFEST)
+    with pytest.raises(CacheCorruptError, match=r"array\(s\) \['x'\] do not match their stored digests"):
+        load_arrays(path, MANIFEST)
+    calls = []
+    with pytest.warns(CacheCorruptWarning, match="a.npz"):
+        out = load_or_build(path, MANIFEST, lambda: (calls.append(1), _arrays())[1])
+    assert calls == [1]
+    np.testing.assert_array_equal(out["x"], np.arange(10.0))
+    np.testing.assert_array_equal(load_arrays(path, MANIFEST)["x"], np.arange(10.0))  # rebuilt file is good
+
+
+@pytest.mark.parametrize("change", ["dtype", "shape", "extra", "missing", "no digests"])
+def test_every_kind_of_array_edit_is_found(tmp_path, change):
+    path = tmp_path / "a.npz"
+    save_arrays(path, _arrays(), MANIFEST)
+    with np.load(path, allow_pickle=False) as z:
+        members = {name: z[name] for name in z.files}
+    if change == "dtype":
+        members["m"] = members["m"].astype(np.int64)
+    elif change == "shape":
+        members["x"] = members["x"].reshape(2, 5)
+    elif change == "extra":
+        members["y"] = np.zeros(2)
+    elif change == "missing":
+        del members["m"]
+    else:
+        del members[cache.DIGEST_KEY]  # a file written before digests existed
+    np.savez(path, **members)
+    with pytest.raises(CacheCorruptError):
+        load_arrays(path, MANIFEST)
+
+
+def test_reserved_names_and_digests():
+    with pytest.raises(ValueError, match="array names"):
+        cache._check_arrays({cache.DIGEST_KEY: np.zeros(1)})
+    a = np.arange(6.0).reshape(2, 3)
+    assert cache.array_digest(a) == cache.array_digest(a.copy(order="F"))  # values, not layout
+    assert cache.array_digest(a) != cache.array_digest(a.T)
+    assert cache.array_digest(np.zeros(0)) != cache.array_digest(np.zeros((0, 2)))

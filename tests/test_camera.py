@@ -155,3 +155,26 @@ def test_dict_round_trip_is_exact():
     for a, b in zip(rig.project(pts), back.project(pts), strict=True):
         np.testing.assert_array_equal(a, b)
     assert back.to_dict() == rig.to_dict()
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"image_size": (100_000, 480)}, r"image_size must be two integers in \[16, 8192\]"),
+    ({"image_size": (8, 8)}, r"image_size must be two integers in \[16, 8192\]"),
+    ({"focal_px": 1e9}, r"focal_px must be a number in \[1, 100000\] px"),
+    ({"focal_px": 0.0}, r"focal_px must be a number in \[1, 100000\] px"),
+    ({"distance": 1e6}, r"distance must be a number in \[0.01, 10\] m"),
+    ({"baseline": 50.0}, r"baseline must be a number in \[0.0001, 1\] m"),
+    ({"baseline": float("nan")}, r"baseline must be a number"),
+])
+def test_size_like_rig_options_are_bounded(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        StereoRig.default(**kwargs)
+
+
+def test_camera_sizes_are_bounded():
+    with pytest.raises(ValueError, match=r"focal_px must be a number in \[1, 100000\] px"):
+        PinholeCamera.look_at([0.1, -0.3, 0.1], [0.0, 0.0, 0.03], focal_px=1e7)
+    with pytest.raises(ValueError, match=r"fx, fy in \[1, 100000\] px"):
+        PinholeCamera(np.diag([1e8, 800.0, 1.0]), None, (640, 480), np.eye(3), np.zeros(3))
+    with pytest.raises(ValueError, match=r"image_size must be two integers in \[16, 8192\]"):
+        PinholeCamera(np.diag([800.0, 800.0, 1.0]), None, (10**6, 10**6), np.eye(3), np.zeros(3))

@@ -45,7 +45,7 @@ def test_sample_workspace_is_seeded_prefix_stable_and_checked():
     np.testing.assert_array_equal(a[:20], b)
     with pytest.raises(ValueError, match="workspace must be one of"):
         sample_workspace(5, 0, workspace="huge")
-    with pytest.raises(ValueError, match="n must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"n must be an integer in \[1, 10000000\]"):
         sample_workspace(0, 0)
     with pytest.raises(TypeError, match="rng must be"):
         sample_workspace(5, None)
@@ -126,6 +126,46 @@ def test_corrupt_dataset_cache_is_reported_and_rebuilt(cache_dir):
     np.testing.assert_array_equal(a.visibility, b.visibility)
 
 
+def test_edited_dataset_arrays_behind_an_intact_manifest_are_reported_and_rebuilt(cache_dir):
+    a = make_dataset(4, 0, cache_dir=cache_dir, n_jobs=1, progress=False)
+    with np.load(a.path, allow_pickle=False) as z:
+        members = {name: z[name] for name in z.files}
+    members["targets"] = members["targets"] + 0.5  # edited targets, configs and manifest intact
+    np.savez(a.path, **members)
+    with pytest.warns(cache.CacheCorruptWarning, match=r"\['targets'\] do not match their stored digests"):
+        b = make_dataset(4, 0, cache_dir=cache_dir, n_jobs=1, progress=False)
+    assert not b.from_cache
+    np.testing.assert_array_equal(b.targets, a.targets)
+    c = make_dataset(4, 0, cache_dir=cache_dir, n_jobs=1, progress=False)  # the rebuilt file is good
+    assert c.from_cache
+    np.testing.assert_array_equal(c.targets, a.targets)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"n_frames": 10**8}, r"n_frames must be an integer in \[1, 1000000\], got 100000000"),
+    ({"chunk_size": 10**7}, r"chunk_size must be an integer in \[1, 10000\]"),
+    ({"chunk_size": 0}, r"chunk_size must be an integer in \[1, 10000\]"),
+    ({"n_jobs": 10**4}, r"n_jobs must be an integer in \[1, 64\]"),
+    ({"render_options": {"blur_sigma": 1e4}}, r"blur_sigma must lie in \[0, 20\] px"),
+    ({"robot": Robot(n_segments=50, colors=[(0, 0, 255)] * 50)},
+     r"n_segments must be an integer in \[1, 20\]"),
+])
+def test_size_like_arguments_are_bounded(cache_dir, kwargs, match):
+    args = {"n_frames": 3, "seed": 0, "cache_dir": cache_dir, "n_jobs": 1, "progress": False, **kwargs}
+    with pytest.raises(ValueError, match=match):
+        make_dataset(**args)
+    assert not cache_dir.exists() or not any(cache_dir.iterdir())  # refused before any work
+    with pytest.raises(ValueError, match=r"n must be an integer in \[1, 10000000\]"):
+        sample_workspace(10**9, 0)
+
+
+def test_empty_cache_dir_is_refused(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ValueError, match="cache_dir must be a folder path, got an empty string"):
+        make_dataset(3, 0, cache_dir="", n_jobs=1, progress=False)
+    assert not list(tmp_path.iterdir())
+
+
 def test_env_var_chooses_the_cache_folder(tmp_path, monkeypatch):
     monkeypatch.setenv(cache.ENV_VAR, str(tmp_path / "env-cache"))
     ds = make_dataset(3, 0, n_jobs=1, progress=False)
@@ -184,7 +224,7 @@ def test_physics_settle_returning_garbage_is_a_clear_error(cache_dir, fake_physi
 
 def test_make_dataset_bad_input(cache_dir):
     kw = {"cache_dir": cache_dir, "n_jobs": 1, "progress": False}
-    with pytest.raises(ValueError, match="n_frames must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"n_frames must be an integer in \[1, 1000000\]"):
         make_dataset(0, 0, **kw)
     with pytest.raises(ValueError, match="seed must be a non-negative integer"):
         make_dataset(3, -2, **kw)
@@ -213,6 +253,6 @@ def test_cli_generate(cache_dir, capsys):
     assert "loaded from cache" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         main(["generate", "--frames", "0", "--cache-dir", str(cache_dir), "--no-progress"])
-    assert "n_frames must be an integer >= 1" in capsys.readouterr().err
+    assert "n_frames must be an integer in [1, 1000000]" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main([])

@@ -14,6 +14,10 @@ Checked for each public module (no ``_`` in its dotted name):
 * every public class has an Examples section with a ``>>>`` doctest; the doctests of every
   module run in CI through pytest's ``--doctest-modules`` on ``snakelab/`` (checked here
   in the pytest configuration).
+
+And for every module, private ones included: no module-level mutable state (no dict, list,
+set or writable numpy array bound to a module-level name other than ``__all__``/dunders;
+read-only mappings are ``types.MappingProxyType``, memoised data ``functools.lru_cache``).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import pkgutil
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 from numpydoc.docscrape import get_doc_object
 from numpydoc.validate import validate
@@ -160,6 +165,20 @@ def test_every_public_class_has_a_doctest_example(name):
             if ">>>" not in examples:
                 lacking.append(qualname)
     assert not lacking, f"public classes without a doctest in an Examples section: {lacking}"
+
+
+@pytest.mark.parametrize("name", _params(_all_modules()))
+def test_no_module_level_mutable_state(name):
+    module = importlib.import_module(name)
+    mutable = []
+    for key, value in vars(module).items():
+        if key.startswith("__") and key.endswith("__"):
+            continue
+        if isinstance(value, (dict, list, set, bytearray)):
+            mutable.append(f"{key} ({type(value).__name__})")
+        elif isinstance(value, np.ndarray) and value.flags.writeable:
+            mutable.append(f"{key} (writable array)")
+    assert not mutable, f"{name} keeps mutable state at module level: {mutable}"
 
 
 def test_doctests_of_the_package_run_under_pytest():

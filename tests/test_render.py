@@ -232,9 +232,9 @@ def test_bad_input_gets_clear_errors():
         render_stereo(ROBOT, RIG, np.zeros((2, 2, 3, 2)) + np.pi / 2)
     with pytest.raises(ValueError, match="background must be one of"):
         render_stereo(ROBOT, RIG, CONFIG, background="sky")
-    with pytest.raises(ValueError, match="noise_sigma must be >= 0"):
+    with pytest.raises(ValueError, match=r"noise_sigma must lie in \[0, 64\] grey levels"):
         render_stereo(ROBOT, RIG, CONFIG, noise_sigma=-1)
-    with pytest.raises(ValueError, match="brightness must be > 0"):
+    with pytest.raises(ValueError, match=r"brightness must lie in \(0, 4\]"):
         render_stereo(ROBOT, RIG, CONFIG, brightness=(0.0, 1.0))
     with pytest.raises(ValueError, match="blur_sigma"):
         render_stereo(ROBOT, RIG, CONFIG, blur_sigma=(2.0, 1.0))
@@ -256,6 +256,52 @@ def test_bad_input_gets_clear_errors():
     inside = PinholeCamera.look_at([0.0, 0.0, 0.05], [0.0, 0.1, 0.05])
     with pytest.raises(ValueError, match="in front of the left camera"):
         render_stereo(ROBOT, StereoRig(inside, RIG.right), CONFIG)
+
+
+@pytest.mark.parametrize("option, value, match", [
+    ("blur_sigma", 1e4, r"blur_sigma must lie in \[0, 20\] px"),   # used to hang the renderer
+    ("blur_sigma", (1.0, 50.0), r"blur_sigma must lie in \[0, 20\] px"),
+    ("noise_sigma", 1e6, r"noise_sigma must lie in \[0, 64\] grey levels"),
+    ("brightness", 1e3, r"brightness must lie in \(0, 4\]"),
+    ("blur_sigma", np.inf, "blur_sigma must be finite"),
+])
+def test_size_like_options_are_bounded(option, value, match):
+    with pytest.raises(ValueError, match=match):
+        check_render_options({option: value})
+    with pytest.raises(ValueError, match=match):
+        render_stereo(ROBOT, RIG, CONFIG, **{option: value})
+
+
+def test_occluder_and_robot_sizes_are_bounded():
+    with pytest.raises(ValueError, match="radius must be > 0 and <= 0.05 m"):
+        Occluder([0, 0, 0], [0, 0, 0.1], radius=3.0)
+    with pytest.raises(ValueError, match="at most 2 m apart"):
+        Occluder([0, 0, 0], [0, 0, 100.0])
+    with pytest.raises(ValueError, match=r"n_pieces must be an integer in \[1, 256\]"):
+        Occluder([0, 0, 0], [0, 0, 0.1], n_pieces=10**6)
+    with pytest.raises(ValueError, match=r"offset must lie in \[-1, 1\] m"):
+        Occluder.across(RIG, [0.0, 0.0, 0.03], angle=0.0, offset=50.0)
+    with pytest.raises(ValueError, match=r"max_gap must lie in \[0, 1\] m"):
+        Occluder.random(0, RIG, ROBOT.shape(CONFIG), max_gap=5.0)
+    big = Robot(n_disks=1000)
+    with pytest.raises(ValueError, match="at most 2000 disks in all to render"):
+        render_shape(big, RIG, big.shape(CONFIG))
+
+
+def test_drawing_box_is_half_open_integer_pixels_clipped_to_the_image():
+    from snakelab import render
+
+    uv = np.array([[10.2, 20.7], [30.5, 40.0]])
+    assert render._drawing_box(uv, (640, 480)) == (9, 19, 33, 42)  # with the anti-aliasing fringe
+    assert render._drawing_box(uv - 15.0, (640, 480)) == (0, 4, 18, 27)
+    assert render._drawing_box(uv + 1000.0, (640, 480)) is None
+    # on the plain background the drawing box holds every pixel that differs from it, tightly
+    frame = render_stereo(ROBOT, RIG, CONFIG)
+    ys, xs = np.nonzero(np.any(frame.left != np.array(PLAIN_BACKGROUND, np.uint8), axis=2))
+    scene = render._build_scene(ROBOT, ROBOT.shape(CONFIG), None)
+    x0, y0, x1, y1 = render._project_scene(scene, RIG.left, "left camera")[2]
+    assert x0 <= xs.min() and xs.max() < x1 and y0 <= ys.min() and ys.max() < y1
+    assert x1 - x0 <= xs.max() - xs.min() + 4 and y1 - y0 <= ys.max() - ys.min() + 4
 
 
 def test_occluder_validation_and_round_trip():
