@@ -8,7 +8,8 @@ the checkout itself cannot be imported by accident::
 
 Fails (exit 1, one line per problem) when a module of the source tree is missing from the
 installed package, a module does not import, a module is imported from anywhere but the
-installed package, or ``python -m snakelab --help`` / ``snakelab <command> --help`` fails.
+installed package, the default cache folder lies inside the installation, or
+``python -m snakelab --help`` / ``snakelab <command> --help`` fails.
 """
 
 from __future__ import annotations
@@ -58,6 +59,12 @@ def main(argv: list[str]) -> int:
             continue
         if not Path(module.__file__).resolve().is_relative_to(installed_dir):
             problems.append(f"{name} imported from {module.__file__}, outside {installed_dir}")
+
+    from snakelab.cache import ENV_VAR, default_cache_dir
+
+    os.environ.pop(ENV_VAR, None)
+    if default_cache_dir().resolve().is_relative_to(Path(sys.prefix).resolve()):
+        problems.append(f"the default cache folder {default_cache_dir()} lies inside the installation")
 
     from snakelab.__main__ import COMMANDS
 

@@ -3,7 +3,9 @@
 A research workbook reproducing Reiter et al., BioRob 2012, on synthetic stereo views.
 One module per stage of the data flow (see the README): ``kinematics``, ``robot``,
 ``camera``, ``render``, ``dataset``, ``physics``, ``segmentation``, ``descriptors``,
-``estimation``, ``pipeline``, ``experiments``; ``style`` holds the shared figure style.
+``features``, ``estimation``, ``metrics``, ``pipeline``, ``experiments``; ``cache`` and
+``reproduce`` support them, ``style`` and ``plotting`` draw the figures, ``workbook`` maps
+the notebooks.
 Importing the package has no side effects; import the stage you need.
 """
 
