@@ -168,7 +168,12 @@ def _run(parser: argparse.ArgumentParser, argv) -> int:
     try:
         return args.handler(args)
     except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: no worker may outlive us
+        if in_main:  # a second signal must not cut the clean-up short with a traceback
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            previous_int = signal.signal(signal.SIGINT, signal.SIG_IGN)
         _stop_workers()
+        if in_main:
+            signal.signal(signal.SIGINT, previous_int)
         signum = getattr(exc, "signum", signal.SIGINT)
         print(f"snakelab {args.command}: interrupted by {signal.Signals(signum).name}; finished "
               "chunks and studies stay in the cache, a rerun resumes", file=sys.stderr)

@@ -17,12 +17,16 @@ Checked for each public module (no ``_`` in its dotted name):
 
 And for every module, private ones included: no module-level mutable state (no dict, list,
 set or writable numpy array bound to a module-level name other than ``__all__``/dunders;
-read-only mappings are ``types.MappingProxyType``, memoised data ``functools.lru_cache``).
+read-only mappings are ``types.MappingProxyType``, memoised data ``functools.lru_cache``),
+and no use of another snakelab module's ``_private`` names (neither ``from .x import _y``
+nor ``x._y`` on an imported snakelab module; shared checks live in ``_checks``).
 """
 
 from __future__ import annotations
 
+import ast
 import importlib
+import importlib.util
 import inspect
 import pkgutil
 import tomllib
@@ -84,7 +88,8 @@ def _is_public(name: str) -> bool:
     return not any(part.startswith("_") for part in name.split("."))
 
 
-PUBLIC = [name for name in _all_modules() if _is_public(name)]
+ALL_MODULES = _all_modules()
+PUBLIC = [name for name in ALL_MODULES if _is_public(name)]
 
 
 def _params(names):
@@ -167,7 +172,7 @@ def test_every_public_class_has_a_doctest_example(name):
     assert not lacking, f"public classes without a doctest in an Examples section: {lacking}"
 
 
-@pytest.mark.parametrize("name", _params(_all_modules()))
+@pytest.mark.parametrize("name", _params(ALL_MODULES))
 def test_no_module_level_mutable_state(name):
     module = importlib.import_module(name)
     mutable = []
@@ -179,6 +184,58 @@ def test_no_module_level_mutable_state(name):
         elif isinstance(value, np.ndarray) and value.flags.writeable:
             mutable.append(f"{key} (writable array)")
     assert not mutable, f"{name} keeps mutable state at module level: {mutable}"
+
+
+def _private_uses(module) -> list[str]:
+    """``from .x import _y`` and ``x._y`` (``x`` an imported snakelab module) in the module's source."""
+    tree = ast.parse(inspect.getsource(module))
+    package = module.__name__ if hasattr(module, "__path__") else module.__name__.rpartition(".")[0]
+    modules = {}  # local name -> imported snakelab module
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            base = importlib.util.resolve_name("." * node.level + (node.module or ""), package) \
+                if node.level else (node.module or "")
+            if not base.startswith("snakelab"):
+                continue
+            for alias in node.names:
+                if alias.name.startswith("_") and not alias.name.startswith("__"):
+                    found.append(f"from {base} import {alias.name}")
+                elif f"{base}.{alias.name}" in ALL_MODULES:
+                    modules[alias.asname or alias.name] = f"{base}.{alias.name}"
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name.startswith("snakelab") and alias.asname:
+                    modules[alias.asname] = alias.name
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                and node.value.id in modules and node.attr.startswith("_")
+                and not node.attr.startswith("__")):
+            found.append(f"{modules[node.value.id]}.{node.attr} (line {node.lineno})")
+    return found
+
+
+@pytest.mark.parametrize("name", _params(ALL_MODULES))
+def test_no_module_uses_another_modules_private_names(name):
+    found = _private_uses(importlib.import_module(name))
+    assert not found, f"{name} uses private names of other modules: {found}"
+
+
+def test_the_private_name_check_finds_both_forms(tmp_path, monkeypatch):
+    source = '''"""Uses what it should not."""
+    from snakelab import kinematics
+    from snakelab.render import _bank
+    from snakelab._checks import check_int_range
+
+
+    def f(configs):
+        return kinematics._check_configs(configs), _bank, check_int_range
+    '''
+    (tmp_path / "uses_private.py").write_text(inspect.cleandoc(source) + "\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    found = _private_uses(importlib.import_module("uses_private"))
+    assert found == ["from snakelab.render import _bank", "snakelab.kinematics._check_configs (line 8)"]
+    assert _private_uses(importlib.import_module("snakelab.render")) == []  # _checks' helpers are fine
 
 
 def test_doctests_of_the_package_run_under_pytest():
