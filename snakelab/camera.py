@@ -26,7 +26,7 @@ from types import MappingProxyType
 import cv2
 import numpy as np
 
-from ._checks import as_float_array, check_last_axes
+from ._checks import as_float_array, check_last_axes, check_number_range
 
 __all__ = ["LIMITS", "PinholeCamera", "StereoRig"]
 
@@ -61,11 +61,7 @@ def _check_image_size(image_size) -> tuple[int, int]:
 
 
 def _check_length(value, name: str, unit: str) -> float:
-    lo, hi = LIMITS[name]
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not np.isfinite(value) or not lo <= value <= hi:
-        raise ValueError(f"{name} must be a number in [{lo:g}, {hi:g}] {unit}, got {value!r}")
-    return float(value)
+    return check_number_range(value, name, *LIMITS[name], unit)
 
 
 def _check_rotation_matrix(R, name: str) -> np.ndarray:
