@@ -49,7 +49,8 @@ from .lookup_table import LookupTableEstimator
 __all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER", "PHYSICS_BENCHMARK",
            "STANDARD_BENCHMARK", "benchmark_dataset", "benchmark_features", "cross_validate_frames",
            "descriptor_comparison", "frame_splitter", "kernel_study", "lookup_table_study",
-           "pca_dimensionality_study", "physics_study", "stability_study", "training_size_study"]
+           "model_error_sweep", "model_error_vs_contact", "pca_dimensionality_study", "physics_study",
+           "stability_study", "training_size_study"]
 
 PAPER = {
     "n_samples": 3483,

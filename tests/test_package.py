@@ -43,11 +43,8 @@ import snakelab
 # removes this list (and its use below) when the branches are merged.
 PENDING_OTHER_BRANCHES = {
     "snakelab.descriptors",
-    "snakelab.estimation",
-    "snakelab.experiments",
     "snakelab.features",
     "snakelab.kinematics",
-    "snakelab.metrics",
     "snakelab.pipeline",
     "snakelab.plotting",
     "snakelab.plotting.descriptors",
