@@ -78,3 +78,34 @@ def check_pixel_box(box, image_size, name: str, accepted: str = "") -> tuple[int
         raise ValueError(f"{name} must be {accepted}integer pixels (x0, y0, x1, y1) with "
                          f"0 <= x0 < x1 <= {W} and 0 <= y0 < y1 <= {H}, got {box!r}")
     return x0, y0, x1, y1
+
+
+def check_int_in_range(value, name: str, minimum: int, maximum: int) -> int:
+    """Require an integer in ``[minimum, maximum]`` (bools are rejected).
+
+    For size-like options (bins, windows, counts): the message names the argument
+    and the accepted range, so ``n_bins=10**9`` fails at once instead of allocating.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an integer in [{minimum}, {maximum}], got {value!r}")
+    if not minimum <= value <= maximum:
+        raise ValueError(f"{name} must be an integer in [{minimum}, {maximum}], got {value}")
+    return int(value)
+
+
+def check_float_in_range(value, name: str, minimum: float, maximum: float, unit: str = "",
+                         *, open_minimum: bool = False) -> float:
+    """Require a real number in ``[minimum, maximum]`` (``(minimum, maximum]`` with
+    ``open_minimum``); bools, NaN and complex numbers are rejected."""
+    lo = "(" if open_minimum else "["
+    where = f"{lo}{minimum:g}, {maximum:g}]" + (f" {unit}" if unit else "")
+    if isinstance(value, (bool, complex, np.bool_, np.complexfloating)):
+        raise TypeError(f"{name} must be a real number in {where}, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a real number in {where}, got {value!r}") from None
+    below = v <= minimum if open_minimum else v < minimum
+    if not np.isfinite(v) or below or v > maximum:
+        raise ValueError(f"{name} must be a real number in {where}, got {value!r}")
+    return v

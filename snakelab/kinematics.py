@@ -41,6 +41,12 @@ import numpy as np
 
 from ._checks import as_float_array, check_last_axes, check_range
 
+__all__ = [
+    "BETA", "THETA0", "backbone", "backbone_lengths", "chain", "check_configs", "euler_zyx",
+    "jacobian_q_psi", "jacobian_x_psi", "rot_x", "rot_y", "rot_z", "rotation_angle",
+    "rotation_from_euler_zyx", "segment_configuration", "segment_rotation", "tip_position",
+]
+
 THETA0 = np.pi / 2
 """Tangent angle of a straight segment (the paper's ``theta_0``)."""
 
@@ -54,7 +60,23 @@ _REVERSED = 1e-6  # sin(phi) below this with R33 < 0: read delta from the symmet
 # ---------------------------------------------------------------- elementary rotations
 
 def rot_x(a) -> np.ndarray:
-    """Rotation by ``a`` about x, batched: ``(..., 3, 3)``."""
+    """Rotation by ``a`` about x, batched.
+
+    Parameters
+    ----------
+    a : float or array_like, shape (...)
+        Angles [rad].
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3)
+        ``[[1, 0, 0], [0, cos a, -sin a], [0, sin a, cos a]]``.
+
+    Examples
+    --------
+    >>> rot_x(np.pi / 2).round(12) @ [0.0, 1.0, 0.0]
+    array([0., 0., 1.])
+    """
     a = np.asarray(a, dtype=float)
     c, s = np.cos(a), np.sin(a)
     o, z = np.ones_like(a), np.zeros_like(a)
@@ -62,7 +84,23 @@ def rot_x(a) -> np.ndarray:
 
 
 def rot_y(a) -> np.ndarray:
-    """Rotation by ``a`` about y, batched: ``(..., 3, 3)``."""
+    """Rotation by ``a`` about y, batched.
+
+    Parameters
+    ----------
+    a : float or array_like, shape (...)
+        Angles [rad].
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3)
+        ``[[cos a, 0, sin a], [0, 1, 0], [-sin a, 0, cos a]]``.
+
+    Examples
+    --------
+    >>> rot_y(np.pi / 2).round(12) @ [0.0, 0.0, 1.0]
+    array([1., 0., 0.])
+    """
     a = np.asarray(a, dtype=float)
     c, s = np.cos(a), np.sin(a)
     o, z = np.ones_like(a), np.zeros_like(a)
@@ -70,7 +108,23 @@ def rot_y(a) -> np.ndarray:
 
 
 def rot_z(a) -> np.ndarray:
-    """Rotation by ``a`` about z, batched: ``(..., 3, 3)``."""
+    """Rotation by ``a`` about z, batched.
+
+    Parameters
+    ----------
+    a : float or array_like, shape (...)
+        Angles [rad].
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3)
+        ``[[cos a, -sin a, 0], [sin a, cos a, 0], [0, 0, 1]]``.
+
+    Examples
+    --------
+    >>> rot_z([0.0, np.pi]).shape
+    (2, 3, 3)
+    """
     a = np.asarray(a, dtype=float)
     c, s = np.cos(a), np.sin(a)
     o, z = np.ones_like(a), np.zeros_like(a)
@@ -111,7 +165,34 @@ def _check_rotation(R, name="R") -> np.ndarray:
     return R
 
 
-def _check_configs(configs, name="configs") -> np.ndarray:
+def check_configs(configs, name: str = "configs") -> np.ndarray:
+    """Validate a batch of configurations ``(..., n_seg, 2)`` of ``[theta_L, delta]`` rows.
+
+    Parameters
+    ----------
+    configs : array_like, shape (..., n_seg, 2)
+        ``[theta_L, delta]`` per segment [rad], proximal first.
+    name : str
+        The argument's name in error messages.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg, 2)
+        ``configs`` as float64.
+
+    Raises
+    ------
+    TypeError
+        If ``configs`` is not numeric.
+    ValueError
+        If it is not finite, has the wrong shape, no segment, or a ``theta_L`` outside
+        ``[-pi/2, pi/2]`` (bending angle in ``[0, pi]``).
+
+    Examples
+    --------
+    >>> check_configs([[np.pi / 2, 0.0]]).shape
+    (1, 2)
+    """
     configs = check_last_axes(as_float_array(configs, name), (None, 2), name,
                               "n_seg x [theta_L, delta]")
     if configs.shape[-2] < 1:
@@ -124,10 +205,31 @@ def _check_configs(configs, name="configs") -> np.ndarray:
 # ---------------------------------------------------------------- one segment, eqs. (2)-(4)
 
 def segment_rotation(theta_L, delta) -> np.ndarray:
-    """End-disk rotation ``R^{k-1}_k`` of one segment, eq. (2): ``(..., 3, 3)``.
+    """End-disk rotation ``R^{k-1}_k`` of one segment, eq. (2).
 
-    ``R = Rz(-delta) Ry(theta0 - theta_L) Rz(-delta)^T`` with ``theta0 = pi/2``;
-    ``theta_L`` and ``delta`` broadcast against each other.
+    ``R = Rz(-delta) Ry(theta0 - theta_L) Rz(-delta)^T`` with ``theta0 = pi/2``.
+
+    Parameters
+    ----------
+    theta_L : float or array_like
+        End tangent angle [rad] in ``[-pi/2, pi/2]`` (``pi/2``: straight).
+    delta : float or array_like
+        Bending-plane angle [rad]; broadcasts against ``theta_L``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3)
+        The rotations.
+
+    Raises
+    ------
+    ValueError
+        If ``theta_L`` is out of range or the two do not broadcast.
+
+    Examples
+    --------
+    >>> np.allclose(segment_rotation(np.pi / 2, 0.3), np.eye(3))
+    True
     """
     theta_L, delta = _check_config(theta_L, delta)
     Rz = rot_z(-delta)
@@ -143,6 +245,27 @@ def segment_configuration(R) -> tuple[np.ndarray, np.ndarray]:
     segment approaches full reversal (``theta_L -> -pi/2``, where only ``delta`` modulo
     ``pi`` is defined); within ``1e-6`` of ``sin(phi) = 0`` there ``delta`` is read from
     the symmetric part of ``R`` (see the code), so ``segment_rotation`` rebuilds ``R``.
+
+    Parameters
+    ----------
+    R : array_like, shape (..., 3, 3)
+        End-disk rotations of the form of eq. (2).
+
+    Returns
+    -------
+    theta_L, delta : numpy.ndarray, shape (...)
+        The configuration [rad].
+
+    Raises
+    ------
+    ValueError
+        If ``R`` is not ``(..., 3, 3)`` or not finite.
+
+    Examples
+    --------
+    >>> t, d = segment_configuration(segment_rotation(0.5, -1.0))
+    >>> bool(np.isclose(t, 0.5) and np.isclose(d, -1.0))
+    True
     """
     R = _check_rotation(R)
     r13, r23, r33 = R[..., 0, 2], R[..., 1, 2], R[..., 2, 2]
@@ -168,10 +291,27 @@ def segment_configuration(R) -> tuple[np.ndarray, np.ndarray]:
 def chain(configs) -> np.ndarray:
     """Base-frame rotations ``R^0_k`` of every segment's end disk, eq. (5).
 
-    ``configs``: ``(..., n_seg, 2)`` rows ``[theta_L, delta]``, proximal first.
-    Returns ``(..., n_seg, 3, 3)`` with ``R^0_k = R^0_1 R^1_2 ... R^{k-1}_k``.
+    Parameters
+    ----------
+    configs : array_like, shape (..., n_seg, 2)
+        Rows ``[theta_L, delta]`` [rad], proximal first.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg, 3, 3)
+        ``R^0_k = R^0_1 R^1_2 ... R^{k-1}_k``.
+
+    Raises
+    ------
+    ValueError
+        If ``configs`` is malformed (see ``check_configs``).
+
+    Examples
+    --------
+    >>> chain([[np.pi / 2, 0.0], [0.2, 1.0]]).shape
+    (2, 3, 3)
     """
-    configs = _check_configs(configs)
+    configs = check_configs(configs)
     local = segment_rotation(configs[..., 0], configs[..., 1])
     out = np.empty_like(local)
     acc = local[..., 0, :, :]
@@ -198,6 +338,28 @@ def euler_zyx(R, method: str = "atan2") -> np.ndarray:
     ``beta = arcsin(-R31)``, ``gamma = arcsin(R32/eta)``. It equals the atan2 form while
     ``|alpha|, |gamma| <= pi/2`` and otherwise *folds* them (``alpha -> pi - alpha``),
     so the returned angles no longer rebuild ``R``.
+
+    Parameters
+    ----------
+    R : array_like, shape (..., 3, 3)
+        Rotation matrices.
+    method : {"atan2", "paper"}
+        The formulas (see above).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+        ``[alpha, beta, gamma]`` [rad].
+
+    Raises
+    ------
+    ValueError
+        If ``R`` is malformed or ``method`` unknown.
+
+    Examples
+    --------
+    >>> euler_zyx(rotation_from_euler_zyx([0.1, -0.2, 0.3])).round(12)
+    array([ 0.1, -0.2,  0.3])
     """
     R = _check_rotation(R)
     r11, r21, r31 = R[..., 0, 0], R[..., 1, 0], R[..., 2, 0]
@@ -224,15 +386,58 @@ def euler_zyx(R, method: str = "atan2") -> np.ndarray:
 
 
 def rotation_from_euler_zyx(e) -> np.ndarray:
-    """Rotation ``Rz(alpha) Ry(beta) Rx(gamma)`` from ZYX Euler angles ``(..., 3)``."""
+    """Rotation ``Rz(alpha) Ry(beta) Rx(gamma)`` from ZYX Euler angles.
+
+    Parameters
+    ----------
+    e : array_like, shape (..., 3)
+        ``[alpha, beta, gamma]`` [rad].
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3)
+        The rotations.
+
+    Raises
+    ------
+    ValueError
+        If ``e`` does not end in an axis of 3 or is not finite.
+
+    Examples
+    --------
+    >>> np.allclose(rotation_from_euler_zyx([0.0, 0.0, 0.0]), np.eye(3))
+    True
+    """
     e = check_last_axes(as_float_array(e, "e"), (3,), "e", "[alpha, beta, gamma]")
     return rot_z(e[..., 0]) @ rot_y(e[..., 1]) @ rot_x(e[..., 2])
 
 
 def rotation_angle(R_a, R_b) -> np.ndarray:
-    """Geodesic angle between rotations, ``arccos((tr(R_a^T R_b) - 1) / 2)`` in ``[0, pi]``
-    [rad], batched ``(..., 3, 3) -> (...)``; computed as ``atan2(|skew|, cos)`` so that small
-    angles keep their precision (``arccos`` loses digits near 1)."""
+    """Geodesic angle between rotations, ``arccos((tr(R_a^T R_b) - 1) / 2)``.
+
+    Computed as ``atan2(|skew|, cos)`` so that small angles keep their precision
+    (``arccos`` loses digits near 1).
+
+    Parameters
+    ----------
+    R_a, R_b : array_like, shape (..., 3, 3)
+        Rotations (broadcast against each other).
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+        Angles in ``[0, pi]`` [rad].
+
+    Raises
+    ------
+    ValueError
+        If either is not ``(..., 3, 3)`` or not finite.
+
+    Examples
+    --------
+    >>> round(float(rotation_angle(np.eye(3), rot_z(0.25))), 12)
+    0.25
+    """
     R_a = _check_rotation(R_a, "R_a")
     R_b = _check_rotation(R_b, "R_b")
     trace = np.einsum("...ij,...ij->...", R_a, R_b)
@@ -267,14 +472,36 @@ def _arc_term_derivatives(phi):
 def backbone(theta_L, delta, s, length=1.0) -> tuple[np.ndarray, np.ndarray]:
     """Positions and frames along one segment's primary backbone, in its base frame.
 
-    ``theta_L``, ``delta``: the configuration, shape ``B`` (broadcast together);
-    ``s``: arc-length fractions in ``[0, 1]``, shape ``(n_s,)``; ``length``: the
-    backbone length ``L`` (any unit, broadcast with ``B``).
-
-    Returns ``positions`` ``B + (n_s, 3)`` and ``frames`` ``B + (n_s, 3, 3)``, with
-    ``p(s) = s L [cos(delta) f, -sin(delta) f, g]`` where ``f = (1 - cos(s phi))/(s phi)``
-    and ``g = sin(s phi)/(s phi)`` (smooth at ``phi = 0``) and
+    ``p(s) = s L [cos(delta) f, -sin(delta) f, g]`` with ``f = (1 - cos(s phi))/(s phi)``
+    and ``g = sin(s phi)/(s phi)`` (smooth at ``phi = 0``);
     ``frames[..., -1, :, :] == segment_rotation(theta_L, delta)`` when ``s[-1] = 1``.
+
+    Parameters
+    ----------
+    theta_L, delta : float or array_like, shape B
+        The configuration [rad] (broadcast together).
+    s : array_like, shape (n_s,)
+        Arc-length fractions in ``[0, 1]``.
+    length : float or array_like
+        Backbone length ``L`` (any unit, > 0, broadcast with ``B``).
+
+    Returns
+    -------
+    positions : numpy.ndarray, shape B + (n_s, 3)
+        Backbone points, in the unit of ``length``.
+    frames : numpy.ndarray, shape B + (n_s, 3, 3)
+        Backbone frames (third column: the tangent).
+
+    Raises
+    ------
+    ValueError
+        If an argument is out of range or the shapes do not broadcast.
+
+    Examples
+    --------
+    >>> pos, frames = backbone(np.pi / 2, 0.0, [0.0, 0.5, 1.0], length=2.0)
+    >>> pos[:, 2]
+    array([0., 1., 2.])
     """
     theta_L, delta = _check_config(theta_L, delta)
     s = as_float_array(s, "s")
@@ -294,7 +521,30 @@ def backbone(theta_L, delta, s, length=1.0) -> tuple[np.ndarray, np.ndarray]:
 
 
 def tip_position(theta_L, delta, length=1.0) -> np.ndarray:
-    """End-disk position ``p(1)`` of one segment in its base frame, ``(..., 3)``."""
+    """End-disk position ``p(1)`` of one segment in its base frame.
+
+    Parameters
+    ----------
+    theta_L, delta : float or array_like
+        The configuration [rad].
+    length : float or array_like
+        Backbone length (> 0).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+        The tip, in the unit of ``length``.
+
+    Raises
+    ------
+    ValueError
+        As ``backbone``.
+
+    Examples
+    --------
+    >>> tip_position(np.pi / 2, 0.0, 0.03).round(12) + 0.0
+    array([0.  , 0.  , 0.03])
+    """
     pos, _ = backbone(theta_L, delta, np.array([1.0]), length)
     return pos[..., 0, :]
 
@@ -302,10 +552,36 @@ def tip_position(theta_L, delta, length=1.0) -> np.ndarray:
 # ---------------------------------------------------------------- joint space and Jacobians
 
 def backbone_lengths(theta_L, delta, length=1.0, pitch_radius=1.0, beta=BETA) -> np.ndarray:
-    """Secondary-backbone lengths ``L_i = L + r cos(delta + (i-1) beta) Theta``, ``(..., 3)``.
+    """Secondary-backbone lengths ``L_i = L + r cos(delta + (i-1) beta) Theta``.
 
     ``Theta = theta_L - pi/2`` (companion paper eq. 2); the joint values are
     ``q_i = L_i - L``.
+
+    Parameters
+    ----------
+    theta_L, delta : float or array_like
+        The configuration [rad].
+    length : float or array_like
+        Primary-backbone length ``L`` (> 0).
+    pitch_radius : float or array_like
+        Pitch-circle radius ``r`` (> 0), same unit.
+    beta : float
+        Angle between the secondary backbones [rad].
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+        ``L_1, L_2, L_3``.
+
+    Raises
+    ------
+    ValueError
+        If an argument is out of range.
+
+    Examples
+    --------
+    >>> backbone_lengths(np.pi / 2, 0.0, 1.0, 0.1)
+    array([1., 1., 1.])
     """
     theta_L, delta = _check_config(theta_L, delta)
     length = _check_positive(length, "length", "the backbone length L")
@@ -317,8 +593,34 @@ def backbone_lengths(theta_L, delta, length=1.0, pitch_radius=1.0, beta=BETA) ->
 
 
 def jacobian_q_psi(theta_L, delta, pitch_radius=1.0, beta=BETA) -> np.ndarray:
-    """``J_q_psi = dq/dpsi`` (companion eq. 4), ``(..., 3, 2)``: rows ``[r c_sigma_i,
-    -r Theta s_sigma_i]``. Defined everywhere, the straight case included."""
+    """``J_q_psi = dq/dpsi`` (companion eq. 4): rows ``[r c_sigma_i, -r Theta s_sigma_i]``.
+
+    Defined everywhere, the straight case included.
+
+    Parameters
+    ----------
+    theta_L, delta : float or array_like
+        The configuration [rad].
+    pitch_radius : float or array_like
+        Pitch-circle radius ``r`` (> 0).
+    beta : float
+        Angle between the secondary backbones [rad].
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 2)
+        The Jacobian.
+
+    Raises
+    ------
+    ValueError
+        If an argument is out of range.
+
+    Examples
+    --------
+    >>> jacobian_q_psi(np.pi / 2, 0.0).shape
+    (3, 2)
+    """
     theta_L, delta = _check_config(theta_L, delta)
     r = _check_positive(pitch_radius, "pitch_radius", "the pitch-circle radius r")[..., None]
     beta = as_float_array(beta, "beta")
@@ -336,6 +638,29 @@ def jacobian_x_psi(theta_L, delta, length=1.0) -> np.ndarray:
     c_thetaL, -s_delta c_thetaL, s_thetaL - 1]`` (companion eqs. 6-8). At the straight
     configuration this is the companion's eq. (9): ``[-L/2 c_delta, L/2 s_delta, 0,
     -s_delta, -c_delta, 0]^T`` and a zero second column; no division by zero.
+
+    Parameters
+    ----------
+    theta_L, delta : float or array_like
+        The configuration [rad].
+    length : float or array_like
+        Backbone length ``L`` (> 0).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 6, 2)
+        Columns: d/dtheta_L, d/ddelta of ``[v; omega]``.
+
+    Raises
+    ------
+    ValueError
+        If an argument is out of range.
+
+    Examples
+    --------
+    >>> J = jacobian_x_psi(np.pi / 2, 0.0, length=2.0)
+    >>> J[:, 0]
+    array([-1.,  0.,  0., -0., -1.,  0.])
     """
     theta_L, delta = _check_config(theta_L, delta)
     L = _check_positive(length, "length", "the backbone length L")

@@ -113,14 +113,16 @@ def test_shape_on_a_dense_arc_grid():
 
 
 @pytest.mark.parametrize("kwargs, exc, match", [
-    (dict(n_segments=0), ValueError, "n_segments must be an integer >= 1"),
+    (dict(n_segments=0), ValueError, r"n_segments must be an integer in \[1, 253\]"),
+    (dict(n_segments=10**6), ValueError, r"n_segments must be an integer in \[1, 253\]"),
     (dict(n_segments=2.0), TypeError, "n_segments must be an integer"),
     (dict(n_segments=True), TypeError, "n_segments must be an integer"),
     (dict(segment_lengths=(0.03, 0.02)), ValueError, "segment_lengths must be one or 3"),
     (dict(segment_lengths=-0.03), ValueError, "segment_lengths must be .* positive"),
     (dict(segment_lengths=(0.03, np.nan, 0.03)), ValueError, "segment_lengths"),
     (dict(segment_lengths="long"), ValueError, "segment_lengths"),
-    (dict(n_disks=1), ValueError, "n_disks must be an integer >= 2"),
+    (dict(n_disks=1), ValueError, r"n_disks must be an integer in \[2, 200\]"),
+    (dict(n_disks=10**7), ValueError, r"n_disks must be an integer in \[2, 200\]"),
     (dict(disk_radius=0.0), ValueError, "disk_radius must be a positive length"),
     (dict(disk_thickness=np.inf), ValueError, "disk_thickness must be a positive length"),
     (dict(pitch_radius="x"), ValueError, "pitch_radius must be a positive length"),
