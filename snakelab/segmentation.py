@@ -5,12 +5,17 @@ CIELAB chromaticity (the a and b channels; lightness is left out so that shading
 less), each cluster is then either assigned to a segment by hand (``segment_clusters``,
 the paper's manual choice) or matched automatically to the robot's marker colours
 (``segment_colors``, BGR), and every later frame is labelled independently. The binary
-mask of each segment gives its edge pixels through the Sobel operator; those points feed
-the radial descriptor (``snakelab.descriptors``).
+mask of each segment gives its edge pixels through the Sobel operator; those points (and
+the mask's area, ``SegmentEdges``) feed the radial descriptor (``snakelab.descriptors``).
+``make_segmenter`` is the one place that builds the segmenter of a robot (its marker
+colours by default); the pipeline and the data-set features both use it.
 
 Colour conventions are OpenCV's 8-bit ones: ``cv2.cvtColor(image, cv2.COLOR_BGR2LAB)`` on
 a uint8 BGR image gives a and b in 0..255 with 128 neutral (grey); one unit is one CIELAB
 unit, so distances in (a, b) are CIELAB chroma differences (Delta E_ab without lightness).
+An image handed over in RGB order is detected at ``fit`` when the clusters match the
+channel-reversed marker colours better than the marker colours themselves
+(``SuspiciousInputWarning``).
 
 Speed: ``fit`` turns the clustering into a 256 x 256 look-up table from (a, b) to label.
 Composed with OpenCV's own BGR -> Lab conversion of every 24-bit colour (computed once
@@ -18,13 +23,14 @@ per process, ``bgr_ab_index``), it becomes a 16 MB table from the BGR colour to 
 so labelling a frame is one ``cvtColor(BGR2BGRA)`` (to read a pixel as one 32-bit word)
 and one table gather, giving exactly the labels of ``cvtColor(BGR2LAB)`` plus the (a, b)
 table at less than half the cost; masks, optional morphology and the Sobel edges work
-inside each segment's bounding box.
+inside each segment's bounding box. Pixel boxes are ``(x0, y0, x1, y1)``, half-open.
 """
 
 from __future__ import annotations
 
 import sys
 import warnings
+from dataclasses import dataclass
 from functools import lru_cache
 
 import cv2
@@ -33,7 +39,16 @@ from sklearn.base import BaseEstimator
 from sklearn.cluster import KMeans
 from sklearn.exceptions import NotFittedError
 
-from ._checks import check_pixel_box, check_positive_int
+from ._checks import check_float_in_range, check_int_in_range, check_pixel_box
+from .robot import DEFAULT_COLORS_BGR, MAX_SEGMENTS
+
+__all__ = [
+    "MAX_CLUSTERS", "MAX_KERNEL_SIZE", "MAX_N_INIT", "MAX_PROFILE_DISTANCE", "MORPHOLOGY_MODES",
+    "NEUTRAL_AB", "SEGMENTER_OPTIONS", "ColorSegmenter",
+    "SegmentEdges", "SuspiciousInputWarning", "bgr_ab_index", "bgr_to_ab",
+    "boundary_error_profile", "check_image", "image_ab", "make_segmenter", "mask_iou",
+    "shading_distance", "sobel_edge_points", "stereo_iou",
+]
 
 NEUTRAL_AB = 128
 """The 8-bit value of a and b for a colourless (grey) pixel."""
@@ -41,9 +56,61 @@ NEUTRAL_AB = 128
 MORPHOLOGY_MODES = (None, "open", "close", "open-close")
 """Accepted ``morphology`` settings of :class:`ColorSegmenter` (``None`` = no clean-up)."""
 
+MAX_KERNEL_SIZE = 51
+"""Largest morphology kernel [px]: wider than a segment (~20 px across at 640 x 480)."""
+
+MAX_N_INIT = 100
+"""Most K-means restarts (``n_init``); the default 4 already gives stable clusters."""
+
+MAX_CLUSTERS = 255
+"""Most K-means clusters: cluster and label tables are uint8."""
+
+MAX_AB_DISTANCE = float(np.hypot(255.0, 255.0))
+"""Largest possible distance between two 8-bit (a, b) points."""
+
+
+class SuspiciousInputWarning(UserWarning):
+    """The input looks wrong in a way that gives confident, wrong estimates.
+
+    Raised as a warning (``warnings.warn``) for images in RGB instead of BGR order,
+    left and right images swapped, or marker colours given in the wrong order: the
+    results are computed, but they cannot be trusted. Turn it into an error with
+    ``warnings.simplefilter("error", SuspiciousInputWarning)``.
+
+    Examples
+    --------
+    >>> issubclass(SuspiciousInputWarning, UserWarning)
+    True
+    """
+
 
 def check_image(image, name: str = "image") -> np.ndarray:
-    """Require an ``(H, W, 3)`` uint8 BGR image; return it C-contiguous."""
+    """Require an ``(H, W, 3)`` uint8 BGR image; return it C-contiguous.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        The image to check.
+    name : str
+        The argument's name in error messages.
+
+    Returns
+    -------
+    numpy.ndarray, shape (H, W, 3), uint8
+        ``image`` (a contiguous copy if it was a strided view).
+
+    Raises
+    ------
+    TypeError
+        If it is not a numpy array of dtype uint8.
+    ValueError
+        If it is not ``(H, W, 3)`` with at least one pixel.
+
+    Examples
+    --------
+    >>> check_image(np.zeros((2, 3, 3), np.uint8)).shape
+    (2, 3, 3)
+    """
     if not isinstance(image, np.ndarray):
         raise TypeError(f"{name} must be a numpy array (H, W, 3) of dtype uint8 (BGR), "
                         f"got {type(image).__name__}")
@@ -57,15 +124,36 @@ def check_image(image, name: str = "image") -> np.ndarray:
 
 
 def bgr_to_ab(colors) -> np.ndarray:
-    """8-bit CIELAB chromaticity ``(..., 2)`` (a, b; 128 neutral) of BGR colours ``(..., 3)``.
+    """8-bit CIELAB chromaticity (a, b; 128 neutral) of BGR colours.
 
     Uses ``cv2.cvtColor(BGR2LAB)`` on uint8, exactly the conversion applied to images.
+
+    Parameters
+    ----------
+    colors : array_like, shape (..., 3)
+        BGR values in 0..255.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 2), float64
+        ``(a, b)`` of each colour.
+
+    Raises
+    ------
+    ValueError
+        If ``colors`` is not ``(..., 3)`` or holds values outside 0..255.
+
+    Examples
+    --------
+    >>> bgr_to_ab([[128, 128, 128], [40, 40, 230]])
+    array([[128., 128.],
+           [197., 177.]])
     """
     arr = np.asarray(colors)
     if arr.ndim < 1 or arr.shape[-1] != 3:
         raise ValueError(f"colors must have shape (..., 3) (BGR triples), got {arr.shape}")
-    if not np.issubdtype(arr.dtype, np.number) or np.any(~np.isfinite(arr)) \
-            or np.any(arr < 0) or np.any(arr > 255):
+    if not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr) \
+            or np.any(~np.isfinite(arr)) or np.any(arr < 0) or np.any(arr > 255):
         raise ValueError("colors must be BGR values in 0..255")
     px = np.ascontiguousarray(np.rint(arr).astype(np.uint8).reshape(1, -1, 3))
     lab = cv2.cvtColor(px, cv2.COLOR_BGR2LAB)
@@ -73,18 +161,59 @@ def bgr_to_ab(colors) -> np.ndarray:
 
 
 def image_ab(image) -> np.ndarray:
-    """CIELAB (a, b) of every pixel of a BGR uint8 image, ``(H, W, 2)`` uint8 (128 neutral)."""
+    """CIELAB (a, b) of every pixel of a BGR uint8 image.
+
+    Parameters
+    ----------
+    image : numpy.ndarray, shape (H, W, 3), uint8
+        A BGR image.
+
+    Returns
+    -------
+    numpy.ndarray, shape (H, W, 2), uint8
+        ``(a, b)``, 128 neutral.
+
+    Raises
+    ------
+    TypeError, ValueError
+        As ``check_image``.
+
+    Examples
+    --------
+    >>> image_ab(np.full((1, 2, 3), 128, np.uint8))[0, 0]
+    array([128, 128], dtype=uint8)
+    """
     image = check_image(image)
     return cv2.cvtColor(image, cv2.COLOR_BGR2LAB)[..., 1:]
 
 
 def shading_distance(ab, marker_ab, min_chroma_fraction=0.3) -> np.ndarray:
-    """Distance ``(n, n_markers)`` from (a, b) points to each marker's shading segment.
+    """Distance from (a, b) points to each marker's shading segment.
 
     The shading segment of a marker ``m`` is ``g + t (m - g)`` for ``t`` in
     ``[min_chroma_fraction, 1]``, ``g = (128, 128)`` neutral grey: the colours of the
     marker in shadow (same hue, less chroma). A point whose projection ``t`` falls below
     ``min_chroma_fraction`` (too grey, or the opposite hue) gets ``inf``.
+
+    Parameters
+    ----------
+    ab : array_like, shape (n, 2)
+        (a, b) points.
+    marker_ab : array_like, shape (k, 2)
+        (a, b) of the marker colours.
+    min_chroma_fraction : float
+        Darkest shading accepted, in ``[0, 1]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, k)
+        Distances in CIELAB units (``inf``: not on the marker's side of grey).
+
+    Examples
+    --------
+    >>> shading_distance([[148.0, 128.0], [100.0, 128.0]], [[168.0, 128.0]])
+    array([[ 0.],
+           [inf]])
     """
     ab = np.asarray(ab, dtype=np.float64)
     m = np.asarray(marker_ab, dtype=np.float64)
@@ -109,9 +238,20 @@ def _ab_index(lab: np.ndarray) -> np.ndarray:
 
 @lru_cache(maxsize=1)
 def bgr_ab_index() -> np.ndarray:
-    """For every 24-bit colour ``b + 256 g + 65536 r``, the ``a + 256 b`` index of its 8-bit
-    CIELAB chromaticity, as ``cv2.cvtColor(BGR2LAB)`` computes it (``(2**24,)`` uint16,
-    32 MB; built once per process in about a second, read-only)."""
+    """The (a, b) table index of every 24-bit BGR colour, as ``cv2.cvtColor(BGR2LAB)`` gives it.
+
+    Built once per process in about a second (32 MB, read-only).
+
+    Returns
+    -------
+    numpy.ndarray, shape (2**24,), uint16
+        At ``b + 256 g + 65536 r``: ``a + 256 b`` of that colour's 8-bit CIELAB (a, b).
+
+    Examples
+    --------
+    >>> int(bgr_ab_index()[128 + 256 * 128 + 65536 * 128]) == 128 + 256 * 128
+    True
+    """
     codes = np.arange(1 << 24, dtype=np.uint32).view(np.uint8).reshape(4096, 4096, 4)
     lab = cv2.cvtColor(np.ascontiguousarray(codes[..., :3]), cv2.COLOR_BGR2LAB)
     index = _ab_index(lab).reshape(-1).astype(np.uint16)
@@ -123,23 +263,52 @@ _LITTLE_ENDIAN = sys.byteorder == "little"
 
 
 def _bbox(mask_u8: np.ndarray, pad: int):
-    """Bounding box ``(y0, y1, x0, x1)`` of the nonzero pixels grown by ``pad``, or None."""
+    """Box ``(x0, y0, x1, y1)`` (half-open) of the nonzero pixels grown by ``pad``, or None."""
     x, y, w, h = cv2.boundingRect(mask_u8)
     if w == 0 or h == 0:
         return None
     H, W = mask_u8.shape
-    return max(y - pad, 0), min(y + h + pad, H), max(x - pad, 0), min(x + w + pad, W)
+    return max(x - pad, 0), max(y - pad, 0), min(x + w + pad, W), min(y + h + pad, H)
+
+
+@lru_cache(maxsize=16)
+def _structuring_element(kernel_size: int) -> np.ndarray:
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (kernel_size, kernel_size))
 
 
 def sobel_edge_points(mask) -> np.ndarray:
-    """Edge pixels of a binary mask by the Sobel operator: ``(n, 2)`` float (x, y) pixels.
+    """Edge pixels of a binary mask by the Sobel operator, as (x, y) pixels.
 
     ``cv2.Sobel`` (3 x 3, x and y derivatives) is applied to the 0/1 mask; every pixel with
     a nonzero gradient is an edge pixel, so the edge is the two-pixel band straddling the
     mask's outline (one pixel inside, one outside), in raster order (y, then x). The image
     border itself is not an edge (OpenCV's default reflected border). The work is done on
     the mask's bounding box grown by 2 pixels, which gives exactly the result of the
-    whole-image Sobel. An empty mask gives a ``(0, 2)`` array.
+    whole-image Sobel.
+
+    Parameters
+    ----------
+    mask : numpy.ndarray, shape (H, W), bool or uint8
+        Nonzero = inside.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 2), float64
+        Edge pixels ``(x, y)``; ``(0, 2)`` for an empty mask.
+
+    Raises
+    ------
+    TypeError
+        If the dtype is not bool or uint8.
+    ValueError
+        If the mask is not 2-D.
+
+    Examples
+    --------
+    >>> m = np.zeros((5, 5), bool)
+    >>> m[2, 2] = True
+    >>> len(sobel_edge_points(m))  # its 8 neighbours (the pixel itself has no gradient)
+    8
     """
     mask = np.asarray(mask)
     if mask.ndim != 2:
@@ -153,7 +322,7 @@ def sobel_edge_points(mask) -> np.ndarray:
     box = _bbox(m, 2)
     if box is None:
         return np.empty((0, 2), dtype=np.float64)
-    y0, y1, x0, x1 = box
+    x0, y0, x1, y1 = box
     roi = m[y0:y1, x0:x1]
     if m.dtype == np.uint8 and roi.max() > 1:  # any nonzero value counts as inside
         roi = (roi != 0).view(np.uint8)
@@ -169,60 +338,120 @@ def sobel_edge_points(mask) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True, eq=False)
+class SegmentEdges:
+    """What one image shows of each segment: its Sobel edge pixels and its mask's area.
+
+    Made by ``ColorSegmenter.segment_edges``; the input of the radial descriptor
+    (``snakelab.descriptors.describe_stereo``), whose visibility test uses ``areas``.
+
+    Parameters
+    ----------
+    points : tuple of numpy.ndarray
+        One ``(n_k, 2)`` float array of edge pixels ``(x, y)`` per segment, in the
+        coordinates of the whole image; ``(0, 2)`` for a segment not seen.
+    areas : numpy.ndarray, shape (n_seg,), int64
+        Pixels of each segment's mask.
+
+    Examples
+    --------
+    >>> e = SegmentEdges((np.zeros((4, 2)), np.empty((0, 2))), np.array([9, 0]))
+    >>> e.n_segments, e.counts.tolist()
+    (2, [4, 0])
+    """
+
+    points: tuple
+    areas: np.ndarray
+
+    def __post_init__(self):
+        areas = np.asarray(self.areas)
+        if areas.shape != (len(self.points),):
+            raise ValueError(f"areas must hold one pixel count per segment ({len(self.points)}), "
+                             f"got shape {areas.shape}")
+        object.__setattr__(self, "points", tuple(self.points))
+        object.__setattr__(self, "areas", areas.astype(np.int64))
+
+    @property
+    def n_segments(self) -> int:
+        """Number of segments (int)."""
+        return len(self.points)
+
+    @property
+    def counts(self) -> np.ndarray:
+        """Edge pixels per segment, ``(n_seg,)`` int."""
+        return np.array([len(p) for p in self.points], dtype=np.int64)
+
+
 class ColorSegmenter(BaseEstimator):
     """K-means colour segmentation of the robot's segments (paper Sec. IV-A).
 
     A scikit-learn estimator: the constructor stores its arguments untouched
-    (``get_params`` / ``set_params`` / ``sklearn.base.clone`` work), ``fit`` learns and
-    returns ``self``, learned state ends in ``_``.
+    (``get_params`` / ``set_params`` / ``sklearn.base.clone`` work), ``fit`` does all
+    the work and returns ``self``, learned state ends in ``_``. A ``fit`` that raises
+    leaves the previously fitted state as it was.
 
     Parameters
     ----------
-    segment_colors:
-        One BGR marker colour (0..255) per segment, ``(n_seg, 3)``. Each K-means cluster is
+    segment_colors : array_like, shape (n_seg, 3), or None
+        One BGR marker colour (0..255) per segment. Each K-means cluster is
         matched to the marker colour it is nearest to in (a, b), measured to the marker's
         *shading segment* (see Notes); a cluster farther than ``max_color_distance`` from
         every marker, or less saturated than ``min_chroma_fraction`` of it, is background.
         A segment that gets no cluster (not visible in the fit frame) triggers a warning
-        and always yields an empty mask.
-    n_clusters:
-        Number of K-means clusters. Default ``n_seg + 2`` (one per segment, the neutral
-        background and one spare for background colour or anti-aliased blends).
-    segment_clusters:
+        and always yields an empty mask; clusters that match the channel-reversed marker
+        colours better (the image is in RGB order) give a ``SuspiciousInputWarning``.
+    n_clusters : int or None
+        Number of K-means clusters, in ``[n_seg + 1, 255]``. Default ``n_seg + 2`` (one
+        per segment, the neutral background and one spare for background colour or
+        anti-aliased blends).
+    segment_clusters : sequence or None
         The paper's manual choice: for each segment a cluster index or a list of them
         (indices into ``cluster_centers_``, which ``fit`` orders by chroma: cluster 0 is
         the most neutral). Give either this or ``segment_colors`` (both: the manual
         choice wins and the colours are only used for plotting).
-    morphology:
-        ``None`` (default, no clean-up), ``"open"`` (removes specks smaller than the
-        kernel), ``"close"`` (fills small holes and gaps) or ``"open-close"`` (both, in this
+    morphology : {None, "open", "close", "open-close"}
+        No clean-up (default), ``"open"`` (removes specks smaller than the kernel),
+        ``"close"`` (fills small holes and gaps) or ``"open-close"`` (both, in this
         order), applied to each segment's binary mask with ``cv2.morphologyEx`` and an
         elliptical ``kernel_size`` kernel. When closing makes two segments' masks overlap,
         ``predict`` gives the overlap to the lower segment index; ``masks`` keeps both.
-    kernel_size:
-        Odd size in pixels of the morphology kernel.
-    max_color_distance:
-        Largest (a, b) distance (CIELAB units) between a cluster centre and a marker's
-        shading segment for the cluster to count as that segment: a cluster far from every
-        marker colour is never a segment, however few clusters there are.
-    min_chroma_fraction:
-        Darkest shading accepted, as the fraction ``t`` of the marker's chroma (see Notes);
-        it also keeps the near-neutral background clusters from matching any marker.
-    n_init, random_state:
-        K-means restarts and seed (``sklearn.cluster.KMeans``, k-means++ initialisation):
-        the same image and settings give the same clusters.
+    kernel_size : int
+        Odd size in pixels of the morphology kernel, in ``[1, MAX_KERNEL_SIZE]``.
+    max_color_distance : float
+        Largest (a, b) distance (CIELAB units, in ``(0, 361]``) between a cluster centre
+        and a marker's shading segment for the cluster to count as that segment: a
+        cluster far from every marker colour is never a segment, however few clusters
+        there are.
+    min_chroma_fraction : float
+        Darkest shading accepted, as the fraction ``t`` of the marker's chroma in
+        ``[0, 1]`` (see Notes); it also keeps the near-neutral background clusters from
+        matching any marker.
+    n_init : int
+        K-means restarts, in ``[1, MAX_N_INIT]``.
+    random_state : int, numpy.random.RandomState or None
+        K-means seed (``sklearn.cluster.KMeans``, k-means++ initialisation): the same
+        image and settings give the same clusters.
 
-    Fitted attributes
-    -----------------
-    kmeans_: the fitted ``KMeans`` (its own cluster order).
-    cluster_centers_: ``(n_clusters, 2)`` (a, b) centres, ordered by chroma (distance to
-        neutral grey), most neutral first.
-    cluster_segment_: ``(n_clusters,)`` int, the segment of each cluster, -1 = background.
-    segment_ab_: ``(n_seg, 2)`` the marker colours in (a, b) (NaN if not given).
-    cluster_lut_: ``(256, 256)`` uint8, cluster index of every (a, b) (``[a, b]``).
-    label_lut_: ``(256, 256)`` uint8, label of every (a, b): 0 background, ``k + 1`` segment k.
-    image_size_: ``(width, height)`` of the fit frame; later frames must have this size.
-    n_segments_: number of segments.
+    Attributes
+    ----------
+    kmeans_ : sklearn.cluster.KMeans
+        The fitted K-means (its own cluster order).
+    cluster_centers_ : numpy.ndarray, shape (n_clusters, 2)
+        (a, b) centres, ordered by chroma (distance to neutral grey), most neutral first.
+    cluster_segment_ : numpy.ndarray, shape (n_clusters,), int
+        The segment of each cluster, -1 = background.
+    segment_ab_ : numpy.ndarray, shape (n_seg, 2)
+        The marker colours in (a, b) (NaN if not given).
+    cluster_lut_ : numpy.ndarray, shape (256, 256), uint8
+        Cluster index of every (a, b) (``[a, b]``).
+    label_lut_ : numpy.ndarray, shape (256, 256), uint8
+        Label of every (a, b): 0 background, ``k + 1`` segment k.
+    image_size_ : tuple of int
+        ``(width, height)`` of the fit frame; later frames must have this size.
+    n_segments_ : int
+        Number of segments.
+    n_clusters_ : int
+        Number of K-means clusters.
 
     Notes
     -----
@@ -240,6 +469,19 @@ class ColorSegmenter(BaseEstimator):
     K-means runs on the histogram of the fit frame's (a, b) values (each distinct pair once,
     weighted by its pixel count), which is the same objective as clustering every pixel but
     costs a few thousand points instead of ``H * W``: no subsampling is needed.
+
+    Examples
+    --------
+    >>> import cv2
+    >>> rng = np.random.default_rng(0)
+    >>> image = rng.integers(110, 130, (60, 80, 3)).astype(np.uint8)     # noisy grey
+    >>> _ = cv2.rectangle(image, (10, 10), (29, 49), (40, 40, 230), -1)   # red, BGR
+    >>> _ = cv2.rectangle(image, (45, 10), (69, 49), (40, 200, 40), -1)   # green
+    >>> seg = ColorSegmenter(segment_colors=[(40, 40, 230), (40, 200, 40)]).fit(image)
+    >>> seg.n_segments_, np.bincount(seg.predict(image).ravel()).tolist()
+    (2, [3000, 800, 1000])
+    >>> seg.segment_edges(image).areas.tolist()
+    [800, 1000]
     """
 
     def __init__(self, segment_colors=None, n_clusters=None, segment_clusters=None, *,
@@ -257,8 +499,8 @@ class ColorSegmenter(BaseEstimator):
 
     # ------------------------------------------------------------------ parameters
     def _segment_spec(self):
-        """Validated (segment_ab or None, segment_clusters list or None, n_seg)."""
-        colors = clusters = None
+        """Validated (marker BGR or None, segment_ab or None, segment_clusters or None, n_seg)."""
+        arr = colors = clusters = None
         if self.segment_colors is not None:
             arr = np.asarray(self.segment_colors)
             if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 1:
@@ -287,14 +529,14 @@ class ColorSegmenter(BaseEstimator):
         if colors is not None and clusters is not None and colors.shape[0] != n_seg:
             raise ValueError(f"segment_colors has {colors.shape[0]} colours but "
                              f"segment_clusters has {n_seg} segments")
-        return colors, clusters, n_seg
+        if n_seg > MAX_SEGMENTS:
+            raise ValueError(f"at most {MAX_SEGMENTS} segments can be labelled, got {n_seg}")
+        return arr, colors, clusters, n_seg
 
     def _check_params(self):
-        colors, clusters, n_seg = self._segment_spec()
+        arr, colors, clusters, n_seg = self._segment_spec()
         n_clusters = n_seg + 2 if self.n_clusters is None else self.n_clusters
-        n_clusters = check_positive_int(n_clusters, "n_clusters", minimum=n_seg + 1)
-        if n_clusters > 255:
-            raise ValueError(f"n_clusters must be at most 255, got {n_clusters}")
+        n_clusters = check_int_in_range(n_clusters, "n_clusters", n_seg + 1, MAX_CLUSTERS)
         if clusters is not None:
             used = [i for c in clusters for i in c]
             bad = [i for i in used if not 0 <= i < n_clusters]
@@ -305,24 +547,47 @@ class ColorSegmenter(BaseEstimator):
                 raise ValueError("segment_clusters must not give one cluster to two segments")
         if self.morphology not in MORPHOLOGY_MODES:
             raise ValueError(f"morphology must be one of {MORPHOLOGY_MODES}, got {self.morphology!r}")
-        ks = check_positive_int(self.kernel_size, "kernel_size")
+        ks = check_int_in_range(self.kernel_size, "kernel_size", 1, MAX_KERNEL_SIZE)
         if ks % 2 == 0:
             raise ValueError(f"kernel_size must be an odd number of pixels, got {ks}")
-        dist = float(self.max_color_distance)
-        if not np.isfinite(dist) or dist <= 0:
-            raise ValueError(f"max_color_distance must be a positive (a, b) distance, "
-                             f"got {self.max_color_distance!r}")
-        frac = float(self.min_chroma_fraction)
-        if not 0.0 <= frac <= 1.0:
-            raise ValueError(f"min_chroma_fraction must lie in [0, 1] (fraction of the marker's "
-                             f"chroma), got {self.min_chroma_fraction!r}")
-        check_positive_int(self.n_init, "n_init")
-        return colors, clusters, n_seg, n_clusters, dist, frac
+        dist = check_float_in_range(self.max_color_distance, "max_color_distance", 0.0,
+                                    round(MAX_AB_DISTANCE, 1), "(a, b) units", open_minimum=True)
+        frac = check_float_in_range(self.min_chroma_fraction, "min_chroma_fraction", 0.0, 1.0,
+                                    "(fraction of the marker's chroma)")
+        check_int_in_range(self.n_init, "n_init", 1, MAX_N_INIT)
+        return arr, colors, clusters, n_seg, n_clusters, dist, frac
 
     # ------------------------------------------------------------------ fitting
     def fit(self, image, y=None):
-        """Learn the K-means clusters of one BGR uint8 frame and the (a, b) -> label table."""
-        colors, clusters, n_seg, n_clusters, max_dist, min_frac = self._check_params()
+        """Learn the K-means clusters of one BGR uint8 frame and the (a, b) -> label table.
+
+        Parameters
+        ----------
+        image : numpy.ndarray, shape (H, W, 3), uint8
+            The fit frame, BGR; later frames must have its size.
+        y : None
+            Ignored (scikit-learn's signature).
+
+        Returns
+        -------
+        ColorSegmenter
+            ``self``, fitted.
+
+        Raises
+        ------
+        TypeError, ValueError
+            On a bad parameter or image, or an image with fewer distinct (a, b) colours
+            than ``n_clusters``.
+
+        Warns
+        -----
+        SuspiciousInputWarning
+            If the clusters match the channel-reversed marker colours better than the
+            marker colours (the image is in RGB order).
+        RuntimeWarning
+            If a segment gets no cluster (not visible in the fit frame?).
+        """
+        arr, colors, clusters, n_seg, n_clusters, max_dist, min_frac = self._check_params()
         image = check_image(image)
         lab = cv2.cvtColor(image, cv2.COLOR_BGR2LAB)
         counts = np.bincount(_ab_index(lab), minlength=65536)
@@ -345,36 +610,38 @@ class ColorSegmenter(BaseEstimator):
             for k, idx in enumerate(clusters):
                 cluster_segment[idx] = k
         else:
-            d = shading_distance(centers, colors, min_frac)
-            nearest = np.argmin(d, axis=1)
-            ok = d[np.arange(n_clusters), nearest] <= max_dist
-            cluster_segment[ok] = nearest[ok]
-            missing = sorted(set(range(n_seg)) - set(cluster_segment[ok].tolist()))
-            if missing:
+            cluster_segment = _match_clusters(centers, colors, max_dist, min_frac)
+            missing = sorted(set(range(n_seg)) - set(cluster_segment.tolist()))
+            reversed_ = _match_clusters(centers, bgr_to_ab(arr[:, ::-1]), max_dist, min_frac)
+            n_rev = len(set(reversed_.tolist()) - {-1})
+            if n_rev > n_seg - len(missing) and n_rev == n_seg:
+                warnings.warn(f"the K-means clusters match the marker colours of only "
+                              f"{n_seg - len(missing)} of {n_seg} segments but all {n_seg} "
+                              "channel-reversed marker colours: the image looks like RGB "
+                              "order; give BGR images (cv2.cvtColor(image, "
+                              "cv2.COLOR_RGB2BGR)) or reverse segment_colors",
+                              SuspiciousInputWarning, stacklevel=2)
+            elif missing:
                 warnings.warn(f"no K-means cluster within max_color_distance={max_dist:g} of the "
-                              f"marker colour of segment(s) {missing}: they get empty masks "
-                              "(not visible in the fit frame?)", RuntimeWarning, stacklevel=2)
+                              f"marker colour of segment(s) {[k + 1 for k in missing]}: they "
+                              "get empty masks (not visible in the fit frame?)",
+                              RuntimeWarning, stacklevel=2)
 
         grid = np.stack(np.meshgrid(np.arange(256), np.arange(256), indexing="ij"),
                         axis=-1).reshape(-1, 2).astype(np.float64)  # row a*256 + b = (a, b)
         cluster_lut = rank[km.predict(grid)].astype(np.uint8).reshape(256, 256)
         label_lut = (cluster_segment + 1).astype(np.uint8)[cluster_lut]
 
+        # everything learned is set together, after the last step that can raise
         self.kmeans_ = km
         self.cluster_centers_ = centers
         self.cluster_segment_ = cluster_segment
         self.segment_ab_ = colors if colors is not None else np.full((n_seg, 2), np.nan)
         self.cluster_lut_ = cluster_lut
         self.label_lut_ = label_lut
-        # predict indexes by a + 256 b (the uint16 view of the (a, b) bytes): table [b, a]
-        self._lut_ba = np.ascontiguousarray(label_lut.T).reshape(-1)
-        self._bgr_label_lut = None  # composed with BGR -> (a, b) on first use
         self.image_size_ = (image.shape[1], image.shape[0])
         self.n_segments_ = n_seg
         self.n_clusters_ = n_clusters
-        self._kernel = (None if self.morphology is None else
-                        cv2.getStructuringElement(cv2.MORPH_ELLIPSE,
-                                                  (self.kernel_size, self.kernel_size)))
         return self
 
     # ------------------------------------------------------------------ per frame
@@ -388,50 +655,81 @@ class ColorSegmenter(BaseEstimator):
                              f"{self.image_size_}, got {(image.shape[1], image.shape[0])}")
         return image
 
+    def _ba_lut(self) -> np.ndarray:
+        """The label table indexed by ``a + 256 b`` (the uint16 view of the (a, b) bytes)."""
+        return np.ascontiguousarray(self.label_lut_.T).reshape(-1)
+
     def _bgr_lut(self) -> np.ndarray:
-        """The fitted (a, b) -> label table composed with BGR -> (a, b): 2**24 uint8 labels."""
-        lut = getattr(self, "_bgr_label_lut", None)
-        if lut is None:
-            lut = np.take(self._lut_ba, bgr_ab_index())
-            self._bgr_label_lut = lut
-        return lut
+        """The fitted (a, b) -> label table composed with BGR -> (a, b): 2**24 uint8 labels.
+
+        A cache of ``label_lut_`` (built on first use, 16 MB), not learned state: it is
+        tied to the table it was made from, so a refit never reads a stale one.
+        """
+        cache = self.__dict__.get("_bgr_cache")
+        if cache is None or cache[0] is not self.label_lut_:
+            cache = (self.label_lut_, np.take(self._ba_lut(), bgr_ab_index()))
+            self.__dict__["_bgr_cache"] = cache
+        return cache[1]
+
+    def __getstate__(self):
+        state = dict(super().__getstate__())  # a copy: the live __dict__ keeps its cache
+        state.pop("_bgr_cache", None)  # rebuilt on first use; keeps pickles (workers) small
+        return state
 
     def _raw_labels(self, image) -> np.ndarray:
         """Per-pixel labels from the look-up table, (H, W) uint8, no morphology."""
         if not _LITTLE_ENDIAN:  # the 32-bit word trick below reads bytes as B, G, R, A
             lab = cv2.cvtColor(image, cv2.COLOR_BGR2LAB)
-            return np.take(self._lut_ba, _ab_index(lab)).reshape(image.shape[:2])
+            return np.take(self._ba_lut(), _ab_index(lab)).reshape(image.shape[:2])
         words = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA).view(np.uint32)[..., 0]
         return np.take(self._bgr_lut(), words & np.uint32(0xFFFFFF))
 
     def _segment_mask_u8(self, labels, k):
         """Segment k's 0/1 uint8 mask (cleaned if morphology is on)."""
         m = (labels == k + 1).view(np.uint8)
-        if self._kernel is None:
+        if self.morphology is None:
             return m
         pad = self.kernel_size + 2
         box = _bbox(m, pad)
         if box is None:
             return m
-        y0, y1, x0, x1 = box
+        x0, y0, x1, y1 = box
         roi = m[y0:y1, x0:x1]
+        kernel = _structuring_element(self.kernel_size)
         if self.morphology in ("open", "open-close"):
-            roi = cv2.morphologyEx(roi, cv2.MORPH_OPEN, self._kernel)
+            roi = cv2.morphologyEx(roi, cv2.MORPH_OPEN, kernel)
         if self.morphology in ("close", "open-close"):
-            roi = cv2.morphologyEx(roi, cv2.MORPH_CLOSE, self._kernel)
+            roi = cv2.morphologyEx(roi, cv2.MORPH_CLOSE, kernel)
         out = np.zeros_like(m)
         out[y0:y1, x0:x1] = roi
         return out
 
     def predict(self, image) -> np.ndarray:
-        """Label image ``(H, W)`` uint8: 0 = background, ``k + 1`` = segment k.
+        """Label image of one frame: 0 = background, ``k + 1`` = segment k.
 
-        ``cv2.cvtColor(BGR2LAB)`` and one look-up of the fitted (a, b) -> label table (plus
-        the per-mask morphology, if on).
+        ``cv2.cvtColor`` and one look-up of the fitted table (plus the per-mask
+        morphology, if on).
+
+        Parameters
+        ----------
+        image : numpy.ndarray, shape (H, W, 3), uint8
+            A BGR frame of the fitted size.
+
+        Returns
+        -------
+        numpy.ndarray, shape (H, W), uint8
+            The labels.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+        TypeError, ValueError
+            On a bad image or one of another size.
         """
         image = self._check_fitted_image(image)
         labels = self._raw_labels(image)
-        if self._kernel is None:
+        if self.morphology is None:
             return labels
         out = np.zeros_like(labels)
         for k in range(self.n_segments_ - 1, -1, -1):  # lower index painted last: wins overlaps
@@ -439,53 +737,267 @@ class ColorSegmenter(BaseEstimator):
         return out
 
     def masks(self, image) -> np.ndarray:
-        """One boolean mask per segment, ``(n_seg, H, W)`` (all False for an unseen segment)."""
+        """One boolean mask per segment (all False for an unseen segment).
+
+        Parameters
+        ----------
+        image : numpy.ndarray, shape (H, W, 3), uint8
+            A BGR frame of the fitted size.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_seg, H, W), bool
+            The masks (with morphology, they may overlap).
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+        TypeError, ValueError
+            On a bad image or one of another size.
+        """
         image = self._check_fitted_image(image)
         labels = self._raw_labels(image)
-        if self._kernel is None:
+        if self.morphology is None:
             return labels[None, :, :] == np.arange(1, self.n_segments_ + 1,
                                                    dtype=np.uint8)[:, None, None]
         return np.stack([self._segment_mask_u8(labels, k).view(np.bool_)
                          for k in range(self.n_segments_)])
 
     def edges(self, mask) -> np.ndarray:
-        """Sobel edge pixels ``(n, 2)`` float (x, y) of one binary mask (see ``sobel_edge_points``)."""
+        """Sobel edge pixels of one binary mask (``sobel_edge_points``).
+
+        Parameters
+        ----------
+        mask : numpy.ndarray, shape (H, W), bool or uint8
+            Nonzero = inside.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, 2), float64
+            Edge pixels ``(x, y)``.
+        """
         return sobel_edge_points(mask)
 
     def check_region(self, region) -> tuple[int, int, int, int]:
-        """``region`` as integer pixels ``(x0, y0, x1, y1)`` inside the fitted image size."""
+        """``region`` as integer pixels inside the fitted image size.
+
+        Parameters
+        ----------
+        region : sequence of 4 int
+            ``(x0, y0, x1, y1)``, half-open.
+
+        Returns
+        -------
+        tuple of int
+            ``(x0, y0, x1, y1)``.
+
+        Raises
+        ------
+        ValueError
+            If it is not a non-empty box inside the image.
+        """
         return check_pixel_box(region, self.image_size_, "region")
 
-    def edge_points(self, image, region=None) -> list[np.ndarray]:
-        """Sobel edge pixels of every segment's mask: a list of ``(n_k, 2)`` float (x, y) arrays.
+    def segment_edges(self, image, region=None) -> SegmentEdges:
+        """Every segment's Sobel edge pixels and mask area in one image.
 
-        A segment with no pixels gives an empty ``(0, 2)`` array. ``region`` (optional
-        ``(x0, y0, x1, y1)``): label only that window of the (fitted-size) image, which is
-        faster when the robot fills part of the view; the points are still in full-image
-        coordinates, and equal those of the whole image for a segment lying inside the
-        window (labelling is per pixel).
+        Parameters
+        ----------
+        image : numpy.ndarray, shape (H, W, 3), uint8
+            A BGR frame of the fitted size.
+        region : sequence of 4 int, optional
+            ``(x0, y0, x1, y1)`` (half-open): label only that window, which is faster when
+            the robot fills part of the view. The points are still in full-image
+            coordinates and equal those of the whole image for a segment lying inside
+            the window (labelling is per pixel).
+
+        Returns
+        -------
+        SegmentEdges
+            Edge points ``(n_k, 2)`` (empty for an unseen segment) and areas.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+        TypeError, ValueError
+            On a bad image, one of another size, or a bad region.
         """
         image = self._check_fitted_image(image)
         if region is None:
             labels, offset = self._raw_labels(image), None
         else:
             x0, y0, x1, y1 = self.check_region(region)
-            labels, offset = self._raw_labels(image[y0:y1, x0:x1]), np.array([x0, y0], dtype=float)
-        points = [sobel_edge_points(self._segment_mask_u8(labels, k)) for k in range(self.n_segments_)]
-        return points if offset is None else [p + offset for p in points]
+            labels = self._raw_labels(np.ascontiguousarray(image[y0:y1, x0:x1]))
+            offset = np.array([x0, y0], dtype=float)
+        points, areas = [], np.empty(self.n_segments_, dtype=np.int64)
+        for k in range(self.n_segments_):
+            m = self._segment_mask_u8(labels, k)
+            areas[k] = cv2.countNonZero(m)
+            p = sobel_edge_points(m) if areas[k] else np.empty((0, 2))
+            points.append(p if offset is None else p + offset)
+        return SegmentEdges(tuple(points), areas)
+
+    def edge_points(self, image, region=None) -> list[np.ndarray]:
+        """Sobel edge pixels of every segment's mask (``segment_edges(...).points``).
+
+        Parameters
+        ----------
+        image : numpy.ndarray, shape (H, W, 3), uint8
+            A BGR frame of the fitted size.
+        region : sequence of 4 int, optional
+            ``(x0, y0, x1, y1)``, as in ``segment_edges``.
+
+        Returns
+        -------
+        list of numpy.ndarray
+            One ``(n_k, 2)`` float array per segment (``(0, 2)`` if unseen).
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+        TypeError, ValueError
+            As ``segment_edges``.
+        """
+        return list(self.segment_edges(image, region).points)
 
     def masks_and_edges(self, image) -> tuple[np.ndarray, list[np.ndarray]]:
-        """``masks(image)`` and ``edge_points(image)`` from one labelling of the frame."""
+        """``masks(image)`` and ``edge_points(image)`` from one labelling of the frame.
+
+        Parameters
+        ----------
+        image : numpy.ndarray, shape (H, W, 3), uint8
+            A BGR frame of the fitted size.
+
+        Returns
+        -------
+        masks : numpy.ndarray, shape (n_seg, H, W), bool
+            As ``masks``.
+        edges : list of numpy.ndarray
+            As ``edge_points``.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+        TypeError, ValueError
+            On a bad image or one of another size.
+        """
         image = self._check_fitted_image(image)
         labels = self._raw_labels(image)
         m = [self._segment_mask_u8(labels, k) for k in range(self.n_segments_)]
         return (np.stack([x.view(np.bool_) for x in m]), [sobel_edge_points(x) for x in m])
 
 
-def mask_iou(pred, truth) -> np.ndarray:
-    """Intersection over union of boolean masks ``(..., H, W)`` -> ``(...)``.
+def _match_clusters(centers, marker_ab, max_dist, min_frac) -> np.ndarray:
+    """Segment of each cluster centre (nearest marker's shading segment), -1 if none is near."""
+    d = shading_distance(centers, marker_ab, min_frac)
+    nearest = np.argmin(d, axis=1)
+    ok = d[np.arange(len(centers)), nearest] <= max_dist
+    return np.where(ok, nearest, -1).astype(np.intp)
 
-    Two empty masks agree perfectly (IoU 1); NaN is never returned.
+
+SEGMENTER_OPTIONS = ("segment_clusters", "morphology", "kernel_size", "max_color_distance",
+                     "min_chroma_fraction", "n_init", "random_state")
+"""The ``ColorSegmenter`` parameters ``make_segmenter`` passes through ``segmenter_options``."""
+
+
+def make_segmenter(n_segments: int, segment_colors=None, n_clusters=None,
+                   segmenter_options=None) -> ColorSegmenter:
+    """The (unfitted) ``ColorSegmenter`` of a robot: the one segmenter factory.
+
+    ``StereoPipeline`` and ``snakelab.features`` both build their segmenter here, so a
+    pipeline fitted on images and descriptors cached for a data set use the same one.
+
+    Parameters
+    ----------
+    n_segments : int
+        Number of segments, in ``[1, MAX_SEGMENTS]``.
+    segment_colors : array_like, shape (n_segments, 3), or None
+        BGR marker colours, proximal first; None: the robot's defaults
+        (``snakelab.robot.DEFAULT_COLORS_BGR``), unless ``segment_clusters`` is given.
+    n_clusters : int or None
+        K-means clusters (None: ``n_segments + 2``).
+    segmenter_options : dict or None
+        Further ``ColorSegmenter`` arguments (``SEGMENTER_OPTIONS``: ``morphology``,
+        ``segment_clusters`` for the paper's manual choice, ...).
+
+    Returns
+    -------
+    ColorSegmenter
+        Not fitted; call ``fit(image)`` on one frame.
+
+    Raises
+    ------
+    TypeError
+        If ``segmenter_options`` is not a dict or has an unknown key.
+    ValueError
+        If it repeats ``segment_colors`` / ``n_clusters``, the colours do not have
+        one row per segment, or there are more segments than default colours.
+
+    Examples
+    --------
+    >>> seg = make_segmenter(2, segmenter_options={"morphology": "open"})
+    >>> seg.segment_colors, seg.morphology
+    (((40, 40, 230), (40, 200, 40)), 'open')
+    """
+    n_segments = check_int_in_range(n_segments, "n_segments", 1, MAX_SEGMENTS)
+    if segmenter_options is not None and not isinstance(segmenter_options, dict):
+        raise TypeError(f"segmenter_options must be a dict or None, got "
+                        f"{type(segmenter_options).__name__}")
+    opts = dict(segmenter_options or {})
+    for key, value in (("segment_colors", segment_colors), ("n_clusters", n_clusters)):
+        if key in opts:
+            raise ValueError(f"segmenter_options must not set {key!r}: give it as its own "
+                             "argument" + ("" if value is None else f" (it is {value!r})"))
+    unknown = sorted(set(opts) - set(SEGMENTER_OPTIONS))
+    if unknown:
+        raise TypeError(f"segmenter_options has unknown keys {unknown} (accepted: "
+                        f"{', '.join(SEGMENTER_OPTIONS)})")
+    colors = segment_colors
+    if colors is None and "segment_clusters" not in opts:
+        if n_segments > len(DEFAULT_COLORS_BGR):
+            raise ValueError(f"give segment_colors for more than {len(DEFAULT_COLORS_BGR)} "
+                             "segments")
+        colors = DEFAULT_COLORS_BGR[:n_segments]
+    if colors is not None:
+        arr = np.asarray(colors)
+        if arr.shape != (n_segments, 3):
+            raise ValueError(f"segment_colors must have shape ({n_segments}, 3) (one BGR colour "
+                             f"per segment), got {arr.shape}")
+    clusters = opts.get("segment_clusters")
+    if clusters is not None and not isinstance(clusters, (int, np.integer)) \
+            and len(clusters) != n_segments:
+        raise ValueError(f"segment_clusters must list {n_segments} segments, got {len(clusters)}")
+    return ColorSegmenter(segment_colors=colors, n_clusters=n_clusters, **opts)
+
+
+def mask_iou(pred, truth) -> np.ndarray:
+    """Intersection over union of boolean masks.
+
+    Parameters
+    ----------
+    pred, truth : array_like, shape (..., H, W), bool
+        Masks of one shape.
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+        IoU in ``[0, 1]``; two empty masks agree perfectly (1), NaN is never returned.
+
+    Raises
+    ------
+    ValueError
+        If the shapes differ or are not at least 2-D.
+
+    Examples
+    --------
+    >>> a = np.zeros((4, 4), bool); a[:2] = True
+    >>> b = np.zeros((4, 4), bool); b[1:3] = True
+    >>> float(mask_iou(a, b))
+    0.3333333333333333
     """
     pred = np.asarray(pred, dtype=bool)
     truth = np.asarray(truth, dtype=bool)
@@ -498,10 +1010,25 @@ def mask_iou(pred, truth) -> np.ndarray:
 
 
 def stereo_iou(segmenter: ColorSegmenter, frames) -> np.ndarray:
-    """IoU of the predicted masks against the true ones for stereo frames: ``(n, 2, n_seg)``.
+    """IoU of the predicted masks against the true ones for stereo frames.
 
-    ``frames``: an iterable of objects with ``left``, ``right``, ``masks_left`` and
-    ``masks_right`` (e.g. ``snakelab.render.StereoFrame``); axis 1 is (left, right).
+    Parameters
+    ----------
+    segmenter : ColorSegmenter
+        Fitted.
+    frames : iterable
+        Objects with ``left``, ``right``, ``masks_left`` and ``masks_right`` (e.g.
+        ``snakelab.render.StereoFrame``).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 2, n_seg)
+        Axis 1 is (left, right).
+
+    Raises
+    ------
+    ValueError
+        If ``frames`` is empty.
     """
     out = []
     for f in frames:
@@ -512,21 +1039,47 @@ def stereo_iou(segmenter: ColorSegmenter, frames) -> np.ndarray:
     return np.asarray(out)
 
 
+MAX_PROFILE_DISTANCE = 1000
+"""Largest ``max_distance`` of ``boundary_error_profile`` [px]."""
+
+
 def boundary_error_profile(pred, truth, max_distance: int = 3) -> tuple[np.ndarray, np.ndarray]:
     """Where mask errors sit: false positives and negatives by distance to the true outline.
 
-    ``pred``, ``truth``: boolean masks ``(H, W)``. Returns ``(fp, fn)``, each
-    ``(max_distance + 1,)`` pixel counts; bin ``d`` holds errors whose distance (pixels,
-    city-block) to the nearest pixel on the other side of the true outline is ``d + 1``,
-    the last bin everything farther. A one-pixel-wide disagreement along the outline
-    lands in bin 0.
+    Bin ``d`` holds errors whose distance (pixels, city-block) to the nearest pixel on
+    the other side of the true outline is ``d + 1``, the last bin everything farther. A
+    one-pixel-wide disagreement along the outline lands in bin 0.
+
+    Parameters
+    ----------
+    pred, truth : array_like, shape (H, W), bool
+        Predicted and true mask.
+    max_distance : int
+        Last bin, in ``[0, MAX_PROFILE_DISTANCE]``.
+
+    Returns
+    -------
+    fp, fn : numpy.ndarray, shape (max_distance + 1,), int
+        Pixel counts of false positives and false negatives per distance bin.
+
+    Raises
+    ------
+    TypeError, ValueError
+        On masks of different shapes or a bad ``max_distance``.
+
+    Examples
+    --------
+    >>> truth = np.zeros((8, 8), bool); truth[2:6, 2:6] = True
+    >>> pred = np.zeros((8, 8), bool); pred[2:6, 2:7] = True   # one column too many
+    >>> [a.tolist() for a in boundary_error_profile(pred, truth, 2)]
+    [[4, 0, 0], [0, 0, 0]]
     """
     pred = np.asarray(pred, dtype=bool)
     truth = np.asarray(truth, dtype=bool)
     if pred.shape != truth.shape or pred.ndim != 2:
         raise ValueError(f"pred and truth must be (H, W) boolean masks of one shape, "
                          f"got {pred.shape} and {truth.shape}")
-    max_distance = check_positive_int(max_distance, "max_distance", minimum=0)
+    max_distance = check_int_in_range(max_distance, "max_distance", 0, MAX_PROFILE_DISTANCE)
     t = truth.view(np.uint8)
     inside = cv2.distanceTransform(t, cv2.DIST_L1, 3)       # to the nearest outside pixel
     outside = cv2.distanceTransform(1 - t, cv2.DIST_L1, 3)  # to the nearest inside pixel

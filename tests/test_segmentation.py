@@ -16,10 +16,12 @@ from snakelab.render import render_stereo
 from snakelab.robot import DEFAULT_COLORS_BGR, Robot
 from snakelab.segmentation import (
     ColorSegmenter,
+    SuspiciousInputWarning,
     _ab_index,
     bgr_to_ab,
     boundary_error_profile,
     image_ab,
+    make_segmenter,
     mask_iou,
     shading_distance,
     sobel_edge_points,
@@ -163,7 +165,7 @@ def test_far_cluster_is_never_a_segment_and_unseen_segment_is_empty():
     rng = np.random.default_rng(5)
     brown = (30, 80, 140)  # 20 from red's shading line in (a, b), more from green and blue
     img, truth = draw_scene(rng, colors=(COLORS[0], COLORS[1], brown))
-    with pytest.warns(RuntimeWarning, match=r"segment\(s\) \[2\]"):
+    with pytest.warns(RuntimeWarning, match=r"segment\(s\) \[3\]"):
         seg = ColorSegmenter(segment_colors=COLORS, n_clusters=6).fit(img)
     masks = seg.masks(img)
     np.testing.assert_array_less(0.99, mask_iou(masks[:2], truth[:2]))
@@ -307,14 +309,12 @@ def test_edge_points_of_every_segment(fitted, scene):
 
 def test_bgr_table_gives_exactly_the_lab_labels(fitted, scene):
     """The 24-bit BGR -> label table is cvtColor(BGR2LAB) + the (a, b) table, pixel for pixel."""
-    from snakelab.segmentation import _ab_index
-
     rng = np.random.default_rng(11)
     noise = rng.integers(0, 256, size=(64, 96, 3), dtype=np.uint8)
     for image in (scene[0], noise, scene[0][5:60, 7:90]):  # also a non-contiguous crop
         lab = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_BGR2LAB)
-        expected = np.take(fitted._lut_ba, _ab_index(lab)).reshape(image.shape[:2])
-        np.testing.assert_array_equal(fitted._raw_labels(image), expected)
+        expected = fitted.label_lut_[lab[..., 1], lab[..., 2]]
+        np.testing.assert_array_equal(fitted._raw_labels(np.ascontiguousarray(image)), expected)
 
 
 def test_edge_points_in_a_region_equal_the_whole_image(fitted, scene):
@@ -394,7 +394,10 @@ def test_image_of_another_size_is_rejected(fitted, scene):
     ({}, ValueError, "give segment_colors"),
     ({"segment_colors": [[1, 2]]}, ValueError, r"segment_colors must have shape \(n_seg, 3\)"),
     ({"segment_colors": [[1, 2, 300]]}, ValueError, "0..255"),
-    ({"segment_colors": COLORS, "n_clusters": 3}, ValueError, "n_clusters must be an integer >= 4"),
+    ({"segment_colors": COLORS, "n_clusters": 3}, ValueError,
+     r"n_clusters must be an integer in \[4, 255\]"),
+    ({"segment_colors": COLORS, "n_clusters": 10**6}, ValueError,
+     r"n_clusters must be an integer in \[4, 255\]"),
     ({"segment_colors": COLORS, "n_clusters": 4.5}, TypeError, "n_clusters"),
     ({"segment_clusters": [1, 7], "n_clusters": 5}, ValueError, r"indices in 0\.\.4"),
     ({"segment_clusters": [1, [2, 1]], "n_clusters": 5}, ValueError, "two segments"),
@@ -406,6 +409,14 @@ def test_image_of_another_size_is_rejected(fitted, scene):
     ({"segment_colors": COLORS, "max_color_distance": -1}, ValueError, "max_color_distance"),
     ({"segment_colors": COLORS, "min_chroma_fraction": 1.5}, ValueError, r"min_chroma_fraction"),
     ({"segment_colors": COLORS, "n_init": 0}, ValueError, "n_init"),
+    # size-like options are bounded to what means something, with the range named
+    ({"segment_colors": COLORS, "morphology": "open", "kernel_size": 10**6}, ValueError,
+     r"kernel_size must be an integer in \[1, 51\]"),
+    ({"segment_colors": COLORS, "n_init": 10**6}, ValueError,
+     r"n_init must be an integer in \[1, 100\]"),
+    ({"segment_colors": COLORS, "max_color_distance": 1e9}, ValueError,
+     r"max_color_distance must be a real number in \(0, 360.6\]"),
+    ({"segment_colors": COLORS, "max_color_distance": np.nan}, ValueError, "max_color_distance"),
 ])
 def test_bad_parameters_are_rejected_at_fit(scene, kwargs, exc, match):
     with pytest.raises(exc, match=match):
@@ -488,3 +499,96 @@ def test_rendered_edges_hug_the_true_outline(rendered):
         dist = cv2.distanceTransform(1 - outline, cv2.DIST_L2, 3)
         x, y = pts.T.astype(int)
         assert len(pts) > 100 and np.median(dist[y, x]) <= 1.0
+
+
+# ---------------------------------------------------------------- conventions and new API
+def test_init_stores_only_parameters_and_fit_learns_underscore_attributes(scene):
+    seg = ColorSegmenter(segment_colors=COLORS, morphology="open")
+    assert vars(seg) == seg.get_params()  # no work in __init__
+    fitted = seg.fit(scene[0])
+    assert fitted is seg
+    seg.predict(scene[0])  # builds the BGR table cache
+    learned = set(vars(seg)) - set(seg.get_params())
+    assert learned - {"_bgr_cache"} and all(a.endswith("_") for a in learned - {"_bgr_cache"})
+
+
+def test_refit_that_fails_keeps_the_fitted_state(fitted, scene):
+    seg = clone(fitted).fit(scene[0])
+    before = seg.predict(scene[0])
+    with pytest.raises(ValueError, match="distinct"):
+        seg.fit(np.full((10, 10, 3), 128, np.uint8))
+    assert seg.image_size_ == (320, 240)
+    np.testing.assert_array_equal(seg.predict(scene[0]), before)
+
+
+def test_bgr_table_cache_follows_a_refit():
+    rng = np.random.default_rng(8)
+    a, _ = draw_scene(rng)
+    b, truth_b = draw_scene(rng, colors=(COLORS[2], COLORS[0], COLORS[1]))
+    seg = ColorSegmenter(segment_colors=COLORS).fit(a)
+    seg.predict(a)
+    seg.set_params(segment_colors=(COLORS[2], COLORS[0], COLORS[1])).fit(b)
+    fresh = ColorSegmenter(segment_colors=(COLORS[2], COLORS[0], COLORS[1])).fit(b)
+    np.testing.assert_array_equal(seg.predict(b), fresh.predict(b))
+
+
+def test_pickle_drops_the_table_cache_and_still_labels(fitted, scene):
+    import pickle
+
+    fitted.predict(scene[0])
+    blob = pickle.dumps(fitted)
+    assert len(blob) < 2**20  # not the 16 MB BGR table
+    np.testing.assert_array_equal(pickle.loads(blob).predict(scene[0]), fitted.predict(scene[0]))
+    assert "_bgr_cache" in vars(fitted)  # pickling did not drop the live object's cache
+
+
+def test_segment_edges_areas_and_points(fitted, scene):
+    image, _ = scene
+    e = fitted.segment_edges(image)
+    masks = fitted.masks(image)
+    np.testing.assert_array_equal(e.areas, masks.sum(axis=(1, 2)))
+    for p, q in zip(e.points, fitted.edge_points(image), strict=True):
+        np.testing.assert_array_equal(p, q)
+    np.testing.assert_array_equal(e.counts, [len(p) for p in e.points])
+    with pytest.raises(ValueError, match="one pixel count per segment"):
+        type(e)(e.points, e.areas[:2])
+
+
+def test_rgb_image_at_fit_is_detected(rendered):
+    robot, frames, _ = rendered
+    with pytest.warns(SuspiciousInputWarning, match="RGB order"):
+        ColorSegmenter(segment_colors=robot.colors).fit(frames[0].left[..., ::-1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ColorSegmenter(segment_colors=robot.colors).fit(frames[0].left)
+
+
+def test_make_segmenter_is_the_one_factory():
+    seg = make_segmenter(3)
+    assert seg.segment_colors == DEFAULT_COLORS_BGR[:3] and seg.n_clusters is None
+    seg = make_segmenter(2, COLORS[:2], 5, {"morphology": "open"})
+    assert (seg.segment_colors, seg.n_clusters, seg.morphology) == (COLORS[:2], 5, "open")
+    manual = make_segmenter(3, segmenter_options={"segment_clusters": [1, 2, 3]})
+    assert manual.segment_colors is None and manual.segment_clusters == [1, 2, 3]
+    with pytest.raises(ValueError, match=r"segment_colors must have shape \(3, 3\)"):
+        make_segmenter(3, COLORS[:2])
+    with pytest.raises(ValueError, match="must not set 'n_clusters'"):
+        make_segmenter(3, None, 5, {"n_clusters": 5})
+    with pytest.raises(ValueError, match="must not set 'segment_colors'"):
+        make_segmenter(3, segmenter_options={"segment_colors": COLORS})
+    with pytest.raises(TypeError, match="unknown keys"):
+        make_segmenter(3, segmenter_options={"kernel": 3})
+    with pytest.raises(TypeError, match="segmenter_options must be a dict"):
+        make_segmenter(3, segmenter_options="open")
+    with pytest.raises(ValueError, match="give segment_colors for more than 6"):
+        make_segmenter(7)
+    with pytest.raises(ValueError, match=r"n_segments must be an integer in \[1, 253\]"):
+        make_segmenter(10**6)
+    with pytest.raises(ValueError, match="segment_clusters must list 3 segments"):
+        make_segmenter(3, segmenter_options={"segment_clusters": [1, 2]})
+
+
+def test_boundary_profile_bounds_its_bins():
+    m = np.zeros((4, 4), bool)
+    with pytest.raises(ValueError, match=r"max_distance must be an integer in \[0, 1000\]"):
+        boundary_error_profile(m, m, max_distance=10**9)
