@@ -6,7 +6,9 @@ HoG; NaN rows for segments not seen in a camera). Each frame is re-rendered by
 ``dataset.frame(i)``; the segment pixels come either from a ``ColorSegmenter`` fitted ONCE
 on the left image of frame ``fit_frame`` with automatic cluster assignment from
 ``dataset.robot.colors`` (``segmentation="kmeans"``, the paper's pipeline) or from the
-renderer's ground-truth masks (``segmentation="ground_truth"``, for the ablation).
+renderer's ground-truth masks (``segmentation="ground_truth"``, for the ablation). The
+segmenter is built by ``segmentation.make_segmenter`` and the radial descriptors of a frame
+by ``descriptors.image_descriptors``: the very path ``StereoPipeline`` takes from images.
 
 The result is cached with ``snakelab.cache`` beside the data set's own cache file (or in
 ``cache_dir``): the manifest is the data set's key plus every descriptor and segmenter
@@ -24,53 +26,45 @@ import numpy as np
 
 from . import cache
 from . import descriptors as D
-from ._checks import check_positive_int
+from ._checks import check_int_in_range
 from ._files import code_digest
 from .dataset import Dataset
-from .segmentation import ColorSegmenter, sobel_edge_points
+from .segmentation import ColorSegmenter, make_segmenter, sobel_edge_points
+
+__all__ = ["FEATURES_VERSION", "MAX_CHUNK_SIZE", "METHODS", "SEGMENTATIONS", "dataset_descriptors",
+           "features_manifest", "features_path", "fit_segmenter", "frame_features"]
 
 METHODS = ("radial", "hog")
 SEGMENTATIONS = ("kmeans", "ground_truth")
 FEATURES_VERSION = 1
 """Bumped by hand when the meaning of cached features changes beyond the code digest."""
 
+MAX_CHUNK_SIZE = 100_000
+"""Most frames per resumable chunk."""
+
 _CODE_MODULES = ("descriptors", "segmentation", "features")
 
 
-
-
-def _check_options(method, segmentation, n_bins, sigma, normalize, subbin, min_points,
+def _check_options(dataset, method, segmentation, n_bins, sigma, normalize, subbin, min_points,
                    hog_options, segmenter_options, fit_frame) -> dict:
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if segmentation not in SEGMENTATIONS:
         raise ValueError(f"segmentation must be one of {SEGMENTATIONS}, got {segmentation!r}")
     if method == "radial":
-        n_bins = D._check_n_bins(n_bins)
-        desc = {"n_bins": n_bins, "sigma": D._check_sigma(sigma), "normalize": bool(normalize),
-                "subbin": bool(subbin),
-                "min_points": check_positive_int(min_points, "min_points")}
+        desc = D.check_radial_options(n_bins, sigma, normalize, subbin, min_points)
     else:
-        if hog_options is not None and not isinstance(hog_options, dict):
-            raise TypeError(f"hog_options must be a dict or None, got {type(hog_options).__name__}")
-        hog = {**D.HOG_DEFAULTS, "masked": False, **(hog_options or {})}
-        unknown = set(hog) - set(D.HOG_DEFAULTS) - {"masked"}
-        if unknown:
-            raise ValueError(f"hog_options accepts {sorted(D.HOG_DEFAULTS) + ['masked']}, "
-                             f"got unknown {sorted(unknown)}")
-        D.hog_length(hog["window"], hog["orientations"], hog["pixels_per_cell"],
-                     hog["cells_per_block"])
-        desc = hog
+        desc = D.check_hog_options(hog_options)
     if segmenter_options is not None and not isinstance(segmenter_options, dict):
         raise TypeError(f"segmenter_options must be a dict or None, got "
                         f"{type(segmenter_options).__name__}")
     seg_opts = dict(segmenter_options or {})
-    if "segment_colors" in seg_opts:
-        raise ValueError("segmenter_options must not set segment_colors: the data set's robot "
-                         "colours are used (or give segment_clusters for a manual choice)")
     if segmentation == "ground_truth" and seg_opts:
         raise ValueError("segmenter_options are only used with segmentation='kmeans'")
-    fit_frame = check_positive_int(fit_frame, "fit_frame", minimum=0)
+    if segmentation == "kmeans":  # the same checks (and messages) as the segmenter's own
+        make_segmenter(dataset.robot.n_segments, dataset.robot.colors,
+                       segmenter_options=seg_opts)
+    fit_frame = check_int_in_range(fit_frame, "fit_frame", 0, len(dataset) - 1)
     return {"descriptor": desc, "segmenter": seg_opts, "fit_frame": fit_frame}
 
 
@@ -82,25 +76,56 @@ def _descriptor_length(method: str, desc: dict) -> int:
 
 
 def frame_features(frame, method: str = "radial", segmenter=None, **descriptor_options):
-    """Descriptors ``(n_seg, D)`` of one rendered ``StereoFrame``.
+    """Descriptors of one rendered stereo frame.
 
-    ``segmenter``: a fitted ``ColorSegmenter``; ``None`` uses the frame's ground-truth
-    masks. ``descriptor_options``: those of ``descriptors.frame_descriptors`` (radial) or
-    ``descriptors.hog_descriptor`` (HoG).
+    With a segmenter, the radial descriptor is ``descriptors.image_descriptors`` of the
+    frame's two images (the same path as ``StereoPipeline``); without one, the frame's
+    ground-truth masks are described.
+
+    Parameters
+    ----------
+    frame : snakelab.render.StereoFrame
+        Anything with ``left``, ``right`` (and, without a segmenter, ``masks_left``,
+        ``masks_right``).
+    method : {"radial", "hog"}
+        The paper's radial histogram or HoG (Sec. V-D).
+    segmenter : snakelab.segmentation.ColorSegmenter or None
+        Fitted; None uses the ground-truth masks.
+    **descriptor_options
+        Those of ``descriptors.image_descriptors`` (radial) or
+        ``descriptors.hog_descriptor`` (HoG).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_seg, D)
+        NaN rows: not visible.
+
+    Raises
+    ------
+    ValueError
+        On an unknown method or bad options.
+
+    Examples
+    --------
+    >>> from snakelab.camera import StereoRig
+    >>> from snakelab.render import render_stereo
+    >>> from snakelab.robot import Robot
+    >>> frame = render_stereo(Robot(), StereoRig.default(), np.tile([1.2, 0.3], (3, 1)), rng=0)
+    >>> frame_features(frame, n_bins=60).shape
+    (3, 120)
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if method == "radial":
+        if segmenter is not None:
+            return D.image_descriptors(frame.left, frame.right, segmenter, **descriptor_options)
+        return D.frame_descriptors([sobel_edge_points(m) for m in frame.masks_left],
+                                   [sobel_edge_points(m) for m in frame.masks_right],
+                                   **descriptor_options)
     if segmenter is None:
         ml, mr = frame.masks_left, frame.masks_right
-        if method == "radial":
-            el = [sobel_edge_points(m) for m in ml]
-            er = [sobel_edge_points(m) for m in mr]
-    elif method == "radial":
-        el, er = segmenter.edge_points(frame.left), segmenter.edge_points(frame.right)
     else:
         ml, mr = segmenter.masks(frame.left), segmenter.masks(frame.right)
-    if method == "radial":
-        return D.frame_descriptors(el, er, **descriptor_options)
     return D.frame_hog_descriptors(frame.left, frame.right, ml, mr, **descriptor_options)
 
 
@@ -114,13 +139,45 @@ def _features_chunk(start: int, stop: int, *, dataset, method: str, segmenter, d
 
 
 def fit_segmenter(dataset, fit_frame: int = 0, **segmenter_options) -> ColorSegmenter:
-    """A ``ColorSegmenter`` fitted on the left image of frame ``fit_frame`` of ``dataset``.
+    """The data set's ``ColorSegmenter``, fitted on the left image of one frame.
 
-    Clusters are assigned to segments automatically from ``dataset.robot.colors`` (unless
-    ``segment_clusters`` is given in ``segmenter_options``).
+    Built by ``segmentation.make_segmenter`` from ``dataset.robot.colors`` (the manual
+    ``segment_clusters``, if given in ``segmenter_options``, decide the labels).
+
+    Parameters
+    ----------
+    dataset : snakelab.dataset.Dataset
+        The data set (frames re-rendered with ``dataset.frame(i)``).
+    fit_frame : int
+        The frame, in ``[0, len(dataset))``.
+    **segmenter_options
+        Further ``ColorSegmenter`` arguments (``segmentation.SEGMENTER_OPTIONS``).
+
+    Returns
+    -------
+    ColorSegmenter
+        Fitted.
+
+    Raises
+    ------
+    TypeError, ValueError
+        On a bad frame index or option.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from snakelab.dataset import make_dataset
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> ds = make_dataset(2, 0, cache_dir=tmp.name, n_jobs=1, progress=False)
+    >>> fit_segmenter(ds).n_segments_
+    3
+    >>> tmp.cleanup()
     """
-    colors = None if "segment_clusters" in segmenter_options else dataset.robot.colors
-    seg = ColorSegmenter(segment_colors=colors, **segmenter_options)
+    if not isinstance(dataset, Dataset):
+        raise TypeError(f"dataset must be a snakelab.dataset.Dataset, got {type(dataset).__name__}")
+    fit_frame = check_int_in_range(fit_frame, "fit_frame", 0, len(dataset) - 1)
+    seg = make_segmenter(dataset.robot.n_segments, dataset.robot.colors,
+                         segmenter_options=segmenter_options)
     return seg.fit(dataset.frame(fit_frame).left)
 
 
@@ -129,13 +186,39 @@ def features_manifest(dataset, method: str = "radial", *, n_bins: int = D.DEFAUL
                       subbin: bool = False, min_points: int = 1, hog_options=None,
                       segmentation: str = "kmeans", segmenter_options=None,
                       fit_frame: int = 0) -> dict:
-    """The cache manifest of ``dataset_descriptors`` with these arguments (JSON types)."""
+    """The cache manifest of ``dataset_descriptors`` with these arguments.
+
+    Parameters
+    ----------
+    dataset, method, n_bins, sigma, normalize, subbin, min_points, hog_options, \
+segmentation, segmenter_options, fit_frame :
+        As in ``dataset_descriptors``.
+
+    Returns
+    -------
+    dict
+        JSON types only: the data set's key, every descriptor and segmenter parameter
+        and a digest of the code that computes them.
+
+    Raises
+    ------
+    TypeError, ValueError
+        On a bad argument (named, with its accepted range).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from snakelab.dataset import make_dataset
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> ds = make_dataset(2, 0, cache_dir=tmp.name, n_jobs=1, progress=False)
+    >>> features_manifest(ds, n_bins=60)["descriptor"]["n_bins"]
+    60
+    >>> tmp.cleanup()
+    """
     if not isinstance(dataset, Dataset):
         raise TypeError(f"dataset must be a snakelab.dataset.Dataset, got {type(dataset).__name__}")
-    opts = _check_options(method, segmentation, n_bins, sigma, normalize, subbin, min_points,
-                          hog_options, segmenter_options, fit_frame)
-    if opts["fit_frame"] >= len(dataset):
-        raise ValueError(f"fit_frame must lie in [0, {len(dataset)}), got {fit_frame}")
+    opts = _check_options(dataset, method, segmentation, n_bins, sigma, normalize, subbin,
+                          min_points, hog_options, segmenter_options, fit_frame)
     manifest = {
         "kind": "snakelab.features", "features_version": FEATURES_VERSION,
         "code": code_digest(_CODE_MODULES), "dataset_key": dataset.key, "n_frames": len(dataset),
@@ -152,7 +235,32 @@ def features_manifest(dataset, method: str = "radial", *, n_bins: int = D.DEFAUL
 
 
 def features_path(dataset, manifest: dict, cache_dir=None) -> Path:
-    """Where the features of ``manifest`` are cached: beside the data set by default."""
+    """Where the features of ``manifest`` are cached: beside the data set by default.
+
+    Parameters
+    ----------
+    dataset : snakelab.dataset.Dataset
+        The data set.
+    manifest : dict
+        From ``features_manifest``.
+    cache_dir : str or pathlib.Path or None
+        Another cache folder.
+
+    Returns
+    -------
+    pathlib.Path
+        ``features-<data set key>-<manifest key>.npz`` in that folder.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from snakelab.dataset import make_dataset
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> ds = make_dataset(2, 0, cache_dir=tmp.name, n_jobs=1, progress=False)
+    >>> features_path(ds, features_manifest(ds)).name.startswith("features-")
+    True
+    >>> tmp.cleanup()
+    """
     folder = Path(dataset.path).parent if cache_dir is None else cache.resolve_cache_dir(cache_dir)
     return folder / f"features-{dataset.key[:16]}-{cache.manifest_key(manifest)}.npz"
 
@@ -163,23 +271,57 @@ def dataset_descriptors(dataset, method: str = "radial", *, n_bins: int = D.DEFA
                         segmentation: str = "kmeans", segmenter_options=None,
                         fit_frame: int = 0, cache_dir=None, n_jobs: int = 2,
                         progress: bool = True, chunk_size: int = 64) -> np.ndarray:
-    """Descriptors ``(n_frames, n_seg, D)`` of every frame of ``dataset``, cached.
+    """Descriptors of every frame of a data set, cached beside it.
 
     Parameters
     ----------
-    dataset: a ``snakelab.dataset.Dataset`` (frames re-rendered with ``dataset.frame(i)``).
-    method: ``"radial"`` (the paper's 2 x ``n_bins`` stereo histogram) or ``"hog"``
-        (Sec. V-D, ``hog_options`` as in ``descriptors.hog_descriptor``).
-    n_bins, sigma, normalize, subbin, min_points: radial descriptor options
-        (``descriptors.stereo_descriptor``).
-    segmentation: ``"kmeans"`` (``ColorSegmenter`` fitted once on the left image of frame
-        ``fit_frame``, clusters matched to ``dataset.robot.colors``; further arguments in
-        ``segmenter_options``) or ``"ground_truth"`` (the renderer's masks).
-    cache_dir: cache folder (default: the data set's own, ``dataset.path.parent``).
-    n_jobs, chunk_size, progress: joblib workers, frames per resumable chunk, tqdm bar.
+    dataset : snakelab.dataset.Dataset
+        Frames re-rendered with ``dataset.frame(i)``.
+    method : {"radial", "hog"}
+        The paper's 2 x ``n_bins`` stereo histogram, or HoG (Sec. V-D, ``hog_options``
+        as in ``descriptors.check_hog_options``).
+    n_bins, sigma, normalize, subbin, min_points :
+        Radial descriptor options (``descriptors.check_radial_options``).
+    hog_options : dict or None
+        HoG options.
+    segmentation : {"kmeans", "ground_truth"}
+        ``fit_segmenter(dataset, fit_frame, **segmenter_options)`` (the paper's
+        pipeline), or the renderer's masks.
+    segmenter_options : dict or None
+        Further ``ColorSegmenter`` arguments.
+    fit_frame : int
+        Frame the segmenter is fitted on.
+    cache_dir : str or pathlib.Path or None
+        Cache folder (default: the data set's own, ``dataset.path.parent``).
+    n_jobs, progress : int, bool
+        joblib workers, tqdm bar.
+    chunk_size : int
+        Frames per resumable chunk, in ``[1, MAX_CHUNK_SIZE]``.
 
-    Segments not seen (no edge pixels / empty mask in a camera) give NaN rows.
+    Returns
+    -------
+    numpy.ndarray, shape (n_frames, n_seg, D)
+        ``D = 2 n_bins`` (radial) or ``2 hog_length`` (HoG); segments not seen (no edge
+        pixels / empty mask in a camera) give NaN rows.
+
+    Raises
+    ------
+    TypeError, ValueError
+        On a bad argument.
+    RuntimeError
+        If a cache file holds an array of the wrong shape.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from snakelab.dataset import make_dataset
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> ds = make_dataset(2, 0, cache_dir=tmp.name, n_jobs=1, progress=False)
+    >>> dataset_descriptors(ds, n_jobs=1, progress=False).shape
+    (2, 3, 240)
+    >>> tmp.cleanup()
     """
+    chunk_size = check_int_in_range(chunk_size, "chunk_size", 1, MAX_CHUNK_SIZE)
     manifest = features_manifest(dataset, method, n_bins=n_bins, sigma=sigma, normalize=normalize,
                                  subbin=subbin, min_points=min_points, hog_options=hog_options,
                                  segmentation=segmentation, segmenter_options=segmenter_options,

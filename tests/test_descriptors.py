@@ -9,6 +9,7 @@ from hypothesis.extra.numpy import arrays
 from skimage.feature import hog
 
 from snakelab import descriptors as D
+from snakelab.segmentation import SegmentEdges
 
 N = D.DEFAULT_N_BINS
 
@@ -178,9 +179,14 @@ def test_deterministic():
     ({"points": np.zeros((4, 3))}, ValueError, r"points must have shape \(n, 2\)"),
     ({"points": [[0, np.nan]]}, ValueError, "points must be finite"),
     ({"points": "ab"}, TypeError, "points must be numeric"),
-    ({"sigma": -1.0}, ValueError, "sigma must be a finite number of bins >= 0"),
+    ({"sigma": -1.0}, ValueError, r"sigma must be a finite number of bins in \[0, 60\]"),
+    ({"sigma": 1e9}, ValueError, r"sigma must be a finite number of bins in \[0, 60\]"),
+    ({"sigma": 3.0, "n_bins": 4}, ValueError, r"sigma must be .* in \[0, 2\]"),
+    ({"sigma": 1j}, TypeError, "sigma must be a number"),
     ({"sigma": "x"}, TypeError, "sigma must be a number"),
-    ({"n_bins": 1}, ValueError, "n_bins must be an integer >= 2"),
+    ({"n_bins": 1}, ValueError, r"n_bins must be an integer in \[2, 3600\]"),
+    ({"n_bins": 10**9}, ValueError, r"n_bins must be an integer in \[2, 3600\]"),
+    ({"normalize": "yes"}, TypeError, "normalize must be True or False"),
     ({"n_bins": 12.5}, TypeError, "n_bins must be an integer"),
     ({"center": [1.0, 2.0, 3.0]}, ValueError, r"center must have shape \(2,\)"),
 ])
@@ -216,13 +222,16 @@ def test_frame_descriptors_rows():
 
 
 class _FakeSegmenter:
-    """Stands in for ColorSegmenter: edge_points(image) -> list per segment."""
+    """Stands in for ColorSegmenter: segment_edges(image, region) -> SegmentEdges."""
 
     def __init__(self, per_image):
         self.per_image = per_image
+        self.regions = []
 
-    def edge_points(self, image):
-        return self.per_image[int(image[0, 0, 0])]
+    def segment_edges(self, image, region=None):
+        self.regions.append(region)
+        points = self.per_image[int(image[0, 0, 0])]
+        return SegmentEdges(tuple(points), np.array([10 * len(p) for p in points]))
 
 
 def test_image_descriptors_uses_segmenter_edge_points():
@@ -234,6 +243,42 @@ def test_image_descriptors_uses_segmenter_edge_points():
     F = D.image_descriptors(left, right, seg)
     np.testing.assert_array_equal(F[0], D.stereo_descriptor(pl, pr))
     assert np.isnan(F[1]).all()
+    d = D.describe_stereo(left, right, seg, region=(0, 0, 2, 2))
+    np.testing.assert_array_equal(d.descriptors, F)
+    assert seg.regions[-2:] == [(0, 0, 2, 2)] * 2
+    assert d.visible.tolist() == [True, False] and d.left.areas.tolist() == [10 * len(pl),
+                                                                            10 * len(pr)]
+
+
+def test_min_area_makes_a_fragment_invisible():
+    pl, _ = blob_edges()
+    pr, _ = blob_edges(angle=70)
+    seg = _FakeSegmenter({0: [pl, pr], 1: [pr, pl]})
+    left, right = np.zeros((4, 4, 3), np.uint8), np.ones((4, 4, 3), np.uint8)
+    full = D.image_descriptors(left, right, seg)
+    assert np.isfinite(full).all()
+    # segment 2's left mask is 10 * len(pr) px: a threshold just above hides it only
+    area = np.array([[0, 10 * len(pr) + 1], [0, 0]])
+    H = D.image_descriptors(left, right, seg, min_area=area)
+    assert np.isnan(H[1]).all()
+    np.testing.assert_array_equal(H[0], full[0])
+    assert np.isnan(D.image_descriptors(left, right, seg, min_area=10**9)).all()
+    with pytest.raises(ValueError, match=r"min_area must be .* \(2, 2\)"):
+        D.image_descriptors(left, right, seg, min_area=[1, 2, 3])
+    with pytest.raises(ValueError, match="min_area must be >= 0"):
+        D.image_descriptors(left, right, seg, min_area=-1)
+
+
+def test_describe_stereo_on_a_fitted_segmenter_matches_frame_descriptors():
+    img, _ = _image_with_blob()
+    from snakelab.segmentation import ColorSegmenter
+
+    rng = np.random.default_rng(1)
+    img = np.clip(img.astype(int) + rng.integers(-8, 9, img.shape), 0, 255).astype(np.uint8)
+    seg = ColorSegmenter(segment_colors=[(40, 40, 230)]).fit(img)
+    d = D.describe_stereo(img, img, seg, n_bins=60, sigma=2.0)
+    e = seg.edge_points(img)
+    np.testing.assert_array_equal(d.descriptors, D.frame_descriptors(e, e, n_bins=60, sigma=2.0))
 
 
 # ---------------------------------------------------------------- HoG
@@ -293,6 +338,23 @@ def test_hog_deterministic_and_errors():
         D.hog_length(window=16, pixels_per_cell=16, cells_per_block=2)
     with pytest.raises(ValueError, match="masks_left and masks_right must both have shape"):
         D.frame_hog_descriptors(img, img, mask, mask)
+    # size-like options are bounded: a huge window or margin is refused, not allocated
+    with pytest.raises(ValueError, match=r"window must be an integer in \[8, 512\]"):
+        D.hog_descriptor(img, mask, window=10**6)
+    with pytest.raises(ValueError, match=r"margin must be a real number in \[0, 10\]"):
+        D.segment_window(img, mask, margin=1e9)
+    with pytest.raises(ValueError, match=r"orientations must be an integer in \[1, 180\]"):
+        D.hog_length(orientations=10**7)
+
+
+def test_check_hog_options():
+    assert D.check_hog_options() == {**D.HOG_DEFAULTS, "masked": False}
+    with pytest.raises(ValueError, match="unknown"):
+        D.check_hog_options({"cell": 3})
+    with pytest.raises(TypeError, match="hog_options must be a dict"):
+        D.check_hog_options("big")
+    with pytest.raises(TypeError, match="masked must be True or False"):
+        D.check_hog_options({"masked": 1})
 
 
 # ---------------------------------------------------------------- stability
@@ -343,6 +405,18 @@ def test_stability_errors():
         D.descriptor_stability(np.empty((0, 2)), rng=0)
     with pytest.raises(ValueError, match="empty must be"):
         D.descriptor_stability(pts, rng=0, empty="zero")
+    with pytest.raises(ValueError, match=r"n_trials must be an integer in \[1, 100000\]"):
+        D.descriptor_stability(pts, rng=0, n_trials=10**9)
+    with pytest.raises(ValueError, match="at most 1000 levels"):
+        D.descriptor_stability(pts, rng=0, noise_levels=np.arange(1, 2000))
+
+
+def test_stability_in_batches_equals_one_batch(monkeypatch):
+    pts, _ = blob_edges()
+    whole = D.descriptor_stability(pts, rng=3, n_trials=50)
+    monkeypatch.setattr(D, "_STABILITY_CHUNK", 7 * len(pts))  # batches of 7 centres
+    np.testing.assert_allclose(D.descriptor_stability(pts, rng=3, n_trials=50)["mean_pd"],
+                               whole["mean_pd"], rtol=1e-12)
 
 
 def test_relative_change():
