@@ -1,14 +1,20 @@
 """Tests of snakelab.pipeline.StereoPipeline: images in, per-segment angles out."""
 
+import warnings
+
 import cv2
 import numpy as np
 import pytest
 from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 
+from snakelab import descriptors as D
+from snakelab import features
 from snakelab.estimation import ConfigurationEstimator
 from snakelab.metrics import median_rotational_error_deg
-from snakelab.pipeline import StereoPipeline
+from snakelab.pipeline import InputModel, StereoPipeline, SuspiciousInputWarning
+from snakelab.robot import DEFAULT_COLORS_BGR
+from snakelab.segmentation import make_segmenter
 
 COLORS = ((40, 40, 230), (40, 200, 40), (230, 110, 30))  # BGR red, green, blue
 
@@ -140,7 +146,7 @@ def test_bad_input(drawn_set):
         StereoPipeline(segment_colors=COLORS, fit_frame=20).fit(lefts[:10], rights[:10], E[:10])
     with pytest.raises(TypeError, match="estimator must be a ConfigurationEstimator"):
         StereoPipeline(estimator="rbf").fit(lefts[:10], rights[:10], E[:10])
-    with pytest.raises(ValueError, match="must not repeat"):
+    with pytest.raises(ValueError, match="must not set 'n_clusters'"):
         StereoPipeline(segmenter_options={"n_clusters": 4}).fit(lefts[:10], rights[:10], E[:10])
     with pytest.raises(TypeError, match="uint8"):
         StereoPipeline(segment_colors=COLORS).fit([x.astype(float) for x in lefts[:10]],
@@ -254,3 +260,287 @@ def test_bad_region(drawn_set, roi):
     lefts, rights, E, _ = drawn_set
     with pytest.raises(ValueError, match="roi must be None, 'auto' or integer pixels"):
         StereoPipeline(segment_colors=COLORS, roi=roi).fit(lefts[:10], rights[:10], E[:10])
+
+
+# ---------------------------------------------------------------- conventions
+def test_init_does_no_work_and_fit_learns_underscore_attributes(rendered_set, rendered_pipeline):
+    pipe = StereoPipeline(segment_colors=COLORS, roi="auto")
+    assert vars(pipe) == pipe.get_params()
+    learned = set(vars(rendered_pipeline)) - set(rendered_pipeline.get_params())
+    assert learned and all(a.endswith("_") for a in learned)
+    assert isinstance(rendered_pipeline.input_model_, InputModel)
+
+
+def test_the_three_paths_to_descriptors_agree(rendered_set, rendered_pipeline):
+    """pipeline.descriptors, descriptors.image_descriptors and features.frame_features are
+    one path: the same numbers for the same images and segmenter."""
+    frames, _ = rendered_set
+    f = frames[150]
+    pipe = rendered_pipeline
+    d_pipe = pipe.descriptors(f.left, f.right)
+    d_desc = D.image_descriptors(f.left, f.right, pipe.segmenter_,
+                                 min_area=pipe.input_model_.min_area)
+    d_feat = features.frame_features(f, "radial", pipe.segmenter_,
+                                     min_area=pipe.input_model_.min_area)
+    np.testing.assert_array_equal(d_pipe, d_desc)
+    np.testing.assert_array_equal(d_pipe, d_feat)
+    np.testing.assert_array_equal(pipe.descriptors_many([f.left], [f.right])[0], d_pipe)
+    # and the estimator sees exactly these: predict == estimator_.predict(descriptors)
+    np.testing.assert_array_equal(pipe.predict(f.left, f.right),
+                                  pipe.estimator_.predict(d_pipe[None])[0])
+
+
+def test_one_segmenter_factory(rendered_set, rendered_pipeline):
+    """The pipeline's segmenter is make_segmenter's, fitted on the fit frame."""
+    frames, _ = rendered_set
+    ref = make_segmenter(3).fit(frames[0].left)
+    np.testing.assert_array_equal(rendered_pipeline.segmenter_.label_lut_, ref.label_lut_)
+    assert rendered_pipeline.segmenter_.get_params() == ref.get_params()
+
+
+# ---------------------------------------------------------------- a failed refit changes nothing
+class FailingEstimator(ConfigurationEstimator):
+    """A ConfigurationEstimator whose fit fails (the last step of StereoPipeline.fit)."""
+
+    def fit(self, *args, **kwargs):
+        raise RuntimeError("the estimator step fails")
+
+
+def test_failed_refit_keeps_the_old_pipeline(rendered_set):
+    """Item 1: the refit fails at the estimator step, after a new segmenter (here with the
+    marker colours in another order) and a new image size would have been set; the old
+    pipeline must still predict exactly as before, never with a mix."""
+    frames, E = rendered_set
+    lefts, rights = [f.left for f in frames[:60]], [f.right for f in frames[:60]]
+    pipe = StereoPipeline(estimator=ConfigurationEstimator(n_components=5)).fit(lefts, rights,
+                                                                                E[:60])
+    before = pipe.predict_many(lefts[50:], rights[50:])
+    state = dict(vars(pipe))
+    small_l = [np.ascontiguousarray(x[::2, ::2]) for x in lefts]
+    small_r = [np.ascontiguousarray(x[::2, ::2]) for x in rights]
+    pipe.set_params(segment_colors=COLORS[::-1], on_suspicious_input="ignore",
+                    estimator=FailingEstimator())
+    with pytest.raises(RuntimeError, match="the estimator step fails"):
+        pipe.fit(small_l, small_r, E[:60])
+    for key in ("segmenter_", "estimator_", "input_model_", "image_size_", "roi_"):
+        assert getattr(pipe, key) is state[key], key
+    pipe.set_params(segment_colors=None)
+    np.testing.assert_array_equal(pipe.predict_many(lefts[50:], rights[50:]), before)
+
+
+# ---------------------------------------------------------------- fragments are not visible
+def erase_segment_keep_rim(frame, k):
+    """Segment k painted over with the background inside its (hard) mask only: what is left
+    is its anti-aliased rim, the partly covered pixels along the outline."""
+    out = []
+    for image, masks in ((frame.left, frame.masks_left), (frame.right, frame.masks_right)):
+        image = image.copy()
+        image[masks[k]] = (182, 182, 182)
+        out.append(image)
+    return out
+
+
+def test_a_segment_reduced_to_its_rim_is_not_visible(rendered_set, rendered_pipeline):
+    """Item 3: the rim keeps hundreds of edge points but a few dozen pixels of area; it must
+    give a NaN row, not a confident estimate, while the other segments keep theirs."""
+    frames, _ = rendered_set
+    pipe = rendered_pipeline
+    frame = frames[150]
+    full = pipe.predict(frame.left, frame.right)
+    for k in range(3):
+        left, right = erase_segment_keep_rim(frame, k)
+        rim = pipe.segmenter_.segment_edges(left)
+        assert 20 < rim.areas[k] < 200 and rim.counts[k] > 200  # a fragment, many edge points
+        P = pipe.predict(left, right)
+        assert np.isnan(P[k]).all(), k
+        others = [j for j in range(3) if j != k]
+        assert np.isfinite(P[others]).all()
+    # the threshold is learned: a fraction of each segment's median training area
+    areas = np.array([[pipe.segmenter_.segment_edges(img).areas for img in (f.left, f.right)]
+                      for f in frames[:140]])
+    np.testing.assert_allclose(pipe.input_model_.min_area,
+                               np.ceil(0.2 * np.median(areas, axis=0)), atol=0)
+    np.testing.assert_array_equal(full, pipe.predict(frame.left, frame.right))
+
+
+def test_min_area_fraction_zero_keeps_fragments_and_is_validated(rendered_set):
+    frames, E = rendered_set
+    lefts, rights = [f.left for f in frames[:40]], [f.right for f in frames[:40]]
+    pipe = StereoPipeline(min_area_fraction=0.0,
+                          estimator=ConfigurationEstimator(n_components=5)).fit(lefts, rights,
+                                                                                E[:40])
+    left, right = erase_segment_keep_rim(frames[150], 1)
+    with pytest.warns(SuspiciousInputWarning, match="segment 2 does not adjoin segment 1"):
+        P = pipe.predict(left, right)  # the rim is kept (on request), but it does not look right
+    assert np.isfinite(P).all()
+    with pytest.raises(ValueError, match=r"min_area_fraction must be a real number in \[0, 1\]"):
+        StereoPipeline(min_area_fraction=2.0).fit(lefts, rights, E[:40])
+
+
+# ---------------------------------------------------------------- suspicious input
+def test_correct_input_raises_no_suspicion(rendered_set, rendered_pipeline):
+    frames, E = rendered_set
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SuspiciousInputWarning)
+        rendered_pipeline.predict_many([f.left for f in frames[140:]],
+                                       [f.right for f in frames[140:]])
+        for f in frames[140:150]:
+            rendered_pipeline.predict(f.left, f.right)
+        StereoPipeline(estimator=ConfigurationEstimator(n_components=5)).fit(
+            [f.left for f in frames[:40]], [f.right for f in frames[:40]], E[:40])
+
+
+def test_rgb_images_at_fit_are_detected(rendered_set):
+    frames, E = rendered_set
+    lefts = [f.left[..., ::-1] for f in frames[:40]]
+    rights = [f.right[..., ::-1] for f in frames[:40]]
+    with pytest.warns(SuspiciousInputWarning, match="RGB order"):
+        StereoPipeline(estimator=ConfigurationEstimator(n_components=5)).fit(lefts, rights,
+                                                                             E[:40])
+    with pytest.raises(ValueError, match="suspicious input in the fit frame: .* RGB order"):
+        StereoPipeline(on_suspicious_input="raise").fit(lefts, rights, E[:40])
+
+
+def test_rgb_images_at_predict_are_detected(rendered_set, rendered_pipeline):
+    frames, _ = rendered_set
+    f = frames[150]
+    with pytest.warns(SuspiciousInputWarning, match="segment 1's outline is .* px from its base"):
+        rendered_pipeline.predict(f.left[..., ::-1], f.right[..., ::-1])
+    with pytest.warns(SuspiciousInputWarning, match=r"in 10 stereo pairs: frame\(s\) \[0, 1"):
+        rendered_pipeline.predict_many([g.left[..., ::-1] for g in frames[140:150]],
+                                       [g.right[..., ::-1] for g in frames[140:150]])
+
+
+@pytest.mark.parametrize("order, match", [
+    ((1, 0, 2), "segment 3 does not adjoin segment 2"),
+    ((0, 2, 1), "segment 2 does not adjoin segment 1"),
+    ((2, 1, 0), "segment 1's base end does not stay put"),
+])
+def test_marker_colours_in_the_wrong_order_at_fit_are_detected(rendered_set, order, match):
+    frames, E = rendered_set
+    colors = [DEFAULT_COLORS_BGR[k] for k in order]
+    with pytest.warns(SuspiciousInputWarning, match=match):
+        StereoPipeline(segment_colors=colors,
+                       estimator=ConfigurationEstimator(n_components=5)).fit(
+            [f.left for f in frames[:40]], [f.right for f in frames[:40]], E[:40])
+
+
+@pytest.mark.parametrize("order, match", [
+    ((1, 0, 2), "segment 1's outline is .* px from its base end"),
+    ((0, 2, 1), "segment 2 does not adjoin segment 1"),
+])
+def test_marker_colours_in_another_order_at_predict_are_detected(rendered_pipeline, order, match):
+    from snakelab.camera import StereoRig
+    from snakelab.dataset import sample_workspace
+    from snakelab.render import render_stereo
+    from snakelab.robot import Robot
+
+    robot = Robot(colors=tuple(DEFAULT_COLORS_BGR[k] for k in order))
+    configs = sample_workspace(6, np.random.default_rng(4))
+    frames = render_stereo(robot, StereoRig.default(), configs, rng=4, noise_sigma=2.0)
+    with pytest.warns(SuspiciousInputWarning, match=match):
+        rendered_pipeline.predict_many([f.left for f in frames], [f.right for f in frames])
+
+
+def test_swapped_cameras_are_detected_on_the_verged_rig(rendered_set, rendered_pipeline):
+    """The default rig is verged: the disparity of the segment medians has both signs, so
+    the left/right test is which order the training descriptors support."""
+    frames, _ = rendered_set
+    assert not rendered_pipeline.input_model_.disparity_sign.any()
+    with pytest.warns(SuspiciousInputWarning, match="better with left and right swapped"):
+        rendered_pipeline.predict_many([f.right for f in frames[140:]],
+                                       [f.left for f in frames[140:]])
+    ev = [rendered_pipeline.input_model_.order_evidence(d) for d in
+          rendered_pipeline._describe_fitted([f.left for f in frames[140:]],
+                                             [f.right for f in frames[140:]], False)]
+    assert np.median(ev) > 0.2  # the given order is preferred on correct input
+
+
+@pytest.fixture(scope="module")
+def parallel_rig_set():
+    """A rig with parallel optical axes: every point has x_left > x_right."""
+    from snakelab.camera import PinholeCamera, StereoRig
+    from snakelab.dataset import sample_workspace
+    from snakelab.render import render_stereo
+    from snakelab.robot import Robot
+
+    verged = StereoRig.default()
+    mid = (verged.left.center + verged.right.center) / 2
+    side, half, target = np.array([1.0, 0.0, 0.0]), 0.035, np.array([0.0, 0.0, 0.032])
+    rig = StereoRig(PinholeCamera.look_at(mid - half * side, target - half * side),
+                    PinholeCamera.look_at(mid + half * side, target + half * side))
+    robot = Robot()
+    configs = sample_workspace(56, np.random.default_rng(12))
+    frames = render_stereo(robot, rig, configs, rng=5, noise_sigma=2.0)
+    E = robot.euler_targets(configs)
+    pipe = StereoPipeline(estimator=ConfigurationEstimator(n_components=5)).fit(
+        [f.left for f in frames[:50]], [f.right for f in frames[:50]], E[:50])
+    return frames, pipe
+
+
+def test_swapped_cameras_contradict_the_learned_disparity_sign(parallel_rig_set):
+    frames, pipe = parallel_rig_set
+    assert pipe.input_model_.disparity_sign.tolist() == [1, 1, 1]
+    f = frames[52]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SuspiciousInputWarning)
+        pipe.predict(f.left, f.right)
+    with pytest.warns(SuspiciousInputWarning) as record:
+        pipe.predict(f.right, f.left)
+    message = str(record[0].message)
+    assert "opposite sign to every training frame" in message
+    assert "where the other camera saw it" in message
+
+
+def test_on_suspicious_input_raise_and_ignore(rendered_set, rendered_pipeline):
+    frames, _ = rendered_set
+    f = frames[150]
+    strict = clone(rendered_pipeline).set_params(on_suspicious_input="raise")
+    for key, value in vars(rendered_pipeline).items():  # the same fitted state
+        if key.endswith("_"):
+            setattr(strict, key, value)
+    with pytest.raises(ValueError, match="suspicious input in this stereo pair"):
+        strict.predict(f.left[..., ::-1], f.right[..., ::-1])
+    quiet = clone(strict).set_params(on_suspicious_input="ignore")
+    for key, value in vars(rendered_pipeline).items():
+        if key.endswith("_"):
+            setattr(quiet, key, value)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SuspiciousInputWarning)
+        quiet.predict(f.left[..., ::-1], f.right[..., ::-1])
+    bad = clone(strict).set_params(on_suspicious_input="shout")
+    with pytest.raises(ValueError, match="on_suspicious_input must be one of"):
+        bad.fit([f.left], [f.right], np.zeros((1, 3, 3)))
+
+
+def test_from_fitted_learns_the_input_model_from_training_images(rendered_set,
+                                                                 rendered_pipeline):
+    frames, _ = rendered_set
+    lefts, rights = [f.left for f in frames[:140]], [f.right for f in frames[:140]]
+    pipe = StereoPipeline.from_fitted(rendered_pipeline.segmenter_, rendered_pipeline.estimator_,
+                                      lefts=lefts, rights=rights)
+    np.testing.assert_array_equal(pipe.input_model_.min_area,
+                                  rendered_pipeline.input_model_.min_area)
+    left, right = erase_segment_keep_rim(frames[150], 0)
+    assert np.isnan(pipe.predict(left, right)[0]).all()
+    bare = StereoPipeline.from_fitted(rendered_pipeline.segmenter_, rendered_pipeline.estimator_)
+    assert not bare.input_model_.min_area.any()  # without images: nothing learned, no checks
+    with pytest.raises(TypeError, match="give both lefts and rights"):
+        StereoPipeline.from_fitted(rendered_pipeline.segmenter_, rendered_pipeline.estimator_,
+                                   lefts=lefts)
+
+
+@pytest.mark.parametrize("kwargs, exc, match", [
+    ({"n_bins": 10**9}, ValueError, r"n_bins must be an integer in \[2, 3600\]"),
+    ({"sigma": 1e9}, ValueError, r"sigma must be a finite number of bins in \[0, 60\]"),
+    ({"roi": "auto", "roi_margin": 10**9}, ValueError,
+     r"roi_margin must be an integer in \[0, 10000\]"),
+    ({"n_clusters": 10**6}, ValueError, r"n_clusters must be an integer in \[4, 255\]"),
+    ({"segmenter_options": {"morphology": "open", "kernel_size": 999}}, ValueError,
+     r"kernel_size must be an integer in \[1, 51\]"),
+    ({"fit_frame": 1.5}, TypeError, "fit_frame must be an integer"),
+])
+def test_size_like_options_are_bounded(drawn_set, kwargs, exc, match):
+    lefts, rights, E, _ = drawn_set
+    with pytest.raises(exc, match=match):
+        StereoPipeline(segment_colors=COLORS, **kwargs).fit(lefts[:10], rights[:10], E[:10])
