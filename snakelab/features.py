@@ -62,8 +62,7 @@ def _check_options(dataset, method, segmentation, n_bins, sigma, normalize, subb
     if segmentation == "ground_truth" and seg_opts:
         raise ValueError("segmenter_options are only used with segmentation='kmeans'")
     if segmentation == "kmeans":  # the same checks (and messages) as the segmenter's own
-        make_segmenter(dataset.robot.n_segments, dataset.robot.colors,
-                       segmenter_options=seg_opts)
+        _make_segmenter(dataset, seg_opts)
     fit_frame = check_int_in_range(fit_frame, "fit_frame", 0, len(dataset) - 1)
     return {"descriptor": desc, "segmenter": seg_opts, "fit_frame": fit_frame}
 
@@ -176,9 +175,14 @@ def fit_segmenter(dataset, fit_frame: int = 0, **segmenter_options) -> ColorSegm
     if not isinstance(dataset, Dataset):
         raise TypeError(f"dataset must be a snakelab.dataset.Dataset, got {type(dataset).__name__}")
     fit_frame = check_int_in_range(fit_frame, "fit_frame", 0, len(dataset) - 1)
-    seg = make_segmenter(dataset.robot.n_segments, dataset.robot.colors,
-                         segmenter_options=segmenter_options)
-    return seg.fit(dataset.frame(fit_frame).left)
+    return _make_segmenter(dataset, segmenter_options).fit(dataset.frame(fit_frame).left)
+
+
+def _make_segmenter(dataset, segmenter_options) -> ColorSegmenter:
+    """``make_segmenter`` for the data set's robot; ``n_clusters`` may be one of the options."""
+    opts = dict(segmenter_options)
+    n_clusters = opts.pop("n_clusters", None)
+    return make_segmenter(dataset.robot.n_segments, dataset.robot.colors, n_clusters, opts)
 
 
 def features_manifest(dataset, method: str = "radial", *, n_bins: int = D.DEFAULT_N_BINS,

@@ -950,8 +950,8 @@ def make_segmenter(n_segments: int, segment_colors=None, n_clusters=None,
     opts = dict(segmenter_options or {})
     for key, value in (("segment_colors", segment_colors), ("n_clusters", n_clusters)):
         if key in opts:
-            raise ValueError(f"segmenter_options must not set {key!r}: give it as its own "
-                             "argument" + ("" if value is None else f" (it is {value!r})"))
+            raise ValueError(f"segmenter_options must not set {key!r}: it is a parameter of "
+                             "its own" + ("" if value is None else f" (given as {value!r})"))
     unknown = sorted(set(opts) - set(SEGMENTER_OPTIONS))
     if unknown:
         raise TypeError(f"segmenter_options has unknown keys {unknown} (accepted: "
