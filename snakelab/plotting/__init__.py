@@ -3,3 +3,6 @@
 Each function draws on a given matplotlib ``Axes`` (or creates a figure), labels its
 axes with units, and returns what it drew. Nothing here runs on import.
 """
+
+__all__ = ["descriptors", "estimation", "experiments", "images", "kinematics", "physics",
+           "segmentation", "stereo"]

@@ -10,6 +10,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .. import descriptors as D
+from .images import show_image
+
+__all__ = ["plot_descriptor_change", "plot_hog", "plot_radial_bins", "plot_radial_histogram",
+           "plot_stability", "stability_figure"]
 
 
 def plot_radial_bins(ax, points, n_bins: int = 14, center=None, image=None, *,
@@ -17,16 +21,56 @@ def plot_radial_bins(ax, points, n_bins: int = 14, center=None, image=None, *,
                      point_size: float = 3.0):
     """The paper's Fig. 4: the edge points of a segment and the radial bins about their centre.
 
-    ``points``: ``(n, 2)`` pixel (x, y) edge points; ``center`` default: their median;
-    ``image``: optional BGR image drawn underneath (cropped to the points). Bin ``i``'s
-    boundary rays are drawn from the centre; with ``label_bins`` the bins are numbered.
+    Bin ``i``'s boundary rays are drawn from the centre; with ``label_bins`` the bins are
+    numbered.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    points : array_like, shape (n, 2)
+        Pixel ``(x, y)`` edge points.
+    n_bins : int
+        Bins drawn, in ``[2, 3600]``.
+    center : array_like, shape (2,), optional
+        Default: the points' median.
+    image : numpy.ndarray, shape (H, W, 3), uint8, optional
+        BGR image drawn underneath (the view is zoomed on the points).
+    color : str
+        Colour of the points.
+    pad : float
+        Margin [px] around the fan of bins.
+    label_bins : bool
+        Number the bins.
+    point_size : float
+        Marker size.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+
+    Raises
+    ------
+    ValueError
+        On a bad ``n_bins``.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> fig, ax = plt.subplots()
+    >>> _ = plot_radial_bins(ax, [[0.0, 0.0], [10.0, 5.0], [4.0, 9.0]], n_bins=8)
+    >>> len(ax.texts)
+    8
+    >>> plt.close(fig)
     """
+    n_bins = D.check_n_bins(n_bins)
     pts = np.asarray(points, dtype=float)
     c = np.median(pts, axis=0) if center is None else np.asarray(center, dtype=float)
     radius = 1.05 * np.max(np.hypot(*(pts - c).T)) if len(pts) else pad
     lo, hi = c - radius - pad, c + radius + pad  # the whole fan of bins
     if image is not None:
-        ax.imshow(np.asarray(image)[..., ::-1], interpolation="nearest")
+        show_image(ax, image)
     ax.scatter(pts[:, 0], pts[:, 1], s=point_size, c=color, lw=0, label="edge points")
     for a in D.bin_edges(n_bins)[:-1]:
         ax.plot([c[0], c[0] + radius * np.cos(a)], [c[1], c[1] + radius * np.sin(a)],
@@ -46,7 +90,40 @@ def plot_radial_bins(ax, points, n_bins: int = 14, center=None, image=None, *,
 
 
 def plot_radial_histogram(ax, hist, *, label=None, color=None, kind="step", **kwargs):
-    """A radial histogram against the bin-centre angle [deg] (``kind``: "step" or "bar")."""
+    """A radial histogram against the bin-centre angle [deg].
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    hist : array_like, shape (n_bins,)
+        One camera's histogram.
+    label, color :
+        Passed to matplotlib.
+    kind : {"step", "bar"}
+        Stairs or bars.
+    **kwargs
+        Passed to ``ax.stairs`` / ``ax.bar``.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+
+    Raises
+    ------
+    ValueError
+        On an unknown ``kind``.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> fig, ax = plt.subplots()
+    >>> _ = plot_radial_histogram(ax, np.ones(12), kind="bar")
+    >>> len(ax.patches), [float(v) for v in ax.get_xlim()]
+    (12, [-180.0, 180.0])
+    >>> plt.close(fig)
+    """
     h = np.asarray(hist, dtype=float)
     centers = np.degrees(D.bin_centers(h.shape[-1]))
     width = 360.0 / h.shape[-1]
@@ -63,15 +140,46 @@ def plot_radial_histogram(ax, hist, *, label=None, color=None, kind="step", **kw
     return ax
 
 
-def plot_stability(ax, result, *, paper=D.PAPER_STABILITY, label="snakelab",
+def plot_stability(result, ax=None, *, paper=D.PAPER_STABILITY, label="snakelab",
                    color="tab:blue", show_fit=True):
     """The paper's Fig. 7: mean percent difference against centre noise, with the best fit.
 
-    ``result``: the dict of ``descriptors.descriptor_stability``; the band is +-1 standard
-    deviation over the trials. ``paper``: the paper's two reported points and slope
-    (``None`` to omit).
+    The same argument order as ``plotting.experiments.plot_stability`` (the study's
+    result first, then the axes).
+
+    Parameters
+    ----------
+    result : dict
+        From ``descriptors.descriptor_stability`` (``noise_levels``, ``mean_pd``,
+        ``std_pd``, ``n_trials``, ``slope``, ``intercept``); the band is +-1 standard
+        deviation over the trials.
+    ax : matplotlib.axes.Axes or None
+        Where to draw (default: a new figure).
+    paper : dict or None
+        The paper's two reported points and slope (None to omit).
+    label, color : str
+        Legend label and colour of this result.
+    show_fit : bool
+        Draw the least-squares line.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The axes.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> a = np.linspace(0, 2 * np.pi, 100, endpoint=False)
+    >>> r = D.descriptor_stability(np.c_[30 * np.cos(a), 10 * np.sin(a)], rng=0, n_trials=5)
+    >>> ax = plot_stability(r)
+    >>> ax.get_xlabel()
+    'centre noise (std per axis) [px]'
+    >>> plt.close(ax.figure)
     """
-    x, y, s = result["noise_levels"], result["mean_pd"], result["std_pd"]
+    if ax is None:
+        _, ax = plt.subplots()
+    x, y, s = (np.asarray(result[k], dtype=float) for k in ("noise_levels", "mean_pd", "std_pd"))
     ax.fill_between(x, y - s, y + s, color=color, alpha=0.15, lw=0)
     ax.plot(x, y, "o", color=color, ms=4, label=f"{label} (mean of {result['n_trials']} trials)")
     if show_fit:
@@ -92,7 +200,24 @@ def plot_stability(ax, result, *, paper=D.PAPER_STABILITY, label="snakelab",
 
 
 def plot_hog(ax, patch, hog_image, *, title=None):
-    """A segment's gray window with its HoG cells drawn over it (skimage's visualisation)."""
+    """A segment's gray window with its HoG cells drawn over it (skimage's visualisation).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    patch : array_like, shape (window, window)
+        The gray window (``descriptors.segment_window``).
+    hog_image : array_like or None
+        skimage's HoG picture (``hog_descriptor(..., visualize=True)``).
+    title : str or None
+        Axes title.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+    """
     ax.imshow(patch, cmap="gray", interpolation="nearest")
     if hog_image is not None:
         shown = np.ma.masked_less_equal(hog_image, 0.15 * hog_image.max())
@@ -107,9 +232,25 @@ def plot_hog(ax, patch, hog_image, *, title=None):
 
 def plot_descriptor_change(ax, rotation_deg, changes: dict, *, floors: dict | None = None,
                            xlabel="rotation [deg]"):
-    """Relative descriptor change against a rotation, one line per descriptor (``changes``).
+    """Relative descriptor change against a rotation, one line per descriptor.
 
-    ``floors`` (optional, same keys): a noise floor per descriptor, drawn dashed.
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    rotation_deg : array_like, shape (n,)
+        The rotations [deg].
+    changes : dict
+        ``{descriptor name: (n,) relative changes}``.
+    floors : dict or None
+        A noise floor per descriptor (same keys), drawn dashed.
+    xlabel : str
+        Label of the rotation axis.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
     """
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, (name, values) in enumerate(changes.items()):
@@ -125,10 +266,27 @@ def plot_descriptor_change(ax, rotation_deg, changes: dict, *, floors: dict | No
 
 
 def stability_figure(results: dict, *, paper=D.PAPER_STABILITY, figsize=(7.0, 4.2)):
-    """One Fig. 7-style axes with several stability results (``{label: result}``)."""
+    """One Fig. 7-style axes with several stability results.
+
+    Parameters
+    ----------
+    results : dict
+        ``{label: result of descriptor_stability}``.
+    paper : dict or None
+        The paper's figures, drawn once (None to omit).
+    figsize : tuple of float
+        Figure size [inch].
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        The figure.
+    ax : matplotlib.axes.Axes
+        Its axes.
+    """
     fig, ax = plt.subplots(figsize=figsize)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, (name, res) in enumerate(results.items()):
-        plot_stability(ax, res, paper=paper if i == 0 else None, label=name,
+        plot_stability(res, ax, paper=paper if i == 0 else None, label=name,
                        color=colors[i % len(colors)])
     return fig, ax

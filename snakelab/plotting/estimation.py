@@ -16,6 +16,10 @@ import numpy as np
 from ..metrics import angle_errors, geodesic_errors, median_rotational_error_deg
 from ..style import segment_color
 
+__all__ = ["AXIS_LABELS", "AXIS_NAMES", "error_table", "plot_eigen_features",
+           "plot_error_histograms", "plot_estimated_vs_true", "plot_explained_variance",
+           "plot_feature_manifold", "plot_lookup_memory"]
+
 AXIS_NAMES = ("alpha", "beta", "gamma")
 AXIS_LABELS = (r"$\alpha$", r"$\beta$", r"$\gamma$")
 
@@ -23,10 +27,28 @@ AXIS_LABELS = (r"$\alpha$", r"$\beta$", r"$\gamma$")
 def plot_explained_variance(ax, explained_variance_ratio, marks=(0.8, 0.85, 0.95)):
     """Cumulative explained variance [%] against the number of eigen-features.
 
-    ``explained_variance_ratio``: per-component ratios of a PCA fitted with all
-    components (``PCA().fit(H).explained_variance_ratio_``). Each fraction in ``marks``
-    gets a dotted guide at the fewest components reaching it. Returns
-    ``{fraction: n_components}``.
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    explained_variance_ratio : array_like, shape (n_components,)
+        Per-component ratios of a PCA fitted with all components
+        (``PCA().fit(H).explained_variance_ratio_``).
+    marks : sequence of float
+        Fractions that get a dotted guide at the fewest components reaching them.
+
+    Returns
+    -------
+    dict
+        ``{fraction: n_components}``.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> fig, ax = plt.subplots()
+    >>> plot_explained_variance(ax, [0.5, 0.3, 0.15, 0.05], marks=(0.8,))
+    {0.8: 2}
+    >>> plt.close(fig)
     """
     ratio = np.asarray(explained_variance_ratio, dtype=float)
     cum = np.cumsum(ratio)
@@ -45,8 +67,26 @@ def plot_explained_variance(ax, explained_variance_ratio, marks=(0.8, 0.85, 0.95
 
 
 def plot_eigen_features(ax, components, n_show=4, n_bins=None):
-    """The first ``n_show`` principal directions (rows of ``components``, ``(b, 2 n_bins)``)
-    over the bin angle [deg], the left camera's half solid and the right's dashed."""
+    """The first principal directions over the bin angle [deg].
+
+    The left camera's half solid, the right's dashed.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    components : array_like, shape (b, 2 n_bins)
+        PCA components (rows).
+    n_show : int
+        How many.
+    n_bins : int or None
+        Bins per camera (default: half the row length).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+    """
     comps = np.asarray(components, dtype=float)
     n_bins = comps.shape[1] // 2 if n_bins is None else n_bins
     ang = -180 + (np.arange(n_bins) + 0.5) * 360.0 / n_bins
@@ -61,10 +101,29 @@ def plot_eigen_features(ax, components, n_show=4, n_bins=None):
 
 def plot_feature_manifold(ax, L, values, label="angle [deg]", dims=(0, 1), s=4, cmap="coolwarm",
                           vmin=None, vmax=None):
-    """Eigen-features ``L`` ``(n, b)`` scattered on ``dims`` (two or three of them),
-    coloured by ``values`` (e.g. an Euler angle in degrees; colour range symmetric about 0
-    at the 98th percentile of ``|values|`` unless ``vmin``/``vmax`` are given). ``ax`` must
-    be a 3D axes for three dims. Returns the scatter."""
+    """Eigen-features scattered on two or three of their dimensions, coloured by a value.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw (a 3D axes for three dims).
+    L : array_like, shape (n, b)
+        Eigen-features.
+    values : array_like, shape (n,)
+        Colour values (e.g. an Euler angle in degrees); the colour range is symmetric
+        about 0 at the 98th percentile of ``|values|`` unless ``vmin``/``vmax`` are given.
+    label : str
+        Colour-bar label.
+    dims : tuple of int
+        The dimensions shown.
+    s, cmap, vmin, vmax :
+        Passed to ``ax.scatter``.
+
+    Returns
+    -------
+    matplotlib.collections.PathCollection
+        The scatter.
+    """
     L = np.asarray(L, dtype=float)
     values = np.asarray(values, dtype=float)
     ok = np.isfinite(L[:, list(dims)]).all(1) & np.isfinite(values)
@@ -83,11 +142,31 @@ def plot_feature_manifold(ax, L, values, label="angle [deg]", dims=(0, 1), s=4, 
 
 
 def plot_error_histograms(ax, E_est, E_true, by="segment", bins=None, max_deg=None):
-    """Histograms of the wrapped absolute angle errors [deg].
+    """Histograms of the wrapped absolute angle errors [deg]; medians in the legend.
 
-    ``by="segment"``: one curve per segment (input ``(n, n_seg, 3)``, three axes pooled);
-    ``by="axis"``: one per Euler angle (all segments pooled); ``by="geodesic"``: the
-    geodesic angle per segment. Medians are given in the legend.
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    E_est, E_true : array_like, shape (n, n_seg, 3)
+        Estimated and true ZYX Euler angles [rad].
+    by : {"segment", "axis", "geodesic"}
+        One curve per segment (three axes pooled), per Euler angle (segments pooled), or
+        the geodesic angle per segment.
+    bins : array_like or None
+        Bin edges [deg] (default: 40 up to ``max_deg``).
+    max_deg : float or None
+        Last bin (default: the 97th percentile).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+
+    Raises
+    ------
+    ValueError
+        On an unknown ``by``.
     """
     err = np.degrees(angle_errors(E_est, E_true))
     if by == "segment":
@@ -118,8 +197,24 @@ def plot_error_histograms(ax, E_est, E_true, by="segment", bins=None, max_deg=No
 
 
 def plot_estimated_vs_true(axes, E_est, E_true, max_points=3000, rng=0):
-    """Estimated against true angle [deg], one panel per Euler angle (``axes``: 3 Axes),
-    coloured by segment for ``(n, n_seg, 3)`` input."""
+    """Estimated against true angle [deg], one panel per Euler angle, coloured by segment.
+
+    Parameters
+    ----------
+    axes : sequence of 3 matplotlib.axes.Axes
+        One per Euler angle.
+    E_est, E_true : array_like, shape (n, n_seg, 3) or (n, 3)
+        Estimated and true ZYX Euler angles [rad].
+    max_points : int
+        Most frames drawn (a random subset).
+    rng : int or numpy.random.Generator
+        Seed of the subset.
+
+    Returns
+    -------
+    sequence of matplotlib.axes.Axes
+        ``axes``.
+    """
     E_est = np.asarray(E_est, dtype=float)
     E_true = np.asarray(E_true, dtype=float)
     if E_est.ndim == 2:
@@ -143,9 +238,23 @@ def plot_estimated_vs_true(axes, E_est, E_true, max_points=3000, rng=0):
 def plot_lookup_memory(ax, n_dof, table_bytes, measured=None, budget_bytes=None):
     """Look-up-table memory [bytes, log scale] against degrees of freedom.
 
-    ``table_bytes``: full-grid sizes for ``n_dof`` (``estimation.lookup_table_bytes``);
-    ``measured``: optional ``{n_dof: bytes}`` of fitted (pruned) tables;
-    ``budget_bytes``: optional horizontal line (e.g. a machine's memory).
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    n_dof : sequence of int
+        Degrees of freedom.
+    table_bytes : sequence of float
+        Full-grid sizes for ``n_dof``.
+    measured : dict or None
+        ``{n_dof: bytes}`` of fitted (pruned) tables.
+    budget_bytes : float or None
+        A horizontal line (e.g. a machine's memory).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
     """
     ax.semilogy(n_dof, table_bytes, "o-", color="C0", label="full grid")
     if measured:
@@ -164,8 +273,24 @@ def plot_lookup_memory(ax, n_dof, table_bytes, measured=None, budget_bytes=None)
 def error_table(results: dict, decimals=1) -> str:
     """A small fixed-width text table of median errors [deg].
 
-    ``results``: ``{row name: (E_est, E_true)}`` with ``(n, n_seg, 3)`` arrays; columns:
-    overall, then each segment, then the geodesic median.
+    Parameters
+    ----------
+    results : dict
+        ``{row name: (E_est, E_true)}`` with ``(n, n_seg, 3)`` arrays [rad].
+    decimals : int
+        Decimals shown.
+
+    Returns
+    -------
+    str
+        Columns: overall, then each segment, then the geodesic median.
+
+    Examples
+    --------
+    >>> E = np.zeros((4, 2, 3))
+    >>> print(error_table({"exact": (E, E)}))
+    method         overall     seg 1     seg 2  geodesic
+    exact              0.0       0.0       0.0       0.0
     """
     rows = []
     n_seg = None

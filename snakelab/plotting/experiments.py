@@ -13,7 +13,10 @@ from matplotlib.ticker import NullFormatter, ScalarFormatter
 
 from ..experiments import PAPER
 from ..style import segment_color
-from .descriptors import plot_stability as _plot_stability
+from . import descriptors as _descriptor_figures
+
+__all__ = ["PAPER_STYLE", "plot_descriptor_comparison", "plot_kernels", "plot_lookup_table",
+           "plot_pca_dimensionality", "plot_physics", "plot_stability", "plot_training_size"]
 
 PAPER_STYLE = {"color": "0.25", "marker": "*", "markersize": 11, "linestyle": "none", "zorder": 5}
 
@@ -25,7 +28,22 @@ def _axes(ax, figsize=(6.4, 4.0)):
 
 
 def plot_training_size(result: dict, ax=None, per_segment: bool = True):
-    """Fig. 5: median rotational error [deg] against the training fraction [%]."""
+    """Fig. 5: median rotational error [deg] against the training fraction [%].
+
+    Parameters
+    ----------
+    result : dict
+        From ``experiments.training_size_study``.
+    ax : matplotlib.axes.Axes or None
+        Where to draw (default: a new figure).
+    per_segment : bool
+        Also draw each segment's median.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The axes.
+    """
     ax = _axes(ax)
     frac = 100 * np.asarray(result["fractions"])
     err = np.asarray(result["median_error_deg"])
@@ -47,7 +65,20 @@ def plot_training_size(result: dict, ax=None, per_segment: bool = True):
 
 
 def plot_pca_dimensionality(result: dict, ax=None):
-    """Fig. 6: median error [deg] against the eigen-feature count, variance annotated."""
+    """Fig. 6: median error [deg] against the eigen-feature count, variance annotated.
+
+    Parameters
+    ----------
+    result : dict
+        From ``experiments.pca_dimensionality_study``.
+    ax : matplotlib.axes.Axes or None
+        Where to draw (default: a new figure).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The axes.
+    """
     ax = _axes(ax)
     dims = np.asarray(result["dims"])
     err = np.asarray(result["median_error_deg"])
@@ -73,7 +104,20 @@ def plot_pca_dimensionality(result: dict, ax=None):
 
 
 def plot_descriptor_comparison(result: dict, ax=None):
-    """Sec. V-D: median error per descriptor (log scale), the paper's HoG ~100 deg marked."""
+    """Sec. V-D: median error per descriptor (log scale), the paper's HoG ~100 deg marked.
+
+    Parameters
+    ----------
+    result : dict
+        From ``experiments.descriptor_comparison``.
+    ax : matplotlib.axes.Axes or None
+        Where to draw (default: a new figure).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The axes.
+    """
     ax = _axes(ax, (5.0, 3.6))
     names = result["names"]
     err = result["median_error_deg"]
@@ -89,7 +133,20 @@ def plot_descriptor_comparison(result: dict, ax=None):
 
 
 def plot_kernels(result: dict, ax=None):
-    """RBF kernels: median error [deg] bars with the fit time [s] written on each."""
+    """RBF kernels: median error [deg] bars with the fit time [s] written on each.
+
+    Parameters
+    ----------
+    result : dict
+        From ``experiments.kernel_study``.
+    ax : matplotlib.axes.Axes or None
+        Where to draw (default: a new figure).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The axes.
+    """
     ax = _axes(ax, (6.0, 3.6))
     bars = ax.bar(result["kernels"], result["median_error_deg"], color="tab:blue")
     ax.bar_label(bars, labels=[f"{e:.2f}°\n{t:.2f} s" for e, t in
@@ -102,7 +159,20 @@ def plot_kernels(result: dict, ax=None):
 
 
 def plot_lookup_table(result: dict, axes=None):
-    """Look-up table vs RBF: table memory [bytes] against DOF, and the two errors [deg]."""
+    """Look-up table vs RBF: table memory [bytes] against DOF, and the two errors [deg].
+
+    Parameters
+    ----------
+    result : dict
+        From ``experiments.lookup_table_study``.
+    axes : sequence of 2 matplotlib.axes.Axes or None
+        Where to draw (default: a new figure).
+
+    Returns
+    -------
+    sequence of matplotlib.axes.Axes
+        The two axes.
+    """
     if axes is None:
         _, axes = plt.subplots(1, 2, figsize=(9.5, 3.6))
     ax0, ax1 = axes
@@ -126,7 +196,20 @@ def plot_lookup_table(result: dict, axes=None):
 
 
 def plot_physics(result: dict, ax=None):
-    """Per segment: the constant-curvature model's error vs the vision estimator's [deg]."""
+    """Per segment: the constant-curvature model's error vs the vision estimator's [deg].
+
+    Parameters
+    ----------
+    result : dict
+        From ``experiments.physics_study``.
+    ax : matplotlib.axes.Axes or None
+        Where to draw (default: a new figure).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The axes.
+    """
     ax = _axes(ax, (6.4, 3.8))
     n = len(result["model_error_deg_per_segment"])
     x = np.arange(n)
@@ -148,10 +231,25 @@ def plot_physics(result: dict, ax=None):
 
 
 def plot_stability(result: dict, ax=None):
-    """Fig. 7: percent difference [%] against centre noise [px], mean over segment views."""
+    """Fig. 7: percent difference [%] against centre noise [px], mean over segment views.
+
+    The same argument order as ``plotting.descriptors.plot_stability``.
+
+    Parameters
+    ----------
+    result : dict
+        From ``experiments.stability_study`` (``noise_levels``, ``mean_pd``, ``std_pd``,
+        ``n_examples``, ``n_trials``, ``slope``, ``intercept``).
+    ax : matplotlib.axes.Axes or None
+        Where to draw (default: a new figure).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The axes.
+    """
     ax = _axes(ax)
-    arrays = {k: np.asarray(result[k], dtype=float) for k in ("noise_levels", "mean_pd", "std_pd")}
-    shown = {**result, **arrays, "n_trials": f"{result['n_examples']} segment views x {result['n_trials']}"}
-    _plot_stability(ax, shown)
+    shown = {**result, "n_trials": f"{result['n_examples']} segment views x {result['n_trials']}"}
+    _descriptor_figures.plot_stability(shown, ax)
     ax.set_title("Descriptor stability (Fig. 7)")
     return ax

@@ -14,7 +14,12 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .._checks import check_int_in_range
 from ..style import segment_color
+
+__all__ = ["MM", "TRIAD_COLORS", "config_title", "draw_frame", "draw_robot", "new_3d_axes",
+           "plot_backbone_lengths", "plot_euler_fold", "plot_robot", "robot_explorer",
+           "set_equal_aspect"]
 
 MM = 1e3
 """Metres to millimetres."""
@@ -26,7 +31,30 @@ _BASE_GREY = (0.45, 0.45, 0.45)
 
 
 def new_3d_axes(fig=None, position=111, *, elev=22.0, azim=-58.0):
-    """A 3D ``Axes`` on ``fig`` (a new figure if ``None``) at subplot ``position``."""
+    """A 3D axes on a figure.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure or None
+        The figure (a new one if None).
+    position : int or tuple of int
+        Subplot position (``111`` or ``(rows, cols, index)``).
+    elev, azim : float
+        View angles [deg].
+
+    Returns
+    -------
+    mpl_toolkits.mplot3d.Axes3D
+        The axes.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> ax = new_3d_axes()
+    >>> ax.name
+    '3d'
+    >>> plt.close(ax.figure)
+    """
     fig = plt.figure(figsize=(5.0, 5.0)) if fig is None else fig
     if isinstance(position, tuple):
         ax = fig.add_subplot(*position, projection="3d")
@@ -37,7 +65,22 @@ def new_3d_axes(fig=None, position=111, *, elev=22.0, azim=-58.0):
 
 
 def set_equal_aspect(ax, points, margin=0.08):
-    """Cubic limits around ``points`` ``(n, 3)`` (plot units) and a 1:1:1 box."""
+    """Cubic limits around points and a 1:1:1 box.
+
+    Parameters
+    ----------
+    ax : mpl_toolkits.mplot3d.Axes3D
+        The axes.
+    points : array_like, shape (n, 3)
+        Points in plot units.
+    margin : float
+        Fraction added to the half side.
+
+    Returns
+    -------
+    mpl_toolkits.mplot3d.Axes3D
+        ``ax``.
+    """
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     center, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1e-9) * (1 + margin)
@@ -49,7 +92,28 @@ def set_equal_aspect(ax, points, margin=0.08):
 
 
 def draw_frame(ax, origin, R, length, *, label=None, linewidth=1.4):
-    """An RGB triad of arrows: the columns of ``R`` (3, 3) from ``origin`` (3,), plot units."""
+    """An RGB triad of arrows: the columns of a rotation drawn from a point.
+
+    Parameters
+    ----------
+    ax : mpl_toolkits.mplot3d.Axes3D
+        The axes.
+    origin : array_like, shape (3,)
+        Start of the arrows (plot units).
+    R : array_like, shape (3, 3)
+        Its columns are the x (red), y (green), z (blue) arrows.
+    length : float
+        Arrow length (plot units).
+    label : str or None
+        Text at the x arrow's tip.
+    linewidth : float
+        Arrow width.
+
+    Returns
+    -------
+    mpl_toolkits.mplot3d.art3d.Line3DCollection
+        The arrows.
+    """
     origin = np.asarray(origin, dtype=float)
     R = np.asarray(R, dtype=float)
     arrows = ax.quiver(*np.repeat(origin[:, None], 3, axis=1), *(length * R),
@@ -67,13 +131,49 @@ def _circle(center, frame, radius, n=32):
 
 def draw_robot(ax, robot, config, *, n_arc=40, disks=True, frames=True, base_frame=True,
                frame_length=None, legend=False, equal_aspect=True, alpha=1.0):
-    """Draw ``robot`` in configuration ``config`` ``(n_seg, 2)`` on the 3D ``ax`` (mm).
+    """Draw a robot in one configuration on a 3D axes (mm).
 
     The backbone of segment ``k`` in ``segment_color(k, robot.colors)``, its disks as
     circles of ``robot.disk_radius``, each end disk's frame ``R^0_k`` as an RGB triad
-    (x red, y green, z blue) of ``frame_length`` metres (default 40 % of the shortest
-    segment), the base frame ``{0}`` likewise. Returns the ``RobotShape`` drawn.
+    (x red, y green, z blue), the base frame ``{0}`` likewise.
+
+    Parameters
+    ----------
+    ax : mpl_toolkits.mplot3d.Axes3D
+        The axes.
+    robot : snakelab.robot.Robot
+        The robot.
+    config : array_like, shape (n_seg, 2)
+        ``[theta_L, delta]`` rows [rad].
+    n_arc : int
+        Points along each backbone, in ``[2, 10000]``.
+    disks, frames, base_frame, legend, equal_aspect : bool
+        What to draw.
+    frame_length : float or None
+        Triad length [m] (default 40 % of the shortest segment).
+    alpha : float
+        Opacity.
+
+    Returns
+    -------
+    snakelab.robot.RobotShape
+        The shape drawn (disks).
+
+    Raises
+    ------
+    ValueError
+        If ``config`` is not one configuration or ``n_arc`` is out of range.
+
+    Examples
+    --------
+    >>> from snakelab.robot import Robot
+    >>> ax = new_3d_axes()
+    >>> shape = draw_robot(ax, Robot(), np.tile([1.2, 0.4], (3, 1)))
+    >>> shape.disk_centers.shape
+    (3, 8, 3)
+    >>> import matplotlib.pyplot as plt; plt.close(ax.figure)
     """
+    n_arc = check_int_in_range(n_arc, "n_arc", 2, 10_000)
     config = robot.check_configs(config)
     if config.ndim != 2:
         raise ValueError(f"config must be one configuration (n_seg, 2), got shape {config.shape}")
@@ -115,17 +215,50 @@ def draw_robot(ax, robot, config, *, n_arc=40, disks=True, frames=True, base_fra
 
 
 def config_title(config) -> str:
-    """Short title for a configuration: theta_L / delta of each segment in degrees."""
+    """Short title for a configuration: theta_L / delta of each segment in degrees.
+
+    Parameters
+    ----------
+    config : array_like, shape (n_seg, 2)
+        ``[theta_L, delta]`` rows [rad].
+
+    Returns
+    -------
+    str
+        One line per segment.
+
+    Examples
+    --------
+    >>> print(config_title([[np.pi / 2, 0.0]]))
+    1: θL=+90°, δ=+0°
+    """
     config = np.asarray(config, dtype=float)
     return "\n".join(f"{k + 1}: θL={np.degrees(t):+.0f}°, δ={np.degrees(d):+.0f}°"
                      for k, (t, d) in enumerate(config))
 
 
 def plot_robot(robot, configs, titles=None, *, ncols=None, size=4.2, **draw_kwargs):
-    """One 3D panel per configuration of ``configs`` ``(n, n_seg, 2)`` (or ``(n_seg, 2)``).
+    """One 3D panel per configuration.
 
-    ``titles``: one string per panel (default: the configuration in degrees). Extra
-    keyword arguments go to ``draw_robot``. Returns the figure.
+    Parameters
+    ----------
+    robot : snakelab.robot.Robot
+        The robot.
+    configs : array_like, shape (n, n_seg, 2) or (n_seg, 2)
+        Configurations [rad].
+    titles : sequence of str or None
+        One per panel (default: the configuration in degrees).
+    ncols : int or None
+        Panels per row.
+    size : float
+        Panel size [inch].
+    **draw_kwargs
+        Passed to ``draw_robot``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     configs = robot.check_configs(configs)
     configs = configs.reshape((-1,) + configs.shape[-2:])
@@ -142,10 +275,34 @@ def plot_robot(robot, configs, titles=None, *, ncols=None, size=4.2, **draw_kwar
 
 def plot_backbone_lengths(ax, angle, lengths, *, length=None,
                           xlabel="bending angle θ0 − θL [deg]", colors=None, legend=True):
-    """Secondary-backbone lengths ``lengths`` ``(n, 3)`` [m] against ``angle`` ``(n,)`` [rad].
+    """Secondary-backbone lengths against an angle, in mm against degrees.
 
-    Drawn in mm against degrees, one line per backbone ``L_1, L_2, L_3``; ``length``
-    (the primary backbone ``L``) as a dashed reference. Returns ``ax``.
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    angle : array_like, shape (n,)
+        The angle [rad].
+    lengths : array_like, shape (n, 3)
+        ``L_1, L_2, L_3`` [m].
+    length : float or None
+        The primary backbone ``L`` [m], drawn dashed.
+    xlabel : str
+        Label of the angle axis.
+    colors : sequence or None
+        One colour per backbone.
+    legend : bool
+        Draw a legend.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+
+    Raises
+    ------
+    ValueError
+        If ``lengths`` does not match ``angle``.
     """
     angle = np.degrees(np.asarray(angle, dtype=float))
     lengths = np.asarray(lengths, dtype=float)
@@ -166,8 +323,23 @@ def plot_backbone_lengths(ax, angle, lengths, *, length=None,
 def plot_euler_fold(ax, true_angle, recovered, *, name="α"):
     """Recovered angle vs true angle (both in rad, drawn in degrees).
 
-    ``recovered``: a mapping ``label -> (n,)`` array (e.g. the atan2 and the paper's
-    arcsin form). The zone ``|true| > 90 deg``, where arcsin folds, is shaded.
+    The zone ``|true| > 90 deg``, where arcsin folds, is shaded.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    true_angle : array_like, shape (n,)
+        True angle [rad].
+    recovered : dict
+        ``{label: (n,) recovered angle [rad]}`` (e.g. the atan2 and the paper's arcsin form).
+    name : str
+        The angle's symbol.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
     """
     x = np.degrees(np.asarray(true_angle, dtype=float))
     for side in (-1, 1):
@@ -196,6 +368,31 @@ def robot_explorer(robot, config=None, *, step_deg=1.0, continuous_update=False,
     interactive's ``Output`` widget: nbclient mirrors Output-widget content back to the
     kernel on the shell channel, which can deadlock a headless execution
     (jupyter/nbclient#312, jupyter/nbconvert#2029).
+
+    Parameters
+    ----------
+    robot : snakelab.robot.Robot
+        The robot.
+    config : array_like, shape (n_seg, 2), optional
+        Initial configuration [rad] (default: straight).
+    step_deg : float
+        Slider step [deg].
+    continuous_update : bool
+        Redraw while a slider moves.
+    dpi : int
+        Resolution of the drawn image.
+    **draw_kwargs
+        Passed to ``draw_robot``.
+
+    Returns
+    -------
+    ipywidgets.interactive
+        The explorer.
+
+    Raises
+    ------
+    ValueError
+        If ``config`` is not one configuration.
     """
     import io
 

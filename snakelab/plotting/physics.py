@@ -13,9 +13,14 @@ import numpy as np
 from matplotlib.collections import PolyCollection
 from matplotlib.patches import Circle, Polygon
 
+from .._checks import check_int_in_range
 from ..robot import Robot
 from ..style import segment_color
+from .images import show_image
 from .kinematics import new_3d_axes, set_equal_aspect
+
+__all__ = ["MM", "mask_shift_image", "plot_commanded_vs_true", "plot_mask_shift",
+           "plot_model_error", "plot_neglected_moments", "plot_relaxation", "shapes_figure"]
 
 MM = 1e3
 """Metres to millimetres."""
@@ -57,7 +62,31 @@ def plot_relaxation(result, robot: Robot | None = None, *, n_snapshots: int = 5,
     the segment's colour (settled); the obstacle's cross-section in grey. The plane's
     axes are the bending direction and the segment's base axis (its base disk at the
     origin). The path between is a numerical relaxation; only its end is physical.
+
+    Parameters
+    ----------
+    result : snakelab.physics.SettleResult
+        With a history (``settle_detailed(..., record_every=...)``).
+    robot : snakelab.robot.Robot or None
+        Its geometry and colours (default ``Robot()``).
+    n_snapshots : int
+        Steps drawn, in ``[1, 1000]``.
+    axes : sequence of matplotlib.axes.Axes or None
+        One per segment (default: a new figure).
+    colors_bgr : sequence of BGR triples or None
+        Segment colours (default the robot's).
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes
+        The axes.
+
+    Raises
+    ------
+    ValueError
+        If ``result`` has no history or ``n_snapshots`` is out of range.
     """
+    n_snapshots = check_int_in_range(n_snapshots, "n_snapshots", 1, 1000)
     robot = Robot() if robot is None else robot
     n_seg = result.disk_angles.shape[0]
     if axes is None:
@@ -120,6 +149,26 @@ def plot_commanded_vs_true(ax, robot: Robot, commanded, true, *, exaggerate: flo
     the true disks' displacement from the commanded ones (1 = as computed) to make small
     sags visible; the title should then say so. ``frames`` draws each end disk's normal
     (commanded dashed, true solid).
+
+    Parameters
+    ----------
+    ax : mpl_toolkits.mplot3d.Axes3D
+        A 3D axes.
+    robot : snakelab.robot.Robot
+        The robot.
+    commanded, true : snakelab.robot.RobotShape
+        Shapes of one configuration.
+    exaggerate : float
+        Scale of the true disks' displacement.
+    frames : bool
+        Draw the end-disk normals.
+    legend : bool
+        Draw a legend.
+
+    Returns
+    -------
+    mpl_toolkits.mplot3d.Axes3D
+        ``ax``.
     """
     comm_c = np.asarray(commanded.disk_centers)
     true_c = comm_c + exaggerate * (np.asarray(true.disk_centers) - comm_c)
@@ -153,7 +202,28 @@ def plot_commanded_vs_true(ax, robot: Robot, commanded, true, *, exaggerate: flo
 
 def shapes_figure(robot: Robot, results, titles=None, *, exaggerate: float = 1.0,
                   size: float = 3.8):
-    """A row of 3D panels, commanded vs true, one per ``SettleResult``."""
+    """A row of 3D panels, commanded vs true, one per ``SettleResult``.
+
+    Parameters
+    ----------
+    robot : snakelab.robot.Robot
+        The robot.
+    results : sequence of snakelab.physics.SettleResult
+        One per panel.
+    titles : sequence of str or None
+        Panel titles (the model error is appended).
+    exaggerate : float
+        As in ``plot_commanded_vs_true``.
+    size : float
+        Panel size [inch].
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        The figure.
+    axes : list of mpl_toolkits.mplot3d.Axes3D
+        The panels.
+    """
     fig = plt.figure(figsize=(size * len(results), size + 0.4), constrained_layout=True)
     axes = []
     for i, result in enumerate(results):
@@ -171,8 +241,28 @@ def plot_model_error(ax, values, errors, *, xlabel: str, robot: Robot | None = N
                      band: bool = True, log: bool = False):
     """Median model error per segment [deg] against a growing load, with the IQR band.
 
-    ``values`` ``(n_values,)``; ``errors`` ``(n_values, n_configs, n_seg)`` [rad] from
-    ``physics.model_error_sweep`` (geodesic angle between commanded and true ``R^0_k``).
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    values : array_like, shape (n_values,)
+        The load values.
+    errors : array_like, shape (n_values, n_configs, n_seg)
+        Geodesic angle between commanded and true ``R^0_k`` [rad] (from
+        ``model_error_sweep``).
+    xlabel : str
+        Label of the load axis.
+    robot : snakelab.robot.Robot or None
+        For the colours.
+    band : bool
+        Shade the inter-quartile range.
+    log : bool
+        Logarithmic error axis.
+
+    Returns
+    -------
+    list of matplotlib.lines.Line2D
+        One line per segment.
     """
     robot = Robot() if robot is None else robot
     values = np.asarray(values, dtype=float)
@@ -199,6 +289,20 @@ def plot_neglected_moments(ax, base_moments, robot: Robot | None = None):
     ``base_moments`` ``(n, n_seg, 3)`` [N m] (``SettleResult.base_moments`` stacked over
     configurations): in-plane bending, out-of-plane bending, torsion at each segment base.
     Box plots of ``|out-of-plane| / |in-plane|`` and ``|torsion| / |in-plane|``.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    base_moments : array_like, shape (n, n_seg, 3)
+        Moments [N m].
+    robot : snakelab.robot.Robot or None
+        For the colours.
+
+    Returns
+    -------
+    dict
+        What ``ax.boxplot`` returns.
     """
     robot = Robot() if robot is None else robot
     m = np.abs(np.asarray(base_moments, dtype=float))
@@ -222,8 +326,27 @@ def plot_neglected_moments(ax, base_moments, robot: Robot | None = None):
 
 
 def mask_shift_image(masks_commanded, masks_true) -> np.ndarray:
-    """An RGB image [0, 1] of where the robot moved in one camera: pixels covered only by
-    the commanded shape in red, only by the true shape in blue, by both in grey."""
+    """Where the robot moved in one camera, as an RGB image.
+
+    Pixels covered only by the commanded shape are red, only by the true shape blue, by
+    both grey, by neither white.
+
+    Parameters
+    ----------
+    masks_commanded, masks_true : array_like, shape (n_seg, H, W), bool
+        The two renders' masks.
+
+    Returns
+    -------
+    numpy.ndarray, shape (H, W, 3), float
+        RGB in ``[0, 1]``.
+
+    Examples
+    --------
+    >>> a = np.zeros((1, 1, 2), bool); a[0, 0, 0] = True
+    >>> mask_shift_image(a, a[:, :, ::-1])[0].tolist()
+    [[0.85, 0.15, 0.15], [0.15, 0.35, 0.9]]
+    """
     c = np.asarray(masks_commanded, bool).any(axis=0)
     t = np.asarray(masks_true, bool).any(axis=0)
     img = np.ones(c.shape + (3,))
@@ -235,18 +358,35 @@ def mask_shift_image(masks_commanded, masks_true) -> np.ndarray:
 
 def plot_mask_shift(ax, frame_commanded, frame_true, *, camera: str = "left", crop=None,
                     title=None):
-    """``mask_shift_image`` of one camera on ``ax`` (pixels); ``crop`` = (u0, u1, v0, v1)."""
+    """``mask_shift_image`` of one camera on ``ax``, in pixels.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    frame_commanded, frame_true : snakelab.render.StereoFrame
+        The two renders.
+    camera : {"left", "right"}
+        Which camera.
+    crop : sequence of 4 int or None
+        ``(x0, y0, x1, y1)`` (half-open) pixel window.
+    title : str or None
+        Axes title.
+
+    Returns
+    -------
+    int
+        Pixels covered by exactly one of the two shapes (the robot moved there).
+
+    Raises
+    ------
+    ValueError
+        On an unknown camera or a bad crop.
+    """
     if camera not in ("left", "right"):
         raise ValueError(f"camera must be 'left' or 'right', got {camera!r}")
     name = f"masks_{camera}"
     commanded, true = getattr(frame_commanded, name), getattr(frame_true, name)
-    img = mask_shift_image(commanded, true)
-    ax.imshow(img, interpolation="nearest")
-    ax.grid(False)
-    ax.set_xlabel("u [px]")
-    ax.set_ylabel("v [px]")
-    if crop is not None:
-        ax.set_xlim(crop[0], crop[1])
-        ax.set_ylim(crop[3], crop[2])
+    show_image(ax, mask_shift_image(commanded, true), crop=crop, bgr=False)
     ax.set_title(title or f"{camera}: commanded only (red), true only (blue)", fontsize=9)
     return int(np.sum(np.any(commanded, axis=0) ^ np.any(true, axis=0)))  # pixels that moved

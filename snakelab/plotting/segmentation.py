@@ -3,7 +3,8 @@
 ``plot_ab_clusters`` draws the K-means clustering in the (a, b) plane with the fitted
 decision regions, the cluster centres and the marker colours; ``show_labels`` the label
 image; ``show_mask_edges`` one binary mask with its Sobel edges in red;
-``segmentation_figure`` puts these together as the paper's Fig. 3.
+``segmentation_figure`` puts these together as the paper's Fig. 3. Images go through
+``plotting.images.show_image``; crops are ``(x0, y0, x1, y1)`` (``plotting.images.mask_box``).
 """
 
 from __future__ import annotations
@@ -13,7 +14,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
 
+from .._checks import check_int_in_range
 from ..style import bgr_to_rgb01
+from .images import mask_box, show_image
+
+__all__ = ["BACKGROUND_RGB", "label_colormap", "plot_ab_clusters", "segmentation_figure",
+           "show_labels", "show_mask_edges", "show_mask_errors"]
 
 BACKGROUND_RGB = (0.15, 0.15, 0.15)
 """Colour of background pixels in label images."""
@@ -27,67 +33,127 @@ def _segment_rgb(segmenter, k):
 
 
 def label_colormap(segmenter) -> ListedColormap:
-    """Colormap for label images: background dark grey, segment k in its marker colour."""
+    """Colormap for label images: background dark grey, segment k in its marker colour.
+
+    Parameters
+    ----------
+    segmenter : snakelab.segmentation.ColorSegmenter
+        Fitted (its ``segment_colors``, or tab10 colours for a manual cluster choice).
+
+    Returns
+    -------
+    matplotlib.colors.ListedColormap
+        ``n_seg + 1`` colours, label 0 first.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> seg = SimpleNamespace(segment_colors=[(0, 0, 255)], n_segments_=1)
+    >>> [float(c) for c in label_colormap(seg).colors[1]]
+    [1.0, 0.0, 0.0]
+    """
     return ListedColormap([BACKGROUND_RGB] + [_segment_rgb(segmenter, k)
                                               for k in range(segmenter.n_segments_)])
-
-
-def show_image(ax, image_bgr, title=None):
-    """Show a BGR uint8 image (pixel axes)."""
-    ax.imshow(cv2.cvtColor(image_bgr, cv2.COLOR_BGR2RGB))
-    ax.set(xlabel="x [px]", ylabel="y [px]")
-    ax.grid(False)
-    if title:
-        ax.set_title(title)
-    return ax
 
 
 def show_labels(ax, labels, segmenter, title="K-means labels", crop=None):
     """Show a label image (0 background, k + 1 segment k) in the segments' marker colours.
 
-    ``crop``: optional ``(x0, x1, y0, y1)`` pixel window to zoom into.
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    labels : array_like, shape (H, W), int
+        From ``ColorSegmenter.predict``.
+    segmenter : snakelab.segmentation.ColorSegmenter
+        The fitted segmenter (for its colours).
+    title : str
+        Axes title.
+    crop : sequence of 4 int or None
+        ``(x0, y0, x1, y1)`` (half-open) pixel window to zoom into.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> from types import SimpleNamespace
+    >>> seg = SimpleNamespace(segment_colors=[(0, 0, 255)], n_segments_=1)
+    >>> fig, ax = plt.subplots()
+    >>> _ = show_labels(ax, np.eye(4, dtype=np.uint8), seg, crop=(0, 0, 2, 2))
+    >>> plt.close(fig)
     """
-    ax.imshow(labels, cmap=label_colormap(segmenter), vmin=-0.5,
-              vmax=segmenter.n_segments_ + 0.5, interpolation="nearest")
-    if crop is not None:
-        x0, x1, y0, y1 = crop
-        ax.set_xlim(x0 - 0.5, x1 - 0.5)
-        ax.set_ylim(y1 - 0.5, y0 - 0.5)
-    ax.set(xlabel="x [px]", ylabel="y [px]", title=title)
-    ax.grid(False)
-    return ax
-
-
-def _show_pixels(ax, rgb, title=None, crop=None):
-    """Show an RGB pixel image (pixel exact), zoomed to ``crop`` = ``(x0, x1, y0, y1)``."""
-    ax.imshow(rgb, interpolation="nearest")
-    if crop is not None:
-        x0, x1, y0, y1 = crop
-        ax.set_xlim(x0 - 0.5, x1 - 0.5)
-        ax.set_ylim(y1 - 0.5, y0 - 0.5)
-    ax.set(xlabel="x [px]", ylabel="y [px]")
-    ax.grid(False)
-    if title:
-        ax.set_title(title)
-    return ax
+    return show_image(ax, np.asarray(labels), title, crop=crop, cmap=label_colormap(segmenter),
+                      vmin=-0.5, vmax=segmenter.n_segments_ + 0.5)
 
 
 def show_mask_edges(ax, mask, edge_points, title=None, crop=None):
     """A binary mask in white on black with its Sobel edge pixels painted red (pixel exact).
 
-    ``crop``: optional ``(x0, x1, y0, y1)`` pixel window to zoom into.
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    mask : array_like, shape (H, W), bool
+        One segment's mask.
+    edge_points : array_like, shape (n, 2)
+        Its edge pixels ``(x, y)``.
+    title : str or None
+        Axes title.
+    crop : sequence of 4 int or None
+        ``(x0, y0, x1, y1)`` (half-open) pixel window to zoom into.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> fig, ax = plt.subplots()
+    >>> _ = show_mask_edges(ax, np.ones((3, 3), bool), [[1, 1]])
+    >>> ax.get_images()[0].get_array()[1, 1].tolist()
+    [0.9, 0.0, 0.0]
+    >>> plt.close(fig)
     """
     rgb = np.repeat(np.asarray(mask, dtype=np.float64)[..., None], 3, axis=2)
     if len(edge_points):
         x, y = np.asarray(edge_points, dtype=np.intp).T
         rgb[y, x] = (0.9, 0.0, 0.0)
-    return _show_pixels(ax, rgb, title, crop)
+    return show_image(ax, rgb, title, crop=crop, bgr=False)
 
 
 def show_mask_errors(ax, pred, truth, title=None, crop=None):
     """Predicted vs true mask: agreement white, false positives orange, false negatives cyan.
 
-    ``crop``: optional ``(x0, x1, y0, y1)`` pixel window to zoom into.
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    pred, truth : array_like, shape (H, W), bool
+        Predicted and true mask.
+    title : str or None
+        Axes title.
+    crop : sequence of 4 int or None
+        ``(x0, y0, x1, y1)`` (half-open) pixel window to zoom into.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> fig, ax = plt.subplots()
+    >>> _ = show_mask_errors(ax, np.eye(2, dtype=bool), np.ones((2, 2), bool))
+    >>> ax.get_images()[0].get_array()[0, 1].tolist()    # a false negative
+    [0.0, 0.8, 1.0]
+    >>> plt.close(fig)
     """
     pred = np.asarray(pred, dtype=bool)
     truth = np.asarray(truth, dtype=bool)
@@ -95,25 +161,7 @@ def show_mask_errors(ax, pred, truth, title=None, crop=None):
     rgb[pred & truth] = 1.0
     rgb[pred & ~truth] = (1.0, 0.55, 0.0)
     rgb[~pred & truth] = (0.0, 0.8, 1.0)
-    return _show_pixels(ax, rgb, title, crop)
-
-
-def bbox_crop(mask, pad=12, square=False):
-    """``(x0, x1, y0, y1)`` window around a mask's nonzero pixels, grown by ``pad`` (or None).
-
-    ``square``: grow the shorter side to the longer one (panels of equal scale and shape).
-    """
-    mask = np.asarray(mask)
-    if not mask.any():
-        return None
-    H, W = mask.shape
-    x, y, w, h = cv2.boundingRect(mask.astype(np.uint8))
-    x0, x1, y0, y1 = x - pad, x + w + pad, y - pad, y + h + pad
-    if square:
-        side = max(x1 - x0, y1 - y0)
-        cx, cy = (x0 + x1) // 2, (y0 + y1) // 2
-        x0, x1, y0, y1 = cx - side // 2, cx + side - side // 2, cy - side // 2, cy + side - side // 2
-    return (max(x0, 0), min(x1, W), max(y0, 0), min(y1, H))
+    return show_image(ax, rgb, title, crop=crop, bgr=False)
 
 
 def plot_ab_clusters(ax, image, segmenter, n_points=6000, rng=0, window=None):
@@ -122,8 +170,34 @@ def plot_ab_clusters(ax, image, segmenter, n_points=6000, rng=0, window=None):
     Background: the fitted (a, b) -> label table (the decision regions); dots: a random
     sample of ``n_points`` pixels drawn in their own colour; crosses: the cluster centres
     (numbered by cluster index); circles: the marker colours (if given).
-    ``window``: ``(a0, a1, b0, b1)`` axis limits (default: around the data).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    image : numpy.ndarray, shape (H, W, 3), uint8
+        BGR image (e.g. the fit frame).
+    segmenter : snakelab.segmentation.ColorSegmenter
+        Fitted.
+    n_points : int
+        Pixels drawn, in ``[1, 10**6]``.
+    rng : int or numpy.random.Generator
+        Seed of the pixel sample.
+    window : sequence of 4 float or None
+        ``(a0, b0, a1, b1)`` axis limits (the box convention of the package; default:
+        around the data).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+
+    Raises
+    ------
+    ValueError
+        On a bad ``n_points``.
     """
+    n_points = check_int_in_range(n_points, "n_points", 1, 10**6)
     rng = np.random.default_rng(rng)
     lab = cv2.cvtColor(image, cv2.COLOR_BGR2LAB).reshape(-1, 3)
     rgb = image.reshape(-1, 3)[:, ::-1] / 255.0
@@ -152,8 +226,9 @@ def plot_ab_clusters(ax, image, segmenter, n_points=6000, rng=0, window=None):
     if window is None:
         pts = np.vstack([lab[pick, 1:], centers, np.nan_to_num(segmenter.segment_ab_, nan=128)])
         lo, hi = pts.min(0) - 10, pts.max(0) + 10
-        window = (lo[0], hi[0], lo[1], hi[1])
-    ax.set(xlim=window[:2], ylim=window[2:], aspect="equal",
+        window = (lo[0], lo[1], hi[0], hi[1])
+    a0, b0, a1, b1 = window
+    ax.set(xlim=(a0, a1), ylim=(b0, b1), aspect="equal",
            xlabel="a (CIELAB, 8-bit, 128 = neutral)", ylabel="b (CIELAB, 8-bit, 128 = neutral)",
            title="K-means in the (a, b) plane")
     ax.legend(loc="lower right", fontsize=8)
@@ -165,17 +240,32 @@ def segmentation_figure(image, segmenter, titles=None, crop_pad=12):
 
     Each mask panel is zoomed on the segment's bounding box grown by ``crop_pad`` pixels,
     the label panel on the robot's, grown by ``3 * crop_pad``.
-    Returns the figure.
+
+    Parameters
+    ----------
+    image : numpy.ndarray, shape (H, W, 3), uint8
+        BGR image.
+    segmenter : snakelab.segmentation.ColorSegmenter
+        Fitted.
+    titles : sequence of str or None
+        One title per mask panel.
+    crop_pad : int
+        Zoom margin [px].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     labels = segmenter.predict(image)
     masks, edges = segmenter.masks_and_edges(image)
     n = segmenter.n_segments_
     fig, axes = plt.subplots(1, n + 1, figsize=(3.2 * (n + 1), 3.4))
     show_labels(axes[0], labels, segmenter, title="(a) K-means labels",
-                crop=bbox_crop(labels > 0, 3 * crop_pad, square=True))
+                crop=mask_box(labels > 0, 3 * crop_pad, square=True))
     for k in range(n):
         title = titles[k] if titles else f"({chr(ord('b') + k)}) segment {k + 1}"
         show_mask_edges(axes[k + 1], masks[k], edges[k], title=title,
-                        crop=bbox_crop(masks[k], crop_pad, square=True))
+                        crop=mask_box(masks[k], crop_pad, square=True))
     fig.tight_layout()
     return fig

@@ -1,7 +1,8 @@
 """Figures of chapter 02 (synthetic stereo views): the rig in 3D, stereo pairs, masks, coverage.
 
 Every function draws on given axes (or makes a figure) and returns what it drew; 3D
-axes are in millimetres, images in pixels. Images are BGR (OpenCV) and shown as RGB.
+axes are in millimetres, images in pixels. Images are BGR (OpenCV) and shown as RGB by
+``plotting.images.show_image``; crops are ``(x0, y0, x1, y1)``, half-open.
 """
 
 from __future__ import annotations
@@ -9,21 +10,46 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .._checks import check_int_in_range
 from ..camera import StereoRig
 from ..render import StereoFrame
 from ..robot import Robot, RobotShape
 from ..style import bgr_to_rgb01
+from .images import mask_box, show_image
+
+__all__ = ["MM", "image_grid", "mask_image", "plot_image_coverage", "plot_rig_3d",
+           "plot_visibility", "robot_crop", "show_masks", "show_stereo_pair", "stereo_grid"]
 
 MM = 1000.0
+"""Metres to millimetres."""
 
 
 def plot_rig_3d(ax, rig: StereoRig, robot: Robot | None = None, shapes=(), *,
                 frustum_depth: float = 0.06, cameras: bool = True, legend: bool = True):
-    """The two cameras (frusta, optical axes) and robot shapes in the base frame, 3D ``ax`` [mm].
+    """The two cameras (frusta, optical axes) and robot shapes in the base frame [mm].
 
-    ``shapes``: RobotShape(s) of single configurations, drawn as backbone polylines with
-    their disk centres, coloured per segment (the first opaque, the others faded), on
-    the grey mount. ``cameras=False`` leaves the cameras out and zooms on the robot.
+    Parameters
+    ----------
+    ax : mpl_toolkits.mplot3d.Axes3D
+        A 3D axes.
+    rig : snakelab.camera.StereoRig
+        The cameras.
+    robot : snakelab.robot.Robot or None
+        For the colours and length (default ``Robot()``).
+    shapes : RobotShape or sequence of RobotShape
+        Single configurations, drawn as backbone polylines with their disk centres,
+        coloured per segment (the first opaque, the others faded), on the grey mount.
+    frustum_depth : float
+        Length of the drawn frusta [m].
+    cameras : bool
+        False leaves the cameras out and zooms on the robot.
+    legend : bool
+        Draw a legend.
+
+    Returns
+    -------
+    mpl_toolkits.mplot3d.Axes3D
+        ``ax``.
     """
     robot = Robot() if robot is None else robot
     if isinstance(shapes, RobotShape):
@@ -68,22 +94,30 @@ def plot_rig_3d(ax, rig: StereoRig, robot: Robot | None = None, shapes=(), *,
     return ax
 
 
-def show_image(ax, image_bgr, title=None, *, crop=None):
-    """A BGR image on ``ax`` (as RGB), pixel axes; ``crop`` = (u0, u1, v0, v1) px."""
-    ax.imshow(np.asarray(image_bgr)[..., ::-1], interpolation="nearest")
-    ax.set_xlabel("u [px]")
-    ax.set_ylabel("v [px]")
-    ax.grid(False)
-    if title:
-        ax.set_title(title)
-    if crop is not None:
-        ax.set_xlim(crop[0], crop[1])
-        ax.set_ylim(crop[3], crop[2])
-    return ax
-
-
 def mask_image(masks, robot: Robot | None = None, background=(255, 255, 255)) -> np.ndarray:
-    """A BGR image showing each segment's mask ``(n_seg, H, W)`` in its marker colour."""
+    """A BGR image showing each segment's mask in its marker colour.
+
+    Parameters
+    ----------
+    masks : array_like, shape (n_seg, H, W), bool
+        Ground-truth or segmenter masks.
+    robot : snakelab.robot.Robot or None
+        For the colours (default ``Robot(n_segments=n_seg)``).
+    background : tuple of int
+        BGR colour of the other pixels.
+
+    Returns
+    -------
+    numpy.ndarray, shape (H, W, 3), uint8
+        BGR image (later segments painted over earlier ones).
+
+    Examples
+    --------
+    >>> m = np.zeros((1, 2, 2), bool); m[0, 0, 0] = True
+    >>> mask_image(m)[0, 0].tolist(), mask_image(m)[1, 1].tolist()
+    ([40, 40, 230], [255, 255, 255])
+    """
+    masks = np.asarray(masks, dtype=bool)
     robot = Robot(n_segments=masks.shape[0]) if robot is None else robot
     img = np.empty(masks.shape[1:] + (3,), np.uint8)
     img[:] = background
@@ -94,7 +128,24 @@ def mask_image(masks, robot: Robot | None = None, background=(255, 255, 255)) ->
 
 def show_stereo_pair(frame: StereoFrame, axes=None, *, crop=None,
                      titles=("left camera", "right camera")):
-    """Left and right images of ``frame`` side by side; ``crop`` = (u0, u1, v0, v1) px."""
+    """Left and right images of ``frame`` side by side.
+
+    Parameters
+    ----------
+    frame : snakelab.render.StereoFrame
+        The frame.
+    axes : sequence of 2 matplotlib.axes.Axes or None
+        Where to draw (default: a new figure).
+    crop : sequence of 4 int or None
+        ``(x0, y0, x1, y1)`` (half-open) pixel window.
+    titles : tuple of str
+        Panel titles.
+
+    Returns
+    -------
+    sequence of matplotlib.axes.Axes
+        The two axes.
+    """
     if axes is None:
         _, axes = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True)
     for ax, img, title in zip(axes, (frame.left, frame.right), titles, strict=True):
@@ -104,7 +155,26 @@ def show_stereo_pair(frame: StereoFrame, axes=None, *, crop=None,
 
 def show_masks(frame: StereoFrame, robot: Robot | None = None, axes=None, *, crop=None,
                titles=("left masks", "right masks")):
-    """The ground-truth masks of both cameras, each segment in its marker colour."""
+    """The ground-truth masks of both cameras, each segment in its marker colour.
+
+    Parameters
+    ----------
+    frame : snakelab.render.StereoFrame
+        The frame.
+    robot : snakelab.robot.Robot or None
+        For the colours.
+    axes : sequence of 2 matplotlib.axes.Axes or None
+        Where to draw (default: a new figure).
+    crop : sequence of 4 int or None
+        ``(x0, y0, x1, y1)`` (half-open) pixel window.
+    titles : tuple of str
+        Panel titles.
+
+    Returns
+    -------
+    sequence of matplotlib.axes.Axes
+        The two axes.
+    """
     if axes is None:
         _, axes = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True)
     for ax, m, title in zip(axes, (frame.masks_left, frame.masks_right), titles, strict=True):
@@ -113,39 +183,77 @@ def show_masks(frame: StereoFrame, robot: Robot | None = None, axes=None, *, cro
 
 
 def robot_crop(frames, pad: int = 25, min_aspect: float = 0.75) -> tuple[int, int, int, int]:
-    """A common ``(u0, u1, v0, v1)`` box around every mask of ``frames`` (both cameras),
-    widened (or heightened) to a width / height ratio of at least ``min_aspect``
-    (at most ``1 / min_aspect``)."""
-    frames = [frames] if isinstance(frames, StereoFrame) else list(frames)
-    any_mask = np.zeros(frames[0].masks_left.shape[1:], bool)
-    for f in frames:
-        any_mask |= f.masks_left.any(0) | f.masks_right.any(0)
-    h, w = any_mask.shape
-    if not any_mask.any():
-        return (0, w - 1, 0, h - 1)
-    v, u = np.nonzero(any_mask)
-    u0, u1, v0, v1 = u.min() - pad, u.max() + pad, v.min() - pad, v.max() + pad
-    bw, bh = u1 - u0, v1 - v0
-    if bw < min_aspect * bh:
-        grow = (min_aspect * bh - bw) / 2
-        u0, u1 = u0 - grow, u1 + grow
-    elif bh < min_aspect * bw:
-        grow = (min_aspect * bw - bh) / 2
-        v0, v1 = v0 - grow, v1 + grow
-    return (max(int(u0), 0), min(int(u1), w - 1), max(int(v0), 0), min(int(v1), h - 1))
+    """A common box around every mask of ``frames`` (both cameras).
+
+    Parameters
+    ----------
+    frames : StereoFrame or sequence of StereoFrame
+        The frames.
+    pad : int
+        Pixels added on every side.
+    min_aspect : float
+        The box is widened (or heightened) to a width / height ratio in
+        ``[min_aspect, 1 / min_aspect]``.
+
+    Returns
+    -------
+    tuple of int
+        ``(x0, y0, x1, y1)`` half-open, inside the image (the whole image if no mask has
+        a pixel).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> m = np.zeros((1, 100, 200), bool); m[0, 40:60, 50:150] = True
+    >>> robot_crop(SimpleNamespace(masks_left=m, masks_right=m), pad=0)
+    (50, 12, 150, 88)
+    """
+    frames = [frames] if hasattr(frames, "masks_left") else list(frames)
+    masks = np.stack([np.concatenate([f.masks_left, f.masks_right]) for f in frames])
+    box = mask_box(masks, pad, min_aspect=min_aspect)
+    h, w = masks.shape[-2:]
+    return (0, 0, w, h) if box is None else box
 
 
 def image_grid(images, titles=None, *, crop=None, row_titles=None, panel_height: float = 2.8):
-    """A figure of BGR images (a list of rows), sized to the crop's aspect; returns (fig, axes).
+    """A figure of BGR images (a list of rows), sized to the crop's aspect.
 
-    Only the outer panels carry pixel labels; ``titles`` is a list of rows of titles
-    (or ``None``), ``row_titles`` one label per row.
+    Only the outer panels carry pixel labels.
+
+    Parameters
+    ----------
+    images : sequence of sequence of numpy.ndarray
+        Rows of BGR images of one size.
+    titles : sequence of sequence of str or None
+        Rows of panel titles.
+    crop : sequence of 4 int or None
+        ``(x0, y0, x1, y1)`` (half-open) pixel window of every panel.
+    row_titles : sequence of str or None
+        One label per row.
+    panel_height : float
+        Panel height [inch].
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        The figure.
+    axes : numpy.ndarray of matplotlib.axes.Axes
+        ``(n_rows, n_cols)``; unused panels are switched off.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> img = np.zeros((40, 60, 3), np.uint8)
+    >>> fig, axes = image_grid([[img, img], [img]], crop=(10, 0, 50, 20))
+    >>> axes.shape, axes[1, 1].axison
+    ((2, 2), False)
+    >>> plt.close(fig)
     """
     rows = [list(r) for r in images]
     n_row, n_col = len(rows), max(len(r) for r in rows)
     h, w = rows[0][0].shape[:2]
-    box = (0, w - 1, 0, h - 1) if crop is None else crop
-    aspect = (box[1] - box[0]) / max(box[3] - box[2], 1)
+    box = (0, 0, w, h) if crop is None else crop
+    aspect = (box[2] - box[0]) / max(box[3] - box[1], 1)
     fig, axes = plt.subplots(n_row, n_col, squeeze=False, constrained_layout=True,
                              figsize=(n_col * panel_height * aspect + 0.9, n_row * panel_height + 0.5))
     for r, row in enumerate(rows):
@@ -163,13 +271,36 @@ def image_grid(images, titles=None, *, crop=None, row_titles=None, panel_height:
                 ax.set_xlabel("")
                 ax.tick_params(labelbottom=False)
         if row_titles is not None:
-            axes[r, 0].set_ylabel(f"{row_titles[r]}\nv [px]")
+            axes[r, 0].set_ylabel(f"{row_titles[r]}\ny [px]")
     return fig, axes
 
 
 def stereo_grid(frames, robot: Robot | None = None, *, masks: bool = False, row_titles=None,
                 crop="auto", panel_height: float = 2.8):
-    """One row per frame: left, right (and with ``masks`` their masks); returns (fig, axes)."""
+    """One row per frame: left, right (and with ``masks`` their masks).
+
+    Parameters
+    ----------
+    frames : sequence of StereoFrame
+        The frames.
+    robot : snakelab.robot.Robot or None
+        For the mask colours.
+    masks : bool
+        Also show the ground-truth masks.
+    row_titles : sequence of str or None
+        One label per row.
+    crop : "auto", sequence of 4 int or None
+        ``(x0, y0, x1, y1)``; "auto": ``robot_crop(frames)``; None: the whole image.
+    panel_height : float
+        Panel height [inch].
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        The figure.
+    axes : numpy.ndarray of matplotlib.axes.Axes
+        ``(n_frames, 2 or 4)``.
+    """
     frames = list(frames)
     box = robot_crop(frames) if isinstance(crop, str) and crop == "auto" else crop
     rows, titles = [], []
@@ -186,7 +317,38 @@ def stereo_grid(frames, robot: Robot | None = None, *, masks: bool = False, row_
 
 def plot_image_coverage(ax, rig: StereoRig, robot: Robot, configs, *, camera: str = "left",
                         max_points: int = 20000, label=None, color=None):
-    """Projected disk centres of many configurations over the image rectangle of one camera."""
+    """Projected disk centres of many configurations over the image rectangle of one camera.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    rig : snakelab.camera.StereoRig
+        The cameras.
+    robot : snakelab.robot.Robot
+        The robot.
+    configs : array_like, shape (n, n_seg, 2)
+        Configurations [rad].
+    camera : {"left", "right"}
+        Which camera.
+    max_points : int
+        Most points drawn, in ``[1, 10**7]``.
+    label, color :
+        Passed to ``ax.scatter``.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+
+    Raises
+    ------
+    ValueError
+        On an unknown camera or a bad ``max_points``.
+    """
+    if camera not in ("left", "right"):
+        raise ValueError(f"camera must be 'left' or 'right', got {camera!r}")
+    max_points = check_int_in_range(max_points, "max_points", 1, 10**7)
     cam = rig.left if camera == "left" else rig.right
     uv = cam.project(robot.shape(configs).disk_centers).reshape(-1, 2)
     if len(uv) > max_points:
@@ -197,14 +359,41 @@ def plot_image_coverage(ax, rig: StereoRig, robot: Robot, configs, *, camera: st
     ax.set_xlim(-20, w + 20)
     ax.set_ylim(h + 20, -20)
     ax.set_aspect("equal")
-    ax.set_xlabel("u [px]")
-    ax.set_ylabel("v [px]")
+    ax.set_xlabel("x [px]")
+    ax.set_ylabel("y [px]")
     ax.set_title(f"{camera} camera: disk centres")
     return ax
 
 
 def plot_visibility(ax, visibility, robot: Robot | None = None, *, camera: int = 0, bins: int = 40):
-    """Histograms of the visible pixel count of each segment (``visibility`` ``(n, 2, n_seg)``)."""
+    """Histograms of the visible pixel count of each segment.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    visibility : array_like, shape (n, 2, n_seg)
+        Visible pixels per frame, camera and segment (``Dataset.visibility``).
+    robot : snakelab.robot.Robot or None
+        For the colours.
+    camera : int
+        0 (left) or 1 (right).
+    bins : int
+        Histogram bins, in ``[1, 10000]``.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+
+    Raises
+    ------
+    ValueError
+        On a bad camera or bin count.
+    """
+    if camera not in (0, 1):
+        raise ValueError(f"camera must be 0 (left) or 1 (right), got {camera!r}")
+    bins = check_int_in_range(bins, "bins", 1, 10_000)
     vis = np.asarray(visibility)[:, camera]
     robot = Robot(n_segments=vis.shape[1]) if robot is None else robot
     edges = np.linspace(0, vis.max() * 1.02 + 1, bins + 1)
