@@ -1,8 +1,9 @@
 """Speed of the image-to-descriptor path against two cv2.cvtColor(BGR2LAB) calls (issue 5).
 
 From a rendered 640x480 stereo pair (textured background, noise on) to all three segments'
-240-D radial descriptors (``ColorSegmenter.edge_points`` on both images, then
-``descriptors.frame_descriptors``), single-threaded, measured side by side with two
+240-D radial descriptors (``descriptors.image_descriptors``, the one path the pipeline and
+the data-set features share: ``ColorSegmenter.segment_edges`` on both images, the
+mask-area visibility test, then ``descriptors.frame_descriptors``), single-threaded, measured side by side with two
 ``cv2.cvtColor(image, cv2.COLOR_BGR2LAB)`` calls on the same images. Target: ratio <= 4.
 Both sides are timed in alternating rounds (best of each round, median over rounds), over
 several frames, and the per-stage breakdown says where the time goes.
@@ -89,6 +90,8 @@ def main(argv=None) -> float:
             "labels (BGRA word -> label table)": lambda img=img: seg._raw_labels(img),
             "masks (labels == k+1) x n_seg": lambda labels=labels: [
                 seg._segment_mask_u8(labels, k) for k in range(seg.n_segments_)],
+            "mask areas (countNonZero) x n_seg": lambda masks=masks: [cv2.countNonZero(m)
+                                                                      for m in masks],
             "Sobel edge points x n_seg": lambda masks=masks: [sobel_edge_points(m) for m in masks],
             "radial histograms x n_seg": lambda pts=pts: [D.radial_histogram(q) for q in pts],
         }

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -113,7 +114,7 @@ def _gap(a: np.ndarray, b: np.ndarray) -> float:
     canvas = np.ones((hi[1] - lo[1], hi[0] - lo[0]), np.uint8)
     ia = a.astype(np.intp) - lo
     canvas[ia[:, 1], ia[:, 0]] = 0
-    dist = cv2.distanceTransform(canvas, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    dist = cv2.distanceTransform(canvas, cv2.DIST_L2, cv2.DIST_MASK_5)  # within ~2 % of exact
     ib = b.astype(np.intp) - lo
     return float(dist[ib[:, 1], ib[:, 0]].min())
 
@@ -324,33 +325,48 @@ class InputModel:
         return model, H, problems
 
     # ------------------------------------------------------------------ checking
-    def order_evidence(self, description) -> float:
-        """Evidence that a frame's left and right images are in the trained order.
+    @cached_property
+    def _reference_norms(self) -> tuple:
+        return tuple(np.einsum("ij,ij->i", r, r) for r in self.references)
+
+    def order_evidence(self, descriptions) -> np.ndarray:
+        """Evidence that each frame's left and right images are in the trained order.
 
         Parameters
         ----------
-        description : snakelab.descriptors.StereoDescription
-            One frame.
+        descriptions : sequence of snakelab.descriptors.StereoDescription
+            The frames.
 
         Returns
         -------
-        float
-            ``sum_k log(d_swapped / d_given)`` over the visible segments, ``d`` the
-            distance to the nearest training descriptor of that segment with the
-            halves as given or swapped: positive supports the given order, negative
-            the swapped one; NaN without evidence.
+        numpy.ndarray, shape (n,)
+            Per frame ``sum_k log(d_swapped / d_given)`` over its visible segments, ``d``
+            the distance to the nearest training descriptor of that segment with the
+            halves as given or swapped: positive supports the given order, negative the
+            swapped one; NaN without evidence (or when the test is off).
+
+        Examples
+        --------
+        >>> InputModel.off(2).order_evidence([]).shape
+        (0,)
         """
-        total, used = 0.0, 0
-        for k in np.flatnonzero(description.visible):
-            ref = self.references[k]
-            if len(ref) == 0:
+        n = len(descriptions)
+        total, used = np.zeros(n), np.zeros(n, bool)
+        if n == 0:
+            return total
+        H = np.stack([d.descriptors for d in descriptions])
+        for k, (ref, norms) in enumerate(zip(self.references, self._reference_norms,
+                                             strict=True)):
+            rows = np.flatnonzero(np.all(np.isfinite(H[:, k]), axis=1))
+            if len(ref) == 0 or len(rows) == 0:
                 continue
-            h = description.descriptors[k]
-            d = np.sqrt(np.min(np.sum((ref - np.stack([h, _swap_halves(h)])[:, None]) ** 2,
-                                      axis=-1), axis=1))
-            total += float(np.log(max(d[1], 1e-12) / max(d[0], 1e-12)))
-            used += 1
-        return total if used else np.nan
+            q = np.concatenate([H[rows, k], _swap_halves(H[rows, k])])  # given, then swapped
+            d2 = np.einsum("ij,ij->i", q, q)[:, None] + norms[None] - 2.0 * (q @ ref.T)
+            d = np.sqrt(np.maximum(d2.min(axis=1), 0.0))
+            given, swapped = d[:len(rows)], d[len(rows):]
+            total[rows] += np.log(np.maximum(swapped, 1e-12) / np.maximum(given, 1e-12))
+            used[rows] = True
+        return np.where(used, total, np.nan)
 
     def check(self, descriptions) -> list[str]:
         """What in these frames contradicts the training frames.
@@ -372,7 +388,7 @@ class InputModel:
         []
         """
         base, base_swapped, joint, disparity = {}, [], {}, []
-        order = np.full(len(descriptions), np.nan)
+        order = self.order_evidence(descriptions)
         for i, d in enumerate(descriptions):
             seen = [(e.areas >= self.min_area[c]) & (e.counts > 0)
                     for c, e in enumerate((d.left, d.right))]
@@ -398,7 +414,6 @@ class InputModel:
                     contradicted += self.disparity_sign[k] * dx < 0
             if checked and contradicted == checked:
                 disparity.append(i)
-            order[i] = self.order_evidence(d)
         problems = []
         if base:
             worst = max(base.values())
@@ -892,8 +907,9 @@ class StereoPipeline(BaseEstimator):
         """
         check_is_fitted(self, "estimator_")
         d = self._describe_fitted([left], [right], False)
-        self._report([p.replace("frame(s) [0]: ", "") for p in self.input_model_.check(d)],
-                     "in this stereo pair")
+        if self._check_on_suspicious() != "ignore":
+            self._report([p.replace("frame(s) [0]: ", "") for p in self.input_model_.check(d)],
+                         "in this stereo pair")
         return self.estimator_.predict(d[0].descriptors[None])[0]
 
     def predict_many(self, lefts, rights, progress=None) -> np.ndarray:
@@ -927,7 +943,8 @@ class StereoPipeline(BaseEstimator):
         d = self._describe_fitted(lefts, rights, progress)
         if not d:
             return np.empty((0, self.n_segments_, 3))
-        self._report(self.input_model_.check(d), f"in {len(d)} stereo pairs")
+        if self._check_on_suspicious() != "ignore":
+            self._report(self.input_model_.check(d), f"in {len(d)} stereo pairs")
         return self.estimator_.predict(np.stack([x.descriptors for x in d]))
 
     def score(self, lefts, rights, E) -> float:

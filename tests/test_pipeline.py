@@ -450,10 +450,18 @@ def test_swapped_cameras_are_detected_on_the_verged_rig(rendered_set, rendered_p
     with pytest.warns(SuspiciousInputWarning, match="better with left and right swapped"):
         rendered_pipeline.predict_many([f.right for f in frames[140:]],
                                        [f.left for f in frames[140:]])
-    ev = [rendered_pipeline.input_model_.order_evidence(d) for d in
-          rendered_pipeline._describe_fitted([f.left for f in frames[140:]],
-                                             [f.right for f in frames[140:]], False)]
+    d = rendered_pipeline._describe_fitted([f.left for f in frames[140:]],
+                                           [f.right for f in frames[140:]], False)
+    ev = rendered_pipeline.input_model_.order_evidence(d)
     assert np.median(ev) > 0.2  # the given order is preferred on correct input
+    # the vectorised evidence is the per-frame definition, computed by hand
+    m = rendered_pipeline.input_model_
+    h = d[0].descriptors
+    by_hand = sum(np.log(np.min(np.linalg.norm(m.references[k] - np.r_[h[k, 120:], h[k, :120]],
+                                               axis=1))
+                         / np.min(np.linalg.norm(m.references[k] - h[k], axis=1)))
+                  for k in range(3))
+    assert ev[0] == pytest.approx(by_hand, rel=1e-6)
 
 
 @pytest.fixture(scope="module")
