@@ -615,20 +615,27 @@ class StereoPipeline(BaseEstimator):
         return _desc.describe_stereo(left, right, segmenter, region=None if whole else roi,
                                      min_area=min_area, **opts)
 
-    def _describe_fitted(self, lefts, rights, progress) -> list[_desc.StereoDescription]:
+    def _describe_pairs(self, lefts, rights, *, segmenter, image_size, roi, min_area, opts,
+                        progress) -> list[_desc.StereoDescription]:
+        """``_describe`` of every pair of two equally long image sequences."""
         lefts = _as_image_list(lefts, "lefts")
         rights = _as_image_list(rights, "rights")
         if len(lefts) != len(rights):
             raise ValueError(f"lefts and rights must hold the same number of images, got "
                              f"{len(lefts)} and {len(rights)}")
-        opts = self._descriptor_options()
-        show = self.progress if progress is None else progress
-        pairs = tqdm(zip(lefts, rights, strict=True), total=len(lefts), disable=not show,
+        pairs = tqdm(zip(lefts, rights, strict=True), total=len(lefts), disable=not progress,
                      desc="descriptors")
-        return [self._describe(a, b, segmenter=self.segmenter_, image_size=self.image_size_,
-                               roi=self.roi_, min_area=self.input_model_.min_area, opts=opts,
-                               names=(f"lefts[{i}]", f"rights[{i}]"))
+        return [self._describe(a, b, segmenter=segmenter, image_size=image_size, roi=roi,
+                               min_area=min_area, opts=opts, names=(f"lefts[{i}]", f"rights[{i}]"))
                 for i, (a, b) in enumerate(pairs)]
+
+    def _describe_fitted(self, lefts, rights, progress) -> list[_desc.StereoDescription]:
+        """The fitted pipeline's descriptions of a batch (its segmenter, region, areas)."""
+        return self._describe_pairs(lefts, rights, segmenter=self.segmenter_,
+                                    image_size=self.image_size_, roi=self.roi_,
+                                    min_area=self.input_model_.min_area,
+                                    opts=self._descriptor_options(),
+                                    progress=self.progress if progress is None else progress)
 
     def _auto_roi(self, lefts, rights, seg, image_size) -> tuple[int, int, int, int]:
         """Bounding box (grown by ``roi_margin``) of all segment pixels in the training images."""
@@ -762,13 +769,11 @@ class StereoPipeline(BaseEstimator):
         if lefts is not None or rights is not None:
             if lefts is None or rights is None:
                 raise TypeError("give both lefts and rights (training images), or neither")
-            lefts, rights = _as_image_list(lefts, "lefts"), _as_image_list(rights, "rights")
-            if len(lefts) != len(rights) or not lefts:
-                raise ValueError(f"lefts and rights must hold the same, nonzero number of "
-                                 f"images, got {len(lefts)} and {len(rights)}")
-            descs = [pipe._describe(a, b, segmenter=segmenter, image_size=image_size, roi=roi_,
-                                    min_area=0, opts=opts, names=(f"lefts[{i}]", f"rights[{i}]"))
-                     for i, (a, b) in enumerate(zip(lefts, rights, strict=True))]
+            descs = pipe._describe_pairs(lefts, rights, segmenter=segmenter,
+                                         image_size=image_size, roi=roi_, min_area=0, opts=opts,
+                                         progress=False)
+            if not descs:
+                raise ValueError("lefts and rights must hold at least one training image each")
             model, _, problems = InputModel.learn(descs, image_size, fraction,
                                                   opts["min_points"])
             pipe._report(problems, "in the training images")
@@ -860,11 +865,8 @@ class StereoPipeline(BaseEstimator):
             roi = self._auto_roi(lefts, rights, seg, image_size)
         else:
             roi = self._check_roi(self.roi, image_size)
-        pairs = tqdm(zip(lefts, rights, strict=True), total=n, disable=not self.progress,
-                     desc="descriptors")
-        descs = [self._describe(a, b, segmenter=seg, image_size=image_size, roi=roi, min_area=0,
-                                opts=opts, names=(f"lefts[{i}]", f"rights[{i}]"))
-                 for i, (a, b) in enumerate(pairs)]
+        descs = self._describe_pairs(lefts, rights, segmenter=seg, image_size=image_size, roi=roi,
+                                     min_area=0, opts=opts, progress=self.progress)
         model, H, problems = InputModel.learn(descs, image_size, fraction, opts["min_points"])
         self._report(problems, "in the training frames")
         est = ConfigurationEstimator() if self.estimator is None else clone(self.estimator)
