@@ -258,8 +258,30 @@ def check_pixel_box(box, image_size, name: str, accepted: str = "") -> tuple[int
 def check_int_range(value, name: str, lo: int, hi: int) -> int:
     """Require an integer in ``[lo, hi]`` (bools are rejected); the message names the range.
 
-    For size-like arguments (frame counts, chunk sizes, step budgets): an upper bound that
-    means something turns a typo into an error instead of a hang or a memory blow-up.
+    For size-like arguments (frame counts, bins, windows, chunk sizes, step budgets): an
+    upper bound that means something turns a typo into an error instead of a hang or a
+    memory blow-up.
+
+    Parameters
+    ----------
+    value : int
+        The value to check.
+    name : str
+        Argument name for the message.
+    lo, hi : int
+        Smallest and largest accepted value.
+
+    Returns
+    -------
+    int
+        ``value`` as a Python int.
+
+    Raises
+    ------
+    TypeError
+        ``value`` is not an integer.
+    ValueError
+        ``value`` lies outside ``[lo, hi]``.
 
     Examples
     --------
@@ -281,6 +303,33 @@ def check_number_range(value, name: str, lo: float, hi: float, unit: str = "", *
                        low_open: bool = False) -> float:
     """Require a finite real number in ``[lo, hi]`` (``(lo, hi]`` with ``low_open``).
 
+    Bools, NaN, infinities and complex numbers are rejected.
+
+    Parameters
+    ----------
+    value : float
+        The value to check.
+    name : str
+        Argument name for the message.
+    lo, hi : float
+        Bounds of the accepted range.
+    unit : str
+        Unit named in the message (e.g. ``"px"``).
+    low_open : bool
+        Exclude ``lo`` itself.
+
+    Returns
+    -------
+    float
+        ``value`` as a Python float.
+
+    Raises
+    ------
+    TypeError
+        ``value`` is not a real number.
+    ValueError
+        ``value`` is not finite or lies outside the range.
+
     Examples
     --------
     >>> check_number_range(1.5, "blur_sigma", 0.0, 20.0, "px")
@@ -288,13 +337,17 @@ def check_number_range(value, name: str, lo: float, hi: float, unit: str = "", *
     >>> check_number_range(1e4, "blur_sigma", 0.0, 20.0, "px")
     Traceback (most recent call last):
     ...
-    ValueError: blur_sigma must be a number in [0, 20] px, got 10000.0
+    ValueError: blur_sigma must be a real number in [0, 20] px, got 10000.0
     """
     bracket = "(" if low_open else "["
     span = f"{bracket}{lo:g}, {hi:g}]" + (f" {unit}" if unit else "")
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a number in {span}, got {value!r}")
-    x = float(value)
-    if not (np.isfinite(x) and (lo < x if low_open else lo <= x) and x <= hi):
-        raise ValueError(f"{name} must be a number in {span}, got {x!r}")
+    if isinstance(value, (bool, complex, np.bool_, np.complexfloating)):
+        raise TypeError(f"{name} must be a real number in {span}, got {value!r}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a real number in {span}, got {value!r}") from None
+    below = x <= lo if low_open else x < lo
+    if not np.isfinite(x) or below or x > hi:
+        raise ValueError(f"{name} must be a real number in {span}, got {x!r}")
     return x

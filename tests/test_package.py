@@ -41,22 +41,7 @@ import snakelab
 
 # Modules that the other engineers of issue 10 bring into line on their own branches. The lead
 # removes this list (and its use below) when the branches are merged.
-PENDING_OTHER_BRANCHES = {
-    "snakelab.descriptors",
-    "snakelab.features",
-    "snakelab.kinematics",
-    "snakelab.pipeline",
-    "snakelab.plotting",
-    "snakelab.plotting.descriptors",
-    "snakelab.plotting.estimation",
-    "snakelab.plotting.experiments",
-    "snakelab.plotting.kinematics",
-    "snakelab.plotting.physics",
-    "snakelab.plotting.segmentation",
-    "snakelab.plotting.stereo",
-    "snakelab.robot",
-    "snakelab.segmentation",
-}
+PENDING_OTHER_BRANCHES: set = set()
 
 NUMPYDOC_CHECKS = {
     "GL08": "no docstring",
