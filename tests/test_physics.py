@@ -399,7 +399,7 @@ def test_plane_chain_puts_unloaded_disks_on_the_arc():
     ({"disk_mass": 5.0}, ValueError, r"disk_mass must lie in \[0, 0.05\]"),
     ({"obstacle": {"type": "sphere", "center": [0, 0, 9.0], "radius": 5.0}}, ValueError,
      "obstacle radius must be > 0 and <= 1 m"),
-    ({"robot": Robot(n_disks=400)}, ValueError, "at most 1000 disks"),
+    ({"robot": Robot(n_segments=6, n_disks=200)}, ValueError, "at most 1000 disks"),
 ])
 def test_bad_input_is_rejected_with_a_named_argument(kwargs, error, match):
     args = {"robot": ROBOT, "configs": BENT}
