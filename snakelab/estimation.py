@@ -87,6 +87,8 @@ def pool_segments(H, E=None):
     H_pooled : numpy.ndarray, shape (n_frames * n_seg, d)
         Row ``i * n_seg + k`` is segment ``k`` of frame ``i``.
     E_pooled : numpy.ndarray, shape (n_frames * n_seg, k), or None
+        The targets pooled the same way (row for row with ``H_pooled``); None when
+        ``E`` is None.
     segments : numpy.ndarray of int, shape (n_frames * n_seg,)
         The segment index of each row.
 
@@ -122,11 +124,15 @@ def unpool_segments(Y, n_segments: int):
     Parameters
     ----------
     Y : array_like, shape (n_frames * n_segments, k)
+        Pooled rows, row ``i * n_segments + k`` being segment ``k`` of frame ``i`` (the
+        order ``pool_segments`` makes).
     n_segments : int
+        Segments per frame (``>= 1``).
 
     Returns
     -------
     numpy.ndarray, shape (n_frames, n_segments, k)
+        The same values, a view of ``Y`` where possible, indexed by frame and segment.
 
     Raises
     ------
@@ -183,6 +189,8 @@ def check_n_components(n_components):
     Parameters
     ----------
     n_components : float, int or None
+        A float is the fraction of the descriptor variance the PCA keeps, an int the
+        number of components, None every component.
 
     Returns
     -------
@@ -255,9 +263,13 @@ def check_rbf_params(kernel, epsilon, smoothing, degree, neighbors, prefix: str 
     kernel : str
         One of ``KERNELS``.
     epsilon : float > 0 or None
+        Shape parameter of the kernel; None lets ``fit_rbf`` choose it.
     smoothing : float >= 0
+        Smoothing of the fit; 0 interpolates exactly.
     degree : int >= -1 or None
+        Degree of the polynomial tail (-1: none; None: SciPy's default for the kernel).
     neighbors : int >= 1 or None
+        Interpolate locally over this many nearest nodes; None uses every node.
     prefix : str, default ""
         Prepended to the argument names in the messages.
 
@@ -344,6 +356,7 @@ def fit_rbf(nodes, values, *, kernel="thin_plate_spline", epsilon=None, smoothin
     Returns
     -------
     rbf : scipy.interpolate.RBFInterpolator
+        The fitted interpolator, mapping ``(q, b)`` points to ``(q, m)`` values.
     epsilon : float
         The shape parameter used.
 
@@ -791,12 +804,16 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         Parameters
         ----------
         X : array_like, shape (n_samples, d) or (n_frames, n_seg, d)
+            Descriptors, one row per segment sample or per frame and segment; rows with
+            a NaN (segment not visible) give NaN eigen-features.
         segments : None
             Accepted for symmetry with ``predict``; not used.
 
         Returns
         -------
         numpy.ndarray, shape (n_samples, b) or (n_frames, n_seg, b)
+            The ``b = n_components_`` eigen-features of each row, shaped like ``X``
+            except for the last axis.
 
         Raises
         ------
@@ -830,6 +847,8 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         Parameters
         ----------
         X : array_like, shape (n_samples, d) or (n_frames, n_seg, d)
+            Descriptors, one row per segment sample or per frame and segment; rows with
+            a NaN (segment not visible) give NaN angles.
         segments : array_like of int, shape (n_samples,), optional
             Segment index per row, for ``per_segment=True`` with 2-D ``X``.
 
@@ -884,6 +903,7 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         Parameters
         ----------
         X : array_like, shape (n_samples, d) or (n_frames, n_seg, d)
+            Descriptors, as for ``predict``.
         y : array_like
             True angles [rad], shaped like ``predict(X)``.
         segments : array_like of int, optional
@@ -968,6 +988,8 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         Returns
         -------
         int
+            The total ``nbytes`` of those arrays (of every per-segment model when
+            ``per_segment=True``).
 
         Raises
         ------

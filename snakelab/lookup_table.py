@@ -117,11 +117,22 @@ class LookupTableEstimator(AngleRegressorMixin, RegressorMixin, BaseEstimator):
         Keep only grid nodes within ``max_distance * grid_step`` of a training
         configuration (the forward map is not trusted far from the data); None keeps
         the whole bounding box.
-    kernel, epsilon, smoothing, degree, neighbors :
-        The forward RBF (see ``ConfigurationEstimator``); the default interpolates the
-        training samples exactly (``smoothing=0``), which on the standard benchmark was
-        also more accurate than smoothing. Training samples with the same configuration
-        are one node of the forward map, at the mean of their eigen-features.
+    kernel : str, default "thin_plate_spline"
+        The forward RBF's ``phi(r)``, one of ``estimation.KERNELS`` (as in
+        ``ConfigurationEstimator``).
+    epsilon : float > 0 or None, default None
+        The forward RBF's shape parameter; None: 1 for the scale-invariant kernels, else
+        ``1 / (median distance from a node to its nearest neighbour)``.
+    smoothing : float >= 0, default 0.0
+        The forward RBF's smoothing. The default interpolates the training samples
+        exactly, which on the standard benchmark was also more accurate than smoothing.
+        Training samples with the same configuration are one node of the forward map,
+        at the mean of their eigen-features.
+    degree : int >= -1 or None, default 1
+        Degree of the forward RBF's polynomial tail (None: SciPy's default).
+    neighbors : int >= 1 or None, default None
+        Fit the forward RBF locally over this many nearest nodes; None solves the
+        global dense system.
     max_entries : int >= 1, default 2_000_000
         Refuse to build a table with more grid nodes than this (memory guard).
 
@@ -261,10 +272,13 @@ class LookupTableEstimator(AngleRegressorMixin, RegressorMixin, BaseEstimator):
         Parameters
         ----------
         X : array_like, shape (n_samples, d)
+            Descriptors; rows with a NaN (segment not visible) give NaN rows.
 
         Returns
         -------
         numpy.ndarray, shape (n_samples, q), or (n_samples,) if ``y`` was 1-D in ``fit``
+            The inverse-distance-weighted circular mean of the configurations of the
+            ``n_neighbors`` table entries nearest to each row's eigen-features.
 
         Raises
         ------
@@ -302,6 +316,7 @@ class LookupTableEstimator(AngleRegressorMixin, RegressorMixin, BaseEstimator):
         Parameters
         ----------
         X : array_like, shape (n_samples, d)
+            Descriptors, as for ``predict``.
         y : array_like
             True configurations [rad], shaped like ``predict(X)``.
 

@@ -109,6 +109,7 @@ def finite_median(x) -> float:
     Returns
     -------
     float
+        The median of the finite values; NaN when ``x`` has none.
 
     Examples
     --------
@@ -197,6 +198,7 @@ def median_error_per_axis_deg(E_est, E_true) -> np.ndarray:
     Returns
     -------
     numpy.ndarray, shape (3,)
+        Degrees, in the order alpha, beta, gamma; NaN for an axis with no finite error.
 
     Raises
     ------
@@ -224,6 +226,7 @@ def median_error_per_segment_deg(E_est, E_true) -> np.ndarray:
     Returns
     -------
     numpy.ndarray, shape (n_seg,)
+        Degrees, one per segment in array order; NaN for a segment never estimated.
 
     Raises
     ------

@@ -49,6 +49,7 @@ import uuid
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 from scipy.interpolate import RBFInterpolator
@@ -66,12 +67,12 @@ FORMAT_VERSION = 2
 _ID_KEY = "__snakelab_id__"
 _RESERVED = ("format", "version", "id", "arrays_digest", "software")
 _ATTRIBUTE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*_$")
-_KINDS = {
+_KINDS = MappingProxyType({
     "int": "an integer", "float": "a number", "str": "a string", "bool": "true or false",
     "dict": "a JSON object", "list": "a JSON list", "int_or_none": "an integer or null",
     "float_or_none": "a number or null", "str_or_none": "a string or null",
     "dict_or_none": "a JSON object or null",
-}
+})
 
 
 def software_versions() -> dict:
@@ -125,6 +126,7 @@ def arrays_digest(arrays: Mapping[str, np.ndarray]) -> str:
     Parameters
     ----------
     arrays : mapping of str to numpy.ndarray
+        The arrays of a model, by name (the contents of its ``.npz``).
 
     Returns
     -------
@@ -225,6 +227,8 @@ def load_model(path, kind: str) -> tuple[dict, dict]:
         The parsed JSON (reserved keys and the payload); ``manifest["json_path"]`` is
         added for error messages.
     arrays : dict of str to numpy.ndarray
+        The arrays of the ``.npz``, by name, read into memory; their digest matches the
+        manifest's ``arrays_digest``.
 
     Raises
     ------
@@ -344,6 +348,7 @@ def require_array(arrays: Mapping[str, np.ndarray], key: str, where: str, *,
     Parameters
     ----------
     arrays : mapping of str to numpy.ndarray
+        The loaded arrays, by name (``load_model``'s second result).
     key : str
         The array's name.
     where : str
@@ -354,6 +359,7 @@ def require_array(arrays: Mapping[str, np.ndarray], key: str, where: str, *,
     Returns
     -------
     numpy.ndarray
+        ``arrays[key]``, itself (not a copy).
 
     Raises
     ------
@@ -413,6 +419,8 @@ def sklearn_state(estimator, prefix: str) -> tuple[dict, dict]:
     meta : dict
         ``{"class", "params", "fitted"}``, JSON-serialisable.
     arrays : dict of str to numpy.ndarray
+        The estimator's fitted arrays, named ``prefix + attribute`` (what ``meta``
+        refers to).
 
     Raises
     ------
@@ -448,6 +456,7 @@ def sklearn_restore(meta, arrays: Mapping, classes: Mapping[str, type], where: s
     meta : dict
         ``sklearn_state``'s first result, as read from the manifest.
     arrays : mapping of str to numpy.ndarray
+        The loaded arrays, by name; those ``meta`` refers to must be present.
     classes : mapping of str to type
         Class name -> class that may be rebuilt (e.g. ``{"PCA": PCA}``).
     where : str
@@ -493,7 +502,7 @@ def sklearn_restore(meta, arrays: Mapping, classes: Mapping[str, type], where: s
 
 # ---------------------------------------------------------------- RBFInterpolator
 
-_TREES = {"KDTree": KDTree, "cKDTree": cKDTree}
+_TREES = MappingProxyType({"KDTree": KDTree, "cKDTree": cKDTree})
 
 
 def _encode_state(obj, key: str, arrays: dict):
@@ -584,6 +593,8 @@ def rbf_state(rbf: RBFInterpolator, prefix: str) -> tuple[dict, dict]:
     meta : dict
         ``{"state": ...}``, JSON-serialisable.
     arrays : dict of str to numpy.ndarray
+        The state's arrays (nodes, values, coefficients, KD-tree data), named
+        ``prefix + "state." + position``.
 
     Raises
     ------
@@ -615,12 +626,14 @@ def rbf_restore(meta, arrays: Mapping, where: str) -> RBFInterpolator:
     meta : dict
         ``rbf_state``'s first result, as read from the manifest.
     arrays : mapping of str to numpy.ndarray
+        The loaded arrays, by name; those ``meta`` refers to must be present.
     where : str
         Where ``meta`` is, for error messages.
 
     Returns
     -------
     scipy.interpolate.RBFInterpolator
+        The fitted interpolator, in the saved state (its coefficients are not re-solved).
 
     Raises
     ------
