@@ -4,7 +4,8 @@
   temporary file in the target's folder, ``fsync`` it, then ``os.replace`` it onto
   ``path``; on any failure the temporary file is removed and ``path`` is untouched.
 * ``json_default(obj)``: the ``default=`` hook of ``json.dumps`` for numpy scalars and
-  arrays and paths; anything else is a ``TypeError`` naming the type.
+  arrays, paths and read-only mappings (``types.MappingProxyType``, the form of the
+  package's module-level constants); anything else is a ``TypeError`` naming the type.
 * ``code_digest(modules)``: short SHA-256 digests of snakelab source files, the part of
   a cache manifest that makes a cache stale when the code that made it changes.
 * ``check_folder(path, name)``: a folder argument as a ``Path``; an empty string (which
@@ -19,7 +20,7 @@ from __future__ import annotations
 import hashlib
 import os
 import uuid
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -77,6 +78,18 @@ def atomic_write(path, write: Callable) -> Path:
 def atomic_write_text(path, text: str) -> Path:
     """``atomic_write`` of a UTF-8 text.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Destination; its folder is created if missing.
+    text : str
+        The whole content, written encoded as UTF-8.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -89,7 +102,23 @@ def atomic_write_text(path, text: str) -> Path:
 
 
 def json_default(obj):
-    """``json.dumps(..., default=json_default)``: numpy scalars/arrays and paths as JSON.
+    """``json.dumps(..., default=json_default)``: numpy values, paths and mappings as JSON.
+
+    ``json`` calls it for each value it cannot encode itself and encodes what it returns
+    (with the same options, ``sort_keys`` included), so nested values are handled too.
+
+    Parameters
+    ----------
+    obj : object
+        The value ``json`` could not encode.
+
+    Returns
+    -------
+    object
+        A numpy scalar as the Python number (``item()``), an array as nested lists, a path
+        as its string, and a ``Mapping`` that is not a ``dict`` (such as a read-only
+        ``types.MappingProxyType``) as a ``dict`` copy, so it is written exactly like the
+        ``dict`` with the same items.
 
     Raises
     ------
@@ -99,8 +128,12 @@ def json_default(obj):
     Examples
     --------
     >>> import json
+    >>> from types import MappingProxyType
     >>> json.dumps({"n": np.int64(3), "x": np.arange(2.0)}, default=json_default)
     '{"n": 3, "x": [0.0, 1.0]}'
+    >>> json.dumps(MappingProxyType({"b": 1, "a": MappingProxyType({"c": 2})}),
+    ...            default=json_default, sort_keys=True)
+    '{"a": {"c": 2}, "b": 1}'
     """
     if isinstance(obj, np.generic):
         return obj.item()
@@ -108,6 +141,8 @@ def json_default(obj):
         return obj.tolist()
     if isinstance(obj, os.PathLike):
         return os.fspath(obj)
+    if isinstance(obj, Mapping):
+        return dict(obj)
     raise TypeError(f"values stored as JSON must be JSON-serialisable, got {type(obj).__name__}: {obj!r}")
 
 
