@@ -57,7 +57,7 @@ TUNING_GRID = {"n_components": [0.8, 0.85, 0.9, 0.95, 0.97], "smoothing": [0.0, 
 
 def load(n_frames: int):
     ds = make_dataset(n_frames, BENCHMARK["seed"], BENCHMARK["workspace"],
-                      render_options=BENCHMARK["render_options"], progress=True)
+                      render_options=dict(BENCHMARK["render_options"]), progress=True)
     H = features.dataset_descriptors(ds, progress=True)
     return ds, H, ds.targets
 
@@ -255,7 +255,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     ds, H, E = load(n_frames)
     print(f"standard benchmark: {n_frames} frames, seed {BENCHMARK['seed']}, "
-          f"{BENCHMARK['workspace']} workspace, render {BENCHMARK['render_options']}, "
+          f"{BENCHMARK['workspace']} workspace, render {dict(BENCHMARK['render_options'])}, "
           f"descriptors {H.shape[1:]} (loaded in {time.perf_counter() - t0:.1f} s)")
     order = np.random.default_rng(0).permutation(n_frames)
     train, test = np.sort(order[: n_frames // 2]), np.sort(order[n_frames // 2:])

@@ -34,6 +34,8 @@ Examples
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
+from types import MappingProxyType
 
 import numpy as np
 from sklearn.base import clone
@@ -52,7 +54,7 @@ __all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER",
            "model_error_sweep", "model_error_vs_contact", "pca_dimensionality_study", "physics_study",
            "stability_study", "training_size_study"]
 
-PAPER = {
+PAPER = MappingProxyType({
     "n_samples": 3483,
     "n_bins": 120,
     "descriptor_dim": 240,
@@ -67,18 +69,24 @@ PAPER = {
     "stability_trials": 400,
     "hog_median_error_deg": 100.0,
     "n_permutations": 3,
-}
-"""The paper's headline figures (Sec. V; see DESIGN.md "Reading the paper")."""
+})
+"""The paper's headline figures (Sec. V; see DESIGN.md "Reading the paper"), read-only."""
 
-STANDARD_BENCHMARK = {"n_frames": 3483, "seed": 0, "workspace": "standard",
-                      "render_options": {"background": "bench", "noise_sigma": 3.0}}
+STANDARD_BENCHMARK = MappingProxyType({
+    "n_frames": 3483, "seed": 0, "workspace": "standard",
+    "render_options": MappingProxyType({"background": "bench", "noise_sigma": 3.0}),
+})
 """The standard benchmark: the paper's 3483 frames, standard workspace (every segment bent
-by up to 45 deg), seed 0, textured bench background with sensor noise."""
+by up to 45 deg), seed 0, textured bench background with sensor noise. Read-only, nested
+options included (``dict(...)`` gives an editable copy)."""
 
-PHYSICS_BENCHMARK = {"n_frames": 1000, "seed": 1,
-                     "physics_options": {"tip_load": 0.1}}
+PHYSICS_BENCHMARK = MappingProxyType({
+    "n_frames": 1000, "seed": 1,
+    "physics_options": MappingProxyType({"tip_load": 0.1}),
+})
 """Physics-perturbed frames: gravity (default) plus a 0.1 N tip load, rendered like the
-standard benchmark (``make_dataset(..., shapes="physics")``)."""
+standard benchmark (``make_dataset(..., shapes="physics")``). Read-only, like
+``STANDARD_BENCHMARK``."""
 
 DEFAULT_FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 """Training fractions of Fig. 5."""
@@ -137,6 +145,8 @@ def frame_splitter(train_fraction: float, n_permutations: int = 3, seed=0) -> Sh
     Returns
     -------
     sklearn.model_selection.ShuffleSplit
+        ``n_permutations`` splits; ``split(X)`` yields ``(train, test)`` index arrays over
+        the first axis of ``X`` (the frames).
 
     Raises
     ------
@@ -178,7 +188,9 @@ def cross_validate_frames(estimator, H, E, cv) -> list[dict]:
 
     Parameters
     ----------
-    estimator : ConfigurationEstimator or another regressor of ``(n_frames, n_seg, D)``
+    estimator : ConfigurationEstimator or scikit-learn regressor
+        Cloned and fitted on each training split; it must take ``(n_frames, n_seg, D)``
+        descriptors and ``(n_frames, n_seg, 3)`` angles, as ``ConfigurationEstimator`` does.
     H : array_like, shape (n_frames, n_seg, D)
         Stereo descriptors.
     E : array_like, shape (n_frames, n_seg, 3)
@@ -256,8 +268,11 @@ def training_size_study(H, E, fractions=DEFAULT_FRACTIONS, n_permutations: int =
     E : array_like, shape (n_frames, n_seg, 3)
         ZYX Euler angles [rad].
     fractions : sequence of float in (0, 1), default ``DEFAULT_FRACTIONS``
-    n_permutations : int, default 3
-    seed : int or numpy.random.Generator, default 0
+        Training fractions tried (the x axis of Fig. 5).
+    n_permutations : int >= 1, default 3
+        Random frame splits averaged per fraction (the paper's 3).
+    seed : int in [0, 2**32) or numpy.random.Generator, default 0
+        Seed of the frame splits (``frame_splitter``); the same frame orders for every fraction.
     estimator : ConfigurationEstimator or None
         None: ``ConfigurationEstimator.paper()``.
     progress : bool, default True
@@ -328,12 +343,18 @@ def pca_dimensionality_study(H, E, variances=DEFAULT_VARIANCES, train_fraction: 
     variances : sequence of float in (0, 1], default ``DEFAULT_VARIANCES``
         The ``n_components`` variance fractions tried.
     train_fraction : float in (0, 1), default 0.5
-    n_permutations : int, default 3
+        Share of the frames each split trains on; the rest are tested.
+    n_permutations : int >= 1, default 3
+        Random frame splits averaged per variance level (the paper's 3).
     followup_fraction : float in (0, 1), default 0.9
-    seed : int or numpy.random.Generator, default 0
+        Training share of the follow-up, which retrains the settings with more
+        dimensions than the best one.
+    seed : int in [0, 2**32) or numpy.random.Generator, default 0
+        Seed of the frame splits (``frame_splitter``); the same seed, the same splits.
     estimator : ConfigurationEstimator or None
         None: ``ConfigurationEstimator.paper()``; its ``n_components`` is varied.
     progress : bool, default True
+        Show a ``tqdm.auto`` progress bar.
 
     Returns
     -------
@@ -412,11 +433,15 @@ def descriptor_comparison(features: dict, E, train_fraction: float = 0.5, n_perm
     E : array_like, shape (n_frames, n_seg, 3)
         ZYX Euler angles [rad].
     train_fraction : float in (0, 1), default 0.5
-    n_permutations : int, default 3
-    seed : int or numpy.random.Generator, default 0
+        Share of the frames each split trains on; the rest are tested.
+    n_permutations : int >= 1, default 3
+        Random frame splits averaged (the paper's 3).
+    seed : int in [0, 2**32) or numpy.random.Generator, default 0
+        Seed of the frame splits (``frame_splitter``); every descriptor is tested on the same splits.
     estimator : ConfigurationEstimator or None
         None: ``ConfigurationEstimator.paper()``.
     progress : bool, default True
+        Show a ``tqdm.auto`` progress bar.
 
     Returns
     -------
@@ -471,11 +496,15 @@ def kernel_study(H, E, kernels=DEFAULT_KERNELS, train_fraction: float = 0.5, n_p
     kernels : sequence of str, default ``DEFAULT_KERNELS``
         Names from ``estimation.KERNELS``.
     train_fraction : float in (0, 1), default 0.5
-    n_permutations : int, default 3
-    seed : int or numpy.random.Generator, default 0
+        Share of the frames each split trains on; the rest are tested.
+    n_permutations : int >= 1, default 3
+        Random frame splits averaged (the paper's 3).
+    seed : int in [0, 2**32) or numpy.random.Generator, default 0
+        Seed of the frame splits (``frame_splitter``); every kernel is tested on the same splits.
     estimator : ConfigurationEstimator or None
         None: ``ConfigurationEstimator.paper()``; its ``kernel`` is varied.
     progress : bool, default True
+        Show a ``tqdm.auto`` progress bar.
 
     Returns
     -------
@@ -530,8 +559,9 @@ def lookup_table_study(H, E, train_fraction: float = 0.5, seed=0, grid_step_deg:
     E : array_like, shape (n_frames, n_seg, 3)
         ZYX Euler angles [rad].
     train_fraction : float in (0, 1), default 0.5
-    seed : int or numpy.random.Generator, default 0
-        One ``frame_splitter`` split.
+        Share of the frames both models train on; the rest are tested.
+    seed : int in [0, 2**32) or numpy.random.Generator, default 0
+        Seed of the one ``frame_splitter`` split.
     grid_step_deg : float, default 6.0
         The table's grid step [deg].
     n_components : float, int or None, default 0.85
@@ -541,6 +571,7 @@ def lookup_table_study(H, E, train_fraction: float = 0.5, seed=0, grid_step_deg:
         freedom at the same grid step over ``span_deg`` per coordinate (the paper's
         argument: fine with 2 DOF, not with more).
     span_deg : float, default 90.0
+        Range of every configuration coordinate [deg] in ``memory_vs_dof``.
 
     Returns
     -------
@@ -594,7 +625,7 @@ def lookup_table_study(H, E, train_fraction: float = 0.5, seed=0, grid_step_deg:
 # ---------------------------------------------------------------- data
 
 def benchmark_dataset(n_frames: int | None = None, seed: int | None = None, *, shapes: str = "model",
-                      physics_options: dict | None = None, cache_dir=None, n_jobs: int = 2,
+                      physics_options: Mapping | None = None, cache_dir=None, n_jobs: int = 2,
                       progress: bool = True) -> Dataset:
     """The standard benchmark's data set (``STANDARD_BENCHMARK``), cached.
 
@@ -606,16 +637,21 @@ def benchmark_dataset(n_frames: int | None = None, seed: int | None = None, *, s
         None: the benchmark's seed 0.
     shapes : {"model", "physics"}, default "model"
         Constant-curvature shapes, or pymunk-perturbed ones (``physics_options``).
-    physics_options : dict or None
-        For ``shapes="physics"`` (e.g. ``PHYSICS_BENCHMARK["physics_options"]``).
+    physics_options : Mapping or None
+        For ``shapes="physics"`` (e.g. ``PHYSICS_BENCHMARK["physics_options"]``); passed
+        on to ``make_dataset`` as a plain ``dict``.
     cache_dir : path or None
         None: the default cache (``snakelab.cache``).
     n_jobs : int, default 2
+        Worker processes that render the frames missing from the cache.
     progress : bool, default True
+        Show a ``tqdm.auto`` progress bar while rendering.
 
     Returns
     -------
     snakelab.dataset.Dataset
+        The frames (loaded from the cache when it holds them): configurations, Euler
+        targets and the render settings to re-render any frame.
 
     Raises
     ------
@@ -630,9 +666,11 @@ def benchmark_dataset(n_frames: int | None = None, seed: int | None = None, *, s
     """
     n = STANDARD_BENCHMARK["n_frames"] if n_frames is None else n_frames
     sd = STANDARD_BENCHMARK["seed"] if seed is None else seed
+    if isinstance(physics_options, Mapping):  # read-only mappings too; make_dataset takes dicts
+        physics_options = dict(physics_options)
     kw = {"physics_options": physics_options} if shapes == "physics" else {}
     return make_dataset(n, sd, STANDARD_BENCHMARK["workspace"],
-                        render_options=STANDARD_BENCHMARK["render_options"], shapes=shapes,
+                        render_options=dict(STANDARD_BENCHMARK["render_options"]), shapes=shapes,
                         cache_dir=cache_dir, n_jobs=n_jobs, progress=progress, **kw)
 
 
@@ -643,9 +681,14 @@ def benchmark_features(dataset: Dataset, method: str = "radial", *, n_jobs: int 
     Parameters
     ----------
     dataset : snakelab.dataset.Dataset
+        The frames, e.g. from ``benchmark_dataset``; the descriptors are cached next to
+        it unless ``cache_dir=`` is given in ``options``.
     method : {"radial", "hog"}, default "radial"
+        The paper's radial angle histogram, or HoG (Sec. V-D).
     n_jobs : int, default 2
+        joblib workers that compute the descriptors missing from the cache.
     progress : bool, default True
+        Show a ``tqdm.auto`` progress bar.
     **options
         Further arguments of ``features.dataset_descriptors``.
 
@@ -682,6 +725,7 @@ def stability_study(dataset: Dataset, n_examples: int = 6, noise_levels=descript
     Parameters
     ----------
     dataset : snakelab.dataset.Dataset
+        The frames whose left-camera views are measured, first frames first.
     n_examples : int, default 6
         Segment views measured.
     noise_levels : sequence of float, default ``descriptors.DEFAULT_NOISE_LEVELS``
@@ -689,6 +733,7 @@ def stability_study(dataset: Dataset, n_examples: int = 6, noise_levels=descript
     n_trials : int, default 400
         Noisy centres per level (the paper's 400).
     seed : int or numpy.random.Generator, default 0
+        Seed of the centre noise (``numpy.random.Generator``); the same seed, the same curves.
     **stability_options
         Further arguments of ``descriptors.descriptor_stability``.
 
@@ -769,13 +814,17 @@ def physics_study(dataset: Dataset, H, train_fraction: float = 0.5, n_permutatio
     H : array_like, shape (n_frames, n_seg, D)
         Its descriptors.
     train_fraction : float in (0, 1), default 0.5
-    n_permutations : int, default 3
-    seed : int or numpy.random.Generator, default 0
+        Share of the frames each split trains on; the rest are tested.
+    n_permutations : int >= 1, default 3
+        Random frame splits averaged (the paper's 3).
+    seed : int in [0, 2**32) or numpy.random.Generator, default 0
+        Seed of the frame splits (``frame_splitter``); the same seed, the same splits.
     estimator : ConfigurationEstimator or None
         None: ``ConfigurationEstimator.paper()``.
     extra_train : tuple of array_like or None
         ``(H_extra, E_extra)`` shaped like ``(H, E)``.
     progress : bool, default True
+        Show a ``tqdm.auto`` progress bar over the splits.
 
     Returns
     -------

@@ -155,7 +155,9 @@ def test_level_is_checked():
 @pytest.fixture(scope="module")
 def tiny_physics(tmp_path_factory):
     cache_dir = tmp_path_factory.mktemp("cache")
-    ds = X.benchmark_dataset(16, seed=3, shapes="physics", physics_options={"tip_load": 0.1},
+    # the read-only constant itself, as reproduce passes it (benchmark_dataset copies it to a dict)
+    ds = X.benchmark_dataset(16, seed=3, shapes="physics",
+                             physics_options=X.PHYSICS_BENCHMARK["physics_options"],
                              cache_dir=cache_dir, n_jobs=1, progress=False)
     H = X.benchmark_features(ds, n_jobs=1, progress=False, cache_dir=cache_dir)
     ideal = X.benchmark_dataset(16, seed=4, cache_dir=cache_dir, n_jobs=1, progress=False)
@@ -175,8 +177,29 @@ def test_physics_study_compares_model_and_vision_on_the_same_frames(tiny_physics
         X.physics_study(ds, H, n_permutations=1, progress=False, extra_train=smooth_data)
 
 
+def test_benchmark_constants_are_read_only_all_the_way_down():
+    for constant, nested in ((X.PAPER, None), (X.STANDARD_BENCHMARK, "render_options"),
+                             (X.PHYSICS_BENCHMARK, "physics_options")):
+        key = next(iter(constant))
+        with pytest.raises(TypeError):
+            constant[key] = 0
+        if nested is not None:
+            with pytest.raises(TypeError):
+                constant[nested]["extra"] = 1.0
+    assert X.PAPER["median_error_deg_at_10pct"] == 2.77 and X.PAPER["best_pca_variance"] == (0.80, 0.85)
+    copy = dict(X.STANDARD_BENCHMARK, n_frames=10)  # an editable copy, as a notebook would make
+    assert copy["n_frames"] == 10 and X.STANDARD_BENCHMARK["n_frames"] == 3483
+
+
+def test_the_physics_frames_are_those_of_the_benchmark_options(tiny_physics):
+    ds, _, _ = tiny_physics
+    assert ds.manifest["physics_options"] == {"tip_load": 0.1}
+
+
 def test_physics_study_needs_physics_frames(tmp_path):
     ds = X.benchmark_dataset(4, seed=3, cache_dir=tmp_path, n_jobs=1, progress=False)
+    assert ds.manifest["render_options"]["background"] == "bench"
+    assert ds.manifest["render_options"]["noise_sigma"] == 3.0
     with pytest.raises(ValueError, match="shapes='physics'"):
         X.physics_study(ds, np.zeros((4, 3, 240)))
 

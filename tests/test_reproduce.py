@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from snakelab import cache, reproduce
+from snakelab import cache, experiments, reproduce
 
 
 def _run_counter():
@@ -56,6 +56,16 @@ def test_timings_go_to_the_callers_dict_not_to_module_state(tmp_path):
     reproduce.cached_study("demo", {"p": 1}, run, tmp_path, again)
     assert again == {}  # loaded, nothing computed
     assert not hasattr(reproduce, "_TIMINGS")
+
+
+def test_a_read_only_constant_in_a_manifest_is_stored_and_keyed_like_its_dict(tmp_path):
+    run, calls = _run_counter()
+    reproduce.cached_study("demo", {"physics": experiments.PHYSICS_BENCHMARK}, run, tmp_path)
+    _, stored = _stored(tmp_path)
+    plain = {"n_frames": 1000, "seed": 1, "physics_options": {"tip_load": 0.1}}
+    assert stored["manifest"]["physics"] == plain
+    reproduce.cached_study("demo", {"physics": plain}, run, tmp_path)
+    assert len(calls) == 1  # the same cache entry: loaded, not recomputed
 
 
 def test_levels_are_read_only():
