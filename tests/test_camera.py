@@ -164,7 +164,7 @@ def test_dict_round_trip_is_exact():
     ({"focal_px": 0.0}, r"focal_px must be a real number in \[1, 100000\] px"),
     ({"distance": 1e6}, r"distance must be a real number in \[0.01, 10\] m"),
     ({"baseline": 50.0}, r"baseline must be a real number in \[0.0001, 1\] m"),
-    ({"baseline": float("nan")}, r"baseline must be a number"),
+    ({"baseline": float("nan")}, r"baseline must be a real number"),
 ])
 def test_size_like_rig_options_are_bounded(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -283,9 +283,9 @@ def test_occluder_and_robot_sizes_are_bounded():
         Occluder.across(RIG, [0.0, 0.0, 0.03], angle=0.0, offset=50.0)
     with pytest.raises(ValueError, match=r"max_gap must lie in \[0, 1\] m"):
         Occluder.random(0, RIG, ROBOT.shape(CONFIG), max_gap=5.0)
-    big = Robot(n_disks=1000)
+    big = Robot(n_segments=11, n_disks=200, colors=[(40, 40, 230)] * 11)  # 2200 disks in all
     with pytest.raises(ValueError, match="at most 2000 disks in all to render"):
-        render_shape(big, RIG, big.shape(CONFIG))
+        render_shape(big, RIG, big.shape(np.tile([[np.pi / 2, 0.0]], (11, 1))))
 
 
 def test_drawing_box_is_half_open_integer_pixels_clipped_to_the_image():
