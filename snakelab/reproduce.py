@@ -55,7 +55,8 @@ LEVELS = MappingProxyType({
 })
 """Study sizes per level (read-only): ``full`` is the paper's scale, ``quick`` a smoke run."""
 
-_CODE_MODULES = ("experiments", "estimation", "lookup_table", "descriptors", "features", "segmentation")
+_CODE_MODULES = ("experiments.common", "experiments.paper", "experiments.physics", "estimation", "lookup_table",
+                 "metrics", "descriptors", "features", "segmentation")
 
 SUMMARY_KEYS = ("median_error_deg_at_10pct", "median_error_deg_at_50pct", "best_median_error_deg",
                 "best_training_fraction", "per_segment_median_error_deg", "best_pca_dims",

@@ -1,0 +1,63 @@
+"""The paper's studies (Sec. V, Figs. 5-7) and the ones that go beyond it, as tidy results.
+
+One job: run each study and return a plain dict of numbers and lists (JSON-serialisable,
+degrees for errors), so the notebooks and ``make reproduce`` show the same computation.
+Every function takes arrays (stereo descriptors ``H`` ``(n_frames, n_seg, D)`` and Euler
+targets ``E`` ``(n_frames, n_seg, 3)``, radians) or a dataset. Splits are by *frame*
+(the three segments of a frame are either all in training or all in testing), drawn by
+``sklearn.model_selection.ShuffleSplit`` (``frame_splitter``): every setting is averaged
+over ``n_permutations`` random splits (the paper uses 3) and scored by
+``sklearn.model_selection.cross_validate`` with the error measures of ``snakelab.metrics``.
+
+* ``training_size_study`` -- Fig. 5: median error against the training fraction.
+* ``pca_dimensionality_study`` -- Fig. 6: median error against the PCA variance kept,
+  then the high-dimensional settings retrained with more data.
+* ``stability_study`` -- Fig. 7: descriptor percent difference against centre noise.
+* ``descriptor_comparison`` -- Sec. V-D: the same pipeline on HoG descriptors.
+* ``kernel_study`` -- RBF kernels side by side (accuracy and time).
+* ``lookup_table_study`` -- the predecessor's look-up table against the RBF inverse map.
+* ``physics_study``, ``model_error_sweep``, ``model_error_vs_contact`` -- the
+  constant-curvature model's error beside the vision estimator's, and as loads grow.
+
+``PAPER`` holds the paper's headline figures for the side-by-side tables. The studies
+live in one submodule per theme (``common``: benchmarks, splits and scores; ``paper``;
+``physics``; further themes beside them) and are all importable from here.
+
+Examples
+--------
+>>> import numpy as np
+>>> rng = np.random.default_rng(0)
+>>> E = rng.uniform(-1.0, 1.0, (60, 3, 3))
+>>> H = np.tanh(E @ rng.normal(size=(3, 12)))
+>>> r = training_size_study(H, E, fractions=(0.3, 0.8), n_permutations=1, progress=False)
+>>> r["n_train_frames"], r["median_error_deg"][0] > r["median_error_deg"][1]
+([18, 48], True)
+"""
+
+from .common import (
+    DEFAULT_FRACTIONS,
+    DEFAULT_KERNELS,
+    DEFAULT_VARIANCES,
+    PAPER,
+    PHYSICS_BENCHMARK,
+    STANDARD_BENCHMARK,
+    benchmark_dataset,
+    benchmark_features,
+    cross_validate_frames,
+    frame_splitter,
+)
+from .paper import (
+    descriptor_comparison,
+    kernel_study,
+    lookup_table_study,
+    pca_dimensionality_study,
+    stability_study,
+    training_size_study,
+)
+from .physics import model_error_sweep, model_error_vs_contact, physics_study
+
+__all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER", "PHYSICS_BENCHMARK",
+           "STANDARD_BENCHMARK", "benchmark_dataset", "benchmark_features", "cross_validate_frames",
+           "descriptor_comparison", "frame_splitter", "kernel_study", "lookup_table_study",
+           "model_error_sweep", "model_error_vs_contact", "pca_dimensionality_study", "physics_study",
+           "stability_study", "training_size_study"]
