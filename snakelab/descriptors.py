@@ -208,8 +208,10 @@ def check_radial_options(n_bins=DEFAULT_N_BINS, sigma=DEFAULT_SIGMA, normalize=F
         Bins per camera, in ``[2, MAX_N_BINS]``.
     sigma : float
         Gaussian vote spread [bins], in ``[0, n_bins / 2]``.
-    normalize, subbin : bool
-        As in ``radial_histogram``.
+    normalize : bool
+        Divide each histogram by its total (default: raw counts).
+    subbin : bool
+        Centre each vote's Gaussian on the point's exact angle, not on its bin.
     min_points : int
         Fewest edge points (``>= 1``) for a camera to see a segment.
 
@@ -525,8 +527,16 @@ def stereo_descriptor(points_left, points_right, n_bins: int = DEFAULT_N_BINS,
     ----------
     points_left, points_right : array_like, shape (n, 2)
         The segment's edge pixels in each camera.
-    n_bins, sigma, normalize, subbin :
-        As in ``radial_histogram``.
+    n_bins : int
+        Angular bins per camera over 360 deg (120 in the paper), in ``[2, MAX_N_BINS]``.
+    sigma : float
+        Standard deviation of the Gaussian vote spread [bins] (0: hard binning), in
+        ``[0, n_bins / 2]``.
+    normalize : bool
+        Divide each camera's histogram by its total so it sums to 1 (default: raw counts).
+    subbin : bool
+        Centre each vote's Gaussian on the point's exact angle rather than on its bin
+        (see ``radial_histogram``).
     min_points : int
         If either camera has fewer edge points (``>= 1``), the segment is invisible.
 
@@ -564,8 +574,19 @@ def frame_descriptors(edges_left, edges_right, n_bins: int = DEFAULT_N_BINS,
     edges_left, edges_right : sequence of array_like
         One ``(n_k, 2)`` edge-point array per segment (as ``ColorSegmenter.edge_points``
         or ``sobel_edge_points`` of ground-truth masks give them).
-    n_bins, sigma, normalize, subbin, min_points :
-        As in ``stereo_descriptor``.
+    n_bins : int
+        Angular bins per camera over 360 deg (120 in the paper), in ``[2, MAX_N_BINS]``.
+    sigma : float
+        Standard deviation of the Gaussian vote spread [bins] (0: hard binning), in
+        ``[0, n_bins / 2]``.
+    normalize : bool
+        Divide each camera's histogram by its total so it sums to 1 (default: raw counts).
+    subbin : bool
+        Centre each vote's Gaussian on the point's exact angle rather than on its bin
+        (see ``radial_histogram``).
+    min_points : int
+        Fewest edge points (``>= 1``) in each camera for a segment to be visible; with
+        fewer in either camera its row is NaN.
 
     Returns
     -------
@@ -665,8 +686,19 @@ def describe_stereo(left, right, segmenter, *, region=None, min_area=0,
     min_area : float or array_like, shape (2, n_seg)
         Smallest mask area [px] for a camera to see a segment (row 0: left, row 1:
         right); a smaller fragment (e.g. an anti-aliased rim) counts as not visible.
-    n_bins, sigma, normalize, subbin, min_points :
-        As in ``stereo_descriptor``.
+    n_bins : int
+        Angular bins per camera over 360 deg (120 in the paper), in ``[2, MAX_N_BINS]``.
+    sigma : float
+        Standard deviation of the Gaussian vote spread [bins] (0: hard binning), in
+        ``[0, n_bins / 2]``.
+    normalize : bool
+        Divide each camera's histogram by its total so it sums to 1 (default: raw counts).
+    subbin : bool
+        Centre each vote's Gaussian on the point's exact angle rather than on its bin
+        (see ``radial_histogram``).
+    min_points : int
+        Fewest edge points (``>= 1``) in each camera for a segment to be visible; with
+        fewer in either camera its row is NaN.
 
     Returns
     -------
@@ -713,8 +745,29 @@ def image_descriptors(left, right, segmenter, n_bins: int = DEFAULT_N_BINS,
 
     Parameters
     ----------
-    left, right, segmenter, n_bins, sigma, normalize, subbin, min_points, region, min_area :
-        As in ``describe_stereo``.
+    left, right : numpy.ndarray, shape (H, W, 3), uint8
+        BGR images of the size the segmenter was fitted on.
+    segmenter : snakelab.segmentation.ColorSegmenter
+        Fitted (anything with ``segment_edges(image, region)`` returning
+        ``SegmentEdges``).
+    n_bins : int
+        Angular bins per camera over 360 deg (120 in the paper), in ``[2, MAX_N_BINS]``.
+    sigma : float
+        Standard deviation of the Gaussian vote spread [bins] (0: hard binning), in
+        ``[0, n_bins / 2]``.
+    normalize : bool
+        Divide each camera's histogram by its total so it sums to 1 (default: raw counts).
+    subbin : bool
+        Centre each vote's Gaussian on the point's exact angle rather than on its bin
+        (see ``radial_histogram``).
+    min_points : int
+        Fewest edge points (``>= 1``) in each camera for a segment to be visible; with
+        fewer in either camera its row is NaN.
+    region : sequence of 4 int, optional
+        ``(x0, y0, x1, y1)`` half-open: only that window of both images is labelled.
+    min_area : float or array_like, shape (2, n_seg)
+        Smallest mask area [px] for a camera to see a segment (row 0: left, row 1:
+        right).
 
     Returns
     -------
@@ -824,8 +877,15 @@ def hog_length(window: int = HOG_DEFAULTS["window"],
 
     Parameters
     ----------
-    window, orientations, pixels_per_cell, cells_per_block : int
-        As in ``hog_descriptor`` (ranges in ``HOG_LIMITS``).
+    window : int
+        Side [px] of the square patch the segment's region is resized to, in
+        ``HOG_LIMITS["window"]``.
+    orientations : int
+        Orientation bins of the gradient histograms, in ``HOG_LIMITS["orientations"]``.
+    pixels_per_cell : int
+        Side [px] of a square cell, in ``HOG_LIMITS["pixels_per_cell"]``.
+    cells_per_block : int
+        Side [cells] of a square normalisation block, in ``HOG_LIMITS["cells_per_block"]``.
 
     Returns
     -------
@@ -871,8 +931,20 @@ def hog_descriptor(image, mask, window: int = HOG_DEFAULTS["window"],
         BGR or gray image.
     mask : array_like, shape (H, W), bool
         The segment's pixels.
-    window, orientations, pixels_per_cell, cells_per_block, margin, masked :
-        HoG options (``check_hog_options``).
+    window : int
+        Side [px] of the square patch the segment's region is resized to, in
+        ``HOG_LIMITS["window"]``.
+    orientations : int
+        Orientation bins of the gradient histograms, in ``HOG_LIMITS["orientations"]``.
+    pixels_per_cell : int
+        Side [px] of a square cell, in ``HOG_LIMITS["pixels_per_cell"]``.
+    cells_per_block : int
+        Side [cells] of a square normalisation block, in ``HOG_LIMITS["cells_per_block"]``.
+    margin : float
+        Extra border around the mask's box, as a fraction of the box side, in
+        ``HOG_LIMITS["margin"]``.
+    masked : bool
+        Zero the pixels outside the mask before computing the gradients.
     visualize : bool
         Also return skimage's HoG picture and the patch.
 
@@ -1103,10 +1175,17 @@ def descriptor_stability(points, *, rng, noise_levels=DEFAULT_NOISE_LEVELS, n_tr
         At least two positive pixel levels (at most ``MAX_NOISE_LEVELS``).
     n_trials : int
         Noisy centres per level, in ``[1, MAX_TRIALS]``.
-    n_bins, sigma, subbin :
-        As in ``radial_histogram``.
-    empty, floor :
-        As in ``percent_difference``.
+    n_bins : int
+        Angular bins of the histograms, in ``[2, MAX_N_BINS]``.
+    sigma : float
+        Gaussian vote spread [bins], in ``[0, n_bins / 2]``.
+    subbin : bool
+        Centre each vote's Gaussian on the point's exact angle rather than on its bin.
+    empty : {"floor", "exclude"}
+        How bins the reference leaves (nearly) empty enter eq. (19): divide by at
+        least ``floor`` votes, or leave bins below ``floor`` out (``percent_difference``).
+    floor : float
+        The vote count (``>= 0``) of that rule.
 
     Returns
     -------

@@ -194,9 +194,30 @@ def features_manifest(dataset, method: str = "radial", *, n_bins: int = D.DEFAUL
 
     Parameters
     ----------
-    dataset, method, n_bins, sigma, normalize, subbin, min_points, hog_options, \
-segmentation, segmenter_options, fit_frame :
-        As in ``dataset_descriptors``.
+    dataset : snakelab.dataset.Dataset
+        The data set whose key the manifest carries.
+    method : {"radial", "hog"}
+        The paper's radial histogram or HoG (Sec. V-D).
+    n_bins : int
+        Angular bins per camera of the radial histogram, in ``[2, descriptors.MAX_N_BINS]``
+        (radial only).
+    sigma : float
+        Gaussian vote spread [bins], in ``[0, n_bins / 2]`` (radial only).
+    normalize : bool
+        Histograms that sum to 1 instead of raw counts (radial only).
+    subbin : bool
+        Centre each vote's Gaussian on the point's exact angle, not on its bin (radial only).
+    min_points : int
+        Fewest edge points (``>= 1``) in each camera for a segment to be visible (radial only).
+    hog_options : dict or None
+        HoG options (``descriptors.check_hog_options``: ``window``, ``orientations``,
+        ``pixels_per_cell``, ``cells_per_block``, ``margin``, ``masked``); HoG only.
+    segmentation : {"kmeans", "ground_truth"}
+        Segment pixels from a ``ColorSegmenter`` or from the renderer's masks.
+    segmenter_options : dict or None
+        Further ``ColorSegmenter`` arguments (``segmentation="kmeans"`` only).
+    fit_frame : int
+        Frame the segmenter is fitted on, in ``[0, len(dataset))``.
 
     Returns
     -------
@@ -284,10 +305,20 @@ def dataset_descriptors(dataset, method: str = "radial", *, n_bins: int = D.DEFA
     method : {"radial", "hog"}
         The paper's 2 x ``n_bins`` stereo histogram, or HoG (Sec. V-D, ``hog_options``
         as in ``descriptors.check_hog_options``).
-    n_bins, sigma, normalize, subbin, min_points :
-        Radial descriptor options (``descriptors.check_radial_options``).
+    n_bins : int
+        Angular bins per camera of the radial histogram, in ``[2, descriptors.MAX_N_BINS]``
+        (radial only).
+    sigma : float
+        Gaussian vote spread [bins], in ``[0, n_bins / 2]`` (radial only).
+    normalize : bool
+        Histograms that sum to 1 instead of raw counts (radial only).
+    subbin : bool
+        Centre each vote's Gaussian on the point's exact angle, not on its bin (radial only).
+    min_points : int
+        Fewest edge points (``>= 1``) in each camera for a segment to be visible (radial only).
     hog_options : dict or None
-        HoG options.
+        HoG options (``descriptors.check_hog_options``: ``window``, ``orientations``,
+        ``pixels_per_cell``, ``cells_per_block``, ``margin``, ``masked``); HoG only.
     segmentation : {"kmeans", "ground_truth"}
         ``fit_segmenter(dataset, fit_frame, **segmenter_options)`` (the paper's
         pipeline), or the renderer's masks.
@@ -297,8 +328,11 @@ def dataset_descriptors(dataset, method: str = "radial", *, n_bins: int = D.DEFA
         Frame the segmenter is fitted on.
     cache_dir : str or pathlib.Path or None
         Cache folder (default: the data set's own, ``dataset.path.parent``).
-    n_jobs, progress : int, bool
-        joblib workers, tqdm bar.
+    n_jobs : int
+        joblib worker processes for the frames not yet cached, in
+        ``cache.LIMITS["n_jobs"]`` (-1: every core).
+    progress : bool
+        Show a ``tqdm.auto`` bar while frames are described.
     chunk_size : int
         Frames per resumable chunk, in ``[1, MAX_CHUNK_SIZE]``.
 

@@ -725,8 +725,13 @@ class StereoPipeline(BaseEstimator):
             ``(x0, y0, x1, y1)``: only that region of the (full-size) frames is labelled.
         lefts, rights : sequence of numpy.ndarray or None
             Training images to learn the input model from.
-        min_area_fraction, on_suspicious_input :
-            As in ``StereoPipeline``.
+        min_area_fraction : float
+            In ``[0, 1]``: a segment whose mask covers less than this fraction of its
+            median area in ``lefts``/``rights`` (in either camera) is not visible (NaN row);
+            unused without training images.
+        on_suspicious_input : {"warn", "raise", "ignore"}
+            When a frame contradicts the training images: ``SuspiciousInputWarning``,
+            ``ValueError``, or nothing.
         **descriptor_options
             ``n_bins``, ``sigma``, ``normalize``, ``min_points``.
 

@@ -98,8 +98,10 @@ def plot_radial_histogram(ax, hist, *, label=None, color=None, kind="step", **kw
         Where to draw.
     hist : array_like, shape (n_bins,)
         One camera's histogram.
-    label, color :
-        Passed to matplotlib.
+    label : str or None
+        Legend label of the histogram (None: no legend entry).
+    color : color or None
+        Any matplotlib colour (None: the next colour of the axes' cycle).
     kind : {"step", "bar"}
         Stairs or bars.
     **kwargs
@@ -155,10 +157,13 @@ def plot_stability(result, ax=None, *, paper=D.PAPER_STABILITY, label="snakelab"
         deviation over the trials.
     ax : matplotlib.axes.Axes or None
         Where to draw (default: a new figure).
-    paper : dict or None
-        The paper's two reported points and slope (None to omit).
-    label, color : str
-        Legend label and colour of this result.
+    paper : Mapping or None
+        The paper's two reported points and slope (keys ``pd_0.5px``, ``pd_2px``,
+        ``slope``; default ``descriptors.PAPER_STABILITY``; None to omit).
+    label : str
+        Legend label of this result (followed by its number of trials).
+    color : color
+        Any matplotlib colour, for the points, the band and the fitted line.
     show_fit : bool
         Draw the least-squares line.
 
@@ -272,8 +277,9 @@ def stability_figure(results: dict, *, paper=D.PAPER_STABILITY, figsize=(7.0, 4.
     ----------
     results : dict
         ``{label: result of descriptor_stability}``.
-    paper : dict or None
-        The paper's figures, drawn once (None to omit).
+    paper : Mapping or None
+        The paper's figures, drawn once (default ``descriptors.PAPER_STABILITY``; None to
+        omit).
     figsize : tuple of float
         Figure size [inch].
 

@@ -1,5 +1,7 @@
-"""Figures of chapter 02b (physics-perturbed shapes): the settling chains, commanded vs true
-shapes, the constant-curvature model's error as loads grow, the neglected moments.
+"""Figures of chapter 02b (physics-perturbed shapes).
+
+The settling chains, commanded vs true shapes, the constant-curvature model's error as
+loads grow, the neglected moments.
 
 Inputs come from ``snakelab.physics`` (``SettleResult``) and ``snakelab.experiments``
 (``model_error_sweep``) in metres and radians; the axes show millimetres and degrees.

@@ -333,8 +333,10 @@ def plot_image_coverage(ax, rig: StereoRig, robot: Robot, configs, *, camera: st
         Which camera.
     max_points : int
         Most points drawn, in ``[1, 10**7]``.
-    label, color :
-        Passed to ``ax.scatter``.
+    label : str or None
+        Legend label of the points (None: no legend entry).
+    color : color or None
+        Any matplotlib colour of the points (None: the next colour of the axes' cycle).
 
     Returns
     -------
