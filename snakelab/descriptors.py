@@ -51,8 +51,10 @@ alternative ``empty="exclude"`` leaves bins with ``H_ref(i) < floor`` out of the
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
+from types import MappingProxyType
 
 import cv2
 import numpy as np
@@ -92,18 +94,21 @@ MAX_TRIALS = 100_000
 DEFAULT_NOISE_LEVELS = (0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
 """Centre-noise standard deviations [px] of the stability study (0.1 to 8 px, Sec. V-C)."""
 
-PAPER_STABILITY = {"pd_0.5px": 4.3, "pd_2px": 12.8, "slope": 5.2, "n_trials": 400}
-"""The paper's stability figures (Sec. V-C): percent differences [%] and slope [%/px]."""
+PAPER_STABILITY = MappingProxyType({"pd_0.5px": 4.3, "pd_2px": 12.8, "slope": 5.2, "n_trials": 400})
+"""The paper's stability figures (Sec. V-C): percent differences [%] and slope [%/px]
+(read-only; ``dict(PAPER_STABILITY)`` for a copy to edit or store as JSON)."""
 
-HOG_DEFAULTS = {"window": 64, "orientations": 9, "pixels_per_cell": 16,
-                "cells_per_block": 2, "margin": 0.1}
+HOG_DEFAULTS = MappingProxyType({"window": 64, "orientations": 9, "pixels_per_cell": 16,
+                                 "cells_per_block": 2, "margin": 0.1})
 """HoG parameters: 64x64 window, 4x4 cells of 16 px, 2x2 blocks, 9 orientations,
-i.e. 3*3*2*2*9 = 324 values per camera (648 stereo), the order of the 240-D radial one."""
+i.e. 3*3*2*2*9 = 324 values per camera (648 stereo), the order of the 240-D radial one
+(read-only; ``check_hog_options`` returns a plain dict of them)."""
 
-HOG_LIMITS = {"window": (8, 512), "orientations": (1, 180), "pixels_per_cell": (2, 512),
-              "cells_per_block": (1, 256), "margin": (0.0, 10.0)}
+HOG_LIMITS = MappingProxyType({"window": (8, 512), "orientations": (1, 180),
+                               "pixels_per_cell": (2, 512), "cells_per_block": (1, 256),
+                               "margin": (0.0, 10.0)})
 """Accepted range of each HoG option (a window of 512 px is larger than a whole segment
-region at 640 x 480; a margin of 10 box sides already shows mostly background)."""
+region at 640 x 480; a margin of 10 box sides already shows mostly background); read-only."""
 
 _STABILITY_CHUNK = 2_000_000  # (centres x points) per batch of the stability study
 
@@ -242,7 +247,7 @@ def check_hog_options(hog_options=None) -> dict:
 
     Parameters
     ----------
-    hog_options : dict or None
+    hog_options : dict or Mapping or None
         Any of ``HOG_DEFAULTS`` (``window``, ``orientations``, ``pixels_per_cell``,
         ``cells_per_block``, ``margin``; ranges in ``HOG_LIMITS``) and ``masked``.
 
@@ -254,7 +259,7 @@ def check_hog_options(hog_options=None) -> dict:
     Raises
     ------
     TypeError
-        If ``hog_options`` is not a dict or a value has the wrong type.
+        If ``hog_options`` is not a mapping or a value has the wrong type.
     ValueError
         On an unknown key, a value out of range, or a window too small for one block.
 
@@ -263,7 +268,7 @@ def check_hog_options(hog_options=None) -> dict:
     >>> check_hog_options({"window": 32, "pixels_per_cell": 8})["cells_per_block"]
     2
     """
-    if hog_options is not None and not isinstance(hog_options, dict):
+    if hog_options is not None and not isinstance(hog_options, Mapping):
         raise TypeError(f"hog_options must be a dict or None, got {type(hog_options).__name__}")
     opts = {**HOG_DEFAULTS, "masked": False, **(hog_options or {})}
     unknown = set(opts) - set(HOG_DEFAULTS) - {"masked"}

@@ -1,5 +1,7 @@
 """Tests of snakelab.descriptors: radial histogram, stereo/frame descriptors, HoG, stability."""
 
+import types
+
 import cv2
 import numpy as np
 import pytest
@@ -355,6 +357,22 @@ def test_check_hog_options():
         D.check_hog_options("big")
     with pytest.raises(TypeError, match="masked must be True or False"):
         D.check_hog_options({"masked": 1})
+
+
+def test_module_tables_are_read_only_and_still_usable():
+    for table in (D.PAPER_STABILITY, D.HOG_DEFAULTS, D.HOG_LIMITS):
+        with pytest.raises(TypeError, match="does not support item assignment"):
+            table["window"] = 1
+    # the read-only defaults (any mapping) are accepted back as options; the checked
+    # options are a fresh plain dict, so editing them leaves the defaults alone
+    opts = D.check_hog_options(D.HOG_DEFAULTS)
+    assert type(opts) is dict and opts == {**D.HOG_DEFAULTS, "masked": False}
+    opts["window"] = 8
+    assert D.HOG_DEFAULTS["window"] == 64 and D.check_hog_options()["window"] == 64
+    assert D.check_hog_options(types.MappingProxyType({"window": 32}))["window"] == 32
+    assert D.hog_length() == D.hog_length(**{k: D.HOG_DEFAULTS[k] for k in
+                                              ("window", "orientations", "pixels_per_cell",
+                                               "cells_per_block")}) == 324
 
 
 # ---------------------------------------------------------------- stability

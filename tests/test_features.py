@@ -1,5 +1,6 @@
 """Tests of snakelab.features: dataset descriptors, their cache (round trip, keys, resume)."""
 
+import json
 import types
 
 import numpy as np
@@ -76,6 +77,14 @@ def test_hog_features(ds, tmp_path):
                                segmentation="ground_truth", n_jobs=1, progress=False,
                                cache_dir=tmp_path)
     assert Hs.shape == (5, 3, 2 * D.hog_length(32, 9, 8, 2))
+
+
+def test_hog_manifest_from_the_read_only_defaults(ds):
+    """``hog_options=descriptors.HOG_DEFAULTS`` (a read-only mapping) gives the default manifest,
+    stored as plain JSON."""
+    manifest = F.features_manifest(ds, method="hog", hog_options=D.HOG_DEFAULTS)
+    assert manifest == F.features_manifest(ds, method="hog")
+    assert json.loads(json.dumps(manifest))["descriptor"] == {**D.HOG_DEFAULTS, "masked": False}
 
 
 def test_frame_features_nan_for_invisible_segment(ds):

@@ -124,6 +124,18 @@ def test_the_two_plot_stability_take_result_then_ax():
     plt.close(fig)
 
 
+def test_paper_marker_style_is_read_only_and_drawn(ax):
+    with pytest.raises(TypeError, match="does not support item assignment"):
+        pexp.PAPER_STYLE["color"] = "red"
+    result = {"fractions": [0.1, 0.5], "median_error_deg": [3.0, 1.5],
+              "median_error_deg_std": [0.2, 0.1], "n_permutations": 2, "n_frames": 100,
+              "per_segment_median_error_deg": [[3.0, 3.1, 2.9], [1.5, 1.6, 1.4]]}
+    assert pexp.plot_training_size(result, ax) is ax
+    paper = [line for line in ax.get_lines() if line.get_label().startswith("paper: 2.77")]
+    assert len(paper) == 1 and paper[0].get_marker() == pexp.PAPER_STYLE["marker"]
+    assert paper[0].get_ydata().tolist() == [2.77]
+
+
 def test_ab_window_is_lower_corner_then_upper_corner(ax):
     from snakelab.segmentation import ColorSegmenter
 

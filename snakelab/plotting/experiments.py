@@ -7,18 +7,22 @@ and the paper's reported figures marked, and returns the ``Axes``.
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import NullFormatter, ScalarFormatter
 
-from ..experiments import PAPER
+from .. import experiments as _studies
 from ..style import segment_color
 from . import descriptors as _descriptor_figures
 
 __all__ = ["PAPER_STYLE", "plot_descriptor_comparison", "plot_kernels", "plot_lookup_table",
            "plot_pca_dimensionality", "plot_physics", "plot_stability", "plot_training_size"]
 
-PAPER_STYLE = {"color": "0.25", "marker": "*", "markersize": 11, "linestyle": "none", "zorder": 5}
+PAPER_STYLE = MappingProxyType({"color": "0.25", "marker": "*", "markersize": 11,
+                                "linestyle": "none", "zorder": 5})
+"""Marker style of the paper's reported figures (read-only; ``**PAPER_STYLE`` in a plot call)."""
 
 
 def _axes(ax, figsize=(6.4, 4.0)):
@@ -54,8 +58,8 @@ def plot_training_size(result: dict, ax=None, per_segment: bool = True):
         seg = np.asarray(result["per_segment_median_error_deg"])
         for k in range(seg.shape[1]):
             ax.plot(frac, seg[:, k], marker=".", lw=1, color=segment_color(k), label=f"segment {k + 1}")
-    ax.plot([10], [PAPER["median_error_deg_at_10pct"]], label="paper: 2.77° at 10 %", **PAPER_STYLE)
-    ax.axhline(PAPER["best_median_error_deg"], color="0.4", ls="--", lw=1, label="paper: best ≈ 1.43°")
+    ax.plot([10], [_studies.PAPER["median_error_deg_at_10pct"]], label="paper: 2.77° at 10 %", **PAPER_STYLE)
+    ax.axhline(_studies.PAPER["best_median_error_deg"], color="0.4", ls="--", lw=1, label="paper: best ≈ 1.43°")
     ax.set_xlabel("training data [% of frames]")
     ax.set_ylabel("median rotational error [deg]")
     ax.set_title(f"Training-set size (Fig. 5), {result['n_frames']} frames")
@@ -90,7 +94,7 @@ def plot_pca_dimensionality(result: dict, ax=None):
     if fu["median_error_deg"]:
         ax.plot(fu["dims_followup"], fu["median_error_deg"], marker="s", color="tab:red",
                 label=f"same settings, {int(100 * fu['train_fraction'])} % training")
-    ax.axvline(PAPER["best_pca_dims"], color="0.4", ls="--", lw=1, label="paper: best ≈ 30 dims (80-85 %)")
+    ax.axvline(_studies.PAPER["best_pca_dims"], color="0.4", ls="--", lw=1, label="paper: best ≈ 30 dims (80-85 %)")
     ax.set_xscale("log")
     ax.xaxis.set_major_formatter(ScalarFormatter())
     ax.xaxis.set_minor_formatter(NullFormatter())
@@ -123,8 +127,8 @@ def plot_descriptor_comparison(result: dict, ax=None):
     err = result["median_error_deg"]
     bars = ax.bar(names, err, color=["tab:blue", "tab:orange", "tab:green", "tab:purple"][: len(names)])
     ax.bar_label(bars, fmt="%.2f°", fontsize=8)
-    ax.axhline(PAPER["hog_median_error_deg"], color="0.4", ls="--", lw=1, label="paper: HoG ~100°")
-    ax.axhline(PAPER["best_median_error_deg"], color="0.4", ls=":", lw=1, label="paper: radial ≈ 1.43°")
+    ax.axhline(_studies.PAPER["hog_median_error_deg"], color="0.4", ls="--", lw=1, label="paper: HoG ~100°")
+    ax.axhline(_studies.PAPER["best_median_error_deg"], color="0.4", ls=":", lw=1, label="paper: radial ≈ 1.43°")
     ax.set_yscale("log")
     ax.set_ylabel("median rotational error [deg]")
     ax.set_title("Radial histogram vs HoG (Sec. V-D)")
