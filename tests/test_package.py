@@ -39,10 +39,6 @@ from numpydoc.validate import validate
 
 import snakelab
 
-# Modules that the other engineers of issue 10 bring into line on their own branches. The lead
-# removes this list (and its use below) when the branches are merged.
-PENDING_OTHER_BRANCHES: set = set()
-
 NUMPYDOC_CHECKS = {
     "GL08": "no docstring",
     "SS01": "no summary",
@@ -74,11 +70,6 @@ ALL_MODULES = _all_modules()
 PUBLIC = [name for name in ALL_MODULES if _is_public(name)]
 
 
-def _params(names):
-    return [pytest.param(n, marks=pytest.mark.skip(reason="pending on another branch of issue 10"))
-            if n in PENDING_OTHER_BRANCHES else n for n in names]
-
-
 def _own(module, obj) -> bool:
     """Whether ``obj`` is a function or class defined in ``module`` (not imported into it)."""
     return (inspect.isfunction(obj) or inspect.isclass(obj)) and obj.__module__ == module.__name__
@@ -105,10 +96,9 @@ def test_the_module_walk_finds_the_package():
     for name in ("snakelab.cache", "snakelab.render", "snakelab.plotting", "snakelab.plotting.stereo"):
         assert name in PUBLIC
     assert "snakelab._checks" not in PUBLIC and "snakelab.__main__" not in PUBLIC
-    assert PENDING_OTHER_BRANCHES <= set(PUBLIC), "stale names in PENDING_OTHER_BRANCHES"
 
 
-@pytest.mark.parametrize("name", _params(PUBLIC))
+@pytest.mark.parametrize("name", PUBLIC)
 def test_module_docstring_states_its_job_in_one_sentence(name):
     doc = inspect.getdoc(importlib.import_module(name))
     assert doc, f"{name} has no module docstring"
@@ -119,7 +109,7 @@ def test_module_docstring_states_its_job_in_one_sentence(name):
         f"{name}: the first docstring line must stand alone (a blank line after it)")
 
 
-@pytest.mark.parametrize("name", _params(PUBLIC))
+@pytest.mark.parametrize("name", PUBLIC)
 def test_module_has_a_complete_all(name):
     module = importlib.import_module(name)
     assert hasattr(module, "__all__"), f"{name} has no __all__"
@@ -132,7 +122,7 @@ def test_module_has_a_complete_all(name):
     assert not unlisted, f"{name} defines public functions/classes missing from __all__: {unlisted}"
 
 
-@pytest.mark.parametrize("name", _params(PUBLIC))
+@pytest.mark.parametrize("name", PUBLIC)
 def test_public_docstrings_follow_numpydoc(name):
     module = importlib.import_module(name)
     problems = []
@@ -142,7 +132,7 @@ def test_public_docstrings_follow_numpydoc(name):
     assert not problems, "\n".join(problems)
 
 
-@pytest.mark.parametrize("name", _params(PUBLIC))
+@pytest.mark.parametrize("name", PUBLIC)
 def test_every_public_class_has_a_doctest_example(name):
     module = importlib.import_module(name)
     lacking = []
@@ -154,7 +144,7 @@ def test_every_public_class_has_a_doctest_example(name):
     assert not lacking, f"public classes without a doctest in an Examples section: {lacking}"
 
 
-@pytest.mark.parametrize("name", _params(ALL_MODULES))
+@pytest.mark.parametrize("name", ALL_MODULES)
 def test_no_module_level_mutable_state(name):
     module = importlib.import_module(name)
     mutable = []
@@ -197,7 +187,7 @@ def _private_uses(module) -> list[str]:
     return found
 
 
-@pytest.mark.parametrize("name", _params(ALL_MODULES))
+@pytest.mark.parametrize("name", ALL_MODULES)
 def test_no_module_uses_another_modules_private_names(name):
     found = _private_uses(importlib.import_module(name))
     assert not found, f"{name} uses private names of other modules: {found}"

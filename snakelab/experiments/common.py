@@ -245,6 +245,7 @@ def cross_validate_frames(estimator, H, E, cv) -> list[dict]:
 
     Examples
     --------
+    >>> from snakelab.estimation import ConfigurationEstimator
     >>> rng = np.random.default_rng(0)
     >>> E = rng.uniform(-1.0, 1.0, (40, 3, 3))
     >>> H = np.tanh(E @ rng.normal(size=(3, 10)))

@@ -140,8 +140,7 @@ def _settle_study(robot, configs, n_settings: int, desc: str, progress: bool, se
     """
     from tqdm.auto import tqdm
 
-    from .kinematics import rotation_angle as geodesic
-    from .robot import Robot
+    from ..robot import Robot
 
     if not isinstance(robot, Robot):
         raise TypeError(f"robot must be a snakelab.robot.Robot, got {type(robot).__name__}")
@@ -153,7 +152,7 @@ def _settle_study(robot, configs, n_settings: int, desc: str, progress: bool, se
     with tqdm(total=out.shape[0] * out.shape[1], desc=desc, disable=not progress) as bar:
         for i in range(n_settings):
             for n, config in enumerate(configs):
-                out[i, n] = geodesic(commanded[n], settle_one(i, config).end_rotations)
+                out[i, n] = rotation_angle(commanded[n], settle_one(i, config).end_rotations)
                 bar.update()
     return out
 
@@ -198,7 +197,7 @@ def model_error_sweep(robot, configs, name: str, values, *, progress: bool = Tru
     >>> err.shape, bool(np.all(err[1] > err[0]))  # a tip load bends every segment further
     ((2, 1, 3), True)
     """
-    from . import physics
+    from .. import physics
 
     values = list(values)
     base_gravity = np.asarray(options.pop("gravity", physics.GRAVITY), dtype=float)
@@ -262,7 +261,7 @@ def model_error_vs_contact(robot, configs, depths, *, segment: int = -1, disk: i
     >>> bool(err[1, 0, -1] > err[0, 0, -1])  # pressed deeper, the tip turns further
     True
     """
-    from . import physics
+    from .. import physics
 
     depths = [float(d) for d in depths]
 

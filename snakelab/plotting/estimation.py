@@ -116,8 +116,14 @@ def plot_feature_manifold(ax, L, values, label="angle [deg]", dims=(0, 1), s=4, 
         Colour-bar label.
     dims : tuple of int
         The dimensions shown.
-    s, cmap, vmin, vmax :
-        Passed to ``ax.scatter``.
+    s : float
+        Marker size (points squared), passed to ``ax.scatter``.
+    cmap : str
+        Colour map of ``values``.
+    vmin : float or None
+        Value at the low end of the colour map (None: symmetric about 0).
+    vmax : float or None
+        Value at the high end of the colour map (None: symmetric about 0).
 
     Returns
     -------
