@@ -14,10 +14,13 @@ reproduce`` and ``make reproduce`` call it.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 import os
 import time
 import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 
@@ -29,7 +32,9 @@ from .estimation import ConfigurationEstimator
 
 __all__ = [
     "LEVELS",
+    "SECTIONS",
     "SUMMARY_KEYS",
+    "SectionContext",
     "cached_study",
     "format_table",
     "paper_table",
@@ -62,6 +67,87 @@ SUMMARY_KEYS = ("median_error_deg_at_10pct", "median_error_deg_at_50pct", "best_
                 "best_training_fraction", "per_segment_median_error_deg", "best_pca_dims",
                 "best_pca_variance", "stability_slope_pct_per_px", "stability_pd_pct_at_0_5px",
                 "stability_pd_pct_at_2px", "hog_median_error_deg", "wall_time_s")
+
+SECTIONS: tuple[str, ...] = ()
+"""Submodules of ``snakelab.experiments`` that add studies past the paper's to the reproduction.
+
+Each such module provides four functions (the section protocol):
+
+* ``reproduce_section(ctx: SectionContext) -> dict``: run (or load, through
+  ``ctx.cached``) its studies at ``ctx.level``; returns ``{study name: result dict}``
+  (JSON values), merged into what ``run_studies`` returns;
+* ``reproduce_summary(results: dict) -> dict``: its headline figures for
+  ``results/summary.json`` (read from the merged results);
+* ``reproduce_table_rows(summary: dict) -> list[tuple[str, str, str]]``: its rows
+  ``(quantity, paper, snakelab)`` of the side-by-side table (no timings);
+* ``reproduce_figures(results: dict, out_dir: Path) -> list[Path]``: its PNG figures.
+"""
+
+
+@dataclass(frozen=True)
+class SectionContext:
+    """What a reproduce section gets: the level, the seed and the standard benchmark, loaded once.
+
+    Parameters
+    ----------
+    level : str
+        ``"full"`` or ``"quick"``; the section chooses its own sizes for each.
+    seed : int
+        The run's seed (>= 0).
+    cache_dir : str, os.PathLike or None
+        Cache folder of data, features and results.
+    n_jobs : int
+        Worker processes the section may use.
+    progress : bool
+        Show ``tqdm.auto`` bars.
+    dataset : snakelab.dataset.Dataset
+        The standard benchmark's data set at this level.
+    H : numpy.ndarray
+        Its radial stereo descriptors ``(n_frames, n_seg, 240)``.
+    E : numpy.ndarray
+        Its Euler targets ``(n_frames, n_seg, 3)`` [rad].
+    cached : callable
+        ``cached(name, manifest, run) -> dict``: ``cached_study`` bound to this run's cache,
+        timings and the section module's code digest; ``manifest`` holds every parameter
+        the result depends on besides the code (the benchmark's key is added).
+
+    Examples
+    --------
+    >>> SectionContext.__dataclass_fields__["level"].type
+    'str'
+    """
+
+    level: str
+    seed: int
+    cache_dir: object
+    n_jobs: int
+    progress: bool
+    dataset: object
+    H: np.ndarray
+    E: np.ndarray
+    cached: Callable
+
+
+def _section(name: str):
+    return importlib.import_module(f"snakelab.experiments.{name}")
+
+
+def _run_sections(sections, base: dict, timings: dict, **context) -> dict:
+    """Every section's studies: ``{study name: result}``, each cached with its module's code."""
+    out = {}
+    for section in sections:
+        module = f"experiments.{section}"
+
+        def cached(name, manifest, run, _module=module):
+            return cached_study(name, {**base, **manifest}, run, context["cache_dir"], timings,
+                                extra_code=(_module,))
+        results = _section(section).reproduce_section(SectionContext(cached=cached, **context))
+        clash = set(results) & set(out)
+        if clash:
+            raise ValueError(f"section {section!r} returns studies {sorted(clash)} that another section "
+                             "already returned: study names must be unique")
+        out.update(results)
+    return out
 
 
 def _check_level(level: str):
@@ -96,7 +182,8 @@ def _stored_result(path: Path, manifest: dict):
         return None
 
 
-def cached_study(name: str, manifest: dict, run, cache_dir=None, timings: dict | None = None) -> dict:
+def cached_study(name: str, manifest: dict, run, cache_dir=None, timings: dict | None = None,
+                 extra_code: tuple[str, ...] = ()) -> dict:
     """A study's result, cached as JSON under ``<cache>/experiments/<name>-<key>.json``.
 
     A stored result is used only when its manifest equals ``manifest`` and the result
@@ -118,6 +205,9 @@ def cached_study(name: str, manifest: dict, run, cache_dir=None, timings: dict |
     timings : dict or None
         If given, ``timings[name]`` receives the seconds spent in ``run()`` when the study
         was computed (nothing when it was loaded).
+    extra_code : tuple of str
+        Further snakelab modules (e.g. ``"experiments.beyond"``) whose source the result
+        depends on, added to the code digest.
 
     Returns
     -------
@@ -141,7 +231,8 @@ def cached_study(name: str, manifest: dict, run, cache_dir=None, timings: dict |
     >>> list(spent)
     ['demo']
     """
-    manifest = cache.canonical_manifest({"study": name, "code": code_digest(_CODE_MODULES), **manifest})
+    code = code_digest(_CODE_MODULES + tuple(m for m in extra_code if m not in _CODE_MODULES))
+    manifest = cache.canonical_manifest({"study": name, "code": code, **manifest})
     folder = cache.resolve_cache_dir(cache_dir) / "experiments"
     path = folder / f"{name}-{cache.manifest_key(manifest)}.json"
     if path.exists():
@@ -237,6 +328,8 @@ def run_studies(level: str = "full", seed: int = 0, cache_dir=None, progress: bo
     out["physics"] = cached_study("physics", {**base, "frames": cfg["physics_frames"],
                                               "physics": experiments.PHYSICS_BENCHMARK}, physics, cache_dir,
                                   timings)
+    out.update(_run_sections(SECTIONS, base, timings, level=level, seed=seed, cache_dir=cache_dir,
+                             n_jobs=n_jobs, progress=progress, dataset=ds, H=H, E=E))
     out["_meta"] = {"level": level, "seed": seed, "n_frames": len(ds), "descriptor_dim": int(H.shape[2]),
                     "n_samples": int(np.sum(np.all(np.isfinite(H), axis=2))),
                     "seconds": timings}
@@ -267,7 +360,7 @@ def summarize(results: dict, wall_time_s: float) -> dict:
     desc = results["descriptors"]
     hog = desc["median_error_deg"][desc["names"].index("HoG")]
     phys = results["physics"]
-    return {
+    out = {
         "level": results["_meta"]["level"], "seed": results["_meta"]["seed"],
         "n_frames": results["_meta"]["n_frames"], "descriptor_dim": results["_meta"]["descriptor_dim"],
         "n_train_frames_at_10pct": int(ts["n_train_frames"][i10]),
@@ -295,6 +388,9 @@ def summarize(results: dict, wall_time_s: float) -> dict:
         "n_permutations": int(ts["n_permutations"]),
         "wall_time_s": float(wall_time_s),
     }
+    for section in SECTIONS:
+        out.update(_section(section).reproduce_summary(results))
+    return out
 
 
 def paper_table(summary: dict) -> list[tuple[str, str, str]]:
@@ -314,7 +410,7 @@ def paper_table(summary: dict) -> list[tuple[str, str, str]]:
     """
     s, paper = summary, experiments.PAPER
     seg = ", ".join(f"{e:.2f}" for e in s["per_segment_median_error_deg"])
-    return [
+    rows = [
         ("samples (frames)", f"{paper['n_samples']}", f"{s['n_frames']}"),
         ("stereo descriptor dimension", f"{paper['descriptor_dim']}", f"{s['descriptor_dim']}"),
         ("random permutations per setting", f"{paper['n_permutations']}", f"{s['n_permutations']}"),
@@ -343,6 +439,9 @@ def paper_table(summary: dict) -> list[tuple[str, str, str]]:
              s["physics_model_error_deg_per_segment"], s["physics_vision_error_deg_per_segment"],
              s["physics_vision_extra_error_deg_per_segment"], strict=True))),
     ]
+    for section in SECTIONS:
+        rows += list(_section(section).reproduce_table_rows(summary))
+    return rows
 
 
 def format_table(rows, markdown: bool = False) -> str:
@@ -415,6 +514,8 @@ def write_figures(results: dict, out_dir: Path) -> list[Path]:
         fig.savefig(out_dir / name)
         plt.close(fig)
         paths.append(out_dir / name)
+    for section in SECTIONS:
+        paths += list(_section(section).reproduce_figures(results, out_dir))
     return paths
 
 
