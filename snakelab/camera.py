@@ -530,6 +530,55 @@ class StereoRig:
         uv_l, uv_r = self.project(points)
         return self.left.in_image(uv_l, margin) & self.right.in_image(uv_r, margin)
 
+    def moved(self, rotation=(0.0, 0.0, 0.0), translation=(0.0, 0.0, 0.0), about=None) -> StereoRig:
+        """The rig after a rigid motion of both cameras together (e.g. bumped after calibration).
+
+        The rig turns by the rotation vector ``rotation`` (axis times angle, Rodrigues) about
+        the point ``about``, then shifts by ``translation``; intrinsics, distortion and the
+        cameras' relative pose are kept.
+
+        Parameters
+        ----------
+        rotation : array_like of float, shape (3,)
+            Rotation vector [rad] in the world frame.
+        translation : array_like of float, shape (3,)
+            Shift [m] in the world frame.
+        about : array_like of float, shape (3,), or None
+            Centre of the rotation [m]; None: the midpoint of the two optical centres.
+
+        Returns
+        -------
+        StereoRig
+            The moved rig.
+
+        Raises
+        ------
+        ValueError
+            A malformed argument.
+
+        Examples
+        --------
+        >>> rig = StereoRig.default()
+        >>> moved = rig.moved(rotation=[0.0, 0.0, np.deg2rad(1.0)], translation=[0.002, 0.0, 0.0])
+        >>> round(moved.baseline, 6), round(float(np.rad2deg(moved.vergence - rig.vergence)), 9)
+        (0.07, 0.0)
+        >>> float(np.linalg.norm(moved.left.center - rig.left.center)) > 0.002
+        True
+        """
+        rvec = check_last_axes(as_float_array(rotation, "rotation").ravel(), (3,), "rotation",
+                               "rotation vector [rad]")
+        shift = check_last_axes(as_float_array(translation, "translation").ravel(), (3,),
+                                "translation", "shift [m]")
+        centre = ((self.left.center + self.right.center) / 2 if about is None else
+                  check_last_axes(as_float_array(about, "about").ravel(), (3,), "about", "point [m]"))
+        Rm, _ = cv2.Rodrigues(rvec.reshape(3, 1))
+        cams = []
+        for cam in self.cameras:
+            c = Rm @ (cam.center - centre) + centre + shift
+            R = cam.R @ Rm.T  # camera-to-world turns with the rig
+            cams.append(PinholeCamera(cam.K, cam.dist, cam.image_size, R, -R @ c))
+        return StereoRig(*cams)
+
     def to_dict(self) -> dict:
         """Plain-JSON description of both cameras.
 

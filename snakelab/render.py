@@ -18,13 +18,20 @@ anti-aliasing): ``masks_left[k]`` is exactly what the left camera sees of segmen
 after occlusion by other segments, the mount and the occluder.
 
 Options (all random choices come from the ``rng`` argument; same rng, same bytes):
-``background`` ``"plain"`` (uniform light grey) or ``"bench"`` (a low-saturation
-textured bench top); ``noise_sigma`` (Gaussian sensor noise, grey levels),
-``blur_sigma`` (Gaussian optical blur, px), ``brightness`` (gain on the whole image);
-each of the three is a number or a ``(low, high)`` range drawn uniformly per frame, inside
-the bounds of ``LIMITS`` (a blur of 1e4 px would take hours, not make a picture);
+``background`` ``"plain"`` (uniform light grey), ``"bench"`` (a low-saturation
+textured bench top) or ``"fabric"`` (a cloth of soft blotches in every hue, up to about a
+third of the markers' chroma: a background the segmenter was not fitted on);
+``noise_sigma`` (Gaussian sensor noise, grey levels), ``blur_sigma`` (Gaussian optical
+blur, px), ``brightness`` (gain on the whole image); each of the three is a number or a
+``(low, high)`` range drawn uniformly per frame, inside the bounds of ``LIMITS`` (a blur of
+1e4 px would take hours, not make a picture);
 ``occluder`` ``None``, an ``Occluder``, its ``to_dict()``, or ``"random"`` (a shaft
-placed in front of a random disk of the robot, per frame).
+placed in front of a random disk of the robot, per frame); ``clutter`` ``None``, a
+``Clutter`` (or its ``to_dict()``: random objects behind the robot, drawn per frame, some
+coloured near a marker) or a sequence of ``Distractor`` objects (upright cylinders of one
+colour that are not the robot). ``clutter`` is the one option added after the benchmark was
+fixed: left at ``None`` it draws nothing and consumes no random numbers, so every frame
+rendered without it keeps its bytes.
 
 Pixel boxes are ``(x0, y0, x1, y1)``, half-open integer pixels, as everywhere in the package.
 
@@ -52,7 +59,10 @@ from .robot import Robot, RobotShape
 __all__ = [
     "AMBIENT",
     "BACKGROUNDS",
+    "Clutter",
     "DIFFUSE",
+    "Distractor",
+    "LABEL_DISTRACTOR",
     "LABEL_MOUNT",
     "LABEL_OCCLUDER",
     "LIGHT_DIRECTION",
@@ -97,10 +107,13 @@ AMBIENT, DIFFUSE = 0.38, 0.62
 PLAIN_BACKGROUND = (182, 182, 182)
 """BGR colour of the ``"plain"`` background (neutral: no chroma)."""
 
-BACKGROUNDS = ("plain", "bench")
+BACKGROUNDS = ("plain", "bench", "fabric")
 
 LABEL_MOUNT, LABEL_OCCLUDER = 254, 255
 """Label-image values of the non-robot objects (0 is background, k + 1 is segment k)."""
+
+LABEL_DISTRACTOR = 253
+"""Label-image value of a ``Distractor`` (an object of the clutter, not the robot)."""
 
 LIMITS = MappingProxyType({
     "noise_sigma": 64.0,
@@ -111,6 +124,8 @@ LIMITS = MappingProxyType({
     "occluder_length": 2.0,
     "occluder_offset": 1.0,
     "occluder_pieces": 256,
+    "distractor_size": 0.2,
+    "clutter_objects": 64,
 })
 """Upper bounds of the renderer's size-like options (outside them: ``ValueError``).
 
@@ -118,7 +133,9 @@ LIMITS = MappingProxyType({
 [px] (20 px smears a 9 mm disk over the whole robot at the default rig; the kernel's cost
 grows with sigma), ``brightness`` (gain, > 0), ``disks``: disks of the robot drawn
 (``n_segments * n_disks``, each three cylinders); an occluder's ``radius`` [m], length
-``|end - start|`` [m], ``offset`` from the point it crosses [m] and ``n_pieces``.
+``|end - start|`` [m], ``offset`` from the point it crosses [m] and ``n_pieces``; a
+``Distractor``'s radius and height [m] (``distractor_size``) and the objects of a
+``Clutter`` (``clutter_objects``).
 """
 
 _SHIFT = 4
@@ -393,6 +410,272 @@ class Occluder:
                    color=tuple(d["color"]), n_pieces=int(d["n_pieces"]))
 
 
+@dataclass(frozen=True, eq=False)
+class Distractor:
+    """An object in the scene that is not the robot: an upright cylinder of one colour.
+
+    Clutter on the bench (a cap, a pen, a cup) that the segmenter may take for a segment
+    when its colour is near a marker's. Drawn depth-sorted with the robot (label
+    ``LABEL_DISTRACTOR``), Lambert-shaded like the robot's parts.
+
+    Parameters
+    ----------
+    center : array_like of float, shape (3,)
+        Centre of the cylinder [m] (world frame, z up).
+    radius : float
+        Radius [m], in ``(0, LIMITS["distractor_size"]]``.
+    height : float
+        Height [m] along z, in ``(0, LIMITS["distractor_size"]]``.
+    color : tuple of int
+        BGR colour, each in 0..255.
+
+    Raises
+    ------
+    ValueError
+        A value out of range.
+
+    See Also
+    --------
+    Clutter : random distractors, drawn per frame.
+
+    Examples
+    --------
+    >>> cap = Distractor([0.03, 0.1, 0.02], radius=0.004, height=0.012, color=(40, 40, 230))
+    >>> Distractor.from_dict(cap.to_dict()).to_dict() == cap.to_dict()
+    True
+    """
+
+    center: np.ndarray
+    radius: float = 0.004
+    height: float = 0.015
+    color: tuple = (60, 160, 200)
+
+    def __post_init__(self):
+        c = check_last_axes(as_float_array(self.center, "center").ravel(), (3,), "center", "point [m]")
+        c.setflags(write=False)
+        object.__setattr__(self, "center", c)
+        top = LIMITS["distractor_size"]
+        for name in ("radius", "height"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.number)) or not np.isfinite(v) \
+                    or not 0 < v <= top:
+                raise ValueError(f"Distractor {name} must be > 0 and <= {top:g} m, got {v!r}")
+            object.__setattr__(self, name, float(v))
+        color = tuple(int(x) for x in self.color)
+        if len(color) != 3 or min(color) < 0 or max(color) > 255:
+            raise ValueError(f"Distractor color must be a BGR triple in 0..255, got {self.color!r}")
+        object.__setattr__(self, "color", color)
+
+    def to_dict(self) -> dict:
+        """Plain-JSON description.
+
+        Returns
+        -------
+        dict
+            ``center`` (list), ``radius``, ``height``, ``color`` (list).
+        """
+        return {"center": self.center.tolist(), "radius": self.radius, "height": self.height,
+                "color": list(self.color)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Distractor:
+        """The distractor described by a ``to_dict()`` result.
+
+        Parameters
+        ----------
+        d : dict
+            As returned by ``to_dict``.
+
+        Returns
+        -------
+        Distractor
+            The object.
+        """
+        return cls(np.array(d["center"]), radius=float(d["radius"]), height=float(d["height"]),
+                   color=tuple(d["color"]))
+
+
+def _ab(colors) -> np.ndarray:
+    """8-bit CIELAB (a, b) of BGR colours ``(n, 3)`` (OpenCV's conversion of uint8)."""
+    px = np.ascontiguousarray(np.asarray(colors, np.uint8).reshape(1, -1, 3))
+    return cv2.cvtColor(px, cv2.COLOR_BGR2LAB)[0, :, 1:].astype(float)
+
+
+def _shade_line_distance(ab: np.ndarray, markers_ab: np.ndarray) -> float:
+    """Least (a, b) distance from a colour to the line from grey through each marker to twice
+    its chroma (its shades, and a more saturated colour of the same hue)."""
+    v = markers_ab - 128.0
+    t = np.clip(((ab - 128.0) @ v.T) / np.maximum(np.sum(v * v, axis=1), 1e-12), 0.0, 2.0)
+    return float(np.min(np.hypot(*(ab - 128.0 - t[:, None] * v).T)))
+
+
+def _check_range(value, name: str, lo: float, hi: float) -> tuple[float, float]:
+    arr = as_float_array(value, name)
+    if arr.shape != (2,) or not lo <= arr[0] <= arr[1] <= hi:
+        raise ValueError(f"Clutter {name} must be a (low, high) range inside [{lo:g}, {hi:g}], "
+                         f"got {value!r}")
+    return float(arr[0]), float(arr[1])
+
+
+@dataclass(frozen=True)
+class Clutter:
+    """Random distractor objects behind the robot, drawn anew for every frame.
+
+    ``n_objects`` upright cylinders at random places of the view (a random pixel of the
+    left image, seen by both cameras), ``depth`` behind the point the rig looks at;
+    ``n_near_marker`` of them take a marker's colour (a random segment's, each BGR channel
+    moved by up to ``marker_offset``), the others a random colour at least
+    ``min_marker_distance`` (CIELAB a, b units) from every marker's hue (the line from
+    neutral grey through the marker's (a, b) to twice its chroma).
+
+    Parameters
+    ----------
+    n_objects : int
+        Objects per frame, in ``[0, LIMITS["clutter_objects"]]``.
+    n_near_marker : int
+        How many of them are coloured near a marker, in ``[0, n_objects]``.
+    marker_offset : float
+        Largest change of each BGR channel of a near-marker colour, in ``[0, 255]``.
+    min_marker_distance : float
+        Least (a, b) distance of the other colours from every marker, in ``[0, 100]``.
+    depth : tuple of float
+        ``(low, high)`` [m] behind the rig's target along the mean view, in ``[-0.1, 1]``.
+    radius, height : tuple of float
+        ``(low, high)`` ranges [m] of the objects' size, inside ``(0, LIMITS["distractor_size"]]``.
+
+    Raises
+    ------
+    ValueError
+        A value out of range.
+
+    Examples
+    --------
+    >>> from snakelab.camera import StereoRig
+    >>> from snakelab.robot import DEFAULT_COLORS_BGR
+    >>> objects = Clutter(n_objects=3).draw(0, StereoRig.default(), DEFAULT_COLORS_BGR[:3])
+    >>> len(objects), type(objects[0]).__name__
+    (3, 'Distractor')
+    >>> Clutter.from_dict(Clutter(n_objects=2).to_dict()) == Clutter(n_objects=2)
+    True
+    """
+
+    n_objects: int = 4
+    n_near_marker: int = 1
+    marker_offset: float = 12.0
+    min_marker_distance: float = 45.0
+    depth: tuple = (0.1, 0.2)
+    radius: tuple = (0.003, 0.006)
+    height: tuple = (0.008, 0.025)
+
+    def __post_init__(self):
+        n = check_int_range(self.n_objects, "Clutter n_objects", 0, LIMITS["clutter_objects"])
+        object.__setattr__(self, "n_objects", n)
+        object.__setattr__(self, "n_near_marker", check_int_range(self.n_near_marker,
+                                                                  "Clutter n_near_marker", 0, n))
+        for name, hi in (("marker_offset", 255.0), ("min_marker_distance", 100.0)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.number)) or not 0 <= v <= hi:
+                raise ValueError(f"Clutter {name} must lie in [0, {hi:g}], got {v!r}")
+            object.__setattr__(self, name, float(v))
+        object.__setattr__(self, "depth", _check_range(self.depth, "depth", -0.1, 1.0))
+        top = LIMITS["distractor_size"]
+        for name in ("radius", "height"):
+            lo, hi = _check_range(getattr(self, name), name, 0.0, top)
+            if lo <= 0:
+                raise ValueError(f"Clutter {name} must be positive, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, (lo, hi))
+
+    def to_dict(self) -> dict:
+        """Plain-JSON description, for render options and cache manifests.
+
+        Returns
+        -------
+        dict
+            Every field (ranges as lists).
+        """
+        return {"n_objects": self.n_objects, "n_near_marker": self.n_near_marker,
+                "marker_offset": self.marker_offset, "min_marker_distance": self.min_marker_distance,
+                "depth": list(self.depth), "radius": list(self.radius), "height": list(self.height)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Clutter:
+        """The clutter described by a ``to_dict()`` result.
+
+        Parameters
+        ----------
+        d : dict
+            As returned by ``to_dict``.
+
+        Returns
+        -------
+        Clutter
+            The specification.
+        """
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+
+    def draw(self, rng, rig: StereoRig, marker_colors) -> tuple[Distractor, ...]:
+        """The objects of one frame.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator or int
+            Generator (or seed) of the random choices.
+        rig : snakelab.camera.StereoRig
+            The cameras (every object is placed where both see it, if it can be).
+        marker_colors : sequence of BGR triples
+            The robot's marker colours.
+
+        Returns
+        -------
+        tuple of Distractor
+            ``n_objects`` objects, the near-marker ones first.
+        """
+        rng = as_generator(rng)
+        markers = np.asarray(marker_colors, float).reshape(-1, 3)
+        markers_ab = _ab(markers)
+        cam = rig.left
+        w, h = cam.image_size
+        view = _unit(rig.left.optical_axis + rig.right.optical_axis)
+        mid = (rig.left.center + rig.right.center) / 2
+        regard = (_point_of_regard(rig) - mid) @ view   # distance of the views' crossing
+        out = []
+        for i in range(self.n_objects):
+            if i < self.n_near_marker:
+                m = markers[rng.integers(len(markers))]
+                color = np.clip(np.rint(m + rng.uniform(-1, 1, 3) * self.marker_offset), 0, 255)
+            else:
+                for _ in range(100):
+                    color = rng.integers(0, 256, 3).astype(float)
+                    if _shade_line_distance(_ab(color)[0], markers_ab) >= self.min_marker_distance:
+                        break
+            radius = rng.uniform(*self.radius)
+            height = rng.uniform(*self.height)
+            plane = regard + rng.uniform(*self.depth)
+            for _ in range(20):  # a pixel of the left image whose point the right camera sees too
+                u = rng.uniform([0.05 * w, 0.05 * h], [0.95 * w, 0.95 * h])
+                ray = cam.R.T @ np.linalg.solve(cam.K, [u[0], u[1], 1.0])
+                point = cam.center + (plane - (cam.center - mid) @ view) / (ray @ view) * ray
+                if rig.right.in_image(rig.right.project(point), 0.05 * w):
+                    break
+            out.append(Distractor(point, radius=radius, height=height,
+                                  color=tuple(int(c) for c in color)))
+        return tuple(out)
+
+
+def _point_of_regard(rig: StereoRig) -> np.ndarray:
+    """The midpoint of the closest approach of the two optical axes (where the views cross)."""
+    c1, c2 = rig.left.center, rig.right.center
+    a1, a2 = rig.left.optical_axis, rig.right.optical_axis
+    b = a1 @ a2
+    d = c1 - c2
+    denom = 1.0 - b * b
+    if denom < 1e-12:  # parallel axes: the point one baseline-free metre ahead
+        return (c1 + c2) / 2 + _unit(a1 + a2)
+    s = (b * (a2 @ d) - (a1 @ d)) / denom
+    t = ((a2 @ d) - b * (a1 @ d)) / denom
+    return (c1 + s * a1 + c2 + t * a2) / 2
+
+
 # ---------------------------------------------------------------- options
 
 @dataclass(frozen=True)
@@ -402,6 +685,7 @@ class _Options:
     blur_sigma: tuple = (0.0, 0.0)
     brightness: tuple = (1.0, 1.0)
     occluder: object = None   # None, "random" or Occluder
+    clutter: object = None    # None, Clutter or a tuple of Distractor
 
 
 def _scalar_or_range(value, name: str, unit: str, *, positive: bool = False) -> tuple[float, float]:
@@ -421,8 +705,25 @@ def _scalar_or_range(value, name: str, unit: str, *, positive: bool = False) -> 
     return lo, hi
 
 
+def _parse_clutter(clutter):
+    """``None``, a ``Clutter`` or a tuple of ``Distractor`` from the option's accepted forms."""
+    if clutter is None or isinstance(clutter, Clutter):
+        return clutter
+    if isinstance(clutter, dict):
+        return Clutter.from_dict(clutter)
+    if isinstance(clutter, (list, tuple)):
+        objects = tuple(Distractor.from_dict(d) if isinstance(d, dict) else d for d in clutter)
+        if all(isinstance(d, Distractor) for d in objects):
+            if len(objects) > LIMITS["clutter_objects"]:
+                raise ValueError(f"clutter must hold at most {LIMITS['clutter_objects']} distractors, "
+                                 f"got {len(objects)}")
+            return objects
+    raise ValueError("clutter must be None, a Clutter (or its to_dict()) or a sequence of Distractor "
+                     f"(or their to_dict()), got {clutter!r}")
+
+
 def _parse_options(background="plain", noise_sigma=0.0, blur_sigma=0.0, brightness=1.0,
-                   occluder=None) -> _Options:
+                   occluder=None, clutter=None) -> _Options:
     if background not in BACKGROUNDS:
         raise ValueError(f"background must be one of {BACKGROUNDS}, got {background!r}")
     if isinstance(occluder, dict):
@@ -434,7 +735,7 @@ def _parse_options(background="plain", noise_sigma=0.0, blur_sigma=0.0, brightne
                     _scalar_or_range(noise_sigma, "noise_sigma", "grey levels"),
                     _scalar_or_range(blur_sigma, "blur_sigma", "px"),
                     _scalar_or_range(brightness, "brightness", "(gain)", positive=True),
-                    occluder)
+                    occluder, _parse_clutter(clutter))
 
 
 def check_render_options(options: dict | None) -> dict:
@@ -444,13 +745,15 @@ def check_render_options(options: dict | None) -> dict:
     ----------
     options : dict or None
         Keyword arguments of ``render_stereo``: ``background``, ``noise_sigma``,
-        ``blur_sigma``, ``brightness``, ``occluder`` (see the module docstring).
+        ``blur_sigma``, ``brightness``, ``occluder``, ``clutter`` (see the module docstring).
 
     Returns
     -------
     dict
         Every option: ranges as ``[low, high]`` lists, single values as numbers, an
-        ``Occluder`` as its ``to_dict()``; it can be passed back to
+        ``Occluder`` as its ``to_dict()``; ``clutter`` only when it is given (a ``Clutter``
+        or each ``Distractor`` as its ``to_dict()``), so the manifests of data sets made
+        before the option existed are unchanged; it can be passed back to
         ``render_stereo(..., **options)``.
 
     Raises
@@ -472,7 +775,7 @@ def check_render_options(options: dict | None) -> dict:
     options = {} if options is None else options
     if not isinstance(options, dict):
         raise TypeError(f"render_options must be a dict or None, got {type(options).__name__}")
-    allowed = ("background", "noise_sigma", "blur_sigma", "brightness", "occluder")
+    allowed = ("background", "noise_sigma", "blur_sigma", "brightness", "occluder", "clutter")
     unknown = sorted(set(options) - set(allowed))
     if unknown:
         raise ValueError(f"unknown render option(s) {unknown}; accepted: {list(allowed)}")
@@ -483,6 +786,9 @@ def check_render_options(options: dict | None) -> dict:
         out[name] = lo if lo == hi else [lo, hi]
     occ = parsed.occluder
     out["occluder"] = occ.to_dict() if isinstance(occ, Occluder) else occ
+    if parsed.clutter is not None:
+        c = parsed.clutter
+        out["clutter"] = c.to_dict() if isinstance(c, Clutter) else [d.to_dict() for d in c]
     return out
 
 
@@ -493,6 +799,9 @@ def _bank(kind: str, width: int, height: int) -> np.ndarray:
     """The fixed, read-only noise / bench / plain bank of an image size (memoised)."""
     if kind == "plain":
         bank = np.full((height, width, 3), PLAIN_BACKGROUND, np.uint8)
+    elif kind == "fabric":
+        rng = np.random.default_rng([_BANK_SEED, 2, width, height])
+        bank = _fabric_texture(rng, height + _BANK_PAD, width + _BANK_PAD)
     else:
         rng = np.random.default_rng([_BANK_SEED, 0 if kind == "noise" else 1, width, height])
         shape = (height + _BANK_PAD, width + _BANK_PAD)
@@ -519,6 +828,24 @@ def _bench_texture(rng: np.random.Generator, height: int, width: int) -> np.ndar
     warm = np.array([-1.0, 0.0, 1.0], dtype=np.float32)        # low-saturation tint
     img = base + 13.0 * lum[..., None] + 12.0 * tint[..., None] * warm
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+FABRIC_CHROMA = 24.0
+"""Largest CIELAB chroma of the ``"fabric"`` background (the markers have about 60-80)."""
+
+
+def _fabric_texture(rng: np.random.Generator, height: int, width: int) -> np.ndarray:
+    """A cloth of soft blotches of every hue (chroma up to ``FABRIC_CHROMA``), BGR uint8."""
+    def smooth(h, w):
+        small = rng.random((h, w)).astype(np.float32)
+        return cv2.resize(small, (width, height), interpolation=cv2.INTER_CUBIC)
+
+    hue = 2 * np.pi * smooth(6, 8)
+    chroma = FABRIC_CHROMA * np.clip(smooth(9, 12), 0.0, 1.0)
+    grain = cv2.GaussianBlur(rng.random((height, width)).astype(np.float32), (0, 0), 2.0)
+    lightness = 150.0 + 25.0 * (smooth(7, 9) - 0.5) + 20.0 * (grain - 0.5)
+    lab = np.stack([lightness, 128.0 + chroma * np.cos(hue), 128.0 + chroma * np.sin(hue)], axis=-1)
+    return cv2.cvtColor(np.clip(np.rint(lab), 0, 255).astype(np.uint8), cv2.COLOR_LAB2BGR)
 
 
 # ---------------------------------------------------------------- scene geometry
@@ -560,7 +887,8 @@ def _shade_side(axes: np.ndarray) -> np.ndarray:
     return AMBIENT + DIFFUSE * 0.9 * np.sqrt(np.clip(1.0 - al * al, 0.0, 1.0))
 
 
-def _build_scene(robot: Robot, shape: RobotShape, occluder: Occluder | None) -> _Scene:
+def _build_scene(robot: Robot, shape: RobotShape, occluder: Occluder | None,
+                 distractors: tuple = ()) -> _Scene:
     centers, frames, base = _check_shape(robot, shape)
     n_seg, n_disks = centers.shape[:2]
     c = centers.reshape(-1, 3)
@@ -620,6 +948,18 @@ def _build_scene(robot: Robot, shape: RobotShape, occluder: Occluder | None) -> 
         parts_colors.append(np.repeat(np.array([occluder.color], dtype=float), k, axis=0))
         parts_cap.append(np.zeros(k, bool))
         parts_labels.append(np.full(k, LABEL_OCCLUDER, np.uint8))
+
+    if distractors:
+        zs = np.array([0.0, 0.0, 1.0])
+        ctr = np.array([d.center for d in distractors])
+        half = np.array([d.height / 2 for d in distractors])[:, None, None]
+        ring = np.array([d.radius for d in distractors])[:, None, None] * base_dirs[None]
+        pts = np.stack([ctr[:, None] - half * zs + ring, ctr[:, None] + half * zs + ring], axis=1)
+        parts_pts.append(pts)
+        parts_axes.append(np.tile(zs, (len(distractors), 1)))
+        parts_colors.append(np.array([d.color for d in distractors], dtype=float))
+        parts_cap.append(np.ones(len(distractors), bool))
+        parts_labels.append(np.full(len(distractors), LABEL_DISTRACTOR, np.uint8))
 
     points = np.concatenate(parts_pts)
     axes = np.concatenate(parts_axes)
@@ -703,7 +1043,7 @@ def _masks(labels: np.ndarray, n_seg: int) -> np.ndarray:
 def _background(kind: str, width: int, height: int, u: np.ndarray) -> np.ndarray:
     if kind == "plain":
         return _bank("plain", width, height).copy()
-    bank = _bank("bench", width, height)
+    bank = _bank(kind, width, height)
     y, x = int(u[0] * (_BANK_PAD + 1)), int(u[1] * (_BANK_PAD + 1))
     return bank[y:y + height, x:x + width].copy()
 
@@ -777,7 +1117,10 @@ def _scene_and_look(robot: Robot, rig: StereoRig, shape: RobotShape, rng, opts: 
     occluder = opts.occluder
     if occluder == "random":
         occluder = Occluder.random(scene_rng, rig, shape, disk_radius=robot.disk_radius)
-    return _build_scene(robot, shape, occluder), look_rng
+    distractors = opts.clutter or ()
+    if isinstance(distractors, Clutter):  # a third child: the first two are those of spawn(2)
+        distractors = distractors.draw(rng.spawn(1)[0], rig, robot.colors)
+    return _build_scene(robot, shape, occluder, distractors), look_rng
 
 
 def _render_masks(robot: Robot, rig: StereoRig, shape: RobotShape, rng,
@@ -817,8 +1160,9 @@ _RENDER_PARAMETERS = """robot : snakelab.robot.Robot
     rng : numpy.random.Generator, int or None
         Generator or seed of the frame's random choices (occluder, noise, bench offset);
         ``None`` is seed 0, so the call is deterministic.
-    background : {{'plain', 'bench'}}
-        Uniform light grey, or a low-saturation textured bench top.
+    background : {{'plain', 'bench', 'fabric'}}
+        Uniform light grey, a low-saturation textured bench top, or a cloth of soft
+        blotches of every hue.
     noise_sigma : float or tuple of float
         Gaussian sensor noise [grey levels], or a ``(low, high)`` range drawn per frame,
         in ``[0, LIMITS["noise_sigma"]]``.
@@ -828,7 +1172,11 @@ _RENDER_PARAMETERS = """robot : snakelab.robot.Robot
         Gain on the whole image (or a range), in ``(0, LIMITS["brightness"]]``.
     occluder : None, Occluder, dict or {{'random'}}
         A grey shaft in front of the robot: an ``Occluder``, its ``to_dict()``, or
-        ``"random"`` (in front of a random disk, drawn from ``rng``)."""
+        ``"random"`` (in front of a random disk, drawn from ``rng``).
+    clutter : None, Clutter, dict or sequence of Distractor
+        Objects that are not the robot: a ``Clutter`` (or its ``to_dict()``) draws random
+        ones per frame from ``rng``; a sequence of ``Distractor`` (or their ``to_dict()``)
+        places fixed ones."""
 
 
 def _fill_parameters(fn, subject: str) -> None:
@@ -838,7 +1186,7 @@ def _fill_parameters(fn, subject: str) -> None:
 
 def render_shape(robot: Robot, rig: StereoRig, shape: RobotShape, rng=None, *,
                  background="plain", noise_sigma=0.0, blur_sigma=0.0, brightness=1.0,
-                 occluder=None) -> StereoFrame:
+                 occluder=None, clutter=None) -> StereoFrame:
     """Render one arbitrary robot shape (e.g. a physics-settled one) as a ``StereoFrame``.
 
     Parameters
@@ -870,7 +1218,7 @@ def render_shape(robot: Robot, rig: StereoRig, shape: RobotShape, rng=None, *,
     >>> a.left.tobytes() == b.left.tobytes()  # same seed, same bytes
     True
     """
-    opts = _parse_options(background, noise_sigma, blur_sigma, brightness, occluder)
+    opts = _parse_options(background, noise_sigma, blur_sigma, brightness, occluder, clutter)
     return _render_frame(robot, rig, shape, rng, opts)
 
 
@@ -914,7 +1262,7 @@ def render_masks(robot: Robot, rig: StereoRig, shape: RobotShape, rng=None,
 
 
 def render_stereo(robot: Robot, rig: StereoRig, configs, rng=None, *, background="plain",
-                  noise_sigma=0.0, blur_sigma=0.0, brightness=1.0, occluder=None):
+                  noise_sigma=0.0, blur_sigma=0.0, brightness=1.0, occluder=None, clutter=None):
     """Render configurations of a robot seen by a stereo rig.
 
     Parameters
@@ -948,7 +1296,7 @@ def render_stereo(robot: Robot, rig: StereoRig, configs, rng=None, *, background
     configs = robot.check_configs(configs)
     if configs.ndim not in (2, 3):
         raise ValueError(f"configs must have shape (n_seg, 2) or (n, n_seg, 2), got {configs.shape}")
-    opts = _parse_options(background, noise_sigma, blur_sigma, brightness, occluder)
+    opts = _parse_options(background, noise_sigma, blur_sigma, brightness, occluder, clutter)
     rng = _default_rng(rng)
     if configs.ndim == 2:
         return _render_frame(robot, rig, robot.shape(configs), rng, opts)
