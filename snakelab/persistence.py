@@ -27,6 +27,27 @@ Fitted library objects are stored by their *public* state:
   same state back, so a SciPy whose state layout changed is an error, not a different
   model. ``check_restored`` compares a loaded model's outputs on stored probe inputs.
 
+The persistence protocol: a model inside another
+------------------------------------------------
+A fitted model class can be saved *inside* another saved model (an estimator inside a
+``StereoPipeline``) when it implements the two hooks every snakelab model already has:
+
+* ``model.save(path) -> (npz_path, json_path)``, writing through ``save_model`` (one
+  ``kind``, e.g. ``"ConfigurationEstimator"``);
+* the class method ``Class.load(path) -> model``, reading through ``load_model`` with the
+  same ``kind``, checking what it reads and rebuilding the model exactly (or raising
+  ``ValueError``).
+
+``embed_model(model, prefix)`` calls ``model.save`` into a temporary folder and returns the
+model's manifest and arrays (renamed ``prefix + name``) for the container's own
+``save_model``; the container's manifest keeps the class (``module.qualname``, a module of
+this package) beside them. ``restore_model(meta, arrays, prefix, where)`` writes that pair
+back to a temporary folder, unchanged, and rebuilds the model with its class's own
+``load``, so every check of that class runs (versions, digests, probe predictions). A new
+estimator class (issue 15's) plugs in by implementing ``save``/``load`` alone; nothing here
+or in the container names it. The container's arrays digest covers the embedded model's
+arrays, so a tampered embedded model fails the container's own load first.
+
 Examples
 --------
 >>> import tempfile, pathlib
@@ -42,9 +63,11 @@ Examples
 from __future__ import annotations
 
 import hashlib
+import importlib
 import io
 import json
 import re
+import tempfile
 import uuid
 import zipfile
 from collections.abc import Mapping
@@ -57,8 +80,8 @@ from scipy.spatial import KDTree, cKDTree
 
 from ._files import atomic_write, atomic_write_text, json_default
 
-__all__ = ["FORMAT_VERSION", "arrays_digest", "check_restored", "load_model", "model_paths",
-           "rbf_restore", "rbf_state", "require", "require_array", "save_model",
+__all__ = ["FORMAT_VERSION", "arrays_digest", "check_restored", "embed_model", "load_model", "model_paths",
+           "rbf_restore", "rbf_state", "require", "require_array", "restore_model", "save_model",
            "sklearn_restore", "sklearn_state", "software_versions"]
 
 FORMAT_VERSION = 2
@@ -702,3 +725,124 @@ def check_restored(actual, expected, what: str, rtol: float = 1e-9) -> None:
         raise ValueError(f"{what} predicts differently after loading (largest difference "
                          f"{diff:.3g}); the saved model cannot be restored exactly with this "
                          "software: refit it")
+
+
+# ---------------------------------------------------------------- a model inside another
+
+_CLASS_PATH = re.compile(r"^snakelab(\.[A-Za-z_][A-Za-z0-9_]*)+$")
+
+
+def _class_path(model) -> str:
+    cls = type(model)
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def embed_model(model, prefix: str) -> tuple[dict, dict]:
+    """A fitted model's own saved form, to store inside another model's files.
+
+    Parameters
+    ----------
+    model : object
+        A fitted model whose class implements the persistence protocol (``save(path)``
+        through ``save_model``, ``Class.load(path)`` through ``load_model``; see the
+        module docstring), defined in a module of this package.
+    prefix : str
+        Prepended to the names of its arrays (e.g. ``"estimator/"``).
+
+    Returns
+    -------
+    meta : dict
+        ``{"class": "snakelab.<module>.<Class>", "manifest": {...}}``: the model's JSON
+        manifest as its ``save`` wrote it, JSON-serialisable.
+    arrays : dict of str to numpy.ndarray
+        Its arrays, named ``prefix + name``.
+
+    Raises
+    ------
+    TypeError
+        A model without the protocol, or of a class outside this package.
+
+    Examples
+    --------
+    >>> from snakelab.estimation import ConfigurationEstimator
+    >>> rng = np.random.default_rng(0)
+    >>> est = ConfigurationEstimator(n_components=2).fit(rng.normal(size=(20, 4)),
+    ...                                                  rng.normal(size=(20, 3)))
+    >>> meta, arrays = embed_model(est, "estimator/")
+    >>> meta["class"], all(k.startswith("estimator/") for k in arrays)
+    ('snakelab.estimation.ConfigurationEstimator', True)
+    >>> back = restore_model(meta, arrays, "estimator/", "demo")
+    >>> bool(np.array_equal(back.predict(np.ones((1, 4))), est.predict(np.ones((1, 4)))))
+    True
+    """
+    path = _class_path(model)
+    if not (callable(getattr(model, "save", None)) and callable(getattr(type(model), "load", None))):
+        raise TypeError(f"{type(model).__name__} cannot be saved inside another model: it needs "
+                        "save(path) and a class method load(path) (snakelab.persistence protocol)")
+    if not _CLASS_PATH.match(path):
+        raise TypeError(f"only models of snakelab's own classes can be saved inside another model, got {path}")
+    with tempfile.TemporaryDirectory(prefix="snakelab-embed-") as tmp:
+        npz_path, json_path = model_paths(model.save(Path(tmp) / "model")[0])
+        manifest = json.loads(json_path.read_text(encoding="utf-8"))
+        with np.load(npz_path, allow_pickle=False) as data:
+            arrays = {prefix + k: data[k] for k in data.files if k != _ID_KEY}  # the id: in the manifest
+    return {"class": path, "manifest": manifest}, arrays
+
+
+def restore_model(meta, arrays: Mapping, prefix: str, where: str):
+    """Rebuild a model stored by ``embed_model`` with its own class's ``load``.
+
+    Parameters
+    ----------
+    meta : dict
+        ``embed_model``'s first result, as read from the container's manifest.
+    arrays : mapping of str to numpy.ndarray
+        The container's arrays; those named ``prefix + ...`` are the model's.
+    prefix : str
+        As given to ``embed_model``.
+    where : str
+        Where ``meta`` is, for error messages.
+
+    Returns
+    -------
+    object
+        The model, as its class's ``load`` returns it (every check of that class passed).
+
+    Raises
+    ------
+    ValueError
+        A class path outside this package, a class that does not exist or lacks
+        ``load``, a malformed manifest, or whatever the class's ``load`` refuses.
+
+    Examples
+    --------
+    >>> restore_model({"class": "os.system", "manifest": {}}, {}, "", "demo")
+    Traceback (most recent call last):
+    ...
+    ValueError: demo: 'os.system' is not a class of snakelab; refusing to load it
+    """
+    path = require(meta, "class", "str", where)
+    manifest = require(meta, "manifest", "dict", where)
+    if not _CLASS_PATH.match(path):
+        raise ValueError(f"{where}: {path!r} is not a class of snakelab; refusing to load it")
+    module_name, _, name = path.rpartition(".")
+    try:
+        cls = getattr(importlib.import_module(module_name), name)
+    except (ImportError, AttributeError):
+        raise ValueError(f"{where}: this snakelab has no class {path} (saved by another version?)") from None
+    if not isinstance(cls, type) or not callable(getattr(cls, "load", None)):
+        raise ValueError(f"{where}: {path} is not a model class with load(path)")
+    uid = require(manifest, "id", "str", where)
+    own = {k[len(prefix):]: np.asarray(v) for k, v in arrays.items() if k.startswith(prefix)}
+    buffer = io.BytesIO()
+    np.savez(buffer, **{_ID_KEY: np.array(uid)}, **own)
+    text = json.dumps(manifest, indent=1, allow_nan=False)
+    with tempfile.TemporaryDirectory(prefix="snakelab-embed-") as tmp:
+        npz_path, json_path = model_paths(Path(tmp) / "model")
+        npz_path.write_bytes(buffer.getvalue())
+        json_path.write_text(text, encoding="utf-8")
+        try:
+            return cls.load(npz_path)
+        except (ValueError, FileNotFoundError) as exc:
+            message = str(exc).replace(str(json_path), "its manifest").replace(str(npz_path), "its arrays")
+            raise ValueError(f"{where}: the embedded {name} cannot be restored: {message}") from None

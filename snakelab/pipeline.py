@@ -43,6 +43,8 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
+from types import MappingProxyType
 
 import cv2
 import numpy as np
@@ -52,12 +54,15 @@ from sklearn.utils.validation import check_is_fitted
 from tqdm.auto import tqdm
 
 from . import descriptors as _desc
+from . import persistence
 from ._checks import as_float_array, check_int_range, check_number_range, check_pixel_box
 from .estimation import ConfigurationEstimator
 from .metrics import error_summary
 from .segmentation import ColorSegmenter, SuspiciousInputWarning, check_image, make_segmenter
 
-__all__ = ["ON_SUSPICIOUS_INPUT", "InputModel", "StereoPipeline", "SuspiciousInputWarning"]
+__all__ = ["DEFAULT_MAX_NOVELTY", "NOVELTY_NEIGHBORS", "ON_SUSPICIOUS_INPUT", "PAPER_SEGMENTATION",
+           "ROBUST_SEGMENTATION",
+           "InputModel", "StereoPipeline", "SuspiciousInputWarning"]
 
 ON_SUSPICIOUS_INPUT = ("warn", "raise", "ignore")
 """What ``StereoPipeline`` does when an input contradicts what it learned in training."""
@@ -78,6 +83,22 @@ below ``-0.2``."""
 
 MIN_BATCH = 5
 """Frames with evidence needed for the batch-level left/right test."""
+
+DEFAULT_MAX_NOVELTY = 2.0
+"""``StereoPipeline(max_novelty=...)`` by default (see ``InputModel.max_novelty``)."""
+
+ROBUST_SEGMENTATION = MappingProxyType({"max_pixel_distance": 30.0, "connected_gap": 0,
+                                         "morphology": "open-close"})
+"""The segmenter options ``StereoPipeline`` adds under its ``segmenter_options`` (read-only):
+the colour gate, the robot's own blob and a 3 x 3 opening and closing of each mask
+(``segmentation.ColorSegmenter``), which keep a background object of another colour, or of
+a marker's colour but apart from the robot, and one-pixel slivers of anti-aliasing out of
+the segments' masks. Give ``segmenter_options=dict(PAPER_SEGMENTATION)`` for the paper's
+whole-frame labelling."""
+
+PAPER_SEGMENTATION = MappingProxyType({k: None for k in ROBUST_SEGMENTATION})
+"""``segmenter_options`` that switch ``ROBUST_SEGMENTATION`` off: the paper's labelling (every
+pixel takes its nearest K-means cluster, nothing is removed), read-only."""
 
 
 def _as_image_list(images, name: str) -> list[np.ndarray]:
@@ -164,9 +185,21 @@ class InputModel:
         where every training frame agreed (0: no consistent sign, e.g. verged cameras).
     references : tuple of numpy.ndarray
         Per segment, the finite training descriptors ``(m_k, 2 n_bins)`` (for the
-        left/right order test; empty when the training views are too alike for it).
+        left/right order test and the novelty check).
     n_frames : int
         Training frames.
+    order_test : bool
+        The left/right order test is on (off when the training views are too alike for it).
+    reference_spread : tuple of numpy.ndarray
+        Per segment, each training descriptor's mean distance to its ``NOVELTY_NEIGHBORS``
+        nearest other training descriptors ``(m_k,)`` (the local density of the training
+        set; empty when the novelty check is off).
+    max_novelty : float or None
+        The novelty check (a local outlier factor): a new descriptor whose mean distance
+        to its ``NOVELTY_NEIGHBORS`` nearest training descriptors exceeds ``max_novelty``
+        times their own ``reference_spread`` is unlike anything the estimator was trained
+        on (a distractor merged into the segment's mask, a heavy occlusion) and its row is
+        made NaN rather than estimated. None: off.
 
     Examples
     --------
@@ -183,6 +216,9 @@ class InputModel:
     disparity_sign: np.ndarray
     references: tuple
     n_frames: int
+    order_test: bool = True
+    reference_spread: tuple = ()
+    max_novelty: float | None = None
 
     @property
     def n_segments(self) -> int:
@@ -207,12 +243,98 @@ class InputModel:
         return cls(np.zeros((2, n)), np.full((2, 2), np.nan), np.full(2, np.nan),
                    np.zeros(max(n - 1, 0), bool), np.full((2, max(n - 1, 0)), np.inf),
                    np.zeros(n, int),
-                   tuple(np.empty((0, 0)) for _ in range(n)), 0)
+                   tuple(np.empty((0, 0)) for _ in range(n)), 0, False, (), None)
+
+    # ------------------------------------------------------------------ saved state
+    _ARRAYS = MappingProxyType({"min_area": "f", "base_point": "f", "base_tolerance": "f", "adjacent": "b",
+                                "gap_tolerance": "f", "disparity_sign": "i"})
+
+    def state(self, prefix: str = "") -> tuple[dict, dict]:
+        """The model as JSON and arrays, for ``StereoPipeline.save``.
+
+        Parameters
+        ----------
+        prefix : str
+            Prepended to the names of the arrays.
+
+        Returns
+        -------
+        meta : dict
+            ``n_frames``, ``order_test``, ``max_novelty``, ``n_segments``.
+        arrays : dict of str to numpy.ndarray
+            Every array field; ``references/<k>`` and ``spread/<k>`` per segment.
+
+        Examples
+        --------
+        >>> meta, arrays = InputModel.off(2).state()
+        >>> back = InputModel.from_state(meta, arrays, "demo")
+        >>> back.adjacent.tolist(), back.max_novelty
+        ([False], None)
+        """
+        arrays = {prefix + k: np.asarray(getattr(self, k)) for k in self._ARRAYS}
+        for k, ref in enumerate(self.references):
+            arrays[f"{prefix}references/{k}"] = np.asarray(ref, dtype=float)
+        for k, spread in enumerate(self.reference_spread):
+            arrays[f"{prefix}spread/{k}"] = np.asarray(spread, dtype=float)
+        meta = {"n_frames": int(self.n_frames), "order_test": bool(self.order_test),
+                "max_novelty": self.max_novelty, "n_segments": self.n_segments,
+                "n_spread": len(self.reference_spread)}
+        return meta, arrays
+
+    @classmethod
+    def from_state(cls, meta, arrays, where: str, prefix: str = "") -> InputModel:
+        """The model saved by ``state``, with every array's shape checked.
+
+        Parameters
+        ----------
+        meta : dict
+            ``state``'s first result, as read from a manifest.
+        arrays : mapping of str to numpy.ndarray
+            The arrays (``prefix + name``).
+        where : str
+            Where ``meta`` is, for error messages.
+        prefix : str
+            As given to ``state``.
+
+        Returns
+        -------
+        InputModel
+            The model.
+
+        Raises
+        ------
+        ValueError
+            Missing fields or arrays of the wrong shape or type.
+        """
+        req = persistence.require
+        n = req(meta, "n_segments", "int", where)
+        n_spread = req(meta, "n_spread", "int", where)
+        if n < 1 or n_spread not in (0, n):
+            raise ValueError(f"{where}: n_segments {n} / n_spread {n_spread} are not a model's")
+        shapes = {"min_area": (2, n), "base_point": (2, 2), "base_tolerance": (2,), "adjacent": (n - 1,),
+                  "gap_tolerance": (2, n - 1), "disparity_sign": (n,)}
+        fields = {}
+        for name, kind in cls._ARRAYS.items():
+            a = persistence.require_array(arrays, prefix + name, where)
+            if a.shape != shapes[name] or a.dtype.kind != kind:
+                raise ValueError(f"{where}: {name} must be {kind}-typed of shape {shapes[name]}, got "
+                                 f"{a.dtype} {a.shape}")
+            fields[name] = a.copy()
+        refs = tuple(persistence.require_array(arrays, f"{prefix}references/{k}", where, ndim=2).copy()
+                     for k in range(n))
+        spread = tuple(persistence.require_array(arrays, f"{prefix}spread/{k}", where, ndim=1).copy()
+                       for k in range(n_spread))
+        if any(len(sp) not in (0, len(r)) for sp, r in zip(spread, refs, strict=False)):
+            raise ValueError(f"{where}: the reference spreads do not match the references")
+        return cls(**fields, references=refs, n_frames=req(meta, "n_frames", "int", where),
+                   order_test=req(meta, "order_test", "bool", where), reference_spread=spread,
+                   max_novelty=req(meta, "max_novelty", "float_or_none", where))
 
     # ------------------------------------------------------------------ learning
     @classmethod
     def learn(cls, descriptions, image_size, min_area_fraction: float = 0.2,
-              min_points: int = 1) -> tuple[InputModel, np.ndarray, list[str]]:
+              min_points: int = 1, max_novelty: float | None = None
+              ) -> tuple[InputModel, np.ndarray, list[str]]:
         """Learn the model from the training frames' descriptions.
 
         Parameters
@@ -226,6 +348,8 @@ class InputModel:
             fragment (not visible).
         min_points : int
             Fewest edge points for a camera to see a segment.
+        max_novelty : float or None
+            Factor of the novelty check (see ``max_novelty`` above); None: no check.
 
         Returns
         -------
@@ -317,11 +441,12 @@ class InputModel:
                     sign[k] = s
         visible = np.all(np.isfinite(H), axis=-1)
         references = tuple(H[visible[:, k], k] for k in range(n_seg))
-        if not _order_test_works(H, visible):
-            references = tuple(np.empty((0, H.shape[2])) for _ in range(n_seg))
+        order_test = _order_test_works(H, visible)
+        spread = () if max_novelty is None else tuple(_spread(r) for r in references)
         gap_tol = np.maximum(scale[:, :-1], scale[:, 1:]) if n_seg > 1 else np.zeros((2, 0))
         model = cls(min_area, base_point, base_tol, adjacent, np.where(adjacent, gap_tol, np.inf),
-                    sign, references, n)
+                    sign, references, n, order_test, spread,
+                    None if max_novelty is None else float(max_novelty))
         return model, H, problems
 
     # ------------------------------------------------------------------ checking
@@ -354,6 +479,8 @@ class InputModel:
         total, used = np.zeros(n), np.zeros(n, bool)
         if n == 0:
             return total
+        if not self.order_test:
+            return np.full(n, np.nan)
         H = np.stack([d.descriptors for d in descriptions])
         for k, (ref, norms) in enumerate(zip(self.references, self._reference_norms,
                                              strict=True)):
@@ -367,6 +494,42 @@ class InputModel:
             total[rows] += np.log(np.maximum(swapped, 1e-12) / np.maximum(given, 1e-12))
             used[rows] = True
         return np.where(used, total, np.nan)
+
+    def novel(self, H) -> np.ndarray:
+        """Which descriptors are too far from every training descriptor to be trusted.
+
+        Parameters
+        ----------
+        H : numpy.ndarray, shape (n, n_seg, 2 n_bins)
+            Stereo descriptors (NaN rows: not visible).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, n_seg), bool
+            True where a finite descriptor's mean distance to its ``NOVELTY_NEIGHBORS``
+            nearest training descriptors exceeds ``max_novelty`` times their mean
+            ``reference_spread`` (all False when the check is off).
+
+        Examples
+        --------
+        >>> InputModel.off(2).novel(np.zeros((1, 2, 8))).tolist()
+        [[False, False]]
+        """
+        H = np.asarray(H, dtype=float)
+        out = np.zeros(H.shape[:2], bool)
+        if self.max_novelty is None:
+            return out
+        for k, (ref, norms, spread) in enumerate(zip(self.references, self._reference_norms,
+                                                     self.reference_spread, strict=True)):
+            rows = np.flatnonzero(np.all(np.isfinite(H[:, k]), axis=1))
+            if len(ref) <= NOVELTY_NEIGHBORS or len(rows) == 0:
+                continue
+            q = H[rows, k]
+            d2 = np.einsum("ij,ij->i", q, q)[:, None] + norms[None] - 2.0 * (q @ ref.T)
+            idx = np.argpartition(d2, NOVELTY_NEIGHBORS - 1, axis=1)[:, :NOVELTY_NEIGHBORS]
+            dist = np.sqrt(np.maximum(np.take_along_axis(d2, idx, axis=1), 0.0)).mean(axis=1)
+            out[rows, k] = dist > self.max_novelty * np.maximum(spread[idx].mean(axis=1), 1e-12)
+        return out
 
     def check(self, descriptions) -> list[str]:
         """What in these frames contradicts the training frames.
@@ -445,6 +608,18 @@ class InputModel:
                             "ones much better with left and right swapped (left and right "
                             "images swapped?)")
         return problems
+
+
+NOVELTY_NEIGHBORS = 3
+"""Nearest training descriptors the novelty check averages over (see ``InputModel``)."""
+
+
+def _spread(ref: np.ndarray) -> np.ndarray:
+    """Each row's mean distance to its ``NOVELTY_NEIGHBORS`` nearest other rows (empty if too few)."""
+    if len(ref) <= NOVELTY_NEIGHBORS:
+        return np.empty(0)
+    nn = NearestNeighbors(n_neighbors=NOVELTY_NEIGHBORS).fit(ref)
+    return nn.kneighbors(return_distance=True)[0].mean(axis=1)  # excludes each row itself
 
 
 def _order_test_works(H: np.ndarray, visible: np.ndarray) -> bool:
@@ -558,7 +733,8 @@ class StereoPipeline(BaseEstimator):
     def __init__(self, segment_colors=None, n_clusters=None, segmenter_options=None,
                  n_bins=_desc.DEFAULT_N_BINS, sigma=_desc.DEFAULT_SIGMA, normalize=False,
                  min_points=1, min_area_fraction=0.2, estimator=None, fit_frame=0, roi=None,
-                 roi_margin=16, on_suspicious_input="warn", progress=False):
+                 roi_margin=16, on_suspicious_input="warn", progress=False,
+                 max_novelty=DEFAULT_MAX_NOVELTY):
         self.segment_colors = segment_colors
         self.n_clusters = n_clusters
         self.segmenter_options = segmenter_options
@@ -573,6 +749,7 @@ class StereoPipeline(BaseEstimator):
         self.roi_margin = roi_margin
         self.on_suspicious_input = on_suspicious_input
         self.progress = progress
+        self.max_novelty = max_novelty
 
     # ------------------------------------------------------------------ pieces
     def _descriptor_options(self) -> dict:
@@ -586,6 +763,28 @@ class StereoPipeline(BaseEstimator):
             raise ValueError(f"on_suspicious_input must be one of {ON_SUSPICIOUS_INPUT}, got "
                              f"{self.on_suspicious_input!r}")
         return self.on_suspicious_input
+
+    def _check_max_novelty(self) -> float | None:
+        if self.max_novelty is None:
+            return None
+        return check_number_range(self.max_novelty, "max_novelty", 0.0, 1000.0,
+                                  "(factor of the training distances), or None", low_open=True)
+
+    def _segmenter_options(self) -> dict:
+        """``ROBUST_SEGMENTATION`` under the given ``segmenter_options`` (which win)."""
+        opts = self.segmenter_options
+        if opts is not None and not isinstance(opts, dict):
+            raise TypeError(f"segmenter_options must be a dict or None, got {type(opts).__name__}")
+        return {**ROBUST_SEGMENTATION, **(opts or {})}
+
+    def _trusted(self, descriptions) -> np.ndarray:
+        """The descriptors of a batch, ``(n, n_seg, 2 n_bins)``, NaN where not visible or novel."""
+        H = np.stack([d.descriptors for d in descriptions])
+        novel = self.input_model_.novel(H)
+        if novel.any():
+            H = H.copy()
+            H[novel] = np.nan
+        return H
 
     def _report(self, problems, when: str) -> None:
         """Warn about (or refuse) a suspicious input, as ``on_suspicious_input`` says."""
@@ -673,7 +872,7 @@ class StereoPipeline(BaseEstimator):
             On bad images.
         """
         check_is_fitted(self, "segmenter_")
-        return self._describe_fitted([left], [right], False)[0].descriptors
+        return self._trusted(self._describe_fitted([left], [right], False))[0]
 
     def descriptors_many(self, lefts, rights, progress=None) -> np.ndarray:
         """Stereo descriptors of a batch of pairs.
@@ -701,12 +900,13 @@ class StereoPipeline(BaseEstimator):
         d = self._describe_fitted(lefts, rights, progress)
         if not d:
             return np.empty((0, self.n_segments_, 2 * self.n_bins))
-        return np.stack([x.descriptors for x in d])
+        return self._trusted(d)
 
     @classmethod
     def from_fitted(cls, segmenter: ColorSegmenter, estimator: ConfigurationEstimator,
                     roi=None, *, lefts=None, rights=None, min_area_fraction=0.2,
-                    on_suspicious_input="warn", **descriptor_options) -> StereoPipeline:
+                    on_suspicious_input="warn", max_novelty=DEFAULT_MAX_NOVELTY,
+                    **descriptor_options) -> StereoPipeline:
         """A ready pipeline from an already fitted segmenter and estimator.
 
         For estimators trained on cached descriptors (``snakelab.features``): pass the
@@ -732,6 +932,8 @@ class StereoPipeline(BaseEstimator):
         on_suspicious_input : {"warn", "raise", "ignore"}
             When a frame contradicts the training images: ``SuspiciousInputWarning``,
             ``ValueError``, or nothing.
+        max_novelty : float or None
+            As for ``StereoPipeline``; unused without training images.
         **descriptor_options
             ``n_bins``, ``sigma``, ``normalize``, ``min_points``.
 
@@ -763,7 +965,8 @@ class StereoPipeline(BaseEstimator):
         pipe = cls(segment_colors=segmenter.segment_colors, n_clusters=segmenter.n_clusters,
                    estimator=estimator, roi=None if roi is None else roi_,
                    min_area_fraction=min_area_fraction,
-                   on_suspicious_input=on_suspicious_input, **descriptor_options)
+                   on_suspicious_input=on_suspicious_input, max_novelty=max_novelty,
+                   **descriptor_options)
         opts = pipe._descriptor_options()
         fraction = pipe._check_min_area_fraction()
         pipe._check_on_suspicious()
@@ -780,7 +983,7 @@ class StereoPipeline(BaseEstimator):
             if not descs:
                 raise ValueError("lefts and rights must hold at least one training image each")
             model, _, problems = InputModel.learn(descs, image_size, fraction,
-                                                  opts["min_points"])
+                                                  opts["min_points"], pipe._check_max_novelty())
             pipe._report(problems, "in the training images")
         pipe.segmenter_ = segmenter
         pipe.estimator_ = estimator
@@ -853,7 +1056,7 @@ class StereoPipeline(BaseEstimator):
                             f"{type(self.estimator).__name__}")
         first = check_image(lefts[fit_frame], "lefts[fit_frame]")
         image_size = (first.shape[1], first.shape[0])
-        seg = make_segmenter(n_seg, self.segment_colors, self.n_clusters, self.segmenter_options)
+        seg = make_segmenter(n_seg, self.segment_colors, self.n_clusters, self._segmenter_options())
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             seg.fit(first)
@@ -872,7 +1075,8 @@ class StereoPipeline(BaseEstimator):
             roi = self._check_roi(self.roi, image_size)
         descs = self._describe_pairs(lefts, rights, segmenter=seg, image_size=image_size, roi=roi,
                                      min_area=0, opts=opts, progress=self.progress)
-        model, H, problems = InputModel.learn(descs, image_size, fraction, opts["min_points"])
+        model, H, problems = InputModel.learn(descs, image_size, fraction, opts["min_points"],
+                                              self._check_max_novelty())
         self._report(problems, "in the training frames")
         est = ConfigurationEstimator() if self.estimator is None else clone(self.estimator)
         est.fit(H, E)
@@ -917,7 +1121,7 @@ class StereoPipeline(BaseEstimator):
         if self._check_on_suspicious() != "ignore":
             self._report([p.replace("frame(s) [0]: ", "") for p in self.input_model_.check(d)],
                          "in this stereo pair")
-        return self.estimator_.predict(d[0].descriptors[None])[0]
+        return self.estimator_.predict(self._trusted(d))[0]
 
     def predict_many(self, lefts, rights, progress=None) -> np.ndarray:
         """ZYX Euler angles of every segment in a batch of stereo pairs.
@@ -952,7 +1156,7 @@ class StereoPipeline(BaseEstimator):
             return np.empty((0, self.n_segments_, 3))
         if self._check_on_suspicious() != "ignore":
             self._report(self.input_model_.check(d), f"in {len(d)} stereo pairs")
-        return self.estimator_.predict(np.stack([x.descriptors for x in d]))
+        return self.estimator_.predict(self._trusted(d))
 
     def score(self, lefts, rights, E) -> float:
         """Negative overall median rotational error [deg] (higher is better).
@@ -987,3 +1191,147 @@ class StereoPipeline(BaseEstimator):
             ``snakelab.metrics.error_summary`` (degrees).
         """
         return error_summary(self.predict_many(lefts, rights), as_float_array(E, "E"))
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path) -> tuple[Path, Path]:
+        """Write the fitted pipeline as ``<path>.npz`` (arrays) + ``<path>.json`` (manifest).
+
+        No pickle (``snakelab.persistence``): the parameters and fitted scalars as JSON;
+        the segmenter's label tables and cluster centres (``ColorSegmenter.fitted_state``),
+        the input model's thresholds and training descriptors (``InputModel.state``) and
+        the estimator, through its own ``save`` (``persistence.embed_model``: any
+        estimator class with the persistence protocol), as arrays. Both files are written
+        as one unit, with the format version and a digest of every array.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            With or without the ``.npz`` / ``.json`` suffix; folders are created.
+
+        Returns
+        -------
+        tuple of pathlib.Path
+            ``(npz_path, json_path)``.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+        TypeError, ValueError
+            A parameter JSON cannot hold, or an estimator without ``save``/``load``.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> from snakelab.camera import StereoRig
+        >>> from snakelab.dataset import sample_workspace
+        >>> from snakelab.render import render_stereo
+        >>> from snakelab.robot import Robot
+        >>> robot = Robot()
+        >>> configs = sample_workspace(30, np.random.default_rng(1))
+        >>> frames = render_stereo(robot, StereoRig.default(), configs, rng=1)
+        >>> pipe = StereoPipeline(estimator=ConfigurationEstimator(n_components=5)).fit(
+        ...     [f.left for f in frames[:25]], [f.right for f in frames[:25]],
+        ...     robot.euler_targets(configs[:25]))
+        >>> npz, js = pipe.save(pathlib.Path(tempfile.mkdtemp()) / "pipeline")
+        >>> back = StereoPipeline.load(npz)
+        >>> f = frames[27]
+        >>> bool(np.array_equal(back.predict(f.left, f.right), pipe.predict(f.left, f.right),
+        ...                     equal_nan=True))
+        True
+        """
+        check_is_fitted(self, "estimator_")
+        params = self.get_params(deep=False)
+        given = params.pop("estimator")
+        seg_meta, arrays = self.segmenter_.fitted_state("segmenter/")
+        model_meta, model_arrays = self.input_model_.state("input_model/")
+        est_meta, est_arrays = persistence.embed_model(self.estimator_, "estimator/")
+        fitted = {"n_segments_": int(self.n_segments_), "image_size_": list(self.image_size_),
+                  "roi_": [int(v) for v in self.roi_]}
+        for name in ("n_train_frames_", "n_invisible_train_"):
+            if hasattr(self, name):
+                fitted[name] = int(getattr(self, name))
+        payload = {"params": params, "estimator_given": given is not None, "fitted": fitted,
+                   "segmenter": seg_meta, "input_model": model_meta, "estimator": est_meta}
+        return persistence.save_model(path, _KIND, payload, {**arrays, **model_arrays, **est_arrays})
+
+    @classmethod
+    def load(cls, path) -> StereoPipeline:
+        """Rebuild a pipeline written by ``save``; it predicts exactly as the saved one did.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            As given to ``save`` (with or without the suffix).
+
+        Returns
+        -------
+        StereoPipeline
+            Fitted. Its ``estimator`` parameter is an unfitted copy of the fitted
+            estimator (None if it was None).
+
+        Raises
+        ------
+        FileNotFoundError
+            No manifest or arrays file.
+        ValueError
+            The two files do not belong together or were modified, another format or
+            format version, a manifest field missing or of the wrong type, parameters
+            that fail validation, or parts that contradict each other.
+
+        Examples
+        --------
+        >>> StereoPipeline.load("/nonexistent/pipeline")
+        Traceback (most recent call last):
+        ...
+        FileNotFoundError: no StereoPipeline manifest at /nonexistent/pipeline.json
+        """
+        manifest, arrays = persistence.load_model(path, _KIND)
+        where = manifest["json_path"]
+        req = persistence.require
+        params = req(manifest, "params", "dict", where)
+        try:
+            pipe = cls(**params)
+            pipe._descriptor_options()
+            pipe._check_min_area_fraction()
+            pipe._check_on_suspicious()
+            pipe._check_max_novelty()
+            pipe._segmenter_options()
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{where}: the saved parameters fail validation: {exc}") from None
+        seg = ColorSegmenter.from_fitted_state(req(manifest, "segmenter", "dict", where), arrays,
+                                               f"{where} (segmenter)", "segmenter/")
+        model = InputModel.from_state(req(manifest, "input_model", "dict", where), arrays,
+                                      f"{where} (input model)", "input_model/")
+        est = persistence.restore_model(req(manifest, "estimator", "dict", where), arrays, "estimator/",
+                                        f"{where} (estimator)")
+        fitted = req(manifest, "fitted", "dict", where)
+        n_seg = req(fitted, "n_segments_", "int", where)
+        size = tuple(req(fitted, "image_size_", "list", where))
+        roi = req(fitted, "roi_", "list", where)
+        n_bins = pipe._descriptor_options()["n_bins"]
+        if n_seg != seg.n_segments_ or n_seg != model.n_segments or size != tuple(seg.image_size_):
+            raise ValueError(f"{where}: the segmenter, the input model and the pipeline disagree on the "
+                             "number of segments or the image size")
+        if getattr(est, "n_features_in_", None) != 2 * n_bins:
+            raise ValueError(f"{where}: the estimator expects {getattr(est, 'n_features_in_', None)} "
+                             f"features, the descriptor gives 2 * n_bins = {2 * n_bins}")
+        try:
+            roi = cls._check_roi(roi, size)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+        if req(manifest, "estimator_given", "bool", where):
+            pipe.estimator = clone(est)
+        pipe.segmenter_ = seg
+        pipe.estimator_ = est
+        pipe.input_model_ = model
+        pipe.n_segments_ = n_seg
+        pipe.image_size_ = size
+        pipe.roi_ = roi
+        for name in ("n_train_frames_", "n_invisible_train_"):
+            if name in fitted:
+                setattr(pipe, name, req(fitted, name, "int", where))
+        return pipe
+
+
+_KIND = "StereoPipeline"

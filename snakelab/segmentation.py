@@ -39,15 +39,18 @@ from sklearn.base import BaseEstimator
 from sklearn.cluster import KMeans
 from sklearn.exceptions import NotFittedError
 
+from . import persistence
 from ._checks import check_int_range, check_number_range, check_pixel_box
 from .robot import DEFAULT_COLORS_BGR, MAX_SEGMENTS
 
 __all__ = [
-    "MAX_CLUSTERS", "MAX_KERNEL_SIZE", "MAX_N_INIT", "MAX_PROFILE_DISTANCE", "MORPHOLOGY_MODES",
+    "MAX_CLUSTERS", "MAX_CONNECTED_GAP", "MAX_KERNEL_SIZE", "MAX_N_INIT", "MAX_PROFILE_DISTANCE",
+    "MARKER_HUE_TOLERANCE_DEG", "MAX_SHADE", "MIN_MARKER_CHROMA", "MORPHOLOGY_MODES",
     "NEUTRAL_AB", "SEGMENTER_OPTIONS", "ColorSegmenter",
     "SegmentEdges", "SuspiciousInputWarning", "bgr_ab_index", "bgr_to_ab",
     "boundary_error_profile", "check_image", "image_ab", "make_segmenter", "mask_iou",
-    "shading_distance", "sobel_edge_points", "stereo_iou",
+    "preview_segmentation", "propose_marker_colors", "shading_distance", "sobel_edge_points",
+    "stereo_iou",
 ]
 
 NEUTRAL_AB = 128
@@ -67,6 +70,13 @@ MAX_CLUSTERS = 255
 
 MAX_AB_DISTANCE = float(np.hypot(255.0, 255.0))
 """Largest possible distance between two 8-bit (a, b) points."""
+
+MAX_SHADE = 2.0
+"""The colour gate's shading line runs from grey to this multiple of a cluster's chroma
+(a brighter light, or a more saturated part of the marker, has more chroma)."""
+
+MAX_CONNECTED_GAP = 1000
+"""Largest ``connected_gap`` [px]."""
 
 
 class SuspiciousInputWarning(UserWarning):
@@ -431,11 +441,34 @@ class ColorSegmenter(BaseEstimator):
     random_state : int, numpy.random.RandomState or None
         K-means seed (``sklearn.cluster.KMeans``, k-means++ initialisation): the same
         image and settings give the same clusters.
+    max_pixel_distance : float or None
+        Colour gate of the labelling, in CIELAB (a, b) units in ``(0, 361]``: a pixel is
+        labelled as the segment whose clusters' shading line (from ``min_chroma_fraction``
+        to ``MAX_SHADE`` times the cluster centre's chroma, see Notes) is nearest to its
+        (a, b), if that line is within this distance; otherwise it is background. None
+        (the paper's whole-frame labelling): each pixel takes its nearest K-means
+        cluster, so every colour of a segment cluster's Voronoi cell is that segment (a
+        yellow cap may be labelled red) and a shaded part of a segment nearer the grey
+        cluster is background. Built into the look-up table: no cost per frame.
+    connected_gap : int or None
+        Keep only the robot's own blob, in pixels in ``[0, 1000]``: of the connected
+        components (8-neighbour) of all segment pixels, the largest is the robot; another
+        component stays labelled only if it comes within ``connected_gap`` pixels of it
+        (the robot's parts with a dark gap between them) or shows a segment the largest
+        one does not (the far side of an occluder). The others (a distractor of a
+        marker's colour elsewhere in the view, specks of noise) become background.
+        None: off.
+    white_balance : bool
+        Chroma normalisation per frame (grey world): before labelling, each channel of a
+        frame is scaled so that its mean equals the fit frame's (``channel_means_``),
+        which undoes a global change of the light's colour or level. Costs one
+        ``cv2.LUT`` pass per frame; off by default.
 
     Attributes
     ----------
-    kmeans_ : sklearn.cluster.KMeans
-        The fitted K-means (its own cluster order).
+    kmeans_ : sklearn.cluster.KMeans or None
+        The fitted K-means (its own cluster order); None in a segmenter rebuilt from its
+        saved state (``from_fitted_state``), which labels from the tables alone.
     cluster_centers_ : numpy.ndarray, shape (n_clusters, 2)
         (a, b) centres, ordered by chroma (distance to neutral grey), most neutral first.
     cluster_segment_ : numpy.ndarray, shape (n_clusters,), int
@@ -445,9 +478,12 @@ class ColorSegmenter(BaseEstimator):
     cluster_lut_ : numpy.ndarray, shape (256, 256), uint8
         Cluster index of every (a, b) (``[a, b]``).
     label_lut_ : numpy.ndarray, shape (256, 256), uint8
-        Label of every (a, b): 0 background, ``k + 1`` segment k.
+        Label of every (a, b): 0 background, ``k + 1`` segment k (after the colour gate
+        ``max_pixel_distance``).
     image_size_ : tuple of int
         ``(width, height)`` of the fit frame; later frames must have this size.
+    channel_means_ : numpy.ndarray, shape (3,)
+        Mean B, G, R of the fit frame (the reference of ``white_balance``).
     n_segments_ : int
         Number of segments.
     n_clusters_ : int
@@ -486,7 +522,8 @@ class ColorSegmenter(BaseEstimator):
 
     def __init__(self, segment_colors=None, n_clusters=None, segment_clusters=None, *,
                  morphology=None, kernel_size=3, max_color_distance=15.0,
-                 min_chroma_fraction=0.3, n_init=4, random_state=0):
+                 min_chroma_fraction=0.3, n_init=4, random_state=0, max_pixel_distance=None,
+                 connected_gap=None, white_balance=False):
         self.segment_colors = segment_colors
         self.n_clusters = n_clusters
         self.segment_clusters = segment_clusters
@@ -496,6 +533,9 @@ class ColorSegmenter(BaseEstimator):
         self.min_chroma_fraction = min_chroma_fraction
         self.n_init = n_init
         self.random_state = random_state
+        self.max_pixel_distance = max_pixel_distance
+        self.connected_gap = connected_gap
+        self.white_balance = white_balance
 
     # ------------------------------------------------------------------ parameters
     def _segment_spec(self):
@@ -555,6 +595,13 @@ class ColorSegmenter(BaseEstimator):
         frac = check_number_range(self.min_chroma_fraction, "min_chroma_fraction", 0.0, 1.0,
                                     "(fraction of the marker's chroma)")
         check_int_range(self.n_init, "n_init", 1, MAX_N_INIT)
+        if not isinstance(self.white_balance, (bool, np.bool_)):
+            raise TypeError(f"white_balance must be True or False, got {self.white_balance!r}")
+        if self.max_pixel_distance is not None:
+            check_number_range(self.max_pixel_distance, "max_pixel_distance", 0.0,
+                               round(MAX_AB_DISTANCE, 1), "(a, b) units, or None", low_open=True)
+        if self.connected_gap is not None:
+            check_int_range(self.connected_gap, "connected_gap", 0, MAX_CONNECTED_GAP)
         return arr, colors, clusters, n_seg, n_clusters, dist, frac
 
     # ------------------------------------------------------------------ fitting
@@ -589,21 +636,7 @@ class ColorSegmenter(BaseEstimator):
         """
         arr, colors, clusters, n_seg, n_clusters, max_dist, min_frac = self._check_params()
         image = check_image(image)
-        lab = cv2.cvtColor(image, cv2.COLOR_BGR2LAB)
-        counts = np.bincount(_ab_index(lab), minlength=65536)
-        present = np.flatnonzero(counts)
-        if present.size < n_clusters:
-            raise ValueError(f"image has only {present.size} distinct (a, b) colours, fewer "
-                             f"than n_clusters={n_clusters}")
-        ab = np.column_stack([present % 256, present // 256]).astype(np.float64)
-        km = KMeans(n_clusters=n_clusters, n_init=self.n_init, random_state=self.random_state)
-        km.fit(ab, sample_weight=counts[present].astype(np.float64))
-
-        chroma = np.hypot(*(km.cluster_centers_ - NEUTRAL_AB).T)
-        order = np.argsort(chroma, kind="stable")  # sorted index -> kmeans index
-        rank = np.empty(n_clusters, dtype=np.intp)
-        rank[order] = np.arange(n_clusters)  # kmeans index -> sorted index
-        centers = km.cluster_centers_[order]
+        km, rank, centers = _kmeans_ab(image, n_clusters, self.n_init, self.random_state)
 
         cluster_segment = np.full(n_clusters, -1, dtype=np.intp)
         if clusters is not None:
@@ -631,6 +664,9 @@ class ColorSegmenter(BaseEstimator):
                         axis=-1).reshape(-1, 2).astype(np.float64)  # row a*256 + b = (a, b)
         cluster_lut = rank[km.predict(grid)].astype(np.uint8).reshape(256, 256)
         label_lut = (cluster_segment + 1).astype(np.uint8)[cluster_lut]
+        if self.max_pixel_distance is not None:
+            label_lut = _shading_labels(cluster_segment, centers, n_seg,
+                                        float(self.max_pixel_distance), min_frac)
 
         # everything learned is set together, after the last step that can raise
         self.kmeans_ = km
@@ -640,9 +676,127 @@ class ColorSegmenter(BaseEstimator):
         self.cluster_lut_ = cluster_lut
         self.label_lut_ = label_lut
         self.image_size_ = (image.shape[1], image.shape[0])
+        self.channel_means_ = np.array(cv2.mean(image)[:3])
         self.n_segments_ = n_seg
         self.n_clusters_ = n_clusters
         return self
+
+    # ------------------------------------------------------------------ saved state
+    _STATE_ARRAYS = ("cluster_centers_", "cluster_segment_", "segment_ab_", "cluster_lut_", "label_lut_",
+                     "channel_means_")
+
+    def fitted_state(self, prefix: str = "") -> tuple[dict, dict]:
+        """The public fitted state, as JSON and arrays (no pickle, no K-means object).
+
+        Everything labelling needs: the (a, b) tables, cluster centres and their segments,
+        the marker (a, b), the fit frame's size and channel means, and the parameters.
+
+        Parameters
+        ----------
+        prefix : str
+            Prepended to the names of the arrays.
+
+        Returns
+        -------
+        meta : dict
+            ``{"params": ..., "image_size_", "n_segments_", "n_clusters_"}``, JSON-serialisable.
+        arrays : dict of str to numpy.ndarray
+            ``prefix + name`` for each fitted array.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+        ValueError
+            A parameter JSON cannot hold (e.g. a ``numpy.random.RandomState`` seed).
+
+        Examples
+        --------
+        >>> import cv2
+        >>> image = np.full((20, 30, 3), 120, np.uint8)
+        >>> _ = cv2.rectangle(image, (2, 2), (12, 17), (40, 40, 230), -1)
+        >>> seg = ColorSegmenter(segment_colors=[(40, 40, 230)], n_clusters=2).fit(image)
+        >>> meta, arrays = seg.fitted_state()
+        >>> back = ColorSegmenter.from_fitted_state(meta, arrays, "demo")
+        >>> bool(np.array_equal(back.predict(image), seg.predict(image)))
+        True
+        """
+        if not hasattr(self, "label_lut_"):
+            raise NotFittedError("this ColorSegmenter is not fitted yet: call fit(image) first")
+        params = {}
+        for k, v in self.get_params(deep=False).items():
+            if isinstance(v, np.ndarray):
+                v = v.tolist()
+            elif isinstance(v, np.generic):
+                v = v.item()
+            elif isinstance(v, tuple):
+                v = [list(c) if isinstance(c, tuple) else c for c in v]
+            if not (v is None or isinstance(v, (bool, int, float, str, list))):
+                raise ValueError(f"ColorSegmenter parameter {k}={v!r} cannot be saved (give an int seed)")
+            params[k] = v
+        meta = {"params": params, "image_size_": list(self.image_size_), "n_segments_": self.n_segments_,
+                "n_clusters_": self.n_clusters_}
+        return meta, {prefix + k: np.asarray(getattr(self, k)) for k in self._STATE_ARRAYS}
+
+    @classmethod
+    def from_fitted_state(cls, meta, arrays, where: str, prefix: str = "") -> ColorSegmenter:
+        """A fitted segmenter rebuilt from ``fitted_state``; it labels every frame alike.
+
+        Parameters
+        ----------
+        meta : dict
+            ``fitted_state``'s first result, as read from a manifest.
+        arrays : mapping of str to numpy.ndarray
+            The arrays (``prefix + name``).
+        where : str
+            Where ``meta`` is, for error messages.
+        prefix : str
+            As given to ``fitted_state``.
+
+        Returns
+        -------
+        ColorSegmenter
+            Fitted (``kmeans_`` is None).
+
+        Raises
+        ------
+        ValueError
+            Missing or malformed fields, parameters that fail validation, or tables of the
+            wrong shape or type.
+        """
+        req = persistence.require
+        params = req(meta, "params", "dict", where)
+        try:
+            seg = cls(**params)
+            arr, colors, clusters, n_seg, n_clusters, *_ = seg._check_params()
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{where}: the saved ColorSegmenter parameters fail validation: {exc}") from None
+        size = req(meta, "image_size_", "list", where)
+        n_segments = req(meta, "n_segments_", "int", where)
+        n_clusters_ = req(meta, "n_clusters_", "int", where)
+        if len(size) != 2 or not all(isinstance(v, int) and v > 0 for v in size) \
+                or n_segments != n_seg or n_clusters_ != n_clusters:
+            raise ValueError(f"{where}: image_size_ {size}, n_segments_ {n_segments} or n_clusters_ "
+                             f"{n_clusters_} contradict the parameters")
+        shapes = {"cluster_centers_": ((n_clusters, 2), "f"), "cluster_segment_": ((n_clusters,), "i"),
+                  "segment_ab_": ((n_seg, 2), "f"), "cluster_lut_": ((256, 256), "u"),
+                  "label_lut_": ((256, 256), "u"), "channel_means_": ((3,), "f")}
+        fitted = {}
+        for name, (shape, kind) in shapes.items():
+            a = persistence.require_array(arrays, prefix + name, where)
+            if a.shape != shape or a.dtype.kind != kind:
+                raise ValueError(f"{where}: {name} must be {kind}-typed of shape {shape}, got "
+                                 f"{a.dtype} {a.shape}")
+            fitted[name] = a.copy()
+        if fitted["label_lut_"].max() > n_seg or fitted["cluster_lut_"].max() >= n_clusters:
+            raise ValueError(f"{where}: the label tables name segments or clusters that do not exist")
+        seg.kmeans_ = None
+        for name, value in fitted.items():
+            setattr(seg, name, value)
+        seg.image_size_ = (size[0], size[1])
+        seg.n_segments_ = n_segments
+        seg.n_clusters_ = n_clusters_
+        return seg
 
     # ------------------------------------------------------------------ per frame
     def _check_fitted_image(self, image, name="image"):
@@ -676,13 +830,27 @@ class ColorSegmenter(BaseEstimator):
         state.pop("_bgr_cache", None)  # rebuilt on first use; keeps pickles (workers) small
         return state
 
+    def _balanced(self, image) -> np.ndarray:
+        """``image`` with each channel scaled so that its mean is the fit frame's."""
+        means = np.maximum(np.array(cv2.mean(image)[:3]), 1.0)
+        gains = self.channel_means_ / means
+        table = np.clip(np.rint(np.arange(256.0)[:, None] * gains), 0, 255).astype(np.uint8)
+        return cv2.LUT(image, np.ascontiguousarray(table.reshape(256, 1, 3)))
+
     def _raw_labels(self, image) -> np.ndarray:
-        """Per-pixel labels from the look-up table, (H, W) uint8, no morphology."""
+        """Per-pixel labels from the look-up table, (H, W) uint8, no morphology; only the
+        robot's blob when ``connected_gap`` is set."""
+        if self.white_balance:
+            image = self._balanced(image)
         if not _LITTLE_ENDIAN:  # the 32-bit word trick below reads bytes as B, G, R, A
             lab = cv2.cvtColor(image, cv2.COLOR_BGR2LAB)
-            return np.take(self._ba_lut(), _ab_index(lab)).reshape(image.shape[:2])
-        words = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA).view(np.uint32)[..., 0]
-        return np.take(self._bgr_lut(), words & np.uint32(0xFFFFFF))
+            labels = np.take(self._ba_lut(), _ab_index(lab)).reshape(image.shape[:2])
+        else:
+            words = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA).view(np.uint32)[..., 0]
+            labels = np.take(self._bgr_lut(), words & np.uint32(0xFFFFFF))
+        if self.connected_gap is None:
+            return labels
+        return _keep_connected(labels, int(self.connected_gap))
 
     def _segment_mask_u8(self, labels, k):
         """Segment k's 0/1 uint8 mask (cleaned if morphology is on)."""
@@ -826,17 +994,24 @@ class ColorSegmenter(BaseEstimator):
         """
         image = self._check_fitted_image(image)
         if region is None:
-            labels, offset = self._raw_labels(image), None
+            labels, offset = self._raw_labels(image), np.zeros(2)
         else:
             x0, y0, x1, y1 = self.check_region(region)
             labels = self._raw_labels(np.ascontiguousarray(image[y0:y1, x0:x1]))
             offset = np.array([x0, y0], dtype=float)
+        # every segment's work inside the box of all segment pixels, grown by the morphology's
+        # and the Sobel band's reach (the same results as on the whole image, in less time)
+        box = _bbox((labels > 0).view(np.uint8), self.kernel_size + 2)
+        if box is not None:
+            x0, y0, x1, y1 = box
+            labels = labels[y0:y1, x0:x1]
+            offset = offset + (x0, y0)
         points, areas = [], np.empty(self.n_segments_, dtype=np.int64)
         for k in range(self.n_segments_):
             m = self._segment_mask_u8(labels, k)
             areas[k] = cv2.countNonZero(m)
             p = sobel_edge_points(m) if areas[k] else np.empty((0, 2))
-            points.append(p if offset is None else p + offset)
+            points.append(p + offset)
         return SegmentEdges(tuple(points), areas)
 
     def edge_points(self, image, region=None) -> list[np.ndarray]:
@@ -891,6 +1066,177 @@ class ColorSegmenter(BaseEstimator):
         return (np.stack([x.view(np.bool_) for x in m]), [sobel_edge_points(x) for x in m])
 
 
+def _kmeans_ab(image, n_clusters: int, n_init: int, random_state):
+    """K-means of an image's (a, b) histogram: the model, kmeans index -> chroma rank, and the
+    centres ordered by chroma (most neutral first)."""
+    lab = cv2.cvtColor(image, cv2.COLOR_BGR2LAB)
+    counts = np.bincount(_ab_index(lab), minlength=65536)
+    present = np.flatnonzero(counts)
+    if present.size < n_clusters:
+        raise ValueError(f"image has only {present.size} distinct (a, b) colours, fewer "
+                         f"than n_clusters={n_clusters}")
+    ab = np.column_stack([present % 256, present // 256]).astype(np.float64)
+    km = KMeans(n_clusters=n_clusters, n_init=n_init, random_state=random_state)
+    km.fit(ab, sample_weight=counts[present].astype(np.float64))
+    chroma = np.hypot(*(km.cluster_centers_ - NEUTRAL_AB).T)
+    order = np.argsort(chroma, kind="stable")  # sorted index -> kmeans index
+    rank = np.empty(n_clusters, dtype=np.intp)
+    rank[order] = np.arange(n_clusters)  # kmeans index -> sorted index
+    return km, rank, km.cluster_centers_[order]
+
+
+MIN_MARKER_CHROMA = 20.0
+"""Least CIELAB chroma of a K-means cluster that ``propose_marker_colors`` takes for a marker."""
+
+MARKER_HUE_TOLERANCE_DEG = 25.0
+"""Clusters whose hues differ by less than this are one marker (its lit and shaded sides)."""
+
+
+def propose_marker_colors(images, n_segments: int, *, n_clusters=None, random_state=0) -> np.ndarray:
+    """Marker colours (BGR, proximal first) proposed from the first frame's K-means clusters.
+
+    The first image's (a, b) colours are clustered (K-means, as ``ColorSegmenter.fit``);
+    clusters with at least ``MIN_MARKER_CHROMA`` of chroma are grouped by hue
+    (``MARKER_HUE_TOLERANCE_DEG``: a marker's lit and shaded sides are one colour), and the
+    ``n_segments`` groups with the most pixels are the markers; each marker's colour is the
+    median BGR of its more saturated half of pixels. The markers are then ordered proximal
+    first: the proximal segment moves least over the images (its base is fixed), so they
+    are sorted by how far their mask's centroid moves over up to ten images; from a single
+    image, lowest in the image first.
+
+    Parameters
+    ----------
+    images : sequence of numpy.ndarray
+        BGR uint8 frames of one camera, the first showing every segment.
+    n_segments : int
+        Segments (markers) to find, in ``[1, MAX_SEGMENTS]``.
+    n_clusters : int or None
+        K-means clusters (None: ``n_segments + 3``).
+    random_state : int
+        K-means seed.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_segments, 3), int
+        BGR marker colours, proximal first (give them as ``segment_colors``).
+
+    Raises
+    ------
+    ValueError
+        Fewer colourful clusters than segments (markers not in the first frame?), or bad
+        arguments.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> image = rng.integers(110, 130, (60, 80, 3)).astype(np.uint8)     # noisy grey
+    >>> _ = cv2.rectangle(image, (10, 30), (29, 59), (40, 40, 230), -1)  # red, below
+    >>> _ = cv2.rectangle(image, (10, 0), (29, 29), (40, 200, 40), -1)   # green, above
+    >>> propose_marker_colors([image], 2).tolist()
+    [[40, 40, 230], [40, 200, 40]]
+    """
+    n_segments = check_int_range(n_segments, "n_segments", 1, MAX_SEGMENTS)
+    images = list(images)
+    if not images:
+        raise ValueError("images must hold at least one frame")
+    first = check_image(images[0], "images[0]")
+    n_clusters = n_segments + 3 if n_clusters is None else check_int_range(n_clusters, "n_clusters",
+                                                                          n_segments + 1, MAX_CLUSTERS)
+    km, rank, centers = _kmeans_ab(first, n_clusters, 4, random_state)
+    v = centers - NEUTRAL_AB
+    chroma = np.hypot(*v.T)
+    hue = np.degrees(np.arctan2(v[:, 1], v[:, 0]))
+    ab = image_ab(first).reshape(-1, 2).astype(np.float64)
+    cluster = rank[km.predict(ab)]                      # per pixel, chroma-ordered cluster index
+    sizes = np.bincount(cluster, minlength=n_clusters)
+    groups = []                                        # lists of clusters, one hue each
+    for c in np.argsort(-sizes):
+        if chroma[c] < MIN_MARKER_CHROMA:
+            continue
+        for g in groups:
+            if abs((hue[c] - hue[g[0]] + 180.0) % 360.0 - 180.0) < MARKER_HUE_TOLERANCE_DEG:
+                g.append(c)
+                break
+        else:
+            groups.append([c])
+    if len(groups) < n_segments:
+        raise ValueError(f"the first frame shows {len(groups)} colourful clusters (chroma >= "
+                         f"{MIN_MARKER_CHROMA:g}), fewer than the {n_segments} segments: are all markers "
+                         "visible in it? give --colors / segment_colors instead")
+    groups.sort(key=lambda g: -sizes[g].sum())
+    pixels = first.reshape(-1, 3)
+    pixel_chroma = np.hypot(*(ab - NEUTRAL_AB).T)
+    colors = []
+    for g in groups[:n_segments]:
+        mine = np.isin(cluster, g)
+        vivid = mine & (pixel_chroma >= np.median(pixel_chroma[mine]))
+        colors.append(np.median(pixels[vivid], axis=0).round().astype(int))
+    colors = np.array(colors)
+    seg = ColorSegmenter(segment_colors=colors, n_clusters=n_clusters, random_state=random_state)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        seg.fit(first)
+    centroids = []
+    for image in images[:10]:
+        masks = seg.masks(check_image(image))
+        centroids.append([np.argwhere(m).mean(axis=0) if m.any() else np.full(2, np.nan) for m in masks])
+    c = np.asarray(centroids)                           # (frames, n_seg, (y, x))
+    if len(images) > 1:
+        key = np.nanmean(np.linalg.norm(c - np.nanmean(c, axis=0), axis=2), axis=0)
+    else:
+        key = -c[0, :, 0]                               # lowest first
+    return colors[np.argsort(np.nan_to_num(key, nan=np.inf), kind="stable")]
+
+
+def preview_segmentation(image, segmenter: ColorSegmenter) -> np.ndarray:
+    """An image to check marker colours by eye: each segment outlined, with a legend strip.
+
+    Parameters
+    ----------
+    image : numpy.ndarray, shape (H, W, 3), uint8
+        A BGR frame of the segmenter's size.
+    segmenter : ColorSegmenter
+        Fitted with ``segment_colors``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (H + 24 * n_seg, W, 3), uint8
+        The frame, the background dimmed, each segment's outline in white over its
+        mask, and below it one row per segment: a swatch of its marker colour and
+        ``segment k: B,G,R (n px)``.
+
+    Raises
+    ------
+    TypeError, ValueError
+        As ``ColorSegmenter.masks``.
+
+    Examples
+    --------
+    >>> image = np.full((40, 60, 3), 120, np.uint8)
+    >>> _ = cv2.rectangle(image, (5, 5), (20, 30), (40, 40, 230), -1)
+    >>> seg = ColorSegmenter(segment_colors=[(40, 40, 230)], n_clusters=2).fit(image)
+    >>> preview_segmentation(image, seg).shape
+    (64, 60, 3)
+    """
+    masks = segmenter.masks(image)
+    any_mask = masks.any(axis=0)
+    out = image.copy()
+    out[~any_mask] = (out[~any_mask] * 0.45).astype(np.uint8)
+    for m in masks:
+        contours, _ = cv2.findContours(m.view(np.uint8).copy(), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        cv2.drawContours(out, contours, -1, (255, 255, 255), 1, cv2.LINE_AA)
+    h, w = image.shape[:2]
+    strip = np.full((24 * len(masks), w, 3), 32, np.uint8)
+    colors = (np.asarray(segmenter.segment_colors) if segmenter.segment_colors is not None
+              else np.full((len(masks), 3), 200))
+    for k, (m, color) in enumerate(zip(masks, colors, strict=True)):
+        y = 24 * k
+        cv2.rectangle(strip, (4, y + 4), (40, y + 20), tuple(int(c) for c in color), -1)
+        text = f"segment {k + 1}: {','.join(str(int(c)) for c in color)} ({int(m.sum())} px)"
+        cv2.putText(strip, text, (48, y + 17), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (235, 235, 235), 1, cv2.LINE_AA)
+    return np.vstack([out, strip])
+
+
 def _match_clusters(centers, marker_ab, max_dist, min_frac) -> np.ndarray:
     """Segment of each cluster centre (nearest marker's shading segment), -1 if none is near."""
     d = shading_distance(centers, marker_ab, min_frac)
@@ -899,8 +1245,76 @@ def _match_clusters(centers, marker_ab, max_dist, min_frac) -> np.ndarray:
     return np.where(ok, nearest, -1).astype(np.intp)
 
 
+def _shading_labels(cluster_segment, centers, n_seg, max_distance, min_frac) -> np.ndarray:
+    """The (a, b) -> label table of the colour gate: each (a, b) is the segment whose cluster
+    shading line (grey + t (centre - grey), ``t`` in ``[min_frac, MAX_SHADE]``) is nearest,
+    if that line is within ``max_distance``; background (0) otherwise."""
+    grid = np.stack(np.meshgrid(np.arange(256.0), np.arange(256.0), indexing="ij"),
+                    axis=-1).reshape(-1, 2)
+    best = np.full(len(grid), np.inf)
+    label = np.zeros(len(grid), np.uint8)
+    for c in np.flatnonzero(cluster_segment >= 0):
+        d = shading_distance(grid, centers[c][None], min_frac)[:, 0]
+        v = centers[c] - NEUTRAL_AB
+        t = (grid - NEUTRAL_AB) @ v / max(float(v @ v), 1e-12)
+        # beyond the centre the line goes on to MAX_SHADE times its chroma
+        far = np.hypot(*(grid - NEUTRAL_AB - np.clip(t, 1.0, MAX_SHADE)[:, None] * v).T)
+        d = np.where(t > 1.0, far, d)
+        better = (d <= max_distance) & (d < best)
+        best[better] = d[better]
+        label[better] = cluster_segment[c] + 1
+    return label.reshape(256, 256)
+
+
+def _keep_connected(labels: np.ndarray, gap: int) -> np.ndarray:
+    """``labels`` with the segment pixels outside the robot's blob made background.
+
+    Components are found on the mask of all segment pixels pooled over 2 x 2 blocks (a
+    quarter of the pixels; parts one pixel apart count as touching): the robot is the
+    largest 8-connected component. Another component stays when it comes within ``gap``
+    pixels of it (Euclidean, ``cv2.distanceTransform`` on its bounding box grown by
+    ``gap``), or when it shows a segment the largest one does not (the far side of an
+    occluder); the rest go. Costs one small ``cv2.connectedComponents`` when there is a
+    single blob.
+    """
+    h, w = labels.shape
+    fg = cv2.threshold(labels, 0, 255, cv2.THRESH_BINARY)[1]      # 255 on segment pixels
+    even = cv2.copyMakeBorder(fg, 0, h % 2, 0, w % 2, cv2.BORDER_CONSTANT, value=0)
+    # the mean of a 2 x 2 block of 0 / 255 is > 0 when any pixel is set: a max-pooling
+    small = cv2.resize(even, (even.shape[1] // 2, even.shape[0] // 2), interpolation=cv2.INTER_AREA)
+    n, comp = cv2.connectedComponents(small, connectivity=8, ltype=cv2.CV_32S)
+    if n <= 2:
+        return labels
+    xy = cv2.findNonZero(fg).reshape(-1, 2)  # ten times faster than np.nonzero
+    xs, ys = xy[:, 0], xy[:, 1]
+    ids = comp[ys // 2, xs // 2]
+    main = int(np.argmax(np.bincount(ids, minlength=n)[1:])) + 1
+    on = ids == main
+    keep = np.zeros(n, bool)
+    keep[main] = True
+    values = labels[ys, xs]
+    seen = np.zeros(256, bool)
+    seen[values[on]] = True
+    keep[np.unique(ids[~seen[values]])] = True      # a segment the robot's blob does not show
+    if gap > 0:
+        x0, y0 = max(int(xs[on].min()) - gap, 0), max(int(ys[on].min()) - gap, 0)
+        x1, y1 = min(int(xs[on].max()) + gap + 1, w), min(int(ys[on].max()) + gap + 1, h)
+        inside = (xs >= x0) & (xs < x1) & (ys >= y0) & (ys < y1)
+        box = np.zeros((y1 - y0, x1 - x0), np.int32)   # component ids at full resolution
+        box[ys[inside] - y0, xs[inside] - x0] = ids[inside]
+        dist = cv2.distanceTransform((box != main).view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_5)
+        keep[np.unique(box[(dist <= gap) & (box > 0)])] = True
+    drop = ~keep[ids]
+    if not drop.any():
+        return labels
+    out = labels.copy()
+    out[ys[drop], xs[drop]] = 0
+    return out
+
+
 SEGMENTER_OPTIONS = ("segment_clusters", "morphology", "kernel_size", "max_color_distance",
-                     "min_chroma_fraction", "n_init", "random_state")
+                     "min_chroma_fraction", "n_init", "random_state", "max_pixel_distance",
+                     "connected_gap", "white_balance")
 """The ``ColorSegmenter`` parameters ``make_segmenter`` passes through ``segmenter_options``."""
 
 

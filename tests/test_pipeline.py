@@ -12,7 +12,13 @@ from snakelab import descriptors as D
 from snakelab import features
 from snakelab.estimation import ConfigurationEstimator
 from snakelab.metrics import median_rotational_error_deg
-from snakelab.pipeline import InputModel, StereoPipeline, SuspiciousInputWarning
+from snakelab.pipeline import (
+    PAPER_SEGMENTATION,
+    ROBUST_SEGMENTATION,
+    InputModel,
+    StereoPipeline,
+    SuspiciousInputWarning,
+)
 from snakelab.robot import DEFAULT_COLORS_BGR
 from snakelab.segmentation import make_segmenter
 
@@ -73,7 +79,8 @@ def fitted(drawn_set):
 def test_beats_predict_the_mean_by_far_on_foreign_images(drawn_set, fitted):
     lefts, rights, E, _ = drawn_set
     P = fitted.predict_many(lefts[150:], rights[150:])
-    assert P.shape == (40, 3, 3) and np.isfinite(P).all()
+    # all estimated but for at most one segment the novelty check does not trust (issue 11)
+    assert P.shape == (40, 3, 3) and np.isfinite(P).all(axis=2).sum() >= 119
     err = median_rotational_error_deg(P, E[150:])
     mean = np.broadcast_to(E[:150].reshape(-1, 3).mean(0), E[150:].shape)
     baseline = median_rotational_error_deg(mean, E[150:])
@@ -293,7 +300,7 @@ def test_the_three_paths_to_descriptors_agree(rendered_set, rendered_pipeline):
 def test_one_segmenter_factory(rendered_set, rendered_pipeline):
     """The pipeline's segmenter is make_segmenter's, fitted on the fit frame."""
     frames, _ = rendered_set
-    ref = make_segmenter(3).fit(frames[0].left)
+    ref = make_segmenter(3, segmenter_options=dict(ROBUST_SEGMENTATION)).fit(frames[0].left)
     np.testing.assert_array_equal(rendered_pipeline.segmenter_.label_lut_, ref.label_lut_)
     assert rendered_pipeline.segmenter_.get_params() == ref.get_params()
 
@@ -340,11 +347,13 @@ def erase_segment_keep_rim(frame, k):
     return out
 
 
-def test_a_segment_reduced_to_its_rim_is_not_visible(rendered_set, rendered_pipeline):
+def test_a_segment_reduced_to_its_rim_is_not_visible(rendered_set):
     """Item 3: the rim keeps hundreds of edge points but a few dozen pixels of area; it must
     give a NaN row, not a confident estimate, while the other segments keep theirs."""
-    frames, _ = rendered_set
-    pipe = rendered_pipeline
+    frames, E = rendered_set
+    # the paper's labelling keeps the rim (the default's opening removes it: a NaN row too)
+    pipe = StereoPipeline(segmenter_options=dict(PAPER_SEGMENTATION)).fit(
+        [f.left for f in frames[:140]], [f.right for f in frames[:140]], E[:140])
     frame = frames[150]
     full = pipe.predict(frame.left, frame.right)
     for k in range(3):
@@ -366,7 +375,7 @@ def test_a_segment_reduced_to_its_rim_is_not_visible(rendered_set, rendered_pipe
 def test_min_area_fraction_zero_keeps_fragments_and_is_validated(rendered_set):
     frames, E = rendered_set
     lefts, rights = [f.left for f in frames[:40]], [f.right for f in frames[:40]]
-    pipe = StereoPipeline(min_area_fraction=0.0,
+    pipe = StereoPipeline(min_area_fraction=0.0, segmenter_options=dict(PAPER_SEGMENTATION),
                           estimator=ConfigurationEstimator(n_components=5)).fit(lefts, rights,
                                                                                 E[:40])
     left, right = erase_segment_keep_rim(frames[150], 1)
