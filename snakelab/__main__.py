@@ -4,6 +4,19 @@
 3483 frames: ``python -m snakelab generate --frames 3483 --seed 0 --workspace standard``.
 ``reproduce`` runs every study and prints the table "paper vs snakelab" (``make reproduce``);
 ``--quick`` is a small smoke run of the same code.
+
+Your own robot, from images on disk (``snakelab.io``: two folders of PNG/JPEG pairs, or a
+CSV ``left,right,seg1_alpha,...`` of paths relative to it and angles in degrees):
+
+* ``fit LABELS.csv --colors "B,G,R;B,G,R;B,G,R" --model OUT`` fits a ``StereoPipeline``
+  and saves it (``OUT.npz`` + ``OUT.json``); ``--pick-colors`` proposes the marker
+  colours from the first frame's K-means clusters instead and writes a preview PNG;
+* ``predict --model M (--labels CSV | --left DIR --right DIR) --out PRED.csv`` writes
+  the estimates in the labels' layout (degrees; empty cells for a hidden segment);
+* ``evaluate --model M LABELS.csv`` prints the error table (``snakelab.metrics``);
+* ``export --frames N --out DIR`` writes a synthetic set in that layout (images and
+  ``labels.csv``), the standard benchmark's frames.
+
 Each command is a subparser with a handler in ``COMMANDS``; add more beside it.
 
 Failures end in one line on stderr and a non-zero exit code, never a traceback: a bad
@@ -21,6 +34,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from types import MappingProxyType
 
 import numpy as np
@@ -61,7 +75,157 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = MappingProxyType({"generate": _generate, "reproduce": _reproduce})
+def _parse_colors(text: str) -> np.ndarray:
+    """``"B,G,R;B,G,R;..."`` as an ``(n, 3)`` int array (ValueError naming the problem)."""
+    try:
+        rows = [[int(v) for v in part.split(",")] for part in text.split(";") if part.strip()]
+    except ValueError:
+        rows = None
+    if not rows or any(len(r) != 3 or min(r) < 0 or max(r) > 255 for r in rows):
+        raise ValueError(f"--colors must be B,G,R triples of integers 0..255 separated by ';', one per "
+                         f"segment (proximal first), got {text!r}")
+    return np.array(rows)
+
+
+def _progress(args) -> bool:
+    return not getattr(args, "no_progress", False)
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from . import io
+    from .persistence import model_paths
+    from .pipeline import StereoPipeline
+    from .segmentation import ColorSegmenter, preview_segmentation, propose_marker_colors
+
+    if args.colors is None and not args.pick_colors:
+        raise ValueError('give the marker colours with --colors "B,G,R;B,G,R;..." (BGR, proximal first) '
+                         "or let --pick-colors propose them")
+    if args.colors is not None and args.pick_colors:
+        raise ValueError("give either --colors or --pick-colors, not both")
+    labels = io.read_labels(args.labels)
+    lefts, rights = _read_pairs(labels.files, _progress(args))
+    n_seg = labels.n_segments
+    if args.pick_colors:
+        colors = propose_marker_colors(lefts[:10], n_seg)
+        text = ";".join(",".join(str(int(c)) for c in row) for row in colors)
+        preview = model_paths(args.model)[0].with_name(model_paths(args.model)[0].stem + "-colors.png") \
+            if args.preview is None else args.preview
+        seg = ColorSegmenter(segment_colors=colors).fit(lefts[0])
+        io.write_image(preview, preview_segmentation(lefts[0], seg))
+        print(f'proposed marker colours (BGR, proximal first): --colors "{text}"; preview: {preview}')
+    else:
+        colors = _parse_colors(args.colors)
+        if len(colors) != n_seg:
+            raise ValueError(f"--colors gives {len(colors)} colours, {args.labels} has {n_seg} segments")
+    pipe = StereoPipeline(segment_colors=colors, progress=_progress(args)).fit(lefts, rights, labels.euler)
+    npz, js = pipe.save(args.model)
+    print(f"fitted on {len(labels)} frames ({n_seg} segments, {pipe.image_size_[0]} x {pipe.image_size_[1]} "
+          f"px; {pipe.n_invisible_train_} segment samples not visible); model: {npz} + {js.name}")
+    return 0
+
+
+def _read_pairs(files, progress: bool):
+    """Every pair of ``files``, all of the first image's size, with a progress bar."""
+    from tqdm.auto import tqdm
+
+    lefts, rights = [], []
+    with tqdm(total=len(files), desc="reading images", disable=not progress) as bar:
+        for a, b in files.chunks(32):
+            lefts += a
+            rights += b
+            bar.update(len(a))
+    return lefts, rights
+
+
+def _estimates(args, files):
+    """The model's estimates [rad] of every pair of ``files``, in chunks."""
+    from tqdm.auto import tqdm
+
+    from .pipeline import StereoPipeline
+    from .shifts import resize as _resize
+
+    pipe = StereoPipeline.load(args.model)
+    size = pipe.image_size_
+    first = files.image_size
+    if tuple(first) != tuple(size) and not args.resize:
+        raise ValueError(f"the images are {first[0]} x {first[1]} px, the model was fitted on "
+                         f"{size[0]} x {size[1]} px: give --resize to resample them")
+    out = []
+    with tqdm(total=len(files), desc="estimating", disable=not _progress(args)) as bar:
+        for a, b in files.chunks(32, first):
+            if tuple(first) != tuple(size):
+                a, b = [_resize(x, size) for x in a], [_resize(x, size) for x in b]
+            out.append(pipe.predict_many(a, b, progress=False))
+            bar.update(len(a))
+    return pipe, np.concatenate(out)
+
+
+def _predict(args: argparse.Namespace) -> int:
+    from . import io
+
+    if (args.labels is None) == (args.left is None or args.right is None) or \
+            (args.labels is not None and (args.left is not None or args.right is not None)):
+        raise ValueError("give either --labels CSV or both --left DIR and --right DIR")
+    files = io.pairs_from_csv(args.labels) if args.labels else io.pairs_from_folders(args.left, args.right)
+    pipe, E = _estimates(args, files)
+    io.write_labels(args.out, files.left, files.right, E)
+    seen = np.all(np.isfinite(E), axis=2).mean(axis=0) * 100
+    print(f"{len(files)} frames -> {args.out}; estimated: " + ", ".join(
+        f"segment {k + 1} {v:.0f} %" for k, v in enumerate(seen)))
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from . import io
+    from .metrics import error_summary
+
+    labels = io.read_labels(args.labels)
+    pipe, E = _estimates(args, labels.files)
+    if E.shape != labels.euler.shape:
+        raise ValueError(f"the model estimates {E.shape[1]} segments, {args.labels} has {labels.n_segments}")
+    s = error_summary(E, labels.euler)
+    print(f"{args.labels}: {len(labels)} frames, {labels.n_segments} segments; model {args.model}")
+    print(f"{'':24s}{'median':>9s}{'alpha':>8s}{'beta':>8s}{'gamma':>8s}{'geodesic':>10s}{'estimated':>11s}")
+    n = len(labels)
+    print(f"{'all segments [deg]':24s}{s['overall']:9.2f}" + "".join(f"{v:8.2f}" for v in s["per_axis"])
+          + f"{s['geodesic']:10.2f}{s['n_estimated']:>6d}/{s['n_estimated'] + s['n_missing']}")
+    for k in range(labels.n_segments):
+        part = error_summary(E[:, k:k + 1], labels.euler[:, k:k + 1])
+        print(f"{f'segment {k + 1} [deg]':24s}{part['overall']:9.2f}"
+              + "".join(f"{v:8.2f}" for v in part["per_axis"])
+              + f"{part['geodesic']:10.2f}{part['n_estimated']:>6d}/{n}")
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from tqdm.auto import tqdm
+
+    from . import io
+    from .dataset import make_dataset
+    from .experiments import STANDARD_BENCHMARK
+
+    out = Path(args.out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise ValueError(f"--out {out} exists and is not an empty folder: choose a new one")
+    ds = make_dataset(args.frames, args.seed, args.workspace,
+                      render_options=dict(STANDARD_BENCHMARK["render_options"]), cache_dir=args.cache_dir,
+                      n_jobs=args.jobs, progress=False)
+    suffix = "." + args.format
+    paths = {"left": [], "right": []}
+    for i in tqdm(range(len(ds)), desc="writing images", disable=not _progress(args)):
+        frame = ds.frame(i)
+        for side in paths:
+            paths[side].append(io.write_image(out / side / f"frame_{i:06d}{suffix}", getattr(frame, side)))
+    csv_path = io.write_labels(out / "labels.csv", paths["left"], paths["right"], ds.targets)
+    print(f"{len(ds)} stereo frames ({ds.workspace} workspace, seed {ds.seed}) -> {out}/left, {out}/right; "
+          f"labels: {csv_path}")
+    return 0
+
+
+COMMANDS = MappingProxyType({"generate": _generate, "reproduce": _reproduce, "fit": _fit,
+                             "predict": _predict, "evaluate": _evaluate, "export": _export})
 """The handler of each command (read-only): ``handler(args) -> exit code``."""
 
 
@@ -126,6 +290,55 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--jobs", type=int, default=2, help="worker processes for data and descriptors (default 2)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bars")
     rep.set_defaults(handler=COMMANDS["reproduce"])
+
+    no_progress = {"action": "store_true", "help": "no progress bars"}
+    fit = sub.add_parser("fit", help="fit a pipeline on your labelled stereo images and save it",
+                         description="Fit a StereoPipeline on the pairs and angles of a labels CSV "
+                                     "(left,right,seg1_alpha,... in degrees, or seg1_theta,seg1_delta,...) "
+                                     "and save it as OUT.npz + OUT.json.")
+    fit.add_argument("labels", help="labels CSV (image paths relative to it)")
+    fit.add_argument("--model", required=True, help="where to save the model (OUT.npz + OUT.json)")
+    fit.add_argument("--colors", help='marker colours "B,G,R;B,G,R;..." (BGR 0..255, proximal first)')
+    fit.add_argument("--pick-colors", action="store_true",
+                     help="propose the marker colours from the first frame's K-means clusters")
+    fit.add_argument("--preview", help="where --pick-colors writes its preview PNG (default OUT-colors.png)")
+    fit.add_argument("--no-progress", **no_progress)
+    fit.set_defaults(handler=COMMANDS["fit"])
+
+    pred = sub.add_parser("predict", help="estimate the angles of stereo pairs with a saved model",
+                          description="Estimate every segment's ZYX Euler angles and write them as a "
+                                      "CSV in the labels' layout (degrees; empty cells: not visible).")
+    pred.add_argument("--model", required=True, help="a model saved by fit")
+    pred.add_argument("--labels", help="a CSV with columns left,right (paths relative to it)")
+    pred.add_argument("--left", help="folder of left images (matched to --right by sorted file name)")
+    pred.add_argument("--right", help="folder of right images")
+    pred.add_argument("--out", required=True, help="the CSV to write")
+    pred.add_argument("--resize", action="store_true", help="resample images of another size to the model's")
+    pred.add_argument("--no-progress", **no_progress)
+    pred.set_defaults(handler=COMMANDS["predict"])
+
+    ev = sub.add_parser("evaluate", help="print a saved model's errors on a labels CSV",
+                        description="Estimate the angles of a labels CSV's pairs and print the median "
+                                    "errors (all segments, per axis, per segment, geodesic) in degrees.")
+    ev.add_argument("labels", help="labels CSV")
+    ev.add_argument("--model", required=True, help="a model saved by fit")
+    ev.add_argument("--resize", action="store_true", help="resample images of another size to the model's")
+    ev.add_argument("--no-progress", **no_progress)
+    ev.set_defaults(handler=COMMANDS["evaluate"])
+
+    ex = sub.add_parser("export", help="write a synthetic stereo set as images and a labels CSV",
+                        description="Write frames of the standard benchmark (bench top, sensor noise) as "
+                                    "DIR/left/*.png, DIR/right/*.png and DIR/labels.csv, the layout "
+                                    "fit, predict and evaluate read.")
+    ex.add_argument("--frames", type=int, required=True, help="number of frames")
+    ex.add_argument("--out", type=_folder, required=True, help="a new (or empty) folder")
+    ex.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    ex.add_argument("--workspace", choices=("standard", "wide"), default="standard")
+    ex.add_argument("--format", choices=("png", "jpg"), default="png", help="image format (default png)")
+    ex.add_argument("--cache-dir", type=_folder, default=None, help=cache_help)
+    ex.add_argument("--jobs", type=int, default=1, help="worker processes for the configurations (default 1)")
+    ex.add_argument("--no-progress", **no_progress)
+    ex.set_defaults(handler=COMMANDS["export"])
     return parser
 
 
@@ -154,6 +367,14 @@ def _stop_workers(timeout: float = 3.0) -> None:
             child.join(1.0)
 
 
+def _one_line_warning(command: str):
+    """A ``warnings.showwarning`` that prints ``snakelab <command>: warning: ...`` on one line."""
+    def show(message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())
+        print(f"snakelab {command}: warning: {text} ({category.__name__})", file=sys.stderr)
+    return show
+
+
 def _describe(exc: OSError) -> str:
     """One line for a file-system error: what failed, on which file."""
     if exc.strerror and exc.filename is not None:
@@ -166,7 +387,9 @@ def _run(parser: argparse.ArgumentParser, argv) -> int:
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _raise_interrupted) if in_main else None
     try:
-        return args.handler(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning(args.command)
+            return args.handler(args)
     except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: no worker may outlive us
         if in_main:  # a second signal must not cut the clean-up short with a traceback
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
