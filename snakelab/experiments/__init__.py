@@ -18,10 +18,12 @@ over ``n_permutations`` random splits (the paper uses 3) and scored by
 * ``lookup_table_study`` -- the predecessor's look-up table against the RBF inverse map.
 * ``physics_study``, ``model_error_sweep``, ``model_error_vs_contact`` -- the
   constant-curvature model's error beside the vision estimator's, and as loads grow.
+* ``robustness_study`` -- how the pipeline degrades under shifts of the images and the
+  scene (light, noise, codecs, clutter, occlusion, a moved rig) and what the remedies fix.
 
 ``PAPER`` holds the paper's headline figures for the side-by-side tables. The studies
 live in one submodule per theme (``common``: benchmarks, splits and scores; ``paper``;
-``physics``; further themes beside them) and are all importable from here.
+``physics``; ``robustness``; further themes beside them) and are all importable from here.
 
 Examples
 --------
@@ -55,9 +57,10 @@ from .paper import (
     training_size_study,
 )
 from .physics import model_error_sweep, model_error_vs_contact, physics_study
+from .robustness import robustness_study
 
 __all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER", "PHYSICS_BENCHMARK",
            "STANDARD_BENCHMARK", "benchmark_dataset", "benchmark_features", "cross_validate_frames",
            "descriptor_comparison", "frame_splitter", "kernel_study", "lookup_table_study",
            "model_error_sweep", "model_error_vs_contact", "pca_dimensionality_study", "physics_study",
-           "stability_study", "training_size_study"]
+           "robustness_study", "stability_study", "training_size_study"]

@@ -1,0 +1,595 @@
+"""How the pipeline degrades when the images differ from the training ones, and what fixes it.
+
+One job: the robustness study of issue 11 (``robustness_study``) and its reproduce section.
+Pipelines are trained on clean frames of the standard benchmark (the first
+``n_train`` frames of ``experiments.STANDARD_BENCHMARK``: bench top, sensor noise 3) and
+predict the last ``n_test`` frames under each shift of ``SHIFTS`` at each strength:
+
+* image-level (``snakelab.shifts``): more sensor noise, blur, brightness, white balance,
+  JPEG, another camera resolution (rendered at that size, resized to the trained one);
+* scene-level (``snakelab.render`` / ``snakelab.camera``): another background (plain grey,
+  a coloured fabric), clutter of other colours, objects of a colour near a marker, an
+  occluding shaft, the rig moved or turned after training.
+
+Every shifted frame has a *clean twin*: the same frame as the benchmark renders it, so a
+shift's effect is told apart from the estimator's own error. Per frame (``frame_outcomes``)
+a pipeline is *silently wrong* when some segment's estimate moved by more than
+``WRONG_DEG`` (geodesic angle) from its estimate on the clean twin and is not NaN, and
+*flagged* when a segment estimated on the clean twin is NaN (not visible, or not trusted).
+The errors (overall, per segment, geodesic; ``snakelab.metrics``) are against the truth.
+
+The variants (``VARIANTS``) are the remedies, measured the same way: ``before`` is the
+pipeline as it was before this study (the paper's whole-frame labelling, no novelty check);
+``remedies`` the default pipeline (``pipeline.ROBUST_SEGMENTATION`` and the novelty check);
+``remedies + white balance`` adds the grey-world chroma normalisation of the segmenter;
+``randomized`` is ``before`` trained with domain randomisation (``randomized_frame``: random
+backgrounds, clutter, occluders, rig moves, resolutions and image shifts on the training
+frames); ``all`` combines them. Each (shift, strength) is one unit mapped with
+``joblib.Parallel`` over a module-level function, seeded by the frame indices only.
+
+Examples
+--------
+>>> wrong, flagged = frame_outcomes(np.zeros((2, 3, 3)), np.zeros((2, 3, 3)))
+>>> wrong.tolist(), flagged.tolist()
+([False, False], [False, False])
+"""
+
+from __future__ import annotations
+
+import warnings
+from types import MappingProxyType
+
+import numpy as np
+from joblib import Parallel, delayed
+
+from .. import metrics, shifts
+from ..camera import PinholeCamera, StereoRig
+from ..dataset import Dataset, frame_rng
+from ..estimation import ConfigurationEstimator
+from ..pipeline import PAPER_SEGMENTATION, StereoPipeline
+from ..render import Clutter, Occluder, render_shape
+from ..robot import Robot
+from .common import STANDARD_BENCHMARK, progress_bar
+
+__all__ = ["LEVELS", "SHIFTS", "TARGETS", "VARIANTS", "WRONG_DEG", "frame_outcomes", "randomized_frame",
+           "reproduce_figures", "reproduce_section", "reproduce_summary", "reproduce_table_rows",
+           "robustness_study", "shifted_frame"]
+
+WRONG_DEG = 10.0
+"""A segment whose estimate moved more than this [deg] from its clean twin's is wrong."""
+
+SHIFTS = MappingProxyType({
+    "noise": ("added sensor noise sigma [grey levels]", (2.0, 4.0, 8.0)),
+    "blur": ("blur sigma [px]", (0.5, 1.0, 2.0)),
+    "brightness": ("gain", (0.6, 0.7, 0.85, 1.15, 1.3, 1.4)),
+    "white_balance": ("white-balance shift s, gains (1-s, 1, 1+s)", (0.05, 0.1, 0.2)),
+    "jpeg": ("JPEG quality", (90, 60, 30)),
+    "resolution": ("camera resolution / trained resolution", (0.5, 0.75, 1.5)),
+    "background": ("background (trained: bench)", ("plain", "fabric")),
+    "clutter": ("objects of other colours", (2, 4, 8)),
+    "near_marker": ("objects of a colour near a marker", (1, 2, 3)),
+    "occlusion": ("occluding shaft radius [mm]", (2.0, 3.5, 5.0)),
+    "rig_translation": ("rig moved after training [mm]", (1.0, 3.0, 5.0)),
+    "rig_rotation": ("rig turned after training [deg]", (0.5, 1.0, 2.0)),
+})
+"""The study's shifts: ``name -> (what the strength is, strengths)``, read-only."""
+
+LEVELS = MappingProxyType({
+    "full": MappingProxyType({"n_train": 600, "n_test": 100, "strengths": None}),
+    "quick": MappingProxyType({"n_train": 60, "n_test": 6, "strengths": MappingProxyType({
+        name: (values[len(values) // 2],) for name, (_, values) in SHIFTS.items()})}),
+})
+"""Sizes of the reproduce section: training and test frames, strengths (None: ``SHIFTS``)."""
+
+VARIANTS = MappingProxyType({
+    "before": MappingProxyType({"segmentation": "paper", "white_balance": False, "randomized": False}),
+    "remedies": MappingProxyType({"segmentation": "robust", "white_balance": False, "randomized": False}),
+    "remedies + white balance": MappingProxyType({"segmentation": "robust", "white_balance": True,
+                                                  "randomized": False}),
+    "randomized": MappingProxyType({"segmentation": "paper", "white_balance": False, "randomized": True}),
+    "all": MappingProxyType({"segmentation": "robust", "white_balance": True, "randomized": True}),
+})
+"""The pipelines compared: segmentation (the paper's or ``pipeline.ROBUST_SEGMENTATION`` with
+the novelty check), grey-world white balance, training with domain randomisation."""
+
+TARGETS = MappingProxyType({"brightness": (0.7, 1.3), "rig_rotation": 1.0, "error_ratio": 1.3,
+                            "near_marker": 1, "silently_wrong": 0.02})
+"""Issue 11's targets: brightness 0.7-1.3 and a 1 deg rotation within 1.3 x the clean error; one
+distractor near a marker colour silently wrong in at most 2 % of the frames."""
+
+RANDOMIZATION = MappingProxyType({
+    "background": (("bench", 0.5), ("plain", 0.25), ("fabric", 0.25)),
+    "p_clutter": 0.5, "max_objects": 4, "p_near_marker": 0.3,
+    "p_occluder": 0.2, "p_moved": 0.5, "max_translation_mm": 5.0, "max_rotation_deg": 2.0,
+    "p_resolution": 0.2, "resolutions": (0.5, 0.75, 1.5),
+})
+"""How ``randomized_frame`` draws a training frame's conditions (the image shifts follow
+``shifts.DEFAULT_RANDOMIZATION``)."""
+
+
+def frame_outcomes(estimates, clean_estimates, wrong_deg: float = WRONG_DEG):
+    """Per frame: silently wrong, and flagged, against the same pipeline's clean-twin estimates.
+
+    Parameters
+    ----------
+    estimates, clean_estimates : array_like, shape (n, n_seg, 3)
+        ZYX Euler angles [rad] on the shifted frames and on their clean twins (NaN rows:
+        not visible or not trusted).
+    wrong_deg : float
+        Geodesic change [deg] beyond which an estimate is wrong.
+
+    Returns
+    -------
+    wrong : numpy.ndarray, shape (n,), bool
+        Some segment has a finite estimate that moved by more than ``wrong_deg``.
+    flagged : numpy.ndarray, shape (n,), bool
+        Some segment estimated on the clean twin is NaN here.
+
+    Raises
+    ------
+    ValueError
+        Arrays of different shapes.
+
+    Examples
+    --------
+    >>> a = np.zeros((2, 1, 3)); b = a.copy(); b[0, 0, 0] = np.radians(20); b[1] = np.nan
+    >>> [x.tolist() for x in frame_outcomes(b, a)]
+    [[True, False], [False, True]]
+    """
+    est = np.asarray(estimates, dtype=float)
+    ref = np.asarray(clean_estimates, dtype=float)
+    if est.shape != ref.shape or est.ndim != 3:
+        raise ValueError(f"estimates and clean_estimates must have one shape (n, n_seg, 3), got "
+                         f"{est.shape} and {ref.shape}")
+    moved = np.degrees(metrics.geodesic_errors(est, ref))
+    wrong = np.any(np.nan_to_num(moved, nan=0.0) > wrong_deg, axis=1)
+    missing = ~np.all(np.isfinite(est), axis=2) & np.all(np.isfinite(ref), axis=2)
+    return wrong, missing.any(axis=1)
+
+
+def _scaled_rig(rig: StereoRig, scale: float) -> StereoRig:
+    """The rig with cameras of ``scale`` times the resolution (same field of view)."""
+    cams = []
+    for cam in rig.cameras:
+        w, h = cam.image_size
+        size = (int(round(w * scale)), int(round(h * scale)))
+        sx, sy = size[0] / w, size[1] / h
+        K = np.array(cam.K, dtype=float)
+        K[0] *= sx
+        K[1] *= sy
+        K[0, 2] = (cam.K[0, 2] + 0.5) * sx - 0.5   # pixel centres, not corners, scale
+        K[1, 2] = (cam.K[1, 2] + 0.5) * sy - 0.5
+        cams.append(PinholeCamera(K, cam.dist, size, cam.R, cam.t))
+    return StereoRig(*cams)
+
+
+def _unit_vector(rng: np.random.Generator) -> np.ndarray:
+    v = rng.standard_normal(3)
+    return v / np.linalg.norm(v)
+
+
+def shifted_frame(shift: str, strength, robot: Robot, rig: StereoRig, shape, seed: int, index: int,
+                  render_options: dict) -> tuple[np.ndarray, np.ndarray]:
+    """One frame of the benchmark under a shift: its stereo pair, at the trained image size.
+
+    The frame is rendered as the benchmark renders it (``render_options`` and
+    ``dataset.frame_rng(seed, index)``), with the scene-level shift added; image-level
+    shifts are applied to the finished pair. ``shift="none"`` is the clean twin.
+
+    Parameters
+    ----------
+    shift : str
+        ``"none"`` or a key of ``SHIFTS``.
+    strength : float or str
+        The shift's strength (see ``SHIFTS``).
+    robot : snakelab.robot.Robot
+        The robot.
+    rig : snakelab.camera.StereoRig
+        The trained rig.
+    shape : snakelab.robot.RobotShape
+        The frame's shape.
+    seed : int
+        The data set's seed.
+    index : int
+        The frame's index (seeds everything the shift draws).
+    render_options : dict
+        The data set's render options.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(left, right)``, BGR uint8 of ``rig.image_size``.
+
+    Raises
+    ------
+    ValueError
+        An unknown shift or a bad strength.
+
+    Examples
+    --------
+    >>> from snakelab.robot import Robot
+    >>> robot, rig = Robot(), StereoRig.default()
+    >>> shape = robot.shape(np.array([[np.pi / 2 - 0.4, 0.3]] * 3))
+    >>> left, right = shifted_frame("resolution", 0.5, robot, rig, shape, 0, 5, {})
+    >>> left.shape
+    (480, 640, 3)
+    """
+    opts = dict(render_options)
+    rng = np.random.default_rng([seed, index, 11])  # what the shift draws, apart from the frame's
+    moved_rig = rig
+    if shift == "background":
+        opts["background"] = str(strength)
+    elif shift in ("clutter", "near_marker"):
+        n = int(strength)
+        opts["clutter"] = Clutter(n_objects=n, n_near_marker=n if shift == "near_marker" else 0)
+    elif shift == "occlusion":
+        r = float(strength) / 1000.0
+        opts["occluder"] = Occluder.random(rng, rig, shape, disk_radius=robot.disk_radius, radius=(r, r))
+    elif shift == "rig_translation":
+        moved_rig = rig.moved(translation=_unit_vector(rng) * float(strength) / 1000.0)
+    elif shift == "rig_rotation":
+        moved_rig = rig.moved(rotation=_unit_vector(rng) * np.radians(float(strength)))
+    elif shift == "resolution":
+        moved_rig = _scaled_rig(rig, float(strength))
+    elif shift != "none" and shift not in shifts.SHIFTS:
+        raise ValueError(f"shift must be 'none' or one of {sorted(SHIFTS)}, got {shift!r}")
+    frame = render_shape(robot, moved_rig, shape, frame_rng(seed, index), **opts)
+    left, right = frame.left, frame.right
+    if shift == "resolution":
+        left, right = shifts.resize(left, rig.image_size), shifts.resize(right, rig.image_size)
+    elif shift in shifts.SHIFTS:
+        left = shifts.apply_shift(shift, left, strength, rng)
+        right = shifts.apply_shift(shift, right, strength, rng)
+    return left, right
+
+
+def randomized_frame(robot: Robot, rig: StereoRig, shape, seed: int, index: int,
+                     render_options: dict) -> tuple[np.ndarray, np.ndarray]:
+    """A training frame under random conditions (domain randomisation, ``RANDOMIZATION``).
+
+    Parameters
+    ----------
+    robot : snakelab.robot.Robot
+        The robot.
+    rig : snakelab.camera.StereoRig
+        The trained rig.
+    shape : snakelab.robot.RobotShape
+        The frame's shape.
+    seed : int
+        The data set's seed.
+    index : int
+        The frame's index (seeds the conditions).
+    render_options : dict
+        The data set's render options (the background is drawn anew).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(left, right)``, BGR uint8 of ``rig.image_size``.
+
+    Examples
+    --------
+    >>> from snakelab.robot import Robot
+    >>> robot, rig = Robot(), StereoRig.default()
+    >>> shape = robot.shape(np.array([[np.pi / 2 - 0.4, 0.3]] * 3))
+    >>> a = randomized_frame(robot, rig, shape, 0, 3, {})
+    >>> bool(np.array_equal(a[0], randomized_frame(robot, rig, shape, 0, 3, {})[0]))
+    True
+    """
+    R = RANDOMIZATION
+    rng = np.random.default_rng([seed, index, 23])
+    opts = dict(render_options)
+    kinds, weights = zip(*R["background"], strict=True)
+    opts["background"] = str(rng.choice(kinds, p=np.array(weights) / sum(weights)))
+    if rng.random() < R["p_clutter"]:
+        n = int(rng.integers(1, R["max_objects"] + 1))
+        opts["clutter"] = Clutter(n_objects=n, n_near_marker=int(rng.random() < R["p_near_marker"]))
+    if rng.random() < R["p_occluder"]:
+        opts["occluder"] = Occluder.random(rng, rig, shape, disk_radius=robot.disk_radius)
+    view = rig
+    if rng.random() < R["p_moved"]:
+        view = view.moved(rotation=_unit_vector(rng) * np.radians(R["max_rotation_deg"]) * rng.random(),
+                          translation=_unit_vector(rng) * R["max_translation_mm"] / 1000 * rng.random())
+    scale = 1.0
+    if rng.random() < R["p_resolution"]:
+        scale = float(rng.choice(R["resolutions"]))
+        view = _scaled_rig(view, scale)
+    frame = render_shape(robot, view, shape, frame_rng(seed, index), **opts)
+    left, right = frame.left, frame.right
+    if scale != 1.0:
+        left, right = shifts.resize(left, rig.image_size), shifts.resize(right, rig.image_size)
+    return shifts.randomize_pair(left, right, rng)
+
+
+def _pipeline(spec, estimator) -> StereoPipeline:
+    seg = {"white_balance": True} if spec["white_balance"] else {}
+    if spec["segmentation"] == "paper":
+        return StereoPipeline(segmenter_options={**PAPER_SEGMENTATION, **seg}, max_novelty=None,
+                              estimator=estimator, on_suspicious_input="ignore")
+    return StereoPipeline(segmenter_options=seg or None, estimator=estimator, on_suspicious_input="ignore")
+
+
+def _unit(shift, strength, indices, dataset: Dataset, pipelines: dict) -> dict:
+    """Every pipeline's estimates on the test frames under one (shift, strength)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # segments missing from a fit frame, etc.
+        pairs = [shifted_frame(shift, strength, dataset.robot, dataset.rig, dataset.shape(i), dataset.seed,
+                               int(i), dataset.render_options) for i in indices]
+        L, R = [p[0] for p in pairs], [p[1] for p in pairs]
+        return {name: pipe.predict_many(L, R, progress=False) for name, pipe in pipelines.items()}
+
+
+def _train(dataset: Dataset, indices, randomized: bool, n_jobs: int):
+    """The training pairs: the benchmark's frames, or the same shapes under random conditions
+    (frame ``indices[0]`` is left clean: the segmenter is fitted on it)."""
+    if not randomized:
+        frames = [dataset.frame(int(i)) for i in indices]
+        return [f.left for f in frames], [f.right for f in frames]
+    pairs = Parallel(n_jobs=n_jobs)(
+        delayed(randomized_frame)(dataset.robot, dataset.rig, dataset.shape(int(i)), dataset.seed, int(i),
+                                  dataset.render_options) for i in indices[1:])
+    first = dataset.frame(int(indices[0]))
+    return [first.left] + [p[0] for p in pairs], [first.right] + [p[1] for p in pairs]
+
+
+def _summary(est, clean, truth) -> dict:
+    wrong, flagged = frame_outcomes(est, clean)
+    s = metrics.error_summary(est, truth)
+    absolute = np.degrees(metrics.geodesic_errors(est, truth))
+    return {"overall": s["overall"], "per_segment": s["per_segment"], "geodesic": s["geodesic"],
+            "per_segment_geodesic": s["per_segment_geodesic"],
+            "silently_wrong": float(wrong.mean()), "flagged": float(flagged.mean()),
+            "wrong_vs_truth": float(np.mean(np.any(np.nan_to_num(absolute) > WRONG_DEG, axis=1)))}
+
+
+def robustness_study(dataset: Dataset, n_train: int = 600, n_test: int = 100, *, strengths=None,
+                     variants=None, estimator=None, n_jobs: int = 2, progress: bool = True) -> dict:
+    """Train on clean frames, test under every shift and strength, with and without the remedies.
+
+    Parameters
+    ----------
+    dataset : snakelab.dataset.Dataset
+        The benchmark (e.g. ``experiments.benchmark_dataset()``); its first ``n_train``
+        frames train, its last ``n_test`` frames test.
+    n_train : int
+        Training frames, at least 20.
+    n_test : int
+        Test frames per (shift, strength), at least 1.
+    strengths : mapping of str to sequence or None
+        ``{shift: strengths}`` to run (None: every shift of ``SHIFTS`` at its strengths).
+    variants : sequence of str or None
+        Names from ``VARIANTS`` (None: all).
+    estimator : ConfigurationEstimator or None
+        The estimator of every pipeline (cloned); None: ``ConfigurationEstimator.paper()``,
+        so that the study does not move when the pipeline's default estimator does.
+    n_jobs : int
+        joblib workers over the (shift, strength) units.
+    progress : bool
+        A ``tqdm.auto`` bar over the units.
+
+    Returns
+    -------
+    dict
+        ``variants``, ``n_train``, ``n_test``, ``wrong_deg``; ``clean``: per variant the
+        summary on the clean test frames; ``shifts``: per shift its ``unit``,
+        ``strengths`` and per variant lists over the strengths of ``overall``,
+        ``per_segment`` (per strength a list per segment), ``geodesic``,
+        ``per_segment_geodesic``, ``silently_wrong``, ``flagged``, ``wrong_vs_truth``
+        (fractions of frames); ``targets``: issue 11's targets checked.
+
+    Raises
+    ------
+    ValueError
+        Too few frames, an unknown shift or variant.
+
+    Examples
+    --------
+    >>> from snakelab.experiments import benchmark_dataset
+    >>> r = robustness_study(benchmark_dataset(40, progress=False), 30, 4,  # doctest: +SKIP
+    ...                      strengths={"blur": (1.0,)}, variants=["before"], progress=False)
+    >>> r["shifts"]["blur"]["before"]["overall"]  # doctest: +SKIP
+    [...]
+    """
+    n = len(dataset)
+    if not (isinstance(n_train, (int, np.integer)) and isinstance(n_test, (int, np.integer))):
+        raise TypeError(f"n_train and n_test must be integers, got {n_train!r} and {n_test!r}")
+    if n_train < 20 or n_test < 1 or n_train + n_test > n:
+        raise ValueError(f"n_train (>= 20) + n_test (>= 1) must fit the data set's {n} frames, got "
+                         f"{n_train} + {n_test}")
+    chosen = {k: tuple(v) for k, (_, v) in SHIFTS.items()} if strengths is None else {
+        k: tuple(v) for k, v in dict(strengths).items()}
+    unknown = sorted(set(chosen) - set(SHIFTS))
+    if unknown:
+        raise ValueError(f"unknown shifts {unknown} (known: {sorted(SHIFTS)})")
+    names = list(VARIANTS) if variants is None else list(variants)
+    if not names or set(names) - set(VARIANTS):
+        raise ValueError(f"variants must be names from {list(VARIANTS)}, got {variants!r}")
+    est = ConfigurationEstimator.paper() if estimator is None else estimator
+    train_idx = np.arange(n_train)
+    test_idx = np.arange(n - n_test, n)
+    E_train, E_test = dataset.targets[:n_train], dataset.targets[test_idx]
+    pipelines = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for randomized in progress_bar((False, True), 2, "robustness: training", progress):
+            group = [v for v in names if VARIANTS[v]["randomized"] == randomized]
+            if group:  # one set of training images in memory at a time
+                L, R = _train(dataset, train_idx, randomized, n_jobs)
+                for name in group:
+                    pipelines[name] = _pipeline(VARIANTS[name], est).fit(L, R, E_train)
+                del L, R
+    pipelines = {v: pipelines[v] for v in names}
+    units = [("none", None)] + [(k, s) for k, vals in chosen.items() for s in vals]
+    runs = Parallel(n_jobs=n_jobs)(delayed(_unit)(k, s, test_idx, dataset, pipelines)
+                                   for k, s in progress_bar(units, len(units), "robustness: shifts", progress))
+    clean = runs[0]
+    out = {"variants": names, "n_train": int(n_train), "n_test": int(n_test), "wrong_deg": WRONG_DEG,
+           "clean": {v: _summary(clean[v], clean[v], E_test) for v in names}, "shifts": {}}
+    for (k, s), run in zip(units[1:], runs[1:], strict=True):
+        entry = out["shifts"].setdefault(k, {"unit": SHIFTS[k][0], "strengths": [],
+                                             **{v: {} for v in names}})
+        entry["strengths"].append(s)
+        for v in names:
+            for key, value in _summary(run[v], clean[v], E_test).items():
+                entry[v].setdefault(key, []).append(value)
+    out["targets"] = check_targets(out)
+    return out
+
+
+def check_targets(result: dict) -> dict:
+    """Issue 11's targets (``TARGETS``) in a study result, per variant.
+
+    Parameters
+    ----------
+    result : dict
+        As returned by ``robustness_study``.
+
+    Returns
+    -------
+    dict
+        Per variant: ``brightness_error_ratio`` (the largest overall error over the
+        brightness strengths in the target's range, over the clean error),
+        ``rotation_error_ratio`` (at the target's rotation), ``near_marker_silently_wrong``
+        (fraction of frames, one distractor); NaN where the study did not run that
+        setting; and ``met`` (all three within the targets, where measured).
+
+    Examples
+    --------
+    >>> check_targets({"variants": [], "shifts": {}, "clean": {}})
+    {}
+    """
+    T = TARGETS
+    out = {}
+    for v in result["variants"]:
+        clean = result["clean"][v]["overall"]
+        row = {"brightness_error_ratio": np.nan, "rotation_error_ratio": np.nan,
+               "near_marker_silently_wrong": np.nan}
+        sh = result["shifts"]
+        if "brightness" in sh:
+            lo, hi = T["brightness"]
+            vals = [e for s, e in zip(sh["brightness"]["strengths"], sh["brightness"][v]["overall"], strict=True)
+                    if lo - 1e-9 <= s <= hi + 1e-9]
+            if vals:
+                row["brightness_error_ratio"] = float(np.max(vals) / clean)
+        for key, name, field in (("rig_rotation", "rotation_error_ratio", "overall"),
+                                 ("near_marker", "near_marker_silently_wrong", "silently_wrong")):
+            if key in sh and T[key] in sh[key]["strengths"]:
+                value = sh[key][v][field][sh[key]["strengths"].index(T[key])]
+                row[name] = float(value / clean) if field == "overall" else float(value)
+        checks = [row["brightness_error_ratio"] <= T["error_ratio"], row["rotation_error_ratio"] <= T["error_ratio"],
+                  row["near_marker_silently_wrong"] <= T["silently_wrong"]]
+        measured = [np.isfinite(x) for x in (row["brightness_error_ratio"], row["rotation_error_ratio"],
+                                             row["near_marker_silently_wrong"])]
+        row["met"] = bool(all(c for c, m in zip(checks, measured, strict=True) if m) and any(measured))
+        out[v] = row
+    return out
+
+
+# ---------------------------------------------------------------- the reproduce section
+
+def reproduce_section(ctx) -> dict:
+    """The study at ``ctx.level`` on the standard benchmark, cached (the section protocol).
+
+    Parameters
+    ----------
+    ctx : snakelab.reproduce.SectionContext
+        Level, seed, cache, workers, progress and the benchmark's data set.
+
+    Returns
+    -------
+    dict
+        ``{"robustness": result}``.
+    """
+    from .._files import code_digest
+
+    cfg = LEVELS[ctx.level]
+    strengths = None if cfg["strengths"] is None else {k: tuple(v) for k, v in cfg["strengths"].items()}
+    manifest = {"n_train": cfg["n_train"], "n_test": cfg["n_test"],
+                "strengths": strengths or {k: list(v) for k, (_, v) in SHIFTS.items()},
+                "variants": list(VARIANTS), "benchmark": dict(STANDARD_BENCHMARK["render_options"]),
+                # the study also runs these modules' code (the section's own is added by reproduce)
+                "code": code_digest(("shifts", "render", "camera", "pipeline", "segmentation"))}
+    return {"robustness": ctx.cached("robustness", manifest, lambda: robustness_study(
+        ctx.dataset, cfg["n_train"], cfg["n_test"], strengths=strengths, n_jobs=ctx.n_jobs,
+        progress=ctx.progress))}
+
+
+def reproduce_summary(results: dict) -> dict:
+    """Headline figures of the study for ``results/summary.json``.
+
+    Parameters
+    ----------
+    results : dict
+        The merged study results (``results["robustness"]``).
+
+    Returns
+    -------
+    dict
+        ``robustness_clean_error_deg`` (per variant), ``robustness_brightness_ratio``,
+        ``robustness_rotation_ratio``, ``robustness_near_marker_wrong`` (per variant) and
+        ``robustness_targets_met`` (per variant).
+    """
+    r = results["robustness"]
+    t = r["targets"]
+    return {"robustness_clean_error_deg": {v: r["clean"][v]["overall"] for v in r["variants"]},
+            "robustness_brightness_ratio": {v: t[v]["brightness_error_ratio"] for v in r["variants"]},
+            "robustness_rotation_ratio": {v: t[v]["rotation_error_ratio"] for v in r["variants"]},
+            "robustness_near_marker_wrong": {v: t[v]["near_marker_silently_wrong"] for v in r["variants"]},
+            "robustness_targets_met": {v: t[v]["met"] for v in r["variants"]}}
+
+
+def reproduce_table_rows(summary: dict) -> list[tuple[str, str, str]]:
+    """Rows of the side-by-side table: the targets, before and with the remedies.
+
+    Parameters
+    ----------
+    summary : dict
+        With the keys of ``reproduce_summary``.
+
+    Returns
+    -------
+    list of tuple of str
+        ``(quantity, paper, snakelab)``.
+    """
+    s = summary
+    rows = []
+    for v in ("before", "remedies", "all"):
+        if v not in s["robustness_clean_error_deg"]:
+            continue
+        rows.append((f"robustness [{v}]: clean error; brightness 0.7-1.3 / 1 deg rotation error ratio",
+                     "- (target <= 1.3 x)",
+                     f"{s['robustness_clean_error_deg'][v]:.2f} deg; {s['robustness_brightness_ratio'][v]:.2f} x"
+                     f" / {s['robustness_rotation_ratio'][v]:.2f} x"))
+        rows.append((f"robustness [{v}]: frames silently wrong > 10 deg, 1 distractor near a marker",
+                     "- (target <= 2 %)", f"{100 * s['robustness_near_marker_wrong'][v]:.1f} %"))
+    return rows
+
+
+def reproduce_figures(results: dict, out_dir) -> list:
+    """The study's figure: error against each shift's strength, per variant.
+
+    Parameters
+    ----------
+    results : dict
+        The merged study results.
+    out_dir : pathlib.Path
+        An existing folder.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
+    import matplotlib.pyplot as plt
+
+    from ..plotting.robustness import plot_robustness
+    from ..style import use_style
+
+    use_style()
+    paths = []
+    for metric, name in (("overall", "robustness-error.png"), ("silently_wrong", "robustness-wrong.png")):
+        fig = plot_robustness(results["robustness"], metric)
+        fig.savefig(out_dir / name)
+        plt.close(fig)
+        paths.append(out_dir / name)
+    return paths
