@@ -1,0 +1,863 @@
+"""Tracking over time: a recursive Bayesian filter over the robot's state, fed by per-frame estimates.
+
+The paper (Sec. VI) names tracking as future work: along a smooth motion the angles change
+slowly, so each frame's estimate can lean on the last ones. ``ConfigurationTracker`` is an
+unscented Kalman filter (``filterpy.kalman.UnscentedKalmanFilter``) whose measurement is
+the per-frame estimator's output, the ZYX Euler angles ``e_k = [alpha, beta, gamma]`` of
+every segment's end disk ``(n_seg, 3)`` [rad].
+
+State-space model (constant velocity, frame interval ``dt = 1 / fps``)::
+
+    x_t = [p_t, v_t],   p_{t+1} = p_t + v_t dt + w_p,   v_{t+1} = v_t + w_v,
+    z_t = h(p_t) + r_t,  r_t ~ N(0, R),   [w_p, w_v] ~ N(0, Q),
+    Q = q * [[dt^4/4, dt^3/2], [dt^3/2, dt^2]]  (per position component: white acceleration)
+
+with two choices of the position ``p`` (``model=``):
+
+* ``"euler"``: ``p`` is the measured angles themselves (``3 n_seg`` values), ``h`` the
+  identity; angles wrap: the state's and the measurement's residuals are wrapped to
+  ``(-pi, pi]`` and the means of sigma points are taken relative to the central one, so
+  a motion across +-180 deg gives no jump.
+* ``"constant_curvature"``: ``p`` is every segment's *bend vector* ``b_k = phi_k (cos
+  delta_k, sin delta_k)`` (bending angle ``phi = theta0 - theta_L`` and bending plane,
+  ``2 n_seg`` values), ``h(b)`` the chain's Euler angles (``kinematics.chain``, eqs. 2, 5,
+  9). The segment's relative rotation is then a rotation about an axis in its base plane,
+  the constant-curvature constraint: 9 measured angles are explained by 6 numbers. The bend
+  vector is smooth where ``(theta_L, delta)`` is not (``delta`` is undefined when straight).
+
+Noise comes from data (``fit``): the measurement noise ``R`` per segment (a 3 x 3 block over
+its three axes) is a robust covariance (``sklearn.covariance.MinCovDet``) of the estimator's
+wrapped residuals on held-out training frames; the process noise ``q`` per position
+component is the mean squared acceleration of training trajectories (second differences of
+their true states over ``dt^2``), optionally rescaled by maximum likelihood of the
+innovations on measured training sequences.
+
+Each ``step``: predict; a segment whose measurement is NaN (not visible) contributes
+nothing (prediction only); a visible segment whose innovation's squared Mahalanobis
+distance ``y_k^T S_kk^{-1} y_k`` exceeds the chi-square quantile ``gate`` (3 degrees of
+freedom, 99 % by default) is rejected and counted; after ``reset_after`` rejections of a
+segment in a row the filter's covariance is inflated to its initial value and the
+measurement accepted (the filter, not the estimator, is then taken to be wrong). A segment
+not measured for more than ``max_coast`` frames, or never seen, is NaN in the output.
+``run`` filters a whole sequence causally (frame ``t`` sees only frames ``<= t``);
+``smooth`` adds the Rauch-Tung-Striebel backward pass (offline, for analysis).
+
+The tracking error measures (per-frame error percentiles, jitter, lag, the lag-1
+autocorrelation of the error) are ``tracking_errors``, ``jitter_deg``, ``lag_frames`` and
+``error_autocorrelation``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.common import Q_discrete_white_noise
+from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
+from scipy.linalg import cholesky
+from scipy.optimize import minimize_scalar
+from scipy.stats import chi2
+from sklearn.base import BaseEstimator
+from sklearn.covariance import MinCovDet
+from sklearn.utils.validation import check_is_fitted
+
+from . import kinematics
+from ._checks import as_float_array, check_int_range, check_number_range
+from .metrics import angle_errors, wrap_angle
+
+__all__ = ["MODELS", "ConfigurationTracker", "TrackingRun", "bend_vectors", "configs_from_bend",
+           "error_autocorrelation", "jitter_deg", "lag_frames", "tracking_errors"]
+
+MODELS = ("euler", "constant_curvature")
+"""State models of ``ConfigurationTracker`` (see the module docstring)."""
+
+_INIT_BEND_SD = np.radians(10.0)    # initial sd of a bend-vector component never measured
+_MIN_VAR = np.radians(0.05) ** 2    # floor of every learned variance [rad^2]
+
+
+# ====================================================================== kinematics helpers
+
+def bend_vectors(configs) -> np.ndarray:
+    """Bend vectors ``phi (cos delta, sin delta)`` of configurations, ``phi = theta0 - theta_L``.
+
+    Parameters
+    ----------
+    configs : array_like, shape (..., n_seg, 2)
+        Rows ``[theta_L, delta]`` [rad].
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg, 2)
+        Bend vectors [rad]; smooth where ``delta`` is not (a straight segment is ``(0, 0)``).
+
+    Examples
+    --------
+    >>> bend_vectors([[np.pi / 2 - 0.5, np.pi / 2]]).round(6).tolist()
+    [[0.0, 0.5]]
+    """
+    configs = kinematics.check_configs(configs)
+    phi = kinematics.THETA0 - configs[..., 0]
+    return np.stack([phi * np.cos(configs[..., 1]), phi * np.sin(configs[..., 1])], axis=-1)
+
+
+def configs_from_bend(b) -> np.ndarray:
+    """Configurations ``[theta_L, delta]`` of bend vectors (inverse of ``bend_vectors``).
+
+    Parameters
+    ----------
+    b : array_like, shape (..., n_seg, 2)
+        Bend vectors [rad], length at most ``pi``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg, 2)
+        ``theta_L = theta0 - |b|``, ``delta = atan2(b_y, b_x)`` (0 for a straight segment).
+
+    Raises
+    ------
+    ValueError
+        A bend vector longer than ``pi`` (a segment bent past full reversal).
+
+    Examples
+    --------
+    >>> cfg = np.array([[1.0, -2.0], [0.3, 3.0]])
+    >>> np.allclose(configs_from_bend(bend_vectors(cfg)), cfg)
+    True
+    """
+    b = as_float_array(b, "b")
+    phi = np.hypot(b[..., 0], b[..., 1])
+    if np.any(phi > np.pi):
+        raise ValueError(f"bend vectors must be at most pi rad long, got {phi.max():.6g}")
+    return np.stack([kinematics.THETA0 - phi, np.arctan2(b[..., 1], b[..., 0])], axis=-1)
+
+
+def _euler_of_bend(b: np.ndarray) -> np.ndarray:
+    """``(..., n_seg, 3)`` Euler angles of the chain of bend vectors ``(..., n_seg, 2)``."""
+    phi = np.minimum(np.hypot(b[..., 0], b[..., 1]), np.pi)
+    configs = np.stack([kinematics.THETA0 - phi, np.arctan2(b[..., 1], b[..., 0])], axis=-1)
+    return kinematics.euler_zyx(kinematics.chain(configs))
+
+
+def _bend_of_euler(E: np.ndarray) -> np.ndarray:
+    """Bend vectors ``(..., n_seg, 2)`` of base-frame Euler angles (the twist is dropped)."""
+    R0 = kinematics.rotation_from_euler_zyx(E)
+    rel = R0.copy()
+    rel[..., 1:, :, :] = np.swapaxes(R0[..., :-1, :, :], -1, -2) @ R0[..., 1:, :, :]
+    theta_L, delta = kinematics.segment_configuration(rel)
+    phi = kinematics.THETA0 - theta_L
+    return np.stack([phi * np.cos(delta), phi * np.sin(delta)], axis=-1)
+
+
+# ====================================================================== error measures
+
+def _check_sequence(E, name: str) -> np.ndarray:
+    E = as_float_array(E, name, finite=False)
+    if E.ndim != 3 or E.shape[2] != 3:
+        raise ValueError(f"{name} must have shape (n_frames, n_seg, 3) (ZYX Euler angles in rad), "
+                         f"got {E.shape}")
+    return E
+
+
+def _check_pair(E_est, E_true):
+    E_est, E_true = _check_sequence(E_est, "E_est"), _check_sequence(E_true, "E_true")
+    if E_est.shape != E_true.shape:
+        raise ValueError(f"E_est {E_est.shape} and E_true {E_true.shape} must have the same shape")
+    return E_est, E_true
+
+
+def tracking_errors(E_est, E_true) -> dict:
+    """Per-segment error percentiles of an estimated sequence, in degrees.
+
+    Parameters
+    ----------
+    E_est, E_true : array_like, shape (n_frames, n_seg, 3)
+        Estimated (NaN: missing) and true ZYX Euler angles [rad].
+
+    Returns
+    -------
+    dict
+        ``median``, ``p95`` (pooled over segments and axes), ``per_segment_median``,
+        ``per_segment_p95`` (lists, three axes pooled) and ``n_missing`` (segment-frames
+        without an estimate).
+
+    Examples
+    --------
+    >>> E = np.zeros((4, 1, 3))
+    >>> tracking_errors(E + np.radians(2.0), E)["median"]
+    2.0
+    """
+    E_est, E_true = _check_pair(E_est, E_true)
+    err = np.degrees(angle_errors(E_est, E_true))
+    n_seg = err.shape[1]
+
+    def pct(x, q):
+        x = x[np.isfinite(x)]
+        return float(np.percentile(x, q)) if x.size else float("nan")
+    return {"median": pct(err, 50), "p95": pct(err, 95),
+            "per_segment_median": [pct(err[:, k], 50) for k in range(n_seg)],
+            "per_segment_p95": [pct(err[:, k], 95) for k in range(n_seg)],
+            "n_missing": int(np.sum(~np.all(np.isfinite(E_est), axis=-1)))}
+
+
+def jitter_deg(E_est, E_true, per_segment: bool = False):
+    """Median frame-to-frame change of the estimate beyond the true change, in degrees.
+
+    ``|wrap((e_t - e_{t-1}) - (e*_t - e*_{t-1}))|`` pooled over axes (and segments), the
+    median over consecutive frames where both estimates exist.
+
+    Parameters
+    ----------
+    E_est, E_true : array_like, shape (n_frames, n_seg, 3)
+        Estimated and true ZYX Euler angles [rad].
+    per_segment : bool
+        One value per segment instead of one pooled value.
+
+    Returns
+    -------
+    float or list of float
+        Degrees (NaN if no two consecutive estimates exist).
+
+    Examples
+    --------
+    >>> E = np.zeros((5, 1, 3))
+    >>> E_est = E.copy()
+    >>> E_est[::2] += np.radians(1.0)  # +-1 deg flicker
+    >>> jitter_deg(E_est, E)
+    1.0
+    """
+    E_est, E_true = _check_pair(E_est, E_true)
+    d = np.degrees(np.abs(wrap_angle(np.diff(E_est, axis=0) - np.diff(E_true, axis=0))))
+
+    def med(x):
+        x = x[np.isfinite(x)]
+        return float(np.median(x)) if x.size else float("nan")
+    if per_segment:
+        return [med(d[:, k]) for k in range(d.shape[1])]
+    return med(d)
+
+
+def lag_frames(E_est, E_true, max_lag: int = 10) -> float:
+    """Delay of an estimated sequence behind the truth, by cross-correlation, in frames.
+
+    For every segment and axis the true angle's and the estimate's frame-to-frame changes
+    (NaN steps left out) are cross-correlated at integer lags in ``[-max_lag, max_lag]``;
+    the correlations are summed over segments and axes and the peak is refined by a
+    parabola through its neighbours. Positive: the estimate comes later than the truth.
+
+    Parameters
+    ----------
+    E_est, E_true : array_like, shape (n_frames, n_seg, 3)
+        Estimated and true ZYX Euler angles [rad].
+    max_lag : int
+        Largest lag searched [frames], ``>= 1``.
+
+    Returns
+    -------
+    float
+        The lag [frames]; NaN for a sequence too short or without motion.
+
+    Examples
+    --------
+    >>> t = np.arange(200) / 30.0
+    >>> E = np.zeros((200, 1, 3))
+    >>> E[:, 0, 0] = np.sin(2 * t)
+    >>> late = np.roll(E, 2, axis=0)
+    >>> round(lag_frames(late[5:], E[5:]), 1)
+    2.0
+    """
+    E_est, E_true = _check_pair(E_est, E_true)
+    max_lag = check_int_range(max_lag, "max_lag", 1, 10_000)
+    d_est = wrap_angle(np.diff(E_est, axis=0)).reshape(len(E_est) - 1, -1)
+    d_true = wrap_angle(np.diff(E_true, axis=0)).reshape(len(E_true) - 1, -1)
+    n = len(d_est)
+    if n <= 2 * max_lag + 2:
+        return float("nan")
+    lags = np.arange(-max_lag, max_lag + 1)
+    score = np.zeros(len(lags))
+    for j in range(d_est.shape[1]):
+        a, b = d_true[:, j], d_est[:, j]
+        for i, lag in enumerate(lags):
+            x, y = (a[:n - lag], b[lag:]) if lag >= 0 else (a[-lag:], b[:n + lag])
+            ok = np.isfinite(x) & np.isfinite(y)
+            if ok.sum() > 2:
+                x0, y0 = x[ok] - x[ok].mean(), y[ok] - y[ok].mean()
+                den = np.sqrt(np.sum(x0 ** 2) * np.sum(y0 ** 2))
+                if den > 0:
+                    score[i] += np.sum(x0 * y0) / den
+    if not np.any(score):
+        return float("nan")
+    i = int(np.argmax(score))
+    if 0 < i < len(lags) - 1:
+        a, b, c = score[i - 1], score[i], score[i + 1]
+        den = a - 2 * b + c
+        shift = 0.5 * (a - c) / den if den < 0 else 0.0
+        return float(lags[i] + shift)
+    return float(lags[i])
+
+
+def error_autocorrelation(E_est, E_true, lag: int = 1) -> list:
+    """Lag-``lag`` autocorrelation of the signed wrapped error, per segment.
+
+    Near 1: the error is a smooth (systematic) function of the configuration, which no
+    filter can average away; near 0: white, removable by averaging. Per segment the three
+    axes' correlations are averaged.
+
+    Parameters
+    ----------
+    E_est, E_true : array_like, shape (n_frames, n_seg, 3)
+        Estimated and true ZYX Euler angles [rad].
+    lag : int
+        Frames, ``>= 1``.
+
+    Returns
+    -------
+    list of float
+        One per segment (NaN where too few consecutive estimates exist).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> E = np.zeros((2000, 1, 3))
+    >>> white = rng.normal(0.0, 0.01, E.shape)
+    >>> round(error_autocorrelation(E + white, E)[0], 1)
+    0.0
+    """
+    E_est, E_true = _check_pair(E_est, E_true)
+    lag = check_int_range(lag, "lag", 1, max(len(E_est) - 2, 1))
+    r = wrap_angle(E_est - E_true)
+    out = []
+    for k in range(r.shape[1]):
+        cs = []
+        for a in range(3):
+            x, y = r[:-lag, k, a], r[lag:, k, a]
+            ok = np.isfinite(x) & np.isfinite(y)
+            if ok.sum() > 3 and np.std(x[ok]) > 0 and np.std(y[ok]) > 0:
+                cs.append(float(np.corrcoef(x[ok], y[ok])[0, 1]))
+        out.append(float(np.mean(cs)) if cs else float("nan"))
+    return out
+
+
+# ====================================================================== the filter
+
+@dataclass(frozen=True, eq=False)
+class TrackingRun:
+    """What ``ConfigurationTracker.run_detailed`` returns for one sequence.
+
+    Parameters
+    ----------
+    estimates : numpy.ndarray, shape (n, n_seg, 3)
+        Filtered ZYX Euler angles [rad] (NaN: never seen, or not measured for longer than
+        ``max_coast`` frames).
+    rejected : numpy.ndarray of bool, shape (n, n_seg)
+        Visible measurements rejected by the gate.
+    missing : numpy.ndarray of bool, shape (n, n_seg)
+        Measurements that were NaN (prediction only).
+    mahalanobis2 : numpy.ndarray, shape (n, n_seg)
+        Squared Mahalanobis distance of every visible segment's innovation (NaN: missing).
+    states : numpy.ndarray, shape (n, dim_x)
+        Posterior state means.
+    covariances : numpy.ndarray, shape (n, dim_x, dim_x)
+        Posterior state covariances.
+
+    Examples
+    --------
+    >>> TrackingRun.__dataclass_fields__["rejected"].type
+    'np.ndarray'
+    """
+
+    estimates: np.ndarray
+    rejected: np.ndarray
+    missing: np.ndarray
+    mahalanobis2: np.ndarray
+    states: np.ndarray
+    covariances: np.ndarray
+
+    @property
+    def n_rejected(self) -> int:
+        """Measurements rejected by the gate (int)."""
+        return int(self.rejected.sum())
+
+
+def _robust_sqrt(P: np.ndarray) -> np.ndarray:
+    """Upper Cholesky factor of ``P`` (filterpy's convention), repaired if ``P`` lost definiteness."""
+    P = 0.5 * (P + P.T)
+    try:
+        return cholesky(P)
+    except np.linalg.LinAlgError:
+        w, V = np.linalg.eigh(P)
+        w = np.maximum(w, 1e-12 * max(float(w.max()), 1e-12))
+        return cholesky((V * w) @ V.T)
+
+
+class ConfigurationTracker(BaseEstimator):
+    """A constant-velocity unscented Kalman filter over the robot's configuration.
+
+    Parameters
+    ----------
+    model : {"euler", "constant_curvature"}
+        The state's positions: the Euler angles themselves, or every segment's bend
+        vector with the chain's Euler angles as the measurement (see the module docstring).
+    fps : float
+        Frame rate [1/s] of the sequences, in ``(0, 1000]``.
+    gate : float
+        Chi-square probability of the innovation gate, in ``(0, 1)``; ``1.0`` disables it.
+    reset_after : int
+        Rejections of a segment in a row after which the filter re-opens its covariance
+        and accepts the measurement, ``>= 1``.
+    max_coast : int
+        Frames without an accepted measurement after which a segment is NaN, ``>= 0``.
+    process_scale : float or "ml"
+        Multiplier of the process noise learned from the trajectories; ``"ml"`` chooses it
+        by maximum likelihood of the innovations on ``measured_sequences`` in ``fit``.
+
+    Attributes
+    ----------
+    R_ : numpy.ndarray, shape (n_seg, 3, 3)
+        Measurement-noise covariance per segment [rad^2] (axes alpha, beta, gamma).
+    measurement_sd_deg_ : numpy.ndarray, shape (n_seg, 3)
+        Its per-axis standard deviations [deg].
+    outlier_fraction_ : numpy.ndarray, shape (n_seg,)
+        Share of held-out residuals outside the gate of ``R_`` (the estimator's jumps).
+    acceleration_var_ : numpy.ndarray, shape (n_pos,)
+        Mean squared acceleration per position component [rad^2 / s^4], times the scale.
+    process_scale_ : float
+        The multiplier used (1.0 unless chosen by maximum likelihood).
+    rate_sd_ : numpy.ndarray, shape (n_pos,)
+        Standard deviation of the rates in the training trajectories [rad / s].
+    n_segments_ : int
+        Segments.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> t = np.arange(300) / 30.0
+    >>> E_true = np.zeros((300, 1, 3))
+    >>> E_true[:, 0, 0] = 0.5 * np.sin(t)
+    >>> noisy = E_true + rng.normal(0.0, np.radians(2.0), E_true.shape)
+    >>> tracker = ConfigurationTracker().fit(noisy, E_true, [E_true])
+    >>> E_f = tracker.run(noisy)
+    >>> bool(jitter_deg(E_f, E_true) < jitter_deg(noisy, E_true) / 3)
+    True
+    """
+
+    def __init__(self, model="euler", fps=30.0, gate=0.99, reset_after=3, max_coast=30,
+                 process_scale=1.0):
+        self.model = model
+        self.fps = fps
+        self.gate = gate
+        self.reset_after = reset_after
+        self.max_coast = max_coast
+        self.process_scale = process_scale
+
+    # ------------------------------------------------------------------ parameters
+    def _check_params(self):
+        if self.model not in MODELS:
+            raise ValueError(f"model must be one of {MODELS}, got {self.model!r}")
+        fps = check_number_range(self.fps, "fps", 0.0, 1000.0, "frames per second",
+                                 low_open=True)
+        gate = check_number_range(self.gate, "gate", 0.0, 1.0, "(chi-square probability)",
+                                  low_open=True)
+        reset = check_int_range(self.reset_after, "reset_after", 1, 1_000_000)
+        coast = check_int_range(self.max_coast, "max_coast", 0, 1_000_000_000)
+        scale = self.process_scale
+        if not (isinstance(scale, str) and scale == "ml"):
+            scale = check_number_range(scale, "process_scale", 0.0, 1e12, "(or 'ml')",
+                                       low_open=True)
+        return fps, gate, reset, coast, scale
+
+    def _positions(self, E: np.ndarray) -> np.ndarray:
+        """The state's positions ``(n, n_pos)`` of Euler sequences ``(n, n_seg, 3)``."""
+        if self.model == "euler":
+            return np.unwrap(E.reshape(len(E), -1), axis=0)
+        return _bend_of_euler(E).reshape(len(E), -1)
+
+    # ------------------------------------------------------------------ learning
+    def fit(self, E_measured, E_true, sequences, measured_sequences=None):
+        """Learn the measurement noise from held-out residuals, the process noise from motions.
+
+        Parameters
+        ----------
+        E_measured, E_true : array_like, shape (n, n_seg, 3)
+            The per-frame estimator's output on held-out training frames (NaN rows: not
+            visible) and the true ZYX Euler angles [rad].
+        sequences : sequence of array_like, shape (n_t, n_seg, 3)
+            True angle sequences of training motions at ``fps`` (at least 3 frames each).
+        measured_sequences : sequence of array_like or None
+            The estimator's output along ``sequences`` (same shapes); needed for
+            ``process_scale="ml"``, otherwise unused.
+
+        Returns
+        -------
+        ConfigurationTracker
+            ``self``.
+
+        Raises
+        ------
+        ValueError
+            Bad shapes, fewer than 10 finite residuals of a segment, or ``"ml"`` without
+            ``measured_sequences``.
+        """
+        fps, _, _, _, scale = self._check_params()
+        E_measured, E_true = _check_pair(E_measured, E_true)
+        n_seg = E_true.shape[1]
+        if not np.all(np.isfinite(E_true)):
+            raise ValueError("E_true must be finite (true angles of every segment)")
+        residuals = wrap_angle(E_measured - E_true)
+        R = np.empty((n_seg, 3, 3))
+        outliers = np.empty(n_seg)
+        limit = chi2.ppf(0.99, 3)
+        for k in range(n_seg):
+            r = residuals[:, k][np.all(np.isfinite(residuals[:, k]), axis=1)]
+            if len(r) < 10:
+                raise ValueError(f"segment {k + 1} has {len(r)} finite held-out residuals; at least "
+                                 "10 are needed to learn its measurement noise")
+            mcd = MinCovDet(random_state=0, assume_centered=True).fit(r)
+            cov = mcd.covariance_ + np.eye(3) * _MIN_VAR
+            R[k] = cov
+            d2 = np.einsum("ij,jk,ik->i", r, np.linalg.inv(cov), r)
+            outliers[k] = float(np.mean(d2 > limit))
+        seqs = self._check_sequences(sequences, n_seg, "sequences")
+        dt = 1.0 / fps
+        acc, rates = [], []
+        for S in seqs:
+            p = self._positions(S)
+            acc.append(np.diff(p, 2, axis=0) / dt ** 2)
+            rates.append(np.diff(p, axis=0) / dt)
+        acc, rates = np.concatenate(acc), np.concatenate(rates)
+        self.R_ = R
+        self.measurement_sd_deg_ = np.degrees(np.sqrt(np.einsum("kii->ki", R)))
+        self.outlier_fraction_ = outliers
+        self.n_segments_ = n_seg
+        base_var = np.maximum(np.mean(acc ** 2, axis=0), _MIN_VAR)
+        self.rate_sd_ = np.maximum(np.sqrt(np.mean(rates ** 2, axis=0)), np.radians(1.0))
+        if isinstance(scale, str):
+            if measured_sequences is None:
+                raise ValueError("process_scale='ml' needs measured_sequences (the estimator's "
+                                 "output along the training sequences)")
+            measured = self._check_sequences(measured_sequences, n_seg, "measured_sequences")
+            if [len(m) for m in measured] != [len(s) for s in seqs]:
+                raise ValueError("measured_sequences must match sequences frame for frame")
+            scale = self._ml_scale(base_var, measured)
+        self.process_scale_ = float(scale)
+        self.acceleration_var_ = base_var * self.process_scale_
+        self._ukf = None
+        return self
+
+    @staticmethod
+    def _check_sequences(sequences, n_seg: int, name: str) -> list:
+        if isinstance(sequences, np.ndarray) and sequences.ndim == 3:
+            sequences = [sequences]
+        try:
+            seqs = [_check_sequence(S, f"{name}[{i}]") for i, S in enumerate(sequences)]
+        except TypeError:
+            raise TypeError(f"{name} must be a sequence of (n_t, n_seg, 3) angle arrays") from None
+        if not seqs:
+            raise ValueError(f"{name} must hold at least one sequence")
+        for i, S in enumerate(seqs):
+            if S.shape[1] != n_seg or len(S) < 3:
+                raise ValueError(f"{name}[{i}] must have shape (n_t >= 3, {n_seg}, 3), got {S.shape}")
+        return seqs
+
+    def _ml_scale(self, base_var: np.ndarray, measured: list) -> float:
+        """The process-noise multiplier maximising the innovations' log-likelihood."""
+        def nll(log_s):
+            self.acceleration_var_ = base_var * 10.0 ** log_s
+            total = 0.0
+            for Z in measured:
+                total -= self._run(Z, loglik=True)
+            return total
+        res = minimize_scalar(nll, bounds=(-3.0, 4.0), method="bounded", options={"xatol": 0.05})
+        return float(10.0 ** res.x)
+
+    # ------------------------------------------------------------------ the filter machinery
+    @property
+    def dim_pos(self) -> int:
+        """Position components of the state (``3 n_seg`` or ``2 n_seg``; int)."""
+        check_is_fitted(self, "R_")
+        return (3 if self.model == "euler" else 2) * self.n_segments_
+
+    def _residual_x(self, a, b):
+        d = np.subtract(a, b)
+        if self.model == "euler":
+            d[..., :self._np] = wrap_angle(d[..., :self._np])
+        return d
+
+    def _mean_x(self, sigmas, Wm):
+        if self.model != "euler":
+            return np.dot(Wm, sigmas)
+        ref = sigmas[0]
+        x = ref + np.dot(Wm, self._residual_x(sigmas, ref))
+        x[:self._np] = wrap_angle(x[:self._np])
+        return x
+
+    @staticmethod
+    def _residual_z(a, b):
+        return wrap_angle(np.subtract(a, b))
+
+    @staticmethod
+    def _mean_z(sigmas, Wm):
+        ref = sigmas[0]
+        return wrap_angle(ref + np.dot(Wm, wrap_angle(sigmas - ref)))
+
+    def _fx(self, x, dt):
+        n = self._np
+        out = x.copy()
+        out[:n] = x[:n] + x[n:] * dt
+        if self.model == "euler":
+            out[:n] = wrap_angle(out[:n])
+        return out
+
+    def _h_all(self, x) -> np.ndarray:
+        """Euler angles ``(n_seg, 3)`` of a state."""
+        p = x[:self._np]
+        if self.model == "euler":
+            return wrap_angle(p.reshape(self.n_segments_, 3))
+        return _euler_of_bend(p.reshape(self.n_segments_, 2))
+
+    def _make_ukf(self, fps: float) -> UnscentedKalmanFilter:
+        self._np = self.dim_pos
+        n = 2 * self._np
+        points = MerweScaledSigmaPoints(n, alpha=1.0, beta=2.0, kappa=0.0, subtract=self._residual_x,
+                                        sqrt_method=_robust_sqrt)
+        ukf = UnscentedKalmanFilter(dim_x=n, dim_z=3 * self.n_segments_, dt=1.0 / fps,
+                                    hx=lambda x: self._h_all(x).ravel(), fx=self._fx, points=points,
+                                    sqrt_fn=_robust_sqrt, x_mean_fn=self._mean_x, z_mean_fn=self._mean_z,
+                                    residual_x=self._residual_x, residual_z=self._residual_z)
+        ukf.Q = np.kron(Q_discrete_white_noise(2, dt=1.0 / fps, var=1.0), np.diag(self.acceleration_var_))
+        return ukf
+
+    def _initial_state(self, e: np.ndarray, seen: np.ndarray):
+        n = self._np
+        x = np.zeros(2 * n)
+        if self.model == "euler":
+            x[:n] = np.where(seen[:, None], e, 0.0).ravel()
+            var = np.where(seen[:, None], np.einsum("kii->ki", self.R_), np.pi ** 2).ravel()
+        else:
+            filled = np.where(seen[:, None], e, 0.0)
+            b = _bend_of_euler(filled)
+            x[:n] = b.ravel()
+            sd = np.sqrt(np.einsum("kii->k", self.R_) / 3)
+            # a segment after an unseen one is not determined by its own angles
+            known = np.cumprod(seen).astype(bool)
+            var = np.repeat(np.where(known, 2 * sd ** 2, _INIT_BEND_SD ** 2), 2)
+            x[:n] = np.where(np.repeat(known, 2), x[:n], 0.0)
+        P = np.zeros((2 * n, 2 * n))
+        P[:n, :n] = np.diag(var)
+        P[n:, n:] = np.diag(self.rate_sd_ ** 2)
+        return x, P
+
+    # ------------------------------------------------------------------ online use
+    def reset(self):
+        """Forget the sequence (the next ``step`` starts a new one).
+
+        Returns
+        -------
+        ConfigurationTracker
+            ``self``.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+        """
+        check_is_fitted(self, "R_")
+        fps, gate, reset, coast, _ = self._check_params()
+        self._ukf = self._make_ukf(fps)
+        self._limit = np.inf if gate >= 1.0 else float(chi2.ppf(gate, 3))
+        self._reset_after, self._max_coast = reset, coast
+        self._started = False
+        self._seen = np.zeros(self.n_segments_, bool)
+        self._since = np.zeros(self.n_segments_, int)      # frames since an accepted measurement
+        self._streak = np.zeros(self.n_segments_, int)     # rejections in a row
+        self._last = {}
+        self.n_rejected = 0
+        return self
+
+    def _check_measurement(self, e) -> np.ndarray:
+        e = as_float_array(e, "e_measured", finite=False)
+        if e.shape != (self.n_segments_, 3):
+            raise ValueError(f"e_measured must have shape ({self.n_segments_}, 3) (ZYX Euler angles "
+                             f"in rad, NaN rows: not visible), got {e.shape}")
+        return e
+
+    def _update(self, e: np.ndarray, use: np.ndarray):
+        idx = np.flatnonzero(np.repeat(use, 3))
+        R = np.zeros((3 * self.n_segments_,) * 2)
+        for k in range(self.n_segments_):
+            R[3 * k:3 * k + 3, 3 * k:3 * k + 3] = self.R_[k]
+        self._ukf.update(e.ravel()[idx], R=R[np.ix_(idx, idx)],
+                         hx=lambda x: self._h_all(x).ravel()[idx])
+        self._ukf.P = 0.5 * (self._ukf.P + self._ukf.P.T)
+
+    def _mahalanobis2(self, use: np.ndarray) -> np.ndarray:
+        """Per used segment ``y_k^T S_kk^-1 y_k`` of the last update's innovation."""
+        y, S = self._ukf.y, self._ukf.S
+        out = np.full(self.n_segments_, np.nan)
+        for j, k in enumerate(np.flatnonzero(use)):
+            s = slice(3 * j, 3 * j + 3)
+            out[k] = float(y[s] @ np.linalg.solve(S[s, s], y[s]))
+        return out
+
+    def step(self, e_measured, loglik: bool = False) -> np.ndarray:
+        """One frame: predict, then update with the visible, gated segments.
+
+        Parameters
+        ----------
+        e_measured : array_like, shape (n_seg, 3)
+            The per-frame estimate [rad]; a NaN row is a segment not visible.
+        loglik : bool
+            Also return the log-likelihood of the accepted innovation (0.0 if none).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_seg, 3)
+            The filtered angles [rad]; NaN for a segment never seen or not measured for
+            more than ``max_coast`` frames. With ``loglik``: ``(angles, log-likelihood)``.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+        ValueError
+            A measurement of the wrong shape.
+        """
+        check_is_fitted(self, "R_")
+        if self._ukf is None:
+            self.reset()
+        e = self._check_measurement(e_measured)
+        visible = np.all(np.isfinite(e), axis=1)
+        ukf = self._ukf
+        d2 = np.full(self.n_segments_, np.nan)
+        rejected = np.zeros(self.n_segments_, bool)
+        ll = 0.0
+        if not self._started:
+            if visible.any():
+                ukf.x, ukf.P = self._initial_state(e, visible)
+                self._started = True
+                self._seen |= visible
+                self._since[visible] = 0
+        else:
+            ukf.predict()
+            self._since += 1
+            if visible.any():
+                x0, P0 = ukf.x.copy(), ukf.P.copy()
+                self._update(e, visible)
+                d2[visible] = self._mahalanobis2(visible)[visible]
+                bad = visible & (d2 > self._limit)
+                stuck = bad & (self._streak + 1 >= self._reset_after)
+                self._streak = np.where(bad & ~stuck, self._streak + 1, 0)
+                rejected = bad & ~stuck
+                if bad.any():
+                    ukf.x, ukf.P = x0, P0
+                    if stuck.any():  # the filter has lost this segment: re-open, then accept
+                        _, P_init = self._initial_state(e, visible)
+                        ukf.P = ukf.P + P_init
+                    use = visible & ~rejected
+                    if use.any():
+                        self._update(e, use)
+                else:
+                    use = visible
+                if use.any():
+                    ll = float(ukf.log_likelihood) if loglik else 0.0
+                self._since[use] = 0
+                self._seen |= use
+                self.n_rejected += int(rejected.sum())
+        out = self._h_all(ukf.x) if self._started else np.full((self.n_segments_, 3), np.nan)
+        out[~self._seen | (self._since > self._max_coast)] = np.nan
+        self._last = {"rejected": rejected, "missing": ~visible, "d2": d2}
+        return (out, ll) if loglik else out
+
+    def _run(self, E, loglik: bool = False, keep: bool = False):
+        self.reset()
+        n = len(E)
+        out = np.empty((n, self.n_segments_, 3))
+        info = {"rejected": np.zeros((n, self.n_segments_), bool),
+                "missing": np.zeros((n, self.n_segments_), bool),
+                "d2": np.full((n, self.n_segments_), np.nan)} if keep else None
+        states, covs = [], []
+        total = 0.0
+        for t in range(n):
+            out[t], ll = self.step(E[t], loglik=True) if loglik else (self.step(E[t]), 0.0)
+            total += ll
+            if keep:
+                for key in info:
+                    info[key][t] = self._last[key]
+                states.append(self._ukf.x.copy())
+                covs.append(self._ukf.P.copy())
+        if loglik:
+            return total
+        if keep:
+            return TrackingRun(out, info["rejected"], info["missing"], info["d2"],
+                               np.array(states), np.array(covs))
+        return out
+
+    def run(self, E_measured) -> np.ndarray:
+        """Filter a whole sequence, causally (as ``step`` frame after frame, from a reset).
+
+        Parameters
+        ----------
+        E_measured : array_like, shape (n, n_seg, 3)
+            Per-frame estimates [rad] (NaN rows: not visible).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, n_seg, 3)
+            Filtered angles [rad].
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+        ValueError
+            Bad shapes.
+        """
+        check_is_fitted(self, "R_")
+        return self._run(self._check_run_input(E_measured))
+
+    def run_detailed(self, E_measured) -> TrackingRun:
+        """``run`` that also returns the gate's decisions, the states and covariances.
+
+        Parameters
+        ----------
+        E_measured : array_like, shape (n, n_seg, 3)
+            Per-frame estimates [rad] (NaN rows: not visible).
+
+        Returns
+        -------
+        TrackingRun
+            Estimates, rejections, missing measurements, Mahalanobis distances, states.
+        """
+        check_is_fitted(self, "R_")
+        return self._run(self._check_run_input(E_measured), keep=True)
+
+    def smooth(self, E_measured) -> np.ndarray:
+        """Offline Rauch-Tung-Striebel smoothing of a sequence (uses future frames).
+
+        Parameters
+        ----------
+        E_measured : array_like, shape (n, n_seg, 3)
+            Per-frame estimates [rad] (NaN rows: not visible).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, n_seg, 3)
+            Smoothed angles [rad]; NaN where the forward filter never saw a segment.
+        """
+        check_is_fitted(self, "R_")
+        run = self.run_detailed(E_measured)
+        start = int(np.argmax(np.any(np.isfinite(run.estimates[:, :, 0]), axis=1)))
+        xs, Ps = run.states[start:], run.covariances[start:]
+        out = np.full_like(run.estimates, np.nan)
+        if len(xs) > 1:
+            xs, _, _ = self._ukf.rts_smoother(xs, Ps)
+        for i, x in enumerate(xs):
+            out[start + i] = self._h_all(x)
+        out[~np.isfinite(run.estimates)] = np.nan
+        return out
+
+    def _check_run_input(self, E) -> np.ndarray:
+        E = _check_sequence(E, "E_measured")
+        if E.shape[1] != self.n_segments_:
+            raise ValueError(f"E_measured must have {self.n_segments_} segments (as in fit), got "
+                             f"{E.shape[1]}")
+        return E
