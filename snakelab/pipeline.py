@@ -954,6 +954,64 @@ class StereoPipeline(BaseEstimator):
             self._report(self.input_model_.check(d), f"in {len(d)} stereo pairs")
         return self.estimator_.predict(np.stack([x.descriptors for x in d]))
 
+    def track(self, lefts, rights, tracker, progress=None, candidates=None) -> np.ndarray:
+        """Filtered ZYX Euler angles of a stereo sequence: ``predict_many``, then a tracker.
+
+        The per-frame estimates (``predict_many``, the same checks and warnings) feed a
+        fitted ``snakelab.tracking.ConfigurationTracker``, which is run over the sequence
+        from a reset, causally (frame ``t``'s estimate uses frames ``<= t`` only).
+
+        Parameters
+        ----------
+        lefts, rights : sequence of numpy.ndarray or numpy.ndarray, shape (n, H, W, 3)
+            uint8 BGR images of the fitted size, in time order.
+        tracker : snakelab.tracking.ConfigurationTracker
+            Fitted (its noises learned from this pipeline's residuals on held-out frames).
+        progress : bool or None
+            tqdm bar (None: the ``progress`` parameter).
+        candidates : snakelab.tracking.NeighbourCandidates or None
+            If given (fitted on training descriptors), alternative per-frame estimates
+            the tracker may use where an estimate fails its gate.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, n_seg, 3)
+            Angles [rad]; NaN rows: a segment not yet seen, or not seen for longer than
+            the tracker's ``max_coast`` frames.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``, or with an unfitted tracker.
+        TypeError
+            ``tracker`` (or ``candidates``) of the wrong type.
+        ValueError
+            On bad images, or a tracker for another number of segments.
+        """
+        from .tracking import ConfigurationTracker, NeighbourCandidates  # tracking imports nothing of this
+
+        check_is_fitted(self, "estimator_")
+        if not isinstance(tracker, ConfigurationTracker):
+            raise TypeError("tracker must be a fitted snakelab.tracking.ConfigurationTracker, got "
+                            f"{type(tracker).__name__}")
+        check_is_fitted(tracker, "R_")
+        if tracker.n_segments_ != self.n_segments_:
+            raise ValueError(f"tracker was fitted for {tracker.n_segments_} segments, the pipeline has "
+                             f"{self.n_segments_}")
+        if candidates is not None and not isinstance(candidates, NeighbourCandidates):
+            raise TypeError("candidates must be a fitted snakelab.tracking.NeighbourCandidates or None, got "
+                            f"{type(candidates).__name__}")
+        if candidates is None:
+            return tracker.run(self.predict_many(lefts, rights, progress))
+        check_is_fitted(self, "segmenter_")
+        d = self._describe_fitted(lefts, rights, progress)
+        if not d:
+            return np.empty((0, self.n_segments_, 3))
+        if self._check_on_suspicious() != "ignore":
+            self._report(self.input_model_.check(d), f"in {len(d)} stereo pairs")
+        H = np.stack([x.descriptors for x in d])
+        return tracker.run(self.estimator_.predict(H), candidates.candidates(H))
+
     def score(self, lefts, rights, E) -> float:
         """Negative overall median rotational error [deg] (higher is better).
 

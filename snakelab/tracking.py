@@ -59,13 +59,16 @@ from scipy.optimize import minimize_scalar
 from scipy.stats import chi2
 from sklearn.base import BaseEstimator
 from sklearn.covariance import MinCovDet
+from sklearn.decomposition import PCA
+from sklearn.neighbors import NearestNeighbors
 from sklearn.utils.validation import check_is_fitted
 
 from . import kinematics
 from ._checks import as_float_array, check_int_range, check_number_range
 from .metrics import angle_errors, wrap_angle
 
-__all__ = ["MODELS", "ConfigurationTracker", "TrackingRun", "bend_vectors", "configs_from_bend",
+__all__ = ["MODELS", "ConfigurationTracker", "NeighbourCandidates", "TrackingRun", "bend_vectors", "configs_from_bend",
+           "configs_from_euler",
            "error_autocorrelation", "jitter_deg", "lag_frames", "tracking_errors"]
 
 MODELS = ("euler", "constant_curvature")
@@ -73,6 +76,7 @@ MODELS = ("euler", "constant_curvature")
 
 _INIT_BEND_SD = np.radians(10.0)    # initial sd of a bend-vector component never measured
 _MIN_VAR = np.radians(0.05) ** 2    # floor of every learned variance [rad^2]
+_TWO_PI = 2 * np.pi
 
 
 # ====================================================================== kinematics helpers
@@ -132,10 +136,34 @@ def configs_from_bend(b) -> np.ndarray:
 
 
 def _euler_of_bend(b: np.ndarray) -> np.ndarray:
-    """``(..., n_seg, 3)`` Euler angles of the chain of bend vectors ``(..., n_seg, 2)``."""
-    phi = np.minimum(np.hypot(b[..., 0], b[..., 1]), np.pi)
-    configs = np.stack([kinematics.THETA0 - phi, np.arctan2(b[..., 1], b[..., 0])], axis=-1)
-    return kinematics.euler_zyx(kinematics.chain(configs))
+    """``(..., n_seg, 3)`` Euler angles of the chain of bend vectors ``(..., n_seg, 2)``.
+
+    Segment ``k`` turns by ``|b_k|`` about ``(b_y, b_x, 0)`` (eq. 2: ``Rz(-delta)
+    Ry(phi) Rz(delta)`` turns about ``(sin delta, cos delta, 0)``), by Rodrigues' formula;
+    the chain is eq. 5 and the angles eq. 9 (``kinematics.euler_zyx``'s atan2 form). Lean
+    (no argument checks): the filter calls it for every sigma point.
+    """
+    rx, ry = b[..., 1], b[..., 0]
+    phi2 = rx * rx + ry * ry
+    phi = np.sqrt(phi2)
+    s = np.sinc(phi / np.pi)                   # sin(phi) / phi
+    c = 0.5 * np.sinc(phi / _TWO_PI) ** 2      # (1 - cos(phi)) / phi^2
+    R = np.empty(b.shape[:-1] + (3, 3))
+    R[..., 0, 0] = 1 + c * (rx * rx - phi2)
+    R[..., 0, 1] = c * rx * ry
+    R[..., 0, 2] = s * ry
+    R[..., 1, 0] = c * rx * ry
+    R[..., 1, 1] = 1 + c * (ry * ry - phi2)
+    R[..., 1, 2] = -s * rx
+    R[..., 2, 0] = -s * ry
+    R[..., 2, 1] = s * rx
+    R[..., 2, 2] = 1 - c * phi2
+    for k in range(1, R.shape[-3]):
+        R[..., k, :, :] = R[..., k - 1, :, :] @ R[..., k, :, :]
+    alpha = np.arctan2(R[..., 1, 0], R[..., 0, 0])
+    beta = np.arctan2(-R[..., 2, 0], np.hypot(R[..., 0, 0], R[..., 1, 0]))
+    gamma = np.arctan2(R[..., 2, 1], R[..., 2, 2])
+    return np.stack([alpha, beta, gamma], axis=-1)
 
 
 def _bend_of_euler(E: np.ndarray) -> np.ndarray:
@@ -146,6 +174,34 @@ def _bend_of_euler(E: np.ndarray) -> np.ndarray:
     theta_L, delta = kinematics.segment_configuration(rel)
     phi = kinematics.THETA0 - theta_L
     return np.stack([phi * np.cos(delta), phi * np.sin(delta)], axis=-1)
+
+
+def configs_from_euler(E) -> np.ndarray:
+    """Constant-curvature configurations whose chain comes nearest given base-frame angles.
+
+    Segment ``k``'s relative rotation ``R^0_{k-1}^T R^0_k`` is read by eqs. (3), (4)
+    (``kinematics.segment_configuration``), which drops its twist about the segment's
+    axis: exact for angles of a constant-curvature chain, a projection otherwise.
+
+    Parameters
+    ----------
+    E : array_like, shape (..., n_seg, 3)
+        ZYX Euler angles of the end disks in the base frame [rad] (finite).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg, 2)
+        Rows ``[theta_L, delta]`` [rad].
+
+    Examples
+    --------
+    >>> from snakelab.robot import Robot
+    >>> cfg = np.array([[1.2, 0.4], [1.0, -2.0], [0.9, 3.0]])
+    >>> np.allclose(configs_from_euler(Robot().euler_targets(cfg)), cfg)
+    True
+    """
+    E = as_float_array(E, "E")
+    return configs_from_bend(_bend_of_euler(E))
 
 
 # ====================================================================== error measures
@@ -239,10 +295,11 @@ def jitter_deg(E_est, E_true, per_segment: bool = False):
 def lag_frames(E_est, E_true, max_lag: int = 10) -> float:
     """Delay of an estimated sequence behind the truth, by cross-correlation, in frames.
 
-    For every segment and axis the true angle's and the estimate's frame-to-frame changes
-    (NaN steps left out) are cross-correlated at integer lags in ``[-max_lag, max_lag]``;
-    the correlations are summed over segments and axes and the peak is refined by a
-    parabola through its neighbours. Positive: the estimate comes later than the truth.
+    For every segment and axis the true and the estimated angle (unwrapped along time,
+    their means removed, NaN frames left out) are cross-correlated at integer lags in
+    ``[-max_lag, max_lag]``; the correlation coefficients are summed over segments and axes
+    and the peak is refined by a parabola through its neighbours. Positive: the estimate
+    comes later than the truth.
 
     Parameters
     ----------
@@ -267,8 +324,8 @@ def lag_frames(E_est, E_true, max_lag: int = 10) -> float:
     """
     E_est, E_true = _check_pair(E_est, E_true)
     max_lag = check_int_range(max_lag, "max_lag", 1, 10_000)
-    d_est = wrap_angle(np.diff(E_est, axis=0)).reshape(len(E_est) - 1, -1)
-    d_true = wrap_angle(np.diff(E_true, axis=0)).reshape(len(E_true) - 1, -1)
+    d_true = np.unwrap(E_true.reshape(len(E_true), -1), axis=0)
+    d_est = d_true + wrap_angle(E_est.reshape(len(E_est), -1) - d_true)  # unwrapped like the truth
     n = len(d_est)
     if n <= 2 * max_lag + 2:
         return float("nan")
@@ -354,6 +411,9 @@ class TrackingRun:
         Measurements that were NaN (prediction only).
     mahalanobis2 : numpy.ndarray, shape (n, n_seg)
         Squared Mahalanobis distance of every visible segment's innovation (NaN: missing).
+    chosen : numpy.ndarray of int, shape (n, n_seg)
+        Which measurement was used: 0 the estimate, ``j > 0`` candidate ``j - 1``, -1 none
+        chosen (no candidates given, or not visible).
     states : numpy.ndarray, shape (n, dim_x)
         Posterior state means.
     covariances : numpy.ndarray, shape (n, dim_x, dim_x)
@@ -369,6 +429,7 @@ class TrackingRun:
     rejected: np.ndarray
     missing: np.ndarray
     mahalanobis2: np.ndarray
+    chosen: np.ndarray
     states: np.ndarray
     covariances: np.ndarray
 
@@ -387,6 +448,37 @@ def _robust_sqrt(P: np.ndarray) -> np.ndarray:
         w, V = np.linalg.eigh(P)
         w = np.maximum(w, 1e-12 * max(float(w.max()), 1e-12))
         return cholesky((V * w) @ V.T)
+
+
+def _angle_residual(a, b):
+    """``a - b`` wrapped to ``[-pi, pi]`` (angles; fast for small arrays)."""
+    d = np.subtract(a, b)
+    return d - _TWO_PI * np.round(d / _TWO_PI)
+
+
+def _angle_unscented_transform(sigmas, Wm, Wc, noise_cov=None, mean_fn=None, residual_fn=None):
+    """filterpy's ``unscented_transform`` for angles, vectorised over the sigma points.
+
+    The mean is taken relative to the central sigma point (``ref + sum W_i wrap(s_i - ref)``),
+    exact for sigma points within +-pi of it, also with negative weights; ``mean_fn`` and
+    ``residual_fn`` are not used (the wrap is the residual).
+    """
+    ref = sigmas[0]
+    mean = ref + Wm @ _angle_residual(sigmas, ref)
+    Y = _angle_residual(sigmas, mean)
+    P = (Y.T * Wc) @ Y
+    if noise_cov is not None:
+        P = P + noise_cov
+    return mean, P
+
+
+class _AngleUKF(UnscentedKalmanFilter):
+    """filterpy's UKF with the cross covariance vectorised over the sigma points (same algebra)."""
+
+    def cross_variance(self, x, z, sigmas_f, sigmas_h):
+        dx = self.residual_x(sigmas_f, x[None, :])
+        dz = self.residual_z(sigmas_h, z[None, :])
+        return (dx.T * self.Wc) @ dz
 
 
 class ConfigurationTracker(BaseEstimator):
@@ -576,53 +668,54 @@ class ConfigurationTracker(BaseEstimator):
         check_is_fitted(self, "R_")
         return (3 if self.model == "euler" else 2) * self.n_segments_
 
-    def _residual_x(self, a, b):
-        d = np.subtract(a, b)
-        if self.model == "euler":
-            d[..., :self._np] = wrap_angle(d[..., :self._np])
-        return d
-
-    def _mean_x(self, sigmas, Wm):
-        if self.model != "euler":
-            return np.dot(Wm, sigmas)
-        ref = sigmas[0]
-        x = ref + np.dot(Wm, self._residual_x(sigmas, ref))
-        x[:self._np] = wrap_angle(x[:self._np])
-        return x
-
-    @staticmethod
-    def _residual_z(a, b):
-        return wrap_angle(np.subtract(a, b))
-
-    @staticmethod
-    def _mean_z(sigmas, Wm):
-        ref = sigmas[0]
-        return wrap_angle(ref + np.dot(Wm, wrap_angle(sigmas - ref)))
-
     def _fx(self, x, dt):
         n = self._np
         out = x.copy()
-        out[:n] = x[:n] + x[n:] * dt
-        if self.model == "euler":
-            out[:n] = wrap_angle(out[:n])
+        out[:n] += x[n:] * dt
         return out
 
     def _h_all(self, x) -> np.ndarray:
-        """Euler angles ``(n_seg, 3)`` of a state."""
+        """Euler angles ``(n_seg, 3)`` of a state, wrapped to ``(-pi, pi]``."""
         p = x[:self._np]
         if self.model == "euler":
             return wrap_angle(p.reshape(self.n_segments_, 3))
         return _euler_of_bend(p.reshape(self.n_segments_, 2))
 
+    def _h(self, x, idx):
+        """The measured components ``idx`` of a state (unwrapped angles for ``"euler"``)."""
+        if self.model == "euler":
+            return x[idx]
+        return _euler_of_bend(x[:self._np].reshape(self.n_segments_, 2)).ravel()[idx]
+
+    def _batched_h(self, idx):
+        """``hx`` for filterpy's update loop over the sigma points, computed for all of them at once.
+
+        filterpy calls ``hx(s)`` for each row ``s`` of ``sigmas_f`` (a view); the rows'
+        measurements are computed in one vectorised call and looked up by the row's offset.
+        Any other argument is computed on its own.
+        """
+        if self.model == "euler":
+            return lambda x: x[idx]
+        sig = self._ukf.sigmas_f
+        batch = _euler_of_bend(sig[:, :self._np].reshape(len(sig), self.n_segments_, 2))
+        batch = batch.reshape(len(sig), -1)[:, idx]
+        base, stride = sig.__array_interface__["data"][0], sig.strides[0]
+
+        def hx(x):
+            i, r = divmod(x.__array_interface__["data"][0] - base, stride)
+            if x.base is sig and r == 0 and 0 <= i < len(sig):
+                return batch[i]
+            return self._h(x, idx)
+        return hx
+
     def _make_ukf(self, fps: float) -> UnscentedKalmanFilter:
         self._np = self.dim_pos
         n = 2 * self._np
-        points = MerweScaledSigmaPoints(n, alpha=1.0, beta=2.0, kappa=0.0, subtract=self._residual_x,
-                                        sqrt_method=_robust_sqrt)
-        ukf = UnscentedKalmanFilter(dim_x=n, dim_z=3 * self.n_segments_, dt=1.0 / fps,
-                                    hx=lambda x: self._h_all(x).ravel(), fx=self._fx, points=points,
-                                    sqrt_fn=_robust_sqrt, x_mean_fn=self._mean_x, z_mean_fn=self._mean_z,
-                                    residual_x=self._residual_x, residual_z=self._residual_z)
+        points = MerweScaledSigmaPoints(n, alpha=1.0, beta=2.0, kappa=0.0, sqrt_method=_robust_sqrt)
+        all_idx = np.arange(3 * self.n_segments_)
+        ukf = _AngleUKF(dim_x=n, dim_z=3 * self.n_segments_, dt=1.0 / fps,
+                        hx=lambda x: self._h(x, all_idx), fx=self._fx, points=points,
+                        sqrt_fn=_robust_sqrt, residual_z=_angle_residual)
         ukf.Q = np.kron(Q_discrete_white_noise(2, dt=1.0 / fps, var=1.0), np.diag(self.acceleration_var_))
         return ukf
 
@@ -663,6 +756,9 @@ class ConfigurationTracker(BaseEstimator):
         check_is_fitted(self, "R_")
         fps, gate, reset, coast, _ = self._check_params()
         self._ukf = self._make_ukf(fps)
+        self._R_full = np.zeros((3 * self.n_segments_,) * 2)
+        for k in range(self.n_segments_):
+            self._R_full[3 * k:3 * k + 3, 3 * k:3 * k + 3] = self.R_[k]
         self._limit = np.inf if gate >= 1.0 else float(chi2.ppf(gate, 3))
         self._reset_after, self._max_coast = reset, coast
         self._started = False
@@ -682,11 +778,8 @@ class ConfigurationTracker(BaseEstimator):
 
     def _update(self, e: np.ndarray, use: np.ndarray):
         idx = np.flatnonzero(np.repeat(use, 3))
-        R = np.zeros((3 * self.n_segments_,) * 2)
-        for k in range(self.n_segments_):
-            R[3 * k:3 * k + 3, 3 * k:3 * k + 3] = self.R_[k]
-        self._ukf.update(e.ravel()[idx], R=R[np.ix_(idx, idx)],
-                         hx=lambda x: self._h_all(x).ravel()[idx])
+        self._ukf.update(e.ravel()[idx], R=self._R_full[np.ix_(idx, idx)], UT=_angle_unscented_transform,
+                         hx=self._batched_h(idx))
         self._ukf.P = 0.5 * (self._ukf.P + self._ukf.P.T)
 
     def _mahalanobis2(self, use: np.ndarray) -> np.ndarray:
@@ -698,13 +791,50 @@ class ConfigurationTracker(BaseEstimator):
             out[k] = float(y[s] @ np.linalg.solve(S[s, s], y[s]))
         return out
 
-    def step(self, e_measured, loglik: bool = False) -> np.ndarray:
+    def _select(self, e: np.ndarray, candidates: np.ndarray, visible: np.ndarray) -> tuple:
+        """Per visible segment: ``e[k]`` if it passes the gate, else of ``e[k]`` and
+        ``candidates[k]`` the one nearest (Mahalanobis, predicted measurement covariance) to
+        the predicted measurement."""
+        sig = self._ukf.sigmas_f
+        Z = self._batched_h(np.arange(3 * self.n_segments_))
+        Zs = np.array([Z(s) for s in sig])
+        zp, S = _angle_unscented_transform(Zs, self._ukf.Wm, self._ukf.Wc, self._R_full)
+        e = e.copy()
+        chosen = np.full(self.n_segments_, -1)
+        for k in np.flatnonzero(visible):
+            sl = slice(3 * k, 3 * k + 3)
+            options = np.concatenate([e[k][None], candidates[k]])
+            options = options[np.all(np.isfinite(options), axis=1)]
+            y = _angle_residual(options, zp[sl][None])
+            d2 = np.einsum("ij,ij->i", y, np.linalg.solve(S[sl, sl], y.T).T)
+            j = 0 if d2[0] <= self._limit else int(np.argmin(d2))
+            chosen[k] = j
+            e[k] = options[j]
+        return e, chosen
+
+    def _check_candidates(self, candidates, n: int | None = None) -> np.ndarray:
+        name = "candidates"
+        c = as_float_array(candidates, name, finite=False)
+        lead = () if n is None else (n,)
+        if c.ndim != len(lead) + 3 or c.shape[:len(lead)] != lead or c.shape[len(lead)] != self.n_segments_ \
+                or c.shape[-1] != 3:
+            shape = ", ".join(map(str, lead + (self.n_segments_,)))
+            raise ValueError(f"{name} must have shape ({shape}, m, 3) (m alternative ZYX Euler angles "
+                             f"per segment, rad), got {c.shape}")
+        return c
+
+    def step(self, e_measured, candidates=None, loglik: bool = False) -> np.ndarray:
         """One frame: predict, then update with the visible, gated segments.
 
         Parameters
         ----------
         e_measured : array_like, shape (n_seg, 3)
             The per-frame estimate [rad]; a NaN row is a segment not visible.
+        candidates : array_like, shape (n_seg, m, 3), or None
+            Alternative estimates per segment (e.g. ``NeighbourCandidates``): where
+            ``e_measured[k]`` fails the gate, the one of them and it nearest the predicted
+            measurement (Mahalanobis) is used instead (motion prediction inside estimation);
+            it then passes the same gate or is rejected.
         loglik : bool
             Also return the log-likelihood of the accepted innovation (0.0 if none).
 
@@ -729,6 +859,7 @@ class ConfigurationTracker(BaseEstimator):
         ukf = self._ukf
         d2 = np.full(self.n_segments_, np.nan)
         rejected = np.zeros(self.n_segments_, bool)
+        chosen = np.full(self.n_segments_, -1)
         ll = 0.0
         if not self._started:
             if visible.any():
@@ -740,6 +871,8 @@ class ConfigurationTracker(BaseEstimator):
             ukf.predict()
             self._since += 1
             if visible.any():
+                if candidates is not None:
+                    e, chosen = self._select(e, self._check_candidates(candidates), visible)
                 x0, P0 = ukf.x.copy(), ukf.P.copy()
                 self._update(e, visible)
                 d2[visible] = self._mahalanobis2(visible)[visible]
@@ -747,57 +880,60 @@ class ConfigurationTracker(BaseEstimator):
                 stuck = bad & (self._streak + 1 >= self._reset_after)
                 self._streak = np.where(bad & ~stuck, self._streak + 1, 0)
                 rejected = bad & ~stuck
+                use = visible & ~rejected
                 if bad.any():
                     ukf.x, ukf.P = x0, P0
                     if stuck.any():  # the filter has lost this segment: re-open, then accept
-                        _, P_init = self._initial_state(e, visible)
-                        ukf.P = ukf.P + P_init
-                    use = visible & ~rejected
+                        ukf.P = ukf.P + self._initial_state(e, visible)[1]
                     if use.any():
                         self._update(e, use)
-                else:
-                    use = visible
-                if use.any():
-                    ll = float(ukf.log_likelihood) if loglik else 0.0
+                if use.any() and loglik:
+                    ll = float(ukf.log_likelihood)
                 self._since[use] = 0
                 self._seen |= use
                 self.n_rejected += int(rejected.sum())
         out = self._h_all(ukf.x) if self._started else np.full((self.n_segments_, 3), np.nan)
         out[~self._seen | (self._since > self._max_coast)] = np.nan
-        self._last = {"rejected": rejected, "missing": ~visible, "d2": d2}
+        self._last = {"rejected": rejected, "missing": ~visible, "d2": d2, "chosen": chosen}
         return (out, ll) if loglik else out
 
-    def _run(self, E, loglik: bool = False, keep: bool = False):
+    def _run(self, E, candidates=None, loglik: bool = False, keep: bool = False):
         self.reset()
         n = len(E)
+        if candidates is not None:
+            candidates = self._check_candidates(candidates, n)
         out = np.empty((n, self.n_segments_, 3))
-        info = {"rejected": np.zeros((n, self.n_segments_), bool),
-                "missing": np.zeros((n, self.n_segments_), bool),
-                "d2": np.full((n, self.n_segments_), np.nan)} if keep else None
+        keys = ("rejected", "missing", "d2", "chosen")
+        info = {k: [] for k in keys}
         states, covs = [], []
         total = 0.0
         for t in range(n):
-            out[t], ll = self.step(E[t], loglik=True) if loglik else (self.step(E[t]), 0.0)
-            total += ll
+            c = None if candidates is None else candidates[t]
+            if loglik:
+                out[t], ll = self.step(E[t], c, loglik=True)
+                total += ll
+            else:
+                out[t] = self.step(E[t], c)
             if keep:
-                for key in info:
-                    info[key][t] = self._last[key]
+                for k in keys:
+                    info[k].append(self._last[k])
                 states.append(self._ukf.x.copy())
                 covs.append(self._ukf.P.copy())
         if loglik:
             return total
         if keep:
-            return TrackingRun(out, info["rejected"], info["missing"], info["d2"],
-                               np.array(states), np.array(covs))
+            return TrackingRun(out, *(np.array(info[k]) for k in keys), np.array(states), np.array(covs))
         return out
 
-    def run(self, E_measured) -> np.ndarray:
+    def run(self, E_measured, candidates=None) -> np.ndarray:
         """Filter a whole sequence, causally (as ``step`` frame after frame, from a reset).
 
         Parameters
         ----------
         E_measured : array_like, shape (n, n_seg, 3)
             Per-frame estimates [rad] (NaN rows: not visible).
+        candidates : array_like, shape (n, n_seg, m, 3), or None
+            Alternative estimates per frame and segment (see ``step``).
 
         Returns
         -------
@@ -812,42 +948,50 @@ class ConfigurationTracker(BaseEstimator):
             Bad shapes.
         """
         check_is_fitted(self, "R_")
-        return self._run(self._check_run_input(E_measured))
+        return self._run(self._check_run_input(E_measured), candidates)
 
-    def run_detailed(self, E_measured) -> TrackingRun:
+    def run_detailed(self, E_measured, candidates=None) -> TrackingRun:
         """``run`` that also returns the gate's decisions, the states and covariances.
 
         Parameters
         ----------
         E_measured : array_like, shape (n, n_seg, 3)
             Per-frame estimates [rad] (NaN rows: not visible).
+        candidates : array_like, shape (n, n_seg, m, 3), or None
+            Alternative estimates (see ``step``).
 
         Returns
         -------
         TrackingRun
-            Estimates, rejections, missing measurements, Mahalanobis distances, states.
+            Estimates, rejections, missing measurements, Mahalanobis distances, the
+            candidate chosen, states and covariances.
         """
         check_is_fitted(self, "R_")
-        return self._run(self._check_run_input(E_measured), keep=True)
+        return self._run(self._check_run_input(E_measured), candidates, keep=True)
 
-    def smooth(self, E_measured) -> np.ndarray:
+    def smooth(self, E_measured, candidates=None) -> np.ndarray:
         """Offline Rauch-Tung-Striebel smoothing of a sequence (uses future frames).
 
         Parameters
         ----------
         E_measured : array_like, shape (n, n_seg, 3)
             Per-frame estimates [rad] (NaN rows: not visible).
+        candidates : array_like, shape (n, n_seg, m, 3), or None
+            Alternative estimates for the forward pass (see ``step``).
 
         Returns
         -------
         numpy.ndarray, shape (n, n_seg, 3)
-            Smoothed angles [rad]; NaN where the forward filter never saw a segment.
+            Smoothed angles [rad]; NaN where the forward filter gave NaN.
         """
         check_is_fitted(self, "R_")
-        run = self.run_detailed(E_measured)
-        start = int(np.argmax(np.any(np.isfinite(run.estimates[:, :, 0]), axis=1)))
-        xs, Ps = run.states[start:], run.covariances[start:]
+        run = self.run_detailed(E_measured, candidates)
         out = np.full_like(run.estimates, np.nan)
+        started = np.flatnonzero(np.any(np.isfinite(run.estimates[:, :, 0]), axis=1))
+        if not len(started):
+            return out
+        start = int(started[0])
+        xs, Ps = run.states[start:], run.covariances[start:]
         if len(xs) > 1:
             xs, _, _ = self._ukf.rts_smoother(xs, Ps)
         for i, x in enumerate(xs):
@@ -861,3 +1005,108 @@ class ConfigurationTracker(BaseEstimator):
             raise ValueError(f"E_measured must have {self.n_segments_} segments (as in fit), got "
                              f"{E.shape[1]}")
         return E
+
+
+class NeighbourCandidates(BaseEstimator):
+    """Alternative per-frame estimates: the angles of the nearest training samples.
+
+    Per segment, the descriptors are compressed by PCA (``sklearn.decomposition.PCA``) and
+    the ``n_neighbors`` nearest training samples (``sklearn.neighbors.NearestNeighbors``)
+    give their true angles as candidates; where the per-frame estimator jumps to a wrong
+    solution, the right one is often among them, and ``ConfigurationTracker.step`` keeps the
+    candidate consistent with the motion.
+
+    Parameters
+    ----------
+    n_neighbors : int
+        Candidates per segment, in ``[1, 1000]``.
+    n_components : float or int
+        PCA: variance fraction in ``(0, 1)`` or component count.
+
+    Attributes
+    ----------
+    models_ : list of tuple
+        Per segment ``(pca, neighbours, targets)``.
+    n_segments_ : int
+        Segments.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> E = rng.uniform(-1.0, 1.0, (200, 2, 3))
+    >>> H = np.tanh(E @ rng.normal(size=(3, 12)))
+    >>> cand = NeighbourCandidates(n_neighbors=4).fit(H, E)
+    >>> cand.candidates(H[:5]).shape
+    (5, 2, 4, 3)
+    """
+
+    def __init__(self, n_neighbors=10, n_components=0.85):
+        self.n_neighbors = n_neighbors
+        self.n_components = n_components
+
+    def fit(self, H, E):
+        """Index the training samples of every segment.
+
+        Parameters
+        ----------
+        H : array_like, shape (n, n_seg, D)
+            Training descriptors (NaN rows: not visible, skipped).
+        E : array_like, shape (n, n_seg, 3)
+            Their true ZYX Euler angles [rad].
+
+        Returns
+        -------
+        NeighbourCandidates
+            ``self``.
+
+        Raises
+        ------
+        ValueError
+            Bad shapes, or a segment with fewer visible samples than ``n_neighbors``.
+        """
+        k = check_int_range(self.n_neighbors, "n_neighbors", 1, 1000)
+        H = as_float_array(H, "H", finite=False)
+        E = _check_sequence(E, "E")
+        if H.ndim != 3 or H.shape[:2] != E.shape[:2]:
+            raise ValueError(f"H must have shape (n, n_seg, D) matching E {E.shape}, got {H.shape}")
+        models = []
+        for s in range(H.shape[1]):
+            ok = np.all(np.isfinite(H[:, s]), axis=1)
+            if ok.sum() < max(k, 2):
+                raise ValueError(f"segment {s + 1} has {int(ok.sum())} visible training samples, fewer "
+                                 f"than n_neighbors={k}")
+            pca = PCA(self.n_components, random_state=0).fit(H[ok, s])
+            nn = NearestNeighbors(n_neighbors=k).fit(pca.transform(H[ok, s]))
+            models.append((pca, nn, E[ok, s]))
+        self.models_ = models
+        self.n_segments_ = H.shape[1]
+        self.n_features_in_ = H.shape[2]
+        return self
+
+    def candidates(self, H) -> np.ndarray:
+        """The nearest training samples' angles for descriptors of frames.
+
+        Parameters
+        ----------
+        H : array_like, shape (n, n_seg, D) or (n_seg, D)
+            Descriptors (NaN rows: not visible).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, n_seg, n_neighbors, 3) or (n_seg, n_neighbors, 3)
+            Candidate angles [rad], nearest first; NaN for a segment not visible.
+        """
+        check_is_fitted(self, "models_")
+        H = as_float_array(H, "H", finite=False)
+        one = H.ndim == 2
+        H = H[None] if one else H
+        if H.ndim != 3 or H.shape[1:] != (self.n_segments_, self.n_features_in_):
+            raise ValueError(f"H must have shape (n, {self.n_segments_}, {self.n_features_in_}), "
+                             f"got {H.shape}")
+        out = np.full(H.shape[:2] + (self.n_neighbors, 3), np.nan)
+        for s, (pca, nn, targets) in enumerate(self.models_):
+            ok = np.all(np.isfinite(H[:, s]), axis=1)
+            if ok.any():
+                idx = nn.kneighbors(pca.transform(H[ok, s]), return_distance=False)
+                out[ok, s] = targets[idx]
+        return out[0] if one else out

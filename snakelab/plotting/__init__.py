@@ -5,4 +5,4 @@ axes with units, and returns what it drew. Nothing here runs on import.
 """
 
 __all__ = ["descriptors", "estimation", "experiments", "images", "kinematics", "physics",
-           "segmentation", "stereo"]
+           "segmentation", "stereo", "tracking"]

@@ -1,0 +1,475 @@
+"""Tracking studies: the per-frame estimator against the filter on moving robots it was not tuned on.
+
+One job: the figures of issue 12 as one tidy result (``tracking_study``) and the
+``tracking`` section of ``make reproduce``. The setup (``tracking_setup``): the standard
+benchmark's frames are split (``frame_splitter``) into training frames, on which the
+per-frame estimator (``ConfigurationEstimator()``, the package default) and the candidate
+index (``tracking.NeighbourCandidates``) are fitted, and held-out frames, whose residuals
+give the filter's measurement noise. Moving robots (``trajectories.make_trajectories``)
+are rendered like the benchmark and described by a ``StereoPipeline`` built from the same
+segmenter (``StereoPipeline.from_fitted``, its input model learned from training
+frames): *training* sequences (their true motion gives the process noise, their
+estimates its maximum-likelihood scale), and *test* sequences with other seeds, on which
+everything is measured. Rendering and describing a sequence is one unit
+(``sequence_unit``, mapped over the sequences with ``joblib.Parallel``), cached per
+sequence under ``snakelab.cache``.
+
+Measured on the test sequences: the per-frame error's lag-1 autocorrelation per segment
+(white vs correlated part), median and 95th-percentile errors per segment, jitter and lag
+for the per-frame estimate, the filter (Euler-angle state and constant-curvature state),
+the filter with candidates from the nearest training samples, and the offline RTS
+smoother; a segment occluded for ``occlusion_frames`` frames (its error, growth per frame
+and recovery); the cost of a filter step beside ``StereoPipeline.predict`` (one run);
+and a speed sweep of the same filter on faster and faster motions.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+from joblib import Parallel, delayed
+
+from .. import cache, features
+from .. import tracking as T
+from .. import trajectories as M
+from .._files import code_digest
+from ..estimation import ConfigurationEstimator
+from ..pipeline import StereoPipeline
+from ..segmentation import SuspiciousInputWarning
+from .common import frame_splitter
+
+__all__ = ["LEVELS", "TrackingSetup", "recovery_frames", "reproduce_figures", "reproduce_section",
+           "reproduce_summary", "reproduce_table_rows", "sequence_unit", "tracking_setup",
+           "tracking_study"]
+
+LEVELS = MappingProxyType({
+    "full": MappingProxyType({"n_frames": 300, "n_train": 2, "n_test": 4, "speeds": (0.5, 1.0, 2.0, 4.0, 8.0),
+                              "sweep_frames": 150, "occlusion_frames": 15, "timing_frames": 40}),
+    "quick": MappingProxyType({"n_frames": 90, "n_train": 1, "n_test": 1, "speeds": (1.0, 6.0),
+                               "sweep_frames": 60, "occlusion_frames": 15, "timing_frames": 10}),
+})
+"""Sizes of the tracking study per level (read-only): frames per sequence, training and test
+sequences, speed factors of the sweep (speed x s, acceleration x s^2) and its sequence
+length, the occlusion's length and the frames timed."""
+
+HOLDOUT = 0.2
+"""Share of the benchmark's frames held out for the measurement noise."""
+
+INPUT_FRAMES = 40
+"""Training frames the pipeline's input model (visibility checks) is learned from."""
+
+OCCLUDED_SEGMENT = 2
+"""The segment (1-based) hidden in the occlusion sequence."""
+
+_SEEDS = {"train": 1000, "test": 2000, "sweep": 3000}
+_SEQUENCE_CODE = ("render", "segmentation", "descriptors", "pipeline", "trajectories", "features")
+
+
+@dataclass(frozen=True, eq=False)
+class TrackingSetup:
+    """What the tracking study builds from a benchmark before any sequence is seen.
+
+    Parameters
+    ----------
+    pipeline : snakelab.pipeline.StereoPipeline
+        Images in, per-frame angles out (fitted on the training frames).
+    candidates : snakelab.tracking.NeighbourCandidates
+        Nearest training samples.
+    heldout_measured, heldout_true : numpy.ndarray, shape (n, n_seg, 3)
+        The estimator's output on the held-out frames and the truth [rad].
+    key : str
+        Identifies the setup in cache manifests (benchmark, split, code).
+
+    Examples
+    --------
+    >>> TrackingSetup.__dataclass_fields__["key"].type
+    'str'
+    """
+
+    pipeline: StereoPipeline
+    candidates: T.NeighbourCandidates
+    heldout_measured: np.ndarray
+    heldout_true: np.ndarray
+    key: str
+
+
+def tracking_setup(dataset, H, E, *, seed: int = 0, estimator=None) -> TrackingSetup:
+    """Split the benchmark, fit the estimator and the candidates, build the pipeline.
+
+    Parameters
+    ----------
+    dataset : snakelab.dataset.Dataset
+        The benchmark (its frames give the segmenter and the pipeline's input model).
+    H : numpy.ndarray, shape (n, n_seg, D)
+        Its descriptors.
+    E : numpy.ndarray, shape (n, n_seg, 3)
+        Its targets [rad].
+    seed : int
+        Seed of the split.
+    estimator : ConfigurationEstimator or None
+        Unfitted per-frame estimator (default ``ConfigurationEstimator()``).
+
+    Returns
+    -------
+    TrackingSetup
+        The fitted pieces and the held-out residual data.
+    """
+    train, held = next(frame_splitter(1.0 - HOLDOUT, 1, seed).split(H))
+    train = np.sort(train)
+    est = (ConfigurationEstimator() if estimator is None else estimator).fit(H[train], E[train])
+    cand = T.NeighbourCandidates().fit(H[train], E[train])
+    frames = [dataset.frame(int(i)) for i in train[:INPUT_FRAMES]]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SuspiciousInputWarning)
+        pipe = StereoPipeline.from_fitted(features.fit_segmenter(dataset), est,
+                                          lefts=[f.left for f in frames], rights=[f.right for f in frames],
+                                          on_suspicious_input="ignore")
+    key = cache.manifest_key({"dataset": dataset.key, "seed": seed, "holdout": HOLDOUT,
+                              "input_frames": INPUT_FRAMES, "train": cache.array_digest(train),
+                              "code": code_digest(("estimation", "tracking", "experiments.tracking"))})
+    return TrackingSetup(pipe, cand, est.predict(H[held]), E[held], key)
+
+
+def sequence_unit(pipeline: StereoPipeline, trajectory: M.Trajectory, *, seed: int, dataset, events=(),
+                  key: str, cache_dir=None) -> dict:
+    """Render one sequence like the benchmark and describe it: one unit of the study, cached.
+
+    Parameters
+    ----------
+    pipeline : snakelab.pipeline.StereoPipeline
+        Describes the frames (``descriptors_many``: NaN rows for segments not visible).
+    trajectory : snakelab.trajectories.Trajectory
+        The motion.
+    seed : int
+        Seed of the frames' noise.
+    dataset : snakelab.dataset.Dataset
+        The benchmark whose robot, rig and render options are used.
+    events : sequence
+        ``trajectories`` events.
+    key : str
+        The setup's key (``TrackingSetup.key``), part of the cache manifest.
+    cache_dir : str, os.PathLike or None
+        Cache folder.
+
+    Returns
+    -------
+    dict
+        ``H`` ``(n, n_seg, D)`` descriptors, ``E`` ``(n, n_seg, 3)`` true angles,
+        ``visible_pixels`` ``(n, 2, n_seg)`` from the renderer's masks.
+    """
+    manifest = {"kind": "snakelab.tracking.sequence", "setup": key, "configs": cache.array_digest(trajectory.configs),
+                "fps": trajectory.fps, "seed": seed, "render_options": dataset.render_options,
+                "events": M.events_manifest(events), "code": code_digest(_SEQUENCE_CODE)}
+    path = cache.resolve_cache_dir(cache_dir) / "tracking" / f"sequence-{cache.manifest_key(manifest)}.npz"
+
+    def build():
+        frames = M.render_sequence(trajectory, dataset.robot, dataset.rig, seed=seed,
+                                   render_options=dataset.render_options, events=events)
+        H = pipeline.descriptors_many([f.left for f in frames], [f.right for f in frames], progress=False)
+        return {"H": H, "E": trajectory.targets(dataset.robot),
+                "visible_pixels": np.stack([f.visible_pixels for f in frames])}
+    return cache.load_or_build(path, manifest, build)
+
+
+def recovery_frames(err_deg: np.ndarray, stop: int, threshold: float) -> int:
+    """Frames after ``stop`` until an error series first drops to ``threshold``.
+
+    Parameters
+    ----------
+    err_deg : numpy.ndarray, shape (n,)
+        Error per frame [deg] (NaN: no estimate, not recovered).
+    stop : int
+        First frame with the measurement back.
+    threshold : float
+        The error counted as recovered [deg].
+
+    Returns
+    -------
+    int
+        0 if frame ``stop`` is already within ``threshold``; ``n - stop`` if never.
+
+    Examples
+    --------
+    >>> recovery_frames(np.array([9.0, 9.0, 6.0, 2.0, 1.0]), 1, 3.0)
+    2
+    """
+    after = err_deg[stop:]
+    ok = np.flatnonzero(np.isfinite(after) & (after <= threshold))
+    return int(ok[0]) if len(ok) else int(len(after))
+
+
+def _max_axis_error(E_est, E_true) -> np.ndarray:
+    """Per frame and segment the largest axis error [deg] (NaN where no estimate)."""
+    from ..metrics import angle_errors
+    return np.degrees(angle_errors(E_est, E_true)).max(axis=-1)
+
+
+def _scores(estimates: list, truths: list) -> dict:
+    """Pooled errors, jitter, lag and the error's autocorrelation over several sequences."""
+    cat_est, cat_true = np.concatenate(estimates), np.concatenate(truths)
+    err = T.tracking_errors(cat_est, cat_true)
+    jit = [T.jitter_deg(a, b, per_segment=True) for a, b in zip(estimates, truths, strict=True)]
+    rho = [T.error_autocorrelation(a, b) for a, b in zip(estimates, truths, strict=True)]
+    return {"median_error_deg": err["median"], "p95_error_deg": err["p95"],
+            "per_segment_median_error_deg": err["per_segment_median"],
+            "per_segment_p95_error_deg": err["per_segment_p95"],
+            "jitter_deg": float(np.nanmedian([T.jitter_deg(a, b) for a, b in zip(estimates, truths, strict=True)])),
+            "per_segment_jitter_deg": np.nanmedian(jit, axis=0).tolist(),
+            "lag_frames": float(np.nanmean([T.lag_frames(a, b) for a, b in zip(estimates, truths, strict=True)])),
+            "lag1_autocorrelation": np.nanmean(rho, axis=0).tolist(), "n_missing": err["n_missing"]}
+
+
+def _occlusion_scores(est: np.ndarray, meas: np.ndarray, true: np.ndarray, start: int, stop: int,
+                      segment: int) -> dict:
+    k = segment - 1
+    err = _max_axis_error(est, true)[:, k]
+    err_meas = _max_axis_error(meas, true)[:, k]
+    hidden = np.arange(start, stop)
+    gone = ~np.all(np.isfinite(meas[:, k]), axis=-1)
+    outside = np.ones(len(err), bool)
+    outside[max(start - 10, 0):stop + 10] = False
+    threshold = float(np.nanpercentile(err[outside], 90))
+    fit = np.polyfit(np.arange(len(hidden)), err[hidden], 1) if np.all(np.isfinite(err[hidden])) else [np.nan]
+    return {"segment": segment, "start": start, "stop": stop,
+            "measurement_missing_frames": int(gone[hidden].sum()),
+            "measurement_missing_outside": int(gone[outside].sum()),
+            "finite": bool(np.all(np.isfinite(est[hidden, k]))),
+            "median_error_deg": float(np.nanmedian(err[hidden])),
+            "max_error_deg": float(np.nanmax(err[hidden])) if np.any(np.isfinite(err[hidden])) else float("nan"),
+            "growth_deg_per_frame": float(fit[0]),
+            "recovery_threshold_deg": threshold,
+            "recovery_frames": recovery_frames(err, stop, threshold),
+            "per_frame_error_deg": err.tolist(), "measured_error_deg": err_meas.tolist(),
+            "missing": gone.tolist()}
+
+
+def _timing(pipeline: StereoPipeline, tracker: T.ConfigurationTracker, frames) -> dict:
+    """Seconds per frame of ``pipeline.predict`` and of ``tracker.step``, side by side, one run."""
+    tracker.reset()
+    t_predict, t_step = [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SuspiciousInputWarning)
+        for f in frames:
+            t0 = time.perf_counter()
+            e = pipeline.predict(f.left, f.right)
+            t1 = time.perf_counter()
+            tracker.step(e)
+            t2 = time.perf_counter()
+            t_predict.append(t1 - t0)
+            t_step.append(t2 - t1)
+    p, s = float(np.median(t_predict)), float(np.median(t_step))
+    return {"predict_s_per_frame": p, "filter_s_per_frame": s, "filter_overhead_fraction": s / p}
+
+
+def tracking_study(dataset, H, E, level: str = "full", seed: int = 0, *, n_jobs: int = 2, cache_dir=None,
+                   setup: TrackingSetup | None = None) -> dict:
+    """Per-frame estimates against the filter on test sequences; occlusion, cost and speed sweep.
+
+    Parameters
+    ----------
+    dataset : snakelab.dataset.Dataset
+        The benchmark.
+    H : numpy.ndarray, shape (n, n_seg, D)
+        Its descriptors.
+    E : numpy.ndarray, shape (n, n_seg, 3)
+        Its targets [rad].
+    level : {'full', 'quick'}
+        Sizes (``LEVELS``).
+    seed : int
+        Seed of the split, the trajectories and the frames.
+    n_jobs : int
+        Worker processes rendering and describing the sequences.
+    cache_dir : str, os.PathLike or None
+        Cache folder of the sequences.
+    setup : TrackingSetup or None
+        A setup already made by ``tracking_setup`` (default: made here).
+
+    Returns
+    -------
+    dict
+        JSON values: ``noise`` (learned), ``methods`` (``per_frame``, ``filtered``,
+        ``filtered_euler``, ``filtered_candidates``, ``smoothed``: scores of ``_scores``),
+        ``occlusion``, ``timing``, ``speed_sweep``, ``example`` (angle series of one test
+        sequence) and the sizes.
+
+    Raises
+    ------
+    ValueError
+        An unknown level.
+    """
+    if level not in LEVELS:
+        raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
+    cfg = LEVELS[level]
+    n, fps = cfg["n_frames"], M.DEFAULT_FPS
+    setup = tracking_setup(dataset, H, E, seed=seed) if setup is None else setup
+    train = M.make_trajectories(cfg["n_train"], n, _SEEDS["train"] + seed, cache_dir=cache_dir)
+    test = M.make_trajectories(cfg["n_test"], n, _SEEDS["test"] + seed, cache_dir=cache_dir)
+    start = n // 2 - cfg["occlusion_frames"] // 2
+    occlusion = M.Occlusion(OCCLUDED_SEGMENT, start, start + cfg["occlusion_frames"])
+    sweep = [M.make_trajectories(1, cfg["sweep_frames"], _SEEDS["sweep"] + seed, max_speed=M.DEFAULT_MAX_SPEED * s,
+                                 max_accel=M.DEFAULT_MAX_ACCEL * s * s, cache_dir=cache_dir)[0]
+             for s in cfg["speeds"]]
+    units = ([(t, 10 * seed + i, ()) for i, t in enumerate(train)]
+             + [(t, 10 * seed + 100 + i, ()) for i, t in enumerate(test)]
+             + [(test[0], 10 * seed + 100, (occlusion,))]
+             + [(t, 10 * seed + 200 + i, ()) for i, t in enumerate(sweep)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SuspiciousInputWarning)
+        out = Parallel(n_jobs=n_jobs)(delayed(sequence_unit)(setup.pipeline, t, seed=s, dataset=dataset, events=ev,
+                                                             key=setup.key, cache_dir=cache_dir)
+                                      for t, s, ev in units)
+    est = setup.pipeline.estimator_
+    seqs = [{"E": u["E"], "M": est.predict(u["H"]), "C": setup.candidates.candidates(u["H"]),
+             "visible_pixels": u["visible_pixels"]} for u in out]
+    n_tr, n_te = len(train), len(test)
+    tr_seqs, te_seqs, occ, sw = seqs[:n_tr], seqs[n_tr:n_tr + n_te], seqs[n_tr + n_te], seqs[n_tr + n_te + 1:]
+
+    def tracker(model):
+        return T.ConfigurationTracker(model=model, fps=fps, process_scale="ml").fit(
+            setup.heldout_measured, setup.heldout_true, [s["E"] for s in tr_seqs], [s["M"] for s in tr_seqs])
+    cc, eu = tracker("constant_curvature"), tracker("euler")
+    truths = [s["E"] for s in te_seqs]
+    methods = {
+        "per_frame": _scores([s["M"] for s in te_seqs], truths),
+        "filtered": _scores([cc.run(s["M"]) for s in te_seqs], truths),
+        "filtered_euler": _scores([eu.run(s["M"]) for s in te_seqs], truths),
+        "filtered_candidates": _scores([cc.run(s["M"], s["C"]) for s in te_seqs], truths),
+        "smoothed": _scores([cc.smooth(s["M"]) for s in te_seqs], truths),
+    }
+    runs = [cc.run_detailed(s["M"]) for s in te_seqs]
+    methods["filtered"]["rejected_fraction"] = float(np.mean([r.rejected.mean() for r in runs]))
+    occ_est = cc.run(occ["M"])
+    occlusion_result = _occlusion_scores(occ_est, occ["M"], occ["E"], occlusion.start, occlusion.stop,
+                                         OCCLUDED_SEGMENT)
+    occlusion_result["visible_pixels_left"] = occ["visible_pixels"][:, 0, OCCLUDED_SEGMENT - 1].tolist()
+    timing_frames = M.render_sequence(test[0], dataset.robot, dataset.rig, seed=10 * seed + 100,
+                                      render_options=dataset.render_options,
+                                      frames=range(min(cfg["timing_frames"], n)))
+    timing = _timing(setup.pipeline, cc, timing_frames)
+    sweep_rows = []
+    for s, q, traj in zip(cfg["speeds"], sw, sweep, strict=True):
+        pf, fl = _scores([q["M"]], [q["E"]]), _scores([cc.run(q["M"])], [q["E"]])
+        stats = M.motion_statistics(traj)
+        sweep_rows.append({"speed_factor": s, "max_speed_deg_s": float(np.degrees(max(stats["max_speed"]))),
+                           "per_frame": pf, "filtered": fl})
+    example = te_seqs[0]
+    return {
+        "level": level, "seed": seed, "fps": fps, "n_frames": n, "n_train_sequences": n_tr,
+        "n_test_sequences": n_te, "speeds": list(cfg["speeds"]),
+        "noise": {"measurement_sd_deg": cc.measurement_sd_deg_.tolist(),
+                  "outlier_fraction": cc.outlier_fraction_.tolist(),
+                  "acceleration_sd_deg_s2": np.degrees(np.sqrt(cc.acceleration_var_)).tolist(),
+                  "process_scale": cc.process_scale_, "process_scale_euler": eu.process_scale_,
+                  "n_heldout_frames": int(len(setup.heldout_true))},
+        "methods": methods, "occlusion": occlusion_result, "timing": timing, "speed_sweep": sweep_rows,
+        "example": {"times": (np.arange(n) / fps).tolist(), "true": example["E"].tolist(),
+                    "per_frame": example["M"].tolist(), "filtered": cc.run(example["M"]).tolist(),
+                    "occlusion_true": occ["E"].tolist(), "occlusion_per_frame": occ["M"].tolist(),
+                    "occlusion_filtered": occ_est.tolist()},
+    }
+
+
+# ---------------------------------------------------------------- the reproduce section
+
+def reproduce_section(ctx) -> dict:
+    """The tracking study at ``ctx.level``, cached (the reproduce section protocol).
+
+    Parameters
+    ----------
+    ctx : snakelab.reproduce.SectionContext
+        Level, seed, benchmark and cache.
+
+    Returns
+    -------
+    dict
+        ``{"tracking": tracking_study(...)}``.
+    """
+    manifest = {"levels": LEVELS[ctx.level], "holdout": HOLDOUT, "input_frames": INPUT_FRAMES}
+    return {"tracking": ctx.cached("tracking", manifest, lambda: tracking_study(
+        ctx.dataset, ctx.H, ctx.E, ctx.level, ctx.seed, n_jobs=ctx.n_jobs, cache_dir=ctx.cache_dir))}
+
+
+def reproduce_summary(results: dict) -> dict:
+    """The ``tracking`` keys of ``results/summary.json``.
+
+    Parameters
+    ----------
+    results : dict
+        The run's results (holding ``"tracking"``).
+
+    Returns
+    -------
+    dict
+        ``{"tracking": {per_frame_median_error_deg, filtered_median_error_deg,
+        per_frame_p95_error_deg, filtered_p95_error_deg, per_frame_jitter_deg,
+        filtered_jitter_deg, lag_frames, ...}}``.
+    """
+    r = results["tracking"]
+    pf, fl = r["methods"]["per_frame"], r["methods"]["filtered"]
+    occ = r["occlusion"]
+    return {"tracking": {
+        "per_frame_median_error_deg": pf["median_error_deg"], "filtered_median_error_deg": fl["median_error_deg"],
+        "per_frame_p95_error_deg": pf["p95_error_deg"], "filtered_p95_error_deg": fl["p95_error_deg"],
+        "per_frame_jitter_deg": pf["jitter_deg"], "filtered_jitter_deg": fl["jitter_deg"],
+        "lag_frames": fl["lag_frames"], "per_frame_lag_frames": pf["lag_frames"],
+        "per_segment_per_frame_p95_error_deg": pf["per_segment_p95_error_deg"],
+        "per_segment_filtered_p95_error_deg": fl["per_segment_p95_error_deg"],
+        "per_frame_lag1_autocorrelation": pf["lag1_autocorrelation"],
+        "occlusion_median_error_deg": occ["median_error_deg"], "occlusion_recovery_frames": occ["recovery_frames"],
+        "occlusion_growth_deg_per_frame": occ["growth_deg_per_frame"],
+        "filter_overhead_fraction": r["timing"]["filter_overhead_fraction"],
+    }}
+
+
+def reproduce_table_rows(summary: dict) -> list:
+    """Rows of the side-by-side table (the paper has no tracking: "-").
+
+    Parameters
+    ----------
+    summary : dict
+        The summary holding ``"tracking"``.
+
+    Returns
+    -------
+    list of tuple of str
+        ``(quantity, paper, snakelab)``.
+    """
+    t = summary["tracking"]
+    return [("tracking (future work, Sec. VI): median / p95 / jitter [deg], per-frame -> filtered, lag [frames]",
+             "- (future work)",
+             f"{t['per_frame_median_error_deg']:.2f} -> {t['filtered_median_error_deg']:.2f} / "
+             f"{t['per_frame_p95_error_deg']:.1f} -> {t['filtered_p95_error_deg']:.1f} / "
+             f"{t['per_frame_jitter_deg']:.2f} -> {t['filtered_jitter_deg']:.2f}, lag {t['lag_frames']:.1f}")]
+
+
+def reproduce_figures(results: dict, out_dir) -> list:
+    """The tracking figures: angles over time (occlusion marked) and the speed sweep.
+
+    Parameters
+    ----------
+    results : dict
+        The run's results (holding ``"tracking"``).
+    out_dir : pathlib.Path
+        Folder to write to.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG files.
+    """
+    import matplotlib.pyplot as plt
+
+    from ..plotting import tracking as P
+    r = results["tracking"]
+    paths = []
+    for name, fn in (("tracking-occlusion.png", P.plot_occlusion), ("tracking-speed-sweep.png", P.plot_speed_sweep)):
+        ax = fn(r)
+        fig = (ax[0] if isinstance(ax, (list, tuple, np.ndarray)) else ax).figure
+        fig.savefig(out_dir / name)
+        plt.close(fig)
+        paths.append(out_dir / name)
+    return paths

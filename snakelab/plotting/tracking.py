@@ -1,0 +1,190 @@
+"""Figures of the tracking chapter: angles over time, the speed sweep, the estimated robot over the view.
+
+Each function takes the tidy dict of ``snakelab.experiments.tracking.tracking_study`` (or
+arrays), draws with labelled axes (degrees, seconds) and returns what it drew;
+``animate_tracking`` returns a ``matplotlib.animation.FuncAnimation`` of the left view with
+the estimated robot's backbone drawn over the true one.
+"""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib import animation
+
+from .. import tracking as _tracking
+from ..style import segment_color
+from .images import mask_box, show_image
+
+__all__ = ["animate_tracking", "plot_angles", "plot_occlusion", "plot_speed_sweep"]
+
+_AXES = ("alpha", "beta", "gamma")
+
+
+def plot_angles(times, true, per_frame, filtered, axes=None, *, axis: int | None = None, span=None,
+                span_label: str = "occluded"):
+    """Angle against time per segment: truth, per-frame estimates and filtered estimates.
+
+    Parameters
+    ----------
+    times : array_like, shape (n,)
+        Seconds.
+    true, per_frame, filtered : array_like, shape (n, n_seg, 3)
+        ZYX Euler angles [rad] (NaN: missing).
+    axes : sequence of matplotlib.axes.Axes or None
+        One per segment (default: a new figure).
+    axis : int or None
+        The Euler angle shown (0 alpha, 1 beta, 2 gamma); None: per segment the one that
+        moves most.
+    span : tuple of float or None
+        ``(t0, t1)`` [s] shaded (e.g. the occlusion).
+    span_label : str
+        Legend label of the span.
+
+    Returns
+    -------
+    list of matplotlib.axes.Axes
+        The axes, segment 1 first.
+    """
+    t = np.asarray(times, float)
+    true, per_frame, filtered = (np.degrees(np.asarray(a, float)) for a in (true, per_frame, filtered))
+    n_seg = true.shape[1]
+    if axes is None:
+        _, axes = plt.subplots(n_seg, 1, figsize=(8.0, 2.0 * n_seg + 0.6), sharex=True, squeeze=False)
+        axes = list(axes[:, 0])
+    for k, ax in enumerate(axes):
+        a = int(np.argmax(np.ptp(np.unwrap(np.radians(true[:, k]), axis=0), axis=0))) if axis is None else axis
+        ax.plot(t, true[:, k, a], color="k", lw=1.6, label="true")
+        ax.plot(t, per_frame[:, k, a], ".", ms=3, color="0.55", label="per-frame estimate")
+        ax.plot(t, filtered[:, k, a], color=segment_color(k), lw=1.4, label="filtered")
+        if span is not None:
+            ax.axvspan(*span, color="0.85", zorder=0, label=span_label)
+        ax.set_ylabel(f"segment {k + 1}\n{_AXES[a]} [deg]")
+    axes[0].legend(loc="upper right", fontsize="small", ncol=4)
+    axes[-1].set_xlabel("time [s]")
+    return axes
+
+
+def plot_occlusion(result: dict, axes=None):
+    """The occlusion sequence of ``tracking_study``: angles over time with the hidden stretch shaded.
+
+    Parameters
+    ----------
+    result : dict
+        From ``experiments.tracking.tracking_study``.
+    axes : sequence of matplotlib.axes.Axes or None
+        One per segment.
+
+    Returns
+    -------
+    list of matplotlib.axes.Axes
+        The axes.
+    """
+    ex, occ, fps = result["example"], result["occlusion"], result["fps"]
+    axes = plot_angles(ex["times"], ex["occlusion_true"], ex["occlusion_per_frame"], ex["occlusion_filtered"],
+                       axes, span=(occ["start"] / fps, occ["stop"] / fps),
+                       span_label=f"segment {occ['segment']} occluded")
+    axes[0].set_title(f"segment {occ['segment']} hidden for {occ['stop'] - occ['start']} frames "
+                      f"({(occ['stop'] - occ['start']) / fps:.2f} s)")
+    return axes
+
+
+def plot_speed_sweep(result: dict, axes=None):
+    """Median and 95th-percentile error, and jitter, against the motion's speed.
+
+    Parameters
+    ----------
+    result : dict
+        From ``experiments.tracking.tracking_study``.
+    axes : sequence of two matplotlib.axes.Axes or None
+        Errors, jitter.
+
+    Returns
+    -------
+    list of matplotlib.axes.Axes
+        The two axes.
+    """
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(10.0, 3.8))
+        axes = list(axes)
+    rows = result["speed_sweep"]
+    v = [r["max_speed_deg_s"] for r in rows]
+    for key, style, label in (("per_frame", dict(color="0.5", marker="o"), "per-frame"),
+                              ("filtered", dict(color="C0", marker="s"), "filtered")):
+        axes[0].plot(v, [r[key]["median_error_deg"] for r in rows], ls="-", label=f"{label}, median", **style)
+        axes[0].plot(v, [r[key]["p95_error_deg"] for r in rows], ls="--", label=f"{label}, 95th pct.", **style)
+        axes[1].plot(v, [r[key]["jitter_deg"] for r in rows], ls="-", label=label, **style)
+    nominal = [r["max_speed_deg_s"] for r in rows if r["speed_factor"] == 1.0]
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.set_xlabel("largest bend speed of the motion [deg/s]")
+        if nominal:
+            ax.axvline(nominal[0], color="0.7", lw=1, zorder=0)
+        ax.legend(fontsize="small")
+    axes[0].set_ylabel("error [deg]")
+    axes[1].set_ylabel("jitter [deg]")
+    axes[0].set_title("filter tuned at the grey line")
+    return axes
+
+
+def _backbone_uv(robot, rig, E) -> np.ndarray:
+    """Left-image pixels ``(n_seg * n_disks + 1, 2)`` of the backbone of the chain of angles ``E``."""
+    shape = robot.shape(_tracking.configs_from_euler(E))
+    pts = np.concatenate([np.asarray(shape.base_position).reshape(1, 3),
+                          np.asarray(shape.disk_centers).reshape(-1, 3)])
+    return rig.left.project(pts)
+
+
+def animate_tracking(frames, E_true, E_est, robot, rig, *, interval: float = 100.0, crop=None):
+    """The left view of a sequence with the estimated robot's backbone drawn over the true one.
+
+    Parameters
+    ----------
+    frames : sequence of snakelab.render.StereoFrame
+        The rendered frames.
+    E_true, E_est : array_like, shape (n, n_seg, 3)
+        True and estimated ZYX Euler angles [rad]; a NaN segment and all after it are not drawn.
+    robot : snakelab.robot.Robot
+        The robot.
+    rig : snakelab.camera.StereoRig
+        The cameras.
+    interval : float
+        Milliseconds per frame of the animation.
+    crop : tuple of int or None
+        ``(x0, y0, x1, y1)`` shown (default: around the robot in every frame).
+
+    Returns
+    -------
+    matplotlib.animation.FuncAnimation
+        Embed with ``IPython.display.HTML(anim.to_jshtml())`` or save as a GIF.
+    """
+    E_true, E_est = np.asarray(E_true, float), np.asarray(E_est, float)
+    if crop is None:
+        crop = mask_box(np.concatenate([np.asarray(f.masks_left) for f in frames]), pad=25)
+    fig, ax = plt.subplots(figsize=(4.2, 4.2 * (crop[3] - crop[1]) / max(crop[2] - crop[0], 1)))
+    show_image(ax, frames[0].left, crop=crop)
+    image = ax.images[-1]
+    n_disks = robot.n_disks
+    (true_line,) = ax.plot([], [], color="w", lw=3.0, alpha=0.8, label="true")
+    est_lines = [ax.plot([], [], color=segment_color(k), lw=1.6, marker="o", ms=2.5)[0]
+                 for k in range(robot.n_segments)]
+    est_lines[0].set_label("estimated")
+    title = ax.set_title("")
+    ax.legend(loc="lower right", fontsize="x-small")
+
+    def draw(i):
+        image.set_data(frames[i].left[..., ::-1])
+        uv = _backbone_uv(robot, rig, E_true[i])
+        true_line.set_data(uv[:, 0], uv[:, 1])
+        ok = np.cumprod(np.all(np.isfinite(E_est[i]), axis=1)).astype(bool)
+        if ok.all():
+            uv = _backbone_uv(robot, rig, E_est[i])
+        for k, line in enumerate(est_lines):
+            if ok.all():
+                seg = uv[k * n_disks: (k + 1) * n_disks + 1]
+                line.set_data(seg[:, 0], seg[:, 1])
+            else:
+                line.set_data([], [])
+        title.set_text(f"frame {i}")
+        return [image, true_line, *est_lines, title]
+    return animation.FuncAnimation(fig, draw, frames=len(frames), interval=interval, blit=False)
