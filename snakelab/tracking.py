@@ -36,8 +36,8 @@ Each ``step``: predict; a segment whose measurement is NaN (not visible) contrib
 nothing (prediction only); a visible segment whose innovation's squared Mahalanobis
 distance ``y_k^T S_kk^{-1} y_k`` exceeds the chi-square quantile ``gate`` (3 degrees of
 freedom, 99 % by default) is rejected and counted; after ``reset_after`` rejections of a
-segment in a row the filter's covariance is inflated to its initial value and the
-measurement accepted (the filter, not the estimator, is then taken to be wrong). A segment
+segment in a row that segment is started anew from its measurement (the filter, not the
+estimator, is then taken to be wrong). A segment
 not measured for more than ``max_coast`` frames, or never seen, is NaN in the output.
 ``run`` filters a whole sequence causally (frame ``t`` sees only frames ``<= t``);
 ``smooth`` adds the Rauch-Tung-Striebel backward pass (offline, for analysis).
@@ -49,6 +49,7 @@ autocorrelation of the error) are ``tracking_errors``, ``jitter_deg``, ``lag_fra
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -145,19 +146,13 @@ def _euler_of_bend(b: np.ndarray) -> np.ndarray:
     """
     rx, ry = b[..., 1], b[..., 0]
     phi2 = rx * rx + ry * ry
-    phi = np.sqrt(phi2)
-    s = np.sinc(phi / np.pi)                   # sin(phi) / phi
-    c = 0.5 * np.sinc(phi / _TWO_PI) ** 2      # (1 - cos(phi)) / phi^2
-    R = np.empty(b.shape[:-1] + (3, 3))
-    R[..., 0, 0] = 1 + c * (rx * rx - phi2)
-    R[..., 0, 1] = c * rx * ry
-    R[..., 0, 2] = s * ry
-    R[..., 1, 0] = c * rx * ry
-    R[..., 1, 1] = 1 + c * (ry * ry - phi2)
-    R[..., 1, 2] = -s * rx
-    R[..., 2, 0] = -s * ry
-    R[..., 2, 1] = s * rx
-    R[..., 2, 2] = 1 - c * phi2
+    phi = np.maximum(np.sqrt(phi2), 1e-12)
+    s = np.sin(phi) / phi                                 # sin(phi) / phi
+    c = 2.0 * (np.sin(0.5 * phi) / phi) ** 2              # (1 - cos(phi)) / phi^2, stable
+    sx, sy, cxy = s * rx, s * ry, c * rx * ry
+    R = np.stack([1 + c * (rx * rx - phi2), cxy, sy,
+                  cxy, 1 + c * (ry * ry - phi2), -sx,
+                  -sy, sx, 1 - c * phi2], axis=-1).reshape(b.shape[:-1] + (3, 3))
     for k in range(1, R.shape[-3]):
         R[..., k, :, :] = R[..., k - 1, :, :] @ R[..., k, :, :]
     alpha = np.arctan2(R[..., 1, 0], R[..., 0, 0])
@@ -292,26 +287,31 @@ def jitter_deg(E_est, E_true, per_segment: bool = False):
     return med(d)
 
 
-def lag_frames(E_est, E_true, max_lag: int = 10) -> float:
-    """Delay of an estimated sequence behind the truth, by cross-correlation, in frames.
+def lag_frames(E_est, E_true, max_lag: int = 10, resolution: float = 0.05) -> float:
+    """Delay of an estimated sequence behind the truth, by shifting the truth, in frames.
 
-    For every segment and axis the true and the estimated angle (unwrapped along time,
-    their means removed, NaN frames left out) are cross-correlated at integer lags in
-    ``[-max_lag, max_lag]``; the correlation coefficients are summed over segments and axes
-    and the peak is refined by a parabola through its neighbours. Positive: the estimate
-    comes later than the truth.
+    The true angles (unwrapped along time, linearly interpolated between frames) are
+    shifted by ``tau`` in steps of ``resolution`` within ``[-max_lag, max_lag]``; the lag
+    is the shift whose truth matches the estimate best in least squares over all
+    segments, axes and frames where both exist (the maximum of their cross-correlation
+    ``sum_t e(t) e*(t - tau)`` when the energies are equal). Positive: the estimate comes
+    later than the truth. An error that is a function of the configuration alone shifts
+    nothing on average, so the per-frame estimator's lag is near 0.
 
     Parameters
     ----------
-    E_est, E_true : array_like, shape (n_frames, n_seg, 3)
-        Estimated and true ZYX Euler angles [rad].
+    E_est, E_true : array_like, shape (n_frames, n_seg, 3), or lists of them
+        Estimated and true (finite) ZYX Euler angles [rad]; lists: several sequences
+        pooled (sequences not longer than ``2 max_lag + 2`` frames are left out).
     max_lag : int
-        Largest lag searched [frames], ``>= 1``.
+        Largest shift searched [frames], ``>= 1``.
+    resolution : float
+        Step of the shifts [frames], in ``(0, 1]``.
 
     Returns
     -------
     float
-        The lag [frames]; NaN for a sequence too short or without motion.
+        The lag [frames]; NaN when no sequence is long enough.
 
     Examples
     --------
@@ -319,37 +319,37 @@ def lag_frames(E_est, E_true, max_lag: int = 10) -> float:
     >>> E = np.zeros((200, 1, 3))
     >>> E[:, 0, 0] = np.sin(2 * t)
     >>> late = np.roll(E, 2, axis=0)
-    >>> round(lag_frames(late[5:], E[5:]), 1)
+    >>> round(lag_frames(late[5:], E[5:]), 2)
     2.0
     """
-    E_est, E_true = _check_pair(E_est, E_true)
+    if isinstance(E_est, (list, tuple)) != isinstance(E_true, (list, tuple)):
+        raise TypeError("E_est and E_true must both be arrays or both be lists of sequences")
+    pairs = list(zip(E_est, E_true, strict=True)) if isinstance(E_est, (list, tuple)) else [(E_est, E_true)]
     max_lag = check_int_range(max_lag, "max_lag", 1, 10_000)
-    d_true = np.unwrap(E_true.reshape(len(E_true), -1), axis=0)
-    d_est = d_true + wrap_angle(E_est.reshape(len(E_est), -1) - d_true)  # unwrapped like the truth
-    n = len(d_est)
-    if n <= 2 * max_lag + 2:
+    resolution = check_number_range(resolution, "resolution", 0.0, 1.0, "frames", low_open=True)
+    taus = np.arange(-max_lag, max_lag + resolution / 2, resolution)
+    total, count = np.zeros(len(taus)), np.zeros(len(taus))
+    for a, b in pairs:
+        a, b = _check_pair(a, b)
+        if not np.all(np.isfinite(b)):
+            raise ValueError("E_true must be finite (the true angles of every frame)")
+        n = len(b)
+        if n <= 2 * max_lag + 2:
+            continue
+        true = np.unwrap(b.reshape(n, -1), axis=0)
+        est = true + wrap_angle(a.reshape(n, -1) - true)        # unwrapped like the truth
+        frames = np.arange(max_lag, n - max_lag)                # every shift stays inside
+        for i, tau in enumerate(taus):
+            x = frames - tau
+            lo = np.floor(x).astype(int)
+            w = (x - lo)[:, None]
+            d = est[frames] - ((1 - w) * true[lo] + w * true[np.minimum(lo + 1, n - 1)])
+            ok = np.isfinite(d)
+            total[i] += np.sum(d[ok] ** 2)
+            count[i] += ok.sum()
+    if not np.any(count):
         return float("nan")
-    lags = np.arange(-max_lag, max_lag + 1)
-    score = np.zeros(len(lags))
-    for j in range(d_est.shape[1]):
-        a, b = d_true[:, j], d_est[:, j]
-        for i, lag in enumerate(lags):
-            x, y = (a[:n - lag], b[lag:]) if lag >= 0 else (a[-lag:], b[:n + lag])
-            ok = np.isfinite(x) & np.isfinite(y)
-            if ok.sum() > 2:
-                x0, y0 = x[ok] - x[ok].mean(), y[ok] - y[ok].mean()
-                den = np.sqrt(np.sum(x0 ** 2) * np.sum(y0 ** 2))
-                if den > 0:
-                    score[i] += np.sum(x0 * y0) / den
-    if not np.any(score):
-        return float("nan")
-    i = int(np.argmax(score))
-    if 0 < i < len(lags) - 1:
-        a, b, c = score[i - 1], score[i], score[i + 1]
-        den = a - 2 * b + c
-        shift = 0.5 * (a - c) / den if den < 0 else 0.0
-        return float(lags[i] + shift)
-    return float(lags[i])
+    return float(taus[int(np.argmin(total / np.maximum(count, 1)))])
 
 
 def error_autocorrelation(E_est, E_true, lag: int = 1) -> list:
@@ -472,8 +472,28 @@ def _angle_unscented_transform(sigmas, Wm, Wc, noise_cov=None, mean_fn=None, res
     return mean, P
 
 
+class _SigmaPoints(MerweScaledSigmaPoints):
+    """filterpy's Van der Merwe sigma points, computed for all points at once (same points)."""
+
+    def sigma_points(self, x, P):
+        U = self.sqrt(self.alpha ** 2 * (self.n + self.kappa) * P)   # (lambda + n) P
+        x = np.asarray(x, float)
+        return np.concatenate([x[None], x[None] + U, x[None] - U])
+
+
 class _AngleUKF(UnscentedKalmanFilter):
-    """filterpy's UKF with the cross covariance vectorised over the sigma points (same algebra)."""
+    """filterpy's UKF with the sigma-point loops vectorised (same algebra).
+
+    ``F``, the linear constant-velocity transition, moves all sigma points at once; the
+    cross covariance is one matrix product.
+    """
+
+    F = None
+
+    def compute_process_sigmas(self, dt, fx=None, **fx_args):
+        if fx is not None or self.F is None:
+            return super().compute_process_sigmas(dt, fx, **fx_args)
+        self.sigmas_f = self.points_fn.sigma_points(self.x, self.P) @ self.F.T
 
     def cross_variance(self, x, z, sigmas_f, sigmas_h):
         dx = self.residual_x(sigmas_f, x[None, :])
@@ -494,13 +514,14 @@ class ConfigurationTracker(BaseEstimator):
     gate : float
         Chi-square probability of the innovation gate, in ``(0, 1)``; ``1.0`` disables it.
     reset_after : int
-        Rejections of a segment in a row after which the filter re-opens its covariance
-        and accepts the measurement, ``>= 1``.
+        Rejections of a segment in a row after which the filter starts it anew from the
+        measurement (initial covariance, rate 0) and accepts it, ``>= 1``.
     max_coast : int
         Frames without an accepted measurement after which a segment is NaN, ``>= 0``.
-    process_scale : float or "ml"
+    process_scale : float, "ml" or None
         Multiplier of the process noise learned from the trajectories; ``"ml"`` chooses it
-        by maximum likelihood of the innovations on ``measured_sequences`` in ``fit``.
+        by maximum likelihood of the innovations on ``measured_sequences`` in ``fit``;
+        None: ``"ml"`` when ``fit`` is given ``measured_sequences``, else 1.0.
 
     Attributes
     ----------
@@ -526,14 +547,14 @@ class ConfigurationTracker(BaseEstimator):
     >>> E_true = np.zeros((300, 1, 3))
     >>> E_true[:, 0, 0] = 0.5 * np.sin(t)
     >>> noisy = E_true + rng.normal(0.0, np.radians(2.0), E_true.shape)
-    >>> tracker = ConfigurationTracker().fit(noisy, E_true, [E_true])
+    >>> tracker = ConfigurationTracker(model="euler").fit(noisy, E_true, [E_true])
     >>> E_f = tracker.run(noisy)
     >>> bool(jitter_deg(E_f, E_true) < jitter_deg(noisy, E_true) / 3)
     True
     """
 
-    def __init__(self, model="euler", fps=30.0, gate=0.99, reset_after=3, max_coast=30,
-                 process_scale=1.0):
+    def __init__(self, model="constant_curvature", fps=30.0, gate=0.99, reset_after=3, max_coast=30,
+                 process_scale=None):
         self.model = model
         self.fps = fps
         self.gate = gate
@@ -552,7 +573,7 @@ class ConfigurationTracker(BaseEstimator):
         reset = check_int_range(self.reset_after, "reset_after", 1, 1_000_000)
         coast = check_int_range(self.max_coast, "max_coast", 0, 1_000_000_000)
         scale = self.process_scale
-        if not (isinstance(scale, str) and scale == "ml"):
+        if scale is not None and not (isinstance(scale, str) and scale == "ml"):
             scale = check_number_range(scale, "process_scale", 0.0, 1e12, "(or 'ml')",
                                        low_open=True)
         return fps, gate, reset, coast, scale
@@ -603,8 +624,13 @@ class ConfigurationTracker(BaseEstimator):
             if len(r) < 10:
                 raise ValueError(f"segment {k + 1} has {len(r)} finite held-out residuals; at least "
                                  "10 are needed to learn its measurement noise")
-            mcd = MinCovDet(random_state=0, assume_centered=True).fit(r)
-            cov = mcd.covariance_ + np.eye(3) * _MIN_VAR
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)  # MCD's determinant notes
+                    cov = MinCovDet(random_state=0, assume_centered=True).fit(r).covariance_
+            except ValueError:  # (nearly) all residuals equal: no robust support to work on
+                cov = r.T @ r / len(r)
+            cov = cov + np.eye(3) * _MIN_VAR
             R[k] = cov
             d2 = np.einsum("ij,jk,ik->i", r, np.linalg.inv(cov), r)
             outliers[k] = float(np.mean(d2 > limit))
@@ -622,6 +648,8 @@ class ConfigurationTracker(BaseEstimator):
         self.n_segments_ = n_seg
         base_var = np.maximum(np.mean(acc ** 2, axis=0), _MIN_VAR)
         self.rate_sd_ = np.maximum(np.sqrt(np.mean(rates ** 2, axis=0)), np.radians(1.0))
+        if scale is None:
+            scale = 1.0 if measured_sequences is None else "ml"
         if isinstance(scale, str):
             if measured_sequences is None:
                 raise ValueError("process_scale='ml' needs measured_sequences (the estimator's "
@@ -711,11 +739,12 @@ class ConfigurationTracker(BaseEstimator):
     def _make_ukf(self, fps: float) -> UnscentedKalmanFilter:
         self._np = self.dim_pos
         n = 2 * self._np
-        points = MerweScaledSigmaPoints(n, alpha=1.0, beta=2.0, kappa=0.0, sqrt_method=_robust_sqrt)
+        points = _SigmaPoints(n, alpha=1.0, beta=2.0, kappa=0.0, sqrt_method=_robust_sqrt)
         all_idx = np.arange(3 * self.n_segments_)
         ukf = _AngleUKF(dim_x=n, dim_z=3 * self.n_segments_, dt=1.0 / fps,
                         hx=lambda x: self._h(x, all_idx), fx=self._fx, points=points,
                         sqrt_fn=_robust_sqrt, residual_z=_angle_residual)
+        ukf.F = np.kron(np.array([[1.0, 1.0 / fps], [0.0, 1.0]]), np.eye(self._np))
         ukf.Q = np.kron(Q_discrete_white_noise(2, dt=1.0 / fps, var=1.0), np.diag(self.acceleration_var_))
         return ukf
 
@@ -776,6 +805,24 @@ class ConfigurationTracker(BaseEstimator):
                              f"in rad, NaN rows: not visible), got {e.shape}")
         return e
 
+    def _reinitialise(self, e: np.ndarray, visible: np.ndarray, stuck: np.ndarray):
+        """Start segments anew from their measurement: position from it, rate 0, the initial
+        covariance, no correlation with the rest. Euler state: the stuck segments; bend
+        vectors: every visible one (a segment's angles depend on all before it)."""
+        x_init, P_init = self._initial_state(e, visible)
+        per = 3 if self.model == "euler" else 2
+        redo = stuck if self.model == "euler" else visible
+        pos = np.flatnonzero(np.repeat(redo, per))
+        comps = np.concatenate([pos, pos + self._np])
+        x, P = self._ukf.x.copy(), self._ukf.P.copy()
+        x[comps] = x_init[comps]
+        x[pos + self._np] = 0.0
+        P[comps, :] = 0.0
+        P[:, comps] = 0.0
+        P[np.ix_(comps, comps)] = P_init[np.ix_(comps, comps)]
+        self._ukf.x, self._ukf.P = x, P
+        self._ukf.sigmas_f = self._ukf.points_fn.sigma_points(x, P)  # what update reads
+
     def _update(self, e: np.ndarray, use: np.ndarray):
         idx = np.flatnonzero(np.repeat(use, 3))
         self._ukf.update(e.ravel()[idx], R=self._R_full[np.ix_(idx, idx)], UT=_angle_unscented_transform,
@@ -785,10 +832,11 @@ class ConfigurationTracker(BaseEstimator):
     def _mahalanobis2(self, use: np.ndarray) -> np.ndarray:
         """Per used segment ``y_k^T S_kk^-1 y_k`` of the last update's innovation."""
         y, S = self._ukf.y, self._ukf.S
+        m = len(y) // 3
+        blocks = S.reshape(m, 3, m, 3)[np.arange(m), :, np.arange(m), :]  # (m, 3, 3) diagonal blocks
+        yk = y.reshape(m, 3)
         out = np.full(self.n_segments_, np.nan)
-        for j, k in enumerate(np.flatnonzero(use)):
-            s = slice(3 * j, 3 * j + 3)
-            out[k] = float(y[s] @ np.linalg.solve(S[s, s], y[s]))
+        out[use] = np.einsum("ij,ij->i", yk, np.linalg.solve(blocks, yk[..., None])[..., 0])
         return out
 
     def _select(self, e: np.ndarray, candidates: np.ndarray, visible: np.ndarray) -> tuple:
@@ -883,8 +931,8 @@ class ConfigurationTracker(BaseEstimator):
                 use = visible & ~rejected
                 if bad.any():
                     ukf.x, ukf.P = x0, P0
-                    if stuck.any():  # the filter has lost this segment: re-open, then accept
-                        ukf.P = ukf.P + self._initial_state(e, visible)[1]
+                    if stuck.any():  # the filter has lost these segments: start them anew
+                        self._reinitialise(e, visible, stuck)
                     if use.any():
                         self._update(e, use)
                 if use.any() and loglik:

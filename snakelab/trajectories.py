@@ -419,7 +419,7 @@ class Occlusion:
     segment: int
     start: int
     stop: int
-    radius: float = 0.008
+    radius: float = 0.006
     offset: float = 0.02
     ramp: int = 4
 
@@ -475,7 +475,7 @@ class Occlusion:
         else:
             shift = 0.0
         centre = centre + side * shift * 4 * self.radius
-        half = 0.5 * max(length, 0.01) + 2 * self.radius
+        half = 0.5 * max(length, 0.01) + 0.5 * self.radius
         return Occluder(centre - half * along, centre + half * along, radius=self.radius, n_pieces=4)
 
 

@@ -219,7 +219,7 @@ def _scores(estimates: list, truths: list) -> dict:
             "per_segment_p95_error_deg": err["per_segment_p95"],
             "jitter_deg": float(np.nanmedian([T.jitter_deg(a, b) for a, b in zip(estimates, truths, strict=True)])),
             "per_segment_jitter_deg": np.nanmedian(jit, axis=0).tolist(),
-            "lag_frames": float(np.nanmean([T.lag_frames(a, b) for a, b in zip(estimates, truths, strict=True)])),
+            "lag_frames": T.lag_frames(list(estimates), list(truths)),
             "lag1_autocorrelation": np.nanmean(rho, axis=0).tolist(), "n_missing": err["n_missing"]}
 
 

@@ -1,0 +1,332 @@
+"""Tests of snakelab.tracking: the filter's angle handling, missing and gated measurements,
+noise learned from data, what filtering removes, candidates, the error measures, determinism."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from sklearn.exceptions import NotFittedError
+
+from snakelab import tracking as T
+from snakelab import trajectories as M
+from snakelab.metrics import angle_errors, wrap_angle
+from snakelab.robot import Robot
+
+FPS = 30.0
+
+
+def smooth_signal(n=300, n_seg=1, seed=0):
+    """A known smooth motion of every angle (sum of two sines per component)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / FPS
+    amp = rng.uniform(0.2, 0.4, (n_seg, 3))
+    freq = rng.uniform(0.1, 0.3, (n_seg, 3))  # accelerations up to ~40 deg/s^2, like the workspace's
+    phase = rng.uniform(0, 2 * np.pi, (n_seg, 3))
+    return amp * np.sin(2 * np.pi * freq * t[:, None, None] + phase)
+
+
+def noisy(E, sd_deg=2.0, seed=1):
+    return wrap_angle(E + np.random.default_rng(seed).normal(0.0, np.radians(sd_deg), E.shape))
+
+
+def euler_tracker(E_true, sd_deg=2.0, **params):
+    """A tracker whose noises are learned from data of known size: residuals of held-out
+    frames and the motion's accelerations (a fixed scale keeps the tests fast)."""
+    params.setdefault("model", "euler")
+    params.setdefault("process_scale", 20.0)
+    return T.ConfigurationTracker(**params).fit(noisy(E_true, sd_deg, seed=8), E_true, [E_true])
+
+
+def false_alarms(run, bad=()):
+    """Share of good measurements the gate rejected (about 1 - gate by design)."""
+    good = ~run.missing
+    good[list(bad), 0] = False
+    return run.rejected[good].mean()
+
+
+def err_deg(E_est, E_true):
+    return np.degrees(angle_errors(E_est, E_true))
+
+
+# ---------------------------------------------------------------- what filtering removes
+
+def test_white_jitter_on_a_known_signal_is_removed_without_lag():
+    E = smooth_signal(300, 2)
+    Z = noisy(E, 2.0)
+    tracker = euler_tracker(E)
+    F = tracker.run(Z)
+    assert T.jitter_deg(F, E) < T.jitter_deg(Z, E) / 3
+    assert T.tracking_errors(F, E)["median"] < 0.7 * T.tracking_errors(Z, E)["median"]
+    assert abs(T.lag_frames(F, E)) <= 1.0
+
+
+def test_the_rts_smoother_beats_the_causal_filter_offline():
+    E = smooth_signal(300, 1)
+    Z = noisy(E, 2.0)
+    tracker = euler_tracker(E)
+    causal, smoothed = tracker.run(Z), tracker.smooth(Z)
+    assert T.tracking_errors(smoothed, E)["median"] < T.tracking_errors(causal, E)["median"]
+    assert T.jitter_deg(smoothed, E) < T.jitter_deg(causal, E)
+
+
+def test_run_is_causal_and_equals_step_by_step():
+    E = smooth_signal(120, 2)
+    Z = noisy(E)
+    tracker = euler_tracker(E)
+    full = tracker.run(Z)
+    assert np.array_equal(tracker.run(Z[:60]), full[:60])  # the future does not change the past
+    tracker.reset()
+    stepped = np.stack([tracker.step(z) for z in Z])
+    assert np.array_equal(stepped, full)
+
+
+def test_same_input_same_bytes():
+    E = smooth_signal(150, 3)
+    Z = noisy(E)
+    a = euler_tracker(E, model="constant_curvature")
+    b = euler_tracker(E, model="constant_curvature")
+    assert a.R_.tobytes() == b.R_.tobytes()
+    assert a.run(Z).tobytes() == b.run(Z).tobytes() == a.run(Z).tobytes()
+
+
+# ---------------------------------------------------------------- angles wrap
+
+def test_euler_state_angles_wrap_across_180_deg_without_a_jump():
+    E = smooth_signal(240, 1)
+    E[:, 0, 0] = wrap_angle(np.pi - 0.6 + 1.2 * np.arange(240) / 240)  # alpha crosses +-180 deg
+    Z = noisy(E, 1.0)
+    tracker = euler_tracker(E, sd_deg=1.0)
+    F = tracker.run(Z)
+    assert np.max(err_deg(F, E)) < 3.0
+    step = np.degrees(np.abs(wrap_angle(np.diff(F, axis=0) - np.diff(E, axis=0))))
+    assert step.max() < 1.5  # the filtered change follows the true change across the wrap
+    assert false_alarms(tracker.run_detailed(Z)) < 0.03
+
+
+def test_constant_curvature_state_follows_euler_angles_across_180_deg():
+    # three segments bent about x: gamma of the tip passes 180 deg as segment 3 sweeps
+    base = np.tile([np.pi / 2 - np.radians(60.0), np.pi / 2], (3, 1))
+    traj = M.bend_sweep(200, segment=3, bend=np.radians(80.0), delta=np.pi / 2, base=base)
+    E = traj.targets(Robot())
+    assert np.max(np.abs(np.diff(E[:, 2, 2]))) > np.pi  # the truth itself wraps
+    Z = noisy(E, 1.0)
+    tracker = T.ConfigurationTracker(model="constant_curvature", process_scale=30.0).fit(
+        noisy(E, 1.0, seed=9), E, [E])
+    F = tracker.run(Z)
+    assert np.all(np.isfinite(F)) and np.max(err_deg(F, E)) < 4.0
+    step = np.degrees(np.abs(wrap_angle(np.diff(F, axis=0) - np.diff(E, axis=0))))
+    assert step.max() < 2.0
+    assert false_alarms(tracker.run_detailed(Z)) < 0.03
+
+
+# ---------------------------------------------------------------- missing and gated measurements
+
+def test_a_missing_segment_is_predicted_then_nan_after_max_coast():
+    E = smooth_signal(200, 2)
+    Z = noisy(E, 1.0)
+    Z[80:95, 1] = np.nan  # segment 2 hidden for 15 frames
+    tracker = euler_tracker(E, sd_deg=1.0)
+    run = tracker.run_detailed(Z)
+    F = run.estimates
+    assert run.missing[80:95, 1].all() and not run.missing[:80].any()
+    assert np.all(np.isfinite(F[80:95, 1]))
+    gap = err_deg(F[80:95, 1], E[80:95, 1])
+    assert np.median(gap) < 5.0
+    assert err_deg(F[98:100, 1], E[98:100, 1]).max() < 3.0  # recovered within 3 frames
+    short = euler_tracker(E, sd_deg=1.0, max_coast=5).run(Z)
+    assert np.isfinite(short[80:85, 1]).all() and np.isnan(short[86:95, 1]).all()
+    assert np.isfinite(short[86:95, 0]).all()  # the other segment goes on
+
+
+def test_a_segment_never_seen_is_nan_and_an_empty_start_waits():
+    E = smooth_signal(60, 2)
+    Z = noisy(E)
+    Z[:10] = np.nan
+    Z[:, 1] = np.nan
+    F = euler_tracker(E).run(Z)
+    assert np.isnan(F[:10]).all() and np.isnan(F[:, 1]).all()
+    assert np.isfinite(F[10:, 0]).all()
+
+
+def test_outliers_beyond_the_gate_are_rejected_and_counted():
+    E = smooth_signal(200, 2)
+    Z = noisy(E, 1.0)
+    bad = [50, 90, 91, 130]
+    Z[bad, 0, 2] += np.radians(40.0)  # jumps to a wrong solution
+    tracker = euler_tracker(E, sd_deg=1.0)
+    run = tracker.run_detailed(Z)
+    assert run.rejected[bad, 0].all()
+    assert run.n_rejected == tracker.n_rejected and false_alarms(run, bad) < 0.03
+    assert err_deg(run.estimates[bad, 0], E[bad, 0]).max() < 4.0
+    ungated = euler_tracker(E, sd_deg=1.0, gate=1.0).run_detailed(Z)
+    assert ungated.n_rejected == 0
+    assert err_deg(ungated.estimates[bad, 0], E[bad, 0]).max() > 8.0
+
+
+def test_a_lost_filter_reopens_after_reset_after_rejections():
+    E = smooth_signal(120, 1)
+    Z = noisy(E, 1.0)
+    Z[60:] = wrap_angle(Z[60:] + np.radians(30.0))  # the truth moved (e.g. a re-grasp)
+    tracker = euler_tracker(E, sd_deg=1.0, reset_after=3)
+    run = tracker.run_detailed(Z)
+    assert run.rejected[60:62, 0].all() and not run.rejected[62:65, 0].any()
+    assert false_alarms(run, range(60, 62)) < 0.03
+    assert err_deg(run.estimates[75:], Z[75:]).max() < 5.0
+
+
+# ---------------------------------------------------------------- noise from data
+
+def test_measurement_noise_is_recovered_from_residuals_with_known_covariance():
+    rng = np.random.default_rng(3)
+    n, n_seg = 1500, 2
+    E_true = rng.uniform(-1.0, 1.0, (n, n_seg, 3))
+    sd = np.radians([[0.5, 1.0, 2.0], [3.0, 1.5, 4.0]])
+    corr = np.array([[1.0, 0.5, 0.0], [0.5, 1.0, 0.3], [0.0, 0.3, 1.0]])
+    cov = sd[:, :, None] * corr * sd[:, None, :]
+    res = np.stack([rng.multivariate_normal(np.zeros(3), cov[k], n) for k in range(n_seg)], axis=1)
+    outliers = rng.random((n, n_seg)) < 0.1
+    res[outliers] += rng.choice([-1, 1], (outliers.sum(), 3)) * np.radians(30.0)
+    E_meas = wrap_angle(E_true + res)
+    E_meas[:50, 1] = np.nan  # not visible
+    tracker = T.ConfigurationTracker(model="euler").fit(E_meas, E_true, [smooth_signal(50, n_seg)])
+    np.testing.assert_allclose(tracker.measurement_sd_deg_, np.degrees(sd), rtol=0.12)
+    np.testing.assert_allclose(tracker.R_[0, 0, 1] / np.sqrt(tracker.R_[0, 0, 0] * tracker.R_[0, 1, 1]), 0.5,
+                               atol=0.08)
+    np.testing.assert_allclose(tracker.outlier_fraction_, 0.1 + 0.01 * 0.9, atol=0.03)
+
+
+def test_process_noise_is_the_trajectories_mean_squared_acceleration():
+    t = np.arange(600) / FPS
+    A, w = 0.4, 2 * np.pi * 0.5
+    E = np.zeros((600, 1, 3))
+    E[:, 0, 0] = A * np.sin(w * t)
+    held = noisy(E, 1.0)
+    tracker = T.ConfigurationTracker(model="euler", process_scale=1.0).fit(held, E, [E])
+    # mean of (A w^2 sin)^2 over whole periods: A^2 w^4 / 2 (finite differences: within 1 %)
+    assert tracker.acceleration_var_[0] == pytest.approx(A ** 2 * w ** 4 / 2, rel=0.01)
+    assert tracker.process_scale_ == 1.0
+
+
+def test_maximum_likelihood_scales_the_process_noise_up_for_faster_measured_motions():
+    slow = smooth_signal(150, 1, seed=0)
+    fast = smooth_signal(450, 1, seed=0)[::3] * 2.0  # the same motion, 3 x faster and 2 x larger
+    tracker = T.ConfigurationTracker(model="euler").fit(noisy(slow, 1.0), slow, [slow], [noisy(fast, 1.0)])
+    assert tracker.process_scale_ > 5.0
+    same = T.ConfigurationTracker(model="euler").fit(noisy(slow, 1.0), slow, [slow], [noisy(slow, 1.0, 4)])
+    assert same.process_scale_ < tracker.process_scale_
+
+
+# ---------------------------------------------------------------- candidates
+
+def test_a_candidate_consistent_with_the_motion_replaces_a_wrong_estimate():
+    E = smooth_signal(150, 1)
+    Z = noisy(E, 1.0)
+    C = np.full((150, 1, 2, 3), np.nan)
+    C[:, 0, 0] = E[:, 0] + np.radians(25.0)            # a wrong candidate
+    C[:, 0, 1] = noisy(E, 1.0, seed=11)[:, 0]          # and a good one
+    Z[100:110, 0, 1] += np.radians(35.0)               # the estimate jumps for 10 frames
+    tracker = euler_tracker(E, sd_deg=1.0)
+    with_c = tracker.run_detailed(Z, C)
+    assert (with_c.chosen[100:110, 0] == 2).all() and (with_c.chosen[:100, 0] == 0).mean() > 0.95
+    assert err_deg(with_c.estimates[100:110], E[100:110]).max() < 4.0
+    assert false_alarms(with_c) < 0.03
+
+
+def test_neighbour_candidates_return_the_training_angles():
+    rng = np.random.default_rng(0)
+    E = rng.uniform(-1.0, 1.0, (120, 2, 3))
+    H = np.tanh(E @ rng.normal(size=(3, 10)))
+    H[5, 1] = np.nan
+    cand = T.NeighbourCandidates(n_neighbors=3).fit(H, E)
+    C = cand.candidates(H[:10])
+    assert C.shape == (10, 2, 3, 3)
+    np.testing.assert_allclose(C[:, 0, 0], E[:10, 0])  # a training sample's nearest is itself
+    assert np.isnan(C[5, 1]).all()
+    with pytest.raises(ValueError, match="fewer than n_neighbors=200"):
+        T.NeighbourCandidates(n_neighbors=200).fit(H, E)
+
+
+# ---------------------------------------------------------------- kinematics helpers (oracles)
+
+bends = st.lists(st.tuples(st.floats(-1.2, 1.2), st.floats(-1.2, 1.2)), min_size=1, max_size=4)
+
+
+@given(bends)
+@settings(max_examples=60, deadline=None)
+def test_the_chain_of_bend_vectors_matches_the_robots_kinematics(b):
+    b = np.array(b)
+    E = Robot(n_segments=len(b)).euler_targets(T.configs_from_bend(b))
+    np.testing.assert_allclose(T._euler_of_bend(b), E, atol=1e-9)
+    np.testing.assert_allclose(T.bend_vectors(T.configs_from_bend(b)), b, atol=1e-12)
+    back = T.configs_from_euler(E)
+    np.testing.assert_allclose(T.bend_vectors(back), b, atol=1e-7)
+
+
+def test_configs_from_bend_refuses_a_bend_past_reversal():
+    with pytest.raises(ValueError, match="at most pi rad long"):
+        T.configs_from_bend([[4.0, 0.0]])
+
+
+# ---------------------------------------------------------------- error measures
+
+def test_lag_of_a_delayed_copy_is_found_to_a_tenth_of_a_frame():
+    E = smooth_signal(300, 2)
+    late = np.concatenate([E[:3], E[:-3]])
+    assert T.lag_frames(late[20:], E[20:]) == pytest.approx(3.0, abs=0.1)
+    assert T.lag_frames(E, E) == pytest.approx(0.0, abs=0.05)
+    assert T.lag_frames([late[20:], late[20:]], [E[20:], E[20:]]) == pytest.approx(3.0, abs=0.1)
+    assert np.isnan(T.lag_frames(E[:10], E[:10]))
+
+
+def test_jitter_counts_only_the_change_beyond_the_true_change():
+    E = smooth_signal(100, 1)
+    assert T.jitter_deg(E, E) == 0.0
+    shifted = wrap_angle(E + 0.3)  # a constant offset: wrong, but no jitter
+    assert T.jitter_deg(shifted, E) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_autocorrelation_separates_white_from_correlated_error():
+    rng = np.random.default_rng(0)
+    E = np.zeros((5000, 2, 3))
+    ar = np.zeros((5000, 3))
+    for t in range(1, 5000):
+        ar[t] = 0.9 * ar[t - 1] + rng.normal(0, 0.01, 3)
+    est = E.copy()
+    est[:, 0] += rng.normal(0, 0.01, (5000, 3))
+    est[:, 1] += ar
+    rho = T.error_autocorrelation(est, E)
+    assert rho[0] == pytest.approx(0.0, abs=0.05) and rho[1] == pytest.approx(0.9, abs=0.03)
+
+
+def test_tracking_errors_pool_and_split_by_segment():
+    E = np.zeros((10, 2, 3))
+    est = E.copy()
+    est[:, 1] += np.radians(4.0)
+    est[0, 0] = np.nan
+    r = T.tracking_errors(est, E)
+    assert r["per_segment_median"] == [0.0, pytest.approx(4.0)] and r["n_missing"] == 1
+
+
+# ---------------------------------------------------------------- bad input
+
+def test_bad_parameters_and_shapes_are_refused_with_clear_messages():
+    E = smooth_signal(60, 2)
+    with pytest.raises(ValueError, match="model must be one of"):
+        T.ConfigurationTracker(model="kalman").fit(E, E, [E])
+    with pytest.raises(ValueError, match="gate must"):
+        T.ConfigurationTracker(gate=0.0).fit(E, E, [E])
+    with pytest.raises(ValueError, match="must have the same shape"):
+        T.ConfigurationTracker().fit(E, E[:, :1], [E])
+    with pytest.raises(ValueError, match="at least 10 are needed"):
+        T.ConfigurationTracker().fit(E[:5], E[:5], [E])
+    with pytest.raises(ValueError, match="needs measured_sequences"):
+        T.ConfigurationTracker(process_scale="ml").fit(E, E, [E])
+    with pytest.raises(NotFittedError):
+        T.ConfigurationTracker().run(E)
+    tracker = euler_tracker(E)
+    with pytest.raises(ValueError, match=r"e_measured must have shape \(2, 3\)"):
+        tracker.step(np.zeros(3))
+    with pytest.raises(ValueError, match="E_measured must have 2 segments"):
+        tracker.run(E[:, :1])
+    with pytest.raises(ValueError, match="candidates must have shape"):
+        tracker.run(E, np.zeros((60, 2, 3)))
