@@ -553,7 +553,7 @@ class ConfigurationTracker(BaseEstimator):
     True
     """
 
-    def __init__(self, model="constant_curvature", fps=30.0, gate=0.99, reset_after=3, max_coast=30,
+    def __init__(self, model="constant_curvature", fps=30.0, gate=0.99, reset_after=15, max_coast=30,
                  process_scale=None):
         self.model = model
         self.fps = fps
@@ -806,15 +806,18 @@ class ConfigurationTracker(BaseEstimator):
         return e
 
     def _reinitialise(self, e: np.ndarray, visible: np.ndarray, stuck: np.ndarray):
-        """Start segments anew from their measurement: position from it, rate 0, the initial
-        covariance, no correlation with the rest. Euler state: the stuck segments; bend
-        vectors: every visible one (a segment's angles depend on all before it)."""
+        """Start the stuck segments anew from their measurement: position from it (a bend
+        vector relative to the filter's chain below it), rate 0, the initial covariance, no
+        correlation with the rest."""
         x_init, P_init = self._initial_state(e, visible)
-        per = 3 if self.model == "euler" else 2
-        redo = stuck if self.model == "euler" else visible
-        pos = np.flatnonzero(np.repeat(redo, per))
-        comps = np.concatenate([pos, pos + self._np])
         x, P = self._ukf.x.copy(), self._ukf.P.copy()
+        per = 3 if self.model == "euler" else 2
+        pos = np.flatnonzero(np.repeat(stuck, per))
+        comps = np.concatenate([pos, pos + self._np])
+        if self.model == "constant_curvature":
+            # the stuck segments' bend relative to the filter's own chain below them
+            mixed = np.where(stuck[:, None], e, self._h_all(x))
+            x_init[:self._np] = _bend_of_euler(mixed).ravel()
         x[comps] = x_init[comps]
         x[pos + self._np] = 0.0
         P[comps, :] = 0.0

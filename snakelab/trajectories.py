@@ -216,14 +216,24 @@ def random_trajectory(n_frames: int, rng, *, n_segments: int = 3, workspace: str
         knots = np.arange(-3, n_ctrl + 1, dtype=float)   # uniform: valid on [0, n_ctrl - 3]
         spline = BSpline(knots, ctrl, 3, extrapolate=False)
         u = np.linspace(0.0, n_ctrl - 3, (n_ctrl - 3) * _SAMPLES_PER_KNOT + 1)
-        speed = np.linalg.norm(spline.derivative(1)(u), axis=-1).max()
-        accel = np.linalg.norm(spline.derivative(2)(u), axis=-1).max()
-        tau = max(speed / v_max, np.sqrt(accel / a_max), 1e-9)  # seconds per knot interval
-        if duration / tau <= n_ctrl - 3:
+        # the largest speed and acceleration on [0, u] (per unit of u), for every grid point u
+        speed = np.maximum.accumulate(np.linalg.norm(spline.derivative(1)(u), axis=-1).max(axis=-1))
+        accel = np.maximum.accumulate(np.linalg.norm(spline.derivative(2)(u), axis=-1).max(axis=-1))
+
+        def needed(tau):  # seconds per knot interval the bounds ask for on the sampled part
+            i = min(int(np.ceil(duration / tau * _SAMPLES_PER_KNOT)), len(u) - 1)
+            return max(speed[i] / v_max, np.sqrt(accel[i] / a_max), 1e-9)
+        hi = needed(1e-300)
+        if duration / hi <= n_ctrl - 3:
             break
-        more = int(np.ceil(duration / tau)) + 3 - n_ctrl + 4
+        more = int(np.ceil(duration / hi)) + 3 - n_ctrl + 4
         ctrl = np.concatenate([ctrl, bend_vectors(sample_workspace(more, rng, n_segments, workspace))])
         n_ctrl = len(ctrl)
+    lo = 1e-9  # the shortest time scale whose sampled part keeps both bounds: bisection
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if mid >= needed(mid) else (mid, hi)
+    tau = hi
     b = spline(np.minimum(np.arange(n_frames) / fps / tau, n_ctrl - 3))
     phi = np.hypot(b[..., 0], b[..., 1])
     b = b * np.minimum(1.0, top / np.maximum(phi, 1e-300))[..., None]  # rounding only

@@ -167,7 +167,7 @@ def test_a_lost_filter_reopens_after_reset_after_rejections():
     E = smooth_signal(120, 1)
     Z = noisy(E, 1.0)
     Z[60:] = wrap_angle(Z[60:] + np.radians(30.0))  # the truth moved (e.g. a re-grasp)
-    tracker = euler_tracker(E, sd_deg=1.0, reset_after=3)
+    tracker = euler_tracker(E, sd_deg=1.0, reset_after=3)  # the default waits 15 frames
     run = tracker.run_detailed(Z)
     assert run.rejected[60:62, 0].all() and not run.rejected[62:65, 0].any()
     assert false_alarms(run, range(60, 62)) < 0.03

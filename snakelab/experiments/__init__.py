@@ -18,6 +18,7 @@ over ``n_permutations`` random splits (the paper uses 3) and scored by
 * ``lookup_table_study`` -- the predecessor's look-up table against the RBF inverse map.
 * ``physics_study``, ``model_error_sweep``, ``model_error_vs_contact`` -- the
   constant-curvature model's error beside the vision estimator's, and as loads grow.
+* ``tracking_study`` -- the paper's future work (Sec. VI): a filter over moving robots.
 
 ``PAPER`` holds the paper's headline figures for the side-by-side tables. The studies
 live in one submodule per theme (``common``: benchmarks, splits and scores; ``paper``;
@@ -55,9 +56,10 @@ from .paper import (
     training_size_study,
 )
 from .physics import model_error_sweep, model_error_vs_contact, physics_study
+from .tracking import tracking_setup, tracking_study
 
 __all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER", "PHYSICS_BENCHMARK",
            "STANDARD_BENCHMARK", "benchmark_dataset", "benchmark_features", "cross_validate_frames",
            "descriptor_comparison", "frame_splitter", "kernel_study", "lookup_table_study",
            "model_error_sweep", "model_error_vs_contact", "pca_dimensionality_study", "physics_study",
-           "stability_study", "training_size_study"]
+           "stability_study", "tracking_setup", "tracking_study", "training_size_study"]

@@ -47,14 +47,17 @@ __all__ = ["LEVELS", "TrackingSetup", "recovery_frames", "reproduce_figures", "r
            "tracking_study"]
 
 LEVELS = MappingProxyType({
-    "full": MappingProxyType({"n_frames": 300, "n_train": 2, "n_test": 4, "speeds": (0.5, 1.0, 2.0, 4.0, 8.0),
+    "full": MappingProxyType({"n_frames": 240, "n_train": 2, "n_test": 4, "speeds": (0.5, 1.0, 2.0, 4.0, 8.0),
                               "sweep_frames": 150, "occlusion_frames": 15, "timing_frames": 40}),
     "quick": MappingProxyType({"n_frames": 90, "n_train": 1, "n_test": 1, "speeds": (1.0, 6.0),
                                "sweep_frames": 60, "occlusion_frames": 15, "timing_frames": 10}),
+    "chapter": MappingProxyType({"n_frames": 180, "n_train": 2, "n_test": 2, "speeds": (0.5, 1.0, 2.0, 4.0, 8.0),
+                                 "sweep_frames": 90, "occlusion_frames": 15, "timing_frames": 20}),
 })
 """Sizes of the tracking study per level (read-only): frames per sequence, training and test
 sequences, speed factors of the sweep (speed x s, acceleration x s^2) and its sequence
-length, the occlusion's length and the frames timed."""
+length, the occlusion's length and the frames timed. ``"full"`` and ``"quick"`` are the
+reproduce levels, ``"chapter"`` the size chapter 09 runs in a minute or two."""
 
 HOLDOUT = 0.2
 """Share of the benchmark's frames held out for the measurement noise."""
@@ -220,7 +223,8 @@ def _scores(estimates: list, truths: list) -> dict:
             "jitter_deg": float(np.nanmedian([T.jitter_deg(a, b) for a, b in zip(estimates, truths, strict=True)])),
             "per_segment_jitter_deg": np.nanmedian(jit, axis=0).tolist(),
             "lag_frames": T.lag_frames(list(estimates), list(truths)),
-            "lag1_autocorrelation": np.nanmean(rho, axis=0).tolist(), "n_missing": err["n_missing"]}
+            "lag1_autocorrelation": np.nanmean(rho, axis=0).tolist(),
+            "white_variance_fraction": (1.0 - np.nanmean(rho, axis=0) ** 2).tolist(), "n_missing": err["n_missing"]}
 
 
 def _occlusion_scores(est: np.ndarray, meas: np.ndarray, true: np.ndarray, start: int, stop: int,
@@ -346,6 +350,8 @@ def tracking_study(dataset, H, E, level: str = "full", seed: int = 0, *, n_jobs:
     occlusion_result = _occlusion_scores(occ_est, occ["M"], occ["E"], occlusion.start, occlusion.stop,
                                          OCCLUDED_SEGMENT)
     occlusion_result["visible_pixels_left"] = occ["visible_pixels"][:, 0, OCCLUDED_SEGMENT - 1].tolist()
+    occlusion_euler = _occlusion_scores(eu.run(occ["M"]), occ["M"], occ["E"], occlusion.start, occlusion.stop,
+                                        OCCLUDED_SEGMENT)
     timing_frames = M.render_sequence(test[0], dataset.robot, dataset.rig, seed=10 * seed + 100,
                                       render_options=dataset.render_options,
                                       frames=range(min(cfg["timing_frames"], n)))
@@ -365,7 +371,9 @@ def tracking_study(dataset, H, E, level: str = "full", seed: int = 0, *, n_jobs:
                   "acceleration_sd_deg_s2": np.degrees(np.sqrt(cc.acceleration_var_)).tolist(),
                   "process_scale": cc.process_scale_, "process_scale_euler": eu.process_scale_,
                   "n_heldout_frames": int(len(setup.heldout_true))},
-        "methods": methods, "occlusion": occlusion_result, "timing": timing, "speed_sweep": sweep_rows,
+        "methods": methods, "occlusion": occlusion_result,
+        "occlusion_euler": {k: v for k, v in occlusion_euler.items() if not isinstance(v, list)},
+        "timing": timing, "speed_sweep": sweep_rows,
         "example": {"times": (np.arange(n) / fps).tolist(), "true": example["E"].tolist(),
                     "per_frame": example["M"].tolist(), "filtered": cc.run(example["M"]).tolist(),
                     "occlusion_true": occ["E"].tolist(), "occlusion_per_frame": occ["M"].tolist(),
@@ -416,6 +424,7 @@ def reproduce_summary(results: dict) -> dict:
         "per_frame_p95_error_deg": pf["p95_error_deg"], "filtered_p95_error_deg": fl["p95_error_deg"],
         "per_frame_jitter_deg": pf["jitter_deg"], "filtered_jitter_deg": fl["jitter_deg"],
         "lag_frames": fl["lag_frames"], "per_frame_lag_frames": pf["lag_frames"],
+        "added_lag_frames": fl["lag_frames"] - pf["lag_frames"],
         "per_segment_per_frame_p95_error_deg": pf["per_segment_p95_error_deg"],
         "per_segment_filtered_p95_error_deg": fl["per_segment_p95_error_deg"],
         "per_frame_lag1_autocorrelation": pf["lag1_autocorrelation"],

@@ -11,6 +11,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib import animation
+from matplotlib.ticker import NullFormatter, ScalarFormatter
 
 from .. import tracking as _tracking
 from ..style import segment_color
@@ -117,6 +118,8 @@ def plot_speed_sweep(result: dict, axes=None):
     nominal = [r["max_speed_deg_s"] for r in rows if r["speed_factor"] == 1.0]
     for ax in axes:
         ax.set_xscale("log")
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel("largest bend speed of the motion [deg/s]")
         if nominal:
             ax.axvline(nominal[0], color="0.7", lw=1, zorder=0)
