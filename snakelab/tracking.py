@@ -69,7 +69,7 @@ from ._checks import as_float_array, check_int_range, check_number_range
 from .metrics import angle_errors, wrap_angle
 
 __all__ = ["MODELS", "ConfigurationTracker", "NeighbourCandidates", "TrackingRun", "bend_vectors", "configs_from_bend",
-           "configs_from_euler",
+           "configs_from_euler", "error_run_lengths",
            "error_autocorrelation", "jitter_deg", "lag_frames", "tracking_errors"]
 
 MODELS = ("euler", "constant_curvature")
@@ -391,6 +391,48 @@ def error_autocorrelation(E_est, E_true, lag: int = 1) -> list:
             if ok.sum() > 3 and np.std(x[ok]) > 0 and np.std(y[ok]) > 0:
                 cs.append(float(np.corrcoef(x[ok], y[ok])[0, 1]))
         out.append(float(np.mean(cs)) if cs else float("nan"))
+    return out
+
+
+def error_run_lengths(E_est, E_true, quantile: float = 0.9) -> list:
+    """Mean length [frames] of the stretches a segment's error stays above its own quantile.
+
+    A jump that a filter can bridge lasts a frame or two; an error that is a smooth function
+    of the configuration stays large for as long as the robot stays where it is wrong.
+
+    Parameters
+    ----------
+    E_est, E_true : array_like, shape (n_frames, n_seg, 3)
+        Estimated and true ZYX Euler angles [rad]; the largest axis error of a frame counts.
+    quantile : float
+        In ``(0, 1)``: the threshold of "large" per segment.
+
+    Returns
+    -------
+    list of float
+        One per segment (NaN without any large error).
+
+    Examples
+    --------
+    >>> E = np.zeros((10, 1, 3))
+    >>> est = E.copy()
+    >>> est[2:5, 0, 0] = 1.0  # one stretch of three large errors
+    >>> error_run_lengths(est, E, 0.5)
+    [3.0]
+    """
+    E_est, E_true = _check_pair(E_est, E_true)
+    quantile = check_number_range(quantile, "quantile", 0.0, 1.0, low_open=True)
+    err = angle_errors(E_est, E_true).max(axis=-1)
+    out = []
+    for k in range(err.shape[1]):
+        e = err[:, k]
+        if not np.any(np.isfinite(e)):
+            out.append(float("nan"))
+            continue
+        big = np.nan_to_num(e, nan=-1.0) > np.nanquantile(e, quantile)
+        edges = np.diff(np.concatenate([[0], big.astype(int), [0]]))
+        runs = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+        out.append(float(runs.mean()) if len(runs) else float("nan"))
     return out
 
 

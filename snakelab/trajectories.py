@@ -220,8 +220,8 @@ def random_trajectory(n_frames: int, rng, *, n_segments: int = 3, workspace: str
         speed = np.maximum.accumulate(np.linalg.norm(spline.derivative(1)(u), axis=-1).max(axis=-1))
         accel = np.maximum.accumulate(np.linalg.norm(spline.derivative(2)(u), axis=-1).max(axis=-1))
 
-        def needed(tau):  # seconds per knot interval the bounds ask for on the sampled part
-            i = min(int(np.ceil(duration / tau * _SAMPLES_PER_KNOT)), len(u) - 1)
+        def needed(tau, speed=speed, accel=accel):  # s per knot interval the sampled part asks for
+            i = min(int(np.ceil(duration / tau * _SAMPLES_PER_KNOT)), len(speed) - 1)
             return max(speed[i] / v_max, np.sqrt(accel[i] / a_max), 1e-9)
         hi = needed(1e-300)
         if duration / hi <= n_ctrl - 3:

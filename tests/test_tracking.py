@@ -330,3 +330,53 @@ def test_bad_parameters_and_shapes_are_refused_with_clear_messages():
         tracker.run(E[:, :1])
     with pytest.raises(ValueError, match="candidates must have shape"):
         tracker.run(E, np.zeros((60, 2, 3)))
+
+
+# ---------------------------------------------------------------- StereoPipeline.track
+
+@pytest.fixture(scope="module")
+def small_pipeline():
+    from snakelab.camera import StereoRig
+    from snakelab.dataset import sample_workspace
+    from snakelab.pipeline import StereoPipeline
+    from snakelab.render import render_stereo
+
+    robot, rig = Robot(), StereoRig.default()
+    configs = sample_workspace(60, np.random.default_rng(5))
+    frames = render_stereo(robot, rig, configs, rng=1)
+    E = robot.euler_targets(configs)
+    pipe = StereoPipeline().fit([f.left for f in frames], [f.right for f in frames], E)
+    motion = M.bend_sweep(12, segment=2, bend=np.radians(30.0))
+    seq = M.render_sequence(motion, robot, rig, seed=0, events=[M.Occlusion(2, 5, 8, ramp=0)])
+    return pipe, frames, E, seq, motion.targets(robot)
+
+
+def test_track_is_the_tracker_run_over_predict_many(small_pipeline):
+    pipe, frames, E, seq, E_seq = small_pipeline
+    lefts, rights = [f.left for f in seq], [f.right for f in seq]
+    tracker = T.ConfigurationTracker().fit(pipe.predict_many([f.left for f in frames], [f.right for f in frames]),
+                                           E, [E_seq])
+    P = pipe.predict_many(lefts, rights)
+    assert np.isnan(P[5:8, 1]).all()  # the occluded segment is not visible
+    F = pipe.track(lefts, rights, tracker)
+    assert F.shape == (12, 3, 3) and np.isfinite(F).all()  # predicted through the gap
+    assert np.array_equal(F, tracker.run(P))
+    H = pipe.descriptors_many([f.left for f in frames], [f.right for f in frames])
+    cand = T.NeighbourCandidates(n_neighbors=3).fit(H, E)
+    Fc = pipe.track(lefts, rights, tracker, candidates=cand)
+    assert np.array_equal(Fc, tracker.run(P, cand.candidates(pipe.descriptors_many(lefts, rights))))
+    assert pipe.track(lefts[:0], rights[:0], tracker).shape == (0, 3, 3)
+
+
+def test_track_refuses_what_is_not_a_fitted_tracker(small_pipeline):
+    pipe, frames, E, seq, E_seq = small_pipeline
+    lefts, rights = [f.left for f in seq], [f.right for f in seq]
+    with pytest.raises(TypeError, match="tracker must be a fitted"):
+        pipe.track(lefts, rights, None)
+    with pytest.raises(NotFittedError):
+        pipe.track(lefts, rights, T.ConfigurationTracker())
+    two = T.ConfigurationTracker(model="euler").fit(E[:, :2], E[:, :2], [E_seq[:, :2]])
+    with pytest.raises(ValueError, match="fitted for 2 segments"):
+        pipe.track(lefts, rights, two)
+    with pytest.raises(TypeError, match="candidates must be"):
+        pipe.track(lefts, rights, T.ConfigurationTracker(model="euler").fit(E, E, [E_seq]), candidates="knn")

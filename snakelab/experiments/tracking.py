@@ -42,13 +42,13 @@ from ..pipeline import StereoPipeline
 from ..segmentation import SuspiciousInputWarning
 from .common import frame_splitter
 
-__all__ = ["LEVELS", "TrackingSetup", "recovery_frames", "reproduce_figures", "reproduce_section",
+__all__ = ["LEVELS", "TrackingSetup", "occlusion_sequence", "recovery_frames", "reproduce_figures", "reproduce_section",
            "reproduce_summary", "reproduce_table_rows", "sequence_unit", "tracking_setup",
            "tracking_study"]
 
 LEVELS = MappingProxyType({
-    "full": MappingProxyType({"n_frames": 240, "n_train": 2, "n_test": 4, "speeds": (0.5, 1.0, 2.0, 4.0, 8.0),
-                              "sweep_frames": 150, "occlusion_frames": 15, "timing_frames": 40}),
+    "full": MappingProxyType({"n_frames": 200, "n_train": 2, "n_test": 3, "speeds": (0.5, 1.0, 2.0, 4.0, 8.0),
+                              "sweep_frames": 120, "occlusion_frames": 15, "timing_frames": 40}),
     "quick": MappingProxyType({"n_frames": 90, "n_train": 1, "n_test": 1, "speeds": (1.0, 6.0),
                                "sweep_frames": 60, "occlusion_frames": 15, "timing_frames": 10}),
     "chapter": MappingProxyType({"n_frames": 180, "n_train": 2, "n_test": 2, "speeds": (0.5, 1.0, 2.0, 4.0, 8.0),
@@ -178,6 +178,43 @@ def sequence_unit(pipeline: StereoPipeline, trajectory: M.Trajectory, *, seed: i
     return cache.load_or_build(path, manifest, build)
 
 
+def occlusion_sequence(level: str = "full", seed: int = 0, cache_dir=None) -> tuple:
+    """The occlusion sequence of ``tracking_study``: the first test motion with a segment hidden.
+
+    Parameters
+    ----------
+    level : {'full', 'quick', 'chapter'}
+        Sizes (``LEVELS``).
+    seed : int
+        The study's seed.
+    cache_dir : str, os.PathLike or None
+        Cache folder of the trajectories.
+
+    Returns
+    -------
+    trajectory : snakelab.trajectories.Trajectory
+        The motion.
+    occlusion : snakelab.trajectories.Occlusion
+        Segment ``OCCLUDED_SEGMENT`` hidden for ``occlusion_frames`` frames in the middle.
+    frame_seed : int
+        The seed its frames are rendered with (``render_sequence(..., seed=frame_seed)``).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> traj, occ, frame_seed = occlusion_sequence("quick", cache_dir=tempfile.mkdtemp())
+    >>> len(traj), occ.segment, occ.stop - occ.start, frame_seed
+    (90, 2, 15, 100)
+    """
+    if level not in LEVELS:
+        raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
+    cfg = LEVELS[level]
+    n = cfg["n_frames"]
+    traj = M.make_trajectories(cfg["n_test"], n, _SEEDS["test"] + seed, cache_dir=cache_dir)[0]
+    start = n // 2 - cfg["occlusion_frames"] // 2
+    return traj, M.Occlusion(OCCLUDED_SEGMENT, start, start + cfg["occlusion_frames"]), 10 * seed + 100
+
+
 def recovery_frames(err_deg: np.ndarray, stop: int, threshold: float) -> int:
     """Frames after ``stop`` until an error series first drops to ``threshold``.
 
@@ -224,7 +261,10 @@ def _scores(estimates: list, truths: list) -> dict:
             "per_segment_jitter_deg": np.nanmedian(jit, axis=0).tolist(),
             "lag_frames": T.lag_frames(list(estimates), list(truths)),
             "lag1_autocorrelation": np.nanmean(rho, axis=0).tolist(),
-            "white_variance_fraction": (1.0 - np.nanmean(rho, axis=0) ** 2).tolist(), "n_missing": err["n_missing"]}
+            "white_variance_fraction": (1.0 - np.nanmean(rho, axis=0) ** 2).tolist(),
+            "tail_run_frames": np.nanmean([T.error_run_lengths(a, b) for a, b in zip(estimates, truths, strict=True)],
+                                          axis=0).tolist(),
+            "n_missing": err["n_missing"]}
 
 
 def _occlusion_scores(est: np.ndarray, meas: np.ndarray, true: np.ndarray, start: int, stop: int,
@@ -312,14 +352,13 @@ def tracking_study(dataset, H, E, level: str = "full", seed: int = 0, *, n_jobs:
     setup = tracking_setup(dataset, H, E, seed=seed) if setup is None else setup
     train = M.make_trajectories(cfg["n_train"], n, _SEEDS["train"] + seed, cache_dir=cache_dir)
     test = M.make_trajectories(cfg["n_test"], n, _SEEDS["test"] + seed, cache_dir=cache_dir)
-    start = n // 2 - cfg["occlusion_frames"] // 2
-    occlusion = M.Occlusion(OCCLUDED_SEGMENT, start, start + cfg["occlusion_frames"])
+    _, occlusion, _ = occlusion_sequence(level, seed, cache_dir=cache_dir)
     sweep = [M.make_trajectories(1, cfg["sweep_frames"], _SEEDS["sweep"] + seed, max_speed=M.DEFAULT_MAX_SPEED * s,
                                  max_accel=M.DEFAULT_MAX_ACCEL * s * s, cache_dir=cache_dir)[0]
              for s in cfg["speeds"]]
     units = ([(t, 10 * seed + i, ()) for i, t in enumerate(train)]
              + [(t, 10 * seed + 100 + i, ()) for i, t in enumerate(test)]
-             + [(test[0], 10 * seed + 100, (occlusion,))]
+             + [(test[0], occlusion_sequence(level, seed, cache_dir=cache_dir)[2], (occlusion,))]
              + [(t, 10 * seed + 200 + i, ()) for i, t in enumerate(sweep)])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SuspiciousInputWarning)

@@ -17,9 +17,43 @@ from .. import tracking as _tracking
 from ..style import segment_color
 from .images import mask_box, show_image
 
-__all__ = ["animate_tracking", "plot_angles", "plot_occlusion", "plot_speed_sweep"]
+__all__ = ["animate_tracking", "plot_angles", "plot_motion", "plot_occlusion", "plot_speed_sweep"]
 
 _AXES = ("alpha", "beta", "gamma")
+
+
+def plot_motion(trajectory, axes=None):
+    """A trajectory's bend vectors in the bending plane, and every segment's speed over time.
+
+    Parameters
+    ----------
+    trajectory : snakelab.trajectories.Trajectory
+        The motion.
+    axes : sequence of two matplotlib.axes.Axes or None
+        Paths, speeds (default: a new figure).
+
+    Returns
+    -------
+    list of matplotlib.axes.Axes
+        The two axes.
+    """
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(10.0, 3.8), gridspec_kw={"width_ratios": [1, 1.6]})
+        axes = list(axes)
+    b = np.degrees(trajectory.bend)
+    speed = np.linalg.norm(np.diff(b, axis=0), axis=-1) * trajectory.fps
+    for k in range(b.shape[1]):
+        axes[0].plot(b[:, k, 0], b[:, k, 1], color=segment_color(k), lw=1.2, label=f"segment {k + 1}")
+        axes[0].plot(*b[0, k], "o", color=segment_color(k), ms=4)
+        axes[1].plot(trajectory.times[1:], speed[:, k], color=segment_color(k), lw=1.2)
+    axes[0].set_aspect("equal")
+    axes[0].set_xlabel(r"$\varphi\cos\delta$ [deg]")
+    axes[0].set_ylabel(r"$\varphi\sin\delta$ [deg]")
+    axes[0].legend(fontsize="small")
+    axes[0].set_title(trajectory.name or "bend vectors")
+    axes[1].set_xlabel("time [s]")
+    axes[1].set_ylabel("bend speed [deg/s]")
+    return axes
 
 
 def plot_angles(times, true, per_frame, filtered, axes=None, *, axis: int | None = None, span=None,
@@ -138,7 +172,7 @@ def _backbone_uv(robot, rig, E) -> np.ndarray:
     return rig.left.project(pts)
 
 
-def animate_tracking(frames, E_true, E_est, robot, rig, *, interval: float = 100.0, crop=None):
+def animate_tracking(frames, E_true, E_est, robot, rig, *, interval: float = 100.0, crop=None, dpi: float = 72.0):
     """The left view of a sequence with the estimated robot's backbone drawn over the true one.
 
     Parameters
@@ -155,6 +189,8 @@ def animate_tracking(frames, E_true, E_est, robot, rig, *, interval: float = 100
         Milliseconds per frame of the animation.
     crop : tuple of int or None
         ``(x0, y0, x1, y1)`` shown (default: around the robot in every frame).
+    dpi : float
+        Resolution of the animation's figure (small keeps an embedded animation small).
 
     Returns
     -------
@@ -164,7 +200,7 @@ def animate_tracking(frames, E_true, E_est, robot, rig, *, interval: float = 100
     E_true, E_est = np.asarray(E_true, float), np.asarray(E_est, float)
     if crop is None:
         crop = mask_box(np.concatenate([np.asarray(f.masks_left) for f in frames]), pad=25)
-    fig, ax = plt.subplots(figsize=(4.2, 4.2 * (crop[3] - crop[1]) / max(crop[2] - crop[0], 1)))
+    fig, ax = plt.subplots(figsize=(4.2, 4.2 * (crop[3] - crop[1]) / max(crop[2] - crop[0], 1)), dpi=dpi)
     show_image(ax, frames[0].left, crop=crop)
     image = ax.images[-1]
     n_disks = robot.n_disks

@@ -1,0 +1,101 @@
+"""Tracking on sequences the filter was not tuned on: every figure of issue 12, and whether it is met.
+
+Runs ``experiments.tracking.tracking_study`` (the standard benchmark; the sequences are
+rendered once and cached under ``data/cache/tracking``) and prints, per segment, the
+white and correlated parts of the per-frame error (lag-1 autocorrelation), median and
+95th-percentile errors, jitter and lag of the per-frame estimate, the filter (bend-vector
+and Euler-angle states), the filter with candidates from the nearest training samples,
+and the offline smoother; the occluded segment; the cost of a filter step beside
+``StereoPipeline.predict`` measured in the same run; and the speed sweep.
+
+    .venv/bin/python benchmarks/bench_tracking.py [--level full|quick|chapter] [--seed 0]
+
+The machine may be shared: the cost is a ratio of two timings taken frame by frame in one
+loop, not an absolute figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from snakelab import experiments
+from snakelab.experiments import tracking as X
+
+
+def _fmt(values, digits=2):
+    return "[" + ", ".join(f"{v:.{digits}f}" for v in values) + "]"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--level", default="full", choices=list(X.LEVELS))
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--n-jobs", type=int, default=2)
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    n_frames = None if args.level == "full" else 600
+    ds = experiments.benchmark_dataset(n_frames, progress=False)
+    H = experiments.benchmark_features(ds, progress=False)
+    r = X.tracking_study(ds, H, ds.targets, args.level, args.seed, n_jobs=args.n_jobs)
+    print(f"tracking study, level {args.level}: {r['n_test_sequences']} test sequences of {r['n_frames']} frames "
+          f"at {r['fps']:.0f} fps (filter tuned on {r['n_train_sequences']} others and "
+          f"{r['noise']['n_heldout_frames']} held-out frames), {time.perf_counter() - t0:.0f} s\n")
+    nz = r["noise"]
+    print("measurement noise sd per segment [alpha, beta, gamma] deg:",
+          "; ".join(_fmt(s) for s in nz["measurement_sd_deg"]))
+    print("held-out residuals outside the 99 % gate per segment:", _fmt(nz["outlier_fraction"], 3))
+    print(f"process noise: rms acceleration {_fmt(nz['acceleration_sd_deg_s2'], 0)} deg/s^2 "
+          f"(x {nz['process_scale']:.1f} by maximum likelihood)\n")
+    m = r["methods"]
+    pf = m["per_frame"]
+    print("per-frame error, lag-1 autocorrelation per segment:", _fmt(pf["lag1_autocorrelation"]),
+          " white share of the variance (1 - rho^2):", _fmt(pf["white_variance_fraction"]),
+          " frames in a row above the 90th percentile:", _fmt(pf["tail_run_frames"], 1))
+    head = f"{'':22s} {'median':>7s} {'p95':>6s}  {'median per segment':24s} {'p95 per segment':24s} " \
+           f"{'jitter':>7s} {'lag':>6s}"
+    print(head)
+    for name, s in m.items():
+        print(f"{name:22s} {s['median_error_deg']:7.2f} {s['p95_error_deg']:6.2f}  "
+              f"{_fmt(s['per_segment_median_error_deg']):24s} {_fmt(s['per_segment_p95_error_deg']):24s} "
+              f"{s['jitter_deg']:7.3f} {s['lag_frames']:6.2f}")
+    fl = m["filtered"]
+    p95_drop = 1 - np.array(fl["per_segment_p95_error_deg"]) / np.array(pf["per_segment_p95_error_deg"])
+    print("\ntargets (filtered against per-frame):")
+    print(f"  jitter down {pf['jitter_deg'] / fl['jitter_deg']:.1f}x (>= 3x: "
+          f"{'met' if pf['jitter_deg'] >= 3 * fl['jitter_deg'] else 'NOT met'})")
+    print(f"  p95 per segment down {_fmt(100 * p95_drop, 0)} % (>= 30 % each: "
+          f"{'met' if np.all(p95_drop >= 0.3) else 'NOT met'})")
+    print(f"  median {pf['median_error_deg']:.2f} -> {fl['median_error_deg']:.2f} deg (not worse: "
+          f"{'met' if fl['median_error_deg'] <= pf['median_error_deg'] else 'NOT met'})")
+    print(f"  lag {fl['lag_frames']:.2f} frames (per-frame estimate, no delay by construction: "
+          f"{pf['lag_frames']:.2f}; <= 1: {'met' if abs(fl['lag_frames']) <= 1 else 'NOT met'})")
+    c = m["filtered_candidates"]
+    print(f"  candidates from the nearest training samples: median {c['median_error_deg']:.2f}, "
+          f"p95 {c['p95_error_deg']:.2f} (filter alone {fl['median_error_deg']:.2f}, {fl['p95_error_deg']:.2f})")
+    for key, label in (("occlusion", "bend-vector state"), ("occlusion_euler", "Euler-angle state")):
+        o = r[key]
+        print(f"  segment {o['segment']} occluded for {o['stop'] - o['start']} frames ({label}): finite "
+              f"{o['finite']}, median error {o['median_error_deg']:.2f} deg (<= 5: "
+              f"{'met' if o['median_error_deg'] <= 5 else 'NOT met'}), growth {o['growth_deg_per_frame']:.2f} "
+              f"deg/frame, recovered in {o['recovery_frames']} frames (<= 3: "
+              f"{'met' if o['recovery_frames'] <= 3 else 'NOT met'}; threshold {o['recovery_threshold_deg']:.1f} deg)")
+    t = r["timing"]
+    print(f"  cost: predict {1e3 * t['predict_s_per_frame']:.2f} ms/frame, filter step "
+          f"{1e3 * t['filter_s_per_frame']:.2f} ms/frame, +{100 * t['filter_overhead_fraction']:.1f} % (<= 10 %: "
+          f"{'met' if t['filter_overhead_fraction'] <= 0.1 else 'NOT met'}; one run, shared machine)")
+    print("\nspeed sweep (filter tuned at speed factor 1):")
+    print(f"{'factor':>6s} {'max deg/s':>9s}  {'median pf -> filt':>18s}  {'p95 pf -> filt':>16s}  "
+          f"{'jitter pf -> filt':>18s}  {'lag':>5s}")
+    for row in r["speed_sweep"]:
+        a, b = row["per_frame"], row["filtered"]
+        hurt = " <- filtering hurts" if b["median_error_deg"] > a["median_error_deg"] else ""
+        print(f"{row['speed_factor']:6.1f} {row['max_speed_deg_s']:9.0f}  {a['median_error_deg']:7.2f} -> "
+              f"{b['median_error_deg']:6.2f}  {a['p95_error_deg']:6.2f} -> {b['p95_error_deg']:6.2f}  "
+              f"{a['jitter_deg']:7.3f} -> {b['jitter_deg']:6.3f}  {b['lag_frames']:5.2f}{hurt}")
+
+
+if __name__ == "__main__":
+    main()
