@@ -55,12 +55,13 @@ def main(argv=None):
           " white share of the variance (1 - rho^2):", _fmt(pf["white_variance_fraction"]),
           " frames in a row above the 90th percentile:", _fmt(pf["tail_run_frames"], 1))
     head = f"{'':22s} {'median':>7s} {'p95':>6s}  {'median per segment':24s} {'p95 per segment':24s} " \
-           f"{'jitter':>7s} {'lag':>6s}"
+           f"{'jitter':>7s} {'lag*':>6s} {'lag**':>6s}"
     print(head)
     for name, s in m.items():
         print(f"{name:22s} {s['median_error_deg']:7.2f} {s['p95_error_deg']:6.2f}  "
               f"{_fmt(s['per_segment_median_error_deg']):24s} {_fmt(s['per_segment_p95_error_deg']):24s} "
-              f"{s['jitter_deg']:7.3f} {s['lag_frames']:6.2f}")
+              f"{s['jitter_deg']:7.3f} {s['lag_frames']:6.2f} {s['added_lag_frames']:6.2f}")
+    print("lag* against the truth; lag** added to the per-frame estimates (their systematic error cancels)")
     fl = m["filtered"]
     p95_drop = 1 - np.array(fl["per_segment_p95_error_deg"]) / np.array(pf["per_segment_p95_error_deg"])
     print("\ntargets (filtered against per-frame):")
@@ -70,8 +71,9 @@ def main(argv=None):
           f"{'met' if np.all(p95_drop >= 0.3) else 'NOT met'})")
     print(f"  median {pf['median_error_deg']:.2f} -> {fl['median_error_deg']:.2f} deg (not worse: "
           f"{'met' if fl['median_error_deg'] <= pf['median_error_deg'] else 'NOT met'})")
-    print(f"  lag {fl['lag_frames']:.2f} frames (per-frame estimate, no delay by construction: "
-          f"{pf['lag_frames']:.2f}; <= 1: {'met' if abs(fl['lag_frames']) <= 1 else 'NOT met'})")
+    print(f"  lag added by filtering {fl['added_lag_frames']:.2f} frames (<= 1: "
+          f"{'met' if abs(fl['added_lag_frames']) <= 1 else 'NOT met'}); against the truth {fl['lag_frames']:.2f}, "
+          f"the per-frame estimate (no delay by construction) {pf['lag_frames']:.2f}")
     c = m["filtered_candidates"]
     print(f"  candidates from the nearest training samples: median {c['median_error_deg']:.2f}, "
           f"p95 {c['p95_error_deg']:.2f} (filter alone {fl['median_error_deg']:.2f}, {fl['p95_error_deg']:.2f})")
@@ -88,13 +90,13 @@ def main(argv=None):
           f"{'met' if t['filter_overhead_fraction'] <= 0.1 else 'NOT met'}; one run, shared machine)")
     print("\nspeed sweep (filter tuned at speed factor 1):")
     print(f"{'factor':>6s} {'max deg/s':>9s}  {'median pf -> filt':>18s}  {'p95 pf -> filt':>16s}  "
-          f"{'jitter pf -> filt':>18s}  {'lag':>5s}")
+          f"{'jitter pf -> filt':>18s}  {'lag**':>5s}")
     for row in r["speed_sweep"]:
         a, b = row["per_frame"], row["filtered"]
         hurt = " <- filtering hurts" if b["median_error_deg"] > a["median_error_deg"] else ""
         print(f"{row['speed_factor']:6.1f} {row['max_speed_deg_s']:9.0f}  {a['median_error_deg']:7.2f} -> "
               f"{b['median_error_deg']:6.2f}  {a['p95_error_deg']:6.2f} -> {b['p95_error_deg']:6.2f}  "
-              f"{a['jitter_deg']:7.3f} -> {b['jitter_deg']:6.3f}  {b['lag_frames']:5.2f}{hurt}")
+              f"{a['jitter_deg']:7.3f} -> {b['jitter_deg']:6.3f}  {b['added_lag_frames']:5.2f}{hurt}")
 
 
 if __name__ == "__main__":

@@ -43,8 +43,8 @@ not measured for more than ``max_coast`` frames, or never seen, is NaN in the ou
 ``smooth`` adds the Rauch-Tung-Striebel backward pass (offline, for analysis).
 
 The tracking error measures (per-frame error percentiles, jitter, lag, the lag-1
-autocorrelation of the error) are ``tracking_errors``, ``jitter_deg``, ``lag_frames`` and
-``error_autocorrelation``.
+autocorrelation of the error, how long large errors last) are ``tracking_errors``,
+``jitter_deg``, ``lag_frames``, ``error_autocorrelation`` and ``error_run_lengths``.
 """
 
 from __future__ import annotations
@@ -287,22 +287,36 @@ def jitter_deg(E_est, E_true, per_segment: bool = False):
     return med(d)
 
 
-def lag_frames(E_est, E_true, max_lag: int = 10, resolution: float = 0.05) -> float:
-    """Delay of an estimated sequence behind the truth, by shifting the truth, in frames.
+def _unwrap_with_gaps(X: np.ndarray) -> np.ndarray:
+    """Unwrap the columns of ``X`` ``(n, m)`` along time across NaN gaps (NaN stays NaN)."""
+    out = np.full_like(X, np.nan)
+    for j in range(X.shape[1]):
+        ok = np.isfinite(X[:, j])
+        if ok.any():
+            out[ok, j] = np.unwrap(X[ok, j])
+    return out
 
-    The true angles (unwrapped along time, linearly interpolated between frames) are
+
+def lag_frames(E_est, E_ref, max_lag: int = 10, resolution: float = 0.05) -> float:
+    """Delay of an estimated sequence behind a reference, by shifting the reference, in frames.
+
+    The reference angles (unwrapped along time, linearly interpolated between frames) are
     shifted by ``tau`` in steps of ``resolution`` within ``[-max_lag, max_lag]``; the lag
-    is the shift whose truth matches the estimate best in least squares over all
+    is the shift whose reference matches the estimate best in least squares over all
     segments, axes and frames where both exist (the maximum of their cross-correlation
-    ``sum_t e(t) e*(t - tau)`` when the energies are equal). Positive: the estimate comes
-    later than the truth. An error that is a function of the configuration alone shifts
-    nothing on average, so the per-frame estimator's lag is near 0.
+    ``sum_t e(t) e_ref(t - tau)`` when the energies are equal). Positive: the estimate
+    comes later than the reference.
+
+    Against the truth, an estimator's systematic error (a smooth function of the
+    configuration, so of time) biases the fit on short or slow sequences. Against the
+    per-frame estimates it was computed from, a filter's lag is what filtering adds: the
+    systematic error is common to both and cancels (the per-frame estimate has no delay).
 
     Parameters
     ----------
-    E_est, E_true : array_like, shape (n_frames, n_seg, 3), or lists of them
-        Estimated and true (finite) ZYX Euler angles [rad]; lists: several sequences
-        pooled (sequences not longer than ``2 max_lag + 2`` frames are left out).
+    E_est, E_ref : array_like, shape (n_frames, n_seg, 3), or lists of them
+        Estimated and reference ZYX Euler angles [rad] (NaN: missing); lists: several
+        sequences pooled (sequences not longer than ``2 max_lag + 2`` frames are left out).
     max_lag : int
         Largest shift searched [frames], ``>= 1``.
     resolution : float
@@ -322,28 +336,26 @@ def lag_frames(E_est, E_true, max_lag: int = 10, resolution: float = 0.05) -> fl
     >>> round(lag_frames(late[5:], E[5:]), 2)
     2.0
     """
-    if isinstance(E_est, (list, tuple)) != isinstance(E_true, (list, tuple)):
-        raise TypeError("E_est and E_true must both be arrays or both be lists of sequences")
-    pairs = list(zip(E_est, E_true, strict=True)) if isinstance(E_est, (list, tuple)) else [(E_est, E_true)]
+    if isinstance(E_est, (list, tuple)) != isinstance(E_ref, (list, tuple)):
+        raise TypeError("E_est and E_ref must both be arrays or both be lists of sequences")
+    pairs = list(zip(E_est, E_ref, strict=True)) if isinstance(E_est, (list, tuple)) else [(E_est, E_ref)]
     max_lag = check_int_range(max_lag, "max_lag", 1, 10_000)
     resolution = check_number_range(resolution, "resolution", 0.0, 1.0, "frames", low_open=True)
     taus = np.arange(-max_lag, max_lag + resolution / 2, resolution)
     total, count = np.zeros(len(taus)), np.zeros(len(taus))
     for a, b in pairs:
         a, b = _check_pair(a, b)
-        if not np.all(np.isfinite(b)):
-            raise ValueError("E_true must be finite (the true angles of every frame)")
         n = len(b)
         if n <= 2 * max_lag + 2:
             continue
-        true = np.unwrap(b.reshape(n, -1), axis=0)
-        est = true + wrap_angle(a.reshape(n, -1) - true)        # unwrapped like the truth
+        ref = _unwrap_with_gaps(b.reshape(n, -1))
+        est = ref + wrap_angle(a.reshape(n, -1) - ref)          # unwrapped like the reference
         frames = np.arange(max_lag, n - max_lag)                # every shift stays inside
         for i, tau in enumerate(taus):
             x = frames - tau
             lo = np.floor(x).astype(int)
             w = (x - lo)[:, None]
-            d = est[frames] - ((1 - w) * true[lo] + w * true[np.minimum(lo + 1, n - 1)])
+            d = est[frames] - ((1 - w) * ref[lo] + w * ref[np.minimum(lo + 1, n - 1)])
             ok = np.isfinite(d)
             total[i] += np.sum(d[ok] ** 2)
             count[i] += ok.sum()

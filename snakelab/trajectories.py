@@ -356,8 +356,16 @@ def make_trajectories(n: int, n_frames: int, seed: int, *, n_segments: int = 3,
         Frames of each.
     seed : int
         Seed (>= 0); trajectory ``i`` depends only on ``(seed, i)`` and the motion bounds.
-    n_segments, workspace, fps, max_speed, max_accel
-        As for ``random_trajectory``.
+    n_segments : int
+        Segments.
+    workspace : {'standard', 'wide'}
+        Bending up to 45 or 70 deg.
+    fps : float
+        Frame rate [1/s].
+    max_speed : float
+        Largest bend-vector speed of a segment [rad/s].
+    max_accel : float
+        Largest bend-vector acceleration [rad/s^2].
     cache_dir : str, os.PathLike or None
         Cache folder (``None``: ``cache.default_cache_dir()``).
 

@@ -276,6 +276,17 @@ def test_lag_of_a_delayed_copy_is_found_to_a_tenth_of_a_frame():
     assert T.lag_frames(E, E) == pytest.approx(0.0, abs=0.05)
     assert T.lag_frames([late[20:], late[20:]], [E[20:], E[20:]]) == pytest.approx(3.0, abs=0.1)
     assert np.isnan(T.lag_frames(E[:10], E[:10]))
+    gappy = E.copy()
+    gappy[100:115] = np.nan  # a reference with a gap (a segment not visible)
+    assert T.lag_frames(late[20:], gappy[20:]) == pytest.approx(3.0, abs=0.1)
+
+
+def test_the_lag_a_filter_adds_is_found_despite_a_systematic_error():
+    E = smooth_signal(300, 2)
+    systematic = 0.15 * np.sin(3 * E)  # a smooth function of the configuration
+    per_frame = noisy(E + systematic, 1.0)
+    late = np.concatenate([per_frame[:2], per_frame[:-2]])  # a "filter" that only delays
+    assert T.lag_frames(late, per_frame) == pytest.approx(2.0, abs=0.3)
 
 
 def test_jitter_counts_only_the_change_beyond_the_true_change():
