@@ -61,7 +61,7 @@ def main(argv=None):
         print(f"{name:22s} {s['median_error_deg']:7.2f} {s['p95_error_deg']:6.2f}  "
               f"{_fmt(s['per_segment_median_error_deg']):24s} {_fmt(s['per_segment_p95_error_deg']):24s} "
               f"{s['jitter_deg']:7.3f} {s['lag_frames']:6.2f} {s['added_lag_frames']:6.2f}")
-    print("lag* against the truth; lag** added to the per-frame estimates (their systematic error cancels)")
+    print("lag* against the truth; lag** less the per-frame estimate's lag (which has no delay: the fit's bias)")
     fl = m["filtered"]
     p95_drop = 1 - np.array(fl["per_segment_p95_error_deg"]) / np.array(pf["per_segment_p95_error_deg"])
     print("\ntargets (filtered against per-frame):")
@@ -71,9 +71,9 @@ def main(argv=None):
           f"{'met' if np.all(p95_drop >= 0.3) else 'NOT met'})")
     print(f"  median {pf['median_error_deg']:.2f} -> {fl['median_error_deg']:.2f} deg (not worse: "
           f"{'met' if fl['median_error_deg'] <= pf['median_error_deg'] else 'NOT met'})")
-    print(f"  lag added by filtering {fl['added_lag_frames']:.2f} frames (<= 1: "
-          f"{'met' if abs(fl['added_lag_frames']) <= 1 else 'NOT met'}); against the truth {fl['lag_frames']:.2f}, "
-          f"the per-frame estimate (no delay by construction) {pf['lag_frames']:.2f}")
+    print(f"  lag against the truth {fl['lag_frames']:.2f} frames, the per-frame estimate's (no delay by "
+          f"construction) {pf['lag_frames']:.2f}: filtering adds {fl['added_lag_frames']:.2f} (<= 1: "
+          f"{'met' if abs(fl['added_lag_frames']) <= 1 else 'NOT met'})")
     c = m["filtered_candidates"]
     print(f"  candidates from the nearest training samples: median {c['median_error_deg']:.2f}, "
           f"p95 {c['p95_error_deg']:.2f} (filter alone {fl['median_error_deg']:.2f}, {fl['p95_error_deg']:.2f})")

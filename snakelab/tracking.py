@@ -308,9 +308,10 @@ def lag_frames(E_est, E_ref, max_lag: int = 10, resolution: float = 0.05) -> flo
     comes later than the reference.
 
     Against the truth, an estimator's systematic error (a smooth function of the
-    configuration, so of time) biases the fit on short or slow sequences. Against the
-    per-frame estimates it was computed from, a filter's lag is what filtering adds: the
-    systematic error is common to both and cancels (the per-frame estimate has no delay).
+    configuration, so of time) biases the fit, most on short or slow sequences: the
+    per-frame estimate, which has no delay, measures the bias, and a filter's own delay is
+    its lag minus that one. (Against the per-frame estimates themselves a causal filter
+    looks later than it is: it carries their recent, correlated errors.)
 
     Parameters
     ----------

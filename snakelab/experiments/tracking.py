@@ -16,7 +16,7 @@ sequence under ``snakelab.cache``.
 
 Measured on the test sequences: the per-frame error's lag-1 autocorrelation per segment
 (white vs correlated part), median and 95th-percentile errors per segment, jitter and lag
-(against the truth, and added to the per-frame estimates)
+(against the truth; less the per-frame estimate's, the delay filtering adds)
 for the per-frame estimate, the filter (Euler-angle state and constant-curvature state),
 the filter with candidates from the nearest training samples, and the offline RTS
 smoother; a segment occluded for ``occlusion_frames`` frames (its error, growth per frame
@@ -382,10 +382,9 @@ def tracking_study(dataset, H, E, level: str = "full", seed: int = 0, *, n_jobs:
                  "filtered_euler": [eu.run(m) for m in per_frame],
                  "filtered_candidates": [cc.run(s["M"], s["C"]) for s in te_seqs],
                  "smoothed": [cc.smooth(m) for m in per_frame]}
-    methods = {}
-    for key, est_list in estimates.items():
-        methods[key] = _scores(est_list, truths)
-        methods[key]["added_lag_frames"] = T.lag_frames(est_list, per_frame)
+    methods = {key: _scores(est_list, truths) for key, est_list in estimates.items()}
+    for m in methods.values():  # the fit's bias is the per-frame estimate's lag (it has no delay)
+        m["added_lag_frames"] = m["lag_frames"] - methods["per_frame"]["lag_frames"]
     runs = [cc.run_detailed(s["M"]) for s in te_seqs]
     methods["filtered"]["rejected_fraction"] = float(np.mean([r.rejected.mean() for r in runs]))
     occ_est = cc.run(occ["M"])
@@ -402,7 +401,7 @@ def tracking_study(dataset, H, E, level: str = "full", seed: int = 0, *, n_jobs:
     for s, q, traj in zip(cfg["speeds"], sw, sweep, strict=True):
         filtered = cc.run(q["M"])
         pf, fl = _scores([q["M"]], [q["E"]]), _scores([filtered], [q["E"]])
-        fl["added_lag_frames"] = T.lag_frames(filtered, q["M"])
+        fl["added_lag_frames"] = fl["lag_frames"] - pf["lag_frames"]
         stats = M.motion_statistics(traj)
         sweep_rows.append({"speed_factor": s, "max_speed_deg_s": float(np.degrees(max(stats["max_speed"]))),
                            "per_frame": pf, "filtered": fl})
@@ -458,9 +457,9 @@ def reproduce_summary(results: dict) -> dict:
     dict
         ``{"tracking": {per_frame_median_error_deg, filtered_median_error_deg,
         per_frame_p95_error_deg, filtered_p95_error_deg, per_frame_jitter_deg,
-        filtered_jitter_deg, lag_frames, ...}}``; ``lag_frames`` is the lag the filter adds
-        to the per-frame estimates (``tracking.lag_frames`` against them; the per-frame
-        estimate has no delay), ``lag_vs_truth_frames`` the same fit against the truth.
+        filtered_jitter_deg, lag_frames, ...}}``; ``lag_frames`` is the filtered angles' lag
+        behind the truth (``tracking.lag_frames``), ``per_frame_lag_frames`` the per-frame
+        estimate's (no delay: the fit's bias), ``added_lag_frames`` their difference.
     """
     r = results["tracking"]
     pf, fl = r["methods"]["per_frame"], r["methods"]["filtered"]
@@ -469,8 +468,8 @@ def reproduce_summary(results: dict) -> dict:
         "per_frame_median_error_deg": pf["median_error_deg"], "filtered_median_error_deg": fl["median_error_deg"],
         "per_frame_p95_error_deg": pf["p95_error_deg"], "filtered_p95_error_deg": fl["p95_error_deg"],
         "per_frame_jitter_deg": pf["jitter_deg"], "filtered_jitter_deg": fl["jitter_deg"],
-        "lag_frames": fl["added_lag_frames"], "lag_vs_truth_frames": fl["lag_frames"],
-        "per_frame_lag_vs_truth_frames": pf["lag_frames"],
+        "lag_frames": fl["lag_frames"], "per_frame_lag_frames": pf["lag_frames"],
+        "added_lag_frames": fl["added_lag_frames"],
         "per_segment_per_frame_p95_error_deg": pf["per_segment_p95_error_deg"],
         "per_segment_filtered_p95_error_deg": fl["per_segment_p95_error_deg"],
         "per_frame_lag1_autocorrelation": pf["lag1_autocorrelation"],
