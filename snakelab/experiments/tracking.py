@@ -439,7 +439,8 @@ def reproduce_section(ctx) -> dict:
     dict
         ``{"tracking": tracking_study(...)}``.
     """
-    manifest = {"levels": LEVELS[ctx.level], "holdout": HOLDOUT, "input_frames": INPUT_FRAMES}
+    manifest = {"levels": LEVELS[ctx.level], "holdout": HOLDOUT, "input_frames": INPUT_FRAMES,
+                "code": code_digest(("tracking", "trajectories") + _SEQUENCE_CODE)}
     return {"tracking": ctx.cached("tracking", manifest, lambda: tracking_study(
         ctx.dataset, ctx.H, ctx.E, ctx.level, ctx.seed, n_jobs=ctx.n_jobs, cache_dir=ctx.cache_dir))}
 

@@ -1,0 +1,62 @@
+"""A smoke run of the tracking study's main path on a tiny benchmark, and its reproduce section."""
+
+import json
+from types import MappingProxyType
+
+import numpy as np
+import pytest
+
+from snakelab import experiments, reproduce
+from snakelab.experiments import tracking as X
+
+TINY = MappingProxyType({"n_frames": 40, "n_train": 1, "n_test": 1, "speeds": (1.0, 4.0), "sweep_frames": 30,
+                         "occlusion_frames": 6, "timing_frames": 3})
+
+
+@pytest.fixture(scope="module")
+def tiny_study(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("cache")
+    ds = experiments.benchmark_dataset(100, cache_dir=folder, n_jobs=1, progress=False)
+    H = experiments.benchmark_features(ds, n_jobs=1, progress=False, cache_dir=folder)
+    levels = MappingProxyType({**X.LEVELS, "tiny": TINY})
+    mp = pytest.MonkeyPatch()
+    mp.setattr(X, "LEVELS", levels)
+    result = X.tracking_study(ds, H, ds.targets, "tiny", 0, n_jobs=1, cache_dir=folder)
+    again = X.tracking_study(ds, H, ds.targets, "tiny", 0, n_jobs=1, cache_dir=folder)  # sequences cached
+    mp.undo()
+    return result, again, folder
+
+
+def test_the_study_runs_its_main_path_and_is_deterministic(tiny_study):
+    result, again, folder = tiny_study
+    def computed(r):  # all but the timing, the one part that is measured; as JSON text (NaN == NaN)
+        return json.dumps({k: v for k, v in r.items() if k != "timing"}, sort_keys=True)
+    assert computed(result) == computed(again)
+    assert 0 < result["timing"]["filter_s_per_frame"] < result["timing"]["predict_s_per_frame"]
+    assert set(result["methods"]) == {"per_frame", "filtered", "filtered_euler", "filtered_candidates", "smoothed"}
+    for m in result["methods"].values():
+        assert len(m["per_segment_p95_error_deg"]) == 3 and np.isfinite(m["median_error_deg"])
+    occ = result["occlusion"]
+    assert occ["measurement_missing_frames"] == TINY["occlusion_frames"]  # the pipeline saw it hidden
+    assert occ["finite"]
+    assert [r["speed_factor"] for r in result["speed_sweep"]] == [1.0, 4.0]
+    assert len(list((folder / "tracking").glob("sequence-*.npz"))) == 1 + 1 + 1 + 2
+
+
+def test_the_reproduce_section_summary_table_and_figures(tiny_study, tmp_path):
+    result, _, _ = tiny_study
+    assert "tracking" in reproduce.SECTIONS
+    summary = X.reproduce_summary({"tracking": result})["tracking"]
+    for key in ("per_frame_median_error_deg", "filtered_median_error_deg", "per_frame_p95_error_deg",
+                "filtered_p95_error_deg", "per_frame_jitter_deg", "filtered_jitter_deg", "lag_frames"):
+        assert isinstance(summary[key], float)
+    (row,) = X.reproduce_table_rows({"tracking": summary})
+    assert row[0].startswith("tracking") and "->" in row[2]
+    paths = X.reproduce_figures({"tracking": result}, tmp_path)
+    assert [p.name for p in paths] == ["tracking-occlusion.png", "tracking-speed-sweep.png"]
+    assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_an_unknown_level_is_refused():
+    with pytest.raises(ValueError, match="level must be one of"):
+        X.occlusion_sequence("huge")
