@@ -164,33 +164,36 @@ def plot_speed_sweep(result: dict, axes=None):
     return axes
 
 
-def _backbone_uv(robot, rig, E) -> np.ndarray:
-    """Left-image pixels ``(n_seg * n_disks + 1, 2)`` of the backbone of the chain of angles ``E``."""
+def _backbone_uv(robot, rig, E, camera: int) -> np.ndarray:
+    """Pixels ``(n_seg * n_disks + 1, 2)`` in one camera of the backbone of the chain of angles ``E``."""
     shape = robot.shape(_tracking.configs_from_euler(E))
     pts = np.concatenate([np.asarray(shape.base_position).reshape(1, 3),
                           np.asarray(shape.disk_centers).reshape(-1, 3)])
-    return rig.left.project(pts)
+    return rig.cameras[camera].project(pts)
 
 
-def animate_tracking(frames, E_true, E_est, robot, rig, *, interval: float = 100.0, crop=None, dpi: float = 72.0):
-    """The left view of a sequence with the estimated robot's backbone drawn over the true one.
+def animate_tracking(frames, E_true, E_est, robot, rig, *, interval: float = 100.0, crops=None,
+                     dpi: float = 72.0, height: float = 4.0):
+    """The stereo view of a sequence with the estimated robot's backbone drawn over the true one.
 
     Parameters
     ----------
     frames : sequence of snakelab.render.StereoFrame
         The rendered frames.
     E_true, E_est : array_like, shape (n, n_seg, 3)
-        True and estimated ZYX Euler angles [rad]; a NaN segment and all after it are not drawn.
+        True and estimated ZYX Euler angles [rad]; a frame with a NaN segment shows no estimate.
     robot : snakelab.robot.Robot
         The robot.
     rig : snakelab.camera.StereoRig
         The cameras.
     interval : float
         Milliseconds per frame of the animation.
-    crop : tuple of int or None
-        ``(x0, y0, x1, y1)`` shown (default: around the robot in every frame).
+    crops : tuple of two pixel boxes or None
+        ``(x0, y0, x1, y1)`` shown per camera (default: around the robot in every frame).
     dpi : float
         Resolution of the animation's figure (small keeps an embedded animation small).
+    height : float
+        Height of the figure [in].
 
     Returns
     -------
@@ -198,32 +201,36 @@ def animate_tracking(frames, E_true, E_est, robot, rig, *, interval: float = 100
         Embed with ``IPython.display.HTML(anim.to_jshtml())`` or save as a GIF.
     """
     E_true, E_est = np.asarray(E_true, float), np.asarray(E_est, float)
-    if crop is None:
-        crop = mask_box(np.concatenate([np.asarray(f.masks_left) for f in frames]), pad=25)
-    fig, ax = plt.subplots(figsize=(4.2, 4.2 * (crop[3] - crop[1]) / max(crop[2] - crop[0], 1)), dpi=dpi)
-    show_image(ax, frames[0].left, crop=crop)
-    image = ax.images[-1]
+    if crops is None:
+        crops = [mask_box(np.concatenate([np.asarray(f.masks_left if c == 0 else f.masks_right) for f in frames]),
+                          pad=25, min_aspect=0.5) for c in (0, 1)]
+    widths = [(b[2] - b[0]) / max(b[3] - b[1], 1) for b in crops]
+    fig, axes = plt.subplots(1, 2, figsize=(height * sum(widths) + 0.4, height), dpi=dpi,
+                             gridspec_kw={"width_ratios": widths})
+    images, true_lines, est_lines = [], [], []
+    for c, (ax, crop) in enumerate(zip(axes, crops, strict=True)):
+        show_image(ax, frames[0].left if c == 0 else frames[0].right, crop=crop)
+        ax.set_axis_off()
+        ax.set_title(("left", "right")[c], fontsize="small")
+        images.append(ax.images[-1])
+        true_lines.append(ax.plot([], [], color="w", lw=3.0, alpha=0.8, label="true")[0])
+        est_lines.append([ax.plot([], [], color=segment_color(k), lw=1.6, marker="o", ms=2.0)[0]
+                          for k in range(robot.n_segments)])
+    est_lines[0][0].set_label("estimated")
+    axes[0].legend(loc="lower left", fontsize="x-small")
+    title = fig.suptitle("", fontsize="small")
     n_disks = robot.n_disks
-    (true_line,) = ax.plot([], [], color="w", lw=3.0, alpha=0.8, label="true")
-    est_lines = [ax.plot([], [], color=segment_color(k), lw=1.6, marker="o", ms=2.5)[0]
-                 for k in range(robot.n_segments)]
-    est_lines[0].set_label("estimated")
-    title = ax.set_title("")
-    ax.legend(loc="lower right", fontsize="x-small")
 
     def draw(i):
-        image.set_data(frames[i].left[..., ::-1])
-        uv = _backbone_uv(robot, rig, E_true[i])
-        true_line.set_data(uv[:, 0], uv[:, 1])
-        ok = np.cumprod(np.all(np.isfinite(E_est[i]), axis=1)).astype(bool)
-        if ok.all():
-            uv = _backbone_uv(robot, rig, E_est[i])
-        for k, line in enumerate(est_lines):
-            if ok.all():
-                seg = uv[k * n_disks: (k + 1) * n_disks + 1]
+        ok = bool(np.all(np.isfinite(E_est[i])))
+        for c in (0, 1):
+            images[c].set_data((frames[i].left if c == 0 else frames[i].right)[..., ::-1])
+            uv = _backbone_uv(robot, rig, E_true[i], c)
+            true_lines[c].set_data(uv[:, 0], uv[:, 1])
+            uv = _backbone_uv(robot, rig, E_est[i], c) if ok else None
+            for k, line in enumerate(est_lines[c]):
+                seg = uv[k * n_disks: (k + 1) * n_disks + 1] if ok else np.empty((0, 2))
                 line.set_data(seg[:, 0], seg[:, 1])
-            else:
-                line.set_data([], [])
         title.set_text(f"frame {i}")
-        return [image, true_line, *est_lines, title]
+        return [*images, *true_lines, *(l for ls in est_lines for l in ls), title]
     return animation.FuncAnimation(fig, draw, frames=len(frames), interval=interval, blit=False)
