@@ -129,9 +129,8 @@ def tracking_setup(dataset, H, E, *, seed: int = 0, estimator=None) -> TrackingS
     frames = [dataset.frame(int(i)) for i in train[:INPUT_FRAMES]]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SuspiciousInputWarning)
-        pipe = StereoPipeline.from_fitted(features.fit_segmenter(dataset), est,
-                                          lefts=[f.left for f in frames], rights=[f.right for f in frames],
-                                          on_suspicious_input="ignore")
+        pipe = StereoPipeline.from_fitted(features.fit_segmenter(dataset), est,  # checks on, as by default
+                                          lefts=[f.left for f in frames], rights=[f.right for f in frames])
     key = cache.manifest_key({"dataset": dataset.key, "seed": seed, "holdout": HOLDOUT,
                               "input_frames": INPUT_FRAMES, "train": cache.array_digest(train),
                               "code": code_digest(("estimation", "tracking", "experiments.tracking"))})
