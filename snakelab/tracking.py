@@ -682,6 +682,8 @@ class ConfigurationTracker(BaseEstimator):
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", RuntimeWarning)  # MCD's determinant notes
+                    warnings.filterwarnings("ignore", "The covariance matrix associated to your dataset is not full",
+                                            UserWarning)  # degenerate residuals: handled below
                     cov = MinCovDet(random_state=0, assume_centered=True).fit(r).covariance_
             except ValueError:  # (nearly) all residuals equal: no robust support to work on
                 cov = r.T @ r / len(r)
@@ -762,7 +764,7 @@ class ConfigurationTracker(BaseEstimator):
         p = x[:self._np]
         if self.model == "euler":
             return wrap_angle(p.reshape(self.n_segments_, 3))
-        return _euler_of_bend(p.reshape(self.n_segments_, 2))
+        return wrap_angle(_euler_of_bend(p.reshape(self.n_segments_, 2)))  # atan2 may give -pi
 
     def _h(self, x, idx):
         """The measured components ``idx`` of a state (unwrapped angles for ``"euler"``)."""

@@ -256,7 +256,7 @@ bends = st.lists(st.tuples(st.floats(-1.2, 1.2), st.floats(-1.2, 1.2)), min_size
 def test_the_chain_of_bend_vectors_matches_the_robots_kinematics(b):
     b = np.array(b)
     E = Robot(n_segments=len(b)).euler_targets(T.configs_from_bend(b))
-    np.testing.assert_allclose(T._euler_of_bend(b), E, atol=1e-9)
+    np.testing.assert_allclose(wrap_angle(T._euler_of_bend(b) - E), 0.0, atol=1e-9)  # -pi is pi
     np.testing.assert_allclose(T.bend_vectors(T.configs_from_bend(b)), b, atol=1e-12)
     back = T.configs_from_euler(E)
     np.testing.assert_allclose(T.bend_vectors(back), b, atol=1e-7)
