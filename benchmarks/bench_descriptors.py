@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import timeit
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -28,13 +27,14 @@ from snakelab.dataset import sample_workspace  # noqa: E402
 from snakelab.render import render_stereo  # noqa: E402
 from snakelab.robot import Robot  # noqa: E402
 from snakelab.segmentation import ColorSegmenter, sobel_edge_points  # noqa: E402
+from snakelab.timing import best_time as _best_time  # noqa: E402
 
 TARGET = 4.0
 
 
 def best_time(fn, number: int) -> float:
-    """Best of three timeit runs of ``number`` calls, per call [s]."""
-    return min(timeit.repeat(fn, number=number, repeat=3)) / number
+    """Best of three timeit runs of ``number`` calls, per call [s] (``snakelab.timing.best_time``)."""
+    return _best_time(fn, number, repeat=3)
 
 
 def main(argv=None) -> float:

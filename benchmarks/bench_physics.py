@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -24,6 +23,7 @@ import numpy as np  # noqa: E402
 from snakelab import physics  # noqa: E402
 from snakelab.dataset import sample_workspace  # noqa: E402
 from snakelab.robot import Robot  # noqa: E402
+from snakelab.timing import settle_times  # noqa: E402
 
 TARGET_MS = 50.0
 PAPER_FRAMES = 3483
@@ -38,21 +38,6 @@ def contact_case(robot, config):
     radius = 0.008
     return {"type": "sphere", "radius": radius,
             "center": (centre + lateral * (robot.disk_radius + radius - 0.001)).tolist()}
-
-
-def time_case(robot, configs, repeat, options_of):
-    """Wall time [ms] of every settle call (after one warm-up) and the mean step count."""
-    physics.settle(robot, configs[0], **options_of(configs[0]))
-    times, steps = [], []
-    for _ in range(repeat):
-        for config in configs:
-            options = options_of(config)
-            t0 = time.perf_counter()
-            physics.settle(robot, config, **options)
-            times.append(1e3 * (time.perf_counter() - t0))
-    for config in configs:  # the step counts, outside the timed loop
-        steps.append(physics.settle_detailed(robot, config, **options_of(config)).steps)
-    return np.array(times), float(np.mean(steps))
 
 
 def main(argv=None) -> float:
@@ -79,7 +64,7 @@ def main(argv=None) -> float:
           f"{'3483 frames':>12s}")
     median_default = None
     for name, options_of in cases.items():
-        times, steps = time_case(robot, configs, args.repeat, options_of)
+        times, steps = settle_times(robot, configs, args.repeat, options_of)
         median = float(np.median(times))
         if name == "gravity (default)":
             median_default = median
@@ -88,8 +73,7 @@ def main(argv=None) -> float:
     contact_configs = configs[:args.contact_configs]
     obstacles = {i: contact_case(robot, c) for i, c in enumerate(contact_configs)}
     lookup = {c.tobytes(): obstacles[i] for i, c in enumerate(contact_configs)}
-    times, steps = time_case(robot, contact_configs, 1,
-                             lambda c: {"obstacle": lookup[c.tobytes()]})
+    times, steps = settle_times(robot, contact_configs, 1, lambda c: {"obstacle": lookup[c.tobytes()]})
     print(f"{'gravity + sphere contact (ref.)':34s} {times.mean():8.1f} {np.median(times):10.1f} "
           f"{np.percentile(times, 90):8.1f} {steps:6.0f} {'':>12s}")
     verdict = "meets" if median_default < TARGET_MS else "MISSES"

@@ -27,9 +27,10 @@ import numpy as np  # noqa: E402
 from joblib import Parallel, delayed  # noqa: E402
 
 from snakelab.camera import StereoRig  # noqa: E402
-from snakelab.dataset import config_rng, frame_rng, make_dataset, sample_workspace  # noqa: E402
-from snakelab.render import render_masks, render_stereo  # noqa: E402
+from snakelab.dataset import config_rng, make_dataset, sample_workspace  # noqa: E402
+from snakelab.render import render_stereo  # noqa: E402
 from snakelab.robot import Robot  # noqa: E402
+from snakelab.timing import median_time, render_frames  # noqa: E402
 
 SETTINGS = {
     "plain": {},
@@ -38,30 +39,6 @@ SETTINGS = {
     "bench+noise+blur+occluder": {"background": "bench", "noise_sigma": 3.0, "blur_sigma": 0.8,
                                   "brightness": (0.85, 1.15), "occluder": "random"},
 }
-
-
-def _render_range(start, stop, configs, options, masks_only=False):
-    robot, rig = Robot(), StereoRig.default()
-    checksum = 0
-    for i in range(start, stop):
-        rng = frame_rng(0, i)
-        if masks_only:
-            ml, mr = render_masks(robot, rig, robot.shape(configs[i]), rng, **options)
-            checksum += int(ml.sum() + mr.sum())
-        else:
-            f = render_stereo(robot, rig, configs[i], rng, **options)
-            checksum += int(f.left[::64, ::64].sum() + f.right[::64, ::64].sum())
-    return checksum
-
-
-def _time(fn, repeat):
-    fn()  # warm up (banks, imports)
-    best = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best.append(time.perf_counter() - t)
-    return float(np.median(best))
 
 
 def main() -> None:
@@ -73,26 +50,26 @@ def main() -> None:
     configs = sample_workspace(n, config_rng(0))
     frame = render_stereo(Robot(), StereoRig.default(), configs[0]).left
 
-    lab_s = _time(lambda: [cv2.cvtColor(frame, cv2.COLOR_BGR2LAB) for _ in range(200)], 5) / 200
+    lab_s = median_time(lambda: [cv2.cvtColor(frame, cv2.COLOR_BGR2LAB) for _ in range(200)], 5) / 200
     print(f"cv2.cvtColor(BGR2LAB) of one 640x480 frame: {lab_s * 1e3:.3f} ms")
     print(f"{n} stereo frames, seed 0, standard workspace, machine load {os.getloadavg()[0]:.2f}")
     # start the worker pool once (loky reuses it), so the rows compare rendering only
-    Parallel(n_jobs=args.jobs)(delayed(_render_range)(0, 2, configs, {}) for _ in range(args.jobs))
+    Parallel(n_jobs=args.jobs)(delayed(render_frames)(configs, {}, 0, 0, 2) for _ in range(args.jobs))
     print(f"{'setting':28s} {'1 process':>22s} {f'{args.jobs} workers':>22s}  stereo frame / cvtColor")
     for name, options in SETTINGS.items():
         t1 = time.perf_counter()
-        _render_range(0, n, configs, options)
+        render_frames(configs, options, 0, 0, n)
         single = time.perf_counter() - t1
         bounds = np.linspace(0, n, 4 * args.jobs + 1).astype(int)
         t2 = time.perf_counter()
-        Parallel(n_jobs=args.jobs)(delayed(_render_range)(a, b, configs, options)
+        Parallel(n_jobs=args.jobs)(delayed(render_frames)(configs, options, 0, a, b)
                                    for a, b in zip(bounds[:-1], bounds[1:], strict=True))
         par = time.perf_counter() - t2
         per_frame = single / n
         print(f"{name:28s} {n / single:7.0f} fr/s {single:7.2f} s {n / par:7.0f} fr/s {par:7.2f} s"
               f"  {per_frame / lab_s:6.1f} x  ({per_frame * 1e3:.2f} ms per stereo frame)")
     t1 = time.perf_counter()
-    _render_range(0, n, configs, {}, masks_only=True)
+    render_frames(configs, {}, 0, 0, n, masks_only=True)
     masks = time.perf_counter() - t1
     print(f"{'masks only (plain)':28s} {n / masks:7.0f} fr/s {masks:7.2f} s")
     with tempfile.TemporaryDirectory() as tmp:

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import timeit
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -33,6 +32,7 @@ from snakelab.dataset import sample_workspace  # noqa: E402
 from snakelab.render import render_stereo  # noqa: E402
 from snakelab.robot import Robot  # noqa: E402
 from snakelab.segmentation import ColorSegmenter  # noqa: E402
+from snakelab.timing import side_by_side  # noqa: E402
 
 BUDGET = 2.5
 """Largest acceptable ratio edge_points / cvtColor per image."""
@@ -65,13 +65,8 @@ def main(argv=None) -> dict:
         "edge_points": seg.edge_points,
         "masks_and_edges": seg.masks_and_edges,
     }
-    times = {name: np.empty((len(images), args.rounds)) for name in ops}
-    for r in range(args.rounds):
-        for i, im in enumerate(images):
-            for name, fn in ops.items():  # side by side: every op on the same image in turn
-                times[name][i, r] = min(timeit.repeat(lambda fn=fn, im=im: fn(im),
-                                                      number=args.number, repeat=3)) / args.number
-    per_image = {name: float(np.mean(np.median(t, axis=1))) for name, t in times.items()}
+    # side by side: every op on the same image in turn, in alternating rounds
+    per_image = side_by_side(ops, images, rounds=args.rounds, number=args.number)
     ref = per_image["cvtColor"]
     print(f"{'operation':<18}{'ms / image':>12}{'x cvtColor':>12}")
     for name, t in per_image.items():
