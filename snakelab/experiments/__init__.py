@@ -18,6 +18,10 @@ over ``n_permutations`` random splits (the paper uses 3) and scored by
 * ``lookup_table_study`` -- the predecessor's look-up table against the RBF inverse map.
 * ``physics_study``, ``model_error_sweep``, ``model_error_vs_contact`` -- the
   constant-curvature model's error beside the vision estimator's, and as loads grow.
+* ``descriptor_studies`` (chapter 04): ``smoothing_tradeoff``, ``stability_variants``,
+  ``empty_bin_rules``, ``descriptor_turn_sweep``, ``centre_noise_change``, ``segmentation_gap``.
+* ``estimation_studies`` (chapters 05, 06): ``neighbour_disagreement``,
+  ``random_pair_disagreement``, ``errors_by_abs_beta``, ``hide_segment``, ``occlusion_study``.
 
 ``PAPER`` holds the paper's headline figures for the side-by-side tables. The studies
 live in one submodule per theme (``common``: benchmarks, splits and scores; ``paper``;
@@ -46,6 +50,21 @@ from .common import (
     cross_validate_frames,
     frame_splitter,
 )
+from .descriptor_studies import (
+    centre_noise_change,
+    descriptor_turn_sweep,
+    empty_bin_rules,
+    segmentation_gap,
+    smoothing_tradeoff,
+    stability_variants,
+)
+from .estimation_studies import (
+    errors_by_abs_beta,
+    hide_segment,
+    neighbour_disagreement,
+    occlusion_study,
+    random_pair_disagreement,
+)
 from .paper import (
     descriptor_comparison,
     kernel_study,
@@ -61,3 +80,7 @@ __all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER",
            "descriptor_comparison", "frame_splitter", "kernel_study", "lookup_table_study",
            "model_error_sweep", "model_error_vs_contact", "pca_dimensionality_study", "physics_study",
            "stability_study", "training_size_study"]
+# chapters 04-06 (issue 13)
+__all__ += ["centre_noise_change", "descriptor_turn_sweep", "empty_bin_rules", "errors_by_abs_beta",
+            "hide_segment", "neighbour_disagreement", "occlusion_study", "random_pair_disagreement",
+            "segmentation_gap", "smoothing_tradeoff", "stability_variants"]
