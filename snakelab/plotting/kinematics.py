@@ -5,8 +5,9 @@ marker colour, the spacer disks as circles, every end-disk frame as an RGB triad
 aspect, millimetres); ``plot_robot`` makes a figure of several configurations;
 ``plot_backbone_lengths`` shows the secondary-backbone lengths against an angle;
 ``plot_euler_fold`` compares recovered Euler angles with the true ones (where the
-paper's arcsin form folds); ``robot_explorer`` is an ipywidgets slider explorer that
-renders once when run headless. Inputs are in metres and radians; axes show mm and deg.
+paper's arcsin form folds); ``robot_explorer`` is an ipywidgets slider explorer (a
+``plotting.explorers.Explorer``) that shows its first frame where widgets cannot run.
+Inputs are in metres and radians; axes show mm and deg.
 """
 
 from __future__ import annotations
@@ -361,13 +362,12 @@ def robot_explorer(robot, config=None, *, step_deg=1.0, continuous_update=False,
                    **draw_kwargs):
     """An ipywidgets explorer: sliders for ``theta_L`` and ``delta`` of every segment.
 
-    Returns an ``ipywidgets.interactive`` (display it in a notebook): each slider change
-    redraws the 3D view into an ``Image`` widget and lists the end-disk Euler angles.
-    It renders once when built, so a headless run (nbval, nbconvert) just shows the
-    initial configuration. The figure goes to the ``Image`` widget, not through the
-    interactive's ``Output`` widget: nbclient mirrors Output-widget content back to the
-    kernel on the shell channel, which can deadlock a headless execution
-    (jupyter/nbclient#312, jupyter/nbconvert#2029).
+    Returns a ``plotting.explorers.Explorer`` (display it in a notebook): each slider change
+    redraws the 3D view into an ``Image`` widget and lists the end-disk Euler angles; a
+    static view of the notebook shows the initial configuration as a PNG. The figure goes
+    to the ``Image`` widget, not through an ``Output`` widget: nbclient mirrors
+    Output-widget content back to the kernel on the shell channel, which can deadlock a
+    headless execution (jupyter/nbclient#312, jupyter/nbconvert#2029).
 
     Parameters
     ----------
@@ -386,18 +386,24 @@ def robot_explorer(robot, config=None, *, step_deg=1.0, continuous_update=False,
 
     Returns
     -------
-    ipywidgets.interactive
+    snakelab.plotting.explorers.Explorer
         The explorer.
 
     Raises
     ------
     ValueError
         If ``config`` is not one configuration.
-    """
-    import io
 
+    Examples
+    --------
+    >>> from snakelab.robot import Robot
+    >>> ex = robot_explorer(Robot(), np.radians([[60.0, 0.0], [70.0, 90.0], [80.0, 180.0]]))
+    >>> ex.controls["theta_L1"].value, "e1 = [" in ex.text.value
+    (60.0, True)
+    """
     import ipywidgets as widgets  # optional at import time of the package
-    from matplotlib.figure import Figure
+
+    from .explorers import Explorer
 
     if config is None:
         config = np.tile([np.pi / 2, 0.0], (robot.n_segments, 1))
@@ -412,24 +418,14 @@ def robot_explorer(robot, config=None, *, step_deg=1.0, continuous_update=False,
         sliders[f"delta{k + 1}"] = widgets.FloatSlider(
             value=round(float(np.degrees(config[k, 1])), 6), min=-180.0, max=180.0,
             step=step_deg, description=f"δ{k + 1} [deg]", continuous_update=continuous_update)
-    image = widgets.Image(format="png")
-    text = widgets.HTML()
 
-    def show(**values):
+    def draw(fig, **values):
         cfg = np.radians([[values[f"theta_L{k + 1}"], values[f"delta{k + 1}"]]
                           for k in range(robot.n_segments)])
-        fig = Figure(figsize=(5.5, 5.5), dpi=dpi)  # not pyplot: nothing goes to the Output
-        ax = new_3d_axes(fig)
-        draw_robot(ax, robot, cfg, legend=True, **draw_kwargs)
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png")
-        image.value = buf.getvalue()
+        draw_robot(new_3d_axes(fig), robot, cfg, legend=True, **draw_kwargs)
         e = np.degrees(robot.euler_targets(cfg))
-        text.value = ("<pre>end-disk ZYX Euler angles e_k = [alpha, beta, gamma] [deg]\n"
-                      + "\n".join(f"e{k + 1} = [{a:+7.1f}, {b:+6.1f}, {g:+7.1f}]"
-                                   for k, (a, b, g) in enumerate(e)) + "</pre>")
+        return ("<pre>end-disk ZYX Euler angles e_k = [alpha, beta, gamma] [deg]\n"
+                + "\n".join(f"e{k + 1} = [{a:+7.1f}, {b:+6.1f}, {g:+7.1f}]"
+                             for k, (a, b, g) in enumerate(e)) + "</pre>")
 
-    explorer = widgets.interactive(show, **sliders)
-    explorer.children = (widgets.HBox([widgets.VBox(list(explorer.children[:-1])),
-                                       widgets.VBox([text])]), image, explorer.out)
-    return explorer
+    return Explorer(draw, sliders, title="robot explorer", figsize=(5.5, 5.5), dpi=dpi)

@@ -1,0 +1,472 @@
+"""Interactive explorers of the workbook (ipywidgets), each drawn by a plain function that needs no widgets.
+
+An explorer is a few controls, an image and a text panel. The image is drawn by an
+ordinary function ``draw(fig, **values) -> str`` onto a ``matplotlib.figure.Figure`` (the
+string is the text panel's HTML), so it is tested and reused without widgets. ``Explorer``
+wires the controls to it and renders into an ``ipywidgets.Image`` -- not through an
+``Output`` widget, which nbclient mirrors back to the kernel on the shell channel and which
+can deadlock a headless run (jupyter/nbclient#312, jupyter/nbconvert#2029). Displayed, an
+explorer offers the live widget *and* a PNG of its current frame: JupyterLab shows the
+widget, a static view (a code host, nbviewer without state) shows the first frame as a figure
+instead of a text repr.
+
+* ``descriptor_explorer`` (``draw_descriptor``): move the centre, change sigma and the
+  number of bins, watch the radial histogram and its percent difference (chapter 04);
+* ``frame_browser`` (``draw_estimate``): test frames with the estimated robot drawn over the
+  true one and the per-segment errors (chapters 00, 06);
+* ``configurations_from_euler``: the robot configuration whose end disks have given
+  base-frame ZYX Euler angles (how an estimate is drawn as a robot).
+
+Examples
+--------
+>>> from matplotlib.figure import Figure
+>>> a = np.linspace(0, 2 * np.pi, 80, endpoint=False)
+>>> pts = np.c_[25 * np.cos(a), 8 * np.sin(a)] + 100
+>>> text = draw_descriptor(Figure(), pts, dx=1.0, n_bins=36)
+>>> "percent difference" in text
+True
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+from collections.abc import Callable, Mapping
+
+import numpy as np
+
+from .. import descriptors as D
+from .. import kinematics, metrics
+from ..style import segment_color
+from .descriptors import plot_radial_bins, plot_radial_histogram
+from .images import show_image
+
+__all__ = ["Explorer", "configurations_from_euler", "descriptor_explorer", "draw_descriptor", "draw_estimate",
+           "frame_browser", "render_png"]
+
+
+def render_png(draw: Callable, *, figsize=(9.0, 4.0), dpi: int = 90, **values) -> tuple[bytes, str]:
+    """Draw ``draw(fig, **values)`` on a new figure (not pyplot) and return it as PNG bytes.
+
+    Parameters
+    ----------
+    draw : callable
+        ``draw(fig, **values) -> str``: draws on ``fig``, returns the text panel (HTML).
+    figsize : tuple of float
+        Figure size [in].
+    dpi : int
+        Resolution.
+    **values
+        The controls' values.
+
+    Returns
+    -------
+    png : bytes
+        The figure.
+    text : str
+        What ``draw`` returned.
+
+    Examples
+    --------
+    >>> png, text = render_png(lambda fig, n: fig.add_subplot().plot(range(n)) and f"{n} points", n=3)
+    >>> png[:4] == b"\\x89PNG", text
+    (True, '3 points')
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
+    text = draw(fig, **values)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    return buf.getvalue(), text or ""
+
+
+class Explorer:
+    """Controls wired to a drawing function; the live widget in JupyterLab, a PNG where widgets cannot run.
+
+    Parameters
+    ----------
+    draw : callable
+        ``draw(fig, **values) -> str`` (the text panel's HTML).
+    controls : mapping of str to ipywidgets.ValueWidget
+        One control per keyword of ``draw`` that the reader may change.
+    title : str
+        What the explorer shows (its text repr).
+    figsize : tuple of float
+        Figure size [in].
+    dpi : int
+        Resolution of the drawn image.
+    **fixed
+        Further keywords passed to ``draw`` unchanged (data, robot, ...).
+
+    Attributes
+    ----------
+    widget : ipywidgets.VBox
+        The controls and the text panel above the image.
+    image : ipywidgets.Image
+        The drawn frame.
+    text : ipywidgets.HTML
+        The text panel.
+
+    Examples
+    --------
+    >>> import ipywidgets as widgets
+    >>> def draw(fig, n):
+    ...     fig.add_subplot().plot(np.arange(n) ** 2)
+    ...     return f"<b>{n}</b> points"
+    >>> ex = Explorer(draw, {"n": widgets.IntSlider(value=3, min=2, max=9)}, title="squares")
+    >>> ex.text.value
+    '<b>3</b> points'
+    >>> ex.controls["n"].value = 5                # what a slider move does
+    >>> ex.text.value
+    '<b>5</b> points'
+    >>> sorted(ex._repr_mimebundle_())
+    ['application/vnd.jupyter.widget-view+json', 'image/png', 'text/plain']
+    """
+
+    def __init__(self, draw: Callable, controls: Mapping, *, title: str = "explorer", figsize=(9.0, 4.0),
+                 dpi: int = 90, **fixed):
+        import ipywidgets as widgets  # optional at import time of the package
+
+        self.draw = draw
+        self.controls = dict(controls)
+        self.title = title
+        self.figsize = figsize
+        self.dpi = dpi
+        self.fixed = fixed
+        self.image = widgets.Image(format="png")
+        self.text = widgets.HTML()
+        self.widget = widgets.VBox([widgets.HBox([widgets.VBox(list(self.controls.values())), self.text]),
+                                    self.image])
+        for control in self.controls.values():
+            control.observe(self._update, names="value")
+        self._update()
+
+    def values(self) -> dict:
+        """The controls' current values.
+
+        Returns
+        -------
+        dict
+            Control name -> value.
+        """
+        return {name: control.value for name, control in self.controls.items()}
+
+    def _update(self, change=None):
+        png, text = render_png(self.draw, figsize=self.figsize, dpi=self.dpi, **self.fixed, **self.values())
+        self.image.value = png
+        self.text.value = text
+
+    def _repr_mimebundle_(self, include=None, exclude=None):
+        bundle = self.widget._repr_mimebundle_()
+        bundle["image/png"] = base64.b64encode(self.image.value).decode("ascii")
+        bundle["text/plain"] = f"{self.title} (move the controls in a running notebook; its first frame is shown)"
+        return bundle
+
+
+# ---------------------------------------------------------------- the descriptor explorer
+
+def draw_descriptor(fig, points, image=None, *, dx: float = 0.0, dy: float = 0.0,
+                    sigma: float = D.DEFAULT_SIGMA, n_bins: int = D.DEFAULT_N_BINS, color="tab:green") -> str:
+    """One segment's radial histogram about a moved centre, beside the one about its median centre.
+
+    Left: the edge points, the median centre and the moved centre with the bins' rays (at
+    most 36 drawn); right: both histograms with the same ``sigma`` and ``n_bins``.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        Where to draw (two axes are added).
+    points : array_like, shape (n, 2)
+        The segment's edge pixels in one camera.
+    image : numpy.ndarray or None
+        The BGR image underneath.
+    dx, dy : float
+        Offset of the centre from the median [px].
+    sigma : float
+        Gaussian vote spread [bins].
+    n_bins : int
+        Bins of the histogram.
+    color : color
+        Colour of the moved-centre histogram.
+
+    Returns
+    -------
+    str
+        HTML: the offset, the percent difference of eqs. (18)-(19) and the relative change.
+
+    Examples
+    --------
+    >>> from matplotlib.figure import Figure
+    >>> a = np.linspace(0, 2 * np.pi, 60, endpoint=False)
+    >>> fig = Figure()
+    >>> _ = draw_descriptor(fig, np.c_[20 * np.cos(a), 6 * np.sin(a)] + 50, dy=2.0, sigma=0.0, n_bins=24)
+    >>> [ax.get_title() for ax in fig.axes]
+    ['edge points and 24 bins', 'radial histogram, σ = 0 bins']
+    """
+    pts = np.asarray(points, dtype=float)
+    median = np.median(pts, axis=0)
+    centre = median + [dx, dy]
+    n_bins = int(n_bins)
+    ref = D.radial_histogram(pts, n_bins=n_bins, sigma=sigma, center=median)
+    moved = D.radial_histogram(pts, n_bins=n_bins, sigma=sigma, center=centre)
+    ax_img, ax_hist = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1, 1.6]})
+    plot_radial_bins(ax_img, pts, n_bins=min(n_bins, 36), center=centre, image=image, label_bins=False,
+                     center_label="centre used")
+    ax_img.plot(*median, marker="x", color="0.95", ms=8, mew=2, label="median centre")
+    ax_img.legend(loc="lower left", fontsize=7)
+    ax_img.set_title(f"edge points and {n_bins} bins")
+    plot_radial_histogram(ax_hist, ref, label="median centre", color="k")
+    plot_radial_histogram(ax_hist, moved, label=f"centre moved by ({dx:+.1f}, {dy:+.1f}) px", color=color)
+    ax_hist.legend(fontsize=7, loc="upper left")
+    ax_hist.set_title(f"radial histogram, σ = {sigma:g} bin{'' if sigma == 1 else 's'}")
+    pd = float(D.percent_difference(moved, ref))
+    rc = float(D.relative_change(moved, ref))
+    return (f"<pre>centre offset ({dx:+.1f}, {dy:+.1f}) px, sigma {sigma:g} bins, {n_bins} bins\n"
+            f"percent difference (eqs. 18-19): {pd:5.1f} %\nrelative change ||H - H0|| / ||H0||: {rc:.3f}</pre>")
+
+
+def descriptor_explorer(points, image=None, *, max_offset: float = 5.0, sigma: float = D.DEFAULT_SIGMA,
+                        n_bins: int = D.DEFAULT_N_BINS, continuous_update: bool = False) -> Explorer:
+    """Sliders for the centre offset, sigma and the number of bins of one segment's radial histogram.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        The segment's edge pixels in one camera.
+    image : numpy.ndarray or None
+        The BGR image underneath.
+    max_offset : float
+        Largest centre offset per axis [px].
+    sigma : float
+        Initial vote spread [bins].
+    n_bins : int
+        Initial number of bins.
+    continuous_update : bool
+        Redraw while a slider moves.
+
+    Returns
+    -------
+    Explorer
+        Display it in a notebook.
+
+    Examples
+    --------
+    >>> a = np.linspace(0, 2 * np.pi, 60, endpoint=False)
+    >>> ex = descriptor_explorer(np.c_[20 * np.cos(a), 6 * np.sin(a)] + 50)
+    >>> sorted(ex.values())
+    ['dx', 'dy', 'n_bins', 'sigma']
+    """
+    import ipywidgets as widgets
+
+    style = {"description_width": "7em"}
+    opts = {"continuous_update": continuous_update, "style": style}
+    controls = {
+        "dx": widgets.FloatSlider(value=0.0, min=-max_offset, max=max_offset, step=0.25,
+                                  description="centre dx [px]", **opts),
+        "dy": widgets.FloatSlider(value=0.0, min=-max_offset, max=max_offset, step=0.25,
+                                  description="centre dy [px]", **opts),
+        "sigma": widgets.FloatSlider(value=sigma, min=0.0, max=4.0, step=0.25, description="sigma [bins]",
+                                     **opts),
+        "n_bins": widgets.SelectionSlider(options=[12, 24, 36, 60, 90, 120, 180, 240, 360], value=n_bins,
+                                          description="bins", **opts),
+    }
+    return Explorer(draw_descriptor, controls, title="descriptor explorer", figsize=(9.5, 3.8),
+                    points=np.asarray(points, dtype=float), image=image)
+
+
+# ---------------------------------------------------------------- estimated robot over the true one
+
+def configurations_from_euler(E) -> np.ndarray:
+    """The configurations whose end disks have the given base-frame ZYX Euler angles.
+
+    Each segment's local rotation ``R^{k-1}_k = (R^0_{k-1})^T R^0_k`` (eq. 5 undone) is read as
+    ``(theta_L, delta)`` by eqs. (3)-(4); an estimate is not exactly a constant-curvature
+    bend (it may twist), and eqs. (3)-(4) keep its end tangent. Segments after a NaN one
+    are NaN too: their bases are unknown.
+
+    Parameters
+    ----------
+    E : array_like, shape (..., n_seg, 3)
+        ZYX Euler angles ``[alpha, beta, gamma]`` of every end disk [rad].
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg, 2)
+        ``[theta_L, delta]`` per segment [rad].
+
+    Examples
+    --------
+    >>> config = np.array([[1.2, 0.3], [0.9, -2.0], [1.4, 1.0]])
+    >>> E = kinematics.euler_zyx(kinematics.chain(config))
+    >>> bool(np.allclose(configurations_from_euler(E), config))
+    True
+    """
+    E = np.asarray(E, dtype=float)
+    R0 = kinematics.rotation_from_euler_zyx(np.nan_to_num(E))
+    prev = np.concatenate([np.broadcast_to(np.eye(3), R0[..., :1, :, :].shape), R0[..., :-1, :, :]], axis=-3)
+    theta, delta = kinematics.segment_configuration(np.swapaxes(prev, -1, -2) @ R0)
+    out = np.stack([theta, delta], axis=-1)
+    unknown = np.maximum.accumulate(~np.isfinite(E).all(axis=-1), axis=-1)
+    out[unknown] = np.nan
+    return out
+
+
+def _draw_robot_2d(ax, robot, rig, config, camera: str, *, linestyle="-", lw=2.0, label=None, outline="k"):
+    cam = rig.left if camera == "left" else rig.right
+    known = np.isfinite(config).all(axis=-1)
+    n = int(np.argmin(known)) if not known.all() else len(config)
+    if n == 0:
+        return
+    cfg = np.where(known[:, None], config, [np.pi / 2, 0.0])
+    shape = robot.shape(cfg)
+    base = cam.project(shape.base_position[None])[0]
+    start = base
+    for k in range(n):
+        px = cam.project(shape.disk_centers[k])
+        line = np.vstack([start, px])
+        ax.plot(line[:, 0], line[:, 1], color=outline, lw=lw + 2.5, ls="-", solid_capstyle="round")
+        ax.plot(line[:, 0], line[:, 1], color=segment_color(k, robot.colors), lw=lw, ls=linestyle,
+                label=label if k == 0 else None)
+        ax.plot(*px[-1], marker="o", ms=4, color=segment_color(k, robot.colors), mec=outline)
+        start = px[-1]
+
+
+def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left", crop=None, title=None) -> str:
+    """A test frame with the estimated robot (dashed, outlined) drawn over the true one (solid).
+
+    The estimate is drawn as the robot whose end disks have the estimated angles
+    (``configurations_from_euler``), projected into the camera; the text panel lists every
+    segment's true and estimated angles and its errors.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        Where to draw (one axes is added).
+    frame : snakelab.render.StereoFrame
+        The rendered frame.
+    robot : snakelab.robot.Robot
+        The robot.
+    rig : snakelab.camera.StereoRig
+        The cameras that rendered it.
+    E_true, E_est : array_like, shape (n_seg, 3)
+        True and estimated ZYX Euler angles [rad] (NaN: a segment not estimated).
+    camera : {"left", "right"}
+        Which image.
+    crop : sequence of 4 int or None
+        ``(x0, y0, x1, y1)`` window (default: around the robot).
+    title : str or None
+        Axes title.
+
+    Returns
+    -------
+    str
+        HTML table: per segment (1 = proximal) the true and estimated angles [deg], the
+        largest per-axis error and the geodesic error [deg].
+
+    Raises
+    ------
+    ValueError
+        An unknown ``camera``.
+
+    Examples
+    --------
+    >>> from matplotlib.figure import Figure
+    >>> from snakelab.camera import StereoRig
+    >>> from snakelab.render import render_stereo
+    >>> from snakelab.robot import Robot
+    >>> robot, rig = Robot(), StereoRig.default()
+    >>> config = np.array([[1.2, 0.3], [0.9, -2.0], [1.4, 1.0]])
+    >>> E = robot.euler_targets(config)
+    >>> text = draw_estimate(Figure(), render_stereo(robot, rig, config, 0), robot, rig, E, E + 0.01)
+    >>> "geodesic" in text and "segment 3" in text
+    True
+    """
+    if camera not in ("left", "right"):
+        raise ValueError(f"camera must be 'left' or 'right', got {camera!r}")
+    E_true, E_est = np.asarray(E_true, dtype=float), np.asarray(E_est, dtype=float)
+    image = frame.left if camera == "left" else frame.right
+    masks = frame.masks_left if camera == "left" else frame.masks_right
+    if crop is None:
+        ys, xs = np.nonzero(masks.any(axis=0))
+        pad = 30
+        crop = (max(int(xs.min()) - pad, 0), max(int(ys.min()) - pad, 0),
+                min(int(xs.max()) + pad, image.shape[1]), min(int(ys.max()) + pad, image.shape[0])) \
+            if len(xs) else (0, 0, image.shape[1], image.shape[0])
+    ax = fig.add_subplot()
+    show_image(ax, image, title, crop=crop)
+    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_true), camera, label="true (solid, black rim)")
+    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_est), camera, linestyle=(0, (2, 1.5)), lw=2.0,
+                   label="estimated (dashed, white rim)", outline="white")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, title="backbones", title_fontsize=7)
+    err = np.degrees(metrics.angle_errors(E_est, E_true))
+    geo = np.degrees(metrics.geodesic_errors(E_est, E_true))
+    rows = ["<tr><th>segment</th><th>true [deg]</th><th>estimated [deg]</th><th>largest axis error</th>"
+            "<th>geodesic error</th></tr>"]
+    for k in range(len(E_true)):
+        t = ", ".join(f"{v:+.1f}" for v in np.degrees(E_true[k]))
+        e = "not seen" if not np.isfinite(E_est[k]).all() else ", ".join(f"{v:+.1f}" for v in np.degrees(E_est[k]))
+        rows.append(f"<tr><td>segment {k + 1}</td><td>{t}</td><td>{html.escape(e)}</td>"
+                    f"<td>{np.nanmax(err[k]) if np.isfinite(err[k]).any() else float('nan'):.1f} deg</td>"
+                    f"<td>{geo[k]:.1f} deg</td></tr>")
+    return "<table>" + "".join(rows) + "</table>"
+
+
+def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, continuous_update: bool = False) -> Explorer:
+    """A slider over test frames: the estimated robot drawn over the true one, with the per-segment errors.
+
+    Parameters
+    ----------
+    frames : sequence of snakelab.render.StereoFrame or callable
+        The frames, or ``frames(i)`` rendering frame ``i`` on demand.
+    E_true, E_est : array_like, shape (n_frames, n_seg, 3)
+        True and estimated ZYX Euler angles [rad].
+    robot : snakelab.robot.Robot
+        The robot.
+    rig : snakelab.camera.StereoRig
+        The cameras.
+    labels : sequence of str or None
+        A title per frame (default: "test frame i").
+    continuous_update : bool
+        Redraw while the slider moves.
+
+    Returns
+    -------
+    Explorer
+        Display it in a notebook.
+
+    Raises
+    ------
+    ValueError
+        The angle arrays do not match each other.
+
+    Examples
+    --------
+    >>> from snakelab.camera import StereoRig
+    >>> from snakelab.render import render_stereo
+    >>> from snakelab.robot import Robot
+    >>> robot, rig = Robot(), StereoRig.default()
+    >>> configs = np.array([[[1.2, 0.3], [0.9, -2.0], [1.4, 1.0]], [[1.3, 1.0], [1.1, 2.0], [1.0, 0.0]]])
+    >>> E = robot.euler_targets(configs)
+    >>> ex = frame_browser(lambda i: render_stereo(robot, rig, configs[i], i), E, E + 0.02, robot, rig)
+    >>> ex.controls["frame"].max, "segment 1" in ex.text.value
+    (1, True)
+    """
+    import ipywidgets as widgets
+
+    E_true, E_est = np.asarray(E_true, dtype=float), np.asarray(E_est, dtype=float)
+    if E_true.shape != E_est.shape or E_true.ndim != 3:
+        raise ValueError(f"E_true and E_est must be (n_frames, n_seg, 3) of one shape, got {E_true.shape} and "
+                         f"{E_est.shape}")
+    get = frames if callable(frames) else (lambda i, _f=list(frames): _f[i])
+    labels = list(labels) if labels is not None else [f"test frame {i}" for i in range(len(E_true))]
+
+    def draw(fig, frame, camera):
+        return draw_estimate(fig, get(frame), robot, rig, E_true[frame], E_est[frame], camera=camera,
+                             title=f"{labels[frame]}, {camera} camera")
+
+    controls = {"frame": widgets.IntSlider(value=0, min=0, max=len(E_true) - 1, description="frame",
+                                           continuous_update=continuous_update),
+                "camera": widgets.ToggleButtons(options=["left", "right"], value="left", description="camera")}
+    return Explorer(draw, controls, title="test-frame browser", figsize=(6.5, 5.0))

@@ -1,0 +1,103 @@
+"""The explorers: their drawing functions without widgets, and the widgets wired to them."""
+
+import base64
+
+import ipywidgets as widgets
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from matplotlib.figure import Figure
+
+from snakelab import kinematics as kin
+from snakelab.camera import StereoRig
+from snakelab.plotting import explorers as X
+from snakelab.plotting.kinematics import robot_explorer
+from snakelab.render import render_stereo
+from snakelab.robot import Robot
+
+ROBOT, RIG = Robot(), StereoRig.default()
+CONFIGS = np.array([[[1.1, 0.3], [0.9, 2.0], [1.0, -1.0]], [[1.3, -1.0], [1.0, 0.5], [1.2, 2.5]]])
+
+
+@given(st.lists(st.tuples(st.floats(0.05, 1.4), st.floats(-3.1, 3.1)), min_size=1, max_size=4))
+def test_configurations_from_euler_rebuild_the_end_rotations(segments):
+    config = np.array([[np.pi / 2 - bend, delta] for bend, delta in segments])
+    E = kin.euler_zyx(kin.chain(config))
+    back = X.configurations_from_euler(E)
+    np.testing.assert_allclose(kin.chain(back), kin.chain(config), atol=1e-9)
+
+
+def test_segments_after_a_missing_one_have_no_configuration():
+    E = ROBOT.euler_targets(CONFIGS[0])
+    E[1] = np.nan
+    back = X.configurations_from_euler(E)
+    assert np.isfinite(back[0]).all() and np.isnan(back[1:]).all()
+
+
+def test_draw_estimate_lists_every_segment_and_marks_the_unseen_one():
+    frame = render_stereo(ROBOT, RIG, CONFIGS[0], 0)
+    E = ROBOT.euler_targets(CONFIGS[0])
+    E_est = E + np.radians(2.0)
+    E_est[2] = np.nan
+    fig = Figure()
+    text = X.draw_estimate(fig, frame, ROBOT, RIG, E, E_est, camera="right", title="t")
+    assert [f"segment {k}" in text for k in (1, 2, 3)] == [True, True, True]
+    assert text.count("not seen") == 1 and "2.0 deg" in text
+    (ax,) = fig.axes
+    assert ax.get_title() == "t" and len(ax.get_legend().get_texts()) == 2
+    with pytest.raises(ValueError, match="camera"):
+        X.draw_estimate(Figure(), frame, ROBOT, RIG, E, E, camera="middle")
+
+
+def test_draw_descriptor_reports_no_change_at_the_median_centre_and_a_change_elsewhere():
+    t = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    pts = np.c_[25 * np.cos(t), 8 * np.sin(t)] + 60
+    assert "  0.0 %" in X.draw_descriptor(Figure(), pts)
+    moved = X.draw_descriptor(Figure(), pts, dx=3.0, n_bins=60)
+    assert "60 bins" in moved and "  0.0 %" not in moved
+
+
+def test_an_explorer_redraws_when_a_control_moves_and_shows_a_png_where_widgets_cannot_run():
+    def draw(fig, n, colour):
+        fig.add_subplot().plot(np.arange(n), color=colour)
+        return f"{n} {colour}"
+
+    ex = X.Explorer(draw, {"n": widgets.IntSlider(value=3, min=2, max=9)}, colour="k")
+    first = ex.image.value
+    ex.controls["n"].value = 7
+    assert ex.text.value == "7 k" and ex.image.value != first
+    bundle = ex._repr_mimebundle_()
+    assert base64.b64decode(bundle["image/png"]) == ex.image.value
+    assert bundle["application/vnd.jupyter.widget-view+json"]["model_id"] == ex.widget.model_id
+    assert "first frame" in bundle["text/plain"]
+
+
+def test_frame_browser_moves_through_the_frames():
+    E = ROBOT.euler_targets(CONFIGS)
+    ex = X.frame_browser(lambda i: render_stereo(ROBOT, RIG, CONFIGS[i], i), E, E + 0.01, ROBOT, RIG,
+                         labels=["a", "b"])
+    before = ex.text.value
+    ex.controls["frame"].value = 1
+    assert ex.text.value != before
+    ex.controls["camera"].value = "right"
+    with pytest.raises(ValueError, match="one shape"):
+        X.frame_browser([], E, E[:1], ROBOT, RIG)
+
+
+def test_descriptor_explorer_changes_bins_and_sigma():
+    t = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    ex = X.descriptor_explorer(np.c_[25 * np.cos(t), 8 * np.sin(t)] + 60)
+    ex.controls["n_bins"].value = 36
+    ex.controls["sigma"].value = 2.0
+    ex.controls["dx"].value = 1.5
+    assert "36 bins" in ex.text.value and "sigma 2 bins" in ex.text.value and "+1.5" in ex.text.value
+
+
+def test_the_robot_explorer_is_an_explorer_with_a_static_frame():
+    ex = robot_explorer(ROBOT, CONFIGS[0])
+    assert isinstance(ex, X.Explorer) and "image/png" in ex._repr_mimebundle_()
+    ex.controls["delta2"].value = 10.0
+    assert "e2 = [" in ex.text.value
+    with pytest.raises(ValueError, match="one configuration"):
+        robot_explorer(ROBOT, CONFIGS)
