@@ -18,7 +18,7 @@ __all__ = ["plot_descriptor_change", "plot_hog", "plot_radial_bins", "plot_radia
 
 def plot_radial_bins(ax, points, n_bins: int = 14, center=None, image=None, *,
                      color="yellow", pad: float = 5.0, label_bins: bool = True,
-                     point_size: float = 3.0):
+                     point_size: float = 3.0, center_label: str = "median centre"):
     """The paper's Fig. 4: the edge points of a segment and the radial bins about their centre.
 
     Bin ``i``'s boundary rays are drawn from the centre; with ``label_bins`` the bins are
@@ -44,6 +44,8 @@ def plot_radial_bins(ax, points, n_bins: int = 14, center=None, image=None, *,
         Number the bins.
     point_size : float
         Marker size.
+    center_label : str
+        Legend label of the centre's marker.
 
     Returns
     -------
@@ -79,7 +81,7 @@ def plot_radial_bins(ax, points, n_bins: int = 14, center=None, image=None, *,
         for i, a in enumerate(D.bin_centers(n_bins)):
             ax.text(c[0] + 0.8 * radius * np.cos(a), c[1] + 0.8 * radius * np.sin(a), str(i),
                     ha="center", va="center", fontsize=7, color="0.1")
-    ax.plot(*c, marker="+", color="k", ms=10, mew=2, label="median centre")
+    ax.plot(*c, marker="+", color="k", ms=10, mew=2, label=center_label)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(hi[1], lo[1])  # image coordinates: y down
     ax.set_aspect("equal")
@@ -143,7 +145,7 @@ def plot_radial_histogram(ax, hist, *, label=None, color=None, kind="step", **kw
 
 
 def plot_stability(result, ax=None, *, paper=D.PAPER_STABILITY, label="snakelab",
-                   color="tab:blue", show_fit=True):
+                   color="tab:blue", show_fit=True, band_label="±1 standard deviation over the trials"):
     """The paper's Fig. 7: mean percent difference against centre noise, with the best fit.
 
     The same argument order as ``plotting.experiments.plot_stability`` (the study's
@@ -166,6 +168,8 @@ def plot_stability(result, ax=None, *, paper=D.PAPER_STABILITY, label="snakelab"
         Any matplotlib colour, for the points, the band and the fitted line.
     show_fit : bool
         Draw the least-squares line.
+    band_label : str
+        Legend label of the shaded band (what its spread is taken over).
 
     Returns
     -------
@@ -185,7 +189,7 @@ def plot_stability(result, ax=None, *, paper=D.PAPER_STABILITY, label="snakelab"
     if ax is None:
         _, ax = plt.subplots()
     x, y, s = (np.asarray(result[k], dtype=float) for k in ("noise_levels", "mean_pd", "std_pd"))
-    ax.fill_between(x, y - s, y + s, color=color, alpha=0.15, lw=0)
+    ax.fill_between(x, y - s, y + s, color=color, alpha=0.15, lw=0, label=band_label)
     ax.plot(x, y, "o", color=color, ms=4, label=f"{label} (mean of {result['n_trials']} trials)")
     if show_fit:
         xx = np.linspace(0, x.max(), 50)

@@ -205,6 +205,9 @@ def plot_error_histograms(ax, E_est, E_true, by="segment", bins=None, max_deg=No
 def plot_estimated_vs_true(axes, E_est, E_true, max_points=3000, rng=0):
     """Estimated against true angle [deg], one panel per Euler angle, coloured by segment.
 
+    The points of all segments are drawn in one random order (half transparent), so no
+    segment's points are hidden under another's.
+
     Parameters
     ----------
     axes : sequence of 3 matplotlib.axes.Axes
@@ -214,30 +217,45 @@ def plot_estimated_vs_true(axes, E_est, E_true, max_points=3000, rng=0):
     max_points : int
         Most frames drawn (a random subset).
     rng : int or numpy.random.Generator
-        Seed of the subset.
+        Seed of the subset and of the drawing order.
 
     Returns
     -------
     sequence of matplotlib.axes.Axes
         ``axes``.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> E = np.radians(np.random.default_rng(0).uniform(-30, 30, (50, 3, 3)))
+    >>> fig, axes = plt.subplots(1, 3)
+    >>> _ = plot_estimated_vs_true(axes, E + 0.01, E)
+    >>> [t.get_text() for t in axes[0].get_legend().get_texts()]
+    ['segment 1', 'segment 2', 'segment 3']
+    >>> plt.close(fig)
     """
+    from matplotlib.lines import Line2D
+
     E_est = np.asarray(E_est, dtype=float)
     E_true = np.asarray(E_true, dtype=float)
     if E_est.ndim == 2:
         E_est, E_true = E_est[:, None], E_true[:, None]
     gen = np.random.default_rng(rng)
-    n = E_est.shape[0]
+    n, n_seg = E_est.shape[:2]
     idx = gen.choice(n, size=min(n, max_points), replace=False)
+    seg = np.repeat(np.arange(n_seg)[None], len(idx), axis=0).ravel()
+    order = gen.permutation(seg.size)  # interleave the segments: none is drawn on top of the others
+    colors = np.array([segment_color(k) for k in range(n_seg)])[seg[order]]
     for a, ax in enumerate(axes):
-        lim = 0.0
-        for k in range(E_est.shape[1]):
-            t, e = np.degrees(E_true[idx, k, a]), np.degrees(E_est[idx, k, a])
-            ax.scatter(t, e, s=3, color=segment_color(k), label=f"segment {k + 1}", lw=0)
-            lim = max(lim, np.nanmax(np.abs(t)))
+        t = np.degrees(E_true[idx, :, a]).ravel()[order]
+        e = np.degrees(E_est[idx, :, a]).ravel()[order]
+        ax.scatter(t, e, s=4, c=colors, lw=0, alpha=0.6)
+        lim = float(np.nanmax(np.abs(t)))
         ax.plot([-lim, lim], [-lim, lim], color="0.3", lw=0.8)
         ax.set(xlabel=f"true {AXIS_LABELS[a]} [deg]", ylabel=f"estimated {AXIS_LABELS[a]} [deg]",
                aspect="equal")
-    axes[0].legend(markerscale=3)
+    handles = [Line2D([], [], ls="none", marker="o", ms=5, color=segment_color(k)) for k in range(n_seg)]
+    axes[0].legend(handles, [f"segment {k + 1}" for k in range(n_seg)])
     return axes
 
 

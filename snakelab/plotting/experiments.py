@@ -17,12 +17,19 @@ from .. import experiments as _studies
 from ..style import segment_color
 from . import descriptors as _descriptor_figures
 
-__all__ = ["PAPER_STYLE", "plot_descriptor_comparison", "plot_kernels", "plot_lookup_table",
+__all__ = ["KERNEL_NAMES", "PAPER_STYLE", "plot_descriptor_comparison", "plot_kernels", "plot_lookup_table",
            "plot_pca_dimensionality", "plot_physics", "plot_stability", "plot_training_size"]
 
 PAPER_STYLE = MappingProxyType({"color": "0.25", "marker": "*", "markersize": 11,
                                 "linestyle": "none", "zorder": 5})
 """Marker style of the paper's reported figures (read-only; ``**PAPER_STYLE`` in a plot call)."""
+
+
+KERNEL_NAMES = MappingProxyType({"thin_plate_spline": "thin-plate\nspline", "multiquadric": "multi-\nquadric",
+                                 "inverse_multiquadric": "inverse\nmultiquadric",
+                                 "inverse_quadratic": "inverse\nquadratic", "gaussian": "Gaussian",
+                                 "linear": "linear", "cubic": "cubic", "quintic": "quintic"})
+"""Readable names of ``scipy.interpolate.RBFInterpolator``'s kernels for axis labels (read-only)."""
 
 
 def _axes(ax, figsize=(6.4, 4.0)):
@@ -108,7 +115,7 @@ def plot_pca_dimensionality(result: dict, ax=None):
 
 
 def plot_descriptor_comparison(result: dict, ax=None):
-    """Sec. V-D: median error per descriptor (log scale), the paper's HoG ~100 deg marked.
+    """Sec. V-D: median error per descriptor as points on a log scale, the paper's HoG ~100 deg marked.
 
     Parameters
     ----------
@@ -125,14 +132,20 @@ def plot_descriptor_comparison(result: dict, ax=None):
     ax = _axes(ax, (5.0, 3.6))
     names = result["names"]
     err = result["median_error_deg"]
-    bars = ax.bar(names, err, color=["tab:blue", "tab:orange", "tab:green", "tab:purple"][: len(names)])
-    ax.bar_label(bars, fmt="%.2f°", fontsize=8)
+    colors = ["tab:blue", "tab:orange", "tab:green", "tab:purple"][: len(names)]
+    x = np.arange(len(names))
+    for i, (e, c) in enumerate(zip(err, colors, strict=True)):  # points, not bars: the axis is logarithmic
+        ax.plot([i], [e], "o", ms=9, color=c, zorder=4)
+        ax.annotate(f"{e:.2f}°", (i, e), textcoords="offset points", xytext=(9, -3), fontsize=8)
     ax.axhline(_studies.PAPER["hog_median_error_deg"], color="0.4", ls="--", lw=1, label="paper: HoG ~100°")
     ax.axhline(_studies.PAPER["best_median_error_deg"], color="0.4", ls=":", lw=1, label="paper: radial ≈ 1.43°")
     ax.set_yscale("log")
-    ax.set_ylabel("median rotational error [deg]")
+    ax.set_xticks(x, names)
+    ax.set_xlim(-0.6, len(names) - 0.4)
+    ax.set_ylim(0.5, 300)
+    ax.set_ylabel("median rotational error [deg] (log scale)")
     ax.set_title("Radial histogram vs HoG (Sec. V-D)")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="center right")
     return ax
 
 
@@ -152,17 +165,17 @@ def plot_kernels(result: dict, ax=None):
         The axes.
     """
     ax = _axes(ax, (6.0, 3.6))
-    bars = ax.bar(result["kernels"], result["median_error_deg"], color="tab:blue")
+    names = [KERNEL_NAMES.get(k, k.replace("_", " ")) for k in result["kernels"]]
+    bars = ax.bar(names, result["median_error_deg"], color="tab:blue")
     ax.bar_label(bars, labels=[f"{e:.2f}°\n{t:.2f} s" for e, t in
                                zip(result["median_error_deg"], result["fit_s"], strict=True)], fontsize=7)
     ax.set_ylabel("median rotational error [deg]")
     ax.set_title("RBF kernel (eq. 12), same splits; label: error and fit time")
-    ax.tick_params(axis="x", labelrotation=20)
     ax.margins(y=0.2)
     return ax
 
 
-def plot_lookup_table(result: dict, axes=None):
+def plot_lookup_table(result: dict, axes=None, *, finer_steps_deg=(1.0,), budget_bytes=None):
     """Look-up table vs RBF: table memory [bytes] against DOF, and the two errors [deg].
 
     Parameters
@@ -171,21 +184,34 @@ def plot_lookup_table(result: dict, axes=None):
         From ``experiments.lookup_table_study``.
     axes : sequence of 2 matplotlib.axes.Axes or None
         Where to draw (default: a new figure).
+    finer_steps_deg : sequence of float
+        Further grid steps [deg] whose full tables are drawn too (same span and
+        eigen-features): a table must be about as fine as the accuracy it is to reach.
+    budget_bytes : float or None
+        A memory budget drawn as a line (e.g. the machine's memory).
 
     Returns
     -------
     sequence of matplotlib.axes.Axes
         The two axes.
     """
+    from ..lookup_table import lookup_table_bytes
+
     if axes is None:
         _, axes = plt.subplots(1, 2, figsize=(9.5, 3.6))
     ax0, ax1 = axes
     mem = result["memory_vs_dof"]
     ax0.semilogy(mem["dof"], mem["bytes"], marker="o", color="k",
-                 label=f"full table, {result['grid_step_deg']:.0f}° grid, {mem['span_deg']:.0f}° span")
+                 label=f"full table, {result['grid_step_deg']:g}° grid, {mem['span_deg']:.0f}° span")
+    for step, ls in zip(finer_steps_deg, ("--", "-.", ":"), strict=False):
+        finer = [lookup_table_bytes(d, np.radians(step), np.radians(mem["span_deg"]), result["n_components"])
+                 for d in mem["dof"]]
+        ax0.semilogy(mem["dof"], finer, marker=".", color="0.45", ls=ls, label=f"full table, {step:g}° grid")
     ax0.axhline(result["rbf"]["model_bytes"], color="tab:blue", ls="--", label="RBF inverse map (measured)")
     ax0.axhline(result["lookup_table"]["model_bytes"], color="tab:orange", ls=":",
                 label="pruned 3-DOF table (measured)")
+    if budget_bytes is not None:
+        ax0.axhline(budget_bytes, color="tab:red", lw=1, label=f"{budget_bytes / 1e9:.0f} GB memory")
     ax0.set_xlabel("degrees of freedom tabulated")
     ax0.set_ylabel("memory [bytes]")
     ax0.set_title("Look-up table memory (Sec. III)")
@@ -254,6 +280,6 @@ def plot_stability(result: dict, ax=None):
     """
     ax = _axes(ax)
     shown = {**result, "n_trials": f"{result['n_examples']} segment views x {result['n_trials']}"}
-    _descriptor_figures.plot_stability(shown, ax)
+    _descriptor_figures.plot_stability(shown, ax, band_label="±1 standard deviation over the segment views")
     ax.set_title("Descriptor stability (Fig. 7)")
     return ax

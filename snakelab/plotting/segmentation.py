@@ -9,6 +9,8 @@ image; ``show_mask_edges`` one binary mask with its Sobel edges in red;
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import cv2
 import matplotlib.pyplot as plt
 import numpy as np
@@ -18,7 +20,7 @@ from .._checks import check_int_range
 from ..style import bgr_to_rgb01
 from .images import mask_box, show_image
 
-__all__ = ["BACKGROUND_RGB", "label_colormap", "plot_ab_clusters", "segmentation_figure",
+__all__ = ["BACKGROUND_RGB", "MASK_ERROR_COLORS", "label_colormap", "plot_ab_clusters", "segmentation_figure",
            "show_labels", "show_mask_edges", "show_mask_errors"]
 
 BACKGROUND_RGB = (0.15, 0.15, 0.15)
@@ -127,7 +129,13 @@ def show_mask_edges(ax, mask, edge_points, title=None, crop=None):
     return show_image(ax, rgb, title, crop=crop, bgr=False)
 
 
-def show_mask_errors(ax, pred, truth, title=None, crop=None):
+MASK_ERROR_COLORS = MappingProxyType({"predicted and true": (1.0, 1.0, 1.0),
+                                      "predicted, not true": (1.0, 0.55, 0.0),
+                                      "true, missed": (0.0, 0.8, 1.0), "neither": (0.0, 0.0, 0.0)})
+"""The colours of ``show_mask_errors`` and their meaning (read-only)."""
+
+
+def show_mask_errors(ax, pred, truth, title=None, crop=None, legend: bool = False):
     """Predicted vs true mask: agreement white, false positives orange, false negatives cyan.
 
     Parameters
@@ -140,6 +148,8 @@ def show_mask_errors(ax, pred, truth, title=None, crop=None):
         Axes title.
     crop : sequence of 4 int or None
         ``(x0, y0, x1, y1)`` (half-open) pixel window to zoom into.
+    legend : bool
+        Add the key of the colours (``MASK_ERROR_COLORS``).
 
     Returns
     -------
@@ -150,7 +160,9 @@ def show_mask_errors(ax, pred, truth, title=None, crop=None):
     --------
     >>> import matplotlib.pyplot as plt
     >>> fig, ax = plt.subplots()
-    >>> _ = show_mask_errors(ax, np.eye(2, dtype=bool), np.ones((2, 2), bool))
+    >>> _ = show_mask_errors(ax, np.eye(2, dtype=bool), np.ones((2, 2), bool), legend=True)
+    >>> [t.get_text() for t in ax.get_legend().get_texts()][:2]
+    ['predicted and true', 'predicted, not true']
     >>> ax.get_images()[0].get_array()[0, 1].tolist()    # a false negative
     [0.0, 0.8, 1.0]
     >>> plt.close(fig)
@@ -158,10 +170,16 @@ def show_mask_errors(ax, pred, truth, title=None, crop=None):
     pred = np.asarray(pred, dtype=bool)
     truth = np.asarray(truth, dtype=bool)
     rgb = np.zeros(pred.shape + (3,))
-    rgb[pred & truth] = 1.0
-    rgb[pred & ~truth] = (1.0, 0.55, 0.0)
-    rgb[~pred & truth] = (0.0, 0.8, 1.0)
-    return show_image(ax, rgb, title, crop=crop, bgr=False)
+    c = MASK_ERROR_COLORS
+    rgb[pred & truth] = c["predicted and true"]
+    rgb[pred & ~truth] = c["predicted, not true"]
+    rgb[~pred & truth] = c["true, missed"]
+    show_image(ax, rgb, title, crop=crop, bgr=False)
+    if legend:
+        from matplotlib.patches import Patch
+        ax.legend([Patch(facecolor=v, edgecolor="0.5") for v in c.values()], list(c), fontsize=7,
+                  loc="upper left", bbox_to_anchor=(1.02, 1.0), framealpha=0.9)
+    return ax
 
 
 def plot_ab_clusters(ax, image, segmenter, n_points=6000, rng=0, window=None):

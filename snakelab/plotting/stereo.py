@@ -367,7 +367,8 @@ def plot_image_coverage(ax, rig: StereoRig, robot: Robot, configs, *, camera: st
     return ax
 
 
-def plot_visibility(ax, visibility, robot: Robot | None = None, *, camera: int = 0, bins: int = 40):
+def plot_visibility(ax, visibility, robot: Robot | None = None, *, camera: int = 0, bins: int = 40,
+                    title: str | None = None):
     """Histograms of the visible pixel count of each segment.
 
     Parameters
@@ -382,6 +383,8 @@ def plot_visibility(ax, visibility, robot: Robot | None = None, *, camera: int =
         0 (left) or 1 (right).
     bins : int
         Histogram bins, in ``[1, 10000]``.
+    title : str or None
+        Axes title (default: which camera).
 
     Returns
     -------
@@ -402,7 +405,9 @@ def plot_visibility(ax, visibility, robot: Robot | None = None, *, camera: int =
     for k in range(vis.shape[1]):
         ax.hist(vis[:, k], bins=edges, histtype="step", lw=1.5, color=bgr_to_rgb01(robot.colors[k]),
                 label=f"segment {k + 1}")
-    ax.set_xlabel(f"visible pixels ({'left' if camera == 0 else 'right'} camera)")
+    name = "left" if camera == 0 else "right"
+    ax.set_xlabel(f"visible pixels ({name} camera)")
     ax.set_ylabel("frames")
+    ax.set_title(f"{name} camera" if title is None else title)
     ax.legend()
     return ax
