@@ -1,0 +1,105 @@
+"""snakelab.prose_check: numbers quoted in a chapter's prose must be printed by that chapter.
+
+The last tests replay the chapters as they were committed before issue 13 (markdown and the
+text outputs, tests/fixtures/issue13/) and show that the check finds the defects the issue
+lists: a number with a unit that no output prints, and the 0-based segment name."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from snakelab.prose_check import numbering_problems, quantities, unbacked
+
+FIXTURES = Path(__file__).parent / "fixtures" / "issue13"
+
+
+def _nb(markdown, *outputs, code=""):
+    cells = [{"cell_type": "markdown", "source": markdown}]
+    cells.append({"cell_type": "code", "source": code,
+                  "outputs": [{"output_type": "stream", "name": "stdout", "text": t} for t in outputs]})
+    return {"cells": cells}
+
+
+def _texts(text):
+    return [q.text for q in quantities(text)]
+
+
+def test_quantities_are_numbers_with_units_and_ranges_give_both_ends():
+    qs = quantities("errors of 1.39-1.56 deg, 15 to 20 px, 80-85 %, 3483 frames and a 12-dimensional space")
+    assert [(q.value, q.family) for q in qs] == [(1.39, "angle"), (1.56, "angle"), (15, "pixel"), (20, "pixel"),
+                                                 (80, "percent"), (85, "percent"), (3483, "frames"), (12, "dims")]
+    assert [q.decimals for q in qs[:2]] == [2, 2]
+
+
+def test_equations_sections_figures_math_code_and_references_are_not_quantities():
+    text = ("Eq. (18) and eqs. 6-9, Fig. 7, Sec. V-C, chapter 04, segment 3; $\\sigma = 2$ bins; "
+            "`n_components=0.95`; 640 × 480 pixels? no: 640 x 480.\n\n## References\n\n1.5 deg in a paper title")
+    assert _texts(text) == ["480 pixels"]
+
+
+def test_number_words_count_for_measures_only_and_degrees_of_freedom_are_not_angles():
+    assert _texts("about ten degrees, half a pixel, one frame, two views, three degrees of freedom") == [
+        "ten degrees", "half a pixel"]
+
+
+def test_size_words_are_claims_about_printed_sizes():
+    (q,) = quantities("the table is already in the gigabyte range")
+    assert q.family == "magnitude" and q.value == 1e9
+    claim = "The table is already in the gigabyte range."
+    assert _texts(claim) == ["gigabyte"]
+    assert [x.text for x in unbacked(_nb(claim, "table: 0.24 GB"))] == ["gigabyte"]
+    assert unbacked(_nb(claim, "table: 3.5 GB")) == []
+    assert [x.text for x in unbacked(_nb(claim, "table: 240 MiB"))] == ["gigabyte"]
+
+
+def test_a_printed_value_backs_a_quantity_at_the_prose_precision_and_of_the_same_kind():
+    assert unbacked(_nb("The error is 1.4 deg.", "median error 1.44 deg")) == []
+    assert [q.text for q in unbacked(_nb("The error is 1.4 deg.", "median error 1.46 deg"))] == ["1.4 deg"]
+    # a number printed with another unit does not back it
+    assert [q.text for q in unbacked(_nb("at 10°", "10 % training: 2.1 deg"))] == ["10°"]
+    # a bare number backs it when its line or its output's header shows the unit
+    assert unbacked(_nb("segment 2 errs by 2.4 deg", "median error [deg]\n0.7  2.4  4.2")) == []
+    assert [q.text for q in unbacked(_nb("segment 2 errs by 2.4 deg", "visible pixels\n0.7  2.4"))] == ["2.4 deg"]
+
+
+def test_code_literals_back_the_settings_a_chapter_chooses_but_not_figure_plumbing():
+    assert unbacked(_nb("a 0.2 N tip load", code="settle(robot, c, tip_load=0.2)")) == []
+    assert [q.text for q in unbacked(_nb("about 9 deg", code="fig = plt.figure(figsize=(9, 4))"))] == ["9 deg"]
+    assert [q.text for q in unbacked(_nb("5.2 %/px", code='print(f"{x:5.2f}")'))] == ["5.2 %/px"]
+
+
+def test_given_quantities_are_accepted_as_written():
+    assert unbacked(_nb("steel has E = 200 GPa"), given=["200 GPa"]) == []
+
+
+def test_ordinal_segment_names_and_segment_zero_are_numbering_problems():
+    assert numbering_problems(_nb("Segment 2 is in the middle.", "segment 1: 0.7 deg")) == []
+    assert len(numbering_problems(_nb("The first segment bends.", "seg 0: 0.7"))) == 2
+
+
+# ---------------------------------------------------------------- the defects issue 13 lists
+
+def _before(name):
+    return json.loads((FIXTURES / f"{name}.json").read_text())
+
+
+def _flagged(name):
+    return [q.text for q in unbacked(_before(name))]
+
+
+@pytest.mark.parametrize("name, defect", [
+    ("04-descriptors", "15°"),                 # HoG above the radial histogram "once the turn exceeds about 15 deg"
+    ("06-rbf-estimation", "1.393 deg"),        # one split of the benchmark script, not printed here
+    ("06-rbf-estimation", "1.6 times"),        # a ratio typed into the prose
+    ("07-paper-experiments", "12-dimensional"),  # the printed level keeps 11
+    ("07-paper-experiments", "400 trials"),    # "... we do the same" where 2 views x 100 trials ran
+    ("07-paper-experiments", "gigabyte"),      # the figure shows about 0.24 GB
+])
+def test_the_check_finds_the_defects_issue_13_lists(name, defect):
+    assert defect in _flagged(name)
+
+
+def test_the_numbering_check_finds_the_second_segment_of_chapter_02b():
+    problems = numbering_problems(_before("02b-physics-perturbed-shapes"))
+    assert "prose says 'second segment': write 'segment N' (1 = proximal)" in problems
