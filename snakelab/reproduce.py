@@ -37,6 +37,7 @@ __all__ = [
     "SectionContext",
     "cached_study",
     "format_table",
+    "load_results",
     "paper_table",
     "reproduce",
     "run_studies",
@@ -519,6 +520,38 @@ def write_figures(results: dict, out_dir: Path) -> list[Path]:
     return paths
 
 
+def load_results(out_dir="results") -> dict | None:
+    """What ``run_studies`` returned for the last ``reproduce`` into ``out_dir``, or None.
+
+    ``reproduce`` writes every study's result and the run's ``_meta`` (level, seed, sizes)
+    into ``<out_dir>/summary.json``; a notebook reads them back to show the full-scale
+    figures without recomputing them.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The results folder of ``reproduce``.
+
+    Returns
+    -------
+    dict or None
+        ``{study name: result, "_meta": {...}}`` as ``run_studies`` returns it; None when
+        the folder holds no readable ``summary.json`` with the studies and their ``meta``.
+
+    Examples
+    --------
+    >>> load_results("/nonexistent/folder") is None
+    True
+    """
+    try:
+        stored = json.loads((Path(out_dir) / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(stored, dict) or not isinstance(stored.get("studies"), dict) or "meta" not in stored:
+        return None
+    return {**stored["studies"], "_meta": stored["meta"]}
+
+
 def reproduce(level: str = "full", seed: int = 0, out_dir="results", cache_dir=None,
               progress: bool = True, figures: bool = True, echo: bool = True, n_jobs: int = 2) -> dict:
     """Run every study, print the table "paper vs snakelab" and write the results folder.
@@ -571,8 +604,8 @@ def reproduce(level: str = "full", seed: int = 0, out_dir="results", cache_dir=N
           + format_table(rows, markdown=True) + "\n")
     atomic_write_text(out / "summary.md", md)
     studies = {k: v for k, v in results.items() if not k.startswith("_")}
-    atomic_write_text(out / "summary.json", json.dumps({**summary, "studies": studies}, indent=1,
-                                                       default=json_default))
+    atomic_write_text(out / "summary.json", json.dumps({**summary, "studies": studies, "meta": results["_meta"]},
+                                                       indent=1, default=json_default))
     if echo:
         print(format_table(rows))
         spent = results["_meta"]["seconds"]
