@@ -12,8 +12,8 @@ import numpy as np
 from .. import descriptors as D
 from .images import show_image
 
-__all__ = ["plot_descriptor_change", "plot_hog", "plot_radial_bins", "plot_radial_histogram",
-           "plot_stability", "stability_figure"]
+__all__ = ["plot_descriptor_change", "plot_hog", "plot_radial_bins", "plot_radial_histogram", "plot_rule_curves",
+           "plot_smoothing_tradeoff", "plot_stability", "plot_sweep_components", "stability_figure"]
 
 
 def plot_radial_bins(ax, points, n_bins: int = 14, center=None, image=None, *,
@@ -300,3 +300,110 @@ def stability_figure(results: dict, *, paper=D.PAPER_STABILITY, figsize=(7.0, 4.
         plot_stability(res, ax, paper=paper if i == 0 else None, label=name,
                        color=colors[i % len(colors)])
     return fig, ax
+
+
+def plot_smoothing_tradeoff(axes, result):
+    """The smoothing trade-off: centre-noise and turn changes against sigma, and their ratio.
+
+    Parameters
+    ----------
+    axes : sequence of 2 matplotlib.axes.Axes
+        Left: both relative changes; right: turn / noise.
+    result : dict
+        From ``experiments.smoothing_tradeoff``.
+
+    Returns
+    -------
+    sequence of matplotlib.axes.Axes
+        ``axes``.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> fig, axes = plt.subplots(1, 2)
+    >>> r = {"sigmas": [0, 1], "noise_change": [0.2, 0.1], "turn_change": [0.2, 0.15], "ratio": [1.0, 1.5],
+    ...      "turn_deg": 3.0, "noise_px": 1.0}
+    >>> [ax.get_title() for ax in plot_smoothing_tradeoff(axes, r)]
+    ['what moves the histogram', 'signal to noise']
+    >>> plt.close(fig)
+    """
+    sig = np.asarray(result["sigmas"], dtype=float)
+    ax0, ax1 = axes
+    ax0.plot(sig, result["noise_change"], "o-", label=f"{result['noise_px']:g} px centre noise")
+    ax0.plot(sig, result["turn_change"], "s-", label=rf"{result['turn_deg']:g}° turn of the segment's $\delta_k$")
+    ax0.set_xlabel(r"$\sigma$ [bins of 3°]")
+    ax0.set_ylabel(r"relative change $\|H - H_0\| / \|H_0\|$")
+    ax0.set_ylim(bottom=0)
+    ax0.set_title("what moves the histogram")
+    ax0.legend(fontsize=8)
+    ax1.plot(sig, result["ratio"], "o-", color="k")
+    ax1.set_xlabel(r"$\sigma$ [bins of 3°]")
+    ax1.set_ylabel("turn / centre-noise change")
+    ax1.set_title("signal to noise")
+    return axes
+
+
+def plot_rule_curves(ax, results: dict):
+    """Percent difference against centre noise (log scale) for each empty-bin rule, slope in the key.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    results : dict
+        Rule name -> ``descriptors.descriptor_stability`` result (``experiments.empty_bin_rules``).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> fig, ax = plt.subplots()
+    >>> r = {"floor": {"noise_levels": [0.5, 2.0], "mean_pd": [5.0, 12.0], "slope": 4.7}}
+    >>> [t.get_text() for t in plot_rule_curves(ax, r).get_legend().get_texts()]
+    ['floor: 4.7 %/px']
+    >>> plt.close(fig)
+    """
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (name, r) in enumerate(results.items()):
+        ax.plot(r["noise_levels"], r["mean_pd"], "o-", ms=3, color=colors[i % len(colors)],
+                label=f"{name}: {r['slope']:.1f} %/px")
+    ax.set_xlabel("centre noise (std per axis) [px]")
+    ax.set_ylabel("percent difference PD [%] (log scale)")
+    ax.set_yscale("log")
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_sweep_components(axes, sweep: dict):
+    """The left camera's radial histogram and HoG of one segment, turn by turn (one row per turn).
+
+    Parameters
+    ----------
+    axes : sequence of 2 matplotlib.axes.Axes
+        Radial histogram, HoG.
+    sweep : dict
+        From ``experiments.descriptor_turn_sweep``.
+
+    Returns
+    -------
+    sequence of matplotlib.axes.Axes
+        ``axes``.
+    """
+    turns = np.asarray(sweep["turns_deg"], dtype=float)
+    edges = np.r_[turns, turns[-1] + (turns[-1] - turns[-2] if len(turns) > 1 else 1.0)]
+    k = sweep["segment"]
+    for ax, key, name, unit in ((axes[0], "radial_left", "radial histogram", "votes [edge pixels]"),
+                                (axes[1], "hog_left", "HoG", "block-normalised gradient")):
+        block = np.asarray(sweep[key], dtype=float)
+        mesh = ax.pcolormesh(np.arange(block.shape[1] + 1), edges, block, cmap="magma", shading="flat")
+        ax.figure.colorbar(mesh, ax=ax, label=unit, fraction=0.05)
+        ax.set_ylim(edges[-1], edges[0])
+        ax.set_xlabel("descriptor component")
+        ax.set_ylabel(rf"turn of $\delta_{k}$ [deg]")
+        ax.set_title(f"{name}, left camera, segment {k}")
+        ax.grid(False)
+    return axes

@@ -227,8 +227,9 @@ def draw_descriptor(fig, points, image=None, *, dx: float = 0.0, dy: float = 0.0
             f"percent difference (eqs. 18-19): {pd:5.1f} %\nrelative change ||H - H0|| / ||H0||: {rc:.3f}</pre>")
 
 
-def descriptor_explorer(points, image=None, *, max_offset: float = 5.0, sigma: float = D.DEFAULT_SIGMA,
-                        n_bins: int = D.DEFAULT_N_BINS, continuous_update: bool = False) -> Explorer:
+def descriptor_explorer(points, image=None, *, dx: float = 0.0, dy: float = 0.0, max_offset: float = 5.0,
+                        sigma: float = D.DEFAULT_SIGMA, n_bins: int = D.DEFAULT_N_BINS,
+                        continuous_update: bool = False) -> Explorer:
     """Sliders for the centre offset, sigma and the number of bins of one segment's radial histogram.
 
     Parameters
@@ -237,6 +238,8 @@ def descriptor_explorer(points, image=None, *, max_offset: float = 5.0, sigma: f
         The segment's edge pixels in one camera.
     image : numpy.ndarray or None
         The BGR image underneath.
+    dx, dy : float
+        Initial centre offset [px].
     max_offset : float
         Largest centre offset per axis [px].
     sigma : float
@@ -263,9 +266,9 @@ def descriptor_explorer(points, image=None, *, max_offset: float = 5.0, sigma: f
     style = {"description_width": "7em"}
     opts = {"continuous_update": continuous_update, "style": style}
     controls = {
-        "dx": widgets.FloatSlider(value=0.0, min=-max_offset, max=max_offset, step=0.25,
+        "dx": widgets.FloatSlider(value=dx, min=-max_offset, max=max_offset, step=0.25,
                                   description="centre dx [px]", **opts),
-        "dy": widgets.FloatSlider(value=0.0, min=-max_offset, max=max_offset, step=0.25,
+        "dy": widgets.FloatSlider(value=dy, min=-max_offset, max=max_offset, step=0.25,
                                   description="centre dy [px]", **opts),
         "sigma": widgets.FloatSlider(value=sigma, min=0.0, max=4.0, step=0.25, description="sigma [bins]",
                                      **opts),

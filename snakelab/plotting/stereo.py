@@ -17,7 +17,7 @@ from ..robot import Robot, RobotShape
 from ..style import bgr_to_rgb01
 from .images import mask_box, show_image
 
-__all__ = ["MM", "image_grid", "mask_image", "plot_image_coverage", "plot_rig_3d",
+__all__ = ["MM", "image_grid", "mask_image", "mask_pieces", "plot_image_coverage", "plot_rig_3d",
            "plot_visibility", "robot_crop", "show_masks", "show_stereo_pair", "stereo_grid"]
 
 MM = 1000.0
@@ -92,6 +92,38 @@ def plot_rig_3d(ax, rig: StereoRig, robot: Robot | None = None, shapes=(), *,
     if legend:
         ax.legend(loc="upper left", fontsize=8)
     return ax
+
+
+def mask_pieces(mask, min_area: int = 5) -> int:
+    """How many separate pieces a segment's mask falls into (8-connected, ignoring specks).
+
+    One piece: the segment is seen whole; more: something in front of it (another segment,
+    an instrument) cuts it apart.
+
+    Parameters
+    ----------
+    mask : array_like, shape (H, W), bool
+        One segment's mask.
+    min_area : int
+        Smallest piece counted [px] (rendering specks are smaller).
+
+    Returns
+    -------
+    int
+        The number of pieces of at least ``min_area`` pixels.
+
+    Examples
+    --------
+    >>> m = np.zeros((10, 20), bool)
+    >>> m[2:8, 1:6] = m[2:8, 10:18] = True
+    >>> m[0, 19] = True                      # a one-pixel speck
+    >>> mask_pieces(m)
+    2
+    """
+    import cv2
+
+    n, _, stats, _ = cv2.connectedComponentsWithStats(np.asarray(mask, dtype=np.uint8), connectivity=8)
+    return int(np.sum(stats[1:, cv2.CC_STAT_AREA] >= min_area))
 
 
 def mask_image(masks, robot: Robot | None = None, background=(255, 255, 255)) -> np.ndarray:
