@@ -1,8 +1,9 @@
 """The workbook's table of contents: the notebook map, read from the notebook files.
 
-``notebook_map()`` lists ``notebooks/NN-kebab-title.ipynb`` in order with the title and
-aim taken from each notebook's first markdown cell, so the overview notebook and the
-README check never rely on a hand-kept list.
+``notebook_map()`` lists ``notebooks/NN-kebab-title.ipynb`` in order with the title, the
+aim and what the chapter needs (its "**Needs:**" paragraph) taken from each notebook's
+first markdown cell, so the overview notebook and the README check never rely on a
+hand-kept list, and a chapter added later appears in the map as soon as its file exists.
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ class NotebookEntry:
         The first heading of its first markdown cell.
     aim : str
         The paragraph after "Aim" in that cell.
+    needs : str
+        The paragraph after "Needs" in that cell (data, caches, run time), or "".
 
     Examples
     --------
@@ -47,6 +50,7 @@ class NotebookEntry:
     path: Path
     title: str
     aim: str
+    needs: str = ""
 
 
 def _first_markdown(path: Path) -> str:
@@ -59,30 +63,30 @@ def _first_markdown(path: Path) -> str:
     return ""
 
 
-def _title_and_aim(text: str) -> tuple[str, str]:
-    title, aim = "", ""
-    lines = [ln.strip() for ln in text.splitlines()]
-    for ln in lines:
-        if ln.startswith("#"):
-            title = ln.lstrip("#").strip()
-            break
+def _paragraph(lines: list[str], label: str) -> str:
+    """The paragraph that starts with ``**Label:**`` (or ``Label:``), up to a blank line or a heading."""
     for i, ln in enumerate(lines):
-        m = re.match(r"^\**aim\**[:.]?\**\s*(.*)$", ln, flags=re.IGNORECASE)
+        m = re.match(rf"^\**{label}\**[:.]?\**\s*(.*)$", ln, flags=re.IGNORECASE)
         if m:
             rest = lines[i + 1:]
             first = m.group(1).strip(" *:")
-            if not first:  # the aim starts on the next non-empty line
+            if not first:  # the paragraph starts on the next non-empty line
                 while rest and not rest[0]:
                     rest = rest[1:]
                 first, rest = (rest[0], rest[1:]) if rest else ("", [])
             paragraph = [first]
-            for x in rest:  # the aim is the whole paragraph, up to a blank line or heading
+            for x in rest:
                 if not x or x.startswith("#"):
                     break
                 paragraph.append(x)
-            aim = " ".join(paragraph).strip()
-            break
-    return title, aim
+            return " ".join(paragraph).strip()
+    return ""
+
+
+def _title_and_aim(text: str) -> tuple[str, str]:
+    lines = [ln.strip() for ln in text.splitlines()]
+    title = next((ln.lstrip("#").strip() for ln in lines if ln.startswith("#")), "")
+    return title, _paragraph(lines, "aim")
 
 
 def notebook_map(notebooks_dir: str | Path | None = None) -> list[NotebookEntry]:
@@ -111,13 +115,15 @@ def notebook_map(notebooks_dir: str | Path | None = None) -> list[NotebookEntry]
         m = NOTEBOOK_PATTERN.match(path.name)
         if not m:
             continue
-        title, aim = _title_and_aim(_first_markdown(path))
-        entries.append(NotebookEntry(m.group(1), path, title or m.group(2), aim))
+        text = _first_markdown(path)
+        title, aim = _title_and_aim(text)
+        needs = _paragraph([ln.strip() for ln in text.splitlines()], "needs")
+        entries.append(NotebookEntry(m.group(1), path, title or m.group(2), aim, needs))
     return entries
 
 
 def notebook_map_markdown(notebooks_dir: str | Path | None = None) -> str:
-    """The notebook map as a markdown table (file, title, aim).
+    """The notebook map as a markdown table (file, title, aim, what it needs).
 
     Parameters
     ----------
@@ -132,9 +138,9 @@ def notebook_map_markdown(notebooks_dir: str | Path | None = None) -> str:
     Examples
     --------
     >>> notebook_map_markdown().splitlines()[0]
-    '| notebook | title | aim |'
+    '| notebook | title | aim | needs |'
     """
-    rows = ["| notebook | title | aim |", "|---|---|---|"]
+    rows = ["| notebook | title | aim | needs |", "|---|---|---|---|"]
     for e in notebook_map(notebooks_dir):
-        rows.append(f"| `{e.path.name}` | {e.title} | {e.aim} |")
+        rows.append(f"| `{e.path.name}` | {e.title} | {e.aim} | {e.needs or '-'} |")
     return "\n".join(rows)

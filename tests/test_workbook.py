@@ -17,15 +17,18 @@ def _write_nb(path, markdown):
 
 
 def test_notebook_map_reads_title_and_aim(tmp_path):
-    _write_nb(tmp_path / "02-two.ipynb", "# 02 · Two\n\n**Aim:** show two\nthings.\n\nMore text.\n")
+    _write_nb(tmp_path / "02-two.ipynb",
+              "# 02 · Two\n\n**Aim:** show two\nthings.\n\n**Needs:** chapter 01's\ncache.\n\nMore.\n")
     _write_nb(tmp_path / "01-one.ipynb", ["# 01 · One\n", "\n", "**Aim**\n", "\n", "First.\n"])
     _write_nb(tmp_path / "Untitled.ipynb", "# stray\n")
     entries = notebook_map(tmp_path)
     assert [e.number for e in entries] == ["01", "02"]
     assert entries[0].title == "01 · One" and entries[0].aim == "First."
     assert entries[1].aim == "show two things."
+    assert entries[1].needs == "chapter 01's cache." and entries[0].needs == ""
     table = notebook_map_markdown(tmp_path)
     assert "`01-one.ipynb`" in table and "Untitled" not in table
+    assert "| show two things. | chapter 01's cache. |" in table
 
 
 def test_notebook_map_rejects_missing_folder(tmp_path):
