@@ -14,7 +14,8 @@ is backed by
   prose's precision ("1.4" is backed by a printed 1.44, not by 1.46; an integer "15" by
   14.5 up to 15.5) with a unit of the same kind on the same output line or on the first
   line of that output (a table's header); a magnitude word ("gigabyte") is backed by a
-  printed size from one to a thousand of that unit. The paper's figures are no
+  printed size from one to a thousand of that unit ("under a megabyte": a printed size
+  below one, "over a gigabyte": above one). The paper's figures are no
   exception: a chapter that quotes the paper prints the paper's numbers beside its own;
 * a numeric **literal of the notebook's code** (the settings a chapter chooses, e.g.
   ``tip_load=0.2`` backs "a 0.2 N tip load"), compared exactly, without rounding;
@@ -111,6 +112,8 @@ _QTY_RE = re.compile(
     rf"(?:\s*(?:-|–|to|and|or|/|,)\s*(?P<num2>{_NUM}))?"
     rf"(?P<sep>\s?|-)(?P<unit>{_UNIT_RE}){_AFTER_UNIT}",
     re.IGNORECASE)
+_MAGNITUDE_BOUND = re.compile(r"\b(under|below|less than|over|above|more than)\s+(?:about\s+)?an?\s+\w*\s*$",
+                              re.IGNORECASE)
 _OUT_NUM_RE = re.compile(rf"(?<![\w.]){_NUM}(?![\w.]*\d)")
 _REF_BEFORE = re.compile(r"(?:eqs?\.|figs?\.|sec\.|chapters?|notebooks?|section|sections|table|"
                          r"cell|cells|step|steps|segments?|seg|row|rows|column|columns|\[|\(C)\s*$",
@@ -453,9 +456,15 @@ def unbacked(notebook: dict, given=()) -> list[Quantity]:
             if q.text in given:
                 continue
             if q.family == "magnitude":
-                if any(q.value <= s < 1000 * q.value for s in sizes):
-                    continue
-                missing.append(q)
+                bound = _MAGNITUDE_BOUND.search(q.sentence[:q.sentence.find(q.text)])
+                if bound is None:
+                    ok = any(q.value <= s < 1000 * q.value for s in sizes)
+                elif bound.group(1).lower() in ("under", "below", "less than"):
+                    ok = any(s < q.value for s in sizes)
+                else:
+                    ok = any(s > q.value for s in sizes)
+                if not ok:
+                    missing.append(q)
                 continue
             if any(_matches(q, v) and q.family in kinds for v, _, kinds in printed):
                 continue

@@ -51,6 +51,9 @@ def test_size_words_are_claims_about_printed_sizes():
     assert [x.text for x in unbacked(_nb(claim, "table: 0.24 GB"))] == ["gigabyte"]
     assert unbacked(_nb(claim, "table: 3.5 GB")) == []
     assert [x.text for x in unbacked(_nb(claim, "table: 240 MiB"))] == ["gigabyte"]
+    assert unbacked(_nb("The table takes well under a megabyte.", "table: 0.2 MiB")) == []
+    assert [x.text for x in unbacked(_nb("The table takes well under a megabyte.", "table: 3 MB"))] == ["megabyte"]
+    assert unbacked(_nb("It needs over a terabyte.", "table: 996503.1 MiB")) == []
 
 
 def test_a_printed_value_backs_a_quantity_at_the_prose_precision_and_of_the_same_kind():

@@ -5,8 +5,18 @@ import importlib
 import numpy as np
 import pytest
 
-from snakelab import solutions
-from snakelab.solutions import chapter01, chapter02, chapter02b, chapter03, chapter04
+from snakelab import experiments, solutions
+from snakelab.solutions import (
+    chapter00,
+    chapter01,
+    chapter02,
+    chapter02b,
+    chapter03,
+    chapter04,
+    chapter05,
+    chapter06,
+    chapter07,
+)
 
 
 def test_every_chapter_has_a_solution_module_with_two_or_three_exercises():
@@ -15,6 +25,29 @@ def test_every_chapter_has_a_solution_module_with_two_or_three_exercises():
         exercises = [n for n in module.__all__ if n.startswith("exercise_")]
         assert 2 <= len(exercises) <= 3, name
         assert all(getattr(module, n).__doc__ for n in exercises)
+
+
+# ---------------------------------------------------------------- chapter 00 (a small benchmark)
+
+@pytest.fixture(scope="module")
+def bench_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("bench")
+
+
+def test_00_the_distal_segment_is_most_often_the_worst(bench_cache):
+    share = chapter00.exercise_1(n_frames=120, cache_dir=bench_cache)["worst_share"]
+    assert sum(share) == pytest.approx(1.0) and np.argmax(share) == 2 and share[0] < share[1]
+
+
+def test_00_more_variance_helps_the_distal_segments_most(bench_cache):
+    gain = chapter00.exercise_2(n_frames=120, cache_dir=bench_cache)["gain_deg"]
+    assert gain[2] > gain[0]
+
+
+def test_00_a_hidden_segment_is_nan_and_the_others_are_estimated(bench_cache):
+    r = chapter00.exercise_3(n_frames=120, cache_dir=bench_cache)
+    assert r["hidden_segment"] == 3 and np.isnan(r["hidden_deg"][2]).all()
+    assert np.isfinite(np.array(r["hidden_deg"])[:2]).all()
 
 
 # ---------------------------------------------------------------- chapter 01
@@ -99,6 +132,74 @@ def test_04_noisy_edge_pixels_cost_more_than_a_noisy_centre():
 def test_04_a_pixel_of_blur_is_a_turn_of_a_few_degrees():
     r = chapter04.exercise_3()
     assert r["blur_change"] > 0 and 0.5 < r["equivalent_turn_deg"] < 6
+
+
+# ---------------------------------------------------------------- chapter 05 (a small data set)
+
+@pytest.fixture(scope="module")
+def small_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("cache")
+
+
+def test_05_one_camera_needs_fewer_but_not_half_the_components(small_cache):
+    r = chapter05.exercise_1(n_frames=120, cache_dir=small_cache)
+    assert r["stereo"] / 2 < r["left"] <= r["stereo"]
+
+
+def test_05_normalising_the_histograms_changes_the_neighbours_little(small_cache):
+    r = chapter05.exercise_2(n_frames=120, cache_dir=small_cache)
+    assert abs(r["normalised_deg"] - r["raw_deg"]) < 0.5 * r["raw_deg"]
+
+
+def test_05_the_distal_manifold_is_the_least_smooth(small_cache):
+    per = chapter05.exercise_3(n_frames=120, cache_dir=small_cache)["per_segment_deg"]
+    assert per[0] < per[1] < per[2]
+
+
+# ---------------------------------------------------------------- chapter 06 (a small data set)
+
+def test_06_heavy_smoothing_raises_the_error(small_cache):
+    r = chapter06.exercise_1(smoothings=(0.0, 1000.0), n_frames=120, cache_dir=small_cache)
+    assert r[1000.0]["overall"] > r[0.0]["overall"]
+
+
+def test_06_less_training_data_costs_the_distal_segment_most(small_cache):
+    r = chapter06.exercise_2(n_frames=120, cache_dir=small_cache)
+    grow = np.array(r[0.1]["per_segment"]) - np.array(r[0.5]["per_segment"])
+    assert r[0.1]["overall"] > r[0.5]["overall"] and np.argmax(grow) == 2
+
+
+def test_06_the_gaussian_does_not_catch_the_thin_plate_spline(small_cache):
+    r = chapter06.exercise_3(factors=(0.3, 1.0), n_frames=120, cache_dir=small_cache)
+    assert min(r["gaussian"].values()) > r["thin_plate_spline"]
+
+
+# ---------------------------------------------------------------- chapter 07 (small studies)
+
+@pytest.fixture(scope="module")
+def small_training_size():
+    rng = np.random.default_rng(0)
+    E = rng.uniform(-1.0, 1.0, (150, 3, 3))
+    H = np.tanh(E @ rng.normal(size=(3, 12))) + 0.01 * rng.normal(size=(150, 3, 12))
+    return {"training_size": experiments.training_size_study(H, E, (0.1, 0.3, 0.5, 0.7, 0.9), n_permutations=3,
+                                                             progress=False)}
+
+
+def test_07_the_power_law_fits_the_curve_and_has_a_floor_below_its_last_point(small_training_size):
+    r = chapter07.exercise_1(small_training_size)
+    err = small_training_size["training_size"]["median_error_deg"]
+    assert r["p"] > 0 and r["floor_deg"] < err[-1] and r["largest_residual_deg"] < 0.2 * err[0]
+
+
+def test_07_the_permutation_spread_is_the_std_of_the_runs(small_training_size):
+    r = chapter07.exercise_3(small_training_size)
+    assert len(r["per_permutation_deg"]) == 3
+    assert r["std_deg"] == pytest.approx(np.std(r["per_permutation_deg"]))
+
+
+def test_07_more_benchmark_frames_help_vision_on_physics_frames(tmp_path):
+    r = chapter07.exercise_2(share=0.25, cache_dir=tmp_path, n_frames=150, physics_frames=80)
+    assert r["none"][0] > r["share"][0] > r["all"][0]
 
 
 @pytest.mark.parametrize("name", solutions.CHAPTERS)

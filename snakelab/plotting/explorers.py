@@ -43,7 +43,7 @@ from .descriptors import plot_radial_bins, plot_radial_histogram
 from .images import show_image
 
 __all__ = ["Explorer", "configurations_from_euler", "descriptor_explorer", "draw_descriptor", "draw_estimate",
-           "frame_browser", "render_png"]
+           "estimate_table", "frame_browser", "render_png"]
 
 
 def render_png(draw: Callable, *, figsize=(9.0, 4.0), dpi: int = 90, **values) -> tuple[bytes, str]:
@@ -316,7 +316,7 @@ def configurations_from_euler(E) -> np.ndarray:
     return out
 
 
-def _draw_robot_2d(ax, robot, rig, config, camera: str, *, linestyle="-", lw=2.0, label=None, outline="k"):
+def _draw_robot_2d(ax, robot, rig, config, camera: str, *, linestyle="-", lw=2.0, outline="k"):
     cam = rig.left if camera == "left" else rig.right
     known = np.isfinite(config).all(axis=-1)
     n = int(np.argmin(known)) if not known.all() else len(config)
@@ -330,14 +330,49 @@ def _draw_robot_2d(ax, robot, rig, config, camera: str, *, linestyle="-", lw=2.0
         px = cam.project(shape.disk_centers[k])
         line = np.vstack([start, px])
         ax.plot(line[:, 0], line[:, 1], color=outline, lw=lw + 2.5, ls="-", solid_capstyle="round")
-        ax.plot(line[:, 0], line[:, 1], color=segment_color(k, robot.colors), lw=lw, ls=linestyle,
-                label=label if k == 0 else None)
+        ax.plot(line[:, 0], line[:, 1], color=segment_color(k, robot.colors), lw=lw, ls=linestyle)
         ax.plot(*px[-1], marker="o", ms=4, color=segment_color(k, robot.colors), mec=outline)
         start = px[-1]
 
 
+def estimate_table(E_true, E_est) -> str:
+    """An HTML table of every segment's true and estimated angles and its errors.
+
+    Parameters
+    ----------
+    E_true, E_est : array_like, shape (n_seg, 3)
+        True and estimated ZYX Euler angles [rad] (NaN: a segment not estimated).
+
+    Returns
+    -------
+    str
+        Per segment (1 = proximal): the true and estimated angles [deg], the largest
+        per-axis error and the geodesic error [deg].
+
+    Examples
+    --------
+    >>> E = np.zeros((2, 3))
+    >>> table = estimate_table(E, E + np.radians([[1.0, 0, 0], [np.nan] * 3]))
+    >>> "segment 2" in table and "not seen" in table and "1.0 deg" in table
+    True
+    """
+    E_true, E_est = np.asarray(E_true, dtype=float), np.asarray(E_est, dtype=float)
+    err = np.degrees(metrics.angle_errors(E_est, E_true))
+    geo = np.degrees(metrics.geodesic_errors(E_est, E_true))
+    rows = ["<tr><th>segment</th><th>true [deg]</th><th>estimated [deg]</th><th>largest axis error</th>"
+            "<th>geodesic error</th></tr>"]
+    for k in range(len(E_true)):
+        t = ", ".join(f"{v:+.1f}" for v in np.degrees(E_true[k]))
+        seen = np.isfinite(E_est[k]).all()
+        e = ", ".join(f"{v:+.1f}" for v in np.degrees(E_est[k])) if seen else "not seen"
+        worst = f"{np.max(err[k]):.1f} deg" if seen else "-"
+        rows.append(f"<tr><td>segment {k + 1}</td><td>{t}</td><td>{html.escape(e)}</td><td>{worst}</td>"
+                    f"<td>{geo[k]:.1f} deg</td></tr>")
+    return "<table>" + "".join(rows) + "</table>"
+
+
 def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left", crop=None, title=None) -> str:
-    """A test frame with the estimated robot (dashed, outlined) drawn over the true one (solid).
+    """A test frame with the estimated robot (dashed, white rim) drawn over the true one (solid, black rim).
 
     The estimate is drawn as the robot whose end disks have the estimated angles
     (``configurations_from_euler``), projected into the camera; the text panel lists every
@@ -365,8 +400,8 @@ def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left"
     Returns
     -------
     str
-        HTML table: per segment (1 = proximal) the true and estimated angles [deg], the
-        largest per-axis error and the geodesic error [deg].
+        ``estimate_table(E_true, E_est)``: per segment (1 = proximal) the true and estimated
+        angles [deg], the largest per-axis error and the geodesic error [deg].
 
     Raises
     ------
@@ -386,6 +421,9 @@ def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left"
     >>> "geodesic" in text and "segment 3" in text
     True
     """
+    from matplotlib.lines import Line2D
+    from matplotlib.patheffects import withStroke
+
     if camera not in ("left", "right"):
         raise ValueError(f"camera must be 'left' or 'right', got {camera!r}")
     E_true, E_est = np.asarray(E_true, dtype=float), np.asarray(E_est, dtype=float)
@@ -399,21 +437,15 @@ def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left"
             if len(xs) else (0, 0, image.shape[1], image.shape[0])
     ax = fig.add_subplot()
     show_image(ax, image, title, crop=crop)
-    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_true), camera, label="true (solid, black rim)")
-    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_est), camera, linestyle=(0, (2, 1.5)), lw=2.0,
-                   label="estimated (dashed, white rim)", outline="white")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, title="backbones", title_fontsize=7)
-    err = np.degrees(metrics.angle_errors(E_est, E_true))
-    geo = np.degrees(metrics.geodesic_errors(E_est, E_true))
-    rows = ["<tr><th>segment</th><th>true [deg]</th><th>estimated [deg]</th><th>largest axis error</th>"
-            "<th>geodesic error</th></tr>"]
-    for k in range(len(E_true)):
-        t = ", ".join(f"{v:+.1f}" for v in np.degrees(E_true[k]))
-        e = "not seen" if not np.isfinite(E_est[k]).all() else ", ".join(f"{v:+.1f}" for v in np.degrees(E_est[k]))
-        rows.append(f"<tr><td>segment {k + 1}</td><td>{t}</td><td>{html.escape(e)}</td>"
-                    f"<td>{np.nanmax(err[k]) if np.isfinite(err[k]).any() else float('nan'):.1f} deg</td>"
-                    f"<td>{geo[k]:.1f} deg</td></tr>")
-    return "<table>" + "".join(rows) + "</table>"
+    dashed = (0, (2, 1.5))
+    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_true), camera)
+    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_est), camera, linestyle=dashed, outline="white")
+    rim = [withStroke(linewidth=4.5, foreground=c) for c in ("k", "white")]
+    handles = [Line2D([], [], color="0.55", lw=2, path_effects=[rim[0]]),
+               Line2D([], [], color="0.55", lw=2, ls=dashed, path_effects=[rim[1]])]
+    ax.legend(handles, ["true backbone", "estimated backbone"], loc="best", fontsize=7, framealpha=0.85,
+              facecolor="0.8")
+    return estimate_table(E_true, E_est)
 
 
 def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, continuous_update: bool = False) -> Explorer:
