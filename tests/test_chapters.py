@@ -1,0 +1,140 @@
+"""The chapters as teaching material (issue 13): every number quoted in prose is printed by the chapter,
+one segment numbering, a first cell that says what the chapter needs, a printed summary, two or three
+exercises with tested solutions, thin code cells, explorers that show a figure in a static view and no
+stale widget state.
+
+Every chapter ``NN-*.ipynb`` is checked, so chapters added later are held to the same rules; a chapter
+that cannot follow them yet is listed in ``PENDING`` with the reason.
+"""
+
+import importlib
+import json
+import re
+
+import pytest
+
+from snakelab.notebook_hygiene import (
+    WIDGET_VIEW,
+    long_functions,
+    shown_widget_models,
+    stale_widget_models,
+    strip_stale_widgets,
+)
+from snakelab.prose_check import numbering_problems, unbacked
+from snakelab.workbook import NOTEBOOK_PATTERN, REPO_ROOT
+
+CHAPTERS = sorted(p for p in (REPO_ROOT / "notebooks").glob("*.ipynb") if NOTEBOOK_PATTERN.match(p.name))
+
+PENDING: dict[str, str] = {}
+"""Chapter file -> why it does not follow these rules yet (none)."""
+
+GIVEN = {
+    "07-paper-experiments.ipynb": (),
+}
+"""Chapter file -> quantities its prose may quote without printing them, each with a reason (none so far)."""
+
+MAX_FUNCTION_LINES = 4
+"""A chapter may define a helper of a few lines; experiment logic belongs in the package."""
+
+
+def _nb(path):
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def _markdown(nb):
+    return ["".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "markdown"]
+
+
+def _chapters():
+    return [pytest.param(p, id=p.name, marks=[pytest.mark.skip(reason=PENDING[p.name])] if p.name in PENDING else [])
+            for p in CHAPTERS]
+
+
+@pytest.mark.parametrize("path", _chapters())
+def test_every_number_in_the_prose_is_printed_by_the_chapter(path):
+    missing = unbacked(_nb(path), given=GIVEN.get(path.name, ()))
+    assert not missing, "prose quotes numbers no output prints: " + "; ".join(
+        f"{q.text!r} in {q.sentence[:80]!r}" for q in missing)
+
+
+@pytest.mark.parametrize("path", _chapters())
+def test_segments_are_numbered_from_one(path):
+    assert numbering_problems(_nb(path)) == []
+
+
+@pytest.mark.parametrize("path", _chapters())
+def test_the_first_cell_says_what_the_chapter_needs(path):
+    first = _markdown(_nb(path))[0]
+    assert re.search(r"\*\*Needs:\*\*", first), "the first cell must have a '**Needs:**' paragraph"
+
+
+@pytest.mark.parametrize("path", _chapters())
+def test_the_summary_is_printed_by_a_code_cell(path):
+    cells = _nb(path)["cells"]
+    heads = [i for i, c in enumerate(cells) if c["cell_type"] == "markdown"
+             and re.match(r"\s*##\s+Summary", "".join(c["source"]))]
+    assert heads, "no '## Summary' section"
+    after = cells[heads[0] + 1]
+    assert after["cell_type"] == "code" and after.get("outputs"), "the Summary must start with a printing code cell"
+
+
+def _chapter_module(path):
+    return "chapter" + NOTEBOOK_PATTERN.match(path.name).group(1)
+
+
+@pytest.mark.parametrize("path", _chapters())
+def test_the_chapter_ends_with_exercises_whose_solutions_exist(path):
+    cells = _nb(path)["cells"]
+    last = "".join(cells[-1]["source"])
+    assert cells[-1]["cell_type"] == "markdown" and re.match(r"\s*##\s+Exercises", last), "end with '## Exercises'"
+    numbers = [int(n) for n in re.findall(r"\*\*Exercise (\d)", last)]
+    assert numbers == list(range(1, len(numbers) + 1)) and 2 <= len(numbers) <= 3
+    assert len(re.findall(r"\*\*Exercise \d \(stretch\)", last)) == 1, "one stretch exercise"
+    assert len(re.findall(r"\(predict, then run\)", last)) == len(numbers) - 1
+    module = importlib.import_module(f"snakelab.solutions.{_chapter_module(path)}")
+    for n in numbers:
+        assert f"solutions.{_chapter_module(path)}.exercise_{n}()" in last
+        assert callable(getattr(module, f"exercise_{n}"))
+
+
+@pytest.mark.parametrize("path", _chapters())
+def test_no_chapter_defines_a_long_function(path):
+    for i, cell in enumerate(_nb(path)["cells"]):
+        if cell["cell_type"] == "code":
+            assert long_functions("".join(cell["source"]), MAX_FUNCTION_LINES) == [], f"cell {i}"
+
+
+@pytest.mark.parametrize("path", _chapters())
+def test_the_papers_method_is_asked_for_by_name(path):
+    code = "\n".join("".join(c["source"]) for c in _nb(path)["cells"] if c["cell_type"] == "code")
+    assert not re.search(r"ConfigurationEstimator\(", code), "ConfigurationEstimator.paper(...): the default may change"
+
+
+@pytest.mark.parametrize("path", _chapters())
+def test_explorers_show_a_figure_in_a_static_view_and_no_widget_state_is_stale(path):
+    nb = _nb(path)
+    for cell in nb["cells"]:
+        for out in cell.get("outputs", []):
+            if WIDGET_VIEW in out.get("data", {}):
+                assert "image/png" in out["data"], "a widget output needs its first frame as image/png"
+    assert stale_widget_models(nb) == set(), "run `python -m snakelab.notebook_hygiene` on it (make notebooks does)"
+
+
+def test_stale_widget_state_is_found_and_stripped_and_shown_widgets_are_kept():
+    state = {"view": {"state": {"children": ["IPY_MODEL_child"]}}, "child": {"state": {}},
+             "tqdm-bar": {"model_name": "FloatProgressModel", "state": {}}}
+    nb = {"cells": [{"cell_type": "code", "outputs": [{"data": {WIDGET_VIEW: {"model_id": "view"}}}]}],
+          "metadata": {"widgets": {"application/vnd.jupyter.widget-state+json": {"state": state}}}}
+    assert shown_widget_models(nb) == {"view", "child"} and stale_widget_models(nb) == {"tqdm-bar"}
+    assert strip_stale_widgets(nb) == 1 and sorted(state) == ["child", "view"]
+    nb["cells"] = []
+    assert strip_stale_widgets(nb) == 2 and "widgets" not in nb["metadata"]
+
+
+def test_long_functions_are_found_in_cells_with_magics():
+    src = "%matplotlib inline\ndef f(x):\n    y = x\n    z = y\n    w = z\n    return w\ng = lambda x: x\n"
+    assert long_functions(src, 4) == [("f", 5)]
+
+
+def test_the_checks_see_every_chapter():
+    assert {p.name for p in CHAPTERS} >= {"00-overview.ipynb", "07-paper-experiments.ipynb"}
