@@ -15,7 +15,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 # Notebooks select their backend with %matplotlib inline; an inherited Agg would hide figures.
 unexport MPLBACKEND
 
-.PHONY: venv test lint unit nbval lab notebooks reproduce reproduce-quick wheel-check clean-venv
+.PHONY: venv test lint unit nbval lab notebooks reproduce reproduce-quick wheel-check clean-venv browser-check
 
 venv: $(STAMP)
 
@@ -68,10 +68,23 @@ wheel-check: venv
 lab: venv
 	$(BIN)/jupyter lab --notebook-dir=notebooks --allow-root --no-browser
 
-## make notebooks: re-execute every notebook in place so the committed outputs are fresh
+## make notebooks: re-execute every notebook in place so the committed outputs are fresh, then strip
+## the saved state of widgets no output shows (finished progress bars); chapters that show the
+## full-scale studies (00, 06, 07) read results/ from `make reproduce` when it is there
 notebooks: venv
 	$(BIN)/jupyter nbconvert --to notebook --execute --inplace \
 	    --ExecutePreprocessor.timeout=1200 notebooks/[0-9]*.ipynb
+	$(BIN)/python -m snakelab.notebook_hygiene notebooks/[0-9]*.ipynb
+
+## make browser-check: a chapter run in JupyterLab in Debian's Chromium (Playwright), one slider moved,
+## screenshots before and after in results/browser-check/. Installs chromium (apt-get) and playwright
+## (pip, into .venv) first; not part of CI. BROWSER_CHAPTER=01-kinematics for another chapter.
+BROWSER_CHAPTER ?= 04-descriptors
+PLAYWRIGHT := playwright==1.65.2
+browser-check: venv
+	@test -x /usr/bin/chromium || (apt-get update && apt-get install -y chromium)
+	$(BIN)/python -m pip install --quiet $(PLAYWRIGHT)
+	$(BIN)/python .ci/browser_check.py --chapter $(BROWSER_CHAPTER)
 
 clean-venv:
 	rm -rf $(VENV)
