@@ -21,6 +21,7 @@ from ..robot import Robot
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 
 _CONFIG = np.array([[np.pi / 2 - 0.35, 0.4], [np.pi / 2 - 0.6, 2.2], [np.pi / 2 - 0.5, -1.2]])
+_CONFIG.setflags(write=False)
 """Configuration A of the chapter (the one the shaft crosses)."""
 
 

@@ -9,6 +9,8 @@ True
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import numpy as np
 
 from ..camera import StereoRig
@@ -19,12 +21,12 @@ from ..segmentation import ColorSegmenter, stereo_iou
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 
-_RENDER = {"background": "bench", "noise_sigma": 4.0}
+_RENDER = MappingProxyType({"background": "bench", "noise_sigma": 4.0})
 
 
 def _frames(n, seed, **extra):
     return render_stereo(Robot(), StereoRig.default(), sample_workspace(n, np.random.default_rng(seed)), rng=seed,
-                         **{**_RENDER, **extra})
+                         **{**dict(_RENDER), **extra})
 
 
 def exercise_1(cluster_counts=(4, 5, 6, 8), n_frames: int = 6) -> dict:

@@ -9,6 +9,8 @@ True
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import numpy as np
 
 from .. import descriptors as D
@@ -20,14 +22,15 @@ from ..segmentation import ColorSegmenter
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 
-_RENDER = {"background": "bench", "noise_sigma": 3.0}
+_RENDER = MappingProxyType({"background": "bench", "noise_sigma": 3.0})
 _CONFIG = np.array([[np.pi / 2 - 0.5, 0.3], [np.pi / 2 - 0.7, 2.0], [np.pi / 2 - 0.6, -1.0]])
+_CONFIG.setflags(write=False)
 """The chapter's configuration."""
 
 
 def _scene():
     robot, rig = Robot(), StereoRig.default()
-    frame = render_stereo(robot, rig, _CONFIG, 0, **_RENDER)
+    frame = render_stereo(robot, rig, _CONFIG, 0, **dict(_RENDER))
     return robot, rig, ColorSegmenter(segment_colors=robot.colors).fit(frame.left), frame
 
 
@@ -125,8 +128,8 @@ def exercise_3(blur_sigma: float = 1.0, segment: int = 2) -> dict:
     """
     robot, rig, seg, frame = _scene()
     sweep = descriptor_turn_sweep(robot, rig, _CONFIG, seg, segment=segment, turns_deg=np.arange(0.0, 11.0),
-                                  n_nuisance=1, render_options=_RENDER)
-    blurred = render_stereo(robot, rig, _CONFIG, 0, blur_sigma=blur_sigma, **_RENDER)
+                                  n_nuisance=1, render_options=dict(_RENDER))
+    blurred = render_stereo(robot, rig, _CONFIG, 0, blur_sigma=blur_sigma, **dict(_RENDER))
     (_, el), (_, er) = seg.masks_and_edges(frame.left), seg.masks_and_edges(frame.right)
     (_, bl), (_, br) = seg.masks_and_edges(blurred.left), seg.masks_and_edges(blurred.right)
     change = float(D.relative_change(D.frame_descriptors(bl, br)[segment], D.frame_descriptors(el, er)[segment]))

@@ -7,6 +7,8 @@ standard workspace, seed 0, textured bench with sensor noise; ``n_frames`` and
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import numpy as np
 from sklearn.decomposition import PCA
 
@@ -17,11 +19,11 @@ from ..experiments.estimation_studies import neighbour_disagreement, random_pair
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 
-_RENDER = {"background": "bench", "noise_sigma": 3.0}
+_RENDER = MappingProxyType({"background": "bench", "noise_sigma": 3.0})
 
 
 def _data(n_frames, cache_dir):
-    ds = make_dataset(n_frames, seed=0, workspace="standard", render_options=_RENDER, cache_dir=cache_dir,
+    ds = make_dataset(n_frames, seed=0, workspace="standard", render_options=dict(_RENDER), cache_dir=cache_dir,
                       progress=False)
     Hp, Ep, segment = pool_segments(features.dataset_descriptors(ds, progress=False), ds.targets)
     ok = np.isfinite(Hp).all(axis=1)

@@ -6,6 +6,8 @@ Each function uses the chapter's data set (800 frames, cached) and its 50/50 spl
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import numpy as np
 
 from .. import features
@@ -16,11 +18,11 @@ from ..metrics import error_summary
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 
-_RENDER = {"background": "bench", "noise_sigma": 3.0}
+_RENDER = MappingProxyType({"background": "bench", "noise_sigma": 3.0})
 
 
 def _data(n_frames, cache_dir):
-    ds = make_dataset(n_frames, seed=0, workspace="standard", render_options=_RENDER, cache_dir=cache_dir,
+    ds = make_dataset(n_frames, seed=0, workspace="standard", render_options=dict(_RENDER), cache_dir=cache_dir,
                       progress=False)
     return features.dataset_descriptors(ds, progress=False), ds.targets
 
