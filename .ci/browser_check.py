@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import secrets
 import shutil
 import socket
@@ -65,21 +66,22 @@ def run_chapter(page, url: str, timeout_s: float) -> None:
     page.wait_for_selector(".jp-NotebookPanel .jp-Cell", timeout=120_000)
     page.wait_for_function("() => document.body.innerText.includes('Idle')", timeout=120_000)  # the kernel is up
     page.locator(".lm-MenuBar-itemLabel", has_text="Run").first.click()
-    page.locator('.lm-Menu-item[data-command="notebook:run-all-cells"]').click()
+    page.locator(".lm-Menu .lm-Menu-itemLabel", has_text=re.compile(r"^Run All Cells$")).click()
     page.wait_for_timeout(2000)
     deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:  # every cell has a number and none is waiting
+    while time.monotonic() < deadline:  # no cell waits, every prompt has a number, the kernel is idle
+        # textContent, not innerText: JupyterLab hides off-screen cells (content-visibility), whose innerText is empty
         state = page.evaluate("""() => {
-            const prompts = [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')].map(p => p.innerText);
-            return {busy: prompts.filter(t => t.includes('*')).length, empty: prompts.filter(t => t.trim() === '[ ]:'
-                    || t.trim() === '').length, errors: document.querySelectorAll('.jp-OutputArea-output[data-mime-type'
-                    + '="application/vnd.jupyter.stderr"] .jp-RenderedText').length,
+            const prompts = [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')].map(p => p.textContent);
+            return {busy: prompts.filter(t => t.includes('*')).length,
+                    unnumbered: prompts.filter(t => !/[0-9]/.test(t)).length,
+                    idle: document.querySelector('#jp-main-statusbar').textContent.includes('Idle'),
                     tracebacks: [...document.querySelectorAll('.jp-RenderedText')].filter(
-                        e => e.innerText.includes('Traceback (most recent call last)')).length};
+                        e => e.textContent.includes('Traceback (most recent call last)')).length};
         }""")
         if state["tracebacks"]:
             raise RuntimeError("a cell raised an exception (see the screenshot)")
-        if state["busy"] == 0 and state["empty"] == 0:
+        if state["busy"] == 0 and state["unnumbered"] == 0 and state["idle"]:
             return
         page.wait_for_timeout(1000)
     raise RuntimeError(f"the chapter did not finish within {timeout_s:.0f} s")

@@ -263,7 +263,7 @@ def descriptor_explorer(points, image=None, *, dx: float = 0.0, dy: float = 0.0,
     """
     import ipywidgets as widgets
 
-    style = {"description_width": "7em"}
+    style = {"description_width": "9em"}
     opts = {"continuous_update": continuous_update, "style": style}
     controls = {
         "dx": widgets.FloatSlider(value=dx, min=-max_offset, max=max_offset, step=0.25,
