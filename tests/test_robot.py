@@ -195,9 +195,9 @@ def test_explorer_renders_once_and_redraws():
 
     robot = Robot(n_segments=2, colors=DEFAULT_COLORS_BGR[:2])
     explorer = pk.robot_explorer(robot, [[HALF_PI, 0.0], [0.5, 1.0]])
-    image = explorer.children[1]
+    image = explorer.image
     first = image.value
     assert first[:8] == b"\x89PNG\r\n\x1a\n"
-    explorer.kwargs_widgets[0].value = 10.0  # theta_L1 [deg]
+    explorer.controls["theta_L1"].value = 10.0  # theta_L1 [deg]
     assert image.value != first
-    assert not explorer.out.outputs  # nothing routed through the Output widget
+    assert "Output" not in repr(explorer.widget)  # nothing routed through an Output widget

@@ -3,7 +3,7 @@
 Examples
 --------
 >>> r = exercise_1(bend_deg=30.0)
->>> [round(b, 6) for b in r["euler_deg"][:, 1]]
+>>> [round(float(b), 6) for b in r["euler_deg"][:, 1]]
 [30.0, 30.0, 30.0]
 """
 
