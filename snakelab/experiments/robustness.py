@@ -51,8 +51,8 @@ from ..render import Clutter, Occluder, render_shape
 from ..robot import Robot
 from .common import STANDARD_BENCHMARK, progress_bar
 
-__all__ = ["LEVELS", "SHIFTS", "TARGETS", "VARIANTS", "WRONG_DEG", "frame_outcomes", "randomized_frame",
-           "reproduce_figures", "reproduce_section", "reproduce_summary", "reproduce_table_rows",
+__all__ = ["LEVELS", "SHIFTS", "TARGETS", "VARIANTS", "WRONG_DEG", "check_targets", "frame_outcomes",
+           "randomized_frame", "reproduce_figures", "reproduce_section", "reproduce_summary", "reproduce_table_rows",
            "robustness_study", "shifted_frame"]
 
 WRONG_DEG = 10.0
