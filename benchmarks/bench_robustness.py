@@ -2,10 +2,10 @@
 
 Issue 11's target, measured side by side in one run: with the remedies on (the default
 ``StereoPipeline`` segmentation: colour gate, the robot's own blob, opening and closing of
-each mask; the novelty check), one small object of a colour near a marker's, anywhere in the
+each mask; the novelty check; the stereo row check), one small object of a colour near a marker's, anywhere in the
 background, leaves at most 2 % of the frames silently wrong by more than 10 deg on some
 segment, at no more than 1.2 x the per-frame cost of the pipeline as it was before the
-remedies (the paper's whole-frame labelling, no novelty check, ``PAPER_SEGMENTATION``).
+remedies (the paper's whole-frame labelling, ``PAPER_SEGMENTATION``, no novelty or row check).
 
 Every variant is trained on the same clean frames of the standard workspace with the same
 explicit estimator (``ConfigurationEstimator.paper()``) and predicts the same test frames,
@@ -13,8 +13,9 @@ each rendered twice: clean and with one ``render.Clutter(n_objects=1, n_near_mar
 object. A frame is *silently wrong* when some segment's estimate moved by more than 10 deg
 (geodesic) from the same pipeline's estimate on the clean twin without being flagged (NaN);
 *flagged* when a segment estimated on the clean twin is NaN. The cost is ``predict_many`` on
-the distractor frames, the variants timed in alternating rounds (median over rounds); the
-machine may be shared, so only the ratio measured here means something.
+the distractor frames, the variants timed in alternating rounds (the best round of each: the
+least disturbed by other jobs); the machine may be shared, so only the ratio measured here
+means something.
 
     .venv/bin/python benchmarks/bench_robustness.py [--train 600] [--test 300] [--rounds 5]
 """
@@ -46,9 +47,11 @@ TARGET_COST = 1.2
 """Largest per-frame cost of the remedies, relative to the pipeline before them."""
 
 VARIANTS = {
-    "before (paper labelling)": dict(segmenter_options=dict(PAPER_SEGMENTATION), max_novelty=None),
+    "before (paper labelling)": dict(segmenter_options=dict(PAPER_SEGMENTATION), max_novelty=None,
+                                     stereo_check=False),
     "default (remedies)": {},
     "default, no novelty check": dict(max_novelty=None),
+    "default, no stereo row check": dict(stereo_check=False),
     "default + white balance": dict(segmenter_options={"white_balance": True}),
 }
 
@@ -87,14 +90,14 @@ def main(argv=None) -> dict:
             t0 = time.perf_counter()
             pipe.predict_many(L, R)
             times[name].append((time.perf_counter() - t0) / len(L))
-    base = float(np.median(times["before (paper labelling)"]))
+    base = float(np.min(times["before (paper labelling)"]))
     out = {}
     print(f"\n{'variant':28s} {'ms/frame':>9s} {'x before':>9s} {'silently wrong':>15s} {'flagged':>8s}")
     for name, pipe in pipes.items():
         ref = pipe.predict_many([f.left for f in clean], [f.right for f in clean])
         est = pipe.predict_many(L, R)
         wrong, flagged = frame_outcomes(est, ref)
-        cost = float(np.median(times[name]))
+        cost = float(np.min(times[name]))
         out[name] = {"ms_per_frame": 1e3 * cost, "cost_ratio": cost / base,
                      "silently_wrong": float(wrong.mean()), "flagged": float(flagged.mean())}
         print(f"{name:28s} {1e3 * cost:9.2f} {cost / base:9.2f} {100 * wrong.mean():14.1f}% "

@@ -61,7 +61,7 @@ from .metrics import error_summary
 from .segmentation import ColorSegmenter, SuspiciousInputWarning, check_image, make_segmenter
 
 __all__ = ["DEFAULT_MAX_NOVELTY", "NOVELTY_NEIGHBORS", "ON_SUSPICIOUS_INPUT", "PAPER_SEGMENTATION",
-           "ROBUST_SEGMENTATION",
+           "ROBUST_SEGMENTATION", "ROW_MARGIN_PX",
            "InputModel", "StereoPipeline", "SuspiciousInputWarning"]
 
 ON_SUSPICIOUS_INPUT = ("warn", "raise", "ignore")
@@ -200,6 +200,13 @@ class InputModel:
         times their own ``reference_spread`` is unlike anything the estimator was trained
         on (a distractor merged into the segment's mask, a heavy occlusion) and its row is
         made NaN rather than estimated. None: off.
+    row_tolerance : numpy.ndarray, shape (n_seg, 2), or None
+        The stereo row check: per segment, the largest difference [px] accepted between
+        the left and the right camera's topmost and bottommost edge rows. The cameras sit
+        side by side, so a segment spans nearly the same rows in both views; a distractor
+        merged into its mask in one view only stretches it there. Learned as twice the 99th
+        percentile of the training frames' differences plus ``ROW_MARGIN_PX``; inf (or
+        None): off.
 
     Examples
     --------
@@ -219,6 +226,7 @@ class InputModel:
     order_test: bool = True
     reference_spread: tuple = ()
     max_novelty: float | None = None
+    row_tolerance: np.ndarray | None = None
 
     @property
     def n_segments(self) -> int:
@@ -243,7 +251,7 @@ class InputModel:
         return cls(np.zeros((2, n)), np.full((2, 2), np.nan), np.full(2, np.nan),
                    np.zeros(max(n - 1, 0), bool), np.full((2, max(n - 1, 0)), np.inf),
                    np.zeros(n, int),
-                   tuple(np.empty((0, 0)) for _ in range(n)), 0, False, (), None)
+                   tuple(np.empty((0, 0)) for _ in range(n)), 0, False, (), None, np.full((n, 2), np.inf))
 
     # ------------------------------------------------------------------ saved state
     _ARRAYS = MappingProxyType({"min_area": "f", "base_point": "f", "base_tolerance": "f", "adjacent": "b",
@@ -276,6 +284,7 @@ class InputModel:
             arrays[f"{prefix}references/{k}"] = np.asarray(ref, dtype=float)
         for k, spread in enumerate(self.reference_spread):
             arrays[f"{prefix}spread/{k}"] = np.asarray(spread, dtype=float)
+        arrays[prefix + "row_tolerance"] = self._row_tolerance
         meta = {"n_frames": int(self.n_frames), "order_test": bool(self.order_test),
                 "max_novelty": self.max_novelty, "n_segments": self.n_segments,
                 "n_spread": len(self.reference_spread)}
@@ -326,14 +335,18 @@ class InputModel:
                        for k in range(n_spread))
         if any(len(sp) not in (0, len(r)) for sp, r in zip(spread, refs, strict=False)):
             raise ValueError(f"{where}: the reference spreads do not match the references")
+        rows = persistence.require_array(arrays, prefix + "row_tolerance", where)
+        if rows.shape != (n, 2) or rows.dtype.kind != "f" or np.any(np.isnan(rows)) or np.any(rows < 0):
+            raise ValueError(f"{where}: row_tolerance must be non-negative floats of shape {(n, 2)}, got "
+                             f"{rows.dtype} {rows.shape}")
         return cls(**fields, references=refs, n_frames=req(meta, "n_frames", "int", where),
                    order_test=req(meta, "order_test", "bool", where), reference_spread=spread,
-                   max_novelty=req(meta, "max_novelty", "float_or_none", where))
+                   max_novelty=req(meta, "max_novelty", "float_or_none", where), row_tolerance=rows.copy())
 
     # ------------------------------------------------------------------ learning
     @classmethod
     def learn(cls, descriptions, image_size, min_area_fraction: float = 0.2,
-              min_points: int = 1, max_novelty: float | None = None
+              min_points: int = 1, max_novelty: float | None = None, stereo_rows: bool = True
               ) -> tuple[InputModel, np.ndarray, list[str]]:
         """Learn the model from the training frames' descriptions.
 
@@ -350,6 +363,8 @@ class InputModel:
             Fewest edge points for a camera to see a segment.
         max_novelty : float or None
             Factor of the novelty check (see ``max_novelty`` above); None: no check.
+        stereo_rows : bool
+            Learn the stereo row check (``row_tolerance``); False: off.
 
         Returns
         -------
@@ -443,10 +458,17 @@ class InputModel:
         references = tuple(H[visible[:, k], k] for k in range(n_seg))
         order_test = _order_test_works(H, visible)
         spread = () if max_novelty is None else tuple(_spread(r) for r in references)
+        row_tol = np.full((n_seg, 2), np.inf)
+        for k in range(n_seg) if stereo_rows else ():
+            frames = np.flatnonzero(both[:, k])
+            if len(frames) >= MIN_CHECK_FRAMES:
+                dy = np.array([_row_extent(descriptions[i].left.points[k])
+                               - _row_extent(descriptions[i].right.points[k]) for i in frames])
+                row_tol[k] = 2 * np.quantile(np.abs(dy), 0.99, axis=0) + ROW_MARGIN_PX
         gap_tol = np.maximum(scale[:, :-1], scale[:, 1:]) if n_seg > 1 else np.zeros((2, 0))
         model = cls(min_area, base_point, base_tol, adjacent, np.where(adjacent, gap_tol, np.inf),
                     sign, references, n, order_test, spread,
-                    None if max_novelty is None else float(max_novelty))
+                    None if max_novelty is None else float(max_novelty), row_tol)
         return model, H, problems
 
     # ------------------------------------------------------------------ checking
@@ -531,6 +553,46 @@ class InputModel:
             out[rows, k] = dist > self.max_novelty * np.maximum(spread[idx].mean(axis=1), 1e-12)
         return out
 
+    @property
+    def _row_tolerance(self) -> np.ndarray:
+        n = self.n_segments
+        return np.full((n, 2), np.inf) if self.row_tolerance is None else np.asarray(self.row_tolerance, float)
+
+    def row_mismatch(self, descriptions) -> np.ndarray:
+        """Which segments span rows in the two cameras too different to be one object.
+
+        Parameters
+        ----------
+        descriptions : sequence of snakelab.descriptors.StereoDescription
+            The frames.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, n_seg), bool
+            True where a segment with a descriptor has its topmost or bottommost edge row
+            in the left view more than ``row_tolerance`` from the right view's (all False
+            when the check is off).
+
+        Examples
+        --------
+        >>> from snakelab.descriptors import StereoDescription
+        >>> from snakelab.segmentation import SegmentEdges
+        >>> model = InputModel.off(1)
+        >>> e = SegmentEdges((np.array([[1, 0], [1, 9]]),), np.array([5]))
+        >>> d = StereoDescription(np.zeros((1, 8)), e, e)
+        >>> model.row_mismatch([d]).tolist()
+        [[False]]
+        """
+        tol = self._row_tolerance
+        out = np.zeros((len(descriptions), len(tol)), bool)
+        if not np.isfinite(tol).any():
+            return out
+        for i, d in enumerate(descriptions):
+            for k in np.flatnonzero(d.visible & np.isfinite(tol).any(axis=1)):
+                dy = np.abs(_row_extent(d.left.points[k]) - _row_extent(d.right.points[k]))
+                out[i, k] = bool(np.any(dy > tol[k]))
+        return out
+
     def check(self, descriptions) -> list[str]:
         """What in these frames contradicts the training frames.
 
@@ -612,6 +674,14 @@ class InputModel:
 
 NOVELTY_NEIGHBORS = 3
 """Nearest training descriptors the novelty check averages over (see ``InputModel``)."""
+
+ROW_MARGIN_PX = 4.0
+"""Pixels added to the stereo row check's learned tolerance (``InputModel.row_tolerance``)."""
+
+
+def _row_extent(points: np.ndarray) -> np.ndarray:
+    """Topmost and bottommost row [px] of a segment's edge points (NaN if none)."""
+    return np.array([points[:, 1].min(), points[:, 1].max()], float) if len(points) else np.full(2, np.nan)
 
 
 def _spread(ref: np.ndarray) -> np.ndarray:
@@ -701,6 +771,10 @@ class StereoPipeline(BaseEstimator):
         descriptor farther from the training descriptors than this factor times their
         own neighbour distances is NaN, not estimated (default ``DEFAULT_MAX_NOVELTY``).
         None: off.
+    stereo_check : bool
+        The stereo row check (``InputModel.row_tolerance``): a segment whose top or bottom
+        edge row differs between the cameras more than in training is NaN (a distractor
+        merged into its mask in one view). False: off.
 
     Attributes
     ----------
@@ -741,7 +815,7 @@ class StereoPipeline(BaseEstimator):
                  n_bins=_desc.DEFAULT_N_BINS, sigma=_desc.DEFAULT_SIGMA, normalize=False,
                  min_points=1, min_area_fraction=0.2, estimator=None, fit_frame=0, roi=None,
                  roi_margin=16, on_suspicious_input="warn", progress=False,
-                 max_novelty=DEFAULT_MAX_NOVELTY):
+                 max_novelty=DEFAULT_MAX_NOVELTY, stereo_check=True):
         self.segment_colors = segment_colors
         self.n_clusters = n_clusters
         self.segmenter_options = segmenter_options
@@ -757,6 +831,7 @@ class StereoPipeline(BaseEstimator):
         self.on_suspicious_input = on_suspicious_input
         self.progress = progress
         self.max_novelty = max_novelty
+        self.stereo_check = stereo_check
 
     # ------------------------------------------------------------------ pieces
     def _descriptor_options(self) -> dict:
@@ -777,6 +852,11 @@ class StereoPipeline(BaseEstimator):
         return check_number_range(self.max_novelty, "max_novelty", 0.0, 1000.0,
                                   "(factor of the training distances), or None", low_open=True)
 
+    def _check_stereo_check(self) -> bool:
+        if not isinstance(self.stereo_check, (bool, np.bool_)):
+            raise TypeError(f"stereo_check must be True or False, got {self.stereo_check!r}")
+        return bool(self.stereo_check)
+
     def _segmenter_options(self) -> dict:
         """``ROBUST_SEGMENTATION`` under the given ``segmenter_options`` (which win)."""
         opts = self.segmenter_options
@@ -785,9 +865,10 @@ class StereoPipeline(BaseEstimator):
         return {**ROBUST_SEGMENTATION, **(opts or {})}
 
     def _trusted(self, descriptions) -> np.ndarray:
-        """The descriptors of a batch, ``(n, n_seg, 2 n_bins)``, NaN where not visible or novel."""
+        """The descriptors of a batch, ``(n, n_seg, 2 n_bins)``, NaN where not visible, novel or
+        failing the stereo row check."""
         H = np.stack([d.descriptors for d in descriptions])
-        novel = self.input_model_.novel(H)
+        novel = self.input_model_.novel(H) | self.input_model_.row_mismatch(descriptions)
         if novel.any():
             H = H.copy()
             H[novel] = np.nan
@@ -912,7 +993,7 @@ class StereoPipeline(BaseEstimator):
     @classmethod
     def from_fitted(cls, segmenter: ColorSegmenter, estimator: ConfigurationEstimator,
                     roi=None, *, lefts=None, rights=None, min_area_fraction=0.2,
-                    on_suspicious_input="warn", max_novelty=DEFAULT_MAX_NOVELTY,
+                    on_suspicious_input="warn", max_novelty=DEFAULT_MAX_NOVELTY, stereo_check=True,
                     **descriptor_options) -> StereoPipeline:
         """A ready pipeline from an already fitted segmenter and estimator.
 
@@ -940,6 +1021,8 @@ class StereoPipeline(BaseEstimator):
             When a frame contradicts the training images: ``SuspiciousInputWarning``,
             ``ValueError``, or nothing.
         max_novelty : float or None
+            As for ``StereoPipeline``; unused without training images.
+        stereo_check : bool
             As for ``StereoPipeline``; unused without training images.
         **descriptor_options
             ``n_bins``, ``sigma``, ``normalize``, ``min_points``.
@@ -973,10 +1056,11 @@ class StereoPipeline(BaseEstimator):
                    estimator=estimator, roi=None if roi is None else roi_,
                    min_area_fraction=min_area_fraction,
                    on_suspicious_input=on_suspicious_input, max_novelty=max_novelty,
-                   **descriptor_options)
+                   stereo_check=stereo_check, **descriptor_options)
         opts = pipe._descriptor_options()
         fraction = pipe._check_min_area_fraction()
         pipe._check_on_suspicious()
+        pipe._check_stereo_check()
         if estimator.n_features_in_ != 2 * opts["n_bins"]:
             raise ValueError(f"the estimator expects {estimator.n_features_in_} features, the "
                              f"descriptor gives 2 * n_bins = {2 * opts['n_bins']}")
@@ -990,7 +1074,8 @@ class StereoPipeline(BaseEstimator):
             if not descs:
                 raise ValueError("lefts and rights must hold at least one training image each")
             model, _, problems = InputModel.learn(descs, image_size, fraction,
-                                                  opts["min_points"], pipe._check_max_novelty())
+                                                  opts["min_points"], pipe._check_max_novelty(),
+                                                  pipe._check_stereo_check())
             pipe._report(problems, "in the training images")
         pipe.segmenter_ = segmenter
         pipe.estimator_ = estimator
@@ -1083,7 +1168,7 @@ class StereoPipeline(BaseEstimator):
         descs = self._describe_pairs(lefts, rights, segmenter=seg, image_size=image_size, roi=roi,
                                      min_area=0, opts=opts, progress=self.progress)
         model, H, problems = InputModel.learn(descs, image_size, fraction, opts["min_points"],
-                                              self._check_max_novelty())
+                                              self._check_max_novelty(), self._check_stereo_check())
         self._report(problems, "in the training frames")
         est = ConfigurationEstimator() if self.estimator is None else clone(self.estimator)
         est.fit(H, E)
@@ -1361,6 +1446,7 @@ class StereoPipeline(BaseEstimator):
             pipe._check_min_area_fraction()
             pipe._check_on_suspicious()
             pipe._check_max_novelty()
+            pipe._check_stereo_check()
             pipe._segmenter_options()
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{where}: the saved parameters fail validation: {exc}") from None

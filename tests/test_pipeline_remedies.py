@@ -119,3 +119,32 @@ def test_the_default_removes_a_segment_reduced_to_its_rim(data, robust):
     assert rim.areas[2] < 20  # the opening took the one-pixel rim away
     P = robust.predict(left, right)
     assert np.isnan(P[2]).all() and np.isfinite(P[:2]).all()
+
+
+def _stretched_in_one_view(frame, k, height=30):
+    """The frame with a blob of segment k's colour stuck on top of it in the right view only."""
+    right = frame.right.copy()
+    mask = frame.masks_right[k]
+    ys, xs = np.nonzero(mask)
+    top = ys.min()
+    x = int(xs[ys == top].mean())
+    right[max(top - height, 0):top + 1, x - 7:x + 7] = np.median(frame.right[mask], axis=0)
+    return frame.left, right
+
+
+def test_the_stereo_row_check_flags_a_segment_stretched_in_one_view(data, robust):
+    frames, _, _ = data
+    model = robust.input_model_
+    assert model.row_tolerance.shape == (3, 2) and np.isfinite(model.row_tolerance).all()
+    clean = robust._describe_fitted([f.left for f in frames[50:60]], [f.right for f in frames[50:60]], False)
+    assert not model.row_mismatch(clean).any()  # held-out clean frames pass
+    frame = frames[57]
+    left, right = _stretched_in_one_view(frame, 2)
+    d = robust._describe_fitted([left], [right], False)
+    assert model.row_mismatch(d).tolist() == [[False, False, True]]
+    P = robust.predict(left, right)
+    assert np.isnan(P[2]).all() and np.isfinite(P[:2]).all()
+    off = _fit(data, stereo_check=False)
+    assert np.isinf(off.input_model_.row_tolerance).all() and not off.input_model_.row_mismatch(d).any()
+    with pytest.raises(TypeError, match="stereo_check must be True or False"):
+        _fit(data, stereo_check="yes")

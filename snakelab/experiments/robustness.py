@@ -20,7 +20,8 @@ The errors (overall, per segment, geodesic; ``snakelab.metrics``) are against th
 
 The variants (``VARIANTS``) are the remedies, measured the same way: ``before`` is the
 pipeline as it was before this study (the paper's whole-frame labelling, no novelty check);
-``remedies`` the default pipeline (``pipeline.ROBUST_SEGMENTATION`` and the novelty check);
+``remedies`` the default pipeline (``pipeline.ROBUST_SEGMENTATION``, the novelty check and the
+stereo row check);
 ``remedies + white balance`` adds the grey-world chroma normalisation of the segmenter;
 ``randomized`` is ``before`` trained with domain randomisation (``randomized_frame``: random
 backgrounds, clutter, occluders, rig moves, resolutions and image shifts on the training
@@ -305,7 +306,7 @@ def _pipeline(spec, estimator) -> StereoPipeline:
     seg = {"white_balance": True} if spec["white_balance"] else {}
     if spec["segmentation"] == "paper":
         return StereoPipeline(segmenter_options={**PAPER_SEGMENTATION, **seg}, max_novelty=None,
-                              estimator=estimator, on_suspicious_input="ignore")
+                              stereo_check=False, estimator=estimator, on_suspicious_input="ignore")
     return StereoPipeline(segmenter_options=seg or None, estimator=estimator, on_suspicious_input="ignore")
 
 
