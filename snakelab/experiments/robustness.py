@@ -76,11 +76,18 @@ SHIFTS = MappingProxyType({
 """The study's shifts: ``name -> (what the strength is, strengths)``, read-only."""
 
 LEVELS = MappingProxyType({
-    "full": MappingProxyType({"n_train": 600, "n_test": 100, "strengths": None}),
-    "quick": MappingProxyType({"n_train": 60, "n_test": 6, "strengths": MappingProxyType({
-        name: (values[len(values) // 2],) for name, (_, values) in SHIFTS.items()})}),
+    "full": MappingProxyType({"n_train": 600, "n_test": 100, "strengths": None, "variants": None}),
+    "quick": MappingProxyType({"n_train": 60, "n_test": 10, "strengths": MappingProxyType({
+        "brightness": (0.7, 1.3), "rig_rotation": (1.0,), "near_marker": (1,)}),
+        "variants": ("before", "remedies")}),
+    "chapter": MappingProxyType({"n_train": 300, "n_test": 40, "strengths": MappingProxyType({
+        "noise": (8.0,), "blur": (1.0,), "brightness": (0.7, 1.3), "white_balance": (0.2,), "jpeg": (30,),
+        "background": ("fabric",), "near_marker": (1,), "occlusion": (3.5,), "rig_rotation": (1.0,)}),
+        "variants": ("before", "remedies")}),
 })
-"""Sizes of the reproduce section: training and test frames, strengths (None: ``SHIFTS``)."""
+"""Sizes of the study: training and test frames, strengths (None: ``SHIFTS``) and variants (None:
+``VARIANTS``). ``full`` and ``quick`` are the reproduce section's; ``chapter`` is chapter 10's
+small run (the targets' settings and one strength of most shifts, a minute or two)."""
 
 VARIANTS = MappingProxyType({
     "before": MappingProxyType({"segmentation": "paper", "white_balance": False, "randomized": False}),
@@ -505,13 +512,14 @@ def reproduce_section(ctx) -> dict:
 
     cfg = LEVELS[ctx.level]
     strengths = None if cfg["strengths"] is None else {k: tuple(v) for k, v in cfg["strengths"].items()}
+    variants = list(VARIANTS) if cfg["variants"] is None else list(cfg["variants"])
     manifest = {"n_train": cfg["n_train"], "n_test": cfg["n_test"],
                 "strengths": strengths or {k: list(v) for k, (_, v) in SHIFTS.items()},
-                "variants": list(VARIANTS), "benchmark": dict(STANDARD_BENCHMARK["render_options"]),
+                "variants": variants, "benchmark": dict(STANDARD_BENCHMARK["render_options"]),
                 # the study also runs these modules' code (the section's own is added by reproduce)
                 "code": code_digest(("shifts", "render", "camera", "pipeline", "segmentation"))}
     return {"robustness": ctx.cached("robustness", manifest, lambda: robustness_study(
-        ctx.dataset, cfg["n_train"], cfg["n_test"], strengths=strengths, n_jobs=ctx.n_jobs,
+        ctx.dataset, cfg["n_train"], cfg["n_test"], strengths=strengths, variants=variants, n_jobs=ctx.n_jobs,
         progress=ctx.progress))}
 
 

@@ -16,5 +16,5 @@ Examples
 __all__ = ["CHAPTERS"]
 
 CHAPTERS = ("chapter00", "chapter01", "chapter02", "chapter02b", "chapter03", "chapter04", "chapter05",
-            "chapter06", "chapter07")
+            "chapter06", "chapter07", "chapter10")
 """The solution modules, one per chapter (``snakelab.solutions.<name>``)."""
