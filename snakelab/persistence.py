@@ -30,23 +30,25 @@ Fitted library objects are stored by their *public* state:
 The persistence protocol: a model inside another
 ------------------------------------------------
 A fitted model class can be saved *inside* another saved model (an estimator inside a
-``StereoPipeline``) when it implements the two hooks every snakelab model already has:
+``StereoPipeline``) when it implements one of two pairs of hooks:
 
-* ``model.save(path) -> (npz_path, json_path)``, writing through ``save_model`` (one
-  ``kind``, e.g. ``"ConfigurationEstimator"``);
-* the class method ``Class.load(path) -> model``, reading through ``load_model`` with the
-  same ``kind``, checking what it reads and rebuilding the model exactly (or raising
-  ``ValueError``).
+* the state hooks (preferred): ``model.state() -> (payload, arrays)``, a JSON-serialisable
+  payload and plain arrays, and the class method ``Class.from_state(payload, arrays,
+  where) -> model``, which checks what it is given and rebuilds the model exactly (or
+  raises ``ValueError`` naming ``where``);
+* the file hooks: ``model.save(path) -> (npz_path, json_path)``, writing through
+  ``save_model``, and the class method ``Class.load(path) -> model``, reading through
+  ``load_model``.
 
-``embed_model(model, prefix)`` calls ``model.save`` into a temporary folder and returns the
-model's manifest and arrays (renamed ``prefix + name``) for the container's own
-``save_model``; the container's manifest keeps the class (``module.qualname``, a module of
-this package) beside them. ``restore_model(meta, arrays, prefix, where)`` writes that pair
-back to a temporary folder, unchanged, and rebuilds the model with its class's own
-``load``, so every check of that class runs (versions, digests, probe predictions). A new
-estimator class (issue 15's) plugs in by implementing ``save``/``load`` alone; nothing here
-or in the container names it. The container's arrays digest covers the embedded model's
-arrays, so a tampered embedded model fails the container's own load first.
+``embed_model(model, prefix)`` returns the model's payload (or its own manifest, written
+by ``save`` into a temporary folder) and its arrays renamed ``prefix + name``, for the
+container's own ``save_model``; the container's manifest keeps the class
+(``module.qualname``, a module of this package) beside them. ``restore_model(meta, arrays,
+prefix, where)`` rebuilds the model with its class's ``from_state`` (or writes the pair back
+to a temporary folder, unchanged, and calls its ``load``), so every check of that class runs.
+A new estimator class plugs in by implementing either pair; nothing here or in the container
+names it. The container's arrays digest covers the embedded model's arrays, so a tampered
+embedded model fails the container's own load first.
 
 Examples
 --------
@@ -737,23 +739,33 @@ def _class_path(model) -> str:
     return f"{cls.__module__}.{cls.__qualname__}"
 
 
+def _hooks(cls) -> str | None:
+    """Which persistence hooks a model class has: "state", "file" or None."""
+    if callable(getattr(cls, "state", None)) and callable(getattr(cls, "from_state", None)):
+        return "state"
+    if callable(getattr(cls, "save", None)) and callable(getattr(cls, "load", None)):
+        return "file"
+    return None
+
+
 def embed_model(model, prefix: str) -> tuple[dict, dict]:
     """A fitted model's own saved form, to store inside another model's files.
 
     Parameters
     ----------
     model : object
-        A fitted model whose class implements the persistence protocol (``save(path)``
-        through ``save_model``, ``Class.load(path)`` through ``load_model``; see the
-        module docstring), defined in a module of this package.
+        A fitted model whose class implements the persistence protocol (``state`` /
+        ``from_state``, or ``save`` / ``load``; see the module docstring), defined in a
+        module of this package.
     prefix : str
         Prepended to the names of its arrays (e.g. ``"estimator/"``).
 
     Returns
     -------
     meta : dict
-        ``{"class": "snakelab.<module>.<Class>", "manifest": {...}}``: the model's JSON
-        manifest as its ``save`` wrote it, JSON-serialisable.
+        ``{"class": "snakelab.<module>.<Class>", "payload": {...}}`` (state hooks) or
+        ``{"class": ..., "manifest": {...}}`` (the manifest ``save`` wrote),
+        JSON-serialisable.
     arrays : dict of str to numpy.ndarray
         Its arrays, named ``prefix + name``.
 
@@ -776,11 +788,16 @@ def embed_model(model, prefix: str) -> tuple[dict, dict]:
     True
     """
     path = _class_path(model)
-    if not (callable(getattr(model, "save", None)) and callable(getattr(type(model), "load", None))):
+    hooks = _hooks(type(model))
+    if hooks is None:
         raise TypeError(f"{type(model).__name__} cannot be saved inside another model: it needs "
-                        "save(path) and a class method load(path) (snakelab.persistence protocol)")
+                        "state() and a class method from_state(payload, arrays, where), or save(path) "
+                        "and a class method load(path) (snakelab.persistence protocol)")
     if not _CLASS_PATH.match(path):
         raise TypeError(f"only models of snakelab's own classes can be saved inside another model, got {path}")
+    if hooks == "state":
+        payload, own = model.state()
+        return {"class": path, "payload": payload}, {prefix + k: np.asarray(v) for k, v in own.items()}
     with tempfile.TemporaryDirectory(prefix="snakelab-embed-") as tmp:
         npz_path, json_path = model_paths(model.save(Path(tmp) / "model")[0])
         manifest = json.loads(json_path.read_text(encoding="utf-8"))
@@ -822,7 +839,6 @@ def restore_model(meta, arrays: Mapping, prefix: str, where: str):
     ValueError: demo: 'os.system' is not a class of snakelab; refusing to load it
     """
     path = require(meta, "class", "str", where)
-    manifest = require(meta, "manifest", "dict", where)
     if not _CLASS_PATH.match(path):
         raise ValueError(f"{where}: {path!r} is not a class of snakelab; refusing to load it")
     module_name, _, name = path.rpartition(".")
@@ -830,10 +846,19 @@ def restore_model(meta, arrays: Mapping, prefix: str, where: str):
         cls = getattr(importlib.import_module(module_name), name)
     except (ImportError, AttributeError):
         raise ValueError(f"{where}: this snakelab has no class {path} (saved by another version?)") from None
-    if not isinstance(cls, type) or not callable(getattr(cls, "load", None)):
+    hooks = _hooks(cls) if isinstance(cls, type) else None
+    own = {k[len(prefix):]: np.asarray(v) for k, v in arrays.items() if k.startswith(prefix)}
+    if "payload" in meta:
+        if hooks != "state":
+            raise ValueError(f"{where}: {path} has no from_state(payload, arrays, where) to rebuild it with")
+        try:
+            return cls.from_state(require(meta, "payload", "dict", where), own, "its state")
+        except ValueError as exc:
+            raise ValueError(f"{where}: the embedded {name} cannot be restored: {exc}") from None
+    manifest = require(meta, "manifest", "dict", where)
+    if hooks is None or not callable(getattr(cls, "load", None)):
         raise ValueError(f"{where}: {path} is not a model class with load(path)")
     uid = require(manifest, "id", "str", where)
-    own = {k[len(prefix):]: np.asarray(v) for k, v in arrays.items() if k.startswith(prefix)}
     buffer = io.BytesIO()
     np.savez(buffer, **{_ID_KEY: np.array(uid)}, **own)
     text = json.dumps(manifest, indent=1, allow_nan=False)

@@ -149,7 +149,7 @@ def test_a_tampered_embedded_estimator_fails_its_own_checks():
 
 
 def test_the_protocol_refuses_models_without_it():
-    with pytest.raises(TypeError, match="needs save\\(path\\) and a class method load\\(path\\)"):
+    with pytest.raises(TypeError, match=r"needs state\(\) and a class method from_state.*or save\(path\)"):
         persistence.embed_model(object(), "x/")
 
     class Foreign:
@@ -162,6 +162,31 @@ def test_the_protocol_refuses_models_without_it():
 
     with pytest.raises(TypeError, match="only models of snakelab's own classes"):
         persistence.embed_model(Foreign(), "x/")
+
+
+def test_the_state_hooks_are_preferred_when_the_class_has_them(monkeypatch):
+    calls = []
+
+    def state(self):
+        calls.append("state")
+        return {"n": 1}, {"w": np.arange(3.0)}
+
+    def from_state(cls, payload, arrays, where):
+        calls.append(("from_state", payload, sorted(arrays)))
+        if arrays["w"][0] != 0.0:
+            raise ValueError(f"{where}: w was changed")
+        return "rebuilt"
+
+    monkeypatch.setattr(ConfigurationEstimator, "state", state, raising=False)
+    monkeypatch.setattr(ConfigurationEstimator, "from_state", classmethod(from_state), raising=False)
+    meta, arrays = persistence.embed_model(ConfigurationEstimator(), "estimator/")
+    assert meta == {"class": "snakelab.estimation.ConfigurationEstimator", "payload": {"n": 1}}
+    assert list(arrays) == ["estimator/w"]
+    assert persistence.restore_model(meta, arrays, "estimator/", "demo") == "rebuilt"
+    assert calls == ["state", ("from_state", {"n": 1}, ["w"])]
+    arrays["estimator/w"] = arrays["estimator/w"] + 1
+    with pytest.raises(ValueError, match="demo: the embedded ConfigurationEstimator cannot be restored: its state: w"):
+        persistence.restore_model(meta, arrays, "estimator/", "demo")
 
 
 def test_saving_needs_a_fitted_pipeline_and_loading_an_existing_file(tmp_path):
