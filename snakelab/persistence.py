@@ -83,7 +83,7 @@ from scipy.spatial import KDTree, cKDTree
 from ._files import atomic_write, atomic_write_text, json_default
 
 __all__ = ["FORMAT_VERSION", "arrays_digest", "check_restored", "embed_model", "load_model", "model_paths",
-           "rbf_restore", "rbf_state", "require", "require_array", "restore_model", "save_model",
+           "rbf_restore", "rbf_state", "require", "require_array", "require_arrays", "restore_model", "save_model",
            "sklearn_restore", "sklearn_state", "software_versions"]
 
 FORMAT_VERSION = 2
@@ -402,6 +402,50 @@ def require_array(arrays: Mapping[str, np.ndarray], key: str, where: str, *,
     if ndim is not None and a.ndim != ndim:
         raise ValueError(f"{where}: array {key!r} must have {ndim} axes, got shape {a.shape}")
     return a
+
+
+def require_arrays(arrays: Mapping[str, np.ndarray], layout: Mapping[str, tuple], where: str,
+                   prefix: str = "") -> dict:
+    """Copies of several arrays of a loaded model, each of a required shape and dtype kind.
+
+    Parameters
+    ----------
+    arrays : mapping of str to numpy.ndarray
+        The loaded arrays (``prefix + name``).
+    layout : mapping of str to (tuple of int, str)
+        ``name -> (shape, kind)``, ``kind`` a ``numpy.dtype.kind`` (``"f"``, ``"i"``,
+        ``"u"``, ``"b"``).
+    where : str
+        The file, for the message.
+    prefix : str
+        Prepended to each name.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``name -> copy`` (without the prefix).
+
+    Raises
+    ------
+    ValueError
+        An array missing or of another shape or kind.
+
+    Examples
+    --------
+    >>> require_arrays({"m/w": np.ones((2, 3))}, {"w": ((2, 3), "f")}, "m.npz", "m/")["w"].shape
+    (2, 3)
+    >>> require_arrays({"w": np.ones(2)}, {"w": ((3,), "f")}, "m.npz")
+    Traceback (most recent call last):
+    ...
+    ValueError: m.npz: w must be f-typed of shape (3,), got float64 (2,)
+    """
+    out = {}
+    for name, (shape, kind) in layout.items():
+        a = require_array(arrays, prefix + name, where)
+        if a.shape != tuple(shape) or a.dtype.kind != kind:
+            raise ValueError(f"{where}: {name} must be {kind}-typed of shape {tuple(shape)}, got {a.dtype} {a.shape}")
+        out[name] = a.copy()
+    return out
 
 
 # ---------------------------------------------------------------- scikit-learn objects

@@ -322,26 +322,20 @@ class InputModel:
             raise ValueError(f"{where}: n_segments {n} / n_spread {n_spread} are not a model's")
         shapes = {"min_area": (2, n), "base_point": (2, 2), "base_tolerance": (2,), "adjacent": (n - 1,),
                   "gap_tolerance": (2, n - 1), "disparity_sign": (n,)}
-        fields = {}
-        for name, kind in cls._ARRAYS.items():
-            a = persistence.require_array(arrays, prefix + name, where)
-            if a.shape != shapes[name] or a.dtype.kind != kind:
-                raise ValueError(f"{where}: {name} must be {kind}-typed of shape {shapes[name]}, got "
-                                 f"{a.dtype} {a.shape}")
-            fields[name] = a.copy()
+        fields = persistence.require_arrays(arrays, {k: (shapes[k], kind) for k, kind in cls._ARRAYS.items()},
+                                            where, prefix)
         refs = tuple(persistence.require_array(arrays, f"{prefix}references/{k}", where, ndim=2).copy()
                      for k in range(n))
         spread = tuple(persistence.require_array(arrays, f"{prefix}spread/{k}", where, ndim=1).copy()
                        for k in range(n_spread))
         if any(len(sp) not in (0, len(r)) for sp, r in zip(spread, refs, strict=False)):
             raise ValueError(f"{where}: the reference spreads do not match the references")
-        rows = persistence.require_array(arrays, prefix + "row_tolerance", where)
-        if rows.shape != (n, 2) or rows.dtype.kind != "f" or np.any(np.isnan(rows)) or np.any(rows < 0):
-            raise ValueError(f"{where}: row_tolerance must be non-negative floats of shape {(n, 2)}, got "
-                             f"{rows.dtype} {rows.shape}")
+        rows = persistence.require_arrays(arrays, {"row_tolerance": ((n, 2), "f")}, where, prefix)["row_tolerance"]
+        if np.any(np.isnan(rows)) or np.any(rows < 0):
+            raise ValueError(f"{where}: row_tolerance must be non-negative")
         return cls(**fields, references=refs, n_frames=req(meta, "n_frames", "int", where),
                    order_test=req(meta, "order_test", "bool", where), reference_spread=spread,
-                   max_novelty=req(meta, "max_novelty", "float_or_none", where), row_tolerance=rows.copy())
+                   max_novelty=req(meta, "max_novelty", "float_or_none", where), row_tolerance=rows)
 
     # ------------------------------------------------------------------ learning
     @classmethod

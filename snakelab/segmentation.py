@@ -781,13 +781,7 @@ class ColorSegmenter(BaseEstimator):
         shapes = {"cluster_centers_": ((n_clusters, 2), "f"), "cluster_segment_": ((n_clusters,), "i"),
                   "segment_ab_": ((n_seg, 2), "f"), "cluster_lut_": ((256, 256), "u"),
                   "label_lut_": ((256, 256), "u"), "channel_means_": ((3,), "f")}
-        fitted = {}
-        for name, (shape, kind) in shapes.items():
-            a = persistence.require_array(arrays, prefix + name, where)
-            if a.shape != shape or a.dtype.kind != kind:
-                raise ValueError(f"{where}: {name} must be {kind}-typed of shape {shape}, got "
-                                 f"{a.dtype} {a.shape}")
-            fitted[name] = a.copy()
+        fitted = persistence.require_arrays(arrays, shapes, where, prefix)
         if fitted["label_lut_"].max() > n_seg or fitted["cluster_lut_"].max() >= n_clusters:
             raise ValueError(f"{where}: the label tables name segments or clusters that do not exist")
         seg.kmeans_ = None
