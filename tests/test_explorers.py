@@ -45,9 +45,17 @@ def test_draw_estimate_lists_every_segment_and_marks_the_unseen_one():
     assert [f"segment {k}" in text for k in (1, 2, 3)] == [True, True, True]
     assert text.count("not seen") == 1 and "2.0 deg" in text
     (ax,) = fig.axes
-    assert ax.get_title() == "t" and len(ax.get_legend().get_texts()) == 2
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert ax.get_title() == "t" and legend[:2] == ["true backbone", "estimated backbone"]
+    assert "segment 1: geodesic" in legend[2] and "2.0°" in legend[3] and legend[4] == "segment 3: not seen"
     with pytest.raises(ValueError, match="camera"):
         X.draw_estimate(Figure(), frame, ROBOT, RIG, E, E, camera="middle")
+
+
+def test_the_angle_table_labels_its_columns_and_never_prints_a_negative_zero():
+    E = np.array([[-1e-4, 0.2, -0.3]])
+    table = X.estimate_table(E, E)
+    assert "(α, β, γ)" in table and "-0.0" not in table and "+0.0, +11.5, -17.2" in table
 
 
 def test_draw_descriptor_reports_no_change_at_the_median_centre_and_a_change_elsewhere():
@@ -83,6 +91,19 @@ def test_frame_browser_moves_through_the_frames():
     ex.controls["camera"].value = "right"
     with pytest.raises(ValueError, match="one shape"):
         X.frame_browser([], E, E[:1], ROBOT, RIG)
+
+
+def test_frame_browser_starts_at_the_frame_asked_for():
+    E = ROBOT.euler_targets(CONFIGS)
+    frames = [render_stereo(ROBOT, RIG, c, i) for i, c in enumerate(CONFIGS)]
+    ex = X.frame_browser(frames, E, E + 0.01, ROBOT, RIG, labels=["a", "b"], start=1)
+    first = ex.image.value
+    assert ex.controls["frame"].value == 1
+    ex.controls["frame"].value = 0
+    ex.controls["frame"].value = 1
+    assert ex.image.value == first
+    with pytest.raises(ValueError, match=r"start must be a frame index in \[0, 1\]"):
+        X.frame_browser(frames, E, E, ROBOT, RIG, start=2)
 
 
 def test_descriptor_explorer_changes_bins_and_sigma():

@@ -335,6 +335,19 @@ def _draw_robot_2d(ax, robot, rig, config, camera: str, *, linestyle="-", lw=2.0
         start = px[-1]
 
 
+def _angles_text(angles) -> str:
+    """Angles [rad] as signed degrees to 0.1, without a negative zero."""
+    return ", ".join(f"{np.round(v, 1) + 0.0:+.1f}" for v in np.degrees(angles))
+
+
+def _error_labels(E_true, E_est) -> list[str]:
+    """Per segment, its geodesic and largest per-axis error [deg], one label each."""
+    err = np.degrees(metrics.angle_errors(E_est, E_true))
+    geo = np.degrees(metrics.geodesic_errors(E_est, E_true))
+    return [f"segment {k + 1}: geodesic {geo[k]:.1f}°, largest axis {np.max(err[k]):.1f}°" if np.isfinite(geo[k])
+            else f"segment {k + 1}: not seen" for k in range(len(E_true))]
+
+
 def estimate_table(E_true, E_est) -> str:
     """An HTML table of every segment's true and estimated angles and its errors.
 
@@ -353,18 +366,18 @@ def estimate_table(E_true, E_est) -> str:
     --------
     >>> E = np.zeros((2, 3))
     >>> table = estimate_table(E, E + np.radians([[1.0, 0, 0], [np.nan] * 3]))
-    >>> "segment 2" in table and "not seen" in table and "1.0 deg" in table
+    >>> "segment 2" in table and "not seen" in table and "1.0 deg" in table and "-0.0" not in table
     True
     """
     E_true, E_est = np.asarray(E_true, dtype=float), np.asarray(E_est, dtype=float)
     err = np.degrees(metrics.angle_errors(E_est, E_true))
     geo = np.degrees(metrics.geodesic_errors(E_est, E_true))
-    rows = ["<tr><th>segment</th><th>true [deg]</th><th>estimated [deg]</th><th>largest axis error</th>"
-            "<th>geodesic error</th></tr>"]
+    rows = ["<tr><th>segment</th><th>true (α, β, γ) [deg]</th><th>estimated (α, β, γ) [deg]</th>"
+            "<th>largest axis error</th><th>geodesic error</th></tr>"]
     for k in range(len(E_true)):
-        t = ", ".join(f"{v:+.1f}" for v in np.degrees(E_true[k]))
+        t = _angles_text(E_true[k])
         seen = np.isfinite(E_est[k]).all()
-        e = ", ".join(f"{v:+.1f}" for v in np.degrees(E_est[k])) if seen else "not seen"
+        e = _angles_text(E_est[k]) if seen else "not seen"
         worst = f"{np.max(err[k]):.1f} deg" if seen else "-"
         rows.append(f"<tr><td>segment {k + 1}</td><td>{t}</td><td>{html.escape(e)}</td><td>{worst}</td>"
                     f"<td>{geo[k]:.1f} deg</td></tr>")
@@ -372,11 +385,13 @@ def estimate_table(E_true, E_est) -> str:
 
 
 def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left", crop=None, title=None) -> str:
-    """A test frame with the estimated robot (dashed, white rim) drawn over the true one (solid, black rim).
+    """A test frame with the estimated robot (thin, dashed, white rim) over the true one (wide, black rim).
 
     The estimate is drawn as the robot whose end disks have the estimated angles
-    (``configurations_from_euler``), projected into the camera; the text panel lists every
-    segment's true and estimated angles and its errors.
+    (``configurations_from_euler``), projected into the camera, thinner than the true
+    backbone so that the true one shows on both sides of it. Beside the image (outside it,
+    so nothing covers the robot): the legend and every segment's geodesic and largest
+    per-axis error in the legend, so that a static image of the figure carries the errors too.
 
     Parameters
     ----------
@@ -438,17 +453,20 @@ def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left"
     ax = fig.add_subplot()
     show_image(ax, image, title, crop=crop)
     dashed = (0, (2, 1.5))
-    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_true), camera)
-    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_est), camera, linestyle=dashed, outline="white")
-    rim = [withStroke(linewidth=4.5, foreground=c) for c in ("k", "white")]
-    handles = [Line2D([], [], color="0.55", lw=2, path_effects=[rim[0]]),
-               Line2D([], [], color="0.55", lw=2, ls=dashed, path_effects=[rim[1]])]
-    ax.legend(handles, ["true backbone", "estimated backbone"], loc="best", fontsize=7, framealpha=0.85,
-              facecolor="0.8")
+    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_true), camera, lw=4.5)
+    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_est), camera, linestyle=dashed, lw=1.6,
+                   outline="white")
+    rims = [withStroke(linewidth=7.0, foreground="k"), withStroke(linewidth=4.0, foreground="white")]
+    handles = [Line2D([], [], color="0.55", lw=4.5, path_effects=[rims[0]]),
+               Line2D([], [], color="0.55", lw=1.6, ls=dashed, path_effects=[rims[1]])]
+    handles += [Line2D([], [], color=segment_color(k, robot.colors), lw=4.5) for k in range(len(E_true))]
+    ax.legend(handles, ["true backbone", "estimated backbone", *_error_labels(E_true, E_est)], loc="upper left",
+              bbox_to_anchor=(1.03, 1.0), fontsize=7, facecolor="0.9", borderaxespad=0.0)
     return estimate_table(E_true, E_est)
 
 
-def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, continuous_update: bool = False) -> Explorer:
+def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, start: int = 0,
+                  continuous_update: bool = False) -> Explorer:
     """A slider over test frames: the estimated robot drawn over the true one, with the per-segment errors.
 
     Parameters
@@ -463,6 +481,8 @@ def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, continuous_
         The cameras.
     labels : sequence of str or None
         A title per frame (default: "test frame i").
+    start : int
+        The frame shown first, and so in a static view (e.g. a typical one).
     continuous_update : bool
         Redraw while the slider moves.
 
@@ -474,7 +494,7 @@ def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, continuous_
     Raises
     ------
     ValueError
-        The angle arrays do not match each other.
+        The angle arrays do not match each other, or ``start`` is not a frame.
 
     Examples
     --------
@@ -484,9 +504,9 @@ def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, continuous_
     >>> robot, rig = Robot(), StereoRig.default()
     >>> configs = np.array([[[1.2, 0.3], [0.9, -2.0], [1.4, 1.0]], [[1.3, 1.0], [1.1, 2.0], [1.0, 0.0]]])
     >>> E = robot.euler_targets(configs)
-    >>> ex = frame_browser(lambda i: render_stereo(robot, rig, configs[i], i), E, E + 0.02, robot, rig)
-    >>> ex.controls["frame"].max, "segment 1" in ex.text.value
-    (1, True)
+    >>> ex = frame_browser(lambda i: render_stereo(robot, rig, configs[i], i), E, E + 0.02, robot, rig, start=1)
+    >>> ex.controls["frame"].max, ex.controls["frame"].value, "segment 1" in ex.text.value
+    (1, 1, True)
     """
     import ipywidgets as widgets
 
@@ -494,6 +514,8 @@ def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, continuous_
     if E_true.shape != E_est.shape or E_true.ndim != 3:
         raise ValueError(f"E_true and E_est must be (n_frames, n_seg, 3) of one shape, got {E_true.shape} and "
                          f"{E_est.shape}")
+    if not 0 <= int(start) < len(E_true):
+        raise ValueError(f"start must be a frame index in [0, {len(E_true) - 1}], got {start}")
     get = frames if callable(frames) else (lambda i, _f=list(frames): _f[i])
     labels = list(labels) if labels is not None else [f"test frame {i}" for i in range(len(E_true))]
 
@@ -501,7 +523,7 @@ def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, continuous_
         return draw_estimate(fig, get(frame), robot, rig, E_true[frame], E_est[frame], camera=camera,
                              title=f"{labels[frame]}, {camera} camera")
 
-    controls = {"frame": widgets.IntSlider(value=0, min=0, max=len(E_true) - 1, description="frame",
+    controls = {"frame": widgets.IntSlider(value=int(start), min=0, max=len(E_true) - 1, description="frame",
                                            continuous_update=continuous_update),
                 "camera": widgets.ToggleButtons(options=["left", "right"], value="left", description="camera")}
-    return Explorer(draw, controls, title="test-frame browser", figsize=(6.5, 5.0))
+    return Explorer(draw, controls, title="test-frame browser", figsize=(7.5, 5.0))
