@@ -40,7 +40,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 from sklearn.model_selection import GridSearchCV, KFold  # noqa: E402
 
-from snakelab import features  # noqa: E402
+from snakelab import features, timing  # noqa: E402
 from snakelab.dataset import make_dataset  # noqa: E402
 from snakelab.estimation import ConfigurationEstimator, pool_segments, unpool_segments  # noqa: E402
 from snakelab.experiments import STANDARD_BENCHMARK  # noqa: E402
@@ -188,20 +188,13 @@ def speed(ds, H, E, train, test, n_frames: int, repeats: int, n_roi_frames: int)
     # the same images through the pipeline as through dataset_descriptors
     np.testing.assert_allclose(full.descriptors(lefts[0], rights[0]), H[test[0]], equal_nan=True)
 
-    def per_frame(fn):
-        for left, right in zip(lefts[:3], rights[:3], strict=True):  # warm-up
-            fn(left, right)
-        t = time.perf_counter()
-        for left, right in zip(lefts, rights, strict=True):
-            fn(left, right)
-        return (time.perf_counter() - t) / len(lefts)
-
     def cvt(left, right):
         cv2.cvtColor(left, cv2.COLOR_BGR2LAB)
         cv2.cvtColor(right, cv2.COLOR_BGR2LAB)
 
     fns = (full.predict, cvt, full.descriptors, roi.predict)
-    runs = np.array([[per_frame(fn) for fn in fns] for _ in range(repeats)])
+    pairs = list(zip(lefts, rights, strict=True))  # timed by the chapters' function (chapter 06 quotes it)
+    runs = np.array([[timing.per_item_time(lambda p, fn=fn: fn(*p), pairs) for fn in fns] for _ in range(repeats)])
     full_t, cvt_t, desc_t, roi_t = np.median(runs, axis=0)
     Hq = np.stack([full.descriptors(a, b) for a, b in zip(lefts, rights, strict=True)])
     t = time.perf_counter()

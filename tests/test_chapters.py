@@ -7,6 +7,7 @@ Every chapter ``NN-*.ipynb`` is checked, so chapters added later are held to the
 that cannot follow them yet is listed in ``PENDING`` with the reason.
 """
 
+import ast
 import importlib
 import json
 import re
@@ -104,10 +105,45 @@ def test_no_chapter_defines_a_long_function(path):
             assert long_functions("".join(cell["source"]), MAX_FUNCTION_LINES) == [], f"cell {i}"
 
 
+def _default_estimators(code: str) -> list[str]:
+    """Calls that build the package's default estimator: ``ConfigurationEstimator(...)`` and a
+    ``StereoPipeline(...)`` without ``estimator=`` (the default may change; the paper's is asked for by name)."""
+    code = "\n".join(line for line in code.splitlines() if not line.lstrip().startswith(("%", "!")))
+    found = []
+    for node in ast.walk(ast.parse(code)):
+        if isinstance(node, ast.Call):
+            name = node.func.id if isinstance(node.func, ast.Name) else getattr(node.func, "attr", "")
+            if name == "ConfigurationEstimator" or (
+                    name == "StereoPipeline" and not any(k.arg == "estimator" for k in node.keywords)):
+                found.append(f"{name}(...) at line {node.lineno}")
+    return found
+
+
+def test_default_estimators_are_found_and_named_ones_are_not():
+    code = ("%matplotlib inline\na = ConfigurationEstimator()\nb = ConfigurationEstimator.paper(n_components=5)\n"
+            "c = pipeline.StereoPipeline(n_clusters=4)\nd = StereoPipeline(estimator=b)\n"
+            "e = StereoPipeline.from_fitted(s, b)\n")
+    assert _default_estimators(code) == ["ConfigurationEstimator(...) at line 1", "StereoPipeline(...) at line 3"]
+
+
 @pytest.mark.parametrize("path", _chapters())
 def test_the_papers_method_is_asked_for_by_name(path):
     code = "\n".join("".join(c["source"]) for c in _nb(path)["cells"] if c["cell_type"] == "code")
-    assert not re.search(r"ConfigurationEstimator\(", code), "ConfigurationEstimator.paper(...): the default may change"
+    assert _default_estimators(code) == [], "ConfigurationEstimator.paper(...): the default may change"
+
+
+@pytest.mark.parametrize("name", [f"chapter{n}" for n in ("00", "01", "02", "02b", "03", "04", "05", "06", "07")])
+def test_the_solutions_ask_for_the_papers_method_by_name(name):
+    source = (REPO_ROOT / "snakelab" / "solutions" / f"{name}.py").read_text(encoding="utf-8")
+    assert _default_estimators(source) == []
+
+
+def test_the_speed_chapter_and_its_benchmark_time_frames_with_the_same_function():
+    chapter = "\n".join("".join(c["source"]) for c in _nb(REPO_ROOT / "notebooks" / "06-rbf-estimation.ipynb")["cells"]
+                         if c["cell_type"] == "code")
+    bench = (REPO_ROOT / "benchmarks" / "bench_estimation.py").read_text(encoding="utf-8")
+    assert "timing.per_item_time(" in chapter and "timing.per_item_time(" in bench
+    assert "def per_frame" not in bench, "bench_estimation times frames with its own loop"
 
 
 @pytest.mark.parametrize("path", _chapters())
