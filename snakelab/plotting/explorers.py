@@ -453,12 +453,12 @@ def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left"
     ax = fig.add_subplot()
     show_image(ax, image, title, crop=crop)
     dashed = (0, (2, 1.5))
-    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_true), camera, lw=4.5)
-    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_est), camera, linestyle=dashed, lw=1.6,
+    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_true), camera, lw=6.0)
+    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_est), camera, linestyle=dashed, lw=1.2,
                    outline="white")
-    rims = [withStroke(linewidth=7.0, foreground="k"), withStroke(linewidth=4.0, foreground="white")]
-    handles = [Line2D([], [], color="0.55", lw=4.5, path_effects=[rims[0]]),
-               Line2D([], [], color="0.55", lw=1.6, ls=dashed, path_effects=[rims[1]])]
+    rims = [withStroke(linewidth=8.5, foreground="k"), withStroke(linewidth=3.7, foreground="white")]
+    handles = [Line2D([], [], color="0.55", lw=6.0, path_effects=[rims[0]]),
+               Line2D([], [], color="0.55", lw=1.2, ls=dashed, path_effects=[rims[1]])]
     handles += [Line2D([], [], color=segment_color(k, robot.colors), lw=4.5) for k in range(len(E_true))]
     ax.legend(handles, ["true backbone", "estimated backbone", *_error_labels(E_true, E_est)], loc="upper left",
               bbox_to_anchor=(1.03, 1.0), fontsize=7, facecolor="0.9", borderaxespad=0.0)
