@@ -21,7 +21,7 @@ from snakelab.notebook_hygiene import (
     stale_widget_models,
     strip_stale_widgets,
 )
-from snakelab.prose_check import numbering_problems, unbacked
+from snakelab.prose_check import numbering_problems, output_lines, unbacked
 from snakelab.workbook import NOTEBOOK_PATTERN, REPO_ROOT
 
 CHAPTERS = sorted(p for p in (REPO_ROOT / "notebooks").glob("*.ipynb") if NOTEBOOK_PATTERN.match(p.name))
@@ -117,6 +117,27 @@ def _default_estimators(code: str) -> list[str]:
                     name == "StereoPipeline" and not any(k.arg == "estimator" for k in node.keywords)):
                 found.append(f"{name}(...) at line {node.lineno}")
     return found
+
+
+_NEGATIVE_ZERO = re.compile(r"(?<![\d.])-0\.0+(?!\d)")
+_BINARY_UNITS = re.compile(r"\b(KiB|MiB|GiB|TiB)\b")
+_ONE_PLURAL = re.compile(r"(?<![\d.,])1 (permutations|frames|trials|views|segments|samples|bins|entries|steps)\b")
+
+
+@pytest.mark.parametrize("path", _chapters())
+def test_printed_numbers_read_well(path):
+    """No "-0.0", one unit family for sizes (decimal: kB, MB, GB, TB, as psutil's memory is printed), no "1 frames"."""
+    nb = _nb(path)
+    lines = [line for line, _ in output_lines(nb)] + _markdown(nb)
+    assert [x for x in lines if _NEGATIVE_ZERO.search(x)] == [], "a negative zero is printed"
+    assert [x for x in lines if _BINARY_UNITS.search(x)] == [], "sizes in binary units: use decimal ones"
+    assert [x for x in lines if _ONE_PLURAL.search(x)] == [], "'1 <plural>'"
+
+
+def test_the_readability_checks_find_what_they_look_for():
+    assert _NEGATIVE_ZERO.search("<td>-0.0, -1.1</td>") and not _NEGATIVE_ZERO.search("-0.05 and -10.0 and +0.0")
+    assert _BINARY_UNITS.search("3.5 MiB") and not _BINARY_UNITS.search("3.5 MB")
+    assert _ONE_PLURAL.search("600 frames, 1 permutations") and not _ONE_PLURAL.search("21 permutations, 0.1 frames")
 
 
 def test_default_estimators_are_found_and_named_ones_are_not():
