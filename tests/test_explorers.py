@@ -122,3 +122,17 @@ def test_the_robot_explorer_is_an_explorer_with_a_static_frame():
     assert "e2 = [" in ex.text.value
     with pytest.raises(ValueError, match="one configuration"):
         robot_explorer(ROBOT, CONFIGS)
+
+
+def test_the_estimate_figures_legend_sits_beside_the_image_not_on_it():
+    frame = render_stereo(ROBOT, RIG, CONFIGS[0], 0)
+    E = ROBOT.euler_targets(CONFIGS[0])
+    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
+    X.draw_estimate(fig, frame, ROBOT, RIG, E, E + 0.05)
+    fig.draw_without_rendering()  # runs the constrained layout
+    (ax,) = fig.axes
+    legend, image = ax.get_legend().get_window_extent(), ax.get_window_extent()
+    assert legend.x0 >= image.x1 and legend.x1 <= fig.bbox.x1
+    true_line, estimate_line = (max(line.get_linewidth() for line in ax.lines if line.get_linestyle() == ls)
+                                for ls in ("-", "--"))
+    assert true_line > 2 * estimate_line
