@@ -45,9 +45,17 @@ def test_draw_estimate_lists_every_segment_and_marks_the_unseen_one():
     assert [f"segment {k}" in text for k in (1, 2, 3)] == [True, True, True]
     assert text.count("not seen") == 1 and "2.0 deg" in text
     (ax,) = fig.axes
-    assert ax.get_title() == "t" and len(ax.get_legend().get_texts()) == 2
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert ax.get_title() == "t" and legend[:2] == ["true backbone", "estimated backbone"]
+    assert "segment 1: geodesic" in legend[2] and "2.0°" in legend[3] and legend[4] == "segment 3: not seen"
     with pytest.raises(ValueError, match="camera"):
         X.draw_estimate(Figure(), frame, ROBOT, RIG, E, E, camera="middle")
+
+
+def test_the_angle_table_labels_its_columns_and_never_prints_a_negative_zero():
+    E = np.array([[-1e-4, 0.2, -0.3]])
+    table = X.estimate_table(E, E)
+    assert "(α, β, γ)" in table and "-0.0" not in table and "+0.0, +11.5, -17.2" in table
 
 
 def test_draw_descriptor_reports_no_change_at_the_median_centre_and_a_change_elsewhere():
@@ -85,6 +93,19 @@ def test_frame_browser_moves_through_the_frames():
         X.frame_browser([], E, E[:1], ROBOT, RIG)
 
 
+def test_frame_browser_starts_at_the_frame_asked_for():
+    E = ROBOT.euler_targets(CONFIGS)
+    frames = [render_stereo(ROBOT, RIG, c, i) for i, c in enumerate(CONFIGS)]
+    ex = X.frame_browser(frames, E, E + 0.01, ROBOT, RIG, labels=["a", "b"], start=1)
+    first = ex.image.value
+    assert ex.controls["frame"].value == 1
+    ex.controls["frame"].value = 0
+    ex.controls["frame"].value = 1
+    assert ex.image.value == first
+    with pytest.raises(ValueError, match=r"start must be a frame index in \[0, 1\]"):
+        X.frame_browser(frames, E, E, ROBOT, RIG, start=2)
+
+
 def test_descriptor_explorer_changes_bins_and_sigma():
     t = np.linspace(0, 2 * np.pi, 90, endpoint=False)
     ex = X.descriptor_explorer(np.c_[25 * np.cos(t), 8 * np.sin(t)] + 60)
@@ -101,3 +122,17 @@ def test_the_robot_explorer_is_an_explorer_with_a_static_frame():
     assert "e2 = [" in ex.text.value
     with pytest.raises(ValueError, match="one configuration"):
         robot_explorer(ROBOT, CONFIGS)
+
+
+def test_the_estimate_figures_legend_sits_beside_the_image_not_on_it():
+    frame = render_stereo(ROBOT, RIG, CONFIGS[0], 0)
+    E = ROBOT.euler_targets(CONFIGS[0])
+    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
+    X.draw_estimate(fig, frame, ROBOT, RIG, E, E + 0.05)
+    fig.draw_without_rendering()  # runs the constrained layout
+    (ax,) = fig.axes
+    legend, image = ax.get_legend().get_window_extent(), ax.get_window_extent()
+    assert legend.x0 >= image.x1 and legend.x1 <= fig.bbox.x1
+    true_line, estimate_line = (max(line.get_linewidth() for line in ax.lines if line.get_linestyle() == ls)
+                                for ls in ("-", "--"))
+    assert true_line > 2 * estimate_line
