@@ -19,6 +19,12 @@ Rules (DESIGN.md, "Conventions"):
   finished chunk is written at once (atomically) under ``<path>.chunks/``, so an
   interrupted build resumes where it stopped. ``load_or_build`` removes the chunk
   folder once the final file is written.
+* ``CacheRef(path, key, name)`` names one array of a cache file by the file's manifest
+  key: what a worker process (local or on a cluster, with the cache on a shared path)
+  receives instead of the array, and loads with ``ref.load()`` (checked, memoised per
+  process, a few files at most).
+* ``save_result`` / ``load_result``: a JSON result (a study's, a unit's) with its
+  manifest and the SHA-256 of the result, checked on load like the arrays.
 
 The default cache folder is ``data/cache`` of the repository checkout the package runs
 from (found from this package's location, not the working directory); an installed
@@ -29,6 +35,7 @@ package (a wheel, no checkout around it) uses ``$XDG_CACHE_HOME/snakelab`` (defa
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
@@ -37,6 +44,7 @@ import shutil
 import warnings
 import zipfile
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 
@@ -45,7 +53,7 @@ from joblib import Parallel, delayed
 from tqdm.auto import tqdm
 
 from ._checks import check_int_range
-from ._files import atomic_write, check_folder, json_default
+from ._files import atomic_write, atomic_write_text, check_folder, json_default
 
 __all__ = [
     "DIGEST_KEY",
@@ -54,6 +62,7 @@ __all__ = [
     "MANIFEST_KEY",
     "CacheCorruptError",
     "CacheCorruptWarning",
+    "CacheRef",
     "array_digest",
     "build_chunked",
     "canonical_manifest",
@@ -61,10 +70,13 @@ __all__ = [
     "default_cache_dir",
     "load_arrays",
     "load_or_build",
+    "load_result",
     "manifest_key",
     "read_manifest",
     "resolve_cache_dir",
+    "result_digest",
     "save_arrays",
+    "save_result",
 ]
 
 log = logging.getLogger(__name__)
@@ -590,3 +602,227 @@ def build_chunked(path, manifest: Mapping, n_items: int, compute_chunk: Callable
 
 def _tagged(i: int, job: tuple) -> tuple[int, dict]:
     return i, _run_chunk(*job)
+
+
+# ---------------------------------------------------------------- references to cached arrays
+
+_MEMO_FILES = 4
+"""Cache files a process keeps loaded for ``CacheRef.load`` (least recently used dropped)."""
+
+
+@functools.lru_cache(maxsize=_MEMO_FILES)
+def _load_keyed(path: str, key: str) -> tuple[dict, dict]:
+    """The arrays and manifest of ``path`` if the manifest has key ``key`` (memoised per process).
+
+    The arrays are made read-only: the memo shares them with every caller.
+    """
+    data, stored = _read(Path(path))
+    if manifest_key(stored) != key:
+        raise CacheCorruptError(f"cache file {path} holds data of manifest key {manifest_key(stored)}, "
+                                f"not {key} (rebuilt with other parameters since the reference was made)")
+    for arr in data.values():
+        arr.setflags(write=False)
+    return data, stored
+
+
+@dataclass(frozen=True)
+class CacheRef:
+    """One array of a cache file, named by the file and its manifest key (not by its bytes).
+
+    A unit of work receives a ``CacheRef`` instead of a large array and loads it where it
+    runs: in the same process, a local worker, or a cluster worker that sees the cache
+    folder on a shared path (the same path on every machine). Loading checks the file
+    (``load_arrays``) and that its manifest still has ``key``; each process keeps the
+    last few files it loaded, so the units of one worker load a data set once.
+
+    Parameters
+    ----------
+    path : str
+        The ``.npz`` cache file (absolute, so that every worker finds it).
+    key : str
+        ``manifest_key`` of the manifest the file was written with.
+    name : str
+        The array in the file.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "a.npz"
+    >>> _ = save_arrays(path, {"x": np.arange(3.0)}, {"n": 3})
+    >>> ref = CacheRef.of(path, {"n": 3}, "x")
+    >>> ref.load()
+    array([0., 1., 2.])
+    >>> ref.manifest() == {"cache_ref": manifest_key({"n": 3}), "name": "x"}
+    True
+    """
+
+    path: str
+    key: str
+    name: str
+
+    @classmethod
+    def of(cls, path, manifest: Mapping, name: str) -> CacheRef:
+        """The reference to array ``name`` of the file ``path`` written with ``manifest``.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The cache file (made absolute).
+        manifest : Mapping
+            Its manifest.
+        name : str
+            The array.
+
+        Returns
+        -------
+        CacheRef
+            The reference (nothing is read).
+        """
+        return cls(os.fspath(Path(path).resolve()), manifest_key(manifest), str(name))
+
+    def load(self) -> np.ndarray:
+        """The array, read from the cache file (or from this process's memo of it).
+
+        Returns
+        -------
+        numpy.ndarray
+            The stored array, read-only (this process's memo shares it).
+
+        Raises
+        ------
+        CacheCorruptError
+            The file is unreadable, fails a check, or now holds other data.
+        KeyError
+            The file holds no array ``name``.
+        """
+        data = _load_keyed(self.path, self.key)[0]
+        if self.name not in data:
+            raise KeyError(f"cache file {self.path} holds no array {self.name!r} (it has {sorted(data)})")
+        return data[self.name]
+
+    def file_manifest(self) -> dict:
+        """The manifest stored in the file (read, checked and memoised like the arrays).
+
+        Returns
+        -------
+        dict
+            The canonical manifest the file was written with.
+
+        Raises
+        ------
+        CacheCorruptError
+            As ``load``.
+        """
+        return _load_keyed(self.path, self.key)[1]
+
+    def manifest(self) -> dict:
+        """What identifies the data in a manifest: the key and the array, not the path.
+
+        Returns
+        -------
+        dict
+            ``{"cache_ref": key, "name": name}``: a cache moved elsewhere keys the same.
+        """
+        return {"cache_ref": self.key, "name": self.name}
+
+
+# ---------------------------------------------------------------- JSON results
+
+def result_digest(result) -> str:
+    """SHA-256 of a JSON result in canonical form (sorted keys, NaN allowed).
+
+    Parameters
+    ----------
+    result : object
+        JSON values (numpy values allowed).
+
+    Returns
+    -------
+    str
+        64 hex digits.
+
+    Examples
+    --------
+    >>> result_digest({"a": 1, "b": [2.0]}) == result_digest({"b": [2.0], "a": 1})
+    True
+    """
+    text = json.dumps(result, sort_keys=True, default=json_default, allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def save_result(path, manifest: Mapping, result, **meta) -> Path:
+    """Write a JSON result with its manifest and digest, atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.json`` file (its folder is created).
+    manifest : Mapping
+        The canonical manifest the result was made with.
+    result : object
+        JSON values (numpy values become plain numbers).
+    **meta
+        Further JSON values stored beside the result and not part of its digest (the
+        seconds it took, ...).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "r.json"
+    >>> _ = save_result(path, {"p": 1}, {"x": np.float64(1.5)}, seconds=0.1)
+    >>> load_result(path, {"p": 1})
+    {'x': 1.5}
+    """
+    text = json.dumps({"manifest": manifest, "result": result, "digest": result_digest(result), **meta},
+                      default=json_default, indent=1)
+    return atomic_write_text(Path(path), text)
+
+
+def load_result(path, manifest: Mapping, what: str = "result", with_meta: bool = False):
+    """A stored JSON result if it was made with ``manifest`` and is intact, else None.
+
+    A file that cannot be read, or whose result does not match the digest stored with
+    it (edited, damaged, or written by an older snakelab), is reported with a
+    ``CacheCorruptWarning`` and treated as missing.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.json`` file.
+    manifest : Mapping
+        The expected (canonical) manifest.
+    what : str
+        What the file holds, for the warning ("study", "unit").
+    with_meta : bool
+        Return ``(result, stored)`` with the whole stored dict (its meta values).
+
+    Returns
+    -------
+    object or None
+        The result, ``(result, stored)`` with ``with_meta``, or None.
+
+    Warns
+    -----
+    CacheCorruptWarning
+        The file is unreadable or edited.
+    """
+    path = Path(path)
+    if not path.exists():
+        return None
+    try:
+        stored = json.loads(path.read_text())
+        if not isinstance(stored, dict) or stored.get("manifest") != manifest:
+            return None
+        if stored.get("digest") != result_digest(stored["result"]):
+            raise ValueError("its result does not match the digest stored with it (edited, "
+                             "damaged or written by an older snakelab)")
+    except (OSError, ValueError, KeyError) as exc:
+        warnings.warn(f"cached {what} {path} is unreadable: {exc}; recomputing", CacheCorruptWarning,
+                      stacklevel=2)
+        return None
+    return (stored["result"], stored) if with_meta else stored["result"]

@@ -14,11 +14,19 @@ once, the visible pixel count of each segment in each camera; for
 ``shapes="physics"`` also the settled shapes (``snakelab.physics.settle``), which the
 frames then render. The manifest holds every parameter (and a digest of the code that
 produced the data), so a changed parameter makes a different cache.
+
+Worker processes never receive a data set's arrays: the chunks of a build get the
+few parameters that make the configurations (and sample them again), and work on a
+built data set names it by a ``DatasetRef`` (its cache file and key), which
+``load_dataset`` opens where the work runs (a local worker or a cluster's, with the
+cache on a shared path).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import os
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -41,8 +49,10 @@ __all__ = [
     "SHAPES",
     "WORKSPACES",
     "Dataset",
+    "DatasetRef",
     "config_rng",
     "frame_rng",
+    "load_dataset",
     "make_dataset",
     "max_bend",
     "sample_workspace",
@@ -341,6 +351,32 @@ class Dataset:
         for i in range(len(self)) if indices is None else indices:
             yield self.frame(i)
 
+    def ref(self) -> DatasetRef:
+        """The reference that names this data set by its cache file and key (for worker processes).
+
+        Returns
+        -------
+        DatasetRef
+            ``load_dataset(ref)`` (or ``ref.load()``) opens the same data set elsewhere.
+        """
+        return DatasetRef(os.fspath(Path(self.path).resolve()), self.key)
+
+    def array_ref(self, name: str) -> cache.CacheRef:
+        """The reference to one array of the data set's cache file (e.g. ``"targets"``).
+
+        Parameters
+        ----------
+        name : str
+            An array of the file: ``configs``, ``targets``, ``commanded_targets``,
+            ``end_rotations``, ``visibility`` (and the settled shapes' arrays).
+
+        Returns
+        -------
+        snakelab.cache.CacheRef
+            Loaded with ``ref.load()`` where a unit runs.
+        """
+        return cache.CacheRef(os.fspath(Path(self.path).resolve()), self.key, str(name))
+
     def visible(self, min_pixels: int = 1) -> np.ndarray:
         """Which segments both cameras see by at least a number of pixels.
 
@@ -355,6 +391,104 @@ class Dataset:
             True where the segment is seen by both.
         """
         return self.visibility.min(axis=1) >= min_pixels
+
+
+@dataclass(frozen=True)
+class DatasetRef:
+    """A data set named by its cache file and manifest key: what a worker gets instead of the arrays.
+
+    Parameters
+    ----------
+    path : str
+        The data set's ``.npz`` cache file (absolute: every worker must find it).
+    key : str
+        ``Dataset.key``; ``load`` refuses a file that now holds another data set.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> ds = make_dataset(2, seed=0, cache_dir=tempfile.mkdtemp(), n_jobs=1, progress=False)
+    >>> again = ds.ref().load()
+    >>> again.key == ds.key, bool(np.array_equal(again.targets, ds.targets))
+    (True, True)
+    """
+
+    path: str
+    key: str
+
+    def load(self) -> Dataset:
+        """The data set, opened from its cache file (memoised per process).
+
+        Returns
+        -------
+        Dataset
+            Frames rendered on demand, as from ``make_dataset``.
+
+        Raises
+        ------
+        snakelab.cache.CacheCorruptError
+            The file is unreadable, fails a check or holds another data set.
+        """
+        return load_dataset(self)
+
+    def manifest(self) -> dict:
+        """What names the data set in a unit's key: its key.
+
+        Returns
+        -------
+        dict
+            ``{"dataset": key}``.
+        """
+        return {"dataset": self.key}
+
+
+def load_dataset(ref: DatasetRef) -> Dataset:
+    """Open a built data set from its cache file, checked against the key of the reference.
+
+    Parameters
+    ----------
+    ref : DatasetRef
+        From ``Dataset.ref()``.
+
+    Returns
+    -------
+    Dataset
+        The data set (``from_cache`` True); the last few opened are kept per process.
+
+    Raises
+    ------
+    TypeError
+        Not a ``DatasetRef``.
+    snakelab.cache.CacheCorruptError
+        The file is unreadable, fails a check or holds another data set.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> ds = make_dataset(3, seed=2, cache_dir=tempfile.mkdtemp(), n_jobs=1, progress=False)
+    >>> len(load_dataset(ds.ref()))
+    3
+    """
+    if not isinstance(ref, DatasetRef):
+        raise TypeError(f"ref must be a snakelab.dataset.DatasetRef, got {type(ref).__name__}")
+    return _open_dataset(ref.path, ref.key)
+
+
+@functools.lru_cache(maxsize=2)
+def _open_dataset(path: str, key: str) -> Dataset:
+    manifest = cache.CacheRef(path, key, "configs").file_manifest()  # the file checked against the key
+    robot = Robot(**manifest["robot"])
+    rig = StereoRig.from_dict(manifest["rig"])
+    data = {name: cache.CacheRef(path, key, name).load() for name in
+            ("configs", "targets", "commanded_targets", "end_rotations", "visibility")}
+    shape_arrays = None
+    if manifest["shapes"] == "physics":
+        shape_arrays = {k: cache.CacheRef(path, key, k).load() for k in _SHAPE_KEYS}
+        shape_arrays["end_rotations"] = data["end_rotations"]
+    return Dataset(**data, seed=int(manifest["seed"]), robot=robot, rig=rig,
+                   render_options=dict(manifest["render_options"]), shapes=manifest["shapes"],
+                   workspace=manifest["workspace"], manifest=manifest, key=key, path=Path(path),
+                   from_cache=True, shape_arrays=shape_arrays)
 
 
 # ---------------------------------------------------------------- building
@@ -387,9 +521,18 @@ def _check_settled(shape, robot: Robot, i: int) -> RobotShape:
     return shape
 
 
-def _dataset_chunk(start: int, stop: int, *, configs, seed, robot, rig, render_options, shapes,
+@functools.lru_cache(maxsize=2)
+def _configs(n_frames: int, seed: int, n_segments: int, workspace: str) -> np.ndarray:
+    """The data set's configurations (sampled again where a chunk runs, never sent to it)."""
+    configs = sample_workspace(n_frames, config_rng(seed), n_segments, workspace)
+    configs.setflags(write=False)
+    return configs
+
+
+def _dataset_chunk(start: int, stop: int, *, n_frames, workspace, seed, robot, rig, render_options, shapes,
                    physics_options) -> dict:
     """Per-frame work of a chunk: (settle,) render the masks, count visible pixels."""
+    configs = _configs(n_frames, seed, robot.n_segments, workspace)
     m = stop - start
     vis = np.empty((m, 2, robot.n_segments), np.int32)
     settled = []
@@ -512,14 +655,14 @@ def make_dataset(n_frames: int, seed: int, workspace: str = "standard", *, robot
     key = cache.manifest_key(manifest)
     folder = cache.resolve_cache_dir(cache_dir)  # before any work: refuse "" or a file at once
     path = folder / f"dataset-{key}.npz"
-    configs = sample_workspace(n_frames, config_rng(seed), robot.n_segments, workspace)
+    configs = _configs(n_frames, seed, robot.n_segments, workspace).copy()
 
     built = []
 
     def build() -> dict:
         built.append(time.perf_counter())
-        chunk = partial(_dataset_chunk, configs=configs, seed=seed, robot=robot, rig=rig,
-                        render_options=options, shapes=shapes, physics_options=phys)
+        chunk = partial(_dataset_chunk, n_frames=n_frames, workspace=workspace, seed=seed, robot=robot,
+                        rig=rig, render_options=options, shapes=shapes, physics_options=phys)
         per_frame = cache.build_chunked(path, manifest, n_frames, chunk, chunk_size=chunk_size,
                                         n_jobs=n_jobs, progress=progress,
                                         desc=f"dataset {key[:8]} ({n_frames} frames)")

@@ -14,7 +14,9 @@ The result is cached with ``snakelab.cache`` beside the data set's own cache fil
 ``cache_dir``): the manifest is the data set's key plus every descriptor and segmenter
 parameter and digests of the code that computes them, so changing any of them makes a
 new file; frames are computed in resumable chunks over joblib workers with a
-``tqdm.auto`` bar, and writes are atomic.
+``tqdm.auto`` bar, and writes are atomic. The chunks get the data set as a
+``dataset.DatasetRef`` and open it where they run; ``descriptors_ref`` names the
+cached descriptors the same way for the studies' units.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from .dataset import Dataset
 from .segmentation import ColorSegmenter, make_segmenter, sobel_edge_points
 
 __all__ = ["FEATURES_VERSION", "MAX_CHUNK_SIZE", "METHODS", "SEGMENTATIONS", "dataset_descriptors",
-           "features_manifest", "features_path", "fit_segmenter", "frame_features"]
+           "descriptors_ref", "features_manifest", "features_path", "fit_segmenter", "frame_features"]
 
 METHODS = ("radial", "hog")
 SEGMENTATIONS = ("kmeans", "ground_truth")
@@ -128,8 +130,9 @@ def frame_features(frame, method: str = "radial", segmenter=None, **descriptor_o
     return D.frame_hog_descriptors(frame.left, frame.right, ml, mr, **descriptor_options)
 
 
-def _features_chunk(start: int, stop: int, *, dataset, method: str, segmenter, desc: dict,
+def _features_chunk(start: int, stop: int, *, dataset_ref, method: str, segmenter, desc: dict,
                     length: int) -> dict:
+    dataset = dataset_ref.load()  # opened where the chunk runs (memoised per worker), never sent
     n_seg = dataset.robot.n_segments
     out = np.empty((stop - start, n_seg, length))
     for j, i in enumerate(range(start, stop)):
@@ -372,7 +375,7 @@ def dataset_descriptors(dataset, method: str = "radial", *, n_bins: int = D.DEFA
         segmenter = None
         if segmentation == "kmeans":
             segmenter = fit_segmenter(dataset, fit_frame, **(segmenter_options or {}))
-        chunk = partial(_features_chunk, dataset=dataset, method=method, segmenter=segmenter,
+        chunk = partial(_features_chunk, dataset_ref=dataset.ref(), method=method, segmenter=segmenter,
                         desc=desc, length=length)
         return cache.build_chunked(path, manifest, len(dataset), chunk, chunk_size=chunk_size,
                                    n_jobs=n_jobs, progress=progress,
@@ -385,3 +388,47 @@ def dataset_descriptors(dataset, method: str = "radial", *, n_bins: int = D.DEFA
         raise RuntimeError(f"cache {path} holds descriptors of shape {out.shape}, expected "
                            f"{expected}; delete it")
     return out
+
+
+def descriptors_ref(dataset, method: str = "radial", *, cache_dir=None, **options) -> cache.CacheRef:
+    """The reference to descriptors already cached by ``dataset_descriptors`` (for worker processes).
+
+    Parameters
+    ----------
+    dataset : snakelab.dataset.Dataset
+        The data set.
+    method : {"radial", "hog"}
+        As for ``dataset_descriptors``.
+    cache_dir : str or pathlib.Path or None
+        As for ``dataset_descriptors``.
+    **options
+        The other arguments given to ``dataset_descriptors`` (``n_bins``, ``hog_options``,
+        ...), those that enter ``features_manifest``.
+
+    Returns
+    -------
+    snakelab.cache.CacheRef
+        Its array ``"descriptors"``, loaded with ``ref.load()`` where a unit runs.
+
+    Raises
+    ------
+    FileNotFoundError
+        The descriptors are not in the cache (compute them with ``dataset_descriptors``).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from snakelab.dataset import make_dataset
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> ds = make_dataset(2, 0, cache_dir=tmp.name, n_jobs=1, progress=False)
+    >>> H = dataset_descriptors(ds, n_jobs=1, progress=False)
+    >>> bool(np.array_equal(descriptors_ref(ds).load(), H, equal_nan=True))
+    True
+    >>> tmp.cleanup()
+    """
+    manifest = features_manifest(dataset, method, **options)
+    path = features_path(dataset, manifest, cache_dir)
+    if not path.exists():
+        raise FileNotFoundError(f"no cached {method} descriptors of data set {dataset.key} at {path}: "
+                                "compute them with features.dataset_descriptors first")
+    return cache.CacheRef.of(path, manifest, "descriptors")
