@@ -3,7 +3,8 @@
 ``generate`` builds (or loads from the cache) a synthetic data set, e.g. the paper's
 3483 frames: ``python -m snakelab generate --frames 3483 --seed 0 --workspace standard``.
 ``reproduce`` runs every study and prints the table "paper vs snakelab" (``make reproduce``);
-``--quick`` is a small smoke run of the same code.
+``--quick`` is a small smoke run of the same code. Both run their work on ``--jobs`` local
+processes, or with ``--scheduler ADDRESS`` on a dask.distributed cluster.
 Each command is a subparser with a handler in ``COMMANDS``; add more beside it.
 
 Failures end in one line on stderr and a non-zero exit code, never a traceback: a bad
@@ -30,14 +31,16 @@ __all__ = ["COMMANDS", "build_parser", "main"]
 
 def _generate(args: argparse.Namespace) -> int:
     from .dataset import make_dataset
+    from .engine import parallel_backend
 
     options = {"background": args.background, "noise_sigma": args.noise_sigma,
                "blur_sigma": args.blur_sigma, "brightness": args.brightness,
                "occluder": None if args.occluder == "none" else args.occluder}
     start = time.perf_counter()
-    ds = make_dataset(args.frames, args.seed, args.workspace, render_options=options,
-                      shapes=args.shapes, cache_dir=args.cache_dir, n_jobs=args.jobs,
-                      progress=not args.no_progress, chunk_size=args.chunk_size)
+    with parallel_backend(args.scheduler, args.jobs) as jobs:
+        ds = make_dataset(args.frames, args.seed, args.workspace, render_options=options,
+                          shapes=args.shapes, cache_dir=args.cache_dir, n_jobs=jobs,
+                          progress=not args.no_progress, chunk_size=args.chunk_size)
     elapsed = time.perf_counter() - start
     how = "loaded from cache" if ds.from_cache else "generated"
     print(f"dataset {ds.key}: {len(ds)} frames, {ds.workspace} workspace, {ds.shapes} shapes, "
@@ -57,7 +60,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
     reproduce(level="quick" if args.quick else "full", seed=args.seed, out_dir=args.out,
-              cache_dir=args.cache_dir, progress=not args.no_progress, n_jobs=args.jobs)
+              cache_dir=args.cache_dir, progress=not args.no_progress, n_jobs=args.jobs,
+              scheduler=args.scheduler)
     return 0
 
 
@@ -92,6 +96,9 @@ def build_parser() -> argparse.ArgumentParser:
         "(Reiter et al., BioRob 2012) on synthetic stereo views."))
     sub = parser.add_subparsers(dest="command", required=True, metavar="command")
     cache_help = "cache folder (default $SNAKELAB_CACHE, else <repo>/data/cache or ~/.cache/snakelab)"
+    scheduler_help = ("run the work on a dask.distributed cluster (tcp://host:8786) through joblib's dask "
+                      "backend instead of --jobs local processes; --cache-dir must be a folder every "
+                      "worker sees at the same path")
 
     gen = sub.add_parser("generate", help="generate (or load) a cached synthetic data set",
                          description="Generate a synthetic stereo data set into the cache "
@@ -110,6 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="a random grey shaft in front of the robot in every frame")
     gen.add_argument("--cache-dir", type=_folder, default=None, help=cache_help)
     gen.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    gen.add_argument("--scheduler", default=None, metavar="ADDRESS", help=scheduler_help)
     gen.add_argument("--chunk-size", type=int, default=64, help="frames per resumable chunk")
     gen.add_argument("--no-progress", action="store_true", help="no progress bar")
     gen.set_defaults(handler=COMMANDS["generate"])
@@ -123,7 +131,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--seed", type=int, default=0, help="seed of the benchmark and the splits (default 0)")
     rep.add_argument("--out", type=_folder, default="results", help="output folder (default results/)")
     rep.add_argument("--cache-dir", type=_folder, default=None, help=cache_help)
-    rep.add_argument("--jobs", type=int, default=2, help="worker processes for data and descriptors (default 2)")
+    rep.add_argument("--jobs", type=int, default=2,
+                     help="local worker processes for the data and the studies' units (default 2)")
+    rep.add_argument("--scheduler", default=None, metavar="ADDRESS", help=scheduler_help)
     rep.add_argument("--no-progress", action="store_true", help="no progress bars")
     rep.set_defaults(handler=COMMANDS["reproduce"])
     return parser

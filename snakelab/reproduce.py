@@ -1,24 +1,29 @@
 """The one-command reproduction: every study, the table "paper vs snakelab", figures, summary.
 
 ``reproduce(level="full")`` runs every study of ``snakelab.experiments`` and writes the
-figures and ``results/summary.{md,json}``. It generates (or loads from the cache) the standard benchmark,
-its radial and HoG descriptors and the physics frames, runs each study, caching every
-study's result as JSON under ``<cache>/experiments/`` keyed by its manifest (the data
-set's and features' keys, the study's parameters and the code digest) with a digest of
-the result itself, so an interrupted run resumes, a second run with the same seed prints
-the same table, and an edited result file is reported and recomputed.
+figures and ``results/summary.{md,json}``. It generates (or loads from the cache) the
+standard benchmark, its radial and HoG descriptors and the physics frames, then runs the
+studies' plans together on one ``engine.Engine``: their independent units (a training
+fraction x a permutation, a PCA level x a permutation, ...) go to ``n_jobs`` local
+worker processes, or to a dask.distributed cluster with ``scheduler=`` (``python -m
+snakelab reproduce --scheduler ADDRESS``), longest first; identical units of several
+studies run once. Every unit's result is cached under ``<cache>/units/`` and every
+study's under ``<cache>/experiments/``, each keyed by its manifest (the data's keys, the
+parameters and a fingerprint of the code that computes it) with a digest of the result
+itself, so an interrupted run resumes, a second run with the same seed prints the same
+table in seconds, an edited study recomputes only itself, and an edited result file is
+reported and recomputed. The report gives the time each study's units took and the
+peak resident memory of this process and of its workers.
 ``level="quick"`` is a small smoke run of the same code. ``python -m snakelab
 reproduce`` and ``make reproduce`` call it.
 """
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import json
 import os
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,20 +31,24 @@ from types import MappingProxyType
 
 import numpy as np
 
-from . import cache, experiments
+from . import cache, engine, experiments, features
 from ._files import atomic_write_text, check_folder, code_digest, json_default
 from .estimation import ConfigurationEstimator
+from .experiments import paper
+from .experiments import physics as physics_studies
 
 __all__ = [
     "LEVELS",
     "SECTIONS",
     "SUMMARY_KEYS",
+    "TIME_TABLE_HEAD",
     "SectionContext",
     "cached_study",
     "format_table",
     "paper_table",
     "reproduce",
     "run_studies",
+    "study_time_table",
     "summarize",
     "write_figures",
 ]
@@ -62,6 +71,9 @@ LEVELS = MappingProxyType({
 
 _CODE_MODULES = ("experiments.common", "experiments.paper", "experiments.physics", "estimation", "lookup_table",
                  "metrics", "descriptors", "features", "segmentation")
+
+TIME_TABLE_HEAD = ("study", "units", "computed / shared", "unit seconds", "longest unit [s]")
+"""The header of ``study_time_table``'s rows."""
 
 SUMMARY_KEYS = ("median_error_deg_at_10pct", "median_error_deg_at_50pct", "best_median_error_deg",
                 "best_training_fraction", "per_segment_median_error_deg", "best_pca_dims",
@@ -110,6 +122,11 @@ class SectionContext:
         ``cached(name, manifest, run) -> dict``: ``cached_study`` bound to this run's cache,
         timings and the section module's code digest; ``manifest`` holds every parameter
         the result depends on besides the code (the benchmark's key is added).
+    engine : snakelab.engine.Engine or None
+        The run's engine: ``engine.run_plan(plan, name)`` runs a study's units on the
+        run's workers (or cluster), cached one by one (see ``snakelab.engine``).
+    H_ref, E_ref : snakelab.cache.CacheRef or None
+        References to ``H`` and ``E`` for units (workers load them by key).
 
     Examples
     --------
@@ -126,6 +143,9 @@ class SectionContext:
     H: np.ndarray
     E: np.ndarray
     cached: Callable
+    engine: object = None
+    H_ref: object = None
+    E_ref: object = None
 
 
 def _section(name: str):
@@ -154,32 +174,6 @@ def _check_level(level: str):
     if level not in LEVELS:
         raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
     return LEVELS[level]
-
-
-def _result_digest(result) -> str:
-    """SHA-256 of a study result in canonical JSON (sorted keys)."""
-    text = json.dumps(result, sort_keys=True, default=json_default, allow_nan=True)
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-def _stored_result(path: Path, manifest: dict):
-    """The stored result of ``path`` if it was made with ``manifest`` and is intact, else None.
-
-    An unreadable file, or one whose result does not match its stored digest (edited or
-    damaged), is reported with a ``CacheCorruptWarning``.
-    """
-    try:
-        stored = json.loads(path.read_text())
-        if not isinstance(stored, dict) or stored.get("manifest") != manifest:
-            return None
-        if stored.get("digest") != _result_digest(stored["result"]):
-            raise ValueError("its result does not match the digest stored with it (edited, "
-                             "damaged or written by an older snakelab)")
-        return stored["result"]
-    except (OSError, ValueError, KeyError) as exc:
-        warnings.warn(f"cached study {path} is unreadable: {exc}; recomputing",
-                      cache.CacheCorruptWarning, stacklevel=3)
-        return None
 
 
 def cached_study(name: str, manifest: dict, run, cache_dir=None, timings: dict | None = None,
@@ -233,25 +227,68 @@ def cached_study(name: str, manifest: dict, run, cache_dir=None, timings: dict |
     """
     code = code_digest(_CODE_MODULES + tuple(m for m in extra_code if m not in _CODE_MODULES))
     manifest = cache.canonical_manifest({"study": name, "code": code, **manifest})
-    folder = cache.resolve_cache_dir(cache_dir) / "experiments"
-    path = folder / f"{name}-{cache.manifest_key(manifest)}.json"
-    if path.exists():
-        stored = _stored_result(path, manifest)
-        if stored is not None:
-            return stored
+    path = _study_path(name, manifest, cache_dir)
+    stored = cache.load_result(path, manifest, what="study")
+    if stored is not None:
+        return stored
     t0 = time.perf_counter()
     result = json.loads(json.dumps(run(), default=json_default))
     if timings is not None:
         timings[name] = time.perf_counter() - t0
-    text = json.dumps({"manifest": manifest, "result": result, "digest": _result_digest(result)},
-                      default=json_default, indent=1)
-    atomic_write_text(path, text)
+    cache.save_result(path, manifest, result)
     return result
 
 
+def _study_path(name: str, manifest: dict, cache_dir) -> Path:
+    return cache.resolve_cache_dir(cache_dir) / "experiments" / f"{name}-{cache.manifest_key(manifest)}.json"
+
+
+@dataclass(frozen=True)
+class _Study:
+    """One of the paper's studies: its parameters, the plan that computes it, the data it needs."""
+
+    name: str
+    params: dict
+    plan: Callable  # plan(data) -> generator; data: what ``needs`` prepared
+    code: Callable  # the plan function (its code fingerprint keys the result)
+    needs: tuple = ()
+
+
+def _paper_studies(cfg: dict, seed: int, H, E) -> list[_Study]:
+    nperm = cfg["n_permutations"]
+    return [
+        _Study("training_size", {"fractions": cfg["fractions"], "n_permutations": nperm},
+               lambda d: paper.training_size_plan(H, E, cfg["fractions"], nperm, seed), paper.training_size_plan),
+        _Study("pca_dimensionality", {"variances": cfg["variances"], "n_permutations": nperm},
+               lambda d: paper.pca_dimensionality_plan(H, E, cfg["variances"], n_permutations=nperm, seed=seed),
+               paper.pca_dimensionality_plan),
+        _Study("stability", {"examples": cfg["stability_examples"], "trials": cfg["stability_trials"]},
+               lambda d: paper.stability_plan(d["dataset"], cfg["stability_examples"],
+                                              n_trials=cfg["stability_trials"], seed=seed),
+               paper.stability_plan),
+        _Study("descriptors", {"n_permutations": nperm},
+               lambda d: paper.descriptor_comparison_plan({"radial histogram": H, "HoG": d["hog"]}, E,
+                                                          n_permutations=nperm, seed=seed),
+               paper.descriptor_comparison_plan, needs=("hog",)),
+        _Study("kernels", {"kernels": cfg["kernels"], "n_permutations": nperm},
+               lambda d: paper.kernel_plan(H, E, cfg["kernels"], n_permutations=nperm, seed=seed), paper.kernel_plan),
+        _Study("lookup_table", {"grid_deg": cfg["lookup_grid_deg"]},
+               lambda d: paper.lookup_table_plan(H, E, seed=seed, grid_step_deg=cfg["lookup_grid_deg"]),
+               paper.lookup_table_plan),
+        _Study("physics", {"frames": cfg["physics_frames"], "physics": experiments.PHYSICS_BENCHMARK},
+               lambda d: physics_studies.physics_plan(d["physics_dataset"], d["physics_H"], n_permutations=nperm,
+                                                      seed=seed, extra_train=(H, E)),
+               physics_studies.physics_plan, needs=("physics",)),
+    ]
+
+
 def run_studies(level: str = "full", seed: int = 0, cache_dir=None, progress: bool = True,
-                n_jobs: int = 2) -> dict:
+                n_jobs: int = 2, engine: engine.Engine | None = None) -> dict:
     """Run (or load) every study of a level.
+
+    The data come first (the benchmark, its descriptors, and, for studies not in the
+    cache, the HoG descriptors and the physics frames); then the plans of every study
+    not in the cache run together on ``engine``, and each result is cached.
 
     Parameters
     ----------
@@ -260,80 +297,128 @@ def run_studies(level: str = "full", seed: int = 0, cache_dir=None, progress: bo
     seed : int
         Seed of the benchmark and of the splits (>= 0).
     cache_dir : str, os.PathLike or None
-        Cache folder of the data, the features and the results.
+        Cache folder of the data, the features, the units and the results.
     progress : bool
         Show ``tqdm.auto`` bars.
     n_jobs : int
-        Worker processes for generating data and descriptors.
+        Worker processes for the data and (without ``engine``) the units; -1 under a
+        dask ``engine.parallel_backend``.
+    engine : snakelab.engine.Engine or None
+        Where the units run; None: ``Engine(cache_dir, n_jobs, progress)``.
 
     Returns
     -------
     dict
-        ``{study name: result dict}`` and ``"_meta"``: level, seed, sizes and ``seconds``,
-        the time of each step computed in this run.
+        ``{study name: result dict}`` and ``"_meta"``: level, seed, sizes, ``seconds``
+        (the time of each step computed in this run; a study's entry sums its units'
+        compute time) and ``units`` (``study_time_table``).
 
     Raises
     ------
     ValueError
         An unknown level or a bad seed.
     """
+    from .engine import Engine
+
     cfg = _check_level(level)
+    folder = cache.resolve_cache_dir(cache_dir)
+    runner = Engine(folder, n_jobs, progress) if engine is None else engine
     timings: dict = {}
     t0 = time.perf_counter()
     ds = experiments.benchmark_dataset(cfg["n_frames"], seed, cache_dir=cache_dir, n_jobs=n_jobs,
                                        progress=progress)
     H = experiments.benchmark_features(ds, "radial", n_jobs=n_jobs, progress=progress, cache_dir=cache_dir)
     E = ds.targets
+    H_ref = features.descriptors_ref(ds, "radial", cache_dir=cache_dir)
+    E_ref = ds.array_ref("targets")
     timings["benchmark data and radial descriptors"] = time.perf_counter() - t0
     base = {"dataset": ds.key, "seed": seed, "level": level}
-    nperm = cfg["n_permutations"]
-    out = {}
-    out["training_size"] = cached_study(
-        "training_size", {**base, "fractions": cfg["fractions"], "n_permutations": nperm},
-        lambda: experiments.training_size_study(H, E, cfg["fractions"], nperm, seed, progress=progress),
-        cache_dir, timings)
-    out["pca_dimensionality"] = cached_study(
-        "pca_dimensionality", {**base, "variances": cfg["variances"], "n_permutations": nperm},
-        lambda: experiments.pca_dimensionality_study(H, E, cfg["variances"], n_permutations=nperm,
-                                                     seed=seed, progress=progress), cache_dir, timings)
-    out["stability"] = cached_study(
-        "stability", {**base, "examples": cfg["stability_examples"], "trials": cfg["stability_trials"]},
-        lambda: experiments.stability_study(ds, cfg["stability_examples"], n_trials=cfg["stability_trials"],
-                                            seed=seed), cache_dir, timings)
-
-    def hog():
-        H_hog = experiments.benchmark_features(ds, "hog", n_jobs=n_jobs, progress=progress, cache_dir=cache_dir)
-        return experiments.descriptor_comparison({"radial histogram": H, "HoG": H_hog}, E,
-                                                 n_permutations=nperm, seed=seed, progress=progress)
-    out["descriptors"] = cached_study("descriptors", {**base, "n_permutations": nperm}, hog, cache_dir,
-                                      timings)
-    out["kernels"] = cached_study(
-        "kernels", {**base, "kernels": cfg["kernels"], "n_permutations": nperm},
-        lambda: experiments.kernel_study(H, E, cfg["kernels"], n_permutations=nperm, seed=seed,
-                                         progress=progress), cache_dir, timings)
-    out["lookup_table"] = cached_study(
-        "lookup_table", {**base, "grid_deg": cfg["lookup_grid_deg"]},
-        lambda: experiments.lookup_table_study(H, E, seed=seed, grid_step_deg=cfg["lookup_grid_deg"]),
-        cache_dir, timings)
-
-    def physics():
+    out, made, todo = {}, {}, []
+    for study in _paper_studies(cfg, seed, H_ref, E_ref):
+        manifest = cache.canonical_manifest({"study": study.name, "code": _study_code(study.code), **base,
+                                             **study.params})
+        found = cache.load_result(_study_path(study.name, manifest, folder), manifest, what="study",
+                                  with_meta=True)
+        if found is None:
+            todo.append((study, manifest))
+        else:
+            out[study.name], stored = found
+            made[study.name] = stored.get("units", {})
+    data = {"dataset": ds}
+    needs = {n for study, _ in todo for n in study.needs}
+    if "hog" in needs:
+        t1 = time.perf_counter()
+        experiments.benchmark_features(ds, "hog", n_jobs=n_jobs, progress=progress, cache_dir=cache_dir)
+        data["hog"] = features.descriptors_ref(ds, "hog", cache_dir=cache_dir)
+        timings["HoG descriptors"] = time.perf_counter() - t1
+    if "physics" in needs:
+        t1 = time.perf_counter()
         phys = experiments.PHYSICS_BENCHMARK
         ds_p = experiments.benchmark_dataset(cfg["physics_frames"], phys["seed"] + seed, shapes="physics",
                                              physics_options=phys["physics_options"], cache_dir=cache_dir,
                                              n_jobs=n_jobs, progress=progress)
-        H_p = experiments.benchmark_features(ds_p, "radial", n_jobs=n_jobs, progress=progress,
-                                             cache_dir=cache_dir)
-        return experiments.physics_study(ds_p, H_p, n_permutations=nperm, seed=seed, extra_train=(H, E),
-                                         progress=progress)
-    out["physics"] = cached_study("physics", {**base, "frames": cfg["physics_frames"],
-                                              "physics": experiments.PHYSICS_BENCHMARK}, physics, cache_dir,
-                                  timings)
+        experiments.benchmark_features(ds_p, "radial", n_jobs=n_jobs, progress=progress, cache_dir=cache_dir)
+        data["physics_dataset"] = ds_p
+        data["physics_H"] = features.descriptors_ref(ds_p, "radial", cache_dir=cache_dir)
+        timings["physics data and descriptors"] = time.perf_counter() - t1
+    if todo:
+        t1 = time.perf_counter()
+        before = len(runner.records)
+        results = runner.run_plans({study.name: study.plan(data) for study, _ in todo}, desc="study units")
+        timings[f"studies ({len(runner.records) - before} units)"] = time.perf_counter() - t1
+        times = runner.study_times()
+        for study, manifest in todo:
+            result = json.loads(json.dumps(results[study.name], default=json_default))
+            made[study.name] = times.get(study.name, {})
+            cache.save_result(_study_path(study.name, manifest, folder), manifest, result, units=made[study.name])
+            out[study.name] = result
+            timings[study.name] = made[study.name].get("unit_s", 0.0)
+    order = [study.name for study in _paper_studies(cfg, seed, H_ref, E_ref)]
+    out = {name: out[name] for name in order}
     out.update(_run_sections(SECTIONS, base, timings, level=level, seed=seed, cache_dir=cache_dir,
-                             n_jobs=n_jobs, progress=progress, dataset=ds, H=H, E=E))
+                             n_jobs=n_jobs, progress=progress, dataset=ds, H=H, E=E, engine=runner,
+                             H_ref=H_ref, E_ref=E_ref))
+    section_times = {k: v for k, v in runner.study_times().items() if k not in made}
     out["_meta"] = {"level": level, "seed": seed, "n_frames": len(ds), "descriptor_dim": int(H.shape[2]),
                     "n_samples": int(np.sum(np.all(np.isfinite(H), axis=2))),
-                    "seconds": timings}
+                    "seconds": timings, "units": {**made, **section_times}}
     return out
+
+
+def _study_code(plan) -> dict:
+    """The code fingerprint that keys a study's cached result: the plan, its units, what they use."""
+    return engine.code_fingerprint(plan)
+
+
+def study_time_table(units: dict) -> list[tuple[str, str, str, str, str]]:
+    """Rows ``(study, units, computed / shared, unit seconds, longest unit)`` of the time table.
+
+    Parameters
+    ----------
+    units : dict
+        ``results["_meta"]["units"]``: per study the ``Engine.study_times`` entry (of
+        the run that computed it, for a study loaded from the cache).
+
+    Returns
+    -------
+    list of tuple of str
+        One row per study; ``unit seconds`` is the compute time of the study's own units
+        (summed over workers; a unit shared with an earlier study counts there).
+
+    Examples
+    --------
+    >>> study_time_table({"kernels": {"units": 15, "computed": 12, "shared": 3, "unit_s": 40.0,
+    ...                               "longest_unit_s": 3.1}})
+    [('kernels', '15', '12 / 3', '40.0', '3.1')]
+    """
+    rows = []
+    for name, t in units.items():
+        if not t:
+            rows.append((name, "-", "-", "-", "-"))
+            continue
+        rows.append((name, f"{t['units']}", f"{t['computed']} / {t['shared']}", f"{t['unit_s']:.1f}",
+                     f"{t['longest_unit_s']:.1f}"))
+    return rows
 
 
 def summarize(results: dict, wall_time_s: float) -> dict:
@@ -444,15 +529,18 @@ def paper_table(summary: dict) -> list[tuple[str, str, str]]:
     return rows
 
 
-def format_table(rows, markdown: bool = False) -> str:
-    """The side-by-side table as aligned text or as a markdown table.
+def format_table(rows, markdown: bool = False, head=("quantity", "paper", "snakelab")) -> str:
+    """The side-by-side table (or any table of strings) as aligned text or as a markdown table.
 
     Parameters
     ----------
     rows : list of tuple of str
-        Rows ``(quantity, paper, snakelab)``, e.g. from ``paper_table``.
+        Rows ``(quantity, paper, snakelab)``, e.g. from ``paper_table`` (or rows as long
+        as ``head``).
     markdown : bool
         A markdown table instead of aligned columns.
+    head : tuple of str
+        The header row.
 
     Returns
     -------
@@ -470,12 +558,11 @@ def format_table(rows, markdown: bool = False) -> str:
     |---|---|---|
     | a | 1 | 2 |
     """
-    head = ("quantity", "paper", "snakelab")
     if markdown:
-        lines = ["| " + " | ".join(head) + " |", "|---|---|---|"]
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         lines += ["| " + " | ".join(r) + " |" for r in rows]
         return "\n".join(lines)
-    w = [max(len(r[i]) for r in [head, *rows]) for i in range(3)]
+    w = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
     fmt = "  ".join(f"{{:<{x}}}" for x in w)
     return "\n".join([fmt.format(*head), fmt.format(*("-" * x for x in w))] + [fmt.format(*r) for r in rows])
 
@@ -520,7 +607,8 @@ def write_figures(results: dict, out_dir: Path) -> list[Path]:
 
 
 def reproduce(level: str = "full", seed: int = 0, out_dir="results", cache_dir=None,
-              progress: bool = True, figures: bool = True, echo: bool = True, n_jobs: int = 2) -> dict:
+              progress: bool = True, figures: bool = True, echo: bool = True, n_jobs: int = 2,
+              scheduler=None) -> dict:
     """Run every study, print the table "paper vs snakelab" and write the results folder.
 
     Parameters
@@ -533,42 +621,63 @@ def reproduce(level: str = "full", seed: int = 0, out_dir="results", cache_dir=N
         Folder of the figures and ``summary.md`` / ``summary.json``; created if missing
         (before any study runs, so a folder that cannot be made fails at once).
     cache_dir : str, os.PathLike or None
-        Cache folder (``None``: ``cache.default_cache_dir()``).
+        Cache folder (``None``: ``cache.default_cache_dir()``); with ``scheduler``, a
+        folder every worker sees at the same path.
     progress : bool
         Show ``tqdm.auto`` bars.
     figures : bool
         Write the figures.
     echo : bool
-        Print the table and the time spent.
+        Print the table, the time spent per study and the peak memory.
     n_jobs : int
-        Worker processes for generating data and descriptors.
+        Local worker processes for the data and the studies' units (ignored with
+        ``scheduler``).
+    scheduler : str, dask cluster or None
+        A dask.distributed scheduler (``tcp://host:8786``, or a ``LocalCluster``): the data
+        chunks and the units run on its workers through joblib's dask backend.
 
     Returns
     -------
     dict
-        The summary (``summarize``) with the final wall time.
+        The summary (``summarize``) with the final wall time, ``peak_rss_mb`` and
+        ``units`` (the per-study time table's figures).
 
     Raises
     ------
     ValueError
-        An unknown level, a bad seed or an empty ``out_dir``.
+        An unknown level, a bad seed, an empty ``out_dir`` or a bad scheduler address.
     OSError
-        ``out_dir`` or the cache cannot be written.
+        ``out_dir`` or the cache cannot be written, or no scheduler at the address.
     """
     _check_level(level)
     out = check_folder(out_dir, "out_dir")
+    cache_folder = cache.resolve_cache_dir(cache_dir)
+    scheduler = engine.check_scheduler(scheduler)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    results = run_studies(level, seed, cache_dir, progress, n_jobs)
-    summary = summarize(results, time.perf_counter() - t0)
-    if figures:
-        write_figures(results, out)
+    with engine.PeakMemory() as memory:
+        with engine.parallel_backend(scheduler, n_jobs) as jobs:
+            runner = engine.Engine(cache_folder, jobs, progress)
+            results = run_studies(level, seed, cache_dir, progress, jobs, engine=runner)
+        summary = summarize(results, time.perf_counter() - t0)
+        if figures:
+            write_figures(results, out)
     summary["wall_time_s"] = time.perf_counter() - t0
+    summary["peak_rss_mb"] = memory.report(runner.worker_peak_rss_mb)
+    summary["units"] = results["_meta"]["units"]
+    summary["seconds"] = results["_meta"]["seconds"]
     rows = paper_table(summary)
+    peak = summary["peak_rss_mb"]
+    peak_line = (f"peak resident memory: this process {peak['main_mb']:.0f} MB, largest worker "
+                 f"{peak['largest_worker_mb']:.0f} MB, all processes together {peak['all_processes_mb']:.0f} MB")
+    where = f"dask scheduler {scheduler}" if scheduler is not None else f"{jobs} local worker(s)"
+    times = study_time_table(summary["units"])
+    head = TIME_TABLE_HEAD
     stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     md = (f"# snakelab: paper vs snakelab\n\nlevel `{level}`, seed {seed}, {stamp}, "
-          f"{os.cpu_count()} cores, wall time {summary['wall_time_s']:.0f} s\n\n"
-          + format_table(rows, markdown=True) + "\n")
+          f"{os.cpu_count()} cores, {where}, wall time {summary['wall_time_s']:.0f} s; {peak_line}\n\n"
+          + format_table(rows, markdown=True) + "\n\n## Time per study\n\n"
+          + format_table(times, markdown=True, head=head) + "\n")
     atomic_write_text(out / "summary.md", md)
     studies = {k: v for k, v in results.items() if not k.startswith("_")}
     atomic_write_text(out / "summary.json", json.dumps({**summary, "studies": studies}, indent=1,
@@ -577,5 +686,7 @@ def reproduce(level: str = "full", seed: int = 0, out_dir="results", cache_dir=N
         print(format_table(rows))
         spent = results["_meta"]["seconds"]
         print("\ncomputed this run: " + (", ".join(f"{k} {v:.0f} s" for k, v in spent.items()) or "nothing"))
-        print(f"wall time {summary['wall_time_s']:.1f} s; results in {out}/")
+        print("\n" + format_table(times, head=head))
+        print(f"\n{peak_line}")
+        print(f"wall time {summary['wall_time_s']:.1f} s on {where}; results in {out}/")
     return summary

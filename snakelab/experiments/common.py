@@ -7,6 +7,13 @@ them; ``frame_splitter`` draws frame splits with ``sklearn.model_selection.Shuff
 and ``cross_validate_frames`` scores a clone of an estimator on each with the measures
 of ``snakelab.metrics``.
 
+The studies' units (``snakelab.engine``): ``split_unit`` is one fit of an estimator on
+one split (a training fraction x a permutation index, ``split_indices``) scored by
+``score_split`` -- a thin wrapper of ``metrics.error_summary``, so every measure it
+has flows into the studies -- and ``fit_unit`` builds that unit from references to the
+descriptors and targets. ``mean_summary`` averages the summaries of several splits key
+by key; ``run_plan`` runs a study's plan on an engine.
+
 Examples
 --------
 >>> [len(t) for _, t in frame_splitter(0.5, n_permutations=2, seed=0).split(range(10))]
@@ -15,21 +22,28 @@ Examples
 
 from __future__ import annotations
 
+import importlib
 import time
 from collections.abc import Mapping
 from types import MappingProxyType
 
 import numpy as np
-from sklearn.model_selection import ShuffleSplit, cross_validate
+from sklearn.base import clone
+from sklearn.model_selection import ShuffleSplit
 
-from .. import features, metrics
+from .. import cache, features, metrics
 from .._checks import as_float_array, check_positive_int
 from ..dataset import Dataset, make_dataset
+from ..engine import Unit
+from ..engine import load as load_data
+from ..engine import ref as data_ref
 
 __all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER", "PHYSICS_BENCHMARK",
            "STANDARD_BENCHMARK", "benchmark_dataset", "benchmark_features", "check_fraction",
-           "check_study_data", "cross_validate_frames", "frame_splitter", "mean_or_nan", "progress_bar",
-           "segment_means", "split_random_state"]
+           "check_study_data", "cross_validate_frames", "estimator_spec", "fit_unit", "frame_splitter",
+           "make_estimator", "mean_or_nan", "mean_summary", "progress_bar", "run_plan", "score_split",
+           "segment_means", "split_indices", "split_random_state", "split_unit", "study_inputs",
+           "summarize_runs"]
 
 PAPER = MappingProxyType({
     "n_samples": 3483,
@@ -199,25 +213,432 @@ def frame_splitter(train_fraction: float, n_permutations: int = 3, seed=0) -> Sh
                         random_state=split_random_state(seed))
 
 
-def _study_scores(estimator, X, y) -> dict:
-    """The scorer of ``cross_validate_frames``: every measure a study reports, one dict."""
+def split_indices(n_frames: int, train_fraction: float, permutation: int, seed) -> tuple[np.ndarray, np.ndarray]:
+    """The ``permutation``-th split of ``frame_splitter(train_fraction, ..., seed)`` over ``n_frames`` frames.
+
+    ``ShuffleSplit`` draws its splits one after the other from one seeded generator, so
+    split ``j`` does not depend on how many splits are drawn: a unit asks for its own.
+
+    Parameters
+    ----------
+    n_frames : int >= 2
+        Frames to split.
+    train_fraction : float in (0, 1)
+        Share of the frames used for training.
+    permutation : int >= 0
+        Which split (0 is the first).
+    seed : int in [0, 2**32) or numpy.random.Generator
+        As for ``frame_splitter``.
+
+    Returns
+    -------
+    train, test : numpy.ndarray of int
+        Frame indices.
+
+    Raises
+    ------
+    ValueError, TypeError
+        As ``frame_splitter``; a negative permutation.
+
+    Examples
+    --------
+    >>> X = np.zeros((20, 3, 4))
+    >>> splits = list(frame_splitter(0.5, 3, seed=1).split(X))
+    >>> train, test = split_indices(20, 0.5, 2, seed=1)
+    >>> bool(np.array_equal(train, splits[2][0]) and np.array_equal(test, splits[2][1]))
+    True
+    """
+    j = check_positive_int(permutation, "permutation", minimum=0)
+    n = check_positive_int(n_frames, "n_frames", minimum=2)
+    *_, last = frame_splitter(train_fraction, j + 1, seed).split(np.zeros((n, 1)))
+    return last
+
+
+def estimator_spec(estimator) -> dict:
+    """An estimator as JSON: its class and constructor parameters (what a unit's key holds).
+
+    Parameters
+    ----------
+    estimator : scikit-learn estimator
+        E.g. ``ConfigurationEstimator.paper()``; its ``get_params(deep=False)`` must be
+        JSON values.
+
+    Returns
+    -------
+    dict
+        ``{"class": "module.Name", "params": {...}}``; ``make_estimator`` rebuilds it.
+
+    Raises
+    ------
+    TypeError
+        Not an estimator, or parameters that are not JSON values.
+
+    Examples
+    --------
+    >>> from snakelab.estimation import ConfigurationEstimator
+    >>> spec = estimator_spec(ConfigurationEstimator.paper(kernel="cubic"))
+    >>> spec["class"], spec["params"]["kernel"]
+    ('snakelab.estimation.ConfigurationEstimator', 'cubic')
+    """
+    if not hasattr(estimator, "get_params") or not hasattr(estimator, "fit"):
+        raise TypeError(f"estimator must be a scikit-learn estimator, got {type(estimator).__name__}")
+    cls = type(estimator)
+    try:
+        params = cache.canonical_manifest(estimator.get_params(deep=False))
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"the studies run {cls.__name__} in worker processes from its parameters, which "
+                        f"must be JSON values (numbers, strings, lists): {exc}") from exc
+    return {"class": f"{cls.__module__}.{cls.__qualname__}", "params": params}
+
+
+def make_estimator(spec: Mapping):
+    """The unfitted estimator an ``estimator_spec`` describes.
+
+    Parameters
+    ----------
+    spec : Mapping
+        ``{"class": "module.Name", "params": {...}}``.
+
+    Returns
+    -------
+    scikit-learn estimator
+        ``Name(**params)``.
+
+    Raises
+    ------
+    ValueError
+        A spec that names no importable class.
+
+    Examples
+    --------
+    >>> make_estimator({"class": "snakelab.estimation.ConfigurationEstimator",
+    ...                 "params": {"n_components": 5}}).n_components
+    5
+    """
+    module, _, name = str(spec.get("class", "")).rpartition(".")
+    try:
+        cls = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise ValueError(f"estimator spec names no importable class: {spec.get('class')!r}") from exc
+    return cls(**dict(spec.get("params", {})))
+
+
+def score_split(estimator, H, E, train, test, extra_train=None) -> dict:
+    """Fit a clone of ``estimator`` on the training frames, score it on the test frames.
+
+    The score is ``metrics.error_summary`` of the test predictions, whole: every measure
+    it has (overall, per axis, per segment, geodesic, ...) is in ``errors``.
+
+    Parameters
+    ----------
+    estimator : scikit-learn estimator
+        Cloned, then fitted on ``(n_frames, n_seg, D)`` descriptors and ``(n_frames, n_seg, 3)``
+        angles, as ``ConfigurationEstimator`` is.
+    H : numpy.ndarray, shape (n_frames, n_seg, D)
+        Stereo descriptors.
+    E : numpy.ndarray, shape (n_frames, n_seg, 3)
+        ZYX Euler angles [rad].
+    train, test : array_like of int
+        Frame indices.
+    extra_train : tuple of numpy.ndarray or None
+        ``(H_extra, E_extra)`` put before the training frames (e.g. frames of another data set).
+
+    Returns
+    -------
+    dict
+        ``errors`` (``error_summary`` [deg]), ``fit_s``, ``predict_s``, ``n_train_frames``,
+        ``n_test_frames``, ``n_train_samples``, ``n_components`` (mean if per segment) and
+        ``model_bytes`` (None if the model cannot tell).
+
+    Raises
+    ------
+    ValueError
+        The estimator's own errors (a failed fit raises, it is never a NaN score).
+
+    Examples
+    --------
+    >>> from snakelab.estimation import ConfigurationEstimator
+    >>> rng = np.random.default_rng(0)
+    >>> E = rng.uniform(-1.0, 1.0, (40, 3, 3))
+    >>> H = np.tanh(E @ rng.normal(size=(3, 10)))
+    >>> r = score_split(ConfigurationEstimator(), H, E, np.arange(30), np.arange(30, 40))
+    >>> r["n_train_frames"], r["n_test_frames"], len(r["errors"]["per_segment"])
+    (30, 10, 3)
+    """
+    train, test = np.asarray(train), np.asarray(test)
+    H_fit, E_fit = H[train], E[train]
+    n_extra = 0
+    if extra_train is not None:
+        H_x, E_x = extra_train
+        n_extra = int(np.shape(H_x)[0])
+        H_fit, E_fit = np.concatenate([H_x, H_fit]), np.concatenate([E_x, E_fit])
+    model = clone(estimator)
     t0 = time.perf_counter()
-    P = estimator.predict(X)
-    predict_s = time.perf_counter() - t0
-    s = metrics.error_summary(P, y)
-    out = {"overall": s["overall"], "geodesic": s["geodesic"], "predict_s": predict_s,
-           "n_train_samples": float(getattr(estimator, "n_train_", np.nan)),
-           "n_components": float(np.mean(getattr(estimator, "n_components_", 0)))}
-    out.update({f"segment_{k}": v for k, v in enumerate(s["per_segment"])})
-    out.update({f"axis_{a}": v for a, v in enumerate(s["per_axis"])})
+    model.fit(H_fit, E_fit)
+    t1 = time.perf_counter()
+    P = model.predict(H[test])
+    t2 = time.perf_counter()
+    nbytes = getattr(model, "nbytes", None)
+    return {"errors": metrics.error_summary(P, E[test]), "fit_s": t1 - t0, "predict_s": t2 - t1,
+            "n_train_frames": int(len(train)), "n_test_frames": int(len(test)), "n_extra_train_frames": n_extra,
+            "n_train_samples": float(getattr(model, "n_train_", np.nan)),
+            "n_components": float(np.mean(getattr(model, "n_components_", 0))),
+            "model_bytes": int(nbytes()) if callable(nbytes) else None}
+
+
+def split_unit(*, H, E, train_fraction: float, permutation: int, seed: int, estimator: Mapping,
+               extra_train=None) -> dict:
+    """The unit of the fitting studies: one estimator on one frame split, scored (``score_split``).
+
+    Parameters
+    ----------
+    H, E : reference or numpy.ndarray
+        Descriptors ``(n_frames, n_seg, D)`` and angles ``(n_frames, n_seg, 3)`` [rad],
+        loaded with ``engine.load`` where the unit runs.
+    train_fraction : float in (0, 1)
+        Share of the frames in training.
+    permutation : int >= 0
+        Which split of ``frame_splitter(train_fraction, ..., seed)`` (``split_indices``).
+    seed : int
+        The splits' seed.
+    estimator : Mapping
+        An ``estimator_spec``.
+    extra_train : list of two references or None
+        Extra training data ``[H_extra, E_extra]`` (``score_split``).
+
+    Returns
+    -------
+    dict
+        As ``score_split``.
+
+    Examples
+    --------
+    >>> from snakelab.estimation import ConfigurationEstimator
+    >>> rng = np.random.default_rng(0)
+    >>> E = rng.uniform(-1.0, 1.0, (40, 3, 3))
+    >>> H = np.tanh(E @ rng.normal(size=(3, 10)))
+    >>> r = split_unit(H=H, E=E, train_fraction=0.5, permutation=0, seed=0,
+    ...                estimator=estimator_spec(ConfigurationEstimator()))
+    >>> r["n_train_frames"]
+    20
+    """
+    H, E = load_data(H), load_data(E)
+    extra = None if extra_train is None else (load_data(extra_train[0]), load_data(extra_train[1]))
+    train, test = split_indices(H.shape[0], train_fraction, permutation, seed)
+    return score_split(make_estimator(estimator), H, E, train, test, extra_train=extra)
+
+
+def fit_unit(H, E, train_fraction: float, permutation: int, seed: int, estimator, *, shape,
+             extra_train=None, label: str = "fit") -> Unit:
+    """The ``engine.Unit`` of one ``split_unit``: an estimator on one split, by reference.
+
+    Parameters
+    ----------
+    H, E : reference
+        The descriptors and angles (``engine.ref``, ``cache.CacheRef``).
+    train_fraction : float in (0, 1)
+        Share of the frames in training.
+    permutation : int >= 0
+        Which split.
+    seed : int
+        The splits' seed.
+    estimator : scikit-learn estimator or Mapping
+        The estimator, or its ``estimator_spec``.
+    shape : tuple of int
+        ``H``'s shape ``(n_frames, n_seg, D)``, for the cost estimate (the dense RBF's
+        solve grows with the cube of the training samples).
+    extra_train : tuple or None
+        Extra training data ``(H_extra, E_extra, n_extra_frames)``: two references and
+        the frame count (for the cost estimate).
+    label : str
+        The unit's label (its cache file's prefix).
+
+    Returns
+    -------
+    snakelab.engine.Unit
+        The unit; identical units (same data, split and estimator) share one key.
+
+    Examples
+    --------
+    >>> from snakelab.estimation import ConfigurationEstimator
+    >>> H, E = data_ref(np.zeros((10, 3, 4))), data_ref(np.zeros((10, 3, 3)))
+    >>> u = fit_unit(H, E, 0.5, 0, 0, ConfigurationEstimator.paper(), shape=(10, 3, 4))
+    >>> u.key() == fit_unit(H, E, 0.5, 0, 0, ConfigurationEstimator.paper(), shape=(10, 3, 4)).key()
+    True
+    """
+    spec = dict(estimator) if isinstance(estimator, Mapping) else estimator_spec(estimator)
+    n_frames, n_seg = int(shape[0]), int(shape[1])
+    n_train = int(np.floor(train_fraction * n_frames))
+    n_test = n_frames - n_train
+    params = {"H": H, "E": E, "train_fraction": float(train_fraction), "permutation": int(permutation),
+              "seed": int(seed), "estimator": spec}
+    if extra_train is not None:
+        H_x, E_x, n_x = extra_train
+        params["extra_train"] = [H_x, E_x]
+        n_train += int(n_x)
+    n_train, n_test = n_train * n_seg, n_test * n_seg
+    cost = (n_train / 1000.0) ** 3 + n_train * n_test / 1e7  # the solve, then the predictions
+    return Unit(split_unit, params, label=label, cost=cost, code=(type(make_estimator(spec)),))
+
+
+def mean_summary(summaries):
+    """Key-by-key mean of several ``error_summary`` dicts (numbers, lists of numbers, nested dicts).
+
+    Numbers and equally long lists of numbers are averaged over the finite values (NaN
+    where none); nested dicts recursively; anything else is kept if it is the same in
+    every summary, else listed. New measures of ``error_summary`` flow through unchanged.
+
+    Parameters
+    ----------
+    summaries : sequence of dict
+        One per split.
+
+    Returns
+    -------
+    dict
+        The means.
+
+    Examples
+    --------
+    >>> mean_summary([{"overall": 1.0, "per_segment": [1.0, 2.0], "n": 4},
+    ...               {"overall": 3.0, "per_segment": [3.0, float("nan")], "n": 6}])
+    {'overall': 2.0, 'per_segment': [2.0, 2.0], 'n': 5.0}
+    """
+    summaries = list(summaries)
+    out = {}
+    for key in summaries[0]:
+        values = [s.get(key) for s in summaries]
+        out[key] = _mean_values(values)
     return out
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float, np.number)) and not isinstance(v, bool)
+
+
+def _mean_values(values):
+    if all(_is_number(v) or v is None for v in values):
+        return mean_or_nan([np.nan if v is None else v for v in values])
+    if all(isinstance(v, Mapping) for v in values):
+        return mean_summary(values)
+    if all(isinstance(v, (list, tuple)) for v in values) and len({len(v) for v in values}) == 1:
+        return [_mean_values(column) for column in zip(*values, strict=True)]
+    return values[0] if all(v == values[0] for v in values) else list(values)
+
+
+def summarize_runs(runs) -> dict:
+    """The figures a study reports for one setting from its splits' ``score_split`` results.
+
+    Parameters
+    ----------
+    runs : sequence of dict
+        ``score_split`` results of the setting's splits.
+
+    Returns
+    -------
+    dict
+        Means over the splits: ``median_error_deg`` (overall), its spread
+        ``median_error_deg_std``, ``geodesic_error_deg``, ``per_segment_median_error_deg``,
+        ``n_train_samples``, ``n_components``, ``fit_s``, ``predict_s``; ``n_train_frames``
+        of the first split, ``per_permutation`` overall errors, and ``errors`` (the mean
+        ``error_summary``, ``mean_summary``).
+
+    Examples
+    --------
+    >>> run = {"errors": {"overall": 2.0, "geodesic": 3.0, "per_segment": [1.0, 3.0]},
+    ...        "n_train_frames": 5, "n_train_samples": 15.0, "n_components": 4.0,
+    ...        "fit_s": 0.1, "predict_s": 0.01}
+    >>> summarize_runs([run, run])["per_segment_median_error_deg"]
+    [1.0, 3.0]
+    """
+    runs = list(runs)
+    overall = [r["errors"]["overall"] for r in runs]
+    return {"median_error_deg": mean_or_nan(overall), "median_error_deg_std": float(np.std(overall)),
+            "geodesic_error_deg": mean_or_nan([r["errors"]["geodesic"] for r in runs]),
+            "per_segment_median_error_deg": segment_means([{"per_segment": r["errors"]["per_segment"]}
+                                                           for r in runs]),
+            "n_train_frames": runs[0]["n_train_frames"],
+            "n_train_samples": mean_or_nan([r["n_train_samples"] for r in runs]),
+            "n_components": mean_or_nan([r["n_components"] for r in runs]),
+            "fit_s": mean_or_nan([r["fit_s"] for r in runs]),
+            "predict_s": mean_or_nan([r["predict_s"] for r in runs]),
+            "per_permutation": overall, "errors": mean_summary([r["errors"] for r in runs])}
+
+
+def study_inputs(H, E):
+    """A study's data as references for its units and as checked arrays for the plan.
+
+    Parameters
+    ----------
+    H : reference or array_like, shape (n_frames, n_seg, D)
+        Stereo descriptors (a ``cache.CacheRef`` is kept: workers load it by key).
+    E : reference or array_like, shape (n_frames, n_seg, 3)
+        ZYX Euler angles [rad].
+
+    Returns
+    -------
+    H_ref, E_ref : reference
+        For the units (``engine.ref`` of the checked arrays when arrays were given).
+    H, E : numpy.ndarray
+        The checked float arrays.
+
+    Raises
+    ------
+    ValueError
+        Shapes that do not fit (``check_study_data``).
+
+    Examples
+    --------
+    >>> h, e, H, E = study_inputs(np.zeros((4, 3, 5)), np.zeros((4, 3, 3)))
+    >>> type(h).__name__, H.shape
+    ('ArrayRef', (4, 3, 5))
+    """
+    H_in, E_in = load_data(H), load_data(E)
+    H_arr, E_arr = check_study_data(H_in, E_in)
+    # a reference is kept when it loads the checked array itself (workers load it by key)
+    h = H if H is not H_in and H_in is H_arr else data_ref(H_arr)
+    e = E if E is not E_in and E_in is E_arr else data_ref(E_arr)
+    return h, e, H_arr, E_arr
+
+
+def run_plan(plan, engine=None, name: str = "study", progress: bool = False):
+    """Run a study's plan on an engine (by default in this process, cached in memory only).
+
+    Parameters
+    ----------
+    plan : generator
+        A plan (yields lists of ``engine.Unit``, returns the study's result).
+    engine : snakelab.engine.Engine or None
+        The engine; None: ``Engine(progress=progress)``, in this process.
+    name : str
+        The study's name in the engine's records.
+    progress : bool
+        A progress bar (default engine only).
+
+    Returns
+    -------
+    object
+        The plan's result.
+
+    Examples
+    --------
+    >>> def plan():
+    ...     yield from ()
+    ...     return {"done": True}
+    >>> run_plan(plan())
+    {'done': True}
+    """
+    from ..engine import Engine
+
+    runner = Engine(progress=progress) if engine is None else engine
+    return runner.run_plan(plan, name)
 
 
 def cross_validate_frames(estimator, H, E, cv) -> list[dict]:
     """Fit a clone of ``estimator`` on each training split of ``cv``, score it on the rest.
 
-    ``sklearn.model_selection.cross_validate`` with the error measures of
-    ``snakelab.metrics`` (a failed fit raises, it is never a NaN score).
+    Each split is scored by ``score_split`` (``metrics.error_summary``; a failed fit
+    raises, it is never a NaN score).
 
     Parameters
     ----------
@@ -235,8 +656,9 @@ def cross_validate_frames(estimator, H, E, cv) -> list[dict]:
     -------
     list of dict
         One per split: ``overall``, ``geodesic``, ``per_segment`` and ``per_axis`` median
-        errors [deg], ``fit_s``, ``predict_s`` [s], ``n_train_frames``,
-        ``n_train_samples`` and ``n_components`` (the fitted model's).
+        errors [deg], ``errors`` (the whole ``error_summary``), ``fit_s``, ``predict_s``
+        [s], ``n_train_frames``, ``n_train_samples`` and ``n_components`` (the fitted
+        model's).
 
     Raises
     ------
@@ -254,18 +676,15 @@ def cross_validate_frames(estimator, H, E, cv) -> list[dict]:
     (2, 20, 3)
     """
     H, E = check_study_data(H, E)
-    res = cross_validate(estimator, H, E, cv=cv, scoring=_study_scores, error_score="raise",
-                         return_indices=True)
+    splits = cv.split(H) if hasattr(cv, "split") else cv
     runs = []
-    for j in range(len(res["fit_time"])):
-        def get(key, j=j):
-            return float(res[f"test_{key}"][j])
-        runs.append({"overall": get("overall"), "geodesic": get("geodesic"),
-                     "per_segment": [get(f"segment_{k}") for k in range(H.shape[1])],
-                     "per_axis": [get(f"axis_{a}") for a in range(3)],
-                     "fit_s": float(res["fit_time"][j]), "predict_s": get("predict_s"),
-                     "n_train_frames": int(len(res["indices"]["train"][j])),
-                     "n_train_samples": get("n_train_samples"), "n_components": get("n_components")})
+    for train, test in splits:
+        r = score_split(estimator, H, E, train, test)
+        s = r["errors"]
+        runs.append({"overall": s["overall"], "geodesic": s["geodesic"], "per_segment": s["per_segment"],
+                     "per_axis": s["per_axis"], "errors": s, "fit_s": r["fit_s"], "predict_s": r["predict_s"],
+                     "n_train_frames": r["n_train_frames"], "n_train_samples": r["n_train_samples"],
+                     "n_components": r["n_components"]})
     return runs
 
 

@@ -6,6 +6,15 @@ lists (JSON-serialisable, degrees for errors): ``training_size_study`` (Fig. 5),
 ``descriptor_comparison`` (Sec. V-D, HoG), ``kernel_study`` (RBF kernels, eq. 12) and
 ``lookup_table_study`` (the predecessor of Sec. III).
 
+Each study is a *plan* of independent units (``snakelab.engine``; the ``*_plan``
+functions): a training fraction x a permutation, a PCA level x a permutation, a kernel
+x a permutation, a descriptor x a permutation (``common.fit_unit``), the look-up table
+(``lookup_unit``), one stability example (``stability_unit``). The study functions
+run their plan on ``engine`` (default: in this process); ``make reproduce`` runs every
+plan on one engine, so identical units of several studies (the paper estimator on the
+same 50/50 split appears in four of them) are computed once, on local workers or a
+dask cluster, and cached one by one.
+
 Examples
 --------
 >>> import numpy as np
@@ -25,8 +34,9 @@ import numpy as np
 from sklearn.base import clone
 
 from .. import descriptors, estimation, features, lookup_table, metrics
-from .._checks import as_generator, check_positive_int
+from .._checks import check_positive_int
 from ..dataset import Dataset
+from ..engine import Unit, load, ref
 from ..estimation import ConfigurationEstimator
 from ..lookup_table import LookupTableEstimator
 from .common import (
@@ -34,34 +44,88 @@ from .common import (
     DEFAULT_KERNELS,
     DEFAULT_VARIANCES,
     check_fraction,
-    check_study_data,
-    cross_validate_frames,
-    frame_splitter,
-    mean_or_nan,
-    progress_bar,
-    segment_means,
+    estimator_spec,
+    fit_unit,
+    run_plan,
+    split_indices,
     split_random_state,
+    study_inputs,
+    summarize_runs,
 )
 
-__all__ = ["descriptor_comparison", "kernel_study", "lookup_table_study", "pca_dimensionality_study",
-           "stability_study", "training_size_study"]
+__all__ = ["descriptor_comparison", "descriptor_comparison_plan", "kernel_plan", "kernel_study",
+           "lookup_table_plan", "lookup_table_study", "lookup_unit", "pca_dimensionality_plan",
+           "pca_dimensionality_study", "stability_plan", "stability_study", "stability_unit",
+           "training_size_plan", "training_size_study"]
+
+
+def _rows(runs, n: int) -> list:
+    """Consecutive groups of ``n`` unit results: one setting's permutations each."""
+    return [runs[i:i + n] for i in range(0, len(runs), n)]
 
 
 # ---------------------------------------------------------------- Fig. 5
 
+def training_size_plan(H, E, fractions=DEFAULT_FRACTIONS, n_permutations: int = 3, seed=0, estimator=None):
+    """The plan of ``training_size_study``: one unit per training fraction x permutation.
+
+    Parameters
+    ----------
+    H : reference or array_like, shape (n_frames, n_seg, D)
+        Stereo descriptors (a ``cache.CacheRef`` is loaded by the workers themselves).
+    E : reference or array_like, shape (n_frames, n_seg, 3)
+        ZYX Euler angles [rad].
+    fractions : sequence of float in (0, 1)
+        Training fractions.
+    n_permutations : int >= 1
+        Random frame splits per fraction.
+    seed : int in [0, 2**32) or numpy.random.Generator
+        Seed of the frame splits.
+    estimator : scikit-learn estimator or None
+        None: ``ConfigurationEstimator.paper()``.
+
+    Yields
+    ------
+    list of snakelab.engine.Unit
+        The units (fractions outer, permutations inner); it is sent their results.
+
+    Returns
+    -------
+    dict
+        The result of ``training_size_study``.
+    """
+    h, e, H, _ = study_inputs(H, E)
+    fractions = [check_fraction(f, "fractions") for f in fractions]
+    n_perm = check_positive_int(n_permutations, "n_permutations")
+    spec = estimator_spec(ConfigurationEstimator.paper() if estimator is None else estimator)
+    state = split_random_state(seed)
+    runs = yield [fit_unit(h, e, f, j, state, spec, shape=H.shape) for f in fractions for j in range(n_perm)]
+    rows = [summarize_runs(row) for row in _rows(runs, n_perm)]
+    return {
+        "study": "training_size",
+        "fractions": fractions,
+        "n_permutations": n_perm,
+        "n_frames": int(H.shape[0]),
+        **{key: [row[key] for row in rows] for key in (
+            "n_train_frames", "n_train_samples", "median_error_deg", "median_error_deg_std",
+            "geodesic_error_deg", "per_segment_median_error_deg", "n_components", "fit_s",
+            "per_permutation", "errors")},
+    }
+
+
 def training_size_study(H, E, fractions=DEFAULT_FRACTIONS, n_permutations: int = 3, seed=0,
-                        estimator=None, progress: bool = True) -> dict:
+                        estimator=None, progress: bool = True, engine=None) -> dict:
     """Fig. 5: overall median rotational error against the fraction of frames used to train.
 
     For each fraction, ``n_permutations`` random frame splits (``frame_splitter``, the
     same frame orders for every fraction) train a clone of ``estimator`` on that share
-    of the frames and test it on the rest.
+    of the frames and test it on the rest; each (fraction, split) is one unit.
 
     Parameters
     ----------
-    H : array_like, shape (n_frames, n_seg, D)
+    H : array_like or reference, shape (n_frames, n_seg, D)
         Stereo descriptors.
-    E : array_like, shape (n_frames, n_seg, 3)
+    E : array_like or reference, shape (n_frames, n_seg, 3)
         ZYX Euler angles [rad].
     fractions : sequence of float in (0, 1), default ``DEFAULT_FRACTIONS``
         Training fractions tried (the x axis of Fig. 5).
@@ -72,7 +136,9 @@ def training_size_study(H, E, fractions=DEFAULT_FRACTIONS, n_permutations: int =
     estimator : ConfigurationEstimator or None
         None: ``ConfigurationEstimator.paper()``.
     progress : bool, default True
-        A ``tqdm.auto`` bar over the fractions.
+        A ``tqdm.auto`` bar over the units (when ``engine`` is None).
+    engine : snakelab.engine.Engine or None
+        Where the units run (None: in this process).
 
     Returns
     -------
@@ -80,7 +146,8 @@ def training_size_study(H, E, fractions=DEFAULT_FRACTIONS, n_permutations: int =
         Lists per fraction: ``median_error_deg`` (mean over splits),
         ``median_error_deg_std``, ``geodesic_error_deg``, ``per_segment_median_error_deg``
         (``[fraction][segment]``), ``n_train_frames``, ``n_train_samples``,
-        ``n_components``, ``fit_s`` and ``per_permutation`` errors.
+        ``n_components``, ``fit_s``, ``per_permutation`` errors and ``errors`` (the mean
+        ``metrics.error_summary`` of each fraction).
 
     Raises
     ------
@@ -96,34 +163,93 @@ def training_size_study(H, E, fractions=DEFAULT_FRACTIONS, n_permutations: int =
     >>> r["n_train_frames"], len(r["per_permutation"][0])
     ([30], 2)
     """
-    H, E = check_study_data(H, E)
-    fractions = [check_fraction(f, "fractions") for f in fractions]
-    estimator = ConfigurationEstimator.paper() if estimator is None else estimator
-    state = split_random_state(seed)
-    runs = [cross_validate_frames(estimator, H, E, frame_splitter(f, n_permutations, state))
-            for f in progress_bar(fractions, len(fractions), "training size", progress)]
-    return {
-        "study": "training_size",
-        "fractions": fractions,
-        "n_permutations": len(runs[0]),
-        "n_frames": int(H.shape[0]),
-        "n_train_frames": [row[0]["n_train_frames"] for row in runs],
-        "n_train_samples": [mean_or_nan([r["n_train_samples"] for r in row]) for row in runs],
-        "median_error_deg": [mean_or_nan([r["overall"] for r in row]) for row in runs],
-        "median_error_deg_std": [float(np.std([r["overall"] for r in row])) for row in runs],
-        "geodesic_error_deg": [mean_or_nan([r["geodesic"] for r in row]) for row in runs],
-        "per_segment_median_error_deg": [segment_means(row) for row in runs],
-        "n_components": [mean_or_nan([r["n_components"] for r in row]) for row in runs],
-        "fit_s": [mean_or_nan([r["fit_s"] for r in row]) for row in runs],
-        "per_permutation": [[r["overall"] for r in row] for row in runs],
-    }
+    return run_plan(training_size_plan(H, E, fractions, n_permutations, seed, estimator), engine,
+                    "training_size", progress)
 
 
 # ---------------------------------------------------------------- Fig. 6
 
+def pca_dimensionality_plan(H, E, variances=DEFAULT_VARIANCES, train_fraction: float = 0.5,
+                            n_permutations: int = 3, followup_fraction: float = 0.9, seed=0, estimator=None):
+    """The plan of ``pca_dimensionality_study``: a PCA level x a permutation, then the follow-up.
+
+    Parameters
+    ----------
+    H : reference or array_like, shape (n_frames, n_seg, D)
+        Stereo descriptors.
+    E : reference or array_like, shape (n_frames, n_seg, 3)
+        ZYX Euler angles [rad].
+    variances : sequence of float in (0, 1]
+        The ``n_components`` variance fractions tried.
+    train_fraction : float in (0, 1)
+        Training share of the first step.
+    n_permutations : int >= 1
+        Random frame splits per level.
+    followup_fraction : float in (0, 1)
+        Training share of the follow-up (the levels with more dimensions than the best).
+    seed : int in [0, 2**32) or numpy.random.Generator
+        Seed of the frame splits.
+    estimator : ConfigurationEstimator or None
+        None: ``ConfigurationEstimator.paper()``; its ``n_components`` is varied.
+
+    Yields
+    ------
+    list of snakelab.engine.Unit
+        First the levels' units, then (if any level has more dimensions than the best)
+        the follow-up's.
+
+    Returns
+    -------
+    dict
+        The result of ``pca_dimensionality_study``.
+    """
+    h, e, H, _ = study_inputs(H, E)
+    train_fraction = check_fraction(train_fraction)
+    followup_fraction = check_fraction(followup_fraction, "followup_fraction")
+    variances = [float(v) for v in variances]
+    if any(not (0.0 < v <= 1.0) for v in variances):
+        raise ValueError(f"variances must lie in (0, 1], got {variances!r}")
+    n_perm = check_positive_int(n_permutations, "n_permutations")
+    base = ConfigurationEstimator.paper() if estimator is None else estimator
+    state = split_random_state(seed)
+
+    def units(levels, fraction):
+        return [fit_unit(h, e, fraction, j, state, estimator_spec(clone(base).set_params(n_components=v)),
+                         shape=H.shape) for v in levels for j in range(n_perm)]
+
+    rows = [summarize_runs(r) for r in _rows((yield units(variances, train_fraction)), n_perm)]
+    errors = [row["median_error_deg"] for row in rows]
+    dims = [row["n_components"] for row in rows]
+    best = int(np.nanargmin(errors))
+    higher = [i for i in range(len(variances)) if dims[i] > dims[best]]
+    follow = {"variances": [variances[i] for i in higher], "dims": [dims[i] for i in higher],
+              "median_error_deg_at_train_fraction": [errors[i] for i in higher],
+              "median_error_deg": [], "dims_followup": [], "train_fraction": followup_fraction}
+    if higher:
+        frows = [summarize_runs(r) for r in
+                 _rows((yield units([variances[i] for i in higher], followup_fraction)), n_perm)]
+        follow["median_error_deg"] = [row["median_error_deg"] for row in frows]
+        follow["dims_followup"] = [row["n_components"] for row in frows]
+        follow["errors"] = [row["errors"] for row in frows]
+    return {
+        "study": "pca_dimensionality",
+        "variances": variances,
+        "train_fraction": train_fraction,
+        "n_permutations": n_perm,
+        "dims": dims,
+        "median_error_deg": errors,
+        "per_segment_median_error_deg": [row["per_segment_median_error_deg"] for row in rows],
+        "errors": [row["errors"] for row in rows],
+        "best_variance": variances[best],
+        "best_dims": dims[best],
+        "best_median_error_deg": errors[best],
+        "followup": follow,
+    }
+
+
 def pca_dimensionality_study(H, E, variances=DEFAULT_VARIANCES, train_fraction: float = 0.5,
                              n_permutations: int = 3, followup_fraction: float = 0.9, seed=0,
-                             estimator=None, progress: bool = True) -> dict:
+                             estimator=None, progress: bool = True, engine=None) -> dict:
     """Fig. 6: overall median error against the PCA variance kept (eq. 11), 50/50 split.
 
     Then the paper's follow-up: every setting with more dimensions than the best one is
@@ -132,9 +258,9 @@ def pca_dimensionality_study(H, E, variances=DEFAULT_VARIANCES, train_fraction: 
 
     Parameters
     ----------
-    H : array_like, shape (n_frames, n_seg, D)
+    H : array_like or reference, shape (n_frames, n_seg, D)
         Stereo descriptors.
-    E : array_like, shape (n_frames, n_seg, 3)
+    E : array_like or reference, shape (n_frames, n_seg, 3)
         ZYX Euler angles [rad].
     variances : sequence of float in (0, 1], default ``DEFAULT_VARIANCES``
         The ``n_components`` variance fractions tried.
@@ -150,15 +276,18 @@ def pca_dimensionality_study(H, E, variances=DEFAULT_VARIANCES, train_fraction: 
     estimator : ConfigurationEstimator or None
         None: ``ConfigurationEstimator.paper()``; its ``n_components`` is varied.
     progress : bool, default True
-        Show a ``tqdm.auto`` progress bar.
+        A ``tqdm.auto`` bar over the units (when ``engine`` is None).
+    engine : snakelab.engine.Engine or None
+        Where the units run (None: in this process).
 
     Returns
     -------
     dict
         Per variance level ``dims`` (mean eigen-feature count), ``median_error_deg``,
-        ``per_segment_median_error_deg``; the best level (``best_variance``,
-        ``best_dims``, ``best_median_error_deg``) and ``followup`` (the levels retrained,
-        their errors at ``train_fraction`` and at ``followup_fraction``).
+        ``per_segment_median_error_deg``, ``errors`` (mean ``error_summary``); the best
+        level (``best_variance``, ``best_dims``, ``best_median_error_deg``) and
+        ``followup`` (the levels retrained, their errors at ``train_fraction`` and at
+        ``followup_fraction``).
 
     Raises
     ------
@@ -175,58 +304,76 @@ def pca_dimensionality_study(H, E, variances=DEFAULT_VARIANCES, train_fraction: 
     >>> r["dims"][0] < r["dims"][1], r["best_variance"]
     (True, 0.99)
     """
-    H, E = check_study_data(H, E)
-    train_fraction = check_fraction(train_fraction)
-    followup_fraction = check_fraction(followup_fraction, "followup_fraction")
-    variances = [float(v) for v in variances]
-    if any(not (0.0 < v <= 1.0) for v in variances):
-        raise ValueError(f"variances must lie in (0, 1], got {variances!r}")
-    base = ConfigurationEstimator.paper() if estimator is None else estimator
-    state = split_random_state(seed)
-
-    def run(levels, fraction, desc):
-        cv = frame_splitter(fraction, n_permutations, state)
-        return [cross_validate_frames(clone(base).set_params(n_components=v), H, E, cv)
-                for v in progress_bar(levels, len(levels), desc, progress)]
-
-    rows = run(variances, train_fraction, "PCA variance")
-    errors = [mean_or_nan([r["overall"] for r in row]) for row in rows]
-    dims = [mean_or_nan([r["n_components"] for r in row]) for row in rows]
-    best = int(np.nanargmin(errors))
-    higher = [i for i in range(len(variances)) if dims[i] > dims[best]]
-    follow = {"variances": [variances[i] for i in higher], "dims": [dims[i] for i in higher],
-              "median_error_deg_at_train_fraction": [errors[i] for i in higher],
-              "median_error_deg": [], "dims_followup": [], "train_fraction": followup_fraction}
-    if higher:
-        frows = run([variances[i] for i in higher], followup_fraction, "PCA follow-up")
-        follow["median_error_deg"] = [mean_or_nan([r["overall"] for r in row]) for row in frows]
-        follow["dims_followup"] = [mean_or_nan([r["n_components"] for r in row]) for row in frows]
-    return {
-        "study": "pca_dimensionality",
-        "variances": variances,
-        "train_fraction": train_fraction,
-        "n_permutations": len(rows[0]),
-        "dims": dims,
-        "median_error_deg": errors,
-        "per_segment_median_error_deg": [segment_means(row) for row in rows],
-        "best_variance": variances[best],
-        "best_dims": dims[best],
-        "best_median_error_deg": errors[best],
-        "followup": follow,
-    }
+    plan = pca_dimensionality_plan(H, E, variances, train_fraction, n_permutations, followup_fraction, seed,
+                                   estimator)
+    return run_plan(plan, engine, "pca_dimensionality", progress)
 
 
 # ---------------------------------------------------------------- Sec. V-D and beyond
 
+def descriptor_comparison_plan(features: dict, E, train_fraction: float = 0.5, n_permutations: int = 3,
+                               seed=0, estimator=None):
+    """The plan of ``descriptor_comparison``: one unit per descriptor x permutation.
+
+    Parameters
+    ----------
+    features : dict of str to reference or array_like
+        Name -> ``(n_frames, n_seg, D)`` descriptors.
+    E : reference or array_like, shape (n_frames, n_seg, 3)
+        ZYX Euler angles [rad].
+    train_fraction : float in (0, 1)
+        Training share of every split.
+    n_permutations : int >= 1
+        Random frame splits.
+    seed : int in [0, 2**32) or numpy.random.Generator
+        Seed of the frame splits (the same for every descriptor).
+    estimator : ConfigurationEstimator or None
+        None: ``ConfigurationEstimator.paper()``.
+
+    Yields
+    ------
+    list of snakelab.engine.Unit
+        The units (descriptors outer, permutations inner).
+
+    Returns
+    -------
+    dict
+        The result of ``descriptor_comparison``.
+
+    Raises
+    ------
+    TypeError
+        ``features`` is not a non-empty dict.
+    """
+    if not isinstance(features, dict) or not features:
+        raise TypeError("features must be a non-empty dict name -> (n_frames, n_seg, D) array")
+    train_fraction = check_fraction(train_fraction)
+    n_perm = check_positive_int(n_permutations, "n_permutations")
+    spec = estimator_spec(ConfigurationEstimator.paper() if estimator is None else estimator)
+    state = split_random_state(seed)
+    units, dims = [], []
+    for H in features.values():
+        h, e, H_arr, _ = study_inputs(H, E)
+        dims.append(int(H_arr.shape[2]))
+        units += [fit_unit(h, e, train_fraction, j, state, spec, shape=H_arr.shape) for j in range(n_perm)]
+    rows = [summarize_runs(row) for row in _rows((yield units), n_perm)]
+    return {"study": "descriptor_comparison", "train_fraction": train_fraction, "n_permutations": n_perm,
+            "names": list(features), "dims": dims,
+            "median_error_deg": [row["median_error_deg"] for row in rows],
+            "per_segment_median_error_deg": [row["per_segment_median_error_deg"] for row in rows],
+            "geodesic_error_deg": [row["geodesic_error_deg"] for row in rows],
+            "errors": [row["errors"] for row in rows]}
+
+
 def descriptor_comparison(features: dict, E, train_fraction: float = 0.5, n_permutations: int = 3,
-                          seed=0, estimator=None, progress: bool = True) -> dict:
+                          seed=0, estimator=None, progress: bool = True, engine=None) -> dict:
     """Sec. V-D: the same estimator and the same frame splits on several descriptors.
 
     Parameters
     ----------
-    features : dict of str to array_like
+    features : dict of str to array_like or reference
         Name (``"radial"``, ``"hog"``, ...) -> ``(n_frames, n_seg, D)`` descriptors.
-    E : array_like, shape (n_frames, n_seg, 3)
+    E : array_like or reference, shape (n_frames, n_seg, 3)
         ZYX Euler angles [rad].
     train_fraction : float in (0, 1), default 0.5
         Share of the frames each split trains on; the rest are tested.
@@ -237,13 +384,15 @@ def descriptor_comparison(features: dict, E, train_fraction: float = 0.5, n_perm
     estimator : ConfigurationEstimator or None
         None: ``ConfigurationEstimator.paper()``.
     progress : bool, default True
-        Show a ``tqdm.auto`` progress bar.
+        A ``tqdm.auto`` bar over the units (when ``engine`` is None).
+    engine : snakelab.engine.Engine or None
+        Where the units run (None: in this process).
 
     Returns
     -------
     dict
         Lists per name: ``names``, ``dims`` (descriptor length), ``median_error_deg``,
-        ``geodesic_error_deg`` and ``per_segment_median_error_deg``.
+        ``geodesic_error_deg``, ``per_segment_median_error_deg`` and ``errors``.
 
     Raises
     ------
@@ -262,32 +411,75 @@ def descriptor_comparison(features: dict, E, train_fraction: float = 0.5, n_perm
     >>> r["names"], r["median_error_deg"][0] < r["median_error_deg"][1]
     (['smooth', 'noise'], True)
     """
-    if not isinstance(features, dict) or not features:
-        raise TypeError("features must be a non-empty dict name -> (n_frames, n_seg, D) array")
-    estimator = ConfigurationEstimator.paper() if estimator is None else estimator
-    cv = frame_splitter(train_fraction, n_permutations, split_random_state(seed))
-    out = {"study": "descriptor_comparison", "train_fraction": float(train_fraction),
-           "n_permutations": int(n_permutations), "names": [], "dims": [],
-           "median_error_deg": [], "per_segment_median_error_deg": [], "geodesic_error_deg": []}
-    for name, H in progress_bar(features.items(), len(features), "descriptors", progress):
-        runs = cross_validate_frames(estimator, H, E, cv)
-        out["names"].append(name)
-        out["dims"].append(int(np.shape(H)[2]))
-        out["median_error_deg"].append(mean_or_nan([r["overall"] for r in runs]))
-        out["geodesic_error_deg"].append(mean_or_nan([r["geodesic"] for r in runs]))
-        out["per_segment_median_error_deg"].append(segment_means(runs))
-    return out
+    plan = descriptor_comparison_plan(features, E, train_fraction, n_permutations, seed, estimator)
+    return run_plan(plan, engine, "descriptors", progress)
+
+
+def kernel_plan(H, E, kernels=DEFAULT_KERNELS, train_fraction: float = 0.5, n_permutations: int = 3, seed=0,
+                estimator=None):
+    """The plan of ``kernel_study``: one unit per kernel x permutation.
+
+    Parameters
+    ----------
+    H : reference or array_like, shape (n_frames, n_seg, D)
+        Stereo descriptors.
+    E : reference or array_like, shape (n_frames, n_seg, 3)
+        ZYX Euler angles [rad].
+    kernels : sequence of str
+        Names from ``estimation.KERNELS``.
+    train_fraction : float in (0, 1)
+        Training share of every split.
+    n_permutations : int >= 1
+        Random frame splits.
+    seed : int in [0, 2**32) or numpy.random.Generator
+        Seed of the frame splits (the same for every kernel).
+    estimator : ConfigurationEstimator or None
+        None: ``ConfigurationEstimator.paper()``; its ``kernel`` is varied.
+
+    Yields
+    ------
+    list of snakelab.engine.Unit
+        The units (kernels outer, permutations inner).
+
+    Returns
+    -------
+    dict
+        The result of ``kernel_study``.
+
+    Raises
+    ------
+    ValueError
+        An unknown kernel.
+    """
+    h, e, H, _ = study_inputs(H, E)
+    kernels = list(kernels)
+    for kernel in kernels:
+        estimation.check_rbf_params(kernel, None, 0.0, None, None)
+    train_fraction = check_fraction(train_fraction)
+    n_perm = check_positive_int(n_permutations, "n_permutations")
+    base = ConfigurationEstimator.paper() if estimator is None else estimator
+    state = split_random_state(seed)
+    units = [fit_unit(h, e, train_fraction, j, state, estimator_spec(clone(base).set_params(kernel=k)), shape=H.shape)
+             for k in kernels for j in range(n_perm)]
+    rows = [summarize_runs(r) for r in _rows((yield units), n_perm)]
+    n_test = (H.shape[0] - rows[0]["n_train_frames"]) * H.shape[1]
+    return {"study": "kernels", "kernels": kernels, "train_fraction": train_fraction, "n_permutations": n_perm,
+            "median_error_deg": [row["median_error_deg"] for row in rows],
+            "geodesic_error_deg": [row["geodesic_error_deg"] for row in rows],
+            "per_segment_median_error_deg": [row["per_segment_median_error_deg"] for row in rows],
+            "errors": [row["errors"] for row in rows], "fit_s": [row["fit_s"] for row in rows],
+            "predict_ms_per_sample": [1e3 * row["predict_s"] / n_test for row in rows]}
 
 
 def kernel_study(H, E, kernels=DEFAULT_KERNELS, train_fraction: float = 0.5, n_permutations: int = 3,
-                 seed=0, estimator=None, progress: bool = True) -> dict:
+                 seed=0, estimator=None, progress: bool = True, engine=None) -> dict:
     """RBF kernels (eq. 12) side by side on the same frame splits: error, fit and predict time.
 
     Parameters
     ----------
-    H : array_like, shape (n_frames, n_seg, D)
+    H : array_like or reference, shape (n_frames, n_seg, D)
         Stereo descriptors.
-    E : array_like, shape (n_frames, n_seg, 3)
+    E : array_like or reference, shape (n_frames, n_seg, 3)
         ZYX Euler angles [rad].
     kernels : sequence of str, default ``DEFAULT_KERNELS``
         Names from ``estimation.KERNELS``.
@@ -300,13 +492,15 @@ def kernel_study(H, E, kernels=DEFAULT_KERNELS, train_fraction: float = 0.5, n_p
     estimator : ConfigurationEstimator or None
         None: ``ConfigurationEstimator.paper()``; its ``kernel`` is varied.
     progress : bool, default True
-        Show a ``tqdm.auto`` progress bar.
+        A ``tqdm.auto`` bar over the units (when ``engine`` is None).
+    engine : snakelab.engine.Engine or None
+        Where the units run (None: in this process).
 
     Returns
     -------
     dict
         Lists per kernel: ``median_error_deg``, ``geodesic_error_deg``,
-        ``per_segment_median_error_deg``, ``fit_s`` and ``predict_ms_per_sample``.
+        ``per_segment_median_error_deg``, ``errors``, ``fit_s`` and ``predict_ms_per_sample``.
 
     Raises
     ------
@@ -322,25 +516,118 @@ def kernel_study(H, E, kernels=DEFAULT_KERNELS, train_fraction: float = 0.5, n_p
     >>> len(r["median_error_deg"]), all(t > 0 for t in r["predict_ms_per_sample"])
     (2, True)
     """
-    H, E = check_study_data(H, E)
-    base = ConfigurationEstimator.paper() if estimator is None else estimator
-    cv = frame_splitter(train_fraction, n_permutations, split_random_state(seed))
-    out = {"study": "kernels", "kernels": list(kernels), "train_fraction": float(train_fraction),
-           "n_permutations": int(n_permutations), "median_error_deg": [], "geodesic_error_deg": [],
-           "per_segment_median_error_deg": [], "fit_s": [], "predict_ms_per_sample": []}
-    for kernel in progress_bar(list(kernels), len(kernels), "kernels", progress):
-        runs = cross_validate_frames(clone(base).set_params(kernel=kernel), H, E, cv)
-        out["median_error_deg"].append(mean_or_nan([r["overall"] for r in runs]))
-        out["geodesic_error_deg"].append(mean_or_nan([r["geodesic"] for r in runs]))
-        out["per_segment_median_error_deg"].append(segment_means(runs))
-        out["fit_s"].append(mean_or_nan([r["fit_s"] for r in runs]))
-        out["predict_ms_per_sample"].append(mean_or_nan(
-            [1e3 * r["predict_s"] / ((H.shape[0] - r["n_train_frames"]) * H.shape[1]) for r in runs]))
-    return out
+    plan = kernel_plan(H, E, kernels, train_fraction, n_permutations, seed, estimator)
+    return run_plan(plan, engine, "kernels", progress)
+
+
+def lookup_unit(*, H, E, train_fraction: float, seed: int, grid_step_deg: float, n_components) -> dict:
+    """The look-up table's unit: fit the table on one split's pooled samples, test it on the rest.
+
+    Parameters
+    ----------
+    H, E : reference or numpy.ndarray
+        Descriptors ``(n_frames, n_seg, D)`` and angles ``(n_frames, n_seg, 3)`` [rad].
+    train_fraction : float in (0, 1)
+        Training share of the split (the first split of ``frame_splitter``).
+    seed : int
+        The split's seed.
+    grid_step_deg : float
+        The table's grid step [deg].
+    n_components : float, int or None
+        PCA size.
+
+    Returns
+    -------
+    dict
+        ``lookup_table`` (``median_error_deg``, ``geodesic_error_deg``, ``fit_s``,
+        ``predict_ms_per_sample``, ``model_bytes``), ``table_entries`` and ``n_components``.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> E = rng.uniform(-0.5, 0.5, (60, 3, 3))
+    >>> H = np.tanh(E @ rng.normal(size=(3, 12)))
+    >>> r = lookup_unit(H=H, E=E, train_fraction=0.5, seed=0, grid_step_deg=12.0, n_components=0.85)
+    >>> r["table_entries"] > 0
+    True
+    """
+    H, E = load(H), load(E)
+    train, test = split_indices(H.shape[0], train_fraction, 0, seed)
+    Htr, Etr, _ = estimation.pool_segments(H[train], E[train])
+    Hte, Ete, _ = estimation.pool_segments(H[test], E[test])
+    model = LookupTableEstimator(n_components=n_components, grid_step=float(np.radians(grid_step_deg)))
+    t0 = time.perf_counter()
+    model.fit(Htr, Etr)
+    t1 = time.perf_counter()
+    E_hat = model.predict(Hte)
+    t2 = time.perf_counter()
+    row = {"median_error_deg": metrics.median_rotational_error_deg(E_hat, Ete),
+           "geodesic_error_deg": metrics.median_geodesic_error_deg(E_hat, Ete),
+           "fit_s": t1 - t0, "predict_ms_per_sample": 1e3 * (t2 - t1) / max(len(Hte), 1),
+           "model_bytes": int(model.table_bytes_)}
+    return {"lookup_table": row, "table_entries": int(model.table_configs_.shape[0]),
+            "n_components": int(model.n_components_)}
+
+
+def lookup_table_plan(H, E, train_fraction: float = 0.5, seed=0, grid_step_deg: float = 6.0,
+                      n_components=0.85, max_dof: int = 6, span_deg: float = 90.0):
+    """The plan of ``lookup_table_study``: the table's unit and the RBF's (shared with the other studies).
+
+    Parameters
+    ----------
+    H : reference or array_like, shape (n_frames, n_seg, D)
+        Stereo descriptors.
+    E : reference or array_like, shape (n_frames, n_seg, 3)
+        ZYX Euler angles [rad].
+    train_fraction : float in (0, 1)
+        Training share of the one split.
+    seed : int in [0, 2**32) or numpy.random.Generator
+        Seed of the split.
+    grid_step_deg : float
+        The table's grid step [deg].
+    n_components : float, int or None
+        PCA size of both models.
+    max_dof : int
+        ``memory_vs_dof`` up to this many degrees of freedom.
+    span_deg : float
+        Range of every configuration coordinate [deg] in ``memory_vs_dof``.
+
+    Yields
+    ------
+    list of snakelab.engine.Unit
+        The RBF's unit and the table's.
+
+    Returns
+    -------
+    dict
+        The result of ``lookup_table_study``.
+    """
+    h, e, H, _ = study_inputs(H, E)
+    train_fraction = check_fraction(train_fraction)
+    dof = list(range(1, check_positive_int(max_dof, "max_dof") + 1))
+    state = split_random_state(seed)
+    rbf_unit = fit_unit(h, e, train_fraction, 0, state, ConfigurationEstimator.paper(n_components=n_components),
+                        shape=H.shape)
+    n_train = int(np.floor(train_fraction * H.shape[0])) * H.shape[1]
+    table_unit = Unit(lookup_unit, {"H": h, "E": e, "train_fraction": train_fraction, "seed": state,
+                                    "grid_step_deg": float(grid_step_deg), "n_components": n_components},
+                      label="lookup_table", cost=(n_train / 1000.0) ** 3)
+    rbf, table = yield [rbf_unit, table_unit]
+    n_test = rbf["n_test_frames"] * H.shape[1]
+    rbf_row = {"median_error_deg": rbf["errors"]["overall"], "geodesic_error_deg": rbf["errors"]["geodesic"],
+               "fit_s": rbf["fit_s"], "predict_ms_per_sample": 1e3 * rbf["predict_s"] / max(n_test, 1),
+               "model_bytes": rbf["model_bytes"]}
+    step = float(np.radians(grid_step_deg))
+    n_feat = table["n_components"]
+    mem = [lookup_table.lookup_table_bytes(d, step, np.radians(span_deg), n_feat) for d in dof]
+    return {"study": "lookup_table", "train_fraction": train_fraction, "grid_step_deg": float(grid_step_deg),
+            "n_components": n_feat, "table_entries": table["table_entries"], "rbf": rbf_row,
+            "lookup_table": table["lookup_table"],
+            "memory_vs_dof": {"dof": dof, "bytes": mem, "span_deg": float(span_deg)}}
 
 
 def lookup_table_study(H, E, train_fraction: float = 0.5, seed=0, grid_step_deg: float = 6.0,
-                       n_components=0.85, max_dof: int = 6, span_deg: float = 90.0) -> dict:
+                       n_components=0.85, max_dof: int = 6, span_deg: float = 90.0, engine=None) -> dict:
     """The predecessor's look-up table (Sec. III) against the RBF inverse map.
 
     Both are trained on the same frames (pooled segments; the table is built over the
@@ -350,9 +637,9 @@ def lookup_table_study(H, E, train_fraction: float = 0.5, seed=0, grid_step_deg:
 
     Parameters
     ----------
-    H : array_like, shape (n_frames, n_seg, D)
+    H : array_like or reference, shape (n_frames, n_seg, D)
         Stereo descriptors.
-    E : array_like, shape (n_frames, n_seg, 3)
+    E : array_like or reference, shape (n_frames, n_seg, 3)
         ZYX Euler angles [rad].
     train_fraction : float in (0, 1), default 0.5
         Share of the frames both models train on; the rest are tested.
@@ -368,6 +655,8 @@ def lookup_table_study(H, E, train_fraction: float = 0.5, seed=0, grid_step_deg:
         argument: fine with 2 DOF, not with more).
     span_deg : float, default 90.0
         Range of every configuration coordinate [deg] in ``memory_vs_dof``.
+    engine : snakelab.engine.Engine or None
+        Where the two units run (None: in this process).
 
     Returns
     -------
@@ -391,43 +680,128 @@ def lookup_table_study(H, E, train_fraction: float = 0.5, seed=0, grid_step_deg:
     >>> r["memory_vs_dof"]["dof"], r["rbf"]["model_bytes"] > 0
     ([1, 2, 3], True)
     """
-    H, E = check_study_data(H, E)
-    train, test = next(frame_splitter(train_fraction, 1, seed).split(H))
-    Htr, Etr, _ = estimation.pool_segments(H[train], E[train])
-    Hte, Ete, _ = estimation.pool_segments(H[test], E[test])
-    step = float(np.radians(grid_step_deg))
-    rows = {}
-    for name, model in (("rbf", ConfigurationEstimator.paper(n_components=n_components)),
-                        ("lookup_table", LookupTableEstimator(n_components=n_components, grid_step=step))):
-        t0 = time.perf_counter()
-        model.fit(Htr, Etr)
-        t1 = time.perf_counter()
-        E_hat = model.predict(Hte)
-        t2 = time.perf_counter()
-        nbytes = int(model.nbytes() if name == "rbf" else model.table_bytes_)
-        rows[name] = {"median_error_deg": metrics.median_rotational_error_deg(E_hat, Ete),
-                      "geodesic_error_deg": metrics.median_geodesic_error_deg(E_hat, Ete),
-                      "fit_s": t1 - t0, "predict_ms_per_sample": 1e3 * (t2 - t1) / max(len(Hte), 1),
-                      "model_bytes": nbytes}
-    n_feat = int(model.n_components_)
-    dof = list(range(1, check_positive_int(max_dof, "max_dof") + 1))
-    mem = [lookup_table.lookup_table_bytes(d, step, np.radians(span_deg), n_feat) for d in dof]
-    return {"study": "lookup_table", "train_fraction": float(train_fraction),
-            "grid_step_deg": float(grid_step_deg), "n_components": n_feat,
-            "table_entries": int(model.table_configs_.shape[0]), "rbf": rows["rbf"],
-            "lookup_table": rows["lookup_table"],
-            "memory_vs_dof": {"dof": dof, "bytes": mem, "span_deg": float(span_deg)}}
+    plan = lookup_table_plan(H, E, train_fraction, seed, grid_step_deg, n_components, max_dof, span_deg)
+    return run_plan(plan, engine, "lookup_table")
+
 
 # ---------------------------------------------------------------- Fig. 7
 
+def stability_unit(*, points, seed: int, example: int, noise_levels, n_trials: int, options: dict) -> dict:
+    """One example of the stability study: ``descriptors.descriptor_stability`` of one segment view.
+
+    Parameters
+    ----------
+    points : reference or array_like, shape (n, 2)
+        The segment's edge points in one camera [px].
+    seed : int
+        The study's seed; the example's noise is drawn from
+        ``SeedSequence(seed, spawn_key=(example,))``, whatever runs before or beside it.
+    example : int >= 0
+        The example's index.
+    noise_levels : sequence of float
+        Centre noise [px].
+    n_trials : int
+        Noisy centres per level.
+    options : dict
+        Further arguments of ``descriptor_stability``.
+
+    Returns
+    -------
+    dict
+        ``descriptor_stability``'s result.
+
+    Examples
+    --------
+    >>> a = np.linspace(0, 2 * np.pi, 100, endpoint=False)
+    >>> pts = np.c_[30 * np.cos(a), 10 * np.sin(a)] + 80
+    >>> r = stability_unit(points=pts, seed=0, example=0, noise_levels=[0.5, 2.0], n_trials=20, options={})
+    >>> bool(r["pd_2px"] > r["pd_0.5px"])
+    True
+    """
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(example),)))
+    return descriptors.descriptor_stability(load(points), rng=rng, noise_levels=noise_levels,
+                                            n_trials=n_trials, **options)
+
+
+def stability_plan(dataset: Dataset, n_examples: int = 6, noise_levels=descriptors.DEFAULT_NOISE_LEVELS,
+                   n_trials: int = 400, seed=0, **stability_options):
+    """The plan of ``stability_study``: the examples are found here, each one is a unit.
+
+    Parameters
+    ----------
+    dataset : snakelab.dataset.Dataset
+        The frames whose left-camera views are measured, first frames first.
+    n_examples : int
+        Segment views measured.
+    noise_levels : sequence of float
+        Centre noise [px].
+    n_trials : int
+        Noisy centres per level.
+    seed : int or numpy.random.Generator
+        Seed of the centre noise.
+    **stability_options
+        Further arguments of ``descriptors.descriptor_stability``.
+
+    Yields
+    ------
+    list of snakelab.engine.Unit
+        One unit per example.
+
+    Returns
+    -------
+    dict
+        The result of ``stability_study``.
+
+    Raises
+    ------
+    ValueError
+        No visible segment in the data set.
+    """
+    n_examples = check_positive_int(n_examples, "n_examples")
+    state = split_random_state(seed)
+    segmenter = features.fit_segmenter(dataset)
+    found, where = [], []
+    for i in range(len(dataset)):
+        edges = segmenter.edge_points(dataset.frame(i).left)
+        for k, pts in enumerate(edges):
+            if len(pts) >= 20 and len(found) < n_examples:
+                found.append(np.asarray(pts, dtype=float))
+                where.append((i, k))
+        if len(found) >= n_examples:
+            break
+    if not found:
+        raise ValueError("dataset has no visible segment to run the stability study on")
+    levels = [float(v) for v in np.ravel(noise_levels)]
+    units = [Unit(stability_unit, {"points": ref(pts), "seed": state, "example": j, "noise_levels": levels,
+                                   "n_trials": int(n_trials), "options": dict(stability_options)},
+                  label="stability", cost=0.05) for j, pts in enumerate(found)]
+    results = yield units
+    levels = np.asarray(results[0]["noise_levels"], dtype=float)
+    curves = np.array([r["mean_pd"] for r in results])
+    mean = curves.mean(axis=0)
+    slope0 = float(np.sum(levels * mean) / np.sum(levels * levels))
+    A = np.stack([levels, np.ones_like(levels)], 1)
+    (slope, intercept), *_ = np.linalg.lstsq(A, mean, rcond=None)
+    return {
+        "study": "stability", "noise_levels": levels.tolist(), "n_trials": int(n_trials),
+        "n_examples": len(results), "examples": [{"frame": i, "segment": k} for i, k in where],
+        "mean_pd": mean.tolist(), "std_pd": curves.std(axis=0).tolist(), "per_example": curves.tolist(),
+        "slope": float(slope), "intercept": float(intercept), "slope_origin": slope0,
+        "slopes_per_example": [float(r["slope_origin"]) for r in results],
+        "pd_0.5px": float(np.mean([r["pd_0.5px"] for r in results])),
+        "pd_2px": float(np.mean([r["pd_2px"] for r in results])),
+        "empty": results[0]["empty"], "floor": results[0]["floor"], "sigma": results[0]["sigma"],
+    }
+
+
 def stability_study(dataset: Dataset, n_examples: int = 6, noise_levels=descriptors.DEFAULT_NOISE_LEVELS,
-                    n_trials: int = 400, seed=0, **stability_options) -> dict:
+                    n_trials: int = 400, seed=0, engine=None, **stability_options) -> dict:
     """Fig. 7: the descriptor's percent difference (eqs. 18-19) against centre noise [px].
 
     The paper measures one segment in one camera; we take the left-camera K-means edge
     points of every segment of the first frames until ``n_examples`` segment views are
     collected, run ``descriptors.descriptor_stability`` (``n_trials`` noisy centres per
-    level) on each and average the curves.
+    level) on each, one unit per example with its own noise stream, and average the curves.
 
     Parameters
     ----------
@@ -440,7 +814,10 @@ def stability_study(dataset: Dataset, n_examples: int = 6, noise_levels=descript
     n_trials : int, default 400
         Noisy centres per level (the paper's 400).
     seed : int or numpy.random.Generator, default 0
-        Seed of the centre noise (``numpy.random.Generator``); the same seed, the same curves.
+        Seed of the centre noise: example ``j`` draws from ``SeedSequence(seed,
+        spawn_key=(j,))``; the same seed, the same curves, in any order on any worker.
+    engine : snakelab.engine.Engine or None
+        Where the units run (None: in this process).
     **stability_options
         Further arguments of ``descriptors.descriptor_stability``.
 
@@ -463,34 +840,5 @@ def stability_study(dataset: Dataset, n_examples: int = 6, noise_levels=descript
     >>> r["slope"] > 0  # doctest: +SKIP
     True
     """
-    n_examples = check_positive_int(n_examples, "n_examples")
-    segmenter = features.fit_segmenter(dataset)
-    rng = as_generator(seed)
-    results, where = [], []
-    for i in range(len(dataset)):
-        edges = segmenter.edge_points(dataset.frame(i).left)
-        for k, pts in enumerate(edges):
-            if len(pts) >= 20 and len(results) < n_examples:
-                results.append(descriptors.descriptor_stability(
-                    pts, rng=rng, noise_levels=noise_levels, n_trials=n_trials, **stability_options))
-                where.append((i, k))
-        if len(results) >= n_examples:
-            break
-    if not results:
-        raise ValueError("dataset has no visible segment to run the stability study on")
-    levels = np.asarray(results[0]["noise_levels"], dtype=float)
-    curves = np.array([r["mean_pd"] for r in results])
-    mean = curves.mean(axis=0)
-    slope0 = float(np.sum(levels * mean) / np.sum(levels * levels))
-    A = np.stack([levels, np.ones_like(levels)], 1)
-    (slope, intercept), *_ = np.linalg.lstsq(A, mean, rcond=None)
-    return {
-        "study": "stability", "noise_levels": levels.tolist(), "n_trials": int(n_trials),
-        "n_examples": len(results), "examples": [{"frame": i, "segment": k} for i, k in where],
-        "mean_pd": mean.tolist(), "std_pd": curves.std(axis=0).tolist(), "per_example": curves.tolist(),
-        "slope": float(slope), "intercept": float(intercept), "slope_origin": slope0,
-        "slopes_per_example": [float(r["slope_origin"]) for r in results],
-        "pd_0.5px": float(np.mean([r["pd_0.5px"] for r in results])),
-        "pd_2px": float(np.mean([r["pd_2px"] for r in results])),
-        "empty": results[0]["empty"], "floor": results[0]["floor"], "sigma": results[0]["sigma"],
-    }
+    plan = stability_plan(dataset, n_examples, noise_levels, n_trials, seed, **stability_options)
+    return run_plan(plan, engine, "stability")

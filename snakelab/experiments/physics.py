@@ -2,8 +2,10 @@
 
 One job: the physics studies of chapter 02b and ``make reproduce``. ``physics_study``
 sets the model's error beside the vision estimator's on frames of settled (pymunk)
-shapes; ``model_error_sweep`` and ``model_error_vs_contact`` measure the model's error as
-one load grows (``snakelab.physics`` settles one shape; these loops study it).
+shapes (its plan, ``physics_plan``, is a vision unit per split, and one trained with the
+standard benchmark's frames too, on ``snakelab.engine``); ``model_error_sweep`` and
+``model_error_vs_contact`` measure the model's error as one load grows
+(``snakelab.physics`` settles one shape; these loops study it).
 
 Examples
 --------
@@ -18,21 +20,119 @@ Examples
 from __future__ import annotations
 
 import numpy as np
-from sklearn.base import clone
 
 from .. import metrics
+from .._checks import check_positive_int
 from ..dataset import Dataset
 from ..estimation import ConfigurationEstimator
 from ..kinematics import rotation_angle
-from .common import check_study_data, frame_splitter, mean_or_nan, progress_bar
+from .common import (
+    check_fraction,
+    estimator_spec,
+    fit_unit,
+    mean_or_nan,
+    mean_summary,
+    run_plan,
+    split_indices,
+    split_random_state,
+    study_inputs,
+)
 
-__all__ = ["model_error_sweep", "model_error_vs_contact", "physics_study"]
+__all__ = ["model_error_sweep", "model_error_vs_contact", "physics_plan", "physics_study"]
 
 
 # ---------------------------------------------------------------- physics
 
+def physics_plan(dataset: Dataset, H, train_fraction: float = 0.5, n_permutations: int = 3, seed=0,
+                 estimator=None, extra_train=None):
+    """The plan of ``physics_study``: per permutation a vision unit (and one with the extra frames).
+
+    Parameters
+    ----------
+    dataset : snakelab.dataset.Dataset
+        Made with ``shapes="physics"``.
+    H : reference or array_like, shape (n_frames, n_seg, D)
+        Its descriptors.
+    train_fraction : float in (0, 1)
+        Training share of every split.
+    n_permutations : int >= 1
+        Random frame splits.
+    seed : int in [0, 2**32) or numpy.random.Generator
+        Seed of the frame splits.
+    estimator : ConfigurationEstimator or None
+        None: ``ConfigurationEstimator.paper()``.
+    extra_train : tuple or None
+        ``(H_extra, E_extra)`` (references or arrays) shaped like ``(H, E)``.
+
+    Yields
+    ------
+    list of snakelab.engine.Unit
+        The vision units of every split (each followed by its extra-frames unit).
+
+    Returns
+    -------
+    dict
+        The result of ``physics_study``.
+
+    Raises
+    ------
+    ValueError
+        A data set without physics shapes, badly shaped arrays.
+    """
+    if not isinstance(dataset, Dataset) or dataset.shapes != "physics":
+        raise ValueError(f"dataset must be made with shapes='physics', got shapes="
+                         f"{getattr(dataset, 'shapes', None)!r}")
+    h, e, H, E = study_inputs(H, dataset.array_ref("targets") if dataset.path.exists() else dataset.targets)
+    train_fraction = check_fraction(train_fraction)
+    n_perm = check_positive_int(n_permutations, "n_permutations")
+    spec = estimator_spec(ConfigurationEstimator.paper() if estimator is None else estimator)
+    state = split_random_state(seed)
+    extra = None
+    if extra_train is not None:
+        h_x, e_x, H_x, _ = study_inputs(*extra_train)
+        if H_x.shape[1:] != H.shape[1:]:
+            raise ValueError(f"extra_train descriptors must have shape (n, {H.shape[1]}, {H.shape[2]}) "
+                             f"like H, got {H_x.shape}")
+        extra = (h_x, e_x, H_x.shape[0])
+    units = []
+    for j in range(n_perm):
+        units.append(fit_unit(h, e, train_fraction, j, state, spec, shape=H.shape, label="physics"))
+        if extra is not None:
+            units.append(fit_unit(h, e, train_fraction, j, state, spec, shape=H.shape, extra_train=extra,
+                                  label="physics_extra"))
+    runs = yield units
+    step = 2 if extra is not None else 1
+    vision, big = runs[::step], runs[1::step] if extra is not None else []
+    commanded_R = dataset.robot.end_rotations(dataset.configs)
+    model_err = np.degrees(rotation_angle(commanded_R, dataset.end_rotations))  # (n, n_seg)
+    model_rows, model_overall = [], []
+    for j in range(n_perm):
+        _, test = split_indices(H.shape[0], train_fraction, j, state)
+        model_rows.append(np.median(model_err[test], axis=0))
+        model_overall.append(metrics.median_rotational_error_deg(dataset.commanded_targets[test], E[test]))
+    out = {}
+    if extra is not None:
+        out = {"n_extra_train_frames": int(extra[2]),
+               "vision_extra_error_deg_per_segment": np.mean(
+                   [r["errors"]["per_segment_geodesic"] for r in big], axis=0).tolist(),
+               "vision_extra_median_error_deg": mean_or_nan([r["errors"]["overall"] for r in big]),
+               "vision_extra_errors": mean_summary([r["errors"] for r in big])}
+    return {
+        "study": "physics", "n_frames": len(dataset), "physics_options": dataset.manifest.get("physics_options"),
+        "train_fraction": train_fraction, "n_permutations": n_perm,
+        "model_error_deg_per_segment": np.mean(model_rows, axis=0).tolist(),
+        "vision_error_deg_per_segment": np.mean([r["errors"]["per_segment_geodesic"] for r in vision],
+                                                axis=0).tolist(),
+        "model_median_error_deg": mean_or_nan(model_overall),
+        "vision_median_error_deg": mean_or_nan([r["errors"]["overall"] for r in vision]),
+        "vision_errors": mean_summary([r["errors"] for r in vision]),
+        "model_error_deg_all_frames": np.median(model_err, axis=0).tolist(),
+        **out,
+    }
+
+
 def physics_study(dataset: Dataset, H, train_fraction: float = 0.5, n_permutations: int = 3, seed=0,
-                  estimator=None, extra_train=None, progress: bool = True) -> dict:
+                  estimator=None, extra_train=None, progress: bool = True, engine=None) -> dict:
     """The constant-curvature model's error beside the vision estimator's, on physics frames.
 
     The model's error of a frame is the geodesic angle between the commanded
@@ -51,7 +151,7 @@ def physics_study(dataset: Dataset, H, train_fraction: float = 0.5, n_permutatio
     ----------
     dataset : snakelab.dataset.Dataset
         Made with ``shapes="physics"`` (true, settled end rotations).
-    H : array_like, shape (n_frames, n_seg, D)
+    H : array_like or reference, shape (n_frames, n_seg, D)
         Its descriptors.
     train_fraction : float in (0, 1), default 0.5
         Share of the frames each split trains on; the rest are tested.
@@ -62,17 +162,20 @@ def physics_study(dataset: Dataset, H, train_fraction: float = 0.5, n_permutatio
     estimator : ConfigurationEstimator or None
         None: ``ConfigurationEstimator.paper()``.
     extra_train : tuple of array_like or None
-        ``(H_extra, E_extra)`` shaped like ``(H, E)``.
+        ``(H_extra, E_extra)`` shaped like ``(H, E)`` (arrays or references).
     progress : bool, default True
-        Show a ``tqdm.auto`` progress bar over the splits.
+        A ``tqdm.auto`` bar over the units (when ``engine`` is None).
+    engine : snakelab.engine.Engine or None
+        Where the units run (None: in this process).
 
     Returns
     -------
     dict
         ``model_error_deg_per_segment``, ``vision_error_deg_per_segment`` (geodesic,
         median over test frames, mean over splits), ``model_median_error_deg``,
-        ``vision_median_error_deg`` (overall median rotational errors),
-        ``model_error_deg_all_frames`` and, with ``extra_train``, the extra estimator's.
+        ``vision_median_error_deg`` (overall median rotational errors), ``vision_errors``
+        (mean ``error_summary``), ``model_error_deg_all_frames`` and, with
+        ``extra_train``, the extra estimator's.
 
     Raises
     ------
@@ -84,49 +187,8 @@ def physics_study(dataset: Dataset, H, train_fraction: float = 0.5, n_permutatio
     >>> ds = benchmark_dataset(16, shapes="physics", progress=False)  # doctest: +SKIP
     >>> physics_study(ds, benchmark_features(ds), n_permutations=1)["model_median_error_deg"]  # doctest: +SKIP
     """
-    if dataset.shapes != "physics":
-        raise ValueError(f"dataset must be made with shapes='physics', got shapes={dataset.shapes!r}")
-    H, E = check_study_data(H, dataset.targets)
-    estimator = ConfigurationEstimator.paper() if estimator is None else estimator
-    commanded_R = dataset.robot.end_rotations(dataset.configs)
-    model_err = np.degrees(rotation_angle(commanded_R, dataset.end_rotations))  # (n, n_seg)
-    splits = list(frame_splitter(train_fraction, n_permutations, seed).split(H))
-    if extra_train is not None:
-        H_x, E_x = check_study_data(*extra_train)
-        if H_x.shape[1:] != H.shape[1:]:
-            raise ValueError(f"extra_train descriptors must have shape (n, {H.shape[1]}, {H.shape[2]}) "
-                             f"like H, got {H_x.shape}")
-    model_rows, vision_rows, vision_overall, model_overall = [], [], [], []
-    extra_rows, extra_overall = [], []
-    for train, test in progress_bar(splits, len(splits), "physics", progress):
-        model = clone(estimator).fit(H[train], E[train])
-        E_hat = model.predict(H[test])
-        vis = np.degrees(metrics.geodesic_errors(E_hat, E[test]))
-        vision_rows.append(np.nanmedian(vis, axis=0))
-        model_rows.append(np.median(model_err[test], axis=0))
-        vision_overall.append(metrics.median_rotational_error_deg(E_hat, E[test]))
-        cmd_E = dataset.commanded_targets[test]
-        model_overall.append(metrics.median_rotational_error_deg(cmd_E, E[test]))
-        if extra_train is not None:
-            big = clone(estimator).fit(np.concatenate([H_x, H[train]]), np.concatenate([E_x, E[train]]))
-            E_big = big.predict(H[test])
-            extra_rows.append(np.nanmedian(np.degrees(metrics.geodesic_errors(E_big, E[test])), axis=0))
-            extra_overall.append(metrics.median_rotational_error_deg(E_big, E[test]))
-    extra = {}
-    if extra_train is not None:
-        extra = {"n_extra_train_frames": int(H_x.shape[0]),
-                 "vision_extra_error_deg_per_segment": np.mean(extra_rows, axis=0).tolist(),
-                 "vision_extra_median_error_deg": mean_or_nan(extra_overall)}
-    return {
-        "study": "physics", "n_frames": len(dataset), "physics_options": dataset.manifest.get("physics_options"),
-        "train_fraction": float(train_fraction), "n_permutations": len(splits),
-        "model_error_deg_per_segment": np.mean(model_rows, axis=0).tolist(),
-        "vision_error_deg_per_segment": np.mean(vision_rows, axis=0).tolist(),
-        "model_median_error_deg": mean_or_nan(model_overall),
-        "vision_median_error_deg": mean_or_nan(vision_overall),
-        "model_error_deg_all_frames": np.median(model_err, axis=0).tolist(),
-        **extra,
-    }
+    plan = physics_plan(dataset, H, train_fraction, n_permutations, seed, estimator, extra_train)
+    return run_plan(plan, engine, "physics", progress)
 
 
 
