@@ -83,6 +83,7 @@ import sys
 import threading
 import time
 import types
+import warnings
 from collections.abc import Callable, Generator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -655,7 +656,12 @@ class Engine:
         tasks = (delayed(_execute)(i, units[i].fn, dict(units[i].params)) for i in todo)
         parallel = Parallel(n_jobs=self.n_jobs, batch_size=1, return_as="generator_unordered")
         computed = set()
-        with tqdm(total=len(todo), desc=desc, disable=not self.progress, leave=False, unit="unit") as bar:
+        with tqdm(total=len(todo), desc=desc, disable=not self.progress, leave=False, unit="unit") as bar, \
+                warnings.catch_warnings():
+            # loky replaces a worker whose memory stays high after a large RBF fit; the unit it
+            # ran is finished and its result kept, so its notice is no news to the user
+            warnings.filterwarnings("ignore", message="A worker stopped while some jobs were given",
+                                    category=UserWarning)
             for i, result, seconds, rss in parallel(tasks):
                 self._memo[keys[i]] = (result, seconds)
                 self.worker_peak_rss_mb = max(self.worker_peak_rss_mb, rss)

@@ -93,6 +93,11 @@ Each such module provides four functions (the section protocol):
 * ``reproduce_table_rows(summary: dict) -> list[tuple[str, str, str]]``: its rows
   ``(quantity, paper, snakelab)`` of the side-by-side table (no timings);
 * ``reproduce_figures(results: dict, out_dir: Path) -> list[Path]``: its PNG figures.
+
+A section's studies run on the run's workers (or cluster) and are cached unit by unit
+when they are plans of ``engine.Unit`` run with ``ctx.engine.run_plan(plan, name)``
+(see ``snakelab.engine`` for the unit API); ``ctx.H_ref`` / ``ctx.E_ref`` name the
+benchmark's descriptors and targets for units without sending the arrays.
 """
 
 
@@ -670,7 +675,8 @@ def reproduce(level: str = "full", seed: int = 0, out_dir="results", cache_dir=N
     peak = summary["peak_rss_mb"]
     peak_line = (f"peak resident memory: this process {peak['main_mb']:.0f} MB, largest worker "
                  f"{peak['largest_worker_mb']:.0f} MB, all processes together {peak['all_processes_mb']:.0f} MB")
-    where = f"dask scheduler {scheduler}" if scheduler is not None else f"{jobs} local worker(s)"
+    address = getattr(scheduler, "scheduler_address", scheduler)
+    where = f"dask scheduler {address}" if scheduler is not None else f"{jobs} local worker(s)"
     times = study_time_table(summary["units"])
     head = TIME_TABLE_HEAD
     stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())

@@ -49,6 +49,18 @@ def test_the_same_seed_gives_the_same_bytes_on_one_worker_and_on_two(smooth_data
     assert _bytes(alone) == _bytes(one["training_size"])
 
 
+def test_stability_examples_draw_their_own_noise_whatever_runs_beside_them(tmp_path):
+    from snakelab.experiments import paper
+
+    ds = dataset.make_dataset(3, seed=2, cache_dir=tmp_path, n_jobs=1, progress=False)
+    kw = dict(n_examples=3, noise_levels=(0.5, 1.0, 2.0), n_trials=30, seed=7)
+    one = Engine(n_jobs=1).run_plan(paper.stability_plan(ds, **kw))
+    two = Engine(n_jobs=2).run_plan(paper.stability_plan(ds, **kw))
+    assert _bytes(one) == _bytes(two) and one["n_examples"] == 3
+    fewer = Engine().run_plan(paper.stability_plan(ds, **{**kw, "n_examples": 2}))
+    assert fewer["per_example"] == one["per_example"][:2]  # example 2 did not change examples 0 and 1
+
+
 def test_results_come_back_in_unit_order_whatever_order_they_finish_in(smooth_data):
     H, E = smooth_data
     h, e = engine.ref(H), engine.ref(E)
