@@ -27,12 +27,14 @@ $(STAMP): environment.txt pyproject.toml
 	@touch $(STAMP)
 
 ## make reproduce: the paper-scale benchmark, every study, the table "paper vs snakelab", results/
+## (JOBS=N local worker processes, default 2; SCHEDULER=tcp://host:8786 runs the units on a dask cluster)
+REPRODUCE_ARGS = $(if $(JOBS),--jobs $(JOBS)) $(if $(SCHEDULER),--scheduler $(SCHEDULER))
 reproduce: venv
-	$(BIN)/python -m snakelab reproduce
+	$(BIN)/python -m snakelab reproduce $(REPRODUCE_ARGS)
 
 ## make reproduce-quick: the same code on a small benchmark (a smoke run)
 reproduce-quick: venv
-	$(BIN)/python -m snakelab reproduce --quick
+	$(BIN)/python -m snakelab reproduce --quick $(REPRODUCE_ARGS)
 
 ## make test: lint, then pytest over tests/ (unit + property) and notebooks/ (nbval) in one run
 test: venv lint

@@ -88,3 +88,15 @@ def test_a_bad_scheduler_is_one_clear_line(tmp_path):
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and "scheduler must be a dask scheduler address" in lines[0]
     assert not (tmp_path / "c").exists() and not (tmp_path / "r").exists()  # refused before any work
+
+
+def test_no_scheduler_at_the_address_is_one_clear_line(tmp_path, monkeypatch, capsys):
+    from snakelab import engine
+    from snakelab.__main__ import main
+
+    monkeypatch.setattr(engine, "CONNECT_TIMEOUT_S", 1.0)
+    code = main(["generate", "--frames", "3", "--scheduler", "tcp://127.0.0.1:9", "--cache-dir",
+                 str(tmp_path / "c"), "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1
+    assert err[0].startswith("snakelab generate: error: no dask scheduler answered at 'tcp://127.0.0.1:9'")
