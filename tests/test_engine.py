@@ -249,6 +249,8 @@ def test_without_timings_drops_times_and_memory_at_any_depth():
     result = {"a": 1.0, "fit_s": 2.0, "rows": [{"predict_ms_per_sample": 1.0, "b": 2}],
               "peak_rss_mb": {"main_mb": 1}, "seconds": {"x": 1.0}, "units": {}}
     assert engine.without_timings(result) == {"a": 1.0, "rows": [{"b": 2}]}
+    tracking = {"tracking": {"timing": {"predict_s_per_frame": 0.1}, "filter_overhead_fraction": 0.2, "lag": 1}}
+    assert engine.without_timings(tracking) == {"tracking": {"lag": 1}}  # the tracking study's measured cost
 
 
 @pytest.mark.parametrize("address", ["not an address", "tcp://", "http://host:80 x"])

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from snakelab import experiments, reproduce
+from snakelab.engine import Engine
 from snakelab.experiments import tracking as X
 
 TINY = MappingProxyType({"n_frames": 40, "n_train": 1, "n_test": 1, "speeds": (1.0, 4.0), "sweep_frames": 30,
@@ -22,16 +23,22 @@ def tiny_study(tmp_path_factory):
     mp = pytest.MonkeyPatch()
     mp.setattr(X, "LEVELS", levels)
     result = X.tracking_study(ds, H, ds.targets, "tiny", 0, n_jobs=1, cache_dir=folder)
-    again = X.tracking_study(ds, H, ds.targets, "tiny", 0, n_jobs=1, cache_dir=folder)  # sequences cached
+    warm = Engine(folder, n_jobs=1)
+    again = X.tracking_study(ds, H, ds.targets, "tiny", 0, cache_dir=folder, engine=warm)  # sequences cached
+    on_two = X.tracking_study(ds, H, ds.targets, "tiny", 0, cache_dir=folder, engine=Engine(None, n_jobs=2))
     mp.undo()
-    return result, again, folder
+    return result, again, folder, warm, on_two
+
+
+def computed(r):
+    """All but the timing, the one part that is measured; as JSON text (NaN == NaN)."""
+    return json.dumps({k: v for k, v in r.items() if k != "timing"}, sort_keys=True)
 
 
 def test_the_study_runs_its_main_path_and_is_deterministic(tiny_study):
-    result, again, folder = tiny_study
-    def computed(r):  # all but the timing, the one part that is measured; as JSON text (NaN == NaN)
-        return json.dumps({k: v for k, v in r.items() if k != "timing"}, sort_keys=True)
+    result, again, folder, warm, _ = tiny_study
     assert computed(result) == computed(again)
+    assert len(warm.records) == 5 and not any(r["computed"] for r in warm.records)  # nothing re-rendered
     assert 0 < result["timing"]["filter_s_per_frame"] < result["timing"]["predict_s_per_frame"]
     assert set(result["methods"]) == {"per_frame", "filtered", "filtered_euler", "filtered_candidates", "smoothed"}
     for m in result["methods"].values():
@@ -40,11 +47,16 @@ def test_the_study_runs_its_main_path_and_is_deterministic(tiny_study):
     assert occ["measurement_missing_frames"] == TINY["occlusion_frames"]  # the pipeline saw it hidden
     assert occ["finite"]
     assert [r["speed_factor"] for r in result["speed_sweep"]] == [1.0, 4.0]
-    assert len(list((folder / "tracking").glob("sequence-*.npz"))) == 1 + 1 + 1 + 2
+    assert len(list((folder / "units").glob("tracking-sequence-*.json"))) == 1 + 1 + 1 + 2  # one unit each
+
+
+def test_the_same_seed_gives_the_same_bytes_on_one_worker_and_on_two(tiny_study):
+    result, _, _, _, on_two = tiny_study  # on two workers, computed again (no unit cache)
+    assert computed(on_two) == computed(result)
 
 
 def test_the_reproduce_section_summary_table_and_figures(tiny_study, tmp_path):
-    result, _, _ = tiny_study
+    result, *_ = tiny_study
     assert "tracking" in reproduce.SECTIONS
     summary = X.reproduce_summary({"tracking": result})["tracking"]
     for key in ("per_frame_median_error_deg", "filtered_median_error_deg", "per_frame_p95_error_deg",

@@ -10,9 +10,10 @@ are rendered like the benchmark and described by a ``StereoPipeline`` built from
 segmenter (``StereoPipeline.from_fitted``, its input model learned from training
 frames): *training* sequences (their true motion gives the process noise, their
 estimates its maximum-likelihood scale), and *test* sequences with other seeds, on which
-everything is measured. Rendering and describing a sequence is one unit
-(``sequence_unit``, mapped over the sequences with ``joblib.Parallel``), cached per
-sequence under ``snakelab.cache``.
+everything is measured. Rendering, describing and estimating a sequence per frame is
+one ``snakelab.engine`` unit (``sequence_unit``; ``tracking_plan`` yields one per
+sequence), run on the run's workers or dask cluster and cached per sequence under the
+setup's key, the motion, the frame seed and the code, so a warm rerun re-renders nothing.
 
 Measured on the test sequences: the per-frame error's lag-1 autocorrelation per segment
 (white vs correlated part), median and 95th-percentile errors per segment, jitter and lag
@@ -26,26 +27,27 @@ and a speed sweep of the same filter on faster and faster motions.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
-from joblib import Parallel, delayed
 
 from .. import cache, features
 from .. import tracking as T
 from .. import trajectories as M
 from .._files import code_digest
+from ..engine import code_fingerprint
 from ..estimation import ConfigurationEstimator
 from ..pipeline import StereoPipeline
 from ..segmentation import SuspiciousInputWarning
 from .common import frame_splitter
 
-__all__ = ["LEVELS", "TrackingSetup", "occlusion_sequence", "recovery_frames", "reproduce_figures", "reproduce_section",
-           "reproduce_summary", "reproduce_table_rows", "sequence_unit", "tracking_setup",
-           "tracking_study"]
+__all__ = ["LEVELS", "SetupRef", "TrackingSetup", "occlusion_sequence", "recovery_frames", "reproduce_figures",
+           "reproduce_section", "reproduce_summary", "reproduce_table_rows", "sequence_unit", "tracking_plan",
+           "tracking_setup", "tracking_study"]
 
 LEVELS = MappingProxyType({
     "full": MappingProxyType({"n_frames": 200, "n_train": 2, "n_test": 3, "speeds": (0.5, 1.0, 2.0, 4.0, 8.0),
@@ -133,49 +135,89 @@ def tracking_setup(dataset, H, E, *, seed: int = 0, estimator=None) -> TrackingS
                                           lefts=[f.left for f in frames], rights=[f.right for f in frames])
     key = cache.manifest_key({"dataset": dataset.key, "seed": seed, "holdout": HOLDOUT,
                               "input_frames": INPUT_FRAMES, "train": cache.array_digest(train),
-                              "code": code_digest(("estimation", "tracking", "experiments.tracking"))})
+                              "code": code_fingerprint(tracking_setup)})
     return TrackingSetup(pipe, cand, est.predict(H[held]), E[held], key)
 
 
-def sequence_unit(pipeline: StereoPipeline, trajectory: M.Trajectory, *, seed: int, dataset, events=(),
-                  key: str, cache_dir=None) -> dict:
-    """Render one sequence like the benchmark and describe it: one unit of the study, cached.
+@dataclass(frozen=True, eq=False)
+class SetupRef:
+    """A ``TrackingSetup`` given to units: named in their keys by ``TrackingSetup.key``.
+
+    The setup (the fitted pipeline and candidates) travels with each unit to the worker
+    that runs it (an ``engine`` reference: ``load()`` and ``manifest()``).
 
     Parameters
     ----------
-    pipeline : snakelab.pipeline.StereoPipeline
-        Describes the frames (``descriptors_many``: NaN rows for segments not visible).
-    trajectory : snakelab.trajectories.Trajectory
-        The motion.
+    setup : TrackingSetup
+        Made by ``tracking_setup``.
+
+    Examples
+    --------
+    >>> SetupRef(TrackingSetup(None, None, None, None, key="3f2a")).manifest()
+    {'tracking_setup': '3f2a'}
+    """
+
+    setup: TrackingSetup
+
+    def load(self) -> TrackingSetup:
+        """The setup.
+
+        Returns
+        -------
+        TrackingSetup
+            As given.
+        """
+        return self.setup
+
+    def manifest(self) -> dict:
+        """What names the setup in a unit's key.
+
+        Returns
+        -------
+        dict
+            ``{"tracking_setup": key}``.
+        """
+        return {"tracking_setup": self.setup.key}
+
+
+def sequence_unit(*, setup, dataset, configs, fps: float, seed: int, occlusion=None) -> dict:
+    """Render one sequence like the benchmark, describe it, estimate it per frame: one engine unit.
+
+    Parameters
+    ----------
+    setup : SetupRef
+        The fitted pipeline and candidates.
+    dataset : snakelab.dataset.DatasetRef
+        The benchmark whose robot, rig and render options are used.
+    configs : engine reference
+        The trajectory's configurations ``(n, n_seg, 2)`` [rad] (``engine.ref``).
+    fps : float
+        Its frame rate [1/s].
     seed : int
         Seed of the frames' noise.
-    dataset : snakelab.dataset.Dataset
-        The benchmark whose robot, rig and render options are used.
-    events : sequence
-        ``trajectories`` events.
-    key : str
-        The setup's key (``TrackingSetup.key``), part of the cache manifest.
-    cache_dir : str, os.PathLike or None
-        Cache folder.
+    occlusion : dict or None
+        ``trajectories.Occlusion`` fields (``dataclasses.asdict``), or None.
 
     Returns
     -------
     dict
-        ``H`` ``(n, n_seg, D)`` descriptors, ``E`` ``(n, n_seg, 3)`` true angles,
-        ``visible_pixels`` ``(n, 2, n_seg)`` from the renderer's masks.
+        As lists: ``E`` ``(n, n_seg, 3)`` true angles, ``M`` the per-frame estimates,
+        ``C`` ``(n, n_seg, k, 3)`` the candidates, ``visible_pixels`` ``(n, 2, n_seg)``
+        from the renderer's masks.
     """
-    manifest = {"kind": "snakelab.tracking.sequence", "setup": key, "configs": cache.array_digest(trajectory.configs),
-                "fps": trajectory.fps, "seed": seed, "render_options": dataset.render_options,
-                "events": M.events_manifest(events), "code": code_digest(_SEQUENCE_CODE)}
-    path = cache.resolve_cache_dir(cache_dir) / "tracking" / f"sequence-{cache.manifest_key(manifest)}.npz"
+    from .. import engine
 
-    def build():
-        frames = M.render_sequence(trajectory, dataset.robot, dataset.rig, seed=seed,
-                                   render_options=dataset.render_options, events=events)
-        H = pipeline.descriptors_many([f.left for f in frames], [f.right for f in frames], progress=False)
-        return {"H": H, "E": trajectory.targets(dataset.robot),
-                "visible_pixels": np.stack([f.visible_pixels for f in frames])}
-    return cache.load_or_build(path, manifest, build)
+    s, ds = engine.load(setup), engine.load(dataset)
+    trajectory = M.Trajectory(engine.load(configs), fps)
+    events = () if occlusion is None else (M.Occlusion(**occlusion),)
+    frames = M.render_sequence(trajectory, ds.robot, ds.rig, seed=seed, render_options=ds.render_options,
+                               events=events)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SuspiciousInputWarning)
+        H = s.pipeline.descriptors_many([f.left for f in frames], [f.right for f in frames], progress=False)
+    return {"E": trajectory.targets(ds.robot).tolist(), "M": s.pipeline.estimator_.predict(H).tolist(),
+            "C": s.candidates.candidates(H).tolist(),
+            "visible_pixels": np.stack([f.visible_pixels for f in frames]).tolist()}
 
 
 def occlusion_sequence(level: str = "full", seed: int = 0, cache_dir=None) -> tuple:
@@ -310,13 +352,13 @@ def _timing(pipeline: StereoPipeline, tracker: T.ConfigurationTracker, frames) -
 
 
 def tracking_study(dataset, H, E, level: str = "full", seed: int = 0, *, n_jobs: int = 2, cache_dir=None,
-                   setup: TrackingSetup | None = None) -> dict:
+                   setup: TrackingSetup | None = None, engine=None) -> dict:
     """Per-frame estimates against the filter on test sequences; occlusion, cost and speed sweep.
 
     Parameters
     ----------
     dataset : snakelab.dataset.Dataset
-        The benchmark.
+        The benchmark (built with a cache file: its units open it by ``dataset.ref()``).
     H : numpy.ndarray, shape (n, n_seg, D)
         Its descriptors.
     E : numpy.ndarray, shape (n, n_seg, 3)
@@ -326,11 +368,13 @@ def tracking_study(dataset, H, E, level: str = "full", seed: int = 0, *, n_jobs:
     seed : int
         Seed of the split, the trajectories and the frames.
     n_jobs : int
-        Worker processes rendering and describing the sequences.
+        Worker processes rendering and describing the sequences (without ``engine``).
     cache_dir : str, os.PathLike or None
-        Cache folder of the sequences.
+        Cache folder of the trajectories and of the sequences' units.
     setup : TrackingSetup or None
         A setup already made by ``tracking_setup`` (default: made here).
+    engine : snakelab.engine.Engine or None
+        Where the sequences' units run (default ``Engine(cache_dir, n_jobs)``).
 
     Returns
     -------
@@ -345,29 +389,69 @@ def tracking_study(dataset, H, E, level: str = "full", seed: int = 0, *, n_jobs:
     ValueError
         An unknown level.
     """
+    from ..engine import Engine
+
+    if level not in LEVELS:
+        raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
+    setup = tracking_setup(dataset, H, E, seed=seed) if setup is None else setup
+    runner = Engine(cache.resolve_cache_dir(cache_dir), n_jobs) if engine is None else engine
+    return runner.run_plan(tracking_plan(dataset, setup, level, seed, cache_dir=cache_dir), "tracking")
+
+
+def tracking_plan(dataset, setup: TrackingSetup, level: str = "full", seed: int = 0, *, cache_dir=None):
+    """``tracking_study`` as an engine plan: one unit per sequence (``sequence_unit``), then the filters.
+
+    Every sequence (training, test, occlusion and speed-sweep motions) is one unit keyed
+    by the setup, its configurations and its frame seed; the filters are fitted and run
+    on the units' per-frame estimates where the plan runs.
+
+    Parameters
+    ----------
+    dataset : snakelab.dataset.Dataset
+        The benchmark.
+    setup : TrackingSetup
+        From ``tracking_setup``.
+    level : {'full', 'quick'}
+        Sizes (``LEVELS``).
+    seed : int
+        Seed of the trajectories and the frames.
+    cache_dir : str, os.PathLike or None
+        Cache folder of the trajectories.
+
+    Returns
+    -------
+    generator
+        Yields one list of ``engine.Unit``; returns ``tracking_study``'s result.
+
+    Raises
+    ------
+    ValueError
+        An unknown level.
+    """
+    from .. import engine
+
     if level not in LEVELS:
         raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
     cfg = LEVELS[level]
     n, fps = cfg["n_frames"], M.DEFAULT_FPS
-    setup = tracking_setup(dataset, H, E, seed=seed) if setup is None else setup
     train = M.make_trajectories(cfg["n_train"], n, _SEEDS["train"] + seed, cache_dir=cache_dir)
     test = M.make_trajectories(cfg["n_test"], n, _SEEDS["test"] + seed, cache_dir=cache_dir)
-    _, occlusion, _ = occlusion_sequence(level, seed, cache_dir=cache_dir)
+    _, occlusion, occlusion_seed = occlusion_sequence(level, seed, cache_dir=cache_dir)
     sweep = [M.make_trajectories(1, cfg["sweep_frames"], _SEEDS["sweep"] + seed, max_speed=M.DEFAULT_MAX_SPEED * s,
                                  max_accel=M.DEFAULT_MAX_ACCEL * s * s, cache_dir=cache_dir)[0]
              for s in cfg["speeds"]]
-    units = ([(t, 10 * seed + i, ()) for i, t in enumerate(train)]
-             + [(t, 10 * seed + 100 + i, ()) for i, t in enumerate(test)]
-             + [(test[0], occlusion_sequence(level, seed, cache_dir=cache_dir)[2], (occlusion,))]
-             + [(t, 10 * seed + 200 + i, ()) for i, t in enumerate(sweep)])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SuspiciousInputWarning)
-        out = Parallel(n_jobs=n_jobs)(delayed(sequence_unit)(setup.pipeline, t, seed=s, dataset=dataset, events=ev,
-                                                             key=setup.key, cache_dir=cache_dir)
-                                      for t, s, ev in units)
-    est = setup.pipeline.estimator_
-    seqs = [{"E": u["E"], "M": est.predict(u["H"]), "C": setup.candidates.candidates(u["H"]),
-             "visible_pixels": u["visible_pixels"]} for u in out]
+    sequences = ([(t, 10 * seed + i, None) for i, t in enumerate(train)]
+                 + [(t, 10 * seed + 100 + i, None) for i, t in enumerate(test)]
+                 + [(test[0], occlusion_seed, dataclasses.asdict(occlusion))]
+                 + [(t, 10 * seed + 200 + i, None) for i, t in enumerate(sweep)])
+    setup_ref, dataset_ref = SetupRef(setup), dataset.ref()
+    out = yield [engine.Unit(sequence_unit, {"setup": setup_ref, "dataset": dataset_ref,
+                                             "configs": engine.ref(t.configs), "fps": t.fps, "seed": s,
+                                             "occlusion": occ},
+                             label="tracking-sequence", cost=len(t), code=_SEQUENCE_CODE)
+                 for t, s, occ in sequences]
+    seqs = [{"E": np.asarray(u["E"], float), "M": np.asarray(u["M"], float), "C": np.asarray(u["C"], float),
+             "visible_pixels": np.asarray(u["visible_pixels"])} for u in out]
     n_tr, n_te = len(train), len(test)
     tr_seqs, te_seqs, occ, sw = seqs[:n_tr], seqs[n_tr:n_tr + n_te], seqs[n_tr + n_te], seqs[n_tr + n_te + 1:]
 
@@ -441,7 +525,8 @@ def reproduce_section(ctx) -> dict:
     manifest = {"levels": LEVELS[ctx.level], "holdout": HOLDOUT, "input_frames": INPUT_FRAMES,
                 "code": code_digest(("tracking", "trajectories") + _SEQUENCE_CODE)}
     return {"tracking": ctx.cached("tracking", manifest, lambda: tracking_study(
-        ctx.dataset, ctx.H, ctx.E, ctx.level, ctx.seed, n_jobs=ctx.n_jobs, cache_dir=ctx.cache_dir))}
+        ctx.dataset, ctx.H, ctx.E, ctx.level, ctx.seed, n_jobs=ctx.n_jobs, cache_dir=ctx.cache_dir,
+        engine=ctx.engine))}
 
 
 def reproduce_summary(results: dict) -> dict:
