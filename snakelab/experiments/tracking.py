@@ -75,6 +75,13 @@ _SEEDS = MappingProxyType({"train": 1000, "test": 2000, "sweep": 3000})
 _SEQUENCE_CODE = ("render", "segmentation", "descriptors", "pipeline", "trajectories", "features")
 
 
+def _level(level: str):
+    """The sizes of a level (``LEVELS``), or a ValueError naming the levels."""
+    if level not in LEVELS:
+        raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
+    return LEVELS[level]
+
+
 @dataclass(frozen=True, eq=False)
 class TrackingSetup:
     """What the tracking study builds from a benchmark before any sequence is seen.
@@ -248,9 +255,7 @@ def occlusion_sequence(level: str = "full", seed: int = 0, cache_dir=None) -> tu
     >>> len(traj), occ.segment, occ.stop - occ.start, frame_seed
     (90, 2, 15, 100)
     """
-    if level not in LEVELS:
-        raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
-    cfg = LEVELS[level]
+    cfg = _level(level)
     n = cfg["n_frames"]
     traj = M.make_trajectories(cfg["n_test"], n, _SEEDS["test"] + seed, cache_dir=cache_dir)[0]
     start = n // 2 - cfg["occlusion_frames"] // 2
@@ -391,8 +396,7 @@ def tracking_study(dataset, H, E, level: str = "full", seed: int = 0, *, n_jobs:
     """
     from ..engine import Engine
 
-    if level not in LEVELS:
-        raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
+    _level(level)  # before the setup's fit
     setup = tracking_setup(dataset, H, E, seed=seed) if setup is None else setup
     runner = Engine(cache.resolve_cache_dir(cache_dir), n_jobs) if engine is None else engine
     return runner.run_plan(tracking_plan(dataset, setup, level, seed, cache_dir=cache_dir), "tracking")
@@ -430,9 +434,7 @@ def tracking_plan(dataset, setup: TrackingSetup, level: str = "full", seed: int 
     """
     from .. import engine
 
-    if level not in LEVELS:
-        raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
-    cfg = LEVELS[level]
+    cfg = _level(level)
     n, fps = cfg["n_frames"], M.DEFAULT_FPS
     train = M.make_trajectories(cfg["n_train"], n, _SEEDS["train"] + seed, cache_dir=cache_dir)
     test = M.make_trajectories(cfg["n_test"], n, _SEEDS["test"] + seed, cache_dir=cache_dir)
