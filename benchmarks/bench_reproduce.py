@@ -5,8 +5,9 @@ paper's scale) twice as a user would, in a subprocess: cold (a fresh cache folde
 descriptors, units and studies all computed) and warm (the same folder again: everything
 loaded). It prints
 
-* the wall times, cold and warm, with the cold run's data time and studies' time (the
-  wave of units) and its peak resident memory (this process, largest worker);
+* the wall times, cold and warm, with the cold run's data time, the paper studies' time
+  (their wave of units), the rest (the sections such as tracking, with their own units,
+  the figures and the start-up) and its peak resident memory (this process, largest worker);
 * the per-study time table of the 2-worker cold run: units, computed / shared with an
   earlier study, the seconds of compute in the study's units and its longest unit (the
   critical path a larger cluster cannot shorten);
@@ -71,14 +72,14 @@ def main(argv=None) -> int:
             warm, again, _ = _run(level + extra, folder / "cache", folder / "warm")
             data, units = _data_and_units(summary)
             peak = summary["peak_rss_mb"]
-            rows.append((name, f"{cold:.1f}", f"{data:.1f}", f"{units:.1f}", f"{warm:.1f}",
-                         f"{peak['main_mb']:.0f} / {peak['largest_worker_mb']:.0f}"))
+            rows.append((name, f"{cold:.1f}", f"{data:.1f}", f"{units:.1f}", f"{cold - data - units:.1f}",
+                         f"{warm:.1f}", f"{peak['main_mb']:.0f} / {peak['largest_worker_mb']:.0f}"))
             summaries[name] = without_timings(summary)
             tables[name] = summary["units"]
             assert without_timings(again) == summaries[name], "the warm run wrote another summary"
     print(f"reproduce --level {args.level}, {os.cpu_count()} cores (shared machine: compare within this run)\n")
     print(format_table(rows, head=("configuration", "cold [s]", "of which data [s]", "studies' units [s]",
-                                   "warm [s]", "peak RSS main / worker [MB]")))
+                                   "rest: sections, figures, start [s]", "warm [s]", "peak RSS main / worker [MB]")))
     base = float(rows[0][1])
     print("\ncold speed-up against 1 worker: " + ", ".join(f"{r[0]} {base / float(r[1]):.2f}x" for r in rows))
     print("\nper-study time, 2 local workers, cold:\n")
