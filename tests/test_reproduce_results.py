@@ -9,7 +9,7 @@ from snakelab import reproduce
 
 def test_reproduce_writes_what_load_results_reads_back(tmp_path, monkeypatch):
     fake = {"training_size": {"median_error_deg": [np.float64(2.5), 1.5]},
-            "_meta": {"level": "full", "seed": 0, "n_frames": 3483, "seconds": {}}}
+            "_meta": {"level": "full", "seed": 0, "n_frames": 3483, "seconds": {}, "units": {}}}
     monkeypatch.setattr(reproduce, "run_studies", lambda *args, **kwargs: fake)
     monkeypatch.setattr(reproduce, "summarize", lambda results, wall: {"wall_time_s": wall})
     monkeypatch.setattr(reproduce, "paper_table", lambda summary: [])

@@ -422,10 +422,15 @@ def tracking_plan(dataset, setup: TrackingSetup, level: str = "full", seed: int 
     cache_dir : str, os.PathLike or None
         Cache folder of the trajectories.
 
+    Yields
+    ------
+    list of snakelab.engine.Unit
+        One unit per sequence (training, test, occlusion, speed sweep), once.
+
     Returns
     -------
-    generator
-        Yields one list of ``engine.Unit``; returns ``tracking_study``'s result.
+    dict
+        ``tracking_study``'s result.
 
     Raises
     ------
