@@ -155,3 +155,24 @@ def test_the_reproduce_section_runs_through_the_cache(dataset, tmp_path, monkeyp
     assert reproduce._run_sections(("robustness",), {"dataset": dataset.key}, {}, **kw) == out  # cached
     assert len(calls) == 1
     assert "robustness" in reproduce.SECTIONS
+
+
+def test_the_units_run_on_an_engine_and_a_warm_rerun_computes_none(dataset, tmp_path):
+    from snakelab import engine
+
+    kw = dict(strengths={"blur": (1.0,)}, variants=["before"], estimator=ConfigurationEstimator(n_components=5),
+              progress=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cold = engine.Engine(tmp_path, 1)
+        first = robustness_study(dataset, 30, 4, engine=cold, **kw)
+        warm = engine.Engine(tmp_path, 1)
+        again = robustness_study(dataset, 30, 4, engine=warm, **kw)
+    assert [(r["label"], r["computed"]) for r in cold.records] == [("robustness-shift", True)] * 2  # clean + blur
+    assert [r["computed"] for r in warm.records] == [False, False]
+    assert json.dumps(first, sort_keys=True) == json.dumps(again, sort_keys=True)
+    other = engine.Engine(tmp_path, 1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        robustness_study(dataset, 31, 4, engine=other, **kw)  # other pipelines: other keys
+    assert all(r["computed"] for r in other.records)

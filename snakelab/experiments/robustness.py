@@ -25,8 +25,10 @@ stereo row check);
 ``remedies + white balance`` adds the grey-world chroma normalisation of the segmenter;
 ``randomized`` is ``before`` trained with domain randomisation (``randomized_frame``: random
 backgrounds, clutter, occluders, rig moves, resolutions and image shifts on the training
-frames); ``all`` combines them. Each (shift, strength) is one unit mapped with
-``joblib.Parallel`` over a module-level function, seeded by the frame indices only.
+frames); ``all`` combines them. Each (shift, strength) is one ``snakelab.engine`` unit
+(``shift_unit``: render the test frames under it, predict them with every pipeline), seeded
+by the frame indices only and cached under the fitted pipelines' key, so the engine runs
+them on local workers or a dask cluster.
 
 Examples
 --------
@@ -38,6 +40,7 @@ Examples
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
@@ -52,9 +55,10 @@ from ..render import Clutter, Occluder, render_shape
 from ..robot import Robot
 from .common import STANDARD_BENCHMARK, progress_bar
 
-__all__ = ["LEVELS", "SHIFTS", "TARGETS", "VARIANTS", "WRONG_DEG", "check_targets", "frame_outcomes",
-           "randomized_frame", "reproduce_figures", "reproduce_section", "reproduce_summary", "reproduce_table_rows",
-           "robustness_study", "shifted_frame"]
+__all__ = ["LEVELS", "SHIFTS", "TARGETS", "VARIANTS", "WRONG_DEG", "PipelinesRef", "check_targets",
+           "frame_outcomes", "randomized_frame", "reproduce_figures", "reproduce_section",
+           "reproduce_summary", "reproduce_table_rows", "robustness_study", "shift_unit",
+           "shifted_frame"]
 
 WRONG_DEG = 10.0
 """A segment whose estimate moved more than this [deg] from its clean twin's is wrong."""
@@ -317,14 +321,82 @@ def _pipeline(spec, estimator) -> StereoPipeline:
     return StereoPipeline(segmenter_options=seg or None, estimator=estimator, on_suspicious_input="ignore")
 
 
-def _unit(shift, strength, indices, dataset: Dataset, pipelines: dict) -> dict:
-    """Every pipeline's estimates on the test frames under one (shift, strength)."""
+@dataclass(frozen=True, eq=False)
+class PipelinesRef:
+    """The study's fitted pipelines given to its units (an ``engine`` reference), named by ``key``.
+
+    Parameters
+    ----------
+    pipelines : dict of str to StereoPipeline
+        Fitted, by variant.
+    key : str
+        What they were fitted from (data set, sizes, variants, estimator, code).
+
+    Examples
+    --------
+    >>> PipelinesRef({}, "ab12").manifest()
+    {'robustness_pipelines': 'ab12'}
+    """
+
+    pipelines: dict
+    key: str
+
+    def load(self) -> dict:
+        """The pipelines.
+
+        Returns
+        -------
+        dict of str to StereoPipeline
+            As given.
+        """
+        return self.pipelines
+
+    def manifest(self) -> dict:
+        """What names the pipelines in a unit's key.
+
+        Returns
+        -------
+        dict
+            ``{"robustness_pipelines": key}``.
+        """
+        return {"robustness_pipelines": self.key}
+
+
+_UNIT_CODE = ("snakelab.shifts", "snakelab.render", "snakelab.camera", "snakelab.pipeline",
+              "snakelab.segmentation")
+"""Modules whose code the shift units run besides this one's (in their cache keys)."""
+
+
+def shift_unit(*, pipelines, dataset, shift: str, strength, indices) -> dict:
+    """Every pipeline's estimates on the test frames under one (shift, strength): one engine unit.
+
+    Parameters
+    ----------
+    pipelines : PipelinesRef
+        The fitted pipelines.
+    dataset : snakelab.dataset.DatasetRef
+        The benchmark.
+    shift : str
+        ``"none"`` (the clean twins) or a key of ``SHIFTS``.
+    strength : float, str or None
+        The shift's strength.
+    indices : list of int
+        The test frames.
+
+    Returns
+    -------
+    dict
+        Per variant, the estimates ``(n, n_seg, 3)`` [rad] as lists (NaN: not estimated).
+    """
+    from .. import engine
+
+    pipes, ds = engine.load(pipelines), engine.load(dataset)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # segments missing from a fit frame, etc.
-        pairs = [shifted_frame(shift, strength, dataset.robot, dataset.rig, dataset.shape(i), dataset.seed,
-                               int(i), dataset.render_options) for i in indices]
+        pairs = [shifted_frame(shift, strength, ds.robot, ds.rig, ds.shape(i), ds.seed, int(i), ds.render_options)
+                 for i in indices]
         L, R = [p[0] for p in pairs], [p[1] for p in pairs]
-        return {name: pipe.predict_many(L, R, progress=False) for name, pipe in pipelines.items()}
+        return {name: pipe.predict_many(L, R, progress=False).tolist() for name, pipe in pipes.items()}
 
 
 def _train(dataset: Dataset, indices, randomized: bool, n_jobs: int):
@@ -351,7 +423,8 @@ def _summary(est, clean, truth) -> dict:
 
 
 def robustness_study(dataset: Dataset, n_train: int = 600, n_test: int = 100, *, strengths=None,
-                     variants=None, estimator=None, n_jobs: int = 2, progress: bool = True) -> dict:
+                     variants=None, estimator=None, n_jobs: int = 2, progress: bool = True, cache_dir=None,
+                     engine=None) -> dict:
     """Train on clean frames, test under every shift and strength, with and without the remedies.
 
     Parameters
@@ -371,9 +444,14 @@ def robustness_study(dataset: Dataset, n_train: int = 600, n_test: int = 100, *,
         The estimator of every pipeline (cloned); None: ``ConfigurationEstimator.paper()``,
         so that the study does not move when the pipeline's default estimator does.
     n_jobs : int
-        joblib workers over the (shift, strength) units.
+        joblib workers over the (shift, strength) units (without ``engine``).
     progress : bool
         A ``tqdm.auto`` bar over the units.
+    cache_dir : str, os.PathLike or None
+        Where the units' results are cached (without ``engine``; None: in memory only).
+    engine : snakelab.engine.Engine or None
+        Runs the units (``shift_unit``, one per shift and strength, keyed by the fitted
+        pipelines and the frames), cached one by one; None: a local one.
 
     Returns
     -------
@@ -427,9 +505,20 @@ def robustness_study(dataset: Dataset, n_train: int = 600, n_test: int = 100, *,
                     pipelines[name] = _pipeline(VARIANTS[name], est).fit(L, R, E_train)
                 del L, R
     pipelines = {v: pipelines[v] for v in names}
+    from .. import cache
+    from .. import engine as _engine
+
     units = [("none", None)] + [(k, s) for k, vals in chosen.items() for s in vals]
-    runs = Parallel(n_jobs=n_jobs)(delayed(_unit)(k, s, test_idx, dataset, pipelines)
-                                   for k, s in progress_bar(units, len(units), "robustness: shifts", progress))
+    key = cache.manifest_key({"dataset": dataset.key, "n_train": int(n_train), "variants": names,
+                              "estimator": repr(est),
+                              "code": _engine.code_fingerprint(_train, _pipeline, *_UNIT_CODE, "snakelab.estimation")})
+    refs = {"pipelines": PipelinesRef(pipelines, key), "dataset": dataset.ref(), "indices": test_idx.tolist()}
+    jobs = [_engine.Unit(shift_unit, {**refs, "shift": k, "strength": s}, label="robustness-shift",
+                         cost=2.0 if k in ("resolution", "background", "clutter", "near_marker") else 1.0,
+                         code=_UNIT_CODE) for k, s in units]
+    runner = _engine.Engine(cache_dir, n_jobs, progress) if engine is None else engine
+    runs = [{v: np.asarray(r[v], dtype=float) for v in names}
+            for r in runner.run(jobs, studies=["robustness"] * len(jobs), desc="robustness: shifts")]
     clean = runs[0]
     out = {"variants": names, "n_train": int(n_train), "n_test": int(n_test), "wrong_deg": WRONG_DEG,
            "clean": {v: _summary(clean[v], clean[v], E_test) for v in names}, "shifts": {}}
@@ -520,7 +609,7 @@ def reproduce_section(ctx) -> dict:
                 "code": code_digest(("shifts", "render", "camera", "pipeline", "segmentation"))}
     return {"robustness": ctx.cached("robustness", manifest, lambda: robustness_study(
         ctx.dataset, cfg["n_train"], cfg["n_test"], strengths=strengths, variants=variants, n_jobs=ctx.n_jobs,
-        progress=ctx.progress))}
+        progress=ctx.progress, cache_dir=ctx.cache_dir, engine=getattr(ctx, "engine", None)))}
 
 
 def reproduce_summary(results: dict) -> dict:
