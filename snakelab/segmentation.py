@@ -1273,7 +1273,8 @@ def _keep_connected(labels: np.ndarray, gap: int) -> np.ndarray:
     """
     h, w = labels.shape
     fg = cv2.threshold(labels, 0, 255, cv2.THRESH_BINARY)[1]      # 255 on segment pixels
-    even = cv2.copyMakeBorder(fg, 0, h % 2, 0, w % 2, cv2.BORDER_CONSTANT, value=0)
+    even = fg if not (h % 2 or w % 2) else cv2.copyMakeBorder(fg, 0, h % 2, 0, w % 2, cv2.BORDER_CONSTANT,
+                                                              value=0)
     # the mean of a 2 x 2 block of 0 / 255 is > 0 when any pixel is set: a max-pooling
     small = cv2.resize(even, (even.shape[1] // 2, even.shape[0] // 2), interpolation=cv2.INTER_AREA)
     n, comp = cv2.connectedComponents(small, connectivity=8, ltype=cv2.CV_32S)
