@@ -84,7 +84,11 @@ def test_the_files_hold_no_pickle_and_a_format_version(saved):
     manifest = json.loads(js.read_text())
     assert manifest["format"] == "snakelab.StereoPipeline" and manifest["version"] == persistence.FORMAT_VERSION
     assert manifest["estimator"]["class"] == "snakelab.estimation.ConfigurationEstimator"
-    assert manifest["estimator"]["manifest"]["format"] == "snakelab.ConfigurationEstimator"
+    embedded = manifest["estimator"]
+    if hasattr(ConfigurationEstimator, "from_state"):  # saved by its state hooks
+        assert embedded["payload"]["params"] == ConfigurationEstimator(n_components=5).get_params()
+    else:  # saved by its own save()
+        assert embedded["manifest"]["format"] == "snakelab.ConfigurationEstimator"
     with np.load(npz, allow_pickle=False) as data:  # plain arrays only
         names = data.files
         assert all(data[k].dtype != object for k in names)
