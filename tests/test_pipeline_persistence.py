@@ -124,13 +124,19 @@ def test_a_tampered_array_file_is_a_clear_error(saved, tmp_path):
         StereoPipeline.load(npz)
 
 
+def _embedded(manifest):
+    """The embedded estimator's own JSON: its state payload, or the manifest its save() wrote."""
+    est = manifest["estimator"]
+    return est["payload"] if "payload" in est else est["manifest"]
+
+
 @pytest.mark.parametrize("edit, message", [
     (lambda m: m["params"].update(n_bins=0), "saved parameters fail validation"),
     (lambda m: m["params"].update(nonsense=1), "saved parameters fail validation"),
     (lambda m: m["fitted"].update(image_size_=[320, 240]), "disagree on the number of segments or the image size"),
     (lambda m: m["estimator"].update({"class": "os.path.join"}), "is not a class of snakelab"),
     (lambda m: m["estimator"].update({"class": "snakelab.estimation.Nothing"}), "has no class"),
-    (lambda m: m["estimator"]["manifest"].update(version=1), "embedded ConfigurationEstimator cannot be restored"),
+    (lambda m: _embedded(m).update(fitted={}), "embedded ConfigurationEstimator cannot be restored"),
     (lambda m: m.pop("input_model"), "'input_model' is missing"),
 ])
 def test_an_edited_manifest_is_a_clear_error(saved, tmp_path, edit, message):
@@ -146,7 +152,7 @@ def test_a_tampered_embedded_estimator_fails_its_own_checks():
     rng = np.random.default_rng(0)
     est = ConfigurationEstimator(n_components=2).fit(rng.normal(size=(20, 4)), rng.normal(size=(20, 3)))
     meta, arrays = persistence.embed_model(est, "e/")
-    key = next(k for k in arrays if "rbf" in k and arrays[k].dtype.kind == "f")
+    key = next(k for k in arrays if k.endswith("probe.Y"))  # the outputs it must reproduce
     arrays[key] = arrays[key] + 1.0
     with pytest.raises(ValueError, match="embedded ConfigurationEstimator cannot be restored"):
         persistence.restore_model(meta, arrays, "e/", "container.json")

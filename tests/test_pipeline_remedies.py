@@ -31,7 +31,7 @@ def data():
 
 def _fit(data, **kw):
     frames, E, _ = data
-    return StereoPipeline(estimator=ConfigurationEstimator(n_components=5), **kw).fit(
+    return StereoPipeline(estimator=ConfigurationEstimator.paper(n_components=5), **kw).fit(
         [f.left for f in frames[:50]], [f.right for f in frames[:50]], E[:50])
 
 
