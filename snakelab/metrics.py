@@ -7,7 +7,13 @@ takes its numbers from here, so one error means one thing everywhere:
 * the paper's overall median rotational error (``median_rotational_error_deg``, all
   three axes and all segments pooled, Sec. V-A), per axis and per segment, and the same
   pooled median for any number of angle columns (``median_angle_error_deg``);
-* ``geodesic_errors``: the angle of the relative rotation ``R_est^T R_true``;
+* ``geodesic_errors``: the angle of the relative rotation ``R_est^T R_true``, with its
+  median and 95th percentile (``finite_percentile``) per segment;
+* ``segment_configurations`` / ``end_positions`` / ``position_errors``: each segment's
+  constant-curvature configuration ``(theta_L, delta)`` recovered from the estimated end
+  rotations through ``R_{k-1}^T R_k`` (eqs. 3-4), the forward kinematics of the robot,
+  and the distance of every segment's end disk to the true one [m] (the shape-sensing
+  literature's tip error, also in % of the robot's length);
 * ``error_summary``: all of them at once.
 
 NaN estimates (a segment that was not visible) are left out of medians and counted.
@@ -28,10 +34,11 @@ import numpy as np
 from . import kinematics
 from ._checks import as_float_array, check_last_axes
 
-__all__ = ["angle_errors", "error_summary", "finite_median", "geodesic_errors",
-           "median_angle_error_deg", "median_error_per_axis_deg",
-           "median_error_per_segment_deg", "median_geodesic_error_deg",
-           "median_rotational_error_deg", "wrap_angle"]
+__all__ = ["angle_errors", "end_positions", "error_summary", "finite_median",
+           "finite_percentile", "geodesic_errors", "median_angle_error_deg",
+           "median_error_per_axis_deg", "median_error_per_segment_deg",
+           "median_geodesic_error_deg", "median_rotational_error_deg", "position_errors",
+           "segment_configurations", "wrap_angle"]
 
 _EULER = "ZYX Euler angles [alpha, beta, gamma] in rad"
 
@@ -119,6 +126,39 @@ def finite_median(x) -> float:
     x = np.asarray(x, dtype=float)
     x = x[np.isfinite(x)]
     return float(np.median(x)) if x.size else float("nan")
+
+
+def finite_percentile(x, q: float) -> float:
+    """The ``q``-th percentile of the finite values of ``x`` (NaN if there are none).
+
+    Parameters
+    ----------
+    x : array_like
+        Values, any shape.
+    q : float
+        Percentile in ``[0, 100]`` (95: the value 95 % of the finite values do not exceed).
+
+    Returns
+    -------
+    float
+        The percentile (linear interpolation, ``numpy.percentile``'s default); NaN when
+        ``x`` has no finite value.
+
+    Raises
+    ------
+    ValueError
+        ``q`` outside ``[0, 100]``.
+
+    Examples
+    --------
+    >>> finite_percentile([1.0, 2.0, np.nan, 3.0, 4.0, 5.0], 50)
+    3.0
+    """
+    if isinstance(q, bool) or not np.isscalar(q) or not 0.0 <= float(q) <= 100.0:
+        raise ValueError(f"q must be a percentile in [0, 100], got {q!r}")
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    return float(np.percentile(x, float(q))) if x.size else float("nan")
 
 
 def median_rotational_error_deg(E_est, E_true) -> float:
@@ -308,31 +348,189 @@ def median_geodesic_error_deg(E_est, E_true) -> float:
     return float(np.degrees(finite_median(geodesic_errors(E_est, E_true))))
 
 
-def error_summary(E_est, E_true) -> dict:
+def _check_robot_angles(E, robot, name: str) -> np.ndarray:
+    from .robot import Robot
+
+    if not isinstance(robot, Robot):
+        raise TypeError(f"robot must be a snakelab.robot.Robot, got {type(robot).__name__}")
+    E = check_last_axes(as_float_array(E, name, finite=False), (3,), name, _EULER)
+    if E.ndim < 2 or E.shape[-2] != robot.n_segments:
+        raise ValueError(f"{name} must have shape (..., {robot.n_segments}, 3) (one row of ZYX "
+                         f"Euler angles per segment of the robot), got {E.shape}")
+    return E
+
+
+def segment_configurations(E) -> np.ndarray:
+    """Each segment's constant-curvature configuration from its end disk's base-frame angles.
+
+    The relative rotation ``R_{k-1}^T R_k`` (``R_0 = I``) of every segment is read as
+    eq. (2) through eqs. (3)-(4) (``kinematics.segment_configuration``: its third column,
+    the end tangent in the parent's frame, fixes ``theta_L`` and ``delta``; a twist about
+    the tangent that no constant-curvature segment has is ignored).
+
+    Parameters
+    ----------
+    E : array_like, shape (..., n_seg, 3)
+        ZYX Euler angles [rad] of every end disk in the base frame; NaN marks a missing
+        estimate.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg, 2)
+        ``[theta_L, delta]`` [rad] per segment; NaN for a missing segment and for every
+        segment distal to it (its parent's rotation is unknown).
+
+    Raises
+    ------
+    ValueError
+        ``E`` is not ``(..., n_seg, 3)``.
+
+    Examples
+    --------
+    >>> from snakelab.robot import Robot
+    >>> configs = np.array([[1.2, 0.3], [0.9, -1.0], [1.4, 2.0]])
+    >>> back = segment_configurations(Robot().euler_targets(configs))
+    >>> bool(np.allclose(back, configs))
+    True
+    """
+    E = check_last_axes(as_float_array(E, "E", finite=False), (3,), "E", _EULER)
+    if E.ndim < 2:
+        raise ValueError(f"E must have shape (..., n_seg, 3), got {E.shape}")
+    flat = E.reshape(-1, E.shape[-2], 3)
+    out = np.full(flat.shape[:-1] + (2,), np.nan)
+    ok = np.cumprod(np.all(np.isfinite(flat), axis=-1), axis=-1).astype(bool)
+    R = np.broadcast_to(np.eye(3), flat.shape[:-1] + (3, 3)).copy()
+    R[ok] = kinematics.rotation_from_euler_zyx(flat[ok])
+    parent = np.concatenate([np.broadcast_to(np.eye(3), (flat.shape[0], 1, 3, 3)), R[:, :-1]], axis=1)
+    rel = np.swapaxes(parent, -1, -2) @ R
+    if np.any(ok):
+        theta, delta = kinematics.segment_configuration(rel[ok])
+        out[ok] = np.stack([theta, delta], axis=-1)
+    return out.reshape(E.shape[:-1] + (2,))
+
+
+def end_positions(E, robot) -> np.ndarray:
+    """Every end disk's centre [m]: ``segment_configurations`` then the robot's kinematics.
+
+    Parameters
+    ----------
+    E : array_like, shape (..., n_seg, 3)
+        ZYX Euler angles [rad] of the end disks in the base frame; NaN rows are missing.
+    robot : snakelab.robot.Robot
+        The robot (its segment lengths); ``n_seg = robot.n_segments``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg, 3)
+        End-disk centres in the base frame [m] (``Robot.shape(...).end_positions``); NaN
+        for a missing segment and every segment distal to it.
+
+    Raises
+    ------
+    TypeError
+        ``robot`` is not a ``Robot``.
+    ValueError
+        ``E`` does not have one row per segment of the robot.
+
+    Examples
+    --------
+    >>> from snakelab.robot import Robot
+    >>> end_positions(np.zeros((3, 3)), Robot()).round(6).tolist()  # straight: up the z axis
+    [[0.0, 0.0, 0.03], [0.0, 0.0, 0.06], [0.0, 0.0, 0.09]]
+    """
+    E = _check_robot_angles(E, robot, "E")
+    configs = segment_configurations(E).reshape(-1, robot.n_segments, 2)
+    ok = np.all(np.isfinite(configs), axis=-1)  # False from the first missing segment on
+    # segment k's end depends on segments 1..k only: a straight stand-in for the missing
+    # ones leaves the known ends as they are, and those after a gap become NaN
+    filled = np.where(ok[..., None], configs, [kinematics.THETA0, 0.0])
+    out = robot.shape(filled, s=np.ones(1)).end_positions
+    out[~ok] = np.nan
+    return out.reshape(E.shape)
+
+
+def position_errors(E_est, E_true, robot) -> np.ndarray:
+    """Distance [m] of every estimated end disk to the true one (the tip: the last segment).
+
+    Both sides go through ``end_positions`` (configurations from ``R_{k-1}^T R_k``, then
+    the forward kinematics), so an error in segment k's rotation moves every end disk
+    distal to it. Divide by ``robot.total_length`` for the error as a fraction of the
+    robot's length (vision-based shape sensing reports the tip error in % of length).
+
+    Parameters
+    ----------
+    E_est, E_true : array_like, shape (..., n_seg, 3)
+        Estimated and true ZYX Euler angles [rad] of the end disks; NaN marks a missing
+        estimate.
+    robot : snakelab.robot.Robot
+        The robot; ``n_seg = robot.n_segments``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg)
+        Euclidean distances [m]; NaN for a missing segment and every segment distal to it.
+
+    Raises
+    ------
+    TypeError
+        ``robot`` is not a ``Robot``.
+    ValueError
+        The shapes differ or do not have one row per segment.
+
+    Examples
+    --------
+    >>> from snakelab.robot import Robot
+    >>> E = np.zeros((1, 3, 3))
+    >>> position_errors(E, E, Robot()).tolist()
+    [[0.0, 0.0, 0.0]]
+    """
+    E_est = _check_robot_angles(E_est, robot, "E_est")
+    E_true = _check_robot_angles(E_true, robot, "E_true")
+    if E_est.shape != E_true.shape:
+        raise ValueError(f"E_est {E_est.shape} and E_true {E_true.shape} must have the same shape")
+    return np.linalg.norm(end_positions(E_est, robot) - end_positions(E_true, robot), axis=-1)
+
+
+def error_summary(E_est, E_true, robot=None) -> dict:
     """All metrics at once, in degrees.
 
     Parameters
     ----------
     E_est, E_true : array_like, shape (..., 3) or (..., n_seg, 3)
         Estimated and true ZYX Euler angles [rad]; NaN rows are missing estimates.
+    robot : snakelab.robot.Robot or None
+        With a robot (and ``(..., n_seg, 3)`` input of its segment count), the end-disk
+        position errors too (``position_errors``).
 
     Returns
     -------
     dict
-        ``overall``, ``per_axis`` (alpha, beta, gamma), ``geodesic``, ``n_estimated``,
-        ``n_missing`` (rows with NaN estimates) and, for ``(..., n_seg, 3)`` input with
-        at least three axes, ``per_segment`` and ``per_segment_geodesic``.
+        ``overall``, ``per_axis`` (alpha, beta, gamma), ``geodesic`` (median),
+        ``geodesic_p95`` (95th percentile), ``n_estimated``, ``n_missing`` (rows with NaN
+        estimates) and, for ``(..., n_seg, 3)`` input with at least three axes,
+        ``per_segment``, ``per_segment_geodesic`` and ``per_segment_geodesic_p95``. With
+        a robot also ``per_segment_position_mm`` (median end-disk distance per segment),
+        ``tip_error_mm`` and ``tip_error_p95_mm`` (the last segment's end disk),
+        ``tip_error_pct_of_length`` (median tip error in % of ``robot.total_length``) and
+        ``robot_length_mm``.
 
     Raises
     ------
     ValueError
-        The last axis is not 3 or the shapes differ.
+        The last axis is not 3, the shapes differ, or (with a robot) the segment count
+        is not the robot's.
+    TypeError
+        ``robot`` is not a ``Robot``.
 
     Examples
     --------
     >>> s = error_summary(np.radians([[[2.0, 2.0, 2.0]], [[np.nan] * 3]]), np.zeros((2, 1, 3)))
     >>> round(s["overall"], 6), s["n_estimated"], s["n_missing"], len(s["per_segment"])
     (2.0, 1, 1, 1)
+    >>> from snakelab.robot import Robot
+    >>> E = np.zeros((4, 3, 3))
+    >>> error_summary(E, E, Robot())["tip_error_pct_of_length"]
+    0.0
     """
     E_est, E_true = _check_pair(E_est, E_true)
     missing = ~np.all(np.isfinite(E_est), -1)
@@ -340,6 +538,7 @@ def error_summary(E_est, E_true) -> dict:
         "overall": median_rotational_error_deg(E_est, E_true),
         "per_axis": median_error_per_axis_deg(E_est, E_true).tolist(),
         "geodesic": median_geodesic_error_deg(E_est, E_true),
+        "geodesic_p95": float(np.degrees(finite_percentile(geodesic_errors(E_est, E_true), 95))),
         "n_estimated": int(np.sum(~missing)),
         "n_missing": int(np.sum(missing)),
     }
@@ -347,4 +546,12 @@ def error_summary(E_est, E_true) -> dict:
         out["per_segment"] = median_error_per_segment_deg(E_est, E_true).tolist()
         geo = np.moveaxis(geodesic_errors(E_est, E_true), -1, 0).reshape(E_est.shape[-2], -1)
         out["per_segment_geodesic"] = [float(np.degrees(finite_median(g))) for g in geo]
+        out["per_segment_geodesic_p95"] = [float(np.degrees(finite_percentile(g, 95))) for g in geo]
+    if robot is not None:
+        pos = np.moveaxis(position_errors(E_est, E_true, robot), -1, 0).reshape(E_est.shape[-2], -1)
+        out["per_segment_position_mm"] = [1e3 * finite_median(p) for p in pos]
+        out["tip_error_mm"] = 1e3 * finite_median(pos[-1])
+        out["tip_error_p95_mm"] = 1e3 * finite_percentile(pos[-1], 95)
+        out["tip_error_pct_of_length"] = 100.0 * finite_median(pos[-1]) / robot.total_length
+        out["robot_length_mm"] = 1e3 * robot.total_length
     return out

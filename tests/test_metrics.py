@@ -100,3 +100,100 @@ def test_error_metrics_are_symmetric_and_bounded(a, b):
     np.testing.assert_allclose(g, geodesic_errors(b, a), atol=1e-9)
     assert 0 <= g[0] <= np.pi + 1e-12
     assert geodesic_errors(a, a)[0] == pytest.approx(0, abs=1e-7)
+
+
+# ---------------------------------------------------------------- issue 15: p95, positions
+
+from snakelab.metrics import (  # noqa: E402
+    end_positions,
+    finite_percentile,
+    position_errors,
+    segment_configurations,
+)
+from snakelab.robot import Robot  # noqa: E402
+
+configs_3 = st.lists(st.tuples(st.floats(-1.5, 1.57), st.floats(-3.1, 3.1)), min_size=3, max_size=3)
+
+
+def test_finite_percentile_hand_values_and_range():
+    assert finite_percentile(np.arange(101.0), 95) == pytest.approx(95.0)
+    assert finite_percentile([np.nan, 2.0], 95) == 2.0
+    assert np.isnan(finite_percentile([np.nan], 50))
+    with pytest.raises(ValueError, match=r"q must be a percentile in \[0, 100\]"):
+        finite_percentile([1.0], 101)
+
+
+def test_summary_has_the_geodesic_95th_percentile_per_segment():
+    true = np.zeros((100, 2, 3))
+    est = np.zeros((100, 2, 3))
+    est[:, 0, 2] = D(np.arange(100.0) / 10)       # segment 1: 0.0 .. 9.9 deg about x
+    est[:, 1, 0] = D(np.arange(100.0))            # segment 2: 0 .. 99 deg about z
+    s = error_summary(est, true)
+    np.testing.assert_allclose(s["per_segment_geodesic_p95"], [np.percentile(np.arange(100) / 10, 95),
+                                                               np.percentile(np.arange(100.0), 95)])
+    assert s["geodesic_p95"] == pytest.approx(np.percentile(np.r_[np.arange(100) / 10, np.arange(100.0)], 95))
+
+
+@given(configs_3)
+def test_segment_configurations_and_positions_round_trip_the_robot(cfg):
+    robot = Robot()
+    cfg = np.array(cfg)
+    E = robot.euler_targets(cfg)
+    back = segment_configurations(E)
+    # the same shape: rebuilding the rotations from the recovered configurations
+    from snakelab import kinematics
+    np.testing.assert_allclose(kinematics.chain(back), kinematics.chain(cfg), atol=1e-7)
+    np.testing.assert_allclose(end_positions(E, robot), robot.shape(cfg).end_positions, atol=1e-9)
+
+
+def test_exact_estimates_have_zero_position_error():
+    robot = Robot()
+    cfg = np.random.default_rng(0).uniform([0.8, -3.0], [1.57, 3.0], (20, 3, 2))
+    E = robot.euler_targets(cfg)
+    np.testing.assert_allclose(position_errors(E, E, robot), 0.0, atol=1e-15)
+
+
+def test_a_distal_bend_gives_the_hand_computed_tip_distance():
+    # straight robot; the estimate bends segment 3 by phi in the x-z plane (R_3 = Ry(phi)):
+    # its end moves from (0, 0, L) above its base to L / phi (1 - cos phi, 0, sin phi)
+    robot = Robot()
+    L, phi = 0.03, 0.2
+    est = np.zeros((1, 3, 3))
+    est[0, 2, 1] = phi                              # ZYX [0, phi, 0] = Ry(phi)
+    err = position_errors(est, np.zeros((1, 3, 3)), robot)
+    expected = L / phi * np.hypot(1 - np.cos(phi), phi - np.sin(phi))
+    np.testing.assert_allclose(err, [[0.0, 0.0, expected]], atol=1e-12)
+    s = error_summary(est, np.zeros((1, 3, 3)), robot)
+    assert s["tip_error_mm"] == pytest.approx(1e3 * expected)
+    assert s["tip_error_pct_of_length"] == pytest.approx(100 * expected / 0.09)
+    assert s["per_segment_position_mm"][:2] == [0.0, 0.0]
+
+
+def test_a_proximal_error_moves_every_distal_end():
+    robot = Robot()
+    est = np.zeros((1, 3, 3))
+    est[0, :, 1] = 0.1                              # segment 1 bent, 2 and 3 straight after it
+    err = position_errors(est, np.zeros((1, 3, 3)), robot)[0]
+    assert 0 < err[0] < err[1] < err[2]
+
+
+def test_a_missing_segment_makes_itself_and_its_distal_ends_nan():
+    robot = Robot()
+    E = robot.euler_targets(np.tile([1.2, 0.4], (2, 3, 1)))
+    est = E.copy()
+    est[0, 1] = np.nan
+    err = position_errors(est, E, robot)
+    assert err[0, 0] == pytest.approx(0.0, abs=1e-15)
+    assert np.isnan(err[0, 1:]).all() and np.all(err[1] < 1e-12)
+    s = error_summary(est, E, robot)
+    assert s["tip_error_mm"] == pytest.approx(0.0, abs=1e-9)   # the frame with a tip
+
+
+def test_position_errors_check_their_input():
+    robot = Robot()
+    with pytest.raises(TypeError, match="robot must be a snakelab.robot.Robot"):
+        position_errors(np.zeros((1, 3, 3)), np.zeros((1, 3, 3)), "robot")
+    with pytest.raises(ValueError, match=r"E_est must have shape \(\.\.\., 3, 3\)"):
+        position_errors(np.zeros((1, 2, 3)), np.zeros((1, 2, 3)), robot)
+    with pytest.raises(ValueError, match="must have the same shape"):
+        position_errors(np.zeros((1, 3, 3)), np.zeros((2, 3, 3)), robot)
