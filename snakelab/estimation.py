@@ -39,16 +39,20 @@ from scipy.interpolate import RBFInterpolator
 from scipy.spatial import cKDTree
 from sklearn.base import BaseEstimator, RegressorMixin, TransformerMixin, clone
 from sklearn.decomposition import PCA
+from sklearn.model_selection import KFold
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_array, check_consistent_length, check_is_fitted, validate_data
 
 from . import kinematics, persistence
 from ._checks import as_float_array, check_positive_int
+from .geometry import GEOMETRY_FIELDS, junction_features
 from .metrics import median_angle_error_deg, wrap_angle
+from .partitioned_rbf import PartitionedRBF
 
-__all__ = ["KERNELS", "SCALE_INVARIANT_KERNELS", "SCALINGS", "TARGETS", "AngleRegressorMixin",
-           "ConfigurationEstimator",
-           "check_n_components", "check_rbf_params", "fit_rbf", "make_pca", "pool_segments",
+__all__ = ["CASCADE_VARIANCES", "CASCADE_WEIGHTS", "KERNELS", "PER_SEGMENT", "SCALE_INVARIANT_KERNELS",
+           "SCALINGS", "TARGETS", "AngleRegressorMixin", "ConfigurationEstimator", "SegmentModel",
+           "angles_to_rotations", "check_n_components", "check_partition", "check_rbf_params",
+           "fit_rbf", "make_pca", "pool_segments", "resolve_target", "segment_groups",
            "unpool_segments"]
 
 KERNELS = ("thin_plate_spline", "multiquadric", "inverse_multiquadric", "inverse_quadratic",
@@ -301,6 +305,42 @@ def check_rbf_params(kernel, epsilon, smoothing, degree, neighbors, prefix: str 
         check_positive_int(neighbors, f"{prefix}neighbors")
 
 
+def check_partition(cell_size, local_size, neighbors=None) -> None:
+    """Validate the partition options of ``fit_rbf``.
+
+    Parameters
+    ----------
+    cell_size : int >= 1 or None
+        Nodes per k-means cell (None: one global interpolator).
+    local_size : int >= 1
+        Nodes per local model.
+    neighbors : int or None
+        SciPy's local interpolation, which excludes a partition.
+
+    Raises
+    ------
+    ValueError, TypeError
+        An option out of its range, or both ``cell_size`` and ``neighbors``.
+
+    Examples
+    --------
+    >>> check_partition(1000, 500)
+    Traceback (most recent call last):
+    ...
+    ValueError: local_size (500) must be >= cell_size (1000): each cell's model must hold at least its own nodes
+    """
+    if cell_size is None:
+        return
+    cell_size = check_positive_int(cell_size, "cell_size")
+    local_size = check_positive_int(local_size, "local_size")
+    if local_size < cell_size:
+        raise ValueError(f"local_size ({local_size}) must be >= cell_size ({cell_size}): each "
+                         "cell's model must hold at least its own nodes")
+    if neighbors is not None:
+        raise ValueError("neighbors (SciPy's per-query local RBF) and cell_size (a partitioned "
+                         "RBF) are alternatives: set one of them to None")
+
+
 def _default_epsilon(nodes: np.ndarray) -> float:
     """Shape parameter for scale-dependent kernels: ``1 / median nearest-node distance``."""
     if nodes.shape[0] < 2:
@@ -329,8 +369,26 @@ def _duplicates_message(what: str, n_dup: int, pair, n: int, detail: str = "") -
             "(e.g. smoothing=1e-6) or drop the duplicate rows")
 
 
+def _distinct_samples(X: np.ndarray, y: np.ndarray, rows=None, what: str = "X") -> np.ndarray:
+    """Indices of the first of each repeated (``X`` row, ``y`` row) pair, for an interpolating RBF.
+
+    A repeated pair is one RBF node; equal ``X`` rows with different ``y`` cannot be
+    interpolated and raise (naming the original rows ``rows[i]``).
+    """
+    origin = _first_occurrence(X)
+    repeats = np.flatnonzero(origin != np.arange(X.shape[0]))
+    conflicts = repeats[np.any(y[repeats] != y[origin[repeats]], axis=1)]
+    if conflicts.size:
+        rows = np.arange(X.shape[0]) if rows is None else rows
+        raise ValueError(_duplicates_message(
+            what, conflicts.size, (rows[origin[conflicts[0]]], rows[conflicts[0]]), X.shape[0],
+            " with different angles in y"))
+    return np.setdiff1d(np.arange(X.shape[0]), repeats)
+
+
 def fit_rbf(nodes, values, *, kernel="thin_plate_spline", epsilon=None, smoothing=0.0,
-            degree=1, neighbors=None) -> tuple[RBFInterpolator, float]:
+            degree=1, neighbors=None, cell_size=None, local_size=2000,
+            random_state=0) -> tuple[RBFInterpolator | PartitionedRBF, float]:
     """``scipy.interpolate.RBFInterpolator`` with this module's defaults and clear errors.
 
     Parameters
@@ -351,11 +409,20 @@ def fit_rbf(nodes, values, *, kernel="thin_plate_spline", epsilon=None, smoothin
         Polynomial tail (1: ``C0 + C1 x``); a degree below the kernel's minimum is a
         deliberate choice here and not warned about.
     neighbors : int >= 1 or None, default None
-        Local interpolation over this many nearest nodes.
+        Local interpolation over this many nearest nodes (SciPy's; one small system per
+        query).
+    cell_size : int >= 1 or None, default None
+        None: one global interpolator. An int: a ``PartitionedRBF`` of k-means cells of
+        about this many nodes, each with a local model on its ``local_size`` nearest
+        nodes (cost linear in the number of nodes; exclusive with ``neighbors``).
+    local_size : int >= 1, default 2000
+        Nodes per local model of a partitioned interpolator.
+    random_state : int, default 0
+        Seed of the partition's k-means.
 
     Returns
     -------
-    rbf : scipy.interpolate.RBFInterpolator
+    rbf : scipy.interpolate.RBFInterpolator or snakelab.partitioned_rbf.PartitionedRBF
         The fitted interpolator, mapping ``(q, b)`` points to ``(q, m)`` values.
     epsilon : float
         The shape parameter used.
@@ -378,6 +445,7 @@ def fit_rbf(nodes, values, *, kernel="thin_plate_spline", epsilon=None, smoothin
     ValueError: nodes has 3 duplicate training sample(s) among 4 ... Use smoothing > 0 ...
     """
     check_rbf_params(kernel, epsilon, smoothing, degree, neighbors)
+    check_partition(cell_size, local_size, neighbors)
     nodes = as_float_array(nodes, "nodes")
     values = as_float_array(values, "values")
     if nodes.ndim != 2 or values.ndim != 2 or values.shape[0] != nodes.shape[0]:
@@ -395,8 +463,13 @@ def fit_rbf(nodes, values, *, kernel="thin_plate_spline", epsilon=None, smoothin
     try:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message=".*degree.*should not be below.*")
-            rbf = RBFInterpolator(nodes, values, kernel=kernel, epsilon=float(eps),
-                                  smoothing=float(smoothing), degree=degree, neighbors=neighbors)
+            if cell_size is None:
+                rbf = RBFInterpolator(nodes, values, kernel=kernel, epsilon=float(eps),
+                                      smoothing=float(smoothing), degree=degree, neighbors=neighbors)
+            else:
+                rbf = PartitionedRBF(nodes, values, cell_size=cell_size, local_size=local_size,
+                                     kernel=kernel, epsilon=float(eps), smoothing=float(smoothing),
+                                     degree=degree, random_state=random_state)
     except np.linalg.LinAlgError as exc:
         n_unique = np.unique(nodes, axis=0).shape[0]
         raise ValueError(
@@ -512,24 +585,608 @@ class AngleRegressorMixin:
         return -median_angle_error_deg(pred, y)
 
 
-# ====================================================================== the paper's estimator
+# ====================================================================== the cascade (issue 15)
 
-class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMixin, BaseEstimator):
-    """Stereo descriptors -> ZYX Euler angles: PCA eigen-features, then an RBF inverse map.
+CASCADE_VARIANCES = (0.9, 0.95, 0.98)
+"""PCA variance fractions the cross-validation of ``n_components="cv"`` chooses from."""
 
-    A multi-output scikit-learn regressor (it passes ``check_estimator``), and a
-    transformer whose ``transform`` gives the eigen-features. ``X`` is ``(n_samples, d)``
-    or ``(n_frames, n_seg, d)`` (pooled here, as the paper does); ``y`` the matching
-    angles in radians: ``(n_samples, 3)`` ZYX Euler angles, or any ``(n_samples, k)``
-    / ``(n_samples,)`` angles for ``target="euler"`` and ``"sincos"``.
+CASCADE_WEIGHTS = (0.15, 0.3, 0.6)
+"""Context weights (in units of the first eigen-feature's spread) that ``"cv"`` chooses from."""
+
+PER_SEGMENT = (False, True, "distal")
+"""Which segments share a model: all (paper), none, or all but the proximal one."""
+
+_PARENT_VARIANCE = 0.999  # of the parent rotation's nine entries (a 3-D manifold in 9-D)
+_CV_MIN_FRAMES = 4        # fewer frames per fold than this: no cross-validation
+
+
+def resolve_target(target: str, n_outputs: int) -> str:
+    """The target encoding an estimator uses for ``n_outputs`` angles.
 
     Parameters
     ----------
-    n_components : float in (0, 1], int >= 1 or None, default 0.85
+    target : str
+        One of ``TARGETS`` or ``"auto"``: the rotation matrix for three angles (ZYX Euler
+        angles), ``(cos, sin)`` pairs for any other number.
+    n_outputs : int
+        Angles per sample.
+
+    Returns
+    -------
+    str
+        One of ``TARGETS``.
+
+    Examples
+    --------
+    >>> resolve_target("auto", 3), resolve_target("auto", 1), resolve_target("euler", 3)
+    ('rotation', 'sincos', 'euler')
+    """
+    if target == "auto":
+        return "rotation" if n_outputs == 3 else "sincos"
+    return target
+
+
+def angles_to_rotations(E: np.ndarray) -> np.ndarray:
+    """ZYX Euler angles ``(..., 3)`` -> rotations ``(..., 3, 3)``, NaN rows NaN.
+
+    Parameters
+    ----------
+    E : numpy.ndarray, shape (..., 3)
+        Angles [rad]; NaN marks a missing estimate.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3)
+        ``kinematics.rotation_from_euler_zyx`` where the row is finite, else NaN.
+
+    Examples
+    --------
+    >>> angles_to_rotations(np.array([[0.0, 0.0, 0.0], [np.nan] * 3]))[:, 0, 0].tolist()
+    [1.0, nan]
+    """
+    out = np.full(E.shape[:-1] + (3, 3), np.nan)
+    ok = np.all(np.isfinite(E), axis=-1)
+    if np.any(ok):
+        out[ok] = kinematics.rotation_from_euler_zyx(E[ok])
+    return out
+
+
+class _Standardizer:
+    """z-scores of a context block, rotated onto its principal directions (rank-deficient ones dropped).
+
+    The rotation is orthogonal, so Euclidean distances (all an RBF sees) stay those of the
+    z-scores; only directions without variance go, which a polynomial tail could not fit.
+    """
+
+    def __init__(self, Z: np.ndarray):
+        mean, sd = Z.mean(axis=0), Z.std(axis=0)
+        scale = max(1.0, float(np.max(np.abs(mean)))) if Z.size else 1.0
+        self.keep = np.flatnonzero(sd > 1e-12 * scale)
+        self.mean, self.sd = mean[self.keep], sd[self.keep]
+        S = (Z[:, self.keep] - self.mean) / self.sd
+        if S.shape[1]:
+            _, sv, Vt = np.linalg.svd(S, full_matrices=False)
+            self.rotation = np.ascontiguousarray(Vt[sv > 1e-9 * sv[0]].T)
+        else:
+            self.rotation = np.zeros((0, 0))
+
+    @property
+    def size(self) -> int:
+        return int(self.rotation.shape[1])
+
+    def __call__(self, Z: np.ndarray) -> np.ndarray:
+        return ((Z[:, self.keep] - self.mean) / self.sd) @ self.rotation
+
+    def state(self, prefix: str) -> tuple[dict, dict]:
+        names = ("keep", "mean", "sd", "rotation")
+        return ({n: f"{prefix}{n}" for n in names}, {f"{prefix}{n}": getattr(self, n) for n in names})
+
+    @classmethod
+    def from_state(cls, meta, arrays, where):
+        self = cls.__new__(cls)
+        for name, ndim in (("keep", 1), ("mean", 1), ("sd", 1), ("rotation", 2)):
+            key = persistence.require(meta, name, "str", where)
+            setattr(self, name, persistence.require_array(arrays, key, where, ndim=ndim))
+        if not (self.keep.shape == self.mean.shape == self.sd.shape
+                and self.rotation.shape[0] == self.keep.size):
+            raise ValueError(f"{where}: the standardiser's arrays do not fit together")
+        return self
+
+
+class SegmentModel:
+    """One model of the cascade: a segment's eigen-features and context -> its (relative) rotation.
+
+    The input of the RBF is ``[L, w_p s0 P, w_j s0 J]``: the PCA eigen-features ``L`` of
+    the segment's descriptor (eq. 11, after the chosen scaling), the parent's rotation
+    ``P`` (its nine entries reduced by PCA to their few directions, then z-scored), and
+    the junction features ``J`` (``geometry.junction_features``, z-scored), each context
+    block weighted in units ``s0`` of the first eigen-feature's spread, so a weight means
+    the same whatever the descriptors' scale. A block is left out when its weight is 0
+    or it is not given at ``fit``. The RBF maps this to the encoded target angles.
+
+    Made and used by ``ConfigurationEstimator`` with ``cascade=True``; public so that
+    its state can be saved (``state``/``from_state``) and inspected.
+
+    Parameters
+    ----------
+    n_components : float in (0, 1], int >= 1 or None
+        PCA of the descriptors (as ``make_pca``).
+    scaling : {"none", "standardize", "whiten"}
+        As ``ConfigurationEstimator``.
+    parent_weight, junction_weight : float >= 0
+        Weights of the context blocks.
+    target : {"euler", "sincos", "rotation"}
+        Encoding of the target angles.
+    rbf_options : dict
+        ``fit_rbf`` keyword arguments (kernel, epsilon, smoothing, degree, neighbors,
+        cell_size, local_size, random_state).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> E = rng.uniform(-0.5, 0.5, (80, 3))
+    >>> H = np.tanh(E @ rng.normal(size=(3, 12)))
+    >>> m = SegmentModel(6, "none", 0.3, 0.3, "rotation", {"kernel": "cubic"}).fit(H, E)
+    >>> m.predict(H[:2]).shape, m.n_components_
+    ((2, 3), 6)
+    """
+
+    def __init__(self, n_components, scaling: str, parent_weight: float, junction_weight: float,
+                 target: str, rbf_options: dict):
+        self.n_components = n_components
+        self.scaling = scaling
+        self.parent_weight = float(parent_weight)
+        self.junction_weight = float(junction_weight)
+        self.target = target
+        self.rbf_options = dict(rbf_options)
+
+    # ------------------------------------------------------------------ features
+    def _eigen(self, H: np.ndarray) -> np.ndarray:
+        return self.pca_.transform(H if self.scaler_ is None else self.scaler_.transform(H))
+
+    def features(self, H, parents=None, junction=None) -> np.ndarray:
+        """The RBF's input for finite descriptor rows ``H`` and their context.
+
+        Parameters
+        ----------
+        H : numpy.ndarray, shape (m, d)
+            Descriptors (finite).
+        parents : numpy.ndarray, shape (m, 3, 3), optional
+            The parent segments' rotations (needed when the model uses them).
+        junction : numpy.ndarray, shape (m, 8), optional
+            ``geometry.junction_features`` rows (needed when the model uses them).
+
+        Returns
+        -------
+        numpy.ndarray, shape (m, n_features_)
+            Eigen-features, then the weighted context blocks.
+        """
+        parts = [self._eigen(H)]
+        if self.parent_block_ is not None:
+            P = self.parent_pca_.transform(parents.reshape(len(H), 9))
+            parts.append(self.parent_block_(P) * (self.parent_weight * self.s0_))
+        if self.junction_block_ is not None:
+            parts.append(self.junction_block_(junction) * (self.junction_weight * self.s0_))
+        return np.concatenate(parts, axis=1)
+
+    # ------------------------------------------------------------------ fit / predict
+    def fit(self, H, E, parents=None, junction=None) -> SegmentModel:
+        """Fit on finite rows: descriptors, target angles and the context given.
+
+        Parameters
+        ----------
+        H : numpy.ndarray, shape (m, d)
+            Descriptors (finite).
+        E : numpy.ndarray, shape (m, k)
+            Target angles [rad] (the segment's relative or absolute ZYX Euler angles).
+        parents : numpy.ndarray, shape (m, 3, 3), optional
+            Parent rotations; used when given and ``parent_weight > 0``.
+        junction : numpy.ndarray, shape (m, 8), optional
+            Junction features; used when given and ``junction_weight > 0``.
+
+        Returns
+        -------
+        SegmentModel
+            ``self``.
+
+        Raises
+        ------
+        ValueError
+            Too few samples, constant descriptors, a singular RBF system (``fit_rbf``).
+        """
+        n, d = H.shape
+        n_comp = check_n_components(self.n_components)
+        need = max(3, (n_comp if isinstance(n_comp, int) else 1) + 2)
+        if n < need:
+            raise ValueError(f"fit needs at least {need} samples with finite descriptors, got n_samples={n}")
+        if n >= 2 and np.all(H == H[0]):
+            raise ValueError(f"X is constant: all {n} training descriptors are identical, so "
+                             "they carry no information about the angles")
+        if isinstance(n_comp, int) and n_comp > min(n, d):
+            raise ValueError(f"n_components={n_comp} must be <= min(n_samples, n_features) = "
+                             f"{min(n, d)}")
+        self.scaler_ = StandardScaler().fit(H) if self.scaling == "standardize" else None
+        Z = H if self.scaler_ is None else self.scaler_.transform(H)
+        self.pca_ = make_pca(n_comp, whiten=self.scaling == "whiten").fit(Z)
+        L = self.pca_.transform(Z)
+        self.s0_ = float(np.std(L[:, 0])) or 1.0
+        self.parent_pca_ = self.parent_block_ = self.junction_block_ = None
+        if parents is not None and self.parent_weight > 0:
+            self.parent_pca_ = PCA(n_components=_PARENT_VARIANCE, svd_solver="full").fit(
+                parents.reshape(n, 9))
+            block = _Standardizer(self.parent_pca_.transform(parents.reshape(n, 9)))
+            self.parent_block_ = block if block.size else None
+        if junction is not None and self.junction_weight > 0:
+            block = _Standardizer(junction)
+            self.junction_block_ = block if block.size else None
+        X = self.features(H, parents, junction)
+        if self.rbf_options.get("smoothing", 0.0) == 0:  # a repeated sample is one RBF node
+            keep = _distinct_samples(X, E, what="the inputs (descriptor and context)")
+            X, E = X[keep], E[keep]
+        self.rbf_, self.epsilon_ = fit_rbf(X, _encode_targets(E, self.target), **self.rbf_options)
+        self.n_components_ = int(self.pca_.n_components_)
+        self.n_features_ = int(X.shape[1])
+        self.n_train_ = int(n)
+        self.n_outputs_ = int(E.shape[1])
+        return self
+
+    def decision(self, H, parents=None, junction=None) -> np.ndarray:
+        """The RBF's raw outputs (encoded targets) for finite rows.
+
+        Parameters
+        ----------
+        H : numpy.ndarray, shape (m, d)
+            Descriptors (finite).
+        parents : numpy.ndarray, shape (m, 3, 3), optional
+            The parent segments' rotations (needed when the model uses them).
+        junction : numpy.ndarray, shape (m, 8), optional
+            ``geometry.junction_features`` rows (needed when the model uses them).
+
+        Returns
+        -------
+        numpy.ndarray, shape (m, n_values)
+            Encoded targets (angles, their cos/sin, or rotation entries).
+        """
+        return self.rbf_(self.features(H, parents, junction))
+
+    def predict(self, H, parents=None, junction=None) -> np.ndarray:
+        """Target angles [rad] for finite rows (rows whose context is not finite give NaN).
+
+        Parameters
+        ----------
+        H : numpy.ndarray, shape (m, d)
+            Descriptors (finite).
+        parents : numpy.ndarray, shape (m, 3, 3), optional
+            The parent segments' rotations (needed when the model uses them).
+        junction : numpy.ndarray, shape (m, 8), optional
+            ``geometry.junction_features`` rows (needed when the model uses them).
+
+        Returns
+        -------
+        numpy.ndarray, shape (m, k)
+            Decoded angles in ``(-pi, pi]``.
+        """
+        X = self.features(H, parents, junction)
+        ok = np.all(np.isfinite(X), axis=1)
+        out = np.full((X.shape[0], self.n_outputs_), np.nan)
+        if np.any(ok):
+            out[ok] = _decode_targets(self.rbf_(X[ok]), self.target)
+        return out
+
+    @property
+    def uses_parent(self) -> bool:
+        """Whether the parent's rotation is an input."""
+        return self.parent_block_ is not None
+
+    @property
+    def uses_junction(self) -> bool:
+        """Whether the junction features are an input."""
+        return self.junction_block_ is not None
+
+    # ------------------------------------------------------------------ persistence
+    def state(self, prefix: str) -> tuple[dict, dict]:
+        """JSON metadata and arrays of the fitted model (no pickle).
+
+        Parameters
+        ----------
+        prefix : str
+            Prepended to the names of the arrays.
+
+        Returns
+        -------
+        meta : dict
+            JSON-serialisable.
+        arrays : dict of str to numpy.ndarray
+            Named with ``prefix``.
+        """
+        arrays: dict = {}
+        pca_meta, a = persistence.sklearn_state(self.pca_, f"{prefix}pca.")
+        arrays.update(a)
+        meta = {"n_components": self.n_components, "scaling": self.scaling,
+                "parent_weight": self.parent_weight, "junction_weight": self.junction_weight,
+                "target": self.target, "rbf_options": self.rbf_options, "pca": pca_meta,
+                "s0_": self.s0_, "epsilon_": self.epsilon_, "n_train_": self.n_train_,
+                "n_outputs_": self.n_outputs_, "scaler": None, "parent_pca": None,
+                "parent_block": None, "junction_block": None}
+        if self.scaler_ is not None:
+            meta["scaler"], a = persistence.sklearn_state(self.scaler_, f"{prefix}scaler.")
+            arrays.update(a)
+        if self.parent_block_ is not None:
+            meta["parent_pca"], a = persistence.sklearn_state(self.parent_pca_, f"{prefix}parent_pca.")
+            arrays.update(a)
+            meta["parent_block"], a = self.parent_block_.state(f"{prefix}parent_block.")
+            arrays.update(a)
+        if self.junction_block_ is not None:
+            meta["junction_block"], a = self.junction_block_.state(f"{prefix}junction_block.")
+            arrays.update(a)
+        if isinstance(self.rbf_, PartitionedRBF):
+            meta["rbf"], a = self.rbf_.state(f"{prefix}rbf.")
+        else:
+            meta["rbf"], a = persistence.rbf_state(self.rbf_, f"{prefix}rbf.")
+        arrays.update(a)
+        return meta, arrays
+
+    @classmethod
+    def from_state(cls, meta, arrays, where: str) -> SegmentModel:
+        """Rebuild a model written by ``state``.
+
+        Parameters
+        ----------
+        meta : dict
+            ``state``'s first result, as read from a manifest.
+        arrays : mapping of str to numpy.ndarray
+            The loaded arrays.
+        where : str
+            Where ``meta`` is, for error messages.
+
+        Returns
+        -------
+        SegmentModel
+            Fitted.
+
+        Raises
+        ------
+        ValueError
+            A missing or mistyped entry, or a part that cannot be restored exactly.
+        """
+        req = persistence.require
+        self = cls(meta.get("n_components") if isinstance(meta, dict) else None,
+                   req(meta, "scaling", "str", where), req(meta, "parent_weight", "float", where),
+                   req(meta, "junction_weight", "float", where), req(meta, "target", "str", where),
+                   req(meta, "rbf_options", "dict", where))
+        if self.target not in TARGETS or self.scaling not in SCALINGS:
+            raise ValueError(f"{where}: unknown target {self.target!r} or scaling {self.scaling!r}")
+        self.pca_ = persistence.sklearn_restore(req(meta, "pca", "dict", where), arrays, {"PCA": PCA},
+                                                f"{where}.pca")
+        scaler = req(meta, "scaler", "dict_or_none", where)
+        self.scaler_ = None if scaler is None else persistence.sklearn_restore(
+            scaler, arrays, {"StandardScaler": StandardScaler}, f"{where}.scaler")
+        parent = req(meta, "parent_block", "dict_or_none", where)
+        self.parent_pca_ = self.parent_block_ = None
+        if parent is not None:
+            self.parent_pca_ = persistence.sklearn_restore(req(meta, "parent_pca", "dict", where),
+                                                           arrays, {"PCA": PCA}, f"{where}.parent_pca")
+            self.parent_block_ = _Standardizer.from_state(parent, arrays, f"{where}.parent_block")
+        junction = req(meta, "junction_block", "dict_or_none", where)
+        self.junction_block_ = (None if junction is None else
+                                _Standardizer.from_state(junction, arrays, f"{where}.junction_block"))
+        rbf = req(meta, "rbf", "dict", where)
+        self.rbf_ = (PartitionedRBF.from_state(rbf, arrays, f"{where}.rbf")
+                     if rbf.get("kind") == "PartitionedRBF"
+                     else persistence.rbf_restore(rbf, arrays, f"{where}.rbf"))
+        self.s0_ = req(meta, "s0_", "float", where)
+        self.epsilon_ = req(meta, "epsilon_", "float", where)
+        self.n_train_ = req(meta, "n_train_", "int", where)
+        self.n_outputs_ = req(meta, "n_outputs_", "int", where)
+        self.n_components_ = int(self.pca_.n_components_)
+        self.n_features_ = int(self.n_components_
+                               + (0 if self.parent_block_ is None else self.parent_block_.size)
+                               + (0 if self.junction_block_ is None else self.junction_block_.size))
+        return self
+
+    def nbytes(self) -> int:
+        """Bytes of the learned arrays.
+
+        Returns
+        -------
+        int
+            Total ``nbytes`` of what ``state`` saves.
+        """
+        return int(sum(a.nbytes for a in self.state("")[1].values()))
+
+
+def segment_groups(n_segments: int, per_segment) -> list[list[int]]:
+    """Which segments share a model, proximal first.
+
+    Parameters
+    ----------
+    n_segments : int
+        Segments per frame.
+    per_segment : {False, True, "distal"}
+        False: one model for all; True: one per segment; "distal": segment 1 alone
+        (its parent is the fixed base) and segments 2..n together (each relative to its
+        parent, the same function of the image).
+
+    Returns
+    -------
+    list of list of int
+        Segment indices (0-based) of each model.
+
+    Examples
+    --------
+    >>> segment_groups(3, "distal"), segment_groups(3, True), segment_groups(1, "distal")
+    ([[0], [1, 2]], [[0], [1], [2]], [[0]])
+    """
+    if per_segment is True:
+        return [[k] for k in range(n_segments)]
+    if per_segment == "distal" and n_segments > 1:
+        return [[0], list(range(1, n_segments))]
+    return [list(range(n_segments))]
+
+
+class _Frames:
+    """Validated cascade input: descriptors, targets and geometry by frame and segment."""
+
+    def __init__(self, X, y, geometry, frame_shape, outputs_2d):
+        self.X, self.y, self.geometry = X, y, geometry
+        self.frame_shape, self.outputs_2d = frame_shape, outputs_2d
+
+    @property
+    def n_frames(self) -> int:
+        return self.X.shape[0]
+
+    @property
+    def n_segments(self) -> int:
+        return self.X.shape[1]
+
+    def subset(self, rows) -> _Frames:
+        return _Frames(self.X[rows], None if self.y is None else self.y[rows],
+                       None if self.geometry is None else self.geometry[rows],
+                       self.frame_shape, self.outputs_2d)
+
+
+def _check_geometry(geometry, shape: tuple) -> np.ndarray | None:
+    if geometry is None:
+        return None
+    g = as_float_array(geometry, "geometry", finite=False)
+    expected = shape + (2, len(GEOMETRY_FIELDS))
+    if g.shape != expected:
+        raise ValueError(f"geometry must have shape {expected} (geometry.stereo_geometry per frame "
+                         f"and segment: camera, [median x, y, mean x, y, extent]), got {g.shape}")
+    return g
+
+
+def _relative_angles(R_parent: np.ndarray, E: np.ndarray) -> np.ndarray:
+    """ZYX Euler angles of ``R_parent^T R(E)`` (the segment relative to its parent)."""
+    return kinematics.euler_zyx(np.swapaxes(R_parent, -1, -2) @ kinematics.rotation_from_euler_zyx(E))
+
+
+class _CascadePlan:
+    """Everything a cascade fit or prediction needs besides the models (resolved options)."""
+
+    def __init__(self, groups, target: str, relative: bool, n_outputs: int, base):
+        self.groups = groups
+        self.group_of = {k: g for g, segs in enumerate(groups) for k in segs}
+        self.target = target
+        self.relative = relative
+        self.n_outputs = n_outputs
+        self.base = base
+
+    @property
+    def rotations(self) -> bool:
+        """Whether segment rotations are composed (three ZYX Euler angles per segment)."""
+        return self.n_outputs == 3
+
+    def junction(self, frames: _Frames):
+        if self.base is None or frames.geometry is None:
+            return None
+        return junction_features(frames.geometry, self.base)
+
+    def training_rows(self, frames: _Frames, segs, R_true, J, use_parent: bool):
+        """Descriptors, targets, parents and junction rows of a group's segments (finite only)."""
+        Hs, Es, Ps, Js = [], [], [], []
+        for k in segs:
+            ok = np.all(np.isfinite(frames.X[:, k]), axis=1) & np.all(np.isfinite(frames.y[:, k]), axis=1)
+            chained = self.rotations and k > 0 and (self.relative or use_parent)
+            if chained:
+                parent = R_true[:, k - 1]
+                ok &= np.all(np.isfinite(parent), axis=(1, 2))
+            elif self.rotations:
+                parent = np.broadcast_to(np.eye(3), (frames.n_frames, 3, 3))
+            if J is not None:
+                ok &= np.all(np.isfinite(J[:, k]), axis=1)
+            Hs.append(frames.X[ok, k])
+            if self.rotations and self.relative and k > 0:
+                Es.append(_relative_angles(parent[ok], frames.y[ok, k]))
+            else:
+                Es.append(frames.y[ok, k])
+            if self.rotations:
+                Ps.append(parent[ok])
+            if J is not None:
+                Js.append(J[ok, k])
+        cat = np.concatenate
+        parents = cat(Ps) if (Ps and use_parent and any(k > 0 for k in segs)) else None
+        return cat(Hs), cat(Es), parents, (cat(Js) if J is not None else None)
+
+
+def _predict_cascade(models, fallbacks, plan: _CascadePlan, frames: _Frames, n_segments: int):
+    """Angles ``(n_frames, n_segments, k)`` of the first ``n_segments`` segments, proximal first."""
+    n = frames.n_frames
+    out = np.full((n, n_segments, plan.n_outputs), np.nan)
+    R = np.full((n, n_segments, 3, 3), np.nan) if plan.rotations else None
+    J = plan.junction(frames)
+    eye = np.broadcast_to(np.eye(3), (n, 3, 3))
+    for k in range(n_segments):
+        g = plan.group_of[k]
+        model, fallback = models[g], fallbacks[g]
+        seen = np.all(np.isfinite(frames.X[:, k]), axis=1)
+        parent = eye if (k == 0 or not plan.rotations) else R[:, k - 1]
+        needs_parent = plan.rotations and k > 0 and (plan.relative or model.uses_parent)
+        ok = seen.copy()
+        if needs_parent:
+            ok &= np.all(np.isfinite(parent), axis=(1, 2))
+        if model.uses_junction:
+            ok &= np.all(np.isfinite(J[:, k]), axis=1)
+        if np.any(ok):
+            angles = model.predict(frames.X[ok, k], parent[ok] if model.uses_parent else None,
+                                   J[ok, k] if model.uses_junction else None)
+            if plan.rotations and plan.relative and k > 0:
+                good = np.all(np.isfinite(angles), axis=1)
+                Rk = np.full((angles.shape[0], 3, 3), np.nan)
+                Rk[good] = parent[ok][good] @ kinematics.rotation_from_euler_zyx(angles[good])
+                out_k = np.full_like(angles, np.nan)
+                out_k[good] = kinematics.euler_zyx(Rk[good])
+                out[ok, k] = out_k
+            else:
+                out[ok, k] = angles
+        rest = seen & ~ok
+        if fallback is not None and np.any(rest):  # parent not seen: the segment's own view alone
+            out[rest, k] = fallback.predict(frames.X[rest, k])
+        if plan.rotations:
+            R[:, k] = angles_to_rotations(out[:, k])
+    return out
+
+
+# ====================================================================== the paper's estimator
+
+class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMixin, BaseEstimator):
+    """Stereo descriptors -> ZYX Euler angles: PCA eigen-features, then RBF inverse maps.
+
+    A multi-output scikit-learn regressor (it passes ``check_estimator``), and a
+    transformer whose ``transform`` gives the eigen-features. ``X`` is ``(n_frames, n_seg,
+    d)`` descriptors by frame and segment or ``(n_samples, d)``; ``y`` the matching angles
+    in radians: ZYX Euler angles ``(..., 3)`` of every segment's end disk in the base
+    frame, or any ``(n_samples, k)`` / ``(n_samples,)`` angles.
+
+    Two methods, one class:
+
+    * ``cascade=True`` (the default, past the paper, issue 15): the segments are estimated
+      in order, proximal first. Segment k's model regresses its rotation relative to its
+      parent, ``S_k = R_{k-1}^T R_k`` (``relative=True``), from its own eigen-features plus
+      context: the parent's estimated rotation fed forward (``parent_weight``) and the
+      junction features of ``geometry.junction_features`` (``junction_weight``; only when
+      ``geometry=`` is given, from the same edge pixels as the descriptors: no camera
+      calibration); then ``R_k = R_{k-1} S_k``. Segment 1 (whose parent is the fixed base)
+      has its own model and segments 2..n share one (``per_segment="distal"``: the same
+      function of the image, with twice the samples). A segment whose parent is not
+      visible is estimated from its own view alone (a fallback model). The PCA level and
+      both weights are chosen by ``cv``-fold cross-validation over the training frames
+      (``"cv"``, coordinate-wise over ``CASCADE_VARIANCES`` and ``CASCADE_WEIGHTS``,
+      validation frames going through the whole cascade with estimated parents), and
+      each RBF is partitioned (``cell_size``) so that the fit grows linearly with the
+      number of frames. 2-D ``X`` is one segment per frame.
+    * ``cascade=False`` (``ConfigurationEstimator.paper()``): the paper's method (Sec.
+      IV-C, IV-D, V): every segment of every frame pooled as one sample (or one model per
+      segment, ``per_segment=True``), absolute targets, no context.
+
+    Parameters
+    ----------
+    n_components : "cv", float in (0, 1], int >= 1 or None, default "cv"
         PCA (eq. 11): a float keeps the fewest components explaining that fraction of the
-        training variance (1.0 or None keep all); an int keeps that many.
-    kernel : str, default "thin_plate_spline"
-        RBF ``phi(r)`` (eq. 12), one of ``KERNELS``.
+        training variance (1.0 or None keep all); an int keeps that many; "cv" (cascade
+        only) chooses among ``CASCADE_VARIANCES`` by cross-validation.
+    kernel : str, default "cubic"
+        RBF ``phi(r)`` (eq. 12), one of ``KERNELS`` (the paper: thin-plate spline).
     epsilon : float or None, default None
         RBF shape parameter. None: 1 for the scale-invariant kernels; for the others
         ``1 / (median distance from a training node to its nearest neighbour)``.
@@ -540,19 +1197,41 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
     degree : int >= -1 or None, default 1
         Degree of the polynomial tail; 1 is eq. (13)'s ``C0 + C1 x``. None: SciPy's default.
     neighbors : int or None, default None
-        Use only this many nearest training nodes per query (less memory, local fit);
-        None solves the global dense system (memory ~ N^2).
-    per_segment : bool, default False
-        False pools all segments into one model (the paper). True fits one model per
-        segment index; ``fit``/``predict`` then need ``(n_frames, n_seg, d)`` input or
-        ``segments=``.
-    target : {"euler", "sincos", "rotation"}, default "euler"
-        What the RBF regresses: the angles (paper), ``(cos, sin)`` of each angle
-        (back with atan2: no jump at +-180 deg), or the nine entries of R (projected
-        back to the nearest rotation, then ZYX Euler angles; needs ``k = 3``).
+        SciPy's local RBF: only this many nearest training nodes per query (excludes
+        ``cell_size``); None solves a dense system per model or cell.
+    per_segment : {False, True, "distal"}, default "distal"
+        Which segments share a model: False all (the paper's pooling), True none,
+        "distal" all but segment 1 (cascade only).
+    target : {"auto", "euler", "sincos", "rotation"}, default "auto"
+        What the RBF regresses: the angles (paper), ``(cos, sin)`` of each angle, or the
+        nine entries of R (projected back to the nearest rotation; needs ``k = 3``);
+        "auto": the rotation for three angles, ``(cos, sin)`` otherwise.
     scaling : {"none", "standardize", "whiten"}, default "none"
         Feature scaling for the Euclidean RBF: none (paper: the PCA projection as is),
         ``StandardScaler`` on each descriptor bin before PCA, or ``PCA(whiten=True)``.
+    cascade : bool, default True
+        The cascade above, or the paper's independent samples.
+    relative : bool, default True
+        Cascade: regress ``R_{k-1}^T R_k`` and compose, or the absolute ``R_k``.
+    parent_weight : "cv" or float >= 0, default "cv"
+        Cascade: weight of the parent's rotation among the inputs, in units of the first
+        eigen-feature's spread (0: not an input).
+    junction_weight : "cv" or float >= 0, default "cv"
+        Cascade: weight of the junction features (0, or no ``geometry=`` in ``fit``: not
+        used).
+    cell_size : int >= 1 or None, default 500
+        Cascade and paper: RBF cells of about this many training samples, each solved
+        on its ``local_size`` nearest (``partitioned_rbf.PartitionedRBF``); None: one
+        global system (memory ~ N^2, the paper's).
+    local_size : int >= cell_size, default 1000
+        Samples per local RBF system.
+    cv : int >= 2, default 2
+        Folds of the cross-validation of the ``"cv"`` parameters (``KFold`` over frames;
+        with fewer than ``4 cv`` frames the middle of each grid is taken). Two folds
+        keep the fit at 1741 frames within 10 s; three double the cost for the same
+        choices on the standard benchmark.
+    random_state : int >= 0, default 0
+        Seed of the folds and of the RBF partition.
 
     Attributes
     ----------
@@ -562,23 +1241,27 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         Angles per sample ``k``.
     outputs_2d_ : bool
         Whether ``y`` was 2-D in ``fit`` (``predict`` returns the same layout).
-    scaler_ : sklearn.preprocessing.StandardScaler or None
-        The "standardize" step.
-    pca_ : sklearn.decomposition.PCA
-        The eigen-space (eq. 11).
-    mean_, components_, explained_variance_ratio_ : numpy.ndarray
-        ``pca_``'s centre ``c``, rows of ``E^T`` ``(b, d)`` and variance fractions.
-    n_components_ : int
-        Eigen-features kept ``b`` (per-segment models: an int array, one per segment).
-    rbf_ : scipy.interpolate.RBFInterpolator
-        The inverse map.
-    epsilon_ : float
-        Shape parameter used.
+    n_components_ : int or numpy.ndarray
+        Eigen-features kept ``b`` (an array, one per model, for several models).
     n_train_, n_skipped_ : int
         Samples used, and NaN rows skipped.
+    groups_, models_, fallbacks_ : list
+        Cascade: the segments of each model, the fitted ``SegmentModel`` of each, and the
+        own-view fallback of each (None where not needed).
+    base_ : numpy.ndarray, shape (2, 2), or None
+        Cascade: the base's image position per camera, learned from ``geometry``.
+    junction_used_ : bool
+        Cascade: whether the models use the junction features (``predict`` then needs
+        ``geometry=``).
+    best_params_, cv_results_ : list of dict
+        Cascade: the chosen ``n_components`` and weights of each model, and every
+        candidate tried with its cross-validated median error [deg].
+    scaler_, pca_, mean_, components_, explained_variance_ratio_, rbf_, epsilon_
+        Paper method, pooled: the scaling, the eigen-space (eq. 11) and its aliases, the
+        inverse map and its shape parameter.
     segments_, estimators_ : numpy.ndarray, list of ConfigurationEstimator
-        ``per_segment=True`` only: segment indices and one fitted pooled model each
-        (the attributes above live in those).
+        Paper method, ``per_segment=True``: segment indices and one fitted pooled model
+        each.
 
     Notes
     -----
@@ -592,14 +1275,18 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
     >>> rng = np.random.default_rng(1)
     >>> E = rng.uniform(-0.5, 0.5, (60, 3, 3))            # 60 frames, 3 segments
     >>> H = np.tanh(E @ rng.normal(size=(3, 10)))          # (60, 3, 10) descriptors
-    >>> est = ConfigurationEstimator(n_components=5).fit(H, E)
-    >>> est.predict(H[:2]).shape, est.transform(H[:2]).shape, est.n_train_
-    ((2, 3, 3), (2, 3, 5), 180)
+    >>> est = ConfigurationEstimator().fit(H, E)           # the cascade, tuned by 3-fold CV
+    >>> est.predict(H[:2]).shape, est.groups_, len(est.best_params_)
+    ((2, 3, 3), [[0], [1, 2]], 2)
+    >>> paper = ConfigurationEstimator.paper(n_components=5).fit(H, E)
+    >>> paper.transform(H[:2]).shape, paper.n_train_
+    ((2, 3, 5), 180)
     """
 
-    def __init__(self, n_components=0.85, kernel="thin_plate_spline", epsilon=None,
-                 smoothing=0.0, degree=1, neighbors=None, per_segment=False, target="euler",
-                 scaling="none"):
+    def __init__(self, n_components="cv", kernel="cubic", epsilon=None, smoothing=0.0, degree=1,
+                 neighbors=None, per_segment="distal", target="auto", scaling="none",
+                 cascade=True, relative=True, parent_weight="cv", junction_weight="cv",
+                 cell_size=500, local_size=1000, cv=2, random_state=0):
         self.n_components = n_components
         self.kernel = kernel
         self.epsilon = epsilon
@@ -609,6 +1296,14 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         self.per_segment = per_segment
         self.target = target
         self.scaling = scaling
+        self.cascade = cascade
+        self.relative = relative
+        self.parent_weight = parent_weight
+        self.junction_weight = junction_weight
+        self.cell_size = cell_size
+        self.local_size = local_size
+        self.cv = cv
+        self.random_state = random_state
 
     @classmethod
     def paper(cls, **overrides) -> ConfigurationEstimator:
@@ -616,7 +1311,8 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
 
         Pooled segments, PCA keeping 85 % of the variance (the paper's best 80-85 %),
         a global thin-plate RBF with a linear tail (eq. 13), Euler-angle targets, no
-        feature scaling. The paper's figures use this preset whatever the default is.
+        feature scaling, no cascade. The paper's figures use this preset whatever the
+        default is.
 
         Parameters
         ----------
@@ -635,12 +1331,15 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
 
         Examples
         --------
-        >>> ConfigurationEstimator.paper().get_params()["n_components"]
-        0.85
+        >>> p = ConfigurationEstimator.paper().get_params()
+        >>> p["n_components"], p["kernel"], p["cascade"], p["cell_size"]
+        (0.85, 'thin_plate_spline', False, None)
         """
         params = {"n_components": 0.85, "kernel": "thin_plate_spline", "epsilon": None,
                   "smoothing": 0.0, "degree": 1, "neighbors": None, "per_segment": False,
-                  "target": "euler", "scaling": "none"}
+                  "target": "euler", "scaling": "none", "cascade": False, "relative": False,
+                  "parent_weight": 0.0, "junction_weight": 0.0, "cell_size": None,
+                  "local_size": 1000, "cv": 2, "random_state": 0}
         unknown = set(overrides) - set(params)
         if unknown:
             raise TypeError(f"unknown ConfigurationEstimator parameters {sorted(unknown)} "
@@ -649,14 +1348,38 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
 
     # ------------------------------------------------------------------ validation
     def _validate_params(self):
-        check_n_components(self.n_components)
+        for name in ("cascade", "relative"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise TypeError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if self.cascade:
+            self._cascade_options()
+        else:
+            if isinstance(self.n_components, str) and self.n_components == "cv":
+                raise ValueError("n_components='cv' is for the cascade (cascade=True); give the "
+                                 "paper's method a variance fraction or a component count")
+            check_n_components(self.n_components)
+            for name in ("parent_weight", "junction_weight"):
+                if self._weight_value(name) not in (0.0,):
+                    raise ValueError(f"{name} is a cascade option: it must be 0 with cascade=False, "
+                                     f"got {getattr(self, name)!r}")
+            if self.relative:
+                raise ValueError("relative=True is a cascade option (cascade=True)")
         check_rbf_params(self.kernel, self.epsilon, self.smoothing, self.degree, self.neighbors)
-        if not isinstance(self.per_segment, (bool, np.bool_)):
-            raise TypeError(f"per_segment must be True or False, got {self.per_segment!r}")
-        if not isinstance(self.target, str) or self.target not in TARGETS:
-            raise ValueError(f"target must be one of {TARGETS}, got {self.target!r}")
+        check_partition(self.cell_size, self.local_size, self.neighbors)
+        if not (isinstance(self.per_segment, (bool, np.bool_))
+                or (isinstance(self.per_segment, str) and self.per_segment == "distal")):
+            raise TypeError(f"per_segment must be True, False or 'distal', got {self.per_segment!r}")
+        if self.per_segment == "distal" and not self.cascade:
+            raise ValueError("per_segment='distal' is a cascade option (cascade=True); the paper's "
+                             "method pools all segments (False) or fits one model each (True)")
+        if not isinstance(self.target, str) or self.target not in TARGETS + ("auto",):
+            raise ValueError(f"target must be one of {TARGETS + ('auto',)}, got {self.target!r}")
         if not isinstance(self.scaling, str) or self.scaling not in SCALINGS:
             raise ValueError(f"scaling must be one of {SCALINGS}, got {self.scaling!r}")
+        check_positive_int(self.cv, "cv", minimum=2)
+        if (isinstance(self.random_state, bool) or not isinstance(self.random_state, (int, np.integer))
+                or self.random_state < 0):
+            raise ValueError(f"random_state must be an integer >= 0, got {self.random_state!r}")
 
     def _fit_input(self, X, y, segments):
         """Validate ``fit``'s input (``self`` is untouched until the fit is committed)."""
@@ -665,7 +1388,7 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         X, y, fitted = self._fit_arrays(X, y)
         if segments is not None:
             segments = _check_segments(segments, X.shape[0])
-        if self.target == "rotation" and y.shape[1] != 3:
+        if resolve_target(self.target, y.shape[1]) == "rotation" and y.shape[1] != 3:
             raise ValueError(f"target='rotation' needs y with 3 columns (ZYX Euler angles "
                              f"[alpha, beta, gamma] in rad), got {y.shape[1]}")
         fitted["n_outputs_"] = int(y.shape[1])
@@ -684,8 +1407,8 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         return X, segments, frame_shape
 
     # ------------------------------------------------------------------ fitting
-    def fit(self, X, y, segments=None):
-        """Learn PCA and the RBF inverse map from descriptors ``X`` and angles ``y``.
+    def fit(self, X, y, segments=None, geometry=None):
+        """Learn the eigen-spaces and RBF inverse maps from descriptors ``X`` and angles ``y``.
 
         Parameters
         ----------
@@ -694,7 +1417,10 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         y : array_like, shape (n_samples, k), (n_samples,) or (n_frames, n_seg, k)
             Angles [rad] (ZYX Euler angles: ``k = 3``); may be NaN where ``X`` is.
         segments : array_like of int, shape (n_samples,), optional
-            Segment index per row, for ``per_segment=True`` with 2-D ``X``.
+            Segment index per row, for the paper's ``per_segment=True`` with 2-D ``X``.
+        geometry : array_like, shape (n_frames, n_seg, 2, 5) or (n_samples, 2, 5), optional
+            ``geometry.stereo_geometry`` of every frame (cascade: the junction features;
+            the paper's method does not use it).
 
         Returns
         -------
@@ -718,6 +1444,12 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         ValueError: This ConfigurationEstimator estimator requires y to be passed, but the target y is None.
         """
         self._validate_params()
+        if self.cascade:
+            if segments is not None:
+                raise ValueError("segments= is for the paper's method (cascade=False); the cascade "
+                                 "takes X by frame and segment, (n_frames, n_seg, d)")
+            self._commit(self._fit_cascade(X, y, geometry))
+            return self
         X, y, segments, fitted = self._fit_input(X, y, segments)
         if self.per_segment:
             if segments is None:
@@ -750,16 +1482,8 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
             raise ValueError(f"X is constant: all {n} training descriptors are identical, so "
                              "they carry no information about the angles")
         if self.smoothing == 0:  # a repeated (descriptor, angles) pair is one RBF node
-            origin = _first_occurrence(Xk)
-            repeats = np.flatnonzero(origin != np.arange(n))
-            conflicts = repeats[np.any(yk[repeats] != yk[origin[repeats]], axis=1)]
-            if conflicts.size:
-                rows = np.flatnonzero(ok)
-                raise ValueError(_duplicates_message(
-                    "X", conflicts.size, (rows[origin[conflicts[0]]], rows[conflicts[0]]), n,
-                    " with different angles in y"))
-            if repeats.size:
-                Xk, yk = np.delete(Xk, repeats, axis=0), np.delete(yk, repeats, axis=0)
+            keep = _distinct_samples(Xk, yk, np.flatnonzero(ok))
+            Xk, yk = Xk[keep], yk[keep]
         m = Xk.shape[0]
         need = max(3, (n_comp if isinstance(n_comp, int) else 1) + 2)
         if m < need:
@@ -772,9 +1496,8 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         scaler = StandardScaler().fit(Xk) if self.scaling == "standardize" else None
         Z = Xk if scaler is None else scaler.transform(Xk)
         pca = make_pca(n_comp, whiten=self.scaling == "whiten").fit(Z)
-        rbf, eps = fit_rbf(pca.transform(Z), _encode_targets(yk, self.target), kernel=self.kernel,
-                           epsilon=self.epsilon, smoothing=self.smoothing, degree=self.degree,
-                           neighbors=self.neighbors)
+        rbf, eps = fit_rbf(pca.transform(Z), _encode_targets(yk, resolve_target(self.target, y.shape[1])),
+                           **self._rbf_options())
         return {"scaler_": scaler, "pca_": pca, **self._pca_aliases(pca), "rbf_": rbf,
                 "epsilon_": eps, "n_train_": int(n), "n_skipped_": int(X.shape[0] - n)}
 
@@ -783,6 +1506,293 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         return {"mean_": pca.mean_, "components_": pca.components_,
                 "explained_variance_ratio_": pca.explained_variance_ratio_,
                 "n_components_": int(pca.n_components_)}
+
+    # ------------------------------------------------------------------ the cascade
+    def _weight_value(self, name: str):
+        value = getattr(self, name)
+        if isinstance(value, str) and value == "cv":
+            return "cv"
+        if (isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating))
+                or not np.isfinite(value) or value < 0):
+            raise ValueError(f"{name} must be 'cv' or a float >= 0, got {value!r}")
+        return float(value)
+
+    def _cascade_input(self, X, y, geometry, *, fit: bool):
+        """Validated frames: 3-D ``X`` is by frame and segment, 2-D ``X`` one segment per frame."""
+        if _ndim(X) == 3:
+            Xp, yp, _, frame_shape = _pool_frames(X, y, None, self)
+        else:
+            Xp, yp, frame_shape = X, y, None
+        if fit:
+            Xp, yp, fitted = self._fit_arrays(Xp, yp)
+        else:
+            check_is_fitted(self)
+            Xp = (validate_data(self, Xp, reset=False, skip_check_array=True) if frame_shape
+                  else validate_data(self, Xp, reset=False, dtype=np.float64,
+                                     ensure_all_finite="allow-nan"))
+            fitted = None
+        n_frames, n_seg = frame_shape if frame_shape else (Xp.shape[0], 1)
+        Xf = Xp.reshape(n_frames, n_seg, -1)
+        yf = None if yp is None else yp.reshape(n_frames, n_seg, -1)
+        g = _check_geometry(geometry, (n_frames, n_seg))
+        return _Frames(Xf, yf, g, frame_shape, None), fitted
+
+    def _cascade_options(self):
+        """Resolved, checked options of the cascade (the ``"cv"`` ones stay ``"cv"``)."""
+        n_comp = self.n_components
+        if not (isinstance(n_comp, str) and n_comp == "cv"):
+            n_comp = check_n_components(n_comp)
+        return {"n_components": n_comp, "parent_weight": self._weight_value("parent_weight"),
+                "junction_weight": self._weight_value("junction_weight")}
+
+    def _rbf_options(self) -> dict:
+        return {"kernel": self.kernel, "epsilon": self.epsilon, "smoothing": self.smoothing,
+                "degree": self.degree, "neighbors": self.neighbors, "cell_size": self.cell_size,
+                "local_size": self.local_size, "random_state": self.random_state}
+
+    def _group_model(self, params: dict, target: str) -> SegmentModel:
+        return SegmentModel(params["n_components"], self.scaling, params["parent_weight"],
+                            params["junction_weight"], target, self._rbf_options())
+
+    def _fit_group(self, frames, segs, params, plan, R_true, J) -> SegmentModel:
+        use_parent = plan.rotations and params["parent_weight"] > 0
+        H, E, parents, junction = plan.training_rows(frames, segs, R_true, J, use_parent)
+        model = self._group_model(params, plan.target)
+        try:
+            return model.fit(H, E, parents, junction if params["junction_weight"] > 0 else None)
+        except ValueError as exc:
+            names = ", ".join(str(k + 1) for k in segs)
+            raise ValueError(f"segment(s) {names}: {exc}") from exc
+
+    def _fit_fallback(self, frames, segs, params, plan) -> SegmentModel | None:
+        """An absolute model on the segments' own eigen-features, for frames without the parent."""
+        if not plan.rotations or segs == [0] or not (plan.relative or params["parent_weight"] > 0):
+            return None
+        own = {**params, "parent_weight": 0.0, "junction_weight": 0.0}
+        absolute = _CascadePlan(plan.groups, plan.target, False, plan.n_outputs, None)
+        H, E, _, _ = absolute.training_rows(frames, segs, None, None, False)
+        return self._group_model(own, plan.target).fit(H, E)
+
+    @staticmethod
+    def _learn_base(frames: _Frames):
+        """The base's image position per camera: the mean edge median of segment 1 in training."""
+        if frames.geometry is None:
+            return None
+        med = frames.geometry[:, 0, :, :2]
+        ok = np.all(np.isfinite(med), axis=(1, 2))
+        return med[ok].mean(axis=0) if np.any(ok) else None
+
+    @staticmethod
+    def _candidates(names: tuple, start: dict) -> list[dict]:
+        """The other grid values of one coordinate (``names`` set together) around ``start``."""
+        grid = CASCADE_VARIANCES if names == ("n_components",) else CASCADE_WEIGHTS
+        return [{**start, **dict.fromkeys(names, v)} for v in grid if v != start[names[0]]]
+
+    def _select_group(self, frames, g, plan, options, folds):
+        """Cross-validated parameters of group ``g``: coordinate-wise over the ``"cv"`` ones.
+
+        The coordinates are the PCA level, then the context weights (both weights together
+        when both are ``"cv"``: one shared scale of the context); each starts in the middle
+        of its grid and moves to the grid value with the lowest mean validation error.
+        """
+        start = {k: (v if v != "cv" else (CASCADE_VARIANCES[1] if k == "n_components"
+                                          else CASCADE_WEIGHTS[1]))
+                 for k, v in options.items()}
+        segs = plan.groups[g]
+        free = [k for k in ("junction_weight", "parent_weight") if options[k] == "cv"]
+        if plan.base is None:
+            free = [k for k in free if k != "junction_weight"]
+        if segs == [0] or plan.n_outputs != 3:
+            free = [k for k in free if k != "parent_weight"]
+        coords = ([("n_components",)] if options["n_components"] == "cv" else []) + \
+            ([tuple(free)] if free else [])
+        log = {"params": [], "score": []}
+        if not coords or folds is None:
+            return start, log
+        searched = [name for c in coords for name in c]
+
+        def score(params):
+            errs = []
+            for fold in folds:
+                model = self._fit_group(fold["train"], segs, params, fold["plan"], fold["R"], fold["J"])
+                models = fold["models"] + [model]
+                P = _predict_cascade(models, [None] * len(models), fold["plan"], fold["val"],
+                                     max(segs) + 1)
+                errs.append(median_angle_error_deg(P[:, segs], fold["val"].y[:, segs]))
+            value = float(np.mean(errs)) if np.all(np.isfinite(errs)) else np.inf
+            log["params"].append({k: params[k] for k in searched})
+            log["score"].append(value)
+            return value
+
+        best, best_score = start, score(start)
+        for names in coords:
+            for cand in self._candidates(names, best):
+                value = score(cand)
+                if value < best_score:
+                    best, best_score = cand, value
+        return best, log
+
+    def _fit_cascade(self, X, y, geometry) -> dict:
+        options = self._cascade_options()
+        frames, fitted = self._cascade_input(X, y, geometry, fit=True)
+        k_out = frames.y.shape[2]
+        target = resolve_target(self.target, k_out)
+        if target == "rotation" and k_out != 3:
+            raise ValueError(f"target='rotation' needs y with 3 columns (ZYX Euler angles "
+                             f"[alpha, beta, gamma] in rad), got {k_out}")
+        uses_chain = bool(self.relative) or options["parent_weight"] != 0
+        if frames.n_segments > 1 and uses_chain and k_out != 3:
+            raise ValueError("the cascade composes segment rotations: y must hold the 3 ZYX Euler "
+                             f"angles of every segment, got {k_out} angles (set relative=False and "
+                             "parent_weight=0 for other angles)")
+        wants_junction = options["junction_weight"] != 0
+        base = self._learn_base(frames) if wants_junction else None
+        plan = _CascadePlan(segment_groups(frames.n_segments, self.per_segment), target,
+                            bool(self.relative), k_out, base)
+        R_true = angles_to_rotations(frames.y) if plan.rotations else None
+        J = plan.junction(frames)
+        folds = self._cv_folds(frames, options, target, wants_junction)
+        chosen, models, fallbacks, logs = [], [], [], []
+        for g, segs in enumerate(plan.groups):
+            params, log = self._select_group(frames, g, plan, options, folds)
+            chosen.append(params)
+            logs.append(log)
+            models.append(self._fit_group(frames, segs, params, plan, R_true, J))
+            fallbacks.append(self._fit_fallback(frames, segs, params, plan))
+            if folds is not None and g + 1 < len(plan.groups):
+                for fold in folds:  # the chosen model of this group, in every fold, feeds the next
+                    fold["models"].append(self._fit_group(fold["train"], segs, params, fold["plan"],
+                                                          fold["R"], fold["J"]))
+        n_train = sum(m.n_train_ for m in models)
+        n_rows = int(np.sum(np.all(np.isfinite(frames.X), axis=2)))
+        fitted.update(n_outputs_=int(k_out), groups_=[list(s) for s in plan.groups], models_=models,
+                      fallbacks_=fallbacks, base_=base, junction_used_=any(m.uses_junction for m in models),
+                      target_=target, n_segments_=int(frames.n_segments),
+                      n_components_=np.array([m.n_components_ for m in models]),
+                      best_params_=chosen, cv_results_=logs, n_train_=int(n_train),
+                      n_skipped_=int(frames.n_frames * frames.n_segments - n_rows))
+        return fitted
+
+    def _cv_folds(self, frames, options, target, wants_junction):
+        """Per fold: training and validation frames, their plan and truth (None: no CV needed)."""
+        if not any(v == "cv" for v in options.values()):
+            return None
+        n_splits = check_positive_int(self.cv, "cv", minimum=2)
+        if frames.n_frames < n_splits * _CV_MIN_FRAMES:
+            return None
+        folds = []
+        splitter = KFold(n_splits=n_splits, shuffle=True, random_state=self.random_state)
+        for train, val in splitter.split(np.arange(frames.n_frames)):
+            tr, va = frames.subset(train), frames.subset(val)
+            base = self._learn_base(tr) if wants_junction else None
+            plan = _CascadePlan(segment_groups(frames.n_segments, self.per_segment), target,
+                                bool(self.relative), frames.y.shape[2], base)
+            folds.append({"train": tr, "val": va, "plan": plan, "models": [],
+                          "R": angles_to_rotations(tr.y) if plan.rotations else None,
+                          "J": plan.junction(tr)})
+        return folds
+
+    def _cascade_plan_fitted(self) -> _CascadePlan:
+        return _CascadePlan(self.groups_, self.target_, bool(self.relative), self.n_outputs_, self.base_)
+
+    def _cascade_predict(self, X, geometry):
+        frames, _ = self._cascade_input(X, None, geometry, fit=False)
+        if frames.n_segments != self.n_segments_:
+            raise ValueError(f"X has {frames.n_segments} segments per frame, the estimator was "
+                             f"fitted on {self.n_segments_}")
+        if self.junction_used_ and frames.geometry is None:
+            raise ValueError("this estimator was fitted with geometry= (junction features): give "
+                             "geometry= for these frames too (geometry.stereo_geometry of each)")
+        out = _predict_cascade(self.models_, self.fallbacks_, self._cascade_plan_fitted(), frames,
+                               frames.n_segments)
+        if frames.frame_shape is None:
+            out = out[:, 0]
+            return out if self.outputs_2d_ else out[:, 0]
+        return out if self.outputs_2d_ else out[..., 0]
+
+    def _cascade_probe(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """Fixed frames near the training data (descriptors and geometry), for checking a load."""
+        rng = np.random.default_rng(0)
+        X = np.empty((_PROBE_ROWS, self.n_segments_, self.n_features_in_))
+        for k in range(self.n_segments_):
+            model = self.models_[self._cascade_plan_fitted().group_of[k]]
+            sd = np.sqrt(model.pca_.explained_variance_)
+            Z = model.pca_.inverse_transform(rng.standard_normal((_PROBE_ROWS, sd.size)) * sd)
+            X[:, k] = Z if model.scaler_ is None else model.scaler_.inverse_transform(Z)
+        G = None
+        if self.junction_used_:
+            G = np.empty((_PROBE_ROWS, self.n_segments_, 2, len(GEOMETRY_FIELDS)))
+            steps = rng.normal(0.0, 20.0, (_PROBE_ROWS, self.n_segments_, 2, 2))
+            G[..., :2] = self.base_ + np.cumsum(steps, axis=1)
+            G[..., 2:4] = G[..., :2] + rng.normal(0.0, 2.0, G[..., :2].shape)
+            G[..., 4] = 20.0
+        return X, G
+
+    def _cascade_state(self) -> tuple[dict, dict]:
+        arrays, metas, fallbacks = {}, [], []
+        for g, (model, fallback) in enumerate(zip(self.models_, self.fallbacks_, strict=True)):
+            meta, a = model.state(f"g{g}/")
+            arrays.update(a)
+            metas.append(meta)
+            if fallback is None:
+                fallbacks.append(None)
+            else:
+                meta, a = fallback.state(f"fallback{g}/")
+                arrays.update(a)
+                fallbacks.append(meta)
+        X, G = self._cascade_probe()
+        arrays["probe.X"] = X
+        if G is not None:
+            arrays["probe.geometry"] = G
+        arrays["probe.Y"] = self._cascade_predict(X, G)
+        if self.base_ is not None:
+            arrays["base_"] = self.base_
+        logs = [{"params": log["params"],
+                 "score": [v if np.isfinite(v) else None for v in log["score"]]}
+                for log in self.cv_results_]
+        fitted = {"n_features_in_": self.n_features_in_, "n_outputs_": self.n_outputs_,
+                  "outputs_2d_": self.outputs_2d_, "n_train_": self.n_train_,
+                  "n_skipped_": self.n_skipped_, "groups_": self.groups_, "target_": self.target_,
+                  "n_segments_": self.n_segments_, "junction_used_": self.junction_used_,
+                  "best_params_": self.best_params_, "cv_results_": logs, "models": metas,
+                  "fallbacks": fallbacks}
+        if hasattr(self, "feature_names_in_"):
+            arrays["feature_names_in_"] = np.asarray(self.feature_names_in_, dtype=str)
+        return {"params": self.get_params(), "fitted": fitted}, arrays
+
+    def _cascade_restore(self, fitted: dict, meta: dict, arrays, where: str) -> ConfigurationEstimator:
+        req = persistence.require
+        groups = req(meta, "groups_", "list", where)
+        metas = req(meta, "models", "list", where)
+        fallback_metas = req(meta, "fallbacks", "list", where)
+        if not (len(groups) == len(metas) == len(fallback_metas) >= 1):
+            raise ValueError(f"{where}: 'groups_', 'models' and 'fallbacks' must have one entry per model")
+        n_seg = req(meta, "n_segments_", "int", where)
+        if sorted(k for g in groups for k in g) != list(range(n_seg)):
+            raise ValueError(f"{where}: 'groups_' must hold every segment 0..{n_seg - 1} once")
+        models = [SegmentModel.from_state(m, arrays, f"{where}.models[{g}]") for g, m in enumerate(metas)]
+        fallbacks = [None if m is None else SegmentModel.from_state(m, arrays, f"{where}.fallbacks[{g}]")
+                     for g, m in enumerate(fallback_metas)]
+        logs = [{"params": log["params"], "score": [np.inf if v is None else float(v) for v in log["score"]]}
+                for log in req(meta, "cv_results_", "list", where)]
+        fitted.update(groups_=[list(g) for g in groups], models_=models, fallbacks_=fallbacks,
+                      base_=arrays.get("base_"), junction_used_=req(meta, "junction_used_", "bool", where),
+                      target_=req(meta, "target_", "str", where), n_segments_=n_seg,
+                      n_components_=np.array([m.n_components_ for m in models]),
+                      best_params_=req(meta, "best_params_", "list", where), cv_results_=logs)
+        if fitted["junction_used_"] and fitted["base_"] is None:
+            raise ValueError(f"{where}: a cascade that uses junction features needs the array 'base_'")
+        self._commit(fitted)
+        probe = persistence.require_array(arrays, "probe.X", where, ndim=3)
+        expected = persistence.require_array(arrays, "probe.Y", where)
+        try:
+            actual = self._cascade_predict(probe, arrays.get("probe.geometry"))
+        except Exception as exc:  # a state that does not even evaluate is "not restored"
+            raise ValueError(f"{where}: the restored model cannot predict ({type(exc).__name__}: "
+                             f"{exc}); the saved model cannot be restored with this software, or "
+                             "its manifest was edited") from None
+        persistence.check_restored(actual, expected, where)
+        return self
 
     # ------------------------------------------------------------------ inference
     def _eigen(self, X: np.ndarray) -> np.ndarray:
@@ -831,6 +1841,18 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         >>> est.transform(np.full((1, 4), np.nan)).tolist()
         [[nan, nan]]
         """
+        if self.cascade:
+            check_is_fitted(self)
+            if len(self.models_) != 1:
+                raise ValueError("transform needs a single eigen-space: this cascade has one per "
+                                 "model (use models_[g].features)")
+            frames, _ = self._cascade_input(X, None, None, fit=False)
+            Xr = frames.X.reshape(-1, frames.X.shape[2])
+            out = np.full((Xr.shape[0], self.models_[0].n_components_), np.nan)
+            ok = np.all(np.isfinite(Xr), axis=1)
+            if np.any(ok):
+                out[ok] = self.models_[0]._eigen(Xr[ok])
+            return out if frames.frame_shape is None else out.reshape(frames.frame_shape + (-1,))
         if self.per_segment:
             raise ValueError("transform is defined for per_segment=False only (each "
                              "per-segment model has its own eigen-space; use estimators_[k])")
@@ -841,7 +1863,7 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
             out[ok] = self._eigen(X[ok])
         return out if frame_shape is None else out.reshape(frame_shape + (-1,))
 
-    def predict(self, X, segments=None):
+    def predict(self, X, segments=None, geometry=None):
         """Angles (rad, in ``(-pi, pi]``) for descriptors ``X``; NaN rows give NaN rows.
 
         Parameters
@@ -850,13 +1872,16 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
             Descriptors, one row per segment sample or per frame and segment; rows with
             a NaN (segment not visible) give NaN angles.
         segments : array_like of int, shape (n_samples,), optional
-            Segment index per row, for ``per_segment=True`` with 2-D ``X``.
+            Segment index per row, for the paper's ``per_segment=True`` with 2-D ``X``.
+        geometry : array_like, optional
+            ``geometry.stereo_geometry`` of the frames, shaped as in ``fit``; needed when
+            the fitted cascade uses the junction features (``junction_used_``).
 
         Returns
         -------
         numpy.ndarray
             ``(n_samples, k)`` or ``(n_frames, n_seg, k)`` (without the last axis if
-            ``y`` was 1-D in ``fit``).
+            ``y`` was 1-D in ``fit``). Cascade: a segment is NaN when it is not visible.
 
         Raises
         ------
@@ -874,6 +1899,11 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         >>> est.predict(rng.normal(size=(2, 4))).shape
         (2, 3)
         """
+        if self.cascade:
+            if segments is not None:
+                raise ValueError("segments= is for the paper's method (cascade=False); the cascade "
+                                 "takes X by frame and segment, (n_frames, n_seg, d)")
+            return self._cascade_predict(X, geometry)
         X, segments, frame_shape = self._predict_input(X, segments)
         out = np.full((X.shape[0], self.n_outputs_), np.nan)
         if self.per_segment:
@@ -891,10 +1921,11 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         else:
             ok = np.all(np.isfinite(X), axis=1)
             if np.any(ok):
-                out[ok] = _decode_targets(self._decision(X[ok]), self.target)
+                out[ok] = _decode_targets(self._decision(X[ok]),
+                                          resolve_target(self.target, self.n_outputs_))
         return self._shape_output(out, frame_shape)
 
-    def score(self, X, y, segments=None):
+    def score(self, X, y, segments=None, geometry=None):
         """Negative median absolute angle error in degrees, all outputs pooled.
 
         For ZYX Euler angles this is minus the paper's overall median rotational
@@ -907,6 +1938,8 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         y : array_like
             True angles [rad], shaped like ``predict(X)``.
         segments : array_like of int, optional
+            As in ``predict``.
+        geometry : array_like, optional
             As in ``predict``.
 
         Returns
@@ -927,7 +1960,7 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         >>> abs(est.score(X, y)) < 1e-6   # exact at the training samples
         True
         """
-        return self._angle_score(self.predict(X, segments), y)
+        return self._angle_score(self.predict(X, segments, geometry), y)
 
     # ------------------------------------------------------------------ persistence
     def _probe_inputs(self) -> np.ndarray:
@@ -940,7 +1973,8 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
     def _model_state(self, prefix: str) -> tuple[dict, dict]:
         """JSON-able metadata and arrays of a pooled model (``prefix`` names its arrays)."""
         pca_meta, arrays = persistence.sklearn_state(self.pca_, f"{prefix}pca.")
-        rbf_meta, rbf_arrays = persistence.rbf_state(self.rbf_, f"{prefix}rbf.")
+        rbf_meta, rbf_arrays = (self.rbf_.state(f"{prefix}rbf.") if isinstance(self.rbf_, PartitionedRBF)
+                                else persistence.rbf_state(self.rbf_, f"{prefix}rbf."))
         arrays.update(rbf_arrays)
         scaler_meta = None
         if self.scaler_ is not None:
@@ -971,7 +2005,10 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
                                                  {"StandardScaler": StandardScaler}, f"{where}.scaler")
         elif req(meta, "scaler", "dict_or_none", where) is not None:
             raise ValueError(f"{where}: a saved scaler contradicts scaling={self.scaling!r}")
-        rbf = persistence.rbf_restore(req(meta, "rbf", "dict", where), arrays, f"{where}.rbf")
+        rbf_meta = req(meta, "rbf", "dict", where)
+        rbf = (PartitionedRBF.from_state(rbf_meta, arrays, f"{where}.rbf")
+               if rbf_meta.get("kind") == "PartitionedRBF"
+               else persistence.rbf_restore(rbf_meta, arrays, f"{where}.rbf"))
         fitted.update(scaler_=scaler, pca_=pca, rbf_=rbf)
         try:
             fitted.update(self._pca_aliases(pca))
@@ -999,12 +2036,14 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         Examples
         --------
         >>> rng = np.random.default_rng(0)
-        >>> est = ConfigurationEstimator(n_components=2).fit(rng.normal(size=(20, 4)),
-        ...                                                  rng.normal(size=(20, 3)))
+        >>> est = ConfigurationEstimator.paper(n_components=2).fit(rng.normal(size=(20, 4)),
+        ...                                                        rng.normal(size=(20, 3)))
         >>> est.nbytes() > est.components_.nbytes + est.mean_.nbytes   # PCA and more
         True
         """
         check_is_fitted(self)
+        if self.cascade:
+            return int(sum(m.nbytes() for m in self.models_ + self.fallbacks_ if m is not None))
         models = self.estimators_ if self.per_segment else [self]
         return int(sum(a.nbytes for m in models for a in m._model_state("")[1].values()))
 
@@ -1042,7 +2081,43 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         >>> bool(np.array_equal(back.predict(X), est.predict(X)))
         True
         """
+        return persistence.save_model(path, _KIND, *self.state())
+
+    def state(self) -> tuple[dict, dict]:
+        """The fitted estimator as a JSON payload and plain arrays: the hook ``save`` writes.
+
+        ``StereoPipeline`` (and anything else that stores an estimator inside its own
+        file) saves this and rebuilds the estimator with ``from_state``. No pickle: the
+        scaler's and PCA's public fitted attributes, the RBFs' SciPy state (one per cell
+        of a partitioned RBF), the cascade's context standardisation; plus a few probe
+        inputs and the model's outputs on them, so that ``from_state`` proves it rebuilt
+        the same model.
+
+        Returns
+        -------
+        payload : dict
+            ``{"params": get_params(), "fitted": {...}}``, JSON-serialisable.
+        arrays : dict of str to numpy.ndarray
+            Every learned array, by name.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+
+        Examples
+        --------
+        >>> rng = np.random.default_rng(0)
+        >>> X, y = rng.normal(size=(20, 4)), rng.uniform(-1, 1, (20, 3))
+        >>> est = ConfigurationEstimator.paper(n_components=3).fit(X, y)
+        >>> payload, arrays = est.state()
+        >>> back = ConfigurationEstimator.from_state(payload, arrays, "demo")
+        >>> bool(np.array_equal(back.predict(X), est.predict(X)))
+        True
+        """
         check_is_fitted(self)
+        if self.cascade:
+            return self._cascade_state()
         models = (list(zip(self.segments_.tolist(), self.estimators_, strict=True))
                   if self.per_segment else [(None, self)])
         arrays, metas = {}, []
@@ -1063,8 +2138,7 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
             fitted.update(model=metas[0])
         if hasattr(self, "feature_names_in_"):
             arrays["feature_names_in_"] = np.asarray(self.feature_names_in_, dtype=str)
-        return persistence.save_model(path, _KIND, {"params": self.get_params(), "fitted": fitted},
-                                      arrays)
+        return {"params": self.get_params(), "fitted": fitted}, arrays
 
     @classmethod
     def load(cls, path) -> ConfigurationEstimator:
@@ -1097,9 +2171,48 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         FileNotFoundError: no ConfigurationEstimator manifest at /nonexistent/model.json
         """
         manifest, arrays = persistence.load_model(path, _KIND)
-        where = manifest["json_path"]
+        return cls.from_state(manifest, arrays, manifest["json_path"])
+
+    @classmethod
+    def from_state(cls, payload, arrays, where: str) -> ConfigurationEstimator:
+        """Rebuild an estimator from ``state``'s payload and arrays, exactly or not at all.
+
+        A payload saved before the cascade existed (no ``cascade`` parameter) is the
+        paper's method: its missing parameters take the ``paper()`` values.
+
+        Parameters
+        ----------
+        payload : dict
+            ``state``'s first result, as read from a JSON manifest.
+        arrays : mapping of str to numpy.ndarray
+            Its arrays.
+        where : str
+            Where the payload is (a file), for error messages.
+
+        Returns
+        -------
+        ConfigurationEstimator
+            Fitted; its predictions on the stored probe inputs equal the saved ones.
+
+        Raises
+        ------
+        ValueError
+            A field missing or of the wrong type, a saved parameter that fails
+            validation, or a model this software cannot restore exactly.
+
+        Examples
+        --------
+        >>> ConfigurationEstimator.from_state({"params": {}}, {}, "demo")
+        Traceback (most recent call last):
+        ...
+        ValueError: demo: 'fitted' is missing
+        """
         req = persistence.require
-        params = req(manifest, "params", "dict", where)
+        req(payload, "fitted", "dict", where)
+        params = dict(req(payload, "params", "dict", where))
+        if "cascade" not in params:  # saved by the paper-only snakelab: the paper's defaults
+            defaults = cls.paper().get_params()
+            params = {**{k: defaults[k] for k in set(defaults) - set(params)}, **params}
         try:
             est = cls(**params)
         except TypeError as exc:
@@ -1108,12 +2221,16 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
             est._validate_params()
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{where}: a saved parameter fails validation: {exc}") from None
-        fitted_meta = req(manifest, "fitted", "dict", where)
+        fitted_meta = req(payload, "fitted", "dict", where)
         fitted = {"n_features_in_": req(fitted_meta, "n_features_in_", "int", where),
                   "n_outputs_": req(fitted_meta, "n_outputs_", "int", where),
                   "outputs_2d_": req(fitted_meta, "outputs_2d_", "bool", where),
                   "n_train_": req(fitted_meta, "n_train_", "int", where),
                   "n_skipped_": req(fitted_meta, "n_skipped_", "int", where)}
+        if "feature_names_in_" in arrays:
+            fitted["feature_names_in_"] = arrays["feature_names_in_"].astype(object)
+        if est.cascade:
+            return est._cascade_restore(fitted, fitted_meta, arrays, where)
         if "feature_names_in_" in arrays:
             fitted["feature_names_in_"] = arrays["feature_names_in_"].astype(object)
         if est.per_segment:
@@ -1139,7 +2256,7 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
             expected = persistence.require_array(arrays, f"{prefix}probe.Y", label, ndim=2)
             try:
                 actual = sub._decision(probe)
-                angles = _decode_targets(actual, sub.target)
+                angles = _decode_targets(actual, resolve_target(sub.target, fitted["n_outputs_"]))
                 if angles.shape != (probe.shape[0], fitted["n_outputs_"]):
                     raise ValueError(f"{angles.shape[1]} angles per sample, not n_outputs_="
                                      f"{fitted['n_outputs_']}")

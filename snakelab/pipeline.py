@@ -54,10 +54,16 @@ from tqdm.auto import tqdm
 from . import descriptors as _desc
 from ._checks import as_float_array, check_int_range, check_number_range, check_pixel_box
 from .estimation import ConfigurationEstimator
+from .geometry import stereo_geometry
 from .metrics import error_summary
 from .segmentation import ColorSegmenter, SuspiciousInputWarning, check_image, make_segmenter
 
-__all__ = ["ON_SUSPICIOUS_INPUT", "InputModel", "StereoPipeline", "SuspiciousInputWarning"]
+__all__ = ["METHODS", "ON_SUSPICIOUS_INPUT", "InputModel", "StereoPipeline", "SuspiciousInputWarning"]
+
+METHODS = ("cascade", "paper")
+"""Estimators ``StereoPipeline(method=...)`` builds: ``ConfigurationEstimator()`` (the
+cascade past the paper, cross-validated on the training frames) or
+``ConfigurationEstimator.paper()``."""
 
 ON_SUSPICIOUS_INPUT = ("warn", "raise", "ignore")
 """What ``StereoPipeline`` does when an input contradicts what it learned in training."""
@@ -502,7 +508,11 @@ class StereoPipeline(BaseEstimator):
         training and at predict time: a fragment such as an anti-aliased rim gives no
         estimate rather than a wrong one.
     estimator : ConfigurationEstimator or None
-        The estimator to clone and fit (None: ``ConfigurationEstimator()``).
+        The estimator to clone and fit (None: the one ``method`` names).
+    method : {"cascade", "paper"}
+        Without ``estimator``: ``ConfigurationEstimator()`` (default: the cascade, its
+        PCA level and context weights chosen by cross-validation on the training frames,
+        fed the segments' image geometry) or ``ConfigurationEstimator.paper()``.
     fit_frame : int
         Index of the training frame the segmenter is fitted on (default the first).
     roi : None, "auto" or sequence of 4 int
@@ -558,7 +568,7 @@ class StereoPipeline(BaseEstimator):
     def __init__(self, segment_colors=None, n_clusters=None, segmenter_options=None,
                  n_bins=_desc.DEFAULT_N_BINS, sigma=_desc.DEFAULT_SIGMA, normalize=False,
                  min_points=1, min_area_fraction=0.2, estimator=None, fit_frame=0, roi=None,
-                 roi_margin=16, on_suspicious_input="warn", progress=False):
+                 roi_margin=16, on_suspicious_input="warn", progress=False, method="cascade"):
         self.segment_colors = segment_colors
         self.n_clusters = n_clusters
         self.segmenter_options = segmenter_options
@@ -573,8 +583,29 @@ class StereoPipeline(BaseEstimator):
         self.roi_margin = roi_margin
         self.on_suspicious_input = on_suspicious_input
         self.progress = progress
+        self.method = method
 
     # ------------------------------------------------------------------ pieces
+    def _make_estimator(self) -> ConfigurationEstimator:
+        """A fresh estimator: a clone of ``estimator``, or the one ``method`` names."""
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.estimator is not None:
+            if not isinstance(self.estimator, ConfigurationEstimator):
+                raise TypeError("estimator must be a ConfigurationEstimator or None, got "
+                                f"{type(self.estimator).__name__}")
+            if self.method != "cascade":
+                raise ValueError(f"give either estimator= or method={self.method!r}, not both")
+            return clone(self.estimator)
+        return ConfigurationEstimator.paper() if self.method == "paper" else ConfigurationEstimator()
+
+    @staticmethod
+    def _geometry(descriptions, H=None) -> np.ndarray:
+        """``geometry.stereo_geometry`` of described pairs, NaN where ``H`` (if given) is NaN."""
+        G = np.stack([stereo_geometry(d) for d in descriptions])
+        if H is not None:
+            G[~np.all(np.isfinite(H), axis=-1)] = np.nan
+        return G
     def _descriptor_options(self) -> dict:
         opts = _desc.check_radial_options(self.n_bins, self.sigma, self.normalize, False,
                                           self.min_points)
@@ -848,9 +879,7 @@ class StereoPipeline(BaseEstimator):
         opts = self._descriptor_options()
         fraction = self._check_min_area_fraction()
         self._check_on_suspicious()
-        if self.estimator is not None and not isinstance(self.estimator, ConfigurationEstimator):
-            raise TypeError("estimator must be a ConfigurationEstimator or None, got "
-                            f"{type(self.estimator).__name__}")
+        est = self._make_estimator()
         first = check_image(lefts[fit_frame], "lefts[fit_frame]")
         image_size = (first.shape[1], first.shape[0])
         seg = make_segmenter(n_seg, self.segment_colors, self.n_clusters, self.segmenter_options)
@@ -874,8 +903,7 @@ class StereoPipeline(BaseEstimator):
                                      min_area=0, opts=opts, progress=self.progress)
         model, H, problems = InputModel.learn(descs, image_size, fraction, opts["min_points"])
         self._report(problems, "in the training frames")
-        est = ConfigurationEstimator() if self.estimator is None else clone(self.estimator)
-        est.fit(H, E)
+        est.fit(H, E, geometry=self._geometry(descs, H))
         # every learned attribute is set together, after the last step that can raise
         self.segmenter_ = seg
         self.estimator_ = est
@@ -917,7 +945,7 @@ class StereoPipeline(BaseEstimator):
         if self._check_on_suspicious() != "ignore":
             self._report([p.replace("frame(s) [0]: ", "") for p in self.input_model_.check(d)],
                          "in this stereo pair")
-        return self.estimator_.predict(d[0].descriptors[None])[0]
+        return self.estimator_.predict(d[0].descriptors[None], geometry=self._geometry(d))[0]
 
     def predict_many(self, lefts, rights, progress=None) -> np.ndarray:
         """ZYX Euler angles of every segment in a batch of stereo pairs.
@@ -952,7 +980,7 @@ class StereoPipeline(BaseEstimator):
             return np.empty((0, self.n_segments_, 3))
         if self._check_on_suspicious() != "ignore":
             self._report(self.input_model_.check(d), f"in {len(d)} stereo pairs")
-        return self.estimator_.predict(np.stack([x.descriptors for x in d]))
+        return self.estimator_.predict(np.stack([x.descriptors for x in d]), geometry=self._geometry(d))
 
     def score(self, lefts, rights, E) -> float:
         """Negative overall median rotational error [deg] (higher is better).

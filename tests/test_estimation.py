@@ -54,7 +54,7 @@ def test_pool_unpool_round_trip():
 
 def test_reproduces_a_smooth_map():
     H, E = smooth_problem(900)
-    est = ConfigurationEstimator(n_components=None).fit(H[:700], E[:700])
+    est = ConfigurationEstimator.paper(n_components=None).fit(H[:700], E[:700])
     assert est.n_components_ == H.shape[1]
     # exact at the nodes (smoothing 0), accurate between them
     np.testing.assert_allclose(est.predict(H[:50]), E[:50], atol=1e-6)
@@ -67,7 +67,7 @@ def test_reproduces_linear_functions_of_the_eigen_features_exactly():
     H = rng.normal(size=(150, 12))
     L = PCA(n_components=5, svd_solver="full").fit(H).transform(H)
     W = rng.normal(size=(5, 3)) * 0.1
-    est = ConfigurationEstimator(n_components=5).fit(H, L @ W + 0.2)
+    est = ConfigurationEstimator.paper(n_components=5).fit(H, L @ W + 0.2)
     Hq = rng.normal(size=(40, 12))
     Lq = PCA(n_components=5, svd_solver="full").fit(H).transform(Hq)
     np.testing.assert_allclose(est.predict(Hq), wrap_angle(Lq @ W + 0.2), atol=1e-8)
@@ -75,7 +75,7 @@ def test_reproduces_linear_functions_of_the_eigen_features_exactly():
 
 def test_eigen_features_are_eq_11():
     H, E = smooth_problem(200)
-    est = ConfigurationEstimator(n_components=6).fit(H, E)
+    est = ConfigurationEstimator.paper(n_components=6).fit(H, E)
     pca = PCA(n_components=6, svd_solver="full").fit(H)
     np.testing.assert_allclose(est.transform(H), pca.transform(H), atol=1e-9)
     np.testing.assert_allclose(est.transform(H), (H - H.mean(0)) @ est.components_.T, atol=1e-9)
@@ -106,7 +106,7 @@ def _hand_written_estimator(H, E, Hq, n_components, scaling):
 def test_library_scaling_and_projection_predict_as_the_hand_written_code(scaling):
     H, E = smooth_problem(400)
     H = H * np.linspace(0.5, 3.0, H.shape[1]) + 1.0  # unequal bin scales: standardize matters
-    est = ConfigurationEstimator(n_components=0.95, scaling=scaling).fit(H[:300], E[:300])
+    est = ConfigurationEstimator.paper(n_components=0.95, scaling=scaling).fit(H[:300], E[:300])
     assert isinstance(est.scaler_, StandardScaler) == (scaling == "standardize")
     assert est.pca_.whiten == (scaling == "whiten")
     ref = _hand_written_estimator(H[:300], E[:300], H[300:], 0.95, scaling)
@@ -116,7 +116,7 @@ def test_library_scaling_and_projection_predict_as_the_hand_written_code(scaling
 @pytest.mark.parametrize("fraction", [0.5, 0.8, 0.95])
 def test_variance_fraction_picks_the_fewest_components(fraction):
     H, E = smooth_problem(300)
-    est = ConfigurationEstimator(n_components=fraction).fit(H, E)
+    est = ConfigurationEstimator.paper(n_components=fraction).fit(H, E)
     s = np.linalg.svd(H - H.mean(0), compute_uv=False) ** 2
     cum = np.cumsum(s) / s.sum()
     assert est.n_components_ == int(np.searchsorted(cum, fraction) + 1)
@@ -126,7 +126,7 @@ def test_variance_fraction_picks_the_fewest_components(fraction):
 @pytest.mark.parametrize("kernel", KERNELS)
 def test_every_kernel_fits_and_predicts(kernel):
     H, E = smooth_problem(300)
-    est = ConfigurationEstimator(n_components=8, kernel=kernel, smoothing=1e-6,
+    est = ConfigurationEstimator.paper(n_components=8, kernel=kernel, smoothing=1e-6,
                                  degree=1 if kernel != "quintic" else 2).fit(H[:250], E[:250])
     err = median_rotational_error_deg(est.predict(H[250:]), E[250:])
     assert np.isfinite(err) and err < 10.0
@@ -137,7 +137,7 @@ def test_every_kernel_fits_and_predicts(kernel):
 @pytest.mark.parametrize("scaling", ["none", "standardize", "whiten"])
 def test_targets_and_scalings(target, scaling):
     H, E = smooth_problem(500)
-    est = ConfigurationEstimator(n_components=0.99, target=target, scaling=scaling)
+    est = ConfigurationEstimator.paper(n_components=0.99, target=target, scaling=scaling)
     est.fit(H[:400], E[:400])
     P = est.predict(H[400:])
     assert P.shape == (100, 3) and np.all(P <= np.pi) and np.all(P > -np.pi)
@@ -154,7 +154,7 @@ def test_sincos_target_handles_the_wrap_at_180():
     E = np.stack([wrap_angle(a), b, 0.3 * b], -1)
     errs = {}
     for target in ("euler", "sincos", "rotation"):
-        est = ConfigurationEstimator(n_components=None, target=target).fit(H[:500], E[:500])
+        est = ConfigurationEstimator.paper(n_components=None, target=target).fit(H[:500], E[:500])
         errs[target] = np.degrees(np.max(angle_errors(est.predict(H[500:]), E[500:])))
     assert errs["sincos"] < 1.0 and errs["rotation"] < 1.0
     assert errs["euler"] > 20.0
@@ -164,13 +164,13 @@ def test_sincos_target_handles_the_wrap_at_180():
 def test_any_number_of_angles(target):
     # one angle (1-D y) and two angles: predictions keep y's layout
     H, E = smooth_problem(300)
-    one = ConfigurationEstimator(n_components=10, target=target).fit(H[:250], E[:250, 0])
+    one = ConfigurationEstimator.paper(n_components=10, target=target).fit(H[:250], E[:250, 0])
     assert one.predict(H[250:]).shape == (50,) and one.n_outputs_ == 1 and not one.outputs_2d_
     assert -one.score(H[250:], E[250:, 0]) < 1.0
-    two = ConfigurationEstimator(n_components=10, target=target).fit(H[:250], E[:250, :2])
+    two = ConfigurationEstimator.paper(n_components=10, target=target).fit(H[:250], E[:250, :2])
     assert two.predict(H[250:]).shape == (50, 2)
     with pytest.raises(ValueError, match="target='rotation' needs y with 3 columns"):
-        ConfigurationEstimator(target="rotation").fit(H, E[:, :2])
+        ConfigurationEstimator.paper(target="rotation").fit(H, E[:, :2])
 
 
 # ---------------------------------------------------------------- NaN handling
@@ -179,8 +179,8 @@ def test_nan_rows_are_skipped_in_fit_and_nan_in_predict():
     H, E = smooth_problem(400)
     Hn = H.copy()
     Hn[::7, 3] = np.nan
-    est = ConfigurationEstimator(n_components=10).fit(Hn, E)
-    ref = ConfigurationEstimator(n_components=10).fit(H[np.isfinite(Hn).all(1)],
+    est = ConfigurationEstimator.paper(n_components=10).fit(Hn, E)
+    ref = ConfigurationEstimator.paper(n_components=10).fit(H[np.isfinite(Hn).all(1)],
                                                       E[np.isfinite(Hn).all(1)])
     assert est.n_skipped_ == len(range(0, 400, 7)) and est.n_train_ == 400 - est.n_skipped_
     Hq = H[:20].copy()
@@ -195,10 +195,10 @@ def test_nan_descriptor_rows_may_have_nan_targets_but_others_may_not():
     H, E = smooth_problem(100)
     H[0] = np.nan
     E[0] = np.nan
-    ConfigurationEstimator(n_components=5).fit(H, E)
+    ConfigurationEstimator.paper(n_components=5).fit(H, E)
     E[1] = np.nan
     with pytest.raises(ValueError, match="y must be finite"):
-        ConfigurationEstimator(n_components=5).fit(H, E)
+        ConfigurationEstimator.paper(n_components=5).fit(H, E)
 
 
 # ---------------------------------------------------------------- frames and per-segment models
@@ -206,30 +206,30 @@ def test_nan_descriptor_rows_may_have_nan_targets_but_others_may_not():
 def test_frame_input_pools_segments():
     H, E = smooth_problem(3 * 120)
     H3, E3 = H.reshape(120, 3, -1), E.reshape(120, 3, 3)
-    est = ConfigurationEstimator(n_components=8).fit(H3, E3)
-    flat = ConfigurationEstimator(n_components=8).fit(H, E)
+    est = ConfigurationEstimator.paper(n_components=8).fit(H3, E3)
+    flat = ConfigurationEstimator.paper(n_components=8).fit(H, E)
     np.testing.assert_allclose(est.predict(H3), flat.predict(H).reshape(120, 3, 3))
     assert est.transform(H3).shape == (120, 3, 8)
     with pytest.raises(ValueError, match=r"y must have shape \(120, 3, k\)"):
-        ConfigurationEstimator().fit(H3, E)
+        ConfigurationEstimator.paper().fit(H3, E)
 
 
 def test_per_segment_models():
     H, E = smooth_problem(3 * 150)
     H3, E3 = H.reshape(150, 3, -1), E.reshape(150, 3, 3)
     H3[4, 1] = np.nan
-    est = ConfigurationEstimator(n_components=6, per_segment=True).fit(H3, E3)
+    est = ConfigurationEstimator.paper(n_components=6, per_segment=True).fit(H3, E3)
     assert len(est.estimators_) == 3 and est.segments_.tolist() == [0, 1, 2]
     assert est.n_skipped_ == 1
     P = est.predict(H3)
     assert P.shape == (150, 3, 3) and np.all(np.isnan(P[4, 1])) and np.isfinite(P[4, 0]).all()
     for k in range(3):
         ok = np.isfinite(H3[:, k]).all(1)
-        ref = ConfigurationEstimator(n_components=6).fit(H3[ok, k], E3[ok, k])
+        ref = ConfigurationEstimator.paper(n_components=6).fit(H3[ok, k], E3[ok, k])
         np.testing.assert_allclose(P[ok, k], ref.predict(H3[ok, k]))
     # the same with flat rows and explicit segment indices
     Hp, Ep, seg = pool_segments(H3, E3)
-    est2 = ConfigurationEstimator(n_components=6, per_segment=True).fit(Hp, Ep, segments=seg)
+    est2 = ConfigurationEstimator.paper(n_components=6, per_segment=True).fit(Hp, Ep, segments=seg)
     np.testing.assert_allclose(est2.predict(Hp, segments=seg).reshape(150, 3, 3), P)
     with pytest.raises(ValueError, match="per_segment=True needs"):
         est2.predict(Hp)
@@ -242,7 +242,7 @@ def test_per_segment_models():
 # ---------------------------------------------------------------- scikit-learn API
 
 def test_sklearn_conventions():
-    est = ConfigurationEstimator(n_components=7, kernel="cubic", smoothing=0.1)
+    est = ConfigurationEstimator.paper(n_components=7, kernel="cubic", smoothing=0.1)
     c = clone(est)
     assert c.get_params() == est.get_params() and c is not est
     H, E = smooth_problem(120)
@@ -250,27 +250,27 @@ def test_sklearn_conventions():
     assert not hasattr(c, "rbf_")
     with pytest.raises(NotFittedError):
         c.predict(H)
-    assert ConfigurationEstimator().get_params() == ConfigurationEstimator.paper().get_params()
+    assert ConfigurationEstimator.paper().get_params() == ConfigurationEstimator.paper().get_params()
 
 
 def test_cross_val_score_grid_search_and_pipeline():
     H, E = smooth_problem(3 * 100)
     H3, E3 = H.reshape(100, 3, -1), E.reshape(100, 3, 3)
-    scores = cross_val_score(ConfigurationEstimator(n_components=8), H3, E3,
+    scores = cross_val_score(ConfigurationEstimator.paper(n_components=8), H3, E3,
                              cv=KFold(3, shuffle=True, random_state=0))
     assert scores.shape == (3,) and np.all(scores < 0) and np.all(scores > -10)
-    grid = GridSearchCV(ConfigurationEstimator(),
+    grid = GridSearchCV(ConfigurationEstimator.paper(),
                         {"n_components": [1, 10], "smoothing": [0.0, 1e-3]}, cv=3).fit(H, E)
     assert grid.best_params_["n_components"] == 10  # one eigen-feature cannot hold 3 angles
     assert grid.best_estimator_.predict(H[:5]).shape == (5, 3)
     # as a transformer: eigen-features feed another model
-    pipe = make_pipeline(ConfigurationEstimator(n_components=4), StandardScaler()).fit(H, E)
+    pipe = make_pipeline(ConfigurationEstimator.paper(n_components=4), StandardScaler()).fit(H, E)
     assert pipe.transform(H[:5]).shape == (5, 4)
 
 
 def test_score_is_the_negative_paper_error():
     H, E = smooth_problem(300)
-    est = ConfigurationEstimator(n_components=8).fit(H[:200], E[:200])
+    est = ConfigurationEstimator.paper(n_components=8).fit(H[:200], E[:200])
     assert est.score(H[200:], E[200:]) == -median_rotational_error_deg(est.predict(H[200:]), E[200:])
     with pytest.raises(ValueError, match=r"y must have shape \(100, 3\)"):
         est.score(H[200:], E[200:, :2])
@@ -290,7 +290,7 @@ def _fitted_state(est):
 ])
 def test_a_failed_refit_leaves_the_old_model_intact(bad):
     H, E = smooth_problem(200)
-    est = ConfigurationEstimator(n_components=6).fit(H, E)
+    est = ConfigurationEstimator.paper(n_components=6).fit(H, E)
     before, state = est.predict(H[:30]), _fitted_state(est)
     Hb, Eb = smooth_problem(bad["n"], d=bad["d"], seed=3)
     if bad.get("constant"):
@@ -306,7 +306,7 @@ def test_a_failed_refit_leaves_the_old_model_intact(bad):
 def test_a_failed_per_segment_refit_leaves_the_old_model_intact():
     H, E = smooth_problem(3 * 60)
     H3, E3 = H.reshape(60, 3, -1), E.reshape(60, 3, 3)
-    est = ConfigurationEstimator(n_components=4, per_segment=True).fit(H3, E3)
+    est = ConfigurationEstimator.paper(n_components=4, per_segment=True).fit(H3, E3)
     before, state = est.predict(H3), _fitted_state(est)
     H_bad = H3.copy()
     H_bad[:, 2] = np.nan  # segment 3 never visible: its model cannot be fitted
@@ -319,7 +319,7 @@ def test_a_failed_per_segment_refit_leaves_the_old_model_intact():
 def test_a_refit_leaves_no_stale_attributes():
     H, E = smooth_problem(3 * 60)
     H3, E3 = H.reshape(60, 3, -1), E.reshape(60, 3, 3)
-    est = ConfigurationEstimator(n_components=4, per_segment=True).fit(H3, E3)
+    est = ConfigurationEstimator.paper(n_components=4, per_segment=True).fit(H3, E3)
     est.set_params(per_segment=False).fit(H3, E3)
     assert not hasattr(est, "estimators_") and not hasattr(est, "segments_")
     est.set_params(scaling="standardize").fit(H3, E3)
@@ -334,17 +334,17 @@ def test_duplicate_descriptors_with_other_angles_say_what_to_do():
     Hd, Ed = np.concatenate([H, H[:5]]), np.concatenate([E, E[:5] + 0.1])
     with pytest.raises(ValueError, match=r"5 duplicate training sample.*rows 0 and 100.*"
                                          r"smoothing > 0.*drop the duplicate rows"):
-        ConfigurationEstimator(n_components=5).fit(Hd, Ed)
+        ConfigurationEstimator.paper(n_components=5).fit(Hd, Ed)
     # smoothing > 0 is a well-posed least-squares fit of the same data
-    est = ConfigurationEstimator(n_components=5, smoothing=1e-3).fit(Hd, Ed)
+    est = ConfigurationEstimator.paper(n_components=5, smoothing=1e-3).fit(Hd, Ed)
     assert np.isfinite(est.predict(H)).all()
 
 
 def test_repeated_samples_are_one_node():
     H, E = smooth_problem(100)
-    rep = ConfigurationEstimator(n_components=5).fit(np.concatenate([H, H[:5]]),
+    rep = ConfigurationEstimator.paper(n_components=5).fit(np.concatenate([H, H[:5]]),
                                                      np.concatenate([E, E[:5]]))
-    ref = ConfigurationEstimator(n_components=5).fit(H, E)
+    ref = ConfigurationEstimator.paper(n_components=5).fit(H, E)
     Hq = smooth_problem(20, seed=8)[0]
     np.testing.assert_allclose(rep.predict(Hq), ref.predict(Hq), atol=1e-9)
 
@@ -353,7 +353,7 @@ def test_repeated_samples_are_one_node():
 def test_constant_descriptors_are_refused_by_name(smoothing):
     H, E = smooth_problem(50)
     with pytest.raises(ValueError, match="X is constant: all 50 training descriptors are identical"):
-        ConfigurationEstimator(smoothing=smoothing).fit(np.ones_like(H), E)
+        ConfigurationEstimator.paper(smoothing=smoothing).fit(np.ones_like(H), E)
 
 
 def test_fit_rbf_turns_a_singular_system_into_advice():
@@ -377,18 +377,18 @@ def test_fit_rbf_turns_a_singular_system_into_advice():
     ({"neighbors": 0}, "neighbors must be an integer >= 1"),
     ({"target": "quaternion"}, "target must be one of"),
     ({"scaling": "minmax"}, "scaling must be one of"),
-    ({"per_segment": "yes"}, "per_segment must be True or False"),
+    ({"per_segment": "yes"}, "per_segment must be True, False or .distal."),
 ])
 def test_bad_parameters_fail_in_fit(params, match):
     H, E = smooth_problem(50)
-    est = ConfigurationEstimator(**params)  # constructing never validates
+    est = ConfigurationEstimator.paper(**params)  # constructing never validates
     with pytest.raises((ValueError, TypeError), match=match):
         est.fit(H, E)
 
 
 def test_bad_arrays():
     H, E = smooth_problem(50)
-    est = ConfigurationEstimator(n_components=4)
+    est = ConfigurationEstimator.paper(n_components=4)
     with pytest.raises(ValueError, match="inconsistent numbers of samples"):
         est.fit(H, E[:40])
     with pytest.raises(ValueError, match="Expected 2D array, got 1D array"):
@@ -404,7 +404,7 @@ def test_bad_arrays():
     with pytest.raises(ValueError, match="at least"):
         est.fit(np.full_like(H, np.nan), E)
     with pytest.raises(ValueError, match="n_components=30 must be <="):
-        ConfigurationEstimator(n_components=30).fit(H, E)
+        ConfigurationEstimator.paper(n_components=30).fit(H, E)
     est.fit(H, E)
     with pytest.raises(ValueError, match="X has 5 features, but ConfigurationEstimator is "
                                          "expecting 24 features as input"):

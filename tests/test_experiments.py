@@ -61,11 +61,11 @@ def test_frame_splitter_rejects_bad_seeds(seed, error):
 def test_cross_validate_frames_scores_each_split(smooth_data):
     H, E = smooth_data
     cv = X.frame_splitter(0.5, 2, seed=3)
-    runs = X.cross_validate_frames(ConfigurationEstimator(), H, E, cv)
+    runs = X.cross_validate_frames(ConfigurationEstimator.paper(), H, E, cv)
     assert len(runs) == 2 and all(r["n_train_frames"] == 120 for r in runs)
     # the same number as fitting and scoring by hand on the same frames
     train, test = next(cv.split(H))
-    est = ConfigurationEstimator().fit(H[train], E[train])
+    est = ConfigurationEstimator.paper().fit(H[train], E[train])
     assert runs[0]["overall"] == metrics.median_rotational_error_deg(est.predict(H[test]), E[test])
     assert runs[0]["per_segment"] == metrics.median_error_per_segment_deg(
         est.predict(H[test]), E[test]).tolist()

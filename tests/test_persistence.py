@@ -31,7 +31,7 @@ def frames(n_frames=80, seed=0):
 @pytest.fixture
 def saved(tmp_path):
     H3, E3 = frames()
-    est = ConfigurationEstimator(n_components=6).fit(H3, E3)
+    est = ConfigurationEstimator.paper(n_components=6).fit(H3, E3)
     npz, js = est.save(tmp_path / "model")
     return est, npz, js
 
@@ -53,7 +53,7 @@ def rewrite_json(js: Path, edit):
 ])
 def test_save_load_gives_bit_identical_predictions(tmp_path, params):
     H3, E3 = frames()
-    est = ConfigurationEstimator(**params).fit(H3, E3)
+    est = ConfigurationEstimator.paper(**params).fit(H3, E3)
     npz, js = est.save(tmp_path / "model")
     assert npz.suffix == ".npz" and js.suffix == ".json"
     manifest = json.loads(js.read_text())
@@ -75,7 +75,7 @@ def test_save_load_gives_bit_identical_predictions(tmp_path, params):
 
 def test_one_angle_models_round_trip(tmp_path):
     H, E = smooth_problem(120)
-    est = ConfigurationEstimator(n_components=5).fit(H, E[:, 0])
+    est = ConfigurationEstimator.paper(n_components=5).fit(H, E[:, 0])
     back = ConfigurationEstimator.load(est.save(tmp_path / "one")[0])
     assert back.predict(H[:3]).shape == (3,)
     np.testing.assert_array_equal(back.predict(H), est.predict(H))
@@ -130,8 +130,8 @@ def test_load_refuses_a_model_that_predicts_differently(saved, monkeypatch):
 
 def test_a_mismatched_pair_is_refused(tmp_path):
     H3, E3 = frames()
-    a = ConfigurationEstimator(n_components=6).fit(H3, E3)
-    b = ConfigurationEstimator(n_components=6).fit(H3, -E3)
+    a = ConfigurationEstimator.paper(n_components=6).fit(H3, E3)
+    b = ConfigurationEstimator.paper(n_components=6).fit(H3, -E3)
     a.save(tmp_path / "a")
     b.save(tmp_path / "b")
     shutil.copy(tmp_path / "a.npz", tmp_path / "b.npz")  # b's manifest, a's arrays
@@ -152,7 +152,7 @@ def test_edited_arrays_are_refused(saved):
 
 def test_an_interrupted_save_never_loads_as_a_mix(saved, monkeypatch):
     est, npz, js = saved
-    other = ConfigurationEstimator(n_components=4).fit(*frames(seed=5))
+    other = ConfigurationEstimator.paper(n_components=4).fit(*frames(seed=5))
 
     def disk_full(path, text):
         raise OSError("no space left on device")
@@ -222,7 +222,7 @@ def test_damaged_files_are_clear_errors(saved, tmp_path):
     with pytest.raises(FileNotFoundError, match="has no arrays file"):
         ConfigurationEstimator.load(js)
     with pytest.raises(NotFittedError):
-        ConfigurationEstimator().save(tmp_path / "y")
+        ConfigurationEstimator.paper().save(tmp_path / "y")
 
 
 def test_require_names_the_field():

@@ -11,6 +11,7 @@ from sklearn.exceptions import NotFittedError
 from snakelab import descriptors as D
 from snakelab import features
 from snakelab.estimation import ConfigurationEstimator
+from snakelab.geometry import stereo_geometry
 from snakelab.metrics import median_rotational_error_deg
 from snakelab.pipeline import InputModel, StereoPipeline, SuspiciousInputWarning
 from snakelab.robot import DEFAULT_COLORS_BGR
@@ -66,7 +67,7 @@ def drawn_set():
 def fitted(drawn_set):
     lefts, rights, E, _ = drawn_set
     pipe = StereoPipeline(segment_colors=COLORS,
-                          estimator=ConfigurationEstimator(n_components=0.9))
+                          estimator=ConfigurationEstimator.paper(n_components=0.9))
     return pipe.fit(lefts[:150], rights[:150], E[:150])
 
 
@@ -121,7 +122,7 @@ def test_evaluate_and_score(drawn_set, fitted):
 
 def test_array_input_and_clone(drawn_set):
     lefts, rights, E, _ = drawn_set
-    pipe = StereoPipeline(segment_colors=COLORS, estimator=ConfigurationEstimator(n_components=5))
+    pipe = StereoPipeline(segment_colors=COLORS, estimator=ConfigurationEstimator.paper(n_components=5))
     c = clone(pipe)
     assert c.get_params()["segment_colors"] == COLORS
     c.fit(np.stack(lefts[:40]), np.stack(rights[:40]), E[:40])
@@ -285,9 +286,13 @@ def test_the_three_paths_to_descriptors_agree(rendered_set, rendered_pipeline):
     np.testing.assert_array_equal(d_pipe, d_desc)
     np.testing.assert_array_equal(d_pipe, d_feat)
     np.testing.assert_array_equal(pipe.descriptors_many([f.left], [f.right])[0], d_pipe)
-    # and the estimator sees exactly these: predict == estimator_.predict(descriptors)
-    np.testing.assert_array_equal(pipe.predict(f.left, f.right),
-                                  pipe.estimator_.predict(d_pipe[None])[0])
+    # and the estimator sees exactly these (and the segments' image geometry from the same
+    # edge pixels): predict == estimator_.predict(descriptors, geometry=...)
+    described = D.describe_stereo(f.left, f.right, pipe.segmenter_, min_area=pipe.input_model_.min_area)
+    np.testing.assert_array_equal(described.descriptors, d_pipe)
+    np.testing.assert_array_equal(
+        pipe.predict(f.left, f.right),
+        pipe.estimator_.predict(d_pipe[None], geometry=stereo_geometry(described)[None])[0])
 
 
 def test_one_segmenter_factory(rendered_set, rendered_pipeline):
@@ -312,7 +317,7 @@ def test_failed_refit_keeps_the_old_pipeline(rendered_set):
     pipeline must still predict exactly as before, never with a mix."""
     frames, E = rendered_set
     lefts, rights = [f.left for f in frames[:60]], [f.right for f in frames[:60]]
-    pipe = StereoPipeline(estimator=ConfigurationEstimator(n_components=5)).fit(lefts, rights,
+    pipe = StereoPipeline(estimator=ConfigurationEstimator.paper(n_components=5)).fit(lefts, rights,
                                                                                 E[:60])
     before = pipe.predict_many(lefts[50:], rights[50:])
     state = dict(vars(pipe))
@@ -367,7 +372,7 @@ def test_min_area_fraction_zero_keeps_fragments_and_is_validated(rendered_set):
     frames, E = rendered_set
     lefts, rights = [f.left for f in frames[:40]], [f.right for f in frames[:40]]
     pipe = StereoPipeline(min_area_fraction=0.0,
-                          estimator=ConfigurationEstimator(n_components=5)).fit(lefts, rights,
+                          estimator=ConfigurationEstimator.paper(n_components=5)).fit(lefts, rights,
                                                                                 E[:40])
     left, right = erase_segment_keep_rim(frames[150], 1)
     with pytest.warns(SuspiciousInputWarning, match="segment 2 does not adjoin segment 1"):
@@ -386,7 +391,7 @@ def test_correct_input_raises_no_suspicion(rendered_set, rendered_pipeline):
                                        [f.right for f in frames[140:]])
         for f in frames[140:150]:
             rendered_pipeline.predict(f.left, f.right)
-        StereoPipeline(estimator=ConfigurationEstimator(n_components=5)).fit(
+        StereoPipeline(estimator=ConfigurationEstimator.paper(n_components=5)).fit(
             [f.left for f in frames[:40]], [f.right for f in frames[:40]], E[:40])
 
 
@@ -395,7 +400,7 @@ def test_rgb_images_at_fit_are_detected(rendered_set):
     lefts = [f.left[..., ::-1] for f in frames[:40]]
     rights = [f.right[..., ::-1] for f in frames[:40]]
     with pytest.warns(SuspiciousInputWarning, match="RGB order"):
-        StereoPipeline(estimator=ConfigurationEstimator(n_components=5)).fit(lefts, rights,
+        StereoPipeline(estimator=ConfigurationEstimator.paper(n_components=5)).fit(lefts, rights,
                                                                              E[:40])
     with pytest.raises(ValueError, match="suspicious input in the fit frame: .* RGB order"):
         StereoPipeline(on_suspicious_input="raise").fit(lefts, rights, E[:40])
@@ -421,7 +426,7 @@ def test_marker_colours_in_the_wrong_order_at_fit_are_detected(rendered_set, ord
     colors = [DEFAULT_COLORS_BGR[k] for k in order]
     with pytest.warns(SuspiciousInputWarning, match=match):
         StereoPipeline(segment_colors=colors,
-                       estimator=ConfigurationEstimator(n_components=5)).fit(
+                       estimator=ConfigurationEstimator.paper(n_components=5)).fit(
             [f.left for f in frames[:40]], [f.right for f in frames[:40]], E[:40])
 
 
@@ -481,7 +486,7 @@ def parallel_rig_set():
     configs = sample_workspace(56, np.random.default_rng(12))
     frames = render_stereo(robot, rig, configs, rng=5, noise_sigma=2.0)
     E = robot.euler_targets(configs)
-    pipe = StereoPipeline(estimator=ConfigurationEstimator(n_components=5)).fit(
+    pipe = StereoPipeline(estimator=ConfigurationEstimator.paper(n_components=5)).fit(
         [f.left for f in frames[:50]], [f.right for f in frames[:50]], E[:50])
     return frames, pipe
 
