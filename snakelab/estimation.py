@@ -720,6 +720,10 @@ class SegmentModel:
     rbf_options : dict
         ``fit_rbf`` keyword arguments (kernel, epsilon, smoothing, degree, neighbors,
         cell_size, local_size, random_state).
+    chained : int >= 0, default 0
+        The "chained descriptors" variant: also the first ``chained`` eigen-features of
+        the parent's descriptor (in this model's eigen-space), weighted like the parent's
+        rotation.
 
     Examples
     --------
@@ -732,8 +736,9 @@ class SegmentModel:
     """
 
     def __init__(self, n_components, scaling: str, parent_weight: float, junction_weight: float,
-                 target: str, rbf_options: dict):
+                 target: str, rbf_options: dict, chained: int = 0):
         self.n_components = n_components
+        self.chained = int(chained)
         self.scaling = scaling
         self.parent_weight = float(parent_weight)
         self.junction_weight = float(junction_weight)
@@ -744,7 +749,7 @@ class SegmentModel:
     def _eigen(self, H: np.ndarray) -> np.ndarray:
         return self.pca_.transform(H if self.scaler_ is None else self.scaler_.transform(H))
 
-    def features(self, H, parents=None, junction=None) -> np.ndarray:
+    def features(self, H, parents=None, junction=None, parent_H=None) -> np.ndarray:
         """The RBF's input for finite descriptor rows ``H`` and their context.
 
         Parameters
@@ -755,6 +760,8 @@ class SegmentModel:
             The parent segments' rotations (needed when the model uses them).
         junction : numpy.ndarray, shape (m, 8), optional
             ``geometry.junction_features`` rows (needed when the model uses them).
+        parent_H : numpy.ndarray, shape (m, d), optional
+            The parent segments' descriptors (needed with ``chained > 0``).
 
         Returns
         -------
@@ -767,10 +774,13 @@ class SegmentModel:
             parts.append(self.parent_block_(P) * (self.parent_weight * self.s0_))
         if self.junction_block_ is not None:
             parts.append(self.junction_block_(junction) * (self.junction_weight * self.s0_))
+        if self.chain_block_ is not None:
+            parts.append(self.chain_block_(self._eigen(parent_H)[:, :self.chained])
+                         * (self.parent_weight * self.s0_))
         return np.concatenate(parts, axis=1)
 
     # ------------------------------------------------------------------ fit / predict
-    def fit(self, H, E, parents=None, junction=None) -> SegmentModel:
+    def fit(self, H, E, parents=None, junction=None, parent_H=None) -> SegmentModel:
         """Fit on finite rows: descriptors, target angles and the context given.
 
         Parameters
@@ -783,6 +793,8 @@ class SegmentModel:
             Parent rotations; used when given and ``parent_weight > 0``.
         junction : numpy.ndarray, shape (m, 8), optional
             Junction features; used when given and ``junction_weight > 0``.
+        parent_H : numpy.ndarray, shape (m, d), optional
+            Parent descriptors; used when given, ``chained > 0`` and ``parent_weight > 0``.
 
         Returns
         -------
@@ -810,7 +822,7 @@ class SegmentModel:
         self.pca_ = make_pca(n_comp, whiten=self.scaling == "whiten").fit(Z)
         L = self.pca_.transform(Z)
         self.s0_ = float(np.std(L[:, 0])) or 1.0
-        self.parent_pca_ = self.parent_block_ = self.junction_block_ = None
+        self.parent_pca_ = self.parent_block_ = self.junction_block_ = self.chain_block_ = None
         if parents is not None and self.parent_weight > 0:
             self.parent_pca_ = PCA(n_components=_PARENT_VARIANCE, svd_solver="full").fit(
                 parents.reshape(n, 9))
@@ -819,7 +831,10 @@ class SegmentModel:
         if junction is not None and self.junction_weight > 0:
             block = _Standardizer(junction)
             self.junction_block_ = block if block.size else None
-        X = self.features(H, parents, junction)
+        if parent_H is not None and self.chained > 0 and self.parent_weight > 0:
+            block = _Standardizer(self._eigen(parent_H)[:, :self.chained])
+            self.chain_block_ = block if block.size else None
+        X = self.features(H, parents, junction, parent_H)
         if self.rbf_options.get("smoothing", 0.0) == 0:  # a repeated sample is one RBF node
             keep = _distinct_samples(X, E, what="the inputs (descriptor and context)")
             X, E = X[keep], E[keep]
@@ -830,7 +845,7 @@ class SegmentModel:
         self.n_outputs_ = int(E.shape[1])
         return self
 
-    def decision(self, H, parents=None, junction=None) -> np.ndarray:
+    def decision(self, H, parents=None, junction=None, parent_H=None) -> np.ndarray:
         """The RBF's raw outputs (encoded targets) for finite rows.
 
         Parameters
@@ -841,15 +856,17 @@ class SegmentModel:
             The parent segments' rotations (needed when the model uses them).
         junction : numpy.ndarray, shape (m, 8), optional
             ``geometry.junction_features`` rows (needed when the model uses them).
+        parent_H : numpy.ndarray, shape (m, d), optional
+            The parent segments' descriptors (needed with ``chained > 0``).
 
         Returns
         -------
         numpy.ndarray, shape (m, n_values)
             Encoded targets (angles, their cos/sin, or rotation entries).
         """
-        return self.rbf_(self.features(H, parents, junction))
+        return self.rbf_(self.features(H, parents, junction, parent_H))
 
-    def predict(self, H, parents=None, junction=None) -> np.ndarray:
+    def predict(self, H, parents=None, junction=None, parent_H=None) -> np.ndarray:
         """Target angles [rad] for finite rows (rows whose context is not finite give NaN).
 
         Parameters
@@ -860,13 +877,15 @@ class SegmentModel:
             The parent segments' rotations (needed when the model uses them).
         junction : numpy.ndarray, shape (m, 8), optional
             ``geometry.junction_features`` rows (needed when the model uses them).
+        parent_H : numpy.ndarray, shape (m, d), optional
+            The parent segments' descriptors (needed with ``chained > 0``).
 
         Returns
         -------
         numpy.ndarray, shape (m, k)
             Decoded angles in ``(-pi, pi]``.
         """
-        X = self.features(H, parents, junction)
+        X = self.features(H, parents, junction, parent_H)
         ok = np.all(np.isfinite(X), axis=1)
         out = np.full((X.shape[0], self.n_outputs_), np.nan)
         if np.any(ok):
@@ -882,6 +901,11 @@ class SegmentModel:
     def uses_junction(self) -> bool:
         """Whether the junction features are an input."""
         return self.junction_block_ is not None
+
+    @property
+    def uses_parent_descriptor(self) -> bool:
+        """Whether the parent's descriptor is an input (chained descriptors)."""
+        return self.chain_block_ is not None
 
     # ------------------------------------------------------------------ persistence
     def state(self, prefix: str) -> tuple[dict, dict]:
@@ -907,7 +931,8 @@ class SegmentModel:
                 "target": self.target, "rbf_options": self.rbf_options, "pca": pca_meta,
                 "s0_": self.s0_, "epsilon_": self.epsilon_, "n_train_": self.n_train_,
                 "n_outputs_": self.n_outputs_, "scaler": None, "parent_pca": None,
-                "parent_block": None, "junction_block": None}
+                "parent_block": None, "junction_block": None, "chained": self.chained,
+                "chain_block": None}
         if self.scaler_ is not None:
             meta["scaler"], a = persistence.sklearn_state(self.scaler_, f"{prefix}scaler.")
             arrays.update(a)
@@ -918,6 +943,9 @@ class SegmentModel:
             arrays.update(a)
         if self.junction_block_ is not None:
             meta["junction_block"], a = self.junction_block_.state(f"{prefix}junction_block.")
+            arrays.update(a)
+        if self.chain_block_ is not None:
+            meta["chain_block"], a = self.chain_block_.state(f"{prefix}chain_block.")
             arrays.update(a)
         if isinstance(self.rbf_, PartitionedRBF):
             meta["rbf"], a = self.rbf_.state(f"{prefix}rbf.")
@@ -953,7 +981,7 @@ class SegmentModel:
         self = cls(meta.get("n_components") if isinstance(meta, dict) else None,
                    req(meta, "scaling", "str", where), req(meta, "parent_weight", "float", where),
                    req(meta, "junction_weight", "float", where), req(meta, "target", "str", where),
-                   req(meta, "rbf_options", "dict", where))
+                   req(meta, "rbf_options", "dict", where), req(meta, "chained", "int", where))
         if self.target not in TARGETS or self.scaling not in SCALINGS:
             raise ValueError(f"{where}: unknown target {self.target!r} or scaling {self.scaling!r}")
         self.pca_ = persistence.sklearn_restore(req(meta, "pca", "dict", where), arrays, {"PCA": PCA},
@@ -970,6 +998,9 @@ class SegmentModel:
         junction = req(meta, "junction_block", "dict_or_none", where)
         self.junction_block_ = (None if junction is None else
                                 _Standardizer.from_state(junction, arrays, f"{where}.junction_block"))
+        chain = req(meta, "chain_block", "dict_or_none", where)
+        self.chain_block_ = (None if chain is None else
+                             _Standardizer.from_state(chain, arrays, f"{where}.chain_block"))
         rbf = req(meta, "rbf", "dict", where)
         self.rbf_ = (PartitionedRBF.from_state(rbf, arrays, f"{where}.rbf")
                      if rbf.get("kind") == "PartitionedRBF"
@@ -981,7 +1012,8 @@ class SegmentModel:
         self.n_components_ = int(self.pca_.n_components_)
         self.n_features_ = int(self.n_components_
                                + (0 if self.parent_block_ is None else self.parent_block_.size)
-                               + (0 if self.junction_block_ is None else self.junction_block_.size))
+                               + (0 if self.junction_block_ is None else self.junction_block_.size)
+                               + (0 if self.chain_block_ is None else self.chain_block_.size))
         return self
 
     def nbytes(self) -> int:
@@ -1082,13 +1114,16 @@ class _CascadePlan:
             return None
         return junction_features(frames.geometry, self.base)
 
-    def training_rows(self, frames: _Frames, segs, R_true, J, use_parent: bool):
-        """Descriptors, targets, parents and junction rows of a group's segments (finite only)."""
-        Hs, Es, Ps, Js = [], [], [], []
+    def training_rows(self, frames: _Frames, segs, R_true, J, use_parent: bool, chained: bool = False):
+        """Descriptors, targets, parents, junction rows and parent descriptors of a group's
+        segments (finite rows only)."""
+        Hs, Es, Ps, Js, PHs = [], [], [], [], []
+        chained = chained and use_parent and all(k > 0 for k in segs)
         for k in segs:
             ok = np.all(np.isfinite(frames.X[:, k]), axis=1) & np.all(np.isfinite(frames.y[:, k]), axis=1)
-            chained = self.rotations and k > 0 and (self.relative or use_parent)
             if chained:
+                ok &= np.all(np.isfinite(frames.X[:, k - 1]), axis=1)
+            if self.rotations and k > 0 and (self.relative or use_parent):
                 parent = R_true[:, k - 1]
                 ok &= np.all(np.isfinite(parent), axis=(1, 2))
             elif self.rotations:
@@ -1104,9 +1139,12 @@ class _CascadePlan:
                 Ps.append(parent[ok])
             if J is not None:
                 Js.append(J[ok, k])
+            if chained:
+                PHs.append(frames.X[ok, k - 1])
         cat = np.concatenate
         parents = cat(Ps) if (Ps and use_parent and any(k > 0 for k in segs)) else None
-        return cat(Hs), cat(Es), parents, (cat(Js) if J is not None else None)
+        return (cat(Hs), cat(Es), parents, (cat(Js) if J is not None else None),
+                cat(PHs) if chained else None)
 
 
 def _predict_cascade(models, fallbacks, plan: _CascadePlan, frames: _Frames, n_segments: int):
@@ -1127,9 +1165,12 @@ def _predict_cascade(models, fallbacks, plan: _CascadePlan, frames: _Frames, n_s
             ok &= np.all(np.isfinite(parent), axis=(1, 2))
         if model.uses_junction:
             ok &= np.all(np.isfinite(J[:, k]), axis=1)
+        if model.uses_parent_descriptor:
+            ok &= np.all(np.isfinite(frames.X[:, k - 1]), axis=1)
         if np.any(ok):
             angles = model.predict(frames.X[ok, k], parent[ok] if model.uses_parent else None,
-                                   J[ok, k] if model.uses_junction else None)
+                                   J[ok, k] if model.uses_junction else None,
+                                   frames.X[ok, k - 1] if model.uses_parent_descriptor else None)
             if plan.rotations and plan.relative and k > 0:
                 good = np.all(np.isfinite(angles), axis=1)
                 Rk = np.full((angles.shape[0], 3, 3), np.nan)
@@ -1219,6 +1260,10 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
     junction_weight : "cv" or float >= 0, default "cv"
         Cascade: weight of the junction features (0, or no ``geometry=`` in ``fit``: not
         used).
+    chained : int >= 0, default 0
+        Cascade, the "chained descriptors" variant: also the first ``chained``
+        eigen-features of the parent's descriptor among the inputs (weighted like the
+        parent's rotation); 0: not used.
     cell_size : int >= 1 or None, default 500
         Cascade and paper: RBF cells of about this many training samples, each solved
         on its ``local_size`` nearest (``partitioned_rbf.PartitionedRBF``); None: one
@@ -1286,7 +1331,7 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
     def __init__(self, n_components="cv", kernel="cubic", epsilon=None, smoothing=0.0, degree=1,
                  neighbors=None, per_segment="distal", target="auto", scaling="none",
                  cascade=True, relative=True, parent_weight="cv", junction_weight="cv",
-                 cell_size=500, local_size=1000, cv=2, random_state=0):
+                 chained=0, cell_size=500, local_size=1000, cv=2, random_state=0):
         self.n_components = n_components
         self.kernel = kernel
         self.epsilon = epsilon
@@ -1300,6 +1345,7 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         self.relative = relative
         self.parent_weight = parent_weight
         self.junction_weight = junction_weight
+        self.chained = chained
         self.cell_size = cell_size
         self.local_size = local_size
         self.cv = cv
@@ -1338,7 +1384,7 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         params = {"n_components": 0.85, "kernel": "thin_plate_spline", "epsilon": None,
                   "smoothing": 0.0, "degree": 1, "neighbors": None, "per_segment": False,
                   "target": "euler", "scaling": "none", "cascade": False, "relative": False,
-                  "parent_weight": 0.0, "junction_weight": 0.0, "cell_size": None,
+                  "parent_weight": 0.0, "junction_weight": 0.0, "chained": 0, "cell_size": None,
                   "local_size": 1000, "cv": 2, "random_state": 0}
         unknown = set(overrides) - set(params)
         if unknown:
@@ -1377,6 +1423,9 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         if not isinstance(self.scaling, str) or self.scaling not in SCALINGS:
             raise ValueError(f"scaling must be one of {SCALINGS}, got {self.scaling!r}")
         check_positive_int(self.cv, "cv", minimum=2)
+        check_positive_int(self.chained, "chained", minimum=0)
+        if self.chained and not self.cascade:
+            raise ValueError("chained is a cascade option (cascade=True)")
         if (isinstance(self.random_state, bool) or not isinstance(self.random_state, (int, np.integer))
                 or self.random_state < 0):
             raise ValueError(f"random_state must be an integer >= 0, got {self.random_state!r}")
@@ -1552,14 +1601,16 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
 
     def _group_model(self, params: dict, target: str) -> SegmentModel:
         return SegmentModel(params["n_components"], self.scaling, params["parent_weight"],
-                            params["junction_weight"], target, self._rbf_options())
+                            params["junction_weight"], target, self._rbf_options(), self.chained)
 
     def _fit_group(self, frames, segs, params, plan, R_true, J) -> SegmentModel:
         use_parent = plan.rotations and params["parent_weight"] > 0
-        H, E, parents, junction = plan.training_rows(frames, segs, R_true, J, use_parent)
+        H, E, parents, junction, parent_H = plan.training_rows(frames, segs, R_true, J, use_parent,
+                                                               self.chained > 0)
         model = self._group_model(params, plan.target)
         try:
-            return model.fit(H, E, parents, junction if params["junction_weight"] > 0 else None)
+            return model.fit(H, E, parents, junction if params["junction_weight"] > 0 else None,
+                             parent_H)
         except ValueError as exc:
             names = ", ".join(str(k + 1) for k in segs)
             raise ValueError(f"segment(s) {names}: {exc}") from exc
@@ -1570,7 +1621,7 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
             return None
         own = {**params, "parent_weight": 0.0, "junction_weight": 0.0}
         absolute = _CascadePlan(plan.groups, plan.target, False, plan.n_outputs, None)
-        H, E, _, _ = absolute.training_rows(frames, segs, None, None, False)
+        H, E, _, _, _ = absolute.training_rows(frames, segs, None, None, False)
         return self._group_model(own, plan.target).fit(H, E)
 
     @staticmethod
