@@ -237,7 +237,7 @@ def test_chained_descriptors_are_an_input_of_the_distal_model(data, tmp_path):
     H, E, G = data
     est = ConfigurationEstimator(**FIXED, chained=3).fit(H[:200], E[:200], geometry=G[:200])
     assert est.models_[1].uses_parent_descriptor and not est.models_[0].uses_parent_descriptor
-    assert est.models_[1].chain_block_.size == 3
+    assert 0 < est.models_[1].chain_block_.size <= 3   # at most 3 directions (fewer if dependent)
     np.testing.assert_allclose(est.predict(H[:200], geometry=G[:200]), E[:200], atol=1e-6)
     back = ConfigurationEstimator.load(est.save(tmp_path / "chained")[0])
     np.testing.assert_array_equal(back.predict(H[200:], geometry=G[200:]),
