@@ -1088,6 +1088,10 @@ def _check_geometry(geometry, shape: tuple) -> np.ndarray | None:
     return g
 
 
+def _params_key(params: dict) -> tuple:
+    return tuple(sorted(params.items()))
+
+
 def _relative_angles(R_parent: np.ndarray, E: np.ndarray) -> np.ndarray:
     """ZYX Euler angles of ``R_parent^T R(E)`` (the segment relative to its parent)."""
     return kinematics.euler_zyx(np.swapaxes(R_parent, -1, -2) @ kinematics.rotation_from_euler_zyx(E))
@@ -1657,15 +1661,20 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
             free = [k for k in free if k != "parent_weight"]
         coords = ([("n_components",)] if options["n_components"] == "cv" else []) + \
             ([tuple(free)] if free else [])
-        log = {"params": [], "score": []}
+        log = {"params": [], "score": [], "fold_models": {}}
         if not coords or folds is None:
             return start, log
         searched = [name for c in coords for name in c]
 
         def score(params):
-            errs = []
+            errs, fitted = [], []
             for fold in folds:
-                model = self._fit_group(fold["train"], segs, params, fold["plan"], fold["R"], fold["J"])
+                try:
+                    model = self._fit_group(fold["train"], segs, params, fold["plan"], fold["R"], fold["J"])
+                except ValueError:  # e.g. too few frames in a fold for this many components
+                    errs.append(np.inf)
+                    break
+                fitted.append(model)
                 models = fold["models"] + [model]
                 P = _predict_cascade(models, [None] * len(models), fold["plan"], fold["val"],
                                      max(segs) + 1)
@@ -1673,6 +1682,8 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
             value = float(np.mean(errs)) if np.all(np.isfinite(errs)) else np.inf
             log["params"].append({k: params[k] for k in searched})
             log["score"].append(value)
+            if np.isfinite(value):
+                log["fold_models"][_params_key(params)] = fitted
             return value
 
         best, best_score = start, score(start)
@@ -1710,10 +1721,16 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
             logs.append(log)
             models.append(self._fit_group(frames, segs, params, plan, R_true, J))
             fallbacks.append(self._fit_fallback(frames, segs, params, plan))
+            fold_models = log.pop("fold_models", {}).get(_params_key(params))
             if folds is not None and g + 1 < len(plan.groups):
-                for fold in folds:  # the chosen model of this group, in every fold, feeds the next
-                    fold["models"].append(self._fit_group(fold["train"], segs, params, fold["plan"],
-                                                          fold["R"], fold["J"]))
+                try:  # the chosen model of this group, in every fold, feeds the next group's folds
+                    fold_models = fold_models or [self._fit_group(f["train"], segs, params, f["plan"],
+                                                                  f["R"], f["J"]) for f in folds]
+                except ValueError:  # a fold too small for the chosen model: no CV further on
+                    folds = None
+                else:
+                    for fold, model in zip(folds, fold_models, strict=True):
+                        fold["models"].append(model)
         n_train = sum(m.n_train_ for m in models)
         n_rows = int(np.sum(np.all(np.isfinite(frames.X), axis=2)))
         fitted.update(n_outputs_=int(k_out), groups_=[list(s) for s in plan.groups], models_=models,

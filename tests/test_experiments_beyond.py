@@ -1,0 +1,111 @@
+"""Tests of snakelab.experiments.beyond: the studies past the paper on a small rendered set."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from snakelab import kinematics
+from snakelab.estimation import ConfigurationEstimator
+from snakelab.experiments import beyond as B
+from snakelab.experiments.common import benchmark_dataset
+from snakelab.metrics import median_error_per_segment_deg
+from snakelab.robot import Robot
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    cache = tmp_path_factory.mktemp("beyond")
+    ds = benchmark_dataset(120, cache_dir=cache, n_jobs=1, progress=False)
+    H, E, G = B.beyond_data(ds, cache_dir=cache, n_jobs=1, progress=False)
+    return ds, H, E, G, cache
+
+
+def test_the_standard_split_is_half_and_disjoint():
+    train, test = B.standard_split(101, seed=3)
+    assert len(train) == 50 and not set(train) & set(test) and len(set(train) | set(test)) == 101
+    np.testing.assert_array_equal(B.standard_split(101, seed=3)[0], train)
+
+
+@given(st.floats(-np.pi + 1e-3, np.pi - 1e-3), st.floats(0.05, 2.5), st.floats(-3.0, 3.0))
+def test_twist_reads_the_rotation_about_the_own_axis(tau, phi, delta):
+    M = kinematics.segment_rotation(np.array([np.pi / 2 - phi]), np.array([delta]))
+    assert abs(B._twist(M)[0]) < 1e-9                                   # a minimal frame: no twist
+    twisted = M @ kinematics.rot_z(np.array([tau]))
+    assert B._twist(twisted)[0] == pytest.approx(tau, abs=1e-9)
+
+
+def test_the_twist_floor_is_zero_for_segment_2_and_not_for_segment_3():
+    r = B.twist_floor(6000, n_query=400)
+    assert r["floor_geodesic_deg"][1] < 1e-9 and r["median_abs_twist_deg"][1] < 1e-9
+    assert 0.3 < r["floor_geodesic_deg"][2] < 10 and r["floor_per_axis_deg"][2] > 0.05
+    with pytest.raises(ValueError, match="n_samples must be an integer >= 102"):
+        B.twist_floor(50)
+
+
+def test_the_oracle_with_exact_parents_equals_the_cascade_on_segment_1(small):
+    ds, H, E, G, _ = small
+    train, test = B.standard_split(len(ds))
+    est = ConfigurationEstimator(**B.FIXED_CASCADE).fit(H[train], E[train], geometry=G[train])
+    P = est.predict(H[test], geometry=G[test])
+    O = B.oracle_parent_predict(est, H[test], E[test], G[test])
+    np.testing.assert_array_equal(O[:, 0], P[:, 0])
+    # at the training frames the estimated parents are exact, so the oracle changes nothing
+    np.testing.assert_allclose(B.oracle_parent_predict(est, H[train], E[train], G[train]),
+                               est.predict(H[train], geometry=G[train]), atol=1e-6)
+    with pytest.raises(ValueError, match="needs a fitted ConfigurationEstimator with cascade=True"):
+        B.oracle_parent_predict(ConfigurationEstimator.paper(), H, E, G)
+
+
+def test_variants_study_rows_and_the_oracle_row(small):
+    ds, H, E, G, _ = small
+    train, test = B.standard_split(len(ds))
+    names = ["paper: pooled, PCA 85 %, thin-plate RBF, Euler targets", B.DEFAULT_VARIANT]
+    r = B.variants_study(H, E, G, train, test, ds.robot, names)
+    assert r["names"] == names + [B.ORACLE_VARIANT]
+    paper = r["rows"][0]
+    ref = ConfigurationEstimator.paper().fit(H[train], E[train]).predict(H[test])
+    assert paper["per_segment"] == median_error_per_segment_deg(ref, E[test]).tolist()
+    assert {"tip_error_pct_of_length", "per_segment_geodesic_p95", "fit_cpu_s"} <= set(paper)
+    assert r["rows"][1]["best_params"] is not None
+    with pytest.raises(ValueError, match="unknown variants"):
+        B.variants_study(H, E, G, train, test, ds.robot, ["nope"])
+
+
+def test_learning_curve_points_and_a_held_out_test_set(small):
+    ds, H, E, G, _ = small
+    train, test = B.standard_split(len(ds))
+    r = B.learning_curve_study(H, E, G, train, test, (20, 60), ds.robot,
+                               estimator=ConfigurationEstimator(**B.FIXED_CASCADE))
+    assert [p["n_train"] for p in r["points"]] == [20, 60]
+    assert all(p["peak_mib"] > 0 and p["fit_s"] > 0 for p in r["points"])
+    with pytest.raises(ValueError, match="pool and test share frames"):
+        B.learning_curve_study(H, E, G, np.arange(100), test, (20,), ds.robot)
+    with pytest.raises(ValueError, match="sizes go up to 90 but the pool holds 60"):
+        B.learning_curve_study(H, E, G, train, test, (90,), ds.robot)
+
+
+def test_distal_study_has_every_piece_of_evidence(small):
+    ds, H, E, G, _ = small
+    train, test = B.standard_split(len(ds))
+    r = B.distal_study(ds, H, E, G, train, test, estimator=ConfigurationEstimator(**B.FIXED_CASCADE),
+                       twist_samples=3000)
+    n_bins = len(r["bend"]["edges_deg"]) - 1
+    assert len(r["bend"]["cascade"]) == 3 and len(r["bend"]["cascade"][0]) == n_bins
+    assert len(r["nearest_neighbour"]["absolute_deg"]) == 3
+    assert r["oracle"]["true_parent_deg"][0] == r["oracle"]["estimated_parent_deg"][0]
+    assert r["twist"]["floor_geodesic_deg"][2] > 0
+
+
+def test_the_held_out_scene_is_another_scene(tmp_path):
+    ds = B.heldout_dataset(2, cache_dir=tmp_path, n_jobs=1, progress=False)
+    std = benchmark_dataset(2, cache_dir=tmp_path, n_jobs=1, progress=False)
+    assert ds.robot.colors != std.robot.colors and ds.key != std.key
+    assert ds.rig.left.K[0, 0] != std.rig.left.K[0, 0]
+    assert ds.robot == Robot(colors=B.HELDOUT_SCENE["colors"])
+
+
+def test_held_out_scene_study_runs_both_pipelines(tmp_path):
+    r = B.heldout_scene_study(30, 10, cache_dir=tmp_path, n_jobs=1, progress=False)
+    assert set(r) >= {"default", "paper", "scene"} and len(r["default"]["per_segment"]) == 3
+    assert r["default"]["best_params"] is not None and r["paper"]["best_params"] is None
