@@ -747,7 +747,15 @@ class SegmentModel:
 
     # ------------------------------------------------------------------ features
     def _eigen(self, H: np.ndarray) -> np.ndarray:
-        return self.pca_.transform(H if self.scaler_ is None else self.scaler_.transform(H))
+        """Eq. (11) after the scaling: the projection itself, without sklearn's per-call
+        input checks (the rows are validated once, and one stereo frame is predicted at a
+        time, where those checks cost more than the projection)."""
+        if self.scaler_ is not None:
+            H = (H - self.scaler_.mean_) / self.scaler_.scale_
+        L = (H - self.pca_.mean_) @ self.pca_.components_.T
+        if self.pca_.whiten:
+            L /= np.sqrt(self.pca_.explained_variance_)
+        return L
 
     def features(self, H, parents=None, junction=None, parent_H=None) -> np.ndarray:
         """The RBF's input for finite descriptor rows ``H`` and their context.
@@ -770,7 +778,7 @@ class SegmentModel:
         """
         parts = [self._eigen(H)]
         if self.parent_block_ is not None:
-            P = self.parent_pca_.transform(parents.reshape(len(H), 9))
+            P = (parents.reshape(len(H), 9) - self.parent_pca_.mean_) @ self.parent_pca_.components_.T
             parts.append(self.parent_block_(P) * (self.parent_weight * self.s0_))
         if self.junction_block_ is not None:
             parts.append(self.junction_block_(junction) * (self.junction_weight * self.s0_))
@@ -890,6 +898,38 @@ class SegmentModel:
         out = np.full((X.shape[0], self.n_outputs_), np.nan)
         if np.any(ok):
             out[ok] = _decode_targets(self.rbf_(X[ok]), self.target)
+        return out
+
+    def predict_rotation(self, H, parents=None, junction=None, parent_H=None) -> np.ndarray:
+        """The target as rotation matrices (three ZYX Euler angles per row): NaN rows where the
+        context is not finite.
+
+        For the rotation target this projects the RBF's nine outputs to the nearest
+        rotation directly (no Euler angles in between).
+
+        Parameters
+        ----------
+        H : numpy.ndarray, shape (m, d)
+            Descriptors (finite).
+        parents : numpy.ndarray, shape (m, 3, 3), optional
+            The parent segments' rotations (needed when the model uses them).
+        junction : numpy.ndarray, shape (m, 8), optional
+            ``geometry.junction_features`` rows (needed when the model uses them).
+        parent_H : numpy.ndarray, shape (m, d), optional
+            The parent segments' descriptors (needed with ``chained > 0``).
+
+        Returns
+        -------
+        numpy.ndarray, shape (m, 3, 3)
+            Rotations.
+        """
+        X = self.features(H, parents, junction, parent_H)
+        ok = np.all(np.isfinite(X), axis=1)
+        out = np.full((X.shape[0], 3, 3), np.nan)
+        if np.any(ok):
+            Y = self.rbf_(X[ok])
+            out[ok] = (_nearest_rotation(Y.reshape(-1, 3, 3)) if self.target == "rotation"
+                       else kinematics.rotation_from_euler_zyx(_decode_targets(Y, self.target)))
         return out
 
     @property
@@ -1171,24 +1211,25 @@ def _predict_cascade(models, fallbacks, plan: _CascadePlan, frames: _Frames, n_s
             ok &= np.all(np.isfinite(J[:, k]), axis=1)
         if model.uses_parent_descriptor:
             ok &= np.all(np.isfinite(frames.X[:, k - 1]), axis=1)
-        if np.any(ok):
-            angles = model.predict(frames.X[ok, k], parent[ok] if model.uses_parent else None,
-                                   J[ok, k] if model.uses_junction else None,
-                                   frames.X[ok, k - 1] if model.uses_parent_descriptor else None)
-            if plan.rotations and plan.relative and k > 0:
-                good = np.all(np.isfinite(angles), axis=1)
-                Rk = np.full((angles.shape[0], 3, 3), np.nan)
-                Rk[good] = parent[ok][good] @ kinematics.rotation_from_euler_zyx(angles[good])
-                out_k = np.full_like(angles, np.nan)
-                out_k[good] = kinematics.euler_zyx(Rk[good])
-                out[ok, k] = out_k
-            else:
-                out[ok, k] = angles
+        context = (frames.X[ok, k], parent[ok] if model.uses_parent else None,
+                   J[ok, k] if model.uses_junction else None,
+                   frames.X[ok, k - 1] if model.uses_parent_descriptor else None)
         rest = seen & ~ok
+        if not plan.rotations:  # any angles, one segment per frame: no composition
+            if np.any(ok):
+                out[ok, k] = model.predict(*context)
+            if fallback is not None and np.any(rest):
+                out[rest, k] = fallback.predict(frames.X[rest, k])
+            continue
+        if np.any(ok):
+            S = model.predict_rotation(*context)
+            R[ok, k] = parent[ok] @ S if (plan.relative and k > 0) else S
         if fallback is not None and np.any(rest):  # parent not seen: the segment's own view alone
-            out[rest, k] = fallback.predict(frames.X[rest, k])
-        if plan.rotations:
-            R[:, k] = angles_to_rotations(out[:, k])
+            R[rest, k] = fallback.predict_rotation(frames.X[rest, k])
+    if plan.rotations:  # every segment's Euler angles at once (one stereo frame is hot)
+        good = np.all(np.isfinite(R), axis=(2, 3))
+        if np.any(good):
+            out[good] = kinematics.euler_zyx(R[good])
     return out
 
 

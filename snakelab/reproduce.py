@@ -68,7 +68,7 @@ SUMMARY_KEYS = ("median_error_deg_at_10pct", "median_error_deg_at_50pct", "best_
                 "best_pca_variance", "stability_slope_pct_per_px", "stability_pd_pct_at_0_5px",
                 "stability_pd_pct_at_2px", "hog_median_error_deg", "wall_time_s")
 
-SECTIONS: tuple[str, ...] = ()
+SECTIONS: tuple[str, ...] = ("beyond",)
 """Submodules of ``snakelab.experiments`` that add studies past the paper's to the reproduction.
 
 Each such module provides four functions (the section protocol):

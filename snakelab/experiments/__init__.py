@@ -18,10 +18,13 @@ over ``n_permutations`` random splits (the paper uses 3) and scored by
 * ``lookup_table_study`` -- the predecessor's look-up table against the RBF inverse map.
 * ``physics_study``, ``model_error_sweep``, ``model_error_vs_contact`` -- the
   constant-curvature model's error beside the vision estimator's, and as loads grow.
+* ``variants_study``, ``distal_study``, ``twist_floor``, ``learning_curve_study``,
+  ``heldout_scene_study`` -- beyond the paper (``experiments.beyond``, issue 15): the
+  cascade and its variants, why the distal segment is worst, more data, a new scene.
 
 ``PAPER`` holds the paper's headline figures for the side-by-side tables. The studies
 live in one submodule per theme (``common``: benchmarks, splits and scores; ``paper``;
-``physics``; further themes beside them) and are all importable from here.
+``physics``; ``beyond``) and are all importable from here.
 
 Examples
 --------
@@ -34,6 +37,7 @@ Examples
 ([18, 48], True)
 """
 
+from .beyond import distal_study, heldout_scene_study, learning_curve_study, twist_floor, variants_study
 from .common import (
     DEFAULT_FRACTIONS,
     DEFAULT_KERNELS,
@@ -58,6 +62,7 @@ from .physics import model_error_sweep, model_error_vs_contact, physics_study
 
 __all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER", "PHYSICS_BENCHMARK",
            "STANDARD_BENCHMARK", "benchmark_dataset", "benchmark_features", "cross_validate_frames",
-           "descriptor_comparison", "frame_splitter", "kernel_study", "lookup_table_study",
-           "model_error_sweep", "model_error_vs_contact", "pca_dimensionality_study", "physics_study",
-           "stability_study", "training_size_study"]
+           "descriptor_comparison", "distal_study", "frame_splitter", "heldout_scene_study", "kernel_study",
+           "learning_curve_study", "lookup_table_study", "model_error_sweep", "model_error_vs_contact",
+           "pca_dimensionality_study", "physics_study", "stability_study", "training_size_study",
+           "twist_floor", "variants_study"]
