@@ -185,7 +185,9 @@ def main(argv=None) -> int:
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"points": curve, "n_test": int(len(test)), "load_average": os.getloadavg()[0],
-                       "cpu_count": os.cpu_count()}, fh, indent=1)
+                       "cpu_count": os.cpu_count(),
+                       "command": "OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_learning_curve.py "
+                                  + " ".join(argv if argv is not None else sys.argv[1:])}, fh, indent=1)
         print(f"learning curve written to {args.json}")
     if not args.skip_candidates:
         n = args.candidate_n

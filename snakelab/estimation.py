@@ -901,10 +901,9 @@ class SegmentModel:
         return out
 
     def predict_rotation(self, H, parents=None, junction=None, parent_H=None) -> np.ndarray:
-        """The target as rotation matrices (three ZYX Euler angles per row): NaN rows where the
-        context is not finite.
+        """The target as rotation matrices; NaN rows where the context is not finite.
 
-        For the rotation target this projects the RBF's nine outputs to the nearest
+        For three ZYX Euler angles per row. For the rotation target this projects the RBF's nine outputs to the nearest
         rotation directly (no Euler angles in between).
 
         Parameters

@@ -368,7 +368,7 @@ def summarize(results: dict, wall_time_s: float) -> dict:
         "median_error_deg_at_50pct": float(err[i50]),
         "best_median_error_deg": float(err[best]),
         "best_training_fraction": float(fr[best]),
-        "default_pca_variance": float(ConfigurationEstimator().n_components),
+        "default_pca_variance": float(ConfigurationEstimator.paper().n_components),
         "best_median_error_deg_any_setting": float(np.nanmin(
             [err[best], pca["best_median_error_deg"], *pca["followup"]["median_error_deg"]])),
         "per_segment_median_error_deg": list(map(float, ts["per_segment_median_error_deg"][i50])),

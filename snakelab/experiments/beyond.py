@@ -32,6 +32,7 @@ Examples
 
 from __future__ import annotations
 
+import os
 import time
 import tracemalloc
 from pathlib import Path
@@ -56,8 +57,8 @@ from .common import PAPER, check_study_data, frame_splitter
 __all__ = ["FIXED_CASCADE", "HELDOUT_SCENE", "LEVELS", "VARIANTS", "beyond_data", "distal_study",
            "fit_and_score", "heldout_dataset", "heldout_scene_study", "learning_curve_study",
            "oracle_parent_predict", "reproduce_figures", "reproduce_section", "reproduce_summary",
-           "reproduce_table_rows", "score_estimates", "standard_split", "twist_floor",
-           "variants_study"]
+           "reproduce_table_rows", "running_under_test", "score_estimates", "standard_split",
+           "twist_floor", "variants_study"]
 
 FIXED_CASCADE = MappingProxyType({"n_components": 0.95, "parent_weight": 0.3, "junction_weight": 0.3})
 """The cascade's hyperparameters at the middle of their grids: the variants' common ground."""
@@ -113,6 +114,23 @@ _TIP = "tip_error_pct_of_length"
 
 
 # ---------------------------------------------------------------- data and scores
+
+def running_under_test() -> bool:
+    """Whether the code runs under pytest / nbval (chapter 08 then uses small settings).
+
+    Returns
+    -------
+    bool
+        True when ``PYTEST_CURRENT_TEST`` (set by pytest, inherited by nbval's kernel) or
+        ``SNAKELAB_SMALL`` is in the environment.
+
+    Examples
+    --------
+    >>> running_under_test()   # doctests run under pytest
+    True
+    """
+    return "PYTEST_CURRENT_TEST" in os.environ or "SNAKELAB_SMALL" in os.environ
+
 
 def beyond_data(dataset: Dataset, H=None, *, cache_dir=None, n_jobs: int = 2, progress: bool = True):
     """Descriptors, targets and segment geometry of a data set (descriptors and geometry cached).
@@ -347,8 +365,10 @@ def variants_study(H, E, G, train, test, robot: Robot, names=None, n_jobs: int =
     for row in rows:
         oracle = row.pop("oracle", None)
         out_rows.append(row)
-        if oracle is not None:
-            out_rows.append({**oracle, "name": ORACLE_VARIANT, "fit_s": None, "n_train": row["n_train"]})
+        if oracle is not None:  # angles only: its positions would mix true and estimated frames
+            positions = {k: None for k in oracle if "position" in k or k.startswith("tip_")}
+            out_rows.append({**oracle, **positions, "name": ORACLE_VARIANT, "fit_s": None,
+                             "n_train": row["n_train"]})
     return {"study": "beyond_variants", "names": [r["name"] for r in out_rows], "rows": out_rows,
             "n_train": int(len(train)), "n_test": int(len(test))}
 

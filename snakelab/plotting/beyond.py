@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import ScalarFormatter
 
 from ..style import segment_color
 
@@ -49,10 +50,12 @@ def plot_variants(result: dict, figsize=(11.0, 6.5)):
     x = _segment_bars(ax, {n: r["per_segment"] for n, r in rows.items()}, n_seg, "median error [deg]")
     ax.plot(x, [r["overall"] for r in rows.values()], "ko", label="overall (all axes, all segments)")
     ax.set_yscale("log")
+    ax.yaxis.set_major_formatter(ScalarFormatter())
     ax.legend(fontsize=8, ncol=4)
     ax.set_title(f"every idea on the standard split ({result['n_train']} training / "
                  f"{result['n_test']} test frames)")
-    ax2.bar(x, [r["tip_error_pct_of_length"] for r in rows.values()], color="0.4")
+    tip = [np.nan if r["tip_error_pct_of_length"] is None else r["tip_error_pct_of_length"] for r in rows.values()]
+    ax2.bar(x, tip, color="0.4")
     ax2.set_ylabel("tip error [% of length]")
     ax2.set_xticks(x)
     ax2.set_xticklabels(list(rows), rotation=35, ha="right", fontsize=8)
@@ -79,6 +82,10 @@ def plot_distal(result: dict, figsize=(13.0, 7.5)):
     """
     fig, axes = plt.subplots(2, 2, figsize=figsize)
     n_seg = len(result["paper_per_segment_deg"])
+    titles = ("(a) error against the segment's own bend", "(b) error against its absolute tilt",
+              "(c) do near descriptors mean near rotations?", "(d) what the true parent buys; the twist floor")
+    for ax, title in zip(axes.flat, titles, strict=True):
+        ax.set_title(title, fontsize=10)
     for ax, key, label in ((axes[0, 0], "bend", "own bend theta0 - theta_L [deg]"),
                            (axes[0, 1], "tilt", "absolute tilt of the end tangent [deg]")):
         edges = np.asarray(result[key]["edges_deg"], float)
@@ -88,6 +95,7 @@ def plot_distal(result: dict, figsize=(13.0, 7.5)):
             ax.plot(mid, result[key]["cascade"][k], "-", marker="o", color=segment_color(k),
                     label=f"segment {k + 1}")
         ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(ScalarFormatter())
         ax.set_xlabel(label)
         ax.set_ylabel("median error [deg]")
         ax.legend(fontsize=8, title="solid: cascade, dashed: paper", title_fontsize=8)

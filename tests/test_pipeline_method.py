@@ -1,0 +1,49 @@
+"""StereoPipeline's estimator choice (issue 15): the cascade by default, the paper's by name."""
+
+import numpy as np
+import pytest
+
+from snakelab.camera import StereoRig
+from snakelab.dataset import sample_workspace
+from snakelab.descriptors import describe_stereo
+from snakelab.estimation import ConfigurationEstimator
+from snakelab.geometry import stereo_geometry
+from snakelab.pipeline import METHODS, StereoPipeline
+from snakelab.render import render_stereo
+from snakelab.robot import Robot
+
+
+@pytest.fixture(scope="module")
+def rendered():
+    robot = Robot()
+    configs = sample_workspace(70, np.random.default_rng(3))
+    frames = render_stereo(robot, StereoRig.default(), configs, rng=3)
+    return [f.left for f in frames], [f.right for f in frames], robot.euler_targets(configs)
+
+
+def test_the_default_pipeline_fits_the_cascade_with_the_segments_geometry(rendered):
+    lefts, rights, E = rendered
+    pipe = StereoPipeline().fit(lefts[:60], rights[:60], E[:60])
+    est = pipe.estimator_
+    assert est.cascade and est.junction_used_ and est.best_params_
+    # the estimator saw the geometry of the same edge pixels as the descriptors
+    d = describe_stereo(lefts[65], rights[65], pipe.segmenter_, min_area=pipe.input_model_.min_area)
+    np.testing.assert_array_equal(pipe.predict(lefts[65], rights[65]),
+                                  est.predict(d.descriptors[None], geometry=stereo_geometry(d)[None])[0])
+    P = pipe.predict_many(lefts[60:], rights[60:])
+    assert P.shape == (10, 3, 3) and np.isfinite(P).all()
+
+
+def test_method_paper_is_the_papers_estimator(rendered):
+    lefts, rights, E = rendered
+    pipe = StereoPipeline(method="paper").fit(lefts[:40], rights[:40], E[:40])
+    assert pipe.estimator_.get_params() == ConfigurationEstimator.paper().get_params()
+    assert METHODS == ("cascade", "paper")
+
+
+def test_bad_method_and_conflicting_choices_are_named(rendered):
+    lefts, rights, E = rendered
+    with pytest.raises(ValueError, match=r"method must be one of \('cascade', 'paper'\)"):
+        StereoPipeline(method="best").fit(lefts[:10], rights[:10], E[:10])
+    with pytest.raises(ValueError, match="give either estimator= or method='paper', not both"):
+        StereoPipeline(method="paper", estimator=ConfigurationEstimator()).fit(lefts[:10], rights[:10], E[:10])
