@@ -853,27 +853,6 @@ class SegmentModel:
         self.n_outputs_ = int(E.shape[1])
         return self
 
-    def decision(self, H, parents=None, junction=None, parent_H=None) -> np.ndarray:
-        """The RBF's raw outputs (encoded targets) for finite rows.
-
-        Parameters
-        ----------
-        H : numpy.ndarray, shape (m, d)
-            Descriptors (finite).
-        parents : numpy.ndarray, shape (m, 3, 3), optional
-            The parent segments' rotations (needed when the model uses them).
-        junction : numpy.ndarray, shape (m, 8), optional
-            ``geometry.junction_features`` rows (needed when the model uses them).
-        parent_H : numpy.ndarray, shape (m, d), optional
-            The parent segments' descriptors (needed with ``chained > 0``).
-
-        Returns
-        -------
-        numpy.ndarray, shape (m, n_values)
-            Encoded targets (angles, their cos/sin, or rotation entries).
-        """
-        return self.rbf_(self.features(H, parents, junction, parent_H))
-
     def predict(self, H, parents=None, junction=None, parent_H=None) -> np.ndarray:
         """Target angles [rad] for finite rows (rows whose context is not finite give NaN).
 

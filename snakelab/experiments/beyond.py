@@ -101,7 +101,7 @@ the plain background, darker, blurred and with other sensor noise (read-only).""
 
 LEVELS = MappingProxyType({
     "full": MappingProxyType({"sizes": (348, 871, 1741), "variants": tuple(VARIANTS), "heldout_train": 600,
-                              "heldout_test": 600, "twist_samples": 100_000}),
+                              "heldout_test": 400, "twist_samples": 100_000}),
     "quick": MappingProxyType({"sizes": (60, 150, 300), "variants": (
         "paper: pooled, PCA 85 %, thin-plate RBF, Euler targets", "relative + parent + junction, distal pooled",
         DEFAULT_VARIANT), "heldout_train": 60, "heldout_test": 40, "twist_samples": 20_000}),
