@@ -27,7 +27,7 @@ size) with ``joblib.Parallel``, so the engine of issue 14 can distribute them.
 Examples
 --------
 >>> sorted(HELDOUT_SCENE)[:3]
-['azimuth_deg', 'baseline', 'colors']
+['azimuth_deg', 'background', 'baseline']
 """
 
 from __future__ import annotations
