@@ -1298,6 +1298,10 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         with fewer than ``4 cv`` frames the middle of each grid is taken). Two folds
         keep the fit at 1741 frames within 10 s; three double the cost for the same
         choices on the standard benchmark.
+    cv_frames : int >= 10 or None, default 3000
+        Cross-validate on at most this many training frames (a random subset, seeded by
+        ``random_state``), so that choosing the hyperparameters costs the same beyond it
+        and the fit grows with the final models only; None: every training frame.
     random_state : int >= 0, default 0
         Seed of the folds and of the RBF partition.
 
@@ -1354,7 +1358,7 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
     def __init__(self, n_components="cv", kernel="cubic", epsilon=None, smoothing=0.0, degree=1,
                  neighbors=None, per_segment="distal", target="auto", scaling="none",
                  cascade=True, relative=True, parent_weight="cv", junction_weight="cv",
-                 chained=0, cell_size=500, local_size=1000, cv=2, random_state=0):
+                 chained=0, cell_size=500, local_size=1000, cv=2, cv_frames=3000, random_state=0):
         self.n_components = n_components
         self.kernel = kernel
         self.epsilon = epsilon
@@ -1372,6 +1376,7 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         self.cell_size = cell_size
         self.local_size = local_size
         self.cv = cv
+        self.cv_frames = cv_frames
         self.random_state = random_state
 
     @classmethod
@@ -1408,7 +1413,7 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
                   "smoothing": 0.0, "degree": 1, "neighbors": None, "per_segment": False,
                   "target": "euler", "scaling": "none", "cascade": False, "relative": False,
                   "parent_weight": 0.0, "junction_weight": 0.0, "chained": 0, "cell_size": None,
-                  "local_size": 1000, "cv": 2, "random_state": 0}
+                  "local_size": 1000, "cv": 2, "cv_frames": 3000, "random_state": 0}
         unknown = set(overrides) - set(params)
         if unknown:
             raise TypeError(f"unknown ConfigurationEstimator parameters {sorted(unknown)} "
@@ -1446,6 +1451,8 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         if not isinstance(self.scaling, str) or self.scaling not in SCALINGS:
             raise ValueError(f"scaling must be one of {SCALINGS}, got {self.scaling!r}")
         check_positive_int(self.cv, "cv", minimum=2)
+        if self.cv_frames is not None:
+            check_positive_int(self.cv_frames, "cv_frames", minimum=10)
         check_positive_int(self.chained, "chained", minimum=0)
         if self.chained and not self.cascade:
             raise ValueError("chained is a cascade option (cascade=True)")
@@ -1767,9 +1774,13 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
         n_splits = check_positive_int(self.cv, "cv", minimum=2)
         if frames.n_frames < n_splits * _CV_MIN_FRAMES:
             return None
+        rows = np.arange(frames.n_frames)
+        if self.cv_frames is not None and frames.n_frames > self.cv_frames:
+            rows = np.sort(np.random.default_rng(self.random_state).choice(rows, self.cv_frames, replace=False))
         folds = []
         splitter = KFold(n_splits=n_splits, shuffle=True, random_state=self.random_state)
-        for train, val in splitter.split(np.arange(frames.n_frames)):
+        for train, val in splitter.split(rows):
+            train, val = rows[train], rows[val]
             tr, va = frames.subset(train), frames.subset(val)
             base = self._learn_base(tr) if wants_junction else None
             plan = _CascadePlan(segment_groups(frames.n_segments, self.per_segment), target,

@@ -244,3 +244,12 @@ def test_chained_descriptors_are_an_input_of_the_distal_model(data, tmp_path):
                                   est.predict(H[200:], geometry=G[200:]))
     with pytest.raises(ValueError, match="chained is a cascade option"):
         ConfigurationEstimator.paper(chained=2).fit(H[:30], E[:30])
+
+
+def test_cross_validation_on_a_subset_of_the_training_frames(data):
+    H, E, G = data
+    sub = ConfigurationEstimator(cv_frames=80).fit(H[:200], E[:200], geometry=G[:200])
+    again = ConfigurationEstimator(cv_frames=80).fit(H[:200], E[:200], geometry=G[:200])
+    assert sub.best_params_ == again.best_params_ and len(sub.cv_results_[1]["score"]) == 5
+    with pytest.raises(ValueError, match="cv_frames must be an integer >= 10"):
+        ConfigurationEstimator(cv_frames=5).fit(H[:30], E[:30])
