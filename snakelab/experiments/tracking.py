@@ -3,7 +3,7 @@
 One job: the figures of issue 12 as one tidy result (``tracking_study``) and the
 ``tracking`` section of ``make reproduce``. The setup (``tracking_setup``): the standard
 benchmark's frames are split (``frame_splitter``) into training frames, on which the
-per-frame estimator (``ConfigurationEstimator()``, the package default) and the candidate
+per-frame estimator (``ConfigurationEstimator.paper()``, the paper's method) and the candidate
 index (``tracking.NeighbourCandidates``) are fitted, and held-out frames, whose residuals
 give the filter's measurement noise. Moving robots (``trajectories.make_trajectories``)
 are rendered like the benchmark and described by a ``StereoPipeline`` built from the same
@@ -115,7 +115,8 @@ def tracking_setup(dataset, H, E, *, seed: int = 0, estimator=None) -> TrackingS
     seed : int
         Seed of the split.
     estimator : ConfigurationEstimator or None
-        Unfitted per-frame estimator (default ``ConfigurationEstimator()``).
+        Unfitted per-frame estimator (default ``ConfigurationEstimator.paper()``, the paper's method
+        the filter is built on; the package default is another estimator).
 
     Returns
     -------
@@ -124,7 +125,7 @@ def tracking_setup(dataset, H, E, *, seed: int = 0, estimator=None) -> TrackingS
     """
     train, held = next(frame_splitter(1.0 - HOLDOUT, 1, seed).split(H))
     train = np.sort(train)
-    est = (ConfigurationEstimator() if estimator is None else estimator).fit(H[train], E[train])
+    est = (ConfigurationEstimator.paper() if estimator is None else estimator).fit(H[train], E[train])
     cand = T.NeighbourCandidates().fit(H[train], E[train])
     frames = [dataset.frame(int(i)) for i in train[:INPUT_FRAMES]]
     with warnings.catch_warnings():
