@@ -1,4 +1,4 @@
-"""Worked solutions of the chapters' exercises, one module per chapter (``chapter01`` ... ``chapter07``).
+"""Worked solutions of the chapters' exercises, one module per chapter (``chapter01`` ... ``chapter08``).
 
 One job: answer each exercise with code that runs. ``chapterNN.exercise_K()`` runs the
 experiment exercise K of chapter NN asks for and returns its numbers (a dict); its
@@ -16,5 +16,5 @@ Examples
 __all__ = ["CHAPTERS"]
 
 CHAPTERS = ("chapter00", "chapter01", "chapter02", "chapter02b", "chapter03", "chapter04", "chapter05",
-            "chapter06", "chapter07")
+            "chapter06", "chapter07", "chapter08")
 """The solution modules, one per chapter (``snakelab.solutions.<name>``)."""
