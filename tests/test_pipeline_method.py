@@ -47,3 +47,14 @@ def test_bad_method_and_conflicting_choices_are_named(rendered):
         StereoPipeline(method="best").fit(lefts[:10], rights[:10], E[:10])
     with pytest.raises(ValueError, match="give either estimator= or method='paper', not both"):
         StereoPipeline(method="paper", estimator=ConfigurationEstimator()).fit(lefts[:10], rights[:10], E[:10])
+
+
+def test_the_tracking_study_filters_the_papers_method_by_default(tmp_path):
+    # chapter 09 and the tracking section are about filtering the paper's estimator: the new
+    # default (the cascade, which also needs the frames' geometry) must not slip in there
+    from snakelab import experiments
+    from snakelab.experiments import tracking as X
+    ds = experiments.benchmark_dataset(60, cache_dir=tmp_path, n_jobs=1, progress=False)
+    H = experiments.benchmark_features(ds, n_jobs=1, progress=False, cache_dir=tmp_path)
+    setup = X.tracking_setup(ds, H, ds.targets)
+    assert setup.pipeline.estimator_.get_params() == ConfigurationEstimator.paper().get_params()
