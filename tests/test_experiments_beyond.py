@@ -109,3 +109,24 @@ def test_held_out_scene_study_runs_both_pipelines(tmp_path):
     r = B.heldout_scene_study(30, 10, cache_dir=tmp_path, n_jobs=1, progress=False)
     assert set(r) >= {"default", "paper", "scene"} and len(r["default"]["per_segment"]) == 3
     assert r["default"]["best_params"] is not None and r["paper"]["best_params"] is None
+
+
+def test_section_results_keys_its_studies_as_make_reproduce_does(small, monkeypatch):
+    from types import MappingProxyType
+
+    from snakelab import reproduce
+    ds, _, _, _, cache = small
+    calls = []
+    monkeypatch.setattr(reproduce, "LEVELS", MappingProxyType({**reproduce.LEVELS, "quick": MappingProxyType(
+        {**reproduce.LEVELS["quick"], "n_frames": len(ds)})}))
+    monkeypatch.setattr(reproduce, "cached_study", lambda name, manifest, run, cache_dir, timings, extra_code=():
+                        calls.append((name, manifest, extra_code)) or {"study": name})
+    out = B.section_results("quick", cache_dir=cache, n_jobs=1)
+    assert out["_meta"] == {"level": "quick", "seed": 0, "n_frames": len(ds)}
+    assert [c[0] for c in calls] == ["beyond_variants", "beyond_distal", "beyond_learning_curve", "beyond_heldout"]
+    for _, manifest, extra_code in calls:   # run_studies' base manifest, and the section module's code
+        expected = {"dataset": ds.key, "seed": 0, "level": "quick"}
+        assert {k: manifest[k] for k in expected} == expected
+        assert extra_code == ("experiments.beyond",)
+    with pytest.raises(ValueError, match="level must be one of"):
+        B.section_results("huge")

@@ -57,7 +57,7 @@ from .common import PAPER, check_study_data, frame_splitter
 __all__ = ["FIXED_CASCADE", "HELDOUT_SCENE", "LEVELS", "VARIANTS", "beyond_data", "distal_study",
            "fit_and_score", "heldout_dataset", "heldout_scene_study", "learning_curve_study",
            "oracle_parent_predict", "reproduce_figures", "reproduce_section", "reproduce_summary",
-           "reproduce_table_rows", "running_under_test", "score_estimates", "standard_split",
+           "reproduce_table_rows", "running_under_test", "score_estimates", "section_results", "standard_split",
            "twist_floor", "variants_study"]
 
 FIXED_CASCADE = MappingProxyType({"n_components": 0.95, "parent_weight": 0.3, "junction_weight": 0.3})
@@ -705,6 +705,54 @@ def reproduce_section(ctx) -> dict:
             cfg["heldout_train"], cfg["heldout_test"], cache_dir=ctx.cache_dir, n_jobs=ctx.n_jobs,
             progress=ctx.progress)),
     }
+
+
+def section_results(level: str = "full", seed: int = 0, *, cache_dir=None, n_jobs: int = 2,
+                    progress: bool = False) -> dict:
+    """This section's studies at a level without the rest of ``make reproduce`` (chapter 08).
+
+    The same benchmark, the same ``reproduce_section`` and the same cache entries as
+    ``reproduce.run_studies`` at that level: what one computes, the other loads.
+
+    Parameters
+    ----------
+    level : {"full", "quick"}
+        ``reproduce.LEVELS`` (the benchmark's size) and ``LEVELS`` (the studies' sizes).
+    seed : int
+        Seed of the benchmark and the splits.
+    cache_dir : path or None
+        Cache folder (None: the default one).
+    n_jobs : int
+        Workers for data, descriptors and the studies' units.
+    progress : bool
+        ``tqdm.auto`` bars.
+
+    Returns
+    -------
+    dict
+        ``reproduce_section``'s studies and ``_meta`` (``level``, ``seed``, ``n_frames``).
+
+    Raises
+    ------
+    ValueError
+        An unknown level.
+    """
+    from .. import reproduce
+    from .common import benchmark_dataset, benchmark_features
+
+    if level not in reproduce.LEVELS or level not in LEVELS:
+        raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
+    ds = benchmark_dataset(reproduce.LEVELS[level]["n_frames"], seed, cache_dir=cache_dir, n_jobs=n_jobs,
+                           progress=progress)
+    H = benchmark_features(ds, "radial", n_jobs=n_jobs, progress=progress, cache_dir=cache_dir)
+    base = {"dataset": ds.key, "seed": seed, "level": level}   # as run_studies keys its sections' studies
+
+    def cached(name, manifest, run):
+        return reproduce.cached_study(name, {**base, **manifest}, run, cache_dir, {},
+                                      extra_code=(__name__.removeprefix("snakelab."),))
+    ctx = reproduce.SectionContext(level=level, seed=seed, cache_dir=cache_dir, n_jobs=n_jobs, progress=progress,
+                                   dataset=ds, H=H, E=ds.targets, cached=cached)
+    return {**reproduce_section(ctx), "_meta": {"level": level, "seed": seed, "n_frames": len(ds)}}
 
 
 def _row(results: dict, name: str) -> dict:
