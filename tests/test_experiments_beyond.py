@@ -130,3 +130,28 @@ def test_section_results_keys_its_studies_as_make_reproduce_does(small, monkeypa
         assert extra_code == ("experiments.beyond",)
     with pytest.raises(ValueError, match="level must be one of"):
         B.section_results("huge")
+
+
+def test_variants_and_curve_points_run_as_engine_units_with_the_joblib_result(small, tmp_path):
+    import json
+
+    from snakelab import engine
+
+    def same(r):   # as JSON text, without timings and the traced memory
+        return json.dumps(engine.without_timings(r), sort_keys=True, default=float).replace("peak_mib", "")
+    ds, H, E, G, _ = small
+    train, test = B.standard_split(len(ds))
+    names = ["relative + parent fed forward"]
+    eng = engine.Engine(tmp_path, n_jobs=1)
+    direct = B.variants_study(H, E, G, train, test, ds.robot, names)
+    on_engine = B.variants_study(H, E, G, train, test, ds.robot, names, engine=eng)
+    assert same(on_engine) == same(direct)
+    assert len(list((tmp_path / "units").glob("beyond-variant-*.json"))) == 1    # cached unit by unit
+    assert same(B.variants_study(H, E, G, train, test, ds.robot, names, engine=eng)) == same(direct)
+    pool, est = np.random.default_rng(0).permutation(train), ConfigurationEstimator(**B.FIXED_CASCADE)
+    curve = B.learning_curve_study(H, E, G, pool, test, [20, 40], ds.robot, estimator=est)
+    curve_units = B.learning_curve_study(H, E, G, pool, test, [20, 40], ds.robot, estimator=est, engine=eng)
+    points = [{k: v for k, v in p.items() if k != "peak_mib"} for p in curve["points"]]
+    assert same({"points": points}) == same({"points": [{k: v for k, v in p.items() if k != "peak_mib"}
+                                                        for p in curve_units["points"]]})
+    assert len(list((tmp_path / "units").glob("beyond-curve-*.json"))) == 2

@@ -21,8 +21,10 @@ as tidy JSON dicts (degrees for angles, millimetres and % of length for position
 * ``reproduce_section`` / ``reproduce_summary`` / ``reproduce_table_rows`` /
   ``reproduce_figures`` -- the section protocol of ``snakelab.reproduce``.
 
-The inner loops map module-level functions over independent units (a variant, a training
-size) with ``joblib.Parallel``, so the engine of issue 14 can distribute them.
+The expensive loops are independent units (a variant, a training size): given an
+``engine.Engine`` (``make reproduce`` passes its own) they run on it as ``variant_unit`` /
+``curve_unit``, on local workers or a dask cluster and cached one by one; without one they
+are mapped with ``joblib.Parallel``.
 
 Examples
 --------
@@ -32,6 +34,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 import tracemalloc
@@ -55,10 +58,10 @@ from ..robot import DEFAULT_COLORS_BGR, Robot
 from .common import PAPER, check_study_data, frame_splitter
 
 __all__ = ["FIXED_CASCADE", "HELDOUT_SCENE", "LEVELS", "VARIANTS", "beyond_data", "distal_study",
-           "fit_and_score", "heldout_dataset", "heldout_scene_study", "learning_curve_study",
+           "curve_unit", "fit_and_score", "heldout_dataset", "heldout_scene_study", "learning_curve_study",
            "oracle_parent_predict", "reproduce_figures", "reproduce_section", "reproduce_summary",
            "reproduce_table_rows", "running_under_test", "score_estimates", "section_results", "standard_split",
-           "twist_floor", "variants_study"]
+           "twist_floor", "variant_unit", "variants_study"]
 
 FIXED_CASCADE = MappingProxyType({"n_components": 0.95, "parent_weight": 0.3, "junction_weight": 0.3})
 """The cascade's hyperparameters at the middle of their grids: the variants' common ground."""
@@ -329,7 +332,45 @@ def _variant_unit(name, H, E, G, train, test, robot):
     return res
 
 
-def variants_study(H, E, G, train, test, robot: Robot, names=None, n_jobs: int = 1) -> dict:
+def variant_unit(*, name, H, E, G, train, test, robot) -> dict:
+    """One row of ``variants_study`` as a ``snakelab.engine`` unit (references and JSON in, JSON out).
+
+    Parameters
+    ----------
+    name : str
+        A key of ``VARIANTS``.
+    H, E, G : engine references
+        Descriptors, targets and geometry of all frames (``engine.ref``).
+    train, test : list of int
+        Frame indices.
+    robot : dict
+        ``dataclasses.asdict`` of the ``Robot`` (for the tip error).
+
+    Returns
+    -------
+    dict
+        ``fit_and_score``'s dict and ``name`` (the default's row with ``oracle``).
+    """
+    from .. import engine
+    return _variant_unit(name, engine.load(H), engine.load(E), engine.load(G), np.asarray(train, dtype=int),
+                         np.asarray(test, dtype=int), Robot(**robot))
+
+
+def _unit_data(H, E, G, robot) -> dict:
+    from .. import engine
+    return {"H": engine.ref(H), "E": engine.ref(E), "G": engine.ref(G), "robot": dataclasses.asdict(robot)}
+
+
+def _variants_plan(names, H, E, G, train, test, robot):
+    from .. import engine
+    data = _unit_data(H, E, G, robot)
+    rows = yield [engine.Unit(variant_unit, {"name": n, **data, "train": np.asarray(train).tolist(),
+                                             "test": np.asarray(test).tolist()},
+                              label="beyond-variant", cost=3.0 if n == DEFAULT_VARIANT else 1.0) for n in names]
+    return rows
+
+
+def variants_study(H, E, G, train, test, robot: Robot, names=None, n_jobs: int = 1, engine=None) -> dict:
     """Every variant of ``VARIANTS`` fitted on ``train`` and scored on ``test``.
 
     Parameters
@@ -343,7 +384,9 @@ def variants_study(H, E, G, train, test, robot: Robot, names=None, n_jobs: int =
     names : sequence of str or None
         Rows to run (default: all of ``VARIANTS``); the default's row adds the oracle row.
     n_jobs : int
-        joblib workers (one variant each).
+        joblib workers (one variant each), without ``engine``.
+    engine : snakelab.engine.Engine or None
+        Where the variants run as units (``variant_unit``), cached one by one.
 
     Returns
     -------
@@ -360,7 +403,10 @@ def variants_study(H, E, G, train, test, robot: Robot, names=None, n_jobs: int =
     unknown = [n for n in names if n not in VARIANTS]
     if unknown:
         raise ValueError(f"unknown variants {unknown}; known: {list(VARIANTS)}")
-    rows = Parallel(n_jobs=n_jobs)(delayed(_variant_unit)(n, H, E, G, train, test, robot) for n in names)
+    if engine is None:
+        rows = Parallel(n_jobs=n_jobs)(delayed(_variant_unit)(n, H, E, G, train, test, robot) for n in names)
+    else:
+        rows = engine.run_plan(_variants_plan(names, H, E, G, train, test, robot), "beyond_variants")
     out_rows = []
     for row in rows:
         oracle = row.pop("oracle", None)
@@ -548,7 +594,43 @@ def _curve_unit(n, estimator, H, E, G, pool, test, robot):
             "predict_s": res["predict_s"], "peak_mib": res["peak_mib"], "best_params": res["best_params"]}
 
 
-def learning_curve_study(H, E, G, pool, test, sizes, robot: Robot, estimator=None, n_jobs: int = 1) -> dict:
+def curve_unit(*, n, params, H, E, G, pool, test, robot) -> dict:
+    """One point of ``learning_curve_study`` as a ``snakelab.engine`` unit.
+
+    Parameters
+    ----------
+    n : int
+        Training frames (``pool[:n]``).
+    params : dict
+        ``ConfigurationEstimator`` parameters (``get_params()``).
+    H, E, G : engine references
+        Descriptors, targets and geometry of all frames.
+    pool, test : list of int
+        Training frames in the order they are added; test frames.
+    robot : dict
+        ``dataclasses.asdict`` of the ``Robot``.
+
+    Returns
+    -------
+    dict
+        One learning-curve point.
+    """
+    from .. import engine
+    return _curve_unit(int(n), ConfigurationEstimator(**params), engine.load(H), engine.load(E), engine.load(G),
+                       np.asarray(pool, dtype=int), np.asarray(test, dtype=int), Robot(**robot))
+
+
+def _curve_plan(sizes, estimator, H, E, G, pool, test, robot):
+    from .. import engine
+    data = _unit_data(H, E, G, robot)
+    points = yield [engine.Unit(curve_unit, {"n": int(n), "params": estimator.get_params(), **data,
+                                             "pool": pool.tolist(), "test": test.tolist()},
+                                label="beyond-curve", cost=float(n)) for n in sizes]
+    return points
+
+
+def learning_curve_study(H, E, G, pool, test, sizes, robot: Robot, estimator=None, n_jobs: int = 1,
+                         engine=None) -> dict:
     """Error and cost against the number of training frames, on one fixed test set.
 
     Parameters
@@ -566,7 +648,9 @@ def learning_curve_study(H, E, G, pool, test, sizes, robot: Robot, estimator=Non
     estimator : ConfigurationEstimator or None
         Default ``ConfigurationEstimator()``.
     n_jobs : int
-        joblib workers (one size each; timings then share the machine).
+        joblib workers (one size each; timings then share the machine), without ``engine``.
+    engine : snakelab.engine.Engine or None
+        Where the sizes run as units (``curve_unit``), cached one by one.
 
     Returns
     -------
@@ -589,7 +673,10 @@ def learning_curve_study(H, E, G, pool, test, sizes, robot: Robot, estimator=Non
     if max(sizes) > pool.size:
         raise ValueError(f"sizes go up to {max(sizes)} but the pool holds {pool.size} frames")
     est = ConfigurationEstimator() if estimator is None else estimator
-    points = Parallel(n_jobs=n_jobs)(delayed(_curve_unit)(n, est, H, E, G, pool, test, robot) for n in sizes)
+    if engine is None:
+        points = Parallel(n_jobs=n_jobs)(delayed(_curve_unit)(n, est, H, E, G, pool, test, robot) for n in sizes)
+    else:
+        points = engine.run_plan(_curve_plan(sizes, est, H, E, G, pool, test, robot), "beyond_learning_curve")
     return {"study": "beyond_learning_curve", "points": points, "n_test": int(test.size)}
 
 
@@ -695,11 +782,11 @@ def reproduce_section(ctx) -> dict:
     sizes = [n for n in cfg["sizes"] if n <= len(train)]
     return {
         "beyond_variants": ctx.cached("beyond_variants", {"variants": list(cfg["variants"])}, lambda: variants_study(
-            H, E, G, train, test, ds.robot, cfg["variants"], n_jobs=ctx.n_jobs)),
+            H, E, G, train, test, ds.robot, cfg["variants"], n_jobs=ctx.n_jobs, engine=ctx.engine)),
         "beyond_distal": ctx.cached("beyond_distal", {"twist_samples": cfg["twist_samples"]}, lambda: distal_study(
             ds, H, E, G, train, test, twist_samples=cfg["twist_samples"], seed=ctx.seed)),
         "beyond_learning_curve": ctx.cached("beyond_learning_curve", {"sizes": sizes}, lambda: learning_curve_study(
-            H, E, G, pool, test, sizes, ds.robot, n_jobs=1)),
+            H, E, G, pool, test, sizes, ds.robot, n_jobs=1, engine=ctx.engine)),
         "beyond_heldout": ctx.cached("beyond_heldout", {"n_train": cfg["heldout_train"], "n_test": cfg["heldout_test"],
                                                         "scene": dict(HELDOUT_SCENE)}, lambda: heldout_scene_study(
             cfg["heldout_train"], cfg["heldout_test"], cache_dir=ctx.cache_dir, n_jobs=ctx.n_jobs,
