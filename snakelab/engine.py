@@ -102,10 +102,11 @@ __all__ = ["CONNECT_TIMEOUT_S", "TIMING_KEYS", "ArrayRef", "Engine", "PeakMemory
 CONNECT_TIMEOUT_S = 10.0
 """Seconds ``connect`` waits for a dask scheduler before it gives up."""
 
-TIMING_KEYS = ("seconds", "timings", "timing", "peak_rss_mb", "units", "filter_overhead_fraction")
+TIMING_KEYS = ("seconds", "timings", "timing", "peak_rss_mb", "units", "filter_overhead_fraction", "peak_mib")
 """Result keys that hold timings or memory (besides names ending in ``_s`` or
 ``_ms_per_sample``): ``without_timings`` drops them (``timing`` and
-``filter_overhead_fraction``: the tracking study's cost of a filter step, measured)."""
+``filter_overhead_fraction``: the tracking study's cost of a filter step, measured;
+``peak_mib``: the beyond section's traced peak memory of a fit)."""
 
 _TIMING_SUFFIXES = ("_s", "_ms_per_sample")
 _PACKAGE = __name__.split(".")[0]

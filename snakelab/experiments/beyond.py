@@ -875,7 +875,7 @@ def reproduce_summary(results: dict) -> dict:
         "beyond_per_segment_geodesic_error_deg": best["per_segment_geodesic"],
         "tip_error_pct_of_length_at_50pct": best[_TIP],
         "paper_tip_error_pct_of_length_at_50pct": paper[_TIP],
-        "beyond_fit_s_at_50pct": best["fit_s"],
+        "beyond_fit_at_50pct_s": best["fit_s"],
         "learning_curve": curve,
         "heldout_median_error_deg": held["default"]["overall"],
         "heldout_per_segment_median_error_deg": held["default"]["per_segment"],
