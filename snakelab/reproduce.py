@@ -81,7 +81,7 @@ SUMMARY_KEYS = ("median_error_deg_at_10pct", "median_error_deg_at_50pct", "best_
                 "best_pca_variance", "stability_slope_pct_per_px", "stability_pd_pct_at_0_5px",
                 "stability_pd_pct_at_2px", "hog_median_error_deg", "wall_time_s")
 
-SECTIONS: tuple[str, ...] = ("tracking",)
+SECTIONS: tuple[str, ...] = ("tracking", "beyond")
 """Submodules of ``snakelab.experiments`` that add studies past the paper's to the reproduction.
 
 Each such module provides four functions (the section protocol):
@@ -459,7 +459,7 @@ def summarize(results: dict, wall_time_s: float) -> dict:
         "median_error_deg_at_50pct": float(err[i50]),
         "best_median_error_deg": float(err[best]),
         "best_training_fraction": float(fr[best]),
-        "default_pca_variance": float(ConfigurationEstimator().n_components),
+        "default_pca_variance": float(ConfigurationEstimator.paper().n_components),
         "best_median_error_deg_any_setting": float(np.nanmin(
             [err[best], pca["best_median_error_deg"], *pca["followup"]["median_error_deg"]])),
         "per_segment_median_error_deg": list(map(float, ts["per_segment_median_error_deg"][i50])),
