@@ -1472,6 +1472,7 @@ class StereoPipeline(BaseEstimator):
             pipe._check_max_novelty()
             pipe._check_stereo_check()
             pipe._segmenter_options()
+            pipe._make_estimator()  # the method
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{where}: the saved parameters fail validation: {exc}") from None
         seg = ColorSegmenter.from_fitted_state(req(manifest, "segmenter", "dict", where), arrays,

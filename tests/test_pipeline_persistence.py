@@ -214,9 +214,17 @@ def test_saving_needs_a_fitted_pipeline_and_loading_an_existing_file(tmp_path):
 def test_a_pipeline_with_the_default_estimator_keeps_none(data, tmp_path):
     frames, E, _ = data
     pipe = StereoPipeline(max_novelty=None).fit(*_pairs(frames[:30]), E[:30])
-    back = StereoPipeline.load(pipe.save(tmp_path / "p")[0])
+    npz, js = pipe.save(tmp_path / "p")
+    back = StereoPipeline.load(npz)
     assert back.estimator is None and back.max_novelty is None and back.input_model_.reference_spread == ()
     np.testing.assert_array_equal(back.predict_many(*_pairs(frames[40:])), pipe.predict_many(*_pairs(frames[40:])))
+    # the default estimator (issue 15's cascade) travels through its own state hooks
+    assert "payload" in json.loads(js.read_text())["estimator"] and back.estimator_.get_params() == \
+        pipe.estimator_.get_params()
+    paper = StereoPipeline(method="paper").fit(*_pairs(frames[:30]), E[:30])
+    again = StereoPipeline.load(paper.save(tmp_path / "q")[0])
+    assert again.method == "paper"
+    np.testing.assert_array_equal(again.predict_many(*_pairs(frames[40:])), paper.predict_many(*_pairs(frames[40:])))
 
 
 def test_a_pipeline_from_fitted_parts_saves_too(data, tmp_path):
