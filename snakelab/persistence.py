@@ -27,6 +27,29 @@ Fitted library objects are stored by their *public* state:
   same state back, so a SciPy whose state layout changed is an error, not a different
   model. ``check_restored`` compares a loaded model's outputs on stored probe inputs.
 
+The persistence protocol: a model inside another
+------------------------------------------------
+A fitted model class can be saved *inside* another saved model (an estimator inside a
+``StereoPipeline``) when it implements one of two pairs of hooks:
+
+* the state hooks (preferred): ``model.state() -> (payload, arrays)``, a JSON-serialisable
+  payload and plain arrays, and the class method ``Class.from_state(payload, arrays,
+  where) -> model``, which checks what it is given and rebuilds the model exactly (or
+  raises ``ValueError`` naming ``where``);
+* the file hooks: ``model.save(path) -> (npz_path, json_path)``, writing through
+  ``save_model``, and the class method ``Class.load(path) -> model``, reading through
+  ``load_model``.
+
+``embed_model(model, prefix)`` returns the model's payload (or its own manifest, written
+by ``save`` into a temporary folder) and its arrays renamed ``prefix + name``, for the
+container's own ``save_model``; the container's manifest keeps the class
+(``module.qualname``, a module of this package) beside them. ``restore_model(meta, arrays,
+prefix, where)`` rebuilds the model with its class's ``from_state`` (or writes the pair back
+to a temporary folder, unchanged, and calls its ``load``), so every check of that class runs.
+A new estimator class plugs in by implementing either pair; nothing here or in the container
+names it. The container's arrays digest covers the embedded model's arrays, so a tampered
+embedded model fails the container's own load first.
+
 Examples
 --------
 >>> import tempfile, pathlib
@@ -42,9 +65,11 @@ Examples
 from __future__ import annotations
 
 import hashlib
+import importlib
 import io
 import json
 import re
+import tempfile
 import uuid
 import zipfile
 from collections.abc import Mapping
@@ -57,8 +82,8 @@ from scipy.spatial import KDTree, cKDTree
 
 from ._files import atomic_write, atomic_write_text, json_default
 
-__all__ = ["FORMAT_VERSION", "arrays_digest", "check_restored", "load_model", "model_paths",
-           "rbf_restore", "rbf_state", "require", "require_array", "save_model",
+__all__ = ["FORMAT_VERSION", "arrays_digest", "check_restored", "embed_model", "load_model", "model_paths",
+           "rbf_restore", "rbf_state", "require", "require_array", "require_arrays", "restore_model", "save_model",
            "sklearn_restore", "sklearn_state", "software_versions"]
 
 FORMAT_VERSION = 2
@@ -377,6 +402,50 @@ def require_array(arrays: Mapping[str, np.ndarray], key: str, where: str, *,
     if ndim is not None and a.ndim != ndim:
         raise ValueError(f"{where}: array {key!r} must have {ndim} axes, got shape {a.shape}")
     return a
+
+
+def require_arrays(arrays: Mapping[str, np.ndarray], layout: Mapping[str, tuple], where: str,
+                   prefix: str = "") -> dict:
+    """Copies of several arrays of a loaded model, each of a required shape and dtype kind.
+
+    Parameters
+    ----------
+    arrays : mapping of str to numpy.ndarray
+        The loaded arrays (``prefix + name``).
+    layout : mapping of str to (tuple of int, str)
+        ``name -> (shape, kind)``, ``kind`` a ``numpy.dtype.kind`` (``"f"``, ``"i"``,
+        ``"u"``, ``"b"``).
+    where : str
+        The file, for the message.
+    prefix : str
+        Prepended to each name.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``name -> copy`` (without the prefix).
+
+    Raises
+    ------
+    ValueError
+        An array missing or of another shape or kind.
+
+    Examples
+    --------
+    >>> require_arrays({"m/w": np.ones((2, 3))}, {"w": ((2, 3), "f")}, "m.npz", "m/")["w"].shape
+    (2, 3)
+    >>> require_arrays({"w": np.ones(2)}, {"w": ((3,), "f")}, "m.npz")
+    Traceback (most recent call last):
+    ...
+    ValueError: m.npz: w must be f-typed of shape (3,), got float64 (2,)
+    """
+    out = {}
+    for name, (shape, kind) in layout.items():
+        a = require_array(arrays, prefix + name, where)
+        if a.shape != tuple(shape) or a.dtype.kind != kind:
+            raise ValueError(f"{where}: {name} must be {kind}-typed of shape {tuple(shape)}, got {a.dtype} {a.shape}")
+        out[name] = a.copy()
+    return out
 
 
 # ---------------------------------------------------------------- scikit-learn objects
@@ -702,3 +771,147 @@ def check_restored(actual, expected, what: str, rtol: float = 1e-9) -> None:
         raise ValueError(f"{what} predicts differently after loading (largest difference "
                          f"{diff:.3g}); the saved model cannot be restored exactly with this "
                          "software: refit it")
+
+
+# ---------------------------------------------------------------- a model inside another
+
+_CLASS_PATH = re.compile(r"^snakelab(\.[A-Za-z_][A-Za-z0-9_]*)+$")
+
+
+def _class_path(model) -> str:
+    cls = type(model)
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def _hooks(cls) -> str | None:
+    """Which persistence hooks a model class has: "state", "file" or None."""
+    if callable(getattr(cls, "state", None)) and callable(getattr(cls, "from_state", None)):
+        return "state"
+    if callable(getattr(cls, "save", None)) and callable(getattr(cls, "load", None)):
+        return "file"
+    return None
+
+
+def embed_model(model, prefix: str) -> tuple[dict, dict]:
+    """A fitted model's own saved form, to store inside another model's files.
+
+    Parameters
+    ----------
+    model : object
+        A fitted model whose class implements the persistence protocol (``state`` /
+        ``from_state``, or ``save`` / ``load``; see the module docstring), defined in a
+        module of this package.
+    prefix : str
+        Prepended to the names of its arrays (e.g. ``"estimator/"``).
+
+    Returns
+    -------
+    meta : dict
+        ``{"class": "snakelab.<module>.<Class>", "payload": {...}}`` (state hooks) or
+        ``{"class": ..., "manifest": {...}}`` (the manifest ``save`` wrote),
+        JSON-serialisable.
+    arrays : dict of str to numpy.ndarray
+        Its arrays, named ``prefix + name``.
+
+    Raises
+    ------
+    TypeError
+        A model without the protocol, or of a class outside this package.
+
+    Examples
+    --------
+    >>> from snakelab.estimation import ConfigurationEstimator
+    >>> rng = np.random.default_rng(0)
+    >>> est = ConfigurationEstimator(n_components=2).fit(rng.normal(size=(20, 4)),
+    ...                                                  rng.normal(size=(20, 3)))
+    >>> meta, arrays = embed_model(est, "estimator/")
+    >>> meta["class"], all(k.startswith("estimator/") for k in arrays)
+    ('snakelab.estimation.ConfigurationEstimator', True)
+    >>> back = restore_model(meta, arrays, "estimator/", "demo")
+    >>> bool(np.array_equal(back.predict(np.ones((1, 4))), est.predict(np.ones((1, 4)))))
+    True
+    """
+    path = _class_path(model)
+    hooks = _hooks(type(model))
+    if hooks is None:
+        raise TypeError(f"{type(model).__name__} cannot be saved inside another model: it needs "
+                        "state() and a class method from_state(payload, arrays, where), or save(path) "
+                        "and a class method load(path) (snakelab.persistence protocol)")
+    if not _CLASS_PATH.match(path):
+        raise TypeError(f"only models of snakelab's own classes can be saved inside another model, got {path}")
+    if hooks == "state":
+        payload, own = model.state()
+        return {"class": path, "payload": payload}, {prefix + k: np.asarray(v) for k, v in own.items()}
+    with tempfile.TemporaryDirectory(prefix="snakelab-embed-") as tmp:
+        npz_path, json_path = model_paths(model.save(Path(tmp) / "model")[0])
+        manifest = json.loads(json_path.read_text(encoding="utf-8"))
+        with np.load(npz_path, allow_pickle=False) as data:
+            arrays = {prefix + k: data[k] for k in data.files if k != _ID_KEY}  # the id: in the manifest
+    return {"class": path, "manifest": manifest}, arrays
+
+
+def restore_model(meta, arrays: Mapping, prefix: str, where: str):
+    """Rebuild a model stored by ``embed_model`` with its own class's ``load``.
+
+    Parameters
+    ----------
+    meta : dict
+        ``embed_model``'s first result, as read from the container's manifest.
+    arrays : mapping of str to numpy.ndarray
+        The container's arrays; those named ``prefix + ...`` are the model's.
+    prefix : str
+        As given to ``embed_model``.
+    where : str
+        Where ``meta`` is, for error messages.
+
+    Returns
+    -------
+    object
+        The model, as its class's ``load`` returns it (every check of that class passed).
+
+    Raises
+    ------
+    ValueError
+        A class path outside this package, a class that does not exist or lacks
+        ``load``, a malformed manifest, or whatever the class's ``load`` refuses.
+
+    Examples
+    --------
+    >>> restore_model({"class": "os.system", "manifest": {}}, {}, "", "demo")
+    Traceback (most recent call last):
+    ...
+    ValueError: demo: 'os.system' is not a class of snakelab; refusing to load it
+    """
+    path = require(meta, "class", "str", where)
+    if not _CLASS_PATH.match(path):
+        raise ValueError(f"{where}: {path!r} is not a class of snakelab; refusing to load it")
+    module_name, _, name = path.rpartition(".")
+    try:
+        cls = getattr(importlib.import_module(module_name), name)
+    except (ImportError, AttributeError):
+        raise ValueError(f"{where}: this snakelab has no class {path} (saved by another version?)") from None
+    hooks = _hooks(cls) if isinstance(cls, type) else None
+    own = {k[len(prefix):]: np.asarray(v) for k, v in arrays.items() if k.startswith(prefix)}
+    if "payload" in meta:
+        if hooks != "state":
+            raise ValueError(f"{where}: {path} has no from_state(payload, arrays, where) to rebuild it with")
+        try:
+            return cls.from_state(require(meta, "payload", "dict", where), own, "its state")
+        except ValueError as exc:
+            raise ValueError(f"{where}: the embedded {name} cannot be restored: {exc}") from None
+    manifest = require(meta, "manifest", "dict", where)
+    if hooks is None or not callable(getattr(cls, "load", None)):
+        raise ValueError(f"{where}: {path} is not a model class with load(path)")
+    uid = require(manifest, "id", "str", where)
+    buffer = io.BytesIO()
+    np.savez(buffer, **{_ID_KEY: np.array(uid)}, **own)
+    text = json.dumps(manifest, indent=1, allow_nan=False)
+    with tempfile.TemporaryDirectory(prefix="snakelab-embed-") as tmp:
+        npz_path, json_path = model_paths(Path(tmp) / "model")
+        npz_path.write_bytes(buffer.getvalue())
+        json_path.write_text(text, encoding="utf-8")
+        try:
+            return cls.load(npz_path)
+        except (ValueError, FileNotFoundError) as exc:
+            message = str(exc).replace(str(json_path), "its manifest").replace(str(npz_path), "its arrays")
+            raise ValueError(f"{where}: the embedded {name} cannot be restored: {message}") from None

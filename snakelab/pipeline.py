@@ -43,6 +43,8 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
+from types import MappingProxyType
 
 import cv2
 import numpy as np
@@ -52,13 +54,16 @@ from sklearn.utils.validation import check_is_fitted
 from tqdm.auto import tqdm
 
 from . import descriptors as _desc
+from . import persistence
 from ._checks import as_float_array, check_int_range, check_number_range, check_pixel_box
 from .estimation import ConfigurationEstimator
 from .geometry import stereo_geometry
 from .metrics import error_summary
 from .segmentation import ColorSegmenter, SuspiciousInputWarning, check_image, make_segmenter
 
-__all__ = ["METHODS", "ON_SUSPICIOUS_INPUT", "InputModel", "StereoPipeline", "SuspiciousInputWarning"]
+__all__ = ["DEFAULT_MAX_NOVELTY", "METHODS", "NOVELTY_NEIGHBORS", "ON_SUSPICIOUS_INPUT",
+           "PAPER_SEGMENTATION", "ROBUST_SEGMENTATION", "ROW_MARGIN_PX",
+           "InputModel", "StereoPipeline", "SuspiciousInputWarning"]
 
 METHODS = ("cascade", "paper")
 """Estimators ``StereoPipeline(method=...)`` builds: ``ConfigurationEstimator()`` (the
@@ -84,6 +89,22 @@ below ``-0.2``."""
 
 MIN_BATCH = 5
 """Frames with evidence needed for the batch-level left/right test."""
+
+DEFAULT_MAX_NOVELTY = 2.0
+"""``StereoPipeline(max_novelty=...)`` by default (see ``InputModel.max_novelty``)."""
+
+ROBUST_SEGMENTATION = MappingProxyType({"max_pixel_distance": 30.0, "connected_gap": 0,
+                                         "morphology": "open-close"})
+"""The segmenter options ``StereoPipeline`` adds under its ``segmenter_options`` (read-only):
+the colour gate, the robot's own blob and a 3 x 3 opening and closing of each mask
+(``segmentation.ColorSegmenter``), which keep a background object of another colour, or of
+a marker's colour but apart from the robot, and one-pixel slivers of anti-aliasing out of
+the segments' masks. Give ``segmenter_options=dict(PAPER_SEGMENTATION)`` for the paper's
+whole-frame labelling."""
+
+PAPER_SEGMENTATION = MappingProxyType({k: None for k in ROBUST_SEGMENTATION})
+"""``segmenter_options`` that switch ``ROBUST_SEGMENTATION`` off: the paper's labelling (every
+pixel takes its nearest K-means cluster, nothing is removed), read-only."""
 
 
 def _as_image_list(images, name: str) -> list[np.ndarray]:
@@ -170,9 +191,28 @@ class InputModel:
         where every training frame agreed (0: no consistent sign, e.g. verged cameras).
     references : tuple of numpy.ndarray
         Per segment, the finite training descriptors ``(m_k, 2 n_bins)`` (for the
-        left/right order test; empty when the training views are too alike for it).
+        left/right order test and the novelty check).
     n_frames : int
         Training frames.
+    order_test : bool
+        The left/right order test is on (off when the training views are too alike for it).
+    reference_spread : tuple of numpy.ndarray
+        Per segment, each training descriptor's mean distance to its ``NOVELTY_NEIGHBORS``
+        nearest other training descriptors ``(m_k,)`` (the local density of the training
+        set; empty when the novelty check is off).
+    max_novelty : float or None
+        The novelty check (a local outlier factor): a new descriptor whose mean distance
+        to its ``NOVELTY_NEIGHBORS`` nearest training descriptors exceeds ``max_novelty``
+        times their own ``reference_spread`` is unlike anything the estimator was trained
+        on (a distractor merged into the segment's mask, a heavy occlusion) and its row is
+        made NaN rather than estimated. None: off.
+    row_tolerance : numpy.ndarray, shape (n_seg, 2), or None
+        The stereo row check: per segment, the largest difference [px] accepted between
+        the left and the right camera's topmost and bottommost edge rows. The cameras sit
+        side by side, so a segment spans nearly the same rows in both views; a distractor
+        merged into its mask in one view only stretches it there. Learned as twice the 99th
+        percentile of the training frames' differences plus ``ROW_MARGIN_PX``; inf (or
+        None): off.
 
     Examples
     --------
@@ -189,6 +229,10 @@ class InputModel:
     disparity_sign: np.ndarray
     references: tuple
     n_frames: int
+    order_test: bool = True
+    reference_spread: tuple = ()
+    max_novelty: float | None = None
+    row_tolerance: np.ndarray | None = None
 
     @property
     def n_segments(self) -> int:
@@ -213,12 +257,97 @@ class InputModel:
         return cls(np.zeros((2, n)), np.full((2, 2), np.nan), np.full(2, np.nan),
                    np.zeros(max(n - 1, 0), bool), np.full((2, max(n - 1, 0)), np.inf),
                    np.zeros(n, int),
-                   tuple(np.empty((0, 0)) for _ in range(n)), 0)
+                   tuple(np.empty((0, 0)) for _ in range(n)), 0, False, (), None, np.full((n, 2), np.inf))
+
+    # ------------------------------------------------------------------ saved state
+    _ARRAYS = MappingProxyType({"min_area": "f", "base_point": "f", "base_tolerance": "f", "adjacent": "b",
+                                "gap_tolerance": "f", "disparity_sign": "i"})
+
+    def state(self, prefix: str = "") -> tuple[dict, dict]:
+        """The model as JSON and arrays, for ``StereoPipeline.save``.
+
+        Parameters
+        ----------
+        prefix : str
+            Prepended to the names of the arrays.
+
+        Returns
+        -------
+        meta : dict
+            ``n_frames``, ``order_test``, ``max_novelty``, ``n_segments``.
+        arrays : dict of str to numpy.ndarray
+            Every array field; ``references/<k>`` and ``spread/<k>`` per segment.
+
+        Examples
+        --------
+        >>> meta, arrays = InputModel.off(2).state()
+        >>> back = InputModel.from_state(meta, arrays, "demo")
+        >>> back.adjacent.tolist(), back.max_novelty
+        ([False], None)
+        """
+        arrays = {prefix + k: np.asarray(getattr(self, k)) for k in self._ARRAYS}
+        for k, ref in enumerate(self.references):
+            arrays[f"{prefix}references/{k}"] = np.asarray(ref, dtype=float)
+        for k, spread in enumerate(self.reference_spread):
+            arrays[f"{prefix}spread/{k}"] = np.asarray(spread, dtype=float)
+        arrays[prefix + "row_tolerance"] = self._row_tolerance
+        meta = {"n_frames": int(self.n_frames), "order_test": bool(self.order_test),
+                "max_novelty": self.max_novelty, "n_segments": self.n_segments,
+                "n_spread": len(self.reference_spread)}
+        return meta, arrays
+
+    @classmethod
+    def from_state(cls, meta, arrays, where: str, prefix: str = "") -> InputModel:
+        """The model saved by ``state``, with every array's shape checked.
+
+        Parameters
+        ----------
+        meta : dict
+            ``state``'s first result, as read from a manifest.
+        arrays : mapping of str to numpy.ndarray
+            The arrays (``prefix + name``).
+        where : str
+            Where ``meta`` is, for error messages.
+        prefix : str
+            As given to ``state``.
+
+        Returns
+        -------
+        InputModel
+            The model.
+
+        Raises
+        ------
+        ValueError
+            Missing fields or arrays of the wrong shape or type.
+        """
+        req = persistence.require
+        n = req(meta, "n_segments", "int", where)
+        n_spread = req(meta, "n_spread", "int", where)
+        if n < 1 or n_spread not in (0, n):
+            raise ValueError(f"{where}: n_segments {n} / n_spread {n_spread} are not a model's")
+        shapes = {"min_area": (2, n), "base_point": (2, 2), "base_tolerance": (2,), "adjacent": (n - 1,),
+                  "gap_tolerance": (2, n - 1), "disparity_sign": (n,)}
+        fields = persistence.require_arrays(arrays, {k: (shapes[k], kind) for k, kind in cls._ARRAYS.items()},
+                                            where, prefix)
+        refs = tuple(persistence.require_array(arrays, f"{prefix}references/{k}", where, ndim=2).copy()
+                     for k in range(n))
+        spread = tuple(persistence.require_array(arrays, f"{prefix}spread/{k}", where, ndim=1).copy()
+                       for k in range(n_spread))
+        if any(len(sp) not in (0, len(r)) for sp, r in zip(spread, refs, strict=False)):
+            raise ValueError(f"{where}: the reference spreads do not match the references")
+        rows = persistence.require_arrays(arrays, {"row_tolerance": ((n, 2), "f")}, where, prefix)["row_tolerance"]
+        if np.any(np.isnan(rows)) or np.any(rows < 0):
+            raise ValueError(f"{where}: row_tolerance must be non-negative")
+        return cls(**fields, references=refs, n_frames=req(meta, "n_frames", "int", where),
+                   order_test=req(meta, "order_test", "bool", where), reference_spread=spread,
+                   max_novelty=req(meta, "max_novelty", "float_or_none", where), row_tolerance=rows)
 
     # ------------------------------------------------------------------ learning
     @classmethod
     def learn(cls, descriptions, image_size, min_area_fraction: float = 0.2,
-              min_points: int = 1) -> tuple[InputModel, np.ndarray, list[str]]:
+              min_points: int = 1, max_novelty: float | None = None, stereo_rows: bool = True
+              ) -> tuple[InputModel, np.ndarray, list[str]]:
         """Learn the model from the training frames' descriptions.
 
         Parameters
@@ -232,6 +361,10 @@ class InputModel:
             fragment (not visible).
         min_points : int
             Fewest edge points for a camera to see a segment.
+        max_novelty : float or None
+            Factor of the novelty check (see ``max_novelty`` above); None: no check.
+        stereo_rows : bool
+            Learn the stereo row check (``row_tolerance``); False: off.
 
         Returns
         -------
@@ -323,11 +456,19 @@ class InputModel:
                     sign[k] = s
         visible = np.all(np.isfinite(H), axis=-1)
         references = tuple(H[visible[:, k], k] for k in range(n_seg))
-        if not _order_test_works(H, visible):
-            references = tuple(np.empty((0, H.shape[2])) for _ in range(n_seg))
+        order_test = _order_test_works(H, visible)
+        spread = () if max_novelty is None else tuple(_spread(r) for r in references)
+        row_tol = np.full((n_seg, 2), np.inf)
+        for k in range(n_seg) if stereo_rows else ():
+            frames = np.flatnonzero(both[:, k])
+            if len(frames) >= MIN_CHECK_FRAMES:
+                dy = np.array([_row_extent(descriptions[i].left.points[k])
+                               - _row_extent(descriptions[i].right.points[k]) for i in frames])
+                row_tol[k] = 2 * np.quantile(np.abs(dy), 0.99, axis=0) + ROW_MARGIN_PX
         gap_tol = np.maximum(scale[:, :-1], scale[:, 1:]) if n_seg > 1 else np.zeros((2, 0))
         model = cls(min_area, base_point, base_tol, adjacent, np.where(adjacent, gap_tol, np.inf),
-                    sign, references, n)
+                    sign, references, n, order_test, spread,
+                    None if max_novelty is None else float(max_novelty), row_tol)
         return model, H, problems
 
     # ------------------------------------------------------------------ checking
@@ -360,6 +501,8 @@ class InputModel:
         total, used = np.zeros(n), np.zeros(n, bool)
         if n == 0:
             return total
+        if not self.order_test:
+            return np.full(n, np.nan)
         H = np.stack([d.descriptors for d in descriptions])
         for k, (ref, norms) in enumerate(zip(self.references, self._reference_norms,
                                              strict=True)):
@@ -373,6 +516,82 @@ class InputModel:
             total[rows] += np.log(np.maximum(swapped, 1e-12) / np.maximum(given, 1e-12))
             used[rows] = True
         return np.where(used, total, np.nan)
+
+    def novel(self, H) -> np.ndarray:
+        """Which descriptors are too far from every training descriptor to be trusted.
+
+        Parameters
+        ----------
+        H : numpy.ndarray, shape (n, n_seg, 2 n_bins)
+            Stereo descriptors (NaN rows: not visible).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, n_seg), bool
+            True where a finite descriptor's mean distance to its ``NOVELTY_NEIGHBORS``
+            nearest training descriptors exceeds ``max_novelty`` times their mean
+            ``reference_spread`` (all False when the check is off).
+
+        Examples
+        --------
+        >>> InputModel.off(2).novel(np.zeros((1, 2, 8))).tolist()
+        [[False, False]]
+        """
+        H = np.asarray(H, dtype=float)
+        out = np.zeros(H.shape[:2], bool)
+        if self.max_novelty is None:
+            return out
+        for k, (ref, norms, spread) in enumerate(zip(self.references, self._reference_norms,
+                                                     self.reference_spread, strict=True)):
+            rows = np.flatnonzero(np.all(np.isfinite(H[:, k]), axis=1))
+            if len(ref) <= NOVELTY_NEIGHBORS or len(rows) == 0:
+                continue
+            q = H[rows, k]
+            d2 = np.einsum("ij,ij->i", q, q)[:, None] + norms[None] - 2.0 * (q @ ref.T)
+            idx = np.argpartition(d2, NOVELTY_NEIGHBORS - 1, axis=1)[:, :NOVELTY_NEIGHBORS]
+            dist = np.sqrt(np.maximum(np.take_along_axis(d2, idx, axis=1), 0.0)).mean(axis=1)
+            out[rows, k] = dist > self.max_novelty * np.maximum(spread[idx].mean(axis=1), 1e-12)
+        return out
+
+    @property
+    def _row_tolerance(self) -> np.ndarray:
+        n = self.n_segments
+        return np.full((n, 2), np.inf) if self.row_tolerance is None else np.asarray(self.row_tolerance, float)
+
+    def row_mismatch(self, descriptions) -> np.ndarray:
+        """Which segments span rows in the two cameras too different to be one object.
+
+        Parameters
+        ----------
+        descriptions : sequence of snakelab.descriptors.StereoDescription
+            The frames.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, n_seg), bool
+            True where a segment with a descriptor has its topmost or bottommost edge row
+            in the left view more than ``row_tolerance`` from the right view's (all False
+            when the check is off).
+
+        Examples
+        --------
+        >>> from snakelab.descriptors import StereoDescription
+        >>> from snakelab.segmentation import SegmentEdges
+        >>> model = InputModel.off(1)
+        >>> e = SegmentEdges((np.array([[1, 0], [1, 9]]),), np.array([5]))
+        >>> d = StereoDescription(np.zeros((1, 8)), e, e)
+        >>> model.row_mismatch([d]).tolist()
+        [[False]]
+        """
+        tol = self._row_tolerance
+        out = np.zeros((len(descriptions), len(tol)), bool)
+        if not np.isfinite(tol).any():
+            return out
+        for i, d in enumerate(descriptions):
+            for k in np.flatnonzero(d.visible & np.isfinite(tol).any(axis=1)):
+                dy = np.abs(_row_extent(d.left.points[k]) - _row_extent(d.right.points[k]))
+                out[i, k] = bool(np.any(dy > tol[k]))
+        return out
 
     def check(self, descriptions) -> list[str]:
         """What in these frames contradicts the training frames.
@@ -453,6 +672,26 @@ class InputModel:
         return problems
 
 
+NOVELTY_NEIGHBORS = 3
+"""Nearest training descriptors the novelty check averages over (see ``InputModel``)."""
+
+ROW_MARGIN_PX = 4.0
+"""Pixels added to the stereo row check's learned tolerance (``InputModel.row_tolerance``)."""
+
+
+def _row_extent(points: np.ndarray) -> np.ndarray:
+    """Topmost and bottommost row [px] of a segment's edge points (NaN if none)."""
+    return np.array([points[:, 1].min(), points[:, 1].max()], float) if len(points) else np.full(2, np.nan)
+
+
+def _spread(ref: np.ndarray) -> np.ndarray:
+    """Each row's mean distance to its ``NOVELTY_NEIGHBORS`` nearest other rows (empty if too few)."""
+    if len(ref) <= NOVELTY_NEIGHBORS:
+        return np.empty(0)
+    nn = NearestNeighbors(n_neighbors=NOVELTY_NEIGHBORS).fit(ref)
+    return nn.kneighbors(return_distance=True)[0].mean(axis=1)  # excludes each row itself
+
+
 def _order_test_works(H: np.ndarray, visible: np.ndarray) -> bool:
     """Do the training descriptors tell the camera order apart? (leave-one-out evidence)
 
@@ -493,7 +732,9 @@ class StereoPipeline(BaseEstimator):
         K-means clusters of the segmenter (None: its default, ``n_seg + 2``).
     segmenter_options : dict or None
         Further ``ColorSegmenter`` arguments (``morphology``, ``max_color_distance``,
-        ``n_init``, ``random_state``, ``segment_clusters`` for the paper's manual choice...).
+        ``n_init``, ``random_state``, ``segment_clusters`` for the paper's manual choice...),
+        laid over ``ROBUST_SEGMENTATION`` (``dict(PAPER_SEGMENTATION)``: the paper's
+        whole-frame labelling).
     n_bins : int
         Bins per camera of the radial descriptor (120 in the paper), in ``[2, 3600]``.
     sigma : float
@@ -529,6 +770,15 @@ class StereoPipeline(BaseEstimator):
         ``SuspiciousInputWarning``, ``ValueError``, or nothing.
     progress : bool
         Show a tqdm bar while describing the training frames.
+    max_novelty : float or None
+        The novelty check (``InputModel.max_novelty``), in ``(0, 1000]``: a segment's
+        descriptor farther from the training descriptors than this factor times their
+        own neighbour distances is NaN, not estimated (default ``DEFAULT_MAX_NOVELTY``).
+        None: off.
+    stereo_check : bool
+        The stereo row check (``InputModel.row_tolerance``): a segment whose top or bottom
+        edge row differs between the cameras more than in training is NaN (a distractor
+        merged into its mask in one view). False: off.
 
     Attributes
     ----------
@@ -568,7 +818,8 @@ class StereoPipeline(BaseEstimator):
     def __init__(self, segment_colors=None, n_clusters=None, segmenter_options=None,
                  n_bins=_desc.DEFAULT_N_BINS, sigma=_desc.DEFAULT_SIGMA, normalize=False,
                  min_points=1, min_area_fraction=0.2, estimator=None, fit_frame=0, roi=None,
-                 roi_margin=16, on_suspicious_input="warn", progress=False, method="cascade"):
+                 roi_margin=16, on_suspicious_input="warn", progress=False,
+                 max_novelty=DEFAULT_MAX_NOVELTY, stereo_check=True, method="cascade"):
         self.segment_colors = segment_colors
         self.n_clusters = n_clusters
         self.segmenter_options = segmenter_options
@@ -583,6 +834,8 @@ class StereoPipeline(BaseEstimator):
         self.roi_margin = roi_margin
         self.on_suspicious_input = on_suspicious_input
         self.progress = progress
+        self.max_novelty = max_novelty
+        self.stereo_check = stereo_check
         self.method = method
 
     # ------------------------------------------------------------------ pieces
@@ -617,6 +870,34 @@ class StereoPipeline(BaseEstimator):
             raise ValueError(f"on_suspicious_input must be one of {ON_SUSPICIOUS_INPUT}, got "
                              f"{self.on_suspicious_input!r}")
         return self.on_suspicious_input
+
+    def _check_max_novelty(self) -> float | None:
+        if self.max_novelty is None:
+            return None
+        return check_number_range(self.max_novelty, "max_novelty", 0.0, 1000.0,
+                                  "(factor of the training distances), or None", low_open=True)
+
+    def _check_stereo_check(self) -> bool:
+        if not isinstance(self.stereo_check, (bool, np.bool_)):
+            raise TypeError(f"stereo_check must be True or False, got {self.stereo_check!r}")
+        return bool(self.stereo_check)
+
+    def _segmenter_options(self) -> dict:
+        """``ROBUST_SEGMENTATION`` under the given ``segmenter_options`` (which win)."""
+        opts = self.segmenter_options
+        if opts is not None and not isinstance(opts, dict):
+            raise TypeError(f"segmenter_options must be a dict or None, got {type(opts).__name__}")
+        return {**ROBUST_SEGMENTATION, **(opts or {})}
+
+    def _trusted(self, descriptions) -> np.ndarray:
+        """The descriptors of a batch, ``(n, n_seg, 2 n_bins)``, NaN where not visible, novel or
+        failing the stereo row check."""
+        H = np.stack([d.descriptors for d in descriptions])
+        novel = self.input_model_.novel(H) | self.input_model_.row_mismatch(descriptions)
+        if novel.any():
+            H = H.copy()
+            H[novel] = np.nan
+        return H
 
     def _report(self, problems, when: str) -> None:
         """Warn about (or refuse) a suspicious input, as ``on_suspicious_input`` says."""
@@ -704,7 +985,7 @@ class StereoPipeline(BaseEstimator):
             On bad images.
         """
         check_is_fitted(self, "segmenter_")
-        return self._describe_fitted([left], [right], False)[0].descriptors
+        return self._trusted(self._describe_fitted([left], [right], False))[0]
 
     def descriptors_many(self, lefts, rights, progress=None) -> np.ndarray:
         """Stereo descriptors of a batch of pairs.
@@ -732,12 +1013,13 @@ class StereoPipeline(BaseEstimator):
         d = self._describe_fitted(lefts, rights, progress)
         if not d:
             return np.empty((0, self.n_segments_, 2 * self.n_bins))
-        return np.stack([x.descriptors for x in d])
+        return self._trusted(d)
 
     @classmethod
     def from_fitted(cls, segmenter: ColorSegmenter, estimator: ConfigurationEstimator,
                     roi=None, *, lefts=None, rights=None, min_area_fraction=0.2,
-                    on_suspicious_input="warn", **descriptor_options) -> StereoPipeline:
+                    on_suspicious_input="warn", max_novelty=DEFAULT_MAX_NOVELTY, stereo_check=True,
+                    **descriptor_options) -> StereoPipeline:
         """A ready pipeline from an already fitted segmenter and estimator.
 
         For estimators trained on cached descriptors (``snakelab.features``): pass the
@@ -763,6 +1045,10 @@ class StereoPipeline(BaseEstimator):
         on_suspicious_input : {"warn", "raise", "ignore"}
             When a frame contradicts the training images: ``SuspiciousInputWarning``,
             ``ValueError``, or nothing.
+        max_novelty : float or None
+            As for ``StereoPipeline``; unused without training images.
+        stereo_check : bool
+            As for ``StereoPipeline``; unused without training images.
         **descriptor_options
             ``n_bins``, ``sigma``, ``normalize``, ``min_points``.
 
@@ -794,10 +1080,12 @@ class StereoPipeline(BaseEstimator):
         pipe = cls(segment_colors=segmenter.segment_colors, n_clusters=segmenter.n_clusters,
                    estimator=estimator, roi=None if roi is None else roi_,
                    min_area_fraction=min_area_fraction,
-                   on_suspicious_input=on_suspicious_input, **descriptor_options)
+                   on_suspicious_input=on_suspicious_input, max_novelty=max_novelty,
+                   stereo_check=stereo_check, **descriptor_options)
         opts = pipe._descriptor_options()
         fraction = pipe._check_min_area_fraction()
         pipe._check_on_suspicious()
+        pipe._check_stereo_check()
         if estimator.n_features_in_ != 2 * opts["n_bins"]:
             raise ValueError(f"the estimator expects {estimator.n_features_in_} features, the "
                              f"descriptor gives 2 * n_bins = {2 * opts['n_bins']}")
@@ -811,7 +1099,8 @@ class StereoPipeline(BaseEstimator):
             if not descs:
                 raise ValueError("lefts and rights must hold at least one training image each")
             model, _, problems = InputModel.learn(descs, image_size, fraction,
-                                                  opts["min_points"])
+                                                  opts["min_points"], pipe._check_max_novelty(),
+                                                  pipe._check_stereo_check())
             pipe._report(problems, "in the training images")
         pipe.segmenter_ = segmenter
         pipe.estimator_ = estimator
@@ -882,7 +1171,7 @@ class StereoPipeline(BaseEstimator):
         est = self._make_estimator()
         first = check_image(lefts[fit_frame], "lefts[fit_frame]")
         image_size = (first.shape[1], first.shape[0])
-        seg = make_segmenter(n_seg, self.segment_colors, self.n_clusters, self.segmenter_options)
+        seg = make_segmenter(n_seg, self.segment_colors, self.n_clusters, self._segmenter_options())
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             seg.fit(first)
@@ -901,7 +1190,8 @@ class StereoPipeline(BaseEstimator):
             roi = self._check_roi(self.roi, image_size)
         descs = self._describe_pairs(lefts, rights, segmenter=seg, image_size=image_size, roi=roi,
                                      min_area=0, opts=opts, progress=self.progress)
-        model, H, problems = InputModel.learn(descs, image_size, fraction, opts["min_points"])
+        model, H, problems = InputModel.learn(descs, image_size, fraction, opts["min_points"],
+                                              self._check_max_novelty(), self._check_stereo_check())
         self._report(problems, "in the training frames")
         est.fit(H, E, geometry=self._geometry(descs, H))
         # every learned attribute is set together, after the last step that can raise
@@ -945,7 +1235,8 @@ class StereoPipeline(BaseEstimator):
         if self._check_on_suspicious() != "ignore":
             self._report([p.replace("frame(s) [0]: ", "") for p in self.input_model_.check(d)],
                          "in this stereo pair")
-        return self.estimator_.predict(d[0].descriptors[None], geometry=self._geometry(d))[0]
+        H = self._trusted(d)
+        return self.estimator_.predict(H, geometry=self._geometry(d, H))[0]
 
     def predict_many(self, lefts, rights, progress=None) -> np.ndarray:
         """ZYX Euler angles of every segment in a batch of stereo pairs.
@@ -980,7 +1271,8 @@ class StereoPipeline(BaseEstimator):
             return np.empty((0, self.n_segments_, 3))
         if self._check_on_suspicious() != "ignore":
             self._report(self.input_model_.check(d), f"in {len(d)} stereo pairs")
-        return self.estimator_.predict(np.stack([x.descriptors for x in d]), geometry=self._geometry(d))
+        H = self._trusted(d)
+        return self.estimator_.predict(H, geometry=self._geometry(d, H))
 
     def track(self, lefts, rights, tracker, progress=None, candidates=None) -> np.ndarray:
         """Filtered ZYX Euler angles of a stereo sequence: ``predict_many``, then a tracker.
@@ -1037,8 +1329,8 @@ class StereoPipeline(BaseEstimator):
             return np.empty((0, self.n_segments_, 3))
         if self._check_on_suspicious() != "ignore":
             self._report(self.input_model_.check(d), f"in {len(d)} stereo pairs")
-        H = np.stack([x.descriptors for x in d])
-        return tracker.run(self.estimator_.predict(H, geometry=self._geometry(d)), candidates.candidates(H))
+        H = self._trusted(d)  # the novelty and row checks as in predict_many (issue 11)
+        return tracker.run(self.estimator_.predict(H, geometry=self._geometry(d, H)), candidates.candidates(H))
 
     def score(self, lefts, rights, E) -> float:
         """Negative overall median rotational error [deg] (higher is better).
@@ -1073,3 +1365,149 @@ class StereoPipeline(BaseEstimator):
             ``snakelab.metrics.error_summary`` (degrees).
         """
         return error_summary(self.predict_many(lefts, rights), as_float_array(E, "E"))
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path) -> tuple[Path, Path]:
+        """Write the fitted pipeline as ``<path>.npz`` (arrays) + ``<path>.json`` (manifest).
+
+        No pickle (``snakelab.persistence``): the parameters and fitted scalars as JSON;
+        the segmenter's label tables and cluster centres (``ColorSegmenter.fitted_state``),
+        the input model's thresholds and training descriptors (``InputModel.state``) and
+        the estimator, through its own ``save`` (``persistence.embed_model``: any
+        estimator class with the persistence protocol), as arrays. Both files are written
+        as one unit, with the format version and a digest of every array.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            With or without the ``.npz`` / ``.json`` suffix; folders are created.
+
+        Returns
+        -------
+        tuple of pathlib.Path
+            ``(npz_path, json_path)``.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+        TypeError, ValueError
+            A parameter JSON cannot hold, or an estimator without ``save``/``load``.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> from snakelab.camera import StereoRig
+        >>> from snakelab.dataset import sample_workspace
+        >>> from snakelab.render import render_stereo
+        >>> from snakelab.robot import Robot
+        >>> robot = Robot()
+        >>> configs = sample_workspace(30, np.random.default_rng(1))
+        >>> frames = render_stereo(robot, StereoRig.default(), configs, rng=1)
+        >>> pipe = StereoPipeline(estimator=ConfigurationEstimator(n_components=5)).fit(
+        ...     [f.left for f in frames[:25]], [f.right for f in frames[:25]],
+        ...     robot.euler_targets(configs[:25]))
+        >>> npz, js = pipe.save(pathlib.Path(tempfile.mkdtemp()) / "pipeline")
+        >>> back = StereoPipeline.load(npz)
+        >>> f = frames[27]
+        >>> bool(np.array_equal(back.predict(f.left, f.right), pipe.predict(f.left, f.right),
+        ...                     equal_nan=True))
+        True
+        """
+        check_is_fitted(self, "estimator_")
+        params = self.get_params(deep=False)
+        given = params.pop("estimator")
+        seg_meta, arrays = self.segmenter_.fitted_state("segmenter/")
+        model_meta, model_arrays = self.input_model_.state("input_model/")
+        est_meta, est_arrays = persistence.embed_model(self.estimator_, "estimator/")
+        fitted = {"n_segments_": int(self.n_segments_), "image_size_": list(self.image_size_),
+                  "roi_": [int(v) for v in self.roi_]}
+        for name in ("n_train_frames_", "n_invisible_train_"):
+            if hasattr(self, name):
+                fitted[name] = int(getattr(self, name))
+        payload = {"params": params, "estimator_given": given is not None, "fitted": fitted,
+                   "segmenter": seg_meta, "input_model": model_meta, "estimator": est_meta}
+        return persistence.save_model(path, _KIND, payload, {**arrays, **model_arrays, **est_arrays})
+
+    @classmethod
+    def load(cls, path) -> StereoPipeline:
+        """Rebuild a pipeline written by ``save``; it predicts exactly as the saved one did.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            As given to ``save`` (with or without the suffix).
+
+        Returns
+        -------
+        StereoPipeline
+            Fitted. Its ``estimator`` parameter is an unfitted copy of the fitted
+            estimator (None if it was None).
+
+        Raises
+        ------
+        FileNotFoundError
+            No manifest or arrays file.
+        ValueError
+            The two files do not belong together or were modified, another format or
+            format version, a manifest field missing or of the wrong type, parameters
+            that fail validation, or parts that contradict each other.
+
+        Examples
+        --------
+        >>> StereoPipeline.load("/nonexistent/pipeline")
+        Traceback (most recent call last):
+        ...
+        FileNotFoundError: no StereoPipeline manifest at /nonexistent/pipeline.json
+        """
+        manifest, arrays = persistence.load_model(path, _KIND)
+        where = manifest["json_path"]
+        req = persistence.require
+        params = req(manifest, "params", "dict", where)
+        try:
+            pipe = cls(**params)
+            pipe._descriptor_options()
+            pipe._check_min_area_fraction()
+            pipe._check_on_suspicious()
+            pipe._check_max_novelty()
+            pipe._check_stereo_check()
+            pipe._segmenter_options()
+            pipe._make_estimator()  # the method
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{where}: the saved parameters fail validation: {exc}") from None
+        seg = ColorSegmenter.from_fitted_state(req(manifest, "segmenter", "dict", where), arrays,
+                                               f"{where} (segmenter)", "segmenter/")
+        model = InputModel.from_state(req(manifest, "input_model", "dict", where), arrays,
+                                      f"{where} (input model)", "input_model/")
+        est = persistence.restore_model(req(manifest, "estimator", "dict", where), arrays, "estimator/",
+                                        f"{where} (estimator)")
+        fitted = req(manifest, "fitted", "dict", where)
+        n_seg = req(fitted, "n_segments_", "int", where)
+        size = tuple(req(fitted, "image_size_", "list", where))
+        roi = req(fitted, "roi_", "list", where)
+        n_bins = pipe._descriptor_options()["n_bins"]
+        if n_seg != seg.n_segments_ or n_seg != model.n_segments or size != tuple(seg.image_size_):
+            raise ValueError(f"{where}: the segmenter, the input model and the pipeline disagree on the "
+                             "number of segments or the image size")
+        if getattr(est, "n_features_in_", None) != 2 * n_bins:
+            raise ValueError(f"{where}: the estimator expects {getattr(est, 'n_features_in_', None)} "
+                             f"features, the descriptor gives 2 * n_bins = {2 * n_bins}")
+        try:
+            roi = cls._check_roi(roi, size)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+        if req(manifest, "estimator_given", "bool", where):
+            pipe.estimator = clone(est)
+        pipe.segmenter_ = seg
+        pipe.estimator_ = est
+        pipe.input_model_ = model
+        pipe.n_segments_ = n_seg
+        pipe.image_size_ = size
+        pipe.roi_ = roi
+        for name in ("n_train_frames_", "n_invisible_train_"):
+            if name in fitted:
+                setattr(pipe, name, req(fitted, name, "int", where))
+        return pipe
+
+
+_KIND = "StereoPipeline"
