@@ -3,7 +3,7 @@
 import cv2
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from snakelab import shifts
@@ -22,9 +22,12 @@ def test_shifts_leave_their_input_untouched():
 
 
 @given(st.floats(0.05, 4.0), st.integers(0, 255))
+@example(1.1, 55)  # a tie in single precision: the case CI's hypothesis found
 def test_brightness_is_a_saturated_gain(gain, value):
     out = shifts.brightness(np.full((2, 2, 3), value, np.uint8), gain)
-    assert int(out[0, 0, 0]) == min(255, int(np.rint(value * gain)))
+    # OpenCV scales in single precision and rounds half to even: 55 * 1.1 is 60.5 there, so 60
+    expected = np.rint(np.float32(value) * np.float32(gain))
+    assert int(out[0, 0, 0]) == min(255, int(expected))
 
 
 @given(st.floats(-0.9, 0.9))
