@@ -8,7 +8,9 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 from hypothesis import HealthCheck, settings  # noqa: E402
 
-# No per-example deadline: timing on a shared 2-core machine is not behaviour.
-settings.register_profile("snakelab", deadline=None, max_examples=60,
+# No per-example deadline: timing on a shared 2-core machine is not behaviour. Derandomised:
+# every run (and CI's) draws the same examples, so a result is repeatable and a found case stays
+# found; new cases are kept with @example.
+settings.register_profile("snakelab", deadline=None, max_examples=60, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("snakelab")
