@@ -97,7 +97,7 @@ def _progress(args) -> bool:
 
 def _fit(args: argparse.Namespace) -> int:
     from . import io
-    from .persistence import model_paths
+    from .legacy_persistence import model_paths
     from .pipeline import StereoPipeline
     from .segmentation import ColorSegmenter, preview_segmentation, propose_marker_colors
 

@@ -51,7 +51,7 @@ alternative ``empty="exclude"`` leaves bins with ``H_ref(i) < floor`` out of the
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 from types import MappingProxyType
@@ -67,9 +67,11 @@ from ._checks import (
     check_number_range,
     check_positive_int,
 )
+from ._registry import Registry
 from .segmentation import SegmentEdges
 
 __all__ = [
+    "DESCRIPTORS", "Descriptor", "StereoSegments", "descriptor_names", "get_descriptor", "register_descriptor",
     "DEFAULT_N_BINS", "DEFAULT_NOISE_LEVELS", "DEFAULT_SIGMA", "HOG_DEFAULTS", "HOG_LIMITS",
     "MAX_N_BINS", "MAX_NOISE_LEVELS", "MAX_TRIALS", "PAPER_STABILITY", "StereoDescription", "bin_centers",
     "bin_edges", "check_hog_options", "check_n_bins", "check_radial_options", "check_sigma",
@@ -668,16 +670,15 @@ def _check_min_area(min_area, n_seg: int) -> np.ndarray:
     return arr
 
 
-def describe_stereo(left, right, segmenter, *, region=None, min_area=0,
-                    n_bins: int = DEFAULT_N_BINS, sigma: float = DEFAULT_SIGMA,
-                    normalize: bool = False, subbin: bool = False,
-                    min_points: int = 1) -> StereoDescription:
+def describe_stereo(left, right, segmenter, *, descriptor: str = "radial", region=None, min_area=0,
+                    **options) -> StereoDescription:
     """From a stereo image pair to every segment's descriptor: the one path.
 
     ``StereoPipeline`` (fit, predict, descriptors) and ``snakelab.features`` all go
     through here: the segmenter's ``segment_edges`` in each image (optionally inside
-    ``region``), the visibility test (mask area and edge points in both cameras), then
-    ``frame_descriptors``.
+    ``region``), the visibility test (mask area in both cameras), then the registered
+    ``descriptor`` (``get_descriptor``) of the segments, which also decides a segment
+    with too few edge points not visible.
 
     Parameters
     ----------
@@ -685,25 +686,18 @@ def describe_stereo(left, right, segmenter, *, region=None, min_area=0,
         BGR images of the size the segmenter was fitted on.
     segmenter : snakelab.segmentation.ColorSegmenter
         Fitted (anything with ``segment_edges(image, region)`` returning
-        ``SegmentEdges``).
+        ``SegmentEdges``, and ``masks(image)`` for a descriptor that needs masks).
+    descriptor : str
+        A registered descriptor's name (``descriptor_names()``): ``"radial"`` (the paper's
+        radial histogram, Sec. IV-B) or ``"hog"`` (Sec. V-D), or one of your own.
     region : sequence of 4 int, optional
         ``(x0, y0, x1, y1)`` half-open: only that window of both images is labelled.
     min_area : float or array_like, shape (2, n_seg)
         Smallest mask area [px] for a camera to see a segment (row 0: left, row 1:
         right); a smaller fragment (e.g. an anti-aliased rim) counts as not visible.
-    n_bins : int
-        Angular bins per camera over 360 deg (120 in the paper), in ``[2, MAX_N_BINS]``.
-    sigma : float
-        Standard deviation of the Gaussian vote spread [bins] (0: hard binning), in
-        ``[0, n_bins / 2]``.
-    normalize : bool
-        Divide each camera's histogram by its total so it sums to 1 (default: raw counts).
-    subbin : bool
-        Centre each vote's Gaussian on the point's exact angle rather than on its bin
-        (see ``radial_histogram``).
-    min_points : int
-        Fewest edge points (``>= 1``) in each camera for a segment to be visible; with
-        fewer in either camera its row is NaN.
+    **options
+        The descriptor's options, checked by its ``check_options`` (radial: ``n_bins``,
+        ``sigma``, ``normalize``, ``subbin``, ``min_points``; see ``check_radial_options``).
 
     Returns
     -------
@@ -713,7 +707,7 @@ def describe_stereo(left, right, segmenter, *, region=None, min_area=0,
     Raises
     ------
     TypeError, ValueError
-        On bad images, region or options.
+        On bad images, region, descriptor name or options.
 
     Examples
     --------
@@ -728,8 +722,11 @@ def describe_stereo(left, right, segmenter, *, region=None, min_area=0,
     ((1, 240), [800])
     >>> bool(describe_stereo(image, image, seg, min_area=801).visible[0])
     False
+    >>> describe_stereo(image, image, seg, descriptor="hog").descriptors.shape
+    (1, 648)
     """
-    opts = check_radial_options(n_bins, sigma, normalize, subbin, min_points)
+    entry = get_descriptor(descriptor)
+    opts = entry.check_options(**options)
     el = segmenter.segment_edges(left, region)
     er = segmenter.segment_edges(right, region)
     if el.n_segments != er.n_segments:
@@ -739,7 +736,9 @@ def describe_stereo(left, right, segmenter, *, region=None, min_area=0,
     empty = np.empty((0, 2))
     pl = [p if a >= m else empty for p, a, m in zip(el.points, el.areas, area[0], strict=True)]
     pr = [p if a >= m else empty for p, a, m in zip(er.points, er.areas, area[1], strict=True)]
-    return StereoDescription(frame_descriptors(pl, pr, **opts), el, er)
+    masks = (segmenter.masks(left), segmenter.masks(right)) if entry.needs_masks else (None, None)
+    segments = StereoSegments(left, right, pl, pr, *masks)
+    return StereoDescription(entry.describe(segments, opts), el, er)
 
 
 def image_descriptors(left, right, segmenter, n_bins: int = DEFAULT_N_BINS,
@@ -794,9 +793,9 @@ def image_descriptors(left, right, segmenter, n_bins: int = DEFAULT_N_BINS,
     >>> image_descriptors(image, image, seg, n_bins=60).shape
     (1, 120)
     """
-    return describe_stereo(left, right, segmenter, region=region, min_area=min_area,
-                           n_bins=n_bins, sigma=sigma, normalize=normalize, subbin=subbin,
-                           min_points=min_points).descriptors
+    return describe_stereo(left, right, segmenter, descriptor="radial", region=region,
+                           min_area=min_area, n_bins=n_bins, sigma=sigma, normalize=normalize,
+                           subbin=subbin, min_points=min_points).descriptors
 
 
 # ---------------------------------------------------------------- HoG (Sec. V-D)
@@ -1250,3 +1249,173 @@ def descriptor_stability(points, *, rng, noise_levels=DEFAULT_NOISE_LEVELS, n_tr
         "n_empty_ref": int(np.sum(ref < floor)), "empty": empty, "floor": float(floor),
         "sigma": float(sigma), "n_bins": int(n_bins),
     }
+
+
+# ---------------------------------------------------------------- the registry
+
+@dataclass(frozen=True, eq=False)
+class StereoSegments:
+    """What a descriptor sees of one segmented stereo pair (made by ``describe_stereo``).
+
+    Parameters
+    ----------
+    left, right : numpy.ndarray, shape (H, W, 3), uint8
+        The BGR images.
+    points_left, points_right : list of numpy.ndarray, shape (m, 2)
+        Each segment's Sobel edge points ``(x, y)`` [px] in each image, proximal first;
+        empty where the segment is not visible in that camera.
+    masks_left, masks_right : numpy.ndarray, shape (n_seg, H, W), bool, or None
+        Each segment's mask, for a descriptor registered with ``needs_masks=True``
+        (None otherwise).
+
+    Examples
+    --------
+    >>> s = StereoSegments(None, None, [np.zeros((3, 2))], [np.empty((0, 2))])
+    >>> s.n_segments
+    1
+    """
+
+    left: np.ndarray
+    right: np.ndarray
+    points_left: list
+    points_right: list
+    masks_left: np.ndarray | None = None
+    masks_right: np.ndarray | None = None
+
+    @property
+    def n_segments(self) -> int:
+        """Number of segments (int)."""
+        return len(self.points_left)
+
+
+@dataclass(frozen=True)
+class Descriptor:
+    """A stereo descriptor as the pipeline, ``snakelab.features`` and the studies use it.
+
+    Parameters
+    ----------
+    name : str
+        The registry key (``StereoPipeline(descriptor=name)``, ``features.dataset_descriptors(method=name)``).
+    label : str
+        Its name in tables and figures.
+    check_options : callable
+        ``check_options(**options) -> dict``: every option checked (errors name the option and
+        its range), defaults filled in; the dict is what ``length`` and ``describe`` receive.
+    length : callable
+        ``length(options) -> int``: the length of one segment's stereo descriptor.
+    describe : callable
+        ``describe(segments: StereoSegments, options) -> numpy.ndarray`` of shape
+        ``(n_seg, length)``, a NaN row for a segment it cannot describe (not visible).
+    needs_masks : bool
+        Whether ``describe`` reads the segments' masks (else only their edge points).
+
+    Examples
+    --------
+    >>> get_descriptor("radial").length(check_radial_options(n_bins=60))
+    120
+    """
+
+    name: str
+    label: str
+    check_options: Callable[..., dict]
+    length: Callable[[dict], int]
+    describe: Callable[[StereoSegments, dict], np.ndarray]
+    needs_masks: bool = False
+
+
+DESCRIPTORS = Registry("descriptor", "descriptor")
+"""The registered descriptors (``register_descriptor``, ``get_descriptor``, ``descriptor_names``)."""
+
+
+def register_descriptor(descriptor: Descriptor, *, replace: bool = False) -> Descriptor:
+    """Add a descriptor to the registry the pipeline, the features cache and the studies share.
+
+    Parameters
+    ----------
+    descriptor : Descriptor
+        Its ``name`` becomes the key.
+    replace : bool
+        Allow replacing a registered descriptor of the same name.
+
+    Returns
+    -------
+    Descriptor
+        ``descriptor``.
+
+    Raises
+    ------
+    TypeError
+        Not a ``Descriptor``.
+    ValueError
+        The name is taken (and ``replace`` is False) or not an identifier.
+
+    Examples
+    --------
+    >>> register_descriptor(get_descriptor("radial"))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: a descriptor named 'radial' is registered already ...
+    """
+    if not isinstance(descriptor, Descriptor):
+        raise TypeError(f"descriptor must be a snakelab.descriptors.Descriptor, got {type(descriptor).__name__}")
+    return DESCRIPTORS.add(descriptor.name, descriptor, replace=replace)
+
+
+def get_descriptor(name: str) -> Descriptor:
+    """The registered descriptor of that name.
+
+    Parameters
+    ----------
+    name : str
+        One of ``descriptor_names()``.
+
+    Returns
+    -------
+    Descriptor
+        Its record (options check, length, describe).
+
+    Raises
+    ------
+    ValueError
+        No descriptor of that name (the message lists the registered ones).
+
+    Examples
+    --------
+    >>> get_descriptor("hog").label
+    'HoG'
+    """
+    return DESCRIPTORS.get(name)
+
+
+def descriptor_names() -> tuple[str, ...]:
+    """Names of the registered descriptors, in registration order.
+
+    Returns
+    -------
+    tuple of str
+        The keys ``get_descriptor`` accepts.
+
+    Examples
+    --------
+    >>> descriptor_names()[:2]
+    ('radial', 'hog')
+    """
+    return DESCRIPTORS.names()
+
+
+def _radial_options(**options) -> dict:
+    return check_radial_options(**options)
+
+
+def _hog_options(**options) -> dict:
+    return check_hog_options(options)
+
+
+register_descriptor(Descriptor(
+    "radial", "radial histogram", _radial_options, lambda o: 2 * o["n_bins"],
+    lambda seg, o: frame_descriptors(seg.points_left, seg.points_right, **o)))
+register_descriptor(Descriptor(
+    "hog", "HoG", _hog_options,
+    lambda o: 2 * hog_length(o["window"], o["orientations"], o["pixels_per_cell"], o["cells_per_block"]),
+    lambda seg, o: frame_hog_descriptors(seg.left, seg.right, seg.masks_left, seg.masks_right, **o),
+    needs_masks=True))

@@ -32,6 +32,8 @@ True
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -43,14 +45,18 @@ from sklearn.model_selection import KFold
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_array, check_consistent_length, check_is_fitted, validate_data
 
-from . import kinematics, persistence
+from . import kinematics
+from . import legacy_persistence as persistence
 from ._checks import as_float_array, check_positive_int
+from ._registry import Registry
 from .geometry import GEOMETRY_FIELDS, junction_features
 from .metrics import median_angle_error_deg, wrap_angle
 from .partitioned_rbf import PartitionedRBF
 
 __all__ = ["CASCADE_VARIANCES", "CASCADE_WEIGHTS", "KERNELS", "PER_SEGMENT", "SCALE_INVARIANT_KERNELS",
-           "SCALINGS", "TARGETS", "AngleRegressorMixin", "ConfigurationEstimator", "SegmentModel",
+           "SCALINGS", "TARGETS", "ESTIMATORS", "AngleRegressorMixin", "ConfigurationEstimator", "EstimatorEntry",
+           "PooledRegressor", "SegmentModel", "as_frame_regressor", "estimator_entry", "estimator_names",
+           "make_estimator", "register_estimator",
            "angles_to_rotations", "check_n_components", "check_partition", "check_rbf_params",
            "fit_rbf", "make_pca", "pool_segments", "resolve_target", "segment_groups",
            "unpool_segments"]
@@ -1355,6 +1361,10 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
     ((2, 3, 5), 180)
     """
 
+    takes_frames = True
+    """Takes descriptors by frame and segment, ``(n_frames, n_seg, d)``, NaN rows allowed (the
+    frame protocol: see ``as_frame_regressor``)."""
+
     def __init__(self, n_components="cv", kernel="cubic", epsilon=None, smoothing=0.0, degree=1,
                  neighbors=None, per_segment="distal", target="auto", scaling="none",
                  cascade=True, relative=True, parent_weight="cv", junction_weight="cv",
@@ -2369,3 +2379,308 @@ class ConfigurationEstimator(AngleRegressorMixin, RegressorMixin, TransformerMix
                           n_components_=np.array([s.n_components_ for s in subs]))
             est._commit(fitted)
         return est
+
+
+# ====================================================================== any regressor, and the registry
+
+class PooledRegressor(AngleRegressorMixin, RegressorMixin, BaseEstimator):
+    """Any scikit-learn regressor as a frame regressor: segments pooled, NaN rows skipped.
+
+    The frame protocol (what ``StereoPipeline`` gives its estimator): ``fit(X, y)`` and
+    ``predict(X)`` take descriptors by frame and segment, ``X`` of shape ``(n_frames, n_seg, d)``
+    with a NaN row for a segment not visible, and angles ``y`` of shape ``(n_frames, n_seg, k)``
+    [rad]. This wrapper pools every visible segment of every frame as one sample (as the
+    paper does), fits a clone of ``regressor`` on them, and predicts NaN for a row whose
+    descriptor is not finite; the angles it returns are wrapped to ``(-pi, pi]``. 2-D ``X``
+    ``(n_samples, d)`` is one sample per row.
+
+    Parameters
+    ----------
+    regressor : scikit-learn regressor or None
+        Any estimator with ``fit(X, y)`` / ``predict(X)`` for 2-D ``X`` and multi-output
+        ``y``; None: ``KNeighborsRegressor()``.
+
+    Attributes
+    ----------
+    regressor_ : estimator
+        The fitted clone.
+    n_features_in_, n_outputs_ : int
+        Descriptor length and angles per sample.
+    n_train_, n_skipped_ : int
+        Samples used, and NaN rows skipped.
+
+    Examples
+    --------
+    >>> from sklearn.neighbors import KNeighborsRegressor
+    >>> rng = np.random.default_rng(0)
+    >>> E = rng.uniform(-0.5, 0.5, (40, 3, 3))
+    >>> H = np.tanh(E @ rng.normal(size=(3, 8)))
+    >>> H[0, 2] = np.nan
+    >>> est = PooledRegressor(KNeighborsRegressor(3)).fit(H, E)
+    >>> est.predict(H[:2]).shape, bool(np.isnan(est.predict(H[:1])[0, 2]).all()), est.n_skipped_
+    ((2, 3, 3), True, 1)
+    """
+
+    takes_frames = True
+    """Takes descriptors by frame and segment (the frame protocol)."""
+
+    def __init__(self, regressor=None):
+        self.regressor = regressor
+
+    def _rows(self, X, y=None):
+        if _ndim(X) == 3:
+            Xp, yp, _, frame_shape = _pool_frames(X, y, None, self)
+            return Xp, yp, frame_shape
+        return X, y, None
+
+    def fit(self, X, y):
+        """Fit a clone of ``regressor`` on every finite row.
+
+        Parameters
+        ----------
+        X : array_like, shape (n_frames, n_seg, d) or (n_samples, d)
+            Descriptors; NaN rows are skipped.
+        y : array_like, shape (n_frames, n_seg, k) or (n_samples, k)
+            Angles [rad], finite wherever ``X`` is.
+
+        Returns
+        -------
+        PooledRegressor
+            ``self``.
+
+        Raises
+        ------
+        ValueError
+            Shapes that do not match, or no finite row.
+        """
+        from sklearn.neighbors import KNeighborsRegressor
+
+        Xp, yp, _ = self._rows(X, y)
+        Xp, yp, fitted = self._fit_arrays(Xp, yp)
+        ok = np.all(np.isfinite(Xp), axis=1)
+        if not np.any(ok):
+            raise ValueError("fit needs at least one sample with a finite descriptor, got none")
+        model = clone(KNeighborsRegressor() if self.regressor is None else self.regressor)
+        model.fit(Xp[ok], yp[ok])
+        fitted.update(regressor_=model, n_outputs_=int(yp.shape[1]), n_train_=int(ok.sum()),
+                      n_skipped_=int((~ok).sum()))
+        self._commit(fitted)
+        return self
+
+    def predict(self, X):
+        """Angles [rad] in ``(-pi, pi]``; NaN rows where the descriptor is not finite.
+
+        Parameters
+        ----------
+        X : array_like, shape (n_frames, n_seg, d) or (n_samples, d)
+            Descriptors.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n_frames, n_seg, k)`` or ``(n_samples, k)`` (without the last axis if ``y``
+            was 1-D in ``fit``).
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+        """
+        check_is_fitted(self, "regressor_")
+        Xp, _, frame_shape = self._rows(X)
+        Xp = validate_data(self, Xp, reset=False, dtype=np.float64, ensure_all_finite="allow-nan")
+        out = np.full((Xp.shape[0], self.n_outputs_), np.nan)
+        ok = np.all(np.isfinite(Xp), axis=1)
+        if np.any(ok):
+            out[ok] = wrap_angle(np.asarray(self.regressor_.predict(Xp[ok])).reshape(int(ok.sum()), -1))
+        if not self.outputs_2d_:
+            out = out[:, 0]
+        return out if frame_shape is None else out.reshape(frame_shape + out.shape[1:])
+
+    def score(self, X, y):
+        """Negative median absolute angle error in degrees (higher is better).
+
+        Parameters
+        ----------
+        X : array_like
+            Descriptors, as for ``predict``.
+        y : array_like
+            True angles [rad], shaped like ``predict(X)``.
+
+        Returns
+        -------
+        float
+            Degrees, <= 0.
+        """
+        return self._angle_score(self.predict(X), y)
+
+
+def as_frame_regressor(estimator):
+    """``estimator`` itself if it follows the frame protocol, else it wrapped in ``PooledRegressor``.
+
+    Parameters
+    ----------
+    estimator : scikit-learn regressor
+        snakelab's estimators (``takes_frames = True``) take ``(n_frames, n_seg, d)``
+        descriptors themselves; any other regressor is pooled.
+
+    Returns
+    -------
+    estimator
+        An unfitted or fitted estimator that takes frames (not a copy when it already does).
+
+    Raises
+    ------
+    TypeError
+        ``estimator`` has no ``fit`` and ``predict``.
+
+    Examples
+    --------
+    >>> from sklearn.linear_model import Ridge
+    >>> type(as_frame_regressor(Ridge())).__name__, type(as_frame_regressor(ConfigurationEstimator())).__name__
+    ('PooledRegressor', 'ConfigurationEstimator')
+    """
+    if not (hasattr(estimator, "fit") and hasattr(estimator, "predict")):
+        raise TypeError(f"estimator must be a scikit-learn regressor (fit and predict), got "
+                        f"{type(estimator).__name__}")
+    return estimator if getattr(estimator, "takes_frames", False) else PooledRegressor(estimator)
+
+
+@dataclass(frozen=True)
+class EstimatorEntry:
+    """A registered estimator: ``StereoPipeline(method=name)`` and the reproduce table use it.
+
+    Parameters
+    ----------
+    name : str
+        The registry key.
+    factory : callable
+        ``factory() -> estimator``, a new unfitted scikit-learn regressor each call.
+    label : str
+        Its name in tables and figures.
+
+    Examples
+    --------
+    >>> estimator_entry("paper").label
+    "the paper's method"
+    """
+
+    name: str
+    factory: Callable
+    label: str
+
+
+ESTIMATORS = Registry("estimator", "method")
+"""The registered estimators (``register_estimator``, ``estimator_entry``, ``estimator_names``)."""
+
+
+def register_estimator(name: str, factory, *, label: str | None = None, replace: bool = False) -> EstimatorEntry:
+    """Register an estimator by name, for ``StereoPipeline(method=name)`` and the studies.
+
+    Parameters
+    ----------
+    name : str
+        An identifier.
+    factory : callable
+        ``factory() -> estimator``: a new unfitted regressor (a class, a ``functools.partial``,
+        a function); any scikit-learn regressor works (``as_frame_regressor``).
+    label : str, optional
+        Its name in tables (default: ``name``).
+    replace : bool
+        Allow replacing an entry of the same name.
+
+    Returns
+    -------
+    EstimatorEntry
+        The new entry.
+
+    Raises
+    ------
+    ValueError
+        The name is taken or not an identifier.
+    TypeError
+        ``factory`` is not callable.
+
+    Examples
+    --------
+    >>> register_estimator("paper", ConfigurationEstimator.paper)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: an estimator named 'paper' is registered already ...
+    """
+    if not callable(factory):
+        raise TypeError(f"factory must be callable (it makes a new estimator), got {type(factory).__name__}")
+    return ESTIMATORS.add(name, EstimatorEntry(name, factory, name if label is None else str(label)),
+                          replace=replace)
+
+
+def estimator_entry(name: str) -> EstimatorEntry:
+    """The registered estimator of that name.
+
+    Parameters
+    ----------
+    name : str
+        One of ``estimator_names()``.
+
+    Returns
+    -------
+    EstimatorEntry
+        Its factory and label.
+
+    Raises
+    ------
+    ValueError
+        No such name (the message lists the registered ones).
+
+    Examples
+    --------
+    >>> estimator_entry("cascade").label
+    'cascade (default)'
+    """
+    return ESTIMATORS.get(name)
+
+
+def estimator_names() -> tuple[str, ...]:
+    """Names of the registered estimators, in registration order.
+
+    Returns
+    -------
+    tuple of str
+        The names ``make_estimator`` and ``StereoPipeline(method=...)`` accept.
+
+    Examples
+    --------
+    >>> estimator_names()[:2]
+    ('cascade', 'paper')
+    """
+    return ESTIMATORS.names()
+
+
+def make_estimator(name: str):
+    """A new unfitted estimator of a registered name, following the frame protocol.
+
+    Parameters
+    ----------
+    name : str
+        One of ``estimator_names()``.
+
+    Returns
+    -------
+    estimator
+        ``as_frame_regressor(factory())``.
+
+    Raises
+    ------
+    ValueError
+        No such name.
+
+    Examples
+    --------
+    >>> make_estimator("paper").cascade
+    False
+    """
+    return as_frame_regressor(estimator_entry(name).factory())
+
+
+register_estimator("cascade", ConfigurationEstimator, label="cascade (default)")
+register_estimator("paper", ConfigurationEstimator.paper, label="the paper's method")

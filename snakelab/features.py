@@ -70,31 +70,28 @@ def _check_options(dataset, method, segmentation, n_bins, sigma, normalize, subb
 
 
 def _descriptor_length(method: str, desc: dict) -> int:
-    if method == "radial":
-        return 2 * desc["n_bins"]
-    return 2 * D.hog_length(desc["window"], desc["orientations"], desc["pixels_per_cell"],
-                            desc["cells_per_block"])
+    return D.get_descriptor(method).length(desc)
 
 
 def frame_features(frame, method: str = "radial", segmenter=None, **descriptor_options):
     """Descriptors of one rendered stereo frame.
 
-    With a segmenter, the radial descriptor is ``descriptors.image_descriptors`` of the
-    frame's two images (the same path as ``StereoPipeline``); without one, the frame's
-    ground-truth masks are described.
+    With a segmenter, the descriptor is ``descriptors.describe_stereo`` of the frame's two
+    images (the same path as ``StereoPipeline``); without one, the frame's ground-truth
+    masks are described.
 
     Parameters
     ----------
     frame : snakelab.render.StereoFrame
         Anything with ``left``, ``right`` (and, without a segmenter, ``masks_left``,
         ``masks_right``).
-    method : {"radial", "hog"}
-        The paper's radial histogram or HoG (Sec. V-D).
+    method : str
+        A registered descriptor (``descriptors.descriptor_names()``): the paper's radial
+        histogram ``"radial"``, ``"hog"`` (Sec. V-D), or one of your own.
     segmenter : snakelab.segmentation.ColorSegmenter or None
         Fitted; None uses the ground-truth masks.
     **descriptor_options
-        Those of ``descriptors.image_descriptors`` (radial) or
-        ``descriptors.hog_descriptor`` (HoG).
+        The descriptor's options (its ``check_options``).
 
     Returns
     -------
@@ -115,19 +112,14 @@ def frame_features(frame, method: str = "radial", segmenter=None, **descriptor_o
     >>> frame_features(frame, n_bins=60).shape
     (3, 120)
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    if method == "radial":
-        if segmenter is not None:
-            return D.image_descriptors(frame.left, frame.right, segmenter, **descriptor_options)
-        return D.frame_descriptors([sobel_edge_points(m) for m in frame.masks_left],
-                                   [sobel_edge_points(m) for m in frame.masks_right],
-                                   **descriptor_options)
-    if segmenter is None:
-        ml, mr = frame.masks_left, frame.masks_right
-    else:
-        ml, mr = segmenter.masks(frame.left), segmenter.masks(frame.right)
-    return D.frame_hog_descriptors(frame.left, frame.right, ml, mr, **descriptor_options)
+    entry = D.get_descriptor(method)
+    if segmenter is not None:
+        return D.describe_stereo(frame.left, frame.right, segmenter, descriptor=method,
+                                 **descriptor_options).descriptors
+    segments = D.StereoSegments(frame.left, frame.right, [sobel_edge_points(m) for m in frame.masks_left],
+                                [sobel_edge_points(m) for m in frame.masks_right],
+                                frame.masks_left, frame.masks_right)
+    return entry.describe(segments, entry.check_options(**descriptor_options))
 
 
 def _features_chunk(start: int, stop: int, *, dataset_ref, method: str, segmenter, desc: dict,

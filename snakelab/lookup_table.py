@@ -169,6 +169,9 @@ class LookupTableEstimator(AngleRegressorMixin, RegressorMixin, BaseEstimator):
     True
     """
 
+    takes_frames = True
+    """Takes descriptors by frame and segment (the frame protocol of ``estimation.as_frame_regressor``)."""
+
     def __init__(self, n_components=0.85, grid_step=DEFAULT_GRID_STEP, n_neighbors=4,
                  max_distance=1.5, kernel="thin_plate_spline", epsilon=None, smoothing=0.0,
                  degree=1, neighbors=None, max_entries=2_000_000):

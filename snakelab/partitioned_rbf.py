@@ -35,7 +35,7 @@ import numpy as np
 from scipy.interpolate import RBFInterpolator
 from sklearn.cluster import KMeans
 
-from . import persistence
+from . import legacy_persistence as persistence
 from ._checks import as_float_array, check_positive_int
 
 __all__ = ["PartitionedRBF"]

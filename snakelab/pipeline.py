@@ -54,7 +54,7 @@ from sklearn.utils.validation import check_is_fitted
 from tqdm.auto import tqdm
 
 from . import descriptors as _desc
-from . import persistence
+from . import legacy_persistence as persistence
 from ._checks import as_float_array, check_int_range, check_number_range, check_pixel_box
 from .estimation import ConfigurationEstimator
 from .geometry import stereo_geometry

@@ -39,7 +39,7 @@ from sklearn.base import BaseEstimator
 from sklearn.cluster import KMeans
 from sklearn.exceptions import NotFittedError
 
-from . import persistence
+from . import legacy_persistence as persistence
 from ._checks import check_int_range, check_number_range, check_pixel_box
 from .robot import DEFAULT_COLORS_BGR, MAX_SEGMENTS
 

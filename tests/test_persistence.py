@@ -1,234 +1,199 @@
-"""Saving and loading: exact round trips, pairs that belong together, clear errors (issue 10)."""
+"""snakelab.persistence: one file per saved object, atomic, checked, refused when it cannot be right."""
 
 import json
-import re
-import shutil
-from pathlib import Path
+import os
+import threading
+import zipfile
+from types import MappingProxyType
 
 import numpy as np
 import pytest
-from scipy.interpolate import RBFInterpolator
-from sklearn.exceptions import NotFittedError
+from sklearn.decomposition import PCA
+from sklearn.neighbors import KNeighborsRegressor
 
 from snakelab import persistence
-from snakelab.estimation import ConfigurationEstimator
 
 
-def smooth_problem(n, d=24, seed=0):
-    rng = np.random.default_rng(seed)
-    E = rng.uniform(-0.8, 0.8, (n, 3))
-    A = np.random.default_rng(99).normal(size=(3, d))
-    return np.tanh(E @ A), E
+class Doubler:
+    """A tiny model with a probe: ``predict`` doubles its input times ``gain``."""
+
+    def __init__(self, gain=2.0):
+        self.gain = gain
+
+    def predict(self, X):
+        return np.asarray(X) * self.gain
+
+    def _persistence_probe(self):
+        X = np.arange(4.0)
+        return {"method": "predict", "args": (X,), "expected": self.predict(X)}
 
 
-def frames(n_frames=80, seed=0):
-    H, E = smooth_problem(3 * n_frames, seed=seed)
-    H3, E3 = H.reshape(n_frames, 3, -1), E.reshape(n_frames, 3, 3)
-    H3[3, 2] = np.nan
-    return H3, E3
+def _rewrite(path, edit):
+    """Rewrite the archive at ``path`` with ``edit(name, bytes) -> bytes`` applied to each member."""
+    with zipfile.ZipFile(path) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    with zipfile.ZipFile(path, "w") as z:
+        for name, data in members.items():
+            z.writestr(name, edit(name, data))
 
 
-@pytest.fixture
-def saved(tmp_path):
-    H3, E3 = frames()
-    est = ConfigurationEstimator.paper(n_components=6).fit(H3, E3)
-    npz, js = est.save(tmp_path / "model")
-    return est, npz, js
+def test_round_trip_of_a_fitted_scikit_learn_model_is_bit_identical(tmp_path):
+    rng = np.random.default_rng(0)
+    X, y = rng.normal(size=(50, 4)), rng.normal(size=(50, 3))
+    for model in (PCA(3).fit(X), KNeighborsRegressor(3).fit(X, y)):
+        path = persistence.save(model, tmp_path / type(model).__name__)
+        back = persistence.load(path, kind=type(model))
+        out = back.transform(X) if isinstance(model, PCA) else back.predict(X)
+        ref = model.transform(X) if isinstance(model, PCA) else model.predict(X)
+        np.testing.assert_array_equal(out, ref)
+        assert back.get_params() == model.get_params()
 
 
-def rewrite_json(js: Path, edit):
-    manifest = json.loads(js.read_text())
-    edit(manifest)
-    js.write_text(json.dumps(manifest))
+def test_one_file_with_the_suffix_and_a_readable_header(tmp_path):
+    path = persistence.save({"a": np.arange(3)}, tmp_path / "sub" / "x", manifest={"n": 3, "name": "demo"})
+    assert path == tmp_path / "sub" / "x.skops"
+    assert sorted(p.name for p in path.parent.iterdir()) == ["x.skops"]
+    header = persistence.read_header(path)
+    assert header["format"] == "snakelab" and header["version"] == persistence.FORMAT_VERSION
+    assert header["manifest"] == {"n": 3, "name": "demo"}
+    assert header["kind"] == "builtins.dict"
+    assert set(header["software"]) >= {"snakelab", "numpy", "scipy", "scikit-learn", "skops"}
+    # the archive is a skops file: skops itself can read it
+    import skops.io as sio
+    assert sio.load(path, trusted=[])["object"]["a"].tolist() == [0, 1, 2]
 
 
-# ---------------------------------------------------------------- round trips
+def test_the_probe_is_stored_and_replayed_on_load(tmp_path):
+    import skops.io as sio
 
-@pytest.mark.parametrize("params", [
-    {},
-    {"n_components": 5, "kernel": "gaussian", "smoothing": 1e-3, "target": "sincos"},
-    {"n_components": 0.9, "target": "rotation", "scaling": "standardize"},
-    {"n_components": 6, "scaling": "whiten", "neighbors": 30},
-    {"n_components": 6, "per_segment": True},
-])
-def test_save_load_gives_bit_identical_predictions(tmp_path, params):
-    H3, E3 = frames()
-    est = ConfigurationEstimator.paper(**params).fit(H3, E3)
-    npz, js = est.save(tmp_path / "model")
-    assert npz.suffix == ".npz" and js.suffix == ".json"
-    manifest = json.loads(js.read_text())
-    assert manifest["params"] == est.get_params()
-    assert manifest["version"] == persistence.FORMAT_VERSION
-    with np.load(npz, allow_pickle=False) as data:  # plain arrays, no pickled objects
-        assert all(data[k].dtype != object for k in data.files)
-        model_bytes = sum(data[k].nbytes for k in data.files
-                          if "probe." not in k and not k.startswith("__"))
-    assert est.nbytes() == model_bytes
-    back = ConfigurationEstimator.load(tmp_path / "model.npz")
-    assert back.get_params() == est.get_params()
-    Hq = smooth_problem(3 * 30, seed=7)[0].reshape(30, 3, -1)
-    Hq[0, 0] = np.nan
-    np.testing.assert_array_equal(back.predict(Hq), est.predict(Hq))
-    if not est.per_segment:
-        np.testing.assert_array_equal(back.transform(Hq), est.transform(Hq))
+    path = persistence.save(Doubler(3.0), tmp_path / "d")
+    raw = sio.load(path, trusted=sio.get_untrusted_types(file=path))
+    assert raw["probe"]["method"] == "predict"
+    np.testing.assert_array_equal(raw["probe"]["expected"], [0.0, 3.0, 6.0, 9.0])
+    assert persistence.load(path, kind=Doubler).gain == 3.0
 
 
-def test_one_angle_models_round_trip(tmp_path):
-    H, E = smooth_problem(120)
-    est = ConfigurationEstimator.paper(n_components=5).fit(H, E[:, 0])
-    back = ConfigurationEstimator.load(est.save(tmp_path / "one")[0])
-    assert back.predict(H[:3]).shape == (3,)
-    np.testing.assert_array_equal(back.predict(H), est.predict(H))
+def test_a_model_that_no_longer_reproduces_its_probe_is_refused(tmp_path, monkeypatch):
+    path = persistence.save(Doubler(3.0), tmp_path / "d")
+    monkeypatch.setattr(Doubler, "predict", lambda self, X: np.asarray(X) * self.gain + 1e-12)
+    with pytest.raises(ValueError, match="does not reproduce the outputs it gave when saved"):
+        persistence.load(path, kind=Doubler)
+    monkeypatch.setattr(Doubler, "predict", lambda self, X: 1 / 0)
+    with pytest.raises(ValueError, match="cannot run its probe"):
+        persistence.load(path, trusted=["test_persistence.Doubler"])
 
 
-def test_the_rbf_is_saved_through_scipys_public_state():
-    # issue 10: no private attributes of RBFInterpolator (_shift, _scale, _coeffs) are read
-    root = Path(__file__).resolve().parents[1] / "snakelab"
-    for name in ("estimation.py", "persistence.py", "lookup_table.py"):
-        source = (root / name).read_text()
-        assert not re.search(r"\._(shift|scale|coeffs|tree)\b", source), name
-    rbf = RBFInterpolator(np.random.default_rng(0).normal(size=(30, 2)), np.arange(30.0))
-    meta, arrays = persistence.rbf_state(rbf, "r.")
-    back = persistence.rbf_restore(json.loads(json.dumps(meta)), arrays, "test")
-    q = np.random.default_rng(1).normal(size=(10, 2))
-    np.testing.assert_array_equal(back(q), rbf(q))
+@pytest.mark.parametrize("member", ["schema.json", "npy"])
+def test_an_edited_parameter_or_array_is_found_by_the_digest(tmp_path, member):
+    path = persistence.save({"sigma": 1.0, "w": np.arange(5.0)}, tmp_path / "m")
+
+    def edit(name, data):
+        if member == "schema.json" and name == "schema.json":
+            return data.replace(b"1.0", b"2.0")
+        if member == "npy" and name.endswith(".npy"):
+            return data[:-8] + np.float64(99.0).tobytes()
+        return data
+    _rewrite(path, edit)
+    with pytest.raises(ValueError, match="was modified after it was saved"):
+        persistence.load(path)
 
 
-def test_load_refuses_a_scipy_that_restores_the_state_differently(saved, monkeypatch):
-    est, npz, js = saved
-    original = RBFInterpolator.__getstate__
+def test_an_edited_manifest_is_found_by_the_digest(tmp_path):
+    path = persistence.save({"w": 1}, tmp_path / "m", manifest={"max_novelty": 2.0})
 
-    def reordered(self):  # a "new SciPy" whose state lists the coefficients first
-        head, tail = original(self)
-        return head, tail[::-1]
-
-    monkeypatch.setattr(RBFInterpolator, "__getstate__", reordered)
-    with pytest.raises(ValueError, match="restores the saved RBFInterpolator state differently"):
-        ConfigurationEstimator.load(npz)
-
-
-def test_load_refuses_a_scipy_that_rejects_the_state(saved, monkeypatch):
-    _, npz, _ = saved
-
-    def reject(self, state):
-        raise TypeError("unexpected state layout")
-
-    monkeypatch.setattr(RBFInterpolator, "__setstate__", reject)
-    with pytest.raises(ValueError, match="cannot restore the saved RBFInterpolator state"):
-        ConfigurationEstimator.load(npz)
+    def edit(name, data):
+        if name == persistence.HEADER:
+            header = json.loads(data)
+            header["manifest"]["max_novelty"] = 1000.0
+            return json.dumps(header).encode()
+        return data
+    _rewrite(path, edit)
+    with pytest.raises(ValueError, match="was modified after it was saved"):
+        persistence.read_header(path)
 
 
-def test_load_refuses_a_model_that_predicts_differently(saved, monkeypatch):
-    _, npz, _ = saved
-    original = RBFInterpolator.__call__
-    monkeypatch.setattr(RBFInterpolator, "__call__", lambda self, x: original(self, x) + 1e-3)
-    with pytest.raises(ValueError, match="predicts differently after loading"):
-        ConfigurationEstimator.load(npz)
+def test_older_and_other_versions_are_refused_with_what_to_do(tmp_path):
+    (tmp_path / "old.json").write_text(json.dumps({"format": "snakelab.StereoPipeline", "version": 2}))
+    np.savez(tmp_path / "old.npz", w=np.ones(2))
+    for name in ("old", "old.json", "old.npz", "old.skops"):
+        with pytest.raises(ValueError, match=r"older snakelab \(a \.npz \+ \.json pair, format 2\).*fit the model"):
+            persistence.load(tmp_path / name)
+    path = persistence.save([1], tmp_path / "v")
+
+    def older(name, data):
+        if name == persistence.HEADER:
+            header = json.loads(data)
+            header["version"] = persistence.FORMAT_VERSION - 1
+            return json.dumps(header).encode()
+        return data
+    _rewrite(path, older)
+    with pytest.raises(ValueError, match="saved by an older snakelab .*fit the model again and save it"):
+        persistence.load(path)
 
 
-# ---------------------------------------------------------------- the two files as one unit
-
-def test_a_mismatched_pair_is_refused(tmp_path):
-    H3, E3 = frames()
-    a = ConfigurationEstimator.paper(n_components=6).fit(H3, E3)
-    b = ConfigurationEstimator.paper(n_components=6).fit(H3, -E3)
-    a.save(tmp_path / "a")
-    b.save(tmp_path / "b")
-    shutil.copy(tmp_path / "a.npz", tmp_path / "b.npz")  # b's manifest, a's arrays
-    with pytest.raises(ValueError, match="do not belong together"):
-        ConfigurationEstimator.load(tmp_path / "b")
-
-
-def test_edited_arrays_are_refused(saved):
-    _, npz, _ = saved
-    with np.load(npz, allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files}
-    key = next(k for k in arrays if k.startswith("rbf.") and arrays[k].dtype == float)
-    arrays[key] = arrays[key] * 1.01
-    np.savez(npz, **arrays)  # same id, other numbers
-    with pytest.raises(ValueError, match="was modified"):
-        ConfigurationEstimator.load(npz)
+def test_not_a_snakelab_file(tmp_path):
+    (tmp_path / "a.skops").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="is not a readable snakelab file"):
+        persistence.load(tmp_path / "a.skops")
+    with zipfile.ZipFile(tmp_path / "b.skops", "w") as z:
+        z.writestr("schema.json", "{}")
+    with pytest.raises(ValueError, match="has no snakelab.json"):
+        persistence.load(tmp_path / "b")
+    with pytest.raises(FileNotFoundError, match="no saved snakelab file at .*c.skops"):
+        persistence.load(tmp_path / "c")
 
 
-def test_an_interrupted_save_never_loads_as_a_mix(saved, monkeypatch):
-    est, npz, js = saved
-    other = ConfigurationEstimator.paper(n_components=4).fit(*frames(seed=5))
+def test_another_class_than_expected_is_refused(tmp_path):
+    path = persistence.save(PCA(), tmp_path / "p")
+    with pytest.raises(ValueError, match=r"holds a sklearn.decomposition._pca.PCA, not a .*KNeighborsRegressor"):
+        persistence.load(path, kind=KNeighborsRegressor)
+    assert isinstance(persistence.load(path, kind=(KNeighborsRegressor, PCA)), PCA)
 
-    def disk_full(path, text):
-        raise OSError("no space left on device")
 
-    monkeypatch.setattr(persistence, "atomic_write_text", disk_full)
-    with pytest.raises(OSError, match="no space"):
-        other.save(npz)  # the new .npz is written, the manifest is not
+def test_a_type_snakelab_does_not_load_is_refused(tmp_path):
+    path = persistence.save({"f": os.getcwd}, tmp_path / "f")
+    with pytest.raises(ValueError, match=r"types snakelab does not load: \['posix.getcwd'\]"):
+        persistence.load(path)
+    assert persistence.load(path, trusted=["posix.getcwd"])["f"] is os.getcwd
+
+
+def test_an_object_skops_cannot_store_is_a_type_error_and_writes_nothing(tmp_path):
+    with pytest.raises(TypeError, match="cannot save a dict: .*mappingproxy"):
+        persistence.save({"options": MappingProxyType({"a": 1})}, tmp_path / "x")
+    assert not list(tmp_path.iterdir())
+    with pytest.raises(TypeError):
+        persistence.save([1], tmp_path / "y", manifest={"bad": object()})
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_failed_save_leaves_the_previous_file_loadable(tmp_path, monkeypatch):
+    path = persistence.save({"v": 1}, tmp_path / "m")
+
+    def full_disk(fd):  # the disk fills up: the data cannot be flushed to it
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(os, "fsync", full_disk)
+    with pytest.raises(OSError, match="No space left"):
+        persistence.save({"v": 2}, path)
     monkeypatch.undo()
-    with pytest.raises(ValueError, match="do not belong together"):
-        ConfigurationEstimator.load(npz)
-    assert not [p for p in npz.parent.iterdir() if ".tmp" in p.name]
+    assert persistence.load(path) == {"v": 1}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.skops"]  # no temporary file left
 
 
-def test_a_payload_json_cannot_hold_writes_nothing(tmp_path):
-    with pytest.raises(TypeError, match="JSON-serialisable"):
-        persistence.save_model(tmp_path / "m", "Demo", {"x": object()}, {"a": np.ones(2)})
-    assert list(tmp_path.iterdir()) == []
+def test_concurrent_saves_to_one_path_always_leave_a_loadable_file(tmp_path):
+    path = tmp_path / "m.skops"
+    rng = np.random.default_rng(0)
+    models = [{"w": rng.normal(size=2000), "i": i} for i in range(2)]
+    for _ in range(15):
+        threads = [threading.Thread(target=persistence.save, args=(m, path)) for m in models]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        back = persistence.load(path)
+        assert back["i"] in (0, 1)
+        np.testing.assert_array_equal(back["w"], models[back["i"]]["w"])
 
 
-# ---------------------------------------------------------------- tampered or mistyped manifests
-
-@pytest.mark.parametrize("edit, match", [
-    (lambda m: m["fitted"].__setitem__("n_train_", "120"), r"'n_train_' must be an integer, got '120'"),
-    (lambda m: m["fitted"].pop("model"), r"'model' is missing"),
-    (lambda m: m.pop("fitted"), r"'fitted' is missing"),
-    (lambda m: m.__setitem__("params", [1, 2]), r"'params' must be a JSON object"),
-    (lambda m: m["fitted"]["model"].__setitem__("rbf", None), r"'rbf' must be a JSON object"),
-    (lambda m: m["fitted"]["model"]["pca"].__setitem__("class", "KMeans"), "class 'KMeans' cannot be restored"),
-    (lambda m: m["fitted"]["model"]["pca"]["fitted"].__setitem__("__class__", {"value": 1}),
-     "not a fitted attribute name"),
-    (lambda m: m["fitted"]["model"]["pca"]["fitted"]["components_"].__setitem__("array", "nope"),
-     "array 'nope' is missing"),
-    (lambda m: m["params"].__setitem__("smoothing", -1.0), "a saved parameter fails validation: smoothing"),
-    (lambda m: m["params"].__setitem__("kernel", "sinc"), "a saved parameter fails validation: kernel"),
-    (lambda m: m["params"].__setitem__("colour", "red"), r"'params' do not fit ConfigurationEstimator"),
-    (lambda m: m["params"].__setitem__("target", "sincos"), "cannot predict"),
-    (lambda m: m["params"].__setitem__("target", "rotation"), "cannot predict"),
-    (lambda m: m["params"].__setitem__("scaling", "standardize"), "'scaler' must be a JSON object"),
-    (lambda m: m["fitted"].__setitem__("n_outputs_", 2), "n_outputs_=3 differs"),
-    (lambda m: m.__setitem__("version", 1), "format version 1; this snakelab reads version 2"),
-    (lambda m: m.__setitem__("format", "snakelab.StereoPipeline"), "is not a saved ConfigurationEstimator"),
-    (lambda m: m.__setitem__("id", 7), r"'id' must be a string"),
-])
-def test_a_tampered_manifest_is_a_clear_value_error(saved, edit, match):
-    _, npz, js = saved
-    rewrite_json(js, edit)
-    with pytest.raises(ValueError, match=match):
-        ConfigurationEstimator.load(npz)
-
-
-def test_damaged_files_are_clear_errors(saved, tmp_path):
-    _, npz, js = saved
-    with pytest.raises(FileNotFoundError, match="manifest"):
-        ConfigurationEstimator.load(tmp_path / "missing")
-    text = js.read_text()
-    js.write_text(text[: len(text) // 2])
-    with pytest.raises(ValueError, match="is not valid JSON"):
-        ConfigurationEstimator.load(npz)
-    js.write_text("[1, 2]")
-    with pytest.raises(ValueError, match="must hold a JSON object"):
-        ConfigurationEstimator.load(npz)
-    js.write_text(text)
-    npz.write_bytes(b"not a zip file")
-    with pytest.raises(ValueError, match="not a readable .npz"):
-        ConfigurationEstimator.load(npz)
-    npz.unlink()
-    with pytest.raises(FileNotFoundError, match="has no arrays file"):
-        ConfigurationEstimator.load(js)
-    with pytest.raises(NotFittedError):
-        ConfigurationEstimator.paper().save(tmp_path / "y")
-
-
-def test_require_names_the_field():
-    assert persistence.require({"a": 2}, "a", "float", "f.json") == 2.0
-    assert persistence.require({"a": None}, "a", "int_or_none", "f.json") is None
-    with pytest.raises(ValueError, match="'a' must be an integer, got True"):
-        persistence.require({"a": True}, "a", "int", "f.json")
-    with pytest.raises(ValueError, match="f.json must be a JSON object"):
-        persistence.require([1], "a", "int", "f.json")
+def test_model_path_refuses_a_blank_name():
+    with pytest.raises(ValueError, match="path must name a file"):
+        persistence.model_path(" ")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 
-from snakelab import persistence
+from snakelab import legacy_persistence as persistence
 from snakelab.camera import StereoRig
 from snakelab.dataset import sample_workspace
 from snakelab.estimation import ConfigurationEstimator
