@@ -44,7 +44,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 from sklearn.model_selection import GridSearchCV, KFold  # noqa: E402
 
-from snakelab import features, geometry, timing  # noqa: E402
+from snakelab import features, timing  # noqa: E402
 from snakelab.dataset import make_dataset  # noqa: E402
 from snakelab.estimation import ConfigurationEstimator, pool_segments, unpool_segments  # noqa: E402
 from snakelab.experiments import STANDARD_BENCHMARK  # noqa: E402
@@ -63,7 +63,7 @@ def load(n_frames: int):
     ds = make_dataset(n_frames, BENCHMARK["seed"], BENCHMARK["workspace"],
                       render_options=dict(BENCHMARK["render_options"]), progress=True)
     H = features.dataset_descriptors(ds, progress=True)
-    return ds, H, ds.targets, geometry.dataset_geometry(ds, progress=True)
+    return ds, H, ds.targets, features.dataset_geometry(ds, progress=True)
 
 
 def fmt(summary: dict) -> str:

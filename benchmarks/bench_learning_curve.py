@@ -44,7 +44,7 @@ from snakelab import metrics  # noqa: E402
 from snakelab.estimation import ConfigurationEstimator  # noqa: E402
 from snakelab.experiments import STANDARD_BENCHMARK, benchmark_dataset, benchmark_features  # noqa: E402
 from snakelab.experiments.beyond import FIXED_CASCADE, standard_split  # noqa: E402
-from snakelab.geometry import dataset_geometry  # noqa: E402
+from snakelab.features import dataset_geometry  # noqa: E402
 from snakelab.robot import Robot  # noqa: E402
 
 SIZES = (348, 871, 1741, 3482, 6964, 13928, 30000)

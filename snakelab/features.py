@@ -17,6 +17,10 @@ new file; frames are computed in resumable chunks over joblib workers with a
 ``tqdm.auto`` bar, and writes are atomic. The chunks get the data set as a
 ``dataset.DatasetRef`` and open it where they run; ``descriptors_ref`` names the
 cached descriptors the same way for the studies' units.
+
+``dataset_geometry(dataset, ...)`` is ``geometry.stereo_geometry`` of every frame through
+the same segmenter, cached beside the descriptors in a file of its own (the cascade's
+junction features).
 """
 
 from __future__ import annotations
@@ -31,10 +35,12 @@ from . import descriptors as D
 from ._checks import check_int_range
 from ._files import code_digest
 from .dataset import Dataset
+from .geometry import GEOMETRY_FIELDS, stereo_geometry
 from .segmentation import ColorSegmenter, make_segmenter, sobel_edge_points
 
-__all__ = ["FEATURES_VERSION", "MAX_CHUNK_SIZE", "METHODS", "SEGMENTATIONS", "dataset_descriptors",
-           "descriptors_ref", "features_manifest", "features_path", "fit_segmenter", "frame_features"]
+__all__ = ["FEATURES_VERSION", "GEOMETRY_VERSION", "MAX_CHUNK_SIZE", "METHODS", "SEGMENTATIONS", "dataset_descriptors",
+           "dataset_geometry", "descriptors_ref", "features_manifest", "features_path", "fit_segmenter",
+           "frame_features", "geometry_manifest"]
 
 METHODS = ("radial", "hog")
 SEGMENTATIONS = ("kmeans", "ground_truth")
@@ -424,3 +430,125 @@ def descriptors_ref(dataset, method: str = "radial", *, cache_dir=None, **option
         raise FileNotFoundError(f"no cached {method} descriptors of data set {dataset.key} at {path}: "
                                 "compute them with features.dataset_descriptors first")
     return cache.CacheRef.of(path, manifest, "descriptors")
+
+
+# ---------------------------------------------------------------- the segments' image geometry, cached
+
+GEOMETRY_VERSION = 1
+"""Bumped by hand when the meaning of cached geometry changes beyond the code digest."""
+
+_GEOMETRY_CODE_MODULES = ("descriptors", "segmentation", "features", "geometry")
+
+def geometry_manifest(dataset, *, fit_frame: int = 0, segmenter_options=None, **descriptor_options) -> dict:
+    """The cache manifest of ``dataset_geometry`` with these arguments.
+
+    Parameters
+    ----------
+    dataset : snakelab.dataset.Dataset
+        The data set.
+    fit_frame : int
+        Frame the segmenter is fitted on (as ``features.dataset_descriptors``).
+    segmenter_options : dict or None
+        Further ``ColorSegmenter`` arguments.
+    **descriptor_options
+        Radial descriptor options (``n_bins``, ``sigma``, ``normalize``, ``subbin``,
+        ``min_points``): they decide which segments count as visible.
+
+    Returns
+    -------
+    dict
+        JSON types only: the descriptor features' manifest (same segmenter, same
+        visibility), this module's version and a digest of its code.
+
+    Raises
+    ------
+    TypeError, ValueError
+        On a bad argument (from ``features.features_manifest``).
+    """
+    base = features_manifest(dataset, "radial", fit_frame=fit_frame,
+                                      segmenter_options=segmenter_options, **descriptor_options)
+    return cache.canonical_manifest({"kind": "snakelab.geometry", "geometry_version": GEOMETRY_VERSION,
+                                     "geometry_code": code_digest(_GEOMETRY_CODE_MODULES), "features": base})
+
+
+def _geometry_chunk(start: int, stop: int, *, dataset, segmenter, desc: dict) -> dict:
+    out = np.empty((stop - start, dataset.robot.n_segments, 2, len(GEOMETRY_FIELDS)))
+    for j, i in enumerate(range(start, stop)):
+        frame = dataset.frame(i)
+        out[j] = stereo_geometry(D.describe_stereo(frame.left, frame.right, segmenter, **desc))
+    return {"geometry": out}
+
+
+def dataset_geometry(dataset, *, fit_frame: int = 0, segmenter_options=None, cache_dir=None,
+                     n_jobs: int = 2, progress: bool = True, chunk_size: int = 64,
+                     **descriptor_options) -> np.ndarray:
+    """``stereo_geometry`` of every frame of a data set, cached beside it.
+
+    The frames are re-rendered and described exactly as ``features.dataset_descriptors``
+    does with ``segmentation="kmeans"`` (``fit_segmenter(dataset, fit_frame)``,
+    ``descriptors.describe_stereo``), so row ``i`` belongs to that function's row ``i``.
+
+    Parameters
+    ----------
+    dataset : snakelab.dataset.Dataset
+        Frames re-rendered with ``dataset.frame(i)``.
+    fit_frame : int
+        Frame the segmenter is fitted on.
+    segmenter_options : dict or None
+        Further ``ColorSegmenter`` arguments.
+    cache_dir : str or pathlib.Path or None
+        Cache folder (default: the data set's own).
+    n_jobs : int
+        joblib worker processes for the frames not yet cached.
+    progress : bool
+        Show a ``tqdm.auto`` bar.
+    chunk_size : int
+        Frames per resumable chunk, in ``[1, MAX_CHUNK_SIZE]``.
+    **descriptor_options
+        Radial descriptor options, as given to ``features.dataset_descriptors``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_frames, n_seg, 2, 5)
+        ``GEOMETRY_FIELDS`` per frame, segment and camera; NaN where the segment is not
+        visible.
+
+    Raises
+    ------
+    TypeError, ValueError
+        On a bad argument.
+    RuntimeError
+        A cache file that holds an array of the wrong shape.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from snakelab.dataset import make_dataset
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> ds = make_dataset(2, 0, cache_dir=tmp.name, n_jobs=1, progress=False)
+    >>> dataset_geometry(ds, n_jobs=1, progress=False).shape
+    (2, 3, 2, 5)
+    >>> tmp.cleanup()
+    """
+    if not isinstance(dataset, Dataset):
+        raise TypeError(f"dataset must be a snakelab.dataset.Dataset, got {type(dataset).__name__}")
+    chunk_size = check_int_range(chunk_size, "chunk_size", 1, MAX_CHUNK_SIZE)
+    manifest = geometry_manifest(dataset, fit_frame=fit_frame, segmenter_options=segmenter_options,
+                                 **descriptor_options)
+    folder = Path(dataset.path).parent if cache_dir is None else cache.resolve_cache_dir(cache_dir)
+    path = folder / f"geometry-{dataset.key[:16]}-{cache.manifest_key(manifest)}.npz"
+    desc = manifest["features"]["descriptor"]
+
+    def build() -> dict:
+        segmenter = fit_segmenter(dataset, fit_frame, **(segmenter_options or {}))
+        chunk = partial(_geometry_chunk, dataset=dataset, segmenter=segmenter, desc=desc)
+        return cache.build_chunked(path, manifest, len(dataset), chunk, chunk_size=chunk_size,
+                                   n_jobs=n_jobs, progress=progress,
+                                   desc=f"segment geometry {dataset.key[:8]}")
+
+    out = cache.load_or_build(path, manifest, build)["geometry"]
+    expected = (len(dataset), dataset.robot.n_segments, 2, len(GEOMETRY_FIELDS))
+    if out.shape != expected:
+        raise RuntimeError(f"cache {path} holds geometry of shape {out.shape}, expected {expected}; "
+                           "delete it")
+    return out

@@ -1,6 +1,6 @@
 """Where each segment lies in the images: edge-point medians and extents, and the junction features.
 
-One job: the image-position context of the cascade estimator (issue 15), from the same
+One job: the image-position context of the cascade estimator, from the same
 edge points the radial descriptor is made of (``descriptors.describe_stereo`` ->
 ``segmentation.SegmentEdges``), so a stereo pair gives descriptors and geometry in one
 pass and nothing needs a camera calibration.
@@ -15,10 +15,10 @@ pass and nothing needs a camera calibration.
   position for segment 1) to the segment's, and from the segment's mean to its median
   (how lopsided its edge pixels are, a cue of the bend), each divided by the segment's
   extent in that camera, so the features do not change with image scale.
-* ``dataset_geometry(dataset, ...)`` -- ``stereo_geometry`` of every frame of a data set
-  through the same segmenter as ``features.dataset_descriptors`` (``fit_segmenter``),
-  cached beside it with ``snakelab.cache`` (a separate file, so the descriptors' cache
-  is untouched).
+
+The geometry of a whole data set, cached beside its descriptors, is
+``features.dataset_geometry``. This module needs numpy only, so the estimators that use
+the junction features load no image or data-set code.
 
 Pixel coordinates are ``(x, y)``; cameras are ordered left, right.
 
@@ -33,20 +33,11 @@ Examples
 
 from __future__ import annotations
 
-from functools import partial
-from pathlib import Path
-
 import numpy as np
 
-from . import cache, features
-from ._checks import as_float_array, check_int_range, check_last_axes
-from ._files import code_digest
-from .dataset import Dataset
-from .descriptors import describe_stereo
-from .segmentation import SegmentEdges
+from ._checks import as_float_array, check_last_axes
 
-__all__ = ["GEOMETRY_FIELDS", "GEOMETRY_VERSION", "JUNCTION_FEATURES", "dataset_geometry",
-           "edge_geometry", "geometry_manifest", "junction_features", "stereo_geometry"]
+__all__ = ["GEOMETRY_FIELDS", "JUNCTION_FEATURES", "edge_geometry", "junction_features", "stereo_geometry"]
 
 GEOMETRY_FIELDS = ("median_x", "median_y", "mean_x", "mean_y", "extent")
 """Per segment and camera [px]: median and mean of the edge pixels, RMS distance from the mean."""
@@ -55,13 +46,7 @@ JUNCTION_FEATURES = ("junction_left_x", "junction_left_y", "junction_right_x", "
                      "skew_left_x", "skew_left_y", "skew_right_x", "skew_right_y")
 """What ``junction_features`` returns per segment, in this order (dimensionless)."""
 
-GEOMETRY_VERSION = 1
-"""Bumped by hand when the meaning of cached geometry changes beyond the code digest."""
-
-_CODE_MODULES = ("descriptors", "segmentation", "features", "geometry")
-
-
-def edge_geometry(edges: SegmentEdges) -> np.ndarray:
+def edge_geometry(edges) -> np.ndarray:
     """Median, mean and extent of every segment's edge pixels in one image.
 
     Parameters
@@ -77,15 +62,16 @@ def edge_geometry(edges: SegmentEdges) -> np.ndarray:
     Raises
     ------
     TypeError
-        ``edges`` is not a ``SegmentEdges``.
+        ``edges`` has no ``points`` per segment and ``n_segments`` (not a ``SegmentEdges``).
 
     Examples
     --------
+    >>> from snakelab.segmentation import SegmentEdges
     >>> pts = np.array([[1.0, 1.0], [3.0, 1.0]])
     >>> edge_geometry(SegmentEdges((pts,), np.array([2]))).tolist()
     [[2.0, 1.0, 2.0, 1.0, 1.0]]
     """
-    if not isinstance(edges, SegmentEdges):
+    if not (hasattr(edges, "points") and hasattr(edges, "n_segments")):
         raise TypeError(f"edges must be a snakelab.segmentation.SegmentEdges, got {type(edges).__name__}")
     out = np.full((edges.n_segments, len(GEOMETRY_FIELDS)), np.nan)
     for k, p in enumerate(edges.points):
@@ -120,6 +106,7 @@ def stereo_geometry(description) -> np.ndarray:
     Examples
     --------
     >>> from snakelab.descriptors import StereoDescription
+    >>> from snakelab.segmentation import SegmentEdges
     >>> e = SegmentEdges((np.array([[1.0, 1.0], [3.0, 1.0]]),), np.array([2]))
     >>> stereo_geometry(StereoDescription(np.zeros((1, 8)), e, e)).shape
     (1, 2, 5)
@@ -184,120 +171,3 @@ def junction_features(geometry, base) -> np.ndarray:
         skew = (median - mean) / extent
     shape = g.shape[:-2] + (4,)
     return np.concatenate([junction.reshape(shape), skew.reshape(shape)], axis=-1)
-
-
-# ---------------------------------------------------------------- a whole data set, cached
-
-def geometry_manifest(dataset, *, fit_frame: int = 0, segmenter_options=None, **descriptor_options) -> dict:
-    """The cache manifest of ``dataset_geometry`` with these arguments.
-
-    Parameters
-    ----------
-    dataset : snakelab.dataset.Dataset
-        The data set.
-    fit_frame : int
-        Frame the segmenter is fitted on (as ``features.dataset_descriptors``).
-    segmenter_options : dict or None
-        Further ``ColorSegmenter`` arguments.
-    **descriptor_options
-        Radial descriptor options (``n_bins``, ``sigma``, ``normalize``, ``subbin``,
-        ``min_points``): they decide which segments count as visible.
-
-    Returns
-    -------
-    dict
-        JSON types only: the descriptor features' manifest (same segmenter, same
-        visibility), this module's version and a digest of its code.
-
-    Raises
-    ------
-    TypeError, ValueError
-        On a bad argument (from ``features.features_manifest``).
-    """
-    base = features.features_manifest(dataset, "radial", fit_frame=fit_frame,
-                                      segmenter_options=segmenter_options, **descriptor_options)
-    return cache.canonical_manifest({"kind": "snakelab.geometry", "geometry_version": GEOMETRY_VERSION,
-                                     "geometry_code": code_digest(_CODE_MODULES), "features": base})
-
-
-def _geometry_chunk(start: int, stop: int, *, dataset, segmenter, desc: dict) -> dict:
-    out = np.empty((stop - start, dataset.robot.n_segments, 2, len(GEOMETRY_FIELDS)))
-    for j, i in enumerate(range(start, stop)):
-        frame = dataset.frame(i)
-        out[j] = stereo_geometry(describe_stereo(frame.left, frame.right, segmenter, **desc))
-    return {"geometry": out}
-
-
-def dataset_geometry(dataset, *, fit_frame: int = 0, segmenter_options=None, cache_dir=None,
-                     n_jobs: int = 2, progress: bool = True, chunk_size: int = 64,
-                     **descriptor_options) -> np.ndarray:
-    """``stereo_geometry`` of every frame of a data set, cached beside it.
-
-    The frames are re-rendered and described exactly as ``features.dataset_descriptors``
-    does with ``segmentation="kmeans"`` (``features.fit_segmenter(dataset, fit_frame)``,
-    ``descriptors.describe_stereo``), so row ``i`` belongs to that function's row ``i``.
-
-    Parameters
-    ----------
-    dataset : snakelab.dataset.Dataset
-        Frames re-rendered with ``dataset.frame(i)``.
-    fit_frame : int
-        Frame the segmenter is fitted on.
-    segmenter_options : dict or None
-        Further ``ColorSegmenter`` arguments.
-    cache_dir : str or pathlib.Path or None
-        Cache folder (default: the data set's own).
-    n_jobs : int
-        joblib worker processes for the frames not yet cached.
-    progress : bool
-        Show a ``tqdm.auto`` bar.
-    chunk_size : int
-        Frames per resumable chunk, in ``[1, features.MAX_CHUNK_SIZE]``.
-    **descriptor_options
-        Radial descriptor options, as given to ``features.dataset_descriptors``.
-
-    Returns
-    -------
-    numpy.ndarray, shape (n_frames, n_seg, 2, 5)
-        ``GEOMETRY_FIELDS`` per frame, segment and camera; NaN where the segment is not
-        visible.
-
-    Raises
-    ------
-    TypeError, ValueError
-        On a bad argument.
-    RuntimeError
-        A cache file that holds an array of the wrong shape.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from snakelab.dataset import make_dataset
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> ds = make_dataset(2, 0, cache_dir=tmp.name, n_jobs=1, progress=False)
-    >>> dataset_geometry(ds, n_jobs=1, progress=False).shape
-    (2, 3, 2, 5)
-    >>> tmp.cleanup()
-    """
-    if not isinstance(dataset, Dataset):
-        raise TypeError(f"dataset must be a snakelab.dataset.Dataset, got {type(dataset).__name__}")
-    chunk_size = check_int_range(chunk_size, "chunk_size", 1, features.MAX_CHUNK_SIZE)
-    manifest = geometry_manifest(dataset, fit_frame=fit_frame, segmenter_options=segmenter_options,
-                                 **descriptor_options)
-    folder = Path(dataset.path).parent if cache_dir is None else cache.resolve_cache_dir(cache_dir)
-    path = folder / f"geometry-{dataset.key[:16]}-{cache.manifest_key(manifest)}.npz"
-    desc = manifest["features"]["descriptor"]
-
-    def build() -> dict:
-        segmenter = features.fit_segmenter(dataset, fit_frame, **(segmenter_options or {}))
-        chunk = partial(_geometry_chunk, dataset=dataset, segmenter=segmenter, desc=desc)
-        return cache.build_chunked(path, manifest, len(dataset), chunk, chunk_size=chunk_size,
-                                   n_jobs=n_jobs, progress=progress,
-                                   desc=f"segment geometry {dataset.key[:8]}")
-
-    out = cache.load_or_build(path, manifest, build)["geometry"]
-    expected = (len(dataset), dataset.robot.n_segments, 2, len(GEOMETRY_FIELDS))
-    if out.shape != expected:
-        raise RuntimeError(f"cache {path} holds geometry of shape {out.shape}, expected {expected}; "
-                           "delete it")
-    return out

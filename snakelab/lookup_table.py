@@ -16,14 +16,18 @@ Examples
 
 from __future__ import annotations
 
+from numbers import Integral, Real
+
 import numpy as np
 from scipy.spatial import cKDTree
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.neighbors import NearestNeighbors
+from sklearn.utils._param_validation import Interval, RealNotInt
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._checks import check_positive_int
-from .estimation import AngleRegressorMixin, check_n_components, check_rbf_params, fit_rbf, make_pca
+from .eigen_rbf import fit_rbf, make_pca
+from .estimator_base import PROBE_ROWS, RBF_PARAMETER_CONSTRAINTS, AngleRegressorMixin
 
 __all__ = ["DEFAULT_GRID_STEP", "LookupTableEstimator", "lookup_table_bytes"]
 
@@ -97,7 +101,7 @@ class LookupTableEstimator(AngleRegressorMixin, RegressorMixin, BaseEstimator):
     """The predecessor ([20]): tabulated forward map, nearest-neighbour look-up.
 
     ``fit(X, y)`` projects descriptors ``X`` to eigen-features ``L`` (PCA as in
-    ``ConfigurationEstimator``), learns the forward map ``G: y -> L`` (eq. 10) with an
+    ``paper_estimator.PaperEstimator``), learns the forward map ``G: y -> L`` (eq. 10) with an
     RBF, evaluates ``G`` on a grid over the configuration coordinates ``y``
     (``(n, q)`` or ``(n,)``, rad: the three Euler angles for the paper's pooled problem,
     or ``[theta_L, delta]`` for the predecessor's single 2-DOF segment) and stores the
@@ -108,7 +112,7 @@ class LookupTableEstimator(AngleRegressorMixin, RegressorMixin, BaseEstimator):
     Parameters
     ----------
     n_components : float in (0, 1], int >= 1 or None, default 0.85
-        PCA size, as in ``ConfigurationEstimator``.
+        PCA size, as in ``estimator_base.RBFEstimator``.
     grid_step : float > 0, default radians(3)
         Grid spacing in every coordinate [rad].
     n_neighbors : int >= 1, default 4
@@ -118,8 +122,7 @@ class LookupTableEstimator(AngleRegressorMixin, RegressorMixin, BaseEstimator):
         configuration (the forward map is not trusted far from the data); None keeps
         the whole bounding box.
     kernel : str, default "thin_plate_spline"
-        The forward RBF's ``phi(r)``, one of ``estimation.KERNELS`` (as in
-        ``ConfigurationEstimator``).
+        The forward RBF's ``phi(r)``, one of ``eigen_rbf.KERNELS``.
     epsilon : float > 0 or None, default None
         The forward RBF's shape parameter; None: 1 for the scale-invariant kernels, else
         ``1 / (median distance from a node to its nearest neighbour)``.
@@ -172,6 +175,16 @@ class LookupTableEstimator(AngleRegressorMixin, RegressorMixin, BaseEstimator):
     takes_frames = True
     """Takes descriptors by frame and segment (the frame protocol of ``estimation.as_frame_regressor``)."""
 
+    _parameter_constraints: dict = {
+        **{k: RBF_PARAMETER_CONSTRAINTS[k] for k in ("kernel", "epsilon", "smoothing", "degree", "neighbors")},
+        "n_components": [Interval(RealNotInt, 0, 1, closed="right"), Interval(Integral, 1, None, closed="left"),
+                         None],
+        "grid_step": [Interval(Real, 0, None, closed="neither")],
+        "n_neighbors": [Interval(Integral, 1, None, closed="left")],
+        "max_distance": [Interval(Real, 0, None, closed="neither"), None],
+        "max_entries": [Interval(Integral, 1, None, closed="left")],
+    }
+
     def __init__(self, n_components=0.85, grid_step=DEFAULT_GRID_STEP, n_neighbors=4,
                  max_distance=1.5, kernel="thin_plate_spline", epsilon=None, smoothing=0.0,
                  degree=1, neighbors=None, max_entries=2_000_000):
@@ -185,18 +198,6 @@ class LookupTableEstimator(AngleRegressorMixin, RegressorMixin, BaseEstimator):
         self.degree = degree
         self.neighbors = neighbors
         self.max_entries = max_entries
-
-    def _validate_params(self):
-        check_n_components(self.n_components)
-        check_rbf_params(self.kernel, self.epsilon, self.smoothing, self.degree, self.neighbors)
-        _check_step(self.grid_step)
-        check_positive_int(self.n_neighbors, "n_neighbors")
-        check_positive_int(self.max_entries, "max_entries")
-        if self.max_distance is not None and (isinstance(self.max_distance, bool)
-                                              or not np.isscalar(self.max_distance)
-                                              or not self.max_distance > 0):
-            raise ValueError(f"max_distance must be None or > 0 (grid steps), got "
-                             f"{self.max_distance!r}")
 
     def fit(self, X, y):
         """Fit PCA and the forward map, then tabulate ``G`` on the grid.
@@ -342,3 +343,17 @@ class LookupTableEstimator(AngleRegressorMixin, RegressorMixin, BaseEstimator):
         True
         """
         return self._angle_score(self.predict(X), y)
+
+    def _persistence_probe(self) -> dict:
+        """What ``snakelab.persistence`` checks after a load: predictions on fixed descriptors.
+
+        Returns
+        -------
+        dict
+            ``method`` ("predict"), ``args`` (descriptors drawn in the eigen-space, seeded)
+            and the ``expected`` outputs.
+        """
+        check_is_fitted(self)
+        sd = np.sqrt(self.pca_.explained_variance_)
+        X = self.pca_.inverse_transform(np.random.default_rng(0).standard_normal((PROBE_ROWS, sd.size)) * sd)
+        return {"method": "predict", "args": [X], "expected": self.predict(X)}

@@ -10,8 +10,8 @@ its nearest centre. Fit time and memory grow as ``N * local_size^2`` and
 ``local_size^2``; predicting one point costs one local evaluation.
 
 With ``N <= local_size`` there is a single cell holding every node: exactly the global
-interpolator. The state (centres and each cell's SciPy state) saves without pickle
-(``state`` / ``from_state``, through ``snakelab.persistence``).
+interpolator. A fitted interpolator (centres and each cell's SciPy state) saves through
+``snakelab.persistence.save`` like the estimators that hold it.
 
 Examples
 --------
@@ -29,16 +29,13 @@ True
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 import numpy as np
 from scipy.interpolate import RBFInterpolator
 from sklearn.cluster import KMeans
 
-from . import legacy_persistence as persistence
 from ._checks import as_float_array, check_positive_int
 
-__all__ = ["PartitionedRBF"]
+__all__ = ["PartitionedRBF", "rbf_nbytes"]
 
 _CHUNK = 4096  # query rows per block when finding the nearest centre
 
@@ -180,90 +177,10 @@ class PartitionedRBF:
             out[rows] = self.models[j](x[rows])
         return out
 
-    # ------------------------------------------------------------------ persistence
-    def state(self, prefix: str) -> tuple[dict, dict]:
-        """The fitted state as JSON and arrays (no pickle): centres and each cell's SciPy state.
-
-        Parameters
-        ----------
-        prefix : str
-            Prepended to the names of the arrays.
-
-        Returns
-        -------
-        meta : dict
-            ``{"kind": "PartitionedRBF", "n_nodes", "cells": [...]}``, JSON-serialisable.
-        arrays : dict of str to numpy.ndarray
-            ``prefix + "centers"`` and the cells' arrays (``persistence.rbf_state``).
-
-        Examples
-        --------
-        >>> rbf = PartitionedRBF(np.arange(5.0)[:, None], np.arange(5.0))
-        >>> meta, arrays = rbf.state("m.")
-        >>> back = PartitionedRBF.from_state(meta, arrays, "demo")
-        >>> bool(np.array_equal(back([[1.5]]), rbf([[1.5]])))
-        True
-        """
-        arrays = {f"{prefix}centers": self.centers}
-        cells = []
-        for j, model in enumerate(self.models):
-            meta, cell_arrays = persistence.rbf_state(model, f"{prefix}cell{j}.")
-            arrays.update(cell_arrays)
-            cells.append(meta)
-        return {"kind": "PartitionedRBF", "n_nodes": self.n_nodes, "cells": cells,
-                "centers": f"{prefix}centers"}, arrays
-
-    @classmethod
-    def from_state(cls, meta, arrays: Mapping, where: str) -> PartitionedRBF:
-        """Rebuild an interpolator saved by ``state``, exactly or not at all.
-
-        Parameters
-        ----------
-        meta : dict
-            ``state``'s first result, as read from a manifest.
-        arrays : mapping of str to numpy.ndarray
-            The loaded arrays.
-        where : str
-            Where ``meta`` is, for error messages.
-
-        Returns
-        -------
-        PartitionedRBF
-            The saved interpolator (nothing is re-solved).
-
-        Raises
-        ------
-        ValueError
-            A malformed entry, a missing array, centres that do not match the cells, or
-            a cell state this SciPy cannot restore exactly.
-
-        Examples
-        --------
-        >>> PartitionedRBF.from_state({"kind": "RBF"}, {}, "demo")
-        Traceback (most recent call last):
-        ...
-        ValueError: demo: not a saved PartitionedRBF (kind 'RBF')
-        """
-        req = persistence.require
-        if not isinstance(meta, dict) or meta.get("kind") != "PartitionedRBF":
-            kind = meta.get("kind") if isinstance(meta, dict) else meta
-            raise ValueError(f"{where}: not a saved PartitionedRBF (kind {kind!r})")
-        cells = req(meta, "cells", "list", where)
-        centers = persistence.require_array(arrays, req(meta, "centers", "str", where), where, ndim=2)
-        if len(cells) == 0 or centers.shape[0] != len(cells):
-            raise ValueError(f"{where}: {centers.shape[0]} centres for {len(cells)} cells")
-        self = cls.__new__(cls)
-        self.centers = np.ascontiguousarray(centers)
-        self.models = [persistence.rbf_restore(c, arrays, f"{where}.cells[{j}]")
-                       for j, c in enumerate(cells)]
-        self.n_nodes = req(meta, "n_nodes", "int", where)
-        return self
-
     @property
     def nbytes(self) -> int:
         """Bytes of the learned arrays (centres, each cell's nodes, values and coefficients)."""
-        return int(self.centers.nbytes + sum(a.nbytes for m in self.models
-                                             for a in persistence.rbf_state(m, "")[1].values()))
+        return int(self.centers.nbytes + sum(rbf_nbytes(m) for m in self.models))
 
 
 def _squared_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -271,3 +188,38 @@ def _squared_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     d2 = (np.einsum("ij,ij->i", a, a)[:, None] + np.einsum("ij,ij->i", b, b)[None, :]
           - 2.0 * a @ b.T)
     return np.maximum(d2, 0.0)
+
+
+def _state_nbytes(obj) -> int:
+    if isinstance(obj, np.ndarray):
+        return int(obj.nbytes)
+    if isinstance(obj, (tuple, list)):
+        return sum(_state_nbytes(v) for v in obj)
+    if isinstance(obj, dict):
+        return sum(_state_nbytes(v) for v in obj.values())
+    return 0
+
+
+def rbf_nbytes(rbf) -> int:
+    """Bytes of an interpolator's learned arrays: SciPy's state (nodes, values, coefficients), every cell's.
+
+    Parameters
+    ----------
+    rbf : scipy.interpolate.RBFInterpolator or PartitionedRBF
+        A fitted interpolator.
+
+    Returns
+    -------
+    int
+        The total ``nbytes`` of the arrays in SciPy's ``__getstate__`` (and a partition's
+        centres).
+
+    Examples
+    --------
+    >>> rbf = RBFInterpolator(np.arange(5.0)[:, None], np.arange(5.0))
+    >>> rbf_nbytes(rbf) == rbf_nbytes(PartitionedRBF(np.arange(5.0)[:, None], np.arange(5.0))) - 8
+    True
+    """
+    if isinstance(rbf, PartitionedRBF):
+        return rbf.nbytes
+    return _state_nbytes(rbf.__getstate__())

@@ -12,7 +12,7 @@ from sklearn.model_selection import GridSearchCV, KFold, cross_val_score
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
-from snakelab import estimation
+from snakelab import estimator_base
 from snakelab.estimation import (
     KERNELS,
     ConfigurationEstimator,
@@ -366,18 +366,18 @@ def test_fit_rbf_turns_a_singular_system_into_advice():
 # ---------------------------------------------------------------- bad input
 
 @pytest.mark.parametrize("params, match", [
-    ({"n_components": 1.5}, r"n_components .* \(0, 1\]"),
-    ({"n_components": 0}, "n_components must be an integer >= 1"),
-    ({"n_components": "all"}, "n_components must be a float"),
-    ({"kernel": "sinc"}, "kernel must be one of"),
-    ({"epsilon": -1.0}, "epsilon must be None or a positive float"),
-    ({"smoothing": -0.1}, "smoothing must be a float >= 0"),
-    ({"smoothing": 1j}, "smoothing must be a float >= 0"),
-    ({"degree": 1.5}, "degree must be None or an integer >= -1"),
-    ({"neighbors": 0}, "neighbors must be an integer >= 1"),
-    ({"target": "quaternion"}, "target must be one of"),
-    ({"scaling": "minmax"}, "scaling must be one of"),
-    ({"per_segment": "yes"}, "per_segment must be True, False or .distal."),
+    ({"n_components": 1.5}, r"'n_components' parameter of PaperEstimator must be a float in the range \(0.0, 1.0\]"),
+    ({"n_components": 0}, r"'n_components' parameter of PaperEstimator must be .* an int in the range \[1, inf\)"),
+    ({"n_components": "all"}, "'n_components' parameter of PaperEstimator must be a float"),
+    ({"kernel": "sinc"}, "'kernel' parameter of PaperEstimator must be a str among"),
+    ({"epsilon": -1.0}, r"'epsilon' parameter of PaperEstimator must be a float in the range \(0.0, inf\) or None"),
+    ({"smoothing": -0.1}, r"'smoothing' parameter of PaperEstimator must be a float in the range \[0.0, inf\)"),
+    ({"smoothing": 1j}, "'smoothing' parameter of PaperEstimator must be a float"),
+    ({"degree": 1.5}, r"'degree' parameter of PaperEstimator must be an int in the range \[-1, inf\) or None"),
+    ({"neighbors": 0}, r"'neighbors' parameter of PaperEstimator must be an int in the range \[1, inf\)"),
+    ({"target": "quaternion"}, "'target' parameter of PaperEstimator must be a str among"),
+    ({"scaling": "minmax"}, "'scaling' parameter of PaperEstimator must be a str among"),
+    ({"per_segment": "yes"}, "'per_segment' parameter of PaperEstimator must be an instance of 'bool'"),
 ])
 def test_bad_parameters_fail_in_fit(params, match):
     H, E = smooth_problem(50)
@@ -406,7 +406,7 @@ def test_bad_arrays():
     with pytest.raises(ValueError, match="n_components=30 must be <="):
         ConfigurationEstimator.paper(n_components=30).fit(H, E)
     est.fit(H, E)
-    with pytest.raises(ValueError, match="X has 5 features, but ConfigurationEstimator is "
+    with pytest.raises(ValueError, match="X has 5 features, but PaperEstimator is "
                                          "expecting 24 features as input"):
         est.predict(H[:, :5])
     with pytest.raises(ValueError, match="X has 5 features"):
@@ -431,5 +431,5 @@ euler = st.tuples(st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-3.1, 3.
 def test_target_encodings_round_trip(rows):
     E = np.array(rows)
     for target in ("euler", "sincos", "rotation"):
-        back = estimation._decode_targets(estimation._encode_targets(E, target), target)
+        back = estimator_base.decode_targets(estimator_base.encode_targets(E, target), target)
         np.testing.assert_allclose(np.degrees(angle_errors(back, E)), 0, atol=1e-6)

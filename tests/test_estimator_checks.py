@@ -1,4 +1,4 @@
-"""scikit-learn's own estimator checks on snakelab's two estimators (issue 10).
+"""scikit-learn's own estimator checks on snakelab's estimators: the cascade, the paper's method, the look-up table.
 
 Every check of ``check_estimator`` runs through ``parametrize_with_checks``; the few that
 cannot pass for an angle regressor are listed with their reason, and the tests below
@@ -14,14 +14,17 @@ from sklearn.utils.estimator_checks import (
     parametrize_with_checks,
 )
 
+from snakelab.cascade import CascadeEstimator
 from snakelab.estimation import ConfigurationEstimator
 from snakelab.lookup_table import LookupTableEstimator
+from snakelab.paper_estimator import PaperEstimator
 
 SCORE_IS_AN_ANGLE = ("score is the negative median angle error in degrees (<= 0, higher is "
                      "better), not R^2, so it never exceeds the check's 0.5")
 
 EXPECTED_FAILURES = {
-    "ConfigurationEstimator": {"check_regressors_train": SCORE_IS_AN_ANGLE},
+    "CascadeEstimator": {"check_regressors_train": SCORE_IS_AN_ANGLE},
+    "PaperEstimator": {"check_regressors_train": SCORE_IS_AN_ANGLE},
     "LookupTableEstimator": {
         "check_regressors_train": SCORE_IS_AN_ANGLE,
         "check_regressor_multioutput": (
@@ -36,7 +39,7 @@ def expected_failed_checks(estimator):
     return EXPECTED_FAILURES[type(estimator).__name__]
 
 
-@parametrize_with_checks([ConfigurationEstimator(), LookupTableEstimator()],
+@parametrize_with_checks([ConfigurationEstimator(), ConfigurationEstimator.paper(), LookupTableEstimator()],
                          expected_failed_checks=expected_failed_checks)
 def test_sklearn_compatible_estimator(estimator, check):
     check(estimator)
@@ -46,7 +49,7 @@ def test_at_most_three_expected_failures_each():
     assert all(len(v) <= 3 for v in EXPECTED_FAILURES.values())
 
 
-@pytest.mark.parametrize("cls", [ConfigurationEstimator, LookupTableEstimator])
+@pytest.mark.parametrize("cls", [CascadeEstimator, PaperEstimator, LookupTableEstimator])
 def test_everything_but_the_r2_threshold_of_check_regressors_train_holds(cls):
     # the same check with the score threshold switched off must pass: fit on lists,
     # prediction shapes, the error on mismatched lengths
@@ -64,7 +67,7 @@ def test_lookup_table_passes_the_multioutput_check_with_a_big_enough_grid():
                                 LookupTableEstimator(grid_step=300.0, n_neighbors=1))
 
 
-@pytest.mark.parametrize("est", [ConfigurationEstimator(), LookupTableEstimator()])
+@pytest.mark.parametrize("est", [ConfigurationEstimator(), ConfigurationEstimator.paper(), LookupTableEstimator()])
 def test_tags_say_what_they_are(est):
     tags = get_tags(est)
     assert tags.estimator_type == "regressor"
@@ -76,6 +79,6 @@ def test_tags_say_what_they_are(est):
 def test_the_estimators_predict_angles():
     rng = np.random.default_rng(0)
     X, y = rng.normal(size=(40, 4)), rng.normal(scale=5.0, size=40)
-    for est in (ConfigurationEstimator(), LookupTableEstimator(grid_step=0.5)):
+    for est in (ConfigurationEstimator(), ConfigurationEstimator.paper(), LookupTableEstimator(grid_step=0.5)):
         P = est.fit(X, y).predict(X)
         assert P.shape == (40,) and np.all(P > -np.pi) and np.all(P <= np.pi)

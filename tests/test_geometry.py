@@ -12,7 +12,6 @@ from snakelab.descriptors import StereoDescription
 from snakelab.geometry import (
     GEOMETRY_FIELDS,
     JUNCTION_FEATURES,
-    dataset_geometry,
     edge_geometry,
     junction_features,
     stereo_geometry,
@@ -86,7 +85,7 @@ def test_junction_features_nan_where_a_segment_or_its_parent_is_not_seen():
 
 def test_dataset_geometry_is_the_one_path_and_is_cached(tmp_path):
     ds = make_dataset(4, 0, cache_dir=tmp_path, n_jobs=1, progress=False)
-    G = dataset_geometry(ds, n_jobs=1, progress=False)
+    G = features.dataset_geometry(ds, n_jobs=1, progress=False)
     seg = features.fit_segmenter(ds)
     f = ds.frame(2)
     np.testing.assert_array_equal(G[2], stereo_geometry(D.describe_stereo(f.left, f.right, seg)))
@@ -95,5 +94,5 @@ def test_dataset_geometry_is_the_one_path_and_is_cached(tmp_path):
     np.testing.assert_array_equal(np.isfinite(G).all(axis=(2, 3)), np.isfinite(H).all(axis=2))
     files = sorted(p.name for p in tmp_path.glob("geometry-*.npz"))
     assert len(files) == 1
-    np.testing.assert_array_equal(dataset_geometry(ds, n_jobs=1, progress=False), G)   # from the cache
+    np.testing.assert_array_equal(features.dataset_geometry(ds, n_jobs=1, progress=False), G)   # from the cache
     assert sorted(p.name for p in tmp_path.glob("geometry-*.npz")) == files

@@ -90,7 +90,7 @@ def test_lookup_table_refuses_huge_tables():
     H, E = smooth_problem(200)
     with pytest.raises(ValueError, match="max_entries"):
         LookupTableEstimator(grid_step=D(0.5), max_entries=10_000).fit(H, E)
-    with pytest.raises(ValueError, match="grid_step must be a positive angle"):
+    with pytest.raises(ValueError, match="'grid_step' parameter of LookupTableEstimator must be a float in the range"):
         LookupTableEstimator(grid_step=0).fit(H, E)
     with pytest.raises(ValueError, match="inconsistent numbers of samples"):
         LookupTableEstimator().fit(H, E[:10])

@@ -1,4 +1,7 @@
-"""Tests of snakelab.partitioned_rbf: the global case is SciPy's, cells interpolate, state round trip."""
+"""Tests of snakelab.partitioned_rbf: the global case is SciPy's, cells interpolate, save/load round trip."""
+
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -6,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import RBFInterpolator
 
-from snakelab.estimation import fit_rbf
+from snakelab import persistence
+from snakelab.eigen_rbf import fit_rbf
 from snakelab.partitioned_rbf import PartitionedRBF
 
 
@@ -61,13 +65,13 @@ def test_the_same_seed_gives_the_same_cells():
 
 @settings(max_examples=10, deadline=None)
 @given(st.integers(40, 400), st.integers(1, 3))
-def test_state_round_trip_is_bit_identical(n, dims):
+def test_save_load_round_trip_is_bit_identical(n, dims):
     rng = np.random.default_rng(n)
     X = rng.normal(size=(n, dims))
     y = np.sin(X).sum(axis=1)
     rbf = PartitionedRBF(X, y, cell_size=30, local_size=60, kernel="cubic")
-    meta, arrays = rbf.state("p.")
-    back = PartitionedRBF.from_state(meta, arrays, "test")
+    with tempfile.TemporaryDirectory() as tmp:
+        back = persistence.load(persistence.save(rbf, Path(tmp) / "rbf"), kind=PartitionedRBF)
     Q = rng.normal(size=(25, dims))
     np.testing.assert_array_equal(back(Q), rbf(Q))
     assert back.n_cells == rbf.n_cells and back.nbytes == rbf.nbytes
@@ -79,17 +83,11 @@ def test_1d_values_keep_their_shape():
     assert rbf(X[:7]).shape == (7,)
 
 
-def test_bad_input_and_bad_state_are_named():
+def test_bad_input_is_named():
     with pytest.raises(ValueError, match="nodes must have shape"):
         PartitionedRBF(np.zeros(5), np.zeros(5))
     with pytest.raises(ValueError, match="cell_size must be an integer >= 1"):
         PartitionedRBF(nodes(10), np.zeros(10), cell_size=0)
-    rbf = PartitionedRBF(nodes(100), np.zeros(100), cell_size=20, local_size=40)
-    meta, arrays = rbf.state("")
-    arrays = dict(arrays)
-    arrays["centers"] = arrays["centers"][:1]
-    with pytest.raises(ValueError, match=r"1 centres for \d+ cells"):
-        PartitionedRBF.from_state(meta, arrays, "here")
 
 
 def test_fit_rbf_partitions_on_request_and_refuses_both_local_schemes():

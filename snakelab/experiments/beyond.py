@@ -52,7 +52,8 @@ from .._checks import as_generator, check_positive_int
 from ..camera import StereoRig
 from ..dataset import Dataset, make_dataset, sample_workspace
 from ..estimation import ConfigurationEstimator, angles_to_rotations
-from ..geometry import dataset_geometry, junction_features
+from ..features import dataset_geometry
+from ..geometry import junction_features
 from ..pipeline import StereoPipeline
 from ..robot import DEFAULT_COLORS_BGR, Robot
 from .common import PAPER, check_study_data, frame_splitter
@@ -158,7 +159,7 @@ def beyond_data(dataset: Dataset, H=None, *, cache_dir=None, n_jobs: int = 2, pr
     E : numpy.ndarray, shape (n, n_seg, 3)
         ZYX Euler targets [rad].
     G : numpy.ndarray, shape (n, n_seg, 2, 5)
-        ``geometry.dataset_geometry``.
+        ``features.dataset_geometry``.
     """
     if H is None:
         H = features.dataset_descriptors(dataset, cache_dir=cache_dir, n_jobs=n_jobs, progress=progress)

@@ -1,4 +1,4 @@
-"""Tests of the cascade estimator (ConfigurationEstimator's default, issue 15).
+"""Tests of the cascade estimator (snakelab.cascade, ConfigurationEstimator's default).
 
 A synthetic chain whose descriptors see only each segment's own bend (relative to its
 parent) makes the point of the cascade testable: absolute per-segment models cannot
@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 from sklearn.base import clone
 
-from snakelab import kinematics
+from snakelab import kinematics, persistence
 from snakelab.estimation import (
     CASCADE_VARIANCES,
     CASCADE_WEIGHTS,
+    CascadeEstimator,
     ConfigurationEstimator,
     SegmentModel,
     segment_groups,
@@ -89,7 +90,7 @@ def test_relative_targets_compose_the_distal_rotation(data, fitted):
     assert cascade_err[2] < 0.25 * absolute_err[2]
     # R_k = R_{k-1} S_k, with S_k the model's relative rotation given the estimated parent
     R1 = kinematics.rotation_from_euler_zyx(P[:, 0])
-    J = fitted._cascade_plan_fitted().junction(type("F", (), {"geometry": G[200:]})())
+    J = fitted._plan().junction(type("F", (), {"geometry": G[200:]})())
     S2 = kinematics.rotation_from_euler_zyx(fitted.models_[1].predict(H[200:, 1], R1, J[:, 1]))
     np.testing.assert_allclose(kinematics.rotation_from_euler_zyx(P[:, 1]), R1 @ S2, atol=1e-9)
 
@@ -151,10 +152,9 @@ def test_partitioned_models_beyond_local_size(data):
     assert median_rotational_error_deg(est.predict(H[200:], geometry=G[200:]), E[200:]) < 5.0
 
 
-def test_save_load_and_state_round_trip_bit_identically(data, fitted, tmp_path):
+def test_save_load_round_trip_bit_identically(data, fitted, tmp_path):
     H, E, G = data
-    npz, _ = fitted.save(tmp_path / "cascade")
-    back = ConfigurationEstimator.load(npz)
+    back = persistence.load(persistence.save(fitted, tmp_path / "cascade"), kind=CascadeEstimator)
     np.testing.assert_array_equal(back.predict(H[200:], geometry=G[200:]),
                                   fitted.predict(H[200:], geometry=G[200:]))
     hidden = H[200:].copy()
@@ -162,25 +162,7 @@ def test_save_load_and_state_round_trip_bit_identically(data, fitted, tmp_path):
     np.testing.assert_array_equal(back.predict(hidden, geometry=G[200:]),
                                   fitted.predict(hidden, geometry=G[200:]))
     assert back.best_params_ == fitted.best_params_ and back.groups_ == fitted.groups_
-    payload, arrays = fitted.state()
-    again = ConfigurationEstimator.from_state(payload, arrays, "memory")
-    np.testing.assert_array_equal(again.predict(H[:5], geometry=G[:5]), fitted.predict(H[:5], geometry=G[:5]))
-    arrays = dict(arrays)
-    arrays["probe.Y"] = arrays["probe.Y"] + 1.0
-    with pytest.raises(ValueError, match="predicts differently after loading"):
-        ConfigurationEstimator.from_state(payload, arrays, "memory")
-
-
-def test_a_model_saved_before_the_cascade_loads_as_the_paper_method(data):
-    H, E, _ = data
-    paper = ConfigurationEstimator.paper(n_components=6).fit(H[:100], E[:100])
-    payload, arrays = paper.state()
-    old = {**payload, "params": {k: v for k, v in payload["params"].items()
-                                 if k in ("n_components", "kernel", "epsilon", "smoothing", "degree",
-                                          "neighbors", "per_segment", "target", "scaling")}}
-    back = ConfigurationEstimator.from_state(old, arrays, "old.json")
-    assert not back.cascade
-    np.testing.assert_array_equal(back.predict(H[100:]), paper.predict(H[100:]))
+    assert back.get_params() == fitted.get_params()
 
 
 def test_two_d_input_is_one_segment_per_frame_and_any_angles_work():
@@ -201,18 +183,18 @@ def test_transform_needs_a_single_eigen_space(fitted, data):
 
 
 @pytest.mark.parametrize("params, match", [
-    ({"parent_weight": -1.0}, "parent_weight must be 'cv' or a float >= 0"),
-    ({"junction_weight": "auto"}, "junction_weight must be 'cv' or a float >= 0"),
+    ({"parent_weight": -1.0}, "'parent_weight' parameter of CascadeEstimator must be a str among {'cv'} or a float"),
+    ({"junction_weight": "auto"}, "'junction_weight' parameter of CascadeEstimator must be a str among"),
     ({"cascade": False, "n_components": "cv"}, "n_components='cv' is for the cascade"),
     ({"cascade": False, "n_components": 0.9, "per_segment": "distal", "parent_weight": 0.0,
       "junction_weight": 0.0, "relative": False}, "per_segment='distal' is a cascade option"),
     ({"cascade": False, "n_components": 0.9, "per_segment": False, "relative": False},
      "parent_weight is a cascade option"),
     ({"cascade": "yes"}, "cascade must be True or False"),
-    ({"cv": 1}, "cv must be an integer >= 2"),
-    ({"random_state": -1}, "random_state must be an integer >= 0"),
+    ({"cv": 1}, r"'cv' parameter of CascadeEstimator must be an int in the range \[2, inf\)"),
+    ({"random_state": -1}, r"'random_state' parameter of CascadeEstimator must be an int in the range \[0, inf\)"),
     ({"cell_size": 500, "local_size": 100}, r"local_size \(100\) must be >= cell_size \(500\)"),
-    ({"per_segment": "some"}, "per_segment must be True, False or 'distal'"),
+    ({"per_segment": "some"}, "'per_segment' parameter of CascadeEstimator must be an instance of 'bool'"),
 ])
 def test_bad_cascade_parameters_fail_in_fit_by_name(params, match, data):
     H, E, _ = data
@@ -239,7 +221,7 @@ def test_chained_descriptors_are_an_input_of_the_distal_model(data, tmp_path):
     assert est.models_[1].uses_parent_descriptor and not est.models_[0].uses_parent_descriptor
     assert 0 < est.models_[1].chain_block_.size <= 3   # at most 3 directions (fewer if dependent)
     np.testing.assert_allclose(est.predict(H[:200], geometry=G[:200]), E[:200], atol=1e-6)
-    back = ConfigurationEstimator.load(est.save(tmp_path / "chained")[0])
+    back = persistence.load(persistence.save(est, tmp_path / "chained"))
     np.testing.assert_array_equal(back.predict(H[200:], geometry=G[200:]),
                                   est.predict(H[200:], geometry=G[200:]))
     with pytest.raises(ValueError, match="chained is a cascade option"):
@@ -251,5 +233,6 @@ def test_cross_validation_on_a_subset_of_the_training_frames(data):
     sub = ConfigurationEstimator(cv_frames=80).fit(H[:200], E[:200], geometry=G[:200])
     again = ConfigurationEstimator(cv_frames=80).fit(H[:200], E[:200], geometry=G[:200])
     assert sub.best_params_ == again.best_params_ and len(sub.cv_results_[1]["score"]) == 5
-    with pytest.raises(ValueError, match="cv_frames must be an integer >= 10"):
+    with pytest.raises(ValueError, match=r"'cv_frames' parameter of CascadeEstimator must be an int in the range "
+                                         r"\[10, inf\)"):
         ConfigurationEstimator(cv_frames=5).fit(H[:30], E[:30])
