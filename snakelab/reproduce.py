@@ -70,8 +70,9 @@ LEVELS = MappingProxyType({
 })
 """Study sizes per level (read-only): ``full`` is the paper's scale, ``quick`` a smoke run."""
 
-_CODE_MODULES = ("experiments.common", "experiments.paper", "experiments.physics", "estimation", "lookup_table",
-                 "metrics", "descriptors", "features", "segmentation")
+_CODE_MODULES = ("experiments.common", "experiments.paper", "experiments.physics", "estimation", "estimator_base",
+                 "eigen_rbf", "paper_estimator", "cascade", "model_selection", "partitioned_rbf", "geometry",
+                 "lookup_table", "metrics", "descriptors", "features", "segmentation")
 
 TIME_TABLE_HEAD = ("study", "units", "computed / shared", "unit seconds", "longest unit [s]")
 """The header of ``study_time_table``'s rows."""

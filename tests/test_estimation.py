@@ -276,7 +276,7 @@ def test_score_is_the_negative_paper_error():
         est.score(H[200:], E[200:, :2])
 
 
-# ---------------------------------------------------------------- a failed refit (issue 10, item 1)
+# ---------------------------------------------------------------- a failed refit
 
 def _fitted_state(est):
     return {k: v for k, v in vars(est).items() if k.endswith("_")}
@@ -327,7 +327,7 @@ def test_a_refit_leaves_no_stale_attributes():
     assert est.scaler_ is None
 
 
-# ---------------------------------------------------------------- duplicates (issue 10, item 7)
+# ---------------------------------------------------------------- duplicates
 
 def test_duplicate_descriptors_with_other_angles_say_what_to_do():
     H, E = smooth_problem(100)

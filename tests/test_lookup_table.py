@@ -102,7 +102,7 @@ def test_lookup_table_refuses_huge_tables():
 
 
 def test_a_failed_refit_leaves_the_old_table_intact():
-    # issue 10, item 1: the old code replaced the PCA before the table-size check
+    # a fit refused by the table-size check must not replace the PCA either
     H, E = smooth_problem(200)
     lut = LookupTableEstimator(grid_step=D(6.0)).fit(H[:150], E[:150])
     before = lut.predict(H[150:])
