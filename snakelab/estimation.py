@@ -92,7 +92,22 @@ def _paper_params(params: dict) -> dict:
     return {k: v for k, v in params.items() if k not in cascade_only}
 
 
-class ConfigurationEstimator(abc.ABC):  # noqa: B024 -- a name over two registered classes, never instantiated itself
+class _EntryPoint(abc.ABCMeta):
+    """``ConfigurationEstimator``'s metaclass: a class derived from it derives from the cascade.
+
+    ``class Mine(ConfigurationEstimator)`` extends the default estimator, as it always did:
+    ``ConfigurationEstimator`` in the bases stands for ``CascadeEstimator``.
+    """
+
+    def __new__(mcls, name, bases, namespace, **kwargs):
+        entry = globals().get("ConfigurationEstimator")
+        if entry is not None and entry in bases:
+            bases = tuple(CascadeEstimator if b is entry else b for b in bases)
+            return type(name, bases, dict(namespace), **kwargs)
+        return super().__new__(mcls, name, bases, namespace, **kwargs)
+
+
+class ConfigurationEstimator(metaclass=_EntryPoint):  # noqa: B024 -- a name over two registered classes
     """snakelab's estimator of segment configurations: the cascade, or the paper's method.
 
     Calling it makes a ``CascadeEstimator`` (the default, ``cascade=True``) or, with
@@ -100,7 +115,8 @@ class ConfigurationEstimator(abc.ABC):  # noqa: B024 -- a name over two register
     cascade-only options must then be neutral (``relative=False``, both weights 0,
     ``chained=0``) and ``cv``, ``cv_frames`` are not used. ``ConfigurationEstimator.paper()``
     is the paper's preset. Both classes are registered as virtual subclasses, so
-    ``isinstance(est, ConfigurationEstimator)`` holds for either; extend them, not this.
+    ``isinstance(est, ConfigurationEstimator)`` holds for either; a class derived from
+    ``ConfigurationEstimator`` derives from ``CascadeEstimator``.
 
     Parameters
     ----------
@@ -129,6 +145,10 @@ class ConfigurationEstimator(abc.ABC):  # noqa: B024 -- a name over two register
     ('CascadeEstimator', 'PaperEstimator')
     >>> isinstance(ConfigurationEstimator.paper(), ConfigurationEstimator)
     True
+    >>> class Mine(ConfigurationEstimator):
+    ...     pass
+    >>> issubclass(Mine, CascadeEstimator), type(Mine(n_components=5)).__name__
+    (True, 'Mine')
     """
 
     def __new__(cls, n_components="cv", kernel="cubic", epsilon=None, smoothing=0.0, degree=1,
