@@ -80,7 +80,6 @@ class _Standardizer:
         return ((Z[:, self.keep] - self.mean) / self.sd) @ self.rotation
 
 
-
 class SegmentModel:
     """One model of the cascade: a segment's eigen-features and context -> its (relative) rotation.
 

@@ -41,7 +41,6 @@ SCALE_INVARIANT_KERNELS = ("thin_plate_spline", "linear", "cubic", "quintic")
 """Kernels that do not need the shape parameter ``epsilon``."""
 
 
-
 def check_n_components(n_components):
     """Validate a PCA size: a variance fraction in ``(0, 1]``, a count ``>= 1`` or None.
 
