@@ -8,19 +8,27 @@ the checkout itself cannot be imported by accident::
 
 Fails (exit 1, one line per problem) when a module of the source tree is missing from the
 installed package, a module does not import, a module is imported from anywhere but the
-installed package, the default cache folder lies inside the installation, or
-``python -m snakelab --help`` / ``snakelab <command> --help`` fails.
+installed package, the wheel installs anything beside the library (its package, metadata and
+script: the workbook's own tools in ``notebooks/workbook`` stay out of it), the default cache
+folder lies inside the installation, or ``python -m snakelab --help`` /
+``snakelab <command> --help`` fails.
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
+import importlib.util
 import os
 import pkgutil
 import subprocess
 import sys
 import sysconfig
-from pathlib import Path
+from pathlib import Path, PurePosixPath
+
+WORKBOOK_TOOLS = ("workbook", "snakelab.solutions", "snakelab.workbook", "snakelab.prose_check",
+                  "snakelab.notebook_hygiene")
+"""Modules of the workbook's tooling, which a user of the library never imports: none may install."""
 
 
 def source_modules(package_dir: Path) -> set[str]:
@@ -32,6 +40,24 @@ def source_modules(package_dir: Path) -> set[str]:
             parts = parts[:-1]
         names.add(".".join(parts))
     return names
+
+
+def outside_library(files) -> list[str]:
+    """Installed files of the distribution that are neither the package, its metadata nor its script."""
+    out = []
+    for file in files:
+        parts = PurePosixPath(str(file)).parts
+        if parts[0] == "snakelab" or parts[0].endswith(".dist-info") or parts[-1] == "snakelab":
+            continue
+        out.append(str(file))
+    return out
+
+
+def _importable(name: str) -> bool:
+    try:
+        return importlib.util.find_spec(name) is not None
+    except ModuleNotFoundError:  # its parent package is missing
+        return False
 
 
 def main(argv: list[str]) -> int:
@@ -51,6 +77,11 @@ def main(argv: list[str]) -> int:
     expected = source_modules(source)
     for name in sorted(expected - found):
         problems.append(f"module {name} is in the source tree but not in the installed package")
+    for path in outside_library(importlib.metadata.files("snakelab") or ()):
+        problems.append(f"the wheel installs {path}, which is not part of the library")
+    for name in WORKBOOK_TOOLS:
+        if _importable(name):
+            problems.append(f"{name} (the workbook's tooling) is importable from the installation")
     for name in sorted(found):
         try:
             module = importlib.import_module(name)

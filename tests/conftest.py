@@ -1,10 +1,19 @@
-"""pytest set-up shared by all tests: thread limits and the hypothesis profile."""
+"""pytest set-up shared by all tests: thread limits, the workbook's tools on the path, the hypothesis profile."""
 
 import os
+import sys
+from pathlib import Path
 
 # Two cores on CI: K-means / BLAS oversubscription slows everything down.
 for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(var, "1")
+
+# The workbook's own tools (``notebooks/workbook``: the chapter map, the chapters' checks, the
+# exercise solutions) are not part of the installed library; the chapters import them from their
+# working directory, the tests from here.
+NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
+if str(NOTEBOOKS) not in sys.path:
+    sys.path.insert(0, str(NOTEBOOKS))
 
 from hypothesis import HealthCheck, settings  # noqa: E402
 

@@ -14,15 +14,15 @@ import re
 
 import pytest
 
-from snakelab.notebook_hygiene import (
+from workbook import NOTEBOOK_PATTERN, REPO_ROOT
+from workbook.notebook_hygiene import (
     WIDGET_VIEW,
     long_functions,
     shown_widget_models,
     stale_widget_models,
     strip_stale_widgets,
 )
-from snakelab.prose_check import numbering_problems, output_lines, unbacked
-from snakelab.workbook import NOTEBOOK_PATTERN, REPO_ROOT
+from workbook.prose_check import numbering_problems, output_lines, unbacked
 
 CHAPTERS = sorted(p for p in (REPO_ROOT / "notebooks").glob("*.ipynb") if NOTEBOOK_PATTERN.match(p.name))
 
@@ -92,7 +92,7 @@ def test_the_chapter_ends_with_exercises_whose_solutions_exist(path):
     assert numbers == list(range(1, len(numbers) + 1)) and 2 <= len(numbers) <= 3
     assert len(re.findall(r"\*\*Exercise \d \(stretch\)", last)) == 1, "one stretch exercise"
     assert len(re.findall(r"\(predict, then run\)", last)) == len(numbers) - 1
-    module = importlib.import_module(f"snakelab.solutions.{_chapter_module(path)}")
+    module = importlib.import_module(f"workbook.solutions.{_chapter_module(path)}")
     for n in numbers:
         assert f"solutions.{_chapter_module(path)}.exercise_{n}()" in last
         assert callable(getattr(module, f"exercise_{n}"))
@@ -155,7 +155,7 @@ def test_the_papers_method_is_asked_for_by_name(path):
 
 @pytest.mark.parametrize("name", [f"chapter{n}" for n in ("00", "01", "02", "02b", "03", "04", "05", "06", "07")])
 def test_the_solutions_ask_for_the_papers_method_by_name(name):
-    source = (REPO_ROOT / "snakelab" / "solutions" / f"{name}.py").read_text(encoding="utf-8")
+    source = (REPO_ROOT / "notebooks" / "workbook" / "solutions" / f"{name}.py").read_text(encoding="utf-8")
     assert _default_estimators(source) == []
 
 
@@ -174,7 +174,7 @@ def test_explorers_show_a_figure_in_a_static_view_and_no_widget_state_is_stale(p
         for out in cell.get("outputs", []):
             if WIDGET_VIEW in out.get("data", {}):
                 assert "image/png" in out["data"], "a widget output needs its first frame as image/png"
-    assert stale_widget_models(nb) == set(), "run `python -m snakelab.notebook_hygiene` on it (make notebooks does)"
+    assert stale_widget_models(nb) == set(), "run `python -m workbook.notebook_hygiene` on it (make notebooks does)"
 
 
 def test_stale_widget_state_is_found_and_stripped_and_shown_widgets_are_kept():

@@ -1,4 +1,7 @@
-"""Package-wide conventions, for every public module found by walking ``snakelab``.
+"""Package-wide conventions, for every public module found by walking ``snakelab`` and the workbook's tools.
+
+The workbook's tools (``notebooks/workbook``: the chapter map, the chapters' checks, the
+exercise solutions) are held to the library's conventions although they are not installed.
 
 Checked for each public module (no ``_`` in its dotted name):
 
@@ -12,8 +15,8 @@ Checked for each public module (no ``_`` in its dotted name):
   argument of the signature, no unknown ones, each with a type and a description; a Returns
   or Yields section with a description when the function returns or yields a value);
 * every public class has an Examples section with a ``>>>`` doctest; the doctests of every
-  module run in CI through pytest's ``--doctest-modules`` on ``snakelab/`` (checked here
-  in the pytest configuration).
+  module run in CI through pytest's ``--doctest-modules`` on ``snakelab/`` and ``notebooks/``
+  (checked here in the pytest configuration).
 
 And for every module, private ones included: no module-level mutable state (no dict, list,
 set or writable numpy array bound to a module-level name other than ``__all__``/dunders;
@@ -38,6 +41,7 @@ from numpydoc.docscrape import get_doc_object
 from numpydoc.validate import validate
 
 import snakelab
+import workbook
 
 NUMPYDOC_CHECKS = {
     "GL08": "no docstring",
@@ -58,7 +62,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _all_modules() -> list[str]:
-    names = ["snakelab"] + [m.name for m in pkgutil.walk_packages(snakelab.__path__, "snakelab.")]
+    names = []
+    for package in (snakelab, workbook):
+        names += [package.__name__] + [m.name for m in pkgutil.walk_packages(package.__path__, package.__name__ + ".")]
     return sorted(names)
 
 
@@ -93,7 +99,8 @@ def _documented_objects(module) -> list[tuple[str, object]]:
 
 
 def test_the_module_walk_finds_the_package():
-    for name in ("snakelab.cache", "snakelab.render", "snakelab.plotting", "snakelab.plotting.stereo"):
+    for name in ("snakelab.cache", "snakelab.render", "snakelab.plotting", "snakelab.plotting.stereo",
+                 "workbook.prose_check", "workbook.solutions.chapter00"):
         assert name in PUBLIC
     assert "snakelab._checks" not in PUBLIC and "snakelab.__main__" not in PUBLIC
 
@@ -213,7 +220,7 @@ def test_the_private_name_check_finds_both_forms(tmp_path, monkeypatch):
 def test_doctests_of_the_package_run_under_pytest():
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["pytest"]["ini_options"]
     assert "--doctest-modules" in config["addopts"]
-    assert "snakelab" in config["testpaths"]
+    assert "snakelab" in config["testpaths"] and "notebooks" in config["testpaths"]
 
 
 def test_the_checks_catch_a_badly_documented_module(tmp_path, monkeypatch):

@@ -1,4 +1,4 @@
-"""snakelab.prose_check: numbers quoted in a chapter's prose must be printed by that chapter.
+"""workbook.prose_check: numbers quoted in a chapter's prose must be printed by that chapter.
 
 The last tests replay the chapters as they were committed before issue 13 (markdown and the
 text outputs, tests/fixtures/issue13/) and show that the check finds the defects the issue
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from snakelab.prose_check import numbering_problems, quantities, unbacked
+from workbook.prose_check import numbering_problems, quantities, unbacked
 
 FIXTURES = Path(__file__).parent / "fixtures" / "issue13"
 

@@ -1,12 +1,13 @@
-"""Every exercise's solution runs and shows what its docstring explains (snakelab.solutions)."""
+"""Every exercise's solution runs and shows what its docstring explains (workbook.solutions)."""
 
 import importlib
 
 import numpy as np
 import pytest
 
-from snakelab import experiments, solutions
-from snakelab.solutions import (
+from snakelab import experiments
+from workbook import solutions
+from workbook.solutions import (
     chapter00,
     chapter01,
     chapter02,
@@ -21,7 +22,7 @@ from snakelab.solutions import (
 
 def test_every_chapter_has_a_solution_module_with_two_or_three_exercises():
     for name in solutions.CHAPTERS:
-        module = importlib.import_module(f"snakelab.solutions.{name}")
+        module = importlib.import_module(f"workbook.solutions.{name}")
         exercises = [n for n in module.__all__ if n.startswith("exercise_")]
         assert 2 <= len(exercises) <= 3, name
         assert all(getattr(module, n).__doc__ for n in exercises)
@@ -204,4 +205,4 @@ def test_07_more_benchmark_frames_help_vision_on_physics_frames(tmp_path):
 
 @pytest.mark.parametrize("name", solutions.CHAPTERS)
 def test_solution_modules_import(name):
-    importlib.import_module(f"snakelab.solutions.{name}")
+    importlib.import_module(f"workbook.solutions.{name}")

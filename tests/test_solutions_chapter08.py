@@ -1,9 +1,9 @@
-"""Chapter 08's exercise solutions show what their docstrings explain (snakelab.solutions.chapter08)."""
+"""Chapter 08's exercise solutions show what their docstrings explain (workbook.solutions.chapter08)."""
 
 import numpy as np
 import pytest
 
-from snakelab.solutions import chapter08
+from workbook.solutions import chapter08
 
 
 def test_08_the_twist_floor_grows_with_the_workspace_and_segment_2_has_none():

@@ -1,10 +1,10 @@
-"""Chapter 09's exercise solutions run and show what their docstrings explain (snakelab.solutions.chapter09)."""
+"""Chapter 09's exercise solutions run and show what their docstrings explain (workbook.solutions.chapter09)."""
 
 import numpy as np
 import pytest
 
-from snakelab import solutions
-from snakelab.solutions import chapter09
+from workbook import solutions
+from workbook.solutions import chapter09
 
 
 def test_chapter09_is_listed_among_the_solution_modules():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from snakelab.solutions import chapter10
+from workbook.solutions import chapter10
 
 
 @pytest.fixture(scope="module")

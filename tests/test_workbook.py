@@ -5,7 +5,7 @@ import re
 
 import pytest
 
-from snakelab.workbook import NOTEBOOK_PATTERN, REPO_ROOT, notebook_map, notebook_map_markdown
+from workbook import NOTEBOOK_PATTERN, REPO_ROOT, notebook_map, notebook_map_markdown
 
 NOTEBOOKS = sorted((REPO_ROOT / "notebooks").glob("*.ipynb"))
 

@@ -10,11 +10,11 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .. import features
-from ..dataset import make_dataset
-from ..estimation import ConfigurationEstimator
-from ..experiments.common import frame_splitter
-from ..metrics import error_summary
+from snakelab import features
+from snakelab.dataset import make_dataset
+from snakelab.estimation import ConfigurationEstimator
+from snakelab.experiments.common import frame_splitter
+from snakelab.metrics import error_summary
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 

@@ -13,11 +13,11 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ..camera import StereoRig
-from ..dataset import sample_workspace
-from ..render import render_stereo
-from ..robot import Robot
-from ..segmentation import ColorSegmenter, stereo_iou
+from snakelab.camera import StereoRig
+from snakelab.dataset import sample_workspace
+from snakelab.render import render_stereo
+from snakelab.robot import Robot
+from snakelab.segmentation import ColorSegmenter, stereo_iou
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 

@@ -13,12 +13,12 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .. import descriptors as D
-from ..camera import StereoRig
-from ..experiments.descriptor_studies import descriptor_turn_sweep
-from ..render import render_stereo
-from ..robot import Robot
-from ..segmentation import ColorSegmenter
+from snakelab import descriptors as D
+from snakelab.camera import StereoRig
+from snakelab.experiments.descriptor_studies import descriptor_turn_sweep
+from snakelab.render import render_stereo
+from snakelab.robot import Robot
+from snakelab.segmentation import ColorSegmenter
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 

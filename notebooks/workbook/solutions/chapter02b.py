@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import kinematics as kin
-from .. import physics
-from ..dataset import sample_workspace
-from ..robot import Robot
+from snakelab import kinematics as kin
+from snakelab import physics
+from snakelab.dataset import sample_workspace
+from snakelab.robot import Robot
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 

@@ -18,8 +18,8 @@ __all__ = ["NOTEBOOK_PATTERN", "REPO_ROOT", "NotebookEntry", "notebook_map", "no
 NOTEBOOK_PATTERN = re.compile(r"^(\d\d[a-z]?)-([a-z0-9]+(?:-[a-z0-9]+)*)\.ipynb$")
 """File names of the chapters: ``NN-kebab-title.ipynb`` (``NN`` may carry a letter, ``02b``)."""
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-"""The repository checkout the package runs from (its ``notebooks/`` is the default folder)."""
+REPO_ROOT = Path(__file__).resolve().parents[2]
+"""The repository checkout these tools belong to (its ``notebooks/`` is the default folder)."""
 
 
 @dataclass(frozen=True)
@@ -105,7 +105,7 @@ def notebook_map(notebooks_dir: str | Path | None = None) -> list[NotebookEntry]
     Raises
     ------
     ValueError
-        The folder does not exist (e.g. an installed package has no ``notebooks/``).
+        The folder does not exist.
     """
     folder = Path(notebooks_dir) if notebooks_dir is not None else REPO_ROOT / "notebooks"
     if not folder.is_dir():

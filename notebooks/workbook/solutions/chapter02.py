@@ -13,10 +13,10 @@ import tempfile
 
 import numpy as np
 
-from ..camera import StereoRig
-from ..dataset import make_dataset, sample_workspace
-from ..render import Occluder, render_shape
-from ..robot import Robot
+from snakelab.camera import StereoRig
+from snakelab.dataset import make_dataset, sample_workspace
+from snakelab.render import Occluder, render_shape
+from snakelab.robot import Robot
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 

@@ -12,13 +12,15 @@ import json
 
 import numpy as np
 
-from .. import experiments, reproduce, workbook
-from ..estimation import ConfigurationEstimator
-from ..experiments import beyond
+from snakelab import experiments, reproduce
+from snakelab.estimation import ConfigurationEstimator
+from snakelab.experiments import beyond
+
+from ..chapters import REPO_ROOT
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 
-LEARNING_CURVE_JSON = workbook.REPO_ROOT / "notebooks" / "data" / "08-learning-curve.json"
+LEARNING_CURVE_JSON = REPO_ROOT / "notebooks" / "data" / "08-learning-curve.json"
 """The learning curve ``benchmarks/bench_learning_curve.py --json`` writes for chapter 08."""
 
 
@@ -96,7 +98,7 @@ def _curve_points(points):
         return list(points)
     if LEARNING_CURVE_JSON.is_file():
         return [p for p in json.loads(LEARNING_CURVE_JSON.read_text())["points"] if "error" not in p]
-    stored = reproduce.load_results(workbook.REPO_ROOT / "results")
+    stored = reproduce.load_results(REPO_ROOT / "results")
     results = stored if stored is not None and "beyond_learning_curve" in stored else \
         reproduce.run_studies("quick", seed=0, progress=False)
     return results["beyond_learning_curve"]["points"]

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import experiments, reproduce, workbook
+from snakelab import experiments, reproduce
+
+from ..chapters import REPO_ROOT
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 
@@ -17,7 +19,7 @@ __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 def _results(results):
     if results is not None:
         return results
-    stored = reproduce.load_results(workbook.REPO_ROOT / "results")
+    stored = reproduce.load_results(REPO_ROOT / "results")
     return stored if stored is not None else reproduce.run_studies("quick", seed=0, progress=False)
 
 

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import trajectories as M
-from ..metrics import angle_errors
-from ..tracking import ConfigurationTracker, jitter_deg, tracking_errors
+from snakelab import trajectories as M
+from snakelab.metrics import angle_errors
+from snakelab.tracking import ConfigurationTracker, jitter_deg, tracking_errors
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 

@@ -12,10 +12,10 @@ from types import MappingProxyType
 import numpy as np
 from sklearn.decomposition import PCA
 
-from .. import features
-from ..dataset import make_dataset
-from ..estimation import pool_segments
-from ..experiments.estimation_studies import neighbour_disagreement, random_pair_disagreement
+from snakelab import features
+from snakelab.dataset import make_dataset
+from snakelab.estimation import pool_segments
+from snakelab.experiments.estimation_studies import neighbour_disagreement, random_pair_disagreement
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 

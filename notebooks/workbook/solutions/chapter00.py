@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import experiments, features, reproduce
-from ..estimation import ConfigurationEstimator
-from ..metrics import error_summary, geodesic_errors
-from ..pipeline import StereoPipeline
+from snakelab import experiments, features, reproduce
+from snakelab.estimation import ConfigurationEstimator
+from snakelab.metrics import error_summary, geodesic_errors
+from snakelab.pipeline import StereoPipeline
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 

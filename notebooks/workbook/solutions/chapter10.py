@@ -10,12 +10,12 @@ import warnings
 
 import numpy as np
 
-from .. import experiments, shifts
-from ..estimation import ConfigurationEstimator
-from ..experiments.robustness import frame_outcomes, shifted_frame
-from ..metrics import median_rotational_error_deg
-from ..pipeline import ROBUST_SEGMENTATION, StereoPipeline
-from ..segmentation import make_segmenter
+from snakelab import experiments, shifts
+from snakelab.estimation import ConfigurationEstimator
+from snakelab.experiments.robustness import frame_outcomes, shifted_frame
+from snakelab.metrics import median_rotational_error_deg
+from snakelab.pipeline import ROBUST_SEGMENTATION, StereoPipeline
+from snakelab.segmentation import make_segmenter
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import kinematics as kin
-from ..dataset import WORKSPACES
-from ..robot import Robot
+from snakelab import kinematics as kin
+from snakelab.dataset import WORKSPACES
+from snakelab.robot import Robot
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 

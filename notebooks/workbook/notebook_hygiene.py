@@ -10,7 +10,7 @@ chapters, and that the tests run on every committed notebook.
   ``widgets`` metadata goes.
 * ``long_functions(source, max_lines)``: functions and lambdas a code cell defines that
   are longer than ``max_lines`` lines -- experiment logic belongs in the package.
-* ``python -m snakelab.notebook_hygiene NOTEBOOK...`` strips stale widget state in place.
+* ``python -m workbook.notebook_hygiene NOTEBOOK...`` (from ``notebooks/``) strips stale widget state in place.
 
 Examples
 --------
