@@ -560,6 +560,36 @@ def _dataset_chunk(start: int, stop: int, *, n_frames, workspace, seed, robot, r
 _SHAPE_KEYS = ("disk_centers", "disk_frames", "end_positions", "base_positions")
 
 
+def _check_make_arguments(robot, rig, render_options, shapes, physics_options):
+    """``make_dataset``'s robot, rig, render and physics arguments, checked and defaulted.
+
+    Returns ``(robot, rig, render_options, physics_options, physics_json)``: the
+    ``Robot``/``StereoRig`` defaults filled in, the render options checked, the physics options
+    as a dict (``{}`` for none) and their canonical JSON form (``None`` unless
+    ``shapes="physics"``). Raises the ``TypeError``/``ValueError`` that ``make_dataset`` documents.
+    """
+    robot = Robot() if robot is None else robot
+    rig = StereoRig.default() if rig is None else rig
+    if not isinstance(robot, Robot):
+        raise TypeError(f"robot must be a snakelab.robot.Robot or None, got {type(robot).__name__}")
+    if not isinstance(rig, StereoRig):
+        raise TypeError(f"rig must be a snakelab.camera.StereoRig or None, got {type(rig).__name__}")
+    if shapes not in SHAPES:
+        raise ValueError(f"shapes must be one of {SHAPES}, got {shapes!r}")
+    options = check_render_options(render_options)
+    if physics_options is not None and shapes != "physics":
+        raise ValueError("physics_options are only used with shapes='physics'")
+    if physics_options is not None and not isinstance(physics_options, dict):
+        raise TypeError(f"physics_options must be a dict or None, got {type(physics_options).__name__}")
+    phys = {} if physics_options is None else physics_options
+    try:
+        phys_json = cache.canonical_manifest(phys) if shapes == "physics" else None
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"physics_options must be JSON-serialisable (numbers, strings, lists, "
+                        f"dicts): {exc}") from exc
+    return robot, rig, options, phys, phys_json
+
+
 def make_dataset(n_frames: int, seed: int, workspace: str = "standard", *, robot: Robot | None = None,
                  rig: StereoRig | None = None, render_options: dict | None = None,
                  shapes: str = "model", physics_options: dict | None = None, cache_dir=None,
@@ -630,25 +660,8 @@ def make_dataset(n_frames: int, seed: int, workspace: str = "standard", *, robot
     chunk_size = check_int_range(chunk_size, "chunk_size", *LIMITS["chunk_size"])
     seed = _check_seed(seed)
     max_bend(workspace)
-    robot = Robot() if robot is None else robot
-    rig = StereoRig.default() if rig is None else rig
-    if not isinstance(robot, Robot):
-        raise TypeError(f"robot must be a snakelab.robot.Robot or None, got {type(robot).__name__}")
-    if not isinstance(rig, StereoRig):
-        raise TypeError(f"rig must be a snakelab.camera.StereoRig or None, got {type(rig).__name__}")
-    if shapes not in SHAPES:
-        raise ValueError(f"shapes must be one of {SHAPES}, got {shapes!r}")
-    options = check_render_options(render_options)
-    if physics_options is not None and shapes != "physics":
-        raise ValueError("physics_options are only used with shapes='physics'")
-    if physics_options is not None and not isinstance(physics_options, dict):
-        raise TypeError(f"physics_options must be a dict or None, got {type(physics_options).__name__}")
-    phys = {} if physics_options is None else physics_options
-    try:
-        phys_json = cache.canonical_manifest(phys) if shapes == "physics" else None
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"physics_options must be JSON-serialisable (numbers, strings, lists, "
-                        f"dicts): {exc}") from exc
+    robot, rig, options, phys, phys_json = _check_make_arguments(robot, rig, render_options, shapes,
+                                                                 physics_options)
 
     manifest = cache.canonical_manifest(_manifest(n_frames, seed, workspace, robot, rig, options,
                                                   shapes, phys_json))

@@ -752,8 +752,8 @@ def check_render_options(options: dict | None) -> dict:
     dict
         Every option: ranges as ``[low, high]`` lists, single values as numbers, an
         ``Occluder`` as its ``to_dict()``; ``clutter`` only when it is given (a ``Clutter``
-        or each ``Distractor`` as its ``to_dict()``), so the manifests of data sets made
-        before the option existed are unchanged; it can be passed back to
+        or each ``Distractor`` as its ``to_dict()``), so a data set without clutter has
+        the same manifest whether ``clutter=None`` is passed or left out; it can be passed back to
         ``render_stereo(..., **options)``.
 
     Raises
@@ -887,8 +887,49 @@ def _shade_side(axes: np.ndarray) -> np.ndarray:
     return AMBIENT + DIFFUSE * 0.9 * np.sqrt(np.clip(1.0 - al * al, 0.0, 1.0))
 
 
+def _occluder_part(occluder: Occluder):
+    """The occluder as ``n_pieces`` capless cylinders along its axis: points, axes, colours, caps, labels.
+
+    Neighbouring pieces overlap a little, so no anti-aliasing seam shows between them.
+    """
+    a, b = occluder.start, occluder.end
+    axis = _unit(b - a)
+    u, v = _perpendicular_basis(axis)
+    dirs = _COS[:, None] * u + _SIN[:, None] * v
+    k = occluder.n_pieces
+    edges = np.linspace(0.0, 1.0, k + 1)
+    overlap = 0.15 / k
+    s0 = np.clip(edges[:-1] - overlap, 0.0, 1.0)
+    s1 = np.clip(edges[1:] + overlap, 0.0, 1.0)
+    p0 = a + s0[:, None] * (b - a)
+    p1 = a + s1[:, None] * (b - a)
+    pts = np.stack([p0[:, None] + occluder.radius * dirs, p1[:, None] + occluder.radius * dirs], axis=1)
+    return (pts, np.repeat(axis[None], k, axis=0), np.repeat(np.array([occluder.color], dtype=float), k, axis=0),
+            np.zeros(k, bool), np.full(k, LABEL_OCCLUDER, np.uint8))
+
+
+def _distractor_part(distractors: tuple, base_dirs: np.ndarray):
+    """Upright capped cylinders, one per distractor: points, axes, colours, caps, labels.
+
+    ``base_dirs`` (M, 3) are the unit directions of a ring in the horizontal plane.
+    """
+    zs = np.array([0.0, 0.0, 1.0])
+    ctr = np.array([d.center for d in distractors])
+    half = np.array([d.height / 2 for d in distractors])[:, None, None]
+    ring = np.array([d.radius for d in distractors])[:, None, None] * base_dirs[None]
+    pts = np.stack([ctr[:, None] - half * zs + ring, ctr[:, None] + half * zs + ring], axis=1)
+    n = len(distractors)
+    return (pts, np.tile(zs, (n, 1)), np.array([d.color for d in distractors], dtype=float),
+            np.ones(n, bool), np.full(n, LABEL_DISTRACTOR, np.uint8))
+
+
 def _build_scene(robot: Robot, shape: RobotShape, occluder: Occluder | None,
                  distractors: tuple = ()) -> _Scene:
+    """Every cylinder of a frame, robot first: disks, the tubes between them, the mount, then extras.
+
+    Each cylinder is two rings of points (bottom, top) with its axis, colour, whether its
+    caps are drawn and its label in the label image; the side colours are shaded here.
+    """
     centers, frames, base = _check_shape(robot, shape)
     n_seg, n_disks = centers.shape[:2]
     c = centers.reshape(-1, 3)
@@ -929,37 +970,17 @@ def _build_scene(robot: Robot, shape: RobotShape, occluder: Occluder | None,
     parts_cap = [np.ones(len(c), bool), np.zeros(len(c), bool), np.ones(1, bool)]
     parts_labels = [seg_labels, seg_labels, np.array([LABEL_MOUNT], np.uint8)]
 
+    extras = []
     if occluder is not None:
-        a, b = occluder.start, occluder.end
-        axis = _unit(b - a)
-        u, v = _perpendicular_basis(axis)
-        dirs = _COS[:, None] * u + _SIN[:, None] * v
-        k = occluder.n_pieces
-        edges = np.linspace(0.0, 1.0, k + 1)
-        overlap = 0.15 / k  # pieces overlap a little: no anti-aliasing seam between them
-        s0 = np.clip(edges[:-1] - overlap, 0.0, 1.0)
-        s1 = np.clip(edges[1:] + overlap, 0.0, 1.0)
-        p0 = a + s0[:, None] * (b - a)
-        p1 = a + s1[:, None] * (b - a)
-        occ_pts = np.stack([p0[:, None] + occluder.radius * dirs, p1[:, None] + occluder.radius * dirs],
-                           axis=1)
-        parts_pts.append(occ_pts)
-        parts_axes.append(np.repeat(axis[None], k, axis=0))
-        parts_colors.append(np.repeat(np.array([occluder.color], dtype=float), k, axis=0))
-        parts_cap.append(np.zeros(k, bool))
-        parts_labels.append(np.full(k, LABEL_OCCLUDER, np.uint8))
-
+        extras.append(_occluder_part(occluder))
     if distractors:
-        zs = np.array([0.0, 0.0, 1.0])
-        ctr = np.array([d.center for d in distractors])
-        half = np.array([d.height / 2 for d in distractors])[:, None, None]
-        ring = np.array([d.radius for d in distractors])[:, None, None] * base_dirs[None]
-        pts = np.stack([ctr[:, None] - half * zs + ring, ctr[:, None] + half * zs + ring], axis=1)
+        extras.append(_distractor_part(distractors, base_dirs))
+    for pts, part_axes, colors, cap, labels in extras:
         parts_pts.append(pts)
-        parts_axes.append(np.tile(zs, (len(distractors), 1)))
-        parts_colors.append(np.array([d.color for d in distractors], dtype=float))
-        parts_cap.append(np.ones(len(distractors), bool))
-        parts_labels.append(np.full(len(distractors), LABEL_DISTRACTOR, np.uint8))
+        parts_axes.append(part_axes)
+        parts_colors.append(colors)
+        parts_cap.append(cap)
+        parts_labels.append(labels)
 
     points = np.concatenate(parts_pts)
     axes = np.concatenate(parts_axes)
