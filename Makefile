@@ -74,7 +74,7 @@ lab: venv
 ## the saved state of widgets no output shows (finished progress bars); chapters that show the
 ## full-scale studies (00, 06, 07) read results/ from `make reproduce` when it is there
 notebooks: venv
-	SNAKELAB_CHAPTER_TEST=0 $(BIN)/jupyter nbconvert --to notebook --execute --inplace \
+	$(BIN)/jupyter nbconvert --to notebook --execute --inplace \
 	    --ExecutePreprocessor.timeout=1200 notebooks/[0-9]*.ipynb
 	cd notebooks && $(CURDIR)/$(BIN)/python -m workbook.notebook_hygiene [0-9]*.ipynb
 

@@ -12,10 +12,7 @@
   functions in cells (``python -m workbook.notebook_hygiene NOTEBOOK...``, run from
   ``notebooks/``, is the clean-up step of ``make notebooks``);
 * ``solutions``: the worked solutions of every chapter's exercises
-  (``solutions.chapterNN.exercise_K()``);
-* ``running_as_notebook``: False when the chapters run as tests (the environment variable
-  ``TEST_ENV_VAR`` is set to ``1``, as ``notebooks/conftest.py`` does under nbval), so that a
-  chapter's long study runs at a smaller size there and at full size for a reader.
+  (``solutions.chapterNN.exercise_K()``).
 
 Examples
 --------
@@ -26,15 +23,6 @@ Examples
 
 from __future__ import annotations
 
-import os
-
 from .chapters import NOTEBOOK_PATTERN, REPO_ROOT, NotebookEntry, notebook_map, notebook_map_markdown
 
-__all__ = ["NOTEBOOK_PATTERN", "REPO_ROOT", "TEST_ENV_VAR", "NotebookEntry", "notebook_map", "notebook_map_markdown",
-           "running_as_notebook"]
-
-TEST_ENV_VAR = "SNAKELAB_CHAPTER_TEST"
-"""The environment variable that marks a test run of the chapters (``1``: running under nbval)."""
-
-running_as_notebook = os.environ.get(TEST_ENV_VAR, "0") != "1"
-"""Whether the chapters run for a reader (True) or as tests (False): read once, at import."""
+__all__ = ["NOTEBOOK_PATTERN", "REPO_ROOT", "NotebookEntry", "notebook_map", "notebook_map_markdown"]
