@@ -51,17 +51,17 @@ LAYERS = (
 module of a subpackage."""
 
 KNOWN_VIOLATIONS = {
-    # estimation fits feature arrays; the junction features it reads should be computed by
-    # geometry and handed in, so that importing estimation loads no data-set code
-    ("estimation", "geometry"): "estimation reads geometry's junction features itself",
-    # a trajectory is data: the tracking error measures belong to tracking, not to the generator
-    ("trajectories", "tracking"): "trajectories uses the tracking module's helpers",
+    # estimation fits feature arrays; it imports geometry for GEOMETRY_FIELDS and
+    # junction_features, and geometry loads the data-set code (features, dataset)
+    ("estimation", "geometry"): "estimation computes the junction features itself",
+    # a trajectory is data: the bend-vector conversions it uses belong in kinematics
+    ("trajectories", "tracking"): "trajectories takes bend_vectors/configs_from_bend from tracking",
     # studies return results; their figures move to the plotting modules' callers
     ("experiments.beyond", "plotting.beyond"): "the beyond-the-paper studies draw their figures",
     ("experiments.robustness", "plotting.robustness"): "the robustness study draws its figures",
     ("experiments.tracking", "plotting.tracking"): "the tracking study draws its figures",
     # the cycle reproduce -> experiments -> experiments.beyond -> reproduce
-    ("experiments.beyond", "reproduce"): "a beyond-the-paper study reads reproduce's stored results",
+    ("experiments.beyond", "reproduce"): "section_results reads reproduce.LEVELS (the benchmark's size)",
 }
 """Edges (importer, imported) that break the rules today, with why; they are being removed."""
 
