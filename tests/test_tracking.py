@@ -1,6 +1,10 @@
 """Tests of snakelab.tracking: the filter's angle handling, missing and gated measurements,
 noise learned from data, what filtering removes, candidates, the error measures, determinism."""
 
+import hashlib
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -391,3 +395,64 @@ def test_track_refuses_what_is_not_a_fitted_tracker(small_pipeline):
         pipe.track(lefts, rights, two)
     with pytest.raises(TypeError, match="candidates must be"):
         pipe.track(lefts, rights, T.ConfigurationTracker(model="euler").fit(E, E, [E_seq]), candidates="knn")
+
+
+# ---------------------------------------------------------------- outputs pinned bit for bit
+
+PINNED = Path(__file__).parent / "fixtures" / "tracking" / "filter-outputs.json"
+
+
+def chain_motion(n, seed):
+    """A smooth motion of a three-segment robot's end disks (bend and plane oscillating)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / FPS
+    bend = np.radians(rng.uniform(15, 40, 3))[None] * (1 + 0.3 * np.sin(2 * np.pi * 0.4 * t))[:, None]
+    delta = rng.uniform(-np.pi, np.pi, 3)[None] + 0.8 * np.sin(2 * np.pi * 0.2 * t)[:, None]
+    return Robot().euler_targets(np.stack([np.pi / 2 - bend, np.arctan2(np.sin(delta), np.cos(delta))], axis=-1))
+
+
+def pinned_case(model):
+    """Fit data, parameters, a measured sequence (a hidden segment, a rejected jump, a shift
+    the gate rejects until the segment is restarted) and two candidates per frame."""
+    if model == "euler":
+        E, train = smooth_signal(70, 2, 0), smooth_signal(90, 2, 1)
+    else:
+        E, train = chain_motion(70, 2), chain_motion(90, 3)
+    n_seg = E.shape[1]
+    held_true = np.concatenate([train[::3], E[::5]])
+    Z = noisy(E, 1.5, 5)
+    Z[25:33, n_seg - 1] = np.nan
+    Z[40, 0, 1] += np.radians(35.0)
+    Z[50:55, 0] = wrap_angle(Z[50:55, 0] + np.radians(30.0))
+    C = np.stack([wrap_angle(E + np.radians(20.0)), noisy(E, 1.5, 6)], axis=2)
+    fit = (noisy(held_true, 1.5, 4), held_true, [train], [noisy(train, 1.5, 7)])
+    return fit, {"model": model, "fps": FPS, "reset_after": 3, "max_coast": 6}, Z, C
+
+
+def assert_pinned(actual, expected, what):
+    a = np.asarray(actual)
+    assert list(a.shape) == expected["shape"] and str(a.dtype) == expected["dtype"], what
+    if expected["values"] is not None:
+        np.testing.assert_array_equal(a.ravel(), [np.nan if v is None else float.fromhex(v) for v in
+                                                  expected["values"]], err_msg=what)
+    assert hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest() == expected["sha256"], what
+
+
+@pytest.mark.parametrize("model", T.MODELS)
+def test_the_filters_outputs_are_the_pinned_bytes(model):
+    # recorded from the filter on a fixed sequence; any change of these bytes is a change of the filter
+    expected = json.loads(PINNED.read_text())[model]
+    fit, params, Z, C = pinned_case(model)
+    tracker = T.ConfigurationTracker(**params, process_scale="ml").fit(*fit)
+    assert tracker.process_scale_ == float.fromhex(expected["process_scale_"])
+    for name, value in expected["fitted"].items():
+        assert_pinned(getattr(tracker, name), value, name)
+    assert_pinned(tracker.run(Z), expected["run"], "run")
+    detailed = tracker.run_detailed(Z, C)
+    for name, value in expected["run_detailed_candidates"].items():
+        assert_pinned(getattr(detailed, name), value, f"run_detailed {name}")
+    assert_pinned(tracker.smooth(Z), expected["smooth"], "smooth")
+    tracker.reset()
+    assert_pinned(np.stack([tracker.step(z) for z in Z]), expected["step"], "step")
+    fixed = T.ConfigurationTracker(**params, process_scale=20.0, gate=0.95).fit(*fit[:3])
+    assert_pinned(fixed.run(Z), expected["fixed_scale_run"], "fixed scale")
