@@ -33,6 +33,12 @@ Conventions (radians everywhere, arrays batched on leading axes):
   ``euler_zyx(R)`` is the robust atan2 form, identical to
   ``scipy.spatial.transform.Rotation.as_euler("ZYX")``; ``method="paper"`` is the
   paper's arcsin form, which folds ``alpha`` and ``gamma`` into ``[-90, 90]`` deg.
+* Bend vector of a segment: ``b = phi (cos delta, sin delta)``, smooth where ``(theta_L,
+  delta)`` is not (``delta`` is undefined when straight); ``bend_vectors``,
+  ``configurations_from_bend``, ``euler_from_bend`` and ``bend_from_euler`` convert
+  between configurations, bend vectors and the end disks' Euler angles,
+  ``configurations_from_euler`` from angles to configurations, ``wrap_angle`` wraps an
+  angle to ``(-pi, pi]``.
 """
 
 from __future__ import annotations
@@ -42,9 +48,11 @@ import numpy as np
 from ._checks import as_float_array, check_last_axes, check_range
 
 __all__ = [
-    "BETA", "THETA0", "backbone", "backbone_lengths", "chain", "check_configs", "euler_zyx",
-    "jacobian_q_psi", "jacobian_x_psi", "rot_x", "rot_y", "rot_z", "rotation_angle",
+    "BETA", "THETA0", "backbone", "backbone_lengths", "bend_from_euler", "bend_vectors", "chain",
+    "check_configs", "configurations_from_bend", "configurations_from_euler", "euler_from_bend",
+    "euler_zyx", "jacobian_q_psi", "jacobian_x_psi", "rot_x", "rot_y", "rot_z", "rotation_angle",
     "rotation_from_euler_zyx", "segment_configuration", "segment_rotation", "tip_position",
+    "wrap_angle",
 ]
 
 THETA0 = np.pi / 2
@@ -679,3 +687,195 @@ def jacobian_x_psi(theta_L, delta, length=1.0) -> np.ndarray:
     col_theta = np.concatenate([dp_dtheta, w_theta], -1)
     col_delta = np.concatenate([dp_ddelta, w_delta], -1)
     return np.stack([col_theta, col_delta], -1)
+
+
+# ---------------------------------------------------------------- angles, bend vectors, conversions
+
+def wrap_angle(a):
+    """Angles wrapped to ``(-pi, pi]`` (NaN stays NaN).
+
+    Parameters
+    ----------
+    a : array_like
+        Angles [rad], any shape.
+
+    Returns
+    -------
+    numpy.ndarray
+        Same shape, float; ``-pi`` maps to ``pi``.
+
+    Examples
+    --------
+    >>> wrap_angle([3 * np.pi / 2, -np.pi]).round(6).tolist()
+    [-1.570796, 3.141593]
+    """
+    a = np.asarray(a, dtype=float)
+    w = np.remainder(a + np.pi, 2 * np.pi) - np.pi
+    return np.where(w == -np.pi, np.pi, w)
+
+
+def bend_vectors(configs) -> np.ndarray:
+    """Bend vectors ``phi (cos delta, sin delta)`` of configurations, ``phi = theta0 - theta_L``.
+
+    Parameters
+    ----------
+    configs : array_like, shape (..., n_seg, 2)
+        Rows ``[theta_L, delta]`` [rad].
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg, 2)
+        Bend vectors [rad]; smooth where ``delta`` is not (a straight segment is ``(0, 0)``).
+
+    Examples
+    --------
+    >>> bend_vectors([[np.pi / 2 - 0.5, np.pi / 2]]).round(6).tolist()
+    [[0.0, 0.5]]
+    """
+    configs = check_configs(configs)
+    phi = THETA0 - configs[..., 0]
+    return np.stack([phi * np.cos(configs[..., 1]), phi * np.sin(configs[..., 1])], axis=-1)
+
+
+def configurations_from_bend(b) -> np.ndarray:
+    """Configurations ``[theta_L, delta]`` of bend vectors (inverse of ``bend_vectors``).
+
+    Parameters
+    ----------
+    b : array_like, shape (..., n_seg, 2)
+        Bend vectors [rad], length at most ``pi``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg, 2)
+        ``theta_L = theta0 - |b|``, ``delta = atan2(b_y, b_x)`` (0 for a straight segment).
+
+    Raises
+    ------
+    ValueError
+        A bend vector longer than ``pi`` (a segment bent past full reversal).
+
+    Examples
+    --------
+    >>> cfg = np.array([[1.0, -2.0], [0.3, 3.0]])
+    >>> np.allclose(configurations_from_bend(bend_vectors(cfg)), cfg)
+    True
+    """
+    b = as_float_array(b, "b")
+    phi = np.hypot(b[..., 0], b[..., 1])
+    if np.any(phi > np.pi):
+        raise ValueError(f"bend vectors must be at most pi rad long, got {phi.max():.6g}")
+    return np.stack([THETA0 - phi, np.arctan2(b[..., 1], b[..., 0])], axis=-1)
+
+
+def euler_from_bend(b: np.ndarray) -> np.ndarray:
+    """ZYX Euler angles of the end disks of a chain of bend vectors.
+
+    Segment ``k`` turns by ``|b_k|`` about ``(b_y, b_x, 0)`` (eq. 2: ``Rz(-delta)
+    Ry(phi) Rz(delta)`` turns about ``(sin delta, cos delta, 0)``), by Rodrigues' formula;
+    the chain is eq. 5 and the angles eq. 9 (``euler_zyx``'s atan2 form). Lean, with no
+    argument checks: a filter calls it for every sigma point.
+
+    Parameters
+    ----------
+    b : numpy.ndarray, shape (..., n_seg, 2)
+        Bend vectors [rad] (float).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg, 3)
+        ``[alpha, beta, gamma]`` [rad] per end disk in the base frame.
+
+    Examples
+    --------
+    >>> cfg = np.array([[1.2, 0.4], [1.0, -2.0]])
+    >>> np.allclose(euler_from_bend(bend_vectors(cfg)), euler_zyx(chain(cfg)))
+    True
+    """
+    rx, ry = b[..., 1], b[..., 0]
+    phi2 = rx * rx + ry * ry
+    phi = np.maximum(np.sqrt(phi2), 1e-12)
+    s = np.sin(phi) / phi                                 # sin(phi) / phi
+    c = 2.0 * (np.sin(0.5 * phi) / phi) ** 2              # (1 - cos(phi)) / phi^2, stable
+    sx, sy, cxy = s * rx, s * ry, c * rx * ry
+    R = np.stack([1 + c * (rx * rx - phi2), cxy, sy,
+                  cxy, 1 + c * (ry * ry - phi2), -sx,
+                  -sy, sx, 1 - c * phi2], axis=-1).reshape(b.shape[:-1] + (3, 3))
+    for k in range(1, R.shape[-3]):
+        R[..., k, :, :] = R[..., k - 1, :, :] @ R[..., k, :, :]
+    alpha = np.arctan2(R[..., 1, 0], R[..., 0, 0])
+    beta = np.arctan2(-R[..., 2, 0], np.hypot(R[..., 0, 0], R[..., 1, 0]))
+    gamma = np.arctan2(R[..., 2, 1], R[..., 2, 2])
+    return np.stack([alpha, beta, gamma], axis=-1)
+
+
+def bend_from_euler(E: np.ndarray) -> np.ndarray:
+    """Bend vectors of the segments whose end disks have given base-frame Euler angles.
+
+    Segment ``k``'s relative rotation ``R^0_{k-1}^T R^0_k`` is read by eqs. (3), (4)
+    (``segment_configuration``), which drops its twist about the segment's axis: exact
+    for angles of a constant-curvature chain, a projection otherwise.
+
+    Parameters
+    ----------
+    E : numpy.ndarray, shape (..., n_seg, 3)
+        ZYX Euler angles [rad] (finite).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg, 2)
+        Bend vectors [rad].
+
+    Examples
+    --------
+    >>> b = np.array([[0.3, -0.2], [0.0, 0.5]])
+    >>> np.allclose(bend_from_euler(euler_from_bend(b)), b)
+    True
+    """
+    R0 = rotation_from_euler_zyx(E)
+    rel = R0.copy()
+    rel[..., 1:, :, :] = np.swapaxes(R0[..., :-1, :, :], -1, -2) @ R0[..., 1:, :, :]
+    theta_L, delta = segment_configuration(rel)
+    phi = THETA0 - theta_L
+    return np.stack([phi * np.cos(delta), phi * np.sin(delta)], axis=-1)
+
+
+def configurations_from_euler(E) -> np.ndarray:
+    """Constant-curvature configurations whose chain comes nearest given base-frame angles.
+
+    Through the bend vectors (``bend_from_euler``, then ``configurations_from_bend``), so
+    a segment's twist about its axis is dropped.
+
+    Parameters
+    ----------
+    E : array_like, shape (..., n_seg, 3)
+        ZYX Euler angles of the end disks in the base frame [rad]; a NaN marks a missing
+        estimate.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n_seg, 2)
+        Rows ``[theta_L, delta]`` [rad]; NaN for a missing segment and for every segment
+        distal to it (its parent's rotation is unknown).
+
+    Raises
+    ------
+    ValueError
+        ``E`` is not ``(..., n_seg, 3)``.
+
+    Examples
+    --------
+    >>> cfg = np.array([[1.2, 0.4], [1.0, -2.0], [0.9, 3.0]])
+    >>> E = euler_zyx(chain(cfg))
+    >>> np.allclose(configurations_from_euler(E), cfg)
+    True
+    >>> E[1] = np.nan
+    >>> np.isnan(configurations_from_euler(E)[:, 0]).tolist()
+    [False, True, True]
+    """
+    E = check_last_axes(as_float_array(E, "E", finite=False), (None, 3), "E", "n_seg x ZYX Euler angles")
+    known = np.cumprod(np.all(np.isfinite(E), axis=-1), axis=-1).astype(bool)
+    if known.all():
+        return configurations_from_bend(bend_from_euler(E))
+    configs = configurations_from_bend(bend_from_euler(np.where(known[..., None], E, 0.0)))
+    return np.where(known[..., None], configs, np.nan)

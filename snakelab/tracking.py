@@ -19,38 +19,49 @@ with two choices of the position ``p`` (``model=``):
   ``(-pi, pi]`` and the means of sigma points are taken relative to the central one, so
   a motion across +-180 deg gives no jump.
 * ``"constant_curvature"``: ``p`` is every segment's *bend vector* ``b_k = phi_k (cos
-  delta_k, sin delta_k)`` (bending angle ``phi = theta0 - theta_L`` and bending plane,
-  ``2 n_seg`` values), ``h(b)`` the chain's Euler angles (``kinematics.chain``, eqs. 2, 5,
-  9). The segment's relative rotation is then a rotation about an axis in its base plane,
-  the constant-curvature constraint: 9 measured angles are explained by 6 numbers. The bend
+  delta_k, sin delta_k)`` (``kinematics.bend_vectors``; ``2 n_seg`` values), ``h(b)`` the
+  chain's Euler angles (``kinematics.euler_from_bend``, eqs. 2, 5, 9). The segment's
+  relative rotation is then a rotation about an axis in its base plane, the
+  constant-curvature constraint: 9 measured angles are explained by 6 numbers. The bend
   vector is smooth where ``(theta_L, delta)`` is not (``delta`` is undefined when straight).
 
-Noise comes from data (``fit``): the measurement noise ``R`` per segment (a 3 x 3 block over
-its three axes) is a robust covariance (``sklearn.covariance.MinCovDet``) of the estimator's
-wrapped residuals on held-out training frames; the process noise ``q`` per position
-component is the mean squared acceleration of training trajectories (second differences of
-their true states over ``dt^2``), optionally rescaled by maximum likelihood of the
-innovations on measured training sequences.
+Noise comes from data (``ConfigurationTracker.fit``): the measurement noise ``R`` per
+segment (a 3 x 3 block over its three axes) is a robust covariance
+(``sklearn.covariance.MinCovDet``) of the estimator's wrapped residuals on held-out
+training frames; the process noise ``q`` per position component is the mean squared
+acceleration of training trajectories (second differences of their true states over
+``dt^2``), optionally rescaled by maximum likelihood of the innovations on measured
+training sequences.
 
-Each ``step``: predict; a segment whose measurement is NaN (not visible) contributes
-nothing (prediction only); a visible segment whose innovation's squared Mahalanobis
-distance ``y_k^T S_kk^{-1} y_k`` exceeds the chi-square quantile ``gate`` (3 degrees of
-freedom, 99 % by default) is rejected and counted; after ``reset_after`` rejections of a
-segment in a row that segment is started anew from its measurement (the filter, not the
-estimator, is then taken to be wrong). A segment
-not measured for more than ``max_coast`` frames, or never seen, is NaN in the output.
-``run`` filters a whole sequence causally (frame ``t`` sees only frames ``<= t``);
-``smooth`` adds the Rauch-Tung-Striebel backward pass (offline, for analysis).
+A fitted tracker is a model: running it changes nothing in it, so one tracker can filter
+several sequences at once and a saved tracker (``snakelab.persistence.save``) holds no
+sequence. The filter's state of one sequence lives in a ``TrackerRun``
+(``ConfigurationTracker.start``), fed one frame at a time (``TrackerRun.step``):
+predict; a segment whose measurement is NaN (not visible) contributes nothing
+(prediction only); a visible segment whose innovation's squared Mahalanobis distance
+``y_k^T S_kk^{-1} y_k`` exceeds the chi-square quantile ``gate`` (3 degrees of freedom,
+99 % by default) is rejected and counted; after ``reset_after`` rejections of a segment
+in a row that segment is started anew from its measurement (the filter, not the
+estimator, is then taken to be wrong). A segment not measured for more than
+``max_coast`` frames, or never seen, is NaN in the output. ``ConfigurationTracker.run``
+filters a whole sequence causally (frame ``t`` sees only frames ``<= t``),
+``run_detailed`` also returns the gate's decisions and the states (a
+``TrackingRecord``), ``smooth`` adds the Rauch-Tung-Striebel backward pass (offline, for
+analysis).
 
-The tracking error measures (per-frame error percentiles, jitter, lag, the lag-1
-autocorrelation of the error, how long large errors last) are ``tracking_errors``,
-``jitter_deg``, ``lag_frames``, ``error_autocorrelation`` and ``error_run_lengths``.
+``NeighbourCandidates`` gives alternative per-frame estimates (the angles of the nearest
+training samples), from which a step takes the one consistent with the motion where the
+estimate fails the gate. The tracking error measures (per-frame error percentiles,
+jitter, lag, the lag-1 autocorrelation of the error, how long large errors last) are
+``tracking_errors``, ``jitter_deg``, ``lag_frames``, ``error_autocorrelation`` and
+``error_run_lengths``.
 """
 
 from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 from filterpy.common import Q_discrete_white_noise
@@ -64,13 +75,12 @@ from sklearn.decomposition import PCA
 from sklearn.neighbors import NearestNeighbors
 from sklearn.utils.validation import check_is_fitted
 
-from . import kinematics
 from ._checks import as_float_array, check_int_range, check_number_range
-from .metrics import angle_errors, wrap_angle
+from .kinematics import bend_from_euler, euler_from_bend, wrap_angle
+from .metrics import angle_errors
 
-__all__ = ["MODELS", "ConfigurationTracker", "NeighbourCandidates", "TrackingRun", "bend_vectors", "configs_from_bend",
-           "configs_from_euler", "error_run_lengths",
-           "error_autocorrelation", "jitter_deg", "lag_frames", "tracking_errors"]
+__all__ = ["MODELS", "ConfigurationTracker", "NeighbourCandidates", "StepReport", "TrackerRun", "TrackingRecord",
+           "error_autocorrelation", "error_run_lengths", "jitter_deg", "lag_frames", "tracking_errors"]
 
 MODELS = ("euler", "constant_curvature")
 """State models of ``ConfigurationTracker`` (see the module docstring)."""
@@ -78,125 +88,6 @@ MODELS = ("euler", "constant_curvature")
 _INIT_BEND_SD = np.radians(10.0)    # initial sd of a bend-vector component never measured
 _MIN_VAR = np.radians(0.05) ** 2    # floor of every learned variance [rad^2]
 _TWO_PI = 2 * np.pi
-
-
-# ====================================================================== kinematics helpers
-
-def bend_vectors(configs) -> np.ndarray:
-    """Bend vectors ``phi (cos delta, sin delta)`` of configurations, ``phi = theta0 - theta_L``.
-
-    Parameters
-    ----------
-    configs : array_like, shape (..., n_seg, 2)
-        Rows ``[theta_L, delta]`` [rad].
-
-    Returns
-    -------
-    numpy.ndarray, shape (..., n_seg, 2)
-        Bend vectors [rad]; smooth where ``delta`` is not (a straight segment is ``(0, 0)``).
-
-    Examples
-    --------
-    >>> bend_vectors([[np.pi / 2 - 0.5, np.pi / 2]]).round(6).tolist()
-    [[0.0, 0.5]]
-    """
-    configs = kinematics.check_configs(configs)
-    phi = kinematics.THETA0 - configs[..., 0]
-    return np.stack([phi * np.cos(configs[..., 1]), phi * np.sin(configs[..., 1])], axis=-1)
-
-
-def configs_from_bend(b) -> np.ndarray:
-    """Configurations ``[theta_L, delta]`` of bend vectors (inverse of ``bend_vectors``).
-
-    Parameters
-    ----------
-    b : array_like, shape (..., n_seg, 2)
-        Bend vectors [rad], length at most ``pi``.
-
-    Returns
-    -------
-    numpy.ndarray, shape (..., n_seg, 2)
-        ``theta_L = theta0 - |b|``, ``delta = atan2(b_y, b_x)`` (0 for a straight segment).
-
-    Raises
-    ------
-    ValueError
-        A bend vector longer than ``pi`` (a segment bent past full reversal).
-
-    Examples
-    --------
-    >>> cfg = np.array([[1.0, -2.0], [0.3, 3.0]])
-    >>> np.allclose(configs_from_bend(bend_vectors(cfg)), cfg)
-    True
-    """
-    b = as_float_array(b, "b")
-    phi = np.hypot(b[..., 0], b[..., 1])
-    if np.any(phi > np.pi):
-        raise ValueError(f"bend vectors must be at most pi rad long, got {phi.max():.6g}")
-    return np.stack([kinematics.THETA0 - phi, np.arctan2(b[..., 1], b[..., 0])], axis=-1)
-
-
-def _euler_of_bend(b: np.ndarray) -> np.ndarray:
-    """``(..., n_seg, 3)`` Euler angles of the chain of bend vectors ``(..., n_seg, 2)``.
-
-    Segment ``k`` turns by ``|b_k|`` about ``(b_y, b_x, 0)`` (eq. 2: ``Rz(-delta)
-    Ry(phi) Rz(delta)`` turns about ``(sin delta, cos delta, 0)``), by Rodrigues' formula;
-    the chain is eq. 5 and the angles eq. 9 (``kinematics.euler_zyx``'s atan2 form). Lean
-    (no argument checks): the filter calls it for every sigma point.
-    """
-    rx, ry = b[..., 1], b[..., 0]
-    phi2 = rx * rx + ry * ry
-    phi = np.maximum(np.sqrt(phi2), 1e-12)
-    s = np.sin(phi) / phi                                 # sin(phi) / phi
-    c = 2.0 * (np.sin(0.5 * phi) / phi) ** 2              # (1 - cos(phi)) / phi^2, stable
-    sx, sy, cxy = s * rx, s * ry, c * rx * ry
-    R = np.stack([1 + c * (rx * rx - phi2), cxy, sy,
-                  cxy, 1 + c * (ry * ry - phi2), -sx,
-                  -sy, sx, 1 - c * phi2], axis=-1).reshape(b.shape[:-1] + (3, 3))
-    for k in range(1, R.shape[-3]):
-        R[..., k, :, :] = R[..., k - 1, :, :] @ R[..., k, :, :]
-    alpha = np.arctan2(R[..., 1, 0], R[..., 0, 0])
-    beta = np.arctan2(-R[..., 2, 0], np.hypot(R[..., 0, 0], R[..., 1, 0]))
-    gamma = np.arctan2(R[..., 2, 1], R[..., 2, 2])
-    return np.stack([alpha, beta, gamma], axis=-1)
-
-
-def _bend_of_euler(E: np.ndarray) -> np.ndarray:
-    """Bend vectors ``(..., n_seg, 2)`` of base-frame Euler angles (the twist is dropped)."""
-    R0 = kinematics.rotation_from_euler_zyx(E)
-    rel = R0.copy()
-    rel[..., 1:, :, :] = np.swapaxes(R0[..., :-1, :, :], -1, -2) @ R0[..., 1:, :, :]
-    theta_L, delta = kinematics.segment_configuration(rel)
-    phi = kinematics.THETA0 - theta_L
-    return np.stack([phi * np.cos(delta), phi * np.sin(delta)], axis=-1)
-
-
-def configs_from_euler(E) -> np.ndarray:
-    """Constant-curvature configurations whose chain comes nearest given base-frame angles.
-
-    Segment ``k``'s relative rotation ``R^0_{k-1}^T R^0_k`` is read by eqs. (3), (4)
-    (``kinematics.segment_configuration``), which drops its twist about the segment's
-    axis: exact for angles of a constant-curvature chain, a projection otherwise.
-
-    Parameters
-    ----------
-    E : array_like, shape (..., n_seg, 3)
-        ZYX Euler angles of the end disks in the base frame [rad] (finite).
-
-    Returns
-    -------
-    numpy.ndarray, shape (..., n_seg, 2)
-        Rows ``[theta_L, delta]`` [rad].
-
-    Examples
-    --------
-    >>> from snakelab.robot import Robot
-    >>> cfg = np.array([[1.2, 0.4], [1.0, -2.0], [0.9, 3.0]])
-    >>> np.allclose(configs_from_euler(Robot().euler_targets(cfg)), cfg)
-    True
-    """
-    E = as_float_array(E, "E")
-    return configs_from_bend(_bend_of_euler(E))
 
 
 # ====================================================================== error measures
@@ -449,11 +340,11 @@ def error_run_lengths(E_est, E_true, quantile: float = 0.9) -> list:
     return out
 
 
-# ====================================================================== the filter
+# ====================================================================== the filter's parts
 
 @dataclass(frozen=True, eq=False)
-class TrackingRun:
-    """What ``ConfigurationTracker.run_detailed`` returns for one sequence.
+class TrackingRecord:
+    """One filtered sequence frame by frame: what ``ConfigurationTracker.run_detailed`` returns.
 
     Parameters
     ----------
@@ -476,7 +367,7 @@ class TrackingRun:
 
     Examples
     --------
-    >>> TrackingRun.__dataclass_fields__["rejected"].type
+    >>> TrackingRecord.__dataclass_fields__["rejected"].type
     'np.ndarray'
     """
 
@@ -494,6 +385,32 @@ class TrackingRun:
         return int(self.rejected.sum())
 
 
+@dataclass(frozen=True, eq=False)
+class StepReport:
+    """What the gate decided in one ``TrackerRun.step``, per segment.
+
+    Parameters
+    ----------
+    rejected, missing, mahalanobis2, chosen : numpy.ndarray, shape (n_seg,)
+        One frame of the fields of the same name of ``TrackingRecord``.
+    log_likelihood : float
+        Log-likelihood of the accepted innovation (0.0 if none was accepted, or if the run
+        does not compute it).
+
+    Examples
+    --------
+    >>> report = StepReport(np.zeros(2, bool), np.ones(2, bool), np.full(2, np.nan), np.full(2, -1))
+    >>> bool(report.missing.all()), report.log_likelihood
+    (True, 0.0)
+    """
+
+    rejected: np.ndarray
+    missing: np.ndarray
+    mahalanobis2: np.ndarray
+    chosen: np.ndarray
+    log_likelihood: float = 0.0
+
+
 def _robust_sqrt(P: np.ndarray) -> np.ndarray:
     """Upper Cholesky factor of ``P`` (filterpy's convention), repaired if ``P`` lost definiteness."""
     P = 0.5 * (P + P.T)
@@ -506,7 +423,12 @@ def _robust_sqrt(P: np.ndarray) -> np.ndarray:
 
 
 def _angle_residual(a, b):
-    """``a - b`` wrapped to ``[-pi, pi]`` (angles; fast for small arrays)."""
+    """``a - b`` wrapped to ``[-pi, pi]``, the filter's residual of angles.
+
+    Exact for ``|a - b| < pi`` (the difference itself), where ``kinematics.wrap_angle``
+    rounds ``a - b + pi``: innovations are small, and their last bits feed every later
+    frame.
+    """
     d = np.subtract(a, b)
     return d - _TWO_PI * np.round(d / _TWO_PI)
 
@@ -556,8 +478,167 @@ class _AngleUKF(UnscentedKalmanFilter):
         return (dx.T * self.Wc) @ dz
 
 
+def _constant_velocity(x, dt):
+    """The state one frame on: positions (first half of ``x``) moved by the rates (second half)."""
+    n = len(x) // 2
+    out = x.copy()
+    out[:n] += x[n:] * dt
+    return out
+
+
+class _EulerState:
+    """Positions are the measured angles themselves (3 per segment), the measurement the identity."""
+
+    per_segment = 3
+
+    def __init__(self, n_segments: int):
+        self.n_segments = n_segments
+        self.dim_pos = 3 * n_segments
+
+    def positions(self, E: np.ndarray) -> np.ndarray:
+        """The positions ``(n, dim_pos)`` of angle sequences ``(n, n_seg, 3)``, unwrapped along time."""
+        return np.unwrap(E.reshape(len(E), -1), axis=0)
+
+    def angles(self, x: np.ndarray) -> np.ndarray:
+        """Euler angles ``(n_seg, 3)`` of a state, wrapped to ``(-pi, pi]``."""
+        return wrap_angle(x[:self.dim_pos].reshape(self.n_segments, 3))
+
+    def measure(self, x: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """The measured components ``idx`` of a state (unwrapped angles)."""
+        return x[idx]
+
+    def measure_sigmas(self, sigmas: np.ndarray, idx: np.ndarray):
+        """``hx`` for filterpy's update loop over the rows of ``sigmas``."""
+        return lambda x: x[idx]
+
+    def initial(self, e: np.ndarray, seen: np.ndarray, R: np.ndarray) -> tuple:
+        """Positions and their variances ``(dim_pos,)`` of a first measurement."""
+        return (np.where(seen[:, None], e, 0.0).ravel(),
+                np.where(seen[:, None], np.einsum("kii->ki", R), np.pi ** 2).ravel())
+
+    def restart(self, e: np.ndarray, stuck: np.ndarray, x: np.ndarray, p_init: np.ndarray) -> np.ndarray:
+        """Positions of segments started anew from their measurement (``p_init`` as it is)."""
+        return p_init
+
+
+class _BendState:
+    """Positions are the segments' bend vectors (2 per segment), the measurement the chain's angles."""
+
+    per_segment = 2
+
+    def __init__(self, n_segments: int):
+        self.n_segments = n_segments
+        self.dim_pos = 2 * n_segments
+
+    def positions(self, E: np.ndarray) -> np.ndarray:
+        """The bend vectors ``(n, dim_pos)`` of angle sequences ``(n, n_seg, 3)``."""
+        return bend_from_euler(E).reshape(len(E), -1)
+
+    def angles(self, x: np.ndarray) -> np.ndarray:
+        """Euler angles ``(n_seg, 3)`` of a state, wrapped to ``(-pi, pi]`` (atan2 may give -pi)."""
+        return wrap_angle(euler_from_bend(x[:self.dim_pos].reshape(self.n_segments, 2)))
+
+    def measure(self, x: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """The measured angles ``idx`` of a state."""
+        return euler_from_bend(x[:self.dim_pos].reshape(self.n_segments, 2)).ravel()[idx]
+
+    def measure_sigmas(self, sigmas: np.ndarray, idx: np.ndarray):
+        """``hx`` for filterpy's update loop, computed for all rows of ``sigmas`` at once.
+
+        filterpy calls ``hx(s)`` for each row ``s`` of ``sigmas`` (a view); the rows'
+        measurements are computed in one vectorised call and looked up by the row's offset.
+        Any other argument is computed on its own.
+        """
+        batch = euler_from_bend(sigmas[:, :self.dim_pos].reshape(len(sigmas), self.n_segments, 2))
+        batch = batch.reshape(len(sigmas), -1)[:, idx]
+        base, stride = sigmas.__array_interface__["data"][0], sigmas.strides[0]
+
+        def hx(x):
+            i, r = divmod(x.__array_interface__["data"][0] - base, stride)
+            if x.base is sigmas and r == 0 and 0 <= i < len(sigmas):
+                return batch[i]
+            return self.measure(x, idx)
+        return hx
+
+    def initial(self, e: np.ndarray, seen: np.ndarray, R: np.ndarray) -> tuple:
+        """Bend vectors and their variances of a first measurement (a segment after an unseen
+        one is not determined by its own angles: zero, with the prior's variance)."""
+        b = bend_from_euler(np.where(seen[:, None], e, 0.0)).ravel()
+        sd = np.sqrt(np.einsum("kii->k", R) / 3)
+        known = np.cumprod(seen).astype(bool)
+        return (np.where(np.repeat(known, 2), b, 0.0),
+                np.repeat(np.where(known, 2 * sd ** 2, _INIT_BEND_SD ** 2), 2))
+
+    def restart(self, e: np.ndarray, stuck: np.ndarray, x: np.ndarray, p_init: np.ndarray) -> np.ndarray:
+        """Bend vectors of the stuck segments relative to the filter's own chain below them."""
+        return bend_from_euler(np.where(stuck[:, None], e, self.angles(x))).ravel()
+
+
+_STATES = MappingProxyType({"euler": _EulerState, "constant_curvature": _BendState})
+
+
+def _check_candidates(candidates, n_seg: int, n: int | None = None) -> np.ndarray:
+    """Candidates ``(n_seg, m, 3)`` of one frame, or ``(n, n_seg, m, 3)`` of ``n`` frames."""
+    c = as_float_array(candidates, "candidates", finite=False)
+    lead = () if n is None else (n,)
+    if c.ndim != len(lead) + 3 or c.shape[:len(lead)] != lead or c.shape[len(lead)] != n_seg or c.shape[-1] != 3:
+        shape = ", ".join(map(str, lead + (n_seg,)))
+        raise ValueError(f"candidates must have shape ({shape}, m, 3) (m alternative ZYX Euler angles "
+                         f"per segment, rad), got {c.shape}")
+    return c
+
+
+def _check_sequences(sequences, n_seg: int, name: str) -> list:
+    """A list of angle sequences ``(n_t >= 3, n_seg, 3)`` (one array is one sequence)."""
+    if isinstance(sequences, np.ndarray) and sequences.ndim == 3:
+        sequences = [sequences]
+    try:
+        seqs = [_check_sequence(S, f"{name}[{i}]") for i, S in enumerate(sequences)]
+    except TypeError:
+        raise TypeError(f"{name} must be a sequence of (n_t, n_seg, 3) angle arrays") from None
+    if not seqs:
+        raise ValueError(f"{name} must hold at least one sequence")
+    for i, S in enumerate(seqs):
+        if S.shape[1] != n_seg or len(S) < 3:
+            raise ValueError(f"{name}[{i}] must have shape (n_t >= 3, {n_seg}, 3), got {S.shape}")
+    return seqs
+
+
+def _measurement_noise(residuals: np.ndarray) -> tuple:
+    """Robust covariance ``(n_seg, 3, 3)`` of wrapped residuals per segment, and the share
+    of residuals outside its 99 % gate ``(n_seg,)``."""
+    n_seg = residuals.shape[1]
+    R = np.empty((n_seg, 3, 3))
+    outliers = np.empty(n_seg)
+    limit = chi2.ppf(0.99, 3)
+    for k in range(n_seg):
+        r = residuals[:, k][np.all(np.isfinite(residuals[:, k]), axis=1)]
+        if len(r) < 10:
+            raise ValueError(f"segment {k + 1} has {len(r)} finite held-out residuals; at least "
+                             "10 are needed to learn its measurement noise")
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # MCD's determinant notes
+                warnings.filterwarnings("ignore", "The covariance matrix associated to your dataset is not full",
+                                        UserWarning)  # degenerate residuals: handled below
+                cov = MinCovDet(random_state=0, assume_centered=True).fit(r).covariance_
+        except ValueError:  # (nearly) all residuals equal: no robust support to work on
+            cov = r.T @ r / len(r)
+        cov = cov + np.eye(3) * _MIN_VAR
+        R[k] = cov
+        d2 = np.einsum("ij,jk,ik->i", r, np.linalg.inv(cov), r)
+        outliers[k] = float(np.mean(d2 > limit))
+    return R, outliers
+
+
+# ====================================================================== the fitted tracker
+
 class ConfigurationTracker(BaseEstimator):
     """A constant-velocity unscented Kalman filter over the robot's configuration.
+
+    A fitted model: ``fit`` learns the noises; ``start`` opens a ``TrackerRun`` holding
+    one sequence's filter state, and ``run``, ``run_detailed`` and ``smooth`` filter a
+    whole sequence through one. Running changes nothing in the tracker.
 
     Parameters
     ----------
@@ -606,6 +687,9 @@ class ConfigurationTracker(BaseEstimator):
     >>> E_f = tracker.run(noisy)
     >>> bool(jitter_deg(E_f, E_true) < jitter_deg(noisy, E_true) / 3)
     True
+    >>> live = tracker.start()  # frame by frame: the same estimates
+    >>> bool(np.array_equal(np.stack([live.step(e) for e in noisy]), E_f))
+    True
     """
 
     def __init__(self, model="constant_curvature", fps=30.0, gate=0.99, reset_after=15, max_coast=30,
@@ -617,8 +701,8 @@ class ConfigurationTracker(BaseEstimator):
         self.max_coast = max_coast
         self.process_scale = process_scale
 
-    # ------------------------------------------------------------------ parameters
     def _check_params(self):
+        """The parameters checked: ``(fps, gate, reset_after, max_coast, process_scale)``."""
         if self.model not in MODELS:
             raise ValueError(f"model must be one of {MODELS}, got {self.model!r}")
         fps = check_number_range(self.fps, "fps", 0.0, 1000.0, "frames per second",
@@ -633,13 +717,6 @@ class ConfigurationTracker(BaseEstimator):
                                        low_open=True)
         return fps, gate, reset, coast, scale
 
-    def _positions(self, E: np.ndarray) -> np.ndarray:
-        """The state's positions ``(n, n_pos)`` of Euler sequences ``(n, n_seg, 3)``."""
-        if self.model == "euler":
-            return np.unwrap(E.reshape(len(E), -1), axis=0)
-        return _bend_of_euler(E).reshape(len(E), -1)
-
-    # ------------------------------------------------------------------ learning
     def fit(self, E_measured, E_true, sequences, measured_sequences=None):
         """Learn the measurement noise from held-out residuals, the process noise from motions.
 
@@ -670,32 +747,12 @@ class ConfigurationTracker(BaseEstimator):
         n_seg = E_true.shape[1]
         if not np.all(np.isfinite(E_true)):
             raise ValueError("E_true must be finite (true angles of every segment)")
-        residuals = wrap_angle(E_measured - E_true)
-        R = np.empty((n_seg, 3, 3))
-        outliers = np.empty(n_seg)
-        limit = chi2.ppf(0.99, 3)
-        for k in range(n_seg):
-            r = residuals[:, k][np.all(np.isfinite(residuals[:, k]), axis=1)]
-            if len(r) < 10:
-                raise ValueError(f"segment {k + 1} has {len(r)} finite held-out residuals; at least "
-                                 "10 are needed to learn its measurement noise")
-            try:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", RuntimeWarning)  # MCD's determinant notes
-                    warnings.filterwarnings("ignore", "The covariance matrix associated to your dataset is not full",
-                                            UserWarning)  # degenerate residuals: handled below
-                    cov = MinCovDet(random_state=0, assume_centered=True).fit(r).covariance_
-            except ValueError:  # (nearly) all residuals equal: no robust support to work on
-                cov = r.T @ r / len(r)
-            cov = cov + np.eye(3) * _MIN_VAR
-            R[k] = cov
-            d2 = np.einsum("ij,jk,ik->i", r, np.linalg.inv(cov), r)
-            outliers[k] = float(np.mean(d2 > limit))
-        seqs = self._check_sequences(sequences, n_seg, "sequences")
-        dt = 1.0 / fps
+        R, outliers = _measurement_noise(wrap_angle(E_measured - E_true))
+        seqs = _check_sequences(sequences, n_seg, "sequences")
+        state, dt = _STATES[self.model](n_seg), 1.0 / fps
         acc, rates = [], []
         for S in seqs:
-            p = self._positions(S)
+            p = state.positions(S)
             acc.append(np.diff(p, 2, axis=0) / dt ** 2)
             rates.append(np.diff(p, axis=0) / dt)
         acc, rates = np.concatenate(acc), np.concatenate(rates)
@@ -711,337 +768,80 @@ class ConfigurationTracker(BaseEstimator):
             if measured_sequences is None:
                 raise ValueError("process_scale='ml' needs measured_sequences (the estimator's "
                                  "output along the training sequences)")
-            measured = self._check_sequences(measured_sequences, n_seg, "measured_sequences")
+            measured = _check_sequences(measured_sequences, n_seg, "measured_sequences")
             if [len(m) for m in measured] != [len(s) for s in seqs]:
                 raise ValueError("measured_sequences must match sequences frame for frame")
             scale = self._ml_scale(base_var, measured)
         self.process_scale_ = float(scale)
         self.acceleration_var_ = base_var * self.process_scale_
-        self._ukf = None
         return self
-
-    @staticmethod
-    def _check_sequences(sequences, n_seg: int, name: str) -> list:
-        if isinstance(sequences, np.ndarray) and sequences.ndim == 3:
-            sequences = [sequences]
-        try:
-            seqs = [_check_sequence(S, f"{name}[{i}]") for i, S in enumerate(sequences)]
-        except TypeError:
-            raise TypeError(f"{name} must be a sequence of (n_t, n_seg, 3) angle arrays") from None
-        if not seqs:
-            raise ValueError(f"{name} must hold at least one sequence")
-        for i, S in enumerate(seqs):
-            if S.shape[1] != n_seg or len(S) < 3:
-                raise ValueError(f"{name}[{i}] must have shape (n_t >= 3, {n_seg}, 3), got {S.shape}")
-        return seqs
 
     def _ml_scale(self, base_var: np.ndarray, measured: list) -> float:
         """The process-noise multiplier maximising the innovations' log-likelihood."""
         def nll(log_s):
-            self.acceleration_var_ = base_var * 10.0 ** log_s
             total = 0.0
             for Z in measured:
-                total -= self._run(Z, loglik=True)
+                run = TrackerRun(self, likelihood=True, acceleration_var=base_var * 10.0 ** log_s)
+                self._feed(run, Z)
+                total -= run.log_likelihood
             return total
         res = minimize_scalar(nll, bounds=(-3.0, 4.0), method="bounded", options={"xatol": 0.05})
         return float(10.0 ** res.x)
 
-    # ------------------------------------------------------------------ the filter machinery
     @property
     def dim_pos(self) -> int:
         """Position components of the state (``3 n_seg`` or ``2 n_seg``; int)."""
         check_is_fitted(self, "R_")
-        return (3 if self.model == "euler" else 2) * self.n_segments_
+        return _STATES[self.model](self.n_segments_).dim_pos
 
-    def _fx(self, x, dt):
-        n = self._np
-        out = x.copy()
-        out[:n] += x[n:] * dt
-        return out
-
-    def _h_all(self, x) -> np.ndarray:
-        """Euler angles ``(n_seg, 3)`` of a state, wrapped to ``(-pi, pi]``."""
-        p = x[:self._np]
-        if self.model == "euler":
-            return wrap_angle(p.reshape(self.n_segments_, 3))
-        return wrap_angle(_euler_of_bend(p.reshape(self.n_segments_, 2)))  # atan2 may give -pi
-
-    def _h(self, x, idx):
-        """The measured components ``idx`` of a state (unwrapped angles for ``"euler"``)."""
-        if self.model == "euler":
-            return x[idx]
-        return _euler_of_bend(x[:self._np].reshape(self.n_segments_, 2)).ravel()[idx]
-
-    def _batched_h(self, idx):
-        """``hx`` for filterpy's update loop over the sigma points, computed for all of them at once.
-
-        filterpy calls ``hx(s)`` for each row ``s`` of ``sigmas_f`` (a view); the rows'
-        measurements are computed in one vectorised call and looked up by the row's offset.
-        Any other argument is computed on its own.
-        """
-        if self.model == "euler":
-            return lambda x: x[idx]
-        sig = self._ukf.sigmas_f
-        batch = _euler_of_bend(sig[:, :self._np].reshape(len(sig), self.n_segments_, 2))
-        batch = batch.reshape(len(sig), -1)[:, idx]
-        base, stride = sig.__array_interface__["data"][0], sig.strides[0]
-
-        def hx(x):
-            i, r = divmod(x.__array_interface__["data"][0] - base, stride)
-            if x.base is sig and r == 0 and 0 <= i < len(sig):
-                return batch[i]
-            return self._h(x, idx)
-        return hx
-
-    def _make_ukf(self, fps: float) -> UnscentedKalmanFilter:
-        self._np = self.dim_pos
-        n = 2 * self._np
-        points = _SigmaPoints(n, alpha=1.0, beta=2.0, kappa=0.0, sqrt_method=_robust_sqrt)
-        all_idx = np.arange(3 * self.n_segments_)
-        ukf = _AngleUKF(dim_x=n, dim_z=3 * self.n_segments_, dt=1.0 / fps,
-                        hx=lambda x: self._h(x, all_idx), fx=self._fx, points=points,
-                        sqrt_fn=_robust_sqrt, residual_z=_angle_residual)
-        ukf.F = np.kron(np.array([[1.0, 1.0 / fps], [0.0, 1.0]]), np.eye(self._np))
-        ukf.Q = np.kron(Q_discrete_white_noise(2, dt=1.0 / fps, var=1.0), np.diag(self.acceleration_var_))
-        return ukf
-
-    def _initial_state(self, e: np.ndarray, seen: np.ndarray):
-        n = self._np
-        x = np.zeros(2 * n)
-        if self.model == "euler":
-            x[:n] = np.where(seen[:, None], e, 0.0).ravel()
-            var = np.where(seen[:, None], np.einsum("kii->ki", self.R_), np.pi ** 2).ravel()
-        else:
-            filled = np.where(seen[:, None], e, 0.0)
-            b = _bend_of_euler(filled)
-            x[:n] = b.ravel()
-            sd = np.sqrt(np.einsum("kii->k", self.R_) / 3)
-            # a segment after an unseen one is not determined by its own angles
-            known = np.cumprod(seen).astype(bool)
-            var = np.repeat(np.where(known, 2 * sd ** 2, _INIT_BEND_SD ** 2), 2)
-            x[:n] = np.where(np.repeat(known, 2), x[:n], 0.0)
-        P = np.zeros((2 * n, 2 * n))
-        P[:n, :n] = np.diag(var)
-        P[n:, n:] = np.diag(self.rate_sd_ ** 2)
-        return x, P
-
-    # ------------------------------------------------------------------ online use
-    def reset(self):
-        """Forget the sequence (the next ``step`` starts a new one).
-
-        Returns
-        -------
-        ConfigurationTracker
-            ``self``.
-
-        Raises
-        ------
-        sklearn.exceptions.NotFittedError
-            Before ``fit``.
-        """
-        check_is_fitted(self, "R_")
-        fps, gate, reset, coast, _ = self._check_params()
-        self._ukf = self._make_ukf(fps)
-        self._R_full = np.zeros((3 * self.n_segments_,) * 2)
-        for k in range(self.n_segments_):
-            self._R_full[3 * k:3 * k + 3, 3 * k:3 * k + 3] = self.R_[k]
-        self._limit = np.inf if gate >= 1.0 else float(chi2.ppf(gate, 3))
-        self._reset_after, self._max_coast = reset, coast
-        self._started = False
-        self._seen = np.zeros(self.n_segments_, bool)
-        self._since = np.zeros(self.n_segments_, int)      # frames since an accepted measurement
-        self._streak = np.zeros(self.n_segments_, int)     # rejections in a row
-        self._last = {}
-        self.n_rejected = 0
-        return self
-
-    def _check_measurement(self, e) -> np.ndarray:
-        e = as_float_array(e, "e_measured", finite=False)
-        if e.shape != (self.n_segments_, 3):
-            raise ValueError(f"e_measured must have shape ({self.n_segments_}, 3) (ZYX Euler angles "
-                             f"in rad, NaN rows: not visible), got {e.shape}")
-        return e
-
-    def _reinitialise(self, e: np.ndarray, visible: np.ndarray, stuck: np.ndarray):
-        """Start the stuck segments anew from their measurement: position from it (a bend
-        vector relative to the filter's chain below it), rate 0, the initial covariance, no
-        correlation with the rest."""
-        x_init, P_init = self._initial_state(e, visible)
-        x, P = self._ukf.x.copy(), self._ukf.P.copy()
-        per = 3 if self.model == "euler" else 2
-        pos = np.flatnonzero(np.repeat(stuck, per))
-        comps = np.concatenate([pos, pos + self._np])
-        if self.model == "constant_curvature":
-            # the stuck segments' bend relative to the filter's own chain below them
-            mixed = np.where(stuck[:, None], e, self._h_all(x))
-            x_init[:self._np] = _bend_of_euler(mixed).ravel()
-        x[comps] = x_init[comps]
-        x[pos + self._np] = 0.0
-        P[comps, :] = 0.0
-        P[:, comps] = 0.0
-        P[np.ix_(comps, comps)] = P_init[np.ix_(comps, comps)]
-        self._ukf.x, self._ukf.P = x, P
-        self._ukf.sigmas_f = self._ukf.points_fn.sigma_points(x, P)  # what update reads
-
-    def _update(self, e: np.ndarray, use: np.ndarray):
-        idx = np.flatnonzero(np.repeat(use, 3))
-        self._ukf.update(e.ravel()[idx], R=self._R_full[np.ix_(idx, idx)], UT=_angle_unscented_transform,
-                         hx=self._batched_h(idx))
-        self._ukf.P = 0.5 * (self._ukf.P + self._ukf.P.T)
-
-    def _mahalanobis2(self, use: np.ndarray) -> np.ndarray:
-        """Per used segment ``y_k^T S_kk^-1 y_k`` of the last update's innovation."""
-        y, S = self._ukf.y, self._ukf.S
-        m = len(y) // 3
-        blocks = S.reshape(m, 3, m, 3)[np.arange(m), :, np.arange(m), :]  # (m, 3, 3) diagonal blocks
-        yk = y.reshape(m, 3)
-        out = np.full(self.n_segments_, np.nan)
-        out[use] = np.einsum("ij,ij->i", yk, np.linalg.solve(blocks, yk[..., None])[..., 0])
-        return out
-
-    def _select(self, e: np.ndarray, candidates: np.ndarray, visible: np.ndarray) -> tuple:
-        """Per visible segment: ``e[k]`` if it passes the gate, else of ``e[k]`` and
-        ``candidates[k]`` the one nearest (Mahalanobis, predicted measurement covariance) to
-        the predicted measurement."""
-        sig = self._ukf.sigmas_f
-        Z = self._batched_h(np.arange(3 * self.n_segments_))
-        Zs = np.array([Z(s) for s in sig])
-        zp, S = _angle_unscented_transform(Zs, self._ukf.Wm, self._ukf.Wc, self._R_full)
-        e = e.copy()
-        chosen = np.full(self.n_segments_, -1)
-        for k in np.flatnonzero(visible):
-            sl = slice(3 * k, 3 * k + 3)
-            options = np.concatenate([e[k][None], candidates[k]])
-            options = options[np.all(np.isfinite(options), axis=1)]
-            y = _angle_residual(options, zp[sl][None])
-            d2 = np.einsum("ij,ij->i", y, np.linalg.solve(S[sl, sl], y.T).T)
-            j = 0 if d2[0] <= self._limit else int(np.argmin(d2))
-            chosen[k] = j
-            e[k] = options[j]
-        return e, chosen
-
-    def _check_candidates(self, candidates, n: int | None = None) -> np.ndarray:
-        name = "candidates"
-        c = as_float_array(candidates, name, finite=False)
-        lead = () if n is None else (n,)
-        if c.ndim != len(lead) + 3 or c.shape[:len(lead)] != lead or c.shape[len(lead)] != self.n_segments_ \
-                or c.shape[-1] != 3:
-            shape = ", ".join(map(str, lead + (self.n_segments_,)))
-            raise ValueError(f"{name} must have shape ({shape}, m, 3) (m alternative ZYX Euler angles "
-                             f"per segment, rad), got {c.shape}")
-        return c
-
-    def step(self, e_measured, candidates=None, loglik: bool = False) -> np.ndarray:
-        """One frame: predict, then update with the visible, gated segments.
+    def start(self, *, record: bool = False) -> TrackerRun:
+        """Open a run: the filter state of a new sequence, fed frame by frame (``TrackerRun.step``).
 
         Parameters
         ----------
-        e_measured : array_like, shape (n_seg, 3)
-            The per-frame estimate [rad]; a NaN row is a segment not visible.
-        candidates : array_like, shape (n_seg, m, 3), or None
-            Alternative estimates per segment (e.g. ``NeighbourCandidates``): where
-            ``e_measured[k]`` fails the gate, the one of them and it nearest the predicted
-            measurement (Mahalanobis) is used instead (motion prediction inside estimation);
-            it then passes the same gate or is rejected.
-        loglik : bool
-            Also return the log-likelihood of the accepted innovation (0.0 if none).
+        record : bool
+            Keep every frame's estimate, the gate's decisions and the state
+            (``TrackerRun.record``, ``TrackerRun.smoothed``).
 
         Returns
         -------
-        numpy.ndarray, shape (n_seg, 3)
-            The filtered angles [rad]; NaN for a segment never seen or not measured for
-            more than ``max_coast`` frames. With ``loglik``: ``(angles, log-likelihood)``.
+        TrackerRun
+            A run of this tracker; several runs are independent of each other.
 
         Raises
         ------
         sklearn.exceptions.NotFittedError
             Before ``fit``.
-        ValueError
-            A measurement of the wrong shape.
         """
-        check_is_fitted(self, "R_")
-        if self._ukf is None:
-            self.reset()
-        e = self._check_measurement(e_measured)
-        visible = np.all(np.isfinite(e), axis=1)
-        ukf = self._ukf
-        d2 = np.full(self.n_segments_, np.nan)
-        rejected = np.zeros(self.n_segments_, bool)
-        chosen = np.full(self.n_segments_, -1)
-        ll = 0.0
-        if not self._started:
-            if visible.any():
-                ukf.x, ukf.P = self._initial_state(e, visible)
-                self._started = True
-                self._seen |= visible
-                self._since[visible] = 0
-        else:
-            ukf.predict()
-            self._since += 1
-            if visible.any():
-                if candidates is not None:
-                    e, chosen = self._select(e, self._check_candidates(candidates), visible)
-                x0, P0 = ukf.x.copy(), ukf.P.copy()
-                self._update(e, visible)
-                d2[visible] = self._mahalanobis2(visible)[visible]
-                bad = visible & (d2 > self._limit)
-                stuck = bad & (self._streak + 1 >= self._reset_after)
-                self._streak = np.where(bad & ~stuck, self._streak + 1, 0)
-                rejected = bad & ~stuck
-                use = visible & ~rejected
-                if bad.any():
-                    ukf.x, ukf.P = x0, P0
-                    if stuck.any():  # the filter has lost these segments: start them anew
-                        self._reinitialise(e, visible, stuck)
-                    if use.any():
-                        self._update(e, use)
-                if use.any() and loglik:
-                    ll = float(ukf.log_likelihood)
-                self._since[use] = 0
-                self._seen |= use
-                self.n_rejected += int(rejected.sum())
-        out = self._h_all(ukf.x) if self._started else np.full((self.n_segments_, 3), np.nan)
-        out[~self._seen | (self._since > self._max_coast)] = np.nan
-        self._last = {"rejected": rejected, "missing": ~visible, "d2": d2, "chosen": chosen}
-        return (out, ll) if loglik else out
+        return TrackerRun(self, record=record)
 
-    def _run(self, E, candidates=None, loglik: bool = False, keep: bool = False):
-        self.reset()
+    def _feed(self, run: TrackerRun, E: np.ndarray, candidates=None) -> np.ndarray:
+        """Step ``run`` through the frames of ``E`` (with their candidates); the estimates."""
         n = len(E)
         if candidates is not None:
-            candidates = self._check_candidates(candidates, n)
+            candidates = _check_candidates(candidates, self.n_segments_, n)
         out = np.empty((n, self.n_segments_, 3))
-        keys = ("rejected", "missing", "d2", "chosen")
-        info = {k: [] for k in keys}
-        states, covs = [], []
-        total = 0.0
         for t in range(n):
-            c = None if candidates is None else candidates[t]
-            if loglik:
-                out[t], ll = self.step(E[t], c, loglik=True)
-                total += ll
-            else:
-                out[t] = self.step(E[t], c)
-            if keep:
-                for k in keys:
-                    info[k].append(self._last[k])
-                states.append(self._ukf.x.copy())
-                covs.append(self._ukf.P.copy())
-        if loglik:
-            return total
-        if keep:
-            return TrackingRun(out, *(np.array(info[k]) for k in keys), np.array(states), np.array(covs))
+            out[t] = run.step(E[t], None if candidates is None else candidates[t])
         return out
 
+    def _check_run_input(self, E) -> np.ndarray:
+        check_is_fitted(self, "R_")
+        E = _check_sequence(E, "E_measured")
+        if E.shape[1] != self.n_segments_:
+            raise ValueError(f"E_measured must have {self.n_segments_} segments (as in fit), got "
+                             f"{E.shape[1]}")
+        return E
+
     def run(self, E_measured, candidates=None) -> np.ndarray:
-        """Filter a whole sequence, causally (as ``step`` frame after frame, from a reset).
+        """Filter a whole sequence causally, in a run of its own (``start``, then a step per frame).
 
         Parameters
         ----------
         E_measured : array_like, shape (n, n_seg, 3)
             Per-frame estimates [rad] (NaN rows: not visible).
         candidates : array_like, shape (n, n_seg, m, 3), or None
-            Alternative estimates per frame and segment (see ``step``).
+            Alternative estimates per frame and segment (see ``TrackerRun.step``).
 
         Returns
         -------
@@ -1055,65 +855,334 @@ class ConfigurationTracker(BaseEstimator):
         ValueError
             Bad shapes.
         """
-        check_is_fitted(self, "R_")
-        return self._run(self._check_run_input(E_measured), candidates)
+        E = self._check_run_input(E_measured)
+        return self._feed(self.start(), E, candidates)
 
-    def run_detailed(self, E_measured, candidates=None) -> TrackingRun:
+    def run_detailed(self, E_measured, candidates=None) -> TrackingRecord:
         """``run`` that also returns the gate's decisions, the states and covariances.
 
         Parameters
         ----------
-        E_measured : array_like, shape (n, n_seg, 3)
-            Per-frame estimates [rad] (NaN rows: not visible).
-        candidates : array_like, shape (n, n_seg, m, 3), or None
-            Alternative estimates (see ``step``).
+        E_measured, candidates
+            As for ``run``.
 
         Returns
         -------
-        TrackingRun
+        TrackingRecord
             Estimates, rejections, missing measurements, Mahalanobis distances, the
             candidate chosen, states and covariances.
         """
-        check_is_fitted(self, "R_")
-        return self._run(self._check_run_input(E_measured), candidates, keep=True)
+        E = self._check_run_input(E_measured)
+        run = self.start(record=True)
+        self._feed(run, E, candidates)
+        return run.record()
 
     def smooth(self, E_measured, candidates=None) -> np.ndarray:
         """Offline Rauch-Tung-Striebel smoothing of a sequence (uses future frames).
 
         Parameters
         ----------
-        E_measured : array_like, shape (n, n_seg, 3)
-            Per-frame estimates [rad] (NaN rows: not visible).
-        candidates : array_like, shape (n, n_seg, m, 3), or None
-            Alternative estimates for the forward pass (see ``step``).
+        E_measured, candidates
+            As for ``run`` (the candidates are used by the forward pass).
 
         Returns
         -------
         numpy.ndarray, shape (n, n_seg, 3)
             Smoothed angles [rad]; NaN where the forward filter gave NaN.
         """
+        E = self._check_run_input(E_measured)
+        run = self.start(record=True)
+        self._feed(run, E, candidates)
+        return run.smoothed()
+
+    def _persistence_probe(self) -> dict:
+        """A short run over a fixed sequence (one segment hidden for a frame), replayed on loading."""
         check_is_fitted(self, "R_")
-        run = self.run_detailed(E_measured, candidates)
-        out = np.full_like(run.estimates, np.nan)
-        started = np.flatnonzero(np.any(np.isfinite(run.estimates[:, :, 0]), axis=1))
+        phase = np.arange(3 * self.n_segments_).reshape(self.n_segments_, 3)
+        E = 0.2 * np.sin(0.3 * np.arange(8)[:, None, None] + phase)
+        E[5, -1] = np.nan
+        return {"method": "run", "args": (E,), "kwargs": {}, "expected": self.run(E)}
+
+
+# ====================================================================== one sequence's filter state
+
+class TrackerRun:
+    """The filter state of one sequence: a ``ConfigurationTracker``'s UKF, coast and gate counters.
+
+    Made by ``ConfigurationTracker.start``; each ``step`` takes one frame's per-frame
+    estimate and returns the filtered angles (see the module docstring for what a step
+    does). The tracker is only read, so runs of one tracker are independent.
+
+    Parameters
+    ----------
+    tracker : ConfigurationTracker
+        Fitted.
+    record : bool
+        Keep every frame (``record``, ``smoothed``).
+    likelihood : bool
+        Sum the log-likelihood of the accepted innovations in ``log_likelihood``.
+    acceleration_var : numpy.ndarray or None
+        Process noise per position component [rad^2 / s^4] (default the tracker's
+        ``acceleration_var_``).
+
+    Attributes
+    ----------
+    n_frames : int
+        Frames stepped.
+    n_rejected : int
+        Measurements the gate rejected so far.
+    log_likelihood : float
+        With ``likelihood``: the sum over frames of the accepted innovations' log-likelihood.
+    last_step : StepReport or None
+        The gate's decisions in the last step.
+
+    Raises
+    ------
+    sklearn.exceptions.NotFittedError
+        An unfitted tracker.
+
+    Examples
+    --------
+    >>> E = np.zeros((40, 1, 3))
+    >>> E[:, 0, 0] = np.linspace(0.0, 0.4, 40)
+    >>> tracker = ConfigurationTracker(model="euler").fit(E + 0.01 * np.cos(np.arange(40))[:, None, None], E, [E])
+    >>> a, b = tracker.start(), tracker.start()
+    >>> e_a = [a.step(e) for e in E[:20]]  # one sequence ...
+    >>> e_b = b.step(E[0])                  # ... and another, at once
+    >>> a.n_frames, b.n_frames, bool(a.last_step.missing.any())
+    (20, 1, False)
+    """
+
+    def __init__(self, tracker: ConfigurationTracker, *, record: bool = False, likelihood: bool = False,
+                 acceleration_var=None):
+        check_is_fitted(tracker, "R_")
+        fps, gate, self._reset_after, self._max_coast, _ = tracker._check_params()
+        n_seg = self.n_segments = tracker.n_segments_
+        self._state = _STATES[tracker.model](n_seg)
+        self._R, self._rate_var = tracker.R_, tracker.rate_sd_ ** 2
+        self._ukf = _make_ukf(self._state, fps, tracker.acceleration_var_ if acceleration_var is None
+                              else acceleration_var)
+        self._R_full = np.zeros((3 * n_seg,) * 2)
+        for k in range(n_seg):
+            self._R_full[3 * k:3 * k + 3, 3 * k:3 * k + 3] = self._R[k]
+        self._limit = np.inf if gate >= 1.0 else float(chi2.ppf(gate, 3))
+        self._likelihood = likelihood
+        self._started = False
+        self._seen = np.zeros(n_seg, bool)
+        self._since = np.zeros(n_seg, int)      # frames since an accepted measurement
+        self._streak = np.zeros(n_seg, int)     # rejections in a row
+        self._history = [] if record else None
+        self.n_frames = self.n_rejected = 0
+        self.log_likelihood = 0.0
+        self.last_step = None
+
+    def step(self, e_measured, candidates=None) -> np.ndarray:
+        """One frame: predict, then update with the visible, gated segments.
+
+        Parameters
+        ----------
+        e_measured : array_like, shape (n_seg, 3)
+            The per-frame estimate [rad]; a NaN row is a segment not visible.
+        candidates : array_like, shape (n_seg, m, 3), or None
+            Alternative estimates per segment (e.g. ``NeighbourCandidates``): where
+            ``e_measured[k]`` fails the gate, the one of them and it nearest the predicted
+            measurement (Mahalanobis) is used instead (motion prediction inside estimation);
+            it then passes the same gate or is rejected.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_seg, 3)
+            The filtered angles [rad]; NaN for a segment never seen or not measured for
+            more than ``max_coast`` frames.
+
+        Raises
+        ------
+        ValueError
+            A measurement or candidates of the wrong shape.
+        """
+        e = as_float_array(e_measured, "e_measured", finite=False)
+        if e.shape != (self.n_segments, 3):
+            raise ValueError(f"e_measured must have shape ({self.n_segments}, 3) (ZYX Euler angles "
+                             f"in rad, NaN rows: not visible), got {e.shape}")
+        visible = np.all(np.isfinite(e), axis=1)
+        if self._started:
+            report = self._advance(e, visible, candidates)
+        else:
+            self._begin(e, visible)
+            report = StepReport(np.zeros(self.n_segments, bool), ~visible, np.full(self.n_segments, np.nan),
+                                np.full(self.n_segments, -1))
+        out = self._state.angles(self._ukf.x) if self._started else np.full((self.n_segments, 3), np.nan)
+        out[~self._seen | (self._since > self._max_coast)] = np.nan
+        self.n_frames += 1
+        self.n_rejected += int(report.rejected.sum())
+        self.log_likelihood += report.log_likelihood
+        self.last_step = report
+        if self._history is not None:
+            self._history.append((out.copy(), report, self._ukf.x.copy(), self._ukf.P.copy()))
+        return out
+
+    def _begin(self, e: np.ndarray, visible: np.ndarray):
+        """Start the filter at the first frame with a visible segment."""
+        if visible.any():
+            self._ukf.x, self._ukf.P = self._initial_state(e, visible)
+            self._started = True
+            self._seen |= visible
+            self._since[visible] = 0
+
+    def _advance(self, e: np.ndarray, visible: np.ndarray, candidates) -> StepReport:
+        """Predict, then update with the segments that pass the gate (restarting the stuck ones)."""
+        ukf, n_seg = self._ukf, self.n_segments
+        d2, rejected, chosen, ll = np.full(n_seg, np.nan), np.zeros(n_seg, bool), np.full(n_seg, -1), 0.0
+        ukf.predict()
+        self._since += 1
+        if visible.any():
+            if candidates is not None:
+                e, chosen = self._select(e, _check_candidates(candidates, n_seg), visible)
+            x0, P0 = ukf.x.copy(), ukf.P.copy()
+            self._update(e, visible)
+            d2[visible] = self._mahalanobis2(visible)[visible]
+            bad = visible & (d2 > self._limit)
+            stuck = bad & (self._streak + 1 >= self._reset_after)
+            self._streak = np.where(bad & ~stuck, self._streak + 1, 0)
+            rejected = bad & ~stuck
+            use = visible & ~rejected
+            if bad.any():
+                ukf.x, ukf.P = x0, P0
+                if stuck.any():  # the filter has lost these segments: start them anew
+                    self._reinitialise(e, visible, stuck)
+                if use.any():
+                    self._update(e, use)
+            if use.any() and self._likelihood:
+                ll = float(ukf.log_likelihood)
+            self._since[use] = 0
+            self._seen |= use
+        return StepReport(rejected, ~visible, d2, chosen, ll)
+
+    def _initial_state(self, e: np.ndarray, seen: np.ndarray) -> tuple:
+        n = self._state.dim_pos
+        x = np.zeros(2 * n)
+        x[:n], var = self._state.initial(e, seen, self._R)
+        P = np.zeros((2 * n, 2 * n))
+        P[:n, :n] = np.diag(var)
+        P[n:, n:] = np.diag(self._rate_var)
+        return x, P
+
+    def _reinitialise(self, e: np.ndarray, visible: np.ndarray, stuck: np.ndarray):
+        """Start the stuck segments anew from their measurement: position from it, rate 0, the
+        initial covariance, no correlation with the rest."""
+        n = self._state.dim_pos
+        x_init, P_init = self._initial_state(e, visible)
+        x, P = self._ukf.x.copy(), self._ukf.P.copy()
+        pos = np.flatnonzero(np.repeat(stuck, self._state.per_segment))
+        comps = np.concatenate([pos, pos + n])
+        x_init[:n] = self._state.restart(e, stuck, x, x_init[:n])
+        x[comps] = x_init[comps]
+        x[pos + n] = 0.0
+        P[comps, :] = 0.0
+        P[:, comps] = 0.0
+        P[np.ix_(comps, comps)] = P_init[np.ix_(comps, comps)]
+        self._ukf.x, self._ukf.P = x, P
+        self._ukf.sigmas_f = self._ukf.points_fn.sigma_points(x, P)  # what update reads
+
+    def _update(self, e: np.ndarray, use: np.ndarray):
+        idx = np.flatnonzero(np.repeat(use, 3))
+        self._ukf.update(e.ravel()[idx], R=self._R_full[np.ix_(idx, idx)], UT=_angle_unscented_transform,
+                         hx=self._state.measure_sigmas(self._ukf.sigmas_f, idx))
+        self._ukf.P = 0.5 * (self._ukf.P + self._ukf.P.T)
+
+    def _mahalanobis2(self, use: np.ndarray) -> np.ndarray:
+        """Per used segment ``y_k^T S_kk^-1 y_k`` of the last update's innovation."""
+        y, S = self._ukf.y, self._ukf.S
+        m = len(y) // 3
+        blocks = S.reshape(m, 3, m, 3)[np.arange(m), :, np.arange(m), :]  # (m, 3, 3) diagonal blocks
+        yk = y.reshape(m, 3)
+        out = np.full(self.n_segments, np.nan)
+        out[use] = np.einsum("ij,ij->i", yk, np.linalg.solve(blocks, yk[..., None])[..., 0])
+        return out
+
+    def _select(self, e: np.ndarray, candidates: np.ndarray, visible: np.ndarray) -> tuple:
+        """Per visible segment: ``e[k]`` if it passes the gate, else of ``e[k]`` and
+        ``candidates[k]`` the one nearest (Mahalanobis, predicted measurement covariance) to
+        the predicted measurement."""
+        sig = self._ukf.sigmas_f
+        Z = self._state.measure_sigmas(sig, np.arange(3 * self.n_segments))
+        Zs = np.array([Z(s) for s in sig])
+        zp, S = _angle_unscented_transform(Zs, self._ukf.Wm, self._ukf.Wc, self._R_full)
+        e = e.copy()
+        chosen = np.full(self.n_segments, -1)
+        for k in np.flatnonzero(visible):
+            sl = slice(3 * k, 3 * k + 3)
+            options = np.concatenate([e[k][None], candidates[k]])
+            options = options[np.all(np.isfinite(options), axis=1)]
+            y = _angle_residual(options, zp[sl][None])
+            d2 = np.einsum("ij,ij->i", y, np.linalg.solve(S[sl, sl], y.T).T)
+            j = 0 if d2[0] <= self._limit else int(np.argmin(d2))
+            chosen[k] = j
+            e[k] = options[j]
+        return e, chosen
+
+    def record(self) -> TrackingRecord:
+        """The frames stepped so far (a run started with ``record=True``).
+
+        Returns
+        -------
+        TrackingRecord
+            Estimates, the gate's decisions, states and covariances per frame.
+
+        Raises
+        ------
+        ValueError
+            The run keeps no record.
+        """
+        if self._history is None:
+            raise ValueError("this run keeps no record: start it with ConfigurationTracker.start(record=True)")
+        rows = self._history
+        estimates = np.array([r[0] for r in rows]).reshape(len(rows), self.n_segments, 3)
+        fields = [np.array([getattr(r[1], f) for r in rows]) for f in ("rejected", "missing", "mahalanobis2", "chosen")]
+        return TrackingRecord(estimates, *fields, np.array([r[2] for r in rows]), np.array([r[3] for r in rows]))
+
+    def smoothed(self) -> np.ndarray:
+        """The recorded frames smoothed by the Rauch-Tung-Striebel backward pass.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_frames, n_seg, 3)
+            Smoothed angles [rad]; NaN where the filter gave NaN.
+
+        Raises
+        ------
+        ValueError
+            The run keeps no record.
+        """
+        rec = self.record()
+        out = np.full_like(rec.estimates, np.nan)
+        started = np.flatnonzero(np.any(np.isfinite(rec.estimates[:, :, 0]), axis=1))
         if not len(started):
             return out
         start = int(started[0])
-        xs, Ps = run.states[start:], run.covariances[start:]
+        xs, Ps = rec.states[start:], rec.covariances[start:]
         if len(xs) > 1:
             xs, _, _ = self._ukf.rts_smoother(xs, Ps)
         for i, x in enumerate(xs):
-            out[start + i] = self._h_all(x)
-        out[~np.isfinite(run.estimates)] = np.nan
+            out[start + i] = self._state.angles(x)
+        out[~np.isfinite(rec.estimates)] = np.nan
         return out
 
-    def _check_run_input(self, E) -> np.ndarray:
-        E = _check_sequence(E, "E_measured")
-        if E.shape[1] != self.n_segments_:
-            raise ValueError(f"E_measured must have {self.n_segments_} segments (as in fit), got "
-                             f"{E.shape[1]}")
-        return E
 
+def _make_ukf(state, fps: float, acceleration_var: np.ndarray) -> _AngleUKF:
+    """The UKF of a state model: constant velocity at ``fps``, white-acceleration process noise."""
+    n_pos = state.dim_pos
+    n = 2 * n_pos
+    points = _SigmaPoints(n, alpha=1.0, beta=2.0, kappa=0.0, sqrt_method=_robust_sqrt)
+    all_idx = np.arange(3 * state.n_segments)
+    ukf = _AngleUKF(dim_x=n, dim_z=3 * state.n_segments, dt=1.0 / fps, hx=lambda x: state.measure(x, all_idx),
+                    fx=_constant_velocity, points=points, sqrt_fn=_robust_sqrt, residual_z=_angle_residual)
+    ukf.F = np.kron(np.array([[1.0, 1.0 / fps], [0.0, 1.0]]), np.eye(n_pos))
+    ukf.Q = np.kron(Q_discrete_white_noise(2, dt=1.0 / fps, var=1.0), np.diag(acceleration_var))
+    return ukf
+
+
+# ====================================================================== candidates
 
 class NeighbourCandidates(BaseEstimator):
     """Alternative per-frame estimates: the angles of the nearest training samples.
@@ -1218,3 +1287,10 @@ class NeighbourCandidates(BaseEstimator):
                 idx = nn.kneighbors(pca.transform(H[ok, s]), return_distance=False)
                 out[ok, s] = targets[idx]
         return out[0] if one else out
+
+    def _persistence_probe(self) -> dict:
+        """Candidates of descriptors at every segment's PCA mean and one sd along its first axis."""
+        check_is_fitted(self, "models_")
+        H = np.stack([np.stack([pca.mean_ + a * np.sqrt(pca.explained_variance_[0]) * pca.components_[0]
+                                for pca, _, _ in self.models_]) for a in (0.0, 1.0, -1.0)])
+        return {"method": "candidates", "args": (H,), "kwargs": {}, "expected": self.candidates(H)}

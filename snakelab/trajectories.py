@@ -3,7 +3,7 @@
 A trajectory is a configuration ``(n_frames, n_seg, 2)`` (rows ``[theta_L, delta]``)
 sampled at a frame rate (30 fps by default). Motions are made in the segments' *bend
 vectors* ``b = phi (cos delta, sin delta)`` (``phi = theta0 - theta_L``; see
-``tracking.bend_vectors``), where a segment passing through straight is smooth:
+``kinematics.bend_vectors``), where a segment passing through straight is smooth:
 
 * ``random_trajectory``: smoothed random waypoints. The waypoints are drawn like the data
   sets' workspace (``dataset.sample_workspace``: bend uniform in ``[0, max_bend]``, plane
@@ -42,7 +42,6 @@ from .camera import StereoRig
 from .dataset import max_bend, sample_workspace
 from .render import Occluder, StereoFrame, check_render_options, render_shape
 from .robot import Robot
-from .tracking import bend_vectors, configs_from_bend
 
 __all__ = ["DEFAULT_FPS", "DEFAULT_MAX_ACCEL", "DEFAULT_MAX_SPEED", "BrightnessChange", "NoiseBurst",
            "Occlusion", "Trajectory", "bend_sweep", "events_manifest", "make_trajectories", "motion_statistics",
@@ -58,7 +57,7 @@ DEFAULT_MAX_ACCEL = float(np.radians(60.0))
 """Largest bend-vector acceleration of a segment [rad/s^2] (60 deg/s^2)."""
 
 _SAMPLES_PER_KNOT = 24
-_CODE_MODULES = ("kinematics", "dataset", "tracking", "trajectories")
+_CODE_MODULES = ("kinematics", "dataset", "trajectories")
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,7 +110,7 @@ class Trajectory:
     @cached_property
     def bend(self) -> np.ndarray:
         """Bend vectors ``(n_frames, n_seg, 2)`` [rad]."""
-        return bend_vectors(self.configs)
+        return kinematics.bend_vectors(self.configs)
 
     def targets(self, robot: Robot | None = None) -> np.ndarray:
         """True ZYX Euler angles of every end disk, ``(n_frames, n_seg, 3)`` [rad].
@@ -211,7 +210,7 @@ def random_trajectory(n_frames: int, rng, *, n_segments: int = 3, workspace: str
     rng = as_generator(rng)
     duration = (n_frames - 1) / fps
     n_ctrl = 8
-    ctrl = bend_vectors(sample_workspace(n_ctrl, rng, n_segments, workspace))  # (n_ctrl, n_seg, 2)
+    ctrl = kinematics.bend_vectors(sample_workspace(n_ctrl, rng, n_segments, workspace))  # (n_ctrl, n_seg, 2)
     while True:
         knots = np.arange(-3, n_ctrl + 1, dtype=float)   # uniform: valid on [0, n_ctrl - 3]
         spline = BSpline(knots, ctrl, 3, extrapolate=False)
@@ -227,7 +226,7 @@ def random_trajectory(n_frames: int, rng, *, n_segments: int = 3, workspace: str
         if duration / hi <= n_ctrl - 3:
             break
         more = int(np.ceil(duration / hi)) + 3 - n_ctrl + 4
-        ctrl = np.concatenate([ctrl, bend_vectors(sample_workspace(more, rng, n_segments, workspace))])
+        ctrl = np.concatenate([ctrl, kinematics.bend_vectors(sample_workspace(more, rng, n_segments, workspace))])
         n_ctrl = len(ctrl)
     lo = 1e-9  # the shortest time scale whose sampled part keeps both bounds: bisection
     for _ in range(60):
@@ -237,7 +236,7 @@ def random_trajectory(n_frames: int, rng, *, n_segments: int = 3, workspace: str
     b = spline(np.minimum(np.arange(n_frames) / fps / tau, n_ctrl - 3))
     phi = np.hypot(b[..., 0], b[..., 1])
     b = b * np.minimum(1.0, top / np.maximum(phi, 1e-300))[..., None]  # rounding only
-    return Trajectory(configs_from_bend(b), fps, "random")
+    return Trajectory(kinematics.configurations_from_bend(b), fps, "random")
 
 
 def _scripted_base(n_segments: int, base):

@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from sklearn.exceptions import NotFittedError
 
+from snakelab import kinematics as K
 from snakelab import tracking as T
 from snakelab import trajectories as M
 from snakelab.metrics import angle_errors, wrap_angle
@@ -79,9 +80,10 @@ def test_run_is_causal_and_equals_step_by_step():
     tracker = euler_tracker(E)
     full = tracker.run(Z)
     assert np.array_equal(tracker.run(Z[:60]), full[:60])  # the future does not change the past
-    tracker.reset()
-    stepped = np.stack([tracker.step(z) for z in Z])
+    live = tracker.start()
+    stepped = np.stack([live.step(z) for z in Z])
     assert np.array_equal(stepped, full)
+    assert live.n_frames == len(Z)
 
 
 def test_same_input_same_bytes():
@@ -91,6 +93,82 @@ def test_same_input_same_bytes():
     b = euler_tracker(E, model="constant_curvature")
     assert a.R_.tobytes() == b.R_.tobytes()
     assert a.run(Z).tobytes() == b.run(Z).tobytes() == a.run(Z).tobytes()
+
+
+# ---------------------------------------------------------------- a fitted model, runs apart from it
+
+def fitted_state(tracker):
+    """Everything a tracker holds, as bytes where it is an array (a run must change none of it)."""
+    return {k: (v.tobytes(), v.shape) if isinstance(v, np.ndarray) else v for k, v in vars(tracker).items()}
+
+
+@pytest.mark.parametrize("model", T.MODELS)
+def test_running_changes_nothing_in_the_fitted_tracker(model):
+    E = smooth_signal(80, 2)
+    Z = noisy(E)
+    tracker = euler_tracker(E, model=model)
+    before = fitted_state(tracker)
+    tracker.run(Z)
+    tracker.run_detailed(Z)
+    tracker.smooth(Z)
+    live = tracker.start(record=True)
+    for z in Z[:10]:
+        live.step(z)
+    assert fitted_state(tracker) == before
+    assert not [k for k in vars(tracker) if k.startswith("_")]  # no run state kept on the model
+
+
+def test_two_sequences_run_at_once_on_one_tracker_as_if_alone():
+    E1, E2 = smooth_signal(90, 2, seed=0), smooth_signal(90, 2, seed=3)
+    Z1, Z2 = noisy(E1, seed=1), noisy(E2, seed=2)
+    Z2[30:40, 1] = np.nan
+    tracker = euler_tracker(E1, model="constant_curvature")
+    a, b = tracker.start(record=True), tracker.start(record=True)
+    both = [(a.step(z1), b.step(z2)) for z1, z2 in zip(Z1, Z2, strict=True)]  # interleaved frame by frame
+    assert np.array_equal(np.stack([x for x, _ in both]), tracker.run(Z1))
+    assert np.array_equal(np.stack([y for _, y in both]), tracker.run(Z2), equal_nan=True)
+    assert np.array_equal(b.smoothed(), tracker.smooth(Z2), equal_nan=True)
+    assert a.record().n_rejected == a.n_rejected and b.record().missing[30:40, 1].all()
+    assert a.n_frames == b.n_frames == 90
+
+
+def test_a_run_without_a_record_says_how_to_get_one():
+    E = smooth_signal(20, 1)
+    live = euler_tracker(E).start()
+    live.step(E[0])
+    assert live.last_step.chosen.tolist() == [-1] and not live.last_step.missing.any()
+    with pytest.raises(ValueError, match="start it with ConfigurationTracker.start\\(record=True\\)"):
+        live.smoothed()
+
+
+@pytest.mark.parametrize("model", T.MODELS)
+def test_a_saved_tracker_loads_and_runs_bit_identically(model, tmp_path):
+    from snakelab import persistence
+
+    fit, params, Z, C = pinned_case(model)
+    tracker = T.ConfigurationTracker(**params, process_scale="ml").fit(*fit)
+    tracker.run(Z)  # a run before saving leaves nothing in the file
+    path = persistence.save(tracker, tmp_path / "tracker")
+    back = persistence.load(path, kind=T.ConfigurationTracker)
+    assert back.get_params() == tracker.get_params() and fitted_state(back) == fitted_state(tracker)
+    assert np.array_equal(back.run(Z), tracker.run(Z), equal_nan=True)
+    a, b = back.run_detailed(Z, C), tracker.run_detailed(Z, C)
+    for field in ("estimates", "rejected", "mahalanobis2", "chosen", "states", "covariances"):
+        assert np.array_equal(getattr(a, field), getattr(b, field), equal_nan=True), field
+    assert np.array_equal(back.smooth(Z), tracker.smooth(Z), equal_nan=True)
+
+
+def test_saved_neighbour_candidates_load_and_give_the_same_candidates(tmp_path):
+    from snakelab import persistence
+
+    rng = np.random.default_rng(0)
+    E = rng.uniform(-1.0, 1.0, (150, 3, 3))
+    H = np.tanh(E @ rng.normal(size=(3, 16)))
+    H[7, 2] = np.nan
+    cand = T.NeighbourCandidates(n_neighbors=5).fit(H, E)
+    back = persistence.load(persistence.save(cand, tmp_path / "candidates"), kind=T.NeighbourCandidates)
+    assert np.array_equal(back.candidates(H), cand.candidates(H), equal_nan=True)
+    assert persistence.read_header(tmp_path / "candidates")["kind"] == "snakelab.tracking.NeighbourCandidates"
 
 
 # ---------------------------------------------------------------- angles wrap
@@ -160,7 +238,10 @@ def test_outliers_beyond_the_gate_are_rejected_and_counted():
     tracker = euler_tracker(E, sd_deg=1.0)
     run = tracker.run_detailed(Z)
     assert run.rejected[bad, 0].all()
-    assert run.n_rejected == tracker.n_rejected and false_alarms(run, bad) < 0.03
+    live = tracker.start()
+    for z in Z:
+        live.step(z)
+    assert run.n_rejected == live.n_rejected and false_alarms(run, bad) < 0.03
     assert err_deg(run.estimates[bad, 0], E[bad, 0]).max() < 4.0
     ungated = euler_tracker(E, sd_deg=1.0, gate=1.0).run_detailed(Z)
     assert ungated.n_rejected == 0
@@ -259,16 +340,27 @@ bends = st.lists(st.tuples(st.floats(-1.2, 1.2), st.floats(-1.2, 1.2)), min_size
 @settings(max_examples=60, deadline=None)
 def test_the_chain_of_bend_vectors_matches_the_robots_kinematics(b):
     b = np.array(b)
-    E = Robot(n_segments=len(b)).euler_targets(T.configs_from_bend(b))
-    np.testing.assert_allclose(wrap_angle(T._euler_of_bend(b) - E), 0.0, atol=1e-9)  # -pi is pi
-    np.testing.assert_allclose(T.bend_vectors(T.configs_from_bend(b)), b, atol=1e-12)
-    back = T.configs_from_euler(E)
-    np.testing.assert_allclose(T.bend_vectors(back), b, atol=1e-7)
+    E = Robot(n_segments=len(b)).euler_targets(K.configurations_from_bend(b))
+    np.testing.assert_allclose(wrap_angle(K.euler_from_bend(b) - E), 0.0, atol=1e-9)  # -pi is pi
+    np.testing.assert_allclose(K.bend_vectors(K.configurations_from_bend(b)), b, atol=1e-12)
+    np.testing.assert_allclose(K.bend_from_euler(E), b, atol=1e-7)
+    back = K.configurations_from_euler(E)
+    np.testing.assert_allclose(K.bend_vectors(back), b, atol=1e-7)
 
 
-def test_configs_from_bend_refuses_a_bend_past_reversal():
+def test_configurations_from_bend_refuses_a_bend_past_reversal():
     with pytest.raises(ValueError, match="at most pi rad long"):
-        T.configs_from_bend([[4.0, 0.0]])
+        K.configurations_from_bend([[4.0, 0.0]])
+
+
+def test_configurations_from_euler_is_nan_from_a_missing_segment_on():
+    cfg = np.array([[[1.2, 0.4], [1.0, -2.0], [0.9, 3.0]]] * 2)
+    E = Robot().euler_targets(cfg)
+    E[1, 1, 2] = np.nan  # the second frame's middle segment is missing
+    back = K.configurations_from_euler(E)
+    np.testing.assert_allclose(back[0], cfg[0], atol=1e-9)
+    np.testing.assert_allclose(back[1, 0], cfg[1, 0], atol=1e-9)
+    assert np.isnan(back[1, 1:]).all()
 
 
 # ---------------------------------------------------------------- error measures
@@ -340,7 +432,7 @@ def test_bad_parameters_and_shapes_are_refused_with_clear_messages():
         T.ConfigurationTracker().run(E)
     tracker = euler_tracker(E)
     with pytest.raises(ValueError, match=r"e_measured must have shape \(2, 3\)"):
-        tracker.step(np.zeros(3))
+        tracker.start().step(np.zeros(3))
     with pytest.raises(ValueError, match="E_measured must have 2 segments"):
         tracker.run(E[:, :1])
     with pytest.raises(ValueError, match="candidates must have shape"):
@@ -452,7 +544,7 @@ def test_the_filters_outputs_are_the_pinned_bytes(model):
     for name, value in expected["run_detailed_candidates"].items():
         assert_pinned(getattr(detailed, name), value, f"run_detailed {name}")
     assert_pinned(tracker.smooth(Z), expected["smooth"], "smooth")
-    tracker.reset()
-    assert_pinned(np.stack([tracker.step(z) for z in Z]), expected["step"], "step")
+    live = tracker.start()
+    assert_pinned(np.stack([live.step(z) for z in Z]), expected["step"], "step")
     fixed = T.ConfigurationTracker(**params, process_scale=20.0, gate=0.95).fit(*fit[:3])
     assert_pinned(fixed.run(Z), expected["fixed_scale_run"], "fixed scale")

@@ -340,8 +340,8 @@ def _occlusion_scores(est: np.ndarray, meas: np.ndarray, true: np.ndarray, start
 
 
 def _timing(pipeline: StereoPipeline, tracker: T.ConfigurationTracker, frames) -> dict:
-    """Seconds per frame of ``pipeline.predict`` and of ``tracker.step``, side by side, one run."""
-    tracker.reset()
+    """Seconds per frame of ``pipeline.predict`` and of a tracker run's ``step``, side by side, one run."""
+    run = tracker.start()
     t_predict, t_step = [], []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SuspiciousInputWarning)
@@ -349,7 +349,7 @@ def _timing(pipeline: StereoPipeline, tracker: T.ConfigurationTracker, frames) -
             t0 = time.perf_counter()
             e = pipeline.predict(f.left, f.right)
             t1 = time.perf_counter()
-            tracker.step(e)
+            run.step(e)
             t2 = time.perf_counter()
             t_predict.append(t1 - t0)
             t_step.append(t2 - t1)

@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib import animation
 from matplotlib.ticker import NullFormatter, ScalarFormatter
 
-from .. import tracking as _tracking
+from .. import kinematics
 from ..style import segment_color
 from .images import mask_box, show_image
 
@@ -166,7 +166,7 @@ def plot_speed_sweep(result: dict, axes=None):
 
 def _backbone_uv(robot, rig, E, camera: int) -> np.ndarray:
     """Pixels ``(n_seg * n_disks + 1, 2)`` in one camera of the backbone of the chain of angles ``E``."""
-    shape = robot.shape(_tracking.configs_from_euler(E))
+    shape = robot.shape(kinematics.configurations_from_euler(E))
     pts = np.concatenate([np.asarray(shape.base_position).reshape(1, 3),
                           np.asarray(shape.disk_centers).reshape(-1, 3)])
     return rig.cameras[camera].project(pts)
