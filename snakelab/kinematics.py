@@ -36,9 +36,9 @@ Conventions (radians everywhere, arrays batched on leading axes):
 * Bend vector of a segment: ``b = phi (cos delta, sin delta)``, smooth where ``(theta_L,
   delta)`` is not (``delta`` is undefined when straight); ``bend_vectors``,
   ``configurations_from_bend``, ``euler_from_bend`` and ``bend_from_euler`` convert
-  between configurations, bend vectors and the end disks' Euler angles,
-  ``configurations_from_euler`` from angles to configurations, ``wrap_angle`` wraps an
-  angle to ``(-pi, pi]``.
+  between configurations, bend vectors and the end disks' Euler angles;
+  ``configurations_from_euler`` reads configurations off the angles by eqs. (3)-(5)
+  (NaN-aware); ``wrap_angle`` wraps an angle to ``(-pi, pi]``.
 """
 
 from __future__ import annotations
@@ -62,6 +62,7 @@ BETA = 2 * np.pi / 3
 """Separation angle of the three secondary backbones."""
 
 _SMALL = 1e-4  # below this bending angle the arc formulas switch to their Taylor series
+_TWO_PI = 2 * np.pi
 _REVERSED = 1e-6  # sin(phi) below this with R33 < 0: read delta from the symmetric part
 
 
@@ -691,26 +692,35 @@ def jacobian_x_psi(theta_L, delta, length=1.0) -> np.ndarray:
 
 # ---------------------------------------------------------------- angles, bend vectors, conversions
 
-def wrap_angle(a):
+def wrap_angle(a, *, residual: bool = False):
     """Angles wrapped to ``(-pi, pi]`` (NaN stays NaN).
 
     Parameters
     ----------
     a : array_like
         Angles [rad], any shape.
+    residual : bool
+        Wrap as a residual, ``a - 2 pi round(a / 2 pi)``: ``a`` itself, to the last bit,
+        for ``|a| < pi``, and a value in ``[-pi, pi]``. A filter's innovations are
+        wrapped so, as their last bits feed every later frame. The default rounds
+        ``a + pi`` (to the spacing of floats near ``pi``) and maps ``-pi`` to ``pi``.
 
     Returns
     -------
     numpy.ndarray
-        Same shape, float; ``-pi`` maps to ``pi``.
+        Same shape, float.
 
     Examples
     --------
     >>> wrap_angle([3 * np.pi / 2, -np.pi]).round(6).tolist()
     [-1.570796, 3.141593]
+    >>> float(wrap_angle(1e-20, residual=True)), float(wrap_angle(1e-20))
+    (1e-20, 0.0)
     """
     a = np.asarray(a, dtype=float)
-    w = np.remainder(a + np.pi, 2 * np.pi) - np.pi
+    if residual:
+        return a - _TWO_PI * np.round(a / _TWO_PI)
+    w = np.remainder(a + np.pi, _TWO_PI) - np.pi
     return np.where(w == -np.pi, np.pi, w)
 
 
@@ -841,10 +851,13 @@ def bend_from_euler(E: np.ndarray) -> np.ndarray:
 
 
 def configurations_from_euler(E) -> np.ndarray:
-    """Constant-curvature configurations whose chain comes nearest given base-frame angles.
+    """Constant-curvature configurations of the segments whose end disks have given base-frame angles.
 
-    Through the bend vectors (``bend_from_euler``, then ``configurations_from_bend``), so
-    a segment's twist about its axis is dropped.
+    Segment ``k``'s relative rotation ``R^0_{k-1}^T R^0_k`` (eq. 5 undone, ``R^0_0 = I``)
+    is read by eqs. (3), (4) (``segment_configuration``: its third column, the end
+    tangent in the parent's frame, fixes ``theta_L`` and ``delta``); a twist about the
+    tangent, which no constant-curvature segment has, is dropped: exact for the angles
+    of a constant-curvature chain, a projection otherwise.
 
     Parameters
     ----------
@@ -874,8 +887,14 @@ def configurations_from_euler(E) -> np.ndarray:
     [False, True, True]
     """
     E = check_last_axes(as_float_array(E, "E", finite=False), (None, 3), "E", "n_seg x ZYX Euler angles")
-    known = np.cumprod(np.all(np.isfinite(E), axis=-1), axis=-1).astype(bool)
-    if known.all():
-        return configurations_from_bend(bend_from_euler(E))
-    configs = configurations_from_bend(bend_from_euler(np.where(known[..., None], E, 0.0)))
-    return np.where(known[..., None], configs, np.nan)
+    flat = E.reshape(-1, E.shape[-2], 3)
+    out = np.full(flat.shape[:-1] + (2,), np.nan)
+    known = np.cumprod(np.all(np.isfinite(flat), axis=-1), axis=-1).astype(bool)
+    R = np.broadcast_to(np.eye(3), flat.shape[:-1] + (3, 3)).copy()
+    R[known] = rotation_from_euler_zyx(flat[known])
+    parent = np.concatenate([np.broadcast_to(np.eye(3), (flat.shape[0], 1, 3, 3)), R[:, :-1]], axis=1)
+    rel = np.swapaxes(parent, -1, -2) @ R
+    if np.any(known):
+        theta, delta = segment_configuration(rel[known])
+        out[known] = np.stack([theta, delta], axis=-1)
+    return out.reshape(E.shape[:-1] + (2,))

@@ -9,10 +9,10 @@ takes its numbers from here, so one error means one thing everywhere:
   pooled median for any number of angle columns (``median_angle_error_deg``);
 * ``geodesic_errors``: the angle of the relative rotation ``R_est^T R_true``, with its
   median and 95th percentile (``finite_percentile``) per segment;
-* ``segment_configurations`` / ``end_positions`` / ``position_errors``: each segment's
-  constant-curvature configuration ``(theta_L, delta)`` recovered from the estimated end
-  rotations through ``R_{k-1}^T R_k`` (eqs. 3-4), the forward kinematics of the robot,
-  and the distance of every segment's end disk to the true one [m] (the shape-sensing
+* ``end_positions`` / ``position_errors``: each segment's constant-curvature
+  configuration ``(theta_L, delta)`` recovered from the estimated end rotations
+  (``kinematics.configurations_from_euler``), the forward kinematics of the robot, and
+  the distance of every segment's end disk to the true one [m] (the shape-sensing
   literature's tip error, also in % of the robot's length);
 * ``error_summary``: all of them at once.
 
@@ -33,37 +33,14 @@ import numpy as np
 
 from . import kinematics
 from ._checks import as_float_array, check_last_axes
+from .kinematics import wrap_angle  # also the name other modules import from here
 
 __all__ = ["angle_errors", "end_positions", "error_summary", "finite_median",
            "finite_percentile", "geodesic_errors", "median_angle_error_deg",
            "median_error_per_axis_deg", "median_error_per_segment_deg",
-           "median_geodesic_error_deg", "median_rotational_error_deg", "position_errors",
-           "segment_configurations", "wrap_angle"]
+           "median_geodesic_error_deg", "median_rotational_error_deg", "position_errors"]
 
 _EULER = "ZYX Euler angles [alpha, beta, gamma] in rad"
-
-
-def wrap_angle(a):
-    """Angles wrapped to ``(-pi, pi]`` (NaN stays NaN).
-
-    Parameters
-    ----------
-    a : array_like
-        Angles [rad], any shape.
-
-    Returns
-    -------
-    numpy.ndarray
-        Same shape, float; ``-pi`` maps to ``pi``.
-
-    Examples
-    --------
-    >>> wrap_angle([3 * np.pi / 2, -np.pi]).round(6).tolist()
-    [-1.570796, 3.141593]
-    """
-    a = np.asarray(a, dtype=float)
-    w = np.remainder(a + np.pi, 2 * np.pi) - np.pi
-    return np.where(w == -np.pi, np.pi, w)
 
 
 def _check_pair(E_est, E_true):
@@ -360,57 +337,8 @@ def _check_robot_angles(E, robot, name: str) -> np.ndarray:
     return E
 
 
-def segment_configurations(E) -> np.ndarray:
-    """Each segment's constant-curvature configuration from its end disk's base-frame angles.
-
-    The relative rotation ``R_{k-1}^T R_k`` (``R_0 = I``) of every segment is read as
-    eq. (2) through eqs. (3)-(4) (``kinematics.segment_configuration``: its third column,
-    the end tangent in the parent's frame, fixes ``theta_L`` and ``delta``; a twist about
-    the tangent that no constant-curvature segment has is ignored).
-
-    Parameters
-    ----------
-    E : array_like, shape (..., n_seg, 3)
-        ZYX Euler angles [rad] of every end disk in the base frame; NaN marks a missing
-        estimate.
-
-    Returns
-    -------
-    numpy.ndarray, shape (..., n_seg, 2)
-        ``[theta_L, delta]`` [rad] per segment; NaN for a missing segment and for every
-        segment distal to it (its parent's rotation is unknown).
-
-    Raises
-    ------
-    ValueError
-        ``E`` is not ``(..., n_seg, 3)``.
-
-    Examples
-    --------
-    >>> from snakelab.robot import Robot
-    >>> configs = np.array([[1.2, 0.3], [0.9, -1.0], [1.4, 2.0]])
-    >>> back = segment_configurations(Robot().euler_targets(configs))
-    >>> bool(np.allclose(back, configs))
-    True
-    """
-    E = check_last_axes(as_float_array(E, "E", finite=False), (3,), "E", _EULER)
-    if E.ndim < 2:
-        raise ValueError(f"E must have shape (..., n_seg, 3), got {E.shape}")
-    flat = E.reshape(-1, E.shape[-2], 3)
-    out = np.full(flat.shape[:-1] + (2,), np.nan)
-    ok = np.cumprod(np.all(np.isfinite(flat), axis=-1), axis=-1).astype(bool)
-    R = np.broadcast_to(np.eye(3), flat.shape[:-1] + (3, 3)).copy()
-    R[ok] = kinematics.rotation_from_euler_zyx(flat[ok])
-    parent = np.concatenate([np.broadcast_to(np.eye(3), (flat.shape[0], 1, 3, 3)), R[:, :-1]], axis=1)
-    rel = np.swapaxes(parent, -1, -2) @ R
-    if np.any(ok):
-        theta, delta = kinematics.segment_configuration(rel[ok])
-        out[ok] = np.stack([theta, delta], axis=-1)
-    return out.reshape(E.shape[:-1] + (2,))
-
-
 def end_positions(E, robot) -> np.ndarray:
-    """Every end disk's centre [m]: ``segment_configurations`` then the robot's kinematics.
+    """Every end disk's centre [m]: ``kinematics.configurations_from_euler``, then the robot's kinematics.
 
     Parameters
     ----------
@@ -439,7 +367,7 @@ def end_positions(E, robot) -> np.ndarray:
     [[0.0, 0.0, 0.03], [0.0, 0.0, 0.06], [0.0, 0.0, 0.09]]
     """
     E = _check_robot_angles(E, robot, "E")
-    configs = segment_configurations(E).reshape(-1, robot.n_segments, 2)
+    configs = kinematics.configurations_from_euler(E).reshape(-1, robot.n_segments, 2)
     ok = np.all(np.isfinite(configs), axis=-1)  # False from the first missing segment on
     # segment k's end depends on segments 1..k only: a straight stand-in for the missing
     # ones leaves the known ends as they are, and those after a gap become NaN

@@ -87,7 +87,6 @@ MODELS = ("euler", "constant_curvature")
 
 _INIT_BEND_SD = np.radians(10.0)    # initial sd of a bend-vector component never measured
 _MIN_VAR = np.radians(0.05) ** 2    # floor of every learned variance [rad^2]
-_TWO_PI = 2 * np.pi
 
 
 # ====================================================================== error measures
@@ -422,17 +421,6 @@ def _robust_sqrt(P: np.ndarray) -> np.ndarray:
         return cholesky((V * w) @ V.T)
 
 
-def _angle_residual(a, b):
-    """``a - b`` wrapped to ``[-pi, pi]``, the filter's residual of angles.
-
-    Exact for ``|a - b| < pi`` (the difference itself), where ``kinematics.wrap_angle``
-    rounds ``a - b + pi``: innovations are small, and their last bits feed every later
-    frame.
-    """
-    d = np.subtract(a, b)
-    return d - _TWO_PI * np.round(d / _TWO_PI)
-
-
 def _angle_unscented_transform(sigmas, Wm, Wc, noise_cov=None, mean_fn=None, residual_fn=None):
     """filterpy's ``unscented_transform`` for angles, vectorised over the sigma points.
 
@@ -441,8 +429,8 @@ def _angle_unscented_transform(sigmas, Wm, Wc, noise_cov=None, mean_fn=None, res
     ``residual_fn`` are not used (the wrap is the residual).
     """
     ref = sigmas[0]
-    mean = ref + Wm @ _angle_residual(sigmas, ref)
-    Y = _angle_residual(sigmas, mean)
+    mean = ref + Wm @ wrap_angle(sigmas - ref, residual=True)
+    Y = wrap_angle(sigmas - mean, residual=True)
     P = (Y.T * Wc) @ Y
     if noise_cov is not None:
         P = P + noise_cov
@@ -1114,7 +1102,7 @@ class TrackerRun:
             sl = slice(3 * k, 3 * k + 3)
             options = np.concatenate([e[k][None], candidates[k]])
             options = options[np.all(np.isfinite(options), axis=1)]
-            y = _angle_residual(options, zp[sl][None])
+            y = wrap_angle(options - zp[sl][None], residual=True)
             d2 = np.einsum("ij,ij->i", y, np.linalg.solve(S[sl, sl], y.T).T)
             j = 0 if d2[0] <= self._limit else int(np.argmin(d2))
             chosen[k] = j
@@ -1176,7 +1164,8 @@ def _make_ukf(state, fps: float, acceleration_var: np.ndarray) -> _AngleUKF:
     points = _SigmaPoints(n, alpha=1.0, beta=2.0, kappa=0.0, sqrt_method=_robust_sqrt)
     all_idx = np.arange(3 * state.n_segments)
     ukf = _AngleUKF(dim_x=n, dim_z=3 * state.n_segments, dt=1.0 / fps, hx=lambda x: state.measure(x, all_idx),
-                    fx=_constant_velocity, points=points, sqrt_fn=_robust_sqrt, residual_z=_angle_residual)
+                    fx=_constant_velocity, points=points, sqrt_fn=_robust_sqrt,
+                    residual_z=lambda a, b: wrap_angle(np.subtract(a, b), residual=True))
     ukf.F = np.kron(np.array([[1.0, 1.0 / fps], [0.0, 1.0]]), np.eye(n_pos))
     ukf.Q = np.kron(Q_discrete_white_noise(2, dt=1.0 / fps, var=1.0), np.diag(acceleration_var))
     return ukf

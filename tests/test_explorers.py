@@ -5,11 +5,8 @@ import base64
 import ipywidgets as widgets
 import numpy as np
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
 from matplotlib.figure import Figure
 
-from snakelab import kinematics as kin
 from snakelab.camera import StereoRig
 from snakelab.plotting import explorers as X
 from snakelab.plotting.kinematics import robot_explorer
@@ -18,21 +15,6 @@ from snakelab.robot import Robot
 
 ROBOT, RIG = Robot(), StereoRig.default()
 CONFIGS = np.array([[[1.1, 0.3], [0.9, 2.0], [1.0, -1.0]], [[1.3, -1.0], [1.0, 0.5], [1.2, 2.5]]])
-
-
-@given(st.lists(st.tuples(st.floats(0.05, 1.4), st.floats(-3.1, 3.1)), min_size=1, max_size=4))
-def test_configurations_from_euler_rebuild_the_end_rotations(segments):
-    config = np.array([[np.pi / 2 - bend, delta] for bend, delta in segments])
-    E = kin.euler_zyx(kin.chain(config))
-    back = X.configurations_from_euler(E)
-    np.testing.assert_allclose(kin.chain(back), kin.chain(config), atol=1e-9)
-
-
-def test_segments_after_a_missing_one_have_no_configuration():
-    E = ROBOT.euler_targets(CONFIGS[0])
-    E[1] = np.nan
-    back = X.configurations_from_euler(E)
-    assert np.isfinite(back[0]).all() and np.isnan(back[1:]).all()
 
 
 def test_draw_estimate_lists_every_segment_and_marks_the_unseen_one():

@@ -15,7 +15,6 @@ from snakelab.metrics import (
     median_error_per_segment_deg,
     median_geodesic_error_deg,
     median_rotational_error_deg,
-    wrap_angle,
 )
 
 D = np.radians
@@ -25,19 +24,6 @@ euler = st.tuples(st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-3.1, 3.
 def test_finite_median_ignores_nan():
     assert finite_median([1.0, np.nan, 3.0]) == 2.0
     assert np.isnan(finite_median([np.nan]))
-
-
-def test_wrap_angle_hand_values():
-    np.testing.assert_allclose(wrap_angle([0, np.pi, -np.pi, 3 * np.pi / 2, -3 * np.pi / 2]),
-                               [0, np.pi, np.pi, -np.pi / 2, np.pi / 2])
-    assert np.isnan(wrap_angle(np.nan))
-
-
-@given(st.floats(-50, 50, allow_nan=False))
-def test_wrap_angle_keeps_the_direction(a):
-    w = wrap_angle(a)
-    assert -np.pi < w <= np.pi
-    np.testing.assert_allclose([np.cos(w), np.sin(w)], [np.cos(a), np.sin(a)], atol=1e-9)
 
 
 def test_angle_errors_wrap_around():
@@ -108,7 +94,6 @@ from snakelab.metrics import (  # noqa: E402
     end_positions,
     finite_percentile,
     position_errors,
-    segment_configurations,
 )
 from snakelab.robot import Robot  # noqa: E402
 
@@ -135,14 +120,10 @@ def test_summary_has_the_geodesic_95th_percentile_per_segment():
 
 
 @given(configs_3)
-def test_segment_configurations_and_positions_round_trip_the_robot(cfg):
+def test_end_positions_round_trip_the_robot(cfg):
     robot = Robot()
     cfg = np.array(cfg)
     E = robot.euler_targets(cfg)
-    back = segment_configurations(E)
-    # the same shape: rebuilding the rotations from the recovered configurations
-    from snakelab import kinematics
-    np.testing.assert_allclose(kinematics.chain(back), kinematics.chain(cfg), atol=1e-7)
     np.testing.assert_allclose(end_positions(E, robot), robot.shape(cfg).end_positions, atol=1e-9)
 
 

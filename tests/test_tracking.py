@@ -14,7 +14,8 @@ from sklearn.exceptions import NotFittedError
 from snakelab import kinematics as K
 from snakelab import tracking as T
 from snakelab import trajectories as M
-from snakelab.metrics import angle_errors, wrap_angle
+from snakelab.kinematics import wrap_angle
+from snakelab.metrics import angle_errors
 from snakelab.robot import Robot
 
 FPS = 30.0

@@ -13,9 +13,8 @@ instead of a text repr.
 * ``descriptor_explorer`` (``draw_descriptor``): move the centre, change sigma and the
   number of bins, watch the radial histogram and its percent difference (chapter 04);
 * ``frame_browser`` (``draw_estimate``): test frames with the estimated robot drawn over the
-  true one and the per-segment errors (chapters 00, 06);
-* ``configurations_from_euler``: the robot configuration whose end disks have given
-  base-frame ZYX Euler angles (how an estimate is drawn as a robot).
+  true one and the per-segment errors (chapters 00, 06); an estimate is drawn as the
+  robot whose end disks have its angles (``kinematics.configurations_from_euler``).
 
 Examples
 --------
@@ -42,7 +41,7 @@ from ..style import segment_color
 from .descriptors import plot_radial_bins, plot_radial_histogram
 from .images import show_image
 
-__all__ = ["Explorer", "configurations_from_euler", "descriptor_explorer", "draw_descriptor", "draw_estimate",
+__all__ = ["Explorer", "descriptor_explorer", "draw_descriptor", "draw_estimate",
            "estimate_table", "frame_browser", "render_png"]
 
 
@@ -281,41 +280,6 @@ def descriptor_explorer(points, image=None, *, dx: float = 0.0, dy: float = 0.0,
 
 # ---------------------------------------------------------------- estimated robot over the true one
 
-def configurations_from_euler(E) -> np.ndarray:
-    """The configurations whose end disks have the given base-frame ZYX Euler angles.
-
-    Each segment's local rotation ``R^{k-1}_k = (R^0_{k-1})^T R^0_k`` (eq. 5 undone) is read as
-    ``(theta_L, delta)`` by eqs. (3)-(4); an estimate is not exactly a constant-curvature
-    bend (it may twist), and eqs. (3)-(4) keep its end tangent. Segments after a NaN one
-    are NaN too: their bases are unknown.
-
-    Parameters
-    ----------
-    E : array_like, shape (..., n_seg, 3)
-        ZYX Euler angles ``[alpha, beta, gamma]`` of every end disk [rad].
-
-    Returns
-    -------
-    numpy.ndarray, shape (..., n_seg, 2)
-        ``[theta_L, delta]`` per segment [rad].
-
-    Examples
-    --------
-    >>> config = np.array([[1.2, 0.3], [0.9, -2.0], [1.4, 1.0]])
-    >>> E = kinematics.euler_zyx(kinematics.chain(config))
-    >>> bool(np.allclose(configurations_from_euler(E), config))
-    True
-    """
-    E = np.asarray(E, dtype=float)
-    R0 = kinematics.rotation_from_euler_zyx(np.nan_to_num(E))
-    prev = np.concatenate([np.broadcast_to(np.eye(3), R0[..., :1, :, :].shape), R0[..., :-1, :, :]], axis=-3)
-    theta, delta = kinematics.segment_configuration(np.swapaxes(prev, -1, -2) @ R0)
-    out = np.stack([theta, delta], axis=-1)
-    unknown = np.maximum.accumulate(~np.isfinite(E).all(axis=-1), axis=-1)
-    out[unknown] = np.nan
-    return out
-
-
 def _draw_robot_2d(ax, robot, rig, config, camera: str, *, linestyle="-", lw=2.0, outline="k"):
     cam = rig.left if camera == "left" else rig.right
     known = np.isfinite(config).all(axis=-1)
@@ -388,7 +352,7 @@ def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left"
     """A test frame with the estimated robot (thin, dashed, white rim) over the true one (wide, black rim).
 
     The estimate is drawn as the robot whose end disks have the estimated angles
-    (``configurations_from_euler``), projected into the camera, thinner than the true
+    (``kinematics.configurations_from_euler``), projected into the camera, thinner than the true
     backbone so that the true one shows on both sides of it. Beside the image (outside it,
     so nothing covers the robot): the legend and every segment's geodesic and largest
     per-axis error in the legend, so that a static image of the figure carries the errors too.
@@ -453,8 +417,8 @@ def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left"
     ax = fig.add_subplot()
     show_image(ax, image, title, crop=crop)
     dashed = (0, (2, 1.5))
-    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_true), camera, lw=6.0)
-    _draw_robot_2d(ax, robot, rig, configurations_from_euler(E_est), camera, linestyle=dashed, lw=1.2,
+    _draw_robot_2d(ax, robot, rig, kinematics.configurations_from_euler(E_true), camera, lw=6.0)
+    _draw_robot_2d(ax, robot, rig, kinematics.configurations_from_euler(E_est), camera, linestyle=dashed, lw=1.2,
                    outline="white")
     rims = [withStroke(linewidth=8.5, foreground="k"), withStroke(linewidth=3.7, foreground="white")]
     handles = [Line2D([], [], color="0.55", lw=6.0, path_effects=[rims[0]]),
