@@ -442,16 +442,7 @@ def tracking_plan(dataset, setup: TrackingSetup, level: str = "full", seed: int 
 
     cfg = _level(level)
     n, fps = cfg["n_frames"], M.DEFAULT_FPS
-    train = M.make_trajectories(cfg["n_train"], n, _SEEDS["train"] + seed, cache_dir=cache_dir)
-    test = M.make_trajectories(cfg["n_test"], n, _SEEDS["test"] + seed, cache_dir=cache_dir)
-    _, occlusion, occlusion_seed = occlusion_sequence(level, seed, cache_dir=cache_dir)
-    sweep = [M.make_trajectories(1, cfg["sweep_frames"], _SEEDS["sweep"] + seed, max_speed=M.DEFAULT_MAX_SPEED * s,
-                                 max_accel=M.DEFAULT_MAX_ACCEL * s * s, cache_dir=cache_dir)[0]
-             for s in cfg["speeds"]]
-    sequences = ([(t, 10 * seed + i, None) for i, t in enumerate(train)]
-                 + [(t, 10 * seed + 100 + i, None) for i, t in enumerate(test)]
-                 + [(test[0], occlusion_seed, dataclasses.asdict(occlusion))]
-                 + [(t, 10 * seed + 200 + i, None) for i, t in enumerate(sweep)])
+    train, test, occlusion, sweep, sequences = _motions(cfg, level, seed, cache_dir)
     setup_ref, dataset_ref = SetupRef(setup), dataset.ref()
     out = yield [engine.Unit(sequence_unit, {"setup": setup_ref, "dataset": dataset_ref,
                                              "configs": engine.ref(t.configs), "fps": t.fps, "seed": s,
@@ -462,22 +453,10 @@ def tracking_plan(dataset, setup: TrackingSetup, level: str = "full", seed: int 
              "visible_pixels": np.asarray(u["visible_pixels"])} for u in out]
     n_tr, n_te = len(train), len(test)
     tr_seqs, te_seqs, occ, sw = seqs[:n_tr], seqs[n_tr:n_tr + n_te], seqs[n_tr + n_te], seqs[n_tr + n_te + 1:]
-
-    def tracker(model):
-        return T.ConfigurationTracker(model=model, fps=fps, process_scale="ml").fit(
-            setup.heldout_measured, setup.heldout_true, [s["E"] for s in tr_seqs], [s["M"] for s in tr_seqs])
-    cc, eu = tracker("constant_curvature"), tracker("euler")
-    truths = [s["E"] for s in te_seqs]
-    per_frame = [s["M"] for s in te_seqs]
-    estimates = {"per_frame": per_frame, "filtered": [cc.run(m) for m in per_frame],
-                 "filtered_euler": [eu.run(m) for m in per_frame],
-                 "filtered_candidates": [cc.run(s["M"], s["C"]) for s in te_seqs],
-                 "smoothed": [cc.smooth(m) for m in per_frame]}
-    methods = {key: _scores(est_list, truths) for key, est_list in estimates.items()}
-    for m in methods.values():  # the fit's bias is the per-frame estimate's lag (it has no delay)
-        m["added_lag_frames"] = m["lag_frames"] - methods["per_frame"]["lag_frames"]
-    runs = [cc.run_detailed(s["M"]) for s in te_seqs]
-    methods["filtered"]["rejected_fraction"] = float(np.mean([r.rejected.mean() for r in runs]))
+    cc, eu = (T.ConfigurationTracker(model=model, fps=fps, process_scale="ml").fit(
+        setup.heldout_measured, setup.heldout_true, [s["E"] for s in tr_seqs], [s["M"] for s in tr_seqs])
+        for model in ("constant_curvature", "euler"))
+    methods = _method_scores(cc, eu, te_seqs)
     occ_est = cc.run(occ["M"])
     occlusion_result = _occlusion_scores(occ_est, occ["M"], occ["E"], occlusion.start, occlusion.stop,
                                          OCCLUDED_SEGMENT)
@@ -487,15 +466,6 @@ def tracking_plan(dataset, setup: TrackingSetup, level: str = "full", seed: int 
     timing_frames = M.render_sequence(test[0], dataset.robot, dataset.rig, seed=10 * seed + 100,
                                       render_options=dataset.render_options,
                                       frames=range(min(cfg["timing_frames"], n)))
-    timing = _timing(setup.pipeline, cc, timing_frames)
-    sweep_rows = []
-    for s, q, traj in zip(cfg["speeds"], sw, sweep, strict=True):
-        filtered = cc.run(q["M"])
-        pf, fl = _scores([q["M"]], [q["E"]]), _scores([filtered], [q["E"]])
-        fl["added_lag_frames"] = fl["lag_frames"] - pf["lag_frames"]
-        stats = M.motion_statistics(traj)
-        sweep_rows.append({"speed_factor": s, "max_speed_deg_s": float(np.degrees(max(stats["max_speed"]))),
-                           "per_frame": pf, "filtered": fl})
     example = te_seqs[0]
     return {
         "level": level, "seed": seed, "fps": fps, "n_frames": n, "n_train_sequences": n_tr,
@@ -507,12 +477,68 @@ def tracking_plan(dataset, setup: TrackingSetup, level: str = "full", seed: int 
                   "n_heldout_frames": int(len(setup.heldout_true))},
         "methods": methods, "occlusion": occlusion_result,
         "occlusion_euler": {k: v for k, v in occlusion_euler.items() if not isinstance(v, list)},
-        "timing": timing, "speed_sweep": sweep_rows,
+        "timing": _timing(setup.pipeline, cc, timing_frames),
+        "speed_sweep": _speed_sweep(cc, cfg["speeds"], sw, sweep),
         "example": {"times": (np.arange(n) / fps).tolist(), "true": example["E"].tolist(),
                     "per_frame": example["M"].tolist(), "filtered": cc.run(example["M"]).tolist(),
                     "occlusion_true": occ["E"].tolist(), "occlusion_per_frame": occ["M"].tolist(),
                     "occlusion_filtered": occ_est.tolist()},
     }
+
+
+def _motions(cfg, level: str, seed: int, cache_dir) -> tuple:
+    """The study's motions, and every sequence to render as ``(trajectory, frame seed, occlusion)``.
+
+    Returns ``(train, test, occlusion, sweep, sequences)``: the training, test and
+    speed-sweep trajectories, the ``trajectories.Occlusion`` of the first test motion,
+    and the sequences in the order training, test, occluded test, sweep.
+    """
+    n = cfg["n_frames"]
+    train = M.make_trajectories(cfg["n_train"], n, _SEEDS["train"] + seed, cache_dir=cache_dir)
+    test = M.make_trajectories(cfg["n_test"], n, _SEEDS["test"] + seed, cache_dir=cache_dir)
+    _, occlusion, occlusion_seed = occlusion_sequence(level, seed, cache_dir=cache_dir)
+    sweep = [M.make_trajectories(1, cfg["sweep_frames"], _SEEDS["sweep"] + seed, max_speed=M.DEFAULT_MAX_SPEED * s,
+                                 max_accel=M.DEFAULT_MAX_ACCEL * s * s, cache_dir=cache_dir)[0]
+             for s in cfg["speeds"]]
+    sequences = ([(t, 10 * seed + i, None) for i, t in enumerate(train)]
+                 + [(t, 10 * seed + 100 + i, None) for i, t in enumerate(test)]
+                 + [(test[0], occlusion_seed, dataclasses.asdict(occlusion))]
+                 + [(t, 10 * seed + 200 + i, None) for i, t in enumerate(sweep)])
+    return train, test, occlusion, sweep, sequences
+
+
+def _method_scores(cc, eu, te_seqs: list) -> dict:
+    """``_scores`` of every method on the test sequences, with the lag each adds and the gate's rejections.
+
+    ``cc`` and ``eu`` are the fitted trackers with the bend-vector and the Euler-angle
+    state; ``te_seqs`` the test sequences' units (``E`` truth, ``M`` per-frame, ``C``
+    candidates).
+    """
+    truths = [s["E"] for s in te_seqs]
+    per_frame = [s["M"] for s in te_seqs]
+    estimates = {"per_frame": per_frame, "filtered": [cc.run(m) for m in per_frame],
+                 "filtered_euler": [eu.run(m) for m in per_frame],
+                 "filtered_candidates": [cc.run(s["M"], s["C"]) for s in te_seqs],
+                 "smoothed": [cc.smooth(m) for m in per_frame]}
+    methods = {key: _scores(est_list, truths) for key, est_list in estimates.items()}
+    for m in methods.values():  # the fit's bias is the per-frame estimate's lag (it has no delay)
+        m["added_lag_frames"] = m["lag_frames"] - methods["per_frame"]["lag_frames"]
+    runs = [cc.run_detailed(s["M"]) for s in te_seqs]
+    methods["filtered"]["rejected_fraction"] = float(np.mean([r.rejected.mean() for r in runs]))
+    return methods
+
+
+def _speed_sweep(cc, speeds, sequences: list, trajectories: list) -> list:
+    """One row per speed factor: the per-frame and filtered scores of its sequence, its top speed."""
+    rows = []
+    for s, q, traj in zip(speeds, sequences, trajectories, strict=True):
+        filtered = cc.run(q["M"])
+        pf, fl = _scores([q["M"]], [q["E"]]), _scores([filtered], [q["E"]])
+        fl["added_lag_frames"] = fl["lag_frames"] - pf["lag_frames"]
+        stats = M.motion_statistics(traj)
+        rows.append({"speed_factor": s, "max_speed_deg_s": float(np.degrees(max(stats["max_speed"]))),
+                     "per_frame": pf, "filtered": fl})
+    return rows
 
 
 # ---------------------------------------------------------------- the reproduce section
@@ -594,7 +620,10 @@ def reproduce_table_rows(summary: dict) -> list:
 
 
 def reproduce_figures(results: dict, out_dir) -> list:
-    """The tracking figures: angles over time (occlusion marked) and the speed sweep.
+    """The tracking figures of the reproduce section protocol: ``snakelab.plotting.tracking.reproduce_figures``.
+
+    The study itself returns data; the figures are drawn by the plotting module, which
+    this entry of the section protocol calls.
 
     Parameters
     ----------
@@ -608,15 +637,6 @@ def reproduce_figures(results: dict, out_dir) -> list:
     list of pathlib.Path
         The PNG files.
     """
-    import matplotlib.pyplot as plt
+    from ..plotting.tracking import reproduce_figures as write
 
-    from ..plotting import tracking as P
-    r = results["tracking"]
-    paths = []
-    for name, fn in (("tracking-occlusion.png", P.plot_occlusion), ("tracking-speed-sweep.png", P.plot_speed_sweep)):
-        ax = fn(r)
-        fig = (ax[0] if isinstance(ax, (list, tuple, np.ndarray)) else ax).figure
-        fig.savefig(out_dir / name)
-        plt.close(fig)
-        paths.append(out_dir / name)
-    return paths
+    return write(results, out_dir)
