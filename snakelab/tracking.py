@@ -1179,7 +1179,7 @@ class NeighbourCandidates(BaseEstimator):
     Per segment, the descriptors are compressed by PCA (``sklearn.decomposition.PCA``) and
     the ``n_neighbors`` nearest training samples (``sklearn.neighbors.NearestNeighbors``)
     give their true angles as candidates; where the per-frame estimator jumps to a wrong
-    solution, the right one is often among them, and ``ConfigurationTracker.step`` keeps the
+    solution, the right one is often among them, and ``TrackerRun.step`` keeps the
     candidate consistent with the motion.
 
     Parameters

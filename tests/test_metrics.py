@@ -88,7 +88,7 @@ def test_error_metrics_are_symmetric_and_bounded(a, b):
     assert geodesic_errors(a, a)[0] == pytest.approx(0, abs=1e-7)
 
 
-# ---------------------------------------------------------------- issue 15: p95, positions
+# ---------------------------------------------------------------- p95, positions
 
 from snakelab.metrics import (  # noqa: E402
     end_positions,

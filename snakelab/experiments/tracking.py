@@ -1,6 +1,6 @@
 """Tracking studies: the per-frame estimator against the filter on moving robots it was not tuned on.
 
-One job: the figures of issue 12 as one tidy result (``tracking_study``) and the
+One job: the tracking study as one tidy result (``tracking_study``) and the
 ``tracking`` section of ``make reproduce``. The setup (``tracking_setup``): the standard
 benchmark's frames are split (``frame_splitter``) into training frames, on which the
 per-frame estimator (``ConfigurationEstimator.paper()``, the paper's method) and the candidate
@@ -557,7 +557,7 @@ def reproduce_section(ctx) -> dict:
         ``{"tracking": tracking_study(...)}``.
     """
     manifest = {"levels": LEVELS[ctx.level], "holdout": HOLDOUT, "input_frames": INPUT_FRAMES,
-                "code": code_digest(("tracking", "trajectories") + _SEQUENCE_CODE)}
+                "code": code_digest(("tracking", "kinematics", "trajectories") + _SEQUENCE_CODE)}
     return {"tracking": ctx.cached("tracking", manifest, lambda: tracking_study(
         ctx.dataset, ctx.H, ctx.E, ctx.level, ctx.seed, n_jobs=ctx.n_jobs, cache_dir=ctx.cache_dir,
         engine=ctx.engine))}
