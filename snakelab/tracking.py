@@ -61,6 +61,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from numbers import Integral, Real
 from types import MappingProxyType
 
 import numpy as np
@@ -73,6 +74,7 @@ from sklearn.base import BaseEstimator
 from sklearn.covariance import MinCovDet
 from sklearn.decomposition import PCA
 from sklearn.neighbors import NearestNeighbors
+from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from ._checks import as_float_array, check_int_range, check_number_range
@@ -680,6 +682,15 @@ class ConfigurationTracker(BaseEstimator):
     True
     """
 
+    _parameter_constraints = {
+        "model": [StrOptions(set(MODELS))],
+        "fps": [Interval(Real, 0.0, 1000.0, closed="right")],
+        "gate": [Interval(Real, 0.0, 1.0, closed="right")],
+        "reset_after": [Interval(Integral, 1, None, closed="left")],
+        "max_coast": [Interval(Integral, 0, None, closed="left")],
+        "process_scale": [Interval(Real, 0.0, 1e12, closed="right"), StrOptions({"ml"}), None],
+    }
+
     def __init__(self, model="constant_curvature", fps=30.0, gate=0.99, reset_after=15, max_coast=30,
                  process_scale=None):
         self.model = model
@@ -688,22 +699,6 @@ class ConfigurationTracker(BaseEstimator):
         self.reset_after = reset_after
         self.max_coast = max_coast
         self.process_scale = process_scale
-
-    def _check_params(self):
-        """The parameters checked: ``(fps, gate, reset_after, max_coast, process_scale)``."""
-        if self.model not in MODELS:
-            raise ValueError(f"model must be one of {MODELS}, got {self.model!r}")
-        fps = check_number_range(self.fps, "fps", 0.0, 1000.0, "frames per second",
-                                 low_open=True)
-        gate = check_number_range(self.gate, "gate", 0.0, 1.0, "(chi-square probability)",
-                                  low_open=True)
-        reset = check_int_range(self.reset_after, "reset_after", 1, 1_000_000)
-        coast = check_int_range(self.max_coast, "max_coast", 0, 1_000_000_000)
-        scale = self.process_scale
-        if scale is not None and not (isinstance(scale, str) and scale == "ml"):
-            scale = check_number_range(scale, "process_scale", 0.0, 1e12, "(or 'ml')",
-                                       low_open=True)
-        return fps, gate, reset, coast, scale
 
     def fit(self, E_measured, E_true, sequences, measured_sequences=None):
         """Learn the measurement noise from held-out residuals, the process noise from motions.
@@ -727,10 +722,12 @@ class ConfigurationTracker(BaseEstimator):
         Raises
         ------
         ValueError
-            Bad shapes, fewer than 10 finite residuals of a segment, or ``"ml"`` without
-            ``measured_sequences``.
+            A parameter outside its range (``_parameter_constraints``, scikit-learn's
+            ``InvalidParameterError``), bad shapes, fewer than 10 finite residuals of a
+            segment, or ``"ml"`` without ``measured_sequences``.
         """
-        fps, _, _, _, scale = self._check_params()
+        self._validate_params()
+        fps, scale = float(self.fps), self.process_scale
         E_measured, E_true = _check_pair(E_measured, E_true)
         n_seg = E_true.shape[1]
         if not np.all(np.isfinite(E_true)):
@@ -928,6 +925,8 @@ class TrackerRun:
     ------
     sklearn.exceptions.NotFittedError
         An unfitted tracker.
+    ValueError
+        A parameter of the tracker set out of its range after ``fit``.
 
     Examples
     --------
@@ -944,7 +943,9 @@ class TrackerRun:
     def __init__(self, tracker: ConfigurationTracker, *, record: bool = False, likelihood: bool = False,
                  acceleration_var=None):
         check_is_fitted(tracker, "R_")
-        fps, gate, self._reset_after, self._max_coast, _ = tracker._check_params()
+        tracker._validate_params()  # parameters set after fit are checked here
+        fps, gate, self._reset_after, self._max_coast = (float(tracker.fps), float(tracker.gate),
+                                                         int(tracker.reset_after), int(tracker.max_coast))
         n_seg = self.n_segments = tracker.n_segments_
         self._state = _STATES[tracker.model](n_seg)
         self._R, self._rate_var = tracker.R_, tracker.rate_sd_ ** 2
@@ -1206,6 +1207,11 @@ class NeighbourCandidates(BaseEstimator):
     (5, 2, 4, 3)
     """
 
+    _parameter_constraints = {
+        "n_neighbors": [Interval(Integral, 1, 1000, closed="both")],
+        "n_components": "no_validation",  # checked by PCA
+    }
+
     def __init__(self, n_neighbors=10, n_components=0.85):
         self.n_neighbors = n_neighbors
         self.n_components = n_components
@@ -1228,9 +1234,11 @@ class NeighbourCandidates(BaseEstimator):
         Raises
         ------
         ValueError
-            Bad shapes, or a segment with fewer visible samples than ``n_neighbors``.
+            ``n_neighbors`` outside ``[1, 1000]``, bad shapes, or a segment with fewer
+            visible samples than ``n_neighbors``.
         """
-        k = check_int_range(self.n_neighbors, "n_neighbors", 1, 1000)
+        self._validate_params()
+        k = self.n_neighbors
         H = as_float_array(H, "H", finite=False)
         E = _check_sequence(E, "E")
         if H.ndim != 3 or H.shape[:2] != E.shape[:2]:

@@ -419,10 +419,15 @@ def test_tracking_errors_pool_and_split_by_segment():
 
 def test_bad_parameters_and_shapes_are_refused_with_clear_messages():
     E = smooth_signal(60, 2)
-    with pytest.raises(ValueError, match="model must be one of"):
+    with pytest.raises(ValueError, match="'model' parameter of ConfigurationTracker must be a str among"):
         T.ConfigurationTracker(model="kalman").fit(E, E, [E])
-    with pytest.raises(ValueError, match="gate must"):
+    with pytest.raises(ValueError, match=r"'gate' parameter of ConfigurationTracker must be a float in the range "
+                                         r"\(0.0, 1.0\]\. Got 0.0"):
         T.ConfigurationTracker(gate=0.0).fit(E, E, [E])
+    with pytest.raises(ValueError, match="'process_scale' parameter"):
+        T.ConfigurationTracker(process_scale="max").fit(E, E, [E])
+    with pytest.raises(ValueError, match="'n_neighbors' parameter of NeighbourCandidates"):
+        T.NeighbourCandidates(n_neighbors=0).fit(E, E)
     with pytest.raises(ValueError, match="must have the same shape"):
         T.ConfigurationTracker().fit(E, E[:, :1], [E])
     with pytest.raises(ValueError, match="at least 10 are needed"):
@@ -438,6 +443,9 @@ def test_bad_parameters_and_shapes_are_refused_with_clear_messages():
         tracker.run(E[:, :1])
     with pytest.raises(ValueError, match="candidates must have shape"):
         tracker.run(E, np.zeros((60, 2, 3)))
+    tracker.set_params(max_coast=-1)  # parameters set after fit are checked when a run starts
+    with pytest.raises(ValueError, match="'max_coast' parameter"):
+        tracker.run(E)
 
 
 # ---------------------------------------------------------------- StereoPipeline.track
