@@ -3,6 +3,8 @@ noise learned from data, what filtering removes, candidates, the error measures,
 
 import hashlib
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -557,3 +559,19 @@ def test_the_filters_outputs_are_the_pinned_bytes(model):
     assert_pinned(np.stack([live.step(z) for z in Z]), expected["step"], "step")
     fixed = T.ConfigurationTracker(**params, process_scale=20.0, gate=0.95).fit(*fit[:3])
     assert_pinned(fixed.run(Z), expected["fixed_scale_run"], "fixed scale")
+
+
+# ---------------------------------------------------------------- layers
+
+def loaded_modules(module):
+    """The snakelab modules a fresh interpreter holds after importing ``module``."""
+    code = f"import sys, {module}; print(' '.join(sorted(m for m in sys.modules if m.startswith('snakelab'))))"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return set(run.stdout.split())
+
+
+def test_the_tracker_and_the_motions_import_only_the_stages_below_them():
+    assert loaded_modules("snakelab.tracking") == {"snakelab", "snakelab._checks", "snakelab.kinematics",
+                                                   "snakelab.metrics", "snakelab.tracking"}
+    assert not {"snakelab.tracking", "snakelab.pipeline", "snakelab.plotting"} & loaded_modules("snakelab.trajectories")
+    assert not {m for m in loaded_modules("snakelab.experiments.tracking") if m.startswith("snakelab.plotting")}
