@@ -39,7 +39,6 @@ from sklearn.base import BaseEstimator
 from sklearn.cluster import KMeans
 from sklearn.exceptions import NotFittedError
 
-from . import legacy_persistence as persistence
 from ._checks import check_int_range, check_number_range, check_pixel_box
 from .robot import DEFAULT_COLORS_BGR, MAX_SEGMENTS
 
@@ -219,6 +218,16 @@ def shading_distance(ab, marker_ab, min_chroma_fraction=0.3) -> np.ndarray:
     numpy.ndarray, shape (n, k)
         Distances in CIELAB units (``inf``: not on the marker's side of grey).
 
+    Notes
+    -----
+    A surface in shadow has the marker's hue but less chroma, because CIELAB a and b
+    shrink with lightness (an 8-bit BGR colour scaled by 0.5 keeps ~0.58 of its (a, b)
+    distance to neutral grey, scaled by 0.38 about 0.47). So a segment's pixels lie on the
+    line from grey to its marker and a dark cluster centre can be 40 units from the marker:
+    ``ColorSegmenter`` compares a cluster centre ``c`` with this segment, whose projection
+    ``t(c) = (c - g).(m - g) / |m - g|^2`` must be at least ``min_chroma_fraction``; for a
+    cluster at the marker colour the distance is the plain (a, b) distance.
+
     Examples
     --------
     >>> shading_distance([[148.0, 128.0], [100.0, 128.0]], [[168.0, 128.0]])
@@ -392,24 +401,199 @@ class SegmentEdges:
         return np.array([len(p) for p in self.points], dtype=np.int64)
 
 
+# ---------------------------------------------------------------- the segmenter's parts
+
+def _segment_spec(segment_colors, segment_clusters):
+    """Validated ``(marker BGR or None, marker (a, b) or None, clusters per segment or None, n_seg)``."""
+    arr = colors = clusters = None
+    if segment_colors is not None:
+        arr = np.asarray(segment_colors)
+        if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 1:
+            raise ValueError("segment_colors must have shape (n_seg, 3) (one BGR colour "
+                             f"per segment), got {arr.shape}")
+        try:
+            colors = bgr_to_ab(arr)
+        except ValueError as exc:
+            raise ValueError("segment_colors must be BGR values in 0..255") from exc
+    if segment_clusters is not None:
+        if isinstance(segment_clusters, (int, np.integer)) or len(segment_clusters) < 1:
+            raise TypeError("segment_clusters must be a sequence with one cluster index "
+                            "(or list of indices) per segment")
+        clusters = []
+        for k, c in enumerate(segment_clusters):
+            idx = [c] if isinstance(c, (int, np.integer)) else list(c)
+            if not idx or any(isinstance(i, bool) or not isinstance(i, (int, np.integer)) for i in idx):
+                raise TypeError(f"segment_clusters[{k}] must be a cluster index or a "
+                                f"non-empty list of them, got {c!r}")
+            clusters.append([int(i) for i in idx])
+    if colors is None and clusters is None:
+        raise ValueError("give segment_colors (BGR marker colour per segment) or "
+                         "segment_clusters (cluster indices per segment)")
+    n_seg = len(clusters) if clusters is not None else colors.shape[0]
+    if colors is not None and clusters is not None and colors.shape[0] != n_seg:
+        raise ValueError(f"segment_colors has {colors.shape[0]} colours but "
+                         f"segment_clusters has {n_seg} segments")
+    if n_seg > MAX_SEGMENTS:
+        raise ValueError(f"at most {MAX_SEGMENTS} segments can be labelled, got {n_seg}")
+    return arr, colors, clusters, n_seg
+
+
+def _check_cluster_choice(clusters, n_clusters: int) -> None:
+    """The manual ``segment_clusters`` must name existing clusters, each at most once."""
+    used = [i for c in clusters for i in c]
+    bad = [i for i in used if not 0 <= i < n_clusters]
+    if bad:
+        raise ValueError(f"segment_clusters must hold indices in 0..{n_clusters - 1}, got {bad}")
+    if len(set(used)) != len(used):
+        raise ValueError("segment_clusters must not give one cluster to two segments")
+
+
+def _check_params(seg) -> tuple:
+    """A ``ColorSegmenter``'s parameters, checked: the segment spec, ``n_clusters`` and both distances."""
+    arr, colors, clusters, n_seg = _segment_spec(seg.segment_colors, seg.segment_clusters)
+    n_clusters = n_seg + 2 if seg.n_clusters is None else seg.n_clusters
+    n_clusters = check_int_range(n_clusters, "n_clusters", n_seg + 1, MAX_CLUSTERS)
+    if clusters is not None:
+        _check_cluster_choice(clusters, n_clusters)
+    if seg.morphology not in MORPHOLOGY_MODES:
+        raise ValueError(f"morphology must be one of {MORPHOLOGY_MODES}, got {seg.morphology!r}")
+    ks = check_int_range(seg.kernel_size, "kernel_size", 1, MAX_KERNEL_SIZE)
+    if ks % 2 == 0:
+        raise ValueError(f"kernel_size must be an odd number of pixels, got {ks}")
+    dist = check_number_range(seg.max_color_distance, "max_color_distance", 0.0,
+                              round(MAX_AB_DISTANCE, 1), "(a, b) units", low_open=True)
+    frac = check_number_range(seg.min_chroma_fraction, "min_chroma_fraction", 0.0, 1.0,
+                              "(fraction of the marker's chroma)")
+    check_int_range(seg.n_init, "n_init", 1, MAX_N_INIT)
+    if not isinstance(seg.white_balance, (bool, np.bool_)):
+        raise TypeError(f"white_balance must be True or False, got {seg.white_balance!r}")
+    if seg.max_pixel_distance is not None:
+        check_number_range(seg.max_pixel_distance, "max_pixel_distance", 0.0,
+                           round(MAX_AB_DISTANCE, 1), "(a, b) units, or None", low_open=True)
+    if seg.connected_gap is not None:
+        check_int_range(seg.connected_gap, "connected_gap", 0, MAX_CONNECTED_GAP)
+    return arr, colors, clusters, n_seg, n_clusters, dist, frac
+
+
+def _cluster_segments(centers, spec, max_dist: float, min_frac: float) -> np.ndarray:
+    """The segment of every cluster (-1: background): the manual choice, or matched to the markers.
+
+    Matching warns (``SuspiciousInputWarning``) when the channel-reversed marker colours match
+    more segments than the marker colours (an RGB image), and (``RuntimeWarning``) for a
+    segment no cluster matches.
+    """
+    arr, colors, clusters, n_seg = spec
+    if clusters is not None:
+        cluster_segment = np.full(len(centers), -1, dtype=np.intp)
+        for k, idx in enumerate(clusters):
+            cluster_segment[idx] = k
+        return cluster_segment
+    cluster_segment = _match_clusters(centers, colors, max_dist, min_frac)
+    missing = sorted(set(range(n_seg)) - set(cluster_segment.tolist()))
+    reversed_ = _match_clusters(centers, bgr_to_ab(arr[:, ::-1]), max_dist, min_frac)
+    n_rev = len(set(reversed_.tolist()) - {-1})
+    if n_rev > n_seg - len(missing) and n_rev == n_seg:
+        warnings.warn(f"the K-means clusters match the marker colours of only "
+                      f"{n_seg - len(missing)} of {n_seg} segments but all {n_seg} "
+                      "channel-reversed marker colours: the image looks like RGB "
+                      "order; give BGR images (cv2.cvtColor(image, "
+                      "cv2.COLOR_RGB2BGR)) or reverse segment_colors",
+                      SuspiciousInputWarning, stacklevel=3)
+    elif missing:
+        warnings.warn(f"no K-means cluster within max_color_distance={max_dist:g} of the "
+                      f"marker colour of segment(s) {[k + 1 for k in missing]}: they "
+                      "get empty masks (not visible in the fit frame?)",
+                      RuntimeWarning, stacklevel=3)
+    return cluster_segment
+
+
+def _label_tables(km, rank, cluster_segment, centers, n_seg: int, max_pixel_distance,
+                  min_frac: float) -> tuple[np.ndarray, np.ndarray]:
+    """The (a, b) -> cluster and (a, b) -> label tables, ``(256, 256)`` uint8 each, ``[a, b]``.
+
+    A label is 0 for background and ``k + 1`` for segment k: the label of the nearest
+    cluster, or with the colour gate (``max_pixel_distance``) that of the nearest cluster
+    shading line within the gate.
+    """
+    grid = np.stack(np.meshgrid(np.arange(256), np.arange(256), indexing="ij"),
+                    axis=-1).reshape(-1, 2).astype(np.float64)  # row a*256 + b = (a, b)
+    cluster_lut = rank[km.predict(grid)].astype(np.uint8).reshape(256, 256)
+    label_lut = (cluster_segment + 1).astype(np.uint8)[cluster_lut]
+    if max_pixel_distance is not None:
+        label_lut = _shading_labels(cluster_segment, centers, n_seg, float(max_pixel_distance), min_frac)
+    return cluster_lut, label_lut
+
+
+def _white_balanced(image: np.ndarray, reference_means: np.ndarray) -> np.ndarray:
+    """``image`` with each channel scaled so that its mean is ``reference_means`` (grey world)."""
+    means = np.maximum(np.array(cv2.mean(image)[:3]), 1.0)
+    gains = reference_means / means
+    table = np.clip(np.rint(np.arange(256.0)[:, None] * gains), 0, 255).astype(np.uint8)
+    return cv2.LUT(image, np.ascontiguousarray(table.reshape(256, 1, 3)))
+
+
+def _clean_mask(labels: np.ndarray, k: int, morphology, kernel_size: int) -> np.ndarray:
+    """Segment k's 0/1 uint8 mask of a label image, opened and/or closed as ``morphology`` says.
+
+    The morphology runs on the mask's bounding box grown by the kernel's reach, which gives
+    the result of the whole image.
+    """
+    m = (labels == k + 1).view(np.uint8)
+    if morphology is None:
+        return m
+    box = _bbox(m, kernel_size + 2)
+    if box is None:
+        return m
+    x0, y0, x1, y1 = box
+    roi = m[y0:y1, x0:x1]
+    kernel = _structuring_element(kernel_size)
+    if morphology in ("open", "open-close"):
+        roi = cv2.morphologyEx(roi, cv2.MORPH_OPEN, kernel)
+    if morphology in ("close", "open-close"):
+        roi = cv2.morphologyEx(roi, cv2.MORPH_CLOSE, kernel)
+    out = np.zeros_like(m)
+    out[y0:y1, x0:x1] = roi
+    return out
+
+
+def _table_labels(image: np.ndarray, label_lut: np.ndarray, bgr_table) -> np.ndarray:
+    """Per-pixel labels of a BGR image through the (a, b) table, ``(H, W)`` uint8.
+
+    On a little-endian machine, one ``cvtColor(BGR2BGRA)`` reads each pixel as a 32-bit word
+    and ``bgr_table()`` (the table composed with BGR -> (a, b)) is gathered at it; otherwise
+    the Lab image's (a, b) bytes index the table directly. Both give the labels of
+    ``cvtColor(BGR2LAB)`` and ``label_lut``.
+    """
+    if not _LITTLE_ENDIAN:  # the 32-bit word trick reads bytes as B, G, R, A
+        lab = cv2.cvtColor(image, cv2.COLOR_BGR2LAB)
+        return np.take(_ab_table(label_lut), _ab_index(lab)).reshape(image.shape[:2])
+    words = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA).view(np.uint32)[..., 0]
+    return np.take(bgr_table(), words & np.uint32(0xFFFFFF))
+
+
+def _ab_table(label_lut: np.ndarray) -> np.ndarray:
+    """The label table indexed by ``a + 256 b`` (the uint16 view of the (a, b) bytes)."""
+    return np.ascontiguousarray(label_lut.T).reshape(-1)
+
+
 class ColorSegmenter(BaseEstimator):
     """K-means colour segmentation of the robot's segments (paper Sec. IV-A).
 
-    A scikit-learn estimator: the constructor stores its arguments untouched
-    (``get_params`` / ``set_params`` / ``sklearn.base.clone`` work), ``fit`` does all
-    the work and returns ``self``, learned state ends in ``_``. A ``fit`` that raises
-    leaves the previously fitted state as it was.
+    A scikit-learn estimator (``get_params`` / ``clone`` work; ``fit`` learns the ``_``
+    attributes and, if it raises, leaves the previous fit as it was), saved by
+    ``snakelab.persistence`` like any other.
 
     Parameters
     ----------
     segment_colors : array_like, shape (n_seg, 3), or None
         One BGR marker colour (0..255) per segment. Each K-means cluster is
         matched to the marker colour it is nearest to in (a, b), measured to the marker's
-        *shading segment* (see Notes); a cluster farther than ``max_color_distance`` from
-        every marker, or less saturated than ``min_chroma_fraction`` of it, is background.
-        A segment that gets no cluster (not visible in the fit frame) triggers a warning
-        and always yields an empty mask; clusters that match the channel-reversed marker
-        colours better (the image is in RGB order) give a ``SuspiciousInputWarning``.
+        *shading segment* (``shading_distance``): a cluster farther than
+        ``max_color_distance`` from every marker, or less saturated than
+        ``min_chroma_fraction`` of it, is background. A segment that gets no cluster (not
+        visible in the fit frame) triggers a warning and always yields an empty mask;
+        clusters that match the channel-reversed marker colours better (the image is in
+        RGB order) give a ``SuspiciousInputWarning``.
     n_clusters : int or None
         Number of K-means clusters, in ``[n_seg + 1, 255]``. Default ``n_seg + 2`` (one
         per segment, the neutral background and one spare for background colour or
@@ -429,13 +613,10 @@ class ColorSegmenter(BaseEstimator):
         Odd size in pixels of the morphology kernel, in ``[1, MAX_KERNEL_SIZE]``.
     max_color_distance : float
         Largest (a, b) distance (CIELAB units, in ``(0, 361]``) between a cluster centre
-        and a marker's shading segment for the cluster to count as that segment: a
-        cluster far from every marker colour is never a segment, however few clusters
-        there are.
+        and a marker's shading segment for the cluster to count as that segment.
     min_chroma_fraction : float
-        Darkest shading accepted, as the fraction ``t`` of the marker's chroma in
-        ``[0, 1]`` (see Notes); it also keeps the near-neutral background clusters from
-        matching any marker.
+        Darkest shading accepted, as the fraction of the marker's chroma in ``[0, 1]``; it
+        also keeps the near-neutral background clusters from matching any marker.
     n_init : int
         K-means restarts, in ``[1, MAX_N_INIT]``.
     random_state : int, numpy.random.RandomState or None
@@ -444,20 +625,18 @@ class ColorSegmenter(BaseEstimator):
     max_pixel_distance : float or None
         Colour gate of the labelling, in CIELAB (a, b) units in ``(0, 361]``: a pixel is
         labelled as the segment whose clusters' shading line (from ``min_chroma_fraction``
-        to ``MAX_SHADE`` times the cluster centre's chroma, see Notes) is nearest to its
-        (a, b), if that line is within this distance; otherwise it is background. None
-        (the paper's whole-frame labelling): each pixel takes its nearest K-means
-        cluster, so every colour of a segment cluster's Voronoi cell is that segment (a
-        yellow cap may be labelled red) and a shaded part of a segment nearer the grey
-        cluster is background. Built into the look-up table: no cost per frame.
+        to ``MAX_SHADE`` times the cluster centre's chroma) is nearest to its (a, b), if
+        that line is within this distance; otherwise it is background. None (the paper's
+        whole-frame labelling): each pixel takes its nearest K-means cluster, so every
+        colour of a segment cluster's Voronoi cell is that segment. Built into the
+        look-up table: no cost per frame.
     connected_gap : int or None
         Keep only the robot's own blob, in pixels in ``[0, 1000]``: of the connected
         components (8-neighbour) of all segment pixels, the largest is the robot; another
         component stays labelled only if it comes within ``connected_gap`` pixels of it
-        (the robot's parts with a dark gap between them) or shows a segment the largest
-        one does not (the far side of an occluder). The others (a distractor of a
-        marker's colour elsewhere in the view, specks of noise) become background.
-        None: off.
+        or shows a segment the largest one does not (the far side of an occluder). The
+        others (a distractor of a marker's colour elsewhere in the view, specks of noise)
+        become background. None: off.
     white_balance : bool
         Chroma normalisation per frame (grey world): before labelling, each channel of a
         frame is scaled so that its mean equals the fit frame's (``channel_means_``),
@@ -466,9 +645,8 @@ class ColorSegmenter(BaseEstimator):
 
     Attributes
     ----------
-    kmeans_ : sklearn.cluster.KMeans or None
-        The fitted K-means (its own cluster order); None in a segmenter rebuilt from its
-        saved state (``from_fitted_state``), which labels from the tables alone.
+    kmeans_ : sklearn.cluster.KMeans
+        The fitted K-means (its own cluster order).
     cluster_centers_ : numpy.ndarray, shape (n_clusters, 2)
         (a, b) centres, ordered by chroma (distance to neutral grey), most neutral first.
     cluster_segment_ : numpy.ndarray, shape (n_clusters,), int
@@ -491,17 +669,6 @@ class ColorSegmenter(BaseEstimator):
 
     Notes
     -----
-    Shading: a surface in shadow has the marker's hue but less chroma, because CIELAB a
-    and b shrink with lightness (an 8-bit BGR colour scaled by 0.5 keeps ~0.58 of its
-    (a, b) distance to neutral grey, scaled by 0.38 about 0.47). So a segment's pixels lie
-    on the line from neutral grey ``g = (128, 128)`` to its marker ``m`` and a dark
-    cluster centre can be 40 units from ``m``. A cluster centre ``c`` is therefore
-    compared with the shading segment ``g + t (m - g)``, ``t`` in
-    ``[min_chroma_fraction, 1]``: its projection ``t(c) = (c - g).(m - g) / |m - g|^2``
-    must be at least ``min_chroma_fraction`` and its distance to the segment at most
-    ``max_color_distance``; for a cluster at the marker colour this is the plain
-    (a, b) distance.
-
     K-means runs on the histogram of the fit frame's (a, b) values (each distinct pair once,
     weighted by its pixel count), which is the same objective as clustering every pixel but
     costs a few thousand points instead of ``H * W``: no subsampling is needed.
@@ -537,74 +704,6 @@ class ColorSegmenter(BaseEstimator):
         self.connected_gap = connected_gap
         self.white_balance = white_balance
 
-    # ------------------------------------------------------------------ parameters
-    def _segment_spec(self):
-        """Validated (marker BGR or None, segment_ab or None, segment_clusters or None, n_seg)."""
-        arr = colors = clusters = None
-        if self.segment_colors is not None:
-            arr = np.asarray(self.segment_colors)
-            if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 1:
-                raise ValueError("segment_colors must have shape (n_seg, 3) (one BGR colour "
-                                 f"per segment), got {arr.shape}")
-            try:
-                colors = bgr_to_ab(arr)
-            except ValueError as exc:
-                raise ValueError("segment_colors must be BGR values in 0..255") from exc
-        if self.segment_clusters is not None:
-            if isinstance(self.segment_clusters, (int, np.integer)) or len(self.segment_clusters) < 1:
-                raise TypeError("segment_clusters must be a sequence with one cluster index "
-                                "(or list of indices) per segment")
-            clusters = []
-            for k, c in enumerate(self.segment_clusters):
-                idx = [c] if isinstance(c, (int, np.integer)) else list(c)
-                if not idx or any(isinstance(i, bool) or not isinstance(i, (int, np.integer))
-                                  for i in idx):
-                    raise TypeError(f"segment_clusters[{k}] must be a cluster index or a "
-                                    f"non-empty list of them, got {c!r}")
-                clusters.append([int(i) for i in idx])
-        if colors is None and clusters is None:
-            raise ValueError("give segment_colors (BGR marker colour per segment) or "
-                             "segment_clusters (cluster indices per segment)")
-        n_seg = len(clusters) if clusters is not None else colors.shape[0]
-        if colors is not None and clusters is not None and colors.shape[0] != n_seg:
-            raise ValueError(f"segment_colors has {colors.shape[0]} colours but "
-                             f"segment_clusters has {n_seg} segments")
-        if n_seg > MAX_SEGMENTS:
-            raise ValueError(f"at most {MAX_SEGMENTS} segments can be labelled, got {n_seg}")
-        return arr, colors, clusters, n_seg
-
-    def _check_params(self):
-        arr, colors, clusters, n_seg = self._segment_spec()
-        n_clusters = n_seg + 2 if self.n_clusters is None else self.n_clusters
-        n_clusters = check_int_range(n_clusters, "n_clusters", n_seg + 1, MAX_CLUSTERS)
-        if clusters is not None:
-            used = [i for c in clusters for i in c]
-            bad = [i for i in used if not 0 <= i < n_clusters]
-            if bad:
-                raise ValueError(f"segment_clusters must hold indices in 0..{n_clusters - 1}, "
-                                 f"got {bad}")
-            if len(set(used)) != len(used):
-                raise ValueError("segment_clusters must not give one cluster to two segments")
-        if self.morphology not in MORPHOLOGY_MODES:
-            raise ValueError(f"morphology must be one of {MORPHOLOGY_MODES}, got {self.morphology!r}")
-        ks = check_int_range(self.kernel_size, "kernel_size", 1, MAX_KERNEL_SIZE)
-        if ks % 2 == 0:
-            raise ValueError(f"kernel_size must be an odd number of pixels, got {ks}")
-        dist = check_number_range(self.max_color_distance, "max_color_distance", 0.0,
-                                    round(MAX_AB_DISTANCE, 1), "(a, b) units", low_open=True)
-        frac = check_number_range(self.min_chroma_fraction, "min_chroma_fraction", 0.0, 1.0,
-                                    "(fraction of the marker's chroma)")
-        check_int_range(self.n_init, "n_init", 1, MAX_N_INIT)
-        if not isinstance(self.white_balance, (bool, np.bool_)):
-            raise TypeError(f"white_balance must be True or False, got {self.white_balance!r}")
-        if self.max_pixel_distance is not None:
-            check_number_range(self.max_pixel_distance, "max_pixel_distance", 0.0,
-                               round(MAX_AB_DISTANCE, 1), "(a, b) units, or None", low_open=True)
-        if self.connected_gap is not None:
-            check_int_range(self.connected_gap, "connected_gap", 0, MAX_CONNECTED_GAP)
-        return arr, colors, clusters, n_seg, n_clusters, dist, frac
-
-    # ------------------------------------------------------------------ fitting
     def fit(self, image, y=None):
         """Learn the K-means clusters of one BGR uint8 frame and the (a, b) -> label table.
 
@@ -634,40 +733,12 @@ class ColorSegmenter(BaseEstimator):
         RuntimeWarning
             If a segment gets no cluster (not visible in the fit frame?).
         """
-        arr, colors, clusters, n_seg, n_clusters, max_dist, min_frac = self._check_params()
+        arr, colors, clusters, n_seg, n_clusters, max_dist, min_frac = _check_params(self)
         image = check_image(image)
         km, rank, centers = _kmeans_ab(image, n_clusters, self.n_init, self.random_state)
-
-        cluster_segment = np.full(n_clusters, -1, dtype=np.intp)
-        if clusters is not None:
-            for k, idx in enumerate(clusters):
-                cluster_segment[idx] = k
-        else:
-            cluster_segment = _match_clusters(centers, colors, max_dist, min_frac)
-            missing = sorted(set(range(n_seg)) - set(cluster_segment.tolist()))
-            reversed_ = _match_clusters(centers, bgr_to_ab(arr[:, ::-1]), max_dist, min_frac)
-            n_rev = len(set(reversed_.tolist()) - {-1})
-            if n_rev > n_seg - len(missing) and n_rev == n_seg:
-                warnings.warn(f"the K-means clusters match the marker colours of only "
-                              f"{n_seg - len(missing)} of {n_seg} segments but all {n_seg} "
-                              "channel-reversed marker colours: the image looks like RGB "
-                              "order; give BGR images (cv2.cvtColor(image, "
-                              "cv2.COLOR_RGB2BGR)) or reverse segment_colors",
-                              SuspiciousInputWarning, stacklevel=2)
-            elif missing:
-                warnings.warn(f"no K-means cluster within max_color_distance={max_dist:g} of the "
-                              f"marker colour of segment(s) {[k + 1 for k in missing]}: they "
-                              "get empty masks (not visible in the fit frame?)",
-                              RuntimeWarning, stacklevel=2)
-
-        grid = np.stack(np.meshgrid(np.arange(256), np.arange(256), indexing="ij"),
-                        axis=-1).reshape(-1, 2).astype(np.float64)  # row a*256 + b = (a, b)
-        cluster_lut = rank[km.predict(grid)].astype(np.uint8).reshape(256, 256)
-        label_lut = (cluster_segment + 1).astype(np.uint8)[cluster_lut]
-        if self.max_pixel_distance is not None:
-            label_lut = _shading_labels(cluster_segment, centers, n_seg,
-                                        float(self.max_pixel_distance), min_frac)
-
+        cluster_segment = _cluster_segments(centers, (arr, colors, clusters, n_seg), max_dist, min_frac)
+        cluster_lut, label_lut = _label_tables(km, rank, cluster_segment, centers, n_seg,
+                                               self.max_pixel_distance, min_frac)
         # everything learned is set together, after the last step that can raise
         self.kmeans_ = km
         self.cluster_centers_ = centers
@@ -681,118 +752,11 @@ class ColorSegmenter(BaseEstimator):
         self.n_clusters_ = n_clusters
         return self
 
-    # ------------------------------------------------------------------ saved state
-    _STATE_ARRAYS = ("cluster_centers_", "cluster_segment_", "segment_ab_", "cluster_lut_", "label_lut_",
-                     "channel_means_")
+    def __getstate__(self):
+        state = dict(super().__getstate__())  # a copy: the live __dict__ keeps its cache
+        state.pop("_bgr_cache", None)  # rebuilt on first use; keeps saved files and workers small
+        return state
 
-    def fitted_state(self, prefix: str = "") -> tuple[dict, dict]:
-        """The public fitted state, as JSON and arrays (no pickle, no K-means object).
-
-        Everything labelling needs: the (a, b) tables, cluster centres and their segments,
-        the marker (a, b), the fit frame's size and channel means, and the parameters.
-
-        Parameters
-        ----------
-        prefix : str
-            Prepended to the names of the arrays.
-
-        Returns
-        -------
-        meta : dict
-            ``{"params": ..., "image_size_", "n_segments_", "n_clusters_"}``, JSON-serialisable.
-        arrays : dict of str to numpy.ndarray
-            ``prefix + name`` for each fitted array.
-
-        Raises
-        ------
-        sklearn.exceptions.NotFittedError
-            Before ``fit``.
-        ValueError
-            A parameter JSON cannot hold (e.g. a ``numpy.random.RandomState`` seed).
-
-        Examples
-        --------
-        >>> import cv2
-        >>> image = np.full((20, 30, 3), 120, np.uint8)
-        >>> _ = cv2.rectangle(image, (2, 2), (12, 17), (40, 40, 230), -1)
-        >>> seg = ColorSegmenter(segment_colors=[(40, 40, 230)], n_clusters=2).fit(image)
-        >>> meta, arrays = seg.fitted_state()
-        >>> back = ColorSegmenter.from_fitted_state(meta, arrays, "demo")
-        >>> bool(np.array_equal(back.predict(image), seg.predict(image)))
-        True
-        """
-        if not hasattr(self, "label_lut_"):
-            raise NotFittedError("this ColorSegmenter is not fitted yet: call fit(image) first")
-        params = {}
-        for k, v in self.get_params(deep=False).items():
-            if isinstance(v, np.ndarray):
-                v = v.tolist()
-            elif isinstance(v, np.generic):
-                v = v.item()
-            elif isinstance(v, tuple):
-                v = [list(c) if isinstance(c, tuple) else c for c in v]
-            if not (v is None or isinstance(v, (bool, int, float, str, list))):
-                raise ValueError(f"ColorSegmenter parameter {k}={v!r} cannot be saved (give an int seed)")
-            params[k] = v
-        meta = {"params": params, "image_size_": list(self.image_size_), "n_segments_": self.n_segments_,
-                "n_clusters_": self.n_clusters_}
-        return meta, {prefix + k: np.asarray(getattr(self, k)) for k in self._STATE_ARRAYS}
-
-    @classmethod
-    def from_fitted_state(cls, meta, arrays, where: str, prefix: str = "") -> ColorSegmenter:
-        """A fitted segmenter rebuilt from ``fitted_state``; it labels every frame alike.
-
-        Parameters
-        ----------
-        meta : dict
-            ``fitted_state``'s first result, as read from a manifest.
-        arrays : mapping of str to numpy.ndarray
-            The arrays (``prefix + name``).
-        where : str
-            Where ``meta`` is, for error messages.
-        prefix : str
-            As given to ``fitted_state``.
-
-        Returns
-        -------
-        ColorSegmenter
-            Fitted (``kmeans_`` is None).
-
-        Raises
-        ------
-        ValueError
-            Missing or malformed fields, parameters that fail validation, or tables of the
-            wrong shape or type.
-        """
-        req = persistence.require
-        params = req(meta, "params", "dict", where)
-        try:
-            seg = cls(**params)
-            arr, colors, clusters, n_seg, n_clusters, *_ = seg._check_params()
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{where}: the saved ColorSegmenter parameters fail validation: {exc}") from None
-        size = req(meta, "image_size_", "list", where)
-        n_segments = req(meta, "n_segments_", "int", where)
-        n_clusters_ = req(meta, "n_clusters_", "int", where)
-        if len(size) != 2 or not all(isinstance(v, int) and v > 0 for v in size) \
-                or n_segments != n_seg or n_clusters_ != n_clusters:
-            raise ValueError(f"{where}: image_size_ {size}, n_segments_ {n_segments} or n_clusters_ "
-                             f"{n_clusters_} contradict the parameters")
-        shapes = {"cluster_centers_": ((n_clusters, 2), "f"), "cluster_segment_": ((n_clusters,), "i"),
-                  "segment_ab_": ((n_seg, 2), "f"), "cluster_lut_": ((256, 256), "u"),
-                  "label_lut_": ((256, 256), "u"), "channel_means_": ((3,), "f")}
-        fitted = persistence.require_arrays(arrays, shapes, where, prefix)
-        if fitted["label_lut_"].max() > n_seg or fitted["cluster_lut_"].max() >= n_clusters:
-            raise ValueError(f"{where}: the label tables name segments or clusters that do not exist")
-        seg.kmeans_ = None
-        for name, value in fitted.items():
-            setattr(seg, name, value)
-        seg.image_size_ = (size[0], size[1])
-        seg.n_segments_ = n_segments
-        seg.n_clusters_ = n_clusters_
-        return seg
-
-    # ------------------------------------------------------------------ per frame
     def _check_fitted_image(self, image, name="image"):
         if not hasattr(self, "label_lut_"):
             raise NotFittedError("this ColorSegmenter is not fitted yet: call fit(image) on "
@@ -803,10 +767,6 @@ class ColorSegmenter(BaseEstimator):
                              f"{self.image_size_}, got {(image.shape[1], image.shape[0])}")
         return image
 
-    def _ba_lut(self) -> np.ndarray:
-        """The label table indexed by ``a + 256 b`` (the uint16 view of the (a, b) bytes)."""
-        return np.ascontiguousarray(self.label_lut_.T).reshape(-1)
-
     def _bgr_lut(self) -> np.ndarray:
         """The fitted (a, b) -> label table composed with BGR -> (a, b): 2**24 uint8 labels.
 
@@ -815,62 +775,26 @@ class ColorSegmenter(BaseEstimator):
         """
         cache = self.__dict__.get("_bgr_cache")
         if cache is None or cache[0] is not self.label_lut_:
-            cache = (self.label_lut_, np.take(self._ba_lut(), bgr_ab_index()))
+            cache = (self.label_lut_, np.take(_ab_table(self.label_lut_), bgr_ab_index()))
             self.__dict__["_bgr_cache"] = cache
         return cache[1]
-
-    def __getstate__(self):
-        state = dict(super().__getstate__())  # a copy: the live __dict__ keeps its cache
-        state.pop("_bgr_cache", None)  # rebuilt on first use; keeps pickles (workers) small
-        return state
-
-    def _balanced(self, image) -> np.ndarray:
-        """``image`` with each channel scaled so that its mean is the fit frame's."""
-        means = np.maximum(np.array(cv2.mean(image)[:3]), 1.0)
-        gains = self.channel_means_ / means
-        table = np.clip(np.rint(np.arange(256.0)[:, None] * gains), 0, 255).astype(np.uint8)
-        return cv2.LUT(image, np.ascontiguousarray(table.reshape(256, 1, 3)))
 
     def _raw_labels(self, image) -> np.ndarray:
         """Per-pixel labels from the look-up table, (H, W) uint8, no morphology; only the
         robot's blob when ``connected_gap`` is set."""
         if self.white_balance:
-            image = self._balanced(image)
-        if not _LITTLE_ENDIAN:  # the 32-bit word trick below reads bytes as B, G, R, A
-            lab = cv2.cvtColor(image, cv2.COLOR_BGR2LAB)
-            labels = np.take(self._ba_lut(), _ab_index(lab)).reshape(image.shape[:2])
-        else:
-            words = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA).view(np.uint32)[..., 0]
-            labels = np.take(self._bgr_lut(), words & np.uint32(0xFFFFFF))
+            image = _white_balanced(image, self.channel_means_)
+        labels = _table_labels(image, self.label_lut_, self._bgr_lut)
         if self.connected_gap is None:
             return labels
         return _keep_connected(labels, int(self.connected_gap))
 
-    def _segment_mask_u8(self, labels, k):
-        """Segment k's 0/1 uint8 mask (cleaned if morphology is on)."""
-        m = (labels == k + 1).view(np.uint8)
-        if self.morphology is None:
-            return m
-        pad = self.kernel_size + 2
-        box = _bbox(m, pad)
-        if box is None:
-            return m
-        x0, y0, x1, y1 = box
-        roi = m[y0:y1, x0:x1]
-        kernel = _structuring_element(self.kernel_size)
-        if self.morphology in ("open", "open-close"):
-            roi = cv2.morphologyEx(roi, cv2.MORPH_OPEN, kernel)
-        if self.morphology in ("close", "open-close"):
-            roi = cv2.morphologyEx(roi, cv2.MORPH_CLOSE, kernel)
-        out = np.zeros_like(m)
-        out[y0:y1, x0:x1] = roi
-        return out
+    def _mask(self, labels, k: int) -> np.ndarray:
+        """Segment k's 0/1 uint8 mask (cleaned if ``morphology`` is on)."""
+        return _clean_mask(labels, k, self.morphology, self.kernel_size)
 
     def predict(self, image) -> np.ndarray:
         """Label image of one frame: 0 = background, ``k + 1`` = segment k.
-
-        ``cv2.cvtColor`` and one look-up of the fitted table (plus the per-mask
-        morphology, if on).
 
         Parameters
         ----------
@@ -880,7 +804,7 @@ class ColorSegmenter(BaseEstimator):
         Returns
         -------
         numpy.ndarray, shape (H, W), uint8
-            The labels.
+            The labels (after the per-mask morphology, if on).
 
         Raises
         ------
@@ -889,13 +813,12 @@ class ColorSegmenter(BaseEstimator):
         TypeError, ValueError
             On a bad image or one of another size.
         """
-        image = self._check_fitted_image(image)
-        labels = self._raw_labels(image)
+        labels = self._raw_labels(self._check_fitted_image(image))
         if self.morphology is None:
             return labels
         out = np.zeros_like(labels)
         for k in range(self.n_segments_ - 1, -1, -1):  # lower index painted last: wins overlaps
-            out[self._segment_mask_u8(labels, k).view(np.bool_)] = k + 1
+            out[self._mask(labels, k).view(np.bool_)] = k + 1
         return out
 
     def masks(self, image) -> np.ndarray:
@@ -918,13 +841,10 @@ class ColorSegmenter(BaseEstimator):
         TypeError, ValueError
             On a bad image or one of another size.
         """
-        image = self._check_fitted_image(image)
-        labels = self._raw_labels(image)
+        labels = self._raw_labels(self._check_fitted_image(image))
         if self.morphology is None:
-            return labels[None, :, :] == np.arange(1, self.n_segments_ + 1,
-                                                   dtype=np.uint8)[:, None, None]
-        return np.stack([self._segment_mask_u8(labels, k).view(np.bool_)
-                         for k in range(self.n_segments_)])
+            return labels[None, :, :] == np.arange(1, self.n_segments_ + 1, dtype=np.uint8)[:, None, None]
+        return np.stack([self._mask(labels, k).view(np.bool_) for k in range(self.n_segments_)])
 
     def edges(self, mask) -> np.ndarray:
         """Sobel edge pixels of one binary mask (``sobel_edge_points``).
@@ -987,12 +907,12 @@ class ColorSegmenter(BaseEstimator):
             On a bad image, one of another size, or a bad region.
         """
         image = self._check_fitted_image(image)
-        if region is None:
-            labels, offset = self._raw_labels(image), np.zeros(2)
-        else:
+        offset = np.zeros(2)
+        if region is not None:
             x0, y0, x1, y1 = self.check_region(region)
-            labels = self._raw_labels(np.ascontiguousarray(image[y0:y1, x0:x1]))
+            image = np.ascontiguousarray(image[y0:y1, x0:x1])
             offset = np.array([x0, y0], dtype=float)
+        labels = self._raw_labels(image)
         # every segment's work inside the box of all segment pixels, grown by the morphology's
         # and the Sobel band's reach (the same results as on the whole image, in less time)
         box = _bbox((labels > 0).view(np.uint8), self.kernel_size + 2)
@@ -1002,10 +922,9 @@ class ColorSegmenter(BaseEstimator):
             offset = offset + (x0, y0)
         points, areas = [], np.empty(self.n_segments_, dtype=np.int64)
         for k in range(self.n_segments_):
-            m = self._segment_mask_u8(labels, k)
+            m = self._mask(labels, k)
             areas[k] = cv2.countNonZero(m)
-            p = sobel_edge_points(m) if areas[k] else np.empty((0, 2))
-            points.append(p + offset)
+            points.append((sobel_edge_points(m) if areas[k] else np.empty((0, 2))) + offset)
         return SegmentEdges(tuple(points), areas)
 
     def edge_points(self, image, region=None) -> list[np.ndarray]:
@@ -1054,10 +973,9 @@ class ColorSegmenter(BaseEstimator):
         TypeError, ValueError
             On a bad image or one of another size.
         """
-        image = self._check_fitted_image(image)
-        labels = self._raw_labels(image)
-        m = [self._segment_mask_u8(labels, k) for k in range(self.n_segments_)]
-        return (np.stack([x.view(np.bool_) for x in m]), [sobel_edge_points(x) for x in m])
+        labels = self._raw_labels(self._check_fitted_image(image))
+        m = [self._mask(labels, k) for k in range(self.n_segments_)]
+        return np.stack([x.view(np.bool_) for x in m]), [sobel_edge_points(x) for x in m]
 
 
 def _kmeans_ab(image, n_clusters: int, n_init: int, random_state):

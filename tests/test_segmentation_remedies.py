@@ -1,11 +1,11 @@
-"""Tests of the segmentation remedies of issue 11 (colour gate, the robot's own blob, grey-world
-white balance), the segmenter's saved state, and marker colours proposed from a frame."""
+"""Tests of the segmentation remedies (colour gate, the robot's own blob, grey-world white
+balance), the segmenter saved and loaded, and marker colours proposed from a frame."""
 
 import cv2
 import numpy as np
 import pytest
 
-from snakelab import shifts
+from snakelab import persistence, shifts
 from snakelab.camera import StereoRig
 from snakelab.dataset import sample_workspace
 from snakelab.render import Distractor, render_shape, render_stereo
@@ -102,33 +102,17 @@ def test_grey_world_white_balance_undoes_a_colour_cast(frames):
 
 @pytest.mark.parametrize("options", [{}, {"max_pixel_distance": 30.0, "connected_gap": 0,
                                           "morphology": "open-close", "white_balance": True}])
-def test_the_saved_state_labels_every_frame_alike(frames, options):
+def test_a_saved_and_loaded_segmenter_labels_every_frame_alike(frames, options, tmp_path):
     seg = make_segmenter(3, segmenter_options=options).fit(frames[0].left)
-    meta, arrays = seg.fitted_state("seg/")
-    back = ColorSegmenter.from_fitted_state(meta, arrays, "demo", "seg/")
-    assert back.kmeans_ is None and back.get_params() == {**seg.get_params(),
-                                                          "segment_colors": [list(c) for c in COLORS]}
+    seg.predict(frames[0].left)  # builds the 16 MB BGR table cache, which is not saved
+    path = persistence.save(seg, tmp_path / "seg")
+    assert path.stat().st_size < 1_000_000
+    back = persistence.load(path, kind=ColorSegmenter)
+    assert "_bgr_cache" not in vars(back) and back.get_params() == seg.get_params()
     for f in frames[1:4]:
         np.testing.assert_array_equal(back.predict(f.right), seg.predict(f.right))
         for a, b in zip(back.edge_points(f.left), seg.edge_points(f.left), strict=True):
             np.testing.assert_array_equal(a, b)
-
-
-def test_a_damaged_saved_state_is_refused(frames):
-    seg = make_segmenter(3).fit(frames[0].left)
-    meta, arrays = seg.fitted_state()
-    bad = dict(arrays, label_lut_=arrays["label_lut_"][:100])
-    with pytest.raises(ValueError, match=r"label_lut_ must be u-typed of shape \(256, 256\)"):
-        ColorSegmenter.from_fitted_state(meta, bad, "m.json")
-    bad = dict(arrays, label_lut_=np.full((256, 256), 9, np.uint8))
-    with pytest.raises(ValueError, match="name segments or clusters that do not exist"):
-        ColorSegmenter.from_fitted_state(meta, bad, "m.json")
-    with pytest.raises(ValueError, match="contradict the parameters"):
-        ColorSegmenter.from_fitted_state({**meta, "n_segments_": 2}, arrays, "m.json")
-    with pytest.raises(ValueError, match="parameters fail validation"):
-        ColorSegmenter.from_fitted_state({**meta, "params": {**meta["params"], "n_init": 0}}, arrays, "m.json")
-    with pytest.raises(ValueError, match="array 'cluster_lut_' is missing"):
-        ColorSegmenter.from_fitted_state(meta, {k: v for k, v in arrays.items() if k != "cluster_lut_"}, "m.json")
 
 
 def test_marker_colours_are_proposed_from_the_first_frame_proximal_first(frames):
