@@ -10,7 +10,7 @@ Your own robot, from images on disk (``snakelab.io``: two folders of PNG/JPEG pa
 CSV ``left,right,seg1_alpha,...`` of paths relative to it and angles in degrees):
 
 * ``fit LABELS.csv --colors "B,G,R;B,G,R;B,G,R" --model OUT`` fits a ``StereoPipeline``
-  and saves it (``OUT.npz`` + ``OUT.json``); ``--pick-colors`` proposes the marker
+  and saves it (``OUT.skops``, ``snakelab.persistence``); ``--pick-colors`` proposes the marker
   colours from the first frame's K-means clusters instead and writes a preview PNG;
 * ``predict --model M (--labels CSV | --left DIR --right DIR) --out PRED.csv`` writes
   the estimates in the labels' layout (degrees; empty cells for a hidden segment);
@@ -97,7 +97,7 @@ def _progress(args) -> bool:
 
 def _fit(args: argparse.Namespace) -> int:
     from . import io
-    from .legacy_persistence import model_paths
+    from .persistence import model_path
     from .pipeline import StereoPipeline
     from .segmentation import ColorSegmenter, preview_segmentation, propose_marker_colors
 
@@ -112,8 +112,8 @@ def _fit(args: argparse.Namespace) -> int:
     if args.pick_colors:
         colors = propose_marker_colors(lefts[:10], n_seg)
         text = ";".join(",".join(str(int(c)) for c in row) for row in colors)
-        preview = model_paths(args.model)[0].with_name(model_paths(args.model)[0].stem + "-colors.png") \
-            if args.preview is None else args.preview
+        model = model_path(args.model)
+        preview = model.with_name(model.stem + "-colors.png") if args.preview is None else args.preview
         seg = ColorSegmenter(segment_colors=colors).fit(lefts[0])
         io.write_image(preview, preview_segmentation(lefts[0], seg))
         print(f'proposed marker colours (BGR, proximal first): --colors "{text}"; preview: {preview}')
@@ -122,9 +122,9 @@ def _fit(args: argparse.Namespace) -> int:
         if len(colors) != n_seg:
             raise ValueError(f"--colors gives {len(colors)} colours, {args.labels} has {n_seg} segments")
     pipe = StereoPipeline(segment_colors=colors, progress=_progress(args)).fit(lefts, rights, labels.euler)
-    npz, js = pipe.save(args.model)
+    path = pipe.save(args.model)
     print(f"fitted on {len(labels)} frames ({n_seg} segments, {pipe.image_size_[0]} x {pipe.image_size_[1]} "
-          f"px; {pipe.n_invisible_train_} segment samples not visible); model: {npz} + {js.name}")
+          f"px; {pipe.n_invisible_train_} segment samples not visible); model: {path}")
     return 0
 
 
@@ -305,9 +305,9 @@ def build_parser() -> argparse.ArgumentParser:
     fit = sub.add_parser("fit", help="fit a pipeline on your labelled stereo images and save it",
                          description="Fit a StereoPipeline on the pairs and angles of a labels CSV "
                                      "(left,right,seg1_alpha,... in degrees, or seg1_theta,seg1_delta,...) "
-                                     "and save it as OUT.npz + OUT.json.")
+                                     "and save it as OUT.skops.")
     fit.add_argument("labels", help="labels CSV (image paths relative to it)")
-    fit.add_argument("--model", required=True, help="where to save the model (OUT.npz + OUT.json)")
+    fit.add_argument("--model", required=True, help="where to save the model (OUT or OUT.skops)")
     fit.add_argument("--colors", help='marker colours "B,G,R;B,G,R;..." (BGR 0..255, proximal first)')
     fit.add_argument("--pick-colors", action="store_true",
                      help="propose the marker colours from the first frame's K-means clusters")
@@ -318,7 +318,7 @@ def build_parser() -> argparse.ArgumentParser:
     pred = sub.add_parser("predict", help="estimate the angles of stereo pairs with a saved model",
                           description="Estimate every segment's ZYX Euler angles and write them as a "
                                       "CSV in the labels' layout (degrees; empty cells: not visible).")
-    pred.add_argument("--model", required=True, help="a model saved by fit")
+    pred.add_argument("--model", required=True, help="a model saved by fit (M or M.skops)")
     pred.add_argument("--labels", help="a CSV with columns left,right (paths relative to it)")
     pred.add_argument("--left", help="folder of left images (matched to --right by sorted file name)")
     pred.add_argument("--right", help="folder of right images")
@@ -331,7 +331,7 @@ def build_parser() -> argparse.ArgumentParser:
                         description="Estimate the angles of a labels CSV's pairs and print the median "
                                     "errors (all segments, per axis, per segment, geodesic) in degrees.")
     ev.add_argument("labels", help="labels CSV")
-    ev.add_argument("--model", required=True, help="a model saved by fit")
+    ev.add_argument("--model", required=True, help="a model saved by fit (M or M.skops)")
     ev.add_argument("--resize", action="store_true", help="resample images of another size to the model's")
     ev.add_argument("--no-progress", **no_progress)
     ev.set_defaults(handler=COMMANDS["evaluate"])

@@ -1,7 +1,7 @@
 """Tests of the command line as a user runs it: ``python -m snakelab`` in a subprocess.
 
 Bad folders end in one line on stderr and a non-zero exit (no traceback), a closed pipe is
-quiet, and SIGTERM / SIGINT leave no worker process behind (issue 10, items 5 and 9).
+quiet, and SIGTERM / SIGINT leave no worker process behind.
 """
 
 import os

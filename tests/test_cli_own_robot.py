@@ -1,15 +1,18 @@
 """The own-robot commands end to end, as a user runs them (``python -m snakelab`` in subprocesses):
 export a synthetic set, fit on it, predict, evaluate; every bad input is one clear line and a
-non-zero exit (issue 11)."""
+non-zero exit."""
 
 import csv
 import json
 import shutil
+import zipfile
 
 import cv2
 import numpy as np
 import pytest
 from test_cli import assert_one_clear_line, snakelab
+
+from snakelab import persistence
 
 COLORS = "40,40,230;40,200,40;230,110,30"
 
@@ -52,8 +55,9 @@ def test_export_writes_images_and_labels_in_the_documented_layout(work):
 def test_fit_saves_a_model_predict_writes_the_same_columns_evaluate_prints_the_table(work):
     root, fit = work
     assert "fitted on 36 frames (3 segments, 640 x 480 px" in fit.stdout
-    manifest = json.loads((root / "models" / "m.json").read_text())
-    assert manifest["format"] == "snakelab.StereoPipeline" and (root / "models" / "m.npz").exists()
+    assert sorted(p.name for p in (root / "models").iterdir()) == ["m.skops"]
+    assert "model: models/m.skops" in fit.stdout
+    assert persistence.read_header(root / "models" / "m.skops")["kind"] == "snakelab.pipeline.StereoPipeline"
     run = ok(snakelab("predict", "--model", "models/m", "--labels", "test/labels.csv", "--out", "pred.csv",
                       "--no-progress", cwd=root))
     assert "8 frames -> pred.csv" in run.stdout
@@ -68,7 +72,7 @@ def test_fit_saves_a_model_predict_writes_the_same_columns_evaluate_prints_the_t
                        "--out", "pred2.csv", "--no-progress", cwd=root))
     assert "8 frames" in same.stdout
     assert [r[2:] for r in _rows(root / "pred2.csv")] == [r[2:] for r in pred]
-    ev = ok(snakelab("evaluate", "--model", "models/m", "test/labels.csv", "--no-progress", cwd=root))
+    ev = ok(snakelab("evaluate", "--model", "models/m.skops", "test/labels.csv", "--no-progress", cwd=root))
     lines = ev.stdout.splitlines()
     assert lines[0].startswith("test/labels.csv: 8 frames, 3 segments")
     table = {line[:24].strip(): line[24:].split() for line in lines[2:]}
@@ -112,7 +116,7 @@ def _copy_set(root, name):
     (["predict", "--model", "models/m", "--labels", "test/labels.csv", "--left", "test/left", "--right", "test/right",
       "--out", "p.csv"], 2, ["give either --labels CSV"]),
     (["predict", "--model", "models/none", "--labels", "test/labels.csv", "--out", "p.csv"], 1,
-     ["no StereoPipeline manifest"]),
+     ["no saved snakelab file at models/none.skops"]),
     (["predict", "--model", "models/m", "--left", "test/left", "--right", "nowhere", "--out", "p.csv"], 1,
      ["no such image folder"]),
     (["export", "--frames", "2", "--out", "train"], 2, ["is not an empty folder"]),
@@ -158,21 +162,18 @@ def test_another_resolution_needs_resize(work):
     assert len(_rows(root / "p.csv")) == 9
 
 
-def test_a_tampered_or_foreign_model_is_one_clear_line(work):
+def test_a_tampered_or_older_model_is_one_clear_line(work):
     root, _ = work
     models = root / "bad-models"
     models.mkdir(exist_ok=True)
-    for suffix in (".npz", ".json"):
-        shutil.copy(root / "models" / f"m{suffix}", models / f"t{suffix}")
-        shutil.copy(root / "models" / f"m{suffix}", models / f"v{suffix}")
-    with np.load(models / "t.npz", allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files}
-    arrays["input_model/min_area"] = arrays["input_model/min_area"] * 0
-    np.savez(models / "t.npz", **arrays)
+    with zipfile.ZipFile(root / "models" / "m.skops") as src, zipfile.ZipFile(models / "t.skops", "w") as dst:
+        for name in src.namelist():  # one array of the saved pipeline changed
+            data = src.read(name)
+            dst.writestr(name, data[:-1] + bytes([data[-1] ^ 1]) if name.endswith(".npy") else data)
     run = snakelab("evaluate", "--model", "bad-models/t", "test/labels.csv", "--no-progress", cwd=root)
-    assert_one_clear_line(run, 2, "snakelab evaluate: error:", "(the file was modified)")
-    manifest = json.loads((models / "v.json").read_text())
-    (models / "v.json").write_text(json.dumps({**manifest, "version": 1}))
+    assert_one_clear_line(run, 2, "snakelab evaluate: error:", "was modified after it was saved")
+    np.savez(models / "v.npz", x=np.zeros(2))  # a model of the older .npz + .json format
+    (models / "v.json").write_text(json.dumps({"format": "snakelab.StereoPipeline", "version": 2}))
     run = snakelab("predict", "--model", "bad-models/v", "--labels", "test/labels.csv", "--out", "p.csv",
                    "--no-progress", cwd=root)
-    assert_one_clear_line(run, 2, "has format version 1; this snakelab reads version 2 only")
+    assert_one_clear_line(run, 2, "saved by an older snakelab (a .npz + .json pair, format 2)", "fit the model again")

@@ -80,7 +80,7 @@ def fitted(drawn_set):
 def test_beats_predict_the_mean_by_far_on_foreign_images(drawn_set, fitted):
     lefts, rights, E, _ = drawn_set
     P = fitted.predict_many(lefts[150:], rights[150:])
-    # all estimated but for at most one segment the novelty check does not trust (issue 11)
+    # all estimated but for at most one segment the novelty check does not trust
     assert P.shape == (40, 3, 3) and np.isfinite(P).all(axis=2).sum() >= 119
     err = median_rotational_error_deg(P, E[150:])
     mean = np.broadcast_to(E[:150].reshape(-1, 3).mean(0), E[150:].shape)
@@ -152,7 +152,7 @@ def test_bad_input(drawn_set):
         StereoPipeline(segment_colors=COLORS[:2]).fit(lefts[:10], rights[:10], E[:10])
     with pytest.raises(ValueError, match="fit_frame must index"):
         StereoPipeline(segment_colors=COLORS, fit_frame=20).fit(lefts[:10], rights[:10], E[:10])
-    with pytest.raises(TypeError, match="estimator must be a ConfigurationEstimator"):
+    with pytest.raises(TypeError, match="estimator must be a scikit-learn regressor"):
         StereoPipeline(estimator="rbf").fit(lefts[:10], rights[:10], E[:10])
     with pytest.raises(ValueError, match="must not set 'n_clusters'"):
         StereoPipeline(segmenter_options={"n_clusters": 4}).fit(lefts[:10], rights[:10], E[:10])
@@ -166,12 +166,14 @@ def test_from_fitted_matches_the_fitted_pipeline(drawn_set, fitted):
     pipe = StereoPipeline.from_fitted(fitted.segmenter_, fitted.estimator_)
     np.testing.assert_array_equal(pipe.predict_many(lefts[150:155], rights[150:155]),
                                   fitted.predict_many(lefts[150:155], rights[150:155]))
-    with pytest.raises(ValueError, match="2 \\* n_bins"):
-        StereoPipeline.from_fitted(fitted.segmenter_, fitted.estimator_, n_bins=60)
-    with pytest.raises(TypeError, match="unknown descriptor options"):
-        StereoPipeline.from_fitted(fitted.segmenter_, fitted.estimator_, bins=60)
-    with pytest.raises(TypeError, match="fitted snakelab.segmentation.ColorSegmenter"):
+    with pytest.raises(ValueError, match="the estimator expects 240 features, the 'radial' descriptor gives 120"):
+        StereoPipeline.from_fitted(fitted.segmenter_, fitted.estimator_, descriptor_options={"n_bins": 60})
+    with pytest.raises(TypeError, match="descriptor_options has an option the 'radial' descriptor does not take"):
+        StereoPipeline.from_fitted(fitted.segmenter_, fitted.estimator_, descriptor_options={"bins": 60})
+    with pytest.raises(TypeError, match="segmenter must be a fitted segmenter"):
         StereoPipeline.from_fitted(object(), fitted.estimator_)
+    with pytest.raises(TypeError, match="estimator must be a fitted estimator that takes frames"):
+        StereoPipeline.from_fitted(fitted.segmenter_, "rbf")
 
 
 # ---------------------------------------------------------------- on snakelab's own renderings
@@ -464,8 +466,7 @@ def test_swapped_cameras_are_detected_on_the_verged_rig(rendered_set, rendered_p
     with pytest.warns(SuspiciousInputWarning, match="better with left and right swapped"):
         rendered_pipeline.predict_many([f.right for f in frames[140:]],
                                        [f.left for f in frames[140:]])
-    d = rendered_pipeline._describe_fitted([f.left for f in frames[140:]],
-                                           [f.right for f in frames[140:]], False)
+    d = rendered_pipeline._run([f.left for f in frames[140:]], [f.right for f in frames[140:]], False)[1]
     ev = rendered_pipeline.input_model_.order_evidence(d)
     assert np.median(ev) > 0.2  # the given order is preferred on correct input
     # the vectorised evidence is the per-frame definition, computed by hand
@@ -553,8 +554,10 @@ def test_from_fitted_learns_the_input_model_from_training_images(rendered_set,
 
 
 @pytest.mark.parametrize("kwargs, exc, match", [
-    ({"n_bins": 10**9}, ValueError, r"n_bins must be an integer in \[2, 3600\]"),
-    ({"sigma": 1e9}, ValueError, r"sigma must be a finite number of bins in \[0, 60\]"),
+    ({"descriptor_options": {"n_bins": 10**9}}, ValueError, r"n_bins must be an integer in \[2, 3600\]"),
+    ({"descriptor_options": {"sigma": 1e9}}, ValueError, r"sigma must be a finite number of bins in \[0, 60\]"),
+    ({"descriptor": "sift"}, ValueError, r"descriptor must be one of \('radial', 'hog'"),
+    ({"descriptor_options": [60]}, TypeError, "descriptor_options must be a dict or None"),
     ({"roi": "auto", "roi_margin": 10**9}, ValueError,
      r"roi_margin must be an integer in \[0, 10000\]"),
     ({"n_clusters": 10**6}, ValueError, r"n_clusters must be an integer in \[4, 255\]"),

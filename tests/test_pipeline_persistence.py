@@ -1,6 +1,6 @@
-"""Tests of StereoPipeline.save/load and the persistence protocol of a model inside another:
-.npz + JSON, no pickle, versioned; a tampered or foreign file is a clear error; the loaded
-pipeline predicts bit-identically."""
+"""StereoPipeline.save/load through snakelab.persistence: one .skops file, every part in it; the
+loaded pipeline predicts bit-identically (NaN rows included); an older, tampered or foreign file is
+refused with a message that says so; a loaded pipeline that no longer reproduces its outputs is refused."""
 
 import json
 import zipfile
@@ -8,12 +8,14 @@ import zipfile
 import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
+from sklearn.neighbors import KNeighborsRegressor
 
-from snakelab import legacy_persistence as persistence
+from snakelab import descriptors, estimation, persistence, segmentation
 from snakelab.camera import StereoRig
 from snakelab.dataset import sample_workspace
-from snakelab.estimation import ConfigurationEstimator
-from snakelab.pipeline import InputModel, StereoPipeline
+from snakelab.estimation import ConfigurationEstimator, PooledRegressor
+from snakelab.input_checks import InputModel
+from snakelab.pipeline import StereoPipeline
 from snakelab.render import Clutter, render_shape, render_stereo
 from snakelab.robot import Robot
 
@@ -30,11 +32,15 @@ def data():
     return frames, ROBOT.euler_targets(configs), test
 
 
+def _pairs(frames):
+    return [f.left for f in frames], [f.right for f in frames]
+
+
 @pytest.fixture(scope="module")
 def pipe(data):
+    """The default pipeline (the cascade, the robust segmentation, every check on)."""
     frames, E, _ = data
-    return StereoPipeline(estimator=ConfigurationEstimator(n_components=5), roi="auto").fit(
-        [f.left for f in frames[:40]], [f.right for f in frames[:40]], E[:40])
+    return StereoPipeline(roi="auto").fit(*_pairs(frames[:40]), E[:40])
 
 
 @pytest.fixture(scope="module")
@@ -42,214 +48,110 @@ def saved(pipe, tmp_path_factory):
     return pipe.save(tmp_path_factory.mktemp("model") / "pipeline")
 
 
-def _pairs(frames):
-    return [f.left for f in frames], [f.right for f in frames]
-
-
-def test_the_loaded_pipeline_predicts_bit_identically(pipe, saved, data):
-    frames, _, test = data
-    back = StereoPipeline.load(saved[0])
-    for batch in (frames[40:], test):
+def _assert_same_predictions(a, b, batches):
+    for batch in batches:
         L, R = _pairs(batch)
-        a, b = pipe.predict_many(L, R), back.predict_many(L, R)
-        np.testing.assert_array_equal(a, b)  # NaN rows (hidden, not trusted) included
-        np.testing.assert_array_equal(pipe.descriptors_many(L, R), back.descriptors_many(L, R))
-    np.testing.assert_array_equal(back.predict(test[0].left, test[0].right), pipe.predict(test[0].left, test[0].right))
+        np.testing.assert_array_equal(a.predict_many(L, R), b.predict_many(L, R))  # NaN rows included
+        np.testing.assert_array_equal(a.descriptors_many(L, R), b.descriptors_many(L, R))
+        for left, right in zip(L[:3], R[:3], strict=True):
+            np.testing.assert_array_equal(a.predict(left, right), b.predict(left, right))
+
+
+def test_the_loaded_default_pipeline_predicts_bit_identically(pipe, saved, data):
+    frames, _, test = data
+    back = StereoPipeline.load(saved)
+    _assert_same_predictions(pipe, back, (frames[40:], test))
     assert np.isnan(pipe.predict_many(*_pairs(test))).any()  # the test frames do exercise the NaN path
+    assert np.isfinite(pipe.predict_many(*_pairs(frames[40:]))).any()
 
 
-def test_everything_fitted_round_trips(pipe, saved):
-    back = StereoPipeline.load(saved[1])  # either file names the pair
-    assert back.image_size_ == pipe.image_size_ and back.roi_ == pipe.roi_
-    assert back.n_segments_ == 3 and back.n_train_frames_ == 40
-    assert back.n_invisible_train_ == pipe.n_invisible_train_
-    for name in ("label_lut_", "cluster_lut_", "cluster_centers_", "cluster_segment_", "channel_means_"):
+def test_one_file_with_every_part_and_a_header(pipe, saved):
+    assert saved.suffix == ".skops" and sorted(p.name for p in saved.parent.iterdir()) == ["pipeline.skops"]
+    header = persistence.read_header(saved)
+    assert header["kind"] == "snakelab.pipeline.StereoPipeline"
+    assert header["manifest"] == {"n_segments": 3, "image_size": [640, 480], "descriptor": "radial",
+                                  "estimator": "snakelab.estimation.ConfigurationEstimator"}
+    with zipfile.ZipFile(saved) as z:
+        assert not [n for n in z.namelist() if n.endswith((".pkl", ".pickle"))]
+    back = StereoPipeline.load(str(saved)[:-len(".skops")])  # the suffix may be left out
+    assert back.get_params().keys() == pipe.get_params().keys()
+    assert back.image_size_ == pipe.image_size_ and back.roi_ == pipe.roi_ and back.n_train_frames_ == 40
+    for name in ("label_lut_", "cluster_lut_", "cluster_centers_", "channel_means_"):
         np.testing.assert_array_equal(getattr(back.segmenter_, name), getattr(pipe.segmenter_, name))
     a, b = pipe.input_model_, back.input_model_
-    for name in ("min_area", "base_point", "base_tolerance", "adjacent", "gap_tolerance", "disparity_sign"):
-        np.testing.assert_array_equal(getattr(b, name), getattr(a, name))
+    assert isinstance(b, InputModel) and (b.n_frames, b.order_test, b.max_novelty) == (a.n_frames, a.order_test,
+                                                                                       a.max_novelty)
     for x, y in zip(a.references + a.reference_spread, b.references + b.reference_spread, strict=True):
         np.testing.assert_array_equal(x, y)
-    assert (b.n_frames, b.order_test, b.max_novelty) == (a.n_frames, a.order_test, a.max_novelty)
-    params = {k: v for k, v in pipe.get_params().items() if not k.startswith("estimator")}
-    got = {k: v for k, v in back.get_params().items() if not k.startswith("estimator")}
-    assert got == params
-    assert isinstance(back.estimator, ConfigurationEstimator) and back.estimator.get_params() == \
-        pipe.estimator.get_params()
-    assert not hasattr(back.estimator, "pca_")  # the parameter is an unfitted copy
+    assert back.estimator_.get_params() == pipe.estimator_.get_params()
 
 
-def test_the_files_hold_no_pickle_and_a_format_version(saved):
-    npz, js = saved
-    manifest = json.loads(js.read_text())
-    assert manifest["format"] == "snakelab.StereoPipeline" and manifest["version"] == persistence.FORMAT_VERSION
-    assert manifest["estimator"]["class"] == "snakelab.estimation.ConfigurationEstimator"
-    embedded = manifest["estimator"]
-    if hasattr(ConfigurationEstimator, "from_state"):  # saved by its state hooks
-        assert embedded["payload"]["params"] == ConfigurationEstimator(n_components=5).get_params()
-    else:  # saved by its own save()
-        assert embedded["manifest"]["format"] == "snakelab.ConfigurationEstimator"
-    with np.load(npz, allow_pickle=False) as data:  # plain arrays only
-        names = data.files
-        assert all(data[k].dtype != object for k in names)
-    assert any(k.startswith("estimator/") for k in names) and "segmenter/label_lut_" in names
+def test_a_plain_regressor_by_name_or_given_round_trips(data, tmp_path):
+    frames, E, test = data
+    estimation.register_estimator("knn_persist", lambda: KNeighborsRegressor(3))
+    try:
+        pipes = {"method": StereoPipeline(method="knn_persist").fit(*_pairs(frames[:30]), E[:30]),
+                 "estimator": StereoPipeline(estimator=KNeighborsRegressor(3)).fit(*_pairs(frames[:30]), E[:30])}
+        for name, pipe in pipes.items():
+            assert isinstance(pipe.estimator_, PooledRegressor)
+            back = StereoPipeline.load(pipe.save(tmp_path / name))
+            assert back.method == pipe.method and isinstance(back.estimator_.regressor_, KNeighborsRegressor)
+            _assert_same_predictions(pipe, back, (frames[40:], test))
+    finally:
+        estimation.ESTIMATORS.remove("knn_persist")
 
 
-def _copy(saved, tmp_path):
-    npz, js = saved
-    a, b = tmp_path / "copy.npz", tmp_path / "copy.json"
-    a.write_bytes(npz.read_bytes())
-    b.write_text(js.read_text())
-    return a, b
+def test_a_pipeline_saved_in_format_2_is_refused_as_older(tmp_path):
+    np.savez(tmp_path / "old.npz", x=np.zeros(3))
+    (tmp_path / "old.json").write_text(json.dumps({"format": "snakelab.StereoPipeline", "version": 2}))
+    for name in ("old", "old.npz", "old.json"):
+        with pytest.raises(ValueError, match=r"saved by an older snakelab \(a .npz \+ .json pair, format 2\)"):
+            StereoPipeline.load(tmp_path / name)
 
 
-def test_another_version_is_a_clear_error(saved, tmp_path):
-    npz, js = _copy(saved, tmp_path)
-    manifest = json.loads(js.read_text())
-    js.write_text(json.dumps({**manifest, "version": 99}))
-    with pytest.raises(ValueError, match="has format version 99; this snakelab reads version 2 only"):
-        StereoPipeline.load(npz)
+def test_a_modified_file_is_refused(saved, tmp_path):
+    copy = tmp_path / "copy.skops"
+    with zipfile.ZipFile(saved) as src, zipfile.ZipFile(copy, "w") as dst:
+        for name in src.namelist():
+            data = src.read(name)
+            dst.writestr(name, data[:-1] + bytes([data[-1] ^ 1]) if name.endswith(".npy") else data)
+    with pytest.raises(ValueError, match="was modified after it was saved"):
+        StereoPipeline.load(copy)
 
 
-def test_a_tampered_array_file_is_a_clear_error(saved, tmp_path):
-    npz, js = _copy(saved, tmp_path)
-    with np.load(npz, allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files}
-    arrays["segmenter/label_lut_"] = np.zeros_like(arrays["segmenter/label_lut_"])
-    np.savez(npz, **arrays)
-    with pytest.raises(ValueError, match="differ from those .* was saved with"):
-        StereoPipeline.load(npz)
-    npz.write_bytes(b"garbage")
-    with pytest.raises(ValueError, match="is not a readable .npz"):
-        StereoPipeline.load(npz)
+@pytest.mark.parametrize("part", ["descriptor", "segmentation"])
+def test_a_pipeline_that_no_longer_reproduces_its_outputs_is_refused(saved, monkeypatch, part):
+    """The probe runs the one path (segmenter, descriptor, checks, estimator): a changed part is an error."""
+    if part == "descriptor":
+        original = descriptors.frame_descriptors
+        monkeypatch.setattr(descriptors, "frame_descriptors", lambda *a, **k: original(*a, **k) * (1 + 1e-9))
+    else:
+        original = segmentation.sobel_edge_points
+        monkeypatch.setattr(segmentation, "sobel_edge_points", lambda m: original(m)[1:])
+    with pytest.raises(ValueError, match="does not reproduce the outputs it gave when saved"):
+        StereoPipeline.load(saved)
 
 
-def _embedded(manifest):
-    """The embedded estimator's own JSON: its state payload, or the manifest its save() wrote."""
-    est = manifest["estimator"]
-    return est["payload"] if "payload" in est else est["manifest"]
-
-
-@pytest.mark.parametrize("edit, message", [
-    (lambda m: m["params"].update(n_bins=0), "saved parameters fail validation"),
-    (lambda m: m["params"].update(nonsense=1), "saved parameters fail validation"),
-    (lambda m: m["fitted"].update(image_size_=[320, 240]), "disagree on the number of segments or the image size"),
-    (lambda m: m["estimator"].update({"class": "os.path.join"}), "is not a class of snakelab"),
-    (lambda m: m["estimator"].update({"class": "snakelab.estimation.Nothing"}), "has no class"),
-    (lambda m: _embedded(m).update(fitted={}), "embedded ConfigurationEstimator cannot be restored"),
-    (lambda m: m.pop("input_model"), "'input_model' is missing"),
-])
-def test_an_edited_manifest_is_a_clear_error(saved, tmp_path, edit, message):
-    npz, js = _copy(saved, tmp_path)
-    manifest = json.loads(js.read_text())
-    edit(manifest)
-    js.write_text(json.dumps(manifest))
-    with pytest.raises(ValueError, match=message):
-        StereoPipeline.load(npz)
-
-
-def test_a_tampered_embedded_estimator_fails_its_own_checks():
-    rng = np.random.default_rng(0)
-    est = ConfigurationEstimator(n_components=2).fit(rng.normal(size=(20, 4)), rng.normal(size=(20, 3)))
-    meta, arrays = persistence.embed_model(est, "e/")
-    key = next(k for k in arrays if k.endswith("probe.Y"))  # the outputs it must reproduce
-    arrays[key] = arrays[key] + 1.0
-    with pytest.raises(ValueError, match="embedded ConfigurationEstimator cannot be restored"):
-        persistence.restore_model(meta, arrays, "e/", "container.json")
-
-
-def test_the_protocol_refuses_models_without_it():
-    with pytest.raises(TypeError, match=r"needs state\(\) and a class method from_state.*or save\(path\)"):
-        persistence.embed_model(object(), "x/")
-
-    class Foreign:
-        def save(self, path):
-            raise AssertionError("never called")
-
-        @classmethod
-        def load(cls, path):
-            raise AssertionError("never called")
-
-    with pytest.raises(TypeError, match="only models of snakelab's own classes"):
-        persistence.embed_model(Foreign(), "x/")
-
-
-def test_the_state_hooks_are_preferred_when_the_class_has_them(monkeypatch):
-    calls = []
-
-    def state(self):
-        calls.append("state")
-        return {"n": 1}, {"w": np.arange(3.0)}
-
-    def from_state(cls, payload, arrays, where):
-        calls.append(("from_state", payload, sorted(arrays)))
-        if arrays["w"][0] != 0.0:
-            raise ValueError(f"{where}: w was changed")
-        return "rebuilt"
-
-    monkeypatch.setattr(ConfigurationEstimator, "state", state, raising=False)
-    monkeypatch.setattr(ConfigurationEstimator, "from_state", classmethod(from_state), raising=False)
-    meta, arrays = persistence.embed_model(ConfigurationEstimator(), "estimator/")
-    assert meta == {"class": "snakelab.estimation.ConfigurationEstimator", "payload": {"n": 1}}
-    assert list(arrays) == ["estimator/w"]
-    assert persistence.restore_model(meta, arrays, "estimator/", "demo") == "rebuilt"
-    assert calls == ["state", ("from_state", {"n": 1}, ["w"])]
-    arrays["estimator/w"] = arrays["estimator/w"] + 1
-    with pytest.raises(ValueError, match="demo: the embedded ConfigurationEstimator cannot be restored: its state: w"):
-        persistence.restore_model(meta, arrays, "estimator/", "demo")
-
-
-def test_saving_needs_a_fitted_pipeline_and_loading_an_existing_file(tmp_path):
+def test_saving_needs_a_fitted_pipeline_and_loading_a_saved_pipeline(tmp_path):
     with pytest.raises(NotFittedError):
         StereoPipeline().save(tmp_path / "p")
-    with pytest.raises(FileNotFoundError, match="no StereoPipeline manifest"):
+    with pytest.raises(FileNotFoundError, match="no saved snakelab file at"):
         StereoPipeline.load(tmp_path / "p")
     rng = np.random.default_rng(0)
-    est = ConfigurationEstimator(n_components=2).fit(rng.normal(size=(20, 4)), rng.normal(size=(20, 3)))
-    est.save(tmp_path / "est")
-    with pytest.raises(ValueError, match="is not a saved StereoPipeline"):
+    est = ConfigurationEstimator.paper(n_components=2).fit(rng.normal(size=(20, 4)), rng.normal(size=(20, 3)))
+    persistence.save(est, tmp_path / "est")
+    with pytest.raises(ValueError, match="holds a snakelab.estimation.ConfigurationEstimator, not a "
+                                         "snakelab.pipeline.StereoPipeline"):
         StereoPipeline.load(tmp_path / "est")
 
 
-def test_a_pipeline_with_the_default_estimator_keeps_none(data, tmp_path):
+def test_the_papers_method_and_a_pipeline_from_fitted_parts_round_trip(data, tmp_path):
     frames, E, _ = data
-    pipe = StereoPipeline(max_novelty=None).fit(*_pairs(frames[:30]), E[:30])
-    npz, js = pipe.save(tmp_path / "p")
-    back = StereoPipeline.load(npz)
-    assert back.estimator is None and back.max_novelty is None and back.input_model_.reference_spread == ()
-    np.testing.assert_array_equal(back.predict_many(*_pairs(frames[40:])), pipe.predict_many(*_pairs(frames[40:])))
-    # the default estimator (issue 15's cascade) travels through its own state hooks
-    assert "payload" in json.loads(js.read_text())["estimator"] and back.estimator_.get_params() == \
-        pipe.estimator_.get_params()
-    paper = StereoPipeline(method="paper").fit(*_pairs(frames[:30]), E[:30])
-    again = StereoPipeline.load(paper.save(tmp_path / "q")[0])
-    assert again.method == "paper"
-    np.testing.assert_array_equal(again.predict_many(*_pairs(frames[40:])), paper.predict_many(*_pairs(frames[40:])))
-
-
-def test_a_pipeline_from_fitted_parts_saves_too(data, tmp_path):
-    frames, E, _ = data
-    fitted = StereoPipeline(estimator=ConfigurationEstimator(n_components=5)).fit(*_pairs(frames[:30]), E[:30])
-    pipe = StereoPipeline.from_fitted(fitted.segmenter_, fitted.estimator_)
-    back = StereoPipeline.load(pipe.save(tmp_path / "p")[0])
-    assert not hasattr(back, "n_train_frames_")
-    np.testing.assert_array_equal(back.predict_many(*_pairs(frames[40:])), pipe.predict_many(*_pairs(frames[40:])))
-
-
-def test_input_model_state_is_checked():
-    meta, arrays = InputModel.off(3).state()
-    with pytest.raises(ValueError, match=r"min_area must be f-typed of shape \(2, 3\)"):
-        InputModel.from_state(meta, {**arrays, "min_area": np.zeros((2, 2))}, "m.json")
-    with pytest.raises(ValueError, match="n_segments 3 / n_spread 2"):
-        InputModel.from_state({**meta, "n_spread": 2}, arrays, "m.json")
-    with pytest.raises(ValueError, match="array 'references/1' is missing"):
-        InputModel.from_state(meta, {k: v for k, v in arrays.items() if k != "references/1"}, "m.json")
-
-
-def test_a_truncated_npz_is_reported(saved, tmp_path):
-    npz, js = _copy(saved, tmp_path)
-    with zipfile.ZipFile(npz) as z:
-        assert len(z.namelist()) > 10
-    npz.write_bytes(npz.read_bytes()[:1000])
-    with pytest.raises(ValueError, match="is not a readable .npz"):
-        StereoPipeline.load(js)
+    paper = StereoPipeline(method="paper", max_novelty=None).fit(*_pairs(frames[:30]), E[:30])
+    back = StereoPipeline.load(paper.save(tmp_path / "paper"))
+    assert back.method == "paper" and back.estimator is None and back.input_model_.reference_spread == ()
+    _assert_same_predictions(paper, back, (frames[40:],))
+    parts = StereoPipeline.from_fitted(paper.segmenter_, paper.estimator_)
+    again = StereoPipeline.load(parts.save(tmp_path / "parts"))
+    assert not hasattr(again, "n_train_frames_")
+    _assert_same_predictions(parts, again, (frames[40:],))

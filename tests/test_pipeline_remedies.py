@@ -1,5 +1,5 @@
-"""Tests of the StereoPipeline remedies of issue 11: the robust segmentation by default and the
-novelty check (a descriptor unlike the training ones is NaN, not a confident number)."""
+"""Tests of the StereoPipeline remedies: the robust segmentation by default and the novelty check
+(a descriptor unlike the training ones is NaN, not a confident number)."""
 
 import numpy as np
 import pytest
@@ -7,14 +7,8 @@ import pytest
 from snakelab.camera import StereoRig
 from snakelab.dataset import sample_workspace
 from snakelab.estimation import ConfigurationEstimator
-from snakelab.pipeline import (
-    DEFAULT_MAX_NOVELTY,
-    NOVELTY_NEIGHBORS,
-    PAPER_SEGMENTATION,
-    ROBUST_SEGMENTATION,
-    InputModel,
-    StereoPipeline,
-)
+from snakelab.input_checks import DEFAULT_MAX_NOVELTY, NOVELTY_NEIGHBORS, InputModel
+from snakelab.pipeline import PAPER_SEGMENTATION, ROBUST_SEGMENTATION, StereoPipeline
 from snakelab.render import Distractor, render_shape, render_stereo
 from snakelab.robot import Robot
 
@@ -51,8 +45,9 @@ def test_the_default_segmentation_is_the_robust_one_and_can_be_switched_off(data
         assert getattr(paper.segmenter_, key) is None
     fitted = _fit(data, segmenter_options={"morphology": "open"})  # the given options win
     assert fitted.segmenter_.morphology == "open" and fitted.segmenter_.connected_gap == 0
+    frames, E, _ = data
     with pytest.raises(TypeError, match="segmenter_options must be a dict or None"):
-        StereoPipeline(segmenter_options=[1])._segmenter_options()
+        StereoPipeline(segmenter_options=[1]).fit([f.left for f in frames[:5]], [f.right for f in frames[:5]], E[:5])
     assert robust.max_novelty == DEFAULT_MAX_NOVELTY and robust.input_model_.max_novelty == DEFAULT_MAX_NOVELTY
 
 
@@ -136,11 +131,11 @@ def test_the_stereo_row_check_flags_a_segment_stretched_in_one_view(data, robust
     frames, _, _ = data
     model = robust.input_model_
     assert model.row_tolerance.shape == (3, 2) and np.isfinite(model.row_tolerance).all()
-    clean = robust._describe_fitted([f.left for f in frames[50:60]], [f.right for f in frames[50:60]], False)
+    clean = robust._run([f.left for f in frames[50:60]], [f.right for f in frames[50:60]], False)[1]
     assert not model.row_mismatch(clean).any()  # held-out clean frames pass
     frame = frames[57]
     left, right = _stretched_in_one_view(frame, 2)
-    d = robust._describe_fitted([left], [right], False)
+    d = robust._run([left], [right], False)[1]
     assert model.row_mismatch(d).tolist() == [[False, False, True]]
     P = robust.predict(left, right)
     assert np.isnan(P[2]).all() and np.isfinite(P[:2]).all()

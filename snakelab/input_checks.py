@@ -1,0 +1,590 @@
+"""What a stereo pipeline's training frames looked like, learned at fit and checked on new frames.
+
+``InputModel.learn`` reads the described training frames of a ``StereoPipeline``
+(``descriptors.StereoDescription``: descriptors, edge points and mask areas per camera and
+segment) and keeps what a new frame must agree with, because the failures it catches give
+confident, wrong angles:
+
+* **visibility**: a segment reduced to a fragment (e.g. the anti-aliased rim of a segment
+  that is otherwise hidden, ~150 px instead of ~2000) is *not visible*: its mask must
+  cover at least ``min_area_fraction`` of that segment's median area in the training
+  frames (``InputModel.min_area``);
+* **the chain**: segment k's mask adjoins segment k-1's, and the proximal segment's base
+  end stays where it was in every training frame; contradicted (in the training frames
+  themselves, or in a new frame) when the marker colours are in the wrong order or the
+  images are in RGB order;
+* **left/right order**: the sign of the disparity of the segment medians, where the
+  training frames show one, and which camera order the training descriptors support (the
+  nearest training descriptor of ``[H_L, H_R]`` against that of ``[H_R, H_L]``: the
+  descriptor is its left camera's half followed by its right camera's); contradicted
+  when left and right images are swapped;
+* **novelty**: a descriptor far from every training descriptor of its segment, measured
+  against the training set's own local density (a distractor merged into the mask, a
+  heavy occlusion), is not trusted;
+* **stereo rows**: the cameras sit side by side, so a segment spans nearly the same image
+  rows in both views; a segment whose top or bottom row differs more than in training is
+  not trusted.
+
+``InputModel.check`` turns contradictions of a batch into sentences naming the frames;
+``InputModel.trusted`` gives the batch's descriptors with a NaN row wherever the novelty
+or the row check refuses a segment. Every learned array is per camera (axis 0: left,
+right) and/or per segment (proximal first); a check the training frames did not support
+is off (NaN / 0 / False / inf / empty).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from sklearn.neighbors import NearestNeighbors
+
+__all__ = ["ADJACENCY_PX", "DEFAULT_MAX_NOVELTY", "MIN_BATCH", "MIN_CHECK_FRAMES", "NOVELTY_NEIGHBORS",
+           "ORDER_MARGIN_BATCH", "ORDER_MARGIN_FRAME", "ROW_MARGIN_PX", "InputModel"]
+
+ADJACENCY_PX = 3.0
+"""Consecutive segments adjoin when their edge bands come within this many pixels."""
+
+MIN_CHECK_FRAMES = 10
+"""Fewest training frames (with the segments seen) for a structure check to be learned."""
+
+ORDER_MARGIN_FRAME = 0.6
+"""A frame looks left/right swapped when ``sum_k log(d_swapped / d_given) < -0.6``: the
+swapped descriptors are that much nearer the training ones (``InputModel.order_evidence``)."""
+
+ORDER_MARGIN_BATCH = 0.2
+"""A batch of at least ``MIN_BATCH`` frames looks swapped when the median of that sum is
+below ``-0.2``."""
+
+MIN_BATCH = 5
+"""Frames with evidence needed for the batch-level left/right test."""
+
+DEFAULT_MAX_NOVELTY = 2.0
+"""The factor of the novelty check by default (``InputModel.max_novelty``)."""
+
+NOVELTY_NEIGHBORS = 3
+"""Nearest training descriptors the novelty check averages over."""
+
+ROW_MARGIN_PX = 4.0
+"""Pixels added to the stereo row check's learned tolerance (``InputModel.row_tolerance``)."""
+
+
+# ---------------------------------------------------------------- small measures
+
+def _median_x(points: np.ndarray) -> float:
+    return float(np.median(points[:, 0])) if len(points) else np.nan
+
+
+def _row_extent(points: np.ndarray) -> np.ndarray:
+    """Topmost and bottommost row [px] of a segment's edge points (NaN if none)."""
+    return np.array([points[:, 1].min(), points[:, 1].max()], float) if len(points) else np.full(2, np.nan)
+
+
+def _gap(a: np.ndarray, b: np.ndarray) -> float:
+    """Smallest distance [px] between two sets of integer edge pixels (inf if one is empty).
+
+    Rasterised on the pair's bounding box: a distance transform of ``a`` read at ``b``'s
+    pixels (a k-d tree query of every point costs ten times more).
+    """
+    if not len(a) or not len(b):
+        return np.inf
+    lo = np.minimum(a.min(axis=0), b.min(axis=0)).astype(np.intp)
+    hi = np.maximum(a.max(axis=0), b.max(axis=0)).astype(np.intp) + 1
+    canvas = np.ones((hi[1] - lo[1], hi[0] - lo[0]), np.uint8)
+    ia = a.astype(np.intp) - lo
+    canvas[ia[:, 1], ia[:, 0]] = 0
+    dist = cv2.distanceTransform(canvas, cv2.DIST_L2, cv2.DIST_MASK_5)  # within ~2 % of exact
+    ib = b.astype(np.intp) - lo
+    return float(dist[ib[:, 1], ib[:, 0]].min())
+
+
+def _nearest(points: np.ndarray, point: np.ndarray) -> float:
+    """Distance [px] from ``point`` to the nearest of ``points``."""
+    return float(np.min(np.hypot(*(points - point).T)))
+
+
+def _frames(indices) -> str:
+    """``frame(s) [0, 3, ...]`` for a message, at most ten indices shown."""
+    idx = sorted(set(int(i) for i in indices))
+    shown = ", ".join(map(str, idx[:10])) + (f", ... ({len(idx)} frames)" if len(idx) > 10 else "")
+    return f"frame(s) [{shown}]"
+
+
+def _swap_halves(H: np.ndarray) -> np.ndarray:
+    """``[H_L, H_R] -> [H_R, H_L]`` on the last axis."""
+    n = H.shape[-1] // 2
+    return np.concatenate([H[..., n:], H[..., :n]], axis=-1)
+
+
+def _squared_distances(q: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """``(len(q), len(ref))`` squared Euclidean distances (one matrix product)."""
+    return np.einsum("ij,ij->i", q, q)[:, None] + np.einsum("ij,ij->i", ref, ref)[None] - 2.0 * (q @ ref.T)
+
+
+def _spread(ref: np.ndarray) -> np.ndarray:
+    """Each row's mean distance to its ``NOVELTY_NEIGHBORS`` nearest other rows (empty if too few)."""
+    if len(ref) <= NOVELTY_NEIGHBORS:
+        return np.empty(0)
+    nn = NearestNeighbors(n_neighbors=NOVELTY_NEIGHBORS).fit(ref)
+    return nn.kneighbors(return_distance=True)[0].mean(axis=1)  # excludes each row itself
+
+
+def _order_test_works(H: np.ndarray, visible: np.ndarray) -> bool:
+    """Do the training descriptors tell the camera order apart? (leave-one-out evidence)
+
+    ``H``: ``(n, n_seg, D)`` training descriptors, ``visible``: ``(n, n_seg)``. For every
+    training frame, ``InputModel.order_evidence`` with that frame left out of the
+    references; the test is kept when the median clearly favours the true order.
+    """
+    evidence = np.zeros(H.shape[0])
+    for k in range(H.shape[1]):
+        rows = np.flatnonzero(visible[:, k])
+        if len(rows) < MIN_CHECK_FRAMES:
+            return False
+        ref = H[rows, k]
+        nn = NearestNeighbors(n_neighbors=2).fit(ref)
+        d_given = nn.kneighbors(return_distance=True)[0][:, 0]  # excludes each sample itself
+        dist, idx = nn.kneighbors(_swap_halves(ref))
+        self_hit = idx[:, 0] == np.arange(len(ref))
+        d_swap = np.where(self_hit, dist[:, 1], dist[:, 0])
+        evidence[rows] += np.log(np.maximum(d_swap, 1e-12) / np.maximum(d_given, 1e-12))
+    used = visible.any(axis=1)
+    return bool(used.any()) and float(np.median(evidence[used])) > 2 * ORDER_MARGIN_BATCH
+
+
+# ---------------------------------------------------------------- learning, one check each
+
+def _visibility(descriptions, min_area_fraction: float, min_points: int):
+    """``min_area`` (2, n_seg), ``seen`` (n, 2, n_seg) and the descriptors with fragments NaN."""
+    H = np.stack([d.descriptors for d in descriptions])
+    areas = np.stack([[d.left.areas, d.right.areas] for d in descriptions])  # (n, 2, n_seg)
+    counts = np.stack([[d.left.counts, d.right.counts] for d in descriptions])
+    min_area = np.zeros((2, H.shape[1]))
+    for c in range(2):
+        for k in range(H.shape[1]):
+            a = areas[:, c, k][areas[:, c, k] > 0]
+            if a.size:
+                min_area[c, k] = np.ceil(min_area_fraction * np.median(a))
+    seen = (areas >= min_area[None]) & (counts >= min_points) & (areas > 0)
+    return min_area, seen, np.where(seen.all(axis=1)[..., None], H, np.nan)
+
+
+def _base_end(descriptions, seen, image_size, scale):
+    """Per camera, the pixel on segment 1's outline in the most frames and its tolerance; problems."""
+    W, Hh = image_size
+    base_point, base_tol, problems = np.full((2, 2), np.nan), np.full(2, np.nan), []
+    for c in range(2):
+        points = [(d.left, d.right)[c].points[0] for i, d in enumerate(descriptions) if seen[i, c, 0]]
+        if len(points) < MIN_CHECK_FRAMES:
+            continue
+        cover = np.zeros(W * Hh, np.float32)
+        for p in points:
+            p = p.astype(np.intp)
+            cover[np.unique(p[:, 0] + W * p[:, 1])] += 1
+        cover = cv2.blur(cover.reshape(Hh, W), (5, 5))
+        y, x = np.unravel_index(int(np.argmax(cover)), cover.shape)
+        b = np.array([x, y], float)
+        d = np.array([_nearest(p, b) for p in points])
+        stays = float(np.mean(d <= ADJACENCY_PX))
+        if stays >= 0.5:
+            base_point[c] = b
+            base_tol[c] = max(2 * float(np.quantile(d, 0.9)), scale[c, 0])
+        else:
+            problems.append(
+                f"segment 1's base end does not stay put in the training frames "
+                f"({'left' if c == 0 else 'right'} camera: its outline passes the most "
+                f"frequent point in only {100 * stays:.0f} % of them)")
+    return base_point, base_tol, problems
+
+
+def _adjacency(descriptions, seen):
+    """Which consecutive segments adjoin in at least 90 % of the frames (both cameras); problems."""
+    n_seg = seen.shape[2]
+    adjacent, problems = np.zeros(max(n_seg - 1, 0), bool), []
+    for j in range(n_seg - 1):
+        fractions = []
+        for c in range(2):
+            edges = [(d.left, d.right)[c].points for i, d in enumerate(descriptions)
+                     if seen[i, c, j] and seen[i, c, j + 1]]
+            if len(edges) >= MIN_CHECK_FRAMES:
+                fractions.append(float(np.mean([_gap(e[j], e[j + 1]) <= ADJACENCY_PX for e in edges])))
+        if len(fractions) == 2:
+            adjacent[j] = min(fractions) >= 0.9
+            if min(fractions) < 0.6:
+                problems.append(f"segment {j + 2} does not adjoin segment {j + 1} in "
+                                f"{100 * (1 - min(fractions)):.0f} % of the training frames")
+    return adjacent, problems
+
+
+def _disparity_signs(descriptions, both) -> np.ndarray:
+    """Per segment, the sign of ``median x (left) - median x (right)`` all frames agree on (or 0)."""
+    sign = np.zeros(both.shape[1], int)
+    for k in range(both.shape[1]):
+        frames = np.flatnonzero(both[:, k])
+        if len(frames) < MIN_CHECK_FRAMES:
+            continue
+        dx = np.array([_median_x(descriptions[i].left.points[k]) - _median_x(descriptions[i].right.points[k])
+                       for i in frames])
+        for s in (1, -1):
+            if np.mean(s * dx > 0) >= 0.98 and np.median(np.abs(dx)) >= 2.0:
+                sign[k] = s
+    return sign
+
+
+def _row_tolerances(descriptions, both) -> np.ndarray:
+    """Per segment, the accepted top and bottom row differences between the cameras (inf: off)."""
+    row_tol = np.full((both.shape[1], 2), np.inf)
+    for k in range(both.shape[1]):
+        frames = np.flatnonzero(both[:, k])
+        if len(frames) >= MIN_CHECK_FRAMES:
+            dy = np.array([_row_extent(descriptions[i].left.points[k]) - _row_extent(descriptions[i].right.points[k])
+                           for i in frames])
+            row_tol[k] = 2 * np.quantile(np.abs(dy), 0.99, axis=0) + ROW_MARGIN_PX
+    return row_tol
+
+
+# ---------------------------------------------------------------- checking a batch
+
+def _base_finding(model, d, seen) -> tuple[bool, float | None]:
+    """Segment 1's base end in one frame: seen where the other camera had it (in either camera),
+    and the largest distance [px] from the base end where it is neither (None if none)."""
+    swapped, worst = False, None
+    for c, e in enumerate((d.left, d.right)):
+        if not (seen[c][0] and np.isfinite(model.base_point[c, 0])):
+            continue
+        dist = _nearest(e.points[0], model.base_point[c])
+        if dist <= model.base_tolerance[c]:
+            continue
+        if _nearest(e.points[0], model.base_point[1 - c]) <= model.base_tolerance[1 - c]:
+            swapped = True
+        else:
+            worst = dist if worst is None else max(worst, dist)
+    return swapped, worst
+
+
+def _structure_problems(model, descriptions) -> list[str]:
+    """The base-end, adjacency and disparity contradictions of a batch, one sentence each."""
+    base, base_swapped, joint, disparity = {}, [], {}, []
+    for i, d in enumerate(descriptions):
+        seen = [(e.areas >= model.min_area[c]) & (e.counts > 0) for c, e in enumerate((d.left, d.right))]
+        swapped, worst = _base_finding(model, d, seen)
+        if swapped:
+            base_swapped.append(i)
+        if worst is not None:
+            base[i] = worst
+        for c, e in enumerate((d.left, d.right)):
+            for j in np.flatnonzero(model.adjacent):
+                if seen[c][j] and seen[c][j + 1] and _gap(e.points[j], e.points[j + 1]) > model.gap_tolerance[c, j]:
+                    joint.setdefault(j, []).append(i)
+        checked = [k for k in np.flatnonzero(model.disparity_sign) if seen[0][k] and seen[1][k] and d.visible[k]]
+        if checked and all(model.disparity_sign[k] * (_median_x(d.left.points[k]) - _median_x(d.right.points[k])) < 0
+                           for k in checked):
+            disparity.append(i)
+    problems = []
+    if base:
+        problems.append(f"{_frames(base)}: segment 1's outline is {max(base.values()):.0f} px from "
+                        "its base end in the training frames (marker colours in another "
+                        "order, or RGB images?)")
+    if base_swapped:
+        problems.append(f"{_frames(base_swapped)}: segment 1's base end is where the other "
+                        "camera saw it in the training frames (left and right images swapped?)")
+    for j, frames in sorted(joint.items()):
+        problems.append(f"{_frames(frames)}: segment {j + 2} does not adjoin segment {j + 1} as in "
+                        "every training frame (marker colours in another order?)")
+    if disparity:
+        problems.append(f"{_frames(disparity)}: the left/right disparity of the segments has "
+                        "the opposite sign to every training frame (left and right images swapped?)")
+    return problems
+
+
+def _order_problems(order: np.ndarray) -> list[str]:
+    """The left/right order contradiction of a batch's ``order_evidence`` (at most one sentence)."""
+    evidence = order[np.isfinite(order)]
+    if evidence.size >= MIN_BATCH:  # a batch: its median (single frames are noisy)
+        if np.median(evidence) < -ORDER_MARGIN_BATCH:
+            return ["the segments' descriptors match the training ones better with left and right "
+                    f"swapped (median evidence {np.median(evidence):.2f} over {evidence.size} frames): "
+                    "left and right images swapped?"]
+        return []
+    flagged = np.flatnonzero(order < -ORDER_MARGIN_FRAME).tolist()
+    if flagged:
+        return [f"{_frames(flagged)}: the segments' descriptors match the training ones much better "
+                "with left and right swapped (left and right images swapped?)"]
+    return []
+
+
+@dataclass(frozen=True, eq=False)
+class InputModel:
+    """What the training frames of a ``StereoPipeline`` looked like, to check new frames.
+
+    Learned by ``InputModel.learn`` (see the module docstring for the checks); immutable.
+
+    Parameters
+    ----------
+    min_area : numpy.ndarray, shape (2, n_seg)
+        Smallest mask area [px] for a camera to see a segment: ``min_area_fraction`` of
+        the segment's median area in the training frames where it was seen.
+    base_point : numpy.ndarray, shape (2, 2)
+        Per camera, the pixel ``(x, y)`` on the proximal segment's outline in the most
+        training frames (its base end, which does not move); NaN if it did not stay put.
+    base_tolerance : numpy.ndarray, shape (2,)
+        Largest distance [px] from ``base_point`` to the proximal segment's edge points
+        accepted in a new frame: twice the 90th percentile in training, and at least the
+        segment's size (square root of its median area), so that an occluder over the
+        base is not mistaken for a segment in the wrong place.
+    adjacent : numpy.ndarray, shape (n_seg - 1,), bool
+        Joint ``j``: segments ``j`` and ``j + 1`` (0-based) adjoined (edge bands within
+        ``ADJACENCY_PX``) in at least 90 % of the training frames, in both cameras.
+    gap_tolerance : numpy.ndarray, shape (2, n_seg - 1)
+        Largest gap [px] between the edge points of an adjoining pair accepted in a new
+        frame (the larger segment's size; inf where ``adjacent`` is False).
+    disparity_sign : numpy.ndarray, shape (n_seg,), int
+        Sign of ``median x (left) - median x (right)`` of each segment's edge points
+        where every training frame agreed (0: no consistent sign, e.g. verged cameras).
+    references : tuple of numpy.ndarray
+        Per segment, the finite training descriptors ``(m_k, d)`` (for the left/right
+        order test and the novelty check).
+    n_frames : int
+        Training frames.
+    order_test : bool
+        The left/right order test is on (off when the training views are too alike for it).
+    reference_spread : tuple of numpy.ndarray
+        Per segment, each training descriptor's mean distance to its ``NOVELTY_NEIGHBORS``
+        nearest other training descriptors ``(m_k,)`` (the local density of the training
+        set; empty when the novelty check is off).
+    max_novelty : float or None
+        The novelty check (a local outlier factor): a new descriptor whose mean distance
+        to its ``NOVELTY_NEIGHBORS`` nearest training descriptors exceeds ``max_novelty``
+        times their own ``reference_spread`` is not trusted. None: off.
+    row_tolerance : numpy.ndarray, shape (n_seg, 2), or None
+        The stereo row check: per segment, the largest difference [px] accepted between
+        the left and the right camera's topmost and bottommost edge rows, learned as twice
+        the 99th percentile of the training frames' differences plus ``ROW_MARGIN_PX``;
+        inf (or None, stored as inf): off.
+
+    Examples
+    --------
+    >>> m = InputModel.off(2)
+    >>> m.min_area.tolist(), m.adjacent.tolist(), m.disparity_sign.tolist()
+    ([[0.0, 0.0], [0.0, 0.0]], [False], [0, 0])
+    >>> m.check([]), m.novel(np.zeros((1, 2, 8))).tolist()
+    ([], [[False, False]])
+    """
+
+    min_area: np.ndarray
+    base_point: np.ndarray
+    base_tolerance: np.ndarray
+    adjacent: np.ndarray
+    gap_tolerance: np.ndarray
+    disparity_sign: np.ndarray
+    references: tuple
+    n_frames: int
+    order_test: bool = True
+    reference_spread: tuple = ()
+    max_novelty: float | None = None
+    row_tolerance: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.row_tolerance is None:
+            object.__setattr__(self, "row_tolerance", np.full((self.n_segments, 2), np.inf))
+
+    @property
+    def n_segments(self) -> int:
+        """Number of segments (int)."""
+        return self.min_area.shape[1]
+
+    @classmethod
+    def off(cls, n_segments: int) -> InputModel:
+        """A model that checks nothing (every segment with a mask is visible).
+
+        Parameters
+        ----------
+        n_segments : int
+            Number of segments.
+
+        Returns
+        -------
+        InputModel
+            No area threshold, no structure checks.
+        """
+        n = int(n_segments)
+        return cls(np.zeros((2, n)), np.full((2, 2), np.nan), np.full(2, np.nan),
+                   np.zeros(max(n - 1, 0), bool), np.full((2, max(n - 1, 0)), np.inf), np.zeros(n, int),
+                   tuple(np.empty((0, 0)) for _ in range(n)), 0, False, (), None, np.full((n, 2), np.inf))
+
+    @classmethod
+    def learn(cls, descriptions, image_size, min_area_fraction: float = 0.2, min_points: int = 1,
+              max_novelty: float | None = None, stereo_rows: bool = True) -> tuple[InputModel, np.ndarray, list[str]]:
+        """Learn the model from the training frames' descriptions.
+
+        Parameters
+        ----------
+        descriptions : sequence of snakelab.descriptors.StereoDescription
+            One per training frame, made with ``min_area=0``.
+        image_size : tuple of int
+            ``(width, height)`` of the frames.
+        min_area_fraction : float
+            Fraction of a segment's median training area below which a mask is a
+            fragment (not visible).
+        min_points : int
+            Fewest edge points for a camera to see a segment.
+        max_novelty : float or None
+            Factor of the novelty check (``max_novelty`` above); None: no check.
+        stereo_rows : bool
+            Learn the stereo row check (``row_tolerance``); False: off.
+
+        Returns
+        -------
+        model : InputModel
+            The learned model.
+        H : numpy.ndarray, shape (n, n_seg, d)
+            The training descriptors with fragments made NaN.
+        problems : list of str
+            Contradictions found in the training frames themselves (e.g. marker
+            colours in the wrong order).
+        """
+        min_area, seen, H = _visibility(descriptions, min_area_fraction, min_points)
+        n_seg = H.shape[1]
+        scale = np.sqrt(min_area / max(min_area_fraction, 1e-3))  # a segment's size [px]: ~45 at 640 x 480
+        base_point, base_tol, problems = _base_end(descriptions, seen, image_size, scale)
+        adjacent, joint_problems = _adjacency(descriptions, seen)
+        problems += joint_problems
+        if problems:
+            problems.append("are the marker colours (segment_colors) in proximal-to-distal "
+                            "order, and the images BGR?")
+        both = seen.all(axis=1)
+        visible = np.all(np.isfinite(H), axis=-1)
+        references = tuple(H[visible[:, k], k] for k in range(n_seg))
+        gap_tol = np.maximum(scale[:, :-1], scale[:, 1:]) if n_seg > 1 else np.zeros((2, 0))
+        model = cls(min_area, base_point, base_tol, adjacent, np.where(adjacent, gap_tol, np.inf),
+                    _disparity_signs(descriptions, both), references, len(descriptions),
+                    _order_test_works(H, visible),
+                    () if max_novelty is None else tuple(_spread(r) for r in references),
+                    None if max_novelty is None else float(max_novelty),
+                    _row_tolerances(descriptions, both) if stereo_rows else np.full((n_seg, 2), np.inf))
+        return model, H, problems
+
+    def order_evidence(self, descriptions) -> np.ndarray:
+        """Evidence that each frame's left and right images are in the trained order.
+
+        Parameters
+        ----------
+        descriptions : sequence of snakelab.descriptors.StereoDescription
+            The frames.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            Per frame ``sum_k log(d_swapped / d_given)`` over its visible segments, ``d``
+            the distance to the nearest training descriptor of that segment with the
+            halves as given or swapped: positive supports the given order, negative the
+            swapped one; NaN without evidence (or when the test is off).
+        """
+        n = len(descriptions)
+        total, used = np.zeros(n), np.zeros(n, bool)
+        if n == 0:
+            return total
+        if not self.order_test:
+            return np.full(n, np.nan)
+        H = np.stack([d.descriptors for d in descriptions])
+        for k, ref in enumerate(self.references):
+            rows = np.flatnonzero(np.all(np.isfinite(H[:, k]), axis=1))
+            if len(ref) == 0 or len(rows) == 0:
+                continue
+            q = np.concatenate([H[rows, k], _swap_halves(H[rows, k])])  # given, then swapped
+            d = np.sqrt(np.maximum(_squared_distances(q, ref).min(axis=1), 0.0))
+            given, swapped = d[:len(rows)], d[len(rows):]
+            total[rows] += np.log(np.maximum(swapped, 1e-12) / np.maximum(given, 1e-12))
+            used[rows] = True
+        return np.where(used, total, np.nan)
+
+    def novel(self, H) -> np.ndarray:
+        """Which descriptors are too far from every training descriptor to be trusted.
+
+        Parameters
+        ----------
+        H : numpy.ndarray, shape (n, n_seg, d)
+            Stereo descriptors (NaN rows: not visible).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, n_seg), bool
+            True where a finite descriptor's mean distance to its ``NOVELTY_NEIGHBORS``
+            nearest training descriptors exceeds ``max_novelty`` times their mean
+            ``reference_spread`` (all False when the check is off).
+        """
+        H = np.asarray(H, dtype=float)
+        out = np.zeros(H.shape[:2], bool)
+        if self.max_novelty is None:
+            return out
+        for k, (ref, spread) in enumerate(zip(self.references, self.reference_spread, strict=True)):
+            rows = np.flatnonzero(np.all(np.isfinite(H[:, k]), axis=1))
+            if len(ref) <= NOVELTY_NEIGHBORS or len(rows) == 0:
+                continue
+            d2 = _squared_distances(H[rows, k], ref)
+            idx = np.argpartition(d2, NOVELTY_NEIGHBORS - 1, axis=1)[:, :NOVELTY_NEIGHBORS]
+            dist = np.sqrt(np.maximum(np.take_along_axis(d2, idx, axis=1), 0.0)).mean(axis=1)
+            out[rows, k] = dist > self.max_novelty * np.maximum(spread[idx].mean(axis=1), 1e-12)
+        return out
+
+    def row_mismatch(self, descriptions) -> np.ndarray:
+        """Which segments span rows in the two cameras too different to be one object.
+
+        Parameters
+        ----------
+        descriptions : sequence of snakelab.descriptors.StereoDescription
+            The frames.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, n_seg), bool
+            True where a segment with a descriptor has its topmost or bottommost edge row
+            in the left view more than ``row_tolerance`` from the right view's (all False
+            when the check is off).
+        """
+        tol = np.asarray(self.row_tolerance, float)
+        out = np.zeros((len(descriptions), len(tol)), bool)
+        if not np.isfinite(tol).any():
+            return out
+        for i, d in enumerate(descriptions):
+            for k in np.flatnonzero(d.visible & np.isfinite(tol).any(axis=1)):
+                dy = np.abs(_row_extent(d.left.points[k]) - _row_extent(d.right.points[k]))
+                out[i, k] = bool(np.any(dy > tol[k]))
+        return out
+
+    def check(self, descriptions) -> list[str]:
+        """What in these frames contradicts the training frames.
+
+        Parameters
+        ----------
+        descriptions : sequence of snakelab.descriptors.StereoDescription
+            Frames described with ``min_area=self.min_area``.
+
+        Returns
+        -------
+        list of str
+            One sentence per kind of contradiction, naming the frames (0-based indices
+            into ``descriptions``); empty if none.
+        """
+        return _structure_problems(self, descriptions) + _order_problems(self.order_evidence(descriptions))
+
+    def trusted(self, descriptions) -> np.ndarray:
+        """The descriptors of a batch, NaN where a segment is not visible, novel or fails the row check.
+
+        Parameters
+        ----------
+        descriptions : sequence of snakelab.descriptors.StereoDescription
+            Frames described with ``min_area=self.min_area`` (at least one).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, n_seg, d)
+            A copy where a check refused a segment.
+        """
+        H = np.stack([d.descriptors for d in descriptions])
+        refused = self.novel(H) | self.row_mismatch(descriptions)
+        if refused.any():
+            H = H.copy()
+            H[refused] = np.nan
+        return H
