@@ -241,6 +241,110 @@ def _folder(text: str) -> str:
     return text
 
 
+_CACHE_HELP = "cache folder (default $SNAKELAB_CACHE, else <repo>/data/cache or ~/.cache/snakelab)"
+_SCHEDULER_HELP = ("run the work on a dask.distributed cluster (tcp://host:8786) through joblib's dask "
+                   "backend instead of --jobs local processes; --cache-dir must be a folder every "
+                   "worker sees at the same path")
+_NO_PROGRESS = {"action": "store_true", "help": "no progress bars"}
+
+
+def _add_generate(sub) -> None:
+    """The ``generate`` command: a cached synthetic data set."""
+    gen = sub.add_parser("generate", help="generate (or load) a cached synthetic data set",
+                         description="Generate a synthetic stereo data set into the cache "
+                                     "(frames are re-rendered on demand, not stored).")
+    gen.add_argument("--frames", type=int, default=3483, help="number of frames (default 3483)")
+    gen.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    gen.add_argument("--workspace", choices=("standard", "wide"), default="standard",
+                     help="bending up to 45 deg (standard) or 70 deg (wide)")
+    gen.add_argument("--shapes", choices=("model", "physics"), default="model",
+                     help="constant-curvature model shapes or physics-settled shapes")
+    gen.add_argument("--background", choices=("plain", "bench"), default="plain")
+    gen.add_argument("--noise-sigma", type=float, default=0.0, help="sensor noise [grey levels]")
+    gen.add_argument("--blur-sigma", type=float, default=0.0, help="optical blur [px]")
+    gen.add_argument("--brightness", type=float, default=1.0, help="image gain")
+    gen.add_argument("--occluder", choices=("none", "random"), default="none",
+                     help="a random grey shaft in front of the robot in every frame")
+    gen.add_argument("--cache-dir", type=_folder, default=None, help=_CACHE_HELP)
+    gen.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    gen.add_argument("--scheduler", default=None, metavar="ADDRESS", help=_SCHEDULER_HELP)
+    gen.add_argument("--chunk-size", type=int, default=64, help="frames per resumable chunk")
+    gen.add_argument("--no-progress", action="store_true", help="no progress bar")
+    gen.set_defaults(handler=COMMANDS["generate"])
+
+
+def _add_reproduce(sub) -> None:
+    """The ``reproduce`` command: every study, the table "paper vs snakelab"."""
+    rep = sub.add_parser("reproduce", help="run every study of the paper and print 'paper vs snakelab'",
+                         description="Generate (or load) the standard benchmark, run the paper's "
+                                     "experiments and the ones beyond it, print the side-by-side table "
+                                     "and write figures and summary.md/summary.json to --out.")
+    rep.add_argument("--quick", action="store_true",
+                     help="a small smoke run of the same code (600 frames, one permutation)")
+    rep.add_argument("--seed", type=int, default=0, help="seed of the benchmark and the splits (default 0)")
+    rep.add_argument("--out", type=_folder, default="results", help="output folder (default results/)")
+    rep.add_argument("--cache-dir", type=_folder, default=None, help=_CACHE_HELP)
+    rep.add_argument("--jobs", type=int, default=2,
+                     help="local worker processes for the data and the studies' units (default 2)")
+    rep.add_argument("--scheduler", default=None, metavar="ADDRESS", help=_SCHEDULER_HELP)
+    rep.add_argument("--no-progress", **_NO_PROGRESS)
+    rep.set_defaults(handler=COMMANDS["reproduce"])
+
+
+def _add_model_commands(sub) -> None:
+    """The own-robot commands on a saved model: ``fit``, ``predict`` and ``evaluate``."""
+    fit = sub.add_parser("fit", help="fit a pipeline on your labelled stereo images and save it",
+                         description="Fit a StereoPipeline on the pairs and angles of a labels CSV "
+                                     "(left,right,seg1_alpha,... in degrees, or seg1_theta,seg1_delta,...) "
+                                     "and save it as OUT.skops.")
+    fit.add_argument("labels", help="labels CSV (image paths relative to it)")
+    fit.add_argument("--model", required=True, help="where to save the model (OUT or OUT.skops)")
+    fit.add_argument("--colors", help='marker colours "B,G,R;B,G,R;..." (BGR 0..255, proximal first)')
+    fit.add_argument("--pick-colors", action="store_true",
+                     help="propose the marker colours from the first frame's K-means clusters")
+    fit.add_argument("--preview", help="where --pick-colors writes its preview PNG (default OUT-colors.png)")
+    fit.add_argument("--no-progress", **_NO_PROGRESS)
+    fit.set_defaults(handler=COMMANDS["fit"])
+
+    pred = sub.add_parser("predict", help="estimate the angles of stereo pairs with a saved model",
+                          description="Estimate every segment's ZYX Euler angles and write them as a "
+                                      "CSV in the labels' layout (degrees; empty cells: not visible).")
+    pred.add_argument("--model", required=True, help="a model saved by fit (M or M.skops)")
+    pred.add_argument("--labels", help="a CSV with columns left,right (paths relative to it)")
+    pred.add_argument("--left", help="folder of left images (matched to --right by sorted file name)")
+    pred.add_argument("--right", help="folder of right images")
+    pred.add_argument("--out", required=True, help="the CSV to write")
+    pred.add_argument("--resize", action="store_true", help="resample images of another size to the model's")
+    pred.add_argument("--no-progress", **_NO_PROGRESS)
+    pred.set_defaults(handler=COMMANDS["predict"])
+
+    ev = sub.add_parser("evaluate", help="print a saved model's errors on a labels CSV",
+                        description="Estimate the angles of a labels CSV's pairs and print the median "
+                                    "errors (all segments, per axis, per segment, geodesic) in degrees.")
+    ev.add_argument("labels", help="labels CSV")
+    ev.add_argument("--model", required=True, help="a model saved by fit (M or M.skops)")
+    ev.add_argument("--resize", action="store_true", help="resample images of another size to the model's")
+    ev.add_argument("--no-progress", **_NO_PROGRESS)
+    ev.set_defaults(handler=COMMANDS["evaluate"])
+
+
+def _add_export(sub) -> None:
+    """The ``export`` command: a synthetic set in the layout the own-robot commands read."""
+    ex = sub.add_parser("export", help="write a synthetic stereo set as images and a labels CSV",
+                        description="Write frames of the standard benchmark (bench top, sensor noise) as "
+                                    "DIR/left/*.png, DIR/right/*.png and DIR/labels.csv, the layout "
+                                    "fit, predict and evaluate read.")
+    ex.add_argument("--frames", type=int, required=True, help="number of frames")
+    ex.add_argument("--out", type=_folder, required=True, help="a new (or empty) folder")
+    ex.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    ex.add_argument("--workspace", choices=("standard", "wide"), default="standard")
+    ex.add_argument("--format", choices=("png", "jpg"), default="png", help="image format (default png)")
+    ex.add_argument("--cache-dir", type=_folder, default=None, help=_CACHE_HELP)
+    ex.add_argument("--jobs", type=int, default=1, help="worker processes for the configurations (default 1)")
+    ex.add_argument("--no-progress", **_NO_PROGRESS)
+    ex.set_defaults(handler=COMMANDS["export"])
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser, with one subparser per command of ``COMMANDS``.
 
@@ -259,96 +363,8 @@ def build_parser() -> argparse.ArgumentParser:
         "Learning-based configuration estimation of a multi-segment continuum robot "
         "(Reiter et al., BioRob 2012) on synthetic stereo views."))
     sub = parser.add_subparsers(dest="command", required=True, metavar="command")
-    cache_help = "cache folder (default $SNAKELAB_CACHE, else <repo>/data/cache or ~/.cache/snakelab)"
-    scheduler_help = ("run the work on a dask.distributed cluster (tcp://host:8786) through joblib's dask "
-                      "backend instead of --jobs local processes; --cache-dir must be a folder every "
-                      "worker sees at the same path")
-
-    gen = sub.add_parser("generate", help="generate (or load) a cached synthetic data set",
-                         description="Generate a synthetic stereo data set into the cache "
-                                     "(frames are re-rendered on demand, not stored).")
-    gen.add_argument("--frames", type=int, default=3483, help="number of frames (default 3483)")
-    gen.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    gen.add_argument("--workspace", choices=("standard", "wide"), default="standard",
-                     help="bending up to 45 deg (standard) or 70 deg (wide)")
-    gen.add_argument("--shapes", choices=("model", "physics"), default="model",
-                     help="constant-curvature model shapes or physics-settled shapes")
-    gen.add_argument("--background", choices=("plain", "bench"), default="plain")
-    gen.add_argument("--noise-sigma", type=float, default=0.0, help="sensor noise [grey levels]")
-    gen.add_argument("--blur-sigma", type=float, default=0.0, help="optical blur [px]")
-    gen.add_argument("--brightness", type=float, default=1.0, help="image gain")
-    gen.add_argument("--occluder", choices=("none", "random"), default="none",
-                     help="a random grey shaft in front of the robot in every frame")
-    gen.add_argument("--cache-dir", type=_folder, default=None, help=cache_help)
-    gen.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
-    gen.add_argument("--scheduler", default=None, metavar="ADDRESS", help=scheduler_help)
-    gen.add_argument("--chunk-size", type=int, default=64, help="frames per resumable chunk")
-    gen.add_argument("--no-progress", action="store_true", help="no progress bar")
-    gen.set_defaults(handler=COMMANDS["generate"])
-
-    rep = sub.add_parser("reproduce", help="run every study of the paper and print 'paper vs snakelab'",
-                         description="Generate (or load) the standard benchmark, run the paper's "
-                                     "experiments and the ones beyond it, print the side-by-side table "
-                                     "and write figures and summary.md/summary.json to --out.")
-    rep.add_argument("--quick", action="store_true",
-                     help="a small smoke run of the same code (600 frames, one permutation)")
-    rep.add_argument("--seed", type=int, default=0, help="seed of the benchmark and the splits (default 0)")
-    rep.add_argument("--out", type=_folder, default="results", help="output folder (default results/)")
-    rep.add_argument("--cache-dir", type=_folder, default=None, help=cache_help)
-    rep.add_argument("--jobs", type=int, default=2,
-                     help="local worker processes for the data and the studies' units (default 2)")
-    rep.add_argument("--scheduler", default=None, metavar="ADDRESS", help=scheduler_help)
-    rep.add_argument("--no-progress", action="store_true", help="no progress bars")
-    rep.set_defaults(handler=COMMANDS["reproduce"])
-
-    no_progress = {"action": "store_true", "help": "no progress bars"}
-    fit = sub.add_parser("fit", help="fit a pipeline on your labelled stereo images and save it",
-                         description="Fit a StereoPipeline on the pairs and angles of a labels CSV "
-                                     "(left,right,seg1_alpha,... in degrees, or seg1_theta,seg1_delta,...) "
-                                     "and save it as OUT.skops.")
-    fit.add_argument("labels", help="labels CSV (image paths relative to it)")
-    fit.add_argument("--model", required=True, help="where to save the model (OUT or OUT.skops)")
-    fit.add_argument("--colors", help='marker colours "B,G,R;B,G,R;..." (BGR 0..255, proximal first)')
-    fit.add_argument("--pick-colors", action="store_true",
-                     help="propose the marker colours from the first frame's K-means clusters")
-    fit.add_argument("--preview", help="where --pick-colors writes its preview PNG (default OUT-colors.png)")
-    fit.add_argument("--no-progress", **no_progress)
-    fit.set_defaults(handler=COMMANDS["fit"])
-
-    pred = sub.add_parser("predict", help="estimate the angles of stereo pairs with a saved model",
-                          description="Estimate every segment's ZYX Euler angles and write them as a "
-                                      "CSV in the labels' layout (degrees; empty cells: not visible).")
-    pred.add_argument("--model", required=True, help="a model saved by fit (M or M.skops)")
-    pred.add_argument("--labels", help="a CSV with columns left,right (paths relative to it)")
-    pred.add_argument("--left", help="folder of left images (matched to --right by sorted file name)")
-    pred.add_argument("--right", help="folder of right images")
-    pred.add_argument("--out", required=True, help="the CSV to write")
-    pred.add_argument("--resize", action="store_true", help="resample images of another size to the model's")
-    pred.add_argument("--no-progress", **no_progress)
-    pred.set_defaults(handler=COMMANDS["predict"])
-
-    ev = sub.add_parser("evaluate", help="print a saved model's errors on a labels CSV",
-                        description="Estimate the angles of a labels CSV's pairs and print the median "
-                                    "errors (all segments, per axis, per segment, geodesic) in degrees.")
-    ev.add_argument("labels", help="labels CSV")
-    ev.add_argument("--model", required=True, help="a model saved by fit (M or M.skops)")
-    ev.add_argument("--resize", action="store_true", help="resample images of another size to the model's")
-    ev.add_argument("--no-progress", **no_progress)
-    ev.set_defaults(handler=COMMANDS["evaluate"])
-
-    ex = sub.add_parser("export", help="write a synthetic stereo set as images and a labels CSV",
-                        description="Write frames of the standard benchmark (bench top, sensor noise) as "
-                                    "DIR/left/*.png, DIR/right/*.png and DIR/labels.csv, the layout "
-                                    "fit, predict and evaluate read.")
-    ex.add_argument("--frames", type=int, required=True, help="number of frames")
-    ex.add_argument("--out", type=_folder, required=True, help="a new (or empty) folder")
-    ex.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    ex.add_argument("--workspace", choices=("standard", "wide"), default="standard")
-    ex.add_argument("--format", choices=("png", "jpg"), default="png", help="image format (default png)")
-    ex.add_argument("--cache-dir", type=_folder, default=None, help=cache_help)
-    ex.add_argument("--jobs", type=int, default=1, help="worker processes for the configurations (default 1)")
-    ex.add_argument("--no-progress", **no_progress)
-    ex.set_defaults(handler=COMMANDS["export"])
+    for add in (_add_generate, _add_reproduce, _add_model_commands, _add_export):
+        add(sub)
     return parser
 
 
