@@ -51,7 +51,7 @@ from types import MappingProxyType
 import cv2
 import numpy as np
 from sklearn.base import BaseEstimator, clone
-from sklearn.utils.validation import check_is_fitted, has_fit_parameter
+from sklearn.utils.validation import check_is_fitted
 from tqdm.auto import tqdm
 
 from . import persistence
@@ -311,15 +311,22 @@ def _geometry(descriptions, H) -> np.ndarray:
     return G
 
 
+def _geometry_kwargs(estimator, method: str, descriptions, H) -> dict:
+    """``{"geometry": ...}`` if the estimator's ``method`` (``"fit"`` or ``"predict"``) takes
+    ``geometry=``, else ``{}``: the protocol by which the segments' image position reaches an
+    estimator that uses it."""
+    try:
+        takes = "geometry" in inspect.signature(getattr(estimator, method)).parameters
+    except (TypeError, ValueError):
+        takes = False
+    return {"geometry": _geometry(descriptions, H)} if takes else {}
+
+
 def _estimates(estimator, H, descriptions) -> np.ndarray:
-    """The estimator's angles of trusted descriptors, with their geometry if its ``predict`` takes it."""
+    """The estimator's angles of trusted descriptors (``_geometry_kwargs`` for their geometry)."""
     if len(H) == 0:
         return np.empty(H.shape[:2] + (3,))
-    try:
-        geometry = "geometry" in inspect.signature(estimator.predict).parameters
-    except (TypeError, ValueError):
-        geometry = False
-    return estimator.predict(H, **({"geometry": _geometry(descriptions, H)} if geometry else {}))
+    return estimator.predict(H, **_geometry_kwargs(estimator, "predict", descriptions, H))
 
 
 def _check_tracker(tracker, candidates, n_segments: int) -> None:
@@ -344,99 +351,151 @@ def _probe_pair(image_size, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(pair[0]), np.ascontiguousarray(pair[1])
 
 
+def _fitted_parts(pipe, lefts, rights, E) -> dict:
+    """Every learned attribute of ``pipe.fit`` on checked training data, ``pipe`` left untouched."""
+    n_seg = E.shape[1]
+    fit_frame = _check_fit_frame(pipe.fit_frame, len(E))
+    params = pipe.get_params(deep=False)
+    settings = _checked(params)
+    options = _descriptor_options(pipe.descriptor, pipe.descriptor_options)
+    est = _new_estimator(pipe.estimator, pipe.method)
+    first = check_image(lefts[fit_frame], "lefts[fit_frame]")
+    image_size = (first.shape[1], first.shape[0])
+    prep = _fitted_preprocess(pipe.preprocess, lefts, rights)
+    if prep is not None:
+        first = prep.transform(first, check_image(rights[fit_frame], "rights[fit_frame]"))[0]
+    seg = _fit_segmenter(_new_segmenter(params, n_seg), first, n_seg, settings["on_suspicious_input"])
+    frame_size = (first.shape[1], first.shape[0])
+    roi = _region(pipe.roi, lefts, rights, seg, prep, frame_size, settings["roi_margin"], settings["progress"])
+    stage = _Describe(seg, prep, image_size, roi, 0, pipe.descriptor, options)
+    model, H, descs = _learn_checks(stage, lefts, rights, settings, frame_size, "in the training frames")
+    est.fit(H, E, **_geometry_kwargs(est, "fit", descs, H))
+    return {"preprocess_": prep, "segmenter_": seg, "descriptor_options_": options, "input_model_": model,
+            "estimator_": est, "n_segments_": n_seg, "image_size_": image_size,
+            "roi_": (0, 0) + frame_size if roi is None else roi, "n_train_frames_": len(E),
+            "n_invisible_train_": int(np.sum(~np.all(np.isfinite(H), axis=-1)))}
+
+
+def _assemble(pipe, segmenter, estimator, lefts, rights):
+    """``pipe`` (a ``StereoPipeline`` of ``from_fitted``'s parameters) made ready from fitted parts."""
+    if not (callable(getattr(segmenter, "segment_edges", None)) and hasattr(segmenter, "n_segments_")):
+        raise TypeError("segmenter must be a fitted segmenter (e.g. snakelab.segmentation.ColorSegmenter), "
+                        f"got {type(segmenter).__name__}")
+    if not getattr(estimator, "takes_frames", False):
+        raise TypeError("estimator must be a fitted estimator that takes frames (snakelab's estimators, "
+                        f"estimation.PooledRegressor), got {type(estimator).__name__}")
+    check_is_fitted(estimator, "n_features_in_")
+    settings = _checked(pipe.get_params(deep=False))
+    options = _descriptor_options(pipe.descriptor, pipe.descriptor_options)
+    length = get_descriptor(pipe.descriptor).length(options)
+    if estimator.n_features_in_ != length:
+        raise ValueError(f"the estimator expects {estimator.n_features_in_} features, the {pipe.descriptor!r} "
+                         f"descriptor gives {length}")
+    size = tuple(segmenter.image_size_)
+    box = None if pipe.roi is None else check_pixel_box(pipe.roi, size, "roi", accepted="None or ")
+    model = InputModel.off(segmenter.n_segments_)
+    if lefts is not None or rights is not None:
+        if lefts is None or rights is None:
+            raise TypeError("give both lefts and rights (training images), or neither")
+        stage = _Describe(segmenter, None, size, box, 0, pipe.descriptor, options)
+        model = _learn_checks(stage, lefts, rights, {**settings, "progress": False}, size,
+                              "in the training images")[0]
+    pipe.preprocess_, pipe.segmenter_, pipe.descriptor_options_ = None, segmenter, options
+    pipe.input_model_, pipe.estimator_, pipe.n_segments_ = model, estimator, segmenter.n_segments_
+    pipe.image_size_, pipe.roi_ = size, (0, 0) + size if box is None else box
+    return pipe
+
+
+def _probe(pipe, seed: int = 0) -> np.ndarray:
+    """Outputs of every part of a fitted pipeline on fixed inputs, for the check of a load.
+
+    A fixed pair of colour blocks (``_probe_pair``) through the one path (its raw and
+    trusted descriptors and their estimates), and the estimates of up to four frames
+    made of the input model's training descriptors.
+    """
+    left, right = _probe_pair(pipe.image_size_, seed)
+    H, _, descs = pipe._run([left], [right], False)
+    raw = descs[0].descriptors[None]
+    refs = pipe.input_model_.references
+    n = min([len(r) for r in refs] + [4])
+    parts = [raw, H, _estimates(pipe.estimator_, raw, descs)]
+    if n > 0:
+        frames = np.stack([r[:n] for r in refs], axis=1)
+        parts.append(_estimates(pipe.estimator_, frames, descs * n))
+    return np.concatenate([np.ravel(p) for p in parts])
+
+
 class StereoPipeline(BaseEstimator):
     """Stereo images -> per-segment ZYX Euler angles (the paper's whole method), composed of parts.
 
-    A scikit-learn-style estimator: the constructor stores its arguments untouched,
-    ``fit`` checks them, does all the work and returns ``self``, learned state ends in ``_``;
-    a ``fit`` that raises leaves the previously fitted pipeline exactly as it was.
+    A scikit-learn-style estimator: the constructor stores its arguments untouched, ``fit``
+    checks them and returns ``self``; a ``fit`` that raises leaves the pipeline as it was.
 
     Parameters
     ----------
-    segment_colors : array_like, shape (n_seg, 3), or None
-        Marker colour of each segment (BGR, proximal first); None uses the robot's
-        default colours (``snakelab.robot.DEFAULT_COLORS_BGR``) for as many segments as
-        ``E`` has.
-    n_clusters : int or None
-        K-means clusters of the segmenter (None: its default, ``n_seg + 2``).
+    segment_colors, n_clusters : array_like or None, int or None
+        The segmenter's marker colours and K-means clusters, as for
+        ``segmentation.make_segmenter`` (None: the robot's colours for as many segments
+        as ``E`` has; ``n_seg + 2`` clusters).
     segmenter_options : dict or None
-        Further ``ColorSegmenter`` arguments (``morphology``, ``max_color_distance``,
-        ``n_init``, ``random_state``, ``segment_clusters`` for the paper's manual choice...),
-        laid over ``ROBUST_SEGMENTATION`` (``dict(PAPER_SEGMENTATION)``: the paper's
-        whole-frame labelling).
+        Further ``ColorSegmenter`` arguments, laid over ``ROBUST_SEGMENTATION``
+        (``dict(PAPER_SEGMENTATION)``: the paper's whole-frame labelling).
     segmenter : segmenter or None
         Instead of the three above: an unfitted segmenter to clone and fit on frame
         ``fit_frame`` (``fit(image)``, ``segment_edges(image, region)`` returning
-        ``segmentation.SegmentEdges``, ``masks(image)``, ``n_segments_``), e.g. a
-        ``ColorSegmenter`` of your own settings.
+        ``segmentation.SegmentEdges``, ``masks(image)``, ``n_segments_``).
     descriptor : str
         A registered descriptor (``descriptors.descriptor_names()``): ``"radial"`` (the
         paper's radial histogram), ``"hog"``, or one of your own.
     descriptor_options : dict or None
-        Its options (radial: ``n_bins``, ``sigma``, ``normalize``, ``subbin``, ``min_points``,
-        ``descriptors.check_radial_options``), checked by the descriptor; None: its defaults.
+        Its options, checked by the descriptor (radial: ``descriptors.check_radial_options``);
+        None: its defaults.
     preprocess : object or None
-        A step applied to every image pair before segmentation (``snakelab.preprocess``:
-        ``transform(left, right)``, and ``fit(lefts, rights)`` if it learns), e.g.
-        ``preprocess.StereoUndistort``; cloned and fitted on the training pairs.
+        A step applied to every image pair before segmentation (``snakelab.preprocess``),
+        cloned and fitted on the training pairs.
     estimator : scikit-learn regressor or None
         The estimator to clone and fit: one that takes frames (snakelab's), or any other
-        regressor, pooled over segments (``estimation.as_frame_regressor``). None: the one
-        ``method`` names.
+        regressor, pooled over segments (``estimation.as_frame_regressor``). None: the
+        registered one ``method`` names (``estimation.estimator_names()``: ``"cascade"``,
+        the default, or ``"paper"``).
     method : str
-        Without ``estimator``: a registered estimator (``estimation.estimator_names()``):
-        ``"cascade"`` (default: the PCA level and context weights cross-validated on the
-        training frames, fed the segments' image geometry) or ``"paper"``.
+        See ``estimator``.
     min_area_fraction : float
-        In ``[0, 1]``: a segment whose mask covers less than this fraction of its median
-        area in the training frames (in either camera) is not visible (NaN row), in
-        training and at predict time: a fragment such as an anti-aliased rim gives no
-        estimate rather than a wrong one.
+        In ``[0, 1]``: the visibility check (``snakelab.input_checks``), in training and
+        at predict time.
     max_novelty : float or None
-        The novelty check (``InputModel.max_novelty``), in ``(0, 1000]``: a segment's
-        descriptor farther from the training descriptors than this factor times their
-        own neighbour distances is NaN, not estimated. None: off.
+        In ``(0, 1000]``: the novelty check's factor (``InputModel.max_novelty``); None: off.
     stereo_check : bool
-        The stereo row check (``InputModel.row_tolerance``): a segment whose top or bottom
-        edge row differs between the cameras more than in training is NaN (a distractor
-        merged into its mask in one view). False: off.
+        The stereo row check (``InputModel.row_tolerance``); False: off.
     on_suspicious_input : {"warn", "raise", "ignore"}
-        When a frame contradicts the training frames (``snakelab.input_checks``):
-        ``SuspiciousInputWarning``, ``ValueError``, or nothing.
+        When a frame contradicts the training frames: ``SuspiciousInputWarning``,
+        ``ValueError``, or nothing.
     fit_frame : int
         Index of the training frame the segmenter is fitted on (default the first).
     roi : None, "auto" or sequence of 4 int
-        Image region ``(x0, y0, x1, y1)`` to process, the same in both cameras, in pixels
-        (half-open). None (default): the whole image. "auto": the bounding box of every
-        pixel labelled as a segment in the training images, grown by ``roi_margin``;
-        anything of the robot outside it is not seen at predict time.
+        The region ``(x0, y0, x1, y1)`` to process in both cameras (module docstring).
+        None: the whole image. "auto": the bounding box of every pixel labelled as a
+        segment in the training images, grown by ``roi_margin`` (in ``[0, 10000]``).
     roi_margin : int
-        Pixels added on every side of the "auto" region, in ``[0, 10000]``.
+        See ``roi``.
     progress : bool
-        Show a tqdm bar while describing the training frames.
+        Show tqdm bars (the default of every method's ``progress``).
 
     Attributes
     ----------
-    preprocess_ : object or None
-        The fitted preprocessing step.
-    segmenter_ : segmenter
-        Fitted on frame ``fit_frame`` (after preprocessing).
+    preprocess_, segmenter_, input_model_, estimator_ : object
+        The fitted parts (the segmenter on frame ``fit_frame``, after preprocessing; the
+        estimator on every trusted training segment).
     descriptor_options_ : dict
         The descriptor's options, checked and completed.
-    input_model_ : InputModel
-        What the training frames looked like (visibility, chain, left/right, novelty, rows).
-    estimator_ : estimator
-        Fitted on every trusted training segment (frame protocol).
     n_segments_ : int
         Segments.
     image_size_ : tuple of int
         ``(W, H)`` of the input frames.
     roi_ : tuple of int
         ``(x0, y0, x1, y1)``, the whole (preprocessed) frame when ``roi`` is None.
-    n_train_frames_ : int
-        Training frames.
-    n_invisible_train_ : int
-        Training segment samples without a descriptor (not visible), skipped.
+    n_train_frames_, n_invisible_train_ : int
+        Training frames, and training segment samples not visible (skipped).
 
     Examples
     --------
@@ -478,17 +537,13 @@ class StereoPipeline(BaseEstimator):
 
     # ------------------------------------------------------------------ fitting
     def fit(self, lefts, rights, E):
-        """Fit the preprocessing, the segmenter, the input checks and the estimator.
-
-        The preprocessing step is fitted on the training pairs, the segmenter on frame
-        ``fit_frame``, every training pair is described, the input model is learned, and
-        the estimator is fitted on every trusted segment. Nothing is stored until the last
-        step has succeeded.
+        """Fit the preprocessing (on the training pairs), the segmenter (on frame ``fit_frame``),
+        the input checks and the estimator (on every trusted segment), in that order.
 
         Parameters
         ----------
         lefts, rights : sequence of numpy.ndarray or numpy.ndarray, shape (n, H, W, 3)
-            uint8 BGR images.
+            uint8 BGR images, one pair per frame; every later call takes pairs of this size.
         E : array_like, shape (n_frames, n_seg, 3)
             ZYX Euler angles [rad] of the end disks.
 
@@ -500,38 +555,13 @@ class StereoPipeline(BaseEstimator):
         Raises
         ------
         TypeError, ValueError
-            On bad parameters or input (and, with ``on_suspicious_input="raise"``,
-            training frames that contradict themselves).
-
-        Warns
-        -----
-        SuspiciousInputWarning
-            If the training frames look wrong (RGB order, marker colours out of order).
+            On bad parameters or input (or, with ``on_suspicious_input="raise"``, training
+            frames that contradict themselves: RGB order, marker colours out of order; else
+            a ``SuspiciousInputWarning``).
         """
-        lefts, rights, E = _training_set(lefts, rights, E)
-        n_seg = E.shape[1]
-        fit_frame = _check_fit_frame(self.fit_frame, len(E))
-        params = self.get_params(deep=False)
-        settings = _checked(params)
-        options = _descriptor_options(self.descriptor, self.descriptor_options)
-        est = _new_estimator(self.estimator, self.method)
-        first = check_image(lefts[fit_frame], "lefts[fit_frame]")
-        image_size = (first.shape[1], first.shape[0])
-        prep = _fitted_preprocess(self.preprocess, lefts, rights)
-        if prep is not None:
-            first = prep.transform(first, check_image(rights[fit_frame], "rights[fit_frame]"))[0]
-        seg = _fit_segmenter(_new_segmenter(params, n_seg), first, n_seg, settings["on_suspicious_input"])
-        frame_size = (first.shape[1], first.shape[0])
-        roi = _region(self.roi, lefts, rights, seg, prep, frame_size, settings["roi_margin"], settings["progress"])
-        stage = _Describe(seg, prep, image_size, roi, 0, self.descriptor, options)
-        model, H, descs = _learn_checks(stage, lefts, rights, settings, frame_size, "in the training frames")
-        est.fit(H, E, **({"geometry": _geometry(descs, H)} if has_fit_parameter(est, "geometry") else {}))
-        # every learned attribute is set together, after the last step that can raise
-        self.preprocess_, self.segmenter_, self.descriptor_options_ = prep, seg, options
-        self.input_model_, self.estimator_, self.n_segments_ = model, est, n_seg
-        self.image_size_, self.roi_ = image_size, (0, 0) + frame_size if roi is None else roi
-        self.n_train_frames_ = len(E)
-        self.n_invisible_train_ = int(np.sum(~np.all(np.isfinite(H), axis=-1)))
+        fitted = _fitted_parts(self, *_training_set(lefts, rights, E))
+        for name, value in fitted.items():  # set together, after the last step that can raise
+            setattr(self, name, value)
         return self
 
     @classmethod
@@ -542,9 +572,8 @@ class StereoPipeline(BaseEstimator):
 
         For estimators trained on cached descriptors (``snakelab.features``): pass the
         segmenter that made them (``features.fit_segmenter(dataset)``) and the same
-        descriptor and options. The input checks need training images: give some
-        (``lefts``, ``rights``, e.g. a few dozen training frames); without them every
-        segment with a mask counts as visible and nothing is checked.
+        descriptor and options. The input checks are learned from training images
+        (``lefts``, ``rights``: a few dozen frames); without them nothing is checked.
 
         Parameters
         ----------
@@ -558,8 +587,7 @@ class StereoPipeline(BaseEstimator):
         lefts, rights : sequence of numpy.ndarray or None
             Training images to learn the input model from.
         descriptor, descriptor_options, min_area_fraction, max_novelty, stereo_check, on_suspicious_input
-            As for ``StereoPipeline`` (the last four are unused without training images
-            but ``on_suspicious_input``).
+            As for ``StereoPipeline`` (the checks' settings matter only with training images).
 
         Returns
         -------
@@ -568,48 +596,21 @@ class StereoPipeline(BaseEstimator):
 
         Raises
         ------
-        TypeError
-            On an unfitted segmenter, a wrong estimator or unknown options.
-        ValueError
-            If the estimator's feature count does not match the descriptor's length or the
-            region does not fit the images.
+        TypeError, ValueError
+            On an unfitted segmenter or estimator, unknown options, an estimator for another
+            descriptor length, or a region outside the images.
         """
-        if not (callable(getattr(segmenter, "segment_edges", None)) and hasattr(segmenter, "n_segments_")):
-            raise TypeError("segmenter must be a fitted segmenter (e.g. snakelab.segmentation.ColorSegmenter), "
-                            f"got {type(segmenter).__name__}")
-        if not getattr(estimator, "takes_frames", False):
-            raise TypeError("estimator must be a fitted estimator that takes frames (snakelab's estimators, "
-                            f"estimation.PooledRegressor), got {type(estimator).__name__}")
-        check_is_fitted(estimator, "n_features_in_")
         pipe = cls(segmenter=segmenter, estimator=estimator, roi=roi, descriptor=descriptor,
                    descriptor_options=descriptor_options, min_area_fraction=min_area_fraction,
                    max_novelty=max_novelty, stereo_check=stereo_check, on_suspicious_input=on_suspicious_input)
-        settings = _checked(pipe.get_params(deep=False))
-        options = _descriptor_options(descriptor, descriptor_options)
-        length = get_descriptor(descriptor).length(options)
-        if estimator.n_features_in_ != length:
-            raise ValueError(f"the estimator expects {estimator.n_features_in_} features, the {descriptor!r} "
-                             f"descriptor gives {length}")
-        size = tuple(segmenter.image_size_)
-        box = None if roi is None else check_pixel_box(roi, size, "roi", accepted="None or ")
-        model, stage = InputModel.off(segmenter.n_segments_), _Describe(segmenter, None, size, box, 0, descriptor,
-                                                                          options)
-        if lefts is not None or rights is not None:
-            if lefts is None or rights is None:
-                raise TypeError("give both lefts and rights (training images), or neither")
-            model = _learn_checks(stage, lefts, rights, {**settings, "progress": False}, size,
-                                  "in the training images")[0]
-        pipe.preprocess_, pipe.segmenter_, pipe.descriptor_options_ = None, segmenter, options
-        pipe.input_model_, pipe.estimator_, pipe.n_segments_ = model, estimator, segmenter.n_segments_
-        pipe.image_size_, pipe.roi_ = size, (0, 0) + size if box is None else box
-        return pipe
+        return _assemble(pipe, segmenter, estimator, lefts, rights)
 
     # ------------------------------------------------------------------ the one path
-    def _run(self, lefts, rights, progress=None, check=None) -> tuple[np.ndarray, list]:
-        """Preprocess, describe and check a batch: its trusted descriptors and their descriptions.
+    def _run(self, lefts, rights, progress=None, check=None, estimate=False) -> tuple[np.ndarray, object, list]:
+        """The one path: preprocess, describe, check, and (``estimate``) estimate a batch.
 
-        ``check``: None (no report), ``"pair"`` (one pair, reported without frame numbers)
-        or ``"batch"``; suspicious input is reported as ``on_suspicious_input`` says.
+        ``check``: None (no report), ``"pair"`` or ``"batch"``. Returns the trusted descriptors,
+        the angles (None without ``estimate``) and the ``StereoDescription`` of every pair.
         """
         check_is_fitted(self, "input_model_")
         whole = tuple(self.roi_) == (0, 0) + tuple(getattr(self.segmenter_, "image_size_", ()))
@@ -618,7 +619,8 @@ class StereoPipeline(BaseEstimator):
         descs = stage.pairs(lefts, rights, self.progress if progress is None else progress)
         if not descs:
             length = get_descriptor(self.descriptor).length(self.descriptor_options_)
-            return np.empty((0, self.n_segments_, length)), descs
+            H = np.empty((0, self.n_segments_, length))
+            return H, np.empty((0, self.n_segments_, 3)) if estimate else None, descs
         if check is not None:
             action = _on_suspicious(self.on_suspicious_input)
             if action != "ignore":
@@ -627,217 +629,147 @@ class StereoPipeline(BaseEstimator):
                     problems = [p.replace("frame(s) [0]: ", "") for p in problems]
                 _report(problems, "in this stereo pair" if check == "pair" else f"in {len(descs)} stereo pairs",
                         action)
-        return self.input_model_.trusted(descs), descs
+        H = self.input_model_.trusted(descs)
+        return H, _estimates(self.estimator_, H, descs) if estimate else None, descs
 
     def descriptors(self, left, right) -> np.ndarray:
-        """Stereo descriptors of one pair, as the estimator sees them.
+        """Stereo descriptors of one pair, as the estimator sees them (NaN rows: not visible or not trusted).
 
         Parameters
         ----------
         left, right : numpy.ndarray, shape (H, W, 3), uint8
-            BGR images of the fitted size.
+            BGR images of the fitted size (``image_size_``); bad images are a ``TypeError``
+            or ``ValueError``, a call before ``fit`` a ``NotFittedError``.
 
         Returns
         -------
         numpy.ndarray, shape (n_seg, d)
-            NaN rows: not visible or not trusted.
-
-        Raises
-        ------
-        sklearn.exceptions.NotFittedError
-            Before ``fit``.
-        TypeError, ValueError
-            On bad images.
         """
         return self._run([left], [right], False)[0][0]
 
     def descriptors_many(self, lefts, rights, progress=None) -> np.ndarray:
-        """Stereo descriptors of a batch of pairs, as the estimator sees them.
+        """``descriptors`` of a batch: ``(n, n_seg, d)``.
 
         Parameters
         ----------
         lefts, rights : sequence of numpy.ndarray or numpy.ndarray, shape (n, H, W, 3)
-            uint8 BGR images of the fitted size.
+            Stereo pairs of the fitted size, as for ``fit``.
         progress : bool or None
             tqdm bar (None: the ``progress`` parameter).
 
         Returns
         -------
         numpy.ndarray, shape (n, n_seg, d)
-            NaN rows: not visible or not trusted.
-
-        Raises
-        ------
-        sklearn.exceptions.NotFittedError
-            Before ``fit``.
-        TypeError, ValueError
-            On bad images or unequal counts.
         """
         return self._run(lefts, rights, progress)[0]
 
     def predict(self, left, right) -> np.ndarray:
-        """ZYX Euler angles of every segment in one stereo pair.
+        """ZYX Euler angles [rad] of every segment in one stereo pair, ``(n_seg, 3)``.
 
         Parameters
         ----------
         left, right : numpy.ndarray, shape (H, W, 3), uint8
-            BGR images of the fitted size.
+            As for ``descriptors``.
 
         Returns
         -------
         numpy.ndarray, shape (n_seg, 3)
-            Angles [rad]; NaN rows: not visible or not trusted.
-
-        Raises
-        ------
-        sklearn.exceptions.NotFittedError
-            Before ``fit``.
-        TypeError, ValueError
-            On bad images (or, with ``on_suspicious_input="raise"``, a suspicious pair).
-
-        Warns
-        -----
-        SuspiciousInputWarning
-            If the pair contradicts the training frames (``snakelab.input_checks``).
+            NaN rows: not visible or not trusted. A pair that contradicts the training
+            frames (``snakelab.input_checks``) is reported as ``on_suspicious_input`` says.
         """
-        H, descs = self._run([left], [right], False, "pair")
-        return _estimates(self.estimator_, H, descs)[0]
+        return self._run([left], [right], False, "pair", estimate=True)[1][0]
 
     def predict_many(self, lefts, rights, progress=None) -> np.ndarray:
-        """ZYX Euler angles of every segment in a batch of stereo pairs.
+        """``predict`` of a batch: ``(n, n_seg, 3)``; one warning names every suspicious frame.
 
         Parameters
         ----------
-        lefts, rights : sequence of numpy.ndarray or numpy.ndarray, shape (n, H, W, 3)
-            uint8 BGR images of the fitted size.
-        progress : bool or None
-            tqdm bar (None: the ``progress`` parameter).
+        lefts, rights, progress
+            As for ``descriptors_many``.
 
         Returns
         -------
         numpy.ndarray, shape (n, n_seg, 3)
-            Angles [rad]; NaN rows: not visible or not trusted.
-
-        Raises
-        ------
-        sklearn.exceptions.NotFittedError
-            Before ``fit``.
-        TypeError, ValueError
-            On bad images (or, with ``on_suspicious_input="raise"``, suspicious pairs).
-
-        Warns
-        -----
-        SuspiciousInputWarning
-            Once, naming the frames that contradict the training frames.
         """
-        H, descs = self._run(lefts, rights, progress, "batch")
-        return _estimates(self.estimator_, H, descs)
+        return self._run(lefts, rights, progress, "batch", estimate=True)[1]
 
     def track(self, lefts, rights, tracker, progress=None, candidates=None) -> np.ndarray:
         """Filtered ZYX Euler angles of a stereo sequence: ``predict_many``, then a tracker.
 
-        The per-frame estimates (``predict_many``, the same checks and warnings) feed a
-        fitted ``snakelab.tracking.ConfigurationTracker``, run over the sequence from a
-        reset, causally (frame ``t``'s estimate uses frames ``<= t`` only).
+        The per-frame estimates (the same path and checks) feed a fitted
+        ``snakelab.tracking.ConfigurationTracker``, run causally over the sequence from a reset.
 
         Parameters
         ----------
-        lefts, rights : sequence of numpy.ndarray or numpy.ndarray, shape (n, H, W, 3)
-            uint8 BGR images of the fitted size, in time order.
+        lefts, rights, progress
+            As for ``descriptors_many``, in time order.
         tracker : snakelab.tracking.ConfigurationTracker
             Fitted (anything with ``run(E)`` / ``run(E, candidates)``).
-        progress : bool or None
-            tqdm bar (None: the ``progress`` parameter).
         candidates : snakelab.tracking.NeighbourCandidates or None
-            If given (fitted on training descriptors), alternative per-frame estimates
-            from the trusted descriptors (``candidates(H)``) the tracker may use where an
-            estimate fails its gate.
+            Fitted on training descriptors: alternative estimates from the trusted
+            descriptors (``candidates(H)``) for the tracker where an estimate fails its gate.
 
         Returns
         -------
         numpy.ndarray, shape (n, n_seg, 3)
-            Angles [rad]; NaN rows: a segment not yet seen, or not seen for longer than
-            the tracker's ``max_coast`` frames.
+            Angles [rad]; NaN rows: a segment not seen yet or for over ``max_coast`` frames.
 
         Raises
         ------
-        sklearn.exceptions.NotFittedError
-            Before ``fit``, or with an unfitted tracker.
-        TypeError
-            ``tracker`` (or ``candidates``) of the wrong type.
-        ValueError
-            On bad images, or a tracker for another number of segments.
+        sklearn.exceptions.NotFittedError, TypeError, ValueError
+            Before ``fit``; an unfitted tracker or one of the wrong type or number of
+            segments; bad images.
         """
         check_is_fitted(self, "estimator_")
         _check_tracker(tracker, candidates, self.n_segments_)
-        H, descs = self._run(lefts, rights, progress, "batch")
-        E = _estimates(self.estimator_, H, descs)
+        H, E, _ = self._run(lefts, rights, progress, "batch", estimate=True)
         if len(E) == 0:
             return E
         return tracker.run(E) if candidates is None else tracker.run(E, candidates.candidates(H))
 
     def score(self, lefts, rights, E) -> float:
-        """Negative overall median rotational error [deg] (higher is better).
+        """``-evaluate(lefts, rights, E)["overall"]``: the negative median rotational error [deg].
 
         Parameters
         ----------
-        lefts, rights : sequence of numpy.ndarray
-            Stereo pairs.
-        E : array_like, shape (n, n_seg, 3)
-            True ZYX Euler angles [rad].
+        lefts, rights, E
+            As for ``evaluate``.
 
         Returns
         -------
         float
-            ``-evaluate(lefts, rights, E)["overall"]``.
+            Higher is better.
         """
         return -self.evaluate(lefts, rights, E)["overall"]
 
     def evaluate(self, lefts, rights, E) -> dict:
-        """Error summary of the predictions against true angles.
+        """``snakelab.metrics.error_summary`` (degrees) of ``predict_many`` against true angles.
 
         Parameters
         ----------
-        lefts, rights : sequence of numpy.ndarray
-            Stereo pairs.
-        E : array_like, shape (n, n_seg, 3)
-            True ZYX Euler angles [rad].
+        lefts, rights, E
+            Stereo pairs and their true angles [rad], as for ``fit``.
 
         Returns
         -------
         dict
-            ``snakelab.metrics.error_summary`` (degrees).
         """
         return error_summary(self.predict_many(lefts, rights), as_float_array(E, "E"))
 
     # ------------------------------------------------------------------ persistence
-    def _probe_outputs(self, seed: int = 0) -> np.ndarray:
-        """Outputs of every part on fixed inputs, for ``snakelab.persistence``'s check of a load.
-
-        A fixed pair of colour blocks (``_probe_pair``) through the one path (its raw and
-        trusted descriptors and their estimates), and the estimates of up to four frames
-        made of the input model's training descriptors.
-        """
-        left, right = _probe_pair(self.image_size_, seed)
-        H, descs = self._run([left], [right], False)
-        raw = descs[0].descriptors[None]
-        refs = self.input_model_.references
-        n = min([len(r) for r in refs] + [4])
-        parts = [raw, H, _estimates(self.estimator_, raw, descs)]
-        if n > 0:
-            frames = np.stack([r[:n] for r in refs], axis=1)
-            parts.append(_estimates(self.estimator_, frames, descs * n))
-        return np.concatenate([np.ravel(p) for p in parts])
-
     def _persistence_probe(self) -> dict:
         return {"method": "_probe_outputs", "args": (), "kwargs": {}, "expected": self._probe_outputs()}
+
+    def _probe_outputs(self) -> np.ndarray:
+        """Outputs of every part on fixed inputs (``_probe``), replayed by ``persistence.load``."""
+        return _probe(self)
 
     def save(self, path) -> Path:
         """Write the fitted pipeline, every part included, to one ``.skops`` file.
 
-        Through ``snakelab.persistence`` (no pickle, written atomically, with a digest and
-        the outputs a load must reproduce bit for bit); its header's manifest names the
-        segments, the image size, the descriptor and the estimator's class.
+        Through ``snakelab.persistence`` (no pickle, atomic, with a digest and the outputs a
+        load must reproduce bit for bit); the header names the segments, the image size, the
+        descriptor and the estimator's class.
 
         Parameters
         ----------
@@ -851,30 +783,8 @@ class StereoPipeline(BaseEstimator):
 
         Raises
         ------
-        sklearn.exceptions.NotFittedError
-            Before ``fit``.
-        TypeError
-            A part that ``snakelab.persistence`` cannot store.
-
-        Examples
-        --------
-        >>> import tempfile, pathlib
-        >>> from snakelab.camera import StereoRig
-        >>> from snakelab.dataset import sample_workspace
-        >>> from snakelab.render import render_stereo
-        >>> from snakelab.robot import Robot
-        >>> robot = Robot()
-        >>> configs = sample_workspace(30, np.random.default_rng(1))
-        >>> frames = render_stereo(robot, StereoRig.default(), configs, rng=1)
-        >>> pipe = StereoPipeline(method="paper").fit(
-        ...     [f.left for f in frames[:25]], [f.right for f in frames[:25]],
-        ...     robot.euler_targets(configs[:25]))
-        >>> path = pipe.save(pathlib.Path(tempfile.mkdtemp()) / "pipeline")
-        >>> back = StereoPipeline.load(path)
-        >>> f = frames[27]
-        >>> path.suffix, bool(np.array_equal(back.predict(f.left, f.right), pipe.predict(f.left, f.right),
-        ...                                  equal_nan=True))
-        ('.skops', True)
+        sklearn.exceptions.NotFittedError, TypeError
+            Before ``fit``; a part that ``snakelab.persistence`` cannot store.
         """
         check_is_fitted(self, "estimator_")
         est = type(self.estimator_)
@@ -901,12 +811,10 @@ class StereoPipeline(BaseEstimator):
 
         Raises
         ------
-        FileNotFoundError
-            No such file.
-        ValueError
-            Not a saved ``StereoPipeline``, saved by an older snakelab (such as a ``.npz``
-            + ``.json`` pair), modified since it was saved, holding a type snakelab does not
-            load, or not reproducing the outputs it gave when saved.
+        FileNotFoundError, ValueError
+            No such file; not a saved ``StereoPipeline``, saved by an older snakelab (such as
+            a ``.npz`` + ``.json`` pair), modified, holding a type snakelab does not load, or
+            not reproducing the outputs it gave when saved.
 
         Examples
         --------

@@ -466,7 +466,7 @@ def test_swapped_cameras_are_detected_on_the_verged_rig(rendered_set, rendered_p
     with pytest.warns(SuspiciousInputWarning, match="better with left and right swapped"):
         rendered_pipeline.predict_many([f.right for f in frames[140:]],
                                        [f.left for f in frames[140:]])
-    d = rendered_pipeline._run([f.left for f in frames[140:]], [f.right for f in frames[140:]], False)[1]
+    d = rendered_pipeline._run([f.left for f in frames[140:]], [f.right for f in frames[140:]], False)[-1]
     ev = rendered_pipeline.input_model_.order_evidence(d)
     assert np.median(ev) > 0.2  # the given order is preferred on correct input
     # the vectorised evidence is the per-frame definition, computed by hand

@@ -131,11 +131,11 @@ def test_the_stereo_row_check_flags_a_segment_stretched_in_one_view(data, robust
     frames, _, _ = data
     model = robust.input_model_
     assert model.row_tolerance.shape == (3, 2) and np.isfinite(model.row_tolerance).all()
-    clean = robust._run([f.left for f in frames[50:60]], [f.right for f in frames[50:60]], False)[1]
+    clean = robust._run([f.left for f in frames[50:60]], [f.right for f in frames[50:60]], False)[-1]
     assert not model.row_mismatch(clean).any()  # held-out clean frames pass
     frame = frames[57]
     left, right = _stretched_in_one_view(frame, 2)
-    d = robust._run([left], [right], False)[1]
+    d = robust._run([left], [right], False)[-1]
     assert model.row_mismatch(d).tolist() == [[False, False, True]]
     P = robust.predict(left, right)
     assert np.isnan(P[2]).all() and np.isfinite(P[:2]).all()
