@@ -19,10 +19,16 @@ BGR images, each a part it is composed of:
    ``ValueError`` with ``on_suspicious_input="raise"``; the RGB order is also caught when
    the segmenter is fitted);
 5. an **estimator**: a registered one by name (``method``, ``estimation.make_estimator``:
-   the cascade by default, or the paper's) or any scikit-learn regressor (``estimator``,
-   pooled over segments by ``estimation.as_frame_regressor``). An estimator whose ``fit``
-   and ``predict`` take ``geometry=`` also gets the segments' image geometry
-   (``geometry.stereo_geometry`` of the same edge pixels).
+   the cascade by default, or the paper's) or any scikit-learn regressor (``estimator``).
+
+The estimator protocol: an estimator whose class sets ``takes_frames = True`` (snakelab's,
+``estimation.PooledRegressor``) gets descriptors by frame and segment, ``(n_frames, n_seg, d)``
+with a NaN row for a segment not visible, and angles ``(n_frames, n_seg, 3)``; any other
+regressor is wrapped by ``estimation.as_frame_regressor`` (segments pooled, NaN rows
+skipped). The image-position context is passed by keyword: if the estimator's ``fit``
+(or ``predict``) has a ``geometry`` parameter, it gets ``geometry=`` the segments' image
+geometry (``geometry.stereo_geometry`` of the same edge pixels, ``(n_frames, n_seg, 2, 5)``,
+NaN where the descriptor is), otherwise it is called with the descriptors alone.
 
 ``predict(left, right)`` returns the ZYX Euler angles ``(n_seg, 3)`` in radians of every
 segment's end disk in the base frame, with a NaN row for a segment that is not estimated
