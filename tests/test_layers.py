@@ -33,14 +33,15 @@ PACKAGE = ROOT / "snakelab"
 
 LAYERS = (
     ("foundations", {"snakelab", "_checks", "_files", "_registry"}),
-    ("storage and the kinematic chain", {"cache", "persistence", "legacy_persistence", "kinematics"}),
+    ("storage and the kinematic chain", {"cache", "persistence", "kinematics"}),
     ("robot, cameras, scale-out, interpolation", {"robot", "camera", "engine", "partitioned_rbf"}),
     ("models and error measures", {"metrics", "physics", "render", "segmentation", "style"}),
     ("image measurements and estimators (no data sets, no rendering)",
-     {"descriptors", "shifts", "io", "estimation", "lookup_table"}),
+     {"descriptors", "shifts", "io", "geometry", "eigen_rbf", "estimator_base", "model_selection",
+      "paper_estimator", "cascade", "estimation", "lookup_table"}),
     ("data sets", {"dataset"}),
     ("products of a data set", {"features", "trajectories", "timing"}),
-    ("image geometry and filtering", {"geometry", "tracking"}),
+    ("filtering over time", {"tracking"}),
     ("images in, angles out", {"pipeline"}),
     ("studies", {"experiments", "experiments.*"}),
     ("figures", {"plotting", "plotting.*"}),
@@ -51,9 +52,6 @@ LAYERS = (
 module of a subpackage."""
 
 KNOWN_VIOLATIONS = {
-    # estimation fits feature arrays; it imports geometry for GEOMETRY_FIELDS and
-    # junction_features, and geometry loads the data-set code (features, dataset)
-    ("estimation", "geometry"): "estimation computes the junction features itself",
     # a trajectory is data: the bend-vector conversions it uses belong in kinematics
     ("trajectories", "tracking"): "trajectories takes bend_vectors/configs_from_bend from tracking",
     # studies return results; their figures move to the plotting modules' callers
@@ -257,7 +255,7 @@ def test_the_graph_sees_module_level_function_level_and_relative_imports():
     found = imported_modules("snakelab.experiments.beyond", ast.parse(source), is_package=False)
     assert found == {"snakelab.kinematics", "snakelab.experiments.common", "snakelab.plotting.stereo",
                      "snakelab.render", "snakelab.dataset"}
-    assert "dataset" in GRAPH["trajectories"] and "geometry" in GRAPH["estimation"]
+    assert "dataset" in GRAPH["trajectories"] and "geometry" in GRAPH["cascade"]
     assert "plotting" in LOADED["experiments.beyond"] and "plotting" not in GRAPH["experiments.beyond"]
 
 
