@@ -13,6 +13,7 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
 from snakelab import estimator_base
+from snakelab.cascade import CascadeEstimator
 from snakelab.estimation import (
     KERNELS,
     ConfigurationEstimator,
@@ -22,6 +23,7 @@ from snakelab.estimation import (
     unpool_segments,
 )
 from snakelab.metrics import angle_errors, median_rotational_error_deg, wrap_angle
+from snakelab.paper_estimator import PaperEstimator
 
 
 def smooth_problem(n, d=24, seed=0, span=0.8):
@@ -433,3 +435,24 @@ def test_target_encodings_round_trip(rows):
     for target in ("euler", "sincos", "rotation"):
         back = estimator_base.decode_targets(estimator_base.encode_targets(E, target), target)
         np.testing.assert_allclose(np.degrees(angle_errors(back, E)), 0, atol=1e-6)
+
+
+# ---------------------------------------------------------------- the public entry point
+
+def test_the_entry_point_makes_either_estimator_from_the_same_arguments():
+    paper = ConfigurationEstimator(cascade=False, n_components=0.9, per_segment=False, relative=False,
+                                   parent_weight=0.0, junction_weight=0.0)
+    assert isinstance(paper, PaperEstimator) and isinstance(paper, ConfigurationEstimator)
+    assert (paper.kernel, paper.cell_size, paper.target) == ("cubic", 500, "auto")  # the entry point's defaults
+    assert isinstance(ConfigurationEstimator(), CascadeEstimator)
+    assert ConfigurationEstimator.paper().get_params() == PaperEstimator().get_params()
+    assert clone(ConfigurationEstimator.paper(n_components=4)).get_params()["n_components"] == 4
+    with pytest.raises(TypeError, match="unknown ConfigurationEstimator parameters"):
+        ConfigurationEstimator.paper(alpha=1.0)
+    with pytest.raises(TypeError, match="cascade must be True or False"):
+        ConfigurationEstimator(cascade="no")
+
+    class Mine(ConfigurationEstimator):
+        """Derived from the entry point: the cascade."""
+
+    assert isinstance(Mine(n_components=4), CascadeEstimator) and clone(Mine(n_components=4)).n_components == 4
