@@ -530,7 +530,9 @@ class CascadeEstimator(RBFEstimator):
     ``model_selection.CASCADE_VARIANCES`` and ``CASCADE_WEIGHTS``, validation frames going
     through the whole cascade with estimated parents), and each RBF is partitioned
     (``cell_size``) so that the fit grows linearly with the number of frames. 2-D ``X``
-    is one segment per frame.
+    is one segment per frame. The parameters listed without a description, the input
+    layouts and the conventions of ``predict`` and ``score`` are those of
+    ``estimator_base.RBFEstimator``.
 
     Parameters
     ----------
@@ -568,8 +570,6 @@ class CascadeEstimator(RBFEstimator):
         None: every training frame.
     random_state : int >= 0, default 0
         Seed of the folds and of the RBF partition.
-        The parameters without a description here are explained in
-        ``estimator_base.RBFEstimator``.
 
     Attributes
     ----------

@@ -44,6 +44,9 @@ __all__ = ["PaperEstimator"]
 class PaperEstimator(RBFEstimator):
     """Stereo descriptors -> ZYX Euler angles, the paper's way: pooled samples, PCA, one RBF.
 
+    The parameters listed without a description, the input layouts and the conventions
+    of ``predict`` and ``score`` are those of ``estimator_base.RBFEstimator``.
+
     Parameters
     ----------
     n_components : float in (0, 1], int >= 1 or None, default 0.85
@@ -61,7 +64,6 @@ class PaperEstimator(RBFEstimator):
     cell_size : int >= 1 or None, default None
     local_size : int >= cell_size, default 1000
     random_state : int >= 0, default 0
-        The shared parameters are explained in ``estimator_base.RBFEstimator``.
 
     Attributes
     ----------
