@@ -1,4 +1,4 @@
-"""Speed of the image-to-descriptor path against two cv2.cvtColor(BGR2LAB) calls (issue 5).
+"""Speed of the image-to-descriptor path against two cv2.cvtColor(BGR2LAB) calls.
 
 From a rendered 640x480 stereo pair (textured background, noise on) to all three segments'
 240-D radial descriptors (``descriptors.image_descriptors``, the one path the pipeline and

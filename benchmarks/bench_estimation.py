@@ -5,10 +5,11 @@ Standard benchmark: 3483 frames of the standard workspace (every segment bent up
 (120 bins per camera, K-means segmentation fitted on frame 0), a 50/50 random split by
 frame (seed 0). Printed:
 
-1. Accuracy (degrees): the default ``ConfigurationEstimator()`` (the cascade of issue 15,
-   cross-validated on the training half, fed the segments' image geometry), the
-   paper-faithful estimator (``ConfigurationEstimator.paper()``: pooled segments, PCA at
-   85 % variance, thin-plate RBF, Euler targets), the same with PCA size and smoothing
+1. Accuracy (degrees): the default ``ConfigurationEstimator()`` (the cascade: segments
+   estimated proximal first, each given its parent's estimate; cross-validated on the
+   training half, fed the segments' image geometry), the paper-faithful estimator
+   (``ConfigurationEstimator.paper()``: pooled segments, PCA at 85 % variance, thin-plate
+   RBF, Euler targets), the same with PCA size and smoothing
    chosen by 3-fold cross-validation on the training half only, variants beyond the paper
    (rotation targets, one model per segment), the look-up-table predecessor and a
    predict-the-mean baseline: overall median error, per segment, per axis, geodesic,

@@ -1,4 +1,4 @@
-"""Learning curve past the paper: error, fit time, peak memory and predict time against N (issue 15).
+"""Learning curve past the paper: error, fit time, peak memory and predict time against N.
 
 The standard benchmark's 50/50 test half (1742 frames) is the fixed test set. Training
 frames: the benchmark's training half in a fixed random order, then the frames

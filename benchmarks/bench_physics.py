@@ -1,4 +1,4 @@
-"""Speed of settling one 3-segment robot with snakelab.physics.settle (issue 4).
+"""Speed of settling one 3-segment robot with snakelab.physics.settle.
 
 Target: well under 50 ms per settle (aim 10-20 ms) for the default physics (gravity
 only, the standard workspace), so that a 3483-frame physics data set is affordable.

@@ -1,6 +1,6 @@
 """Renderer speed: stereo frames per second, single process and over 2 joblib workers.
 
-The target (issue 3): the paper-size data set, 3483 stereo frames, renders in 20 s or
+The target: the paper-size data set, 3483 stereo frames, renders in 20 s or
 less on the 2-core machine. The script renders the frames exactly as
 ``Dataset.frame(i)`` does (configuration ``i`` of seed 0, options, ``frame_rng``) and
 prints frames/s, the time for 3483 frames, and the ratio of one stereo frame to one

@@ -1,10 +1,10 @@
-"""A distractor of a marker's colour: silently wrong frames and per-frame cost, remedies against today.
+"""A distractor of a marker's colour: silently wrong frames and per-frame cost, with and without the remedies.
 
-Issue 11's target, measured side by side in one run: with the remedies on (the default
+The target, measured side by side in one run: with the remedies on (the default
 ``StereoPipeline`` segmentation: colour gate, the robot's own blob, opening and closing of
 each mask; the novelty check; the stereo row check), one small object of a colour near a marker's, anywhere in the
 background, leaves at most 2 % of the frames silently wrong by more than 10 deg on some
-segment, at no more than 1.2 x the per-frame cost of the pipeline as it was before the
+segment, at no more than 1.2 x the per-frame cost of the pipeline without the
 remedies (the paper's whole-frame labelling, ``PAPER_SEGMENTATION``, no novelty or row check).
 
 Every variant is trained on the same clean frames of the standard workspace with the same
@@ -44,11 +44,11 @@ TARGET_WRONG = 0.02
 """Largest fraction of silently wrong frames with the remedies."""
 
 TARGET_COST = 1.2
-"""Largest per-frame cost of the remedies, relative to the pipeline before them."""
+"""Largest per-frame cost of the remedies, relative to the pipeline without them."""
 
 VARIANTS = {
-    "before (paper labelling)": dict(segmenter_options=dict(PAPER_SEGMENTATION), max_novelty=None,
-                                     stereo_check=False),
+    "no remedies (paper labelling)": dict(segmenter_options=dict(PAPER_SEGMENTATION), max_novelty=None,
+                                          stereo_check=False),
     "default (remedies)": {},
     "default, no novelty check": dict(max_novelty=None),
     "default, no stereo row check": dict(stereo_check=False),
@@ -90,9 +90,9 @@ def main(argv=None) -> dict:
             t0 = time.perf_counter()
             pipe.predict_many(L, R)
             times[name].append((time.perf_counter() - t0) / len(L))
-    base = float(np.min(times["before (paper labelling)"]))
+    base = float(np.min(times["no remedies (paper labelling)"]))
     out = {}
-    print(f"\n{'variant':28s} {'ms/frame':>9s} {'x before':>9s} {'silently wrong':>15s} {'flagged':>8s}")
+    print(f"\n{'variant':30s} {'ms/frame':>9s} {'x no rem.':>9s} {'silently wrong':>15s} {'flagged':>8s}")
     for name, pipe in pipes.items():
         ref = pipe.predict_many([f.left for f in clean], [f.right for f in clean])
         est = pipe.predict_many(L, R)
@@ -100,12 +100,12 @@ def main(argv=None) -> dict:
         cost = float(np.min(times[name]))
         out[name] = {"ms_per_frame": 1e3 * cost, "cost_ratio": cost / base,
                      "silently_wrong": float(wrong.mean()), "flagged": float(flagged.mean())}
-        print(f"{name:28s} {1e3 * cost:9.2f} {cost / base:9.2f} {100 * wrong.mean():14.1f}% "
+        print(f"{name:30s} {1e3 * cost:9.2f} {cost / base:9.2f} {100 * wrong.mean():14.1f}% "
               f"{100 * flagged.mean():7.1f}%")
     d = out["default (remedies)"]
     ok = d["silently_wrong"] <= TARGET_WRONG and d["cost_ratio"] <= TARGET_COST
     print(f"\ntarget: silently wrong <= {100 * TARGET_WRONG:.0f} % at <= {TARGET_COST} x the cost "
-          f"before: {'met' if ok else 'NOT met'} ({100 * d['silently_wrong']:.1f} %, "
+          f"without the remedies: {'met' if ok else 'NOT met'} ({100 * d['silently_wrong']:.1f} %, "
           f"{d['cost_ratio']:.2f} x)")
     return out
 

@@ -1,4 +1,4 @@
-"""Tracking on sequences the filter was not tuned on: every figure of issue 12, and whether it is met.
+"""Tracking on sequences the filter was not tuned on: the error, jitter, lag and cost figures, and their targets.
 
 Runs ``experiments.tracking.tracking_study`` (the standard benchmark; the sequences are
 rendered once and cached under ``data/cache/tracking``) and prints, per segment, the

@@ -346,7 +346,7 @@ def euler_zyx(R, method: str = "atan2") -> np.ndarray:
     ``method="paper"``: the arcsin form of eqs. (6)-(8), ``alpha = arcsin(R21/eta)``,
     ``beta = arcsin(-R31)``, ``gamma = arcsin(R32/eta)``. It equals the atan2 form while
     ``|alpha|, |gamma| <= pi/2`` and otherwise *folds* them (``alpha -> pi - alpha``),
-    so the returned angles no longer rebuild ``R``.
+    so the returned angles do not rebuild ``R``.
 
     Parameters
     ----------

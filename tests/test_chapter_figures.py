@@ -1,5 +1,5 @@
 """The chapters' figures carry a key for every colour and band, no bars on a log axis, readable
-labels, a title on every panel and no segment hidden under another (issue 13)."""
+labels, a title on every panel and no segment hidden under another."""
 
 import matplotlib
 

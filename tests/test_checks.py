@@ -1,8 +1,8 @@
-"""The shared argument checks, and complex input refused by every stage (issue 10, item 8).
+"""The shared argument checks, and complex input refused by every stage.
 
-``as_float_array`` used to cast complex input to its real part with only a
-``ComplexWarning``; now it refuses it, naming the argument. One call per stage that uses
-it shows that the refusal reaches the user.
+``as_float_array`` refuses complex input with an error naming the argument, rather than
+dropping the imaginary part (numpy's cast, with only a ``ComplexWarning``). One call per
+stage that uses it shows that the refusal reaches the user.
 """
 
 import warnings

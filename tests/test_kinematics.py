@@ -452,7 +452,7 @@ def test_paper_arcsin_form_agrees_inside_and_folds_outside():
     np.testing.assert_allclose(paper[:, 1:], outside[:, 1:], atol=1e-9)  # beta, gamma fine
     np.testing.assert_allclose(kin.euler_zyx(R_out), outside, atol=1e-9)  # atan2 is not folded
     err = np.abs(kin.rotation_from_euler_zyx(paper) - R_out).max(axis=(-2, -1))
-    assert np.all(err > 1e-3)  # folded angles no longer rebuild the rotation
+    assert np.all(err > 1e-3)  # folded angles do not rebuild the rotation
 
     gamma = rng.choice([-1, 1], n) * rng.uniform(HALF_PI + 0.05, np.pi, n)
     paper_g = kin.euler_zyx(kin.rotation_from_euler_zyx(

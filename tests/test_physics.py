@@ -388,7 +388,7 @@ def test_plane_chain_puts_unloaded_disks_on_the_arc():
     ({"obstacle": {"type": "plane", "point": [0, 0, 0], "normal": [0, 0, 0]}}, ValueError,
      "non-zero"),
     ({"record_every": 0}, ValueError, "record_every must be"),
-    # size-like options are bounded to ranges that mean something (issue 10, item 6)
+    # size-like options are bounded to physically meaningful ranges (a huge value is refused, not run)
     ({"max_steps": 10**9}, ValueError, r"max_steps must be an integer in \[1, 100000\]"),
     ({"record_every": 10**7}, ValueError, r"record_every must be an integer in \[1, 6000\]"),
     ({"gravity": (0, 0, -1e4)}, ValueError, "gravity must have a magnitude <= 100 m/s"),

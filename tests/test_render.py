@@ -259,7 +259,7 @@ def test_bad_input_gets_clear_errors():
 
 
 @pytest.mark.parametrize("option, value, match", [
-    ("blur_sigma", 1e4, r"blur_sigma must lie in \[0, 20\] px"),   # used to hang the renderer
+    ("blur_sigma", 1e4, r"blur_sigma must lie in \[0, 20\] px"),   # a kernel this wide would stall the renderer
     ("blur_sigma", (1.0, 50.0), r"blur_sigma must lie in \[0, 20\] px"),
     ("noise_sigma", 1e6, r"noise_sigma must lie in \[0, 64\] grey levels"),
     ("brightness", 1e3, r"brightness must lie in \(0, 4\]"),
