@@ -41,6 +41,7 @@ True
 from __future__ import annotations
 
 import hashlib
+import importlib
 import io
 import json
 import zipfile
@@ -302,10 +303,30 @@ def _untrusted(data: bytes, path: Path, trusted: tuple) -> list[str]:
     return types
 
 
-def _check_kind(header: dict, kind, path: Path) -> None:
+def _saved_class(name: str):
+    """The class a header names, if it is one of snakelab's own (never imports a foreign module)."""
+    module, _, qualname = name.rpartition(".")
+    if not module.startswith("snakelab"):
+        return None
+    try:
+        obj = importlib.import_module(module)
+        for part in qualname.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError):
+        return None
+    return obj if isinstance(obj, type) else None
+
+
+def _check_kind(header: dict, kind, path: Path) -> tuple:
+    """Refuse a file that does not hold a ``kind`` (or a subclass); return the saved class's name."""
     names = _type_names(kind)
-    if names and header["kind"] not in names:
+    if not names or header["kind"] in names:
+        return ()
+    saved = _saved_class(header["kind"])
+    classes = kind if isinstance(kind, tuple) else (kind,)
+    if saved is None or not issubclass(saved, classes):
         raise ValueError(f"{path} holds a {header['kind']}, not a {' or '.join(names)}")
+    return (header["kind"],)
 
 
 def _check_probe(obj, probe, path: Path, header: dict) -> None:
@@ -330,8 +351,10 @@ def load(path, *, kind=None, trusted=()):
     path : str or os.PathLike
         The file (the suffix may be left out).
     kind : type or tuple of type, optional
-        The class(es) the caller expects; another class in the file is an error. These
-        classes are trusted too (e.g. a user's own regressor class).
+        The class(es) the caller expects; a file holding another class is an error, unless
+        that class is one of snakelab's own and a subclass (real or registered) of ``kind``,
+        so ``kind=ConfigurationEstimator`` loads either estimator it makes. These classes are
+        trusted too (e.g. a user's own regressor class).
     trusted : sequence of str, optional
         Further ``module.qualname`` type names to rebuild besides ``TRUSTED_PREFIXES``.
 
@@ -363,9 +386,9 @@ def load(path, *, kind=None, trusted=()):
     import skops.io as sio
 
     path, header, data = _read(path)  # skops reads its own members and ignores the header
-    _check_kind(header, kind, path)
+    subclass = _check_kind(header, kind, path)
     try:
-        payload = sio.loads(data, trusted=_untrusted(data, path, (*_type_names(kind), *trusted)))
+        payload = sio.loads(data, trusted=_untrusted(data, path, (*_type_names(kind), *subclass, *trusted)))
     except ValueError:
         raise
     except Exception as exc:

@@ -197,3 +197,22 @@ def test_concurrent_saves_to_one_path_always_leave_a_loadable_file(tmp_path):
 def test_model_path_refuses_a_blank_name():
     with pytest.raises(ValueError, match="path must name a file"):
         persistence.model_path(" ")
+
+
+def test_a_base_class_loads_snakelab_subclasses_but_not_foreign_ones(tmp_path):
+    from snakelab.estimation import ConfigurationEstimator, PooledRegressor
+    from snakelab.lookup_table import LookupTableEstimator
+
+    rng = np.random.default_rng(0)
+    H, E = rng.normal(size=(30, 1, 4)), rng.normal(scale=0.3, size=(30, 1, 3))
+    paper = ConfigurationEstimator.paper(n_components=3).fit(H, E)
+    path = persistence.save(paper, tmp_path / "paper")
+    back = persistence.load(path, kind=ConfigurationEstimator)  # a registered virtual subclass
+    assert type(back) is type(paper)
+    np.testing.assert_array_equal(back.predict(H), paper.predict(H))
+    with pytest.raises(ValueError, match="not a snakelab.lookup_table.LookupTableEstimator"):
+        persistence.load(path, kind=LookupTableEstimator)
+    knn = PooledRegressor(KNeighborsRegressor(n_neighbors=3)).fit(H, E)
+    path = persistence.save(knn.regressor_, tmp_path / "knn")  # a foreign class is matched exactly
+    with pytest.raises(ValueError, match="holds a sklearn.neighbors"):
+        persistence.load(path, kind=PCA)
