@@ -60,7 +60,7 @@ from .estimator_base import (
     resolve_target,
     unpool_segments,
 )
-from .metrics import wrap_angle
+from .kinematics import wrap_angle
 from .model_selection import CASCADE_VARIANCES, CASCADE_WEIGHTS
 from .paper_estimator import PaperEstimator
 

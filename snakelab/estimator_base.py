@@ -36,7 +36,8 @@ from sklearn.utils.validation import check_array, check_consistent_length, valid
 from . import kinematics
 from ._checks import as_float_array, check_positive_int
 from .eigen_rbf import KERNELS, check_partition
-from .metrics import median_angle_error_deg, wrap_angle
+from .kinematics import wrap_angle
+from .metrics import median_angle_error_deg
 
 __all__ = ["SCALINGS", "TARGETS", "AngleRegressorMixin", "RBFEstimator", "angles_to_rotations",
            "decode_targets", "encode_targets", "nearest_rotation", "pool_segments", "resolve_target",

@@ -33,7 +33,7 @@ import numpy as np
 
 from . import kinematics
 from ._checks import as_float_array, check_last_axes
-from .kinematics import wrap_angle  # also the name other modules import from here
+from .kinematics import wrap_angle
 
 __all__ = ["angle_errors", "end_positions", "error_summary", "finite_median",
            "finite_percentile", "geodesic_errors", "median_angle_error_deg",

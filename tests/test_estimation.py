@@ -22,7 +22,8 @@ from snakelab.estimation import (
     pool_segments,
     unpool_segments,
 )
-from snakelab.metrics import angle_errors, median_rotational_error_deg, wrap_angle
+from snakelab.kinematics import wrap_angle
+from snakelab.metrics import angle_errors, median_rotational_error_deg
 from snakelab.paper_estimator import PaperEstimator
 
 

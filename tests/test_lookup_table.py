@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from snakelab import kinematics
+from snakelab.kinematics import wrap_angle
 from snakelab.lookup_table import LookupTableEstimator, lookup_table_bytes
-from snakelab.metrics import wrap_angle
 
 D = np.radians
 
