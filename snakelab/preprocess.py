@@ -14,7 +14,8 @@ only what a ``.skops`` file stores (arrays, numbers, scikit-learn objects, plain
 ``StereoUndistort`` is the step for a calibrated rig: OpenCV's
 ``initUndistortRectifyMap`` + ``remap`` for each camera, with the camera matrices and
 distortion coefficients of a calibration (``cv2.stereoCalibrate``) and, to rectify, the
-rotations and projections of ``cv2.stereoRectify``.
+rotations and projections of ``cv2.stereoRectify``. ``StereoResize`` resamples both images
+to one size (``shifts.resize``), e.g. to label fewer pixels of a high-resolution camera.
 """
 
 from __future__ import annotations
@@ -26,8 +27,9 @@ from sklearn.exceptions import NotFittedError
 
 from ._checks import as_float_array
 from .segmentation import check_image
+from .shifts import resize
 
-__all__ = ["DIST_COEFF_COUNTS", "INTERPOLATIONS", "StereoUndistort"]
+__all__ = ["DIST_COEFF_COUNTS", "INTERPOLATIONS", "StereoResize", "StereoUndistort"]
 
 DIST_COEFF_COUNTS = (4, 5, 8, 12, 14)
 """The distortion-coefficient counts OpenCV's camera model takes."""
@@ -167,3 +169,74 @@ class StereoUndistort(BaseEstimator):
                                  f"got {(image.shape[1], image.shape[0])}")
             out.append(cv2.remap(image, m1, m2, flag, borderMode=cv2.BORDER_CONSTANT))
         return out[0], out[1]
+
+
+class StereoResize(BaseEstimator):
+    """Resample both images of every pair to one size (``shifts.resize``: area when shrinking).
+
+    Parameters
+    ----------
+    size : tuple of int
+        ``(width, height)`` [px] of the images the segmenter sees, each in ``[1, 16384]``.
+
+    Attributes
+    ----------
+    size_ : tuple of int
+        ``size``, checked.
+
+    Examples
+    --------
+    >>> image = np.zeros((480, 640, 3), np.uint8)
+    >>> left, right = StereoResize((320, 240)).fit([image], [image]).transform(image, image)
+    >>> left.shape, right.shape
+    ((240, 320, 3), (240, 320, 3))
+    """
+
+    def __init__(self, size):
+        self.size = size
+
+    def fit(self, lefts, rights):
+        """Check ``size`` (the images are not read).
+
+        Parameters
+        ----------
+        lefts, rights : sequence of numpy.ndarray
+            The training images, as ``StereoPipeline.fit`` passes them.
+
+        Returns
+        -------
+        StereoResize
+            ``self``, fitted.
+
+        Raises
+        ------
+        ValueError
+            ``size`` is not two pixel counts in ``[1, 16384]``.
+        """
+        probe = resize(np.zeros((1, 1, 3), np.uint8), self.size)
+        self.size_ = (probe.shape[1], probe.shape[0])
+        return self
+
+    def transform(self, left, right) -> tuple[np.ndarray, np.ndarray]:
+        """The pair resampled to ``size_``.
+
+        Parameters
+        ----------
+        left, right : numpy.ndarray, shape (H, W, 3), uint8
+            BGR images of any size.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(left, right)``, uint8 BGR of shape ``(height, width, 3)``.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before ``fit``.
+        TypeError, ValueError
+            On a bad image.
+        """
+        if not hasattr(self, "size_"):
+            raise NotFittedError("this StereoResize is not fitted yet: call fit(lefts, rights) first")
+        return resize(left, self.size_), resize(right, self.size_)

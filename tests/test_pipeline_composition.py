@@ -14,9 +14,10 @@ from snakelab.camera import StereoRig
 from snakelab.dataset import sample_workspace
 from snakelab.estimation import PooledRegressor
 from snakelab.pipeline import StereoPipeline
-from snakelab.preprocess import StereoUndistort
+from snakelab.preprocess import StereoResize, StereoUndistort
 from snakelab.render import render_stereo
 from snakelab.robot import Robot
+from snakelab.shifts import resize
 
 K = np.array([[520.0, 0.0, 320.0], [0.0, 520.0, 240.0], [0.0, 0.0, 1.0]])
 DIST = np.array([-0.08, 0.02, 0.0, 0.0, 0.0])
@@ -133,3 +134,25 @@ def test_a_preprocessing_step_is_what_the_segmenter_sees_and_travels_in_the_file
     back = StereoPipeline.load(pipe.save(tmp_path / "undistorted"))
     assert isinstance(back.preprocess_, StereoUndistort)
     _assert_same(pipe, back, lefts[40:], rights[40:])
+
+
+def test_a_resize_step_labels_the_smaller_images_and_keeps_the_input_size(rendered, tmp_path):
+    lefts, rights, E = rendered
+    pipe = StereoPipeline(estimator=KNeighborsRegressor(3), preprocess=StereoResize((320, 240))).fit(
+        lefts[:40], rights[:40], E[:40])
+    assert pipe.image_size_ == (640, 480) and pipe.roi_ == (0, 0, 320, 240)
+    assert tuple(pipe.segmenter_.image_size_) == (320, 240)
+    small = [(resize(a, (320, 240)), resize(b, (320, 240))) for a, b in zip(lefts, rights, strict=True)]
+    plain = StereoPipeline(estimator=KNeighborsRegressor(3)).fit([s[0] for s in small[:40]],
+                                                                 [s[1] for s in small[:40]], E[:40])
+    np.testing.assert_array_equal(pipe.predict_many(lefts[40:], rights[40:]),
+                                  plain.predict_many([s[0] for s in small[40:]], [s[1] for s in small[40:]]))
+    with pytest.raises(ValueError, match=r"lefts\[0\] must have the fitted size \(width, height\) = \(640, 480\)"):
+        pipe.predict(small[40][0], small[40][1])  # the pipeline takes the camera's images, the step resizes
+    back = StereoPipeline.load(pipe.save(tmp_path / "resized"))
+    _assert_same(pipe, back, lefts[40:], rights[40:])
+    with pytest.raises(ValueError, match=r"size\[0\] \(width\) must be an integer in \[1, 16384\]"):
+        StereoResize((0, 240)).fit(lefts[:1], rights[:1])
+    with pytest.raises(NotFittedError):
+        StereoResize((320, 240)).transform(lefts[0], rights[0])
+
