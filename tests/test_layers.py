@@ -33,14 +33,14 @@ PACKAGE = ROOT / "snakelab"
 
 LAYERS = (
     ("foundations", {"snakelab", "_checks", "_files", "_registry"}),
-    ("storage and the kinematic chain", {"cache", "persistence", "legacy_persistence", "kinematics"}),
+    ("storage and the kinematic chain", {"cache", "persistence", "kinematics"}),
     ("robot, cameras, scale-out, interpolation", {"robot", "camera", "engine", "partitioned_rbf"}),
     ("models and error measures", {"metrics", "physics", "render", "segmentation", "style"}),
     ("image measurements and estimators (no data sets, no rendering)",
      {"descriptors", "shifts", "io", "estimation", "lookup_table"}),
     ("data sets", {"dataset"}),
     ("products of a data set", {"features", "trajectories", "timing"}),
-    ("image geometry and filtering", {"geometry", "tracking"}),
+    ("image geometry and filtering", {"geometry", "tracking", "input_checks", "preprocess"}),
     ("images in, angles out", {"pipeline"}),
     ("studies", {"experiments", "experiments.*"}),
     ("figures", {"plotting", "plotting.*"}),

@@ -70,7 +70,7 @@ def test_one_file_with_every_part_and_a_header(pipe, saved):
     header = persistence.read_header(saved)
     assert header["kind"] == "snakelab.pipeline.StereoPipeline"
     assert header["manifest"] == {"n_segments": 3, "image_size": [640, 480], "descriptor": "radial",
-                                  "estimator": "snakelab.estimation.ConfigurationEstimator"}
+                                  "estimator": "snakelab.cascade.CascadeEstimator"}
     with zipfile.ZipFile(saved) as z:
         assert not [n for n in z.namelist() if n.endswith((".pkl", ".pickle"))]
     back = StereoPipeline.load(str(saved)[:-len(".skops")])  # the suffix may be left out
@@ -140,7 +140,7 @@ def test_saving_needs_a_fitted_pipeline_and_loading_a_saved_pipeline(tmp_path):
     rng = np.random.default_rng(0)
     est = ConfigurationEstimator.paper(n_components=2).fit(rng.normal(size=(20, 4)), rng.normal(size=(20, 3)))
     persistence.save(est, tmp_path / "est")
-    with pytest.raises(ValueError, match="holds a snakelab.estimation.ConfigurationEstimator, not a "
+    with pytest.raises(ValueError, match="holds a snakelab.paper_estimator.PaperEstimator, not a "
                                          "snakelab.pipeline.StereoPipeline"):
         StereoPipeline.load(tmp_path / "est")
 
