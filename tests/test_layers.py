@@ -41,7 +41,7 @@ LAYERS = (
       "paper_estimator", "cascade", "estimation", "lookup_table"}),
     ("data sets", {"dataset"}),
     ("products of a data set", {"features", "trajectories", "timing"}),
-    ("filtering over time", {"tracking"}),
+    ("filtering over time, input checks, preprocessing", {"tracking", "input_checks", "preprocess"}),
     ("images in, angles out", {"pipeline"}),
     ("studies", {"experiments", "experiments.*"}),
     ("figures", {"plotting", "plotting.*"}),
