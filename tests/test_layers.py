@@ -32,15 +32,17 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "snakelab"
 
 LAYERS = (
-    ("foundations", {"snakelab", "_checks", "_files", "_registry"}),
+    ("foundations", {"snakelab", "_checks", "_files", "_registry", "input_checks", "model_selection"}),
     ("storage and the kinematic chain", {"cache", "persistence", "legacy_persistence", "kinematics"}),
-    ("robot, cameras, scale-out, interpolation", {"robot", "camera", "engine", "partitioned_rbf"}),
-    ("models and error measures", {"metrics", "physics", "render", "segmentation", "style"}),
+    ("robot, cameras, image geometry, scale-out, interpolation",
+     {"robot", "camera", "geometry", "engine", "partitioned_rbf"}),
+    ("models and error measures", {"metrics", "physics", "render", "segmentation", "style", "eigen_rbf"}),
     ("image measurements and estimators (no data sets, no rendering)",
-     {"descriptors", "shifts", "io", "estimation", "lookup_table"}),
+     {"descriptors", "shifts", "io", "preprocess", "estimator_base", "cascade", "paper_estimator", "estimation",
+      "lookup_table"}),
     ("data sets", {"dataset"}),
     ("products of a data set", {"features", "trajectories", "timing"}),
-    ("image geometry and filtering", {"geometry", "tracking"}),
+    ("filtering over sequences", {"tracking"}),
     ("images in, angles out", {"pipeline"}),
     ("studies", {"experiments", "experiments.*"}),
     ("figures", {"plotting", "plotting.*"}),
@@ -51,11 +53,6 @@ LAYERS = (
 module of a subpackage."""
 
 KNOWN_VIOLATIONS = {
-    # estimation fits feature arrays; it imports geometry for GEOMETRY_FIELDS and
-    # junction_features, and geometry loads the data-set code (features, dataset)
-    ("estimation", "geometry"): "estimation computes the junction features itself",
-    # a trajectory is data: the bend-vector conversions it uses belong in kinematics
-    ("trajectories", "tracking"): "trajectories takes bend_vectors/configs_from_bend from tracking",
     # studies return results; their figures move to the plotting modules' callers
     ("experiments.beyond", "plotting.beyond"): "the beyond-the-paper studies draw their figures",
     ("experiments.robustness", "plotting.robustness"): "the robustness study draws its figures",
@@ -257,7 +254,7 @@ def test_the_graph_sees_module_level_function_level_and_relative_imports():
     found = imported_modules("snakelab.experiments.beyond", ast.parse(source), is_package=False)
     assert found == {"snakelab.kinematics", "snakelab.experiments.common", "snakelab.plotting.stereo",
                      "snakelab.render", "snakelab.dataset"}
-    assert "dataset" in GRAPH["trajectories"] and "geometry" in GRAPH["estimation"]
+    assert "dataset" in GRAPH["trajectories"] and "cascade" in GRAPH["estimation"]
     assert "plotting" in LOADED["experiments.beyond"] and "plotting" not in GRAPH["experiments.beyond"]
 
 

@@ -26,16 +26,6 @@ MAX_CLASS_LINES = 400
 MAX_FUNCTION_CODE_LINES = 60
 
 ALLOWED = {
-    # the estimator: fitting, the cascade, persistence and introspection in one class
-    "snakelab/estimation.py::ConfigurationEstimator": {"methods": 39, "lines": 1160},
-    "snakelab/estimation.py::ConfigurationEstimator.from_state": {"code_lines": 65},
-    "snakelab/pipeline.py::InputModel": {"lines": 510},
-    "snakelab/pipeline.py::StereoPipeline": {"methods": 27, "lines": 793},
-    "snakelab/pipeline.py::InputModel.learn": {"code_lines": 89},
-    "snakelab/segmentation.py::ColorSegmenter": {"methods": 20, "lines": 666},
-    "snakelab/tracking.py::ConfigurationTracker": {"methods": 26, "lines": 557},
-    "snakelab/__main__.py::build_parser": {"code_lines": 90},
-    "snakelab/experiments/tracking.py::tracking_plan": {"code_lines": 74},
     "snakelab/reproduce.py::run_studies": {"code_lines": 66},
 }
 """Today's offenders, ``path::qualified name`` to the sizes over the limits, which may only fall."""
