@@ -12,8 +12,10 @@ Checked for each public module (no ``_`` in its dotted name):
 * for every function and class in ``__all__`` defined in the module, and every public method
   and property of those classes: ``numpydoc.validate`` reports none of ``NUMPYDOC_CHECKS``
   (a docstring with a one-line summary ending in a period; a Parameters section naming every
-  argument of the signature, no unknown ones, each with a type and a description; a Returns
-  or Yields section with a description when the function returns or yields a value);
+  argument of the signature, no unknown ones, each with a type and a description, or, for a
+  parameter shared with another function or class, a reference in double backticks to the one
+  that explains it (``x, y`` / "As for ``f``."); a Returns or Yields section with a description
+  when the function returns or yields a value);
 * every public class has an Examples section with a ``>>>`` doctest; the doctests of every
   module run in CI through pytest's ``--doctest-modules`` on ``snakelab/`` and ``notebooks/``
   (checked here in the pytest configuration).
@@ -32,6 +34,7 @@ import importlib
 import importlib.util
 import inspect
 import pkgutil
+import re
 import tomllib
 from pathlib import Path
 
@@ -129,13 +132,67 @@ def test_module_has_a_complete_all(name):
     assert not unlisted, f"{name} defines public functions/classes missing from __all__: {unlisted}"
 
 
+_REFERENCE = re.compile(r"``([A-Za-z_][\w.]*)``")
+_PARAMETER = re.compile(r'Parameter "(\w+)"')
+
+
+def _resolve(scopes, dotted: str):
+    """The class or function ``dotted`` names from the first of ``scopes`` that has it, or None."""
+    for base in (*scopes, snakelab, workbook):
+        obj = base
+        for part in dotted.split("."):
+            obj = getattr(obj, part, None)
+            if obj is None:
+                break
+        if inspect.isclass(obj) or inspect.isfunction(obj):
+            return obj
+    return None
+
+
+def _explained_elsewhere(obj, scopes, parameter: str, depth: int = 3) -> bool:
+    """Whether a docstring that gives ``parameter`` no type or description refers to one that does.
+
+    A shared parameter is explained once: an entry such as ``kernel, epsilon`` with "As
+    ``CascadeEstimator``", or a note naming the class that explains them, passes when a
+    class or function the docstring names in double backticks documents the parameter
+    with a type and a description (itself, or through its own reference). ``scopes`` are
+    where a name is looked up first: a method's class, then its module.
+    """
+    obj = getattr(obj, "fget", None) or getattr(obj, "__func__", obj)
+    for dotted in _REFERENCE.findall(inspect.getdoc(obj) or ""):
+        target = _resolve(scopes, dotted)
+        if target is None or target is obj:
+            continue
+        for entry in get_doc_object(target)["Parameters"]:
+            if parameter not in [n.strip() for n in entry.name.split(",")]:
+                continue
+            if entry.type and "".join(entry.desc).strip():
+                return True
+            owner = _resolve([inspect.getmodule(target)], target.__qualname__.rpartition(".")[0])
+            if depth > 1 and _explained_elsewhere(target, [c for c in (owner, inspect.getmodule(target)) if c],
+                                                  parameter, depth - 1):
+                return True
+    return False
+
+
+def _numpydoc_problems(module) -> list[str]:
+    problems = []
+    for qualname, obj in _documented_objects(module):
+        owner = _resolve([module], qualname.removeprefix(module.__name__ + ".").rpartition(".")[0])
+        scopes = [c for c in (owner, module) if c is not None]
+        for code, msg in validate(qualname)["errors"]:
+            if code not in NUMPYDOC_CHECKS:
+                continue
+            if code in ("PR04", "PR07") and (match := _PARAMETER.search(msg)) \
+                    and _explained_elsewhere(obj, scopes, match.group(1)):
+                continue
+            problems.append(f"{qualname}: {code} {msg}")
+    return problems
+
+
 @pytest.mark.parametrize("name", PUBLIC)
 def test_public_docstrings_follow_numpydoc(name):
-    module = importlib.import_module(name)
-    problems = []
-    for qualname, _ in _documented_objects(module):
-        report = validate(qualname)
-        problems += [f"{qualname}: {code} {msg}" for code, msg in report["errors"] if code in NUMPYDOC_CHECKS]
+    problems = _numpydoc_problems(importlib.import_module(name))
     assert not problems, "\n".join(problems)
 
 
@@ -277,3 +334,65 @@ def test_the_checks_catch_a_badly_documented_module(tmp_path, monkeypatch):
     module.__all__ = ["f", "Thing"]
     with pytest.raises(AssertionError, match=r"missing from __all__: \['g'\]"):
         test_module_has_a_complete_all("badly_documented")
+
+
+def test_a_shared_parameter_explained_once_may_be_referenced(tmp_path, monkeypatch):
+    source = '''"""Shared parameters."""
+
+    __all__ = ["f", "g", "h"]
+
+
+    def f(x, y):
+        """Add.
+
+        Parameters
+        ----------
+        x : int
+            A number.
+        y : int
+            Another.
+
+        Returns
+        -------
+        int
+            The sum.
+        """
+        return x + y
+
+
+    def g(x, y):
+        """Subtract.
+
+        Parameters
+        ----------
+        x, y
+            As for ``f``.
+
+        Returns
+        -------
+        int
+            The difference.
+        """
+        return x - y
+
+
+    def h(x, z):
+        """Multiply.
+
+        Parameters
+        ----------
+        x, z
+            As for ``f``.
+
+        Returns
+        -------
+        int
+            The product.
+        """
+        return x * z
+    '''
+    (tmp_path / "shared_parameters.py").write_text(inspect.cleandoc(source) + "\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = importlib.import_module("shared_parameters")
+    problems = _numpydoc_problems(module)
+    assert problems == ['shared_parameters.h: PR04 Parameter "z" has no type'], problems
