@@ -32,16 +32,17 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "snakelab"
 
 LAYERS = (
-    ("foundations", {"snakelab", "_checks", "_files", "_registry"}),
+    ("foundations", {"snakelab", "_checks", "_files", "_registry", "input_checks", "model_selection"}),
     ("storage and the kinematic chain", {"cache", "persistence", "kinematics"}),
-    ("robot, cameras, scale-out, interpolation", {"robot", "camera", "engine", "partitioned_rbf"}),
-    ("models and error measures", {"metrics", "physics", "render", "segmentation", "style"}),
+    ("robot, cameras, image geometry, scale-out, interpolation",
+     {"robot", "camera", "geometry", "engine", "partitioned_rbf"}),
+    ("models and error measures", {"metrics", "physics", "render", "segmentation", "style", "eigen_rbf"}),
     ("image measurements and estimators (no data sets, no rendering)",
-     {"descriptors", "shifts", "io", "geometry", "eigen_rbf", "estimator_base", "model_selection",
-      "paper_estimator", "cascade", "estimation", "lookup_table"}),
+     {"descriptors", "shifts", "io", "preprocess", "estimator_base", "cascade", "paper_estimator", "estimation",
+      "lookup_table"}),
     ("data sets", {"dataset"}),
     ("products of a data set", {"features", "trajectories", "timing"}),
-    ("filtering over time, input checks, preprocessing", {"tracking", "input_checks", "preprocess"}),
+    ("filtering over sequences", {"tracking"}),
     ("images in, angles out", {"pipeline"}),
     ("studies", {"experiments", "experiments.*"}),
     ("figures", {"plotting", "plotting.*"}),
@@ -52,8 +53,6 @@ LAYERS = (
 module of a subpackage."""
 
 KNOWN_VIOLATIONS = {
-    # a trajectory is data: the bend-vector conversions it uses belong in kinematics
-    ("trajectories", "tracking"): "trajectories takes bend_vectors/configs_from_bend from tracking",
     # studies return results; their figures move to the plotting modules' callers
     ("experiments.beyond", "plotting.beyond"): "the beyond-the-paper studies draw their figures",
     ("experiments.robustness", "plotting.robustness"): "the robustness study draws its figures",
@@ -255,7 +254,7 @@ def test_the_graph_sees_module_level_function_level_and_relative_imports():
     found = imported_modules("snakelab.experiments.beyond", ast.parse(source), is_package=False)
     assert found == {"snakelab.kinematics", "snakelab.experiments.common", "snakelab.plotting.stereo",
                      "snakelab.render", "snakelab.dataset"}
-    assert "dataset" in GRAPH["trajectories"] and "geometry" in GRAPH["cascade"]
+    assert "dataset" in GRAPH["trajectories"] and "cascade" in GRAPH["estimation"]
     assert "plotting" in LOADED["experiments.beyond"] and "plotting" not in GRAPH["experiments.beyond"]
 
 
