@@ -14,3 +14,22 @@ from hypothesis import HealthCheck, settings  # noqa: E402
 settings.register_profile("snakelab", deadline=None, max_examples=60, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("snakelab")
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def quick_reproduction(tmp_path_factory):
+    """``reproduce --quick`` run once per session, as a user runs it, from an empty cache.
+
+    Returns ``(root, run)``: the folder holding ``cache/`` and ``results/``, and the
+    finished ``subprocess.CompletedProcess`` (its ``stdout`` holds the printed table).
+    """
+    from test_cli import snakelab  # the CLI as a user runs it (tests/ is on sys.path)
+
+    root = tmp_path_factory.mktemp("quick-reproduction")
+    run = snakelab("reproduce", "--quick", "--jobs", "2", "--cache-dir", str(root / "cache"), "--out",
+                   str(root / "results"), "--no-progress", cwd=root, timeout=900)
+    assert run.returncode == 0, run.stderr
+    return root, run

@@ -22,13 +22,9 @@ def cluster():
 
 
 @pytest.fixture(scope="module")
-def local_quick(tmp_path_factory):
-    """``reproduce --quick`` on two local processes, from an empty cache."""
-    root = tmp_path_factory.mktemp("local")
-    run = snakelab("reproduce", "--quick", "--jobs", "2", "--cache-dir", str(root / "cache"), "--out",
-                   str(root / "results"), "--no-progress", cwd=root, timeout=900)
-    assert run.returncode == 0, run.stderr
-    return root, run
+def local_quick(quick_reproduction):
+    """``reproduce --quick`` on two local processes, from an empty cache (the session's one run)."""
+    return quick_reproduction
 
 
 def _table(stdout: str) -> str:
