@@ -36,9 +36,13 @@ def test_reproduce_quick_on_a_local_cluster_prints_the_same_table_and_summary(lo
     root, local = local_quick
     shared = tmp_path / "cache"  # the cluster's workers see it at the same path
     shared.mkdir()
-    for pattern in ("dataset-*.npz", "features-*.npz"):
+    for pattern in ("dataset-*.npz", "features-*.npz", "trajectories-*"):
         for data in (root / "cache").glob(pattern):
-            shutil.copy(data, shared)  # the data, not the studies' or units' results: the cluster computes those
+            shutil.copy(data, shared)  # the data, not the studies' results: the cluster computes those
+    (shared / "units").mkdir()
+    given = list((root / "cache" / "units").glob("tracking-*.json"))
+    for unit in given:  # the slowest units, so that the cluster's run is short; it computes every other one
+        shutil.copy(unit, shared / "units")
     run = snakelab("reproduce", "--quick", "--scheduler", cluster.scheduler_address, "--cache-dir", str(shared),
                    "--out", str(tmp_path / "results"), "--no-progress", cwd=tmp_path, timeout=900)
     assert run.returncode == 0, run.stderr
@@ -48,7 +52,8 @@ def test_reproduce_quick_on_a_local_cluster_prints_the_same_table_and_summary(lo
     theirs = json.loads((root / "results" / "summary.json").read_text())
     assert without_timings(ours) == without_timings(theirs)
     computed = sum(t["computed"] for t in ours["units"].values())
-    assert computed == len(list((shared / "units").glob("*.json"))) > 20  # every unit ran on the cluster
+    assert len(given) == ours["units"]["tracking"]["units"] > 0
+    assert computed == len(list((shared / "units").glob("*.json"))) - len(given) > 20  # the rest ran on the cluster
     assert ours["peak_rss_mb"]["largest_worker_mb"] > 0  # the cluster's workers report their memory
     assert "peak resident memory" in (tmp_path / "results" / "summary.md").read_text()
 

@@ -127,23 +127,30 @@ def test_check_data_names_arguments():
         X.training_size_study(np.zeros((5, 3, 4)), np.zeros((5, 2, 3)))
 
 
-def test_cached_study_reuses_and_recomputes(tmp_path):
+def test_a_cached_study_is_reused_recomputed_for_other_params_and_for_an_unreadable_file(tmp_path):
+    from snakelab import studies
+    from snakelab.engine import Engine
+
+    class Data:
+        key = "k"
+
     calls = []
+    study = studies.Study("demo", lambda ctx: calls.append(1) or {"value": np.float64(1.5), "list": np.arange(3)},
+                          lambda ctx: {"p": ctx.seed}, plan=False)
 
-    def run():
-        calls.append(1)
-        return {"value": np.float64(1.5), "list": np.arange(3)}
+    def run(seed):
+        ctx = studies.StudyContext(level="quick", seed=seed, cache_dir=tmp_path, n_jobs=1, progress=False,
+                                   dataset=Data(), H=None, E=None, H_ref=None, E_ref=None, engine=Engine(tmp_path))
+        return studies.run([study], ctx, {})[0]["demo"]
 
-    a = R.cached_study("demo", {"p": 1}, run, tmp_path)
-    b = R.cached_study("demo", {"p": 1}, run, tmp_path)
-    assert a == b == {"value": 1.5, "list": [0, 1, 2]} and len(calls) == 1
-    R.cached_study("demo", {"p": 2}, run, tmp_path)  # another manifest: recomputed
+    assert run(1) == run(1) == {"value": 1.5, "list": [0, 1, 2]} and len(calls) == 1
+    run(2)  # another manifest: recomputed
     assert len(calls) == 2
     (path,) = [p for p in (tmp_path / "experiments").glob("demo-*.json")
                if json.loads(p.read_text())["manifest"]["p"] == 1]
     path.write_text("{not json")
     with pytest.warns(UserWarning, match="unreadable"):
-        R.cached_study("demo", {"p": 1}, run, tmp_path)
+        run(1)
     assert len(calls) == 3
 
 

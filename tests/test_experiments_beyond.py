@@ -114,20 +114,25 @@ def test_held_out_scene_study_runs_both_pipelines(tmp_path):
 def test_section_results_keys_its_studies_as_make_reproduce_does(small, monkeypatch):
     from types import MappingProxyType
 
-    from snakelab import reproduce
+    from snakelab import studies
+    from snakelab.experiments import common
     ds, _, _, _, cache = small
     calls = []
-    monkeypatch.setattr(reproduce, "LEVELS", MappingProxyType({**reproduce.LEVELS, "quick": MappingProxyType(
-        {**reproduce.LEVELS["quick"], "n_frames": len(ds)})}))
-    monkeypatch.setattr(reproduce, "cached_study", lambda name, manifest, run, cache_dir, timings, extra_code=():
-                        calls.append((name, manifest, extra_code)) or {"study": name})
+    monkeypatch.setattr(common, "LEVELS", MappingProxyType({**common.LEVELS, "quick": MappingProxyType(
+        {**common.LEVELS["quick"], "n_frames": len(ds)})}))
+    monkeypatch.setattr(B, "run", lambda chosen, ctx, timings: calls.append((chosen, ctx))
+                        or ({s.name: {"study": s.name} for s in chosen}, {}))
     out = B.section_results("quick", cache_dir=cache, n_jobs=1)
     assert out["_meta"] == {"level": "quick", "seed": 0, "n_frames": len(ds)}
-    assert [c[0] for c in calls] == ["beyond_variants", "beyond_distal", "beyond_learning_curve", "beyond_heldout"]
-    for _, manifest, extra_code in calls:   # run_studies' base manifest, and the section module's code
+    ((chosen, ctx),) = calls
+    names = ["beyond_variants", "beyond_distal", "beyond_learning_curve", "beyond_heldout"]
+    assert [s.name for s in chosen] == names == [n for n in studies.study_names() if n.startswith("beyond_")]
+    assert ctx.dataset.key == ds.key
+    for study in chosen:   # run_studies' manifest: the benchmark, and the section's own code
+        manifest = studies.study_manifest(study, ctx)
         expected = {"dataset": ds.key, "seed": 0, "level": "quick"}
         assert {k: manifest[k] for k in expected} == expected
-        assert extra_code == ("experiments.beyond",)
+        assert any(k.startswith("snakelab.experiments.beyond") for k in manifest["code"])
     with pytest.raises(ValueError, match="level must be one of"):
         B.section_results("huge")
 

@@ -1,5 +1,9 @@
 """``reproduce --quick`` is pinned: its ``summary.json`` (timings aside) and its printed table
-equal the ones recorded from the code before the studies were restructured."""
+equal the ones recorded from the code before the studies were restructured.
+
+Since then one study was added, ``estimators`` (every registered estimator on one split, one
+table row each): its summary key, its result and its rows, appended after the recorded ones,
+are all that may differ."""
 
 import json
 from pathlib import Path
@@ -7,6 +11,8 @@ from pathlib import Path
 from snakelab.engine import without_timings
 
 FIXTURES = Path(__file__).parent / "fixtures"
+ADDED = ("estimators",)
+"""Studies (and their summary keys) added after the recording."""
 
 
 def printed_table(stdout: str) -> str:
@@ -19,11 +25,19 @@ def test_the_quick_summary_is_the_recorded_one(quick_reproduction):
     summary = json.loads((root / "results" / "summary.json").read_text())
     recorded = json.loads((FIXTURES / "reproduce_quick_summary.json").read_text())
     ours = without_timings(summary)
-    assert sorted(ours) == sorted(recorded)
+    assert sorted(ours) == sorted([*recorded, *ADDED])
+    assert sorted(ours["studies"]) == sorted([*recorded["studies"], *ADDED])
     for key in recorded:  # one key at a time, so a failure names the study that moved
-        assert ours[key] == recorded[key], key
+        if key != "studies":
+            assert ours[key] == recorded[key], key
+    for name in recorded["studies"]:
+        assert ours["studies"][name] == recorded["studies"][name], name
 
 
 def test_the_quick_table_is_the_recorded_one(quick_reproduction):
     _, run = quick_reproduction
-    assert printed_table(run.stdout) == (FIXTURES / "reproduce_quick_table.txt").read_text().rstrip("\n")
+    recorded = (FIXTURES / "reproduce_quick_table.txt").read_text().rstrip("\n").splitlines()
+    ours = printed_table(run.stdout).splitlines()
+    assert ours[:len(recorded)] == recorded
+    added = ours[len(recorded):]
+    assert len(added) == 2 and all(line.startswith("estimator ") for line in added)  # the paper's and the cascade

@@ -1,5 +1,5 @@
 """Tests of snakelab.experiments.robustness: the shifted frames, the per-frame outcomes, a small
-study end to end, the targets and the reproduce section."""
+study end to end, the targets and the study record."""
 
 import json
 import warnings
@@ -124,21 +124,23 @@ def test_the_targets_are_read_from_the_result(small_study):
     assert R.check_targets(fake)["x"]["met"] is False
 
 
-def test_the_reproduce_section_summary_rows_and_figures(small_study, tmp_path):
+def test_the_study_record_summary_rows_and_figures(small_study, tmp_path):
+    from snakelab import reproduce
+
     results = {"robustness": small_study}
-    summary = R.reproduce_summary(results)
+    summary = R.STUDY.summary(results)
     assert summary["robustness_near_marker_wrong"]["remedies"] == \
         small_study["targets"]["remedies"]["near_marker_silently_wrong"]
-    rows = R.reproduce_table_rows(summary)
+    rows = R.STUDY.rows(summary)
     assert len(rows) == 4 and all(len(r) == 3 and all(isinstance(c, str) for c in r) for r in rows)
     assert rows[1][2].endswith("%")
-    paths = R.reproduce_figures(results, tmp_path)
+    paths = reproduce.write_figures(results, tmp_path, [R.STUDY])
     assert [p.name for p in paths] == ["robustness-error.png", "robustness-wrong.png"]
     assert all(p.stat().st_size > 10_000 for p in paths)
 
 
-def test_the_reproduce_section_runs_through_the_cache(dataset, tmp_path, monkeypatch):
-    from snakelab import reproduce
+def test_the_study_runs_through_the_cache(dataset, tmp_path, monkeypatch):
+    from snakelab import engine, studies
 
     calls = []
 
@@ -147,14 +149,14 @@ def test_the_reproduce_section_runs_through_the_cache(dataset, tmp_path, monkeyp
         return {"ran": len(calls)}
 
     monkeypatch.setattr(R, "robustness_study", fake_study)
-    kw = dict(level="quick", seed=0, cache_dir=tmp_path, n_jobs=1, progress=False, dataset=dataset, H=None,
-              E=None)
-    out = reproduce._run_sections(("robustness",), {"dataset": dataset.key}, {}, **kw)
+    ctx = studies.StudyContext(level="quick", seed=0, cache_dir=tmp_path, n_jobs=1, progress=False, dataset=dataset,
+                               H=None, E=None, H_ref=None, E_ref=None, engine=engine.Engine(tmp_path, 1))
+    out, _ = studies.run([R.STUDY], ctx, {})
     assert out == {"robustness": {"ran": 1}}
     assert calls[0][:2] == (R.LEVELS["quick"]["n_train"], R.LEVELS["quick"]["n_test"])
-    assert reproduce._run_sections(("robustness",), {"dataset": dataset.key}, {}, **kw) == out  # cached
+    assert studies.run([R.STUDY], ctx, {})[0] == out  # cached
     assert len(calls) == 1
-    assert "robustness" in reproduce.SECTIONS
+    assert studies.get_study("robustness") is R.STUDY
 
 
 def test_the_units_run_on_an_engine_and_a_warm_rerun_computes_none(dataset, tmp_path):

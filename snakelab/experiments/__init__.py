@@ -20,8 +20,8 @@ over ``n_permutations`` random splits (the paper uses 3) and scored by
   constant-curvature model's error beside the vision estimator's, and as loads grow.
 * ``robustness_study`` -- how the pipeline degrades under shifts of the images and the
   scene (light, noise, codecs, clutter, occlusion, a moved rig) and what the remedies fix.
-* ``variants_study, ``distal_study``, ``twist_floor``, ``learning_curve_study``,
-  ``heldout_scene_study`` -- beyond the paper (``experiments.beyond``, issue 15): the
+* ``variants_study``, ``distal_study``, ``twist_floor``, ``learning_curve_study``,
+  ``heldout_scene_study`` -- beyond the paper (``experiments.beyond``): the
   cascade and its variants, why the distal segment is worst, more data, a new scene.
 * ``tracking_study`` -- the paper's future work (Sec. VI): a filter over moving robots.
 * ``descriptor_studies`` (chapter 04): ``smoothing_tradeoff``, ``stability_variants``,
@@ -32,6 +32,12 @@ over ``n_permutations`` random splits (the paper uses 3) and scored by
 ``PAPER`` holds the paper's headline figures for the side-by-side tables. The studies
 live in one submodule per theme (``common``: benchmarks, splits and scores; ``paper``;
 ``physics``; ``robustness``; ``beyond``; further themes beside them) and are all importable from here.
+
+Importing this package registers the reproduction's studies (``snakelab.studies.STUDIES``),
+in the order of the table "paper vs snakelab": the paper's (``paper.STUDIES``,
+``physics.STUDY``), then tracking (``TRACKING_STUDY``), robustness (``robustness.STUDY``),
+the ones beyond the paper (``beyond.STUDIES``) and every registered estimator on one split
+(``estimators.STUDY``).
 
 Examples
 --------
@@ -44,6 +50,13 @@ Examples
 ([18, 48], True)
 """
 
+from .. import studies as _studies
+from . import beyond as _beyond
+from . import estimators as _estimators
+from . import paper as _paper
+from . import physics as _physics
+from . import robustness as _robustness
+from . import tracking as _tracking
 from .beyond import distal_study, heldout_scene_study, learning_curve_study, twist_floor, variants_study
 from .common import (
     DEFAULT_FRACTIONS,
@@ -52,6 +65,7 @@ from .common import (
     PAPER,
     PHYSICS_BENCHMARK,
     STANDARD_BENCHMARK,
+    benchmark_context,
     benchmark_dataset,
     benchmark_features,
     cross_validate_frames,
@@ -84,14 +98,34 @@ from .physics import model_error_sweep, model_error_vs_contact, physics_study
 from .robustness import robustness_study
 from .tracking import tracking_setup, tracking_study
 
+
+def _tracking_result(ctx) -> dict:
+    """The tracking study at the run's level on the benchmark (``tracking.tracking_study``)."""
+    return _tracking.tracking_study(ctx.dataset, ctx.H, ctx.E, ctx.level, ctx.seed, n_jobs=ctx.n_jobs,
+                                    cache_dir=ctx.cache_dir, engine=ctx.engine)
+
+
+TRACKING_STUDY = _studies.Study(
+    "tracking", _tracking_result,
+    lambda ctx: {"levels": _tracking.LEVELS[ctx.level], "holdout": _tracking.HOLDOUT,
+                 "input_frames": _tracking.INPUT_FRAMES},
+    plan=False, summary=_tracking.reproduce_summary, rows=_tracking.reproduce_table_rows,
+    figures=(("tracking-occlusion.png", "tracking:plot_occlusion"),
+             ("tracking-speed-sweep.png", "tracking:plot_speed_sweep")))
+"""The tracking study (the paper's future work) as a study record: ``experiments.tracking``'s
+study, summary and rows, drawn by ``plotting.tracking``."""
+
+for _study in (*_paper.STUDIES, _physics.STUDY, TRACKING_STUDY, _robustness.STUDY, *_beyond.STUDIES,
+               _estimators.STUDY):
+    _studies.register_study(_study)
+
 __all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER", "PHYSICS_BENCHMARK",
-           "STANDARD_BENCHMARK", "benchmark_dataset", "benchmark_features", "cross_validate_frames",
-           "descriptor_comparison", "distal_study", "frame_splitter", "heldout_scene_study",
+           "STANDARD_BENCHMARK", "TRACKING_STUDY", "benchmark_context", "benchmark_dataset", "benchmark_features",
+           "cross_validate_frames", "descriptor_comparison", "distal_study", "frame_splitter", "heldout_scene_study",
            "kernel_study", "learning_curve_study", "lookup_table_study", "model_error_sweep",
            "model_error_vs_contact", "pca_dimensionality_study", "physics_study", "robustness_study",
            "stability_study", "tracking_setup", "tracking_study", "training_size_study", "twist_floor",
            "variants_study"]
-# chapters 04-06 (issue 13)
 __all__ += ["centre_noise_change", "descriptor_turn_sweep", "empty_bin_rules", "errors_by_abs_beta",
             "hide_segment", "neighbour_disagreement", "occlusion_study", "random_pair_disagreement",
             "segmentation_gap", "smoothing_tradeoff", "stability_variants"]

@@ -18,8 +18,8 @@ as tidy JSON dicts (degrees for angles, millimetres and % of length for position
 * ``heldout_scene_study`` -- ``HELDOUT_SCENE``, a scene the defaults were never tuned on
   (other marker colours, rig pose, focal length, background, lighting, noise): the
   default ``StereoPipeline()`` from its images beside the paper's method.
-* ``reproduce_section`` / ``reproduce_summary`` / ``reproduce_table_rows`` /
-  ``reproduce_figures`` -- the section protocol of ``snakelab.reproduce``.
+* ``STUDIES`` -- the four as study records of the reproduction; ``section_results`` runs
+  them alone, ``reproduce_summary`` / ``reproduce_table_rows`` give their summary and rows.
 
 The expensive loops are independent units (a variant, a training size): given an
 ``engine.Engine`` (``make reproduce`` passes its own) they run on it as ``variant_unit`` /
@@ -38,7 +38,6 @@ import dataclasses
 import os
 import time
 import tracemalloc
-from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
@@ -55,12 +54,14 @@ from ..estimation import ConfigurationEstimator, angles_to_rotations
 from ..geometry import dataset_geometry, junction_features
 from ..pipeline import StereoPipeline
 from ..robot import DEFAULT_COLORS_BGR, Robot
-from .common import PAPER, check_study_data, frame_splitter
+from ..studies import Need, Study, run, summarize, table_rows
+from .common import PAPER, benchmark_context, check_study_data, frame_splitter
 
-__all__ = ["FIXED_CASCADE", "HELDOUT_SCENE", "LEVELS", "VARIANTS", "beyond_data", "distal_study",
-           "curve_unit", "fit_and_score", "heldout_dataset", "heldout_scene_study", "learning_curve_study",
-           "oracle_parent_predict", "reproduce_figures", "reproduce_section", "reproduce_summary",
-           "reproduce_table_rows", "running_under_test", "score_estimates", "section_results", "standard_split",
+__all__ = ["FIXED_CASCADE", "HELDOUT_SCENE", "LEVELS", "STANDARD_DATA", "STUDIES", "VARIANTS", "beyond_data",
+           "curve_unit", "distal_study", "fit_and_score", "heldout_dataset", "heldout_scene_study",
+           "learning_curve_study",
+           "oracle_parent_predict", "reproduce_summary", "reproduce_table_rows", "running_under_test",
+           "score_estimates", "section_results", "standard_split",
            "twist_floor", "variant_unit", "variants_study"]
 
 FIXED_CASCADE = MappingProxyType({"n_components": 0.95, "parent_weight": 0.3, "junction_weight": 0.3})
@@ -759,52 +760,172 @@ def heldout_scene_study(n_train: int = 600, n_test: int = 600, *, cache_dir=None
     return out
 
 
-# ---------------------------------------------------------------- the reproduce section
+# ---------------------------------------------------------------- the study records
 
-def reproduce_section(ctx) -> dict:
-    """The section's studies at ``ctx.level``, each cached (``reproduce.SectionContext``).
+def _standard_data(ctx) -> dict:
+    """The benchmark's descriptors, targets and geometry with the standard split and learning-curve pool."""
+    ds = ctx.dataset
+    H, E, G = beyond_data(ds, ctx.H, cache_dir=ctx.cache_dir, n_jobs=ctx.n_jobs, progress=ctx.progress)
+    train, test = standard_split(len(ds), ctx.seed)
+    return {"H": H, "E": E, "G": G, "train": train, "test": test,
+            "pool": np.random.default_rng(ctx.seed).permutation(train)}
+
+
+STANDARD_DATA = Need("beyond", "descriptors, targets and geometry of the standard split", _standard_data)
+"""What the section's studies on the standard benchmark share (``beyond_data``, ``standard_split``)."""
+
+
+def _sizes(ctx) -> list:
+    """The learning curve's training sizes at the run's level that fit in the standard split."""
+    n_train = len(standard_split(len(ctx.dataset), ctx.seed)[0])
+    return [n for n in LEVELS[ctx.level]["sizes"] if n <= n_train]
+
+
+def _variants(ctx) -> dict:
+    d = ctx.data["beyond"]
+    return variants_study(d["H"], d["E"], d["G"], d["train"], d["test"], ctx.dataset.robot,
+                          LEVELS[ctx.level]["variants"], n_jobs=ctx.n_jobs, engine=ctx.engine)
+
+
+def _distal(ctx) -> dict:
+    d = ctx.data["beyond"]
+    return distal_study(ctx.dataset, d["H"], d["E"], d["G"], d["train"], d["test"],
+                        twist_samples=LEVELS[ctx.level]["twist_samples"], seed=ctx.seed)
+
+
+def _learning_curve(ctx) -> dict:
+    d = ctx.data["beyond"]
+    return learning_curve_study(d["H"], d["E"], d["G"], d["pool"], d["test"], _sizes(ctx), ctx.dataset.robot,
+                                n_jobs=1, engine=ctx.engine)
+
+
+def _heldout(ctx) -> dict:
+    cfg = LEVELS[ctx.level]
+    return heldout_scene_study(cfg["heldout_train"], cfg["heldout_test"], cache_dir=ctx.cache_dir,
+                               n_jobs=ctx.n_jobs, progress=ctx.progress)
+
+
+def _row(results: dict, name: str) -> dict:
+    v = results["beyond_variants"]
+    return v["rows"][v["names"].index(name)]
+
+
+def _variants_summary(results: dict) -> dict:
+    best = _row(results, DEFAULT_VARIANT)
+    paper = _row(results, next(iter(VARIANTS)))
+    return {"beyond_median_error_deg_at_50pct": best["overall"],
+            "beyond_per_segment_median_error_deg": best["per_segment"],
+            "beyond_per_segment_geodesic_error_deg": best["per_segment_geodesic"],
+            "tip_error_pct_of_length_at_50pct": best[_TIP], "paper_tip_error_pct_of_length_at_50pct": paper[_TIP],
+            "beyond_fit_at_50pct_s": best["fit_s"]}
+
+
+def _variants_rows(s: dict) -> list:
+    seg = ", ".join(f"{e:.2f}" for e in s["beyond_per_segment_median_error_deg"])
+    geo = ", ".join(f"{e:.2f}" for e in s["beyond_per_segment_geodesic_error_deg"])
+    return [
+        ("beyond: cascade (default), median error, 50 % training [deg]", "-",
+         f"{s['beyond_median_error_deg_at_50pct']:.2f}"),
+        ("beyond: cascade, per segment 1, 2, 3, 50 % [deg]", "- (pooled only)", seg),
+        ("beyond: cascade, geodesic per segment, 50 % [deg]", "-", geo),
+        ("beyond: tip position error, 50 %, cascade (paper's method) [% of length]",
+         "- (0.3-0.6 in CNN shape sensing)",
+         f"{s['tip_error_pct_of_length_at_50pct']:.2f} ({s['paper_tip_error_pct_of_length_at_50pct']:.2f})"),
+    ]
+
+
+def _curve_summary(results: dict) -> dict:
+    return {"learning_curve": [{k: p[k] for k in ("n_train", "median_error_deg", "per_segment_median_error_deg",
+                                                  "fit_s", "peak_mib")}
+                               for p in results["beyond_learning_curve"]["points"]]}
+
+
+def _curve_rows(s: dict) -> list:
+    first, last = s["learning_curve"][0], s["learning_curve"][-1]
+    return [(f"beyond: cascade, median error at {first['n_train']} / {last['n_train']} training frames [deg]",
+             f"{PAPER['median_error_deg_at_10pct']:.2f} at {PAPER['n_train_at_10pct']}",
+             f"{first['median_error_deg']:.2f} / {last['median_error_deg']:.2f}")]
+
+
+def _heldout_summary(results: dict) -> dict:
+    held = results["beyond_heldout"]
+    return {"heldout_median_error_deg": held["default"]["overall"],
+            "heldout_per_segment_median_error_deg": held["default"]["per_segment"],
+            "heldout_paper_median_error_deg": held["paper"]["overall"]}
+
+
+def _heldout_rows(s: dict) -> list:
+    held = ", ".join(f"{e:.2f}" for e in s["heldout_per_segment_median_error_deg"])
+    return [("beyond: held-out scene, default pipeline (paper's), median error [deg]", "-",
+             f"{s['heldout_median_error_deg']:.2f} ({s['heldout_paper_median_error_deg']:.2f})"),
+            ("beyond: held-out scene, default pipeline, per segment [deg]", "-", held)]
+
+
+STUDIES = (
+    Study("beyond_variants", _variants, lambda ctx: {"variants": list(LEVELS[ctx.level]["variants"])}, plan=False,
+          needs=(STANDARD_DATA,), summary=_variants_summary, rows=_variants_rows,
+          figures=(("beyond-variants.png", "beyond:plot_variants"),)),
+    Study("beyond_distal", _distal, lambda ctx: {"twist_samples": LEVELS[ctx.level]["twist_samples"]}, plan=False,
+          needs=(STANDARD_DATA,), figures=(("beyond-distal.png", "beyond:plot_distal"),)),
+    Study("beyond_learning_curve", _learning_curve, lambda ctx: {"sizes": _sizes(ctx)}, plan=False,
+          needs=(STANDARD_DATA,), summary=_curve_summary, rows=_curve_rows,
+          figures=(("beyond-learning-curve.png", "beyond:plot_learning_curve"),)),
+    Study("beyond_heldout", _heldout, lambda ctx: {"n_train": LEVELS[ctx.level]["heldout_train"],
+                                                   "n_test": LEVELS[ctx.level]["heldout_test"],
+                                                   "scene": dict(HELDOUT_SCENE)}, plan=False,
+          summary=_heldout_summary, rows=_heldout_rows, figures=(("beyond-heldout.png", "beyond:plot_heldout"),)),
+)
+"""The section's studies (the variants, the distal segment, the learning curve, the held-out
+scene) as study records."""
+
+
+def reproduce_summary(results: dict) -> dict:
+    """The section's keys of ``results/summary.json`` (each of ``STUDIES``' ``summary``).
 
     Parameters
     ----------
-    ctx : snakelab.reproduce.SectionContext
-        Level, seed, cache, workers and the standard benchmark (``dataset``, ``H``, ``E``).
+    results : dict
+        The section's results, e.g. from ``section_results``.
 
     Returns
     -------
     dict
-        ``beyond_variants``, ``beyond_distal``, ``beyond_learning_curve``, ``beyond_heldout``.
+        ``beyond_median_error_deg_at_50pct``, ``beyond_per_segment_median_error_deg``,
+        ``beyond_per_segment_geodesic_error_deg``, ``tip_error_pct_of_length_at_50pct``
+        (the cascade's), ``paper_tip_error_pct_of_length_at_50pct``, ``learning_curve``,
+        ``heldout_median_error_deg`` and ``heldout_per_segment_median_error_deg`` (the
+        default pipeline's), ``heldout_paper_median_error_deg``.
     """
-    cfg = LEVELS[ctx.level]
-    ds = ctx.dataset
-    H, E, G = beyond_data(ds, ctx.H, cache_dir=ctx.cache_dir, n_jobs=ctx.n_jobs, progress=ctx.progress)
-    train, test = standard_split(len(ds), ctx.seed)
-    pool = np.random.default_rng(ctx.seed).permutation(train)
-    sizes = [n for n in cfg["sizes"] if n <= len(train)]
-    return {
-        "beyond_variants": ctx.cached("beyond_variants", {"variants": list(cfg["variants"])}, lambda: variants_study(
-            H, E, G, train, test, ds.robot, cfg["variants"], n_jobs=ctx.n_jobs, engine=ctx.engine)),
-        "beyond_distal": ctx.cached("beyond_distal", {"twist_samples": cfg["twist_samples"]}, lambda: distal_study(
-            ds, H, E, G, train, test, twist_samples=cfg["twist_samples"], seed=ctx.seed)),
-        "beyond_learning_curve": ctx.cached("beyond_learning_curve", {"sizes": sizes}, lambda: learning_curve_study(
-            H, E, G, pool, test, sizes, ds.robot, n_jobs=1, engine=ctx.engine)),
-        "beyond_heldout": ctx.cached("beyond_heldout", {"n_train": cfg["heldout_train"], "n_test": cfg["heldout_test"],
-                                                        "scene": dict(HELDOUT_SCENE)}, lambda: heldout_scene_study(
-            cfg["heldout_train"], cfg["heldout_test"], cache_dir=ctx.cache_dir, n_jobs=ctx.n_jobs,
-            progress=ctx.progress)),
-    }
+    return summarize(results, STUDIES)
+
+
+def reproduce_table_rows(summary: dict) -> list[tuple[str, str, str]]:
+    """The section's rows ``(quantity, paper, snakelab)`` of the side-by-side table (no timings).
+
+    Parameters
+    ----------
+    summary : dict
+        With the keys of ``reproduce_summary``.
+
+    Returns
+    -------
+    list of tuple of str
+        One row per quantity, in the order of ``STUDIES``.
+    """
+    return table_rows(summary, STUDIES)
 
 
 def section_results(level: str = "full", seed: int = 0, *, cache_dir=None, n_jobs: int = 2,
                     progress: bool = False) -> dict:
     """This section's studies at a level without the rest of ``make reproduce`` (chapter 08).
 
-    The same benchmark, the same ``reproduce_section`` and the same cache entries as
+    The same benchmark, the same study records and the same cache entries as
     ``reproduce.run_studies`` at that level: what one computes, the other loads.
 
     Parameters
     ----------
     level : {"full", "quick"}
-        ``reproduce.LEVELS`` (the benchmark's size) and ``LEVELS`` (the studies' sizes).
+        ``common.LEVELS`` (the benchmark's size) and ``LEVELS`` (the studies' sizes).
     seed : int
         Seed of the benchmark and the splits.
     cache_dir : path or None
@@ -817,138 +938,15 @@ def section_results(level: str = "full", seed: int = 0, *, cache_dir=None, n_job
     Returns
     -------
     dict
-        ``reproduce_section``'s studies and ``_meta`` (``level``, ``seed``, ``n_frames``).
+        ``STUDIES``' results by name and ``_meta`` (``level``, ``seed``, ``n_frames``).
 
     Raises
     ------
     ValueError
         An unknown level.
     """
-    from .. import reproduce
-    from .common import benchmark_dataset, benchmark_features
-
-    if level not in reproduce.LEVELS or level not in LEVELS:
+    if level not in LEVELS:
         raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
-    ds = benchmark_dataset(reproduce.LEVELS[level]["n_frames"], seed, cache_dir=cache_dir, n_jobs=n_jobs,
-                           progress=progress)
-    H = benchmark_features(ds, "radial", n_jobs=n_jobs, progress=progress, cache_dir=cache_dir)
-    base = {"dataset": ds.key, "seed": seed, "level": level}   # as run_studies keys its sections' studies
-
-    def cached(name, manifest, run):
-        return reproduce.cached_study(name, {**base, **manifest}, run, cache_dir, {},
-                                      extra_code=(__name__.removeprefix("snakelab."),))
-    ctx = reproduce.SectionContext(level=level, seed=seed, cache_dir=cache_dir, n_jobs=n_jobs, progress=progress,
-                                   dataset=ds, H=H, E=ds.targets, cached=cached)
-    return {**reproduce_section(ctx), "_meta": {"level": level, "seed": seed, "n_frames": len(ds)}}
-
-
-def _row(results: dict, name: str) -> dict:
-    v = results["beyond_variants"]
-    return v["rows"][v["names"].index(name)]
-
-
-def reproduce_summary(results: dict) -> dict:
-    """The section's keys of ``results/summary.json``.
-
-    Parameters
-    ----------
-    results : dict
-        The merged study results (``reproduce_section``'s among them).
-
-    Returns
-    -------
-    dict
-        ``beyond_median_error_deg_at_50pct``, ``beyond_per_segment_median_error_deg``,
-        ``beyond_per_segment_geodesic_error_deg``, ``tip_error_pct_of_length_at_50pct``
-        (the cascade's), ``paper_tip_error_pct_of_length_at_50pct``, ``learning_curve``,
-        ``heldout_median_error_deg`` and ``heldout_per_segment_median_error_deg`` (the
-        default pipeline's), ``heldout_paper_median_error_deg``.
-    """
-    best = _row(results, DEFAULT_VARIANT)
-    paper = _row(results, next(iter(VARIANTS)))
-    held = results["beyond_heldout"]
-    curve = [{k: p[k] for k in ("n_train", "median_error_deg", "per_segment_median_error_deg", "fit_s",
-                                "peak_mib")} for p in results["beyond_learning_curve"]["points"]]
-    return {
-        "beyond_median_error_deg_at_50pct": best["overall"],
-        "beyond_per_segment_median_error_deg": best["per_segment"],
-        "beyond_per_segment_geodesic_error_deg": best["per_segment_geodesic"],
-        "tip_error_pct_of_length_at_50pct": best[_TIP],
-        "paper_tip_error_pct_of_length_at_50pct": paper[_TIP],
-        "beyond_fit_at_50pct_s": best["fit_s"],
-        "learning_curve": curve,
-        "heldout_median_error_deg": held["default"]["overall"],
-        "heldout_per_segment_median_error_deg": held["default"]["per_segment"],
-        "heldout_paper_median_error_deg": held["paper"]["overall"],
-    }
-
-
-def reproduce_table_rows(summary: dict) -> list[tuple[str, str, str]]:
-    """The section's rows ``(quantity, paper, snakelab)`` of the side-by-side table (no timings).
-
-    Parameters
-    ----------
-    summary : dict
-        ``reproduce.summarize``'s result (this section's keys among them).
-
-    Returns
-    -------
-    list of tuple of str
-        One row per quantity.
-    """
-    s = summary
-    seg = ", ".join(f"{e:.2f}" for e in s["beyond_per_segment_median_error_deg"])
-    geo = ", ".join(f"{e:.2f}" for e in s["beyond_per_segment_geodesic_error_deg"])
-    first = s["learning_curve"][0]
-    last = s["learning_curve"][-1]
-    held = ", ".join(f"{e:.2f}" for e in s["heldout_per_segment_median_error_deg"])
-    return [
-        ("beyond: cascade (default), median error, 50 % training [deg]", "-",
-         f"{s['beyond_median_error_deg_at_50pct']:.2f}"),
-        ("beyond: cascade, per segment 1, 2, 3, 50 % [deg]", "- (pooled only)", seg),
-        ("beyond: cascade, geodesic per segment, 50 % [deg]", "-", geo),
-        ("beyond: tip position error, 50 %, cascade (paper's method) [% of length]",
-         "- (0.3-0.6 in CNN shape sensing)",
-         f"{s['tip_error_pct_of_length_at_50pct']:.2f} ({s['paper_tip_error_pct_of_length_at_50pct']:.2f})"),
-        (f"beyond: cascade, median error at {first['n_train']} / {last['n_train']} training frames [deg]",
-         f"{PAPER['median_error_deg_at_10pct']:.2f} at {PAPER['n_train_at_10pct']}",
-         f"{first['median_error_deg']:.2f} / {last['median_error_deg']:.2f}"),
-        ("beyond: held-out scene, default pipeline (paper's), median error [deg]", "-",
-         f"{s['heldout_median_error_deg']:.2f} ({s['heldout_paper_median_error_deg']:.2f})"),
-        ("beyond: held-out scene, default pipeline, per segment [deg]", "-", held),
-    ]
-
-
-def reproduce_figures(results: dict, out_dir) -> list[Path]:
-    """The section's figures as PNG files.
-
-    Parameters
-    ----------
-    results : dict
-        The merged study results.
-    out_dir : pathlib.Path
-        An existing folder.
-
-    Returns
-    -------
-    list of pathlib.Path
-        The files written.
-    """
-    import matplotlib.pyplot as plt
-
-    from ..plotting import beyond as P
-    from ..style import use_style
-    use_style()
-    out_dir = Path(out_dir)
-    jobs = [("beyond-variants.png", P.plot_variants, results["beyond_variants"]),
-            ("beyond-distal.png", P.plot_distal, results["beyond_distal"]),
-            ("beyond-learning-curve.png", P.plot_learning_curve, results["beyond_learning_curve"]),
-            ("beyond-heldout.png", P.plot_heldout, results["beyond_heldout"])]
-    paths = []
-    for name, fn, res in jobs:
-        fig = fn(res)
-        fig.savefig(out_dir / name)
-        plt.close(fig)
-        paths.append(out_dir / name)
-    return paths
-
+    ctx = benchmark_context(level, seed, cache_dir=cache_dir, n_jobs=n_jobs, progress=progress)
+    results, _ = run(STUDIES, ctx, {})
+    return {**results, "_meta": {"level": level, "seed": seed, "n_frames": len(ctx.dataset)}}

@@ -34,12 +34,14 @@ from sklearn.model_selection import ShuffleSplit
 from .. import cache, features, metrics
 from .._checks import as_float_array, check_positive_int
 from ..dataset import Dataset, make_dataset
-from ..engine import Unit
+from ..engine import Engine, Unit
 from ..engine import load as load_data
 from ..engine import ref as data_ref
+from ..studies import StudyContext
 
 __all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER", "PHYSICS_BENCHMARK",
-           "STANDARD_BENCHMARK", "benchmark_dataset", "benchmark_features", "check_fraction",
+           "LEVELS", "STANDARD_BENCHMARK", "benchmark_context", "benchmark_dataset", "benchmark_features",
+           "check_fraction", "check_level",
            "check_study_data", "cross_validate_frames", "estimator_spec", "fit_unit", "frame_splitter",
            "make_estimator", "mean_or_nan", "mean_summary", "progress_bar", "run_plan", "score_split",
            "segment_means", "split_indices", "split_random_state", "split_unit", "study_inputs",
@@ -85,6 +87,30 @@ DEFAULT_VARIANCES = (0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 0.97, 0.99)
 """PCA variance fractions of Fig. 6."""
 DEFAULT_KERNELS = ("thin_plate_spline", "multiquadric", "gaussian", "linear", "cubic")
 """RBF kernels compared by ``kernel_study`` (those the paper lists)."""
+
+LEVELS = MappingProxyType({
+    "full": MappingProxyType({
+        "n_frames": STANDARD_BENCHMARK["n_frames"], "n_permutations": 3,
+        "fractions": DEFAULT_FRACTIONS, "variances": DEFAULT_VARIANCES,
+        "kernels": DEFAULT_KERNELS, "stability_examples": 6, "stability_trials": 400,
+        "physics_frames": PHYSICS_BENCHMARK["n_frames"], "lookup_grid_deg": 6.0,
+    }),
+    "quick": MappingProxyType({
+        "n_frames": 600, "n_permutations": 1, "fractions": (0.1, 0.3, 0.5, 0.7, 0.9),
+        "variances": (0.5, 0.7, 0.8, 0.85, 0.9, 0.95, 0.99),
+        "kernels": DEFAULT_KERNELS, "stability_examples": 2, "stability_trials": 100,
+        "physics_frames": 200, "lookup_grid_deg": 9.0,
+    }),
+})
+"""The reproduction's benchmark size and the paper's study sizes per level (read-only):
+``full`` is the paper's scale, ``quick`` a smoke run of the same code."""
+
+
+def check_level(level: str) -> Mapping:
+    """The sizes of a level (``LEVELS``), or a ValueError naming the levels."""
+    if level not in LEVELS:
+        raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
+    return LEVELS[level]
 
 
 # ---------------------------------------------------------------- shared plumbing
@@ -261,7 +287,7 @@ def estimator_spec(estimator) -> dict:
     ----------
     estimator : scikit-learn estimator
         E.g. ``ConfigurationEstimator.paper()``; its ``get_params(deep=False)`` must be
-        JSON values.
+        JSON values or estimators (a wrapped regressor), which are given as specs in turn.
 
     Returns
     -------
@@ -283,8 +309,10 @@ def estimator_spec(estimator) -> dict:
     if not hasattr(estimator, "get_params") or not hasattr(estimator, "fit"):
         raise TypeError(f"estimator must be a scikit-learn estimator, got {type(estimator).__name__}")
     cls = type(estimator)
+    params = {k: estimator_spec(v) if hasattr(v, "get_params") and hasattr(v, "fit") else v
+              for k, v in estimator.get_params(deep=False).items()}
     try:
-        params = cache.canonical_manifest(estimator.get_params(deep=False))
+        params = cache.canonical_manifest(params)
     except (TypeError, ValueError) as exc:
         raise TypeError(f"the studies run {cls.__name__} in worker processes from its parameters, which "
                         f"must be JSON values (numbers, strings, lists): {exc}") from exc
@@ -297,7 +325,8 @@ def make_estimator(spec: Mapping):
     Parameters
     ----------
     spec : Mapping
-        ``{"class": "module.Name", "params": {...}}``.
+        ``{"class": "module.Name", "params": {...}}``; a parameter that is such a spec
+        itself becomes its estimator.
 
     Returns
     -------
@@ -320,7 +349,9 @@ def make_estimator(spec: Mapping):
         cls = getattr(importlib.import_module(module), name)
     except (ImportError, AttributeError, ValueError) as exc:
         raise ValueError(f"estimator spec names no importable class: {spec.get('class')!r}") from exc
-    return cls(**dict(spec.get("params", {})))
+    params = {k: make_estimator(v) if isinstance(v, Mapping) and set(v) == {"class", "params"} else v
+              for k, v in dict(spec.get("params", {})).items()}
+    return cls(**params)
 
 
 def score_split(estimator, H, E, train, test, extra_train=None) -> dict:
@@ -833,3 +864,48 @@ def benchmark_features(dataset: Dataset, method: str = "radial", *, n_jobs: int 
     (8, 3, 240)
     """
     return features.dataset_descriptors(dataset, method, n_jobs=n_jobs, progress=progress, **options)
+
+
+def benchmark_context(level: str, seed: int = 0, *, cache_dir=None, n_jobs: int = 2, progress: bool = True,
+                      engine: Engine | None = None, timings: dict | None = None):
+    """The standard benchmark at a level, loaded (or made) once, as the studies' context.
+
+    Parameters
+    ----------
+    level : {"full", "quick"}
+        The benchmark's size (``LEVELS``).
+    seed : int
+        Seed of the benchmark and of the splits (>= 0).
+    cache_dir : str, os.PathLike or None
+        Cache folder (None: the default one).
+    n_jobs : int
+        Worker processes for the frames and descriptors missing from the cache.
+    progress : bool
+        Show ``tqdm.auto`` bars.
+    engine : snakelab.engine.Engine or None
+        Where the studies' units run; None: ``Engine(cache_dir, n_jobs, progress)``.
+    timings : dict or None
+        Receives ``"benchmark data and radial descriptors"``: the seconds this took.
+
+    Returns
+    -------
+    snakelab.studies.StudyContext
+        The data set, its radial descriptors and targets (arrays and references), the
+        engine and the run's settings.
+
+    Raises
+    ------
+    ValueError
+        An unknown level or a bad seed.
+    """
+    cfg = check_level(level)
+    t0 = time.perf_counter()
+    ds = benchmark_dataset(cfg["n_frames"], seed, cache_dir=cache_dir, n_jobs=n_jobs, progress=progress)
+    H = benchmark_features(ds, "radial", n_jobs=n_jobs, progress=progress, cache_dir=cache_dir)
+    if timings is not None:
+        timings["benchmark data and radial descriptors"] = time.perf_counter() - t0
+    runner = Engine(cache.resolve_cache_dir(cache_dir), n_jobs, progress) if engine is None else engine
+    return StudyContext(level=level, seed=seed, cache_dir=cache_dir, n_jobs=n_jobs, progress=progress,
+                        dataset=ds, H=H, E=ds.targets, H_ref=features.descriptors_ref(ds, "radial",
+                                                                                     cache_dir=cache_dir),
+                        E_ref=ds.array_ref("targets"), engine=runner)

@@ -39,11 +39,14 @@ from ..dataset import Dataset
 from ..engine import Unit, load, ref
 from ..estimation import ConfigurationEstimator
 from ..lookup_table import LookupTableEstimator
+from ..studies import Need, Study
 from .common import (
     DEFAULT_FRACTIONS,
     DEFAULT_KERNELS,
     DEFAULT_VARIANCES,
+    PAPER,
     check_fraction,
+    check_level,
     estimator_spec,
     fit_unit,
     run_plan,
@@ -53,10 +56,10 @@ from .common import (
     summarize_runs,
 )
 
-__all__ = ["descriptor_comparison", "descriptor_comparison_plan", "kernel_plan", "kernel_study",
-           "lookup_table_plan", "lookup_table_study", "lookup_unit", "pca_dimensionality_plan",
-           "pca_dimensionality_study", "stability_plan", "stability_study", "stability_unit",
-           "training_size_plan", "training_size_study"]
+__all__ = ["DESCRIPTOR_DATA", "STUDIES", "descriptor_comparison", "descriptor_comparison_plan", "kernel_plan",
+           "kernel_study", "labelled_descriptors", "lookup_table_plan", "lookup_table_study", "lookup_unit",
+           "pca_dimensionality_plan", "pca_dimensionality_study", "stability_plan", "stability_study",
+           "stability_unit", "training_size_plan", "training_size_study"]
 
 
 def _rows(runs, n: int) -> list:
@@ -842,3 +845,168 @@ def stability_study(dataset: Dataset, n_examples: int = 6, noise_levels=descript
     """
     plan = stability_plan(dataset, n_examples, noise_levels, n_trials, seed, **stability_options)
     return run_plan(plan, engine, "stability")
+
+
+# ---------------------------------------------------------------- the study records
+
+def _descriptor_data(ctx) -> dict:
+    """Every registered descriptor of the benchmark, by name (references; computed once, cached)."""
+    from .common import benchmark_features
+
+    out = {}
+    for name in descriptors.descriptor_names():
+        if name != "radial":
+            benchmark_features(ctx.dataset, name, n_jobs=ctx.n_jobs, progress=ctx.progress, cache_dir=ctx.cache_dir)
+        out[name] = features.descriptors_ref(ctx.dataset, name, cache_dir=ctx.cache_dir)
+    return out
+
+
+DESCRIPTOR_DATA = Need("descriptors", "descriptors of the descriptor study", _descriptor_data)
+"""The benchmark described by every registered descriptor (``descriptors.DESCRIPTORS``)."""
+
+
+def labelled_descriptors(by_name) -> dict:
+    """``{label: descriptors}`` of the registered descriptors, in registration order.
+
+    Parameters
+    ----------
+    by_name : Mapping
+        Descriptors (arrays or references) by registered name (``descriptors.descriptor_names``).
+
+    Returns
+    -------
+    dict
+        The same values keyed by each descriptor's ``label`` (``"radial histogram"``, ``"HoG"``, ...).
+    """
+    return {descriptors.get_descriptor(n).label: by_name[n] for n in descriptors.descriptor_names()}
+
+
+def _sizes(ctx):
+    return check_level(ctx.level)
+
+
+def _training_size(ctx):
+    c = _sizes(ctx)
+    return training_size_plan(ctx.H_ref, ctx.E_ref, c["fractions"], c["n_permutations"], ctx.seed)
+
+
+def _pca_dimensionality(ctx):
+    c = _sizes(ctx)
+    return pca_dimensionality_plan(ctx.H_ref, ctx.E_ref, c["variances"], n_permutations=c["n_permutations"],
+                                   seed=ctx.seed)
+
+
+def _stability(ctx):
+    c = _sizes(ctx)
+    return stability_plan(ctx.dataset, c["stability_examples"], n_trials=c["stability_trials"], seed=ctx.seed)
+
+
+def _descriptors(ctx):
+    return descriptor_comparison_plan(labelled_descriptors(ctx.data["descriptors"]), ctx.E_ref,
+                                      n_permutations=_sizes(ctx)["n_permutations"], seed=ctx.seed)
+
+
+def _kernels(ctx):
+    c = _sizes(ctx)
+    return kernel_plan(ctx.H_ref, ctx.E_ref, c["kernels"], n_permutations=c["n_permutations"], seed=ctx.seed)
+
+
+def _lookup_table(ctx):
+    return lookup_table_plan(ctx.H_ref, ctx.E_ref, seed=ctx.seed, grid_step_deg=_sizes(ctx)["lookup_grid_deg"])
+
+
+def _training_size_summary(results: dict) -> dict:
+    ts, pca, meta = results["training_size"], results["pca_dimensionality"], results["_meta"]
+    fr, err = np.asarray(ts["fractions"]), np.asarray(ts["median_error_deg"])
+    i10, i50 = int(np.argmin(np.abs(fr - 0.1))), int(np.argmin(np.abs(fr - 0.5)))
+    best = int(np.nanargmin(err))
+    return {
+        "level": meta["level"], "seed": meta["seed"], "n_frames": meta["n_frames"],
+        "descriptor_dim": meta["descriptor_dim"], "n_permutations": int(ts["n_permutations"]),
+        "n_train_frames_at_10pct": int(ts["n_train_frames"][i10]),
+        "median_error_deg_at_10pct": float(err[i10]), "median_error_deg_at_50pct": float(err[i50]),
+        "best_median_error_deg": float(err[best]), "best_training_fraction": float(fr[best]),
+        "default_pca_variance": float(ConfigurationEstimator.paper().n_components),
+        "best_median_error_deg_any_setting": float(np.nanmin(
+            [err[best], pca["best_median_error_deg"], *pca["followup"]["median_error_deg"]])),
+        "per_segment_median_error_deg": list(map(float, ts["per_segment_median_error_deg"][i50])),
+    }
+
+
+def _training_size_rows(s: dict) -> list:
+    seg = ", ".join(f"{e:.2f}" for e in s["per_segment_median_error_deg"])
+    return [
+        ("samples (frames)", f"{PAPER['n_samples']}", f"{s['n_frames']}"),
+        ("stereo descriptor dimension", f"{PAPER['descriptor_dim']}", f"{s['descriptor_dim']}"),
+        ("random permutations per setting", f"{PAPER['n_permutations']}", f"{s['n_permutations']}"),
+        ("median error, 10 % training [deg]", f"{PAPER['median_error_deg_at_10pct']:.2f} (348 frames)",
+         f"{s['median_error_deg_at_10pct']:.2f} ({s['n_train_frames_at_10pct']} frames)"),
+        ("median error, 50 % training [deg]", "-", f"{s['median_error_deg_at_50pct']:.2f}"),
+        ("median error per segment, 50 % [deg]", "- (pooled only)", seg),
+        (f"best median error, training sizes, PCA {100 * s['default_pca_variance']:.0f} % [deg]",
+         f"~{PAPER['best_median_error_deg']:.2f} (most data)",
+         f"{s['best_median_error_deg']:.2f} ({100 * s['best_training_fraction']:.0f} % training)"),
+        ("best median error, any study setting [deg]", f"~{PAPER['best_median_error_deg']:.2f}",
+         f"{s['best_median_error_deg_any_setting']:.2f}"),
+    ]
+
+
+def _pca_summary(results: dict) -> dict:
+    pca = results["pca_dimensionality"]
+    return {"best_pca_dims": float(pca["best_dims"]), "best_pca_variance": float(pca["best_variance"]),
+            "pca_best_median_error_deg": float(pca["best_median_error_deg"])}
+
+
+def _pca_rows(s: dict) -> list:
+    return [("best PCA dimensions (variance)", "~30 (80-85 %)",
+             f"{s['best_pca_dims']:.0f} ({100 * s['best_pca_variance']:.0f} %)")]
+
+
+def _stability_summary(results: dict) -> dict:
+    st = results["stability"]
+    return {"stability_slope_pct_per_px": float(st["slope"]), "stability_pd_pct_at_0_5px": float(st["pd_0.5px"]),
+            "stability_pd_pct_at_2px": float(st["pd_2px"])}
+
+
+def _stability_rows(s: dict) -> list:
+    return [("stability PD at 0.5 px [%]", f"{PAPER['stability_pd_pct_at_0_5px']}",
+             f"{s['stability_pd_pct_at_0_5px']:.1f}"),
+            ("stability PD at 2 px [%]", f"{PAPER['stability_pd_pct_at_2px']}", f"{s['stability_pd_pct_at_2px']:.1f}"),
+            ("stability slope [%/px]", f"~{PAPER['stability_slope_pct_per_px']}",
+             f"{s['stability_slope_pct_per_px']:.1f}")]
+
+
+def _descriptor_summary(results: dict) -> dict:
+    desc = results["descriptors"]
+    errors = dict(zip(desc["names"], map(float, desc["median_error_deg"]), strict=True))
+    return {"hog_median_error_deg": errors[descriptors.get_descriptor("hog").label]}
+
+
+def _descriptor_rows(s: dict) -> list:
+    return [("HoG median error [deg]", "~100 and more", f"{s['hog_median_error_deg']:.1f}")]
+
+
+STUDIES = (
+    Study("training_size", _training_size, lambda ctx: {"fractions": _sizes(ctx)["fractions"],
+                                                        "n_permutations": _sizes(ctx)["n_permutations"]},
+          summary=_training_size_summary, rows=_training_size_rows,
+          figures=(("fig5-training-size.png", "experiments:plot_training_size"),)),
+    Study("pca_dimensionality", _pca_dimensionality, lambda ctx: {"variances": _sizes(ctx)["variances"],
+                                                                  "n_permutations": _sizes(ctx)["n_permutations"]},
+          summary=_pca_summary, rows=_pca_rows,
+          figures=(("fig6-pca-dimensionality.png", "experiments:plot_pca_dimensionality"),)),
+    Study("stability", _stability, lambda ctx: {"examples": _sizes(ctx)["stability_examples"],
+                                                "trials": _sizes(ctx)["stability_trials"]},
+          summary=_stability_summary, rows=_stability_rows,
+          figures=(("fig7-stability.png", "experiments:plot_stability"),)),
+    Study("descriptors", _descriptors, lambda ctx: {"n_permutations": _sizes(ctx)["n_permutations"],
+                                                    "descriptors": list(descriptors.descriptor_names())},
+          needs=(DESCRIPTOR_DATA,), summary=_descriptor_summary, rows=_descriptor_rows,
+          figures=(("hog-vs-radial.png", "experiments:plot_descriptor_comparison"),)),
+    Study("kernels", _kernels, lambda ctx: {"kernels": _sizes(ctx)["kernels"],
+                                            "n_permutations": _sizes(ctx)["n_permutations"]},
+          figures=(("rbf-kernels.png", "experiments:plot_kernels"),)),
+    Study("lookup_table", _lookup_table, lambda ctx: {"grid_deg": _sizes(ctx)["lookup_grid_deg"]},
+          figures=(("lookup-table.png", "experiments:plot_lookup_table"),)),
+)
+"""The paper's studies (Figs. 5-7, Sec. V-D, the kernels and the look-up table) as study records."""

@@ -21,13 +21,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import metrics
+from .. import features, metrics
 from .._checks import check_positive_int
 from ..dataset import Dataset
 from ..estimation import ConfigurationEstimator
 from ..kinematics import rotation_angle
+from ..studies import Need, Study
 from .common import (
+    PHYSICS_BENCHMARK,
+    benchmark_dataset,
+    benchmark_features,
     check_fraction,
+    check_level,
     estimator_spec,
     fit_unit,
     mean_or_nan,
@@ -38,7 +43,7 @@ from .common import (
     study_inputs,
 )
 
-__all__ = ["model_error_sweep", "model_error_vs_contact", "physics_plan", "physics_study"]
+__all__ = ["PHYSICS_DATA", "STUDY", "model_error_sweep", "model_error_vs_contact", "physics_plan", "physics_study"]
 
 
 # ---------------------------------------------------------------- physics
@@ -332,3 +337,55 @@ def model_error_vs_contact(robot, configs, depths, *, segment: int = -1, disk: i
         return physics.settle(robot, config, obstacle=obstacle.to_dict(), **options)
 
     return _settle_study(robot, configs, len(depths), "settle (contact)", progress, settle_one)
+
+
+# ---------------------------------------------------------------- the study record
+
+def _physics_data(ctx) -> dict:
+    """The physics-perturbed frames at the run's level and their radial descriptors (cached)."""
+    ds = benchmark_dataset(check_level(ctx.level)["physics_frames"], PHYSICS_BENCHMARK["seed"] + ctx.seed,
+                           shapes="physics", physics_options=PHYSICS_BENCHMARK["physics_options"],
+                           cache_dir=ctx.cache_dir, n_jobs=ctx.n_jobs, progress=ctx.progress)
+    benchmark_features(ds, "radial", n_jobs=ctx.n_jobs, progress=ctx.progress, cache_dir=ctx.cache_dir)
+    return {"dataset": ds, "H": features.descriptors_ref(ds, "radial", cache_dir=ctx.cache_dir)}
+
+
+PHYSICS_DATA = Need("physics", "physics data and descriptors", _physics_data)
+"""The physics frames (``PHYSICS_BENCHMARK``) of a run."""
+
+
+def _physics(ctx):
+    data = ctx.data["physics"]
+    return physics_plan(data["dataset"], data["H"], n_permutations=check_level(ctx.level)["n_permutations"],
+                        seed=ctx.seed, extra_train=(ctx.H_ref, ctx.E_ref))
+
+
+def _physics_summary(results: dict) -> dict:
+    phys = results["physics"]
+    return {
+        "physics_model_error_deg": float(phys["model_median_error_deg"]),
+        "physics_vision_error_deg": float(phys["vision_median_error_deg"]),
+        "physics_vision_extra_error_deg": float(phys["vision_extra_median_error_deg"]),
+        "physics_model_error_deg_per_segment": list(map(float, phys["model_error_deg_per_segment"])),
+        "physics_vision_error_deg_per_segment": list(map(float, phys["vision_error_deg_per_segment"])),
+        "physics_vision_extra_error_deg_per_segment": list(map(float, phys["vision_extra_error_deg_per_segment"])),
+    }
+
+
+def _physics_rows(s: dict) -> list:
+    return [
+        ("physics, median per-axis error: model / vision / vision + benchmark frames [deg]", "- (motivation only)",
+         f"{s['physics_model_error_deg']:.2f} / {s['physics_vision_error_deg']:.2f} / "
+         f"{s['physics_vision_extra_error_deg']:.2f}"),
+        ("physics, median geodesic error per segment: model/vision/vision + benchmark [deg]", "-",
+         ", ".join(f"{a:.1f}/{b:.1f}/{c:.1f}" for a, b, c in zip(
+             s["physics_model_error_deg_per_segment"], s["physics_vision_error_deg_per_segment"],
+             s["physics_vision_extra_error_deg_per_segment"], strict=True))),
+    ]
+
+
+STUDY = Study("physics", _physics, lambda ctx: {"frames": check_level(ctx.level)["physics_frames"],
+                                                "physics": PHYSICS_BENCHMARK},
+              needs=(PHYSICS_DATA,), summary=_physics_summary, rows=_physics_rows,
+              figures=(("physics-model-vs-vision.png", "experiments:plot_physics"),))
+"""The constant-curvature model's error beside the vision estimator's, as a study record."""

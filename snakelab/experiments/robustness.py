@@ -1,6 +1,6 @@
 """How the pipeline degrades when the images differ from the training ones, and what fixes it.
 
-One job: the robustness study of issue 11 (``robustness_study``) and its reproduce section.
+One job: the robustness study (``robustness_study``) and its study record for the reproduction (``STUDY``).
 Pipelines are trained on clean frames of the standard benchmark (the first
 ``n_train`` frames of ``experiments.STANDARD_BENCHMARK``: bench top, sensor noise 3) and
 predict the last ``n_test`` frames under each shift of ``SHIFTS`` at each strength:
@@ -53,12 +53,12 @@ from ..estimation import ConfigurationEstimator
 from ..pipeline import PAPER_SEGMENTATION, StereoPipeline
 from ..render import Clutter, Occluder, render_shape
 from ..robot import Robot
+from ..studies import Study
 from .common import STANDARD_BENCHMARK, progress_bar
 
-__all__ = ["LEVELS", "SHIFTS", "TARGETS", "VARIANTS", "WRONG_DEG", "PipelinesRef", "check_targets",
-           "frame_outcomes", "randomized_frame", "reproduce_figures", "reproduce_section",
-           "reproduce_summary", "reproduce_table_rows", "robustness_study", "shift_unit",
-           "shifted_frame"]
+__all__ = ["LEVELS", "SHIFTS", "STUDY", "TARGETS", "VARIANTS", "WRONG_DEG", "PipelinesRef", "check_targets",
+           "frame_outcomes", "randomized_frame", "robustness_rows", "robustness_study", "robustness_summary",
+           "shift_unit", "shifted_frame"]
 
 WRONG_DEG = 10.0
 """A segment whose estimate moved more than this [deg] from its clean twin's is wrong."""
@@ -90,7 +90,7 @@ LEVELS = MappingProxyType({
         "variants": ("before", "remedies")}),
 })
 """Sizes of the study: training and test frames, strengths (None: ``SHIFTS``) and variants (None:
-``VARIANTS``). ``full`` and ``quick`` are the reproduce section's; ``chapter`` is chapter 10's
+``VARIANTS``). ``full`` and ``quick`` are the reproduction's; ``chapter`` is chapter 10's
 small run (the targets' settings and one strength of most shifts, a minute or two)."""
 
 VARIANTS = MappingProxyType({
@@ -582,37 +582,30 @@ def check_targets(result: dict) -> dict:
     return out
 
 
-# ---------------------------------------------------------------- the reproduce section
+# ---------------------------------------------------------------- the study record
 
-def reproduce_section(ctx) -> dict:
-    """The study at ``ctx.level`` on the standard benchmark, cached (the section protocol).
-
-    Parameters
-    ----------
-    ctx : snakelab.reproduce.SectionContext
-        Level, seed, cache, workers, progress and the benchmark's data set.
-
-    Returns
-    -------
-    dict
-        ``{"robustness": result}``.
-    """
-    from .._files import code_digest
-
-    cfg = LEVELS[ctx.level]
+def _level_settings(level: str) -> tuple:
+    """``(n_train, n_test, strengths or None, variants)`` of a level (``LEVELS``)."""
+    cfg = LEVELS[level]
     strengths = None if cfg["strengths"] is None else {k: tuple(v) for k, v in cfg["strengths"].items()}
     variants = list(VARIANTS) if cfg["variants"] is None else list(cfg["variants"])
-    manifest = {"n_train": cfg["n_train"], "n_test": cfg["n_test"],
-                "strengths": strengths or {k: list(v) for k, (_, v) in SHIFTS.items()},
-                "variants": variants, "benchmark": dict(STANDARD_BENCHMARK["render_options"]),
-                # the study also runs these modules' code (the section's own is added by reproduce)
-                "code": code_digest(("shifts", "render", "camera", "pipeline", "segmentation"))}
-    return {"robustness": ctx.cached("robustness", manifest, lambda: robustness_study(
-        ctx.dataset, cfg["n_train"], cfg["n_test"], strengths=strengths, variants=variants, n_jobs=ctx.n_jobs,
-        progress=ctx.progress, cache_dir=ctx.cache_dir, engine=getattr(ctx, "engine", None)))}
+    return cfg["n_train"], cfg["n_test"], strengths, variants
 
 
-def reproduce_summary(results: dict) -> dict:
+def _params(ctx) -> dict:
+    n_train, n_test, strengths, variants = _level_settings(ctx.level)
+    return {"n_train": n_train, "n_test": n_test,
+            "strengths": strengths or {k: list(v) for k, (_, v) in SHIFTS.items()},
+            "variants": variants, "benchmark": dict(STANDARD_BENCHMARK["render_options"])}
+
+
+def _robustness(ctx) -> dict:
+    n_train, n_test, strengths, variants = _level_settings(ctx.level)
+    return robustness_study(ctx.dataset, n_train, n_test, strengths=strengths, variants=variants,
+                            n_jobs=ctx.n_jobs, progress=ctx.progress, cache_dir=ctx.cache_dir, engine=ctx.engine)
+
+
+def robustness_summary(results: dict) -> dict:
     """Headline figures of the study for ``results/summary.json``.
 
     Parameters
@@ -636,13 +629,13 @@ def reproduce_summary(results: dict) -> dict:
             "robustness_targets_met": {v: t[v]["met"] for v in r["variants"]}}
 
 
-def reproduce_table_rows(summary: dict) -> list[tuple[str, str, str]]:
+def robustness_rows(summary: dict) -> list[tuple[str, str, str]]:
     """Rows of the side-by-side table: the targets, before and with the remedies.
 
     Parameters
     ----------
     summary : dict
-        With the keys of ``reproduce_summary``.
+        With the keys of ``robustness_summary``.
 
     Returns
     -------
@@ -663,31 +656,7 @@ def reproduce_table_rows(summary: dict) -> list[tuple[str, str, str]]:
     return rows
 
 
-def reproduce_figures(results: dict, out_dir) -> list:
-    """The study's figure: error against each shift's strength, per variant.
-
-    Parameters
-    ----------
-    results : dict
-        The merged study results.
-    out_dir : pathlib.Path
-        An existing folder.
-
-    Returns
-    -------
-    list of pathlib.Path
-        The files written.
-    """
-    import matplotlib.pyplot as plt
-
-    from ..plotting.robustness import plot_robustness
-    from ..style import use_style
-
-    use_style()
-    paths = []
-    for metric, name in (("overall", "robustness-error.png"), ("silently_wrong", "robustness-wrong.png")):
-        fig = plot_robustness(results["robustness"], metric)
-        fig.savefig(out_dir / name)
-        plt.close(fig)
-        paths.append(out_dir / name)
-    return paths
+STUDY = Study("robustness", _robustness, _params, plan=False, summary=robustness_summary, rows=robustness_rows,
+              figures=(("robustness-error.png", "robustness:plot_robustness", {"metric": "overall"}),
+                       ("robustness-wrong.png", "robustness:plot_robustness", {"metric": "silently_wrong"})))
+"""The robustness study at the reproduction's levels, as a study record."""
