@@ -58,6 +58,12 @@ class Need:
     prepare : callable
         ``prepare(ctx) -> object``: the data (references or arrays), from the benchmark in
         ``ctx``.
+
+    Examples
+    --------
+    >>> need = Need("double", "the doubled descriptors", lambda ctx: 2 * ctx.H)
+    >>> need.label
+    'the doubled descriptors'
     """
 
     name: str
@@ -92,6 +98,13 @@ class StudyContext:
         Where plans run, unit by unit, cached one by one.
     data : dict
         What the studies' ``Need`` prepared, by ``Need.name``.
+
+    Examples
+    --------
+    >>> ctx = StudyContext("quick", 0, None, 1, False, dataset=None, H=np.ones((2, 3, 4)),
+    ...                    E=np.zeros((2, 3, 3)), H_ref=None, E_ref=None, engine=None)
+    >>> ctx.data, ctx.H.shape
+    ({}, (2, 3, 4))
     """
 
     level: str
@@ -109,6 +122,18 @@ class StudyContext:
 
 
 def _no_params(ctx) -> dict:
+    """The parameters of a study that has none besides its code and the benchmark.
+
+    Parameters
+    ----------
+    ctx : StudyContext
+        The run (not read).
+
+    Returns
+    -------
+    dict
+        Empty.
+    """
     return {}
 
 
@@ -141,6 +166,12 @@ class Study:
         ``(file name, "module:function")`` or ``(file name, "module:function", options)``:
         ``snakelab.plotting.<module>.<function>(result, **options)`` draws the PNG file
         (it returns a figure, an axes or an array of axes).
+
+    Examples
+    --------
+    >>> s = Study("demo", lambda ctx: {"x": 1.0}, plan=False, rows=lambda summary: [("x", "-", "1.0")])
+    >>> s.plan, s.params(None), s.rows({})
+    (False, {}, [('x', '-', '1.0')])
     """
 
     name: str
@@ -185,12 +216,34 @@ def register_study(study: Study, *, replace: bool = False) -> Study:
 
 
 def get_study(name: str) -> Study:
-    """The registered study of that name (a ValueError lists the registered ones)."""
+    """The registered study of that name.
+
+    Parameters
+    ----------
+    name : str
+        One of ``study_names()``.
+
+    Returns
+    -------
+    Study
+        Its record.
+
+    Raises
+    ------
+    ValueError
+        No study of that name (the message lists the registered ones).
+    """
     return STUDIES.get(name)
 
 
 def study_names() -> tuple[str, ...]:
-    """Names of the registered studies, in registration (and table) order."""
+    """Names of the registered studies.
+
+    Returns
+    -------
+    tuple of str
+        In registration order, which is the order of the table and of the results.
+    """
     return STUDIES.names()
 
 
@@ -292,13 +345,39 @@ def run(chosen, ctx: StudyContext, timings: dict) -> tuple[dict, dict]:
 # ---------------------------------------------------------------- summary, table, figures
 
 def present(results: Mapping, chosen=None) -> list[Study]:
-    """The studies of ``chosen`` (default: every registered one) that have a result in ``results``."""
+    """The studies that have a result.
+
+    Parameters
+    ----------
+    results : Mapping
+        ``{study name: result}``.
+    chosen : iterable of Study or None
+        The studies to look for (None: every registered one).
+
+    Returns
+    -------
+    list of Study
+        Those of ``chosen`` with a result in ``results``, in their order.
+    """
     chosen = [get_study(n) for n in study_names()] if chosen is None else list(chosen)
     return [s for s in chosen if s.name in results]
 
 
 def summarize(results: Mapping, chosen=None) -> dict:
-    """The merged ``summary`` of every study (of ``chosen``, default: all registered) in ``results``."""
+    """The headline figures of every study that has a result.
+
+    Parameters
+    ----------
+    results : Mapping
+        ``{study name: result}`` and ``"_meta"`` (the run's level, seed and sizes).
+    chosen : iterable of Study or None
+        The studies (None: every registered one).
+
+    Returns
+    -------
+    dict
+        Every present study's ``Study.summary(results)``, merged.
+    """
     out: dict = {}
     for study in present(results, chosen):
         if study.summary is not None:
@@ -307,7 +386,20 @@ def summarize(results: Mapping, chosen=None) -> dict:
 
 
 def table_rows(summary: Mapping, chosen=None) -> list[tuple[str, str, str]]:
-    """The table rows of every study (of ``chosen``, default: all registered), from the merged summary."""
+    """The rows of the table "paper vs snakelab".
+
+    Parameters
+    ----------
+    summary : Mapping
+        The merged summary (``summarize``) the rows read.
+    chosen : iterable of Study or None
+        The studies (None: every registered one, in registration order).
+
+    Returns
+    -------
+    list of tuple of str
+        Every study's ``Study.rows(summary)``, one ``(quantity, paper, snakelab)`` each.
+    """
     rows: list = []
     for study in [get_study(n) for n in study_names()] if chosen is None else chosen:
         if study.rows is not None:

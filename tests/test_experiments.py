@@ -134,24 +134,33 @@ def test_a_cached_study_is_reused_recomputed_for_other_params_and_for_an_unreada
     class Data:
         key = "k"
 
-    calls = []
-    study = studies.Study("demo", lambda ctx: calls.append(1) or {"value": np.float64(1.5), "list": np.arange(3)},
-                          lambda ctx: {"p": ctx.seed}, plan=False)
+    class Calls:  # an object, not a plain constant: no part of the code fingerprint
+        n = 0
+
+        def __call__(self):
+            self.n += 1
+            return {"value": np.float64(1.5), "list": np.arange(3)}
+
+    calls = Calls()
+    study = studies.Study("demo", lambda ctx: calls(), lambda ctx: {"p": ctx.seed}, plan=False)
+
+    def n_calls():
+        return calls.n
 
     def run(seed):
         ctx = studies.StudyContext(level="quick", seed=seed, cache_dir=tmp_path, n_jobs=1, progress=False,
                                    dataset=Data(), H=None, E=None, H_ref=None, E_ref=None, engine=Engine(tmp_path))
         return studies.run([study], ctx, {})[0]["demo"]
 
-    assert run(1) == run(1) == {"value": 1.5, "list": [0, 1, 2]} and len(calls) == 1
+    assert run(1) == run(1) == {"value": 1.5, "list": [0, 1, 2]} and n_calls() == 1
     run(2)  # another manifest: recomputed
-    assert len(calls) == 2
+    assert n_calls() == 2
     (path,) = [p for p in (tmp_path / "experiments").glob("demo-*.json")
                if json.loads(p.read_text())["manifest"]["p"] == 1]
     path.write_text("{not json")
     with pytest.warns(UserWarning, match="unreadable"):
         run(1)
-    assert len(calls) == 3
+    assert n_calls() == 3
 
 
 def test_level_is_checked():

@@ -6,7 +6,7 @@ from types import MappingProxyType
 import numpy as np
 import pytest
 
-from snakelab import experiments, reproduce
+from snakelab import experiments, studies
 from snakelab.engine import Engine
 from snakelab.experiments import tracking as X
 
@@ -57,7 +57,7 @@ def test_the_same_seed_gives_the_same_bytes_on_one_worker_and_on_two(tiny_study)
 
 def test_the_reproduce_section_summary_table_and_figures(tiny_study, tmp_path):
     result, *_ = tiny_study
-    assert "tracking" in reproduce.SECTIONS
+    assert "tracking" in studies.study_names()
     summary = X.reproduce_summary({"tracking": result})["tracking"]
     for key in ("per_frame_median_error_deg", "filtered_median_error_deg", "per_frame_p95_error_deg",
                 "filtered_p95_error_deg", "per_frame_jitter_deg", "filtered_jitter_deg", "lag_frames"):

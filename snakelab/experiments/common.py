@@ -107,7 +107,28 @@ LEVELS = MappingProxyType({
 
 
 def check_level(level: str) -> Mapping:
-    """The sizes of a level (``LEVELS``), or a ValueError naming the levels."""
+    """The sizes of a level of the reproduction.
+
+    Parameters
+    ----------
+    level : str
+        ``"full"`` or ``"quick"``.
+
+    Returns
+    -------
+    Mapping
+        ``LEVELS[level]`` (read-only).
+
+    Raises
+    ------
+    ValueError
+        An unknown level (the message names the levels).
+
+    Examples
+    --------
+    >>> check_level("quick")["n_frames"]
+    600
+    """
     if level not in LEVELS:
         raise ValueError(f"level must be one of {tuple(LEVELS)}, got {level!r}")
     return LEVELS[level]

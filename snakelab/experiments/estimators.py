@@ -45,12 +45,16 @@ def estimators_plan(H, E, names=None, seed=0):
     seed : int in [0, 2**32) or numpy.random.Generator
         Seed of the frame split (the paper's studies' first split).
 
+    Yields
+    ------
+    list of snakelab.engine.Unit
+        One ``common.fit_unit`` per estimator; it is sent their results.
+
     Returns
     -------
-    generator
-        A plan (``snakelab.engine``); its result holds lists per estimator: ``names``,
-        ``labels``, ``median_error_deg``, ``per_segment_median_error_deg``, ``fit_s``,
-        ``predict_s``, and ``train_fraction``.
+    dict
+        Lists per estimator: ``names``, ``labels``, ``median_error_deg``,
+        ``per_segment_median_error_deg``, ``fit_s``, ``predict_s``; and ``train_fraction``.
 
     Raises
     ------
@@ -86,7 +90,7 @@ def _summary(results: dict) -> dict:
 def _rows(summary: dict) -> list:
     return [(f"estimator {entry['label']}: median error, one 50/50 split [deg]", "-",
              f"{entry['median_error_deg']:.2f} (" + ", ".join(f"{e:.2f}" for e in entry["per_segment_median_error_deg"])
-             + ")") for entry in summary["estimators"].values()]
+             + ")") for entry in summary.get("estimators", {}).values()]  # none in results made before it
 
 
 STUDY = Study("estimators", _estimators, lambda ctx: {"estimators": list(estimation.estimator_names()),
