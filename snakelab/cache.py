@@ -1,6 +1,6 @@
 """On-disk cache shared by every stage: ``.npz`` arrays keyed by a JSON manifest, checked on load.
 
-Rules (DESIGN.md, "Conventions"):
+Rules:
 
 * A cache file is an ``.npz`` (read with ``allow_pickle=False``) holding the arrays and,
   under ``__manifest__``, the JSON manifest of every parameter that made them, and under

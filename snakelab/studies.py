@@ -1,12 +1,13 @@
-"""A study as one record, one registry of them, and the one loop that runs, caches and draws them.
+"""A study as one record, one registry of them, and the one loop that runs and caches them.
 
 A ``Study`` says everything the reproduction needs about one study: its name (the key of
 its result), the function that computes it (a *plan* of ``engine.Unit`` to run on the
 engine, or the result itself), the parameters its result depends on, the data it needs
 prepared first (``Need``), its headline figures for ``results/summary.json``, its rows of
 the side-by-side table and its figures. The paper's studies and the ones past them are
-records of the same kind, registered in ``STUDIES`` (``register_study``); ``snakelab.
-experiments`` registers the standard ones.
+records of the same kind, registered in ``STUDIES`` (``register_study``); importing
+``snakelab.experiments`` registers the standard ones (this module sits below it and knows
+none of them).
 
 The cache rule is one for every study: a result is stored with ``cache.save_result``
 under ``<cache>/experiments/<name>-<key>.json``, keyed by its manifest -- the study's

@@ -1,5 +1,5 @@
 """The same reproduction on a dask.distributed cluster: ``--scheduler`` on a 2-worker LocalCluster
-prints the table and writes the summary of the local run (issue 14), and generates the same data."""
+prints the table and writes the summary of the local run, and generates the same data."""
 
 import json
 import shutil

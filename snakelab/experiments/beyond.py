@@ -1,4 +1,4 @@
-"""Beyond the paper (issue 15): why the distal segment is worst, the cascade, more data, a new scene.
+"""Beyond the paper: why the distal segment is worst, the cascade, more data, a new scene.
 
 One job: the studies of chapter 08 and of the ``beyond`` section of ``make reproduce``,
 as tidy JSON dicts (degrees for angles, millimetres and % of length for positions).

@@ -63,7 +63,7 @@ PAPER = MappingProxyType({
     "hog_median_error_deg": 100.0,
     "n_permutations": 3,
 })
-"""The paper's headline figures (Sec. V; see DESIGN.md "Reading the paper"), read-only."""
+"""The paper's headline figures (Sec. V), read-only."""
 
 STANDARD_BENCHMARK = MappingProxyType({
     "n_frames": 3483, "seed": 0, "workspace": "standard",

@@ -461,7 +461,7 @@ def robustness_study(dataset: Dataset, n_train: int = 600, n_test: int = 100, *,
         ``strengths`` and per variant lists over the strengths of ``overall``,
         ``per_segment`` (per strength a list per segment), ``geodesic``,
         ``per_segment_geodesic``, ``silently_wrong``, ``flagged``, ``wrong_vs_truth``
-        (fractions of frames); ``targets``: issue 11's targets checked.
+        (fractions of frames); ``targets``: ``TARGETS`` checked (``check_targets``).
 
     Raises
     ------
