@@ -44,6 +44,7 @@ LAYERS = (
     ("products of a data set", {"features", "trajectories", "timing"}),
     ("filtering over sequences", {"tracking"}),
     ("images in, angles out", {"pipeline"}),
+    ("the study model", {"studies"}),
     ("studies", {"experiments", "experiments.*"}),
     ("figures", {"plotting", "plotting.*"}),
     ("the reproduction", {"reproduce"}),
@@ -54,11 +55,7 @@ module of a subpackage."""
 
 KNOWN_VIOLATIONS = {
     # studies return results; their figures move to the plotting modules' callers
-    ("experiments.beyond", "plotting.beyond"): "the beyond-the-paper studies draw their figures",
-    ("experiments.robustness", "plotting.robustness"): "the robustness study draws its figures",
     ("experiments.tracking", "plotting.tracking"): "the tracking study draws its figures",
-    # the cycle reproduce -> experiments -> experiments.beyond -> reproduce
-    ("experiments.beyond", "reproduce"): "section_results reads reproduce.LEVELS (the benchmark's size)",
 }
 """Edges (importer, imported) that break the rules today, with why; they are being removed."""
 
@@ -255,7 +252,9 @@ def test_the_graph_sees_module_level_function_level_and_relative_imports():
     assert found == {"snakelab.kinematics", "snakelab.experiments.common", "snakelab.plotting.stereo",
                      "snakelab.render", "snakelab.dataset"}
     assert "dataset" in GRAPH["trajectories"] and "cascade" in GRAPH["estimation"]
-    assert "plotting" in LOADED["experiments.beyond"] and "plotting" not in GRAPH["experiments.beyond"]
+    # importing snakelab.plotting.stereo also runs the package snakelab.plotting: "loaded" sees it
+    assert _with_parents("snakelab.plotting.stereo") == {"snakelab.plotting", "snakelab.plotting.stereo"}
+    assert all(GRAPH[module] <= LOADED[module] for module in GRAPH)
 
 
 def test_the_cycle_finder_finds_a_cycle_and_passes_a_chain():

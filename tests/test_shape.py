@@ -25,9 +25,7 @@ MAX_METHODS = 15
 MAX_CLASS_LINES = 400
 MAX_FUNCTION_CODE_LINES = 60
 
-ALLOWED = {
-    "snakelab/reproduce.py::run_studies": {"code_lines": 66},
-}
+ALLOWED: dict = {}
 """Today's offenders, ``path::qualified name`` to the sizes over the limits, which may only fall."""
 
 
