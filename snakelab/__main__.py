@@ -245,7 +245,7 @@ _CACHE_HELP = "cache folder (default $SNAKELAB_CACHE, else <repo>/data/cache or 
 _SCHEDULER_HELP = ("run the work on a dask.distributed cluster (tcp://host:8786) through joblib's dask "
                    "backend instead of --jobs local processes; --cache-dir must be a folder every "
                    "worker sees at the same path")
-_NO_PROGRESS = {"action": "store_true", "help": "no progress bars"}
+_NO_PROGRESS = MappingProxyType({"action": "store_true", "help": "no progress bars"})
 
 
 def _add_generate(sub) -> None:

@@ -34,6 +34,7 @@ from __future__ import annotations
 import abc
 from collections.abc import Callable
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, clone
@@ -204,8 +205,9 @@ class ConfigurationEstimator(metaclass=_EntryPoint):  # noqa: B024 -- a name ove
         return cls(**{**_PAPER_PRESET, **overrides})
 
 
-_PAPER_PRESET = {**PaperEstimator().get_params(), "cascade": False, "relative": False, "parent_weight": 0.0,
-                 "junction_weight": 0.0, "chained": 0, "cv": 2, "cv_frames": 3000}
+_PAPER_PRESET = MappingProxyType({**PaperEstimator().get_params(), "cascade": False, "relative": False,
+                                   "parent_weight": 0.0, "junction_weight": 0.0, "chained": 0, "cv": 2,
+                                   "cv_frames": 3000})
 """``ConfigurationEstimator.paper()``'s arguments: ``PaperEstimator``'s defaults, the cascade's options neutral."""
 
 ConfigurationEstimator.register(CascadeEstimator)
