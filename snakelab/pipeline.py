@@ -543,8 +543,10 @@ class StereoPipeline(BaseEstimator):
 
     # ------------------------------------------------------------------ fitting
     def fit(self, lefts, rights, E):
-        """Fit the preprocessing (on the training pairs), the segmenter (on frame ``fit_frame``),
-        the input checks and the estimator (on every trusted segment), in that order.
+        """Fit every part on stereo pairs and their true angles; return ``self``.
+
+        In that order: the preprocessing (on the training pairs), the segmenter (on frame
+        ``fit_frame``), the input checks and the estimator (on every trusted segment).
 
         Parameters
         ----------
@@ -650,6 +652,8 @@ class StereoPipeline(BaseEstimator):
         Returns
         -------
         numpy.ndarray, shape (n_seg, d)
+            One descriptor row per segment (the descriptor's length ``d``); NaN rows: the
+            segment is not visible or its view is not trusted (``snakelab.input_checks``).
         """
         return self._run([left], [right], False)[0][0]
 
@@ -666,6 +670,7 @@ class StereoPipeline(BaseEstimator):
         Returns
         -------
         numpy.ndarray, shape (n, n_seg, d)
+            ``descriptors`` of each pair, in order (NaN rows as there).
         """
         return self._run(lefts, rights, progress)[0]
 
@@ -696,6 +701,8 @@ class StereoPipeline(BaseEstimator):
         Returns
         -------
         numpy.ndarray, shape (n, n_seg, 3)
+            ``predict`` of each pair, in order: angles [rad], NaN rows not visible or not
+            trusted.
         """
         return self._run(lefts, rights, progress, "batch", estimate=True)[1]
 
@@ -759,6 +766,9 @@ class StereoPipeline(BaseEstimator):
         Returns
         -------
         dict
+            The errors [deg] by key, as ``error_summary`` returns them: ``overall`` (the
+            median rotational error), ``per_axis``, ``per_segment``, ``n_missing`` and the
+            rest.
         """
         return error_summary(self.predict_many(lefts, rights), as_float_array(E, "E"))
 
