@@ -45,7 +45,7 @@ from .metrics import median_angle_error_deg
 from .model_selection import CASCADE_VARIANCES, CASCADE_WEIGHTS, coordinate_search, frame_folds, grid_start
 from .partitioned_rbf import rbf_nbytes
 
-__all__ = ["PER_SEGMENT", "CascadeEstimator", "SegmentModel", "predict_cascade", "segment_groups"]
+__all__ = ["PER_SEGMENT", "CascadeEstimator", "SegmentModel", "segment_groups"]
 
 PER_SEGMENT = (False, True, "distal")
 """Which segments share a model: all (paper), none, or all but the proximal one."""
@@ -447,11 +447,30 @@ class _CascadePlan:
                 cat(PHs) if chained else None)
 
 
-def predict_cascade(models, fallbacks, plan: _CascadePlan, frames: _Frames, n_segments: int):
-    """Angles ``(n_frames, n_segments, k)`` of the first ``n_segments`` segments, proximal first.
+def _predict_cascade(models, fallbacks, plan: _CascadePlan, frames: _Frames, n_segments: int):
+    """Angles of the first ``n_segments`` segments, estimated in order, proximal first.
 
     Segment k's model gets its parent's estimated rotation (when it uses it); a segment
     whose parent (or context) is not finite is estimated by its group's fallback, if any.
+
+    Parameters
+    ----------
+    models, fallbacks : list of SegmentModel
+        One fitted model per group of ``plan.groups``, and the own-view fallback of each
+        (None: the group's segments with a parent not seen stay NaN).
+    plan : _CascadePlan
+        The resolved options (groups, target, relative, base).
+    frames : _Frames
+        The validated input: descriptors (and geometry) by frame and segment.
+    n_segments : int
+        How many segments to estimate (fewer than ``frames.n_segments`` in the
+        cross-validation of a group).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_frames, n_segments, plan.n_outputs)
+        The angles [rad]; NaN rows: the segment not seen, or its context not available
+        and no fallback.
     """
     n = frames.n_frames
     out = np.full((n, n_segments, plan.n_outputs), np.nan)
@@ -512,7 +531,7 @@ def _free_coordinates(options: dict, segs, plan: _CascadePlan) -> list[tuple]:
     return ([("n_components",)] if options["n_components"] == "cv" else []) + ([tuple(free)] if free else [])
 
 
-_WEIGHT = [StrOptions({"cv"}), Interval(Real, 0, None, closed="left")]
+_WEIGHT = (StrOptions({"cv"}), Interval(Real, 0, None, closed="left"))  # a context weight's constraints
 
 
 class CascadeEstimator(RBFEstimator):
@@ -591,6 +610,18 @@ class CascadeEstimator(RBFEstimator):
     best_params_, cv_results_ : list of dict
         The chosen ``n_components`` and weights of each model, and every candidate tried
         with its cross-validated median error [deg].
+
+    Examples
+    --------
+    With the options fixed (nothing left to ``"cv"``), segment 1 gets its own model and
+    segments 2-3 share one; the cascade interpolates its training frames:
+
+    >>> rng = np.random.default_rng(1)
+    >>> E = rng.uniform(-0.5, 0.5, (60, 3, 3))             # 60 frames, 3 segments
+    >>> H = np.tanh(E @ rng.normal(size=(3, 10)))           # their descriptors
+    >>> est = CascadeEstimator(n_components=6, parent_weight=0.5, junction_weight=0.0).fit(H, E)
+    >>> est.groups_, est.n_components_.tolist(), bool(-est.score(H, E) < 1e-6)
+    ([[0], [1, 2]], [6, 6], True)
     """
 
     cascade = True
@@ -602,8 +633,8 @@ class CascadeEstimator(RBFEstimator):
                          Interval(Integral, 1, None, closed="left"), None],
         "per_segment": ["boolean", StrOptions({"distal"})],
         "relative": ["boolean"],
-        "parent_weight": _WEIGHT,
-        "junction_weight": _WEIGHT,
+        "parent_weight": list(_WEIGHT),
+        "junction_weight": list(_WEIGHT),
         "chained": [Interval(Integral, 0, None, closed="left")],
         "cv": [Interval(Integral, 2, None, closed="left")],
         "cv_frames": [Interval(Integral, 10, None, closed="left"), None],
@@ -613,24 +644,16 @@ class CascadeEstimator(RBFEstimator):
                  neighbors=None, per_segment="distal", target="auto", scaling="none", relative=True,
                  parent_weight="cv", junction_weight="cv", chained=0, cell_size=500, local_size=1000,
                  cv=2, cv_frames=3000, random_state=0):
-        self.n_components = n_components
-        self.kernel = kernel
-        self.epsilon = epsilon
-        self.smoothing = smoothing
-        self.degree = degree
-        self.neighbors = neighbors
+        super().__init__(n_components=n_components, kernel=kernel, epsilon=epsilon, smoothing=smoothing,
+                         degree=degree, neighbors=neighbors, target=target, scaling=scaling,
+                         cell_size=cell_size, local_size=local_size, random_state=random_state)
         self.per_segment = per_segment
-        self.target = target
-        self.scaling = scaling
         self.relative = relative
         self.parent_weight = parent_weight
         self.junction_weight = junction_weight
         self.chained = chained
-        self.cell_size = cell_size
-        self.local_size = local_size
         self.cv = cv
         self.cv_frames = cv_frames
-        self.random_state = random_state
 
     # ------------------------------------------------------------------ input
     def _input(self, X, y, geometry, *, fit: bool):
@@ -702,7 +725,7 @@ class CascadeEstimator(RBFEstimator):
                     return np.inf
                 fitted.append(model)
                 models = fold["models"] + [model]
-                P = predict_cascade(models, [None] * len(models), fold["plan"], fold["val"], max(segs) + 1)
+                P = _predict_cascade(models, [None] * len(models), fold["plan"], fold["val"], max(segs) + 1)
                 errs.append(median_angle_error_deg(P[:, segs], fold["val"].y[:, segs]))
             value = float(np.mean(errs)) if np.all(np.isfinite(errs)) else np.inf
             if np.isfinite(value):
@@ -831,7 +854,7 @@ class CascadeEstimator(RBFEstimator):
         if self.junction_used_ and frames.geometry is None:
             raise ValueError("this estimator was fitted with geometry= (junction features): give "
                              "geometry= for these frames too (geometry.stereo_geometry of each)")
-        out = predict_cascade(self.models_, self.fallbacks_, self._plan(), frames, frames.n_segments)
+        out = _predict_cascade(self.models_, self.fallbacks_, self._plan(), frames, frames.n_segments)
         if frames.frame_shape is None:
             out = out[:, 0]
             return out if self.outputs_2d_ else out[:, 0]

@@ -27,6 +27,7 @@ Examples
 from __future__ import annotations
 
 from numbers import Integral, Real
+from types import MappingProxyType
 
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, TransformerMixin, clone
@@ -381,7 +382,7 @@ class AngleRegressorMixin:
 
 _POSITIVE_INT = Interval(Integral, 1, None, closed="left")
 
-RBF_PARAMETER_CONSTRAINTS = {
+RBF_PARAMETER_CONSTRAINTS = MappingProxyType({
     "kernel": [StrOptions(set(KERNELS))],
     "epsilon": [Interval(Real, 0, None, closed="neither"), None],
     "smoothing": [Interval(Real, 0, None, closed="left")],
@@ -392,8 +393,9 @@ RBF_PARAMETER_CONSTRAINTS = {
     "cell_size": [_POSITIVE_INT, None],
     "local_size": [_POSITIVE_INT],
     "random_state": [Interval(Integral, 0, None, closed="left")],
-}
-"""The parameters every ``RBFEstimator`` has, as scikit-learn's validation reads them."""
+})
+"""The parameters every ``RBFEstimator`` has, as scikit-learn's validation reads them (read-only:
+an estimator's ``_parameter_constraints`` is a ``dict`` made from it)."""
 
 
 class RBFEstimator(AngleRegressorMixin, RegressorMixin, TransformerMixin, BaseEstimator):
@@ -407,8 +409,10 @@ class RBFEstimator(AngleRegressorMixin, RegressorMixin, TransformerMixin, BaseEs
     skipped in ``fit`` and NaN in ``predict``. Parameters are checked in ``fit`` (by
     ``_parameter_constraints``, then the rules between them), never in the constructor.
 
-    The parameters below are those every subclass has (``RBF_PARAMETER_CONSTRAINTS``);
-    the subclasses document theirs and refer here for these.
+    The parameters below are those every subclass takes and passes on to this
+    constructor (keyword-only and without defaults: each subclass has its own defaults
+    and documents them, referring here for the meaning; constraints in
+    ``RBF_PARAMETER_CONSTRAINTS``).
 
     Parameters
     ----------
@@ -454,6 +458,28 @@ class RBFEstimator(AngleRegressorMixin, RegressorMixin, TransformerMixin, BaseEs
     selection expects). A ``fit`` that fails leaves a fitted estimator as it was. A
     fitted estimator saves through ``snakelab.persistence.save``; ``load`` then checks
     that it predicts what it predicted before saving (``_persistence_probe``).
+
+    Examples
+    --------
+    Frames in, frames out, a segment not visible skipped in ``fit`` and NaN in ``predict``:
+
+    >>> from snakelab.paper_estimator import PaperEstimator
+    >>> rng = np.random.default_rng(0)
+    >>> E = rng.uniform(-0.5, 0.5, (40, 2, 3))         # 40 frames, 2 segments
+    >>> H = np.tanh(E @ rng.normal(size=(3, 8)))        # their descriptors
+    >>> H[0, 1] = np.nan                                # segment 2 of frame 0 not seen
+    >>> est = PaperEstimator(n_components=3).fit(H, E)
+    >>> est.predict(H[:2]).shape, est.n_skipped_, bool(np.isnan(est.predict(H[:1])[0, 1]).all())
+    ((2, 2, 3), 1, True)
+
+    Parameters are checked when fitting (scikit-learn's ``InvalidParameterError``, a ``ValueError``):
+
+    >>> unfitted = PaperEstimator(cell_size=0)
+    >>> try:
+    ...     unfitted.fit(H, E)
+    ... except ValueError as error:
+    ...     print(error)
+    The 'cell_size' parameter of PaperEstimator must be an int in the range [1, inf) or None. Got 0 instead.
     """
 
     takes_frames = True
@@ -461,6 +487,20 @@ class RBFEstimator(AngleRegressorMixin, RegressorMixin, TransformerMixin, BaseEs
     frame protocol: see ``estimation.as_frame_regressor``)."""
 
     _parameter_constraints: dict = dict(RBF_PARAMETER_CONSTRAINTS)
+
+    def __init__(self, *, n_components, kernel, epsilon, smoothing, degree, neighbors, target, scaling,
+                 cell_size, local_size, random_state):
+        self.n_components = n_components
+        self.kernel = kernel
+        self.epsilon = epsilon
+        self.smoothing = smoothing
+        self.degree = degree
+        self.neighbors = neighbors
+        self.target = target
+        self.scaling = scaling
+        self.cell_size = cell_size
+        self.local_size = local_size
+        self.random_state = random_state
 
     def _check_params(self) -> None:
         """``_parameter_constraints``, then the rule between the RBF's size options."""

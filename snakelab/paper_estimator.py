@@ -103,18 +103,10 @@ class PaperEstimator(RBFEstimator):
     def __init__(self, n_components=0.85, kernel="thin_plate_spline", epsilon=None, smoothing=0.0, degree=1,
                  neighbors=None, per_segment=False, target="euler", scaling="none", cell_size=None,
                  local_size=1000, random_state=0):
-        self.n_components = n_components
-        self.kernel = kernel
-        self.epsilon = epsilon
-        self.smoothing = smoothing
-        self.degree = degree
-        self.neighbors = neighbors
+        super().__init__(n_components=n_components, kernel=kernel, epsilon=epsilon, smoothing=smoothing,
+                         degree=degree, neighbors=neighbors, target=target, scaling=scaling,
+                         cell_size=cell_size, local_size=local_size, random_state=random_state)
         self.per_segment = per_segment
-        self.target = target
-        self.scaling = scaling
-        self.cell_size = cell_size
-        self.local_size = local_size
-        self.random_state = random_state
 
     # ------------------------------------------------------------------ input
     def _rows(self, X, segments, *, y=None, fit: bool = False):
