@@ -434,8 +434,8 @@ def _probe(pipe, seed: int = 0) -> np.ndarray:
 class StereoPipeline(BaseEstimator):
     """Stereo images -> per-segment ZYX Euler angles (the paper's whole method), composed of parts.
 
-    A scikit-learn-style estimator: the constructor stores its arguments untouched, ``fit``
-    checks them and returns ``self``; a ``fit`` that raises leaves the pipeline as it was.
+    The constructor stores its arguments untouched; ``fit`` checks them, returns ``self``,
+    and leaves the pipeline as it was if it raises.
 
     Parameters
     ----------
@@ -494,10 +494,8 @@ class StereoPipeline(BaseEstimator):
         estimator on every trusted training segment).
     descriptor_options_ : dict
         The descriptor's options, checked and completed.
-    n_segments_ : int
-        Segments.
-    image_size_ : tuple of int
-        ``(W, H)`` of the input frames.
+    n_segments_, image_size_ : int, tuple of int
+        Segments; ``(W, H)`` of the input frames.
     roi_ : tuple of int
         ``(x0, y0, x1, y1)``, the whole (preprocessed) frame when ``roi`` is None.
     n_train_frames_, n_invisible_train_ : int
@@ -563,9 +561,8 @@ class StereoPipeline(BaseEstimator):
         Raises
         ------
         TypeError, ValueError
-            On bad parameters or input (or, with ``on_suspicious_input="raise"``, training
-            frames that contradict themselves: RGB order, marker colours out of order; else
-            a ``SuspiciousInputWarning``).
+            Bad parameters or input; with ``on_suspicious_input="raise"``, training frames that
+            contradict themselves (RGB order, marker colours out of order; else a warning).
         """
         fitted = _fitted_parts(self, *_training_set(lefts, rights, E))
         for name, value in fitted.items():  # set together, after the last step that can raise
@@ -710,7 +707,7 @@ class StereoPipeline(BaseEstimator):
         """Filtered ZYX Euler angles of a stereo sequence: ``predict_many``, then a tracker.
 
         The per-frame estimates (the same path and checks) feed a fitted
-        ``snakelab.tracking.ConfigurationTracker``, run causally over the sequence from a reset.
+        ``snakelab.tracking.ConfigurationTracker``, run causally in a fresh ``TrackerRun``.
 
         Parameters
         ----------
@@ -730,8 +727,7 @@ class StereoPipeline(BaseEstimator):
         Raises
         ------
         sklearn.exceptions.NotFittedError, TypeError, ValueError
-            Before ``fit``; an unfitted tracker or one of the wrong type or number of
-            segments; bad images.
+            Before ``fit``; an unfitted tracker, of the wrong type or segments; bad images.
         """
         check_is_fitted(self, "estimator_")
         _check_tracker(tracker, candidates, self.n_segments_)
@@ -766,26 +762,21 @@ class StereoPipeline(BaseEstimator):
         Returns
         -------
         dict
-            The errors [deg] by key, as ``error_summary`` returns them: ``overall`` (the
-            median rotational error), ``per_axis``, ``per_segment``, ``n_missing`` and the
-            rest.
+            The errors [deg] by key, as ``error_summary`` returns them: ``overall`` (median
+            rotational error), ``per_axis``, ``per_segment``, ``n_missing`` and the rest.
         """
         return error_summary(self.predict_many(lefts, rights), as_float_array(E, "E"))
 
-    # ------------------------------------------------------------------ persistence
     def _persistence_probe(self) -> dict:
         return {"method": "_probe_outputs", "args": (), "kwargs": {}, "expected": self._probe_outputs()}
 
-    def _probe_outputs(self) -> np.ndarray:
-        """Outputs of every part on fixed inputs (``_probe``), replayed by ``persistence.load``."""
-        return _probe(self)
+    _probe_outputs = _probe  # outputs of every part on fixed inputs, replayed by persistence.load
 
     def save(self, path) -> Path:
         """Write the fitted pipeline, every part included, to one ``.skops`` file.
 
-        Through ``snakelab.persistence`` (no pickle, atomic, with a digest and the outputs a
-        load must reproduce bit for bit); the header names the segments, the image size, the
-        descriptor and the estimator's class.
+        Through ``snakelab.persistence`` (no pickle, atomic, digest, probe outputs); the header
+        names the segments, the image size, the descriptor and the estimator's class.
 
         Parameters
         ----------
