@@ -1,12 +1,13 @@
-"""A smoke run of the tracking study's main path on a tiny benchmark, and its reproduce section."""
+"""A smoke run of the tracking study's main path on a tiny benchmark, and its study record."""
 
+import dataclasses
 import json
 from types import MappingProxyType
 
 import numpy as np
 import pytest
 
-from snakelab import experiments, studies
+from snakelab import experiments, reproduce, studies
 from snakelab.engine import Engine
 from snakelab.experiments import tracking as X
 
@@ -55,18 +56,27 @@ def test_the_same_seed_gives_the_same_bytes_on_one_worker_and_on_two(tiny_study)
     assert computed(on_two) == computed(result)
 
 
-def test_the_reproduce_section_summary_table_and_figures(tiny_study, tmp_path):
+def test_the_study_record_summary_table_and_figures(tiny_study, tmp_path):
     result, *_ = tiny_study
-    assert "tracking" in studies.study_names()
-    summary = X.reproduce_summary({"tracking": result})["tracking"]
+    assert studies.get_study("tracking") is X.STUDY and not X.STUDY.plan
+    summary = X.STUDY.summary({"tracking": result})["tracking"]
     for key in ("per_frame_median_error_deg", "filtered_median_error_deg", "per_frame_p95_error_deg",
                 "filtered_p95_error_deg", "per_frame_jitter_deg", "filtered_jitter_deg", "lag_frames"):
         assert isinstance(summary[key], float)
-    (row,) = X.reproduce_table_rows({"tracking": summary})
+    (row,) = X.STUDY.rows({"tracking": summary})
     assert row[0].startswith("tracking") and "->" in row[2]
-    paths = X.reproduce_figures({"tracking": result}, tmp_path)
+    paths = reproduce.write_figures({"tracking": result}, tmp_path, chosen=[X.STUDY])
     assert [p.name for p in paths] == ["tracking-occlusion.png", "tracking-speed-sweep.png"]
     assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_the_study_is_keyed_by_its_level_sizes():
+    ctx = studies.StudyContext("quick", 0, None, 1, False, dataset=None, H=None, E=None, H_ref=None, E_ref=None,
+                               engine=None)
+    assert X.STUDY.params(ctx) == {"levels": dict(X.LEVELS["quick"]), "holdout": X.HOLDOUT,
+                                   "input_frames": X.INPUT_FRAMES}
+    with pytest.raises(ValueError, match="level must be one of"):
+        X.STUDY.params(dataclasses.replace(ctx, level="huge"))
 
 
 def test_an_unknown_level_is_refused():

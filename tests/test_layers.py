@@ -15,18 +15,12 @@ Checked:
 * the studies (``snakelab.experiments``) do not import ``snakelab.plotting``: a study returns
   tidy results and the figures are drawn from them;
 * importing ``snakelab.estimation`` loads no rendering, camera or data-set module.
-
-``KNOWN_VIOLATIONS`` lists the edges that break these rules today, each with the reason it is
-to go. The list may only shrink: an edge listed there that the source no longer has fails the
-test, so a fixed violation is struck from the list in the same change.
 """
 
 from __future__ import annotations
 
 import ast
 from pathlib import Path
-
-import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "snakelab"
@@ -52,13 +46,6 @@ LAYERS = (
 )
 """snakelab's layers, bottom first: module names relative to ``snakelab``; ``pkg.*`` is every
 module of a subpackage."""
-
-KNOWN_VIOLATIONS = {
-    # studies return results; their figures move to the plotting modules' callers
-    ("experiments.tracking", "plotting.tracking"): "the tracking study draws its figures",
-}
-"""Edges (importer, imported) that break the rules today, with why; they are being removed."""
-
 
 def _module_files() -> dict[str, tuple[Path, bool]]:
     modules = {}
@@ -234,10 +221,6 @@ GRAPH = import_graph()
 LOADED = import_graph(loaded=True)
 
 
-def _without_known(graph):
-    return {module: {t for t in imports if (module, t) not in KNOWN_VIOLATIONS} for module, imports in graph.items()}
-
-
 def test_the_graph_sees_module_level_function_level_and_relative_imports():
     source = (
         "from .. import kinematics\n"
@@ -271,26 +254,18 @@ def test_every_module_is_in_exactly_one_layer():
     assert listed <= set(GRAPH), f"LAYERS names modules that do not exist: {sorted(listed - set(GRAPH))}"
 
 
-def test_there_is_no_import_cycle_but_the_known_ones():
-    assert cycles(_without_known(LOADED)) == []
+def test_there_is_no_import_cycle():
+    assert cycles(LOADED) == []
 
 
 def test_imports_point_down_the_layers_and_studies_do_not_draw():
-    new = sorted(_violations(GRAPH) - set(KNOWN_VIOLATIONS))
+    new = sorted(_violations(GRAPH))
     assert not new, "imports that point up a layer (or from a study into plotting): " + ", ".join(
         f"{a} (layer {LAYERS[layer_of(a)][0]!r}) -> {b} (layer {LAYERS[layer_of(b)][0]!r})" for a, b in new)
 
 
-@pytest.mark.parametrize("edge", sorted(KNOWN_VIOLATIONS), ids="->".join)
-def test_the_known_violations_are_not_stale(edge):
-    importer, imported = edge
-    assert imported in GRAPH[importer], (
-        f"{importer} no longer imports {imported}: strike it from KNOWN_VIOLATIONS")
-    assert edge in _violations(GRAPH), f"{importer} -> {imported} breaks no rule any more: strike it"
-
-
 def test_importing_the_estimators_loads_no_rendering_and_no_data_set_code():
-    graph = _without_known(LOADED)
+    graph = LOADED
     seen, todo = set(), ["estimation"]
     while todo:
         module = todo.pop()

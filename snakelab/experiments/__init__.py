@@ -35,7 +35,7 @@ live in one submodule per theme (``common``: benchmarks, splits and scores; ``pa
 
 Importing this package registers the reproduction's studies (``snakelab.studies.STUDIES``),
 in the order of the table "paper vs snakelab": the paper's (``paper.STUDIES``,
-``physics.STUDY``), then tracking (``TRACKING_STUDY``), robustness (``robustness.STUDY``),
+``physics.STUDY``), then tracking (``tracking.STUDY``), robustness (``robustness.STUDY``),
 the ones beyond the paper (``beyond.STUDIES``) and every registered estimator on one split
 (``estimators.STUDY``).
 
@@ -98,29 +98,12 @@ from .physics import model_error_sweep, model_error_vs_contact, physics_study
 from .robustness import robustness_study
 from .tracking import tracking_setup, tracking_study
 
-
-def _tracking_result(ctx) -> dict:
-    """The tracking study at the run's level on the benchmark (``tracking.tracking_study``)."""
-    return _tracking.tracking_study(ctx.dataset, ctx.H, ctx.E, ctx.level, ctx.seed, n_jobs=ctx.n_jobs,
-                                    cache_dir=ctx.cache_dir, engine=ctx.engine)
-
-
-TRACKING_STUDY = _studies.Study(
-    "tracking", _tracking_result,
-    lambda ctx: {"levels": _tracking.LEVELS[ctx.level], "holdout": _tracking.HOLDOUT,
-                 "input_frames": _tracking.INPUT_FRAMES},
-    plan=False, summary=_tracking.reproduce_summary, rows=_tracking.reproduce_table_rows,
-    figures=(("tracking-occlusion.png", "tracking:plot_occlusion"),
-             ("tracking-speed-sweep.png", "tracking:plot_speed_sweep")))
-"""The tracking study (the paper's future work) as a study record: ``experiments.tracking``'s
-study, summary and rows, drawn by ``plotting.tracking``."""
-
-for _study in (*_paper.STUDIES, _physics.STUDY, TRACKING_STUDY, _robustness.STUDY, *_beyond.STUDIES,
+for _study in (*_paper.STUDIES, _physics.STUDY, _tracking.STUDY, _robustness.STUDY, *_beyond.STUDIES,
                _estimators.STUDY):
     _studies.register_study(_study)
 
 __all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER", "PHYSICS_BENCHMARK",
-           "STANDARD_BENCHMARK", "TRACKING_STUDY", "benchmark_context", "benchmark_dataset", "benchmark_features",
+           "STANDARD_BENCHMARK", "benchmark_context", "benchmark_dataset", "benchmark_features",
            "cross_validate_frames", "descriptor_comparison", "distal_study", "frame_splitter", "heldout_scene_study",
            "kernel_study", "learning_curve_study", "lookup_table_study", "model_error_sweep",
            "model_error_vs_contact", "pca_dimensionality_study", "physics_study", "robustness_study",

@@ -1,7 +1,7 @@
 """Tracking studies: the per-frame estimator against the filter on moving robots it was not tuned on.
 
-One job: the tracking study as one tidy result (``tracking_study``) and the
-``tracking`` section of ``make reproduce``. The setup (``tracking_setup``): the standard
+One job: the tracking study as one tidy result (``tracking_study``) and its study record
+for the reproduction (``STUDY``). The setup (``tracking_setup``): the standard
 benchmark's frames are split (``frame_splitter``) into training frames, on which the
 per-frame estimator (``ConfigurationEstimator.paper()``, the paper's method) and the candidate
 index (``tracking.NeighbourCandidates``) are fitted, and held-out frames, whose residuals
@@ -38,16 +38,16 @@ import numpy as np
 from .. import cache, features
 from .. import tracking as T
 from .. import trajectories as M
-from .._files import code_digest
 from ..engine import code_fingerprint
 from ..estimation import ConfigurationEstimator
 from ..pipeline import StereoPipeline
 from ..segmentation import SuspiciousInputWarning
+from ..studies import Study
 from .common import frame_splitter
 
-__all__ = ["LEVELS", "SetupRef", "TrackingSetup", "occlusion_sequence", "recovery_frames", "reproduce_figures",
-           "reproduce_section", "reproduce_summary", "reproduce_table_rows", "sequence_unit", "tracking_plan",
-           "tracking_setup", "tracking_study"]
+__all__ = ["LEVELS", "STUDY", "SetupRef", "TrackingSetup", "occlusion_sequence", "recovery_frames",
+           "reproduce_summary", "reproduce_table_rows", "sequence_unit", "tracking_plan", "tracking_setup",
+           "tracking_study"]
 
 LEVELS = MappingProxyType({
     "full": MappingProxyType({"n_frames": 200, "n_train": 2, "n_test": 3, "speeds": (0.5, 1.0, 2.0, 4.0, 8.0),
@@ -541,26 +541,40 @@ def _speed_sweep(cc, speeds, sequences: list, trajectories: list) -> list:
     return rows
 
 
-# ---------------------------------------------------------------- the reproduce section
+# ---------------------------------------------------------------- the study record
 
-def reproduce_section(ctx) -> dict:
-    """The tracking study at ``ctx.level``, cached (the reproduce section protocol).
+def _params(ctx) -> dict:
+    """What the tracking study's result depends on besides its code and the benchmark.
 
     Parameters
     ----------
-    ctx : snakelab.reproduce.SectionContext
-        Level, seed, benchmark and cache.
+    ctx : snakelab.studies.StudyContext
+        The run (its level).
 
     Returns
     -------
     dict
-        ``{"tracking": tracking_study(...)}``.
+        The level's sizes (``LEVELS``), ``holdout`` (``HOLDOUT``) and ``input_frames``
+        (``INPUT_FRAMES``).
     """
-    manifest = {"levels": LEVELS[ctx.level], "holdout": HOLDOUT, "input_frames": INPUT_FRAMES,
-                "code": code_digest(("tracking", "kinematics", "trajectories") + _SEQUENCE_CODE)}
-    return {"tracking": ctx.cached("tracking", manifest, lambda: tracking_study(
-        ctx.dataset, ctx.H, ctx.E, ctx.level, ctx.seed, n_jobs=ctx.n_jobs, cache_dir=ctx.cache_dir,
-        engine=ctx.engine))}
+    return {"levels": dict(_level(ctx.level)), "holdout": HOLDOUT, "input_frames": INPUT_FRAMES}
+
+
+def _tracking(ctx) -> dict:
+    """``tracking_study`` at the run's level and seed on its benchmark, its sequences on the run's engine.
+
+    Parameters
+    ----------
+    ctx : snakelab.studies.StudyContext
+        The run: level, seed, benchmark, engine and cache.
+
+    Returns
+    -------
+    dict
+        ``tracking_study``'s result.
+    """
+    return tracking_study(ctx.dataset, ctx.H, ctx.E, ctx.level, ctx.seed, n_jobs=ctx.n_jobs,
+                          cache_dir=ctx.cache_dir, engine=ctx.engine)
 
 
 def reproduce_summary(results: dict) -> dict:
@@ -619,24 +633,9 @@ def reproduce_table_rows(summary: dict) -> list:
              f"{t['per_frame_jitter_deg']:.2f} -> {t['filtered_jitter_deg']:.2f}, lag {t['lag_frames']:.1f}")]
 
 
-def reproduce_figures(results: dict, out_dir) -> list:
-    """The tracking figures of the reproduce section protocol: ``snakelab.plotting.tracking.reproduce_figures``.
 
-    The study itself returns data; the figures are drawn by the plotting module, which
-    this entry of the section protocol calls.
-
-    Parameters
-    ----------
-    results : dict
-        The run's results (holding ``"tracking"``).
-    out_dir : pathlib.Path
-        Folder to write to.
-
-    Returns
-    -------
-    list of pathlib.Path
-        The PNG files.
-    """
-    from ..plotting.tracking import reproduce_figures as write
-
-    return write(results, out_dir)
+STUDY = Study("tracking", _tracking, _params, plan=False, summary=reproduce_summary, rows=reproduce_table_rows,
+              figures=(("tracking-occlusion.png", "tracking:plot_occlusion"),
+                       ("tracking-speed-sweep.png", "tracking:plot_speed_sweep")))
+"""The tracking study at the reproduction's levels, as a study record: angles over time with the
+occlusion marked, and the speed sweep, drawn by ``snakelab.plotting.tracking``."""

@@ -3,14 +3,12 @@
 Each function takes the tidy dict of ``snakelab.experiments.tracking.tracking_study`` (or
 arrays), draws with labelled axes (degrees, seconds) and returns what it drew;
 ``animate_tracking`` returns a ``matplotlib.animation.FuncAnimation`` of the left view with
-the estimated robot's backbone drawn over the true one. ``reproduce_figures`` writes the
-study's figures of ``make reproduce`` (``FIGURES``) as PNG files.
+the estimated robot's backbone drawn over the true one. ``plot_occlusion`` and
+``plot_speed_sweep`` are the study's figures of ``make reproduce`` (named in
+``snakelab.experiments.tracking.STUDY``).
 """
 
 from __future__ import annotations
-
-from pathlib import Path
-from types import MappingProxyType
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -21,8 +19,7 @@ from .. import kinematics
 from ..style import segment_color
 from .images import mask_box, show_image
 
-__all__ = ["FIGURES", "animate_tracking", "plot_angles", "plot_motion", "plot_occlusion", "plot_speed_sweep",
-           "reproduce_figures"]
+__all__ = ["animate_tracking", "plot_angles", "plot_motion", "plot_occlusion", "plot_speed_sweep"]
 
 _AXES = ("alpha", "beta", "gamma")
 
@@ -240,32 +237,3 @@ def animate_tracking(frames, E_true, E_est, robot, rig, *, interval: float = 100
         return [*images, *true_lines, *(l for ls in est_lines for l in ls), title]
     return animation.FuncAnimation(fig, draw, frames=len(frames), interval=interval, blit=False)
 
-
-FIGURES = MappingProxyType({"tracking-occlusion.png": plot_occlusion, "tracking-speed-sweep.png": plot_speed_sweep})
-"""The figures of the tracking study in ``make reproduce``: file name -> function of the study's result."""
-
-
-def reproduce_figures(results: dict, out_dir) -> list[Path]:
-    """Write the tracking study's figures (``FIGURES``): angles over time (occlusion marked), the speed sweep.
-
-    Parameters
-    ----------
-    results : dict
-        The run's results, holding ``"tracking"`` (``tracking_study``'s result).
-    out_dir : str or pathlib.Path
-        An existing folder.
-
-    Returns
-    -------
-    list of pathlib.Path
-        The PNG files written, in the order of ``FIGURES``.
-    """
-    out_dir = Path(out_dir)
-    paths = []
-    for name, fn in FIGURES.items():
-        ax = fn(results["tracking"])
-        fig = (ax[0] if isinstance(ax, (list, tuple, np.ndarray)) else ax).figure
-        fig.savefig(out_dir / name)
-        plt.close(fig)
-        paths.append(out_dir / name)
-    return paths
