@@ -181,7 +181,7 @@ def test_bad_chunks_and_arguments_are_clear_errors(tmp_path):
         build_chunked(tmp_path / "c.npz", MANIFEST, 0, _square_chunk, progress=False)
     with pytest.raises(ValueError, match="n_jobs"):
         build_chunked(tmp_path / "c.npz", MANIFEST, 5, _square_chunk, n_jobs=0, progress=False)
-    # size-like arguments have upper bounds too (issue 10, item 6)
+    # size-like arguments have upper bounds too: an absurd size is refused before any work
     with pytest.raises(ValueError, match=r"n_items must be an integer in \[1, 10000000\], got 10000000000"):
         build_chunked(tmp_path / "c.npz", MANIFEST, 10**10, _square_chunk, progress=False)
     with pytest.raises(ValueError, match=r"chunk_size must be an integer in \[1, 100000\]"):
@@ -241,7 +241,7 @@ def test_an_installed_package_caches_in_the_user_cache_not_beside_itself(tmp_pat
     assert cache.default_cache_dir() == tmp_path / "home" / ".cache" / "snakelab"
 
 
-# ---------------------------------------------------------------- edited arrays (issue 10, item 10)
+# ---------------------------------------------------------------- edited arrays: a member changed on disk is caught
 
 def _rewrite(path, **changes):
     """Rewrite an .npz with some members replaced and everything else (manifest, digests) kept."""

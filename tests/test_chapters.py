@@ -1,4 +1,4 @@
-"""The chapters as teaching material (issue 13): every number quoted in prose is printed by the chapter,
+"""The chapters as teaching material: every number quoted in prose is printed by the chapter,
 one segment numbering, a first cell that says what the chapter needs, a printed summary, two or three
 exercises with tested solutions, thin code cells, explorers that show a figure in a static view and no
 stale widget state.

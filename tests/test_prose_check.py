@@ -1,8 +1,8 @@
 """workbook.prose_check: numbers quoted in a chapter's prose must be printed by that chapter.
 
-The last tests replay the chapters as they were committed before issue 13 (markdown and the
-text outputs, tests/fixtures/issue13/) and show that the check finds the defects the issue
-lists: a number with a unit that no output prints, and the 0-based segment name."""
+The last tests replay chapters as they were before the check existed (their markdown and text
+outputs, ``fixtures/chapters-before-prose-check/``) and show that the check finds the defects
+they hold: a number with a unit that no output prints, and a segment named by an ordinal."""
 
 import json
 from pathlib import Path
@@ -11,7 +11,7 @@ import pytest
 
 from workbook.prose_check import numbering_problems, quantities, unbacked
 
-FIXTURES = Path(__file__).parent / "fixtures" / "issue13"
+FIXTURES = Path(__file__).parent / "fixtures" / "chapters-before-prose-check"
 
 
 def _nb(markdown, *outputs, code=""):
@@ -81,7 +81,7 @@ def test_ordinal_segment_names_and_segment_zero_are_numbering_problems():
     assert len(numbering_problems(_nb("The first segment bends.", "seg 0: 0.7"))) == 2
 
 
-# ---------------------------------------------------------------- the defects issue 13 lists
+# ---------------------------------------------------------------- defects of chapters written before the check
 
 def _before(name):
     return json.loads((FIXTURES / f"{name}.json").read_text())
@@ -99,7 +99,7 @@ def _flagged(name):
     ("07-paper-experiments", "400 trials"),    # "... we do the same" where 2 views x 100 trials ran
     ("07-paper-experiments", "gigabyte"),      # the figure shows about 0.24 GB
 ])
-def test_the_check_finds_the_defects_issue_13_lists(name, defect):
+def test_the_check_finds_the_unprinted_numbers_of_the_old_chapters(name, defect):
     assert defect in _flagged(name)
 
 

@@ -106,8 +106,9 @@ the novelty check), grey-world white balance, training with domain randomisation
 
 TARGETS = MappingProxyType({"brightness": (0.7, 1.3), "rig_rotation": 1.0, "error_ratio": 1.3,
                             "near_marker": 1, "silently_wrong": 0.02})
-"""Issue 11's targets: brightness 0.7-1.3 and a 1 deg rotation within 1.3 x the clean error; one
-distractor near a marker colour silently wrong in at most 2 % of the frames."""
+"""What the remedies must reach: over brightness gains 0.7-1.3 and a 1 deg rig rotation, an error
+within 1.3 x the clean error; with one distractor near a marker colour, at most 2 % of the
+frames silently wrong."""
 
 RANDOMIZATION = MappingProxyType({
     "background": (("bench", 0.5), ("plain", 0.25), ("fabric", 0.25)),
@@ -534,7 +535,7 @@ def robustness_study(dataset: Dataset, n_train: int = 600, n_test: int = 100, *,
 
 
 def check_targets(result: dict) -> dict:
-    """Issue 11's targets (``TARGETS``) in a study result, per variant.
+    """Whether each variant of a study result meets the targets (``TARGETS``).
 
     Parameters
     ----------
