@@ -12,8 +12,9 @@ stored: ``Dataset.frame(i)`` re-renders frame ``i`` deterministically from
 default) is the configurations, the targets and, from rendering every frame's masks
 once, the visible pixel count of each segment in each camera; for
 ``shapes="physics"`` also the settled shapes (``snakelab.physics.settle``), which the
-frames then render. The manifest holds every parameter (and a digest of the code that
-produced the data), so a changed parameter makes a different cache.
+frames then render. The manifest holds every parameter and the code fingerprint
+(``engine.code_fingerprint``) of ``make_dataset``, so a changed parameter or a change
+in the code that produces the data makes a different cache.
 
 Worker processes never receive a data set's arrays: the chunks of a build get the
 few parameters that make the configurations (and sample them again), and work on a
@@ -36,15 +37,13 @@ from types import MappingProxyType
 
 import numpy as np
 
-from . import cache, kinematics
+from . import cache, engine, kinematics
 from ._checks import as_generator, check_int_range, check_positive_int
-from ._files import code_digest
 from .camera import StereoRig
 from .render import StereoFrame, check_render_options, render_masks, render_shape
 from .robot import Robot, RobotShape
 
 __all__ = [
-    "GENERATOR_VERSION",
     "LIMITS",
     "SHAPES",
     "WORKSPACES",
@@ -72,11 +71,6 @@ LIMITS = MappingProxyType({"n_frames": (1, 1_000_000), "n_samples": (1, 10_000_0
 render), ``n_samples`` and ``n_segments`` of ``sample_workspace``, ``chunk_size`` (frames
 per resumable chunk); worker counts follow ``cache.LIMITS["n_jobs"]``.
 """
-
-GENERATOR_VERSION = 1
-"""Bumped by hand when the meaning of cached data changes beyond the code digest."""
-
-_CODE_MODULES = ("kinematics", "robot", "camera", "render", "dataset")
 
 
 # ---------------------------------------------------------------- seeds and sampling
@@ -241,7 +235,7 @@ class Dataset:
     workspace : {'standard', 'wide'}
         The sampled workspace.
     manifest : dict
-        Every parameter, and the code digest.
+        Every parameter, and the code fingerprint under ``"code"``.
     key : str
         The manifest's hash (later caches use it).
     path : pathlib.Path
@@ -501,9 +495,10 @@ def _physics_module():
 
 
 def _manifest(n_frames, seed, workspace, robot, rig, render_options, shapes, physics_options):
-    code = code_digest(_CODE_MODULES + (("physics",) if shapes == "physics" else ()))
+    # the code that computes the frames: make_dataset with what it calls (physics is imported lazily)
+    code = engine.code_fingerprint(make_dataset, *(("physics",) if shapes == "physics" else ()))
     return {
-        "kind": "snakelab.dataset", "generator_version": GENERATOR_VERSION, "code": code,
+        "kind": "snakelab.dataset", "code": code,
         "n_frames": n_frames, "seed": seed, "workspace": workspace,
         "max_bend": max_bend(workspace), "robot": dataclasses.asdict(robot), "rig": rig.to_dict(),
         "render_options": render_options, "shapes": shapes, "physics_options": physics_options,

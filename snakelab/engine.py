@@ -287,8 +287,14 @@ def _visit_module(name: str, out: dict) -> None:
             _visit_module(getattr(value, "__module__", None), out)
 
 
-def _visit_function(fn: types.FunctionType, out: dict) -> None:
+def _function_name(fn: types.FunctionType) -> str:
+    """``module:qualname``; a lambda's name also carries a digest of its bytecode (lambdas share a qualname)."""
     name = f"{fn.__module__}:{fn.__qualname__}"
+    return f"{name}#{_sha(_bytecode(fn.__code__))[:6]}" if "<lambda>" in fn.__qualname__ else name
+
+
+def _visit_function(fn: types.FunctionType, out: dict) -> None:
+    name = _function_name(fn)
     if name in out:
         return
     try:
@@ -301,6 +307,7 @@ def _visit_function(fn: types.FunctionType, out: dict) -> None:
     named = [(n, fn.__globals__[n]) for n in referenced]
     named += [(f"<closure {i}>", c.cell_contents) for i, c in enumerate(fn.__closure__ or ()) if _cell_filled(c)]
     for var, value in named:
+        value = inspect.unwrap(value) if callable(value) and hasattr(value, "__wrapped__") else value
         if isinstance(value, types.FunctionType):
             if _is_ours(value.__module__) or value.__module__ == fn.__module__:
                 _visit_function(value, out)  # snakelab's own and the same module's functions
@@ -344,8 +351,12 @@ def code_fingerprint(*objects) -> dict:
     A function contributes its own source (bytecode if it has no source file), the
     same-module and other snakelab functions it names (recursively), the plain
     constants it reads, and the whole source of every snakelab module or class it uses
-    (with the modules those import). A module name (``"estimation"`` or
+    (with the modules those import). A function wrapped by a decorator that keeps
+    ``__wrapped__`` (``functools.lru_cache``) counts as the function it wraps; lambdas
+    are told apart by their bytecode. A module name (``"estimation"`` or
     ``"snakelab.estimation"``), a module or a class contributes its module that way.
+    Computed once per process for the same objects (the source does not change while
+    it runs).
 
     Parameters
     ----------
@@ -366,10 +377,7 @@ def code_fingerprint(*objects) -> dict:
     >>> "snakelab.estimation" in code_fingerprint("estimation")
     True
     """
-    out: dict = {}
-    for obj in objects:
-        _visit(obj, out)
-    return dict(sorted(out.items()))
+    return dict(_fingerprint(*objects))
 
 
 # ---------------------------------------------------------------- units
@@ -511,8 +519,11 @@ def _library_versions() -> dict:
 
 @functools.cache
 def _fingerprint(*objects) -> dict:
-    """``code_fingerprint`` memoised per process (the units of one function share it)."""
-    return code_fingerprint(*objects)
+    """``code_fingerprint`` memoised per process (the source does not change while it runs)."""
+    out: dict = {}
+    for obj in objects:
+        _visit(obj, out)
+    return dict(sorted(out.items()))
 
 
 def _peak_rss_mb() -> float:

@@ -1,8 +1,10 @@
 """The descriptors of a whole data set: re-render, segment, describe, cache next to the data.
 
-``dataset_descriptors(dataset, method="radial"|"hog", ...)`` returns an array
-``(n_frames, n_seg, D)`` (``D = 2 n_bins`` for the radial histogram, ``2 hog_length`` for
-HoG; NaN rows for segments not seen in a camera). Each frame is re-rendered by
+``dataset_descriptors(dataset, method, ...)`` returns an array ``(n_frames, n_seg, D)`` of
+any registered descriptor (``descriptors.descriptor_names()``: ``"radial"``, ``D = 2 n_bins``;
+``"hog"``, ``D = 2 hog_length``; or one added with ``descriptors.register_descriptor``), its
+options checked by the descriptor's own ``check_options``; NaN rows for segments not seen
+in a camera. Each frame is re-rendered by
 ``dataset.frame(i)``; the segment pixels come either from a ``ColorSegmenter`` fitted ONCE
 on the left image of frame ``fit_frame`` with automatic cluster assignment from
 ``dataset.robot.colors`` (``segmentation="kmeans"``, the paper's pipeline) or from the
@@ -12,7 +14,7 @@ by ``descriptors.image_descriptors``: the very path ``StereoPipeline`` takes fro
 
 The result is cached with ``snakelab.cache`` beside the data set's own cache file (or in
 ``cache_dir``): the manifest is the data set's key plus every descriptor and segmenter
-parameter and digests of the code that computes them, so changing any of them makes a
+parameter and the code fingerprint of what computes them, so changing any of them makes a
 new file; frames are computed in resumable chunks over joblib workers with a
 ``tqdm.auto`` bar, and writes are atomic. The chunks get the data set as a
 ``dataset.DatasetRef`` and open it where they run; ``descriptors_ref`` names the
@@ -30,39 +32,36 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cache
+from . import cache, engine
 from . import descriptors as D
 from ._checks import check_int_range
-from ._files import code_digest
 from .dataset import Dataset
 from .geometry import GEOMETRY_FIELDS, stereo_geometry
 from .segmentation import ColorSegmenter, make_segmenter, sobel_edge_points
 
-__all__ = ["FEATURES_VERSION", "GEOMETRY_VERSION", "MAX_CHUNK_SIZE", "METHODS", "SEGMENTATIONS", "dataset_descriptors",
+__all__ = ["MAX_CHUNK_SIZE", "SEGMENTATIONS", "dataset_descriptors",
            "dataset_geometry", "descriptors_ref", "features_manifest", "features_path", "fit_segmenter",
            "frame_features", "geometry_manifest"]
 
-METHODS = ("radial", "hog")
 SEGMENTATIONS = ("kmeans", "ground_truth")
-FEATURES_VERSION = 1
-"""Bumped by hand when the meaning of cached features changes beyond the code digest."""
+"""Where the segment pixels come from: a fitted ``ColorSegmenter`` or the renderer's masks."""
 
 MAX_CHUNK_SIZE = 100_000
 """Most frames per resumable chunk."""
 
-_CODE_MODULES = ("descriptors", "segmentation", "features")
+
+def _descriptor(method: str) -> D.Descriptor:
+    """The registered descriptor ``method`` (the message lists the registered names)."""
+    names = D.descriptor_names()
+    if not isinstance(method, str) or method not in names:
+        raise ValueError(f"method must be one of {names} (descriptors.descriptor_names()), got {method!r}")
+    return D.get_descriptor(method)
 
 
-def _check_options(dataset, method, segmentation, n_bins, sigma, normalize, subbin, min_points,
-                   hog_options, segmenter_options, fit_frame) -> dict:
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+def _check_options(dataset, method, segmentation, descriptor_options, segmenter_options, fit_frame) -> dict:
     if segmentation not in SEGMENTATIONS:
         raise ValueError(f"segmentation must be one of {SEGMENTATIONS}, got {segmentation!r}")
-    if method == "radial":
-        desc = D.check_radial_options(n_bins, sigma, normalize, subbin, min_points)
-    else:
-        desc = D.check_hog_options(hog_options)
+    desc = _descriptor(method).check_options(**descriptor_options)
     if segmenter_options is not None and not isinstance(segmenter_options, dict):
         raise TypeError(f"segmenter_options must be a dict or None, got "
                         f"{type(segmenter_options).__name__}")
@@ -73,10 +72,6 @@ def _check_options(dataset, method, segmentation, n_bins, sigma, normalize, subb
         _make_segmenter(dataset, seg_opts)
     fit_frame = check_int_range(fit_frame, "fit_frame", 0, len(dataset) - 1)
     return {"descriptor": desc, "segmenter": seg_opts, "fit_frame": fit_frame}
-
-
-def _descriptor_length(method: str, desc: dict) -> int:
-    return D.get_descriptor(method).length(desc)
 
 
 def frame_features(frame, method: str = "radial", segmenter=None, **descriptor_options):
@@ -186,45 +181,37 @@ def _make_segmenter(dataset, segmenter_options) -> ColorSegmenter:
     return make_segmenter(dataset.robot.n_segments, dataset.robot.colors, n_clusters, opts)
 
 
-def features_manifest(dataset, method: str = "radial", *, n_bins: int = D.DEFAULT_N_BINS,
-                      sigma: float = D.DEFAULT_SIGMA, normalize: bool = False,
-                      subbin: bool = False, min_points: int = 1, hog_options=None,
-                      segmentation: str = "kmeans", segmenter_options=None,
-                      fit_frame: int = 0) -> dict:
+def features_manifest(dataset, method: str = "radial", *, segmentation: str = "kmeans",
+                      segmenter_options=None, fit_frame: int = 0, **descriptor_options) -> dict:
     """The cache manifest of ``dataset_descriptors`` with these arguments.
 
     Parameters
     ----------
     dataset : snakelab.dataset.Dataset
         The data set whose key the manifest carries.
-    method : {"radial", "hog"}
-        The paper's radial histogram or HoG (Sec. V-D).
-    n_bins : int
-        Angular bins per camera of the radial histogram, in ``[2, descriptors.MAX_N_BINS]``
-        (radial only).
-    sigma : float
-        Gaussian vote spread [bins], in ``[0, n_bins / 2]`` (radial only).
-    normalize : bool
-        Histograms that sum to 1 instead of raw counts (radial only).
-    subbin : bool
-        Centre each vote's Gaussian on the point's exact angle, not on its bin (radial only).
-    min_points : int
-        Fewest edge points (``>= 1``) in each camera for a segment to be visible (radial only).
-    hog_options : dict or None
-        HoG options (``descriptors.check_hog_options``: ``window``, ``orientations``,
-        ``pixels_per_cell``, ``cells_per_block``, ``margin``, ``masked``); HoG only.
+    method : str
+        A registered descriptor (``descriptors.descriptor_names()``): the paper's radial
+        histogram ``"radial"``, ``"hog"`` (Sec. V-D), or one registered with
+        ``descriptors.register_descriptor``.
     segmentation : {"kmeans", "ground_truth"}
         Segment pixels from a ``ColorSegmenter`` or from the renderer's masks.
     segmenter_options : dict or None
         Further ``ColorSegmenter`` arguments (``segmentation="kmeans"`` only).
     fit_frame : int
         Frame the segmenter is fitted on, in ``[0, len(dataset))``.
+    **descriptor_options
+        The descriptor's options, checked (and defaulted) by its ``check_options``:
+        for ``"radial"`` ``n_bins``, ``sigma``, ``normalize``, ``subbin``, ``min_points``
+        (``descriptors.check_radial_options``), for ``"hog"`` ``window``,
+        ``orientations``, ``pixels_per_cell``, ``cells_per_block``, ``margin``,
+        ``masked`` (``descriptors.check_hog_options``).
 
     Returns
     -------
     dict
         JSON types only: the data set's key, every descriptor and segmenter parameter
-        and a digest of the code that computes them.
+        and the code fingerprint (``engine.code_fingerprint``) of ``dataset_descriptors``
+        and of the descriptor's registered functions.
 
     Raises
     ------
@@ -243,11 +230,12 @@ def features_manifest(dataset, method: str = "radial", *, n_bins: int = D.DEFAUL
     """
     if not isinstance(dataset, Dataset):
         raise TypeError(f"dataset must be a snakelab.dataset.Dataset, got {type(dataset).__name__}")
-    opts = _check_options(dataset, method, segmentation, n_bins, sigma, normalize, subbin,
-                          min_points, hog_options, segmenter_options, fit_frame)
+    opts = _check_options(dataset, method, segmentation, descriptor_options, segmenter_options, fit_frame)
+    entry = D.get_descriptor(method)
     manifest = {
-        "kind": "snakelab.features", "features_version": FEATURES_VERSION,
-        "code": code_digest(_CODE_MODULES), "dataset_key": dataset.key, "n_frames": len(dataset),
+        "kind": "snakelab.features",
+        "code": engine.code_fingerprint(dataset_descriptors, entry.check_options, entry.length, entry.describe),
+        "dataset_key": dataset.key, "n_frames": len(dataset),
         "n_segments": dataset.robot.n_segments, "method": method,
         "descriptor": opts["descriptor"], "segmentation": segmentation,
         "segmenter": ({"segment_colors": dataset.robot.colors, **opts["segmenter"]}
@@ -257,7 +245,8 @@ def features_manifest(dataset, method: str = "radial", *, n_bins: int = D.DEFAUL
     try:
         return cache.canonical_manifest(manifest)
     except TypeError as exc:
-        raise TypeError(f"segmenter_options and hog_options must be JSON-serialisable: {exc}") from exc
+        raise TypeError(f"segmenter_options and the descriptor's options must be JSON-serialisable: "
+                        f"{exc}") from exc
 
 
 def features_path(dataset, manifest: dict, cache_dir=None) -> Path:
@@ -291,35 +280,17 @@ def features_path(dataset, manifest: dict, cache_dir=None) -> Path:
     return folder / f"features-{dataset.key[:16]}-{cache.manifest_key(manifest)}.npz"
 
 
-def dataset_descriptors(dataset, method: str = "radial", *, n_bins: int = D.DEFAULT_N_BINS,
-                        sigma: float = D.DEFAULT_SIGMA, normalize: bool = False,
-                        subbin: bool = False, min_points: int = 1, hog_options=None,
-                        segmentation: str = "kmeans", segmenter_options=None,
-                        fit_frame: int = 0, cache_dir=None, n_jobs: int = 2,
-                        progress: bool = True, chunk_size: int = 64) -> np.ndarray:
+def dataset_descriptors(dataset, method: str = "radial", *, segmentation: str = "kmeans",
+                        segmenter_options=None, fit_frame: int = 0, cache_dir=None, n_jobs: int = 2,
+                        progress: bool = True, chunk_size: int = 64, **descriptor_options) -> np.ndarray:
     """Descriptors of every frame of a data set, cached beside it.
 
     Parameters
     ----------
     dataset : snakelab.dataset.Dataset
         Frames re-rendered with ``dataset.frame(i)``.
-    method : {"radial", "hog"}
-        The paper's 2 x ``n_bins`` stereo histogram, or HoG (Sec. V-D, ``hog_options``
-        as in ``descriptors.check_hog_options``).
-    n_bins : int
-        Angular bins per camera of the radial histogram, in ``[2, descriptors.MAX_N_BINS]``
-        (radial only).
-    sigma : float
-        Gaussian vote spread [bins], in ``[0, n_bins / 2]`` (radial only).
-    normalize : bool
-        Histograms that sum to 1 instead of raw counts (radial only).
-    subbin : bool
-        Centre each vote's Gaussian on the point's exact angle, not on its bin (radial only).
-    min_points : int
-        Fewest edge points (``>= 1``) in each camera for a segment to be visible (radial only).
-    hog_options : dict or None
-        HoG options (``descriptors.check_hog_options``: ``window``, ``orientations``,
-        ``pixels_per_cell``, ``cells_per_block``, ``margin``, ``masked``); HoG only.
+    method : str
+        As for ``features_manifest``.
     segmentation : {"kmeans", "ground_truth"}
         ``fit_segmenter(dataset, fit_frame, **segmenter_options)`` (the paper's
         pipeline), or the renderer's masks.
@@ -336,12 +307,14 @@ def dataset_descriptors(dataset, method: str = "radial", *, n_bins: int = D.DEFA
         Show a ``tqdm.auto`` bar while frames are described.
     chunk_size : int
         Frames per resumable chunk, in ``[1, MAX_CHUNK_SIZE]``.
+    **descriptor_options
+        As for ``features_manifest``.
 
     Returns
     -------
     numpy.ndarray, shape (n_frames, n_seg, D)
-        ``D = 2 n_bins`` (radial) or ``2 hog_length`` (HoG); segments not seen (no edge
-        pixels / empty mask in a camera) give NaN rows.
+        ``D`` is the descriptor's ``length`` (``2 n_bins`` radial, ``2 hog_length`` HoG);
+        segments it cannot describe (not seen in a camera) give NaN rows.
 
     Raises
     ------
@@ -361,13 +334,11 @@ def dataset_descriptors(dataset, method: str = "radial", *, n_bins: int = D.DEFA
     >>> tmp.cleanup()
     """
     chunk_size = check_int_range(chunk_size, "chunk_size", 1, MAX_CHUNK_SIZE)
-    manifest = features_manifest(dataset, method, n_bins=n_bins, sigma=sigma, normalize=normalize,
-                                 subbin=subbin, min_points=min_points, hog_options=hog_options,
-                                 segmentation=segmentation, segmenter_options=segmenter_options,
-                                 fit_frame=fit_frame)
+    manifest = features_manifest(dataset, method, segmentation=segmentation, segmenter_options=segmenter_options,
+                                 fit_frame=fit_frame, **descriptor_options)
     path = features_path(dataset, manifest, cache_dir)
     desc = manifest["descriptor"]
-    length = _descriptor_length(method, desc)
+    length = D.get_descriptor(method).length(desc)
 
     def build() -> dict:
         segmenter = None
@@ -395,13 +366,13 @@ def descriptors_ref(dataset, method: str = "radial", *, cache_dir=None, **option
     ----------
     dataset : snakelab.dataset.Dataset
         The data set.
-    method : {"radial", "hog"}
-        As for ``dataset_descriptors``.
+    method : str
+        As for ``features_manifest``.
     cache_dir : str or pathlib.Path or None
         As for ``dataset_descriptors``.
     **options
-        The other arguments given to ``dataset_descriptors`` (``n_bins``, ``hog_options``,
-        ...), those that enter ``features_manifest``.
+        The other arguments given to ``dataset_descriptors`` that enter
+        ``features_manifest`` (the segmentation and the descriptor's options).
 
     Returns
     -------
@@ -434,10 +405,6 @@ def descriptors_ref(dataset, method: str = "radial", *, cache_dir=None, **option
 
 # ---------------------------------------------------------------- the segments' image geometry, cached
 
-GEOMETRY_VERSION = 1
-"""Bumped by hand when the meaning of cached geometry changes beyond the code digest."""
-
-_GEOMETRY_CODE_MODULES = ("descriptors", "segmentation", "features", "geometry")
 
 def geometry_manifest(dataset, *, fit_frame: int = 0, segmenter_options=None, **descriptor_options) -> dict:
     """The cache manifest of ``dataset_geometry`` with these arguments.
@@ -458,7 +425,7 @@ def geometry_manifest(dataset, *, fit_frame: int = 0, segmenter_options=None, **
     -------
     dict
         JSON types only: the descriptor features' manifest (same segmenter, same
-        visibility), this module's version and a digest of its code.
+        visibility) and the code fingerprint of ``dataset_geometry``.
 
     Raises
     ------
@@ -467,8 +434,8 @@ def geometry_manifest(dataset, *, fit_frame: int = 0, segmenter_options=None, **
     """
     base = features_manifest(dataset, "radial", fit_frame=fit_frame,
                                       segmenter_options=segmenter_options, **descriptor_options)
-    return cache.canonical_manifest({"kind": "snakelab.geometry", "geometry_version": GEOMETRY_VERSION,
-                                     "geometry_code": code_digest(_GEOMETRY_CODE_MODULES), "features": base})
+    return cache.canonical_manifest({"kind": "snakelab.geometry", "code": engine.code_fingerprint(dataset_geometry),
+                                     "features": base})
 
 
 def _geometry_chunk(start: int, stop: int, *, dataset, segmenter, desc: dict) -> dict:

@@ -35,9 +35,8 @@ from functools import cached_property
 import numpy as np
 from scipy.interpolate import BSpline
 
-from . import cache, kinematics
+from . import cache, engine, kinematics
 from ._checks import as_float_array, as_generator, check_int_range, check_number_range
-from ._files import code_digest
 from .camera import StereoRig
 from .dataset import max_bend, sample_workspace
 from .render import Occluder, StereoFrame, check_render_options, render_shape
@@ -57,7 +56,6 @@ DEFAULT_MAX_ACCEL = float(np.radians(60.0))
 """Largest bend-vector acceleration of a segment [rad/s^2] (60 deg/s^2)."""
 
 _SAMPLES_PER_KNOT = 24
-_CODE_MODULES = ("kinematics", "dataset", "trajectories")
 
 
 @dataclass(frozen=True, eq=False)
@@ -385,7 +383,7 @@ def make_trajectories(n: int, n_frames: int, seed: int, *, n_segments: int = 3,
     n = check_int_range(n, "n", 1, 10_000)
     n_frames, fps = _check_common(n_frames, fps)
     seed = check_int_range(seed, "seed", 0, 2**63 - 1)
-    manifest = {"kind": "snakelab.trajectories", "code": code_digest(_CODE_MODULES), "n": n,
+    manifest = {"kind": "snakelab.trajectories", "code": engine.code_fingerprint(make_trajectories), "n": n,
                 "n_frames": n_frames, "seed": seed, "n_segments": n_segments, "workspace": workspace,
                 "fps": fps, "max_speed": float(max_speed), "max_accel": float(max_accel)}
     path = cache.resolve_cache_dir(cache_dir) / f"trajectories-{cache.manifest_key(manifest)}.npz"

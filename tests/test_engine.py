@@ -1,6 +1,7 @@
 """Tests of snakelab.engine: units whose results do not depend on the workers, cached by the code
 that computes them, references instead of arrays, peak memory, the dask backend's address checks."""
 
+import functools
 import importlib
 import json
 import pickle
@@ -171,6 +172,24 @@ def test_code_fingerprints_follow_what_a_unit_uses():
     assert engine.code_fingerprint(paper.training_size_plan) == plan  # stable
     with pytest.raises(TypeError, match="takes functions, classes, modules"):
         engine.code_fingerprint(3)
+
+
+def _plus_one(x):
+    return x + 1
+
+
+@functools.lru_cache(maxsize=1)
+def _memoised(x):
+    return _plus_one(x)
+
+
+def test_code_fingerprints_tell_lambdas_apart_and_see_through_a_memo():
+    first, second = (lambda: 1), (lambda: _memoised(2))  # one qualname, "<lambda>", for both
+    fp = engine.code_fingerprint(first, second)
+    assert len([name for name in fp if "<lambda>" in name]) == 2
+    assert any(name.endswith(":_plus_one") for name in fp)  # reached through the lru_cache wrapper
+    fp["changed"] = "by the caller"
+    assert "changed" not in engine.code_fingerprint(first, second)  # the memo hands out copies
 
 
 def test_units_check_their_arguments():

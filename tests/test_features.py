@@ -73,16 +73,16 @@ def test_ground_truth_segmentation(ds, tmp_path):
 def test_hog_features(ds, tmp_path):
     H = F.dataset_descriptors(ds, method="hog", n_jobs=1, progress=False, cache_dir=tmp_path)
     assert H.shape == (5, 3, 2 * D.hog_length())
-    Hs = F.dataset_descriptors(ds, method="hog", hog_options={"window": 32, "pixels_per_cell": 8},
+    Hs = F.dataset_descriptors(ds, method="hog", window=32, pixels_per_cell=8,
                                segmentation="ground_truth", n_jobs=1, progress=False,
                                cache_dir=tmp_path)
     assert Hs.shape == (5, 3, 2 * D.hog_length(32, 9, 8, 2))
 
 
 def test_hog_manifest_from_the_read_only_defaults(ds):
-    """``hog_options=descriptors.HOG_DEFAULTS`` (a read-only mapping) gives the default manifest,
+    """The options of ``descriptors.HOG_DEFAULTS`` (a read-only mapping) give the default manifest,
     stored as plain JSON."""
-    manifest = F.features_manifest(ds, method="hog", hog_options=D.HOG_DEFAULTS)
+    manifest = F.features_manifest(ds, method="hog", **D.HOG_DEFAULTS)
     assert manifest == F.features_manifest(ds, method="hog")
     assert json.loads(json.dumps(manifest))["descriptor"] == {**D.HOG_DEFAULTS, "masked": False}
 
@@ -132,9 +132,10 @@ def test_interrupted_build_resumes(ds, tmp_path, monkeypatch):
     ({"sigma": 1e9}, ValueError, r"sigma must be a finite number of bins in \[0, 60\]"),
     ({"n_bins": 10**9}, ValueError, r"n_bins must be an integer in \[2, 3600\]"),
     ({"chunk_size": 10**9}, ValueError, r"chunk_size must be an integer in \[1, 100000\]"),
-    ({"method": "hog", "hog_options": {"window": 10**5}}, ValueError,
+    ({"method": "hog", "window": 10**5}, ValueError,
      r"window must be an integer in \[8, 512\]"),
-    ({"method": "hog", "hog_options": {"cell": 3}}, ValueError, "unknown"),
+    ({"method": "hog", "cell": 3}, ValueError, "unknown"),
+    ({"window": 32}, TypeError, "window"),  # a HoG option given to the radial histogram
     ({"segmenter_options": "open"}, TypeError, "segmenter_options must be a dict"),
 ])
 def test_errors(ds, kwargs, exc, match):

@@ -1,16 +1,25 @@
 """The study records read the shared registries: a registered descriptor is compared in the
 descriptor study, a registered estimator gets its row in the reproduce table."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 import snakelab.experiments  # noqa: F401  (importing it registers the standard studies)
-from snakelab import descriptors, estimation, studies
+from snakelab import descriptors, estimation, features, studies
+from snakelab.dataset import make_dataset
 from snakelab.engine import Engine
+from snakelab.experiments import paper
 
 
 def _toy_describe(segments, options):
-    return np.zeros((len(segments.points_left), 4))
+    """Each segment's mean edge point in the left and the right image [px]; NaN where it is not seen."""
+    out = np.full((segments.n_segments, 4), np.nan)
+    for k, (left, right) in enumerate(zip(segments.points_left, segments.points_right, strict=True)):
+        if len(left) and len(right):
+            out[k] = np.r_[np.mean(left, axis=0), np.mean(right, axis=0)]
+    return out
 
 
 @pytest.fixture
@@ -46,6 +55,30 @@ def test_a_registered_descriptor_is_compared_in_the_descriptor_study(toy_descrip
     assert result["names"] == ["radial histogram", "HoG", "toy descriptor"]
     assert result["dims"] == [12, 12, 4]
     assert study.summary({"descriptors": result})["hog_median_error_deg"] == result["median_error_deg"][1]
+
+
+def test_a_registered_descriptor_is_computed_over_a_data_set_for_the_descriptor_study(toy_descriptor, tmp_path):
+    """The toy descriptor goes the whole way: ``features.dataset_descriptors`` computes and caches it over
+    a data set, the descriptor study's data step finds it in the registry, and the study compares it."""
+    ds = make_dataset(40, 0, cache_dir=tmp_path, n_jobs=1, progress=False)
+    H = features.dataset_descriptors(ds, n_jobs=1, progress=False)
+    T = features.dataset_descriptors(ds, "toy", n_jobs=1, progress=False)
+    assert T.shape == (40, 3, 4)
+    seen = ~np.isnan(H[..., 0])
+    assert np.array_equal(~np.isnan(T[..., 0]), seen)  # both describe the segments seen in both images
+    segmenter = features.fit_segmenter(ds)
+    np.testing.assert_array_equal(T[7], features.frame_features(ds.frame(7), "toy", segmenter))
+
+    ctx = studies.StudyContext(level="quick", seed=0, cache_dir=tmp_path, n_jobs=1, progress=False, dataset=ds,
+                               H=H, E=ds.targets, H_ref=features.descriptors_ref(ds), E_ref=ds.array_ref("targets"),
+                               engine=Engine())
+    data = paper.DESCRIPTOR_DATA.prepare(ctx)
+    assert list(data) == ["radial", "hog", "toy"]
+    np.testing.assert_array_equal(data["toy"].load(), T)  # the cached array, by reference
+    result = ctx.engine.run_plan(studies.get_study("descriptors").compute(
+        dataclasses.replace(ctx, data={"descriptors": data})), "descriptors")
+    assert result["names"] == ["radial histogram", "HoG", "toy descriptor"]
+    assert result["dims"][2] == 4
 
 
 @pytest.fixture
