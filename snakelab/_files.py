@@ -6,6 +6,10 @@
 * ``json_default(obj)``: the ``default=`` hook of ``json.dumps`` for numpy scalars and
   arrays, paths and read-only mappings (``types.MappingProxyType``, the form of the
   package's module-level constants); anything else is a ``TypeError`` naming the type.
+* ``canonical_json(value)``: the one JSON text of a value that is stored, compared and
+  digested (sorted keys, compact separators, ``json_default``).
+* ``members_digest(members, text)``: the one SHA-256 every stored file is checked with
+  (the cache's arrays and JSON results, the ``.skops`` archives of ``persistence``).
 * ``code_digest(modules)``: short SHA-256 digests of snakelab source files, the part of
   a cache manifest that makes a cache stale when the code that made it changes.
 * ``check_folder(path, name)``: a folder argument as a ``Path``; an empty string (which
@@ -18,6 +22,7 @@ names; users never need them.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import uuid
 from collections.abc import Callable, Iterable, Mapping
@@ -25,7 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_write", "atomic_write_text", "check_folder", "code_digest", "json_default"]
+__all__ = ["atomic_write", "atomic_write_text", "canonical_json", "check_folder", "code_digest", "json_default",
+           "members_digest"]
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
@@ -144,6 +150,72 @@ def json_default(obj):
     if isinstance(obj, Mapping):
         return dict(obj)
     raise TypeError(f"values stored as JSON must be JSON-serialisable, got {type(obj).__name__}: {obj!r}")
+
+
+def canonical_json(value, *, allow_nan: bool = False) -> str:
+    """The canonical JSON text of a value: what is stored, compared and digested.
+
+    Parameters
+    ----------
+    value : object
+        JSON values; numpy values, paths and read-only mappings as ``json_default`` turns them.
+    allow_nan : bool
+        Write NaN and infinity (as JavaScript does; results may hold them) instead of refusing them
+        (manifests must not: a NaN is not equal to itself, so it could never match).
+
+    Returns
+    -------
+    str
+        Keys sorted at every level, no spaces: equal values give equal texts.
+
+    Raises
+    ------
+    TypeError
+        A value JSON cannot hold (named by ``json_default``).
+    ValueError
+        NaN or infinity without ``allow_nan``.
+
+    Examples
+    --------
+    >>> canonical_json({"b": (1, 2), "a": np.float64(0.5)})
+    '{"a":0.5,"b":[1,2]}'
+    """
+    return json.dumps(value, sort_keys=True, default=json_default, allow_nan=allow_nan, separators=(",", ":"))
+
+
+def members_digest(members: Mapping[str, bytes], text: str = "") -> str:
+    """SHA-256 of named byte strings and a text: the check every stored file carries.
+
+    Each member contributes its name, a zero byte, its length (8 bytes, little-endian)
+    and its bytes, in the order of the names; then the text (a canonical manifest). The
+    lengths keep the parts apart: moving bytes from one member to the next changes the digest.
+
+    Parameters
+    ----------
+    members : Mapping of str to bytes-like
+        The named contents (an archive's members, an array's header and data).
+    text : str
+        Appended last, UTF-8 encoded (e.g. ``canonical_json(manifest)``).
+
+    Returns
+    -------
+    str
+        64 hex digits.
+
+    Examples
+    --------
+    >>> members_digest({"a": b"xy", "b": b""}) == members_digest({"b": b"", "a": b"xy"})
+    True
+    >>> members_digest({"a": b"xy", "b": b""}) == members_digest({"a": b"x", "b": b"y"})
+    False
+    """
+    h = hashlib.sha256()
+    for name in sorted(members):
+        data = memoryview(members[name]).cast("B")
+        h.update(name.encode() + b"\0" + len(data).to_bytes(8, "little"))
+        h.update(data)
+    h.update(text.encode())
+    return h.hexdigest()
 
 
 def code_digest(modules: Iterable[str], length: int = 12) -> dict:

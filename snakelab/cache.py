@@ -26,6 +26,12 @@ Rules:
 * ``save_result`` / ``load_result``: a JSON result (a study's, a unit's) with its
   manifest and the SHA-256 of the result, checked on load like the arrays.
 
+One format of stored data: the manifests' canonical JSON, the digests
+(``members_digest``) and the atomic writes are the helpers ``snakelab.persistence`` checks
+its ``.skops`` archives with. Bulk arrays stay in ``.npz`` files rather than in
+``.skops`` archives: every worker process loads them, and skops' import alone costs a
+process seconds, its load several times numpy's.
+
 The default cache folder is ``data/cache`` of the repository checkout the package runs
 from (found from this package's location, not the working directory); an installed
 package (a wheel, no checkout around it) uses ``$XDG_CACHE_HOME/snakelab`` (default
@@ -36,7 +42,6 @@ package (a wheel, no checkout around it) uses ``$XDG_CACHE_HOME/snakelab`` (defa
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import logging
 import os
@@ -53,7 +58,7 @@ from joblib import Parallel, delayed
 from tqdm.auto import tqdm
 
 from ._checks import check_int_range
-from ._files import atomic_write, atomic_write_text, check_folder, json_default
+from ._files import atomic_write, atomic_write_text, canonical_json, check_folder, json_default, members_digest
 
 __all__ = [
     "DIGEST_KEY",
@@ -212,7 +217,7 @@ def canonical_manifest(manifest: Mapping) -> dict:
 
 
 def _dumps(manifest) -> str:
-    return json.dumps(manifest, sort_keys=True, default=json_default, allow_nan=False)
+    return canonical_json(manifest)
 
 
 def manifest_key(manifest: Mapping, length: int = 16) -> str:
@@ -235,7 +240,7 @@ def manifest_key(manifest: Mapping, length: int = 16) -> str:
     >>> manifest_key({"a": (1, 2)}) == manifest_key({"a": [1, 2]})
     True
     """
-    return hashlib.sha256(_dumps(canonical_manifest(manifest)).encode()).hexdigest()[:length]
+    return members_digest({}, _dumps(canonical_manifest(manifest)))[:length]
 
 
 def chunk_dir(path) -> Path:
@@ -263,7 +268,7 @@ def chunk_dir(path) -> Path:
 # ---------------------------------------------------------------- digests, atomic writes and reads
 
 def array_digest(array) -> str:
-    """SHA-256 of an array's dtype, shape and bytes (C order), as hex.
+    """SHA-256 of an array's dtype, shape and bytes (C order), as hex (``members_digest``).
 
     Parameters
     ----------
@@ -283,9 +288,7 @@ def array_digest(array) -> str:
     False
     """
     arr = np.ascontiguousarray(array)
-    h = hashlib.sha256(f"{arr.dtype.str}{arr.shape}".encode())
-    h.update(arr.view(np.uint8).reshape(-1) if arr.size else b"")
-    return h.hexdigest()
+    return members_digest({f"{arr.dtype.str}{arr.shape}": arr.view(np.uint8).reshape(-1) if arr.size else b""})
 
 
 _RESERVED = (MANIFEST_KEY, DIGEST_KEY)
@@ -344,7 +347,7 @@ def save_arrays(path, arrays: Mapping, manifest: Mapping, *, sidecar: bool = Tru
     path = Path(path)
     arrays = _check_arrays(arrays)
     text = _dumps(canonical_manifest(manifest))
-    digests = json.dumps({name: array_digest(arr) for name, arr in arrays.items()}, sort_keys=True)
+    digests = canonical_json({name: array_digest(arr) for name, arr in arrays.items()})
     payload = {**arrays, MANIFEST_KEY: np.array(text), DIGEST_KEY: np.array(digests)}
     atomic_write(path, lambda f: np.savez(f, **payload))
     if sidecar:
@@ -729,7 +732,7 @@ class CacheRef:
 # ---------------------------------------------------------------- JSON results
 
 def result_digest(result) -> str:
-    """SHA-256 of a JSON result in canonical form (sorted keys, NaN allowed).
+    """SHA-256 (``members_digest``) of a JSON result in canonical form (sorted keys, NaN allowed).
 
     Parameters
     ----------
@@ -746,8 +749,7 @@ def result_digest(result) -> str:
     >>> result_digest({"a": 1, "b": [2.0]}) == result_digest({"b": [2.0], "a": 1})
     True
     """
-    text = json.dumps(result, sort_keys=True, default=json_default, allow_nan=True)
-    return hashlib.sha256(text.encode()).hexdigest()
+    return members_digest({"result": canonical_json(result, allow_nan=True).encode()})
 
 
 def save_result(path, manifest: Mapping, result, **meta) -> Path:

@@ -40,17 +40,15 @@ True
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import io
 import json
 import zipfile
-from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
-from ._files import atomic_write, json_default
+from ._files import atomic_write, canonical_json, members_digest
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "HEADER", "SUFFIX", "TRUSTED_PREFIXES", "load", "model_path",
            "read_header", "save", "software_versions"]
@@ -128,21 +126,6 @@ def model_path(path) -> Path:
     return path if path.suffix == SUFFIX else path.with_name(path.name + SUFFIX)
 
 
-def _canonical(manifest) -> str:
-    """The manifest as canonical JSON (sorted keys, no NaN): what the digest covers."""
-    return json.dumps(manifest, sort_keys=True, default=json_default, allow_nan=False,
-                      separators=(",", ":"))
-
-
-def _digest(members: Mapping[str, bytes], manifest_json: str) -> str:
-    h = hashlib.sha256()
-    for name in sorted(members):
-        h.update(name.encode() + b"\0" + len(members[name]).to_bytes(8, "little"))
-        h.update(members[name])
-    h.update(manifest_json.encode())
-    return h.hexdigest()
-
-
 def _kind(obj) -> str:
     cls = type(obj)
     return f"{cls.__module__}.{cls.__qualname__}"
@@ -182,7 +165,7 @@ def save(obj, path, *, manifest=None) -> Path:
     import skops.io as sio
 
     path = model_path(path)
-    manifest_json = _canonical({} if manifest is None else manifest)
+    manifest_json = canonical_json({} if manifest is None else manifest)
     payload = {"object": obj}
     probe = getattr(obj, "_persistence_probe", None)
     if callable(probe):
@@ -195,7 +178,7 @@ def save(obj, path, *, manifest=None) -> Path:
         members = {name: z.read(name) for name in z.namelist()}
     header = {"format": FORMAT, "version": FORMAT_VERSION, "kind": _kind(obj),
               "manifest": json.loads(manifest_json), "software": software_versions(),
-              "digest": _digest(members, manifest_json)}
+              "digest": members_digest(members, manifest_json)}
     buffer = io.BytesIO(data)
     with zipfile.ZipFile(buffer, "a") as z:
         z.writestr(HEADER, json.dumps(header, indent=1, sort_keys=True))
@@ -251,7 +234,7 @@ def _read(path) -> tuple[Path, dict, bytes]:
     manifest = header.get("manifest")
     if not isinstance(header.get("digest"), str) or not isinstance(manifest, dict):
         raise ValueError(f"{path}: the header lacks its digest or manifest; the file is damaged")
-    if _digest(members, _canonical(manifest)) != header["digest"]:
+    if members_digest(members, canonical_json(manifest)) != header["digest"]:
         raise ValueError(f"{path} was modified after it was saved (its content does not match its "
                          "digest): save it again from the fitted object")
     return path, header, data

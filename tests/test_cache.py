@@ -297,3 +297,22 @@ def test_reserved_names_and_digests():
     assert cache.array_digest(a) == cache.array_digest(a.copy(order="F"))  # values, not layout
     assert cache.array_digest(a) != cache.array_digest(a.T)
     assert cache.array_digest(np.zeros(0)) != cache.array_digest(np.zeros((0, 2)))
+
+
+def test_caches_and_saved_objects_share_one_canonical_json_and_one_digest(tmp_path):
+    """A manifest keys a cache file and is checked in a ``.skops`` archive by the same two helpers."""
+    import zipfile
+
+    from snakelab import persistence
+    from snakelab._files import canonical_json, members_digest
+
+    manifest = {"b": (1, 2), "a": np.float64(0.5)}
+    path = persistence.save({"w": np.arange(3.0)}, tmp_path / "w", manifest=manifest)
+    header = persistence.read_header(path)
+    assert header["manifest"] == canonical_manifest(manifest)
+    with zipfile.ZipFile(path) as z:
+        members = {name: z.read(name) for name in z.namelist() if name != persistence.HEADER}
+    assert header["digest"] == members_digest(members, canonical_json(manifest))
+    assert cache.manifest_key(manifest) == members_digest({}, canonical_json(manifest))[:16]
+    a = np.arange(6, dtype=np.int16).reshape(2, 3)
+    assert cache.array_digest(a) == members_digest({"<i2(2, 3)": a.tobytes()})
