@@ -10,8 +10,6 @@
   digested (sorted keys, compact separators, ``json_default``).
 * ``members_digest(members, text)``: the one SHA-256 every stored file is checked with
   (the cache's arrays and JSON results, the ``.skops`` archives of ``persistence``).
-* ``code_digest(modules)``: short SHA-256 digests of snakelab source files, the part of
-  a cache manifest that makes a cache stale when the code that made it changes.
 * ``check_folder(path, name)``: a folder argument as a ``Path``; an empty string (which
   would silently mean the current directory) or an existing file is refused.
 
@@ -25,16 +23,13 @@ import hashlib
 import json
 import os
 import uuid
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_write", "atomic_write_text", "canonical_json", "check_folder", "code_digest", "json_default",
+__all__ = ["atomic_write", "atomic_write_text", "canonical_json", "check_folder", "json_default",
            "members_digest"]
-
-_PACKAGE_DIR = Path(__file__).resolve().parent
-
 
 def atomic_write(path, write: Callable) -> Path:
     """Write ``path`` atomically: ``write(binary_file)`` fills a temporary file first.
@@ -216,35 +211,6 @@ def members_digest(members: Mapping[str, bytes], text: str = "") -> str:
         h.update(data)
     h.update(text.encode())
     return h.hexdigest()
-
-
-def code_digest(modules: Iterable[str], length: int = 12) -> dict:
-    """Short SHA-256 digests of snakelab source files, ``{module: hex}``.
-
-    Parameters
-    ----------
-    modules : iterable of str
-        Module names relative to the package, with dots for subpackages
-        (``"descriptors"``, ``"plotting.stereo"``).
-    length : int
-        Hex digits kept per digest.
-
-    Raises
-    ------
-    FileNotFoundError
-        A module that is not a file of the package.
-
-    Examples
-    --------
-    >>> d = code_digest(["kinematics"])
-    >>> list(d), len(d["kinematics"])
-    (['kinematics'], 12)
-    """
-    out = {}
-    for name in modules:
-        file = _PACKAGE_DIR.joinpath(*name.split(".")).with_suffix(".py")
-        out[name] = hashlib.sha256(file.read_bytes()).hexdigest()[:length]
-    return out
 
 
 def check_folder(path, name: str) -> Path:
