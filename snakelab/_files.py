@@ -6,8 +6,10 @@
 * ``json_default(obj)``: the ``default=`` hook of ``json.dumps`` for numpy scalars and
   arrays, paths and read-only mappings (``types.MappingProxyType``, the form of the
   package's module-level constants); anything else is a ``TypeError`` naming the type.
-* ``code_digest(modules)``: short SHA-256 digests of snakelab source files, the part of
-  a cache manifest that makes a cache stale when the code that made it changes.
+* ``canonical_json(value)``: the one JSON text of a value that is stored, compared and
+  digested (sorted keys, compact separators, ``json_default``).
+* ``members_digest(members, text)``: the one SHA-256 every stored file is checked with
+  (the cache's arrays and JSON results, the ``.skops`` archives of ``persistence``).
 * ``check_folder(path, name)``: a folder argument as a ``Path``; an empty string (which
   would silently mean the current directory) or an existing file is refused.
 
@@ -18,17 +20,16 @@ names; users never need them.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import uuid
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_write", "atomic_write_text", "check_folder", "code_digest", "json_default"]
-
-_PACKAGE_DIR = Path(__file__).resolve().parent
-
+__all__ = ["atomic_write", "atomic_write_text", "canonical_json", "check_folder", "json_default",
+           "members_digest"]
 
 def atomic_write(path, write: Callable) -> Path:
     """Write ``path`` atomically: ``write(binary_file)`` fills a temporary file first.
@@ -146,33 +147,70 @@ def json_default(obj):
     raise TypeError(f"values stored as JSON must be JSON-serialisable, got {type(obj).__name__}: {obj!r}")
 
 
-def code_digest(modules: Iterable[str], length: int = 12) -> dict:
-    """Short SHA-256 digests of snakelab source files, ``{module: hex}``.
+def canonical_json(value, *, allow_nan: bool = False) -> str:
+    """The canonical JSON text of a value: what is stored, compared and digested.
 
     Parameters
     ----------
-    modules : iterable of str
-        Module names relative to the package, with dots for subpackages
-        (``"descriptors"``, ``"plotting.stereo"``).
-    length : int
-        Hex digits kept per digest.
+    value : object
+        JSON values; numpy values, paths and read-only mappings as ``json_default`` turns them.
+    allow_nan : bool
+        Write NaN and infinity (as JavaScript does; results may hold them) instead of refusing them
+        (manifests must not: a NaN is not equal to itself, so it could never match).
+
+    Returns
+    -------
+    str
+        Keys sorted at every level, no spaces: equal values give equal texts.
 
     Raises
     ------
-    FileNotFoundError
-        A module that is not a file of the package.
+    TypeError
+        A value JSON cannot hold (named by ``json_default``).
+    ValueError
+        NaN or infinity without ``allow_nan``.
 
     Examples
     --------
-    >>> d = code_digest(["kinematics"])
-    >>> list(d), len(d["kinematics"])
-    (['kinematics'], 12)
+    >>> canonical_json({"b": (1, 2), "a": np.float64(0.5)})
+    '{"a":0.5,"b":[1,2]}'
     """
-    out = {}
-    for name in modules:
-        file = _PACKAGE_DIR.joinpath(*name.split(".")).with_suffix(".py")
-        out[name] = hashlib.sha256(file.read_bytes()).hexdigest()[:length]
-    return out
+    return json.dumps(value, sort_keys=True, default=json_default, allow_nan=allow_nan, separators=(",", ":"))
+
+
+def members_digest(members: Mapping[str, bytes], text: str = "") -> str:
+    """SHA-256 of named byte strings and a text: the check every stored file carries.
+
+    Each member contributes its name, a zero byte, its length (8 bytes, little-endian)
+    and its bytes, in the order of the names; then the text (a canonical manifest). The
+    lengths keep the parts apart: moving bytes from one member to the next changes the digest.
+
+    Parameters
+    ----------
+    members : Mapping of str to bytes-like
+        The named contents (an archive's members, an array's header and data).
+    text : str
+        Appended last, UTF-8 encoded (e.g. ``canonical_json(manifest)``).
+
+    Returns
+    -------
+    str
+        64 hex digits.
+
+    Examples
+    --------
+    >>> members_digest({"a": b"xy", "b": b""}) == members_digest({"b": b"", "a": b"xy"})
+    True
+    >>> members_digest({"a": b"xy", "b": b""}) == members_digest({"a": b"x", "b": b"y"})
+    False
+    """
+    h = hashlib.sha256()
+    for name in sorted(members):
+        data = memoryview(members[name]).cast("B")
+        h.update(name.encode() + b"\0" + len(data).to_bytes(8, "little"))
+        h.update(data)
+    h.update(text.encode())
+    return h.hexdigest()
 
 
 def check_folder(path, name: str) -> Path:
