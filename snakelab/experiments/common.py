@@ -325,7 +325,7 @@ def estimator_spec(estimator) -> dict:
     >>> from snakelab.estimation import ConfigurationEstimator
     >>> spec = estimator_spec(ConfigurationEstimator.paper(kernel="cubic"))
     >>> spec["class"], spec["params"]["kernel"]
-    ('snakelab.estimation.ConfigurationEstimator', 'cubic')
+    ('snakelab.paper_estimator.PaperEstimator', 'cubic')
     """
     if not hasattr(estimator, "get_params") or not hasattr(estimator, "fit"):
         raise TypeError(f"estimator must be a scikit-learn estimator, got {type(estimator).__name__}")
