@@ -23,11 +23,15 @@ confident, wrong angles:
   heavy occlusion), is not trusted;
 * **stereo rows**: the cameras sit side by side, so a segment spans nearly the same image
   rows in both views; a segment whose top or bottom row differs more than in training is
-  not trusted.
+  not trusted;
+* **whole segments** (``at_border``): a segment whose mask reaches the border of the
+  image, or of the region of interest, is partly out of view and not trusted;
+* **two views**: identical left and right views (the same image given for both cameras:
+  zero disparity everywhere) cannot come from a stereo rig.
 
 ``InputModel.check`` turns contradictions of a batch into sentences naming the frames;
-``InputModel.trusted`` gives the batch's descriptors with a NaN row wherever the novelty
-or the row check refuses a segment. Every learned array is per camera (axis 0: left,
+``InputModel.trusted`` gives the batch's descriptors with a NaN row wherever the novelty,
+the row or the border check refuses a segment. Every learned array is per camera (axis 0: left,
 right) and/or per segment (proximal first); a check the training frames did not support
 is off (NaN / 0 / False / inf / empty).
 """
@@ -41,7 +45,7 @@ import numpy as np
 from sklearn.neighbors import NearestNeighbors
 
 __all__ = ["ADJACENCY_PX", "DEFAULT_MAX_NOVELTY", "MIN_BATCH", "MIN_CHECK_FRAMES", "NOVELTY_NEIGHBORS",
-           "ORDER_MARGIN_BATCH", "ORDER_MARGIN_FRAME", "ROW_MARGIN_PX", "InputModel"]
+           "ORDER_MARGIN_BATCH", "ORDER_MARGIN_FRAME", "ROW_MARGIN_PX", "InputModel", "at_border"]
 
 ADJACENCY_PX = 3.0
 """Consecutive segments adjoin when their edge bands come within this many pixels."""
@@ -104,9 +108,9 @@ def _nearest(points: np.ndarray, point: np.ndarray) -> float:
     return float(np.min(np.hypot(*(points - point).T)))
 
 
-def _frames(indices) -> str:
-    """``frame(s) [0, 3, ...]`` for a message, at most ten indices shown."""
-    idx = sorted(set(int(i) for i in indices))
+def _frames(indices, first: int = 0) -> str:
+    """``frame(s) [0, 3, ...]`` for a message (each index plus ``first``), at most ten shown."""
+    idx = sorted(set(int(i) + first for i in indices))
     shown = ", ".join(map(str, idx[:10])) + (f", ... ({len(idx)} frames)" if len(idx) > 10 else "")
     return f"frame(s) [{shown}]"
 
@@ -263,8 +267,71 @@ def _base_finding(model, d, seen) -> tuple[bool, float | None]:
     return swapped, worst
 
 
-def _structure_problems(model, descriptions) -> list[str]:
-    """The base-end, adjacency and disparity contradictions of a batch, one sentence each."""
+def _identical_views(d) -> bool:
+    """Left and right show exactly the same segments (the same image for both cameras)."""
+    return bool(d.left.counts.any()) and np.array_equal(d.left.areas, d.right.areas) and all(
+        np.array_equal(a, b) for a, b in zip(d.left.points, d.right.points, strict=True))
+
+
+def _identical_problems(descriptions, first: int = 0) -> list[str]:
+    """The sentence for the frames whose two views are identical (none: empty)."""
+    same = [i for i, d in enumerate(descriptions) if _identical_views(d)]
+    if not same:
+        return []
+    return [f"{_frames(same, first)}: the left and right views are identical (zero disparity "
+            "everywhere, which no stereo rig gives: the same images given for both cameras?)"]
+
+
+def at_border(descriptions, box) -> np.ndarray:
+    """Which segments touch the border of the labelled window, in either camera.
+
+    A segment whose mask reaches the window's edge (the image, or the region of interest)
+    is cut off: part of it is outside the view, so its descriptor is not that of a whole
+    segment. The edge band of a mask (``segmentation.sobel_edge_points``) reaches the
+    window's first or last row or column exactly where the mask does.
+
+    Parameters
+    ----------
+    descriptions : sequence of snakelab.descriptors.StereoDescription
+        The frames.
+    box : sequence of 4 int
+        ``(x0, y0, x1, y1)``, half-open: the window the frames were labelled in.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, n_seg), bool
+        True where a segment's edge points reach the window's border.
+
+    Examples
+    --------
+    >>> from snakelab.descriptors import StereoDescription
+    >>> from snakelab.segmentation import SegmentEdges
+    >>> e = SegmentEdges((np.array([[5.0, 0.0], [6.0, 3.0]]), np.array([[5.0, 5.0]])), np.array([9, 9]))
+    >>> at_border([StereoDescription(np.zeros((2, 8)), e, e)], (0, 0, 20, 20)).tolist()
+    [[True, False]]
+    """
+    x0, y0, x1, y1 = (float(v) for v in box)
+    out = np.zeros((len(descriptions), descriptions[0].n_segments if descriptions else 0), bool)
+    for i, d in enumerate(descriptions):
+        for e in (d.left, d.right):
+            for k, p in enumerate(e.points):
+                if len(p):
+                    out[i, k] |= bool(p[:, 0].min() <= x0 or p[:, 1].min() <= y0
+                                      or p[:, 0].max() >= x1 - 1 or p[:, 1].max() >= y1 - 1)
+    return out
+
+
+def _border_problems(cut: np.ndarray, first: int = 0) -> list[str]:
+    """One sentence per segment cut off by the window's border in some frames."""
+    return [f"{_frames(np.flatnonzero(cut[:, k]), first)}: segment {k + 1} touches the border of the "
+            "image (or of the region of interest): part of it is out of view, so it is not estimated "
+            "(move the cameras or the robot so that it is whole in both views)"
+            for k in np.flatnonzero(cut.any(axis=0))]
+
+
+def _structure_problems(model, descriptions, first: int = 0) -> list[str]:
+    """The base-end, adjacency and disparity contradictions of a batch, one sentence each
+    (frame indices plus ``first``)."""
     base, base_swapped, joint, disparity = {}, [], {}, []
     for i, d in enumerate(descriptions):
         seen = [(e.areas >= model.min_area[c]) & (e.counts > 0) for c, e in enumerate((d.left, d.right))]
@@ -283,23 +350,24 @@ def _structure_problems(model, descriptions) -> list[str]:
             disparity.append(i)
     problems = []
     if base:
-        problems.append(f"{_frames(base)}: segment 1's outline is {max(base.values()):.0f} px from "
+        problems.append(f"{_frames(base, first)}: segment 1's outline is {max(base.values()):.0f} px from "
                         "its base end in the training frames (marker colours in another "
                         "order, or RGB images?)")
     if base_swapped:
-        problems.append(f"{_frames(base_swapped)}: segment 1's base end is where the other "
+        problems.append(f"{_frames(base_swapped, first)}: segment 1's base end is where the other "
                         "camera saw it in the training frames (left and right images swapped?)")
     for j, frames in sorted(joint.items()):
-        problems.append(f"{_frames(frames)}: segment {j + 2} does not adjoin segment {j + 1} as in "
+        problems.append(f"{_frames(frames, first)}: segment {j + 2} does not adjoin segment {j + 1} as in "
                         "every training frame (marker colours in another order?)")
     if disparity:
-        problems.append(f"{_frames(disparity)}: the left/right disparity of the segments has "
+        problems.append(f"{_frames(disparity, first)}: the left/right disparity of the segments has "
                         "the opposite sign to every training frame (left and right images swapped?)")
     return problems
 
 
-def _order_problems(order: np.ndarray) -> list[str]:
-    """The left/right order contradiction of a batch's ``order_evidence`` (at most one sentence)."""
+def _order_problems(order: np.ndarray, first: int = 0) -> list[str]:
+    """The left/right order contradiction of a batch's ``order_evidence`` (at most one sentence;
+    frame indices plus ``first``)."""
     evidence = order[np.isfinite(order)]
     if evidence.size >= MIN_BATCH:  # a batch: its median (single frames are noisy)
         if np.median(evidence) < -ORDER_MARGIN_BATCH:
@@ -309,7 +377,7 @@ def _order_problems(order: np.ndarray) -> list[str]:
         return []
     flagged = np.flatnonzero(order < -ORDER_MARGIN_FRAME).tolist()
     if flagged:
-        return [f"{_frames(flagged)}: the segments' descriptors match the training ones much better "
+        return [f"{_frames(flagged, first)}: the segments' descriptors match the training ones much better "
                 "with left and right swapped (left and right images swapped?)"]
     return []
 
@@ -453,6 +521,7 @@ class InputModel:
         if problems:
             problems.append("are the marker colours (segment_colors) in proximal-to-distal "
                             "order, and the images BGR?")
+        problems += _identical_problems(descriptions)
         both = seen.all(axis=1)
         visible = np.all(np.isfinite(H), axis=-1)
         references = tuple(H[visible[:, k], k] for k in range(n_seg))
@@ -553,29 +622,42 @@ class InputModel:
                 out[i, k] = bool(np.any(dy > tol[k]))
         return out
 
-    def check(self, descriptions) -> list[str]:
-        """What in these frames contradicts the training frames.
+    def check(self, descriptions, box=None, first_frame: int = 0) -> list[str]:
+        """What in these frames contradicts the training frames, or cannot be a whole stereo view.
 
         Parameters
         ----------
         descriptions : sequence of snakelab.descriptors.StereoDescription
             Frames described with ``min_area=self.min_area``.
+        box : sequence of 4 int or None
+            ``(x0, y0, x1, y1)``: the window the frames were labelled in, for the sentence
+            on segments cut off by its border (``at_border``); None: not checked.
+        first_frame : int
+            Index of ``descriptions[0]`` in the whole sequence (a batch that is one chunk
+            of a longer one), added to every frame index named.
 
         Returns
         -------
         list of str
             One sentence per kind of contradiction, naming the frames (0-based indices
-            into ``descriptions``); empty if none.
+            into ``descriptions``, plus ``first_frame``); identical left and right views
+            and cut-off segments included; empty if none.
         """
-        return _structure_problems(self, descriptions) + _order_problems(self.order_evidence(descriptions))
+        first = int(first_frame)
+        return (_identical_problems(descriptions, first) + _structure_problems(self, descriptions, first)
+                + _order_problems(self.order_evidence(descriptions), first)
+                + ([] if box is None or not descriptions else _border_problems(at_border(descriptions, box), first)))
 
-    def trusted(self, descriptions) -> np.ndarray:
-        """The descriptors of a batch, NaN where a segment is not visible, novel or fails the row check.
+    def trusted(self, descriptions, box=None) -> np.ndarray:
+        """The descriptors of a batch, NaN where a segment is not visible, novel, fails the row
+        check or (with ``box``) is cut off by the window's border.
 
         Parameters
         ----------
         descriptions : sequence of snakelab.descriptors.StereoDescription
             Frames described with ``min_area=self.min_area`` (at least one).
+        box : sequence of 4 int or None
+            As for ``check``; None: the border is not checked.
 
         Returns
         -------
@@ -584,6 +666,8 @@ class InputModel:
         """
         H = np.stack([d.descriptors for d in descriptions])
         refused = self.novel(H) | self.row_mismatch(descriptions)
+        if box is not None:
+            refused |= at_border(descriptions, box)
         if refused.any():
             H = H.copy()
             H[refused] = np.nan

@@ -218,17 +218,18 @@ def _training_set(lefts, rights, E):
     return lefts, rights, E
 
 
-def _report(problems, when: str, action: str) -> None:
+def _report(problems, when: str, action: str, stacklevel: int = 4) -> None:
     """Warn about (or refuse) a suspicious input, as ``on_suspicious_input`` (``action``) says.
 
-    Called from a helper of a public method: the warning names the line that called that method.
+    Called from a helper of a public method (``stacklevel`` frames up from here): the warning
+    names the line that called that method.
     """
     if not problems or action == "ignore":
         return
     message = f"suspicious input {when}: " + "; ".join(problems)
     if action == "raise":
         raise ValueError(message)
-    warnings.warn(message, SuspiciousInputWarning, stacklevel=4)
+    warnings.warn(message, SuspiciousInputWarning, stacklevel=stacklevel)
 
 
 # ---------------------------------------------------------------- the describe stage
@@ -264,18 +265,20 @@ class _Describe:
 
 
 def _fit_segmenter(seg, image, n_seg: int, action: str):
-    """``seg`` fitted on the fit frame; its suspicious-input warnings go through ``_report``."""
+    """``seg`` fitted on the fit frame, and its suspicious-input warnings (also reported through ``_report``)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         seg.fit(image)
+    suspicions = []
     for w in caught:  # the segmenter's own warnings, the suspicious ones as we are told
         if issubclass(w.category, SuspiciousInputWarning):
+            suspicions.append(str(w.message))
             _report([str(w.message)], "in the fit frame", action)
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     if seg.n_segments_ != n_seg:
         raise ValueError(f"the segmenter has {seg.n_segments_} segments, E has {n_seg}")
-    return seg
+    return seg, suspicions
 
 
 def _region(roi, lefts, rights, seg, prep, frame_size, margin: int, progress: bool):
@@ -307,7 +310,7 @@ def _learn_checks(stage: _Describe, lefts, rights, settings: dict, image_size, w
                                           stage.options.get("min_points", 1), settings["max_novelty"],
                                           settings["stereo_check"])
     _report(problems, when, settings["on_suspicious_input"])
-    return model, H, descs
+    return model, H, descs, problems
 
 
 def _geometry(descriptions, H) -> np.ndarray:
@@ -370,16 +373,17 @@ def _fitted_parts(pipe, lefts, rights, E) -> dict:
     prep = _fitted_preprocess(pipe.preprocess, lefts, rights)
     if prep is not None:
         first = prep.transform(first, check_image(rights[fit_frame], "rights[fit_frame]"))[0]
-    seg = _fit_segmenter(_new_segmenter(params, n_seg), first, n_seg, settings["on_suspicious_input"])
+    seg, suspicions = _fit_segmenter(_new_segmenter(params, n_seg), first, n_seg, settings["on_suspicious_input"])
     frame_size = (first.shape[1], first.shape[0])
     roi = _region(pipe.roi, lefts, rights, seg, prep, frame_size, settings["roi_margin"], settings["progress"])
     stage = _Describe(seg, prep, image_size, roi, 0, pipe.descriptor, options)
-    model, H, descs = _learn_checks(stage, lefts, rights, settings, frame_size, "in the training frames")
+    model, H, descs, problems = _learn_checks(stage, lefts, rights, settings, frame_size, "in the training frames")
     est.fit(H, E, **_geometry_kwargs(est, "fit", descs, H))
     return {"preprocess_": prep, "segmenter_": seg, "descriptor_options_": options, "input_model_": model,
             "estimator_": est, "n_segments_": n_seg, "image_size_": image_size,
             "roi_": (0, 0) + frame_size if roi is None else roi, "n_train_frames_": len(E),
-            "n_invisible_train_": int(np.sum(~np.all(np.isfinite(H), axis=-1)))}
+            "n_invisible_train_": int(np.sum(~np.all(np.isfinite(H), axis=-1))),
+            "fit_suspicions_": tuple(suspicions + problems)}
 
 
 def _assemble(pipe, segmenter, estimator, lefts, rights):
@@ -399,17 +403,34 @@ def _assemble(pipe, segmenter, estimator, lefts, rights):
                          f"descriptor gives {length}")
     size = tuple(segmenter.image_size_)
     box = None if pipe.roi is None else check_pixel_box(pipe.roi, size, "roi", accepted="None or ")
-    model = InputModel.off(segmenter.n_segments_)
+    model, problems = InputModel.off(segmenter.n_segments_), []
     if lefts is not None or rights is not None:
         if lefts is None or rights is None:
             raise TypeError("give both lefts and rights (training images), or neither")
         stage = _Describe(segmenter, None, size, box, 0, pipe.descriptor, options)
-        model = _learn_checks(stage, lefts, rights, {**settings, "progress": False}, size,
-                              "in the training images")[0]
+        model, _, _, problems = _learn_checks(stage, lefts, rights, {**settings, "progress": False}, size,
+                                              "in the training images")
     pipe.preprocess_, pipe.segmenter_, pipe.descriptor_options_ = None, segmenter, options
     pipe.input_model_, pipe.estimator_, pipe.n_segments_ = model, estimator, segmenter.n_segments_
     pipe.image_size_, pipe.roi_ = size, (0, 0) + size if box is None else box
+    pipe.fit_suspicions_ = tuple(problems)
     return pipe
+
+
+def _check_batch(pipe, descs, check: str, first_frame: int) -> None:
+    """Report (``_report``) what the fitted ``pipe`` carries from its training frames and what
+    its input model finds in the described batch ``descs`` (``check``: ``"pair"`` or ``"batch"``,
+    whose frames are named from ``first_frame``)."""
+    action = _on_suspicious(pipe.on_suspicious_input)
+    if action == "ignore":
+        return
+    _report(list(pipe.fit_suspicions_), "in the frames this model was fitted on (refit it on "
+            "corrected frames; its estimates are not to be trusted)", action, stacklevel=5)
+    problems = pipe.input_model_.check(descs, pipe.roi_, 0 if check == "pair" else first_frame)
+    if check == "pair":
+        problems = [p.replace("frame(s) [0]: ", "") for p in problems]
+    where = f"frames {first_frame}..{first_frame + len(descs) - 1}" if first_frame else f"{len(descs)} stereo pairs"
+    _report(problems, "in this stereo pair" if check == "pair" else f"in {where}", action, stacklevel=5)
 
 
 def _probe(pipe, seed: int = 0) -> np.ndarray:
@@ -500,6 +521,9 @@ class StereoPipeline(BaseEstimator):
         ``(x0, y0, x1, y1)``, the whole (preprocessed) frame when ``roi`` is None.
     n_train_frames_, n_invisible_train_ : int
         Training frames, and training segment samples not visible (skipped).
+    fit_suspicions_ : tuple of str
+        What the input checks found suspicious in the training frames (e.g. marker colours out
+        of order), saved with the model; every estimate repeats it as ``on_suspicious_input`` says.
 
     Examples
     --------
@@ -611,11 +635,11 @@ class StereoPipeline(BaseEstimator):
         return _assemble(pipe, segmenter, estimator, lefts, rights)
 
     # ------------------------------------------------------------------ the one path
-    def _run(self, lefts, rights, progress=None, check=None, estimate=False) -> tuple[np.ndarray, object, list]:
+    def _run(self, lefts, rights, progress=None, check=None, estimate=False, first_frame=0) -> tuple:
         """The one path: preprocess, describe, check, and (``estimate``) estimate a batch.
 
-        ``check``: None (no report), ``"pair"`` or ``"batch"``. Returns the trusted descriptors,
-        the angles (None without ``estimate``) and the ``StereoDescription`` of every pair.
+        ``check``: None (no report), ``"pair"`` or ``"batch"`` (``_check_batch``). Returns the trusted
+        descriptors, the angles (None without ``estimate``) and the ``StereoDescription`` of every pair.
         """
         check_is_fitted(self, "input_model_")
         whole = tuple(self.roi_) == (0, 0) + tuple(getattr(self.segmenter_, "image_size_", ()))
@@ -627,14 +651,8 @@ class StereoPipeline(BaseEstimator):
             H = np.empty((0, self.n_segments_, length))
             return H, np.empty((0, self.n_segments_, 3)) if estimate else None, descs
         if check is not None:
-            action = _on_suspicious(self.on_suspicious_input)
-            if action != "ignore":
-                problems = self.input_model_.check(descs)
-                if check == "pair":
-                    problems = [p.replace("frame(s) [0]: ", "") for p in problems]
-                _report(problems, "in this stereo pair" if check == "pair" else f"in {len(descs)} stereo pairs",
-                        action)
-        H = self.input_model_.trusted(descs)
+            _check_batch(self, descs, check, check_int_range(first_frame, "first_frame", 0, 2**62))
+        H = self.input_model_.trusted(descs, self.roi_)
         return H, _estimates(self.estimator_, H, descs) if estimate else None, descs
 
     def descriptors(self, left, right) -> np.ndarray:
@@ -687,13 +705,16 @@ class StereoPipeline(BaseEstimator):
         """
         return self._run([left], [right], False, "pair", estimate=True)[1][0]
 
-    def predict_many(self, lefts, rights, progress=None) -> np.ndarray:
+    def predict_many(self, lefts, rights, progress=None, first_frame=0) -> np.ndarray:
         """``predict`` of a batch: ``(n, n_seg, 3)``; one warning names every suspicious frame.
 
         Parameters
         ----------
         lefts, rights, progress
             As for ``descriptors_many``.
+        first_frame : int
+            Index of the first pair in the whole sequence (a chunk of a longer one): warnings name
+            frame ``i`` of the batch as ``first_frame + i``.
 
         Returns
         -------
@@ -701,7 +722,7 @@ class StereoPipeline(BaseEstimator):
             ``predict`` of each pair, in order: angles [rad], NaN rows not visible or not
             trusted.
         """
-        return self._run(lefts, rights, progress, "batch", estimate=True)[1]
+        return self._run(lefts, rights, progress, "batch", estimate=True, first_frame=first_frame)[1]
 
     def track(self, lefts, rights, tracker, progress=None, candidates=None) -> np.ndarray:
         """Filtered ZYX Euler angles of a stereo sequence: ``predict_many``, then a tracker.

@@ -8,7 +8,7 @@ from snakelab.camera import StereoRig
 from snakelab.dataset import sample_workspace
 from snakelab.estimation import ConfigurationEstimator
 from snakelab.input_checks import DEFAULT_MAX_NOVELTY, NOVELTY_NEIGHBORS, InputModel
-from snakelab.pipeline import PAPER_SEGMENTATION, ROBUST_SEGMENTATION, StereoPipeline
+from snakelab.pipeline import PAPER_SEGMENTATION, ROBUST_SEGMENTATION, StereoPipeline, SuspiciousInputWarning
 from snakelab.render import Distractor, render_shape, render_stereo
 from snakelab.robot import Robot
 
@@ -60,8 +60,12 @@ def test_a_marker_coloured_object_apart_from_the_robot_changes_nothing(data, rob
         cluttered = render_shape(ROBOT, RIG, shape, rng=8, background="bench", noise_sigma=3.0, clutter=[cap])
         np.testing.assert_array_equal(robust.predict(cluttered.left, cluttered.right),
                                       robust.predict(clean.left, clean.right))
-        moved = paper.predict(cluttered.left, cluttered.right) - paper.predict(clean.left, clean.right)
-        assert np.nanmax(np.abs(np.degrees(moved))) > 1.0  # the paper's labelling takes it for segment 2
+        with pytest.warns(SuspiciousInputWarning, match="segment 2 touches the border of the image"):
+            fooled = paper.predict(cluttered.left, cluttered.right)
+        # the paper's labelling takes the cap for segment 2; the cap is cut by the image's top edge,
+        # so the merged mask reaches the border and segment 2 is not estimated (not a wrong angle)
+        assert np.isnan(fooled[1]).all()
+        np.testing.assert_allclose(fooled[[0, 2]], paper.predict(clean.left, clean.right)[[0, 2]], atol=1e-9)
 
 
 def test_a_novel_descriptor_is_not_trusted(data, robust):
