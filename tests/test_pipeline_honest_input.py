@@ -162,12 +162,19 @@ def test_identical_left_and_right_images_are_suspicious(frames, pipe):
 
 
 # ---------------------------------------------------------------- a suspicion is carried by the model
-def test_a_model_fitted_under_a_suspicion_repeats_it_after_save_and_load(tmp_path, frames):
+@pytest.fixture(scope="module")
+def suspect(frames):
+    """A pipeline fitted with the marker colours distal first (fit warns)."""
     fr, E = frames
-    colors = [DEFAULT_COLORS_BGR[k] for k in (2, 1, 0)]  # distal first
+    colors = [DEFAULT_COLORS_BGR[k] for k in (2, 1, 0)]
     with pytest.warns(SuspiciousInputWarning, match="base end does not stay put"):
-        fitted = StereoPipeline(segment_colors=colors, estimator=ConfigurationEstimator.paper(n_components=5)).fit(
+        return StereoPipeline(segment_colors=colors, estimator=ConfigurationEstimator.paper(n_components=5)).fit(
             *_pairs(fr[:40]), E[:40])
+
+
+def test_a_model_fitted_under_a_suspicion_repeats_it_after_save_and_load(tmp_path, frames, suspect):
+    fr, E = frames
+    fitted = suspect
     assert any("base end does not stay put" in s for s in fitted.fit_suspicions_)
     loaded = StereoPipeline.load(fitted.save(tmp_path / "suspect"))
     assert loaded.fit_suspicions_ == fitted.fit_suspicions_
@@ -185,3 +192,20 @@ def test_a_model_fitted_under_a_suspicion_repeats_it_after_save_and_load(tmp_pat
 
 def test_a_model_fitted_on_clean_frames_carries_no_suspicion(pipe):
     assert pipe.fit_suspicions_ == ()
+
+
+def test_the_cli_repeats_the_suspicion_a_model_carries(tmp_path, frames, suspect, capsys):
+    from snakelab.__main__ import main
+
+    fr, _ = frames
+    for side in ("left", "right"):
+        (tmp_path / side).mkdir()
+        for i, f in enumerate(fr[70:73]):
+            cv2.imwrite(str(tmp_path / side / f"f{i}.png"), getattr(f, side))
+    model = suspect.save(tmp_path / "suspect")
+    code = main(["predict", "--model", str(model), "--left", str(tmp_path / "left"), "--right",
+                 str(tmp_path / "right"), "--out", str(tmp_path / "p.csv"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 0
+    assert "snakelab predict: warning: suspicious input in the frames this model was fitted on" in err, err
+    assert "base end does not stay put" in err
