@@ -13,11 +13,13 @@ BGR images, each a part it is composed of:
    histogram; ``descriptors.register_descriptor`` adds one), made through
    ``descriptors.describe_stereo``, the one path from an image pair to descriptors;
 4. the **input checks** (``input_checks.InputModel``), learned from the training frames: a
-   segment that is a fragment, unlike every training segment or inconsistent between the
-   cameras is a NaN row, and a frame that contradicts the training frames (RGB order, marker
-   colours out of order, left and right swapped) gives a ``SuspiciousInputWarning`` (or a
+   segment that is a fragment, unlike every training segment, inconsistent between the
+   cameras or cut off by the border of the image (or of ``roi``) is a NaN row, and a frame
+   that contradicts the training frames (RGB order, marker colours out of order, left and
+   right swapped, identical left and right images) gives a ``SuspiciousInputWarning`` (or a
    ``ValueError`` with ``on_suspicious_input="raise"``; the RGB order is also caught when
-   the segmenter is fitted);
+   the segmenter is fitted). What the checks found in the training frames is kept
+   (``fit_suspicions_``, saved with the model) and repeated at every later estimate;
 5. an **estimator**: a registered one by name (``method``, ``estimation.make_estimator``:
    the cascade by default, or the paper's) or any scikit-learn regressor (``estimator``).
 
