@@ -209,3 +209,19 @@ def test_the_cli_repeats_the_suspicion_a_model_carries(tmp_path, frames, suspect
     assert code == 0
     assert "snakelab predict: warning: suspicious input in the frames this model was fitted on" in err, err
     assert "base end does not stay put" in err
+
+
+def test_the_cli_warns_when_one_folder_is_given_for_both_cameras(tmp_path, frames, pipe, capsys):
+    from snakelab.__main__ import main
+
+    fr, _ = frames
+    (tmp_path / "left").mkdir()
+    for i, f in enumerate(fr[70:73]):
+        cv2.imwrite(str(tmp_path / "left" / f"f{i}.png"), f.left)
+    model = pipe.save(tmp_path / "m")
+    code = main(["predict", "--model", str(model), "--left", str(tmp_path / "left"), "--right",
+                 str(tmp_path / "left"), "--out", str(tmp_path / "p.csv"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 0
+    assert "snakelab predict: warning: suspicious input in 3 stereo pairs: frame(s) [0, 1, 2]: the left and " \
+           "right views are identical" in err, err
