@@ -10,8 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["as_float_array", "as_generator", "check_last_axes", "check_pixel_box",
-           "check_positive_int", "check_range"]
+__all__ = ["MAX_ANGLE_RAD", "as_float_array", "as_generator", "check_angles_rad", "check_last_axes",
+           "check_pixel_box", "check_positive_int", "check_range", "check_spread"]
+
+MAX_ANGLE_RAD = 2.0 * np.pi
+"""Largest magnitude an angle given in radians may have: a wrapped angle (the ZYX Euler angles
+of a segment) lies in ``[-pi, pi]``, one in ``[0, 2 pi)`` is accepted too. Angles in degrees
+reach far beyond it (the workspace of ``snakelab.robot.Robot`` spans about +-180 deg)."""
 
 
 def as_float_array(x, name: str, *, finite: bool = True) -> np.ndarray:
@@ -351,3 +356,88 @@ def check_number_range(value, name: str, lo: float, hi: float, unit: str = "", *
     if not np.isfinite(x) or below or x > hi:
         raise ValueError(f"{name} must be a real number in {span}, got {x!r}")
     return x
+
+
+def check_angles_rad(arr: np.ndarray, name: str, what: str = "angles") -> np.ndarray:
+    """Refuse angles that cannot be radians: any finite magnitude above ``MAX_ANGLE_RAD``.
+
+    Angles in degrees passed where radians are expected would otherwise be wrapped into
+    arbitrary angles and fitted without a word; a huge value (``1e308``) likewise.
+
+    Parameters
+    ----------
+    arr : numpy.ndarray
+        The angles; NaN (a missing estimate) is ignored.
+    name : str
+        The argument's name, used in the error message.
+    what : str, default "angles"
+        What the values are, for the message (e.g. ``"configurations"``).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``arr`` unchanged.
+
+    Raises
+    ------
+    ValueError
+        A finite value beyond ``+-MAX_ANGLE_RAD``; the message gives the range found and,
+        when it fits degrees (within +-360), says to convert with ``numpy.radians``.
+
+    Examples
+    --------
+    >>> check_angles_rad(np.array([0.5, -3.0, np.nan]), "E").shape
+    (3,)
+    >>> check_angles_rad(np.array([10.0, 113.0]), "E")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: E must be angles in radians (...), got values in [10, 113]: these look like degrees: ...
+    """
+    finite = arr[np.isfinite(arr)]
+    if finite.size and np.max(np.abs(finite)) > MAX_ANGLE_RAD + 1e-9:
+        lo, hi = float(np.min(finite)), float(np.max(finite))
+        hint = (f"these look like degrees: pass numpy.radians({name})" if max(-lo, hi) <= 360.0
+                else "far beyond any angle; check the labels")
+        raise ValueError(f"{name} must be {what} in radians (|value| <= 2 pi; ZYX Euler angles lie in "
+                         f"[-pi, pi]), got values in [{lo:.6g}, {hi:.6g}]: {hint}")
+    return arr
+
+
+def check_spread(y: np.ndarray, name: str) -> np.ndarray:
+    """Refuse training labels without spread: every finite row of ``y`` the same.
+
+    An estimator learns how the descriptors change with the labels; labels that never
+    change would make it predict that one label for every input.
+
+    Parameters
+    ----------
+    y : numpy.ndarray, shape (n, k)
+        Training labels, one row per sample; rows with NaN are ignored.
+    name : str
+        The argument's name, used in the error message.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``y`` unchanged.
+
+    Raises
+    ------
+    ValueError
+        At least two finite rows, all equal.
+
+    Examples
+    --------
+    >>> check_spread(np.array([[0.0, 1.0], [0.0, 2.0]]), "y").shape   # one column may be constant
+    (2, 2)
+    >>> check_spread(np.zeros((3, 2)), "y")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: y has no spread: all 3 training labels are the same ([0, 0]); an estimator needs ...
+    """
+    rows = y[np.all(np.isfinite(y), axis=1)]
+    if len(rows) >= 2 and np.all(rows == rows[0]):
+        shown = ", ".join(f"{v:.6g}" for v in rows[0])
+        raise ValueError(f"{name} has no spread: all {len(rows)} training labels are the same ([{shown}]); "
+                         "an estimator needs labels that vary (are the angle columns filled in?)")
+    return y

@@ -30,7 +30,7 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from . import kinematics
 from ._checks import as_float_array
-from .eigen_rbf import check_n_components, distinct_samples, fit_rbf, make_pca
+from .eigen_rbf import TooFewSamplesError, check_n_components, distinct_samples, fit_rbf, make_pca
 from .estimator_base import (
     PROBE_ROWS,
     RBFEstimator,
@@ -674,6 +674,10 @@ class CascadeEstimator(RBFEstimator):
                              params["junction_weight"], plan.target, self._rbf_options(), self.chained)
         try:
             return model.fit(H, E, parents, junction if params["junction_weight"] > 0 else None, parent_H)
+        except TooFewSamplesError as exc:  # a sample per frame and segment of the group
+            names = ", ".join(str(k + 1) for k in segs)
+            raise ValueError(f"segment(s) {names}: fit needs at least {-(-exc.needed // len(segs))} training "
+                             f"frames, got {frames.n_frames} ({exc})") from exc
         except ValueError as exc:
             names = ", ".join(str(k + 1) for k in segs)
             raise ValueError(f"segment(s) {names}: {exc}") from exc
@@ -755,8 +759,9 @@ class CascadeEstimator(RBFEstimator):
         Raises
         ------
         ValueError
-            Bad parameters or shapes, ``y`` None, NaN in ``y`` where ``X`` is finite, too
-            few samples for a model, fewer than 3 angles per segment where rotations are
+            Bad parameters or shapes, ``y`` None, NaN in ``y`` where ``X`` is finite, ``y``
+            not in radians or without spread, too few samples for a model (the message
+            names the frames needed), fewer than 3 angles per segment where rotations are
             composed.
         """
         self._check_params()

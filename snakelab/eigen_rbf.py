@@ -19,6 +19,7 @@ True
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -30,7 +31,7 @@ from ._checks import as_float_array, check_positive_int
 from .partitioned_rbf import PartitionedRBF
 
 __all__ = ["KERNELS", "SCALE_INVARIANT_KERNELS", "check_n_components", "check_partition", "check_rbf_params",
-           "distinct_samples", "fit_rbf", "make_pca"]
+           "TooFewSamplesError", "distinct_samples", "fit_rbf", "make_pca"]
 
 KERNELS = ("thin_plate_spline", "multiquadric", "inverse_multiquadric", "inverse_quadratic",
            "gaussian", "linear", "cubic", "quintic")
@@ -266,6 +267,31 @@ def distinct_samples(X: np.ndarray, y: np.ndarray, rows=None, what: str = "X") -
     return np.setdiff1d(np.arange(X.shape[0]), repeats)
 
 
+class TooFewSamplesError(ValueError):
+    """Fewer RBF nodes than the polynomial tail has terms (SciPy's "degree" error, explained).
+
+    Parameters
+    ----------
+    needed, got : int
+        Nodes the tail needs, nodes given.
+    degree : int or None
+        Degree of the tail.
+    dims : int
+        Dimensions of the nodes (eigen-features kept).
+
+    Examples
+    --------
+    >>> str(TooFewSamplesError(9, 4, 1, 8))  # doctest: +ELLIPSIS
+    'the RBF needs at least 9 training samples, got 4 (its degree-1 polynomial tail in 8 ...'
+    """
+
+    def __init__(self, needed: int, got: int, degree, dims: int):
+        self.needed, self.got = needed, got
+        super().__init__(f"the RBF needs at least {needed} training samples, got {got} (its degree-{degree} "
+                         f"polynomial tail in {dims} dimensions has {needed} terms): fit on more frames, "
+                         "or use fewer components (n_components) or a lower degree")
+
+
 def fit_rbf(nodes, values, *, kernel="thin_plate_spline", epsilon=None, smoothing=0.0,
             degree=1, neighbors=None, cell_size=None, local_size=2000,
             random_state=0) -> tuple[RBFInterpolator | PartitionedRBF, float]:
@@ -312,7 +338,8 @@ def fit_rbf(nodes, values, *, kernel="thin_plate_spline", epsilon=None, smoothin
     ValueError
         Bad options; duplicate nodes with ``smoothing=0``; a singular system (nodes
         that coincide, or that lie in a lower-dimensional subspace than the polynomial
-        tail needs); fewer nodes than the tail's terms.
+        tail needs); fewer nodes than the tail's terms (``TooFewSamplesError``, saying
+        how many are needed).
 
     Examples
     --------
@@ -358,4 +385,9 @@ def fit_rbf(nodes, values, *, kernel="thin_plate_spline", epsilon=None, smoothin
             f"lower-dimensional subspace than the degree-{degree} polynomial tail needs "
             "(constant or duplicate descriptors). Drop duplicate samples, use smoothing > 0, "
             "fewer components or a lower degree") from None
+    except ValueError as exc:
+        needed = re.match(r"At least (\d+) data points are required", str(exc))
+        if needed is None:
+            raise
+        raise TooFewSamplesError(int(needed.group(1)), nodes.shape[0], degree, nodes.shape[1]) from None
     return rbf, float(eps)

@@ -35,7 +35,7 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_array, check_consistent_length, validate_data
 
 from . import kinematics
-from ._checks import as_float_array, check_positive_int
+from ._checks import as_float_array, check_angles_rad, check_positive_int, check_spread
 from .eigen_rbf import KERNELS, check_partition
 from .kinematics import wrap_angle
 from .metrics import median_angle_error_deg
@@ -314,7 +314,8 @@ class AngleRegressorMixin:
     """What snakelab's angle regressors share (this one and ``lookup_table``'s).
 
     Multi-output regressor tags with NaN rows allowed (a segment not seen), the
-    validation of ``fit``'s ``X`` and ``y`` on a scratch copy, the commit of a finished
+    validation of ``fit``'s ``X`` and ``y`` on a scratch copy (``y`` must be radians and
+    vary: ``_checks.check_angles_rad``, ``_checks.check_spread``), the commit of a finished
     fit in one step (a fit that raises never gets there, so the old model stays), frames
     ``(n_frames, n_seg, d)`` pooled into rows and predictions shaped back, and ``score``
     as the negative median wrapped angle error in degrees. Put it first among
@@ -328,6 +329,9 @@ class AngleRegressorMixin:
     >>> tags.target_tags.multi_output, tags.input_tags.allow_nan
     (True, True)
     """
+
+    _y_in_radians = True
+    """``fit`` refuses ``y`` beyond +-2 pi (``_checks.check_angles_rad``): degrees, or no angle."""
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
@@ -350,6 +354,9 @@ class AngleRegressorMixin:
         if not np.all(np.isfinite(y[np.all(np.isfinite(X), axis=1)])):
             raise ValueError("Input y contains NaN or infinity in rows whose descriptor is "
                              f"finite: y must be finite ({what} in rad) wherever X is")
+        if self._y_in_radians:
+            check_angles_rad(y, "y", what)
+        check_spread(y, "y")
         return X, y, fitted
 
     def _commit(self, fitted: dict) -> None:

@@ -34,6 +34,7 @@ is off (NaN / 0 / False / inf / empty).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import cv2
@@ -128,6 +129,23 @@ def _spread(ref: np.ndarray) -> np.ndarray:
         return np.empty(0)
     nn = NearestNeighbors(n_neighbors=NOVELTY_NEIGHBORS).fit(ref)
     return nn.kneighbors(return_distance=True)[0].mean(axis=1)  # excludes each row itself
+
+
+def _distinct_rows(ref: np.ndarray) -> np.ndarray:
+    """``ref`` without rows that repeat an earlier one exactly, in their first order.
+
+    A repeated training descriptor is one point of the reference: counted twice, it would
+    be its own nearest neighbour at distance 0 and shrink ``_spread``.
+    """
+    if len(ref) == 0:
+        return ref
+    _, first = np.unique(ref, axis=0, return_index=True)
+    return ref[np.sort(first)]
+
+
+def _repeated_frames(H: np.ndarray) -> int:
+    """Frames whose descriptors (NaN where not visible) repeat an earlier frame's exactly."""
+    return len(H) - len({row.tobytes() for row in H.reshape(len(H), -1)})
 
 
 def _order_test_works(H: np.ndarray, visible: np.ndarray) -> bool:
@@ -455,7 +473,12 @@ class InputModel:
                             "order, and the images BGR?")
         both = seen.all(axis=1)
         visible = np.all(np.isfinite(H), axis=-1)
-        references = tuple(H[visible[:, k], k] for k in range(n_seg))
+        repeated = _repeated_frames(H)
+        if repeated:
+            warnings.warn(f"{repeated} training frame(s) repeat an earlier one exactly (the same "
+                          "descriptors): each counts once in the novelty reference; are rows of the "
+                          "labels repeated?", UserWarning, stacklevel=3)
+        references = tuple(_distinct_rows(H[visible[:, k], k]) for k in range(n_seg))
         gap_tol = np.maximum(scale[:, :-1], scale[:, 1:]) if n_seg > 1 else np.zeros((2, 0))
         model = cls(min_area, base_point, base_tol, adjacent, np.where(adjacent, gap_tol, np.inf),
                     _disparity_signs(descriptions, both), references, len(descriptions),

@@ -428,7 +428,29 @@ class Labels:
         return len(self.files)
 
 
-def read_labels(csv_path, allow_missing: bool = False) -> Labels:
+RADIANS_SIGNATURE_DEG = 3.2
+"""A labels set whose every angle lies within +-this many "degrees" (and which bends beyond
+``0.5``) is read as radians written where degrees belong: pi rad = 180 deg is the largest
+wrapped angle, while a robot's training poses bend far beyond 3 deg."""
+
+MIN_UNIT_CHECK_FRAMES = 5
+"""Fewest frames for which ``read_labels`` judges the unit of the whole set."""
+
+
+def _check_degrees(values: np.ndarray, csv_path: Path, small_angles: bool) -> None:
+    """Refuse a labels set that looks like radians (module constants above) unless ``small_angles``."""
+    finite = np.abs(values[np.isfinite(values)])
+    if (small_angles or len(values) < MIN_UNIT_CHECK_FRAMES or not finite.size
+            or not 0.5 < finite.max() <= RADIANS_SIGNATURE_DEG):
+        return
+    raise ValueError(
+        f"{csv_path}: the angles look like radians, not degrees: all {len(values)} frames lie within "
+        f"+-{finite.max():.3g} (a robot's poses bend far beyond 3 deg). Write the CSV in degrees "
+        "(numpy.degrees of the radians); if they really are degrees of nearly straight poses, "
+        "read them with read_labels(..., small_angles=True)")
+
+
+def read_labels(csv_path, allow_missing: bool = False, small_angles: bool = False) -> Labels:
     """Read a labels CSV: stereo pairs and per-segment angles in degrees.
 
     Parameters
@@ -439,6 +461,10 @@ def read_labels(csv_path, allow_missing: bool = False) -> Labels:
     allow_missing : bool
         Accept empty angle cells (a segment without an estimate, as ``write_labels``
         writes them) as NaN; otherwise they are an error.
+    small_angles : bool
+        Accept a set of at least ``MIN_UNIT_CHECK_FRAMES`` frames whose every angle lies
+        within +-``RADIANS_SIGNATURE_DEG`` degrees; otherwise such a set is refused as
+        radians written where degrees belong.
 
     Returns
     -------
@@ -452,7 +478,8 @@ def read_labels(csv_path, allow_missing: bool = False) -> Labels:
         No such CSV.
     ValueError
         No angle columns, both kinds or an incomplete set of them, a cell that is not a
-        number (or empty, unless ``allow_missing``), a configuration out of range.
+        number (or empty, unless ``allow_missing``) or beyond +-360 degrees, angles that
+        look like radians (unless ``small_angles``), a configuration out of range.
 
     Examples
     --------
@@ -499,6 +526,10 @@ def read_labels(csv_path, allow_missing: bool = False) -> Labels:
                                      f"degrees, got {cell!r}") from None
                 if not np.isfinite(values[n, k, a]):
                     raise ValueError(f"{csv_path}, line {n + 2}: column {column} must be finite, got {cell!r}")
+                if abs(values[n, k, a]) > 360.0:
+                    raise ValueError(f"{csv_path}, line {n + 2}: column {column} is {cell!r}, not an angle "
+                                     "in degrees (expected within [-360, 360])")
+    _check_degrees(values, csv_path, small_angles)
     rad = np.radians(values)
     if kind == "euler":
         return Labels(files, rad, None, csv_path)

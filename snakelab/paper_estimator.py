@@ -163,8 +163,9 @@ class PaperEstimator(RBFEstimator):
         ------
         ValueError
             Bad parameters or shapes, ``y`` None, complex or infinite input, NaN in ``y``
-            where ``X`` is finite, too few samples, equal training descriptors with
-            different angles and ``smoothing=0``, constant descriptors.
+            where ``X`` is finite, ``y`` not in radians or without spread, too few samples,
+            equal training descriptors with different angles and ``smoothing=0``, constant
+            descriptors.
 
         Examples
         --------

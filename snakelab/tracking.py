@@ -77,7 +77,7 @@ from sklearn.neighbors import NearestNeighbors
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
-from ._checks import as_float_array, check_int_range, check_number_range
+from ._checks import as_float_array, check_angles_rad, check_int_range, check_number_range
 from .kinematics import bend_from_euler, euler_from_bend, wrap_angle
 from .metrics import angle_errors
 
@@ -723,7 +723,8 @@ class ConfigurationTracker(BaseEstimator):
         ------
         ValueError
             A parameter outside its range (``_parameter_constraints``, scikit-learn's
-            ``InvalidParameterError``), bad shapes, fewer than 10 finite residuals of a
+            ``InvalidParameterError``), bad shapes, angles beyond +-2 pi (degrees, not
+            radians: ``_checks.check_angles_rad``), fewer than 10 finite residuals of a
             segment, or ``"ml"`` without ``measured_sequences``.
         """
         self._validate_params()
@@ -732,8 +733,12 @@ class ConfigurationTracker(BaseEstimator):
         n_seg = E_true.shape[1]
         if not np.all(np.isfinite(E_true)):
             raise ValueError("E_true must be finite (true angles of every segment)")
+        check_angles_rad(E_measured, "E_measured")
+        check_angles_rad(E_true, "E_true")
         R, outliers = _measurement_noise(wrap_angle(E_measured - E_true))
         seqs = _check_sequences(sequences, n_seg, "sequences")
+        for i, S in enumerate(seqs):
+            check_angles_rad(S, f"sequences[{i}]")
         state, dt = _STATES[self.model](n_seg), 1.0 / fps
         acc, rates = [], []
         for S in seqs:
@@ -754,6 +759,8 @@ class ConfigurationTracker(BaseEstimator):
                 raise ValueError("process_scale='ml' needs measured_sequences (the estimator's "
                                  "output along the training sequences)")
             measured = _check_sequences(measured_sequences, n_seg, "measured_sequences")
+            for i, S in enumerate(measured):
+                check_angles_rad(S, f"measured_sequences[{i}]")
             if [len(m) for m in measured] != [len(s) for s in seqs]:
                 raise ValueError("measured_sequences must match sequences frame for frame")
             scale = self._ml_scale(base_var, measured)
