@@ -461,6 +461,14 @@ class InputModel:
         problems : list of str
             Contradictions found in the training frames themselves (e.g. marker
             colours in the wrong order).
+
+        Warns
+        -----
+        UserWarning
+            Training frames that repeat an earlier one exactly (the same descriptors, e.g.
+            a labels row given twice). A repeated descriptor counts once in ``references``
+            (and so in ``reference_spread``): twice, it would be its own nearest neighbour
+            and halve the spread, and the novelty check would then refuse valid frames.
         """
         min_area, seen, H = _visibility(descriptions, min_area_fraction, min_points)
         n_seg = H.shape[1]
