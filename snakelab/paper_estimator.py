@@ -28,7 +28,7 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.utils._param_validation import Interval, RealNotInt
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from .eigen_rbf import check_n_components, distinct_samples, fit_rbf, make_pca
+from .eigen_rbf import TooFewSamplesError, check_n_components, distinct_samples, fit_rbf, make_pca
 from .estimator_base import (
     PROBE_ROWS,
     RBFEstimator,
@@ -175,9 +175,14 @@ class PaperEstimator(RBFEstimator):
         ValueError: This PaperEstimator estimator requires y to be passed, but the target y is None.
         """
         self._check_params()
-        X, y, segments, _, fitted = self._rows(X, segments, y=y, fit=True)
+        X, y, segments, frame_shape, fitted = self._rows(X, segments, y=y, fit=True)
         if not self.per_segment:
-            fitted.update(self._fit_pooled(X, y))
+            try:
+                fitted.update(self._fit_pooled(X, y))
+            except TooFewSamplesError as exc:  # a sample per frame and segment
+                n_frames, per_frame = frame_shape if frame_shape else (X.shape[0], 1)
+                raise ValueError(f"fit needs at least {-(-exc.needed // per_frame)} training frames, got "
+                                 f"{n_frames} ({exc})") from exc
             self._commit(fitted)
             return self
         segs = np.unique(segments)

@@ -140,10 +140,14 @@ def test_labels_with_one_constant_angle_are_still_accepted():
 
 # ---------------------------------------------------------------- too few frames
 
-def test_too_few_frames_say_how_many_are_needed():
+@pytest.mark.parametrize("make, needed", [
+    (ConfigurationEstimator, 5),  # segments 2 and 3 pooled: 9 samples are 5 frames
+    (lambda: ConfigurationEstimator.paper(degree=2, per_segment=True), 6),
+])
+def test_too_few_frames_say_how_many_are_needed(make, needed):
     E = _workspace(4)
-    with pytest.raises(ValueError, match=r"needs at least \d+ training frames, got 4") as info:
-        ConfigurationEstimator().fit(_descriptors(E, d=240), E)
+    with pytest.raises(ValueError, match=rf"fit needs at least {needed} training frames, got 4 ") as info:
+        make().fit(_descriptors(E, d=240), E)
     assert "degree" not in str(info.value).split("needs")[0]
 
 
