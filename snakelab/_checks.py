@@ -13,10 +13,11 @@ import numpy as np
 __all__ = ["MAX_ANGLE_RAD", "as_float_array", "as_generator", "check_angles_rad", "check_last_axes",
            "check_pixel_box", "check_positive_int", "check_range", "check_spread"]
 
-MAX_ANGLE_RAD = 2.0 * np.pi
+MAX_ANGLE_RAD = 4.0 * np.pi
 """Largest magnitude an angle given in radians may have: a wrapped angle (the ZYX Euler angles
-of a segment) lies in ``[-pi, pi]``, one in ``[0, 2 pi)`` is accepted too. Angles in degrees
-reach far beyond it (the workspace of ``snakelab.robot.Robot`` spans about +-180 deg)."""
+of a segment) lies in ``[-pi, pi]``; angles unwrapped along a motion by up to a turn and a
+half are accepted too. Angles in degrees reach far beyond it (the workspace of
+``snakelab.robot.Robot`` spans about +-180 deg)."""
 
 
 def as_float_array(x, name: str, *, finite: bool = True) -> np.ndarray:
@@ -398,7 +399,7 @@ def check_angles_rad(arr: np.ndarray, name: str, what: str = "angles") -> np.nda
         lo, hi = float(np.min(finite)), float(np.max(finite))
         hint = (f"these look like degrees: pass numpy.radians({name})" if max(-lo, hi) <= 360.0
                 else "far beyond any angle; check the labels")
-        raise ValueError(f"{name} must be {what} in radians (|value| <= 2 pi; ZYX Euler angles lie in "
+        raise ValueError(f"{name} must be {what} in radians (|value| <= 4 pi; ZYX Euler angles lie in "
                          f"[-pi, pi]), got values in [{lo:.6g}, {hi:.6g}]: {hint}")
     return arr
 

@@ -331,7 +331,7 @@ class AngleRegressorMixin:
     """
 
     _y_in_radians = True
-    """``fit`` refuses ``y`` beyond +-2 pi (``_checks.check_angles_rad``): degrees, or no angle."""
+    """``fit`` refuses ``y`` beyond +-4 pi (``_checks.check_angles_rad``): degrees, or no angle."""
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

@@ -218,7 +218,7 @@ class LookupTableEstimator(AngleRegressorMixin, RegressorMixin, BaseEstimator):
         ------
         ValueError
             Bad parameters or shapes, ``y`` None, complex or infinite input, NaN in ``y``
-            where ``X`` is finite, ``y`` beyond +-2 pi (not radians) or without spread, fewer
+            where ``X`` is finite, ``y`` beyond +-4 pi (not radians) or without spread, fewer
             than 4 samples, a table above ``max_entries``.
 
         Examples

@@ -723,7 +723,7 @@ class ConfigurationTracker(BaseEstimator):
         ------
         ValueError
             A parameter outside its range (``_parameter_constraints``, scikit-learn's
-            ``InvalidParameterError``), bad shapes, angles beyond +-2 pi (degrees, not
+            ``InvalidParameterError``), bad shapes, angles beyond +-4 pi (degrees, not
             radians: ``_checks.check_angles_rad``), fewer than 10 finite residuals of a
             segment, or ``"ml"`` without ``measured_sequences``.
         """

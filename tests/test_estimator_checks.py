@@ -93,7 +93,7 @@ def test_tags_say_what_they_are(est):
 
 def test_the_estimators_predict_angles():
     rng = np.random.default_rng(0)
-    X, y = rng.normal(size=(40, 4)), rng.uniform(-2 * np.pi, 2 * np.pi, size=40)  # up to +-2 pi
+    X, y = rng.normal(size=(40, 4)), rng.normal(scale=5.0, size=40)
     for est in (ConfigurationEstimator(), ConfigurationEstimator.paper(), LookupTableEstimator(grid_step=0.5)):
         P = est.fit(X, y).predict(X)
         assert P.shape == (40,) and np.all(P > -np.pi) and np.all(P <= np.pi)

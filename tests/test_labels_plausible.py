@@ -90,7 +90,7 @@ def test_degrees_passed_to_fit_are_refused_naming_y_and_the_range(make):
         make().fit(H, np.degrees(E))
 
 
-@pytest.mark.parametrize("value", [1e308, -7.0])
+@pytest.mark.parametrize("value", [1e308, -13.0])
 def test_an_absurd_angle_passed_to_fit_is_refused_not_wrapped(value):
     E = _workspace(40)
     y = E.copy()
