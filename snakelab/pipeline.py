@@ -63,7 +63,7 @@ from sklearn.utils.validation import check_is_fitted
 from tqdm.auto import tqdm
 
 from . import persistence
-from ._checks import as_float_array, check_int_range, check_number_range, check_pixel_box
+from ._checks import as_float_array, check_angles_rad, check_int_range, check_number_range, check_pixel_box
 from .descriptors import StereoDescription, describe_stereo, get_descriptor
 from .estimation import as_frame_regressor, make_estimator
 from .geometry import stereo_geometry
@@ -217,7 +217,7 @@ def _training_set(lefts, rights, E):
                          "hold the same number of frames")
     if len(E) == 0:
         raise ValueError("fit needs at least one training frame")
-    return lefts, rights, E
+    return lefts, rights, check_angles_rad(E, "E")  # before any image is described
 
 
 def _report(problems, when: str, action: str, stacklevel: int = 4) -> None:

@@ -117,7 +117,7 @@ def test_degrees_passed_to_the_pipeline_are_refused():
     configs = sample_workspace(20, np.random.default_rng(5))
     frames = render_stereo(ROBOT, StereoRig.default(), configs, rng=5)
     E = ROBOT.euler_targets(configs)
-    with pytest.raises(ValueError, match="must be angles in radians"):
+    with pytest.raises(ValueError, match="^E must be angles in radians"):  # named as the pipeline's argument
         StereoPipeline(estimator=ConfigurationEstimator.paper(n_components=5)).fit(
             [f.left for f in frames], [f.right for f in frames], np.degrees(E))
 
