@@ -3,10 +3,11 @@
 One job: the file formats of a real rig, so that images from any camera reach
 ``StereoPipeline`` exactly as snakelab's own renderer's do, and its estimates go back out.
 
-* A stereo set is two folders of images matched by sorted file name
-  (``pairs_from_folders``) or a CSV with columns ``left,right`` (``pairs_from_csv``),
-  paths relative to the CSV. ``StereoFiles`` holds the paths and reads the pairs
-  (``pair``, ``read_all``, ``chunks``), checking every image against the first one's size.
+* A stereo set is two folders of images paired by frame, the part of the names that
+  differs between a folder's files (``pairs_from_folders``, ``frame_keys``), or a CSV
+  with columns ``left,right`` (``pairs_from_csv``), paths relative to the CSV.
+  ``StereoFiles`` holds the paths and reads the pairs (``pair``, ``read_all``,
+  ``chunks``), checking every image against the first one's size.
 * Labels (``read_labels``) are a CSV with one row per frame: ``left,right`` then
   ``seg1_alpha,seg1_beta,seg1_gamma,seg2_alpha,...``, the ZYX Euler angles of each
   segment's end disk in the base frame, in degrees; or ``seg1_theta,seg1_delta,...``,
@@ -36,6 +37,7 @@ from __future__ import annotations
 
 import csv
 import io as _io
+import os
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -49,7 +51,7 @@ from ._checks import check_int_range
 from ._files import atomic_write, atomic_write_text
 from .segmentation import check_image
 
-__all__ = ["IMAGE_SUFFIXES", "Labels", "StereoFiles", "image_files", "label_columns", "pairs_from_csv",
+__all__ = ["IMAGE_SUFFIXES", "Labels", "StereoFiles", "frame_keys", "image_files", "label_columns", "pairs_from_csv",
            "pairs_from_folders", "read_image", "read_labels", "write_image", "write_labels",
            "write_stereo_set"]
 
@@ -253,14 +255,51 @@ class StereoFiles:
         return lefts, rights
 
 
+def frame_keys(files) -> list:
+    """The frame key of each image of one camera: what its name has that the others' do not.
+
+    The stem without the prefix and suffix that every file of the folder shares (cut back
+    so that no digits of a frame number are cut off): ``frame_000012.png`` -> ``12``,
+    ``cam1_0007.png`` -> ``7``, ``7_right.png`` -> ``7``, ``f40.png`` -> ``40``. Keys that
+    are all digits are frame numbers (ints, so ``f7`` and ``f007`` are one frame); any
+    other key is kept as text.
+
+    Parameters
+    ----------
+    files : sequence of pathlib.Path
+        The images of one camera.
+
+    Returns
+    -------
+    list of int or list of str
+        One key per file, in the order of ``files``.
+
+    Examples
+    --------
+    >>> frame_keys([Path("f0.png"), Path("f10.png"), Path("f9.png")])
+    [0, 10, 9]
+    >>> frame_keys([Path("L_apple.png"), Path("L_pear.png")])
+    ['apple', 'pear']
+    """
+    stems = [Path(f).stem for f in files]
+    if len(stems) == 1:
+        return [int(m.group(0)) if (m := re.search(r"\d+$", stems[0])) else ""]
+    prefix = os.path.commonprefix(stems).rstrip("0123456789")
+    rests = [s[len(prefix):] for s in stems]
+    suffix = os.path.commonprefix([r[::-1] for r in rests])[::-1].lstrip("0123456789")
+    keys = [r[:len(r) - len(suffix)] for r in rests]
+    return [int(k) for k in keys] if all(k.isdigit() for k in keys) else keys
+
+
 def pairs_from_folders(left_folder, right_folder) -> StereoFiles:
-    """A stereo set of two folders, the images matched by sorted file name.
+    """A stereo set of two folders, each left image paired with the right image of its frame.
 
     Parameters
     ----------
     left_folder, right_folder : str or os.PathLike
-        Folders of PNG/JPEG images: the i-th left image (sorted by name) pairs with the
-        i-th right image.
+        Folders of PNG/JPEG images. An image's frame is its ``frame_keys`` key, the part
+        of its name that differs between the files of its folder (``frame_000012.png``,
+        ``f12.png`` and ``cam2_12.png`` are all frame 12); the pairs come in frame order.
 
     Returns
     -------
@@ -272,23 +311,47 @@ def pairs_from_folders(left_folder, right_folder) -> StereoFiles:
     FileNotFoundError
         A folder that does not exist.
     ValueError
-        Not a folder, no image, or left and right counts that differ.
+        Not a folder, no image, left and right counts that differ, two images of one
+        frame in a folder, or a frame that has an image in one folder only.
 
     Examples
     --------
     >>> import tempfile, pathlib
     >>> d = pathlib.Path(tempfile.mkdtemp())
-    >>> for side in ("L", "R"):
+    >>> for side, name in (("L", "f0"), ("R", "f000")):
     ...     (d / side).mkdir()
-    ...     _ = cv2.imwrite(str(d / side / "f0.png"), np.zeros((2, 2, 3), np.uint8))
-    >>> len(pairs_from_folders(d / "L", d / "R"))
-    1
+    ...     _ = cv2.imwrite(str(d / side / f"{name}.png"), np.zeros((2, 2, 3), np.uint8))
+    >>> files = pairs_from_folders(d / "L", d / "R")
+    >>> files.left[0].name, files.right[0].name
+    ('f0.png', 'f000.png')
     """
     left, right = image_files(left_folder), image_files(right_folder)
     if len(left) != len(right):
         raise ValueError(f"{left_folder} holds {len(left)} images but {right_folder} holds {len(right)}: "
                          "each left image needs its right image")
-    return StereoFiles(tuple(left), tuple(right))
+    if len(left) == 1:
+        return StereoFiles(tuple(left), tuple(right))
+    keyed = []
+    for folder, files in ((left_folder, left), (right_folder, right)):
+        keys = frame_keys(files)
+        if len(set(keys)) < len(keys):
+            twice = next(k for k in keys if keys.count(k) > 1)
+            raise ValueError(f"cannot pair the images by frame: {folder} holds several images of frame "
+                             f"{twice!r} (" + ", ".join(f.name for f, k in zip(files, keys, strict=True)
+                                                         if k == twice) + ")")
+        keyed.append(dict(zip(keys, files, strict=True)))
+    (by_left, by_right), numeric = keyed, all(isinstance(k, int) for k in keyed[0])
+    for (mine, other, folder) in ((by_left, by_right, right_folder), (by_right, by_left, left_folder)):
+        lonely = [k for k in mine if k not in other]
+        if lonely:
+            k = min(lonely, key=str)
+            frame = f"frame {k}" if numeric else f"frame {k!r}"
+            raise ValueError(f"cannot pair the images by frame: {mine[k].name} ({frame}) has no image of "
+                             f"{frame} in {folder}; a left and a right image pair when their names share "
+                             "a frame key, the part that differs between the files of a folder (the number "
+                             "in frame_000012.png, f12.png or cam2_12.png)")
+    order = sorted(by_left, key=lambda k: (isinstance(k, str), k))
+    return StereoFiles(tuple(by_left[k] for k in order), tuple(by_right[k] for k in order))
 
 
 def _read_rows(csv_path) -> tuple[Path, list[str], list[list[str]]]:
@@ -526,7 +589,9 @@ def write_labels(csv_path, left, right, euler) -> Path:
     csv_path : str or os.PathLike
         The CSV to write; its folder is created.
     left, right : sequence of str or os.PathLike
-        The image paths, written relative to the CSV's folder when they lie inside it.
+        The image paths (relative ones to the working directory), written relative to
+        the CSV's folder (``../`` where they lie outside it), so that ``pairs_from_csv``
+        finds them from any working directory.
     euler : array_like, shape (n_frames, n_seg, 3)
         ZYX Euler angles [rad]; a NaN row is written as empty cells.
 
@@ -544,7 +609,7 @@ def write_labels(csv_path, left, right, euler) -> Path:
     --------
     >>> import tempfile, pathlib
     >>> p = pathlib.Path(tempfile.mkdtemp()) / "pred.csv"
-    >>> _ = write_labels(p, ["l.png"], ["r.png"], np.full((1, 1, 3), np.nan))
+    >>> _ = write_labels(p, [p.parent / "l.png"], [p.parent / "r.png"], np.full((1, 1, 3), np.nan))
     >>> p.read_text().splitlines()
     ['left,right,seg1_alpha,seg1_beta,seg1_gamma', 'l.png,r.png,,,']
     """
@@ -556,10 +621,10 @@ def write_labels(csv_path, left, right, euler) -> Path:
         raise ValueError(f"left ({len(left)}), right ({len(right)}) and euler ({len(E)}) must be as long")
     base = csv_path.parent.resolve()
 
-    def rel(p) -> str:
-        p = Path(p)
+    def rel(p) -> str:  # relative to the CSV, wherever it is; absolute only across drives
+        p = Path(p).resolve()
         try:
-            return p.resolve().relative_to(base).as_posix()
+            return Path(os.path.relpath(p, base)).as_posix()
         except ValueError:
             return str(p)
 

@@ -64,12 +64,12 @@ def test_image_files_are_sorted_and_filtered_by_suffix(tmp_path):
         io.image_files(tmp_path / "empty")
 
 
-def test_pairs_from_folders_match_by_sorted_name(tmp_path):
+def test_pairs_from_folders_match_by_frame_in_frame_order(tmp_path):
     left, right = _write_pairs(tmp_path, 3, names=["2.png", "0.png", "1.png"],
-                               right_names=["c.png", "a.png", "b.png"])
+                               right_names=["r2.png", "r0.png", "r1.png"])
     files = io.pairs_from_folders(left, right)
     assert [p.name for p in files.left] == ["0.png", "1.png", "2.png"]
-    assert [p.name for p in files.right] == ["a.png", "b.png", "c.png"]
+    assert [p.name for p in files.right] == ["r0.png", "r1.png", "r2.png"]
     lefts, rights = files.read_all()
     # image i was written with value 10 * i under the i-th name of each list
     assert [int(x[0, 0, 0]) for x in lefts] == [10, 20, 0]
@@ -195,7 +195,7 @@ def test_malformed_labels_are_clear_errors(tmp_path, header, row, message):
 
 def test_empty_cells_are_nan_when_allowed_and_written_for_nan(tmp_path):
     E = np.radians([[[1.0, 2.0, 3.0], [np.nan] * 3]])
-    p = io.write_labels(tmp_path / "pred.csv", ["a.png"], ["b.png"], E)
+    p = io.write_labels(tmp_path / "pred.csv", [tmp_path / "a.png"], [tmp_path / "b.png"], E)
     cells = p.read_text().splitlines()[1].split(",")
     assert cells[:2] == ["a.png", "b.png"] and cells[5:] == ["", "", ""]
     np.testing.assert_allclose([float(c) for c in cells[2:5]], [1.0, 2.0, 3.0])
