@@ -36,6 +36,7 @@ import sys
 import threading
 import time
 import warnings
+from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
@@ -141,6 +142,20 @@ def _read_pairs(files, progress: bool):
     return lefts, rights
 
 
+ASPECT_TOLERANCE = 0.01
+"""Relative difference of aspect ratios ``--resize`` accepts (rounding of a scaled size)."""
+
+
+def _check_aspect(got, want) -> None:
+    """Refuse to resample ``got = (w, h)`` to ``want`` when that would stretch the image."""
+    a, b = got[0] / got[1], want[0] / want[1]
+    if abs(a / b - 1.0) > ASPECT_TOLERANCE:
+        raise ValueError(f"the images are {got[0]} x {got[1]} px (aspect ratio {a:.2f}), the model was fitted "
+                         f"on {want[0]} x {want[1]} px (aspect ratio {b:.2f}): --resize would stretch them and "
+                         "distort every angle; crop (or pad) them to the model's aspect ratio first, or fit a "
+                         "model on images of this size")
+
+
 def _estimates(args, files):
     """The model's estimates [rad] of every pair of ``files``, in chunks."""
     from tqdm.auto import tqdm
@@ -154,6 +169,7 @@ def _estimates(args, files):
     if tuple(first) != tuple(size) and not args.resize:
         raise ValueError(f"the images are {first[0]} x {first[1]} px, the model was fitted on "
                          f"{size[0]} x {size[1]} px: give --resize to resample them")
+    _check_aspect(first, size)
     out = []
     with tqdm(total=len(files), desc="estimating", disable=not _progress(args)) as bar:
         for a, b in files.chunks(32, first):
@@ -164,6 +180,27 @@ def _estimates(args, files):
     return pipe, np.concatenate(out)
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve() or (a.exists() and b.exists() and os.path.samefile(a, b))
+    except OSError:
+        return False
+
+
+def _check_out_is_no_input(args, files) -> None:
+    """Refuse a ``predict --out`` that would overwrite the labels, an image or the model it reads."""
+    from .persistence import model_path
+
+    out = Path(args.out)
+    inputs = [(Path(args.labels), "the labels CSV it reads")] if args.labels else []
+    inputs.append((model_path(args.model), "the model it reads"))
+    inputs += [(p, "one of the images it reads") for p in (*files.left, *files.right)]
+    for path, what in inputs:
+        if _same_file(out, path):
+            raise ValueError(f"--out {args.out} is {what} ({path}): it would be overwritten; "
+                             "write the estimates to a new CSV")
+
+
 def _predict(args: argparse.Namespace) -> int:
     from . import io
 
@@ -171,6 +208,7 @@ def _predict(args: argparse.Namespace) -> int:
             (args.labels is not None and (args.left is not None or args.right is not None)):
         raise ValueError("give either --labels CSV or both --left DIR and --right DIR")
     files = io.pairs_from_csv(args.labels) if args.labels else io.pairs_from_folders(args.left, args.right)
+    _check_out_is_no_input(args, files)
     pipe, E = _estimates(args, files)
     io.write_labels(args.out, files.left, files.right, E)
     seen = np.all(np.isfinite(E), axis=2).mean(axis=0) * 100
@@ -181,41 +219,62 @@ def _predict(args: argparse.Namespace) -> int:
 
 def _evaluate(args: argparse.Namespace) -> int:
     from . import io
-    from .metrics import error_summary
 
     labels = io.read_labels(args.labels)
     pipe, E = _estimates(args, labels.files)
     if E.shape != labels.euler.shape:
         raise ValueError(f"the model estimates {E.shape[1]} segments, {args.labels} has {labels.n_segments}")
-    s = error_summary(E, labels.euler)
     print(f"{args.labels}: {len(labels)} frames, {labels.n_segments} segments; model {args.model}")
-    print(f"{'':24s}{'median':>9s}{'alpha':>8s}{'beta':>8s}{'gamma':>8s}{'geodesic':>10s}{'estimated':>11s}")
-    n = len(labels)
-    print(f"{'all segments [deg]':24s}{s['overall']:9.2f}" + "".join(f"{v:8.2f}" for v in s["per_axis"])
-          + f"{s['geodesic']:10.2f}{s['n_estimated']:>6d}/{s['n_estimated'] + s['n_missing']}")
-    for k in range(labels.n_segments):
-        part = error_summary(E[:, k:k + 1], labels.euler[:, k:k + 1])
-        print(f"{f'segment {k + 1} [deg]':24s}{part['overall']:9.2f}"
-              + "".join(f"{v:8.2f}" for v in part["per_axis"])
-              + f"{part['geodesic']:10.2f}{part['n_estimated']:>6d}/{n}")
+    print("\n".join(_error_table(E, labels.euler)))
     return 0
 
 
-def _export(args: argparse.Namespace) -> int:
-    from pathlib import Path
+def _degrees(x: float, width: int) -> str:
+    return f"{x:{width}.2f}" if np.isfinite(x) else f"{'n/a':>{width}s}"
 
+
+def _error_table(E, truth) -> list[str]:
+    """``evaluate``'s table: median errors [deg] pooled and per segment, each beside its coverage.
+
+    The pooled row covers only the segment estimates that exist; when some are missing,
+    lines below the table say how many, and name a segment that was never estimated
+    (its error is unknown, and leaving it out flatters the pooled medians).
+    """
+    from .metrics import error_summary
+
+    s = error_summary(E, truth)
+    n_frames, n_seg = E.shape[:2]
+    lines = [f"{'':24s}{'median':>9s}{'alpha':>8s}{'beta':>8s}{'gamma':>8s}{'geodesic':>10s}{'estimated':>11s}"]
+    rows = [("all segments [deg]", s, n_frames * n_seg)]
+    rows += [(f"segment {k + 1} [deg]", error_summary(E[:, k:k + 1], truth[:, k:k + 1]), n_frames)
+             for k in range(n_seg)]
+    for name, part, total in rows:
+        lines.append(f"{name:24s}{_degrees(part['overall'], 9)}" + "".join(_degrees(v, 8) for v in part["per_axis"])
+                     + f"{_degrees(part['geodesic'], 10)}{part['n_estimated']:>6d}/{total}")
+    if s["n_missing"]:
+        lines.append(f"coverage: the medians of all segments pool only the {s['n_estimated']} of "
+                     f"{n_frames * n_seg} segment estimates that exist ({100 * s['coverage']:.0f} %); "
+                     "a missing one counts as neither right nor wrong")
+        lines += [f"segment {k + 1}: none of {n_frames} frames estimated, its error is unknown"
+                  for k, c in enumerate(s["per_segment_coverage"]) if c == 0]
+    return lines
+
+
+def _export(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
     from . import io
     from .dataset import make_dataset
+    from .engine import parallel_backend
     from .experiments import STANDARD_BENCHMARK
 
     out = Path(args.out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise ValueError(f"--out {out} exists and is not an empty folder: choose a new one")
-    ds = make_dataset(args.frames, args.seed, args.workspace,
-                      render_options=dict(STANDARD_BENCHMARK["render_options"]), cache_dir=args.cache_dir,
-                      n_jobs=args.jobs, progress=False)
+    with parallel_backend(None, args.jobs) as jobs:  # checks --jobs also when the set is cached
+        ds = make_dataset(args.frames, args.seed, args.workspace,
+                          render_options=dict(STANDARD_BENCHMARK["render_options"]), cache_dir=args.cache_dir,
+                          n_jobs=jobs, progress=False)
     suffix = "." + args.format
     paths = {"left": [], "right": []}
     for i in tqdm(range(len(ds)), desc="writing images", disable=not _progress(args)):
@@ -311,7 +370,8 @@ def _add_model_commands(sub) -> None:
                                       "CSV in the labels' layout (degrees; empty cells: not visible).")
     pred.add_argument("--model", required=True, help="a model saved by fit (M or M.skops)")
     pred.add_argument("--labels", help="a CSV with columns left,right (paths relative to it)")
-    pred.add_argument("--left", help="folder of left images (matched to --right by sorted file name)")
+    pred.add_argument("--left", help="folder of left images (paired with --right by the frame number or "
+                                     "key in their names)")
     pred.add_argument("--right", help="folder of right images")
     pred.add_argument("--out", required=True, help="the CSV to write")
     pred.add_argument("--resize", action="store_true", help="resample images of another size to the model's")
@@ -408,6 +468,17 @@ def _describe(exc: OSError) -> str:
     return str(exc)
 
 
+AFTER_INTERRUPT = MappingProxyType({
+    "generate": "finished chunks stay in the cache, a rerun resumes",
+    "reproduce": "finished chunks and studies stay in the cache, a rerun resumes",
+    "fit": "nothing was written (the model is saved only at the end); a rerun starts again",
+    "predict": "nothing was written (the CSV is written only at the end); a rerun starts again",
+    "evaluate": "nothing was written; a rerun starts again",
+    "export": "the images written so far stay in --out; remove that folder and rerun",
+})
+"""What an interrupted command leaves behind, and what a rerun does, by command."""
+
+
 def _run(parser: argparse.ArgumentParser, argv) -> int:
     args = parser.parse_args(argv)
     in_main = threading.current_thread() is threading.main_thread()
@@ -424,8 +495,8 @@ def _run(parser: argparse.ArgumentParser, argv) -> int:
         if in_main:
             signal.signal(signal.SIGINT, previous_int)
         signum = getattr(exc, "signum", signal.SIGINT)
-        print(f"snakelab {args.command}: interrupted by {signal.Signals(signum).name}; finished "
-              "chunks and studies stay in the cache, a rerun resumes", file=sys.stderr)
+        print(f"snakelab {args.command}: interrupted by {signal.Signals(signum).name}; "
+              f"{AFTER_INTERRUPT[args.command]}", file=sys.stderr)
         return 128 + int(signum)
     except (ValueError, TypeError) as exc:
         parser.exit(2, f"snakelab {args.command}: error: {exc}\n")

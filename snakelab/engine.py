@@ -783,7 +783,10 @@ def _check_n_jobs(n_jobs) -> int:
 
 # ---------------------------------------------------------------- backends
 
-_ADDRESS = re.compile(r"^(?:(?:tcp|tls|ucx|inproc|ws|wss)://)?[^\s/:]+(?::\d{1,5})?(?:/\S*)?$")
+_ADDRESS = re.compile(r"^(?:(?:tcp|tls|ucx|ws|wss)://)?[^\s/:]+(?::\d{1,5})?(?:/\S*)?$")
+_ACCEPTED = ("scheduler must be a dask scheduler address like tcp://host:8786 (also tls://, ucx://, ws://, "
+             "wss:// or host:8786); an in-process scheduler (inproc://) is passed as its cluster object "
+             "(distributed.LocalCluster(processes=False)), not as an address")
 
 
 def check_scheduler(scheduler):
@@ -792,8 +795,10 @@ def check_scheduler(scheduler):
     Parameters
     ----------
     scheduler : str, distributed cluster or None
-        An address (``tcp://host:8786``, ``host:8786``), a cluster object with a
-        ``scheduler_address`` (``distributed.LocalCluster``), or None (local processes).
+        An address (``tcp://host:8786``, ``host:8786``; also ``tls://``, ``ucx://``,
+        ``ws://``, ``wss://``), a cluster object with a ``scheduler_address``
+        (``distributed.LocalCluster``; the only way to an in-process scheduler, whose
+        ``inproc://`` address means nothing outside its process), or None (local processes).
 
     Returns
     -------
@@ -811,17 +816,17 @@ def check_scheduler(scheduler):
     --------
     >>> check_scheduler(" tcp://10.0.0.5:8786 ")
     'tcp://10.0.0.5:8786'
-    >>> check_scheduler("not an address")
+    >>> check_scheduler("not an address")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: scheduler must be a dask scheduler address like tcp://host:8786, got 'not an address'
+    ValueError: scheduler must be a dask scheduler address like tcp://host:8786 ... got 'not an address'
     """
     if scheduler is None or hasattr(scheduler, "scheduler_address"):
         return scheduler
     if not isinstance(scheduler, str):
         raise TypeError(f"scheduler must be an address or a dask cluster, got {type(scheduler).__name__}")
     if not _ADDRESS.match(scheduler.strip()):
-        raise ValueError(f"scheduler must be a dask scheduler address like tcp://host:8786, got {scheduler!r}")
+        raise ValueError(f"{_ACCEPTED}, got {scheduler!r}")
     return scheduler.strip()
 
 
@@ -850,10 +855,10 @@ def connect(scheduler, timeout: float | None = None):
 
     Examples
     --------
-    >>> connect("not an address")
+    >>> connect("not an address")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: scheduler must be a dask scheduler address like tcp://host:8786, got 'not an address'
+    ValueError: scheduler must be a dask scheduler address like tcp://host:8786 ... got 'not an address'
     """
     scheduler = check_scheduler(scheduler)
     if scheduler is None:
@@ -865,6 +870,8 @@ def connect(scheduler, timeout: float | None = None):
         return Client(scheduler, timeout=f"{wait}s", set_as_default=True)
     except OSError as exc:
         raise OSError(f"no dask scheduler answered at {scheduler!r} within {wait:.0f} s ({exc})") from None
+    except (ValueError, TypeError) as exc:  # an address dask cannot parse: say which ones it can
+        raise ValueError(f"{_ACCEPTED}, got {scheduler!r} ({exc})") from None
 
 
 @contextmanager

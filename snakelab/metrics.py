@@ -435,8 +435,12 @@ def error_summary(E_est, E_true, robot=None) -> dict:
     dict
         ``overall``, ``per_axis`` (alpha, beta, gamma), ``geodesic`` (median),
         ``geodesic_p95`` (95th percentile), ``n_estimated``, ``n_missing`` (rows with NaN
-        estimates) and, for ``(..., n_seg, 3)`` input with at least three axes,
-        ``per_segment``, ``per_segment_geodesic`` and ``per_segment_geodesic_p95``. With
+        estimates) and ``coverage`` (the fraction of rows estimated). Every error pools
+        only the rows that were estimated: read it beside its coverage (a segment never
+        estimated leaves the pooled medians lower, not higher). For ``(..., n_seg, 3)``
+        input with at least three axes also ``per_segment_coverage``, ``per_segment``
+        (NaN for a segment never estimated), ``per_segment_geodesic`` and
+        ``per_segment_geodesic_p95``. With
         a robot also ``per_segment_position_mm`` (median end-disk distance per segment),
         ``tip_error_mm`` and ``tip_error_p95_mm`` (the last segment's end disk),
         ``tip_error_pct_of_length`` (median tip error in % of ``robot.total_length``) and
@@ -455,6 +459,8 @@ def error_summary(E_est, E_true, robot=None) -> dict:
     >>> s = error_summary(np.radians([[[2.0, 2.0, 2.0]], [[np.nan] * 3]]), np.zeros((2, 1, 3)))
     >>> round(s["overall"], 6), s["n_estimated"], s["n_missing"], len(s["per_segment"])
     (2.0, 1, 1, 1)
+    >>> s["coverage"], s["per_segment_coverage"]
+    (0.5, [0.5])
     >>> from snakelab.robot import Robot
     >>> E = np.zeros((4, 3, 3))
     >>> error_summary(E, E, Robot())["tip_error_pct_of_length"]
@@ -469,8 +475,10 @@ def error_summary(E_est, E_true, robot=None) -> dict:
         "geodesic_p95": float(np.degrees(finite_percentile(geodesic_errors(E_est, E_true), 95))),
         "n_estimated": int(np.sum(~missing)),
         "n_missing": int(np.sum(missing)),
+        "coverage": float(np.mean(~missing)) if missing.size else float("nan"),
     }
     if E_est.ndim >= 3:
+        out["per_segment_coverage"] = [float(c) for c in np.mean(~missing.reshape(-1, E_est.shape[-2]), axis=0)]
         out["per_segment"] = median_error_per_segment_deg(E_est, E_true).tolist()
         geo = np.moveaxis(geodesic_errors(E_est, E_true), -1, 0).reshape(E_est.shape[-2], -1)
         out["per_segment_geodesic"] = [float(np.degrees(finite_median(g))) for g in geo]

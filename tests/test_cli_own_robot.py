@@ -177,3 +177,109 @@ def test_a_tampered_or_older_model_is_one_clear_line(work):
     run = snakelab("predict", "--model", "bad-models/v", "--labels", "test/labels.csv", "--out", "p.csv",
                    "--no-progress", cwd=root)
     assert_one_clear_line(run, 2, "saved by an older snakelab (a .npz + .json pair, format 2)", "fit the model again")
+
+
+def test_predict_out_in_another_folder_reads_back_from_another_working_directory(work):
+    root, _ = work
+    (root / "elsewhere").mkdir(exist_ok=True)
+    run = ok(snakelab("predict", "--model", "../models/m", "--left", "../test/left", "--right", "../test/right",
+                      "--out", "../results/deep/pred.csv", "--no-progress", cwd=root / "elsewhere"))
+    assert "8 frames" in run.stdout
+    rows = _rows(root / "results" / "deep" / "pred.csv")
+    assert rows[1][:2] == ["../../test/left/frame_000000.png", "../../test/right/frame_000000.png"]
+    ok(snakelab("predict", "--model", "models/m", "--labels", "results/deep/pred.csv", "--out",
+                "again.csv", "--no-progress", cwd=root))  # its own format, read back from elsewhere
+    assert [r[2:] for r in _rows(root / "again.csv")] == [r[2:] for r in rows]
+
+
+def test_predict_onto_one_of_its_inputs_is_refused_and_nothing_is_overwritten(work):
+    root, _ = work
+    bad = _copy_set(root, "precious")
+    truth = (bad / "labels.csv").read_bytes()
+    image = (bad / "left" / "frame_000000.png").read_bytes()
+    run = snakelab("predict", "--model", "models/m", "--labels", "precious/labels.csv", "--out",
+                   "./precious/../precious/labels.csv", "--no-progress", cwd=root)
+    assert_one_clear_line(run, 2, "snakelab predict: error:", "--out", "is the labels CSV it reads")
+    run = snakelab("predict", "--model", "models/m", "--left", "precious/left", "--right", "precious/right",
+                   "--out", "precious/left/frame_000000.png", "--no-progress", cwd=root)
+    assert_one_clear_line(run, 2, "--out", "is one of the images it reads")
+    run = snakelab("predict", "--model", "models/m", "--labels", "precious/labels.csv", "--out",
+                   "models/m.skops", "--no-progress", cwd=root)
+    assert_one_clear_line(run, 2, "--out", "is the model it reads")
+    assert (bad / "labels.csv").read_bytes() == truth
+    assert (bad / "left" / "frame_000000.png").read_bytes() == image
+    assert persistence.read_header(root / "models" / "m.skops")["kind"] == "snakelab.pipeline.StereoPipeline"
+
+
+def test_resize_across_aspect_ratios_is_refused_saying_both(work):
+    root, _ = work
+    wide = _copy_set(root, "wide")
+    for side in ("left", "right"):
+        for p in (wide / side).iterdir():
+            cv2.imwrite(str(p), cv2.imread(str(p))[60:420])  # 640 x 360: 16:9, the model is 4:3
+    run = snakelab("predict", "--model", "models/m", "--labels", "wide/labels.csv", "--out", "p.csv", "--resize",
+                   "--no-progress", cwd=root)
+    assert_one_clear_line(run, 2, "640 x 360 px (aspect ratio 1.78)", "640 x 480 px (aspect ratio 1.33)",
+                          "would stretch", "crop")
+    run = snakelab("evaluate", "--model", "models/m", "wide/labels.csv", "--resize", "--no-progress", cwd=root)
+    assert_one_clear_line(run, 2, "aspect ratio 1.78")
+
+
+def test_export_checks_jobs_even_when_the_set_is_cached(work):
+    root, _ = work  # the fixture exported (and so cached) these 36 frames
+    run = snakelab("export", "--frames", "36", "--out", "again", "--cache-dir", str(root / "cache"), "--jobs",
+                   "1000", "--no-progress", cwd=root)
+    assert_one_clear_line(run, 2, "snakelab export: error:", "n_jobs must be an integer in [1, 64]", "1000")
+    assert not (root / "again").exists()
+
+
+def _evaluate_in_process(root, monkeypatch, capsys, hide):
+    from snakelab.__main__ import main
+    from snakelab.pipeline import StereoPipeline
+
+    predict_many = StereoPipeline.predict_many
+
+    def hidden(self, *args, **kwargs):
+        E = predict_many(self, *args, **kwargs)
+        E[:, hide] = np.nan
+        return E
+
+    monkeypatch.setattr(StereoPipeline, "predict_many", hidden)
+    monkeypatch.chdir(root)
+    assert main(["evaluate", "--model", "models/m", "test/labels.csv", "--no-progress"]) == 0
+    return capsys.readouterr().out.splitlines()
+
+
+def test_evaluate_says_what_its_pooled_median_covers_when_a_segment_is_never_estimated(work, monkeypatch, capsys):
+    root, _ = work
+    lines = _evaluate_in_process(root, monkeypatch, capsys, hide=2)
+    table = {line[:24].strip(): line[24:].split() for line in lines[2:6]}
+    assert table["all segments [deg]"][-1] == "16/24" and table["segment 3 [deg]"][-1] == "0/8"
+    assert table["segment 3 [deg]"][0] == "n/a"  # not a number that looks like an error
+    note = " ".join(lines[6:])
+    assert "pool only the 16 of 24 segment estimates that exist (67 %)" in note
+    assert "segment 3: none of 8 frames estimated" in note
+
+
+def test_evaluate_prints_no_coverage_note_when_everything_is_estimated(work, monkeypatch, capsys):
+    root, _ = work
+    lines = _evaluate_in_process(root, monkeypatch, capsys, hide=slice(0, 0))
+    assert len(lines) == 6 and lines[2].endswith("24/24")
+
+
+def test_an_interrupted_predict_says_what_is_true(work, monkeypatch, capsys):
+    from snakelab import io
+    from snakelab.__main__ import main
+
+    root, _ = work
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(io, "pairs_from_csv", interrupted)
+    monkeypatch.chdir(root)
+    assert main(["predict", "--model", "models/m", "--labels", "test/labels.csv", "--out", "p-int.csv",
+                 "--no-progress"]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted by SIGINT" in err and "resumes" not in err
+    assert "nothing was written" in err and not (root / "p-int.csv").exists()
