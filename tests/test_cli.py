@@ -140,8 +140,9 @@ def test_a_killed_run_leaves_no_worker_process(tmp_path, command, sig):
         _, alive = psutil.wait_procs(children, timeout=5)
         assert not alive, f"{len(alive)} child process(es) outlived the run"
         assert popen.returncode == 128 + sig
+        kept = "finished chunks and studies" if command[0] == "reproduce" else "finished chunks"
         assert stderr.strip() == (f"snakelab {command[0]}: interrupted by {signal.Signals(sig).name}; "
-                                  "finished chunks and studies stay in the cache, a rerun resumes")
+                                  f"{kept} stay in the cache, a rerun resumes")
     finally:  # never leave a process of this test behind, whatever failed
         for child in children + (parent.children(recursive=True) if parent.is_running() else []):
             try:

@@ -3,7 +3,8 @@ equal the ones recorded from the code before the studies were restructured.
 
 Since then one study was added, ``estimators`` (every registered estimator on one split, one
 table row each): its summary key, its result and its rows, appended after the recorded ones,
-are all that may differ."""
+are all that may differ; and ``error_summary`` gained the coverage of its estimates
+(``ADDED_MEASURES``), keys beside the recorded ones in every study's errors."""
 
 import json
 from pathlib import Path
@@ -13,6 +14,17 @@ from snakelab.engine import without_timings
 FIXTURES = Path(__file__).parent / "fixtures"
 ADDED = ("estimators",)
 """Studies (and their summary keys) added after the recording."""
+ADDED_MEASURES = ("coverage", "per_segment_coverage")
+"""Keys of ``metrics.error_summary`` added after the recording."""
+
+
+def without_added_measures(value):
+    """``value`` with the ``ADDED_MEASURES`` keys left out of every dict inside it."""
+    if isinstance(value, dict):
+        return {k: without_added_measures(v) for k, v in value.items() if k not in ADDED_MEASURES}
+    if isinstance(value, list):
+        return [without_added_measures(v) for v in value]
+    return value
 
 
 def printed_table(stdout: str) -> str:
@@ -24,7 +36,7 @@ def test_the_quick_summary_is_the_recorded_one(quick_reproduction):
     root, _ = quick_reproduction
     summary = json.loads((root / "results" / "summary.json").read_text())
     recorded = json.loads((FIXTURES / "reproduce_quick_summary.json").read_text())
-    ours = without_timings(summary)
+    ours = without_added_measures(without_timings(summary))
     assert sorted(ours) == sorted([*recorded, *ADDED])
     assert sorted(ours["studies"]) == sorted([*recorded["studies"], *ADDED])
     for key in recorded:  # one key at a time, so a failure names the study that moved
