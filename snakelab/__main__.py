@@ -13,8 +13,12 @@ CSV ``left,right,seg1_alpha,...`` of paths relative to it and angles in degrees)
   and saves it (``OUT.skops``, ``snakelab.persistence``); ``--pick-colors`` proposes the marker
   colours from the first frame's K-means clusters instead and writes a preview PNG;
 * ``predict --model M (--labels CSV | --left DIR --right DIR) --out PRED.csv`` writes
-  the estimates in the labels' layout (degrees; empty cells for a hidden segment);
-* ``evaluate --model M LABELS.csv`` prints the error table (``snakelab.metrics``);
+  the estimates in the labels' layout (degrees; empty cells for a hidden segment; image
+  paths relative to PRED.csv), refusing an ``--out`` that is one of its inputs; folders
+  pair by the frame key of the names (``snakelab.io.pairs_from_folders``), and
+  ``--resize`` resamples images of another size but never of another aspect ratio;
+* ``evaluate --model M LABELS.csv`` prints the error table (``snakelab.metrics``), every
+  median beside how many segment estimates exist, with a note when some do not;
 * ``export --frames N --out DIR`` writes a synthetic set in that layout (images and
   ``labels.csv``), the standard benchmark's frames.
 
