@@ -48,6 +48,15 @@ def test_an_empty_cache_dir_is_refused_and_nothing_is_written(tmp_path, command)
     assert not list(tmp_path.iterdir())  # the current directory stays empty
 
 
+@pytest.mark.parametrize("command", [["generate", "--frames", "3"], ["export", "--frames", "3", "--out", "x"]])
+def test_a_blank_cache_dir_is_refused_not_taken_as_a_folder_named_by_a_space(tmp_path, command):
+    run = snakelab(*command, "--cache-dir", " ", "--no-progress", cwd=tmp_path)
+    assert run.returncode == 2 and "Traceback" not in run.stderr  # argparse: its usage, then the error
+    assert run.stderr.strip().splitlines()[-1].endswith(
+        "argument --cache-dir: must be a folder path, not an empty string (which would mean the current directory)")
+    assert not list(tmp_path.iterdir())
+
+
 def test_an_empty_output_folder_is_refused(tmp_path):
     run = snakelab("reproduce", "--quick", "--out", "", "--no-progress", cwd=tmp_path)
     assert run.returncode == 2 and "--out: must be a folder path" in run.stderr
