@@ -179,7 +179,7 @@ def _estimates(args, files):
         for a, b in files.chunks(32, first):
             if tuple(first) != tuple(size):
                 a, b = [_resize(x, size) for x in a], [_resize(x, size) for x in b]
-            out.append(pipe.predict_many(a, b, progress=False))
+            out.append(pipe.predict_many(a, b, progress=False, first_frame=sum(map(len, out))))  # global indices
             bar.update(len(a))
     return pipe, np.concatenate(out)
 

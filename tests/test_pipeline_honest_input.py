@@ -141,8 +141,7 @@ def test_the_cli_names_the_global_frame_beyond_its_chunk_of_32(tmp_path, frames,
                  str(tmp_path / "right"), "--out", str(tmp_path / "p.csv"), "--no-progress"])
     err = capsys.readouterr().err
     assert code == 0
-    if "frame(s) [8]" in err:  # the frame's index within its chunk of 32
-        pytest.xfail("snakelab predict must pass first_frame= to predict_many for each chunk")
+    assert "frame(s) [8]" not in err, err  # not the frame's index within its chunk of 32
     assert "frame(s) [40]" in err, err
 
 
