@@ -3,6 +3,8 @@ loaded pipeline predicts bit-identically (NaN rows included); an older, tampered
 refused with a message that says so; a loaded pipeline that no longer reproduces its outputs is refused."""
 
 import json
+import os
+import threading
 import zipfile
 
 import numpy as np
@@ -155,3 +157,61 @@ def test_the_papers_method_and_a_pipeline_from_fitted_parts_round_trip(data, tmp
     again = StereoPipeline.load(parts.save(tmp_path / "parts"))
     assert not hasattr(again, "n_train_frames_")
     _assert_same_predictions(parts, again, (frames[40:],))
+
+
+def _rewritten(path, out, edit):
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(out, "w") as dst:
+        for name in src.namelist():
+            dst.writestr(name, edit(name, src.read(name)))
+    return out
+
+
+@pytest.mark.parametrize("where", ["parameter", "manifest"])
+def test_an_edited_setting_or_manifest_of_a_saved_pipeline_is_refused(saved, tmp_path, where):
+    """A changed ``max_novelty`` (a setting that changes predictions) is found, in the object or its header."""
+    def edit(name, data):
+        if where == "parameter" and name == "schema.json":
+            schema = json.loads(data)
+            text = json.dumps(schema)
+            assert '"max_novelty"' in text  # the setting is stored in the archive's schema
+            return text.replace('"max_novelty"', '"max_novelty_"', 1).encode()
+        if where == "manifest" and name == persistence.HEADER:
+            header = json.loads(data)
+            header["manifest"]["n_segments"] = 2
+            return json.dumps(header).encode()
+        return data
+    copy = _rewritten(saved, tmp_path / "edited.skops", edit)
+    with pytest.raises(ValueError, match="was modified after it was saved"):
+        StereoPipeline.load(copy)
+
+
+def test_a_full_disk_while_saving_leaves_the_previous_pipeline_loadable(pipe, data, tmp_path, monkeypatch):
+    path = pipe.save(tmp_path / "pipeline")
+    before = path.read_bytes()
+
+    def full_disk(fd):
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(os, "fsync", full_disk)
+    with pytest.raises(OSError, match="No space left"):
+        pipe.save(path)
+    monkeypatch.undo()
+    assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["pipeline.skops"]
+    frames, _, _ = data
+    L, R = _pairs(frames[40:43])
+    np.testing.assert_array_equal(StereoPipeline.load(path).predict_many(L, R), pipe.predict_many(L, R))
+
+
+def test_two_saves_of_pipelines_to_one_path_at_once_leave_one_whole_model(pipe, data, tmp_path):
+    frames, E, _ = data
+    other = StereoPipeline(method="paper", descriptor_options={"n_bins": 60}).fit(*_pairs(frames[:30]), E[:30])
+    path = tmp_path / "model.skops"
+    L, R = _pairs(frames[40:43])
+    expected = {type(p.estimator_).__name__: p.predict_many(L, R) for p in (pipe, other)}
+    for _ in range(4):
+        threads = [threading.Thread(target=p.save, args=(path,)) for p in (pipe, other)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        back = StereoPipeline.load(path)
+        np.testing.assert_array_equal(back.predict_many(L, R), expected[type(back.estimator_).__name__])
