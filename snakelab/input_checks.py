@@ -680,8 +680,10 @@ class InputModel:
                 + ([] if box is None or not descriptions else _border_problems(at_border(descriptions, box), first)))
 
     def trusted(self, descriptions, box=None) -> np.ndarray:
-        """The descriptors of a batch, NaN where a segment is not visible, novel, fails the row
-        check or (with ``box``) is cut off by the window's border.
+        """The descriptors of a batch, NaN where a segment cannot be trusted.
+
+        Not trusted: a segment not visible, novel, failing the row check or (with ``box``) cut
+        off by the window's border.
 
         Parameters
         ----------
