@@ -453,7 +453,10 @@ def _stop_workers(timeout: float = 3.0) -> None:
     for child in children:
         child.join(max(deadline - time.monotonic(), 0.0))
         if child.is_alive():
-            child.kill()
+            try:  # loky's processes have no Popen.kill: send the signal by pid
+                os.kill(child.pid, signal.SIGKILL)
+            except (ProcessLookupError, TypeError):  # gone meanwhile, or never started
+                pass
             child.join(1.0)
 
 

@@ -161,3 +161,40 @@ def test_a_killed_run_leaves_no_worker_process(tmp_path, command, sig):
         if popen.poll() is None:
             popen.kill()
             popen.wait()
+
+
+def test_stopping_workers_kills_one_that_ignores_sigterm_even_without_popen_kill(monkeypatch):
+    """loky's worker processes have no ``Popen.kill``: the last resort is a signal by pid."""
+    import multiprocessing
+
+    from snakelab import __main__ as cli
+
+    stubborn = subprocess.Popen([sys.executable, "-c", "import signal, time; "
+                                 "signal.signal(signal.SIGTERM, signal.SIG_IGN); time.sleep(60)"])
+    time.sleep(0.5)  # let it install its handler
+
+    class LokyLike:  # what multiprocessing.active_children() gives for a loky worker
+        pid = stubborn.pid
+
+        def terminate(self):
+            os.kill(self.pid, signal.SIGTERM)
+
+        def join(self, timeout=None):
+            try:
+                stubborn.wait(timeout)
+            except subprocess.TimeoutExpired:
+                pass
+
+        def is_alive(self):
+            return stubborn.poll() is None
+
+        def kill(self):
+            raise AttributeError("'Popen' object has no attribute 'kill'")
+
+    monkeypatch.setattr(multiprocessing, "active_children", lambda: [LokyLike()])
+    try:
+        cli._stop_workers(timeout=0.5)
+        assert stubborn.wait(5) == -signal.SIGKILL
+    finally:
+        if stubborn.poll() is None:
+            stubborn.kill()
