@@ -124,6 +124,11 @@ def _workers(proc: psutil.Process) -> list[psutil.Process]:
     return out
 
 
+def _loky_tracker_note(line: str) -> bool:
+    """A line of loky's resource-tracker warning (its message or the echoed ``warnings.warn`` call)."""
+    return "loky/backend/resource_tracker.py" in line or line.strip().startswith("warnings.warn(")
+
+
 @pytest.mark.parametrize("command, sig", [
     (["generate", "--frames", "2000", "--jobs", "2", "--chunk-size", "4"], signal.SIGTERM),
     (["generate", "--frames", "2000", "--jobs", "2", "--chunk-size", "4"], signal.SIGINT),
@@ -150,8 +155,11 @@ def test_a_killed_run_leaves_no_worker_process(tmp_path, command, sig):
         assert not alive, f"{len(alive)} child process(es) outlived the run"
         assert popen.returncode == 128 + sig
         kept = "finished chunks and studies" if command[0] == "reproduce" else "finished chunks"
-        assert stderr.strip() == (f"snakelab {command[0]}: interrupted by {signal.Signals(sig).name}; "
-                                  f"{kept} stay in the cache, a rerun resumes")
+        # snakelab's own output is that one line; loky's resource tracker (another process sharing
+        # stderr) may add its shutdown note about a semaphore of a worker stopped mid-chunk
+        ours = [line for line in stderr.strip().splitlines() if not _loky_tracker_note(line)]
+        assert ours == [f"snakelab {command[0]}: interrupted by {signal.Signals(sig).name}; "
+                        f"{kept} stay in the cache, a rerun resumes"], stderr
     finally:  # never leave a process of this test behind, whatever failed
         for child in children + (parent.children(recursive=True) if parent.is_running() else []):
             try:
