@@ -268,14 +268,8 @@ class SegmentModel:
 
         Parameters
         ----------
-        H : numpy.ndarray, shape (m, d)
-            Descriptors (finite).
-        parents : numpy.ndarray, shape (m, 3, 3), optional
-            The parent segments' rotations (needed when the model uses them).
-        junction : numpy.ndarray, shape (m, 8), optional
-            ``geometry.junction_features`` rows (needed when the model uses them).
-        parent_H : numpy.ndarray, shape (m, d), optional
-            The parent segments' descriptors (needed with ``chained > 0``).
+        H, parents, junction, parent_H
+            As for ``features``.
 
         Returns
         -------
