@@ -50,7 +50,7 @@ import numpy as np
 
 from ._files import atomic_write, canonical_json, members_digest
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "HEADER", "SUFFIX", "TRUSTED_PREFIXES", "load", "model_path",
+__all__ = ["FORMAT", "FORMAT_VERSION", "HEADER", "SUFFIX", "TRUSTED_PREFIXES", "Saveable", "load", "model_path",
            "read_header", "save", "software_versions"]
 
 FORMAT = "snakelab"
@@ -381,3 +381,75 @@ def load(path, *, kind=None, trusted=()):
     if "probe" in payload:
         _check_probe(obj, payload["probe"], path, header)
     return obj
+
+
+class Saveable:
+    """Mixin giving a fitted snakelab object ``save(path)`` and ``cls.load(path)`` through this module.
+
+    A class names what its file's header should say in ``_persistence_manifest()`` (called by
+    ``save``; raise ``NotFittedError`` there for an unfitted object) and may define
+    ``_persistence_probe()`` (see ``save``).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> class Note(Saveable):
+    ...     def __init__(self, text): self.text = text
+    ...     def _persistence_manifest(self): return {"length": len(self.text)}
+    >>> path = Note("hello").save(pathlib.Path(tempfile.mkdtemp()) / "note")
+    >>> Note.load(path, trusted=[f"{__name__}.Note"]).text, read_header(path)["manifest"]
+    ('hello', {'length': 5})
+    >>> Note.load("/nonexistent/note")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: no saved snakelab file at /nonexistent/note.skops
+    """
+
+    def _persistence_manifest(self) -> dict:
+        return {}
+
+    def save(self, path) -> Path:
+        """Write this object to one ``.skops`` file (``snakelab.persistence.save``).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file, with or without the ``.skops`` suffix; folders are created.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError, TypeError
+            Before ``fit`` (where the class says so); a part this module cannot store.
+        """
+        return save(self, path, manifest=self._persistence_manifest())
+
+    @classmethod
+    def load(cls, path, trusted=()):
+        """Read an object of this class (or a subclass) that ``save`` wrote, checked.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            As given to ``save`` (with or without the suffix).
+        trusted : sequence of str
+            Further ``module.qualname`` types to rebuild (a regressor or segmenter class of
+            your own), besides those ``TRUSTED_PREFIXES`` names.
+
+        Returns
+        -------
+        object
+            The saved object; it reproduces the outputs of its probe exactly.
+
+        Raises
+        ------
+        FileNotFoundError, ValueError
+            No such file; not a saved object of this class, saved by an older snakelab (such
+            as a ``.npz`` + ``.json`` pair), modified, holding a type snakelab does not load,
+            or not reproducing the outputs it gave when saved.
+        """
+        return load(path, kind=cls, trusted=tuple(trusted))

@@ -53,7 +53,6 @@ from __future__ import annotations
 import inspect
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 from types import MappingProxyType
 
 import cv2
@@ -454,7 +453,7 @@ def _probe(pipe, seed: int = 0) -> np.ndarray:
     return np.concatenate([np.ravel(p) for p in parts])
 
 
-class StereoPipeline(BaseEstimator):
+class StereoPipeline(persistence.Saveable, BaseEstimator):
     """Stereo images -> per-segment ZYX Euler angles (the paper's whole method), composed of parts.
 
     The constructor stores its arguments untouched; ``fit`` checks them, returns ``self``,
@@ -795,62 +794,8 @@ class StereoPipeline(BaseEstimator):
 
     _probe_outputs = _probe  # outputs of every part on fixed inputs, replayed by persistence.load
 
-    def save(self, path) -> Path:
-        """Write the fitted pipeline, every part included, to one ``.skops`` file.
-
-        Through ``snakelab.persistence`` (no pickle, atomic, digest, probe outputs); the header
-        names the segments, the image size, the descriptor and the estimator's class.
-
-        Parameters
-        ----------
-        path : str or os.PathLike
-            The file, with or without the ``.skops`` suffix; folders are created.
-
-        Returns
-        -------
-        pathlib.Path
-            The file written.
-
-        Raises
-        ------
-        sklearn.exceptions.NotFittedError, TypeError
-            Before ``fit``; a part that ``snakelab.persistence`` cannot store.
-        """
+    def _persistence_manifest(self) -> dict:  # the header of the file ``save`` writes
         check_is_fitted(self, "estimator_")
         est = type(self.estimator_)
-        manifest = {"n_segments": int(self.n_segments_), "image_size": [int(v) for v in self.image_size_],
-                    "descriptor": self.descriptor, "estimator": f"{est.__module__}.{est.__qualname__}"}
-        return persistence.save(self, path, manifest=manifest)
-
-    @classmethod
-    def load(cls, path, trusted=()) -> StereoPipeline:
-        """Read a pipeline written by ``save``; it predicts exactly as the saved one did.
-
-        Parameters
-        ----------
-        path : str or os.PathLike
-            As given to ``save`` (with or without the suffix).
-        trusted : sequence of str
-            Further ``module.qualname`` types to rebuild (a regressor or segmenter class of
-            your own), besides those ``snakelab.persistence.TRUSTED_PREFIXES`` names.
-
-        Returns
-        -------
-        StereoPipeline
-            Fitted.
-
-        Raises
-        ------
-        FileNotFoundError, ValueError
-            No such file; not a saved ``StereoPipeline``, saved by an older snakelab (such as
-            a ``.npz`` + ``.json`` pair), modified, holding a type snakelab does not load, or
-            not reproducing the outputs it gave when saved.
-
-        Examples
-        --------
-        >>> StereoPipeline.load("/nonexistent/pipeline")
-        Traceback (most recent call last):
-        ...
-        FileNotFoundError: no saved snakelab file at /nonexistent/pipeline.skops
-        """
-        return persistence.load(path, kind=cls, trusted=tuple(trusted))
+        return {"n_segments": int(self.n_segments_), "image_size": [int(v) for v in self.image_size_],
+                "descriptor": self.descriptor, "estimator": f"{est.__module__}.{est.__qualname__}"}
