@@ -100,3 +100,36 @@ def test_turn_sweep_descriptors_are_the_frame_descriptors(scene):
     r = S.descriptor_turn_sweep(robot, rig, CONFIG, seg, turns_deg=(0.0,), n_nuisance=1, render_options=RENDER)
     (_, el), (_, er) = seg.masks_and_edges(frame.left), seg.masks_and_edges(frame.right)
     np.testing.assert_allclose(r["radial_left"][0], D.frame_descriptors(el, er)[2][:120])
+
+
+# ---------------------------------------------------------------- K-means masks against exact ones
+
+def test_mask_traits_count_votes_per_camera_and_a_flat_histogram_is_not_rough():
+    flat = np.ones((2, 1, 16))                               # 8 votes per camera
+    spiky = np.zeros((2, 1, 16))
+    spiky[:, :, [0, 8]] = 8.0                                # the same 8 votes, one bin per camera
+    r = S.mask_traits(np.concatenate([flat, 2 * flat], 1), np.concatenate([spiky, flat], 1))
+    assert r["edge_pixel_ratio"] == [1.0, 2.0]
+    assert r["roughness"][0] == 0.0 and r["roughness_reference"][0] == 2.0    # up 8 and down 8, per 8 votes
+    assert r["roughness"][1] == r["roughness_reference"][1] == 0.0
+
+
+def test_mask_traits_skip_unseen_segments_and_reject_mismatched_shapes():
+    H = np.ones((3, 2, 8))
+    H[0, 1] = np.nan
+    assert S.mask_traits(H, H)["edge_pixel_ratio"] == [1.0, 1.0]
+    with pytest.raises(ValueError, match="H_reference"):
+        S.mask_traits(H, H[:, :1])
+
+
+def test_cross_segmentation_with_the_same_descriptors_is_the_matched_error_and_a_shift_costs():
+    rng = np.random.default_rng(1)
+    E = rng.uniform(-1.0, 1.0, (80, 3, 3))
+    H = np.tanh(E @ rng.normal(size=(3, 12)))
+    same = S.cross_segmentation(H, H, E, n_permutations=2, seed=3)
+    assert same["matched_deg"] == same["crossed_deg"]
+    shifted = S.cross_segmentation(H, H + 0.5, E, n_permutations=2, seed=3)
+    assert shifted["matched_deg"] == same["matched_deg"]
+    assert all(c > m for m, c in zip(shifted["matched_deg"], shifted["crossed_deg"], strict=True))
+    with pytest.raises(ValueError, match="H_other"):
+        S.cross_segmentation(H, H[:, :2], E)

@@ -25,7 +25,8 @@ over ``n_permutations`` random splits (the paper uses 3) and scored by
   cascade and its variants, why the distal segment is worst, more data, a new scene.
 * ``tracking_study`` -- the paper's future work (Sec. VI): a filter over moving robots.
 * ``descriptor_studies`` (chapter 04): ``smoothing_tradeoff``, ``stability_variants``,
-  ``empty_bin_rules``, ``descriptor_turn_sweep``, ``centre_noise_change``, ``segmentation_gap``.
+  ``empty_bin_rules``, ``descriptor_turn_sweep``, ``centre_noise_change``, ``segmentation_gap``,
+  ``mask_traits``, ``cross_segmentation``.
 * ``estimation_studies`` (chapters 05, 06): ``neighbour_disagreement``,
   ``random_pair_disagreement``, ``errors_by_abs_beta``, ``hide_segment``, ``occlusion_study``.
 
@@ -73,8 +74,10 @@ from .common import (
 )
 from .descriptor_studies import (
     centre_noise_change,
+    cross_segmentation,
     descriptor_turn_sweep,
     empty_bin_rules,
+    mask_traits,
     segmentation_gap,
     smoothing_tradeoff,
     stability_variants,
@@ -109,6 +112,6 @@ __all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER",
            "model_error_vs_contact", "pca_dimensionality_study", "physics_study", "robustness_study",
            "stability_study", "tracking_setup", "tracking_study", "training_size_study", "twist_floor",
            "variants_study"]
-__all__ += ["centre_noise_change", "descriptor_turn_sweep", "empty_bin_rules", "errors_by_abs_beta",
-            "hide_segment", "neighbour_disagreement", "occlusion_study", "random_pair_disagreement",
-            "segmentation_gap", "smoothing_tradeoff", "stability_variants"]
+__all__ += ["centre_noise_change", "cross_segmentation", "descriptor_turn_sweep", "empty_bin_rules",
+            "errors_by_abs_beta", "hide_segment", "mask_traits", "neighbour_disagreement", "occlusion_study",
+            "random_pair_disagreement", "segmentation_gap", "smoothing_tradeoff", "stability_variants"]

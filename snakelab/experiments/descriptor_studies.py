@@ -14,7 +14,11 @@ Euclidean changes ``||H - H_0|| / ||H_0||``, percent differences are eq. (18)-(1
 * ``descriptor_turn_sweep`` -- the radial histogram and HoG of one segment as its bending
   plane turns, beside their noise floors (the same configuration re-rendered);
 * ``segmentation_gap`` -- how far descriptors from K-means masks are from those of the
-  renderer's exact masks, per segment.
+  renderer's exact masks, per segment;
+* ``mask_traits`` -- what differs between the two: edge pixels (votes) and how jagged the
+  histograms are;
+* ``cross_segmentation`` -- the estimation error when the test frames are segmented the
+  other way than the training frames (does the estimator learn a segmentation's traits?).
 
 Examples
 --------
@@ -33,11 +37,12 @@ from types import MappingProxyType
 import numpy as np
 
 from .. import descriptors as D
+from .. import metrics
 from .._checks import as_generator, check_positive_int
 
 __all__ = ["DEFAULT_SIGMAS", "DEFAULT_TURNS_DEG", "EMPTY_BIN_RULES", "centre_noise_change",
-           "descriptor_turn_sweep", "empty_bin_rules", "segmentation_gap", "smoothing_tradeoff",
-           "stability_variants"]
+           "cross_segmentation", "descriptor_turn_sweep", "empty_bin_rules", "mask_traits", "segmentation_gap",
+           "smoothing_tradeoff", "stability_variants"]
 
 DEFAULT_SIGMAS = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0)
 """Gaussian vote spreads [bins] of the smoothing trade-off."""
@@ -394,3 +399,120 @@ def segmentation_gap(H, H_reference) -> list[float]:
                          f"and {H_ref.shape}")
     gap = np.linalg.norm(H - H_ref, axis=-1) / np.linalg.norm(H_ref, axis=-1)
     return [float(np.nanmedian(gap[:, k])) for k in range(H.shape[1])]
+
+
+def _roughness(h):
+    """Mean absolute step between neighbouring bins (wrapped) per vote: 0 for a flat histogram."""
+    return np.abs(np.diff(h, axis=-1, append=h[..., :1])).sum(-1) / h.sum(-1)
+
+
+def mask_traits(H, H_reference) -> dict:
+    """Per segment, how K-means descriptors differ from those of exact masks: votes and jaggedness.
+
+    Every camera half of a radial stereo descriptor sums to its number of edge pixels (one
+    vote each); its *roughness* is the sum of the absolute steps between neighbouring bins
+    (wrapped at +-180 deg) divided by the votes, so a smoother histogram has a lower one.
+
+    Parameters
+    ----------
+    H : array_like, shape (n_frames, n_seg, 2 * n_bins)
+        Stereo descriptors from K-means masks.
+    H_reference : array_like, shape (n_frames, n_seg, 2 * n_bins)
+        The same frames' descriptors from the renderer's exact masks.
+
+    Returns
+    -------
+    dict
+        Lists per segment, medians over the frames and both cameras where both are finite:
+        ``edge_pixel_ratio`` (K-means votes / reference votes), ``roughness`` and
+        ``roughness_reference``.
+
+    Raises
+    ------
+    ValueError
+        The shapes differ or the descriptor length is odd.
+
+    Examples
+    --------
+    >>> ref = np.tile(np.r_[np.ones(4), 3 * np.ones(4)], (1, 1, 2))   # one frame, one segment, 2 x 8 bins
+    >>> r = mask_traits(ref + 0.5, ref)
+    >>> r["edge_pixel_ratio"], r["roughness"] < r["roughness_reference"]
+    ([1.25], True)
+    """
+    H, H_ref = np.asarray(H, dtype=float), np.asarray(H_reference, dtype=float)
+    if H.shape != H_ref.shape or H.ndim != 3 or H.shape[2] % 2:
+        raise ValueError(f"H and H_reference must be (n_frames, n_seg, 2 * n_bins) of one shape, got {H.shape} "
+                         f"and {H_ref.shape}")
+    halves = [np.stack(np.split(x, 2, axis=-1)) for x in (H, H_ref)]  # (camera, frame, segment, bins)
+    votes = [x.sum(-1) for x in halves]
+    ratio, rough, rough_ref = votes[0] / votes[1], _roughness(halves[0]), _roughness(halves[1])
+    ok = np.isfinite(ratio) & np.isfinite(rough) & np.isfinite(rough_ref)
+    out = {"edge_pixel_ratio": [], "roughness": [], "roughness_reference": []}
+    for k in range(H.shape[1]):
+        m = ok[:, :, k]
+        for key, x in (("edge_pixel_ratio", ratio), ("roughness", rough), ("roughness_reference", rough_ref)):
+            out[key].append(float(np.median(x[:, :, k][m])))
+    return out
+
+
+def cross_segmentation(H_train, H_other, E, train_fraction: float = 0.5, n_permutations: int = 3, seed=0,
+                       estimator=None) -> dict:
+    """The estimation error when test frames are segmented otherwise than the training frames.
+
+    On every frame split the estimator is fitted on ``H_train`` of the training frames and
+    tested on the test frames' descriptors of both kinds: ``H_train`` (matched) and
+    ``H_other`` (crossed). If the estimator has learnt traits of its training segmentation
+    (a systematic rim, say), the crossed error is the larger.
+
+    Parameters
+    ----------
+    H_train : array_like, shape (n_frames, n_seg, D)
+        Descriptors the estimator trains on (e.g. from K-means masks).
+    H_other : array_like, shape (n_frames, n_seg, D)
+        The same frames' descriptors from the other segmentation.
+    E : array_like, shape (n_frames, n_seg, 3)
+        ZYX Euler angles [rad].
+    train_fraction : float in (0, 1)
+        Training share of every split.
+    n_permutations : int >= 1
+        Random frame splits (``frame_splitter``).
+    seed : int
+        Seed of the splits.
+    estimator : ConfigurationEstimator or None
+        None: ``ConfigurationEstimator.paper()``; cloned for every split.
+
+    Returns
+    -------
+    dict
+        ``matched_deg`` and ``crossed_deg``: the pooled per-axis median error of every split
+        [deg].
+
+    Raises
+    ------
+    ValueError
+        The descriptor arrays differ in shape.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> E = rng.uniform(-1.0, 1.0, (60, 3, 3))
+    >>> H = np.tanh(E @ rng.normal(size=(3, 12)))
+    >>> r = cross_segmentation(H, H + 0.3, E, n_permutations=2)
+    >>> len(r["matched_deg"]), all(c > m for m, c in zip(r["matched_deg"], r["crossed_deg"]))
+    (2, True)
+    """
+    from sklearn.base import clone
+
+    from ..estimation import ConfigurationEstimator
+    from .common import frame_splitter
+
+    H_a, H_b, E = (np.asarray(x, dtype=float) for x in (H_train, H_other, E))
+    if H_a.shape != H_b.shape:
+        raise ValueError(f"H_train and H_other must have one shape, got {H_a.shape} and {H_b.shape}")
+    base = ConfigurationEstimator.paper() if estimator is None else estimator
+    out = {"matched_deg": [], "crossed_deg": []}
+    for train, test in frame_splitter(train_fraction, n_permutations, seed).split(H_a):
+        est = clone(base).fit(H_a[train], E[train])
+        for key, H in (("matched_deg", H_a), ("crossed_deg", H_b)):
+            out[key].append(float(metrics.error_summary(est.predict(H[test]), E[test])["overall"]))
+    return out
