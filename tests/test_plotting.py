@@ -145,3 +145,29 @@ def test_ab_window_is_lower_corner_then_upper_corner(ax):
     seg = ColorSegmenter(segment_colors=[(40, 40, 230)]).fit(img)
     segmentation.plot_ab_clusters(ax, img, seg, n_points=200, window=(100, 110, 220, 200))
     assert limits(ax) == [100.0, 220.0, 110.0, 200.0]
+
+
+def test_the_centre_shift_figure_reports_each_panels_percent_difference():
+    a = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    pts = np.c_[40 * np.cos(a), 12 * np.sin(a)] + 200
+    fig, pd = pdesc.centre_shift_figure(pts, shift=(1.0, 0.0))
+    try:
+        h0 = D.radial_histogram(pts, sigma=1.0)
+        h1 = D.radial_histogram(pts, sigma=1.0, center=np.median(pts, 0) + (1, 0))
+        assert pd[1] == pytest.approx(D.percent_difference(h1, h0))
+        assert pd[0] > pd[1]                      # the Gaussian votes absorb part of the shift
+        assert [ax.get_title().split(":")[0] for ax in fig.axes] == [
+            "hard votes", r"Gaussian votes, $\sigma$ = 1", r"sub-bin Gaussian votes, $\sigma$ = 1"]
+    finally:
+        plt.close(fig)
+
+
+def test_the_radial_bins_figure_draws_coarse_and_fine_bins_and_their_histograms():
+    a = np.linspace(0, 2 * np.pi, 100, endpoint=False)
+    pts = np.c_[30 * np.cos(a), 10 * np.sin(a)] + 50
+    fig, axes = pdesc.radial_bins_figure(pts, np.zeros((100, 100, 3), np.uint8), n_coarse=8)
+    try:
+        assert axes.shape == (2, 2) and axes[0, 0].get_title() == "8 bins (the paper's picture)"
+        assert len(axes[1, 0].patches) == 8        # one bar per coarse bin
+    finally:
+        plt.close(fig)

@@ -12,8 +12,9 @@ import numpy as np
 from .. import descriptors as D
 from .images import show_image
 
-__all__ = ["plot_descriptor_change", "plot_hog", "plot_radial_bins", "plot_radial_histogram", "plot_rule_curves",
-           "plot_smoothing_tradeoff", "plot_stability", "plot_sweep_components", "stability_figure"]
+__all__ = ["centre_shift_figure", "plot_descriptor_change", "plot_hog", "plot_radial_bins", "plot_radial_histogram",
+           "plot_rule_curves", "plot_smoothing_tradeoff", "plot_stability", "plot_sweep_components",
+           "radial_bins_figure", "stability_figure"]
 
 
 def plot_radial_bins(ax, points, n_bins: int = 14, center=None, image=None, *,
@@ -407,3 +408,86 @@ def plot_sweep_components(axes, sweep: dict):
         ax.set_title(f"{name}, left camera, segment {k}")
         ax.grid(False)
     return axes
+
+
+def radial_bins_figure(points, image, color=None, n_coarse: int = 14, n_bins: int = D.DEFAULT_N_BINS):
+    """The paper's Fig. 4 and the histograms it leads to: coarse and fine radial bins over a segment.
+
+    Top: the edge pixels over the image with ``n_coarse`` bins (numbered, as the paper draws
+    them) and with ``n_bins``; bottom: their hard ``n_coarse``-bin counts and the
+    ``n_bins``-bin histogram with the default Gaussian votes.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        The segment's edge pixels (x, y).
+    image : ndarray
+        The BGR image they come from.
+    color : color or None
+        The segment's colour for the histograms.
+    n_coarse : int
+        Bins of the explanatory picture.
+    n_bins : int
+        Bins of the descriptor.
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        The figure.
+    axes : ndarray of matplotlib.axes.Axes
+        Its 2 x 2 axes.
+    """
+    fig, axes = plt.subplots(2, 2, figsize=(10, 8), gridspec_kw={"height_ratios": [3, 2]})
+    plot_radial_bins(axes[0, 0], points, n_bins=n_coarse, image=image)
+    axes[0, 0].set_title(f"{n_coarse} bins (the paper's picture)")
+    plot_radial_bins(axes[0, 1], points, n_bins=n_bins, image=image, label_bins=False)
+    axes[0, 1].set_title(f"{n_bins} bins")
+    plot_radial_histogram(axes[1, 0], D.radial_histogram(points, n_bins=n_coarse, sigma=0), kind="bar",
+                          color=color, edgecolor="k")
+    axes[1, 0].set_title(f"{n_coarse} bins, hard votes")
+    plot_radial_histogram(axes[1, 1], D.radial_histogram(points, n_bins=n_bins), color=color)
+    axes[1, 1].set_title(rf"{n_bins} bins, Gaussian votes ($\sigma$ = {D.DEFAULT_SIGMA:g} bin)")
+    fig.tight_layout()
+    return fig, axes
+
+
+def centre_shift_figure(points, shift, xlim=(-60, 150)):
+    """The histogram about the median centre and about a shifted one: hard, Gaussian and sub-bin votes.
+
+    Each panel's title gives the percent difference of eq. (19) (floored denominators)
+    between the two histograms.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        Edge pixels (x, y).
+    shift : array_like, shape (2,)
+        The centre's offset [px].
+    xlim : tuple of float
+        The bin-angle range shown [deg].
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        The figure.
+    pd : list of float
+        The percent difference of each panel (hard, Gaussian, sub-bin) [%].
+    """
+    c0 = np.median(np.asarray(points, dtype=float), axis=0)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), sharey=True)
+    panels = [(0.0, False, "hard votes"), (1.0, False, r"Gaussian votes, $\sigma$ = 1"),
+              (1.0, True, r"sub-bin Gaussian votes, $\sigma$ = 1")]
+    pd = []
+    for ax, (sigma, subbin, name) in zip(axes, panels, strict=True):
+        h0 = D.radial_histogram(points, sigma=sigma, center=c0, subbin=subbin)
+        h1 = D.radial_histogram(points, sigma=sigma, center=c0 + np.asarray(shift, dtype=float), subbin=subbin)
+        plot_radial_histogram(ax, h0, label="median centre", color="k")
+        plot_radial_histogram(ax, h1, label=f"centre + {np.hypot(*shift):g} px", color="tab:red", alpha=0.8)
+        pd.append(float(D.percent_difference(h1, h0)))
+        ax.set_title(f"{name}: PD = {pd[-1]:.1f} %")
+        ax.set_xlim(*xlim)
+    axes[0].legend(fontsize=8)
+    for ax in axes[1:]:
+        ax.set_ylabel("")
+    fig.tight_layout()
+    return fig, pd
