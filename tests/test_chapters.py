@@ -1,7 +1,7 @@
-"""The chapters as teaching material: every number quoted in prose is printed by the chapter,
-one segment numbering, a first cell that says what the chapter needs, a printed summary, two or three
-exercises with tested solutions, thin code cells, explorers that show a figure in a static view and no
-stale widget state.
+"""The chapters as teaching material: every number quoted in prose is printed by the chapter and a
+sentence comparing two of them agrees with them, one segment numbering, a first cell that says what
+the chapter needs, a printed summary, two or three exercises with tested solutions, thin code cells,
+explorers that show a figure in a static view and no stale widget state.
 
 Every chapter ``NN-*.ipynb`` is checked, so chapters added later are held to the same rules; a chapter
 that cannot follow them yet is listed in ``PENDING`` with the reason.
@@ -22,7 +22,7 @@ from workbook.notebook_hygiene import (
     stale_widget_models,
     strip_stale_widgets,
 )
-from workbook.prose_check import numbering_problems, output_lines, unbacked
+from workbook.prose_check import contradictions, numbering_problems, output_lines, unbacked
 
 CHAPTERS = sorted(p for p in (REPO_ROOT / "notebooks").glob("*.ipynb") if NOTEBOOK_PATTERN.match(p.name))
 
@@ -56,6 +56,15 @@ def test_every_number_in_the_prose_is_printed_by_the_chapter(path):
     missing = unbacked(_nb(path), given=GIVEN.get(path.name, ()))
     assert not missing, "prose quotes numbers no output prints: " + "; ".join(
         f"{q.text!r} in {q.sentence[:80]!r}" for q in missing)
+
+
+@pytest.mark.parametrize("path", _chapters())
+def test_sentences_comparing_two_numbers_agree_with_them(path):
+    """"A is larger than B", "falls from A to B", "the budget is met": true of the numbers as quoted
+    (which the test above finds printed)."""
+    wrong = contradictions(_nb(path))
+    assert not wrong, "comparisons the numbers contradict: " + "; ".join(
+        f"{c.kind}: {c.first.text!r} vs {c.second.text!r} in {c.sentence[:80]!r}" for c in wrong)
 
 
 @pytest.mark.parametrize("path", _chapters())

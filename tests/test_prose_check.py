@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from workbook.prose_check import numbering_problems, quantities, unbacked
+from workbook.prose_check import comparisons, contradictions, numbering_problems, quantities, unbacked
 
 FIXTURES = Path(__file__).parent / "fixtures" / "chapters-before-prose-check"
 
@@ -79,6 +79,66 @@ def test_given_quantities_are_accepted_as_written():
 def test_ordinal_segment_names_and_segment_zero_are_numbering_problems():
     assert numbering_problems(_nb("Segment 2 is in the middle.", "segment 1: 0.7 deg")) == []
     assert len(numbering_problems(_nb("The first segment bends.", "seg 0: 0.7"))) == 2
+
+
+# ---------------------------------------------------------------- sentences that compare two quantities
+
+HOLD = [
+    ("Gravity alone costs 0.97 deg, more than the 0.5 deg of the trackers.", "larger"),
+    ("Segment 3 errs by 4.61 deg, larger than segment 1 with 0.81 deg.", "larger"),
+    ("The error falls from 2.2 deg to 1.4 deg with more data.", "larger"),
+    ("The error grows from 1.4 deg to 2.2 deg with less data.", "smaller"),
+    ("Sub-bin votes give 7.1 %, the same as the 7.1 % of the default.", "same"),
+    ("The rounded 1.4 deg is the same as 1.43 deg.", "same"),
+    ("A settle takes 20.6 ms, well under the 50 ms budget.", "smaller"),
+    ("The 50 ms budget is met: a settle takes 20.6 ms.", "met"),
+    ("The budget of 174 frames/s is not met: two processes give 78 frames/s.", "not met"),
+    ("The target of at most 2 % is not met: 2.5 % of the frames are silently wrong.", "not met"),
+    ("The target of at least 30 frames/s is met with 39 frames/s.", "met"),
+]
+
+FAIL = [
+    ("Blur costs 0.05 deg, more than the 0.06 deg of noise.", "larger"),
+    ("Segment 1 errs by 0.81 deg, larger than segment 3 with 4.61 deg.", "larger"),
+    ("K-means gives 2.39 deg, lower than the 2.23 deg of exact masks.", "smaller"),
+    ("The error falls from 1.4 deg to 2.2 deg.", "larger"),
+    ("Sub-bin votes give 7.1 %, the same as the 9.6 % of the default.", "same"),
+    ("The 50 ms budget is met: a settle takes 60.2 ms.", "met"),
+    ("The target of at most 2 % is met: 2.5 % of the frames are silently wrong.", "met"),
+    ("The budget of 174 frames/s is met: two processes give 78 frames/s.", "met"),
+    ("The 50 ms budget is not met: a settle takes 20.6 ms.", "not met"),
+]
+
+
+@pytest.mark.parametrize("sentence, kind", HOLD)
+def test_comparison_sentences_that_agree_with_their_numbers_pass(sentence, kind):
+    (c,) = comparisons(sentence)
+    assert c.kind == kind and c.holds()
+    assert contradictions(_nb(sentence)) == []
+
+
+@pytest.mark.parametrize("sentence, kind", FAIL)
+def test_comparison_sentences_that_their_numbers_contradict_fail(sentence, kind):
+    (c,) = comparisons(sentence)
+    assert c.kind == kind and not c.holds()
+    assert contradictions(_nb(sentence)) == [c]
+
+
+def test_unreadable_or_unlike_comparisons_are_left_out():
+    assert comparisons("The error is not larger than 2 deg at 1 deg of turn.") == []   # a negation
+    assert comparisons("It costs 0.97 deg, more than 20 configurations show.") == []    # two kinds of unit
+    assert comparisons("Pooling costs 0.43 deg, and absolute targets with the same context 0.40 deg.") == []
+    assert comparisons("A budget of 50 ms and a target of 2 ms are met.") == []          # which one is measured?
+
+
+def test_a_comparison_is_checked_against_the_printed_numbers():
+    claim = "The default is met: it runs at 39 frames/s against a budget of 174 frames/s."
+    nb = _nb(claim, "measured 39 frames/s, budget 174 frames/s")
+    assert unbacked(nb) == [] and [c.kind for c in contradictions(nb)] == ["met"]     # printed, but contradicted
+    fixed = _nb(claim.replace("is met", "is not met"), "measured 39 frames/s, budget 174 frames/s")
+    assert unbacked(fixed) == [] and contradictions(fixed) == []
+    typed = _nb(claim.replace("is met", "is not met"), "measured 41 frames/s")
+    assert [q.text for q in unbacked(typed)] == ["39 frames/s", "174 frames/s"]         # numbers no output prints
 
 
 # ---------------------------------------------------------------- defects of chapters written before the check

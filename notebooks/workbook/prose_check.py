@@ -25,6 +25,13 @@ is backed by
 Ranges ("1.39-1.56 deg", "15 to 20 units") are two quantities, each checked; equation,
 section, figure and chapter numbers carry no unit and are never quantities.
 
+``contradictions(notebook)`` checks the sentences that compare two quoted quantities of one
+kind: "A is larger / smaller than B", "A, the same as B", "falls from A to B", and a target
+check ("the 50 ms budget is met: 20.6 ms") must agree with the values as written
+(``comparisons(text)`` finds them; a sentence it cannot read, e.g. with a negation between
+the two, is left out). With ``unbacked`` this checks such a sentence against the printed
+numbers: both quantities are printed, and the comparison holds between them.
+
 ``numbering_problems(notebook)`` keeps one segment numbering for readers: prose names a
 segment "segment 2" (1 = proximal), never "the second segment" (which invites a 0-based
 index printed next to it), and neither prose nor outputs print a segment 0.
@@ -49,8 +56,8 @@ import re
 from dataclasses import dataclass
 from types import MappingProxyType
 
-__all__ = ["Quantity", "UNITS", "notebook_code_literals", "numbering_problems", "output_lines", "quantities",
-           "unbacked"]
+__all__ = ["Comparison", "Quantity", "UNITS", "comparisons", "contradictions", "notebook_code_literals",
+           "numbering_problems", "output_lines", "quantities", "unbacked"]
 
 UNITS = MappingProxyType({
     # angles
@@ -512,3 +519,206 @@ def numbering_problems(notebook: dict) -> list[str]:
     problems += [f"output prints a segment 0: {line!r}" for line, _ in output_lines(notebook)
                  if _SEGMENT_ZERO.search(line)]
     return problems
+
+
+# ---------------------------------------------------------------- comparison sentences
+
+_LARGER = r"larger|greater|higher|bigger|longer|slower|more\s+than|above|exceeds|exceeding|beyond"
+_SMALLER = r"smaller|lower|less|fewer|shorter|faster|below|under|beneath"
+_SAME = r"the\s+same\s+as|same\s+as|equal\s+to|equals|identical\s+to|matches|matching"
+_BETWEEN = re.compile(rf"^[^.;]{{0,30}}?\b(?P<word>{_LARGER}|{_SMALLER}|{_SAME})\b[^.;]{{0,30}}$", re.IGNORECASE)
+_NEGATION = re.compile(r"\b(?:not|no|never|nor|hardly|barely)\b", re.IGNORECASE)
+_FROM_TO = re.compile(r"\b(?P<verb>fall|falls|fell|falling|drop|drops|dropped|decrease[sd]?|shrinks?|shrank|cuts?|"
+                      r"lowers?|lowered|rises?|rose|rising|grows?|grew|growing|increase[sd]?|raises?|raised)\b"
+                      r"[^.;]{0,60}?\bfrom\s*$", re.IGNORECASE)
+_TO = re.compile(r"^\s*(?:\([^)]*\)\s*)?(?:down\s+|up\s+)?to\s*$", re.IGNORECASE)
+_TARGET_BEFORE = re.compile(r"\b(?P<word>target|budget|limit|goal|bound|at\s+most|at\s+least|within|"
+                            r"under|below|above|over)\b[^.;:,\d]{0,12}$|(?P<sym><=|>=|≤|≥|<|>)\s*$", re.IGNORECASE)
+_TARGET_AFTER = re.compile(r"^\s*(?:target|budget|limit|goal|bound)\b", re.IGNORECASE)
+_VERDICT = re.compile(r"\b(?P<no>not\s+met|missed|misses|fails?|failed)\b|\b(?P<yes>met|meets|reached|within)\b",
+                      re.IGNORECASE)
+_RISING = re.compile(r"^(?:rises?|rose|rising|grows?|grew|growing|increase[sd]?|raises?|raised)$", re.IGNORECASE)
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """A sentence's claim about two quantities of one kind.
+
+    Parameters
+    ----------
+    kind : {"larger", "smaller", "same", "met", "not met"}
+        What the sentence says of ``first`` against ``second``; for "met" / "not met",
+        ``first`` is the measured figure and ``second`` the target.
+    first, second : Quantity
+        The two quantities, as written.
+    higher_is_better : bool
+        For a target: whether meeting it means reaching at least ``second`` (a rate, "at
+        least") instead of at most.
+    sentence : str
+        The sentence.
+
+    Examples
+    --------
+    >>> (c,) = comparisons("Gravity alone costs 0.97 deg, more than the 0.5 deg of the trackers.")
+    >>> c.kind, c.first.value, c.second.value, c.holds()
+    ('larger', 0.97, 0.5, True)
+    """
+
+    kind: str
+    first: Quantity
+    second: Quantity
+    higher_is_better: bool
+    sentence: str
+
+    def holds(self) -> bool:
+        """Whether the values as written agree with the sentence.
+
+        Returns
+        -------
+        bool
+            "larger" / "smaller": strictly so as written; "same": equal at the coarser of
+            the two precisions; "met" / "not met": the measured figure is (not) on the
+            target's good side.
+        """
+        a, b = self.first.value, self.second.value
+        if self.kind == "larger":
+            return a > b
+        if self.kind == "smaller":
+            return a < b
+        if self.kind == "same":
+            return abs(a - b) <= 0.5 * 10.0 ** (-min(self.first.decimals, self.second.decimals)) + 1e-12
+        ok = a >= b if self.higher_is_better else a <= b
+        return ok if self.kind == "met" else not ok
+
+
+def _located(sentence: str, qs: list[Quantity]) -> list[tuple[int, int, Quantity]]:
+    """``(start, end, quantity)`` in the sentence, in order (both ends of a range share a span)."""
+    out, pos, previous = [], 0, None
+    for q in qs:
+        if previous is not None and q.text == previous.text and _QTY_RE.fullmatch(q.text).group("num2"):
+            out.append((*out[-1][:2], q))  # the second end of a range: the same span
+            previous = None
+            continue
+        i = sentence.find(q.text, pos)
+        if i < 0:
+            continue
+        out.append((i, i + len(q.text), q))
+        pos, previous = i + len(q.text), q
+    return out
+
+
+def _word_kind(word: str) -> str:
+    w = re.sub(r"\s+", " ", word.lower())
+    if re.fullmatch(_LARGER, w, re.IGNORECASE):
+        return "larger"
+    if re.fullmatch(_SMALLER, w, re.IGNORECASE):
+        return "smaller"
+    return "same"
+
+
+def _target_comparison(sentence, spans, higher_default) -> Comparison | None:
+    verdict = _VERDICT.search(sentence)
+    if verdict is None or len(spans) != 2 or spans[0][2].family != spans[1][2].family:
+        return None
+    tagged = []
+    for start, end, q in spans:
+        before = _TARGET_BEFORE.search(sentence[max(0, start - 40):start])
+        after = _TARGET_AFTER.match(sentence[end:end + 30])
+        if before or after:
+            tagged.append((q, before))
+    if len(tagged) != 1:
+        return None
+    target, before = tagged[0]
+    measured = spans[1][2] if target is spans[0][2] else spans[0][2]
+    word = (before.group("word") or before.group("sym") or "").lower() if before else ""
+    if word in ("at least", ">=", "≥", "above", "over", ">"):
+        higher = True
+    elif word in ("at most", "<=", "≤", "within", "under", "below", "<"):
+        higher = False
+    else:
+        higher = higher_default(target.family)
+    kind = "not met" if verdict.group("no") else "met"
+    return Comparison(kind, measured, target, higher, sentence)
+
+
+def comparisons(text: str) -> list[Comparison]:
+    """The sentences of a markdown text that compare two quoted quantities of one kind.
+
+    Read are: two neighbouring quantities of one kind with a comparison word between them
+    ("A is larger / smaller / the same as B", "A, below B", ...); "falls / grows ... from A to
+    B"; and a sentence that says a target is met or not met with exactly two quantities of one
+    kind, one of them named the target ("budget", "limit", "at most", "<=", ...). A target of
+    a rate is met from above, any other from below, unless the sentence says "at least" /
+    "at most". A negation between two quantities ("not larger") leaves the pair out.
+
+    Parameters
+    ----------
+    text : str
+        Markdown (as for ``quantities``).
+
+    Returns
+    -------
+    list of Comparison
+        In order of appearance.
+
+    Examples
+    --------
+    >>> [(c.kind, c.holds()) for c in comparisons("The error falls from 2.2 deg to 1.4 deg.")]
+    [('larger', True)]
+    >>> [(c.kind, c.holds()) for c in comparisons("The 50 ms budget is met: a settle takes 20.6 ms.")]
+    [('met', True)]
+    >>> comparisons("The error is not larger than 2 deg at 1 deg of turn.")
+    []
+    """
+    by_sentence: dict = {}
+    for q in quantities(text):
+        by_sentence.setdefault(q.sentence, []).append(q)
+    out = []
+    for sentence, qs in by_sentence.items():
+        spans = [s for s in _located(sentence, qs) if s[2].family != "magnitude"]
+        found = []
+        for (s1, e1, a), (s2, _, b) in zip(spans, spans[1:], strict=False):
+            if s1 == s2 or a.family != b.family:
+                continue
+            between = sentence[e1:s2]
+            m = _BETWEEN.match(between)
+            if m and not _NEGATION.search(between):
+                found.append(Comparison(_word_kind(m.group("word")), a, b, False, sentence))
+                continue
+            verb = _FROM_TO.search(sentence[:s1])
+            if verb and _TO.match(between) and not _NEGATION.search(sentence[verb.start():s1]):
+                kind = "smaller" if _RISING.match(verb.group("verb")) else "larger"  # of the start against the end
+                found.append(Comparison(kind, a, b, False, sentence))
+        if not found:
+            target = _target_comparison(sentence, spans, lambda family: family == "rate")
+            if target is not None:
+                found.append(target)
+        out += found
+    return out
+
+
+def contradictions(notebook: dict) -> list[Comparison]:
+    """The comparison sentences of a notebook's markdown that its quoted numbers contradict.
+
+    Parameters
+    ----------
+    notebook : dict
+        The notebook's JSON.
+
+    Returns
+    -------
+    list of Comparison
+        Every comparison (``comparisons``) whose values as written disagree with it. That the
+        values are the printed ones is ``unbacked``'s check.
+
+    Examples
+    --------
+    >>> nb = {"cells": [{"cell_type": "markdown", "source": "Blur costs 0.02 deg, more than noise's 0.05 deg."}]}
+    >>> [(c.kind, c.first.text, c.second.text) for c in contradictions(nb)]
+    [('larger', '0.02 deg', '0.05 deg')]
+    """
+    found = []
+    for cell in notebook.get("cells", []):
+        if cell.get("cell_type") == "markdown":
+            found += [c for c in comparisons(_cell_source(cell)) if not c.holds()]
+    return found
