@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from snakelab import experiments
-from workbook import solutions
+from snakelab.estimation import ConfigurationEstimator
+from workbook import readouts, solutions
 from workbook.solutions import (
     chapter00,
     chapter01,
@@ -48,6 +49,9 @@ def test_00_more_variance_helps_the_distal_segments_most(bench_cache):
 def test_00_a_hidden_segment_is_nan_and_the_others_are_estimated(bench_cache):
     r = chapter00.exercise_3(n_frames=120, cache_dir=bench_cache)
     assert r["hidden_segment"] == 3 and np.isnan(r["hidden_deg"][2]).all()
+    _, H, E, train, test = chapter00._data(120, bench_cache)            # the frame the chapter shows
+    est = ConfigurationEstimator.paper().fit(H[train], E[train])
+    assert r["frame"] == readouts.typical_frame(est, H, E, test)[0]
     assert np.isfinite(np.array(r["hidden_deg"])[:2]).all()
 
 
@@ -77,7 +81,7 @@ def test_02_a_shaft_behind_the_robot_hides_nothing():
 
 
 def test_02_the_distal_segment_varies_most():
-    r = chapter02.exercise_2(n_frames=60)
+    r = chapter02.exercise_2()                      # the chapter's data set: 300 frames, masks only
     assert r["most_variable"] == 3 and r["least_variable"] == 1
 
 
@@ -150,6 +154,8 @@ def test_05_one_camera_needs_fewer_but_not_half_the_components(small_cache):
 def test_05_normalising_the_histograms_changes_the_neighbours_little(small_cache):
     r = chapter05.exercise_2(n_frames=120, cache_dir=small_cache)
     assert abs(r["normalised_deg"] - r["raw_deg"]) < 0.5 * r["raw_deg"]
+    low, high = r["edge_pixels_p5_p95"]
+    assert high > 1.5 * low                         # the counts the normalisation removes are far from constant
 
 
 def test_05_the_distal_manifold_is_the_least_smooth(small_cache):

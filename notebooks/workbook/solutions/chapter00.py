@@ -14,6 +14,8 @@ from snakelab.estimation import ConfigurationEstimator
 from snakelab.metrics import error_summary, geodesic_errors
 from snakelab.pipeline import StereoPipeline
 
+from ..readouts import typical_frame
+
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 
 
@@ -84,6 +86,9 @@ def exercise_2(n_frames=None, cache_dir=None) -> dict:
 def exercise_3(segment: int = 2, n_frames=None, cache_dir=None) -> dict:
     """The chapter's frame with one segment painted over, through a ``StereoPipeline``.
 
+    The frame is the one the chapter shows (``readouts.typical_frame``: the test frame of
+    median mean geodesic error).
+
     The hidden segment's mask is (nearly) empty, so its descriptor is NaN and the pipeline
     returns NaN for it -- a missing segment is NaN, never a confident number; the others are
     still estimated (the estimator pools segments, each estimated on its own), a little
@@ -101,12 +106,14 @@ def exercise_3(segment: int = 2, n_frames=None, cache_dir=None) -> dict:
     Returns
     -------
     dict
-        As ``experiments.occlusion_study`` (without the images).
+        ``frame`` (the frame's index) and the entries of ``experiments.occlusion_study``
+        (without the images).
     """
     ds, H, E, train, test = _data(n_frames, cache_dir)
     est = ConfigurationEstimator.paper().fit(H[train], E[train])
     frames = list(ds.frames(train[:30]))
     pipe = StereoPipeline.from_fitted(features.fit_segmenter(ds), est, lefts=[f.left for f in frames],
                                       rights=[f.right for f in frames])
-    r = experiments.occlusion_study(pipe, ds.frame(int(test[0])), segment)
-    return {k: v for k, v in r.items() if k not in ("left", "right")}
+    i, _ = typical_frame(est, H, E, test)
+    r = experiments.occlusion_study(pipe, ds.frame(i), segment)
+    return {"frame": i, **{k: v for k, v in r.items() if k not in ("left", "right")}}

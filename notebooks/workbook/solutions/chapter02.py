@@ -10,6 +10,7 @@ True
 from __future__ import annotations
 
 import tempfile
+from types import MappingProxyType
 
 import numpy as np
 
@@ -18,7 +19,7 @@ from snakelab.dataset import make_dataset, sample_workspace
 from snakelab.render import Occluder, render_shape
 from snakelab.robot import Robot
 
-__all__ = ["exercise_1", "exercise_2", "exercise_3"]
+__all__ = ["RENDER", "exercise_1", "exercise_2", "exercise_3"]
 
 _CONFIG = np.array([[np.pi / 2 - 0.35, 0.4], [np.pi / 2 - 0.6, 2.2], [np.pi / 2 - 0.5, -1.2]])
 _CONFIG.setflags(write=False)
@@ -53,12 +54,19 @@ def exercise_1(offsets=(0.012, -0.012)) -> dict:
     return {"offsets_m": [float(o) for o in offsets], "visible_without": int(clear), "visible_with": seen}
 
 
-def exercise_2(n_frames: int = 300, seed: int = 0) -> dict:
-    """Which segment's visible pixel count varies most over a data set of the standard workspace.
+RENDER = MappingProxyType({"background": "bench", "noise_sigma": 2.0, "occluder": "random"})
+"""The render options of the chapter's small data set (a random instrument shaft in every frame)."""
 
-    Segment 1 barely moves (its base is fixed, its bend is at most the workspace limit), so
-    its pixel count varies least; the distal segment swings furthest and is the most often
-    foreshortened (seen end-on), so its count varies most.
+
+def exercise_2(n_frames: int = 300, seed: int = 0) -> dict:
+    """Which segment's visible pixel count varies most over the chapter's small data set.
+
+    The data set is the chapter's: the standard workspace on the bench with a random shaft
+    in every frame (``RENDER``). Segment 1 barely moves (its base is fixed, its bend is at
+    most the workspace limit), so its pixel count varies least; the distal segment swings
+    furthest and is the most often foreshortened (seen end-on), so its count varies most.
+    The shaft hides part of whichever segment it crosses; segments 1 and 2 vary by similar
+    amounts, so a data set much smaller than the chapter's can swap them.
 
     Parameters
     ----------
@@ -74,7 +82,8 @@ def exercise_2(n_frames: int = 300, seed: int = 0) -> dict:
         ``least_variable`` (1-based segment numbers).
     """
     with tempfile.TemporaryDirectory() as tmp:
-        ds = make_dataset(n_frames, seed=seed, cache_dir=tmp, n_jobs=1, progress=False)
+        ds = make_dataset(n_frames, seed=seed, workspace="standard", render_options=dict(RENDER), cache_dir=tmp,
+                          n_jobs=1, progress=False)
     vis = ds.visibility[:, 0].astype(float)
     std = vis.std(axis=0)
     return {"std_px": std.tolist(), "mean_px": vis.mean(axis=0).tolist(),

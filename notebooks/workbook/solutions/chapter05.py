@@ -68,9 +68,11 @@ def exercise_2(n_frames: int = 800, cache_dir=None, n_components: int = 12) -> d
 
     Normalising each half to sum one removes how many edge pixels a segment has -- its size
     in the image, which carries information about foreshortening (a segment seen end-on is
-    short). The neighbours then agree a little less on the angles, but only a little: in
-    this workspace the segments' pixel counts vary little (chapter 02), so the counts carry
-    little beyond the histogram's shape.
+    short). The counts are far from constant (returned: their 5th and 95th percentiles, well
+    apart; chapter 02 shows how widely the visible pixel counts spread), so normalising does
+    remove information; yet the neighbours agree on the angles about as well without it (on
+    a small data set even a little better): what the count says about a segment's pose, the
+    histogram's shape already says.
 
     Parameters
     ----------
@@ -84,13 +86,16 @@ def exercise_2(n_frames: int = 800, cache_dir=None, n_components: int = 12) -> d
     Returns
     -------
     dict
-        ``raw_deg`` and ``normalised_deg``: median angle difference to the nearest neighbour.
+        ``raw_deg`` and ``normalised_deg``: median angle difference to the nearest neighbour;
+        ``edge_pixels_p5_p95``: the 5th and 95th percentiles of the edge pixels of one
+        camera's half (its votes).
     """
     Hp, Ep, _, frames = _data(n_frames, cache_dir)
     half = Hp.shape[1] // 2
+    votes = np.concatenate([Hp[:, :half].sum(1), Hp[:, half:].sum(1)])
     norm = np.concatenate([Hp[:, :half] / Hp[:, :half].sum(1, keepdims=True),
                            Hp[:, half:] / Hp[:, half:].sum(1, keepdims=True)], axis=1)
-    out = {}
+    out = {"edge_pixels_p5_p95": [float(v) for v in np.percentile(votes, [5, 95])]}
     for name, X in (("raw_deg", Hp), ("normalised_deg", norm)):
         L = PCA(n_components=n_components, svd_solver="full").fit_transform(X)
         out[name] = neighbour_disagreement(L, Ep, frames)
