@@ -523,8 +523,8 @@ def numbering_problems(notebook: dict) -> list[str]:
 
 # ---------------------------------------------------------------- comparison sentences
 
-_LARGER = r"larger|greater|higher|bigger|longer|slower|more\s+than|above|exceeds|exceeding|beyond"
-_SMALLER = r"smaller|lower|less|fewer|shorter|faster|below|under|beneath"
+_LARGER = r"larger|greater|higher|bigger|longer|more\s+than|above|exceeds|exceeding|beyond"
+_SMALLER = r"smaller|lower|less|fewer|shorter|below|under|beneath"
 _SAME = r"the\s+same\s+as|same\s+as|equal\s+to|equals|identical\s+to|matches|matching"
 _BETWEEN = re.compile(rf"^[^.;]{{0,30}}?\b(?P<word>{_LARGER}|{_SMALLER}|{_SAME})\b[^.;]{{0,30}}$", re.IGNORECASE)
 _NEGATION = re.compile(r"\b(?:not|no|never|nor|hardly|barely)\b", re.IGNORECASE)
