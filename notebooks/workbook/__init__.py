@@ -7,7 +7,9 @@
 
 * ``chapters``: the notebook map (``notebook_map``, ``notebook_map_markdown``) and
   ``REPO_ROOT``, re-exported here;
-* ``prose_check``: every number a chapter's prose quotes is printed by the chapter;
+* ``prose_check``: every number a chapter's prose quotes is printed by the chapter, and a
+  sentence comparing two of them agrees with them;
+* ``readouts``: the small functions that print chapters 00-05's findings from their numbers;
 * ``notebook_hygiene``: committed notebooks keep no stale widget state and no long
   functions in cells (``python -m workbook.notebook_hygiene NOTEBOOK...``, run from
   ``notebooks/``, is the clean-up step of ``make notebooks``);
