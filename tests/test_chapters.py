@@ -37,6 +37,15 @@ GIVEN = {
 MAX_FUNCTION_LINES = 4
 """A chapter may define a helper of a few lines; experiment logic belongs in the package."""
 
+MAX_CODE_LINES = 150
+"""Code lines (neither blank nor a comment) a chapter may hold in all; the rest belongs in the package."""
+
+OVER_CODE_LINES: dict[str, str] = {
+    "06-rbf-estimation.ipynb": "its logic is being moved into the package",
+    "07-paper-experiments.ipynb": "its logic is being moved into the package",
+}
+"""Chapter file -> why it still holds more than ``MAX_CODE_LINES`` code lines."""
+
 
 def _nb(path):
     return json.loads(path.read_text(encoding="utf-8"))
@@ -112,6 +121,20 @@ def test_no_chapter_defines_a_long_function(path):
     for i, cell in enumerate(_nb(path)["cells"]):
         if cell["cell_type"] == "code":
             assert long_functions("".join(cell["source"]), MAX_FUNCTION_LINES) == [], f"cell {i}"
+
+
+def _code_lines(nb) -> int:
+    return sum(1 for c in nb["cells"] if c["cell_type"] == "code" for line in "".join(c["source"]).splitlines()
+               if line.strip() and not line.lstrip().startswith("#"))
+
+
+@pytest.mark.parametrize("path", _chapters())
+def test_chapters_are_thin(path):
+    n = _code_lines(_nb(path))
+    if path.name in OVER_CODE_LINES:
+        assert n > MAX_CODE_LINES, f"{path.name} is thin now ({n} code lines): take it out of OVER_CODE_LINES"
+    else:
+        assert n <= MAX_CODE_LINES, f"{n} code lines, at most {MAX_CODE_LINES}: move logic into the package"
 
 
 def _default_estimators(code: str) -> list[str]:
