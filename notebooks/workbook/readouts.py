@@ -8,9 +8,10 @@ can show how much the split alone moves its score.
 * ``verdict`` -- "met" / "not met" for a target check;
 * ``typical_frame`` -- the test frame of median mean geodesic error (chapter 00 and its
   exercise 3 use the same frame);
-* ``paper_rows``, ``training_size_lines``, ``split_spread`` -- chapter 00's headline table
-  restricted to the paper's studies and the figures that explain why the paper's estimator
-  scores differently in different chapters;
+* ``paper_rows``, ``training_size_lines``, ``split_spread``, ``headline_gap`` -- chapter 00's
+  headline table restricted to the paper's studies, the figures that explain why the paper's
+  estimator scores differently in different chapters, and why one frame's error is not the
+  headline's;
 * ``render_budget_lines`` -- chapter 02's rendering rate against its budget;
 * ``stability_table``, ``variants_table``, ``turn_sweep_lines``, ``comparison_table``,
   ``edge_pixel_lines``, ``tradeoff_table`` -- chapter 04's printouts.
@@ -29,7 +30,7 @@ from snakelab import experiments, studies
 from snakelab.estimation import ConfigurationEstimator
 from snakelab.metrics import error_summary, geodesic_errors
 
-__all__ = ["PAPER_STUDIES", "comparison_table", "edge_pixel_lines", "paper_rows", "render_budget_lines",
+__all__ = ["PAPER_STUDIES", "comparison_table", "edge_pixel_lines", "headline_gap", "paper_rows", "render_budget_lines",
            "split_spread", "stability_table", "tradeoff_table", "training_size_lines", "turn_sweep_lines",
            "typical_frame", "variants_table", "verdict"]
 
@@ -159,6 +160,48 @@ def split_spread(H, E, train_fraction: float = 0.5, seeds=(0, 1, 2)) -> list[flo
         est = ConfigurationEstimator.paper().fit(H[train], E[train])
         out.append(float(error_summary(est.predict(H[test]), E[test])["overall"]))
     return out
+
+
+def headline_gap(frame_error_deg: float, here, summary, results, n_frames: int, n_train: int) -> str:
+    """Why one frame's mean geodesic error is not the headline's median error: metric, level, training size.
+
+    Parameters
+    ----------
+    frame_error_deg : float
+        The frame's geodesic error averaged over its segments [deg].
+    here : dict
+        ``metrics.error_summary`` of the chapter's estimator on its test frames.
+    summary : dict
+        As returned by ``snakelab.reproduce.summarize`` (the headline's figures).
+    results : dict
+        As returned by ``snakelab.reproduce.run_studies`` or read from ``results/``.
+    n_frames : int
+        Frames of the chapter's own data.
+    n_train : int
+        Its training frames.
+
+    Returns
+    -------
+    str
+        A markdown paragraph; its sentence on the level says whether the headline comes
+        from the full benchmark in ``results/`` or from the quick level computed here.
+    """
+    meta, ts = results["_meta"], results["training_size"]
+    if meta["level"] == "full":
+        level = (f"this chapter runs the quick benchmark ({n_frames} frames), the headline the full one "
+                 f"({meta['n_frames']} frames, read from `results/`)")
+    else:
+        level = (f"without `results/` the headline is computed here at the {meta['level']} level, on the "
+                 f"{meta['n_frames']} frames of the quick benchmark like this chapter; `make reproduce` writes "
+                 f"the full one")
+    return (f"**Why the frame's {frame_error_deg:.1f}° is not the headline's {summary['best_median_error_deg']:.2f}°.** "
+            f"*The metric*: the frame's figure is a geodesic error (one angle per segment, the whole rotation error) "
+            f"averaged over its segments, the headline is the median of single Euler-angle errors pooled over axes "
+            f"and segments; most single-axis errors are small, so the pooled per-axis median is lower than the "
+            f"geodesic one on the same estimates (here {here['overall']:.2f}° against {here['geodesic']:.2f}°), and "
+            f"the mean over a frame's segments is pulled up by the distal segment. *The level*: {level}. "
+            f"*The training size*: {n_train} training frames here, {ts['n_train_frames'][-1]} for the headline's "
+            f"most-data figure, and the error falls with more data (chapter 07, section A).")
 
 
 # ---------------------------------------------------------------- chapter 02
