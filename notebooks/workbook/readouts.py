@@ -194,7 +194,8 @@ def headline_gap(frame_error_deg: float, here, summary, results, n_frames: int, 
         level = (f"without `results/` the headline is computed here at the {meta['level']} level, on the "
                  f"{meta['n_frames']} frames of the quick benchmark like this chapter; `make reproduce` writes "
                  f"the full one")
-    return (f"**Why the frame's {frame_error_deg:.1f}° is not the headline's {summary['best_median_error_deg']:.2f}°.** "
+    headline = summary["best_median_error_deg"]
+    return (f"**Why the frame's {frame_error_deg:.1f}° is not the headline's {headline:.2f}°.** "
             f"*The metric*: the frame's figure is a geodesic error (one angle per segment, the whole rotation error) "
             f"averaged over its segments, the headline is the median of single Euler-angle errors pooled over axes "
             f"and segments; most single-axis errors are small, so the pooled per-axis median is lower than the "
