@@ -1,7 +1,7 @@
-"""The chapters as teaching material: every number quoted in prose is printed by the chapter,
-one segment numbering, a first cell that says what the chapter needs, a printed summary, two or three
-exercises with tested solutions, thin code cells, explorers that show a figure in a static view and no
-stale widget state.
+"""The chapters as teaching material: every number quoted in prose is printed by the chapter and a
+sentence comparing two of them agrees with them, one segment numbering, a first cell that says what
+the chapter needs, a printed summary, two or three exercises with tested solutions, thin code cells,
+explorers that show a figure in a static view and no stale widget state.
 
 Every chapter ``NN-*.ipynb`` is checked, so chapters added later are held to the same rules; a chapter
 that cannot follow them yet is listed in ``PENDING`` with the reason.
@@ -22,7 +22,7 @@ from workbook.notebook_hygiene import (
     stale_widget_models,
     strip_stale_widgets,
 )
-from workbook.prose_check import numbering_problems, output_lines, unbacked
+from workbook.prose_check import contradictions, numbering_problems, output_lines, unbacked
 
 CHAPTERS = sorted(p for p in (REPO_ROOT / "notebooks").glob("*.ipynb") if NOTEBOOK_PATTERN.match(p.name))
 
@@ -36,6 +36,15 @@ GIVEN = {
 
 MAX_FUNCTION_LINES = 4
 """A chapter may define a helper of a few lines; experiment logic belongs in the package."""
+
+MAX_CODE_LINES = 150
+"""Code lines (neither blank nor a comment) a chapter may hold in all; the rest belongs in the package."""
+
+OVER_CODE_LINES: dict[str, str] = {
+    "06-rbf-estimation.ipynb": "its logic is being moved into the package",
+    "07-paper-experiments.ipynb": "its logic is being moved into the package",
+}
+"""Chapter file -> why it still holds more than ``MAX_CODE_LINES`` code lines."""
 
 
 def _nb(path):
@@ -56,6 +65,15 @@ def test_every_number_in_the_prose_is_printed_by_the_chapter(path):
     missing = unbacked(_nb(path), given=GIVEN.get(path.name, ()))
     assert not missing, "prose quotes numbers no output prints: " + "; ".join(
         f"{q.text!r} in {q.sentence[:80]!r}" for q in missing)
+
+
+@pytest.mark.parametrize("path", _chapters())
+def test_sentences_comparing_two_numbers_agree_with_them(path):
+    """"A is larger than B", "falls from A to B", "the budget is met": true of the numbers as quoted
+    (which the test above finds printed)."""
+    wrong = contradictions(_nb(path))
+    assert not wrong, "comparisons the numbers contradict: " + "; ".join(
+        f"{c.kind}: {c.first.text!r} vs {c.second.text!r} in {c.sentence[:80]!r}" for c in wrong)
 
 
 @pytest.mark.parametrize("path", _chapters())
@@ -103,6 +121,20 @@ def test_no_chapter_defines_a_long_function(path):
     for i, cell in enumerate(_nb(path)["cells"]):
         if cell["cell_type"] == "code":
             assert long_functions("".join(cell["source"]), MAX_FUNCTION_LINES) == [], f"cell {i}"
+
+
+def _code_lines(nb) -> int:
+    return sum(1 for c in nb["cells"] if c["cell_type"] == "code" for line in "".join(c["source"]).splitlines()
+               if line.strip() and not line.lstrip().startswith("#"))
+
+
+@pytest.mark.parametrize("path", _chapters())
+def test_chapters_are_thin(path):
+    n = _code_lines(_nb(path))
+    if path.name in OVER_CODE_LINES:
+        assert n > MAX_CODE_LINES, f"{path.name} is thin now ({n} code lines): take it out of OVER_CODE_LINES"
+    else:
+        assert n <= MAX_CODE_LINES, f"{n} code lines, at most {MAX_CODE_LINES}: move logic into the package"
 
 
 def _default_estimators(code: str) -> list[str]:
