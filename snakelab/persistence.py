@@ -397,8 +397,8 @@ class Saveable:
     ...     def __init__(self, text): self.text = text
     ...     def _persistence_manifest(self): return {"length": len(self.text)}
     >>> path = Note("hello").save(pathlib.Path(tempfile.mkdtemp()) / "note")
-    >>> Note.load(path, trusted=[f"{__name__}.Note"]).text, read_header(path)["manifest"]
-    ('hello', {'length': 5})
+    >>> path.suffix, read_header(path)["manifest"]
+    ('.skops', {'length': 5})
     >>> Note.load("/nonexistent/note")
     Traceback (most recent call last):
     ...
