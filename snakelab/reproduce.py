@@ -39,6 +39,7 @@ __all__ = [
     "SUMMARY_KEYS",
     "TIME_TABLE_HEAD",
     "format_table",
+    "load_full_results",
     "load_results",
     "paper_table",
     "reproduce",
@@ -288,6 +289,49 @@ def load_results(out_dir="results") -> dict | None:
     if not isinstance(stored, dict) or not isinstance(stored.get("studies"), dict) or "meta" not in stored:
         return None
     return {**stored["studies"], "_meta": stored["meta"]}
+
+
+def load_full_results(out_dir="results", committed=None) -> tuple[dict | None, str]:
+    """The full-scale results a chapter shows: a local ``make reproduce``'s, else a committed copy.
+
+    A clone has no ``results/`` (it is not committed), so a chapter that shows the paper-scale
+    studies reads ``<out_dir>/summary.json`` when a full run left it there and otherwise the
+    copy of such a file committed with the repository (``committed``: the same
+    ``summary.json`` as ``reproduce`` writes it); the returned sentence says which.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The results folder of ``reproduce``.
+    committed : str, os.PathLike or None
+        A committed ``summary.json`` of a full run (None: none).
+
+    Returns
+    -------
+    results : dict or None
+        As ``load_results`` returns them, of the level ``"full"``; None when neither file
+        holds full-level results.
+    source : str
+        Which file the results come from (or that there are none), for the chapter to print.
+
+    Examples
+    --------
+    >>> load_full_results("/nonexistent/folder")
+    (None, 'no full-scale results: run `make reproduce`')
+    """
+    local = load_results(out_dir)
+    if local is not None and local["_meta"].get("level") == "full":
+        return local, f"the full-scale results of `make reproduce` ({Path(out_dir).name}/summary.json, this machine)"
+    if committed is not None:
+        try:
+            data = json.loads(Path(committed).read_text())
+            stored = {**data["studies"], "_meta": dict(data["meta"])}
+        except (OSError, ValueError, KeyError, TypeError):
+            stored = None
+        if stored is not None and stored["_meta"].get("level") == "full":
+            return stored, (f"the full-scale results of `make reproduce` committed as {Path(committed).name} "
+                            "(no local results/; notebooks/data/README.md says how it was made)")
+    return None, "no full-scale results: run `make reproduce`"
 
 
 def reproduce(level: str = "full", seed: int = 0, out_dir="results", cache_dir=None,

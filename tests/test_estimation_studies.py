@@ -87,3 +87,74 @@ def test_occlusion_gives_nan_for_the_hidden_segment_and_estimates_the_others(fit
     assert np.isnan(r["hidden_deg"][1]).all()
     assert np.isfinite(np.array(r["hidden_deg"])[[0, 2]]).all()
     assert sorted(r["shift_deg"]) == [1, 3] and r["largest_shift_deg"] == max(r["shift_deg"].values())
+
+
+# --------------------------------------------------------------- eq. 13 as a block system
+@pytest.mark.parametrize("kernel", sorted(S.RBF_KERNELS))
+@pytest.mark.parametrize("degree", [0, 1])
+def test_the_block_system_solved_with_numpy_is_scipys_rbf_interpolator(kernel, degree):
+    from scipy.interpolate import RBFInterpolator
+
+    rng = np.random.default_rng(1)
+    X, y, X_new = rng.normal(size=(50, 4)), rng.normal(size=(50, 3)), rng.normal(size=(30, 4))
+    epsilon = 0.7
+    A, rhs = S.rbf_block_system(X, y, kernel=kernel, epsilon=epsilon, degree=degree)
+    q = 1 + 4 * degree
+    assert A.shape == (50 + q, 50 + q) and rhs.shape == (50 + q, 3)
+    np.testing.assert_allclose(A, A.T)
+    assert np.all(A[50:, 50:] == 0) and np.all(A[50, :50] == 1) and np.all(A[:50, 50] == 1) and np.all(rhs[50:] == 0)
+    coef = np.linalg.solve(A, rhs)
+    ours = S.rbf_block_predict(X, coef, X_new, kernel=kernel, epsilon=epsilon, degree=degree)
+    ref = RBFInterpolator(X, y, kernel=kernel, epsilon=epsilon, degree=degree)(X_new)
+    np.testing.assert_allclose(ours, ref, atol=1e-8)
+    np.testing.assert_allclose(S.rbf_block_predict(X, coef, X, kernel=kernel, epsilon=epsilon, degree=degree), y,
+                               atol=1e-8)                                   # passes through every node
+    np.testing.assert_allclose(_tail_of(X, degree).T @ coef[:50], 0.0, atol=1e-8)   # P^T lambda = 0
+
+
+def _tail_of(X, degree):
+    return np.hstack([np.ones((len(X), 1)), X]) if degree else np.ones((len(X), 1))
+
+
+def test_the_linear_tail_reproduces_a_linear_function_exactly():
+    rng = np.random.default_rng(2)
+    X = rng.normal(size=(30, 2))
+    y = 3.0 + X @ np.array([1.5, -2.0])
+    coef = np.linalg.solve(*S.rbf_block_system(X, y))
+    np.testing.assert_allclose(coef[:30], 0.0, atol=1e-8)                  # no kernel part needed
+    np.testing.assert_allclose(coef[30:, 0], [3.0, 1.5, -2.0], atol=1e-8)
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [({"kernel": "quintic"}, "kernel must be one of"),
+                                               ({"degree": 2}, "degree must be 0"),
+                                               ({"epsilon": 0.0}, "epsilon must be a positive")])
+def test_the_block_system_refuses_unknown_settings(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        S.rbf_block_system(np.zeros((3, 1)), np.zeros(3), **kwargs)
+
+
+def test_block_predict_refuses_coefficients_of_another_system():
+    X = np.arange(4.0)[:, None]
+    with pytest.raises(ValueError, match="coef must have 6 rows"):
+        S.rbf_block_predict(X, np.zeros((5, 1)), X)
+
+
+# --------------------------------------------------------------- tracker noise on the labels
+def test_label_noise_study_scores_an_exact_model_by_the_noise_it_was_given():
+    from sklearn.linear_model import LinearRegression
+
+    from snakelab.estimation import PooledRegressor
+    rng = np.random.default_rng(3)
+    E = rng.uniform(-0.6, 0.6, (80, 3, 3))
+    est = PooledRegressor(LinearRegression())            # the features are the angles: an exact model
+    train, test = np.arange(60), np.arange(60, 80)
+    zero = S.label_noise_study(est, E, E, train, test, noise_deg=0.0)
+    assert zero["label_noise_deg"] == 0.0 and zero["errors"]["exact"]["exact"] < 1e-9
+    noisy = S.label_noise_study(est, E, E, train, test, noise_deg=2.0, seed=0)
+    # per-axis differences of a rotation vector with N(0, 2 deg) components: median of |N(0, ~2 deg)| ~ 1.35 deg
+    assert 0.9 < noisy["label_noise_deg"] < 1.9
+    assert noisy["errors"]["exact"]["exact"] < 1e-9
+    assert noisy["errors"]["exact"]["noisy"] == pytest.approx(noisy["label_noise_deg"])
+    assert 0.0 < noisy["errors"]["noisy"]["exact"] < noisy["label_noise_deg"]   # the fit averages noise away
+    with pytest.raises(ValueError, match="noise_deg must be"):
+        S.label_noise_study(est, E, E, train, test, noise_deg=-1.0)

@@ -7,6 +7,8 @@
 
 * ``chapters``: the notebook map (``notebook_map``, ``notebook_map_markdown``) and
   ``REPO_ROOT``, re-exported here;
+* ``COMMITTED_SUMMARY``: the committed copy of a full ``make reproduce``'s ``summary.json``
+  that chapters show when ``results/`` is missing (``snakelab.reproduce.load_full_results``);
 * ``prose_check``: every number a chapter's prose quotes is printed by the chapter;
 * ``notebook_hygiene``: committed notebooks keep no stale widget state and no long
   functions in cells (``python -m workbook.notebook_hygiene NOTEBOOK...``, run from
@@ -25,4 +27,8 @@ from __future__ import annotations
 
 from .chapters import NOTEBOOK_PATTERN, REPO_ROOT, NotebookEntry, notebook_map, notebook_map_markdown
 
-__all__ = ["NOTEBOOK_PATTERN", "REPO_ROOT", "NotebookEntry", "notebook_map", "notebook_map_markdown"]
+__all__ = ["COMMITTED_SUMMARY", "NOTEBOOK_PATTERN", "REPO_ROOT", "NotebookEntry", "notebook_map",
+           "notebook_map_markdown"]
+
+COMMITTED_SUMMARY = REPO_ROOT / "notebooks" / "data" / "reproduce-summary.json"
+"""The ``summary.json`` of a full ``make reproduce``, committed (``notebooks/data/README.md``)."""

@@ -63,7 +63,7 @@ __all__ = ["FIXED_CASCADE", "HELDOUT_SCENE", "LEVELS", "STANDARD_DATA", "STUDIES
            "learning_curve_study",
            "oracle_parent_predict", "reproduce_summary", "reproduce_table_rows", "running_under_test",
            "score_estimates", "section_results", "standard_split",
-           "twist_floor", "variant_unit", "variants_study"]
+           "twist_floor", "two_segment_example", "variant_unit", "variants_study"]
 
 FIXED_CASCADE = MappingProxyType({"n_components": 0.95, "parent_weight": 0.3, "junction_weight": 0.3})
 """The cascade's hyperparameters at the middle of their grids: the variants' common ground."""
@@ -440,6 +440,68 @@ def _twist(R: np.ndarray) -> np.ndarray:
     """Angle [rad] of ``R`` about its own third axis, relative to the minimal frame of that axis."""
     D = np.swapaxes(_minimal_frame(R[:, :, 2]), 1, 2) @ R   # a rotation about z
     return np.arctan2(D[:, 1, 0], D[:, 0, 0])
+
+
+def two_segment_example(configs=((1.2, 0.4), (1.0, -1.1)), parent_error_deg: float = 2.0, seed=0) -> dict:
+    """The chain of two segments worked through: what the paper regresses and what the cascade does.
+
+    Segment k's relative rotation is eq. (2), ``R^{k-1}_k = segment_rotation(theta_L, delta)``
+    (two degrees of freedom); segment 2's absolute rotation composes both (eq. 5),
+    ``R^0_2 = R^0_1 R^1_2``, and its three ZYX angles are the paper's target. The cascade's
+    target for segment 2 is ``S_2 = R^0_1^T R^0_2`` (``= R^1_2``: eqs. 3-4 give back its
+    configuration) and its estimate is composed, ``R^0_2 = R^0_1 S_2``: an error in the
+    parent passes on. Here the parent is off by ``parent_error_deg`` about a random axis and
+    ``S_2`` is exact, so the composed segment 2 is off by the same angle.
+
+    Parameters
+    ----------
+    configs : sequence of two (theta_L, delta)
+        The two segments' configurations [rad].
+    parent_error_deg : float >= 0
+        The parent's error [deg].
+    seed : int or numpy.random.Generator
+        Seed of the error's axis.
+
+    Returns
+    -------
+    dict
+        ``euler_deg``: ZYX angles [deg] of ``R01``, ``R12`` and ``R02`` (the paper's
+        targets for segments 1 and 2 are ``R01`` and ``R02``); ``relative_config_deg``:
+        ``(theta_L, delta)`` of segment 2 read back from ``R^0_1^T R^0_2``;
+        ``parent_error_deg`` and ``composed_error_deg`` (geodesic error of the composed
+        segment 2).
+
+    Raises
+    ------
+    ValueError
+        A negative ``parent_error_deg`` or configurations of another shape.
+
+    Examples
+    --------
+    >>> ex = two_segment_example()
+    >>> [round(v, 6) for v in ex["relative_config_deg"]]   # segment 2's (theta_L, delta) read back
+    [57.29578, -63.025357]
+    >>> round(ex["composed_error_deg"], 6)
+    2.0
+    """
+    from scipy.spatial.transform import Rotation
+
+    c = np.asarray(configs, dtype=float)
+    if c.shape != (2, 2):
+        raise ValueError(f"configs must be two (theta_L, delta) pairs, got shape {c.shape}")
+    if not np.isfinite(parent_error_deg) or parent_error_deg < 0:
+        raise ValueError(f"parent_error_deg must be a non-negative angle in degrees, got {parent_error_deg!r}")
+    R01, R12 = kinematics.segment_rotation(*c[0]), kinematics.segment_rotation(*c[1])
+    R02 = R01 @ R12
+    theta, delta = kinematics.segment_configuration(R01.T @ R02)
+    axis = as_generator(seed).normal(size=3)
+    R01_hat = R01 @ Rotation.from_rotvec(np.radians(parent_error_deg) * axis / np.linalg.norm(axis)).as_matrix()
+    R02_hat = R01_hat @ (R01.T @ R02)
+    euler = {name: np.degrees(kinematics.euler_zyx(R)).tolist() for name, R in (("R01", R01), ("R12", R12),
+                                                                                ("R02", R02))}
+    return {"euler_deg": euler, "relative_config_deg": [float(np.degrees(theta)), float(np.degrees(delta))],
+            "parent_error_deg": float(parent_error_deg),
+            "composed_error_deg": float(np.degrees(kinematics.rotation_angle(R02_hat, R02)))}
 
 
 def twist_floor(n_samples: int = 100_000, seed: int = 0, workspace: str = "standard",
@@ -829,8 +891,7 @@ def _variants_rows(s: dict) -> list:
          f"{s['beyond_median_error_deg_at_50pct']:.2f}"),
         ("beyond: cascade, per segment 1, 2, 3, 50 % [deg]", "- (pooled only)", seg),
         ("beyond: cascade, geodesic per segment, 50 % [deg]", "-", geo),
-        ("beyond: tip position error, 50 %, cascade (paper's method) [% of length]",
-         "- (0.3-0.6 in CNN shape sensing)",
+        ("beyond: tip position error, 50 %, cascade (paper's method) [% of length]", "-",
          f"{s['tip_error_pct_of_length_at_50pct']:.2f} ({s['paper_tip_error_pct_of_length_at_50pct']:.2f})"),
     ]
 

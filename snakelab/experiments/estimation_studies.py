@@ -9,7 +9,12 @@ inverse map, as functions returning plain numbers and dicts (angles in degrees):
 * ``errors_by_abs_beta`` -- the median error of each Euler angle in bins of ``|beta|``
   (alpha and gamma become ill-conditioned towards gimbal lock);
 * ``hide_segment`` and ``occlusion_study`` -- a segment painted over in both images
-  (``cv2.inpaint``), and what the pipeline then estimates for every segment.
+  (``cv2.inpaint``), and what the pipeline then estimates for every segment;
+* ``rbf_block_system`` and ``rbf_block_predict`` -- eq. 13's interpolation conditions
+  written out as one dense block system, to be solved with ``numpy.linalg.solve`` (what
+  ``scipy.interpolate.RBFInterpolator`` solves inside);
+* ``label_noise_study`` -- the estimator trained on labels with a tracker's noise, scored
+  against the exact and against the noisy labels.
 
 Examples
 --------
@@ -24,13 +29,25 @@ True
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import numpy as np
 
-from .. import metrics
+from .. import kinematics, metrics
 from .._checks import as_generator, check_positive_int
 
-__all__ = ["BETA_BINS_DEG", "errors_by_abs_beta", "hide_segment", "neighbour_disagreement",
-           "occlusion_study", "random_pair_disagreement"]
+__all__ = ["BETA_BINS_DEG", "RBF_KERNELS", "errors_by_abs_beta", "hide_segment", "label_noise_study",
+           "neighbour_disagreement", "occlusion_study", "random_pair_disagreement", "rbf_block_predict",
+           "rbf_block_system"]
+
+RBF_KERNELS = MappingProxyType({
+    "thin_plate_spline": lambda r: np.where(r > 0, r**2 * np.log(np.where(r > 0, r, 1.0)), 0.0),
+    "cubic": lambda r: r**3,
+    "linear": lambda r: -r,
+    "multiquadric": lambda r: -np.sqrt(1.0 + r**2),
+    "gaussian": lambda r: np.exp(-(r**2)),
+})
+"""The kernels of eq. 12 as ``phi(epsilon * r)``, with SciPy's signs (``RBFInterpolator``)."""
 
 BETA_BINS_DEG = (0.0, 30.0, 50.0, 70.0, 90.0)
 """Edges of the ``|beta|`` bins [deg] of ``errors_by_abs_beta``."""
@@ -223,3 +240,180 @@ def occlusion_study(pipeline, frame, segment: int, **hide_options) -> dict:
     return {"hidden_segment": int(segment) + 1, "estimated_deg": est.tolist(), "hidden_deg": hid.tolist(),
             "shift_deg": {k + 1: float(s) for k, s in zip(visible, shift, strict=True)},
             "largest_shift_deg": float(np.nanmax(shift)), "left": left, "right": right}
+
+
+def _check_kernel_degree(kernel, degree):
+    if kernel not in RBF_KERNELS:
+        raise ValueError(f"kernel must be one of {sorted(RBF_KERNELS)}, got {kernel!r}")
+    if degree not in (0, 1):
+        raise ValueError(f"degree must be 0 (a constant tail) or 1 (C_0 + C_1 x, eq. 13), got {degree!r}")
+
+
+def _tail(X, degree):
+    """The polynomial tail's columns: 1, then (degree 1) every coordinate."""
+    return np.hstack([np.ones((len(X), 1)), X]) if degree == 1 else np.ones((len(X), 1))
+
+
+def rbf_block_system(X, y, kernel: str = "thin_plate_spline", epsilon: float = 1.0, degree: int = 1):
+    """Eq. 13's interpolation conditions as one block system ``A @ [lambda; c] = [y; 0]``.
+
+    With ``Phi[i, j] = phi(epsilon * ||x_i - x_j||)`` (n x n) and the tail ``P`` (row i:
+    ``1, x_i``, so ``P @ c`` is ``C_0 + C_1 x``; n x (b + 1) for degree 1)::
+
+        [ Phi   P ] [lambda]   [y]
+        [ P^T   0 ] [  c   ] = [0]
+
+    The first block row makes ``f`` pass through every node; the second keeps the kernel
+    part orthogonal to the polynomials, which fixes the ``b + 1`` extra unknowns and
+    makes the system solvable for the conditionally positive definite kernels (thin-plate
+    spline, cubic, linear, multiquadric). No smoothing.
+
+    Parameters
+    ----------
+    X : array_like, shape (n, b)
+        The nodes (e.g. eigen-features).
+    y : array_like, shape (n,) or (n, m)
+        The values at the nodes (one column per output).
+    kernel : str
+        A key of ``RBF_KERNELS``.
+    epsilon : float > 0
+        The shape parameter (scales ``r``).
+    degree : {0, 1}
+        The polynomial tail: a constant, or constant plus linear (eq. 13).
+
+    Returns
+    -------
+    A : numpy.ndarray, shape (n + q, n + q)
+        The block matrix (``q`` tail columns).
+    rhs : numpy.ndarray, shape (n + q, m)
+        ``[y; 0]``.
+
+    Raises
+    ------
+    ValueError
+        An unknown kernel or degree, a non-positive ``epsilon``, or ``y`` with another
+        number of rows than ``X``.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> X, y = rng.normal(size=(20, 2)), rng.normal(size=20)
+    >>> A, rhs = rbf_block_system(X, y)
+    >>> A.shape, bool(np.allclose(A, A.T))
+    ((23, 23), True)
+    >>> coef = np.linalg.solve(A, rhs)
+    >>> bool(np.allclose(rbf_block_predict(X, coef, X), y[:, None]))
+    True
+    """
+    _check_kernel_degree(kernel, degree)
+    if not np.isfinite(epsilon) or epsilon <= 0:
+        raise ValueError(f"epsilon must be a positive number, got {epsilon!r}")
+    X = np.asarray(X, dtype=float)
+    y = np.asarray(y, dtype=float)
+    y = y[:, None] if y.ndim == 1 else y
+    if X.ndim != 2 or len(y) != len(X):
+        raise ValueError(f"X must be (n, b) and y (n,) or (n, m) with the same n, got {X.shape} and {y.shape}")
+    r = np.linalg.norm(X[:, None, :] - X[None, :, :], axis=-1)
+    P = _tail(X, degree)
+    q = P.shape[1]
+    A = np.block([[RBF_KERNELS[kernel](epsilon * r), P], [P.T, np.zeros((q, q))]])
+    return A, np.vstack([y, np.zeros((q, y.shape[1]))])
+
+
+def rbf_block_predict(X, coef, X_new, kernel: str = "thin_plate_spline", epsilon: float = 1.0,
+                      degree: int = 1) -> np.ndarray:
+    """Evaluate eq. 13, ``f(x) = P(x) c + sum_i lambda_i phi(epsilon ||x - x_i||)``, from solved coefficients.
+
+    Parameters
+    ----------
+    X : array_like, shape (n, b)
+        The nodes the system was built on.
+    coef : array_like, shape (n + q, m)
+        ``numpy.linalg.solve(*rbf_block_system(X, y, ...))``: the ``lambda`` first, then ``c``.
+    X_new : array_like, shape (k, b)
+        Where to evaluate.
+    kernel, epsilon, degree
+        As for ``rbf_block_system``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (k, m)
+        ``f`` at every row of ``X_new``, one column per output.
+
+    Raises
+    ------
+    ValueError
+        An unknown kernel or degree, or ``coef`` of another length than ``n + q``.
+
+    Examples
+    --------
+    >>> X = np.array([[0.0], [1.0], [2.0]])
+    >>> coef = np.linalg.solve(*rbf_block_system(X, [1.0, 3.0, 5.0], kernel="cubic"))
+    >>> rbf_block_predict(X, coef, [[0.5]], kernel="cubic").round(6).tolist()   # a line stays a line
+    [[2.0]]
+    """
+    _check_kernel_degree(kernel, degree)
+    X, X_new, coef = (np.asarray(a, dtype=float) for a in (X, X_new, coef))
+    P_new = _tail(X_new, degree)
+    if len(coef) != len(X) + P_new.shape[1]:
+        raise ValueError(f"coef must have {len(X) + P_new.shape[1]} rows (the nodes, then the tail), got {len(coef)}")
+    r = np.linalg.norm(X_new[:, None, :] - X[None, :, :], axis=-1)
+    return RBF_KERNELS[kernel](epsilon * r) @ coef[:len(X)] + P_new @ coef[len(X):]
+
+
+def label_noise_study(estimator, H, E, train, test, noise_deg: float = 0.5, seed=0) -> dict:
+    """The estimator trained on labels with a tracker's noise, scored against exact and noisy labels.
+
+    The paper's ground truth comes from magnetic trackers (about ``noise_deg`` of error);
+    ours is exact. Every label ``R`` becomes ``R @ Rotation.from_rotvec(w)`` with each
+    component of ``w`` drawn from ``N(0, noise_deg)`` (a random small rotation), converted
+    back to ZYX angles; the estimator is fitted on the exact and on the noisy training
+    labels and each is scored on the test frames against both the exact and the noisy
+    test labels (the paper can only do the latter).
+
+    Parameters
+    ----------
+    estimator : estimator
+        An unfitted scikit-learn style estimator on ``(frames, segments, d)`` descriptors
+        (cloned for each fit).
+    H : numpy.ndarray, shape (n_frames, n_seg, d)
+        Descriptors.
+    E : numpy.ndarray, shape (n_frames, n_seg, 3)
+        Exact ZYX Euler angles [rad].
+    train, test : array_like of int
+        Frame indices.
+    noise_deg : float >= 0
+        Standard deviation of each rotation-vector component [deg].
+    seed : int or numpy.random.Generator
+        Seed of the noise.
+
+    Returns
+    -------
+    dict
+        ``noise_deg``, ``label_noise_deg`` (the median pooled per-axis difference between
+        noisy and exact test labels), and the overall median error [deg] for every
+        combination: ``{"exact", "noisy"}`` training labels x ``{"exact", "noisy"}`` test
+        labels, as ``errors[train_labels][test_labels]``.
+
+    Raises
+    ------
+    ValueError
+        A negative or non-finite ``noise_deg``.
+    """
+    from scipy.spatial.transform import Rotation
+    from sklearn.base import clone
+
+    if not np.isfinite(noise_deg) or noise_deg < 0:
+        raise ValueError(f"noise_deg must be a non-negative number of degrees, got {noise_deg!r}")
+    rng = as_generator(seed)
+    E = np.asarray(E, dtype=float)
+    R = kinematics.rotation_from_euler_zyx(E.reshape(-1, 3))
+    w = rng.normal(0.0, np.radians(noise_deg), size=(len(R), 3))
+    noisy = kinematics.euler_zyx(R @ Rotation.from_rotvec(w).as_matrix()).reshape(E.shape)
+    labels = {"exact": E, "noisy": noisy}
+    errors = {}
+    for name, target in labels.items():
+        P = clone(estimator).fit(H[train], target[train]).predict(H[test])
+        errors[name] = {t: metrics.median_rotational_error_deg(P, truth[test]) for t, truth in labels.items()}
+    return {"noise_deg": float(noise_deg), "label_noise_deg": metrics.median_rotational_error_deg(noisy[test], E[test]),
+            "errors": errors}

@@ -1,8 +1,11 @@
 """Figures of chapter 08 (beyond the paper): variants, the distal evidence, the learning curve, a new scene.
 
-Each function takes the tidy dict of the matching ``snakelab.experiments.beyond`` study,
-draws it with labelled axes (degrees, % of length, seconds, MiB) and returns the
-``matplotlib.figure.Figure``.
+Each ``plot_*`` function of a study takes the tidy dict of the matching
+``snakelab.experiments.beyond`` study, draws it with labelled axes (degrees, % of length,
+seconds, MiB) and returns the ``matplotlib.figure.Figure``. For the theory:
+``plot_cascade_flow`` (the cascade's data flow, boxes and arrows) and
+``plot_junction_vectors`` (one image with every segment's junction and skew vectors);
+``choice_differences`` says in words how two cross-validated choices differ.
 """
 
 from __future__ import annotations
@@ -11,9 +14,152 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import ScalarFormatter
 
+from ..geometry import edge_geometry
 from ..style import segment_color
+from .images import show_image
 
-__all__ = ["plot_distal", "plot_heldout", "plot_learning_curve", "plot_variants"]
+__all__ = ["choice_differences", "plot_cascade_flow", "plot_distal", "plot_heldout", "plot_junction_vectors",
+           "plot_learning_curve", "plot_variants"]
+
+_FLOW_BOXES = (  # (x, y, text, colour): where each stage of the cascade sits in plot_cascade_flow
+    (0.07, 0.80, "stereo images\n(left, right)", "0.85"),
+    (0.07, 0.50, "K-means\nsegmentation", "0.85"),
+    (0.25, 0.80, "radial descriptor\nof segment k (240-D)", "#cfe0f3"),
+    (0.25, 0.50, "junction features\n(median - parent's median,\nmedian - mean) / extent", "#cfe0f3"),
+    (0.45, 0.80, "PCA eigen-features\n(level by CV)", "#cfe0f3"),
+    (0.45, 0.50, "z-score,\nx junction weight", "#cfe0f3"),
+    (0.45, 0.16, "parent rotation $\\hat R^0_{k-1}$\nz-score, x parent weight", "#f6dcc4"),
+    (0.66, 0.50, "partitioned cubic RBF\n(segment 1: own model;\n2..n: one shared)", "#d5ecd2"),
+    (0.85, 0.50, "relative rotation\n$\\hat S_k$", "#d5ecd2"),
+    (0.85, 0.16, "compose\n$\\hat R^0_k = \\hat R^0_{k-1} \\hat S_k$", "#f6dcc4"),
+)
+_FLOW_ARROWS = ((0, 1), (1, 2), (1, 3), (2, 4), (3, 5), (4, 7), (5, 7), (6, 7), (7, 8), (8, 9), (6, 9))
+
+
+def plot_cascade_flow(figsize=(12.0, 4.6)):
+    """The cascade's data flow for segment ``k``: images to features to the RBF to the composed rotation.
+
+    Boxes for every stage (``_FLOW_BOXES``: the images and their segmentation in grey, the
+    segment's own features in blue, the context from the parent in orange, the learned map
+    in green) and arrows along the data (``_FLOW_ARROWS``); the composed rotation goes on,
+    as the parent of segment ``k + 1`` (dashed arrow). Segment 1's parent is the fixed base
+    (identity rotation).
+
+    Parameters
+    ----------
+    figsize : tuple of float
+        Figure size [in].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes without ticks: the boxes and arrows.
+
+    Examples
+    --------
+    >>> fig = plot_cascade_flow()
+    >>> sum(t.get_text() != "" for t in fig.axes[0].texts) == len(_FLOW_BOXES) + 1   # the boxes and one caption
+    True
+    >>> plt.close(fig)
+    """
+    fig, ax = plt.subplots(figsize=figsize)
+    ax.set(xlim=(0, 1), ylim=(0, 1))
+    ax.axis("off")
+    style = {"ha": "center", "va": "center", "fontsize": 8.5}
+    boxes = [ax.text(x, y, text, bbox={"boxstyle": "round,pad=0.5", "fc": colour, "ec": "0.3"}, **style)
+             for x, y, text, colour in _FLOW_BOXES]
+    fig.canvas.draw()   # the boxes' outlines exist once drawn; the arrows end at them
+    for a, b in _FLOW_ARROWS:
+        ax.annotate("", xy=(0.5, 0.5), xycoords=boxes[b], xytext=(0.5, 0.5), textcoords=boxes[a],
+                    arrowprops={"arrowstyle": "-|>", "color": "0.25", "lw": 1.2, "shrinkA": 2, "shrinkB": 2,
+                                "patchA": boxes[a].get_bbox_patch(), "patchB": boxes[b].get_bbox_patch()})
+    ax.annotate("", xy=(0.45, 0.03), xytext=(0.85, 0.03),
+                arrowprops={"arrowstyle": "-|>", "color": "tab:orange", "ls": "--", "lw": 1.4})
+    ax.text(0.65, 0.065, "becomes the parent of segment k + 1", color="tab:orange", **style)
+    ax.set_title("the cascade, segment k (k = 1: the parent is the fixed base)")
+    return fig
+
+
+def plot_junction_vectors(ax, image, edges, base, crop=None, skew_scale: float = 5.0):
+    """One camera's image with every segment's junction vector and skew vector drawn on it.
+
+    Per segment ``k``, from its edge pixels (``geometry.edge_geometry``: median, mean,
+    extent): an arrow from the parent's edge-pixel median (segment 1: ``base``) to the
+    segment's (the junction vector), an arrow from the segment's edge-pixel mean to its
+    median (the skew), and a dashed circle of radius ``extent`` about the mean (the unit
+    both are divided by in ``geometry.junction_features``).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    image : numpy.ndarray, shape (H, W, 3)
+        The BGR image.
+    edges : snakelab.segmentation.SegmentEdges
+        Its edge pixels per segment (``ColorSegmenter.segment_edges``).
+    base : array_like, shape (2,)
+        The base's image position ``(x, y)`` [px] in this camera (the cascade's ``base_``
+        row, or the mean of segment 1's medians over training frames).
+    crop : sequence of 4 int or None
+        ``(x0, y0, x1, y1)`` window of the image.
+    skew_scale : float
+        The skew arrows are drawn this many times their length (they are a few pixels).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_seg, 5)
+        The geometry drawn (``edge_geometry``): median x, y, mean x, y, extent [px].
+    """
+    from matplotlib.patches import Circle
+
+    show_image(ax, image, crop=crop)
+    g = edge_geometry(edges)
+    parent = np.asarray(base, dtype=float)
+    ax.plot(*parent, "*", ms=13, mfc="yellow", mec="k", zorder=5, label="base (learned)")
+    for k, row in enumerate(g):
+        if not np.isfinite(row).all():
+            continue
+        c = segment_color(k)
+        ax.plot(*edges.points[k].T, ",", color=c, alpha=0.6)
+        ax.annotate("", xy=row[:2], xytext=parent, arrowprops={"arrowstyle": "-|>", "color": "k", "lw": 2.2})
+        tip = row[2:4] + skew_scale * (row[:2] - row[2:4])
+        ax.annotate("", xy=tip, xytext=row[2:4], arrowprops={"arrowstyle": "-|>", "color": "w", "lw": 1.8})
+        ax.add_patch(Circle(row[2:4], row[4], fill=False, ls="--", ec=c, lw=1.2))
+        ax.plot(*row[:2], "o", ms=5, mfc=c, mec="k", label=f"segment {k + 1}: median, extent circle")
+        parent = row[:2]
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    return g
+
+
+def choice_differences(reference, other, names=("segment 1's model", "the distal model")) -> str:
+    """How two cross-validated choices of the cascade differ, model by model, in words.
+
+    Parameters
+    ----------
+    reference, other : sequence of dict
+        ``best_params`` of two fits: one ``{parameter: value}`` per model.
+    names : sequence of str
+        What each model is called.
+
+    Returns
+    -------
+    str
+        For each model, the parameters that differ (``name reference -> other``) or "the
+        same", and then which parameters are the same for every model.
+
+    Examples
+    --------
+    >>> choice_differences([{"n_components": 0.98, "parent_weight": 0.3}],
+    ...                    [{"n_components": 0.95, "parent_weight": 0.3}], names=("one model",))
+    'one model: n_components 0.98 -> 0.95; the same for every model: parent_weight'
+    """
+    parts, same = [], None
+    for name, a, b in zip(names, reference, other, strict=False):
+        diff = [f"{key} {a[key]:g} -> {b.get(key, float('nan')):g}" for key in a if a[key] != b.get(key)]
+        parts.append(f"{name}: " + (", ".join(diff) if diff else "the same"))
+        equal = {key for key in a if a[key] == b.get(key)}
+        same = equal if same is None else same & equal
+    return "; ".join(parts) + "; the same for every model: " + (", ".join(sorted(same or ())) or "nothing")
 
 
 def _segment_bars(ax, values_by_name: dict, n_seg: int, ylabel: str):
@@ -130,7 +276,8 @@ def plot_learning_curve(result: dict, figsize=(12.0, 4.2)):
     Returns
     -------
     matplotlib.figure.Figure
-        Three log-log panels.
+        Error and fit time on log-log axes; the peak memory on a linear axis over a log
+        axis of frames (a zero peak, below the measurement's resolution, stays visible).
     """
     pts = result["points"]
     n = np.array([p["n_train"] for p in pts])
@@ -146,8 +293,12 @@ def plot_learning_curve(result: dict, figsize=(12.0, 4.2)):
         b.plot(n, [p["fit_cpu_s"] for p in pts], "s--", label="CPU")
     b.set(xscale="log", yscale="log", xlabel="training frames", ylabel="fit time [s]")
     b.legend(fontsize=8, title="shared machine", title_fontsize=8)
-    c.plot(n, [p["peak_mib"] for p in pts], "o-")
-    c.set(xscale="log", yscale="log", xlabel="training frames", ylabel="peak memory of the fit [MiB]")
+    peak = np.array([p["peak_mib"] for p in pts], dtype=float)
+    c.plot(n, peak, "o-")   # a linear axis: a peak below the measurement's resolution is 0 and stays visible
+    c.set(xscale="log", xlabel="training frames", ylabel="peak memory of the fit [MiB]", ylim=(0, None))
+    if np.any(peak == 0):
+        c.annotate("0: below what the measurement resolves", xy=(n[int(np.argmax(peak == 0))], 0), xytext=(0.05, 0.55),
+                   textcoords="axes fraction", fontsize=8, arrowprops={"arrowstyle": "->", "color": "0.4"})
     fig.tight_layout()
     return fig
 

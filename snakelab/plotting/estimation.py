@@ -4,8 +4,12 @@
 ``plot_eigen_features`` (the leading principal directions over the 2 x 120 bins),
 ``plot_feature_manifold`` (eigen-features coloured by an angle, 2D or 3D),
 ``plot_error_histograms`` (wrapped errors per segment or per axis), ``plot_estimated_vs_true``
-(one panel per axis), ``plot_lookup_memory`` (table bytes against degrees of freedom) and
-``error_table`` (a small text table of median errors). Angles are shown in degrees.
+(one panel per axis), ``plot_lookup_memory`` (table bytes against degrees of freedom, the
+(theta_L, delta) grids of the robot and the fitted (alpha, beta, gamma) table in panels of
+their own), ``estimate_crop`` (an image window that holds a true and an estimated backbone)
+and the text the chapters print: ``error_table`` (a small table of median errors),
+``error_summary_text``, ``lookup_memory_text``, ``occlusion_text`` and ``worst_segment_cause``.
+Angles are shown in degrees.
 """
 
 from __future__ import annotations
@@ -13,12 +17,13 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .. import kinematics
 from ..metrics import angle_errors, geodesic_errors, median_rotational_error_deg
 from ..style import segment_color
 
-__all__ = ["AXIS_LABELS", "AXIS_NAMES", "error_table", "plot_eigen_features",
-           "plot_error_histograms", "plot_estimated_vs_true", "plot_explained_variance",
-           "plot_feature_manifold", "plot_lookup_memory"]
+__all__ = ["AXIS_LABELS", "AXIS_NAMES", "error_summary_text", "error_table", "estimate_crop", "fitted_table_sizes", "lookup_memory_text",
+           "occlusion_text", "plot_eigen_features", "plot_error_histograms", "plot_estimated_vs_true",
+           "plot_explained_variance", "plot_feature_manifold", "plot_lookup_memory", "worst_segment_cause"]
 
 AXIS_NAMES = ("alpha", "beta", "gamma")
 AXIS_LABELS = (r"$\alpha$", r"$\beta$", r"$\gamma$")
@@ -259,39 +264,276 @@ def plot_estimated_vs_true(axes, E_est, E_true, max_points=3000, rng=0):
     return axes
 
 
-def plot_lookup_memory(ax, n_dof, table_bytes, measured=None, budget_bytes=None):
-    """Look-up-table memory [bytes, log scale] against degrees of freedom.
+def plot_lookup_memory(axes, n_dof, table_bytes, fitted=None, budget_bytes=None):
+    """Look-up-table memory [bytes, log scale]: the robot's full grids, and the fitted table.
+
+    Two different grids, so two panels: on the left the full grid over the robot's own
+    coordinates (each segment's bend angle ``theta_L`` and bending plane ``delta``)
+    against the degrees of freedom tabulated; on the right the table actually fitted,
+    over the three pooled end-disk angles ``(alpha, beta, gamma)``: its full grid and the
+    grid pruned to the training data.
 
     Parameters
     ----------
-    ax : matplotlib.axes.Axes
+    axes : sequence of 2 matplotlib.axes.Axes
         Where to draw.
     n_dof : sequence of int
         Degrees of freedom.
     table_bytes : sequence of float
         Full-grid sizes for ``n_dof``.
-    measured : dict or None
-        ``{n_dof: bytes}`` of fitted (pruned) tables.
+    fitted : dict or None
+        ``{"full": bytes, "pruned": bytes}`` of the fitted (alpha, beta, gamma) table
+        (``LookupTableEstimator``: entries times the bytes per entry); None: the right
+        panel stays empty.
     budget_bytes : float or None
-        A horizontal line (e.g. a machine's memory).
+        A horizontal line on both panels (e.g. a machine's memory), in decimal GB.
 
     Returns
     -------
-    matplotlib.axes.Axes
-        ``ax``.
+    sequence of matplotlib.axes.Axes
+        ``axes``.
+
+    Examples
+    --------
+    >>> fig, axes = plt.subplots(1, 2)
+    >>> _ = plot_lookup_memory(axes, [1, 2], [1e3, 1e5], fitted={"full": 4e6, "pruned": 8e5})
+    >>> [t.get_text() for t in axes[1].get_xticklabels()]
+    ['full grid', 'pruned to the data']
+    >>> plt.close(fig)
     """
-    ax.semilogy(n_dof, table_bytes, "o-", color="C0", label="full grid")
-    if measured:
-        k = sorted(measured)
-        ax.semilogy(k, [measured[j] for j in k], "s", color="C1", ms=7,
-                    label="fitted table (grid pruned to the data)")
-    if budget_bytes:
-        ax.axhline(budget_bytes, color="C3", ls="--", lw=1.0,
-                   label=f"{budget_bytes / 2**30:.0f} GiB")
-    ax.set(xlabel="degrees of freedom in the table", ylabel="table memory [bytes]",
-           xticks=list(n_dof))
-    ax.legend(loc="upper left")
-    return ax
+    left, right = axes
+    left.semilogy(n_dof, table_bytes, "o-", color="C0", label=r"full grid over ($\theta_L$, $\delta$) per segment")
+    left.set(xlabel="degrees of freedom in the table", ylabel="table memory [bytes]", xticks=list(n_dof),
+             title=r"the robot's coordinates ($\theta_L$, $\delta$)")
+    if fitted:
+        right.bar([0, 1], [fitted["full"], fitted["pruned"]], color=["C0", "C1"], log=True)
+        right.set(xticks=[0, 1], xticklabels=["full grid", "pruned to the data"], ylabel="table memory [bytes]",
+                  title=r"the fitted table over ($\alpha$, $\beta$, $\gamma$)")
+    for ax in (left, right):
+        if budget_bytes:
+            ax.axhline(budget_bytes, color="C3", ls="--", lw=1.0, label=f"{budget_bytes / 1e9:.1f} GB memory")
+    left.legend(loc="upper left", fontsize=8)
+    return axes
+
+
+def fitted_table_sizes(lut, fit_s: float) -> dict:
+    """The sizes of a fitted ``LookupTableEstimator``'s table, for ``plot_lookup_memory`` and ``lookup_memory_text``.
+
+    Parameters
+    ----------
+    lut : snakelab.lookup_table.LookupTableEstimator
+        Fitted.
+    fit_s : float
+        The time its fit took [s].
+
+    Returns
+    -------
+    dict
+        ``full`` (bytes of the unpruned grid box, each entry its coordinates and
+        eigen-features as float64), ``full_entries``, ``pruned`` (``table_bytes_``),
+        ``entries`` (rows of the pruned table), ``ranges_deg`` (the grid's range per
+        coordinate) and ``fit_s``.
+    """
+    entry_bytes = (len(lut.grid_axes_) + lut.n_components_) * 8
+    return {"full": lut.full_table_entries_ * entry_bytes, "full_entries": int(lut.full_table_entries_),
+            "pruned": int(lut.table_bytes_), "entries": int(lut.table_configs_.shape[0]),
+            "ranges_deg": [float(np.degrees(a[-1] - a[0])) for a in lut.grid_axes_], "fit_s": float(fit_s)}
+
+
+def lookup_memory_text(n_dof, table_bytes, spans, step, n_features, memory, fitted) -> str:
+    """The look-up tables' sizes as ``plot_lookup_memory`` draws them, with the growth per DOF.
+
+    Parameters
+    ----------
+    n_dof, table_bytes
+        As for ``plot_lookup_memory``.
+    spans : sequence of float
+        The range of every tabulated coordinate [rad] (``theta_L``, ``delta``, ...).
+    step : float
+        Grid step [rad].
+    n_features : int
+        Eigen-features per entry.
+    memory : float
+        This machine's memory [bytes].
+    fitted : dict
+        ``{"full": bytes, "full_entries": int, "pruned": bytes, "entries": int, "ranges_deg":
+        (3 floats), "fit_s": float}`` of the fitted (alpha, beta, gamma) table.
+
+    Returns
+    -------
+    str
+        One line per DOF (decimal MB and the factor from the DOF before), the first DOF
+        whose table exceeds ``memory``, and the fitted table.
+
+    Examples
+    --------
+    >>> text = lookup_memory_text([1, 2], [1e6, 2e8], np.radians([45, 360]), np.radians(3), 12, 1e9,
+    ...                           {"full": 3e6, "full_entries": 300, "pruned": 1e6, "entries": 100,
+    ...                            "ranges_deg": (90, 60, 90), "fit_s": 0.5})
+    >>> print(text.splitlines()[2])
+    2 DOF:        200.0 MB   x200 from 1 DOF
+    """
+    lines = [f"robot's coordinates: bend angle theta_L over {np.degrees(spans[0]):.0f} deg, bending plane delta over "
+             f"{np.degrees(spans[1]):.0f} deg; grid step {np.degrees(step):.0f} deg; {n_features} eigen-features "
+             "per entry"]
+    for q, b in enumerate(table_bytes):
+        growth = f"   x{b / table_bytes[q - 1]:.0f} from {n_dof[q - 1]} DOF" if q else ""
+        lines.append(f"{n_dof[q]} DOF: {b / 1e6:12.1f} MB{growth}")
+    over = next((q for q, b in zip(n_dof, table_bytes, strict=True) if b > memory), None)
+    lines.append(f"this machine's memory (psutil.virtual_memory().total): {memory / 1e9:.1f} GB; the full table "
+                 "exceeds it " + (f"from {over} DOF on" if over else f"at no DOF up to {n_dof[-1]}"))
+    ranges = "/".join(f"{r:.0f}" for r in fitted["ranges_deg"])
+    lines.append(f"fitted table over the pooled (alpha, beta, gamma), over the training angles' ranges ({ranges} deg): "
+                 f"full grid {fitted['full_entries']} entries, {fitted['full'] / 1e6:.1f} MB; pruned to the data "
+                 f"{fitted['entries']} entries, {fitted['pruned'] / 1e6:.1f} MB; built in {fitted['fit_s']:.1f} s")
+    return "\n".join(lines)
+
+
+def estimate_crop(frame, robot, rig, E_list, camera: str = "left", pad: int = 30) -> tuple[int, int, int, int]:
+    """An image window around the robot's masks and every backbone of ``E_list``, inside the image.
+
+    ``plotting.explorers.draw_estimate`` crops to the masks by default, so an estimate far
+    from the truth runs off the axes; this window holds it (as far as it lies in the image).
+
+    Parameters
+    ----------
+    frame : snakelab.render.StereoFrame
+        The rendered frame.
+    robot : snakelab.robot.Robot
+        The robot.
+    rig : snakelab.camera.StereoRig
+        The cameras.
+    E_list : sequence of array_like, shape (n_seg, 3)
+        ZYX Euler angles [rad] of the backbones to hold (NaN rows: not drawn).
+    camera : {"left", "right"}
+        Which image.
+    pad : int
+        Pixels added on every side.
+
+    Returns
+    -------
+    tuple of int
+        ``(x0, y0, x1, y1)``, half-open, inside the image.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``camera``.
+    """
+    if camera not in ("left", "right"):
+        raise ValueError(f"camera must be 'left' or 'right', got {camera!r}")
+    cam, masks = (rig.left, frame.masks_left) if camera == "left" else (rig.right, frame.masks_right)
+    ys, xs = np.nonzero(masks.any(axis=0))
+    pts = [np.column_stack([xs, ys]).astype(float)]
+    for E in E_list:
+        config = kinematics.configurations_from_euler(np.asarray(E, dtype=float))
+        known = np.isfinite(config).all(axis=-1)
+        n = len(config) if known.all() else int(np.argmin(known))
+        if n:
+            shape = robot.shape(np.where(known[:, None], config, [np.pi / 2, 0.0]))
+            pts += [cam.project(shape.base_position[None])] + [cam.project(shape.disk_centers[k]) for k in range(n)]
+    p = np.vstack(pts)
+    p = p[np.isfinite(p).all(axis=1)]
+    h, w = masks.shape[-2:]
+    if not len(p):
+        return 0, 0, w, h
+    x0, y0 = np.floor(p.min(axis=0)).astype(int) - pad
+    x1, y1 = np.ceil(p.max(axis=0)).astype(int) + pad
+    return max(int(x0), 0), max(int(y0), 0), min(int(x1), w), min(int(y1), h)
+
+
+def occlusion_text(E_true, occ: dict) -> str:
+    """``experiments.occlusion_study``'s result as text: the angles, what was estimated, the shifts.
+
+    Parameters
+    ----------
+    E_true : array_like, shape (n_seg, 3)
+        The frame's true angles [rad].
+    occ : dict
+        From ``experiments.occlusion_study``.
+
+    Returns
+    -------
+    str
+        True, estimated and hidden-segment angles [deg] per segment, the segments
+        estimated (not NaN) in each case, and the largest shift of a visible segment.
+
+    Examples
+    --------
+    >>> occ = {"hidden_segment": 2, "estimated_deg": [[1, 2, 3], [4, 5, 6]],
+    ...        "hidden_deg": [[1, 2, 3], [np.nan] * 3], "shift_deg": {1: 0.0}, "largest_shift_deg": 0.0}
+    >>> print(occlusion_text(np.zeros((2, 3)), occ).splitlines()[-2])
+    segments estimated: as it is 1, 2 (NaN: none); with segment 2 hidden 1 (NaN: 2)
+    """
+    est, hid = np.asarray(occ["estimated_deg"], float), np.asarray(occ["hidden_deg"], float)
+
+    def seen(a):
+        ok = np.isfinite(a).all(axis=1)
+        names = [str(k + 1) for k in range(len(a))]
+        return (", ".join(n for n, o in zip(names, ok, strict=True) if o) or "none") + " (NaN: " + (
+            ", ".join(n for n, o in zip(names, ok, strict=True) if not o) or "none") + ")"
+
+    with np.printoptions(precision=1, suppress=True):
+        lines = [f"true       [deg]\n{np.degrees(np.asarray(E_true, float))}", f"estimated  [deg]\n{est}",
+                 f"segment {occ['hidden_segment']} hidden\n{hid}"]
+    lines.append(f"segments estimated: as it is {seen(est)}; with segment {occ['hidden_segment']} hidden {seen(hid)}")
+    lines.append(f"largest shift of a visible segment's angle: {occ['largest_shift_deg']:.1f} deg (per segment: "
+                 + ", ".join(f"segment {k} {v:.1f} deg" for k, v in occ["shift_deg"].items()) + ")")
+    return "\n".join(lines)
+
+
+def worst_segment_cause(true_abs_deg, k: int, gimbal_beta_deg: float) -> str:
+    """Which of the two causes of large errors fits segment ``k`` of a frame.
+
+    Parameters
+    ----------
+    true_abs_deg : array_like, shape (n_seg, 3)
+        The frame's true ``|alpha|, |beta|, |gamma|`` [deg].
+    k : int
+        The segment (0-based).
+    gimbal_beta_deg : float
+        ``|beta|`` from which the ZYX angles count as near gimbal lock.
+
+    Returns
+    -------
+    str
+        "a large |beta| (gimbal lock)", "a tilt towards the cameras (large |gamma|, small
+        |beta|)" or "neither: look at the segmentation".
+
+    Examples
+    --------
+    >>> worst_segment_cause([[0, 10, 60]], 0, 50.0)
+    'a tilt towards the cameras (large |gamma|, small |beta|)'
+    """
+    a = np.asarray(true_abs_deg, dtype=float)[k]
+    if a[1] >= gimbal_beta_deg:
+        return "a large |beta| (gimbal lock)"
+    return "a tilt towards the cameras (large |gamma|, small |beta|)" if a[2] > a[1] else \
+        "neither: look at the segmentation"
+
+
+def error_summary_text(summary: dict) -> str:
+    """``metrics.error_summary``'s figures as one line [deg, two decimals].
+
+    Parameters
+    ----------
+    summary : dict
+        With ``overall``, ``per_segment``, ``per_axis`` and ``geodesic`` [deg].
+
+    Returns
+    -------
+    str
+        The overall, per-segment, per-axis and geodesic medians.
+
+    Examples
+    --------
+    >>> error_summary_text({"overall": 1.0, "per_segment": [0.5, 1.5], "per_axis": [1, 1, 2], "geodesic": 3.0})
+    'overall median error 1.00 deg; per segment 0.50, 1.50; per axis (alpha, beta, gamma) 1.00, 1.00, 2.00; geodesic 3.00 deg'
+    """
+    return (f"overall median error {summary['overall']:.2f} deg; per segment "
+            + ", ".join(f"{v:.2f}" for v in summary["per_segment"])
+            + "; per axis (alpha, beta, gamma) " + ", ".join(f"{v:.2f}" for v in summary["per_axis"])
+            + f"; geodesic {summary['geodesic']:.2f} deg")
 
 
 def error_table(results: dict, decimals=1) -> str:
