@@ -95,6 +95,8 @@ def test_occlusion_gives_nan_for_the_hidden_segment_and_estimates_the_others(fit
 def test_the_block_system_solved_with_numpy_is_scipys_rbf_interpolator(kernel, degree):
     from scipy.interpolate import RBFInterpolator
 
+    if degree < {"thin_plate_spline": 1, "cubic": 1}.get(kernel, 0):
+        pytest.skip("below the kernel's minimum degree the system need not be uniquely solvable")
     rng = np.random.default_rng(1)
     X, y, X_new = rng.normal(size=(50, 4)), rng.normal(size=(50, 3)), rng.normal(size=(30, 4))
     epsilon = 0.7

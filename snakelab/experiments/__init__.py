@@ -28,7 +28,7 @@ over ``n_permutations`` random splits (the paper uses 3) and scored by
   ``empty_bin_rules``, ``descriptor_turn_sweep``, ``centre_noise_change``, ``segmentation_gap``.
 * ``estimation_studies`` (chapters 05, 06): ``neighbour_disagreement``,
   ``random_pair_disagreement``, ``errors_by_abs_beta``, ``hide_segment``, ``occlusion_study``,
-  ``rbf_block_system``, ``rbf_block_predict``, ``label_noise_study``.
+  ``rbf_block_system``, ``rbf_block_predict``, ``label_noise_study``, ``pca_control_study``.
 
 ``PAPER`` holds the paper's headline figures for the side-by-side tables. The studies
 live in one submodule per theme (``common``: benchmarks, splits and scores; ``paper``;
@@ -86,6 +86,7 @@ from .estimation_studies import (
     label_noise_study,
     neighbour_disagreement,
     occlusion_study,
+    pca_control_study,
     random_pair_disagreement,
     rbf_block_predict,
     rbf_block_system,
@@ -114,6 +115,6 @@ __all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER",
            "stability_study", "tracking_setup", "tracking_study", "training_size_study", "twist_floor",
            "variants_study"]
 __all__ += ["centre_noise_change", "descriptor_turn_sweep", "empty_bin_rules", "errors_by_abs_beta",
-            "hide_segment", "label_noise_study", "neighbour_disagreement", "occlusion_study",
+            "hide_segment", "label_noise_study", "neighbour_disagreement", "occlusion_study", "pca_control_study",
             "random_pair_disagreement", "rbf_block_predict", "rbf_block_system",
             "segmentation_gap", "smoothing_tradeoff", "stability_variants"]

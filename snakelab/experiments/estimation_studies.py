@@ -14,7 +14,9 @@ inverse map, as functions returning plain numbers and dicts (angles in degrees):
   written out as one dense block system, to be solved with ``numpy.linalg.solve`` (what
   ``scipy.interpolate.RBFInterpolator`` solves inside);
 * ``label_noise_study`` -- the estimator trained on labels with a tracker's noise, scored
-  against the exact and against the noisy labels.
+  against the exact and against the noisy labels;
+* ``pca_control_study`` -- the PCA study's control: every level at every training share,
+  with the spread between the splits.
 
 Examples
 --------
@@ -37,8 +39,8 @@ from .. import kinematics, metrics
 from .._checks import as_generator, check_positive_int
 
 __all__ = ["BETA_BINS_DEG", "RBF_KERNELS", "errors_by_abs_beta", "hide_segment", "label_noise_study",
-           "neighbour_disagreement", "occlusion_study", "random_pair_disagreement", "rbf_block_predict",
-           "rbf_block_system"]
+           "neighbour_disagreement", "occlusion_study", "pca_control_study", "random_pair_disagreement",
+           "rbf_block_predict", "rbf_block_system"]
 
 RBF_KERNELS = MappingProxyType({
     "thin_plate_spline": lambda r: np.where(r > 0, r**2 * np.log(np.where(r > 0, r, 1.0)), 0.0),
@@ -417,3 +419,57 @@ def label_noise_study(estimator, H, E, train, test, noise_deg: float = 0.5, seed
         errors[name] = {t: metrics.median_rotational_error_deg(P, truth[test]) for t, truth in labels.items()}
     return {"noise_deg": float(noise_deg), "label_noise_deg": metrics.median_rotational_error_deg(noisy[test], E[test]),
             "errors": errors}
+
+
+def pca_control_study(H, E, variances=(0.95, 0.97, 0.99), fractions=(0.5, 0.9), n_permutations: int = 3,
+                      seed=0, engine=None, progress: bool = False) -> dict:
+    """The PCA study's control: every level at every training share, with the spread between splits.
+
+    ``pca_dimensionality_study`` retrains only the levels with more dimensions than its best
+    one at the larger share, so "they recover with more data" has no control: every level
+    improves with more data. Here every level of ``variances`` runs at every share of
+    ``fractions`` on the same random splits as the studies (``training_size_study`` with
+    ``ConfigurationEstimator.paper(n_components=v)``), so a difference can be set against
+    the split-to-split spread.
+
+    Parameters
+    ----------
+    H : array_like, shape (n_frames, n_seg, D)
+        Stereo descriptors.
+    E : array_like, shape (n_frames, n_seg, 3)
+        ZYX Euler angles [rad].
+    variances : sequence of float in (0, 1]
+        PCA levels (variance fractions).
+    fractions : sequence of float in (0, 1)
+        Training shares.
+    n_permutations : int >= 1
+        Random frame splits per level and share.
+    seed : int
+        Seed of the splits (the studies' seed gives the studies' splits).
+    engine : snakelab.engine.Engine or None
+        Where the fits run (None: in this process).
+    progress : bool
+        A ``tqdm.auto`` bar over the fits.
+
+    Returns
+    -------
+    dict
+        ``variances``, ``fractions``, ``n_permutations`` and per level (outer) and share
+        (inner): ``dims`` (mean eigen-feature count), ``median_error_deg`` (mean over the
+        splits), ``median_error_deg_std`` and ``per_permutation`` [deg].
+    """
+    from ..estimation import ConfigurationEstimator
+    from .paper import training_size_study
+
+    out = {"study": "pca_control", "variances": [float(v) for v in variances],
+           "fractions": [float(f) for f in fractions],
+           "n_permutations": int(n_permutations), "dims": [], "median_error_deg": [], "median_error_deg_std": [],
+           "per_permutation": []}
+    for v in variances:
+        r = training_size_study(H, E, fractions=fractions, n_permutations=n_permutations, seed=seed,
+                                estimator=ConfigurationEstimator.paper(n_components=float(v)), engine=engine,
+                                progress=progress)
+        for key, src in (("dims", "n_components"), ("median_error_deg", "median_error_deg"),
+                         ("median_error_deg_std", "median_error_deg_std"), ("per_permutation", "per_permutation")):
+            out[key].append(r[src])
+    return out

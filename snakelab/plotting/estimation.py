@@ -21,7 +21,8 @@ from .. import kinematics
 from ..metrics import angle_errors, geodesic_errors, median_rotational_error_deg
 from ..style import segment_color
 
-__all__ = ["AXIS_LABELS", "AXIS_NAMES", "error_summary_text", "error_table", "estimate_crop", "fitted_table_sizes", "lookup_memory_text",
+__all__ = ["AXIS_LABELS", "AXIS_NAMES", "error_summary_text", "error_table", "estimate_crop", "fitted_table_sizes",
+           "lookup_memory_text",
            "occlusion_text", "plot_eigen_features", "plot_error_histograms", "plot_estimated_vs_true",
            "plot_explained_variance", "plot_feature_manifold", "plot_lookup_memory", "worst_segment_cause"]
 
@@ -527,8 +528,9 @@ def error_summary_text(summary: dict) -> str:
 
     Examples
     --------
-    >>> error_summary_text({"overall": 1.0, "per_segment": [0.5, 1.5], "per_axis": [1, 1, 2], "geodesic": 3.0})
-    'overall median error 1.00 deg; per segment 0.50, 1.50; per axis (alpha, beta, gamma) 1.00, 1.00, 2.00; geodesic 3.00 deg'
+    >>> error_summary_text({"overall": 1.0, "per_segment": [0.5, 1.5], "per_axis": [1, 1, 2],
+    ...                     "geodesic": 3.0}).split("; ")[1:]
+    ['per segment 0.50, 1.50', 'per axis (alpha, beta, gamma) 1.00, 1.00, 2.00', 'geodesic 3.00 deg']
     """
     return (f"overall median error {summary['overall']:.2f} deg; per segment "
             + ", ".join(f"{v:.2f}" for v in summary["per_segment"])

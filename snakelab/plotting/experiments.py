@@ -18,7 +18,7 @@ from ..style import segment_color
 from . import descriptors as _descriptor_figures
 
 __all__ = ["KERNEL_NAMES", "PAPER_STYLE", "plot_descriptor_comparison", "plot_kernels", "plot_lookup_table",
-           "plot_pca_dimensionality", "plot_physics", "plot_stability", "plot_training_size"]
+           "plot_pca_control", "plot_pca_dimensionality", "plot_physics", "plot_stability", "plot_training_size"]
 
 PAPER_STYLE = MappingProxyType({"color": "0.25", "marker": "*", "markersize": 11,
                                 "linestyle": "none", "zorder": 5})
@@ -111,6 +111,41 @@ def plot_pca_dimensionality(result: dict, ax=None):
     ax.set_title("PCA dimensionality (Fig. 6)")
     ax.set_ylim(bottom=0)
     ax.legend(fontsize=8)
+    return ax
+
+
+def plot_pca_control(result: dict, ax=None):
+    """The PCA study's control: error against eigen-features at every training share, with error bars.
+
+    Parameters
+    ----------
+    result : dict
+        From ``experiments.pca_control_study``.
+    ax : matplotlib.axes.Axes or None
+        Where to draw (created when omitted).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        One line per training share; the bars are the spread (std) over the splits.
+
+    Examples
+    --------
+    >>> r = {"fractions": [0.5, 0.9], "n_permutations": 3, "dims": [[39, 39], [53, 54]],
+    ...      "median_error_deg": [[0.94, 0.8], [0.96, 0.81]], "median_error_deg_std": [[0.02, 0.03], [0.01, 0.02]]}
+    >>> ax = plot_pca_control(r)
+    >>> len(ax.containers)
+    2
+    >>> plt.close(ax.figure)
+    """
+    ax = _axes(ax)
+    dims, err = np.asarray(result["dims"], float), np.asarray(result["median_error_deg"], float)
+    std = np.asarray(result["median_error_deg_std"], float)
+    for j, f in enumerate(result["fractions"]):
+        ax.errorbar(dims[:, j], err[:, j], yerr=std[:, j], marker="o", capsize=4, label=f"{100 * f:.0f} % training")
+    ax.set(xlabel="eigen-features (PCA dimensions)", ylabel="overall median error [deg]",
+           title=f"every level at every share, std over {result['n_permutations']} splits")
+    ax.legend()
     return ax
 
 
