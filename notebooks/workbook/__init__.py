@@ -25,10 +25,7 @@ Examples
 
 from __future__ import annotations
 
-from .chapters import NOTEBOOK_PATTERN, REPO_ROOT, NotebookEntry, notebook_map, notebook_map_markdown
+from .chapters import COMMITTED_SUMMARY, NOTEBOOK_PATTERN, REPO_ROOT, NotebookEntry, notebook_map, notebook_map_markdown
 
 __all__ = ["COMMITTED_SUMMARY", "NOTEBOOK_PATTERN", "REPO_ROOT", "NotebookEntry", "notebook_map",
            "notebook_map_markdown"]
-
-COMMITTED_SUMMARY = REPO_ROOT / "notebooks" / "data" / "reproduce-summary.json"
-"""The ``summary.json`` of a full ``make reproduce``, committed (``notebooks/data/README.md``)."""

@@ -13,13 +13,18 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["NOTEBOOK_PATTERN", "REPO_ROOT", "NotebookEntry", "notebook_map", "notebook_map_markdown"]
+__all__ = ["COMMITTED_SUMMARY", "NOTEBOOK_PATTERN", "REPO_ROOT", "NotebookEntry", "notebook_map",
+           "notebook_map_markdown"]
 
 NOTEBOOK_PATTERN = re.compile(r"^(\d\d[a-z]?)-([a-z0-9]+(?:-[a-z0-9]+)*)\.ipynb$")
 """File names of the chapters: ``NN-kebab-title.ipynb`` (``NN`` may carry a letter, ``02b``)."""
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 """The repository checkout these tools belong to (its ``notebooks/`` is the default folder)."""
+
+COMMITTED_SUMMARY = REPO_ROOT / "notebooks" / "data" / "reproduce-summary.json"
+"""The ``summary.json`` of a full ``make reproduce``, committed for the chapters that show the
+paper-scale studies when a clone has no ``results/`` (``notebooks/data/README.md``)."""
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,9 @@
 """Solutions of chapter 07's exercises (the paper's experiments): the error floor, fewer extra frames, the spread.
 
 The functions take the studies' results as ``run_studies`` returns them (``results``);
-without them they read the full-scale results of ``make reproduce`` from ``results/`` or,
-failing that, run (or load from the cache) the quick level.
+without them they read the full-scale results of ``make reproduce`` from ``results/`` or its
+committed copy (``reproduce.load_full_results``) or, failing both, run (or load from the
+cache) the quick level.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import numpy as np
 
 from snakelab import experiments, reproduce
 
-from ..chapters import REPO_ROOT
+from ..chapters import COMMITTED_SUMMARY, REPO_ROOT
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 
@@ -19,7 +20,7 @@ __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 def _results(results):
     if results is not None:
         return results
-    stored = reproduce.load_results(REPO_ROOT / "results")
+    stored, _ = reproduce.load_full_results(REPO_ROOT / "results", COMMITTED_SUMMARY)
     return stored if stored is not None else reproduce.run_studies("quick", seed=0, progress=False)
 
 

@@ -16,7 +16,7 @@ from snakelab import experiments, reproduce
 from snakelab.estimation import ConfigurationEstimator
 from snakelab.experiments import beyond
 
-from ..chapters import REPO_ROOT
+from ..chapters import COMMITTED_SUMMARY, REPO_ROOT
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 
@@ -98,7 +98,7 @@ def _curve_points(points):
         return list(points)
     if LEARNING_CURVE_JSON.is_file():
         return [p for p in json.loads(LEARNING_CURVE_JSON.read_text())["points"] if "error" not in p]
-    stored = reproduce.load_results(REPO_ROOT / "results")
+    stored, _ = reproduce.load_full_results(REPO_ROOT / "results", COMMITTED_SUMMARY)
     results = stored if stored is not None and "beyond_learning_curve" in stored else \
         reproduce.run_studies("quick", seed=0, progress=False)
     return results["beyond_learning_curve"]["points"]
