@@ -110,17 +110,20 @@ def pca_control_reading(control: dict) -> str:
     Returns
     -------
     str
-        One line per training share: each level's mean error +- its spread (std), and the
-        largest difference between the levels against the largest spread.
+        One line per training share: each level's mean error +- its spread (std), and
+        each further level against the first on the same splits (the mean paired
+        difference and in how many splits it is worse).
     """
     err, std = np.asarray(control["median_error_deg"]), np.asarray(control["median_error_deg_std"])
-    dims = np.asarray(control["dims"])
+    dims, runs = np.asarray(control["dims"]), np.asarray(control["per_permutation"])
     lines = []
     for j, f in enumerate(control["fractions"]):
+        paired = runs[1:, j] - runs[:1, j]   # each level against the first, split by split
         lines.append(f"{100 * f:.0f} % training: " + ", ".join(
             f"{dims[i, j]:.0f} dims {err[i, j]:.2f} +- {std[i, j]:.2f} deg" for i in range(len(err)))
-            + f"; largest difference between the levels {np.ptp(err[:, j]):.2f} deg, largest spread "
-            f"{std[:, j].max():.2f} deg")
+            + f"; largest spread {std[:, j].max():.2f} deg; against {dims[0, j]:.0f} dims on the same splits: "
+            + ", ".join(f"{dims[i + 1, j]:.0f} dims {d.mean():+.3f} deg (worse in {int((d > 0).sum())} of {d.size} "
+                        "splits)" for i, d in enumerate(paired)))
     return "\n".join(lines)
 
 
