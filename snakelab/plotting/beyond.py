@@ -295,7 +295,8 @@ def plot_learning_curve(result: dict, figsize=(12.0, 4.2)):
     b.legend(fontsize=8, title="shared machine", title_fontsize=8)
     peak = np.array([p["peak_mib"] for p in pts], dtype=float)
     c.plot(n, peak, "o-")   # a linear axis: a peak below the measurement's resolution is 0 and stays visible
-    c.set(xscale="log", xlabel="training frames", ylabel="peak memory of the fit [MiB]", ylim=(0, None))
+    c.set(xscale="log", xlabel="training frames", ylabel="peak memory of the fit [MiB]",
+          ylim=(-0.04 * max(float(peak.max()), 1.0), None))   # a little below 0: the zero points show whole
     if np.any(peak == 0):
         c.annotate("0: below what the measurement resolves", xy=(n[int(np.argmax(peak == 0))], 0), xytext=(0.05, 0.55),
                    textcoords="axes fraction", fontsize=8, arrowprops={"arrowstyle": "->", "color": "0.4"})
