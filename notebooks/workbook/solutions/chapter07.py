@@ -30,7 +30,8 @@ def exercise_1(results=None) -> dict:
     More data helps with diminishing returns; the floor is what the descriptor's own noise
     (segmentation rim, centre jitter) leaves when the manifold is densely sampled. On the
     synthetic benchmark the floor lies below the paper's most-data error (about 1.43 deg),
-    which includes the trackers' own error.
+    which is scored against tracker labels (chapter 07's section A measures what tracker
+    noise adds; at 0.5 deg per axis, about a tenth of a degree).
 
     Parameters
     ----------
