@@ -891,7 +891,8 @@ def _variants_rows(s: dict) -> list:
          f"{s['beyond_median_error_deg_at_50pct']:.2f}"),
         ("beyond: cascade, per segment 1, 2, 3, 50 % [deg]", "- (pooled only)", seg),
         ("beyond: cascade, geodesic per segment, 50 % [deg]", "-", geo),
-        ("beyond: tip position error, 50 %, cascade (paper's method) [% of length]", "-",
+        ("beyond: tip position error, 50 %, cascade (paper's method) [% of length]",
+         "- (the paper gives no tip error)",
          f"{s['tip_error_pct_of_length_at_50pct']:.2f} ({s['paper_tip_error_pct_of_length_at_50pct']:.2f})"),
     ]
 
