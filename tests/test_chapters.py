@@ -40,10 +40,7 @@ MAX_FUNCTION_LINES = 4
 MAX_CODE_LINES = 150
 """Code lines (neither blank nor a comment) a chapter may hold in all; the rest belongs in the package."""
 
-OVER_CODE_LINES: dict[str, str] = {
-    "06-rbf-estimation.ipynb": "its logic is being moved into the package",
-    "07-paper-experiments.ipynb": "its logic is being moved into the package",
-}
+OVER_CODE_LINES: dict[str, str] = {}
 """Chapter file -> why it still holds more than ``MAX_CODE_LINES`` code lines."""
 
 

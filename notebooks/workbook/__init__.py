@@ -7,6 +7,8 @@
 
 * ``chapters``: the notebook map (``notebook_map``, ``notebook_map_markdown``) and
   ``REPO_ROOT``, re-exported here;
+* ``COMMITTED_SUMMARY``: the committed copy of a full ``make reproduce``'s ``summary.json``
+  that chapters show when ``results/`` is missing (``snakelab.reproduce.load_full_results``);
 * ``prose_check``: every number a chapter's prose quotes is printed by the chapter, and a
   sentence comparing two of them agrees with them;
 * ``readouts``: the small functions that print chapters 00-05's findings from their numbers;
@@ -25,6 +27,7 @@ Examples
 
 from __future__ import annotations
 
-from .chapters import NOTEBOOK_PATTERN, REPO_ROOT, NotebookEntry, notebook_map, notebook_map_markdown
+from .chapters import COMMITTED_SUMMARY, NOTEBOOK_PATTERN, REPO_ROOT, NotebookEntry, notebook_map, notebook_map_markdown
 
-__all__ = ["NOTEBOOK_PATTERN", "REPO_ROOT", "NotebookEntry", "notebook_map", "notebook_map_markdown"]
+__all__ = ["COMMITTED_SUMMARY", "NOTEBOOK_PATTERN", "REPO_ROOT", "NotebookEntry", "notebook_map",
+           "notebook_map_markdown"]

@@ -1,8 +1,9 @@
 """Solutions of chapter 07's exercises (the paper's experiments): the error floor, fewer extra frames, the spread.
 
 The functions take the studies' results as ``run_studies`` returns them (``results``);
-without them they read the full-scale results of ``make reproduce`` from ``results/`` or,
-failing that, run (or load from the cache) the quick level.
+without them they read the full-scale results of ``make reproduce`` from ``results/`` or its
+committed copy (``reproduce.load_full_results``) or, failing both, run (or load from the
+cache) the quick level.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import numpy as np
 
 from snakelab import experiments, reproduce
 
-from ..chapters import REPO_ROOT
+from ..chapters import COMMITTED_SUMMARY, REPO_ROOT
 
 __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 
@@ -19,7 +20,7 @@ __all__ = ["exercise_1", "exercise_2", "exercise_3"]
 def _results(results):
     if results is not None:
         return results
-    stored = reproduce.load_results(REPO_ROOT / "results")
+    stored, _ = reproduce.load_full_results(REPO_ROOT / "results", COMMITTED_SUMMARY)
     return stored if stored is not None else reproduce.run_studies("quick", seed=0, progress=False)
 
 
@@ -29,7 +30,8 @@ def exercise_1(results=None) -> dict:
     More data helps with diminishing returns; the floor is what the descriptor's own noise
     (segmentation rim, centre jitter) leaves when the manifold is densely sampled. On the
     synthetic benchmark the floor lies below the paper's most-data error (about 1.43 deg),
-    which includes the trackers' own error.
+    which is scored against tracker labels (chapter 07's section A measures what tracker
+    noise adds; at 0.5 deg per axis, about a tenth of a degree).
 
     Parameters
     ----------
