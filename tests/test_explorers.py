@@ -118,3 +118,40 @@ def test_the_estimate_figures_legend_sits_beside_the_image_not_on_it():
     true_line, estimate_line = (max(line.get_linewidth() for line in ax.lines if line.get_linestyle() == ls)
                                 for ls in ("-", "--"))
     assert true_line > 2 * estimate_line
+
+
+def _drawn_points_inside(ax) -> float:
+    """The share of the drawn backbone points (every line's vertices) inside the axes' window."""
+    (x0, x1), (y1, y0) = ax.get_xlim(), ax.get_ylim()  # image axes: y grows downwards
+    pts = np.vstack([np.c_[line.get_xdata(), line.get_ydata()] for line in ax.lines])
+    return float(np.mean((pts[:, 0] >= x0) & (pts[:, 0] <= x1) & (pts[:, 1] >= y0) & (pts[:, 1] <= y1)))
+
+
+def test_an_estimate_far_from_the_truth_stays_in_view_unless_the_window_is_the_masks():
+    frame = render_stereo(ROBOT, RIG, CONFIGS[0], 0)
+    E = ROBOT.euler_targets(CONFIGS[0])
+    far = E + np.radians([0.0, 60.0, 0.0])  # every end disk tilted by 60 deg more: off the masks' window
+    default, masks = Figure(), Figure()
+    X.draw_estimate(default, frame, ROBOT, RIG, E, far)
+    X.draw_estimate(masks, frame, ROBOT, RIG, E, far, crop="masks")
+    assert _drawn_points_inside(default.axes[0]) == 1.0 and _drawn_points_inside(masks.axes[0]) < 0.9
+    fixed = Figure()
+    X.draw_estimate(fixed, frame, ROBOT, RIG, E, far, crop=(10, 20, 300, 400))
+    assert fixed.axes[0].get_xlim() == (9.5, 299.5) and fixed.axes[0].get_ylim() == (399.5, 19.5)
+    with pytest.raises(ValueError, match="crop must be 'estimate', 'masks' or an"):
+        X.draw_estimate(Figure(), frame, ROBOT, RIG, E, far, crop="robot")
+
+
+def test_the_frame_browser_keeps_every_frames_estimate_in_view():
+    E = ROBOT.euler_targets(CONFIGS)
+    far = E + np.radians([0.0, 60.0, 0.0])
+    frames = [render_stereo(ROBOT, RIG, c, i) for i, c in enumerate(CONFIGS)]
+    browsers = {crop: X.frame_browser(frames, E, far, ROBOT, RIG, crop=crop) for crop in ("estimate", "masks")}
+    for i in range(len(frames)):  # the browser's drawing function, as a slider move calls it
+        shown = {crop: Figure() for crop in browsers}
+        for crop, ex in browsers.items():
+            ex.draw(shown[crop], frame=i, camera="left")
+        assert _drawn_points_inside(shown["estimate"].axes[0]) == 1.0
+        assert _drawn_points_inside(shown["masks"].axes[0]) < 1.0
+    with pytest.raises(ValueError, match="crop must be"):
+        X.frame_browser(frames, E, far, ROBOT, RIG, crop="tight")

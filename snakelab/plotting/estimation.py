@@ -393,8 +393,9 @@ def lookup_memory_text(n_dof, table_bytes, spans, step, n_features, memory, fitt
 def estimate_crop(frame, robot, rig, E_list, camera: str = "left", pad: int = 30) -> tuple[int, int, int, int]:
     """An image window around the robot's masks and every backbone of ``E_list``, inside the image.
 
-    ``plotting.explorers.draw_estimate`` crops to the masks by default, so an estimate far
-    from the truth runs off the axes; this window holds it (as far as it lies in the image).
+    A window around the masks alone lets an estimate far from the truth run off the axes;
+    this one holds it (as far as it lies in the image). ``plotting.explorers.draw_estimate``
+    and ``frame_browser`` use it by default.
 
     Parameters
     ----------

@@ -14,7 +14,8 @@ instead of a text repr.
   number of bins, watch the radial histogram and its percent difference (chapter 04);
 * ``frame_browser`` (``draw_estimate``): test frames with the estimated robot drawn over the
   true one and the per-segment errors (chapters 00, 06); an estimate is drawn as the
-  robot whose end disks have its angles (``kinematics.configurations_from_euler``).
+  robot whose end disks have its angles (``kinematics.configurations_from_euler``), in a
+  window that holds both backbones.
 
 Examples
 --------
@@ -39,6 +40,7 @@ from .. import descriptors as D
 from .. import kinematics, metrics
 from ..style import segment_color
 from .descriptors import plot_radial_bins, plot_radial_histogram
+from .estimation import estimate_crop
 from .images import show_image
 
 __all__ = ["Explorer", "descriptor_explorer", "draw_descriptor", "draw_estimate",
@@ -348,7 +350,13 @@ def estimate_table(E_true, E_est) -> str:
     return "<table>" + "".join(rows) + "</table>"
 
 
-def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left", crop=None, title=None) -> str:
+def _check_crop(crop):
+    if isinstance(crop, str) and crop not in ("estimate", "masks"):
+        raise ValueError(f"crop must be 'estimate', 'masks' or an (x0, y0, x1, y1) window, got {crop!r}")
+
+
+def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left", crop="estimate",
+                  title=None) -> str:
     """A test frame with the estimated robot (thin, dashed, white rim) over the true one (wide, black rim).
 
     The estimate is drawn as the robot whose end disks have the estimated angles
@@ -371,8 +379,11 @@ def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left"
         True and estimated ZYX Euler angles [rad] (NaN: a segment not estimated).
     camera : {"left", "right"}
         Which image.
-    crop : sequence of 4 int or None
-        ``(x0, y0, x1, y1)`` window (default: around the robot).
+    crop : {"estimate", "masks"} or sequence of 4 int
+        The image window: ``"estimate"`` (default) around the masks and both backbones
+        (``plotting.estimation.estimate_crop``), so an estimate far from the truth stays in
+        view as far as it lies in the image; ``"masks"`` around the robot's masks only; or an
+        ``(x0, y0, x1, y1)`` window.
     title : str or None
         Axes title.
 
@@ -385,7 +396,7 @@ def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left"
     Raises
     ------
     ValueError
-        An unknown ``camera``.
+        An unknown ``camera`` or ``crop``.
 
     Examples
     --------
@@ -407,13 +418,9 @@ def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left"
         raise ValueError(f"camera must be 'left' or 'right', got {camera!r}")
     E_true, E_est = np.asarray(E_true, dtype=float), np.asarray(E_est, dtype=float)
     image = frame.left if camera == "left" else frame.right
-    masks = frame.masks_left if camera == "left" else frame.masks_right
-    if crop is None:
-        ys, xs = np.nonzero(masks.any(axis=0))
-        pad = 30
-        crop = (max(int(xs.min()) - pad, 0), max(int(ys.min()) - pad, 0),
-                min(int(xs.max()) + pad, image.shape[1]), min(int(ys.max()) + pad, image.shape[0])) \
-            if len(xs) else (0, 0, image.shape[1], image.shape[0])
+    _check_crop(crop)
+    if isinstance(crop, str):
+        crop = estimate_crop(frame, robot, rig, [E_true, E_est] if crop == "estimate" else [], camera)
     ax = fig.add_subplot()
     show_image(ax, image, title, crop=crop)
     dashed = (0, (2, 1.5))
@@ -429,7 +436,7 @@ def draw_estimate(fig, frame, robot, rig, E_true, E_est, *, camera: str = "left"
     return estimate_table(E_true, E_est)
 
 
-def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, start: int = 0,
+def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, start: int = 0, crop="estimate",
                   continuous_update: bool = False) -> Explorer:
     """A slider over test frames: the estimated robot drawn over the true one, with the per-segment errors.
 
@@ -447,6 +454,9 @@ def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, start: int 
         A title per frame (default: "test frame i").
     start : int
         The frame shown first, and so in a static view (e.g. a typical one).
+    crop : {"estimate", "masks"} or sequence of 4 int
+        Every frame's image window, as in ``draw_estimate``: by default around its masks and
+        both backbones, so that an estimate far from the truth stays in view on every frame.
     continuous_update : bool
         Redraw while the slider moves.
 
@@ -458,7 +468,7 @@ def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, start: int 
     Raises
     ------
     ValueError
-        The angle arrays do not match each other, or ``start`` is not a frame.
+        The angle arrays do not match each other, ``start`` is not a frame, or ``crop`` is unknown.
 
     Examples
     --------
@@ -480,12 +490,13 @@ def frame_browser(frames, E_true, E_est, robot, rig, *, labels=None, start: int 
                          f"{E_est.shape}")
     if not 0 <= int(start) < len(E_true):
         raise ValueError(f"start must be a frame index in [0, {len(E_true) - 1}], got {start}")
+    _check_crop(crop)
     get = frames if callable(frames) else (lambda i, _f=list(frames): _f[i])
     labels = list(labels) if labels is not None else [f"test frame {i}" for i in range(len(E_true))]
 
     def draw(fig, frame, camera):
         return draw_estimate(fig, get(frame), robot, rig, E_true[frame], E_est[frame], camera=camera,
-                             title=f"{labels[frame]}, {camera} camera")
+                             crop=crop, title=f"{labels[frame]}, {camera} camera")
 
     controls = {"frame": widgets.IntSlider(value=int(start), min=0, max=len(E_true) - 1, description="frame",
                                            continuous_update=continuous_update),
