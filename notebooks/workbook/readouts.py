@@ -174,7 +174,7 @@ def headline_gap(frame_error_deg: float, here, summary, results, n_frames: int, 
     summary : dict
         As returned by ``snakelab.reproduce.summarize`` (the headline's figures).
     results : dict
-        As returned by ``snakelab.reproduce.run_studies`` or read from ``results/``.
+        As returned by ``snakelab.reproduce.run_studies`` or ``reproduce.load_full_results``.
     n_frames : int
         Frames of the chapter's own data.
     n_train : int
@@ -183,17 +183,17 @@ def headline_gap(frame_error_deg: float, here, summary, results, n_frames: int, 
     Returns
     -------
     str
-        A markdown paragraph; its sentence on the level says whether the headline comes
-        from the full benchmark in ``results/`` or from the quick level computed here.
+        A markdown paragraph; its sentence on the level names the headline's level and
+        frames beside the chapter's own.
     """
     meta, ts = results["_meta"], results["training_size"]
     if meta["level"] == "full":
-        level = (f"this chapter runs the quick benchmark ({n_frames} frames), the headline the full one "
-                 f"({meta['n_frames']} frames, read from `results/`)")
+        level = (f"this chapter runs the quick benchmark ({n_frames} frames), the headline the full one of "
+                 f"`make reproduce` ({meta['n_frames']} frames; the line above the headline table names the "
+                 f"file it is read from)")
     else:
-        level = (f"without `results/` the headline is computed here at the {meta['level']} level, on the "
-                 f"{meta['n_frames']} frames of the quick benchmark like this chapter; `make reproduce` writes "
-                 f"the full one")
+        level = (f"the headline is of the {meta['level']} level ({meta['n_frames']} frames), this chapter runs "
+                 f"{n_frames} frames; `make reproduce` writes the full level")
     headline = summary["best_median_error_deg"]
     return (f"**Why the frame's {frame_error_deg:.1f}° is not the headline's {headline:.2f}°.** "
             f"*The metric*: the frame's figure is a geodesic error (one angle per segment, the whole rotation error) "
