@@ -36,9 +36,12 @@ reproduce: venv
 reproduce-quick: venv
 	$(BIN)/python -m snakelab reproduce --quick $(REPRODUCE_ARGS)
 
-## make test: lint, then pytest over tests/ (unit + property) and notebooks/ (nbval) in one run
+## make test: lint, then pytest over tests/ (unit + property) and notebooks/ (nbval) in one run, on
+## TEST_JOBS worker processes (default 2, the CI machine's cores; TEST_JOBS=0 runs in this process).
+## --dist loadscope keeps a notebook's cells (and a test module's tests) on one worker, in order.
+TEST_JOBS ?= 2
 test: venv lint
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadscope
 
 lint: venv
 	$(BIN)/ruff check .
