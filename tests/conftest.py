@@ -34,11 +34,29 @@ def quick_reproduction(tmp_path_factory):
 
     Returns ``(root, run)``: the folder holding ``cache/`` and ``results/``, and the
     finished ``subprocess.CompletedProcess`` (its ``stdout`` holds the printed table).
+    Under pytest-xdist the workers share one run: the first to ask computes it in the
+    session's common temporary folder while holding a lock, the others wait and read it.
     """
+    import fcntl
+    import json
+    import subprocess
+
     from test_cli import snakelab  # the CLI as a user runs it (tests/ is on sys.path)
 
-    root = tmp_path_factory.mktemp("quick-reproduction")
-    run = snakelab("reproduce", "--quick", "--jobs", "2", "--cache-dir", str(root / "cache"), "--out",
-                   str(root / "results"), "--no-progress", cwd=root, timeout=900)
+    if os.environ.get("PYTEST_XDIST_WORKER") is None:
+        root = tmp_path_factory.mktemp("quick-reproduction")
+    else:  # the workers' base folders share a parent, unique to this session
+        root = tmp_path_factory.getbasetemp().parent / "quick-reproduction"
+        root.mkdir(exist_ok=True)
+    record = root / "run.json"
+    with open(root / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if record.exists():
+            run = subprocess.CompletedProcess(**json.loads(record.read_text()))
+        else:
+            run = snakelab("reproduce", "--quick", "--jobs", "2", "--cache-dir", str(root / "cache"), "--out",
+                           str(root / "results"), "--no-progress", cwd=root, timeout=900)
+            record.write_text(json.dumps({"args": run.args, "returncode": run.returncode, "stdout": run.stdout,
+                                          "stderr": run.stderr}))
     assert run.returncode == 0, run.stderr
     return root, run
