@@ -14,6 +14,12 @@ configuration of the *wide* workspace (each segment bent up to 70 deg, any bendi
 plane) lies inside both images, with a margin of about 60 px.
 World frame: the robot's base frame (metres, z along the straight robot).
 
+A rig from a stereo calibration (``cv2.stereoCalibrate``: ``K1, D1, K2, D2, R, T``) is
+``StereoRig.from_opencv``; its world frame is the left camera's (OpenCV's convention), and
+``to_opencv`` gives any rig's calibration back. A calibration says nothing of where the
+robot stands: ``placed(R_b, t_b)`` moves the rig's world frame to the robot's base, given
+the base's pose in the rig's frame (e.g. ``snakelab.refinement.estimate_base_pose``).
+
 Sizes are bounded to ranges that mean something (``LIMITS``): a typo of an image size or a
 focal length is an error naming the argument, not an image of gigabytes.
 """
@@ -28,7 +34,10 @@ import numpy as np
 
 from ._checks import as_float_array, check_last_axes, check_number_range
 
-__all__ = ["LIMITS", "PinholeCamera", "StereoRig"]
+__all__ = ["LIMITS", "OPENCV_KEYS", "PinholeCamera", "StereoRig"]
+
+OPENCV_KEYS = ("K1", "D1", "K2", "D2", "R", "T", "image_size")
+"""The items of a stereo calibration, ``cv2.stereoCalibrate``'s names (``StereoRig.to_opencv``)."""
 
 LIMITS = MappingProxyType({
     "image_size": (16, 8192),
@@ -578,6 +587,105 @@ class StereoRig:
             R = cam.R @ Rm.T  # camera-to-world turns with the rig
             cams.append(PinholeCamera(cam.K, cam.dist, cam.image_size, R, -R @ c))
         return StereoRig(*cams)
+
+    @classmethod
+    def from_opencv(cls, K1, D1, K2, D2, R, T, image_size) -> StereoRig:
+        """The rig of a stereo calibration, in the left camera's frame (``cv2.stereoCalibrate``).
+
+        OpenCV's convention: a point ``X`` in the left camera's frame is ``R X + T`` in the
+        right camera's; the returned rig's world frame is the left camera's (left ``R = I``,
+        ``t = 0``). ``placed`` puts the robot's base at its origin.
+
+        Parameters
+        ----------
+        K1, K2 : array_like of float, shape (3, 3)
+            Camera matrices [px] of the left and the right camera.
+        D1, D2 : array_like of float or None
+            Their distortion coefficients, OpenCV's order (4, 5, 8, 12 or 14; any shape
+            that flattens to that, e.g. ``(1, 5)``); None: none.
+        R : array_like of float, shape (3, 3)
+            Rotation from the left camera's frame to the right's.
+        T : array_like of float, shape (3,) or (3, 1)
+            Translation [m] from the left camera's frame to the right's (metres: a
+            calibration made with a board in millimetres must be scaled by 1e-3).
+        image_size : tuple of int
+            ``(width, height)`` [px] of both cameras.
+
+        Returns
+        -------
+        StereoRig
+            The rig.
+
+        Raises
+        ------
+        ValueError
+            A malformed matrix, a distortion vector of another length, ``R`` not a
+            rotation, a baseline outside ``LIMITS["baseline"]`` (a ``T`` in millimetres).
+
+        Examples
+        --------
+        >>> rig = StereoRig.default()
+        >>> calib = rig.to_opencv()
+        >>> sorted(calib) == sorted(OPENCV_KEYS), round(float(np.linalg.norm(calib["T"])), 6)
+        (True, 0.07)
+        >>> again = StereoRig.from_opencv(**calib).placed(rig.left.R, rig.left.t)
+        >>> X = [0.01, 0.0, 0.05]
+        >>> bool(np.allclose(again.project(X), rig.project(X)))
+        True
+        """
+        T = check_last_axes(as_float_array(T, "T").ravel(), (3,), "T", "translation [m]")
+        lo, hi = LIMITS["baseline"]
+        if not lo <= np.linalg.norm(T) <= hi:
+            raise ValueError(f"T must be the translation between the cameras in metres, |T| in [{lo:g}, {hi:g}], "
+                             f"got |T| = {np.linalg.norm(T):.6g} (a calibration in millimetres: scale T by 1e-3)")
+        left = PinholeCamera(K1, D1, image_size, np.eye(3), np.zeros(3))
+        right = PinholeCamera(K2, D2, image_size, _check_rotation_matrix(R, "R"), T)
+        return cls(left, right)
+
+    def to_opencv(self) -> dict:
+        """The rig's stereo calibration, as ``cv2.stereoCalibrate`` gives it.
+
+        Returns
+        -------
+        dict
+            ``K1, D1, K2, D2`` (camera matrices and distortion coefficients), ``R``, ``T``
+            (right-from-left rotation and translation [m]) and ``image_size``: the keywords
+            of ``from_opencv`` (``OPENCV_KEYS``). The rig's world frame is lost: the left
+            camera's pose in it is ``(self.left.R, self.left.t)``.
+        """
+        R = self.right.R @ self.left.R.T
+        return {"K1": self.left.K.copy(), "D1": self.left.dist.copy(), "K2": self.right.K.copy(),
+                "D2": self.right.dist.copy(), "R": R, "T": self.right.t - R @ self.left.t,
+                "image_size": self.image_size}
+
+    def placed(self, rotation, translation) -> StereoRig:
+        """The same cameras with the world frame moved to a frame whose pose in this one is given.
+
+        With ``X_here = rotation @ X_new + translation`` (e.g. the robot's base in the left
+        camera's frame), each camera's extrinsics become ``R rotation``, ``R translation + t``.
+
+        Parameters
+        ----------
+        rotation : array_like of float, shape (3, 3)
+            Rotation of the new frame in this rig's world frame.
+        translation : array_like of float, shape (3,)
+            Its origin [m] in this rig's world frame.
+
+        Returns
+        -------
+        StereoRig
+            The rig with the new world frame.
+
+        Raises
+        ------
+        ValueError
+            ``rotation`` not a rotation, or a malformed ``translation``.
+        """
+        Rb = _check_rotation_matrix(rotation, "rotation")
+        tb = check_last_axes(as_float_array(translation, "translation").ravel(), (3,), "translation",
+                             "position [m]")
+        return StereoRig(*(PinholeCamera(c.K, c.dist, c.image_size, c.R @ Rb, c.R @ tb + c.t)
+                           for c in self.cameras))
 
     def to_dict(self) -> dict:
         """Plain-JSON description of both cameras.

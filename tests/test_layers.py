@@ -29,7 +29,7 @@ LAYERS = (
     ("foundations", {"snakelab", "_checks", "_files", "_registry", "input_checks", "model_selection"}),
     ("storage and the kinematic chain", {"cache", "persistence", "kinematics"}),
     ("robot, cameras, image geometry, scale-out, interpolation",
-     {"robot", "camera", "geometry", "engine", "partitioned_rbf"}),
+     {"robot", "camera", "geometry", "engine", "partitioned_rbf", "calibration_files"}),
     ("models and error measures", {"metrics", "physics", "render", "segmentation", "style", "eigen_rbf"}),
     ("image measurements and estimators (no data sets, no rendering)",
      {"descriptors", "shifts", "io", "preprocess", "estimator_base", "cascade", "paper_estimator", "estimation",
