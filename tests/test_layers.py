@@ -32,7 +32,7 @@ LAYERS = (
      {"robot", "camera", "geometry", "engine", "partitioned_rbf", "calibration_files"}),
     ("models and error measures", {"metrics", "physics", "render", "segmentation", "style", "eigen_rbf"}),
     ("image measurements and estimators (no data sets, no rendering)",
-     {"descriptors", "shifts", "io", "preprocess", "estimator_base", "cascade", "paper_estimator", "estimation",
+     {"descriptors", "shifts", "io", "preprocess", "refinement", "estimator_base", "cascade", "paper_estimator", "estimation",
       "lookup_table"}),
     ("data sets", {"dataset"}),
     ("products of a data set", {"features", "trajectories", "timing"}),
