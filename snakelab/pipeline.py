@@ -68,6 +68,7 @@ from .estimation import as_frame_regressor, make_estimator
 from .geometry import stereo_geometry
 from .input_checks import DEFAULT_MAX_NOVELTY, InputModel
 from .metrics import error_summary
+from .refinement import fit_pipeline_refiner, refine_descriptions
 from .segmentation import SuspiciousInputWarning, check_image, make_segmenter
 
 __all__ = ["DEFAULT_MAX_NOVELTY", "ON_SUSPICIOUS_INPUT", "PAPER_SEGMENTATION", "ROBUST_SEGMENTATION",
@@ -115,6 +116,7 @@ _PARAMETERS = MappingProxyType({
     "on_suspicious_input": _on_suspicious,
     "roi_margin": lambda v: check_int_range(v, "roi_margin", 0, 10_000),
     "progress": _flag("progress"),
+    "refine": _flag("refine"),
 })
 """The check of each scalar parameter of ``StereoPipeline`` (the parts are checked where they are built)."""
 
@@ -380,8 +382,9 @@ def _fitted_parts(pipe, lefts, rights, E) -> dict:
     stage = _Describe(seg, prep, image_size, roi, 0, pipe.descriptor, options)
     model, H, descs, problems = _learn_checks(stage, lefts, rights, settings, frame_size, "in the training frames")
     est.fit(H, E, **_geometry_kwargs(est, "fit", descs, H))
-    return {"preprocess_": prep, "segmenter_": seg, "descriptor_options_": options, "input_model_": model,
-            "estimator_": est, "n_segments_": n_seg, "image_size_": image_size,
+    refiner = fit_pipeline_refiner(pipe.rig, settings["refine"], descs, E)
+    return {"refiner_": refiner, "preprocess_": prep, "segmenter_": seg, "descriptor_options_": options,
+            "input_model_": model, "estimator_": est, "n_segments_": n_seg, "image_size_": image_size,
             "roi_": (0, 0) + frame_size if roi is None else roi, "n_train_frames_": len(E),
             "n_invisible_train_": int(np.sum(~np.all(np.isfinite(H), axis=-1))),
             "fit_suspicions_": tuple(suspicions + problems)}
@@ -508,6 +511,14 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         See ``roi``.
     progress : bool
         Show tqdm bars (the default of every method's ``progress``).
+    rig : snakelab.camera.StereoRig, snakelab.refinement.Refiner or None
+        A calibrated rig of the images the segmenter sees (``StereoRig.from_opencv``,
+        ``calibration_files.read_calibration``; after ``preprocess``): ``fit`` places the
+        robot's base in it from the training frames (``snakelab.refinement``). None: none
+        (the default: nothing needs a calibration).
+    refine : bool
+        Refine every estimate against both images through ``rig`` (analysis by synthesis,
+        ``refinement.Refiner``; a failed refinement is NaN and a ``RefinementWarning``).
 
     Attributes
     ----------
@@ -522,6 +533,8 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         ``(x0, y0, x1, y1)``, the whole (preprocessed) frame when ``roi`` is None.
     n_train_frames_, n_invisible_train_ : int
         Training frames, and training segment samples not visible (skipped).
+    refiner_ : snakelab.refinement.Refiner or None
+        Fitted with ``rig`` (the base pose in ``refiner_.base_pose_``); None without one.
     fit_suspicions_ : tuple of str
         What the input checks found suspicious in the training frames (e.g. marker colours out
         of order), saved with the model; every estimate repeats it as ``on_suspicious_input`` says.
@@ -545,7 +558,8 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
     def __init__(self, segment_colors=None, n_clusters=None, segmenter_options=None, *, segmenter=None,
                  descriptor="radial", descriptor_options=None, preprocess=None, estimator=None, method="cascade",
                  min_area_fraction=0.2, max_novelty=DEFAULT_MAX_NOVELTY, stereo_check=True,
-                 on_suspicious_input="warn", fit_frame=0, roi=None, roi_margin=16, progress=False):
+                 on_suspicious_input="warn", fit_frame=0, roi=None, roi_margin=16, progress=False, rig=None,
+                 refine=False):
         self.segment_colors = segment_colors
         self.n_clusters = n_clusters
         self.segmenter_options = segmenter_options
@@ -563,6 +577,8 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         self.roi = roi
         self.roi_margin = roi_margin
         self.progress = progress
+        self.rig = rig
+        self.refine = refine
 
     # ------------------------------------------------------------------ fitting
     def fit(self, lefts, rights, E):
@@ -654,7 +670,10 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         if check is not None:
             _check_batch(self, descs, check, check_int_range(first_frame, "first_frame", 0, 2**62))
         H = self.input_model_.trusted(descs, self.roi_)
-        return H, _estimates(self.estimator_, H, descs) if estimate else None, descs
+        E = _estimates(self.estimator_, H, descs) if estimate else None
+        if estimate and self.refine and getattr(self, "refiner_", None) is not None:
+            E = refine_descriptions(self.refiner_, E, descs, first_frame)
+        return H, E, descs
 
     def descriptors(self, left, right) -> np.ndarray:
         """Stereo descriptors of one pair, as the estimator sees them (NaN rows: not visible or not trusted).

@@ -51,7 +51,7 @@ from .camera import StereoRig
 from .robot import Robot
 
 __all__ = ["BasePose", "EdgeMaps", "RefinementResult", "RefinementWarning", "Refiner", "estimate_base_pose",
-           "outline_points", "refine_configuration", "segment_residuals"]
+           "fit_pipeline_refiner", "outline_points", "refine_descriptions", "refine_configuration", "segment_residuals"]
 
 _EPS_DIR = 1e-3  # [m] along the backbone, for the image direction of a disk's axis
 _PAD = 24  # [px] around a segment's edges in its distance map
@@ -689,3 +689,73 @@ class Refiner:
                           "no longer fits, a shape the model does not have, or a bad segmentation)",
                           RefinementWarning, stacklevel=2)
         return out, res
+
+
+# ---------------------------------------------------------------- the pipeline's use of it
+
+def _edges(descriptions) -> list:
+    return [(d.left.points, d.right.points) for d in descriptions]
+
+
+def fit_pipeline_refiner(rig, refine: bool, descriptions, E):
+    """The fitted ``Refiner`` of a ``StereoPipeline(rig=..., refine=...)``, or None without a rig.
+
+    Parameters
+    ----------
+    rig : StereoRig, Refiner or None
+        The calibrated rig (its own frame), or an unfitted ``Refiner`` to clone (to give the
+        robot, the base pose, the prior); None: no calibration.
+    refine : bool
+        Whether estimates are refined (needs ``rig``).
+    descriptions : sequence of snakelab.descriptors.StereoDescription
+        The training frames' descriptions (their edge pixels).
+    E : numpy.ndarray, shape (n, n_seg, 3)
+        The training frames' angles [rad].
+
+    Returns
+    -------
+    Refiner or None
+        Fitted on the training frames.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``rig`` of another type, or ``refine=True`` without a rig.
+    """
+    if rig is None:
+        if refine:
+            raise ValueError("refine=True needs a calibrated rig: give rig=StereoRig.from_opencv(K1, D1, K2, D2, R, "
+                             "T, image_size) (or calibration_files.read_calibration(path))")
+        return None
+    if isinstance(rig, Refiner):
+        params = dict(vars(rig))
+        params = {k: v for k, v in params.items() if not k.endswith("_")}
+        refiner = Refiner(**params)
+    elif isinstance(rig, StereoRig):
+        refiner = Refiner(rig)
+    else:
+        raise TypeError(f"rig must be a snakelab.camera.StereoRig, a snakelab.refinement.Refiner or None, "
+                        f"got {type(rig).__name__}")
+    return refiner.fit(_edges(descriptions), E)
+
+
+def refine_descriptions(refiner, E, descriptions, first_frame: int = 0) -> np.ndarray:
+    """``Refiner.refine_many`` of estimates and the descriptions they were made from (the pipeline's step).
+
+    Parameters
+    ----------
+    refiner : Refiner
+        Fitted.
+    E : numpy.ndarray, shape (n, n_seg, 3)
+        Estimates [rad] (learned, or a tracker's filtered ones) of the described frames.
+    descriptions : sequence of snakelab.descriptors.StereoDescription
+        The frames' descriptions (``StereoPipeline._run``'s third output), in order.
+    first_frame : int
+        Index of the first frame in warnings.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, n_seg, 3)
+        Refined angles [rad] (NaN where the refinement failed).
+    """
+    return refiner.refine_many(E, _edges(descriptions), first_frame)[0]
