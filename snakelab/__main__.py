@@ -126,11 +126,50 @@ def _fit(args: argparse.Namespace) -> int:
         colors = _parse_colors(args.colors)
         if len(colors) != n_seg:
             raise ValueError(f"--colors gives {len(colors)} colours, {args.labels} has {n_seg} segments")
-    pipe = StereoPipeline(segment_colors=colors, progress=_progress(args)).fit(lefts, rights, labels.euler)
+    rig = _calibration(args)
+    pipe = StereoPipeline(segment_colors=colors, progress=_progress(args), rig=rig, refine=rig is not None)
+    pipe = pipe.fit(lefts, rights, labels.euler)
     path = pipe.save(args.model)
     print(f"fitted on {len(labels)} frames ({n_seg} segments, {pipe.image_size_[0]} x {pipe.image_size_[1]} "
           f"px; {pipe.n_invisible_train_} segment samples not visible); model: {path}")
+    if pipe.refiner_ is not None:
+        pose = pipe.refiner_.base_pose_
+        print(f"calibrated: the robot's base placed in the rig from {pose.n_frames} frames (centroid fit "
+              f"{pose.centroid_rms * 1e3:.2f} mm RMS, outline residual {pose.outline_residual:.2f} px); "
+              "estimates are refined against both images")
     return 0
+
+
+def _calibration(args):
+    """``--calibration`` / ``--robot`` as a ``refinement.Refiner`` (None without a calibration)."""
+    from .calibration_files import read_calibration, read_robot
+    from .refinement import Refiner
+
+    robot = None if getattr(args, "robot", None) is None else read_robot(args.robot)
+    if not getattr(args, "calibration", None):
+        if robot is not None:
+            raise ValueError("--robot is the geometry the refinement needs: give it with --calibration FILE")
+        return None
+    return Refiner(read_calibration(*args.calibration, t_scale=args.t_scale), robot=robot)
+
+
+def _recalibrated(pipe, args):
+    """The loaded pipeline with the cameras (and robot) of ``--calibration`` / ``--robot``, base pose kept."""
+    given = _calibration(args)
+    if given is None:
+        return pipe
+    if getattr(pipe, "refiner_", None) is None:
+        raise ValueError(f"{args.model} was fitted without a calibration, so the robot's base was never placed "
+                         "in a rig: refit it with fit --calibration FILE")
+    ref = pipe.refiner_
+    if given.robot is not None:
+        if given.robot.n_segments != pipe.n_segments_:
+            raise ValueError(f"--robot has {given.robot.n_segments} segments, the model {pipe.n_segments_}")
+        ref.robot_ = given.robot
+    ref.rig = given.rig
+    ref.rig_ = given.rig.placed(ref.base_pose_.rotation, ref.base_pose_.translation)
+    pipe.refine = True
+    return pipe
 
 
 def _read_pairs(files, progress: bool):
@@ -167,7 +206,7 @@ def _estimates(args, files):
     from .pipeline import StereoPipeline
     from .shifts import resize as _resize
 
-    pipe = StereoPipeline.load(args.model)
+    pipe = _recalibrated(StereoPipeline.load(args.model), args)
     size = pipe.image_size_
     first = files.image_size
     if tuple(first) != tuple(size) and not args.resize:
@@ -366,6 +405,8 @@ def _add_model_commands(sub) -> None:
     fit.add_argument("--pick-colors", action="store_true",
                      help="propose the marker colours from the first frame's K-means clusters")
     fit.add_argument("--preview", help="where --pick-colors writes its preview PNG (default OUT-colors.png)")
+    _add_calibration_arguments(fit, "refine every estimate against both images (the robot's base is placed "
+                                    "in the rig from the labelled frames)")
     fit.add_argument("--no-progress", **_NO_PROGRESS)
     fit.set_defaults(handler=COMMANDS["fit"])
 
@@ -379,6 +420,7 @@ def _add_model_commands(sub) -> None:
     pred.add_argument("--right", help="folder of right images")
     pred.add_argument("--out", required=True, help="the CSV to write")
     pred.add_argument("--resize", action="store_true", help="resample images of another size to the model's")
+    _add_calibration_arguments(pred, "the cameras recalibrated since fit (the base pose found at fit is kept)")
     pred.add_argument("--no-progress", **_NO_PROGRESS)
     pred.set_defaults(handler=COMMANDS["predict"])
 
@@ -388,8 +430,19 @@ def _add_model_commands(sub) -> None:
     ev.add_argument("labels", help="labels CSV")
     ev.add_argument("--model", required=True, help="a model saved by fit (M or M.skops)")
     ev.add_argument("--resize", action="store_true", help="resample images of another size to the model's")
+    _add_calibration_arguments(ev, "the cameras recalibrated since fit (the base pose found at fit is kept)")
     ev.add_argument("--no-progress", **_NO_PROGRESS)
     ev.set_defaults(handler=COMMANDS["evaluate"])
+
+
+def _add_calibration_arguments(parser, what: str) -> None:
+    parser.add_argument("--calibration", nargs="+", metavar="FILE",
+                        help="a stereo calibration written by cv2.FileStorage (YAML/XML/JSON: K1/M1, D1, K2/M2, "
+                             f"D2, R, T, image_width, image_height; one file or several): {what}")
+    parser.add_argument("--t-scale", type=float, default=1.0,
+                        help="metres per unit of T in the calibration (1e-3 for a board in millimetres)")
+    parser.add_argument("--robot", help="a JSON file of the robot's geometry (snakelab.robot.Robot's parameters: "
+                                        "segment_lengths, disk_radius, ... in metres), with --calibration")
 
 
 def _add_export(sub) -> None:

@@ -10,12 +10,16 @@ the left camera's frame). ``write_calibration`` writes a rig's calibration under
 ``K1, D1, K2, D2, R, T`` plus ``image_width`` and ``image_height``; the format follows the
 suffix (``.yml`` / ``.yaml``, ``.xml``, ``.json``).
 
+``read_robot`` reads a robot's geometry (``snakelab.robot.Robot``'s parameters) from a JSON
+file, e.g. ``{"n_segments": 3, "segment_lengths": 0.03, "disk_radius": 0.0045}``.
+
 ``T`` is read in the file's unit times ``t_scale``: a calibration made with a board
 measured in millimetres needs ``t_scale=1e-3`` (snakelab's lengths are metres).
 """
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 from types import MappingProxyType
@@ -24,8 +28,12 @@ import cv2
 import numpy as np
 
 from .camera import StereoRig
+from .robot import Robot
 
-__all__ = ["KEY_ALIASES", "SUFFIXES", "read_calibration", "write_calibration"]
+__all__ = ["KEY_ALIASES", "ROBOT_FIELDS", "SUFFIXES", "read_calibration", "read_robot", "write_calibration"]
+
+ROBOT_FIELDS = ("n_segments", "segment_lengths", "disk_radius", "disk_thickness", "n_disks", "pitch_radius", "colors")
+"""The keys a robot file may hold (``snakelab.robot.Robot``'s parameters; lengths in metres)."""
 
 KEY_ALIASES = MappingProxyType({
     "K1": ("K1", "M1", "cameraMatrix1", "camera_matrix_1", "camera_matrix_left", "left_camera_matrix"),
@@ -181,3 +189,55 @@ def write_calibration(path, rig: StereoRig) -> None:
     finally:
         fs.release()
     os.replace(tmp, path)
+
+
+def read_robot(path) -> Robot:
+    """A robot's geometry from a JSON file of ``snakelab.robot.Robot``'s parameters.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A ``.json`` file holding an object with keys of ``ROBOT_FIELDS`` (the rest default).
+
+    Returns
+    -------
+    snakelab.robot.Robot
+        The robot.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    ValueError
+        Not JSON, not an object, an unknown key, or a parameter ``Robot`` refuses.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "robot.json"
+    >>> _ = path.write_text('{"n_segments": 2, "segment_lengths": [0.04, 0.03]}')
+    >>> read_robot(path).total_length
+    0.07
+    """
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a file path (str or os.PathLike), got {type(path).__name__}")
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no robot file {str(path)!r}")
+    try:
+        spec = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{str(path)!r} is not a JSON robot file: {exc}") from None
+    if not isinstance(spec, dict):
+        raise ValueError(f"{str(path)!r} must hold a JSON object of {', '.join(ROBOT_FIELDS)}")
+    unknown = sorted(set(spec) - set(ROBOT_FIELDS))
+    if unknown:
+        raise ValueError(f"{str(path)!r} has unknown key(s) {unknown}; a robot file takes {', '.join(ROBOT_FIELDS)}")
+    if isinstance(spec.get("colors"), list):
+        spec["colors"] = tuple(tuple(c) if isinstance(c, list) else c for c in spec["colors"])
+    if isinstance(spec.get("segment_lengths"), list):
+        spec["segment_lengths"] = tuple(spec["segment_lengths"])
+    try:
+        return Robot(**spec)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{str(path)!r}: {exc}") from None
