@@ -55,6 +55,7 @@ __all__ = ["BasePose", "EdgeMaps", "RefinementResult", "RefinementWarning", "Ref
 
 _EPS_DIR = 1e-3  # [m] along the backbone, for the image direction of a disk's axis
 _PAD = 24  # [px] around a segment's edges in its distance map
+_BEND_BOUND = 2.2  # [rad] on each bend-vector component: the bend stays below pi (2.2 sqrt 2 = 3.11)
 
 
 class RefinementWarning(UserWarning):
@@ -394,8 +395,8 @@ def refine_configuration(robot: Robot, rig: StereoRig, maps: EdgeMaps, configs, 
         return np.vstack([J, np.diag(prior)]) if prior.size else J
 
     start = segment_residuals(distances(b0[None])[0])
-    sol = least_squares(fun, b0, jac=jac, loss="soft_l1", f_scale=f_scale, max_nfev=max_nfev, x_scale=0.05,
-                        xtol=1e-5, ftol=1e-6)
+    sol = least_squares(fun, np.clip(b0, -_BEND_BOUND, _BEND_BOUND), jac=jac, loss="soft_l1", f_scale=f_scale,
+                        max_nfev=max_nfev, x_scale=0.05, xtol=1e-5, ftol=1e-6, bounds=(-_BEND_BOUND, _BEND_BOUND))
     return RefinementResult(kinematics.configurations_from_bend(sol.x.reshape(n_seg, 2)),
                             segment_residuals(distances(sol.x[None])[0]), start, bool(sol.status > 0), int(sol.nfev))
 
