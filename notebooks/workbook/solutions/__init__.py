@@ -1,4 +1,4 @@
-"""Worked solutions of the chapters' exercises, one module per chapter (``chapter00`` ... ``chapter10``).
+"""Worked solutions of the chapters' exercises, one module per chapter (``chapter00`` ... ``chapter11``).
 
 One job: answer each exercise with code that runs. ``chapterNN.exercise_K()`` runs the
 experiment exercise K of chapter NN asks for and returns its numbers (a dict); its
@@ -20,7 +20,7 @@ import importlib
 __all__ = ["CHAPTERS"]
 
 CHAPTERS = ("chapter00", "chapter01", "chapter02", "chapter02b", "chapter03", "chapter04", "chapter05",
-            "chapter06", "chapter07", "chapter08", "chapter09", "chapter10")
+            "chapter06", "chapter07", "chapter08", "chapter09", "chapter10", "chapter11")
 """The solution modules, one per chapter (``workbook.solutions.<name>``)."""
 
 
