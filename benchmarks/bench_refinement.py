@@ -6,8 +6,9 @@ calibration of the data set's rig as ``cv2.stereoCalibrate`` would give it
 (``StereoRig.from_opencv(**rig.to_opencv())``: no world frame) places the robot's base from
 ``--pose-frames`` labelled training frames; then ``--test`` test frames are refined from each
 learned estimate, their edges from the data set's own segmenter (``features.fit_segmenter``).
-Printed per row: median error per segment, geodesic, tip in % of the robot's length, the
-refined segments' coverage (a failed refinement is NaN), for
+Printed per row: the pooled per-axis median error ("overall") and per segment, the median
+geodesic error per segment and of all, tip in % of the robot's length, the coverage (a
+failed refinement is NaN), for
 
 1. the standard benchmark, 50 % training (learned; refined with the prior on the learned
    estimate, ``Refiner``'s default; refined from the outline alone);
@@ -51,9 +52,10 @@ from snakelab.refinement import RefinementWarning, Refiner  # noqa: E402
 
 
 def fmt(s: dict) -> str:
+    axes = " ".join(f"{v:4.2f}" for v in s["per_segment"])
     seg = " ".join(f"{v:5.2f}" for v in s["per_segment_geodesic"])
-    return (f"seg {seg} | geodesic {s['geodesic']:5.2f} | tip {s['tip_error_pct_of_length']:5.2f} % | "
-            f"coverage {100 * s['coverage']:5.1f} %")
+    return (f"overall {s['overall']:4.2f} (seg {axes}) | geodesic seg {seg}, all {s['geodesic']:5.2f} | "
+            f"tip {s['tip_error_pct_of_length']:5.2f} % | coverage {100 * s['coverage']:5.1f} %")
 
 
 def edges_of(seg, ds, idx):

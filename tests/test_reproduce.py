@@ -195,7 +195,7 @@ def test_every_standard_study_is_registered_in_the_order_of_the_table():
     assert names[:7] == ("training_size", "pca_dimensionality", "stability", "descriptors", "kernels",
                          "lookup_table", "physics")
     assert names[7:9] == ("tracking", "robustness") and names[9:13] == tuple(s.name for s in B.STUDIES)
-    assert names[13:] == ("estimators",)
+    assert names[13:] == ("estimators", "refinement")
     files = [f[0] for n in names for f in studies.get_study(n).figures]
     assert len(files) == len(set(files)) and "fig5-training-size.png" in files
 

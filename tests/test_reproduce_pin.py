@@ -1,9 +1,10 @@
 """``reproduce --quick`` is pinned: its ``summary.json`` (timings aside) and its printed table
 equal the ones recorded from the code before the studies were restructured.
 
-Since then one study was added, ``estimators`` (every registered estimator on one split, one
-table row each): its summary key, its result and its rows, appended after the recorded ones,
-are all that may differ; and ``error_summary`` gained the coverage of its estimates
+Since then two studies were added, ``estimators`` (every registered estimator on one split, one
+table row each) and ``refinement`` (the default and the paper's estimator, learned and refined
+with a calibrated rig): their summary keys, their results and their rows, appended after the
+recorded ones, are all that may differ; and ``error_summary`` gained the coverage of its estimates
 (``ADDED_MEASURES``), keys beside the recorded ones in every study's errors."""
 
 import json
@@ -12,7 +13,7 @@ from pathlib import Path
 from snakelab.engine import without_timings
 
 FIXTURES = Path(__file__).parent / "fixtures"
-ADDED = ("estimators",)
+ADDED = ("estimators", "refinement")
 """Studies (and their summary keys) added after the recording."""
 ADDED_MEASURES = ("coverage", "per_segment_coverage")
 """Keys of ``metrics.error_summary`` added after the recording."""
@@ -52,4 +53,6 @@ def test_the_quick_table_is_the_recorded_one(quick_reproduction):
     ours = printed_table(run.stdout).splitlines()
     assert ours[:len(recorded)] == recorded
     added = ours[len(recorded):]
-    assert len(added) == 2 and all(line.startswith("estimator ") for line in added)  # the paper's and the cascade
+    estimators = [line for line in added if line.startswith("estimator ")]  # the paper's and the cascade
+    refined = [line for line in added if line.startswith("refinement: ")]  # each of the two learned and refined
+    assert len(estimators) == 2 and len(refined) == 4 and len(added) == 6

@@ -36,8 +36,8 @@ live in one submodule per theme (``common``: benchmarks, splits and scores; ``pa
 Importing this package registers the reproduction's studies (``snakelab.studies.STUDIES``),
 in the order of the table "paper vs snakelab": the paper's (``paper.STUDIES``,
 ``physics.STUDY``), then tracking (``tracking.STUDY``), robustness (``robustness.STUDY``),
-the ones beyond the paper (``beyond.STUDIES``) and every registered estimator on one split
-(``estimators.STUDY``).
+the ones beyond the paper (``beyond.STUDIES``), every registered estimator on one split
+(``estimators.STUDY``) and the learned estimate refined with a calibrated rig (``refinement.STUDY``).
 
 Examples
 --------
@@ -55,6 +55,7 @@ from . import beyond as _beyond
 from . import estimators as _estimators
 from . import paper as _paper
 from . import physics as _physics
+from . import refinement as _refinement
 from . import robustness as _robustness
 from . import tracking as _tracking
 from .beyond import distal_study, heldout_scene_study, learning_curve_study, twist_floor, variants_study
@@ -99,7 +100,7 @@ from .robustness import robustness_study
 from .tracking import tracking_setup, tracking_study
 
 for _study in (*_paper.STUDIES, _physics.STUDY, _tracking.STUDY, _robustness.STUDY, *_beyond.STUDIES,
-               _estimators.STUDY):
+               _estimators.STUDY, _refinement.STUDY):
     _studies.register_study(_study)
 
 __all__ = ["DEFAULT_FRACTIONS", "DEFAULT_KERNELS", "DEFAULT_VARIANCES", "PAPER", "PHYSICS_BENCHMARK",
