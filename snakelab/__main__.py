@@ -22,6 +22,13 @@ CSV ``left,right,seg1_alpha,...`` of paths relative to it and angles in degrees)
 * ``export --frames N --out DIR`` writes a synthetic set in that layout (images and
   ``labels.csv``), the standard benchmark's frames.
 
+With a calibrated rig, ``fit --calibration FILE [FILE ...]`` (the YAML / XML a ``cv2.FileStorage``
+wrote after ``cv2.stereoCalibrate``; ``--t-scale 1e-3`` for ``T`` in millimetres; ``--robot
+FILE``: the robot's geometry as JSON) places the robot's base in the rig from the labelled
+frames and saves a model that refines every estimate against both images
+(``snakelab.refinement``); ``predict`` and ``evaluate`` take ``--calibration`` (and ``--robot``)
+too, for cameras recalibrated since, keeping the base pose found at fit.
+
 Each command is a subparser with a handler in ``COMMANDS``; add more beside it.
 
 Failures end in one line on stderr and a non-zero exit code, never a traceback: a bad
