@@ -43,7 +43,17 @@ predict; a segment whose measurement is NaN (not visible) contributes nothing
 99 % by default) is rejected and counted; after ``reset_after`` rejections of a segment
 in a row that segment is started anew from its measurement (the filter, not the
 estimator, is then taken to be wrong). A segment not measured for more than
-``max_coast`` frames, or never seen, is NaN in the output. ``ConfigurationTracker.run``
+``max_coast`` frames, or never seen, is NaN in the output.
+
+The learned process noise fits the training motions; a run watches whether it fits the
+motion at hand. A lagging prediction shows as innovations of one sign frame after frame,
+so per segment the median of the whitened innovations over the last ``window`` frames
+gives a chi-square statistic (3 degrees of freedom) of their bias: while it is large,
+the segment's process noise is raised online (a multiplier that returns to 1 once the
+bias is gone), and beyond the ``fallback`` quantile the segment's output is its
+per-frame estimate, flagged per frame in ``TrackingRecord.fallback`` and announced by a
+``MotionModelWarning``, until the filter fits again (``adaptive=False, fallback=1.0``:
+the learned noise as it is, never falling back). ``ConfigurationTracker.run``
 filters a whole sequence causally (frame ``t`` sees only frames ``<= t``),
 ``run_detailed`` also returns the gate's decisions and the states (a
 ``TrackingRecord``), ``smooth`` adds the Rauch-Tung-Striebel backward pass (offline, for
@@ -59,6 +69,7 @@ jitter, lag, the lag-1 autocorrelation of the error, how long large errors last)
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass
 from numbers import Integral, Real
@@ -81,7 +92,8 @@ from ._checks import as_float_array, check_angles_rad, check_int_range, check_nu
 from .kinematics import bend_from_euler, euler_from_bend, wrap_angle
 from .metrics import angle_errors
 
-__all__ = ["MODELS", "ConfigurationTracker", "NeighbourCandidates", "StepReport", "TrackerRun", "TrackingRecord",
+__all__ = ["MODELS", "ConfigurationTracker", "MotionModelWarning", "NeighbourCandidates", "StepReport", "TrackerRun",
+           "TrackingRecord",
            "error_autocorrelation", "error_run_lengths", "jitter_deg", "lag_frames", "tracking_errors"]
 
 MODELS = ("euler", "constant_curvature")
@@ -365,10 +377,17 @@ class TrackingRecord:
         Posterior state means.
     covariances : numpy.ndarray, shape (n, dim_x, dim_x)
         Posterior state covariances.
+    fallback : numpy.ndarray of bool, shape (n, n_seg)
+        Frames where the motion model did not fit a segment (its recent normalised
+        innovations squared beyond their chi-square bound) and the output is that
+        segment's per-frame estimate, not the filter's.
+    process_scale : numpy.ndarray, shape (n, n_seg)
+        The online multiplier of every segment's process noise after the frame (1.0: as
+        learned in ``fit``).
 
     Examples
     --------
-    >>> TrackingRecord.__dataclass_fields__["rejected"].type
+    >>> TrackingRecord.__dataclass_fields__["fallback"].type
     'np.ndarray'
     """
 
@@ -379,11 +398,18 @@ class TrackingRecord:
     chosen: np.ndarray
     states: np.ndarray
     covariances: np.ndarray
+    fallback: np.ndarray
+    process_scale: np.ndarray
 
     @property
     def n_rejected(self) -> int:
         """Measurements rejected by the gate (int)."""
         return int(self.rejected.sum())
+
+    @property
+    def n_fallback(self) -> int:
+        """Segment-frames given as the per-frame estimate because the motion model did not fit (int)."""
+        return int(self.fallback.sum())
 
 
 @dataclass(frozen=True, eq=False)
@@ -397,6 +423,9 @@ class StepReport:
     log_likelihood : float
         Log-likelihood of the accepted innovation (0.0 if none was accepted, or if the run
         does not compute it).
+    fallback, process_scale : numpy.ndarray, shape (n_seg,), or None
+        One frame of the fields of the same name of ``TrackingRecord`` (set by the step
+        once the output is known).
 
     Examples
     --------
@@ -410,6 +439,8 @@ class StepReport:
     mahalanobis2: np.ndarray
     chosen: np.ndarray
     log_likelihood: float = 0.0
+    fallback: np.ndarray | None = None
+    process_scale: np.ndarray | None = None
 
 
 def _robust_sqrt(P: np.ndarray) -> np.ndarray:
@@ -621,6 +652,101 @@ def _measurement_noise(residuals: np.ndarray) -> tuple:
     return R, outliers
 
 
+class MotionModelWarning(UserWarning):
+    """The tracker's motion model did not fit a segment: its output there is the per-frame estimate.
+
+    ``TrackingRecord.fallback`` flags the frames; a run warns once, on the first of them.
+
+    Examples
+    --------
+    >>> issubclass(MotionModelWarning, UserWarning)
+    True
+    """
+
+
+_MIN_WINDOW = 5       # frames in the window before the watch judges a segment
+_CONFIRM = 2          # frames in a row beyond the bound before a segment falls back
+_SCALE_MAX = 1e4      # largest online process-noise multiplier
+_ADAPT_GAIN = 0.2     # log-multiplier rise per frame per unit log(z / _ADAPT_FROM)
+_ADAPT_FROM = float(chi2.ppf(0.9, 3))  # the bias statistic z above which the process noise rises
+_ADAPT_LEAK = 0.05    # share of the log-multiplier given back per frame
+
+
+class _Consistency:
+    """The online watch of one run: adapts every segment's process noise and flags a motion
+    model that does not fit, from the whitened innovations.
+
+    A motion model that does not fit shows as innovations of one sign frame after frame
+    (the prediction lags the motion); the estimator's jumps, which the gate rejects, as
+    large innovations of any sign. So the watch keeps, per segment, the whitened
+    innovations ``u_t = L_t^{-1} y_t`` (``S_kk = L L^T``; standard normal when the
+    filter fits) of the last ``window`` frames it was visible, and their per-axis median
+    ``b``: with ``n`` frames, ``z = n |b|^2 / (pi / 2)`` is about chi-square with 3
+    degrees of freedom when the filter fits (the median of ``n`` standard normals has
+    variance ``pi / (2 n)``), large when it lags; a few jumps hardly move it.
+
+    The process-noise multiplier ``s >= 1`` of a visible segment follows ``log s <-
+    (1 - leak) log s + gain max(0, log(z / z_0))`` (``z_0`` the 90 % quantile): it rises
+    while the innovations are biased and returns to 1 within about ``1 / leak`` frames
+    once they are not (only rising on evidence matters: where the measurement noise
+    dominates the innovation, its size hardly depends on ``s``). A segment not visible
+    goes back to the learned noise (``s = 1``). The segment is *failing* (its output the
+    per-frame estimate) from ``z`` beyond the ``fallback`` chi-square quantile on two
+    frames in a row until ``z`` is below the median; while failing, its process noise
+    rises also on frames the gate rejects (the filter has lost the motion).
+    """
+
+    def __init__(self, n_seg: int, per_segment: int, acceleration_var: np.ndarray, dt: float, adapt: bool,
+                 fallback: float, window: int):
+        self.scale = np.ones(n_seg)
+        self.failing = np.zeros(n_seg, bool)
+        self.bias = np.zeros(n_seg)
+        self._buf = np.full((window, n_seg, 3), np.nan)
+        self._count = np.zeros(n_seg, int)
+        self._high = np.zeros(n_seg, int)
+        self._adapt, self._fallback, self._per = adapt, fallback, per_segment
+        self._acc = np.asarray(acceleration_var, float)
+        self._qwn = Q_discrete_white_noise(2, dt=dt, var=1.0)
+
+    def watch(self, u: np.ndarray, visible: np.ndarray, accepted: np.ndarray) -> bool:
+        """Take one frame's whitened innovations ``(n_seg, 3)`` (NaN rows: not measured) and
+        which of them the gate accepts; True if the multipliers changed."""
+        seen = visible & np.all(np.isfinite(u), axis=1)
+        w = len(self._buf)
+        for k in np.flatnonzero(seen):
+            self._buf[self._count[k] % w, k] = u[k]
+        self._count[seen] += 1
+        n = np.minimum(self._count, w)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # segments not seen yet: all-NaN medians
+            b = np.nanmedian(self._buf, axis=0)
+        z = np.where(n >= _MIN_WINDOW, n * np.sum(np.nan_to_num(b) ** 2, axis=1) / (np.pi / 2), 0.0)
+        self.bias = z
+        if self._fallback < 1.0:
+            self._high = np.where(seen, np.where(z > chi2.ppf(self._fallback, 3), self._high + 1, 0), self._high)
+            self.failing = np.where(self.failing, seen & (z >= chi2.ppf(0.5, 3)), self._high >= _CONFIRM)
+        if not self._adapt:
+            return False
+        rise = _ADAPT_GAIN * np.maximum(np.log(np.maximum(z, 1e-12) / _ADAPT_FROM), 0.0)
+        rise = np.where(accepted | self.failing, rise, 0.0)
+        log_s = np.where(seen, (1 - _ADAPT_LEAK) * np.log(self.scale) + rise, 0.0)  # unseen: the prior model
+        old = self.scale
+        self.scale = np.exp(np.clip(log_s, 0.0, np.log(_SCALE_MAX)))
+        return bool(np.any(self.scale != old))
+
+    def process_noise(self) -> np.ndarray:
+        """The UKF's ``Q`` for the current multipliers (white acceleration, per position component)."""
+        return np.kron(self._qwn, np.diag(self._acc * np.repeat(self.scale, self._per)))
+
+    def message(self, fallback: np.ndarray, frame: int) -> str:
+        """What the warning says on the first frame given as the per-frame estimate."""
+        segs = ", ".join(str(k + 1) for k in np.flatnonzero(fallback))
+        return (f"the motion model does not fit segment(s) {segs} from frame {frame} on (the filter's "
+                f"innovations are biased beyond their {100 * self._fallback:.1f} % chi-square bound): "
+                "the per-frame estimate is returned for them until the filter fits again; "
+                "run_detailed(...).fallback flags the frames")
+
+
 # ====================================================================== the fitted tracker
 
 class ConfigurationTracker(BaseEstimator):
@@ -648,6 +774,18 @@ class ConfigurationTracker(BaseEstimator):
         Multiplier of the process noise learned from the trajectories; ``"ml"`` chooses it
         by maximum likelihood of the innovations on ``measured_sequences`` in ``fit``;
         None: ``"ml"`` when ``fit`` is given ``measured_sequences``, else 1.0.
+    adaptive : bool
+        Raise a segment's process noise online while its recent innovations are biased
+        (the prediction lags the motion), back to the learned noise once they are not;
+        False keeps the learned noise (see the module docstring).
+    fallback : float
+        Chi-square probability in ``(0, 1]``: where the bias statistic of a segment's
+        whitened innovations over the last ``window`` frames exceeds this quantile, the
+        motion model does not fit it, and the output is the segment's per-frame estimate
+        (``TrackingRecord.fallback``, a ``MotionModelWarning``) until the statistic is
+        back below its median; ``1.0`` never falls back.
+    window : int
+        Frames a segment was visible that the bias statistic looks back on, in ``[5, 1000]``.
 
     Attributes
     ----------
@@ -689,16 +827,22 @@ class ConfigurationTracker(BaseEstimator):
         "reset_after": [Interval(Integral, 1, None, closed="left")],
         "max_coast": [Interval(Integral, 0, None, closed="left")],
         "process_scale": [Interval(Real, 0.0, 1e12, closed="right"), StrOptions({"ml"}), None],
+        "adaptive": ["boolean"],
+        "fallback": [Interval(Real, 0.0, 1.0, closed="right")],
+        "window": [Interval(Integral, _MIN_WINDOW, 1000, closed="both")],
     }
 
     def __init__(self, model="constant_curvature", fps=30.0, gate=0.99, reset_after=15, max_coast=30,
-                 process_scale=None):
+                 process_scale=None, adaptive=True, fallback=0.999, window=8):
         self.model = model
         self.fps = fps
         self.gate = gate
         self.reset_after = reset_after
         self.max_coast = max_coast
         self.process_scale = process_scale
+        self.adaptive = adaptive
+        self.fallback = fallback
+        self.window = window
 
     def fit(self, E_measured, E_true, sequences, measured_sequences=None):
         """Learn the measurement noise from held-out residuals, the process noise from motions.
@@ -773,7 +917,7 @@ class ConfigurationTracker(BaseEstimator):
         def nll(log_s):
             total = 0.0
             for Z in measured:
-                run = TrackerRun(self, likelihood=True, acceleration_var=base_var * 10.0 ** log_s)
+                run = TrackerRun(self, likelihood=True, acceleration_var=base_var * 10.0 ** log_s, adaptive=False)
                 self._feed(run, Z)
                 total -= run.log_likelihood
             return total
@@ -916,6 +1060,9 @@ class TrackerRun:
     acceleration_var : numpy.ndarray or None
         Process noise per position component [rad^2 / s^4] (default the tracker's
         ``acceleration_var_``).
+    adaptive : bool
+        Watch the motion model as the tracker's ``adaptive`` and ``fallback`` say; False:
+        the learned noise as it is, never falling back (how ``fit`` scores process noises).
 
     Attributes
     ----------
@@ -948,7 +1095,7 @@ class TrackerRun:
     """
 
     def __init__(self, tracker: ConfigurationTracker, *, record: bool = False, likelihood: bool = False,
-                 acceleration_var=None):
+                 acceleration_var=None, adaptive: bool = True):
         check_is_fitted(tracker, "R_")
         tracker._validate_params()  # parameters set after fit are checked here
         fps, gate, self._reset_after, self._max_coast = (float(tracker.fps), float(tracker.gate),
@@ -956,8 +1103,12 @@ class TrackerRun:
         n_seg = self.n_segments = tracker.n_segments_
         self._state = _STATES[tracker.model](n_seg)
         self._R, self._rate_var = tracker.R_, tracker.rate_sd_ ** 2
-        self._ukf = _make_ukf(self._state, fps, tracker.acceleration_var_ if acceleration_var is None
-                              else acceleration_var)
+        acc = tracker.acceleration_var_ if acceleration_var is None else np.asarray(acceleration_var, float)
+        self._ukf = _make_ukf(self._state, fps, acc)
+        self._consistency = _Consistency(n_seg, self._state.per_segment, acc, 1.0 / fps,
+                                         adaptive and bool(tracker.adaptive),
+                                         float(tracker.fallback) if adaptive else 1.0, int(tracker.window))
+        self._warned = False
         self._R_full = np.zeros((3 * n_seg,) * 2)
         for k in range(n_seg):
             self._R_full[3 * k:3 * k + 3, 3 * k:3 * k + 3] = self._R[k]
@@ -1009,6 +1160,12 @@ class TrackerRun:
                                 np.full(self.n_segments, -1))
         out = self._state.angles(self._ukf.x) if self._started else np.full((self.n_segments, 3), np.nan)
         out[~self._seen | (self._since > self._max_coast)] = np.nan
+        fallback = self._consistency.failing & visible
+        out[fallback] = e[fallback]
+        if fallback.any() and not self._warned:
+            self._warned = True
+            warnings.warn(self._consistency.message(fallback, self.n_frames), MotionModelWarning, stacklevel=3)
+        report = dataclasses.replace(report, fallback=fallback, process_scale=self._consistency.scale.copy())
         self.n_frames += 1
         self.n_rejected += int(report.rejected.sum())
         self.log_likelihood += report.log_likelihood
@@ -1036,8 +1193,10 @@ class TrackerRun:
                 e, chosen = self._select(e, _check_candidates(candidates, n_seg), visible)
             x0, P0 = ukf.x.copy(), ukf.P.copy()
             self._update(e, visible)
-            d2[visible] = self._mahalanobis2(visible)[visible]
+            d2, u = self._mahalanobis2(visible)
             bad = visible & (d2 > self._limit)
+            if self._consistency.watch(u, visible, ~bad):
+                ukf.Q = self._consistency.process_noise()  # for the next predict
             stuck = bad & (self._streak + 1 >= self._reset_after)
             self._streak = np.where(bad & ~stuck, self._streak + 1, 0)
             rejected = bad & ~stuck
@@ -1086,15 +1245,17 @@ class TrackerRun:
                          hx=self._state.measure_sigmas(self._ukf.sigmas_f, idx))
         self._ukf.P = 0.5 * (self._ukf.P + self._ukf.P.T)
 
-    def _mahalanobis2(self, use: np.ndarray) -> np.ndarray:
-        """Per used segment ``y_k^T S_kk^-1 y_k`` of the last update's innovation."""
+    def _mahalanobis2(self, use: np.ndarray) -> tuple:
+        """Per used segment ``y_k^T S_kk^-1 y_k`` of the last update's innovation ``(n_seg,)``, and
+        the whitened innovation ``L_k^-1 y_k`` (``S_kk = L_k L_k^T``) ``(n_seg, 3)``; NaN where unused."""
         y, S = self._ukf.y, self._ukf.S
         m = len(y) // 3
         blocks = S.reshape(m, 3, m, 3)[np.arange(m), :, np.arange(m), :]  # (m, 3, 3) diagonal blocks
         yk = y.reshape(m, 3)
-        out = np.full(self.n_segments, np.nan)
-        out[use] = np.einsum("ij,ij->i", yk, np.linalg.solve(blocks, yk[..., None])[..., 0])
-        return out
+        d2, u = np.full(self.n_segments, np.nan), np.full((self.n_segments, 3), np.nan)
+        d2[use] = np.einsum("ij,ij->i", yk, np.linalg.solve(blocks, yk[..., None])[..., 0])
+        u[use] = np.linalg.solve(np.linalg.cholesky(blocks), yk[..., None])[..., 0]
+        return d2, u
 
     def _select(self, e: np.ndarray, candidates: np.ndarray, visible: np.ndarray) -> tuple:
         """Per visible segment: ``e[k]`` if it passes the gate, else of ``e[k]`` and
@@ -1134,8 +1295,11 @@ class TrackerRun:
             raise ValueError("this run keeps no record: start it with ConfigurationTracker.start(record=True)")
         rows = self._history
         estimates = np.array([r[0] for r in rows]).reshape(len(rows), self.n_segments, 3)
-        fields = [np.array([getattr(r[1], f) for r in rows]) for f in ("rejected", "missing", "mahalanobis2", "chosen")]
-        return TrackingRecord(estimates, *fields, np.array([r[2] for r in rows]), np.array([r[3] for r in rows]))
+        fields = [np.array([getattr(r[1], f) for r in rows]).reshape(len(rows), self.n_segments)
+                  for f in ("rejected", "missing", "mahalanobis2", "chosen", "fallback", "process_scale")]
+        states = np.array([r[2] for r in rows]).reshape(len(rows), -1)
+        covs = np.array([r[3] for r in rows]).reshape(len(rows), states.shape[1], states.shape[1])
+        return TrackingRecord(estimates, *fields[:4], states, covs, *fields[4:])
 
     def smoothed(self) -> np.ndarray:
         """The recorded frames smoothed by the Rauch-Tung-Striebel backward pass.

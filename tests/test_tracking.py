@@ -5,6 +5,7 @@ import hashlib
 import json
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -172,6 +173,58 @@ def test_saved_neighbour_candidates_load_and_give_the_same_candidates(tmp_path):
     back = persistence.load(persistence.save(cand, tmp_path / "candidates"), kind=T.NeighbourCandidates)
     assert np.array_equal(back.candidates(H), cand.candidates(H), equal_nan=True)
     assert persistence.read_header(tmp_path / "candidates")["kind"] == "snakelab.tracking.NeighbourCandidates"
+
+
+# ---------------------------------------------------------------- knowing when the motion model fits
+
+def slow_fast_slow(n=100, speedup=8.0, seed=0):
+    """A slow motion, the same motion ``speedup`` times faster, the slow one again (frames
+    ``n:2n`` fast), continuous in angle."""
+    rng = np.random.default_rng(seed)
+    amp, freq = rng.uniform(0.2, 0.3, (1, 3)), rng.uniform(0.1, 0.2, (1, 3))
+    rate = np.concatenate([np.ones(n), np.full(n, speedup), np.ones(n)])  # phase speed per frame
+    phase = np.cumsum(rate)[:, None, None] / FPS
+    return amp * np.sin(2 * np.pi * freq * phase)
+
+
+def test_a_consistent_motion_model_neither_adapts_much_nor_falls_back():
+    E = smooth_signal(300, 2)
+    Z = noisy(E, 2.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", T.MotionModelWarning)
+        rec = euler_tracker(E).run_detailed(Z)
+    assert rec.n_fallback == 0
+    assert np.median(rec.process_scale) < 1.1 and rec.process_scale.max() < 3.0
+    assert T.jitter_deg(rec.estimates, E) < T.jitter_deg(Z, E) / 3
+
+
+def test_a_motion_faster_than_trained_falls_back_to_the_per_frame_estimate_and_says_so():
+    slow = slow_fast_slow(speedup=1.0)
+    E = slow_fast_slow()
+    Z = noisy(E, 1.0)
+    tracker = euler_tracker(slow, sd_deg=1.0)
+    with pytest.warns(T.MotionModelWarning, match="does not fit segment.* from frame 1[0-9][0-9] on"):
+        rec = tracker.run_detailed(Z)
+    flagged = np.flatnonzero(rec.fallback[:, 0])
+    assert len(flagged) and flagged.min() >= 100                    # only once the motion is fast
+    np.testing.assert_array_equal(rec.estimates[rec.fallback], Z[rec.fallback])  # the per-frame estimate itself
+    assert rec.process_scale[100:200].max() > 10.0                  # the process noise rose ...
+    assert rec.process_scale[-1, 0] < 1.5 and not rec.fallback[-30:].any()  # ... and came back
+    fixed = tracker.set_params(adaptive=False, fallback=1.0).run(Z)
+    fast = slice(100, 200)
+    per_frame, old, new = (T.tracking_errors(x[fast], E[fast])["median"] for x in (Z, fixed, rec.estimates))
+    assert old > 2 * per_frame and new <= 1.05 * per_frame
+    assert T.jitter_deg(rec.estimates[200:], E[200:]) < T.jitter_deg(Z[200:], E[200:]) / 2  # filtering again
+
+
+def test_the_motion_watch_is_part_of_the_parameters():
+    E = smooth_signal(60)
+    with pytest.raises(ValueError, match="window"):
+        T.ConfigurationTracker(window=4).fit(E, E, [E])
+    with pytest.raises(ValueError, match="adaptive"):
+        T.ConfigurationTracker(adaptive="yes").fit(E, E, [E])
+    with pytest.raises(ValueError, match="fallback"):
+        T.ConfigurationTracker(fallback=0.0).fit(E, E, [E])
 
 
 # ---------------------------------------------------------------- angles wrap
@@ -541,24 +594,74 @@ def assert_pinned(actual, expected, what):
     assert hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest() == expected["sha256"], what
 
 
+RECORD_FIELDS = ("estimates", "rejected", "missing", "mahalanobis2", "chosen", "states", "covariances")
+
+
+def pinned_outputs(model):
+    """Everything pinned of one state model: the filter with its learned noise as it was
+    before the online adaptation (``adaptive=False, fallback=1.0``; unchanged bytes), and
+    the default, adaptive tracker (``"adaptive"``)."""
+    fit, params, Z, C = pinned_case(model)
+    tracker = T.ConfigurationTracker(**params, process_scale="ml", adaptive=False, fallback=1.0).fit(*fit)
+    detailed = tracker.run_detailed(Z, C)
+    live = tracker.start()
+    fixed = T.ConfigurationTracker(**params, process_scale=20.0, gate=0.95, adaptive=False, fallback=1.0).fit(*fit[:3])
+    adaptive = T.ConfigurationTracker(**params, process_scale="ml").fit(*fit)
+    fast = Z.copy()  # and from frame 56 on segment 1 turns at 3 deg per frame, far faster than trained
+    fast[56:, 0] = wrap_angle(fast[56:, 0] + np.radians(3.0) * np.arange(1, 15)[:, None])
+    with pytest.warns(T.MotionModelWarning):
+        rec = adaptive.run_detailed(fast)
+    rec_c = adaptive.run_detailed(fast, C)  # a candidate follows the true motion: no fallback needed
+    return {"process_scale_": tracker.process_scale_,
+            "fitted": {name: getattr(tracker, name) for name in
+                       ("R_", "acceleration_var_", "measurement_sd_deg_", "outlier_fraction_", "rate_sd_")},
+            "run": tracker.run(Z),
+            "run_detailed_candidates": {name: getattr(detailed, name) for name in RECORD_FIELDS},
+            "smooth": tracker.smooth(Z), "step": np.stack([live.step(z) for z in Z]),
+            "fixed_scale_run": fixed.run(Z),
+            "adaptive": {"run": rec.estimates, "fallback": rec.fallback, "process_scale": rec.process_scale,
+                         "rejected": rec.rejected, "candidates_run": rec_c.estimates,
+                         "candidates_fallback": rec_c.fallback}}
+
+
+WITH_VALUES = {"fitted", "run"}  # pinned value by value (the rest by hash only)
+
+
+def pin_entry(a, values: bool) -> dict:
+    """What the fixture holds for one array: shape, dtype, sha256 and (small ones) the values in hex."""
+    a = np.asarray(a)
+    vals = None if not values else [None if np.isnan(v) else float(v).hex() for v in a.ravel().astype(float)]
+    return {"dtype": str(a.dtype), "sha256": hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest(),
+            "shape": list(a.shape), "values": vals}
+
+
+def write_pinned():
+    """Regenerate the fixture from the code: ``PYTHONPATH=. python tests/test_tracking.py``."""
+    out = {}
+    for model in T.MODELS:
+        o = pinned_outputs(model)
+        out[model] = {key: (value.hex() if key == "process_scale_" else
+                            pin_entry(value, key in WITH_VALUES) if isinstance(value, np.ndarray) else
+                            {k: pin_entry(v, key in WITH_VALUES or (key == "adaptive" and k == "run"))
+                             for k, v in value.items()})
+                      for key, value in o.items()}
+    PINNED.write_text(json.dumps(out, sort_keys=True, separators=(",", ":")))
+
+
 @pytest.mark.parametrize("model", T.MODELS)
 def test_the_filters_outputs_are_the_pinned_bytes(model):
     # recorded from the filter on a fixed sequence; any change of these bytes is a change of the filter
     expected = json.loads(PINNED.read_text())[model]
-    fit, params, Z, C = pinned_case(model)
-    tracker = T.ConfigurationTracker(**params, process_scale="ml").fit(*fit)
-    assert tracker.process_scale_ == float.fromhex(expected["process_scale_"])
-    for name, value in expected["fitted"].items():
-        assert_pinned(getattr(tracker, name), value, name)
-    assert_pinned(tracker.run(Z), expected["run"], "run")
-    detailed = tracker.run_detailed(Z, C)
-    for name, value in expected["run_detailed_candidates"].items():
-        assert_pinned(getattr(detailed, name), value, f"run_detailed {name}")
-    assert_pinned(tracker.smooth(Z), expected["smooth"], "smooth")
-    live = tracker.start()
-    assert_pinned(np.stack([live.step(z) for z in Z]), expected["step"], "step")
-    fixed = T.ConfigurationTracker(**params, process_scale=20.0, gate=0.95).fit(*fit[:3])
-    assert_pinned(fixed.run(Z), expected["fixed_scale_run"], "fixed scale")
+    actual = pinned_outputs(model)
+    assert actual["process_scale_"] == float.fromhex(expected["process_scale_"])
+    for key, value in actual.items():
+        if isinstance(value, dict):
+            for name, a in value.items():
+                assert_pinned(a, expected[key][name], f"{key} {name}")
+        elif key != "process_scale_":
+            assert_pinned(value, expected[key], key)
+    ad = actual["adaptive"]
+    assert ad["fallback"].any() and (ad["process_scale"] > 1).any()  # the pin covers both
 
 
 # ---------------------------------------------------------------- layers
@@ -575,3 +678,7 @@ def test_the_tracker_and_the_motions_import_only_the_stages_below_them():
                                                    "snakelab.metrics", "snakelab.tracking"}
     assert not {"snakelab.tracking", "snakelab.pipeline", "snakelab.plotting"} & loaded_modules("snakelab.trajectories")
     assert not {m for m in loaded_modules("snakelab.experiments.tracking") if m.startswith("snakelab.plotting")}
+
+
+if __name__ == "__main__":
+    write_pinned()
