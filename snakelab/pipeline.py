@@ -69,6 +69,7 @@ from .geometry import stereo_geometry
 from .input_checks import DEFAULT_MAX_NOVELTY, InputModel
 from .metrics import error_summary
 from .segmentation import SuspiciousInputWarning, check_image, make_segmenter
+from .tracking import default_tracker
 
 __all__ = ["DEFAULT_MAX_NOVELTY", "ON_SUSPICIOUS_INPUT", "PAPER_SEGMENTATION", "ROBUST_SEGMENTATION",
            "InputModel", "StereoPipeline", "SuspiciousInputWarning"]
@@ -380,8 +381,18 @@ def _fitted_parts(pipe, lefts, rights, E) -> dict:
     stage = _Describe(seg, prep, image_size, roi, 0, pipe.descriptor, options)
     model, H, descs, problems = _learn_checks(stage, lefts, rights, settings, frame_size, "in the training frames")
     est.fit(H, E, **_geometry_kwargs(est, "fit", descs, H))
-    return {"preprocess_": prep, "segmenter_": seg, "descriptor_options_": options, "input_model_": model,
-            "estimator_": est, "n_segments_": n_seg, "image_size_": image_size,
+
+    def fit_predict(train, test):  # the estimator refitted on some training frames, run on others
+        part = clone(est).fit(H[train], E[train], **_geometry_kwargs(est, "fit", [descs[i] for i in train],
+                                                                     H[train]))
+        return _estimates(part, H[test], [descs[i] for i in test])
+    try:
+        tracker = default_tracker(fit_predict, E)
+    except ValueError:  # too few training frames to cross-validate: track() then asks for a tracker
+        tracker = None
+    return {"tracker_": tracker, "preprocess_": prep, "segmenter_": seg,
+            "descriptor_options_": options, "input_model_": model, "estimator_": est, "n_segments_": n_seg,
+            "image_size_": image_size,
             "roi_": (0, 0) + frame_size if roi is None else roi, "n_train_frames_": len(E),
             "n_invisible_train_": int(np.sum(~np.all(np.isfinite(H), axis=-1))),
             "fit_suspicions_": tuple(suspicions + problems)}
@@ -522,6 +533,9 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         ``(x0, y0, x1, y1)``, the whole (preprocessed) frame when ``roi`` is None.
     n_train_frames_, n_invisible_train_ : int
         Training frames, and training segment samples not visible (skipped).
+    tracker_ : snakelab.tracking.ConfigurationTracker or None
+        The tracker ``track`` uses by default (``tracking.default_tracker``; None when the
+        training frames are too few to cross-validate).
     fit_suspicions_ : tuple of str
         What the input checks found suspicious in the training frames (e.g. marker colours out
         of order), saved with the model; every estimate repeats it as ``on_suspicious_input`` says.
@@ -725,7 +739,7 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         """
         return self._run(lefts, rights, progress, "batch", estimate=True, first_frame=first_frame)[1]
 
-    def track(self, lefts, rights, tracker, progress=None, candidates=None) -> np.ndarray:
+    def track(self, lefts, rights, tracker=None, progress=None, candidates=None) -> np.ndarray:
         """Filtered ZYX Euler angles of a stereo sequence: ``predict_many``, then a tracker.
 
         The per-frame estimates (the same path and checks) feed a fitted
@@ -735,8 +749,11 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         ----------
         lefts, rights, progress
             As for ``descriptors_many``, in time order.
-        tracker : snakelab.tracking.ConfigurationTracker
-            Fitted (anything with ``run(E)`` / ``run(E, candidates)``).
+        tracker : snakelab.tracking.ConfigurationTracker or None
+            Fitted (anything with ``run(E)`` / ``run(E, candidates)``); None: ``tracker_``,
+            the one ``fit`` learned (``tracking.default_tracker``: 30 frames per second,
+            its measurement noise from cross-validated residuals of the training frames, a
+            motion prior that adapts online).
         candidates : snakelab.tracking.NeighbourCandidates or None
             Fitted on training descriptors: alternative estimates from the trusted
             descriptors (``candidates(H)``) for the tracker where an estimate fails its gate.
@@ -752,6 +769,12 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
             Before ``fit``; an unfitted tracker, of the wrong type or segments; bad images.
         """
         check_is_fitted(self, "estimator_")
+        if tracker is None:
+            tracker = getattr(self, "tracker_", None)
+            if tracker is None:
+                raise ValueError("this pipeline has no tracker of its own (made by from_fitted, fitted on "
+                                 "too few frames to cross-validate, or saved before fit learned one): pass "
+                                 "tracker=, a fitted ConfigurationTracker")
         _check_tracker(tracker, candidates, self.n_segments_)
         H, E, _ = self._run(lefts, rights, progress, "batch", estimate=True)
         if len(E) == 0:

@@ -93,11 +93,17 @@ from .kinematics import bend_from_euler, euler_from_bend, wrap_angle
 from .metrics import angle_errors
 
 __all__ = ["MODELS", "ConfigurationTracker", "MotionModelWarning", "NeighbourCandidates", "StepReport", "TrackerRun",
-           "TrackingRecord",
-           "error_autocorrelation", "error_run_lengths", "jitter_deg", "lag_frames", "tracking_errors"]
+           "TrackingRecord", "default_tracker", "error_autocorrelation", "error_run_lengths", "jitter_deg",
+           "lag_frames", "tracking_errors"]
 
 MODELS = ("euler", "constant_curvature")
 """State models of ``ConfigurationTracker`` (see the module docstring)."""
+
+PRIOR_PERIOD_S = 3.0
+"""The motion prior of a tracker fitted without training sequences [s]: every position
+component moves like a sine over the training frames' spread (its standard deviation) with
+this period, which sets its rms acceleration ``sd (2 pi / T)^2`` (the white-acceleration
+noise) and rms rate ``sd 2 pi / T``; the online adaptation raises it where a motion is faster."""
 
 _INIT_BEND_SD = np.radians(10.0)    # initial sd of a bend-vector component never measured
 _MIN_VAR = np.radians(0.05) ** 2    # floor of every learned variance [rad^2]
@@ -191,31 +197,24 @@ def jitter_deg(E_est, E_true, per_segment: bool = False):
     return med(d)
 
 
-def _unwrap_with_gaps(X: np.ndarray) -> np.ndarray:
-    """Unwrap the columns of ``X`` ``(n, m)`` along time across NaN gaps (NaN stays NaN)."""
-    out = np.full_like(X, np.nan)
-    for j in range(X.shape[1]):
-        ok = np.isfinite(X[:, j])
-        if ok.any():
-            out[ok, j] = np.unwrap(X[ok, j])
-    return out
+def lag_frames(E_est, E_ref, max_lag: int = 10) -> float:
+    """Delay of an estimated sequence behind a reference: the shift that best correlates their increments.
 
+    The frame-to-frame increments ``d_t = wrap(e_t - e_{t-1})`` of both sequences are
+    cross-correlated over all segments, axes and frames where both exist,
 
-def lag_frames(E_est, E_ref, max_lag: int = 10, resolution: float = 0.05) -> float:
-    """Delay of an estimated sequence behind a reference, by shifting the reference, in frames.
+        ``c(tau) = sum_t d_est(t) . d_ref(t - tau) / sqrt(sum_t |d_est(t)|^2 sum_t |d_ref(t - tau)|^2)``,
 
-    The reference angles (unwrapped along time, linearly interpolated between frames) are
-    shifted by ``tau`` in steps of ``resolution`` within ``[-max_lag, max_lag]``; the lag
-    is the shift whose reference matches the estimate best in least squares over all
-    segments, axes and frames where both exist (the maximum of their cross-correlation
-    ``sum_t e(t) e_ref(t - tau)`` when the energies are equal). Positive: the estimate
-    comes later than the reference.
+    for integer shifts ``|tau| <= max_lag``; the lag is the maximising shift, refined
+    between frames by the parabola through ``c`` at it and its two neighbours. The sign:
+    positive means the estimate comes *later* than the reference (``e_est(t)`` follows
+    ``e_ref(t - tau)``), what a causal filter does; negative, earlier.
 
-    Against the truth, an estimator's systematic error (a smooth function of the
-    configuration, so of time) biases the fit, most on short or slow sequences: the
-    per-frame estimate, which has no delay, measures the bias, and a filter's own delay is
-    its lag minus that one. (Against the per-frame estimates themselves a causal filter
-    looks later than it is: it carries their recent, correlated errors.)
+    Increments, not the angles themselves: an estimator's systematic error is a smooth
+    function of the configuration, so in the angles it pulls a least-squares fit of the
+    shift one way or the other, while its increments move with the true ones at no delay;
+    the white part of the error has increments correlated with nothing. A delay-free
+    estimate, however noisy or biased, has lag about 0.
 
     Parameters
     ----------
@@ -224,49 +223,52 @@ def lag_frames(E_est, E_ref, max_lag: int = 10, resolution: float = 0.05) -> flo
         sequences pooled (sequences not longer than ``2 max_lag + 2`` frames are left out).
     max_lag : int
         Largest shift searched [frames], ``>= 1``.
-    resolution : float
-        Step of the shifts [frames], in ``(0, 1]``.
 
     Returns
     -------
     float
-        The lag [frames]; NaN when no sequence is long enough.
+        The lag [frames]; NaN when no sequence is long enough or nothing moves.
 
     Examples
     --------
     >>> t = np.arange(200) / 30.0
     >>> E = np.zeros((200, 1, 3))
     >>> E[:, 0, 0] = np.sin(2 * t)
-    >>> late = np.roll(E, 2, axis=0)
-    >>> round(lag_frames(late[5:], E[5:]), 2)
-    2.0
+    >>> late = np.roll(E, 2, axis=0)      # the same motion two frames later
+    >>> round(lag_frames(late[5:], E[5:]), 1), round(lag_frames(E[5:], late[5:]), 1)
+    (2.0, -2.0)
     """
     if isinstance(E_est, (list, tuple)) != isinstance(E_ref, (list, tuple)):
         raise TypeError("E_est and E_ref must both be arrays or both be lists of sequences")
     pairs = list(zip(E_est, E_ref, strict=True)) if isinstance(E_est, (list, tuple)) else [(E_est, E_ref)]
     max_lag = check_int_range(max_lag, "max_lag", 1, 10_000)
-    resolution = check_number_range(resolution, "resolution", 0.0, 1.0, "frames", low_open=True)
-    taus = np.arange(-max_lag, max_lag + resolution / 2, resolution)
-    total, count = np.zeros(len(taus)), np.zeros(len(taus))
+    taus = np.arange(-max_lag, max_lag + 1)
+    cross, e_est, e_ref = (np.zeros(len(taus)) for _ in range(3))
     for a, b in pairs:
         a, b = _check_pair(a, b)
         n = len(b)
         if n <= 2 * max_lag + 2:
             continue
-        ref = _unwrap_with_gaps(b.reshape(n, -1))
-        est = ref + wrap_angle(a.reshape(n, -1) - ref)          # unwrapped like the reference
-        frames = np.arange(max_lag, n - max_lag)                # every shift stays inside
+        da = wrap_angle(np.diff(a, axis=0)).reshape(n - 1, -1)
+        db = wrap_angle(np.diff(b, axis=0)).reshape(n - 1, -1)
+        frames = np.arange(max_lag, n - 1 - max_lag)         # every shift stays inside
         for i, tau in enumerate(taus):
-            x = frames - tau
-            lo = np.floor(x).astype(int)
-            w = (x - lo)[:, None]
-            d = est[frames] - ((1 - w) * ref[lo] + w * ref[np.minimum(lo + 1, n - 1)])
-            ok = np.isfinite(d)
-            total[i] += np.sum(d[ok] ** 2)
-            count[i] += ok.sum()
-    if not np.any(count):
+            x, y = da[frames], db[frames - tau]
+            ok = np.isfinite(x) & np.isfinite(y)
+            cross[i] += np.sum(x[ok] * y[ok])
+            e_est[i] += np.sum(x[ok] ** 2)
+            e_ref[i] += np.sum(y[ok] ** 2)
+    norm = np.sqrt(e_est * e_ref)
+    if not np.any(norm > 0):
         return float("nan")
-    return float(taus[int(np.argmin(total / np.maximum(count, 1)))])
+    c = np.where(norm > 0, cross / np.where(norm > 0, norm, 1.0), -np.inf)
+    k = int(np.argmax(c))
+    if 0 < k < len(taus) - 1 and np.all(np.isfinite(c[k - 1:k + 2])):
+        lo, mid, hi = c[k - 1:k + 2]
+        curvature = lo - 2 * mid + hi
+        if curvature < 0:
+            return float(taus[k] + 0.5 * (lo - hi) / curvature)
+    return float(taus[k])
 
 
 def error_autocorrelation(E_est, E_true, lag: int = 1) -> list:
@@ -520,6 +522,10 @@ class _EulerState:
         """The positions ``(n, dim_pos)`` of angle sequences ``(n, n_seg, 3)``, unwrapped along time."""
         return np.unwrap(E.reshape(len(E), -1), axis=0)
 
+    def frame_positions(self, E: np.ndarray) -> np.ndarray:
+        """The positions ``(n, dim_pos)`` of unordered frames ``(n, n_seg, 3)`` (angles as they are)."""
+        return E.reshape(len(E), -1)
+
     def angles(self, x: np.ndarray) -> np.ndarray:
         """Euler angles ``(n_seg, 3)`` of a state, wrapped to ``(-pi, pi]``."""
         return wrap_angle(x[:self.dim_pos].reshape(self.n_segments, 3))
@@ -554,6 +560,8 @@ class _BendState:
     def positions(self, E: np.ndarray) -> np.ndarray:
         """The bend vectors ``(n, dim_pos)`` of angle sequences ``(n, n_seg, 3)``."""
         return bend_from_euler(E).reshape(len(E), -1)
+
+    frame_positions = positions
 
     def angles(self, x: np.ndarray) -> np.ndarray:
         """Euler angles ``(n_seg, 3)`` of a state, wrapped to ``(-pi, pi]`` (atan2 may give -pi)."""
@@ -844,7 +852,7 @@ class ConfigurationTracker(BaseEstimator):
         self.fallback = fallback
         self.window = window
 
-    def fit(self, E_measured, E_true, sequences, measured_sequences=None):
+    def fit(self, E_measured, E_true, sequences=None, measured_sequences=None):
         """Learn the measurement noise from held-out residuals, the process noise from motions.
 
         Parameters
@@ -852,8 +860,9 @@ class ConfigurationTracker(BaseEstimator):
         E_measured, E_true : array_like, shape (n, n_seg, 3)
             The per-frame estimator's output on held-out training frames (NaN rows: not
             visible) and the true ZYX Euler angles [rad].
-        sequences : sequence of array_like, shape (n_t, n_seg, 3)
-            True angle sequences of training motions at ``fps`` (at least 3 frames each).
+        sequences : sequence of array_like, shape (n_t, n_seg, 3), or None
+            True angle sequences of training motions at ``fps`` (at least 3 frames each);
+            None: the motion prior ``PRIOR_PERIOD_S`` over the spread of ``E_true``.
         measured_sequences : sequence of array_like or None
             The estimator's output along ``sequences`` (same shapes); needed for
             ``process_scale="ml"``, otherwise unused.
@@ -880,16 +889,23 @@ class ConfigurationTracker(BaseEstimator):
         check_angles_rad(E_measured, "E_measured")
         check_angles_rad(E_true, "E_true")
         R, outliers = _measurement_noise(wrap_angle(E_measured - E_true))
-        seqs = _check_sequences(sequences, n_seg, "sequences")
-        for i, S in enumerate(seqs):
-            check_angles_rad(S, f"sequences[{i}]")
         state, dt = _STATES[self.model](n_seg), 1.0 / fps
-        acc, rates = [], []
-        for S in seqs:
-            p = state.positions(S)
-            acc.append(np.diff(p, 2, axis=0) / dt ** 2)
-            rates.append(np.diff(p, axis=0) / dt)
-        acc, rates = np.concatenate(acc), np.concatenate(rates)
+        if sequences is None:  # the motion prior: the training frames' spread, crossed in PRIOR_PERIOD_S
+            if measured_sequences is not None or isinstance(scale, str):
+                raise ValueError("process_scale='ml' and measured_sequences need the training sequences")
+            omega = 2 * np.pi / PRIOR_PERIOD_S
+            spread = np.std(state.frame_positions(E_true), axis=0)
+            acc, rates = (spread * omega ** 2)[None], (spread * omega)[None]
+        else:
+            seqs = _check_sequences(sequences, n_seg, "sequences")
+            for i, S in enumerate(seqs):
+                check_angles_rad(S, f"sequences[{i}]")
+            acc, rates = [], []
+            for S in seqs:
+                p = state.positions(S)
+                acc.append(np.diff(p, 2, axis=0) / dt ** 2)
+                rates.append(np.diff(p, axis=0) / dt)
+            acc, rates = np.concatenate(acc), np.concatenate(rates)
         self.R_ = R
         self.measurement_sd_deg_ = np.degrees(np.sqrt(np.einsum("kii->ki", R)))
         self.outlier_fraction_ = outliers
@@ -1038,6 +1054,67 @@ class ConfigurationTracker(BaseEstimator):
         E = 0.2 * np.sin(0.3 * np.arange(8)[:, None, None] + phase)
         E[5, -1] = np.nan
         return {"method": "run", "args": (E,), "kwargs": {}, "expected": self.run(E)}
+
+
+def default_tracker(fit_predict, E_true, *, n_splits: int = 3, max_frames: int = 300, seed: int = 0,
+                    **params) -> ConfigurationTracker:
+    """A tracker learned from an estimator's training frames alone: no sequences, no held-out set.
+
+    The measurement noise comes from cross-validated residuals: the training frames (at most
+    ``max_frames`` of them, drawn at random, so the cost does not grow with the training
+    set) are split into ``n_splits`` folds (``sklearn.model_selection.KFold``); each fold is
+    estimated by the estimator refitted on the other folds of the sample. The process noise
+    is the motion prior (``PRIOR_PERIOD_S``), adapted online.
+
+    Parameters
+    ----------
+    fit_predict : callable
+        ``fit_predict(train, test)``: the estimator refitted on training frames ``train``
+        (an index array), then its estimates ``(len(test), n_seg, 3)`` [rad] of frames ``test``.
+    E_true : array_like, shape (n, n_seg, 3)
+        The training frames' true angles [rad].
+    n_splits : int
+        Folds, in ``[2, 20]``.
+    max_frames : int
+        Frames the folds are drawn from, ``>= 2 n_splits`` (all of them when fewer).
+    seed : int
+        Seed of the sample and the folds.
+    **params
+        ``ConfigurationTracker`` parameters (e.g. ``fps``).
+
+    Returns
+    -------
+    ConfigurationTracker
+        Fitted.
+
+    Raises
+    ------
+    ValueError
+        Bad arguments, or too few finite residuals of a segment (``ConfigurationTracker.fit``).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> E = rng.uniform(-0.5, 0.5, (90, 1, 3))
+    >>> def fit_predict(train, test):  # an "estimator" 1 degree off
+    ...     return E[test] + np.radians(1.0) * rng.normal(size=E[test].shape)
+    >>> tracker = default_tracker(fit_predict, E)
+    >>> bool(0.6 < tracker.measurement_sd_deg_.mean() < 1.4)
+    True
+    """
+    from sklearn.model_selection import KFold
+
+    E_true = _check_sequence(E_true, "E_true")
+    n_splits = check_int_range(n_splits, "n_splits", 2, 20)
+    max_frames = check_int_range(max_frames, "max_frames", 2 * n_splits, 10 ** 9)
+    if len(E_true) < 2 * n_splits:
+        raise ValueError(f"E_true has {len(E_true)} frames; at least 2 n_splits = {2 * n_splits} are needed")
+    rng = np.random.default_rng(seed)
+    sample = np.sort(rng.choice(len(E_true), min(max_frames, len(E_true)), replace=False))
+    E_cv = np.full((len(sample),) + E_true.shape[1:], np.nan)
+    for train, test in KFold(n_splits, shuffle=True, random_state=seed).split(sample):
+        E_cv[test] = fit_predict(sample[train], sample[test])
+    return ConfigurationTracker(**params).fit(E_cv, E_true[sample])
 
 
 # ====================================================================== one sequence's filter state

@@ -433,12 +433,25 @@ def test_lag_of_a_delayed_copy_is_found_to_a_tenth_of_a_frame():
     assert T.lag_frames(late[20:], gappy[20:]) == pytest.approx(3.0, abs=0.1)
 
 
-def test_the_lag_a_filter_adds_is_found_despite_a_systematic_error():
+def test_a_delay_free_estimate_has_no_lag_however_noisy_or_biased_and_a_known_delay_is_found():
     E = smooth_signal(300, 2)
     systematic = 0.15 * np.sin(3 * E)  # a smooth function of the configuration
-    per_frame = noisy(E + systematic, 1.0)
-    late = np.concatenate([per_frame[:2], per_frame[:-2]])  # a "filter" that only delays
-    assert T.lag_frames(late, per_frame) == pytest.approx(2.0, abs=0.3)
+    per_frame = noisy(E + systematic, 2.0)
+    assert T.lag_frames(per_frame, E) == pytest.approx(0.0, abs=0.3)
+    late = np.concatenate([per_frame[:2], per_frame[:-2]])  # the same estimate two frames later
+    assert T.lag_frames(late, E) == pytest.approx(2.0, abs=0.3)
+    assert T.lag_frames(E, np.concatenate([E[:2], E[:-2]])) == pytest.approx(-2.0, abs=0.1)  # earlier: < 0
+    t = np.arange(300) - 2.5  # half-way between frames: a delay of 2.5 frames
+    half = np.stack([np.interp(t, np.arange(300), E[:, k, a]) for k in range(2) for a in range(3)], axis=1)
+    assert T.lag_frames(half.reshape(300, 2, 3)[10:], E[10:]) == pytest.approx(2.5, abs=0.15)
+
+
+def test_a_causal_filter_lags_a_little_and_its_smoother_does_not():
+    E = smooth_signal(300, 2)
+    Z = noisy(E, 2.0)
+    tracker = euler_tracker(E)
+    assert 0.0 < T.lag_frames(tracker.run(Z), E) < 2.0
+    assert abs(T.lag_frames(tracker.smooth(Z), E)) < 0.5
 
 
 def test_jitter_counts_only_the_change_beyond_the_true_change():
@@ -539,11 +552,49 @@ def test_track_is_the_tracker_run_over_predict_many(small_pipeline):
     assert pipe.track(lefts[:0], rights[:0], tracker).shape == (0, 3, 3)
 
 
+def test_track_needs_nothing_but_the_images_and_its_tracker_is_saved_with_the_pipeline(small_pipeline, tmp_path):
+    from snakelab.pipeline import StereoPipeline
+
+    pipe, frames, E, seq, E_seq = small_pipeline
+    lefts, rights = [f.left for f in seq], [f.right for f in seq]
+    own = pipe.tracker_
+    assert isinstance(own, T.ConfigurationTracker) and own.adaptive and own.fps == 30.0
+    # its measurement noise is the size of the estimator's errors on frames it was not fitted on
+    assert np.all(own.measurement_sd_deg_ > 0.05) and np.all(own.measurement_sd_deg_ < 90.0)
+    F = pipe.track(lefts, rights)
+    np.testing.assert_array_equal(F, own.run(pipe.predict_many(lefts, rights)))
+    assert np.isfinite(F).all()
+    loaded = StereoPipeline.load(pipe.save(tmp_path / "pipe.skops"))
+    np.testing.assert_array_equal(loaded.track(lefts, rights), F)
+    assert loaded.tracker_.get_params() == own.get_params()
+    bare = StereoPipeline.from_fitted(pipe.segmenter_, pipe.estimator_)
+    with pytest.raises(ValueError, match="no tracker of its own.*pass tracker="):
+        bare.track(lefts, rights)
+
+
+def test_the_default_tracker_learns_the_noise_of_estimates_it_did_not_fit():
+    rng = np.random.default_rng(3)
+    E = rng.uniform(-0.5, 0.5, (400, 2, 3))
+    seen = []
+
+    def fit_predict(train, test):  # an estimator that knows its training frames, 3 deg off elsewhere
+        seen.append((set(train.tolist()), set(test.tolist())))
+        return E[test] + np.radians(3.0) * rng.normal(size=E[test].shape)
+    tracker = T.default_tracker(fit_predict, E, n_splits=3, max_frames=300)
+    assert len(seen) == 3 and all(not (a & b) for a, b in seen)           # folds: disjoint
+    assert len(set().union(*(b for _, b in seen))) == 300                 # every sampled frame once
+    np.testing.assert_allclose(tracker.measurement_sd_deg_, 3.0, rtol=0.2)
+    with pytest.raises(ValueError, match="n_splits"):
+        T.default_tracker(fit_predict, E, n_splits=1)
+    with pytest.raises(ValueError, match="at least 2 n_splits"):
+        T.default_tracker(fit_predict, E[:5])
+
+
 def test_track_refuses_what_is_not_a_fitted_tracker(small_pipeline):
     pipe, frames, E, seq, E_seq = small_pipeline
     lefts, rights = [f.left for f in seq], [f.right for f in seq]
     with pytest.raises(TypeError, match="tracker must be a fitted"):
-        pipe.track(lefts, rights, None)
+        pipe.track(lefts, rights, "kalman")
     with pytest.raises(NotFittedError):
         pipe.track(lefts, rights, T.ConfigurationTracker())
     two = T.ConfigurationTracker(model="euler").fit(E[:, :2], E[:, :2], [E_seq[:, :2]])
