@@ -16,6 +16,9 @@ vectors* ``b = phi (cos delta, sin delta)`` (``phi = theta0 - theta_L``; see
 * ``bend_sweep`` (one segment bends up and back in a fixed plane) and ``plane_rotation``
   (one segment at a fixed bend turns its bending plane through 360 deg, so its Euler
   angles cross +-180 deg), scripted motions for teaching.
+* ``scripted_motion``: a second generator, for testing a tracker on motions unlike those
+  it was tuned on: minimum-jerk point-to-point moves with pauses, constant-speed moves
+  that stop dead, oscillating sweeps, and a robot that sits still, at any speed factor.
 
 ``make_trajectories(n, n_frames, seed, ...)`` makes a seeded set (trajectory ``i`` depends
 only on ``(seed, i)``), cached under ``snakelab.cache`` like the data sets.
@@ -42,9 +45,9 @@ from .dataset import max_bend, sample_workspace
 from .render import Occluder, StereoFrame, check_render_options, render_shape
 from .robot import Robot
 
-__all__ = ["DEFAULT_FPS", "DEFAULT_MAX_ACCEL", "DEFAULT_MAX_SPEED", "BrightnessChange", "NoiseBurst",
+__all__ = ["DEFAULT_FPS", "DEFAULT_MAX_ACCEL", "DEFAULT_MAX_SPEED", "MOTION_KINDS", "BrightnessChange", "NoiseBurst",
            "Occlusion", "Trajectory", "bend_sweep", "events_manifest", "make_trajectories", "motion_statistics",
-           "plane_rotation", "random_trajectory", "render_sequence", "sequence_rng"]
+           "plane_rotation", "random_trajectory", "render_sequence", "scripted_motion", "sequence_rng"]
 
 DEFAULT_FPS = 30.0
 """Frame rate of the trajectories [1/s] (video rate)."""
@@ -337,6 +340,106 @@ def plane_rotation(n_frames: int, segment: int = 1, *, bend: float = np.radians(
     configs[:, k, 0] = kinematics.THETA0 - bend
     configs[:, k, 1] = np.arctan2(np.sin(d), np.cos(d))
     return Trajectory(configs, fps, f"plane rotation of segment {k + 1}")
+
+
+MOTION_KINDS = ("moves", "stops", "sweeps", "still")
+"""Kinds of ``scripted_motion``, the second generator of motions (see its docstring)."""
+
+_NOMINAL_SPEED = float(np.radians(20.0))  # mean bend-vector speed of a move at speed factor 1 [rad/s]
+
+
+def _quintic(tau: np.ndarray) -> np.ndarray:
+    """The minimum-jerk profile ``10 t^3 - 15 t^4 + 6 t^5`` on ``[0, 1]`` (rest to rest)."""
+    return tau ** 3 * (10 - 15 * tau + 6 * tau ** 2)
+
+
+def scripted_motion(kind: str, n_frames: int, rng, *, speed: float = 1.0, n_segments: int = 3,
+                    workspace: str = "standard", fps: float = DEFAULT_FPS) -> Trajectory:
+    """A motion of a second generator, unlike ``random_trajectory``'s smooth splines.
+
+    In the segments' bend vectors, from a random workspace configuration
+    (``dataset.sample_workspace``), with targets drawn like it:
+
+    * ``"moves"``: point-to-point moves to random targets, each a minimum-jerk profile
+      (rest to rest) whose mean speed is ``20 deg/s x speed`` for the segment that moves
+      most, separated by pauses of 0.2-1 s;
+    * ``"stops"``: moves at constant speed ``20 deg/s x speed`` that stop dead at their
+      target (a jump of the velocity at both ends), then hold for 0.2-1 s;
+    * ``"sweeps"``: every segment oscillates about a configuration, at 0.2-0.5 Hz times
+      ``speed`` with a bend amplitude of 5-15 deg per segment;
+    * ``"still"``: the robot sits still (``speed`` is not used).
+
+    Bend vectors stay within the workspace's largest bend (linear moves between points
+    of the disk do; sweeps are clipped to it).
+
+    Parameters
+    ----------
+    kind : {"moves", "stops", "sweeps", "still"}
+        The motion (``MOTION_KINDS``).
+    n_frames : int
+        Frames, in ``[2, 1e6]``.
+    rng : numpy.random.Generator or int
+        Generator or seed.
+    speed : float
+        Speed factor, in ``(0, 100]`` (durations divided, rates multiplied by it).
+    n_segments : int
+        Segments.
+    workspace : {'standard', 'wide'}
+        Bending up to 45 or 70 deg.
+    fps : float
+        Frame rate [1/s].
+
+    Returns
+    -------
+    Trajectory
+        Named ``"<kind> x<speed>"``.
+
+    Raises
+    ------
+    ValueError
+        An unknown kind or a bad argument (named in the message).
+
+    Examples
+    --------
+    >>> still = scripted_motion("still", 30, 0)
+    >>> bool(np.all(still.configs == still.configs[0]))
+    True
+    >>> fast, slow = (scripted_motion("stops", 300, 1, speed=s) for s in (4.0, 1.0))
+    >>> s_fast, s_slow = (max(motion_statistics(t)["max_speed"]) for t in (fast, slow))
+    >>> round(float(s_fast / s_slow), 1)
+    4.0
+    """
+    if kind not in MOTION_KINDS:
+        raise ValueError(f"kind must be one of {MOTION_KINDS}, got {kind!r}")
+    n_frames, fps = _check_common(n_frames, fps)
+    speed = check_number_range(speed, "speed", 0.0, 100.0, low_open=True)
+    rng = as_generator(rng)
+    top = max_bend(workspace)
+
+    def draw():
+        return kinematics.bend_vectors(sample_workspace(1, rng, n_segments, workspace))[0]  # (n_seg, 2)
+    t = np.arange(n_frames) / fps
+    b = np.repeat(draw()[None], n_frames, axis=0)
+    if kind == "sweeps":
+        amp = np.radians(rng.uniform(5.0, 15.0, (n_segments, 1))) * rng.choice([-1.0, 1.0], (n_segments, 2))
+        freq = rng.uniform(0.2, 0.5, (n_segments, 1)) * speed
+        phase = rng.uniform(0.0, 2 * np.pi, (n_segments, 2))
+        b = b + amp * np.sin(2 * np.pi * freq * t[:, None, None] + phase)
+        phi = np.hypot(b[..., 0], b[..., 1])
+        b = b * np.minimum(1.0, top / np.maximum(phi, 1e-300))[..., None]
+    elif kind in ("moves", "stops"):
+        here, start = b[0].copy(), 0.0
+        while start < t[-1]:
+            goal = draw()
+            dist = float(np.max(np.linalg.norm(goal - here, axis=-1)))
+            v = _NOMINAL_SPEED * speed
+            duration = max(dist / v, 2.0 / fps)
+            tau = np.clip((t - start) / duration, 0.0, 1.0)
+            s = _quintic(tau) if kind == "moves" else tau
+            moving = t >= start
+            b[moving] = here + s[moving, None, None] * (goal - here)
+            here, start = goal, start + duration + rng.uniform(0.2, 1.0)
+    return Trajectory(kinematics.configurations_from_bend(b), fps, f"{kind} x{speed:g}")
 
 
 def make_trajectories(n: int, n_frames: int, seed: int, *, n_segments: int = 3,

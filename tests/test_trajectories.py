@@ -113,3 +113,33 @@ def test_bad_events_are_refused(short_motion):
     with pytest.raises(ValueError, match="brightness"):
         M.BrightnessChange(3, 9.0)
     assert M.events_manifest([M.Occlusion(1, 2, 4)])[0]["kind"] == "Occlusion"
+
+
+# ---------------------------------------------------------------- the second generator
+
+@pytest.mark.parametrize("kind", M.MOTION_KINDS)
+def test_scripted_motions_stay_in_the_workspace_and_repeat_from_their_seed(kind):
+    a, b = (M.scripted_motion(kind, 240, 5, speed=2.0) for _ in range(2))
+    assert a.configs.tobytes() == b.configs.tobytes() and a.name == f"{kind} x2"
+    bend = kinematics.THETA0 - a.configs[..., 0]
+    assert np.all(bend >= -1e-12) and np.all(bend <= max_bend("standard") + 1e-9)
+    assert np.all(np.isfinite(a.targets(Robot())))
+
+
+def test_scripted_motion_speeds_scale_and_their_character_shows():
+    def top_speed(t):
+        return max(M.motion_statistics(t)["max_speed"])
+    for kind in ("moves", "stops", "sweeps"):
+        slow, fast = (M.scripted_motion(kind, 600, 2, speed=s) for s in (0.5, 4.0))
+        assert top_speed(fast) == pytest.approx(8 * top_speed(slow), rel=0.15), kind
+    still = M.scripted_motion("still", 50, 3, speed=8.0)
+    assert top_speed(still) == 0.0
+    b = kinematics.bend_vectors(M.scripted_motion("stops", 300, 4).configs)
+    v = np.linalg.norm(np.diff(b, axis=0), axis=-1).max(axis=-1) * M.DEFAULT_FPS
+    assert np.any(v[:-1] > np.radians(15.0)) and np.any(v < 1e-12)   # moving at 20 deg/s, and holding
+    assert np.any((v[:-1] > np.radians(15.0)) & (v[1:] < 1e-12))     # a dead stop from one frame to the next
+    m = kinematics.bend_vectors(M.scripted_motion("moves", 300, 4).configs)
+    w = np.linalg.norm(np.diff(m, axis=0), axis=-1).max(axis=-1) * M.DEFAULT_FPS
+    assert np.max(np.abs(np.diff(w))) < np.max(np.abs(np.diff(v)))    # minimum jerk: no velocity jump
+    with pytest.raises(ValueError, match="kind must be one of"):
+        M.scripted_motion("dance", 10, 0)
