@@ -6,7 +6,12 @@ white and correlated parts of the per-frame error (lag-1 autocorrelation), media
 95th-percentile errors, jitter and lag of the per-frame estimate, the filter (bend-vector
 and Euler-angle states), the filter with candidates from the nearest training samples,
 and the offline smoother; the occluded segment; the cost of a filter step beside
-``StereoPipeline.predict`` measured in the same run; and the speed sweep.
+``StereoPipeline.predict`` measured in the same run; and the speed sweep. Then the
+targets on what nothing was tuned on (``experiments.tracking.heldout_motions_study``):
+the default ``StereoPipeline()`` fitted on ``experiments.beyond.HELDOUT_SCENE`` alone,
+its own tracker (what ``track(lefts, rights)`` runs) on motions of the second generator
+(``trajectories.scripted_motion``) from 0.25x to 8x speed, beside the same tracker with
+its online adaptation and fallback off (the filter as it was).
 
     .venv/bin/python benchmarks/bench_tracking.py [--level full|quick|chapter] [--seed 0]
 
@@ -61,7 +66,8 @@ def main(argv=None):
         print(f"{name:22s} {s['median_error_deg']:7.2f} {s['p95_error_deg']:6.2f}  "
               f"{_fmt(s['per_segment_median_error_deg']):24s} {_fmt(s['per_segment_p95_error_deg']):24s} "
               f"{s['jitter_deg']:7.3f} {s['lag_frames']:6.2f} {s['added_lag_frames']:6.2f}")
-    print("lag* against the truth; lag** less the per-frame estimate's lag (which has no delay: the fit's bias)")
+    print("lag* against the truth (increments' cross-correlation; positive: later); lag** less the per-frame "
+          "estimate's (it has no delay)")
     fl = m["filtered"]
     p95_drop = 1 - np.array(fl["per_segment_p95_error_deg"]) / np.array(pf["per_segment_p95_error_deg"])
     print("\ntargets (filtered against per-frame):")
@@ -71,9 +77,9 @@ def main(argv=None):
           f"{'met' if np.all(p95_drop >= 0.3) else 'NOT met'})")
     print(f"  median {pf['median_error_deg']:.2f} -> {fl['median_error_deg']:.2f} deg (not worse: "
           f"{'met' if fl['median_error_deg'] <= pf['median_error_deg'] else 'NOT met'})")
-    print(f"  lag against the truth {fl['lag_frames']:.2f} frames, the per-frame estimate's (no delay by "
-          f"construction) {pf['lag_frames']:.2f}: filtering adds {fl['added_lag_frames']:.2f} (<= 1: "
-          f"{'met' if abs(fl['added_lag_frames']) <= 1 else 'NOT met'})")
+    print(f"  lag against the truth {fl['lag_frames']:.2f} frames (<= 1: "
+          f"{'met' if abs(fl['lag_frames']) <= 1 else 'NOT met'}); the per-frame estimate's, which has no delay, "
+          f"reads {pf['lag_frames']:.2f}")
     c = m["filtered_candidates"]
     print(f"  candidates from the nearest training samples: median {c['median_error_deg']:.2f}, "
           f"p95 {c['p95_error_deg']:.2f} (filter alone {fl['median_error_deg']:.2f}, {fl['p95_error_deg']:.2f})")
@@ -97,6 +103,42 @@ def main(argv=None):
         print(f"{row['speed_factor']:6.1f} {row['max_speed_deg_s']:9.0f}  {a['median_error_deg']:7.2f} -> "
               f"{b['median_error_deg']:6.2f}  {a['p95_error_deg']:6.2f} -> {b['p95_error_deg']:6.2f}  "
               f"{a['jitter_deg']:7.3f} -> {b['jitter_deg']:6.3f}  {b['added_lag_frames']:5.2f}{hurt}")
+    heldout(args.level)
+
+
+def _met(ok) -> str:
+    return "met" if ok else "NOT met"
+
+
+def heldout(level: str) -> None:
+    """Print the held-out motions' table and the targets (filtered against per-frame)."""
+    t0 = time.perf_counter()
+    h = X.heldout_motions_study(level)
+    print(f"\nheld-out scene and motions, level {level}: pipeline fitted on {h['n_train']} frames of "
+          f"HELDOUT_SCENE, {len(h['motions'])} motions of {h['n_frames']} frames, {time.perf_counter() - t0:.0f} s")
+    print("learned measurement sd per segment [deg]:", "; ".join(_fmt(s, 1) for s in h["noise"]["measurement_sd_deg"]))
+    print(f"{'motion':>12s} {'deg/s':>6s} {'per-frame med/p95':>18s}  {'new: median p95 jitter x':>25s} "
+          f"{'fallback':>8s}  {'old: median p95 jitter x':>25s}")
+    for m in h["motions"]:
+        n, o, pf = m["new"]["ratios"], m["old"]["ratios"], m["new"]["per_frame"]
+        print(f"{m['kind'] + ' x' + format(m['speed'], 'g'):>12s} {m['max_speed_deg_s']:6.0f} "
+              f"{pf['median_error_deg']:8.2f} {pf['p95_error_deg']:8.2f}  {n['median_error_deg']:9.2f} "
+              f"{n['p95_error_deg']:6.2f} {n['jitter_deg']:6.2f}  {m['fallback_fraction']:8.2f}  "
+              f"{o['median_error_deg']:9.2f} {o['p95_error_deg']:6.2f} {o['jitter_deg']:6.2f}")
+    sm = X.heldout_summary(h)
+    a, b = sm["up_to_2x"], sm["above_2x"]
+    print("targets on held-out motions (worst motion of the band, the pipeline's own tracker):")
+    print(f"  up to 2x ({a['n_motions']} motions): median {a['worst_median_error_deg_ratio']:.2f}x (<= 1.0: "
+          f"{_met(a['worst_median_error_deg_ratio'] <= 1.0)}), p95 {a['worst_p95_error_deg_ratio']:.2f}x (<= 0.8: "
+          f"{_met(a['worst_p95_error_deg_ratio'] <= 0.8)}), jitter {a['worst_jitter_deg_ratio']:.2f}x (<= 1/3: "
+          f"{_met(a['worst_jitter_deg_ratio'] <= 1 / 3)})")
+    print(f"  above 2x ({b['n_motions']} motions): median {b['worst_median_error_deg_ratio']:.2f}x, p95 "
+          f"{b['worst_p95_error_deg_ratio']:.2f}x (never worse than per-frame by > 5 %: "
+          f"{_met(max(b['worst_median_error_deg_ratio'], b['worst_p95_error_deg_ratio']) <= 1.05)})")
+    o = h["occlusion"]
+    print(f"  segment {o['segment']} hidden 15 frames: finite {o['finite']} ({_met(o['finite'])}), median error "
+          f"{o['median_error_deg']:.2f} deg (<= 5: {_met(o['median_error_deg'] <= 5)}), back within "
+          f"{o['recovery_frames']} frames (<= 3: {_met(o['recovery_frames'] <= 3)})")
 
 
 if __name__ == "__main__":

@@ -713,6 +713,7 @@ class _Consistency:
         self._count = np.zeros(n_seg, int)
         self._high = np.zeros(n_seg, int)
         self._adapt, self._fallback, self._per = adapt, fallback, per_segment
+        self._enter, self._leave = float(chi2.ppf(min(fallback, 1 - 1e-12), 3)), float(chi2.ppf(0.5, 3))
         self._acc = np.asarray(acceleration_var, float)
         self._qwn = Q_discrete_white_noise(2, dt=dt, var=1.0)
 
@@ -725,14 +726,14 @@ class _Consistency:
             self._buf[self._count[k] % w, k] = u[k]
         self._count[seen] += 1
         n = np.minimum(self._count, w)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # segments not seen yet: all-NaN medians
-            b = np.nanmedian(self._buf, axis=0)
-        z = np.where(n >= _MIN_WINDOW, n * np.sum(np.nan_to_num(b) ** 2, axis=1) / (np.pi / 2), 0.0)
+        z = np.zeros(len(n))
+        for m in np.unique(n[n >= _MIN_WINDOW]):  # a segment's first n rows are its last n innovations
+            ks = np.flatnonzero(n == m)
+            z[ks] = m * np.sum(np.median(self._buf[:m, ks], axis=0) ** 2, axis=1) / (np.pi / 2)
         self.bias = z
         if self._fallback < 1.0:
-            self._high = np.where(seen, np.where(z > chi2.ppf(self._fallback, 3), self._high + 1, 0), self._high)
-            self.failing = np.where(self.failing, seen & (z >= chi2.ppf(0.5, 3)), self._high >= _CONFIRM)
+            self._high = np.where(seen, np.where(z > self._enter, self._high + 1, 0), self._high)
+            self.failing = np.where(self.failing, seen & (z >= self._leave), self._high >= _CONFIRM)
         if not self._adapt:
             return False
         rise = _ADAPT_GAIN * np.maximum(np.log(np.maximum(z, 1e-12) / _ADAPT_FROM), 0.0)

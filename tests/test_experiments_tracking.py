@@ -82,3 +82,49 @@ def test_the_study_is_keyed_by_its_level_sizes():
 def test_an_unknown_level_is_refused():
     with pytest.raises(ValueError, match="level must be one of"):
         X.occlusion_sequence("huge")
+
+
+# ---------------------------------------------------------------- held-out motions and scene
+
+HELDOUT_TINY = MappingProxyType({"n_train": 60, "n_frames": 30, "speeds": (1.0, 8.0), "kinds": ("stops",)})
+
+
+@pytest.fixture(scope="module")
+def heldout_tiny(tmp_path_factory):
+    mp = pytest.MonkeyPatch()
+    mp.setattr(X, "HELDOUT_LEVELS", MappingProxyType({**X.HELDOUT_LEVELS, "tiny": HELDOUT_TINY}))
+    result = X.heldout_motions_study("tiny", 0, cache_dir=tmp_path_factory.mktemp("heldout"))
+    mp.undo()
+    return result
+
+
+def test_the_heldout_study_tracks_second_generator_motions_with_the_pipelines_own_tracker(heldout_tiny):
+    r = heldout_tiny
+    assert [(m["kind"], m["speed"]) for m in r["motions"]] == [("stops", 1.0), ("stops", 8.0), ("still", 1.0)]
+    still = r["motions"][-1]
+    assert still["max_speed_deg_s"] == 0.0
+    fast, slow = r["motions"][1], r["motions"][0]
+    assert fast["max_speed_deg_s"] == pytest.approx(8 * slow["max_speed_deg_s"], rel=0.05)
+    for m in r["motions"]:
+        for which in ("new", "old"):
+            s = m[which]
+            assert s["ratios"]["median_error_deg"] == pytest.approx(
+                s["filtered"]["median_error_deg"] / s["per_frame"]["median_error_deg"])
+        assert m["new"]["per_frame"] == m["old"]["per_frame"]  # the same per-frame estimates
+        assert 0.0 <= m["fallback_fraction"] <= 1.0
+    assert r["occlusion"]["measurement_missing_frames"] == 15 and r["occlusion"]["finite"]
+    summary = X.STUDY.summary({"tracking": {**_fake_study_result(), "heldout": r}})["tracking"]["heldout"]
+    assert summary["above_2x"]["n_motions"] == 1 and summary["up_to_2x"]["n_motions"] == 2
+    assert summary["above_2x"]["worst_median_error_deg_ratio"] == fast["new"]["ratios"]["median_error_deg"]
+    (row,) = X.STUDY.rows({"tracking": X.STUDY.summary({"tracking": {**_fake_study_result(), "heldout": r}})[
+        "tracking"]})
+    assert "held-out motions" in row[0] and "(2 + 1 motions)" in row[2]
+
+
+def _fake_study_result():
+    """The keys of a tracking_study result the summary reads, with made-up values (not scores)."""
+    m = {"median_error_deg": 1.0, "p95_error_deg": 2.0, "jitter_deg": 0.5, "lag_frames": 0.0,
+         "added_lag_frames": 0.0, "per_segment_p95_error_deg": [2.0], "lag1_autocorrelation": [0.5]}
+    return {"methods": {"per_frame": m, "filtered": m},
+            "occlusion": {"median_error_deg": 1.0, "recovery_frames": 0, "growth_deg_per_frame": 0.0},
+            "timing": {"filter_overhead_fraction": 0.01}}

@@ -27,6 +27,7 @@ and a speed sweep of the same filter on faster and faster motions.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import time
 import warnings
@@ -45,7 +46,8 @@ from ..segmentation import SuspiciousInputWarning
 from ..studies import Study
 from .common import frame_splitter
 
-__all__ = ["LEVELS", "STUDY", "SetupRef", "TrackingSetup", "occlusion_sequence", "recovery_frames",
+__all__ = ["HELDOUT_LEVELS", "LEVELS", "STUDY", "SetupRef", "TrackingSetup", "heldout_motions_study",
+           "heldout_summary", "occlusion_sequence", "recovery_frames",
            "reproduce_summary", "reproduce_table_rows", "sequence_unit", "tracking_plan", "tracking_setup",
            "tracking_study"]
 
@@ -449,41 +451,43 @@ def tracking_plan(dataset, setup: TrackingSetup, level: str = "full", seed: int 
                                              "occlusion": occ},
                              label="tracking-sequence", cost=len(t), code=_SEQUENCE_CODE)
                  for t, s, occ in sequences]
-    seqs = [{"E": np.asarray(u["E"], float), "M": np.asarray(u["M"], float), "C": np.asarray(u["C"], float),
-             "visible_pixels": np.asarray(u["visible_pixels"])} for u in out]
-    n_tr, n_te = len(train), len(test)
-    tr_seqs, te_seqs, occ, sw = seqs[:n_tr], seqs[n_tr:n_tr + n_te], seqs[n_tr + n_te], seqs[n_tr + n_te + 1:]
-    cc, eu = (T.ConfigurationTracker(model=model, fps=fps, process_scale="ml").fit(
-        setup.heldout_measured, setup.heldout_true, [s["E"] for s in tr_seqs], [s["M"] for s in tr_seqs])
-        for model in ("constant_curvature", "euler"))
-    methods = _method_scores(cc, eu, te_seqs)
-    occ_est = cc.run(occ["M"])
-    occlusion_result = _occlusion_scores(occ_est, occ["M"], occ["E"], occlusion.start, occlusion.stop,
-                                         OCCLUDED_SEGMENT)
-    occlusion_result["visible_pixels_left"] = occ["visible_pixels"][:, 0, OCCLUDED_SEGMENT - 1].tolist()
-    occlusion_euler = _occlusion_scores(eu.run(occ["M"]), occ["M"], occ["E"], occlusion.start, occlusion.stop,
-                                        OCCLUDED_SEGMENT)
-    timing_frames = M.render_sequence(test[0], dataset.robot, dataset.rig, seed=10 * seed + 100,
-                                      render_options=dataset.render_options,
-                                      frames=range(min(cfg["timing_frames"], n)))
-    example = te_seqs[0]
-    return {
-        "level": level, "seed": seed, "fps": fps, "n_frames": n, "n_train_sequences": n_tr,
-        "n_test_sequences": n_te, "speeds": list(cfg["speeds"]),
-        "noise": {"measurement_sd_deg": cc.measurement_sd_deg_.tolist(),
-                  "outlier_fraction": cc.outlier_fraction_.tolist(),
-                  "acceleration_sd_deg_s2": np.degrees(np.sqrt(cc.acceleration_var_)).tolist(),
-                  "process_scale": cc.process_scale_, "process_scale_euler": eu.process_scale_,
-                  "n_heldout_frames": int(len(setup.heldout_true))},
-        "methods": methods, "occlusion": occlusion_result,
-        "occlusion_euler": {k: v for k, v in occlusion_euler.items() if not isinstance(v, list)},
-        "timing": _timing(setup.pipeline, cc, timing_frames),
-        "speed_sweep": _speed_sweep(cc, cfg["speeds"], sw, sweep),
-        "example": {"times": (np.arange(n) / fps).tolist(), "true": example["E"].tolist(),
-                    "per_frame": example["M"].tolist(), "filtered": cc.run(example["M"]).tolist(),
-                    "occlusion_true": occ["E"].tolist(), "occlusion_per_frame": occ["M"].tolist(),
-                    "occlusion_filtered": occ_est.tolist()},
-    }
+    with warnings.catch_warnings():  # the records say where a filter fell back to the per-frame estimate
+        warnings.simplefilter("ignore", T.MotionModelWarning)
+        seqs = [{"E": np.asarray(u["E"], float), "M": np.asarray(u["M"], float), "C": np.asarray(u["C"], float),
+                 "visible_pixels": np.asarray(u["visible_pixels"])} for u in out]
+        n_tr, n_te = len(train), len(test)
+        tr_seqs, te_seqs, occ, sw = seqs[:n_tr], seqs[n_tr:n_tr + n_te], seqs[n_tr + n_te], seqs[n_tr + n_te + 1:]
+        cc, eu = (T.ConfigurationTracker(model=model, fps=fps, process_scale="ml").fit(
+            setup.heldout_measured, setup.heldout_true, [s["E"] for s in tr_seqs], [s["M"] for s in tr_seqs])
+            for model in ("constant_curvature", "euler"))
+        methods = _method_scores(cc, eu, te_seqs)
+        occ_est = cc.run(occ["M"])
+        occlusion_result = _occlusion_scores(occ_est, occ["M"], occ["E"], occlusion.start, occlusion.stop,
+                                             OCCLUDED_SEGMENT)
+        occlusion_result["visible_pixels_left"] = occ["visible_pixels"][:, 0, OCCLUDED_SEGMENT - 1].tolist()
+        occlusion_euler = _occlusion_scores(eu.run(occ["M"]), occ["M"], occ["E"], occlusion.start, occlusion.stop,
+                                            OCCLUDED_SEGMENT)
+        timing_frames = M.render_sequence(test[0], dataset.robot, dataset.rig, seed=10 * seed + 100,
+                                          render_options=dataset.render_options,
+                                          frames=range(min(cfg["timing_frames"], n)))
+        example = te_seqs[0]
+        return {
+            "level": level, "seed": seed, "fps": fps, "n_frames": n, "n_train_sequences": n_tr,
+            "n_test_sequences": n_te, "speeds": list(cfg["speeds"]),
+            "noise": {"measurement_sd_deg": cc.measurement_sd_deg_.tolist(),
+                      "outlier_fraction": cc.outlier_fraction_.tolist(),
+                      "acceleration_sd_deg_s2": np.degrees(np.sqrt(cc.acceleration_var_)).tolist(),
+                      "process_scale": cc.process_scale_, "process_scale_euler": eu.process_scale_,
+                      "n_heldout_frames": int(len(setup.heldout_true))},
+            "methods": methods, "occlusion": occlusion_result,
+            "occlusion_euler": {k: v for k, v in occlusion_euler.items() if not isinstance(v, list)},
+            "timing": _timing(setup.pipeline, cc, timing_frames),
+            "speed_sweep": _speed_sweep(cc, cfg["speeds"], sw, sweep),
+            "example": {"times": (np.arange(n) / fps).tolist(), "true": example["E"].tolist(),
+                        "per_frame": example["M"].tolist(), "filtered": cc.run(example["M"]).tolist(),
+                        "occlusion_true": occ["E"].tolist(), "occlusion_per_frame": occ["M"].tolist(),
+                        "occlusion_filtered": occ_est.tolist()},
+        }
 
 
 def _motions(cfg, level: str, seed: int, cache_dir) -> tuple:
@@ -525,6 +529,7 @@ def _method_scores(cc, eu, te_seqs: list) -> dict:
         m["added_lag_frames"] = m["lag_frames"] - methods["per_frame"]["lag_frames"]
     runs = [cc.run_detailed(s["M"]) for s in te_seqs]
     methods["filtered"]["rejected_fraction"] = float(np.mean([r.rejected.mean() for r in runs]))
+    methods["filtered"]["fallback_fraction"] = float(np.mean([r.fallback.mean() for r in runs]))
     return methods
 
 
@@ -539,6 +544,117 @@ def _speed_sweep(cc, speeds, sequences: list, trajectories: list) -> list:
         rows.append({"speed_factor": s, "max_speed_deg_s": float(np.degrees(max(stats["max_speed"]))),
                      "per_frame": pf, "filtered": fl})
     return rows
+
+
+# ---------------------------------------------------------------- motions and a scene never tuned on
+
+HELDOUT_LEVELS = MappingProxyType({
+    "full": MappingProxyType({"n_train": 600, "n_frames": 150, "speeds": (0.25, 0.5, 1.0, 2.0, 4.0, 8.0),
+                              "kinds": ("moves", "stops", "sweeps")}),
+    "chapter": MappingProxyType({"n_train": 300, "n_frames": 90, "speeds": (0.25, 1.0, 2.0, 4.0, 8.0),
+                                 "kinds": ("moves", "stops", "sweeps")}),
+    "quick": MappingProxyType({"n_train": 150, "n_frames": 60, "speeds": (1.0, 8.0), "kinds": ("moves", "stops")}),
+})
+"""Sizes of ``heldout_motions_study`` per level (read-only): training frames of the scene,
+frames per motion, speed factors and kinds of ``trajectories.scripted_motion`` (each kind
+at each speed, and one robot sitting still)."""
+
+_HELDOUT_SEED = 4000
+
+
+def _pair_scores(per_frame: np.ndarray, filtered: np.ndarray, true: np.ndarray) -> dict:
+    """Per-frame and filtered median, p95 and jitter of one sequence [deg], and their ratios."""
+    out = {}
+    for name, est in (("per_frame", per_frame), ("filtered", filtered)):
+        e = T.tracking_errors(est, true)
+        out[name] = {"median_error_deg": e["median"], "p95_error_deg": e["p95"], "jitter_deg": T.jitter_deg(est, true)}
+    a, b = out["per_frame"], out["filtered"]
+    out["ratios"] = {k: b[k] / a[k] if a[k] > 0 else float("nan")
+                     for k in ("median_error_deg", "p95_error_deg", "jitter_deg")}
+    return out
+
+
+def heldout_motions_study(level: str = "quick", seed: int = 0, *, cache_dir=None, n_jobs: int = 1) -> dict:
+    """``StereoPipeline().track`` on a scene and motions nothing was tuned on, against ``predict_many``.
+
+    The default pipeline is fitted on the images of ``experiments.beyond.HELDOUT_SCENE``
+    alone (so its tracker is the default one ``fit`` learns: cross-validated residuals,
+    the motion prior adapted online). Motions of the second generator
+    (``trajectories.scripted_motion``: each kind at each speed factor, and a robot
+    sitting still) are rendered in that scene and estimated per frame; the filter is
+    the pipeline's ``tracker_`` (what ``track`` runs), and, for comparison, the same
+    tracker with its online adaptation and fallback switched off (``adaptive=False,
+    fallback=1.0``: the filter as it was). One ``moves`` motion at speed 1 has segment
+    ``OCCLUDED_SEGMENT`` hidden for 15 frames.
+
+    Parameters
+    ----------
+    level : {"quick", "chapter", "full"}
+        Sizes (``HELDOUT_LEVELS``).
+    seed : int
+        Seed of the motions and their frames.
+    cache_dir : str, os.PathLike or None
+        Cache folder of the scene's frames.
+    n_jobs : int
+        Workers rendering the scene's training frames.
+
+    Returns
+    -------
+    dict
+        ``motions``: one row per motion (``kind``, ``speed``, ``max_speed_deg_s``,
+        ``fallback_fraction``, and ``_pair_scores`` of the default tracker, ``new``, and
+        of the fixed one, ``old``); ``occlusion`` (``_occlusion_scores``); ``noise`` (the
+        learned measurement sd per segment [deg]); sizes.
+
+    Raises
+    ------
+    ValueError
+        An unknown level.
+    """
+    from .beyond import heldout_dataset
+
+    if level not in HELDOUT_LEVELS:
+        raise ValueError(f"level must be one of {tuple(HELDOUT_LEVELS)}, got {level!r}")
+    cfg = HELDOUT_LEVELS[level]
+    ds = heldout_dataset(cfg["n_train"], cache_dir=cache_dir, n_jobs=n_jobs, progress=False)
+    frames = list(ds.frames(range(cfg["n_train"])))
+    pipe = StereoPipeline(segment_colors=ds.robot.colors, on_suspicious_input="ignore")
+    pipe.fit([f.left for f in frames], [f.right for f in frames], ds.targets[:cfg["n_train"]])
+    new = pipe.tracker_
+    old = copy.deepcopy(new).set_params(adaptive=False, fallback=1.0)  # the same noises, no watch
+    plan = [(k, s) for s in cfg["speeds"] for k in cfg["kinds"]] + [("still", 1.0)]
+    rows = []
+    for i, (kind, speed) in enumerate(plan):
+        traj = M.scripted_motion(kind, cfg["n_frames"], np.random.default_rng([_HELDOUT_SEED + seed, i]),
+                                 speed=speed)
+        est = _sequence_estimates(pipe, traj, ds, 10 * seed + i)
+        true = traj.targets(ds.robot)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", T.MotionModelWarning)  # the record says where it fell back
+            rec = new.run_detailed(est)
+        rows.append({"kind": kind, "speed": speed, "max_speed_deg_s": float(np.degrees(max(
+            M.motion_statistics(traj)["max_speed"]))), "fallback_fraction": float(rec.fallback.mean()),
+            "new": _pair_scores(est, rec.estimates, true), "old": _pair_scores(est, old.run(est), true)})
+    traj = M.scripted_motion("moves", cfg["n_frames"], np.random.default_rng([_HELDOUT_SEED + seed, len(plan)]))
+    start = cfg["n_frames"] // 2 - 7
+    est = _sequence_estimates(pipe, traj, ds, 10 * seed + len(plan),
+                              M.Occlusion(OCCLUDED_SEGMENT, start, start + 15))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", T.MotionModelWarning)
+        occ = _occlusion_scores(new.run(est), est, traj.targets(ds.robot), start, start + 15, OCCLUDED_SEGMENT)
+    return {"level": level, "seed": seed, "n_train": cfg["n_train"], "n_frames": cfg["n_frames"],
+            "scene": "experiments.beyond.HELDOUT_SCENE", "motions": rows,
+            "occlusion": {k: v for k, v in occ.items() if not isinstance(v, list)},
+            "noise": {"measurement_sd_deg": new.measurement_sd_deg_.tolist()}}
+
+
+def _sequence_estimates(pipe: StereoPipeline, traj, ds, seed: int, occlusion=None) -> np.ndarray:
+    """The pipeline's per-frame estimates of a motion rendered in the data set's scene."""
+    frames = M.render_sequence(traj, ds.robot, ds.rig, seed=seed, render_options=ds.render_options,
+                               events=() if occlusion is None else (occlusion,))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SuspiciousInputWarning)
+        return pipe.predict_many([f.left for f in frames], [f.right for f in frames], progress=False)
 
 
 # ---------------------------------------------------------------- the study record
@@ -573,8 +689,37 @@ def _tracking(ctx) -> dict:
     dict
         ``tracking_study``'s result.
     """
-    return tracking_study(ctx.dataset, ctx.H, ctx.E, ctx.level, ctx.seed, n_jobs=ctx.n_jobs,
-                          cache_dir=ctx.cache_dir, engine=ctx.engine)
+    out = tracking_study(ctx.dataset, ctx.H, ctx.E, ctx.level, ctx.seed, n_jobs=ctx.n_jobs,
+                         cache_dir=ctx.cache_dir, engine=ctx.engine)
+    out["heldout"] = heldout_motions_study(ctx.level, ctx.seed, cache_dir=ctx.cache_dir, n_jobs=ctx.n_jobs)
+    return out
+
+
+def heldout_summary(heldout: dict) -> dict:
+    """Filtered against per-frame on the held-out motions, pooled by speed band.
+
+    Parameters
+    ----------
+    heldout : dict
+        ``heldout_motions_study``'s result.
+
+    Returns
+    -------
+    dict
+        For ``"up_to_2x"`` (speed factor <= 2, the robot sitting still included) and
+        ``"above_2x"``: the worst (largest) filtered / per-frame ratio of the median, the
+        p95 and the jitter over the band's motions, and the motions counted; and the
+        occlusion's median error [deg] and recovery [frames].
+    """
+    out = {}
+    for band, rows in (("up_to_2x", [m for m in heldout["motions"] if m["speed"] <= 2.0]),
+                       ("above_2x", [m for m in heldout["motions"] if m["speed"] > 2.0])):
+        ratios = [m["new"]["ratios"] for m in rows]
+        out[band] = {"n_motions": len(rows), **{f"worst_{k}_ratio": max((r[k] for r in ratios), default=float("nan"))
+                                                for k in ("median_error_deg", "p95_error_deg", "jitter_deg")}}
+    out["occlusion_median_error_deg"] = heldout["occlusion"]["median_error_deg"]
+    out["occlusion_recovery_frames"] = heldout["occlusion"]["recovery_frames"]
+    return out
 
 
 def reproduce_summary(results: dict) -> dict:
@@ -609,6 +754,7 @@ def reproduce_summary(results: dict) -> dict:
         "occlusion_median_error_deg": occ["median_error_deg"], "occlusion_recovery_frames": occ["recovery_frames"],
         "occlusion_growth_deg_per_frame": occ["growth_deg_per_frame"],
         "filter_overhead_fraction": r["timing"]["filter_overhead_fraction"],
+        **({"heldout": heldout_summary(r["heldout"])} if "heldout" in r else {}),
     }}
 
 
@@ -626,6 +772,15 @@ def reproduce_table_rows(summary: dict) -> list:
         ``(quantity, paper, snakelab)``.
     """
     t = summary["tracking"]
+    if "heldout" in t:  # motions and a scene nothing was tuned on: the figures that count
+        h = t["heldout"]
+        a, b = h["up_to_2x"], h["above_2x"]
+        return [("tracking (future work, Sec. VI) on held-out motions and scene: worst filtered / per-frame "
+                 "median, p95, jitter up to 2x speed; median, p95 above 2x",
+                 "- (future work)",
+                 f"{a['worst_median_error_deg_ratio']:.2f}, {a['worst_p95_error_deg_ratio']:.2f}, "
+                 f"{a['worst_jitter_deg_ratio']:.2f}; {b['worst_median_error_deg_ratio']:.2f}, "
+                 f"{b['worst_p95_error_deg_ratio']:.2f} ({a['n_motions']} + {b['n_motions']} motions)")]
     return [("tracking (future work, Sec. VI): median / p95 / jitter [deg], per-frame -> filtered, lag [frames]",
              "- (future work)",
              f"{t['per_frame_median_error_deg']:.2f} -> {t['filtered_median_error_deg']:.2f} / "
