@@ -205,9 +205,12 @@ def lag_frames(E_est, E_ref, max_lag: int = 10) -> float:
 
         ``c(tau) = sum_t d_est(t) . d_ref(t - tau) / sqrt(sum_t |d_est(t)|^2 sum_t |d_ref(t - tau)|^2)``,
 
-    for integer shifts ``|tau| <= max_lag``; the lag is the maximising shift, refined
-    between frames by the parabola through ``c`` at it and its two neighbours. The sign:
-    positive means the estimate comes *later* than the reference (``e_est(t)`` follows
+    for integer shifts ``|tau| <= max_lag``. The lag is the maximising shift; as a smooth
+    motion's increments are alike over many frames, ``c`` is flat near its top, so the lag
+    is the mean of the shifts whose ``c`` is within ``1 / sqrt(n)`` (its sampling error, ``n``
+    the frames compared) of the largest, and NaN when that set reaches ``+-max_lag`` (the
+    motion is too slow, or too short, for the noise to tell a delay). The sign: positive
+    means the estimate comes *later* than the reference (``e_est(t)`` follows
     ``e_ref(t - tau)``), what a causal filter does; negative, earlier.
 
     Increments, not the angles themselves: an estimator's systematic error is a smooth
@@ -227,7 +230,8 @@ def lag_frames(E_est, E_ref, max_lag: int = 10) -> float:
     Returns
     -------
     float
-        The lag [frames]; NaN when no sequence is long enough or nothing moves.
+        The lag [frames], a multiple of 0.5 / (shifts counted); NaN when no sequence is long
+        enough, nothing moves, or the data do not determine it.
 
     Examples
     --------
@@ -244,6 +248,7 @@ def lag_frames(E_est, E_ref, max_lag: int = 10) -> float:
     max_lag = check_int_range(max_lag, "max_lag", 1, 10_000)
     taus = np.arange(-max_lag, max_lag + 1)
     cross, e_est, e_ref = (np.zeros(len(taus)) for _ in range(3))
+    n_compared = 0
     for a, b in pairs:
         a, b = _check_pair(a, b)
         n = len(b)
@@ -252,6 +257,7 @@ def lag_frames(E_est, E_ref, max_lag: int = 10) -> float:
         da = wrap_angle(np.diff(a, axis=0)).reshape(n - 1, -1)
         db = wrap_angle(np.diff(b, axis=0)).reshape(n - 1, -1)
         frames = np.arange(max_lag, n - 1 - max_lag)         # every shift stays inside
+        n_compared += len(frames)
         for i, tau in enumerate(taus):
             x, y = da[frames], db[frames - tau]
             ok = np.isfinite(x) & np.isfinite(y)
@@ -262,13 +268,10 @@ def lag_frames(E_est, E_ref, max_lag: int = 10) -> float:
     if not np.any(norm > 0):
         return float("nan")
     c = np.where(norm > 0, cross / np.where(norm > 0, norm, 1.0), -np.inf)
-    k = int(np.argmax(c))
-    if 0 < k < len(taus) - 1 and np.all(np.isfinite(c[k - 1:k + 2])):
-        lo, mid, hi = c[k - 1:k + 2]
-        curvature = lo - 2 * mid + hi
-        if curvature < 0:
-            return float(taus[k] + 0.5 * (lo - hi) / curvature)
-    return float(taus[k])
+    near = taus[c >= c.max() - 1.0 / np.sqrt(n_compared)]
+    if near.min() == -max_lag or near.max() == max_lag:
+        return float("nan")
+    return float(near.mean())
 
 
 def error_autocorrelation(E_est, E_true, lag: int = 1) -> list:
@@ -715,7 +718,8 @@ class _Consistency:
         self._adapt, self._fallback, self._per = adapt, fallback, per_segment
         self._enter, self._leave = float(chi2.ppf(min(fallback, 1 - 1e-12), 3)), float(chi2.ppf(0.5, 3))
         self._acc = np.asarray(acceleration_var, float)
-        self._qwn = Q_discrete_white_noise(2, dt=dt, var=1.0)
+        # kron(Q_wn, diag(a)) = kron(Q_wn, I) * [a, a] column-wise: one product per change of the multipliers
+        self._kron = np.kron(Q_discrete_white_noise(2, dt=dt, var=1.0), np.eye(len(self._acc)))
 
     def watch(self, u: np.ndarray, visible: np.ndarray, accepted: np.ndarray) -> bool:
         """Take one frame's whitened innovations ``(n_seg, 3)`` (NaN rows: not measured) and
@@ -745,7 +749,7 @@ class _Consistency:
 
     def process_noise(self) -> np.ndarray:
         """The UKF's ``Q`` for the current multipliers (white acceleration, per position component)."""
-        return np.kron(self._qwn, np.diag(self._acc * np.repeat(self.scale, self._per)))
+        return self._kron * np.tile(self._acc * np.repeat(self.scale, self._per), 2)[None, :]
 
     def message(self, fallback: np.ndarray, frame: int) -> str:
         """What the warning says on the first frame given as the per-frame estimate."""

@@ -13,13 +13,14 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib import animation
-from matplotlib.ticker import NullFormatter, ScalarFormatter
+from matplotlib.ticker import NullFormatter, NullLocator, ScalarFormatter
 
 from .. import kinematics
 from ..style import segment_color
 from .images import mask_box, show_image
 
-__all__ = ["animate_tracking", "plot_angles", "plot_motion", "plot_occlusion", "plot_speed_sweep"]
+__all__ = ["animate_tracking", "plot_angles", "plot_frame_strip", "plot_motion", "plot_occlusion",
+           "plot_speed_sweep"]
 
 _AXES = ("alpha", "beta", "gamma")
 
@@ -154,8 +155,10 @@ def plot_speed_sweep(result: dict, axes=None):
     nominal = [r["max_speed_deg_s"] for r in rows if r["speed_factor"] == 1.0]
     for ax in axes:
         ax.set_xscale("log")
+        ax.set_xticks(v)  # one labelled tick per motion: a decade's ticks would label one or two
         ax.xaxis.set_major_formatter(ScalarFormatter())
         ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.xaxis.set_minor_locator(NullLocator())
         ax.set_xlabel("largest bend speed of the motion [deg/s]")
         if nominal:
             ax.axvline(nominal[0], color="0.7", lw=1, zorder=0)
@@ -237,3 +240,58 @@ def animate_tracking(frames, E_true, E_est, robot, rig, *, interval: float = 100
         return [*images, *true_lines, *(l for ls in est_lines for l in ls), title]
     return animation.FuncAnimation(fig, draw, frames=len(frames), interval=interval, blit=False)
 
+
+
+def plot_frame_strip(frames, E_true, E_est, robot, rig, *, n_shown: int = 6, camera: int = 0, labels=None,
+                     height: float = 2.4):
+    """A strip of frames of a sequence, the estimated backbone over the true one (a still ``animate_tracking``).
+
+    Parameters
+    ----------
+    frames : sequence of snakelab.render.StereoFrame
+        The rendered frames.
+    E_true, E_est : array_like, shape (n, n_seg, 3)
+        True and estimated ZYX Euler angles [rad]; a segment with NaN angles is not drawn
+        (nor the segments after it).
+    robot : snakelab.robot.Robot
+        The robot.
+    rig : snakelab.camera.StereoRig
+        The cameras.
+    n_shown : int
+        Frames shown, evenly spaced from the first to the last.
+    camera : {0, 1}
+        Left or right image.
+    labels : sequence of str or None
+        A title per frame of ``frames`` (default ``"frame i"``).
+    height : float
+        Height of the figure [in].
+
+    Returns
+    -------
+    list of matplotlib.axes.Axes
+        One per frame shown.
+    """
+    E_true, E_est = np.asarray(E_true, float), np.asarray(E_est, float)
+    picks = np.unique(np.linspace(0, len(frames) - 1, n_shown).round().astype(int))
+    masks = np.concatenate([np.asarray(frames[i].masks_left if camera == 0 else frames[i].masks_right)
+                            for i in picks])
+    crop = mask_box(masks, pad=25, min_aspect=0.8)
+    width = (crop[2] - crop[0]) / max(crop[3] - crop[1], 1)
+    fig, axes = plt.subplots(1, len(picks), figsize=(height * width * len(picks) + 0.2, height))
+    axes = np.atleast_1d(axes)
+    n_disks = robot.n_disks
+    for ax, i in zip(axes, picks, strict=True):
+        show_image(ax, frames[i].left if camera == 0 else frames[i].right, crop=crop)
+        ax.set_axis_off()
+        ax.set_title(labels[i] if labels is not None else f"frame {i}", fontsize="small")
+        uv = _backbone_uv(robot, rig, E_true[i], camera)
+        ax.plot(uv[:, 0], uv[:, 1], color="w", lw=3.0, alpha=0.8, label="true")
+        shown = np.cumprod(np.all(np.isfinite(E_est[i]), axis=1)).astype(bool)
+        if shown.any():
+            uv = _backbone_uv(robot, rig, np.where(shown[:, None], E_est[i], 0.0), camera)
+            for k in np.flatnonzero(shown):
+                seg = uv[k * n_disks: (k + 1) * n_disks + 1]
+                ax.plot(seg[:, 0], seg[:, 1], color=segment_color(k), lw=1.6, marker="o", ms=2.0,
+                        label="estimated" if k == 0 else None)
+    axes[0].legend(loc="lower left", fontsize="x-small")
+    return list(axes)

@@ -64,8 +64,9 @@ def exercise_1(rhos=(0.0, 0.5, 0.9, 0.98), sd_deg: float = 2.0, n_frames: int = 
     for each. The filter cuts the jitter at every ``rho``, but the median error only where
     the error is white (about halved at ``rho = 0``): for an AR(1) error just the share
     ``1 - rho^2`` of its variance is new each frame, and the rest looks like a motion of the
-    robot, which the filter follows. From ``rho`` about 0.9 (the estimator's error on
-    segments 2 and 3 along a smooth motion) filtering leaves the median where it was.
+    robot, which the filter follows. From ``rho`` about 0.9 filtering leaves the median where
+    it was; compare the estimator's own ``rho`` per segment, which the chapter prints (cell
+    "White and correlated error"), with the ``rhos`` here.
 
     Parameters
     ----------
