@@ -243,7 +243,7 @@ def animate_tracking(frames, E_true, E_est, robot, rig, *, interval: float = 100
 
 
 def plot_frame_strip(frames, E_true, E_est, robot, rig, *, n_shown: int = 6, camera: int = 0, labels=None,
-                     height: float = 2.4):
+                     height: float = 2.4, dpi: float = 72.0):
     """A strip of frames of a sequence, the estimated backbone over the true one (a still ``animate_tracking``).
 
     Parameters
@@ -265,6 +265,8 @@ def plot_frame_strip(frames, E_true, E_est, robot, rig, *, n_shown: int = 6, cam
         A title per frame of ``frames`` (default ``"frame i"``).
     height : float
         Height of the figure [in].
+    dpi : float
+        Resolution of the figure (a small one keeps an embedded still small).
 
     Returns
     -------
@@ -277,7 +279,7 @@ def plot_frame_strip(frames, E_true, E_est, robot, rig, *, n_shown: int = 6, cam
                             for i in picks])
     crop = mask_box(masks, pad=25, min_aspect=0.8)
     width = (crop[2] - crop[0]) / max(crop[3] - crop[1], 1)
-    fig, axes = plt.subplots(1, len(picks), figsize=(height * width * len(picks) + 0.2, height))
+    fig, axes = plt.subplots(1, len(picks), figsize=(height * width * len(picks) + 0.2, height), dpi=dpi)
     axes = np.atleast_1d(axes)
     n_disks = robot.n_disks
     for ax, i in zip(axes, picks, strict=True):
