@@ -118,7 +118,7 @@ def test_the_heldout_study_tracks_second_generator_motions_with_the_pipelines_ow
     assert summary["above_2x"]["worst_median_error_deg_ratio"] == fast["new"]["ratios"]["median_error_deg"]
     (row,) = X.STUDY.rows({"tracking": X.STUDY.summary({"tracking": {**_fake_study_result(), "heldout": r}})[
         "tracking"]})
-    assert "held-out motions" in row[0] and "(2 + 1 motions)" in row[2]
+    assert "held-out motions" in row[0] and "(2 + 1 motions)" in row[2] and row[2].startswith("<= 2x: median ")
 
 
 def _fake_study_result():

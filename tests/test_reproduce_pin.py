@@ -4,7 +4,10 @@ equal the ones recorded from the code before the studies were restructured.
 Since then one study was added, ``estimators`` (every registered estimator on one split, one
 table row each): its summary key, its result and its rows, appended after the recorded ones,
 are all that may differ; and ``error_summary`` gained the coverage of its estimates
-(``ADDED_MEASURES``), keys beside the recorded ones in every study's errors."""
+(``ADDED_MEASURES``), keys beside the recorded ones in every study's errors. The tracking
+study's keys and row are recorded from the code of the tracker that watches its motion
+model, with the held-out motions its row reports (``tests/fixtures``, written from a
+``reproduce --quick`` run)."""
 
 import json
 from pathlib import Path

@@ -775,11 +775,10 @@ def reproduce_table_rows(summary: dict) -> list:
     if "heldout" in t:  # motions and a scene nothing was tuned on: the figures that count
         h = t["heldout"]
         a, b = h["up_to_2x"], h["above_2x"]
-        return [("tracking (future work, Sec. VI) on held-out motions and scene: worst filtered / per-frame "
-                 "median, p95, jitter up to 2x speed; median, p95 above 2x",
+        return [("tracking (Sec. VI future work), held-out motions and scene: worst filtered / per-frame ratio",
                  "- (future work)",
-                 f"{a['worst_median_error_deg_ratio']:.2f}, {a['worst_p95_error_deg_ratio']:.2f}, "
-                 f"{a['worst_jitter_deg_ratio']:.2f}; {b['worst_median_error_deg_ratio']:.2f}, "
+                 f"<= 2x: median {a['worst_median_error_deg_ratio']:.2f}, p95 {a['worst_p95_error_deg_ratio']:.2f}, "
+                 f"jitter {a['worst_jitter_deg_ratio']:.2f}; > 2x: {b['worst_median_error_deg_ratio']:.2f}, "
                  f"{b['worst_p95_error_deg_ratio']:.2f} ({a['n_motions']} + {b['n_motions']} motions)")]
     return [("tracking (future work, Sec. VI): median / p95 / jitter [deg], per-frame -> filtered, lag [frames]",
              "- (future work)",
