@@ -43,7 +43,17 @@ predict; a segment whose measurement is NaN (not visible) contributes nothing
 99 % by default) is rejected and counted; after ``reset_after`` rejections of a segment
 in a row that segment is started anew from its measurement (the filter, not the
 estimator, is then taken to be wrong). A segment not measured for more than
-``max_coast`` frames, or never seen, is NaN in the output. ``ConfigurationTracker.run``
+``max_coast`` frames, or never seen, is NaN in the output.
+
+The learned process noise fits the training motions; a run watches whether it fits the
+motion at hand. A lagging prediction shows as innovations of one sign frame after frame,
+so per segment the median of the whitened innovations over the last ``window`` frames
+gives a chi-square statistic (3 degrees of freedom) of their bias: while it is large,
+the segment's process noise is raised online (a multiplier that returns to 1 once the
+bias is gone), and beyond the ``fallback`` quantile the segment's output is its
+per-frame estimate, flagged per frame in ``TrackingRecord.fallback`` and announced by a
+``MotionModelWarning``, until the filter fits again (``adaptive=False, fallback=1.0``:
+the learned noise as it is, never falling back). ``ConfigurationTracker.run``
 filters a whole sequence causally (frame ``t`` sees only frames ``<= t``),
 ``run_detailed`` also returns the gate's decisions and the states (a
 ``TrackingRecord``), ``smooth`` adds the Rauch-Tung-Striebel backward pass (offline, for
@@ -59,6 +69,7 @@ jitter, lag, the lag-1 autocorrelation of the error, how long large errors last)
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass
 from numbers import Integral, Real
@@ -81,11 +92,18 @@ from ._checks import as_float_array, check_angles_rad, check_int_range, check_nu
 from .kinematics import bend_from_euler, euler_from_bend, wrap_angle
 from .metrics import angle_errors
 
-__all__ = ["MODELS", "ConfigurationTracker", "NeighbourCandidates", "StepReport", "TrackerRun", "TrackingRecord",
-           "error_autocorrelation", "error_run_lengths", "jitter_deg", "lag_frames", "tracking_errors"]
+__all__ = ["MODELS", "ConfigurationTracker", "MotionModelWarning", "NeighbourCandidates", "StepReport", "TrackerRun",
+           "TrackingRecord", "default_tracker", "error_autocorrelation", "error_run_lengths", "jitter_deg",
+           "lag_frames", "tracking_errors"]
 
 MODELS = ("euler", "constant_curvature")
 """State models of ``ConfigurationTracker`` (see the module docstring)."""
+
+PRIOR_PERIOD_S = 3.0
+"""The motion prior of a tracker fitted without training sequences [s]: every position
+component moves like a sine over the training frames' spread (its standard deviation) with
+this period, which sets its rms acceleration ``sd (2 pi / T)^2`` (the white-acceleration
+noise) and rms rate ``sd 2 pi / T``; the online adaptation raises it where a motion is faster."""
 
 _INIT_BEND_SD = np.radians(10.0)    # initial sd of a bend-vector component never measured
 _MIN_VAR = np.radians(0.05) ** 2    # floor of every learned variance [rad^2]
@@ -179,31 +197,27 @@ def jitter_deg(E_est, E_true, per_segment: bool = False):
     return med(d)
 
 
-def _unwrap_with_gaps(X: np.ndarray) -> np.ndarray:
-    """Unwrap the columns of ``X`` ``(n, m)`` along time across NaN gaps (NaN stays NaN)."""
-    out = np.full_like(X, np.nan)
-    for j in range(X.shape[1]):
-        ok = np.isfinite(X[:, j])
-        if ok.any():
-            out[ok, j] = np.unwrap(X[ok, j])
-    return out
+def lag_frames(E_est, E_ref, max_lag: int = 10) -> float:
+    """Delay of an estimated sequence behind a reference: the shift that best correlates their increments.
 
+    The frame-to-frame increments ``d_t = wrap(e_t - e_{t-1})`` of both sequences are
+    cross-correlated over all segments, axes and frames where both exist,
 
-def lag_frames(E_est, E_ref, max_lag: int = 10, resolution: float = 0.05) -> float:
-    """Delay of an estimated sequence behind a reference, by shifting the reference, in frames.
+        ``c(tau) = sum_t d_est(t) . d_ref(t - tau) / sqrt(sum_t |d_est(t)|^2 sum_t |d_ref(t - tau)|^2)``,
 
-    The reference angles (unwrapped along time, linearly interpolated between frames) are
-    shifted by ``tau`` in steps of ``resolution`` within ``[-max_lag, max_lag]``; the lag
-    is the shift whose reference matches the estimate best in least squares over all
-    segments, axes and frames where both exist (the maximum of their cross-correlation
-    ``sum_t e(t) e_ref(t - tau)`` when the energies are equal). Positive: the estimate
-    comes later than the reference.
+    for integer shifts ``|tau| <= max_lag``. The lag is the maximising shift; as a smooth
+    motion's increments are alike over many frames, ``c`` is flat near its top, so the lag
+    is the mean of the shifts whose ``c`` is within ``1 / sqrt(n)`` (its sampling error, ``n``
+    the frames compared) of the largest, and NaN when that set reaches ``+-max_lag`` (the
+    motion is too slow, or too short, for the noise to tell a delay). The sign: positive
+    means the estimate comes *later* than the reference (``e_est(t)`` follows
+    ``e_ref(t - tau)``), what a causal filter does; negative, earlier.
 
-    Against the truth, an estimator's systematic error (a smooth function of the
-    configuration, so of time) biases the fit, most on short or slow sequences: the
-    per-frame estimate, which has no delay, measures the bias, and a filter's own delay is
-    its lag minus that one. (Against the per-frame estimates themselves a causal filter
-    looks later than it is: it carries their recent, correlated errors.)
+    Increments, not the angles themselves: an estimator's systematic error is a smooth
+    function of the configuration, so in the angles it pulls a least-squares fit of the
+    shift one way or the other, while its increments move with the true ones at no delay;
+    the white part of the error has increments correlated with nothing. A delay-free
+    estimate, however noisy or biased, has lag about 0.
 
     Parameters
     ----------
@@ -212,49 +226,52 @@ def lag_frames(E_est, E_ref, max_lag: int = 10, resolution: float = 0.05) -> flo
         sequences pooled (sequences not longer than ``2 max_lag + 2`` frames are left out).
     max_lag : int
         Largest shift searched [frames], ``>= 1``.
-    resolution : float
-        Step of the shifts [frames], in ``(0, 1]``.
 
     Returns
     -------
     float
-        The lag [frames]; NaN when no sequence is long enough.
+        The lag [frames], a multiple of 0.5 / (shifts counted); NaN when no sequence is long
+        enough, nothing moves, or the data do not determine it.
 
     Examples
     --------
     >>> t = np.arange(200) / 30.0
     >>> E = np.zeros((200, 1, 3))
     >>> E[:, 0, 0] = np.sin(2 * t)
-    >>> late = np.roll(E, 2, axis=0)
-    >>> round(lag_frames(late[5:], E[5:]), 2)
-    2.0
+    >>> late = np.roll(E, 2, axis=0)      # the same motion two frames later
+    >>> round(lag_frames(late[5:], E[5:]), 1), round(lag_frames(E[5:], late[5:]), 1)
+    (2.0, -2.0)
     """
     if isinstance(E_est, (list, tuple)) != isinstance(E_ref, (list, tuple)):
         raise TypeError("E_est and E_ref must both be arrays or both be lists of sequences")
     pairs = list(zip(E_est, E_ref, strict=True)) if isinstance(E_est, (list, tuple)) else [(E_est, E_ref)]
     max_lag = check_int_range(max_lag, "max_lag", 1, 10_000)
-    resolution = check_number_range(resolution, "resolution", 0.0, 1.0, "frames", low_open=True)
-    taus = np.arange(-max_lag, max_lag + resolution / 2, resolution)
-    total, count = np.zeros(len(taus)), np.zeros(len(taus))
+    taus = np.arange(-max_lag, max_lag + 1)
+    cross, e_est, e_ref = (np.zeros(len(taus)) for _ in range(3))
+    n_compared = 0
     for a, b in pairs:
         a, b = _check_pair(a, b)
         n = len(b)
         if n <= 2 * max_lag + 2:
             continue
-        ref = _unwrap_with_gaps(b.reshape(n, -1))
-        est = ref + wrap_angle(a.reshape(n, -1) - ref)          # unwrapped like the reference
-        frames = np.arange(max_lag, n - max_lag)                # every shift stays inside
+        da = wrap_angle(np.diff(a, axis=0)).reshape(n - 1, -1)
+        db = wrap_angle(np.diff(b, axis=0)).reshape(n - 1, -1)
+        frames = np.arange(max_lag, n - 1 - max_lag)         # every shift stays inside
+        n_compared += len(frames)
         for i, tau in enumerate(taus):
-            x = frames - tau
-            lo = np.floor(x).astype(int)
-            w = (x - lo)[:, None]
-            d = est[frames] - ((1 - w) * ref[lo] + w * ref[np.minimum(lo + 1, n - 1)])
-            ok = np.isfinite(d)
-            total[i] += np.sum(d[ok] ** 2)
-            count[i] += ok.sum()
-    if not np.any(count):
+            x, y = da[frames], db[frames - tau]
+            ok = np.isfinite(x) & np.isfinite(y)
+            cross[i] += np.sum(x[ok] * y[ok])
+            e_est[i] += np.sum(x[ok] ** 2)
+            e_ref[i] += np.sum(y[ok] ** 2)
+    norm = np.sqrt(e_est * e_ref)
+    if not np.any(norm > 0):
         return float("nan")
-    return float(taus[int(np.argmin(total / np.maximum(count, 1)))])
+    c = np.where(norm > 0, cross / np.where(norm > 0, norm, 1.0), -np.inf)
+    near = taus[c >= c.max() - 1.0 / np.sqrt(n_compared)]
+    if near.min() == -max_lag or near.max() == max_lag:
+        return float("nan")
+    return float(near.mean())
 
 
 def error_autocorrelation(E_est, E_true, lag: int = 1) -> list:
@@ -365,10 +382,17 @@ class TrackingRecord:
         Posterior state means.
     covariances : numpy.ndarray, shape (n, dim_x, dim_x)
         Posterior state covariances.
+    fallback : numpy.ndarray of bool, shape (n, n_seg)
+        Frames where the motion model did not fit a segment (its recent normalised
+        innovations squared beyond their chi-square bound) and the output is that
+        segment's per-frame estimate, not the filter's.
+    process_scale : numpy.ndarray, shape (n, n_seg)
+        The online multiplier of every segment's process noise after the frame (1.0: as
+        learned in ``fit``).
 
     Examples
     --------
-    >>> TrackingRecord.__dataclass_fields__["rejected"].type
+    >>> TrackingRecord.__dataclass_fields__["fallback"].type
     'np.ndarray'
     """
 
@@ -379,11 +403,18 @@ class TrackingRecord:
     chosen: np.ndarray
     states: np.ndarray
     covariances: np.ndarray
+    fallback: np.ndarray
+    process_scale: np.ndarray
 
     @property
     def n_rejected(self) -> int:
         """Measurements rejected by the gate (int)."""
         return int(self.rejected.sum())
+
+    @property
+    def n_fallback(self) -> int:
+        """Segment-frames given as the per-frame estimate because the motion model did not fit (int)."""
+        return int(self.fallback.sum())
 
 
 @dataclass(frozen=True, eq=False)
@@ -397,6 +428,9 @@ class StepReport:
     log_likelihood : float
         Log-likelihood of the accepted innovation (0.0 if none was accepted, or if the run
         does not compute it).
+    fallback, process_scale : numpy.ndarray, shape (n_seg,), or None
+        One frame of the fields of the same name of ``TrackingRecord`` (set by the step
+        once the output is known).
 
     Examples
     --------
@@ -410,6 +444,8 @@ class StepReport:
     mahalanobis2: np.ndarray
     chosen: np.ndarray
     log_likelihood: float = 0.0
+    fallback: np.ndarray | None = None
+    process_scale: np.ndarray | None = None
 
 
 def _robust_sqrt(P: np.ndarray) -> np.ndarray:
@@ -489,6 +525,10 @@ class _EulerState:
         """The positions ``(n, dim_pos)`` of angle sequences ``(n, n_seg, 3)``, unwrapped along time."""
         return np.unwrap(E.reshape(len(E), -1), axis=0)
 
+    def frame_positions(self, E: np.ndarray) -> np.ndarray:
+        """The positions ``(n, dim_pos)`` of unordered frames ``(n, n_seg, 3)`` (angles as they are)."""
+        return E.reshape(len(E), -1)
+
     def angles(self, x: np.ndarray) -> np.ndarray:
         """Euler angles ``(n_seg, 3)`` of a state, wrapped to ``(-pi, pi]``."""
         return wrap_angle(x[:self.dim_pos].reshape(self.n_segments, 3))
@@ -523,6 +563,8 @@ class _BendState:
     def positions(self, E: np.ndarray) -> np.ndarray:
         """The bend vectors ``(n, dim_pos)`` of angle sequences ``(n, n_seg, 3)``."""
         return bend_from_euler(E).reshape(len(E), -1)
+
+    frame_positions = positions
 
     def angles(self, x: np.ndarray) -> np.ndarray:
         """Euler angles ``(n_seg, 3)`` of a state, wrapped to ``(-pi, pi]`` (atan2 may give -pi)."""
@@ -621,6 +663,103 @@ def _measurement_noise(residuals: np.ndarray) -> tuple:
     return R, outliers
 
 
+class MotionModelWarning(UserWarning):
+    """The tracker's motion model did not fit a segment: its output there is the per-frame estimate.
+
+    ``TrackingRecord.fallback`` flags the frames; a run warns once, on the first of them.
+
+    Examples
+    --------
+    >>> issubclass(MotionModelWarning, UserWarning)
+    True
+    """
+
+
+_MIN_WINDOW = 5       # frames in the window before the watch judges a segment
+_CONFIRM = 2          # frames in a row beyond the bound before a segment falls back
+_SCALE_MAX = 1e4      # largest online process-noise multiplier
+_ADAPT_GAIN = 0.2     # log-multiplier rise per frame per unit log(z / _ADAPT_FROM)
+_ADAPT_FROM = float(chi2.ppf(0.9, 3))  # the bias statistic z above which the process noise rises
+_ADAPT_LEAK = 0.05    # share of the log-multiplier given back per frame
+
+
+class _Consistency:
+    """The online watch of one run: adapts every segment's process noise and flags a motion
+    model that does not fit, from the whitened innovations.
+
+    A motion model that does not fit shows as innovations of one sign frame after frame
+    (the prediction lags the motion); the estimator's jumps, which the gate rejects, as
+    large innovations of any sign. So the watch keeps, per segment, the whitened
+    innovations ``u_t = L_t^{-1} y_t`` (``S_kk = L L^T``; standard normal when the
+    filter fits) of the last ``window`` frames it was visible, and their per-axis median
+    ``b``: with ``n`` frames, ``z = n |b|^2 / (pi / 2)`` is about chi-square with 3
+    degrees of freedom when the filter fits (the median of ``n`` standard normals has
+    variance ``pi / (2 n)``), large when it lags; a few jumps hardly move it.
+
+    The process-noise multiplier ``s >= 1`` of a visible segment follows ``log s <-
+    (1 - leak) log s + gain max(0, log(z / z_0))`` (``z_0`` the 90 % quantile): it rises
+    while the innovations are biased and returns to 1 within about ``1 / leak`` frames
+    once they are not (only rising on evidence matters: where the measurement noise
+    dominates the innovation, its size hardly depends on ``s``). A segment not visible
+    goes back to the learned noise (``s = 1``). The segment is *failing* (its output the
+    per-frame estimate) from ``z`` beyond the ``fallback`` chi-square quantile on two
+    frames in a row until ``z`` is below the median; while failing, its process noise
+    rises also on frames the gate rejects (the filter has lost the motion).
+    """
+
+    def __init__(self, n_seg: int, per_segment: int, acceleration_var: np.ndarray, dt: float, adapt: bool,
+                 fallback: float, window: int):
+        self.scale = np.ones(n_seg)
+        self.failing = np.zeros(n_seg, bool)
+        self.bias = np.zeros(n_seg)
+        self._buf = np.full((window, n_seg, 3), np.nan)
+        self._count = np.zeros(n_seg, int)
+        self._high = np.zeros(n_seg, int)
+        self._adapt, self._fallback, self._per = adapt, fallback, per_segment
+        self._enter, self._leave = float(chi2.ppf(min(fallback, 1 - 1e-12), 3)), float(chi2.ppf(0.5, 3))
+        self._acc = np.asarray(acceleration_var, float)
+        # kron(Q_wn, diag(a)) = kron(Q_wn, I) * [a, a] column-wise: one product per change of the multipliers
+        self._kron = np.kron(Q_discrete_white_noise(2, dt=dt, var=1.0), np.eye(len(self._acc)))
+
+    def watch(self, u: np.ndarray, visible: np.ndarray, accepted: np.ndarray) -> bool:
+        """Take one frame's whitened innovations ``(n_seg, 3)`` (NaN rows: not measured) and
+        which of them the gate accepts; True if the multipliers changed."""
+        seen = visible & np.all(np.isfinite(u), axis=1)
+        w = len(self._buf)
+        for k in np.flatnonzero(seen):
+            self._buf[self._count[k] % w, k] = u[k]
+        self._count[seen] += 1
+        n = np.minimum(self._count, w)
+        z = np.zeros(len(n))
+        for m in np.unique(n[n >= _MIN_WINDOW]):  # a segment's first n rows are its last n innovations
+            ks = np.flatnonzero(n == m)
+            z[ks] = m * np.sum(np.median(self._buf[:m, ks], axis=0) ** 2, axis=1) / (np.pi / 2)
+        self.bias = z
+        if self._fallback < 1.0:
+            self._high = np.where(seen, np.where(z > self._enter, self._high + 1, 0), self._high)
+            self.failing = np.where(self.failing, seen & (z >= self._leave), self._high >= _CONFIRM)
+        if not self._adapt:
+            return False
+        rise = _ADAPT_GAIN * np.maximum(np.log(np.maximum(z, 1e-12) / _ADAPT_FROM), 0.0)
+        rise = np.where(accepted | self.failing, rise, 0.0)
+        log_s = np.where(seen, (1 - _ADAPT_LEAK) * np.log(self.scale) + rise, 0.0)  # unseen: the prior model
+        old = self.scale
+        self.scale = np.exp(np.clip(log_s, 0.0, np.log(_SCALE_MAX)))
+        return bool(np.any(self.scale != old))
+
+    def process_noise(self) -> np.ndarray:
+        """The UKF's ``Q`` for the current multipliers (white acceleration, per position component)."""
+        return self._kron * np.tile(self._acc * np.repeat(self.scale, self._per), 2)[None, :]
+
+    def message(self, fallback: np.ndarray, frame: int) -> str:
+        """What the warning says on the first frame given as the per-frame estimate."""
+        segs = ", ".join(str(k + 1) for k in np.flatnonzero(fallback))
+        return (f"the motion model does not fit segment(s) {segs} from frame {frame} on (the filter's "
+                f"innovations are biased beyond their {100 * self._fallback:.1f} % chi-square bound): "
+                "the per-frame estimate is returned for them until the filter fits again; "
+                "run_detailed(...).fallback flags the frames")
+
+
 # ====================================================================== the fitted tracker
 
 class ConfigurationTracker(BaseEstimator):
@@ -648,6 +787,18 @@ class ConfigurationTracker(BaseEstimator):
         Multiplier of the process noise learned from the trajectories; ``"ml"`` chooses it
         by maximum likelihood of the innovations on ``measured_sequences`` in ``fit``;
         None: ``"ml"`` when ``fit`` is given ``measured_sequences``, else 1.0.
+    adaptive : bool
+        Raise a segment's process noise online while its recent innovations are biased
+        (the prediction lags the motion), back to the learned noise once they are not;
+        False keeps the learned noise (see the module docstring).
+    fallback : float
+        Chi-square probability in ``(0, 1]``: where the bias statistic of a segment's
+        whitened innovations over the last ``window`` frames exceeds this quantile, the
+        motion model does not fit it, and the output is the segment's per-frame estimate
+        (``TrackingRecord.fallback``, a ``MotionModelWarning``) until the statistic is
+        back below its median; ``1.0`` never falls back.
+    window : int
+        Frames a segment was visible that the bias statistic looks back on, in ``[5, 1000]``.
 
     Attributes
     ----------
@@ -689,18 +840,24 @@ class ConfigurationTracker(BaseEstimator):
         "reset_after": [Interval(Integral, 1, None, closed="left")],
         "max_coast": [Interval(Integral, 0, None, closed="left")],
         "process_scale": [Interval(Real, 0.0, 1e12, closed="right"), StrOptions({"ml"}), None],
+        "adaptive": ["boolean"],
+        "fallback": [Interval(Real, 0.0, 1.0, closed="right")],
+        "window": [Interval(Integral, _MIN_WINDOW, 1000, closed="both")],
     }
 
     def __init__(self, model="constant_curvature", fps=30.0, gate=0.99, reset_after=15, max_coast=30,
-                 process_scale=None):
+                 process_scale=None, adaptive=True, fallback=0.999, window=8):
         self.model = model
         self.fps = fps
         self.gate = gate
         self.reset_after = reset_after
         self.max_coast = max_coast
         self.process_scale = process_scale
+        self.adaptive = adaptive
+        self.fallback = fallback
+        self.window = window
 
-    def fit(self, E_measured, E_true, sequences, measured_sequences=None):
+    def fit(self, E_measured, E_true, sequences=None, measured_sequences=None):
         """Learn the measurement noise from held-out residuals, the process noise from motions.
 
         Parameters
@@ -708,8 +865,9 @@ class ConfigurationTracker(BaseEstimator):
         E_measured, E_true : array_like, shape (n, n_seg, 3)
             The per-frame estimator's output on held-out training frames (NaN rows: not
             visible) and the true ZYX Euler angles [rad].
-        sequences : sequence of array_like, shape (n_t, n_seg, 3)
-            True angle sequences of training motions at ``fps`` (at least 3 frames each).
+        sequences : sequence of array_like, shape (n_t, n_seg, 3), or None
+            True angle sequences of training motions at ``fps`` (at least 3 frames each);
+            None: the motion prior ``PRIOR_PERIOD_S`` over the spread of ``E_true``.
         measured_sequences : sequence of array_like or None
             The estimator's output along ``sequences`` (same shapes); needed for
             ``process_scale="ml"``, otherwise unused.
@@ -736,16 +894,23 @@ class ConfigurationTracker(BaseEstimator):
         check_angles_rad(E_measured, "E_measured")
         check_angles_rad(E_true, "E_true")
         R, outliers = _measurement_noise(wrap_angle(E_measured - E_true))
-        seqs = _check_sequences(sequences, n_seg, "sequences")
-        for i, S in enumerate(seqs):
-            check_angles_rad(S, f"sequences[{i}]")
         state, dt = _STATES[self.model](n_seg), 1.0 / fps
-        acc, rates = [], []
-        for S in seqs:
-            p = state.positions(S)
-            acc.append(np.diff(p, 2, axis=0) / dt ** 2)
-            rates.append(np.diff(p, axis=0) / dt)
-        acc, rates = np.concatenate(acc), np.concatenate(rates)
+        if sequences is None:  # the motion prior: the training frames' spread, crossed in PRIOR_PERIOD_S
+            if measured_sequences is not None or isinstance(scale, str):
+                raise ValueError("process_scale='ml' and measured_sequences need the training sequences")
+            omega = 2 * np.pi / PRIOR_PERIOD_S
+            spread = np.std(state.frame_positions(E_true), axis=0)
+            acc, rates = (spread * omega ** 2)[None], (spread * omega)[None]
+        else:
+            seqs = _check_sequences(sequences, n_seg, "sequences")
+            for i, S in enumerate(seqs):
+                check_angles_rad(S, f"sequences[{i}]")
+            acc, rates = [], []
+            for S in seqs:
+                p = state.positions(S)
+                acc.append(np.diff(p, 2, axis=0) / dt ** 2)
+                rates.append(np.diff(p, axis=0) / dt)
+            acc, rates = np.concatenate(acc), np.concatenate(rates)
         self.R_ = R
         self.measurement_sd_deg_ = np.degrees(np.sqrt(np.einsum("kii->ki", R)))
         self.outlier_fraction_ = outliers
@@ -773,7 +938,7 @@ class ConfigurationTracker(BaseEstimator):
         def nll(log_s):
             total = 0.0
             for Z in measured:
-                run = TrackerRun(self, likelihood=True, acceleration_var=base_var * 10.0 ** log_s)
+                run = TrackerRun(self, likelihood=True, acceleration_var=base_var * 10.0 ** log_s, adaptive=False)
                 self._feed(run, Z)
                 total -= run.log_likelihood
             return total
@@ -896,6 +1061,67 @@ class ConfigurationTracker(BaseEstimator):
         return {"method": "run", "args": (E,), "kwargs": {}, "expected": self.run(E)}
 
 
+def default_tracker(fit_predict, E_true, *, n_splits: int = 3, max_frames: int = 300, seed: int = 0,
+                    **params) -> ConfigurationTracker:
+    """A tracker learned from an estimator's training frames alone: no sequences, no held-out set.
+
+    The measurement noise comes from cross-validated residuals: the training frames (at most
+    ``max_frames`` of them, drawn at random, so the cost does not grow with the training
+    set) are split into ``n_splits`` folds (``sklearn.model_selection.KFold``); each fold is
+    estimated by the estimator refitted on the other folds of the sample. The process noise
+    is the motion prior (``PRIOR_PERIOD_S``), adapted online.
+
+    Parameters
+    ----------
+    fit_predict : callable
+        ``fit_predict(train, test)``: the estimator refitted on training frames ``train``
+        (an index array), then its estimates ``(len(test), n_seg, 3)`` [rad] of frames ``test``.
+    E_true : array_like, shape (n, n_seg, 3)
+        The training frames' true angles [rad].
+    n_splits : int
+        Folds, in ``[2, 20]``.
+    max_frames : int
+        Frames the folds are drawn from, ``>= 2 n_splits`` (all of them when fewer).
+    seed : int
+        Seed of the sample and the folds.
+    **params
+        ``ConfigurationTracker`` parameters (e.g. ``fps``).
+
+    Returns
+    -------
+    ConfigurationTracker
+        Fitted.
+
+    Raises
+    ------
+    ValueError
+        Bad arguments, or too few finite residuals of a segment (``ConfigurationTracker.fit``).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> E = rng.uniform(-0.5, 0.5, (90, 1, 3))
+    >>> def fit_predict(train, test):  # an "estimator" 1 degree off
+    ...     return E[test] + np.radians(1.0) * rng.normal(size=E[test].shape)
+    >>> tracker = default_tracker(fit_predict, E)
+    >>> bool(0.6 < tracker.measurement_sd_deg_.mean() < 1.4)
+    True
+    """
+    from sklearn.model_selection import KFold
+
+    E_true = _check_sequence(E_true, "E_true")
+    n_splits = check_int_range(n_splits, "n_splits", 2, 20)
+    max_frames = check_int_range(max_frames, "max_frames", 2 * n_splits, 10 ** 9)
+    if len(E_true) < 2 * n_splits:
+        raise ValueError(f"E_true has {len(E_true)} frames; at least 2 n_splits = {2 * n_splits} are needed")
+    rng = np.random.default_rng(seed)
+    sample = np.sort(rng.choice(len(E_true), min(max_frames, len(E_true)), replace=False))
+    E_cv = np.full((len(sample),) + E_true.shape[1:], np.nan)
+    for train, test in KFold(n_splits, shuffle=True, random_state=seed).split(sample):
+        E_cv[test] = fit_predict(sample[train], sample[test])
+    return ConfigurationTracker(**params).fit(E_cv, E_true[sample])
+
+
 # ====================================================================== one sequence's filter state
 
 class TrackerRun:
@@ -916,6 +1142,9 @@ class TrackerRun:
     acceleration_var : numpy.ndarray or None
         Process noise per position component [rad^2 / s^4] (default the tracker's
         ``acceleration_var_``).
+    adaptive : bool
+        Watch the motion model as the tracker's ``adaptive`` and ``fallback`` say; False:
+        the learned noise as it is, never falling back (how ``fit`` scores process noises).
 
     Attributes
     ----------
@@ -948,7 +1177,7 @@ class TrackerRun:
     """
 
     def __init__(self, tracker: ConfigurationTracker, *, record: bool = False, likelihood: bool = False,
-                 acceleration_var=None):
+                 acceleration_var=None, adaptive: bool = True):
         check_is_fitted(tracker, "R_")
         tracker._validate_params()  # parameters set after fit are checked here
         fps, gate, self._reset_after, self._max_coast = (float(tracker.fps), float(tracker.gate),
@@ -956,8 +1185,12 @@ class TrackerRun:
         n_seg = self.n_segments = tracker.n_segments_
         self._state = _STATES[tracker.model](n_seg)
         self._R, self._rate_var = tracker.R_, tracker.rate_sd_ ** 2
-        self._ukf = _make_ukf(self._state, fps, tracker.acceleration_var_ if acceleration_var is None
-                              else acceleration_var)
+        acc = tracker.acceleration_var_ if acceleration_var is None else np.asarray(acceleration_var, float)
+        self._ukf = _make_ukf(self._state, fps, acc)
+        self._consistency = _Consistency(n_seg, self._state.per_segment, acc, 1.0 / fps,
+                                         adaptive and bool(tracker.adaptive),
+                                         float(tracker.fallback) if adaptive else 1.0, int(tracker.window))
+        self._warned = False
         self._R_full = np.zeros((3 * n_seg,) * 2)
         for k in range(n_seg):
             self._R_full[3 * k:3 * k + 3, 3 * k:3 * k + 3] = self._R[k]
@@ -1009,6 +1242,12 @@ class TrackerRun:
                                 np.full(self.n_segments, -1))
         out = self._state.angles(self._ukf.x) if self._started else np.full((self.n_segments, 3), np.nan)
         out[~self._seen | (self._since > self._max_coast)] = np.nan
+        fallback = self._consistency.failing & visible
+        out[fallback] = e[fallback]
+        if fallback.any() and not self._warned:
+            self._warned = True
+            warnings.warn(self._consistency.message(fallback, self.n_frames), MotionModelWarning, stacklevel=3)
+        report = dataclasses.replace(report, fallback=fallback, process_scale=self._consistency.scale.copy())
         self.n_frames += 1
         self.n_rejected += int(report.rejected.sum())
         self.log_likelihood += report.log_likelihood
@@ -1036,8 +1275,10 @@ class TrackerRun:
                 e, chosen = self._select(e, _check_candidates(candidates, n_seg), visible)
             x0, P0 = ukf.x.copy(), ukf.P.copy()
             self._update(e, visible)
-            d2[visible] = self._mahalanobis2(visible)[visible]
+            d2, u = self._mahalanobis2(visible)
             bad = visible & (d2 > self._limit)
+            if self._consistency.watch(u, visible, ~bad):
+                ukf.Q = self._consistency.process_noise()  # for the next predict
             stuck = bad & (self._streak + 1 >= self._reset_after)
             self._streak = np.where(bad & ~stuck, self._streak + 1, 0)
             rejected = bad & ~stuck
@@ -1086,15 +1327,17 @@ class TrackerRun:
                          hx=self._state.measure_sigmas(self._ukf.sigmas_f, idx))
         self._ukf.P = 0.5 * (self._ukf.P + self._ukf.P.T)
 
-    def _mahalanobis2(self, use: np.ndarray) -> np.ndarray:
-        """Per used segment ``y_k^T S_kk^-1 y_k`` of the last update's innovation."""
+    def _mahalanobis2(self, use: np.ndarray) -> tuple:
+        """Per used segment ``y_k^T S_kk^-1 y_k`` of the last update's innovation ``(n_seg,)``, and
+        the whitened innovation ``L_k^-1 y_k`` (``S_kk = L_k L_k^T``) ``(n_seg, 3)``; NaN where unused."""
         y, S = self._ukf.y, self._ukf.S
         m = len(y) // 3
         blocks = S.reshape(m, 3, m, 3)[np.arange(m), :, np.arange(m), :]  # (m, 3, 3) diagonal blocks
         yk = y.reshape(m, 3)
-        out = np.full(self.n_segments, np.nan)
-        out[use] = np.einsum("ij,ij->i", yk, np.linalg.solve(blocks, yk[..., None])[..., 0])
-        return out
+        d2, u = np.full(self.n_segments, np.nan), np.full((self.n_segments, 3), np.nan)
+        d2[use] = np.einsum("ij,ij->i", yk, np.linalg.solve(blocks, yk[..., None])[..., 0])
+        u[use] = np.linalg.solve(np.linalg.cholesky(blocks), yk[..., None])[..., 0]
+        return d2, u
 
     def _select(self, e: np.ndarray, candidates: np.ndarray, visible: np.ndarray) -> tuple:
         """Per visible segment: ``e[k]`` if it passes the gate, else of ``e[k]`` and
@@ -1134,8 +1377,11 @@ class TrackerRun:
             raise ValueError("this run keeps no record: start it with ConfigurationTracker.start(record=True)")
         rows = self._history
         estimates = np.array([r[0] for r in rows]).reshape(len(rows), self.n_segments, 3)
-        fields = [np.array([getattr(r[1], f) for r in rows]) for f in ("rejected", "missing", "mahalanobis2", "chosen")]
-        return TrackingRecord(estimates, *fields, np.array([r[2] for r in rows]), np.array([r[3] for r in rows]))
+        fields = [np.array([getattr(r[1], f) for r in rows]).reshape(len(rows), self.n_segments)
+                  for f in ("rejected", "missing", "mahalanobis2", "chosen", "fallback", "process_scale")]
+        states = np.array([r[2] for r in rows]).reshape(len(rows), -1)
+        covs = np.array([r[3] for r in rows]).reshape(len(rows), states.shape[1], states.shape[1])
+        return TrackingRecord(estimates, *fields[:4], states, covs, *fields[4:])
 
     def smoothed(self) -> np.ndarray:
         """The recorded frames smoothed by the Rauch-Tung-Striebel backward pass.

@@ -5,7 +5,10 @@ Since then two studies were added, ``estimators`` (every registered estimator on
 table row each) and ``refinement`` (the default and the paper's estimator, learned and refined
 with a calibrated rig): their summary keys, their results and their rows, appended after the
 recorded ones, are all that may differ; and ``error_summary`` gained the coverage of its estimates
-(``ADDED_MEASURES``), keys beside the recorded ones in every study's errors."""
+(``ADDED_MEASURES``), keys beside the recorded ones in every study's errors. The tracking
+study's keys and row are recorded from the code of the tracker that watches its motion
+model, with the held-out motions its row reports (``tests/fixtures``, written from a
+``reproduce --quick`` run)."""
 
 import json
 from pathlib import Path
