@@ -138,8 +138,11 @@ def test_a_killed_run_leaves_no_worker_process(tmp_path, command, sig):
     cmd = [sys.executable, "-m", "snakelab", *command, "--cache-dir", str(tmp_path / "cache"), "--no-progress"]
     if command[0] == "reproduce":
         cmd += ["--out", str(tmp_path / "results")]
+    # as from a terminal: Ctrl-C's signal at its default disposition, whatever the test runner's process has
+    # (a disposition of SIG_IGN is inherited, and Python then never raises KeyboardInterrupt)
     popen = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdin=subprocess.DEVNULL,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     parent = psutil.Process(popen.pid)
     children = []
     try:
