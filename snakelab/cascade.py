@@ -45,12 +45,17 @@ from .metrics import median_angle_error_deg
 from .model_selection import CASCADE_VARIANCES, CASCADE_WEIGHTS, coordinate_search, frame_folds, grid_start
 from .partitioned_rbf import rbf_nbytes
 
-__all__ = ["PER_SEGMENT", "CascadeEstimator", "SegmentModel", "segment_groups"]
+__all__ = ["BASE_DEADBAND_FACTOR", "PER_SEGMENT", "CascadeEstimator", "SegmentModel", "frame_bases", "segment_groups"]
 
 PER_SEGMENT = (False, True, "distal")
 """Which segments share a model: all (paper), none, or all but the proximal one."""
 
 _PARENT_VARIANCE = 0.999  # of the parent rotation's nine entries (a 3-D manifold in 9-D)
+
+BASE_DEADBAND_FACTOR = 1.5
+"""A frame's shift of the base counts when it exceeds this many times the largest of the training
+frames' own shifts (the noise of finding the base where it did not move), so that no training
+frame's base moves and a test frame's noise is hardly ever taken for a move."""
 
 
 class _Standardizer:
@@ -372,7 +377,7 @@ def _check_geometry(geometry, shape: tuple) -> np.ndarray | None:
     expected = shape + (2, len(GEOMETRY_FIELDS))
     if g.shape != expected:
         raise ValueError(f"geometry must have shape {expected} (geometry.stereo_geometry per frame "
-                         f"and segment: camera, [median x, y, mean x, y, extent]), got {g.shape}")
+                         f"and segment: camera, [median x, y, mean x, y, extent, far x, y]), got {g.shape}")
     return g
 
 
@@ -384,13 +389,14 @@ def _relative_angles(R_parent: np.ndarray, E: np.ndarray) -> np.ndarray:
 class _CascadePlan:
     """Everything a cascade fit or prediction needs besides the models (resolved options)."""
 
-    def __init__(self, groups, target: str, relative: bool, n_outputs: int, base):
+    def __init__(self, groups, target: str, relative: bool, n_outputs: int, base, base_anchor=None):
         self.groups = groups
         self.group_of = {k: g for g, segs in enumerate(groups) for k in segs}
         self.target = target
         self.relative = relative
         self.n_outputs = n_outputs
         self.base = base
+        self.base_anchor = base_anchor
 
     @property
     def rotations(self) -> bool:
@@ -400,7 +406,7 @@ class _CascadePlan:
     def junction(self, frames: _Frames):
         if self.base is None or frames.geometry is None:
             return None
-        return junction_features(frames.geometry, self.base)
+        return junction_features(frames.geometry, frame_bases(frames.geometry, self.base, self.base_anchor))
 
     def training_rows(self, frames: _Frames, segs, R_true, J, use_parent: bool, chained: bool = False):
         """Descriptors, targets, parents, junction rows and parent descriptors of a group's
@@ -500,13 +506,71 @@ def _predict_cascade(models, fallbacks, plan: _CascadePlan, frames: _Frames, n_s
     return out
 
 
-def _learn_base(frames: _Frames):
-    """The base's image position per camera: the mean edge median of segment 1 in training."""
+def _learn_base(frames: _Frames, anchor: str = "fit"):
+    """The base's image position per camera (the mean edge median of segment 1 in training) and,
+    for ``anchor="frame"`` with a second segment, how its far end places the base in a frame."""
     if frames.geometry is None:
-        return None
+        return None, None
     med = frames.geometry[:, 0, :, :2]
     ok = np.all(np.isfinite(med), axis=(1, 2))
-    return med[ok].mean(axis=0) if np.any(ok) else None
+    if not np.any(ok):
+        return None, None
+    base = med[ok].mean(axis=0)
+    if anchor != "frame" or frames.n_segments < 2:
+        return base, None
+    far = frames.geometry[:, 0, :, 5:7]
+    seen = np.all(np.isfinite(far), axis=(1, 2))
+    if seen.sum() < 2:
+        return base, None
+    reference = far[seen].mean(axis=0)
+    common = np.mean(far[seen] - reference, axis=1)
+    return base, {"far_reference": reference,
+                  "deadband_px": BASE_DEADBAND_FACTOR * float(np.max(np.hypot(common[:, 0], common[:, 1])))}
+
+
+def frame_bases(geometry, base, base_anchor=None) -> np.ndarray:
+    """Segment 1's base in each frame: ``base`` moved by the frame's own shift of the base.
+
+    The shift is the mean over both cameras of segment 1's far end (``geometry``'s
+    ``far_x``, ``far_y``) minus its training mean, applied to both cameras alike (so that
+    the disparity the base's position carries is the training frames'), and only where it
+    exceeds ``deadband_px`` (``BASE_DEADBAND_FACTOR`` times the largest of the training
+    frames' own shifts: below it, a shift is measurement noise and the base stays put).
+
+    Parameters
+    ----------
+    geometry : numpy.ndarray, shape (n, n_seg, 2, 7)
+        ``geometry.stereo_geometry`` of the frames.
+    base : numpy.ndarray, shape (2, 2)
+        The base's training position per camera [px].
+    base_anchor : dict or None
+        ``far_reference`` (2, 2) and ``deadband_px`` (``CascadeEstimator.base_anchor_``);
+        None: the base is ``base`` in every frame.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 2, 2)
+        ``(x, y)`` per frame and camera [px]; ``base`` where the far end is not known.
+
+    Examples
+    --------
+    >>> g = np.full((2, 2, 2, 7), np.nan)
+    >>> g[:, 0, :, 5:] = [[10.0, 20.0], [4.0, 20.0]]           # far ends, both frames
+    >>> g[1, 0, :, 5:] += [6.0, 0.0]                           # frame 2: the rig moved 6 px
+    >>> anchor = {"far_reference": np.array([[10.0, 20.0], [4.0, 20.0]]), "deadband_px": 1.0}
+    >>> frame_bases(g, np.array([[12.0, 30.0], [6.0, 30.0]]), anchor)[:, 0].tolist()
+    [[12.0, 30.0], [18.0, 30.0]]
+    """
+    n = geometry.shape[0]
+    out = np.broadcast_to(base, (n, 2, 2)).copy()
+    if base_anchor is None:
+        return out
+    with np.errstate(invalid="ignore"):
+        common = np.mean(geometry[:, 0, :, 5:7] - base_anchor["far_reference"], axis=1)
+        moved = np.all(np.isfinite(common), axis=1) & (np.hypot(common[:, 0], common[:, 1])
+                                                      > base_anchor["deadband_px"])
+    out[moved] += common[moved, None, :]
+    return out
 
 
 def _free_coordinates(options: dict, segs, plan: _CascadePlan) -> list[tuple]:
@@ -517,6 +581,16 @@ def _free_coordinates(options: dict, segs, plan: _CascadePlan) -> list[tuple]:
     if segs == [0] or plan.n_outputs != 3:
         free = [k for k in free if k != "parent_weight"]
     return ([("n_components",)] if options["n_components"] == "cv" else []) + ([tuple(free)] if free else [])
+
+
+def _fit_fallback(est, frames, segs, params, plan) -> SegmentModel | None:
+    """An absolute model on the segments' own eigen-features, for frames without the parent."""
+    if not plan.rotations or segs == [0] or not (plan.relative or params["parent_weight"] > 0):
+        return None
+    absolute = _CascadePlan(plan.groups, plan.target, False, plan.n_outputs, None)
+    H, E, _, _, _ = absolute.training_rows(frames, segs, None, None, False)
+    return SegmentModel(params["n_components"], est.scaling, 0.0, 0.0, plan.target, est._rbf_options(),
+                        est.chained).fit(H, E)
 
 
 _WEIGHT = (StrOptions({"cv"}), Interval(Real, 0, None, closed="left"))  # a context weight's constraints
@@ -593,6 +667,9 @@ class CascadeEstimator(RBFEstimator):
         fallback of each (None where not needed).
     base_ : numpy.ndarray, shape (2, 2), or None
         The base's image position per camera, learned from ``geometry``.
+    base_anchor_ : dict or None
+        How a frame moves the base (``frame_bases``): ``far_reference``, segment 1's mean
+        far end per camera in training, and ``deadband_px``; None with ``anchor = "fit"``.
     junction_used_ : bool
         Whether the models use the junction features (``predict`` then needs ``geometry=``).
     best_params_, cv_results_ : list of dict
@@ -614,6 +691,9 @@ class CascadeEstimator(RBFEstimator):
 
     cascade = True
     """Which of snakelab's two RBF estimators this is (the paper's is False)."""
+
+    anchor = "frame"
+    """Segment 1's base: ``base_`` moved by each frame's own shift (``frame_bases``), or ``base_`` ("fit")."""
 
     _parameter_constraints: dict = {
         **RBFEstimator._parameter_constraints,
@@ -676,15 +756,6 @@ class CascadeEstimator(RBFEstimator):
             names = ", ".join(str(k + 1) for k in segs)
             raise ValueError(f"segment(s) {names}: {exc}") from exc
 
-    def _fit_fallback(self, frames, segs, params, plan) -> SegmentModel | None:
-        """An absolute model on the segments' own eigen-features, for frames without the parent."""
-        if not plan.rotations or segs == [0] or not (plan.relative or params["parent_weight"] > 0):
-            return None
-        absolute = _CascadePlan(plan.groups, plan.target, False, plan.n_outputs, None)
-        H, E, _, _, _ = absolute.training_rows(frames, segs, None, None, False)
-        return SegmentModel(params["n_components"], self.scaling, 0.0, 0.0, plan.target, self._rbf_options(),
-                            self.chained).fit(H, E)
-
     # ------------------------------------------------------------------ cross-validation
     def _cv_folds(self, frames, options, target, wants_junction):
         """Per fold: training and validation frames, their plan and truth (None: no CV needed)."""
@@ -695,7 +766,8 @@ class CascadeEstimator(RBFEstimator):
         for train, val in splits or ():
             tr, va = frames.subset(train), frames.subset(val)
             plan = _CascadePlan(segment_groups(frames.n_segments, self.per_segment), target,
-                                bool(self.relative), frames.y.shape[2], _learn_base(tr) if wants_junction else None)
+                                bool(self.relative), frames.y.shape[2],
+                                *(_learn_base(tr, self.anchor) if wants_junction else (None, None)))
             folds.append({"train": tr, "val": va, "plan": plan, "models": [],
                           "R": angles_to_rotations(tr.y) if plan.rotations else None, "J": plan.junction(tr)})
         return folds if splits else None
@@ -742,7 +814,7 @@ class CascadeEstimator(RBFEstimator):
             ``X`` is.
         segments : None
             Not used (the segment is ``X``'s second axis); anything else is an error.
-        geometry : array_like, shape (n_frames, n_seg, 2, 5), optional
+        geometry : array_like, shape (n_frames, n_seg, 2, 7), optional
             ``geometry.stereo_geometry`` of every frame: the junction features.
 
         Returns
@@ -775,9 +847,9 @@ class CascadeEstimator(RBFEstimator):
                              f"angles of every segment, got {k_out} angles (set relative=False and "
                              "parent_weight=0 for other angles)")
         wants_junction = options["junction_weight"] != 0
-        base = _learn_base(frames) if wants_junction else None
+        base, base_anchor = _learn_base(frames, self.anchor) if wants_junction else (None, None)
         plan = _CascadePlan(segment_groups(frames.n_segments, self.per_segment), target, bool(self.relative),
-                            k_out, base)
+                            k_out, base, base_anchor)
         R_true = angles_to_rotations(frames.y) if plan.rotations else None
         J = plan.junction(frames)
         folds = self._cv_folds(frames, options, target, wants_junction)
@@ -787,7 +859,7 @@ class CascadeEstimator(RBFEstimator):
             chosen.append(params)
             logs.append(log)
             models.append(self._fit_group(frames, segs, params, plan, R_true, J))
-            fallbacks.append(self._fit_fallback(frames, segs, params, plan))
+            fallbacks.append(_fit_fallback(self, frames, segs, params, plan))
             if folds is not None and g + 1 < len(plan.groups):
                 try:  # the chosen model of this group, in every fold, feeds the next group's folds
                     fold_models = fold_models or [self._fit_group(f["train"], segs, params, f["plan"], f["R"],
@@ -799,7 +871,8 @@ class CascadeEstimator(RBFEstimator):
                         fold["models"].append(model)
         n_rows = int(np.sum(np.all(np.isfinite(frames.X), axis=2)))
         fitted.update(n_outputs_=int(k_out), groups_=[list(s) for s in plan.groups], models_=models,
-                      fallbacks_=fallbacks, base_=base, junction_used_=any(m.uses_junction for m in models),
+                      fallbacks_=fallbacks, base_=base, base_anchor_=base_anchor,
+                      junction_used_=any(m.uses_junction for m in models),
                       target_=target, n_segments_=int(frames.n_segments),
                       n_components_=np.array([m.n_components_ for m in models]), best_params_=chosen,
                       cv_results_=logs, n_train_=int(sum(m.n_train_ for m in models)),
@@ -809,7 +882,8 @@ class CascadeEstimator(RBFEstimator):
 
     # ------------------------------------------------------------------ inference
     def _plan(self) -> _CascadePlan:
-        return _CascadePlan(self.groups_, self.target_, bool(self.relative), self.n_outputs_, self.base_)
+        return _CascadePlan(self.groups_, self.target_, bool(self.relative), self.n_outputs_, self.base_,
+                            getattr(self, "base_anchor_", None))
 
     def predict(self, X, segments=None, geometry=None):
         """Angles (rad, in ``(-pi, pi]``) of every segment, proximal first; NaN where not visible.
@@ -915,4 +989,5 @@ class CascadeEstimator(RBFEstimator):
             G[..., :2] = self.base_ + np.cumsum(steps, axis=1)
             G[..., 2:4] = G[..., :2] + rng.normal(0.0, 2.0, G[..., :2].shape)
             G[..., 4] = 20.0
+            G[..., 5:7] = self.base_ + rng.normal(0.0, 2.0, G[..., 5:7].shape)
         return (X,), {"geometry": G}

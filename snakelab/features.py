@@ -476,7 +476,7 @@ def dataset_geometry(dataset, *, fit_frame: int = 0, segmenter_options=None, cac
 
     Returns
     -------
-    numpy.ndarray, shape (n_frames, n_seg, 2, 5)
+    numpy.ndarray, shape (n_frames, n_seg, 2, 7)
         ``GEOMETRY_FIELDS`` per frame, segment and camera; NaN where the segment is not
         visible.
 
@@ -494,7 +494,7 @@ def dataset_geometry(dataset, *, fit_frame: int = 0, segmenter_options=None, cac
     >>> tmp = tempfile.TemporaryDirectory()
     >>> ds = make_dataset(2, 0, cache_dir=tmp.name, n_jobs=1, progress=False)
     >>> dataset_geometry(ds, n_jobs=1, progress=False).shape
-    (2, 3, 2, 5)
+    (2, 3, 2, 7)
     >>> tmp.cleanup()
     """
     if not isinstance(dataset, Dataset):

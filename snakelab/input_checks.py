@@ -27,7 +27,11 @@ confident, wrong angles:
 * **whole segments** (``at_border``): a segment whose mask reaches the border of the
   image, or of the region of interest, is partly out of view and not trusted;
 * **two views**: identical left and right views (the same image given for both cameras:
-  zero disparity everywhere) cannot come from a stereo rig.
+  zero disparity everywhere) cannot come from a stereo rig;
+* **rig drift** (``base_anchor``, a ``rig_drift.BaseAnchor``): segment 1's base found in a
+  batch consistently away from where the training frames showed it: the cameras moved since
+  fit (``InputModel.moved`` re-anchors the checks on frames of the moved rig); the same
+  anchor places the base in each frame for the estimator (``InputModel.place_base``).
 
 ``InputModel.check`` turns contradictions of a batch into sentences naming the frames;
 ``InputModel.trusted`` gives the batch's descriptors with a NaN row wherever the novelty,
@@ -39,11 +43,13 @@ is off (NaN / 0 / False / inf / empty).
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 from sklearn.neighbors import NearestNeighbors
+
+from .rig_drift import BaseAnchor
 
 __all__ = ["ADJACENCY_PX", "DEFAULT_MAX_NOVELTY", "MIN_BATCH", "MIN_CHECK_FRAMES", "NOVELTY_NEIGHBORS",
            "ORDER_MARGIN_BATCH", "ORDER_MARGIN_FRAME", "ROW_MARGIN_PX", "InputModel", "at_border"]
@@ -448,6 +454,9 @@ class InputModel:
         the left and the right camera's topmost and bottommost edge rows, learned as twice
         the 99th percentile of the training frames' differences plus ``ROW_MARGIN_PX``;
         inf (or None, stored as inf): off.
+    base_anchor : snakelab.rig_drift.BaseAnchor or None
+        The template of segment 1's base in the training frames (the base in each frame,
+        the rig drift check); None: off.
 
     Examples
     --------
@@ -470,6 +479,7 @@ class InputModel:
     reference_spread: tuple = ()
     max_novelty: float | None = None
     row_tolerance: np.ndarray | None = None
+    base_anchor: BaseAnchor | None = None
 
     def __post_init__(self):
         if self.row_tolerance is None:
@@ -562,7 +572,8 @@ class InputModel:
                     _order_test_works(H, visible),
                     () if max_novelty is None else tuple(_spread(r) for r in references),
                     None if max_novelty is None else float(max_novelty),
-                    _row_tolerances(descriptions, both) if stereo_rows else np.full((n_seg, 2), np.inf))
+                    _row_tolerances(descriptions, both) if stereo_rows else np.full((n_seg, 2), np.inf),
+                    BaseAnchor.learn(descriptions))
         return model, H, problems
 
     def order_evidence(self, descriptions) -> np.ndarray:
@@ -675,9 +686,69 @@ class InputModel:
             and cut-off segments included; empty if none.
         """
         first = int(first_frame)
-        return (_identical_problems(descriptions, first) + _structure_problems(self, descriptions, first)
+        structure = _structure_problems(self, descriptions, first)
+        drift = None if self.base_anchor is None else self.base_anchor.drift_problem(
+            self.base_anchor.shifts(descriptions), np.where(np.isfinite(self.base_tolerance), self.base_tolerance,
+                                                            np.inf))
+        if drift is not None:  # the base is elsewhere because the rig moved, not the colours
+            structure = [drift] + [p for p in structure if "from its base end" not in p]
+        return (_identical_problems(descriptions, first) + structure
                 + _order_problems(self.order_evidence(descriptions), first)
                 + ([] if box is None or not descriptions else _border_problems(at_border(descriptions, box), first)))
+
+    def place_base(self, geometry, descriptions) -> np.ndarray:
+        """``geometry`` with segment 1's far end replaced by its base registered in each frame.
+
+        Parameters
+        ----------
+        geometry : numpy.ndarray, shape (n, n_seg, 2, 7)
+            ``geometry.stereo_geometry`` of the described frames.
+        descriptions : sequence of snakelab.descriptors.StereoDescription
+            The same frames.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``geometry`` itself (changed in place): ``far_x``, ``far_y`` of segment 1 are
+            ``base_anchor.base_positions`` (NaN where the base is not found), unchanged
+            when the anchor is off.
+        """
+        if self.base_anchor is not None and self.base_anchor.active and len(geometry):
+            shifts = self.base_anchor.shifts(descriptions)
+            geometry[:, 0, :, 5:7] = self.base_anchor.base_positions(shifts)
+        return geometry
+
+    def moved(self, descriptions) -> tuple[InputModel, np.ndarray]:
+        """The model re-anchored on frames of a moved rig: the base where these frames show it.
+
+        Parameters
+        ----------
+        descriptions : sequence of snakelab.descriptors.StereoDescription
+            Unlabelled frames of the moved rig.
+
+        Returns
+        -------
+        model : InputModel
+            ``base_point`` and ``base_anchor`` moved by the frames' median base shift.
+        shift : numpy.ndarray, shape (2, 2)
+            That shift per camera [px].
+
+        Raises
+        ------
+        ValueError
+            No anchor, or the base found in none of the frames.
+        """
+        if self.base_anchor is None or not self.base_anchor.active:
+            raise ValueError("this model has no base anchor (segment 1's base did not stay put in the "
+                             "training frames): fit again on frames of the moved rig")
+        s = self.base_anchor.shifts(descriptions)
+        found = np.all(np.isfinite(s), axis=(1, 2))
+        if not found.any():
+            raise ValueError(f"segment 1's base was found in none of the {len(s)} frames given: give frames "
+                             "of the moved rig that show the robot's base")
+        shift = np.median(s[found], axis=0)
+        return replace(self, base_point=self.base_point + shift,
+                       base_anchor=self.base_anchor.moved(shift)), shift
 
     def trusted(self, descriptions, box=None) -> np.ndarray:
         """The descriptors of a batch, NaN where a segment cannot be trusted.

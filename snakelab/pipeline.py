@@ -29,7 +29,7 @@ with a NaN row for a segment not visible, and angles ``(n_frames, n_seg, 3)``; a
 regressor is wrapped by ``estimation.as_frame_regressor`` (segments pooled, NaN rows
 skipped). The image-position context is passed by keyword: if the estimator's ``fit``
 (or ``predict``) has a ``geometry`` parameter, it gets ``geometry=`` the segments' image
-geometry (``geometry.stereo_geometry`` of the same edge pixels, ``(n_frames, n_seg, 2, 5)``,
+geometry (``geometry.stereo_geometry`` of the same edge pixels, ``(n_frames, n_seg, 2, 7)``,
 NaN where the descriptor is), otherwise it is called with the descriptors alone.
 
 ``predict(left, right)`` returns the ZYX Euler angles ``(n_seg, 3)`` in radians of every
@@ -68,6 +68,7 @@ from .estimation import as_frame_regressor, make_estimator
 from .geometry import stereo_geometry
 from .input_checks import DEFAULT_MAX_NOVELTY, InputModel
 from .metrics import error_summary
+from .rig_drift import moved_box
 from .segmentation import SuspiciousInputWarning, check_image, make_segmenter
 
 __all__ = ["DEFAULT_MAX_NOVELTY", "ON_SUSPICIOUS_INPUT", "PAPER_SEGMENTATION", "ROBUST_SEGMENTATION",
@@ -314,14 +315,17 @@ def _learn_checks(stage: _Describe, lefts, rights, settings: dict, image_size, w
     return model, H, descs, problems
 
 
-def _geometry(descriptions, H) -> np.ndarray:
-    """``geometry.stereo_geometry`` of described pairs, NaN where ``H`` is NaN."""
+def _geometry(descriptions, H, model=None) -> np.ndarray:
+    """``geometry.stereo_geometry`` of described pairs, NaN where ``H`` is NaN, with segment 1's
+    base registered in each frame by the input model (``InputModel.place_base``), if given."""
     G = np.stack([stereo_geometry(d) for d in descriptions])
+    if model is not None:
+        model.place_base(G, descriptions)
     G[~np.all(np.isfinite(H), axis=-1)] = np.nan
     return G
 
 
-def _geometry_kwargs(estimator, method: str, descriptions, H) -> dict:
+def _geometry_kwargs(estimator, method: str, descriptions, H, model=None) -> dict:
     """``{"geometry": ...}`` if the estimator's ``method`` (``"fit"`` or ``"predict"``) takes
     ``geometry=``, else ``{}``: the protocol by which the segments' image position reaches an
     estimator that uses it."""
@@ -329,14 +333,14 @@ def _geometry_kwargs(estimator, method: str, descriptions, H) -> dict:
         takes = "geometry" in inspect.signature(getattr(estimator, method)).parameters
     except (TypeError, ValueError):
         takes = False
-    return {"geometry": _geometry(descriptions, H)} if takes else {}
+    return {"geometry": _geometry(descriptions, H, model)} if takes else {}
 
 
-def _estimates(estimator, H, descriptions) -> np.ndarray:
+def _estimates(estimator, H, descriptions, model=None) -> np.ndarray:
     """The estimator's angles of trusted descriptors (``_geometry_kwargs`` for their geometry)."""
     if len(H) == 0:
         return np.empty(H.shape[:2] + (3,))
-    return estimator.predict(H, **_geometry_kwargs(estimator, "predict", descriptions, H))
+    return estimator.predict(H, **_geometry_kwargs(estimator, "predict", descriptions, H, model))
 
 
 def _check_tracker(tracker, candidates, n_segments: int) -> None:
@@ -379,7 +383,7 @@ def _fitted_parts(pipe, lefts, rights, E) -> dict:
     roi = _region(pipe.roi, lefts, rights, seg, prep, frame_size, settings["roi_margin"], settings["progress"])
     stage = _Describe(seg, prep, image_size, roi, 0, pipe.descriptor, options)
     model, H, descs, problems = _learn_checks(stage, lefts, rights, settings, frame_size, "in the training frames")
-    est.fit(H, E, **_geometry_kwargs(est, "fit", descs, H))
+    est.fit(H, E, **_geometry_kwargs(est, "fit", descs, H, model))
     return {"preprocess_": prep, "segmenter_": seg, "descriptor_options_": options, "input_model_": model,
             "estimator_": est, "n_segments_": n_seg, "image_size_": image_size,
             "roi_": (0, 0) + frame_size if roi is None else roi, "n_train_frames_": len(E),
@@ -446,10 +450,10 @@ def _probe(pipe, seed: int = 0) -> np.ndarray:
     raw = descs[0].descriptors[None]
     refs = pipe.input_model_.references
     n = min([len(r) for r in refs] + [4])
-    parts = [raw, H, _estimates(pipe.estimator_, raw, descs)]
+    parts = [raw, H, _estimates(pipe.estimator_, raw, descs, pipe.input_model_)]
     if n > 0:
         frames = np.stack([r[:n] for r in refs], axis=1)
-        parts.append(_estimates(pipe.estimator_, frames, descs * n))
+        parts.append(_estimates(pipe.estimator_, frames, descs * n, pipe.input_model_))
     return np.concatenate([np.ravel(p) for p in parts])
 
 
@@ -654,7 +658,7 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         if check is not None:
             _check_batch(self, descs, check, check_int_range(first_frame, "first_frame", 0, 2**62))
         H = self.input_model_.trusted(descs, self.roi_)
-        return H, _estimates(self.estimator_, H, descs) if estimate else None, descs
+        return H, _estimates(self.estimator_, H, descs, self.input_model_) if estimate else None, descs
 
     def descriptors(self, left, right) -> np.ndarray:
         """Stereo descriptors of one pair, as the estimator sees them (NaN rows: not visible or not trusted).
@@ -757,6 +761,34 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         if len(E) == 0:
             return E
         return tracker.run(E) if candidates is None else tracker.run(E, candidates.candidates(H))
+
+    def reanchor(self, lefts, rights) -> np.ndarray:
+        """Make a moved rig the reference of the input checks, from a few of its unlabelled pairs.
+
+        The cameras were bumped or reset after ``fit``: segment 1's base, which does not move,
+        is found in these pairs (``InputModel.moved``), and the checks that hold image
+        positions (the base end, the rig drift warning, the region of interest) move with
+        it. The estimates need no re-anchoring: they take the base from each frame.
+
+        Parameters
+        ----------
+        lefts, rights : sequence of numpy.ndarray
+            A few stereo pairs (5 or more) of the moved rig that show the robot's base.
+
+        Returns
+        -------
+        numpy.ndarray, shape (2, 2)
+            The base's shift per camera ``(dx, dy)`` [px] that was applied.
+
+        Raises
+        ------
+        ValueError
+            The base found in none of the pairs, or a pipeline without a base anchor.
+        """
+        _, _, descs = self._run(lefts, rights, False)
+        self.input_model_, shift = self.input_model_.moved(descs)
+        self.roi_ = moved_box(self.roi_, shift, self.image_size_)
+        return shift
 
     def score(self, lefts, rights, E) -> float:
         """``-evaluate(lefts, rights, E)["overall"]``: the negative median rotational error [deg].

@@ -40,13 +40,17 @@ def chain(n, seed=0, d=16):
 def geometry_of(configs):
     """Plausible image geometry: the end positions seen from the side, in 'pixels'."""
     pos = Robot().shape(configs, s=np.array([0.5, 1.0])).disk_centers        # (n, 3, 2, 3)
-    g = np.empty(configs.shape[:2] + (2, 5))
+    g = np.empty(configs.shape[:2] + (2, 7))
+    starts = np.concatenate([np.zeros_like(pos[..., :1, 1, :]), pos[..., :-1, 1, :]], axis=-2)
     for c, shift in enumerate((0.0, 6.0)):
         g[..., c, 0] = 4000 * pos[..., 0, 0] + 320 + shift
         g[..., c, 1] = -4000 * pos[..., 0, 2] + 400
         g[..., c, 2] = 4000 * (0.7 * pos[..., 0, 0] + 0.3 * pos[..., 1, 0]) + 320 + shift
         g[..., c, 3] = -4000 * (0.7 * pos[..., 0, 2] + 0.3 * pos[..., 1, 2]) + 400
         g[..., c, 4] = 40.0
+        g[..., c, 5] = 4000 * starts[..., 0] + 320 + shift       # far end: where the segment starts
+        g[..., c, 6] = -4000 * starts[..., 2] + 400
+    g[..., -1, :, 5:] = np.nan                                   # the last segment has none
     return g
 
 
@@ -78,6 +82,33 @@ def test_the_cascade_reproduces_its_training_frames(data, fitted):
     assert [m.uses_parent for m in fitted.models_] == [False, True]
     assert fitted.fallbacks_[0] is None and isinstance(fitted.fallbacks_[1], SegmentModel)
 
+
+class _FitAnchored(CascadeEstimator):
+    anchor = "fit"
+
+
+def test_a_moved_rig_shifts_nothing_the_cascade_sees_when_the_base_is_found_per_frame(data, fitted):
+    """Every position moved by the same pixels (a rig turned or shifted a little after fit)."""
+    H, E, G = data
+    moved = G[200:].copy()
+    moved[..., [0, 2, 5]] += 25.0
+    moved[..., [1, 3, 6]] -= 12.0
+    np.testing.assert_allclose(fitted.predict(H[200:], geometry=moved),
+                               fitted.predict(H[200:], geometry=G[200:]), atol=1e-9)
+    learned = _FitAnchored(**FIXED).fit(H[:200], E[:200], geometry=G[:200])  # base learned at fit
+    shifted = median_error_per_segment_deg(learned.predict(H[200:], geometry=moved), E[200:])
+    clean = median_error_per_segment_deg(learned.predict(H[200:], geometry=G[200:]), E[200:])
+    assert shifted[0] > 2 * clean[0]
+    assert fitted.base_anchor_["deadband_px"] < 1e-9 and learned.base_anchor_ is None
+
+
+def test_segment_1_without_its_far_end_keeps_the_base_learned_at_fit(data, fitted):
+    H, E, G = data
+    Gh = G[200:].copy()
+    Gh[:, 0, :, 5:] = np.nan                                  # segment 2 not seen: no far end
+    learned = _FitAnchored(**FIXED).fit(H[:200], E[:200], geometry=G[:200])
+    np.testing.assert_allclose(fitted.predict(H[200:], geometry=Gh)[:, 0],
+                               learned.predict(H[200:], geometry=G[200:])[:, 0], atol=1e-12)
 
 def test_relative_targets_compose_the_distal_rotation(data, fitted):
     """What only the cascade can do: each descriptor sees its own bend, not its parent's pose."""
@@ -111,7 +142,7 @@ def test_junction_features_need_geometry_at_predict_time(data, fitted):
     H, E, G = data
     with pytest.raises(ValueError, match="fitted with geometry="):
         fitted.predict(H[200:])
-    with pytest.raises(ValueError, match=r"geometry must have shape \(60, 3, 2, 5\)"):
+    with pytest.raises(ValueError, match=r"geometry must have shape \(60, 3, 2, 7\)"):
         fitted.predict(H[200:], geometry=G[200:, :, 0])
     no_geometry = ConfigurationEstimator(**FIXED).fit(H[:200], E[:200])
     assert not no_geometry.junction_used_

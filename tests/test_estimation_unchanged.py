@@ -4,7 +4,9 @@
 with geometry; fixed weights with a partitioned RBF and chained descriptors; one segment per
 frame), the paper's method (pooled, per segment, whitened with (cos, sin) targets) and the
 look-up table on a tiny seeded synthetic set, written by the code as it was before. The
-estimators of today must reproduce them bit for bit. Run this file as a script to see how the
+geometry also holds the base found in each frame (jittered as a registration is, never
+beyond the training frames' own jitter in a test frame here), which the cascade must then
+leave where it learned it. The estimators of today must reproduce them bit for bit. Run this file as a script to see how the
 fixture was made (it writes ``estimators-before.npz`` beside the fixture, never over it).
 """
 
@@ -31,15 +33,21 @@ def synthetic_frames(n=90, seed=3, d=14):
     A = np.random.default_rng(seed + 1).normal(size=(2, d))
     H = np.tanh(v @ A) + 0.3 * np.sin(v @ A[:, ::-1]) + rng.normal(0.0, 0.01, (n, 3, d))
     pos = robot.shape(configs, s=np.array([0.5, 1.0])).disk_centers
-    G = np.empty((n, 3, 2, 5))
+    G = np.empty((n, 3, 2, 7))
+    starts = np.concatenate([np.zeros_like(pos[..., :1, 1, :]), pos[..., :-1, 1, :]], axis=-2)
     for c, shift in enumerate((0.0, 6.0)):
         G[..., c, 0] = 4000 * pos[..., 0, 0] + 320 + shift
         G[..., c, 1] = -4000 * pos[..., 0, 2] + 400
         G[..., c, 2] = 4000 * (0.7 * pos[..., 0, 0] + 0.3 * pos[..., 1, 0]) + 320 + shift
         G[..., c, 3] = -4000 * (0.7 * pos[..., 0, 2] + 0.3 * pos[..., 1, 2]) + 400
         G[..., c, 4] = 40.0 + rng.normal(0.0, 1.0, n)[:, None]
+    found = np.random.default_rng(seed + 2).normal(0.0, 0.5, (n, 3, 2, 2))  # the base found in each frame
+    G[..., 5] = 4000 * starts[..., None, 0] + 320 + np.array([0.0, 6.0]) + found[..., 0]
+    G[..., 6] = -4000 * starts[..., None, 2] + 400 + found[..., 1]
+    G[..., 1:, :, 5:] = np.nan       # filled for segment 1 only
     H[[2, 11], 1] = np.nan       # segment 2 hidden in two training frames
     G[[2, 11], 1] = np.nan
+    G[[2, 11], 0, :, 5:] = np.nan    # ... nor the base in one of them
     return H, E, G, configs
 
 
@@ -49,6 +57,7 @@ def predictions() -> dict:
     tr, te = slice(0, 70), slice(70, None)
     Ht, Gt = H[te].copy(), G[te].copy()
     Ht[[1, 5], 1], Gt[[1, 5], 1] = np.nan, np.nan          # a hidden parent: the fallback path
+    Gt[[1, 5], 0, :, 5:] = np.nan                          # (and the base not found)
     Ht[3, 0], Gt[3, 0] = np.nan, np.nan
     out = {}
     cascade = ConfigurationEstimator(cv_frames=40).fit(H[tr], E[tr], geometry=G[tr])

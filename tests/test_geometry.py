@@ -24,7 +24,8 @@ def test_edge_geometry_hand_values_and_an_unseen_segment():
     g = edge_geometry(SegmentEdges((pts, np.empty((0, 2))), np.array([5, 0])))
     mean = pts.mean(axis=0)
     rms = np.sqrt(np.mean(np.sum((pts - mean) ** 2, axis=1)))
-    np.testing.assert_allclose(g[0], [3.0, 2.0, mean[0], mean[1], rms])
+    np.testing.assert_allclose(g[0, :5], [3.0, 2.0, mean[0], mean[1], rms])
+    assert np.isnan(g[:, 5:]).all()                    # the base's position: the pipeline's to fill
     assert np.isnan(g[1]).all() and g.shape == (2, len(GEOMETRY_FIELDS))
     with pytest.raises(TypeError, match="edges must be a snakelab.segmentation.SegmentEdges"):
         edge_geometry(pts)
@@ -35,16 +36,18 @@ def test_stereo_geometry_is_nan_where_the_descriptor_is():
     desc = np.zeros((2, 8))
     desc[1] = np.nan                                   # segment 2 not visible
     g = stereo_geometry(StereoDescription(desc, e, e))
-    assert g.shape == (2, 2, 5) and np.isfinite(g[0]).all() and np.isnan(g[1]).all()
+    assert g.shape == (2, 2, 7) and np.isfinite(g[0, :, :5]).all() and np.isnan(g[1]).all()
     with pytest.raises(TypeError, match="StereoDescription"):
         stereo_geometry(desc)
 
 
 def _chain_geometry(rng, n_seg=3):
-    g = np.empty((n_seg, 2, 5))
+    g = np.empty((n_seg, 2, 7))
     g[:, :, :2] = np.cumsum(rng.normal(0, 30, (n_seg, 2, 2)), axis=0) + 300
     g[:, :, 2:4] = g[:, :, :2] + rng.normal(0, 3, (n_seg, 2, 2))
     g[:, :, 4] = rng.uniform(10, 40, (n_seg, 2))
+    g[:, :, 5:7] = g[:, :, :2] - rng.normal(20, 5, (n_seg, 2, 2))
+    g[-1, :, 5:7] = np.nan
     return g
 
 
@@ -57,6 +60,9 @@ def test_junction_features_hand_values():
     np.testing.assert_allclose(J[k, 2:4], (g[k, c, :2] - g[k - 1, c, :2]) / g[k, c, 4])
     np.testing.assert_allclose(J[0, 0:2], (g[0, 0, :2] - base[0]) / g[0, 0, 4])
     np.testing.assert_allclose(J[k, 6:8], (g[k, c, :2] - g[k, c, 2:4]) / g[k, c, 4])
+    own = junction_features(g)                         # the base found in the frame: segment 1's far end
+    np.testing.assert_allclose(own[0, 2:4], (g[0, 1, :2] - g[0, 1, 5:7]) / g[0, 1, 4])
+    np.testing.assert_array_equal(own[1:], J[1:])
 
 
 @given(st.floats(0.3, 4.0), st.floats(-500, 500), st.floats(-500, 500))
@@ -67,8 +73,11 @@ def test_junction_features_do_not_change_with_image_scale_and_shift(s, tx, ty):
     moved = g.copy()
     moved[..., :4] = s * g[..., :4] + np.tile(t, 2)
     moved[..., 4] = s * g[..., 4]
+    moved[..., 5:7] = s * g[..., 5:7] + t
     np.testing.assert_allclose(junction_features(moved, s * base + t), junction_features(g, base),
                                atol=1e-9)
+    # with the base found in the frame, nothing needs to be told about the move
+    np.testing.assert_allclose(junction_features(moved), junction_features(g), atol=1e-9)
 
 
 def test_junction_features_nan_where_a_segment_or_its_parent_is_not_seen():
@@ -80,7 +89,9 @@ def test_junction_features_nan_where_a_segment_or_its_parent_is_not_seen():
     with pytest.raises(ValueError, match=r"base must have shape \(2, 2\)"):
         junction_features(g, np.zeros(2))
     with pytest.raises(ValueError, match="geometry"):
-        junction_features(np.zeros((3, 2, 4)), np.zeros((2, 2)))
+        junction_features(np.zeros((3, 2, 5)), np.zeros((2, 2)))
+    g[0, :, 5:] = np.nan                               # segment 2 not seen: no base in the frame
+    assert np.isnan(junction_features(g[None])[0, 0, :4]).all()
 
 
 def test_dataset_geometry_is_the_one_path_and_is_cached(tmp_path):
@@ -91,7 +102,7 @@ def test_dataset_geometry_is_the_one_path_and_is_cached(tmp_path):
     np.testing.assert_array_equal(G[2], stereo_geometry(D.describe_stereo(f.left, f.right, seg)))
     # the visibility of the geometry is the descriptors' (same segmenter, same options)
     H = features.dataset_descriptors(ds, n_jobs=1, progress=False)
-    np.testing.assert_array_equal(np.isfinite(G).all(axis=(2, 3)), np.isfinite(H).all(axis=2))
+    np.testing.assert_array_equal(np.isfinite(G[..., :5]).all(axis=(2, 3)), np.isfinite(H).all(axis=2))
     files = sorted(p.name for p in tmp_path.glob("geometry-*.npz"))
     assert len(files) == 1
     np.testing.assert_array_equal(features.dataset_geometry(ds, n_jobs=1, progress=False), G)   # from the cache

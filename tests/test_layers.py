@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "snakelab"
 
 LAYERS = (
-    ("foundations", {"snakelab", "_checks", "_files", "_registry", "input_checks", "model_selection"}),
+    ("foundations", {"snakelab", "_checks", "_files", "_registry", "rig_drift", "input_checks", "model_selection"}),
     ("storage and the kinematic chain", {"cache", "persistence", "kinematics"}),
     ("robot, cameras, image geometry, scale-out, interpolation",
      {"robot", "camera", "geometry", "engine", "partitioned_rbf"}),

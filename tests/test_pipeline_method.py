@@ -72,10 +72,11 @@ def test_any_regressor_works_and_only_one_that_takes_geometry_gets_it(rendered):
     H = knn.descriptors_many(lefts[60:], rights[60:])
     np.testing.assert_array_equal(knn.predict_many(lefts[60:], rights[60:]), knn.estimator_.predict(H))
     rec = StereoPipeline(estimator=GeometryRecorder(KNeighborsRegressor(3))).fit(lefts[:40], rights[:40], E[:40])
-    assert rec.estimator_.fit_geometry_.shape == (40, 3, 2, 5)
+    assert rec.estimator_.fit_geometry_.shape == (40, 3, 2, 7)
     P = rec.predict_many(lefts[60:], rights[60:])
     G = rec.estimator_.predict_geometry
-    assert G.shape == (10, 3, 2, 5)
+    assert G.shape == (10, 3, 2, 7)
+    assert np.isfinite(G[:, 0, :, 5:]).any() and np.isnan(G[:, 1:, :, 5:]).all()   # the base found: segment 1
     # NaN geometry exactly where the trusted descriptor is NaN
     np.testing.assert_array_equal(np.isnan(G).all(axis=(2, 3)), np.isnan(H).all(axis=2))
     np.testing.assert_array_equal(P, knn.predict_many(lefts[60:], rights[60:]))

@@ -159,7 +159,7 @@ def beyond_data(dataset: Dataset, H=None, *, cache_dir=None, n_jobs: int = 2, pr
         Radial descriptors.
     E : numpy.ndarray, shape (n, n_seg, 3)
         ZYX Euler targets [rad].
-    G : numpy.ndarray, shape (n, n_seg, 2, 5)
+    G : numpy.ndarray, shape (n, n_seg, 2, 7)
         ``features.dataset_geometry``.
     """
     if H is None:
@@ -301,7 +301,8 @@ def oracle_parent_predict(estimator: ConfigurationEstimator, H, E_true, G=None) 
         raise ValueError("oracle_parent_predict needs a fitted ConfigurationEstimator with cascade=True")
     H, E_true = check_study_data(H, E_true)
     R_true = angles_to_rotations(E_true)
-    J = junction_features(G, estimator.base_) if estimator.junction_used_ else None
+    J = (junction_features(G, None if estimator.anchor == "frame" else estimator.base_)
+         if estimator.junction_used_ else None)
     group_of = {k: g for g, segs in enumerate(estimator.groups_) for k in segs}
     out = np.full(E_true.shape, np.nan)
     eye = np.broadcast_to(np.eye(3), (H.shape[0], 3, 3))
@@ -378,7 +379,7 @@ def variants_study(H, E, G, train, test, robot: Robot, names=None, n_jobs: int =
     Parameters
     ----------
     H, E, G : numpy.ndarray
-        Descriptors ``(n, n_seg, D)``, targets ``(n, n_seg, 3)``, geometry ``(n, n_seg, 2, 5)``.
+        Descriptors ``(n, n_seg, D)``, targets ``(n, n_seg, 3)``, geometry ``(n, n_seg, 2, 7)``.
     train, test : array_like of int
         Frame indices.
     robot : snakelab.robot.Robot

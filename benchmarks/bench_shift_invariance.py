@@ -1,0 +1,167 @@
+"""The cascade's context under a moved rig: segment 1's base found in each frame vs learned at fit.
+
+Segment 1's junction feature is the image vector from the base to its edge median. A fitted
+``StereoPipeline`` registers the outline of the base from its training frames onto each new
+frame (``rig_drift.BaseAnchor``) and the default cascade (``CascadeEstimator.anchor =
+"frame"``) moves its learned base by that shift when it exceeds the largest shift of the
+training frames (``cascade.frame_bases``), so every context feature is a difference of
+positions in one image; the alternative (``anchor = "fit"``) keeps the base's mean image
+position in the training frames, which a rig moved after ``fit`` no longer matches. Printed,
+side by side in one run, for both and for the paper's preset:
+
+1. The standard benchmark (3483 frames, 50/50 split by frame, seed 0; the cached descriptors
+   and geometry, the base registered as the pipeline does it, the anchor learned from the
+   1741 training frames): median errors per segment, geodesic, tip position (% of length)
+   and the pooled per-axis median [deg], and the share refused (NaN).
+2. The held-out scene (``experiments.beyond.HELDOUT_SCENE``, nothing tuned on it): the
+   pipelines fitted on the images of its first ``--train`` frames, tested on the next
+   ``--test`` frames clean, with the rig turned by 1 deg and moved by 2 mm after fit
+   (``experiments.robustness.shifted_frame``, a random axis per frame); the same measures,
+   the share of segment estimates refused (NaN), the ratio to the clean pooled median, and
+   whether the drift check warns on the batch ("the cameras seem to have moved since fit").
+
+    .venv/bin/python benchmarks/bench_shift_invariance.py [--train 600] [--test 300]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import warnings
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from joblib import Parallel, delayed  # noqa: E402
+
+from snakelab import features, metrics  # noqa: E402
+from snakelab.cascade import CascadeEstimator  # noqa: E402
+from snakelab.descriptors import describe_stereo  # noqa: E402
+from snakelab.estimation import ConfigurationEstimator  # noqa: E402
+from snakelab.experiments.beyond import beyond_data, heldout_dataset, standard_split  # noqa: E402
+from snakelab.experiments.common import benchmark_dataset  # noqa: E402
+from snakelab.experiments.robustness import shifted_frame  # noqa: E402
+from snakelab.pipeline import StereoPipeline  # noqa: E402
+from snakelab.rig_drift import BaseAnchor  # noqa: E402
+
+
+class FitAnchoredCascade(CascadeEstimator):
+    """The default cascade with segment 1's base learned at fit (the context before the change)."""
+
+    anchor = "fit"
+
+
+ESTIMATORS = {
+    "default (base found per frame)": CascadeEstimator,
+    "base learned at fit": FitAnchoredCascade,
+    "paper's preset": ConfigurationEstimator.paper,
+}
+SHIFTS = (("clean", "none", None), ("rig turned 1 deg", "rig_rotation", 1.0),
+          ("rig moved 2 mm", "rig_translation", 2.0))
+
+
+def _row(name, P, E, robot) -> dict:
+    s = metrics.error_summary(P, E, robot)
+    seen = np.isfinite(E).all(axis=2)
+    refused = float(np.mean(~np.isfinite(P).all(axis=2)[seen]))
+    return {"name": name, "segments": s["per_segment"], "geodesic": s["geodesic"],
+            "tip": s["tip_error_pct_of_length"], "overall": s["overall"], "refused": refused}
+
+
+def _print(rows, clean=None) -> None:
+    n_seg = len(rows[0]["segments"])
+    head = "".join(f"  seg {k + 1:<4}" for k in range(n_seg))
+    print(f"  {'':50s}{head}  geodesic  tip[%L]  pooled  refused" + ("  x clean  'moved' warning" if clean else ""))
+    for r in rows:
+        segs = "".join(f"  {v:8.3f}" for v in r["segments"])
+        ratio = (f"  {r['overall'] / clean[r['estimator']]:6.2f}x  {'yes' if r['drift_warning'] else 'no'}"
+                 if clean else "")
+        print(f"  {r['name']:50s}{segs}  {r['geodesic']:8.3f}  {r['tip']:7.3f}  {r['overall']:6.3f}"
+              f"  {100 * r['refused']:5.1f} %{ratio}")
+
+
+def _describe(indices, segmenter, anchor=None):
+    ds = benchmark_dataset()
+    out = []
+    for i in indices:
+        f = ds.frame(int(i))
+        out.append(describe_stereo(f.left, f.right, segmenter))
+    return out if anchor is None else anchor.shifts(out)
+
+
+def standard(n_jobs: int = 2) -> list:
+    """The standard split's cached descriptors and geometry; segment 1's base registered in each
+    frame as a fitted pipeline does it (``BaseAnchor`` learned from the training frames)."""
+    ds = benchmark_dataset()
+    H, E, G = beyond_data(ds, progress=False)
+    train, test = standard_split(len(ds))
+    seg = features.fit_segmenter(ds)
+    chunks = np.array_split(train, 4 * n_jobs)
+    descs = [d for part in Parallel(n_jobs=n_jobs)(delayed(_describe)(c, seg) for c in chunks) for d in part]
+    anchor = BaseAnchor.learn(descs)
+    S = np.full((len(ds), 2, 2), np.nan)
+    S[train] = anchor.shifts(descs)
+    del descs
+    parts = Parallel(n_jobs=n_jobs)(delayed(_describe)(c, seg, anchor) for c in np.array_split(test, 4 * n_jobs))
+    S[test] = np.concatenate(parts)
+    G = G.copy()
+    G[:, 0, :, 5:7] = anchor.base_positions(S)
+    rows = []
+    for name, make in ESTIMATORS.items():
+        est = make()
+        kw = (lambda rows: {}) if name == "paper's preset" else (lambda rows: {"geometry": G[rows]})
+        est.fit(H[train], E[train], **kw(train))
+        rows.append(_row(name, est.predict(H[test], **kw(test)), E[test], ds.robot))
+    moved = np.hypot(*np.nanmean(S[test] - np.nanmean(S[train], axis=0), axis=1).T)
+    print(f"  base registered in {100 * np.mean(np.isfinite(S).all(axis=(1, 2))):.1f} % of the frames; "
+          f"training shifts RMS {np.round(anchor.spread, 2).tolist()} px; largest test shift {np.nanmax(moved):.2f} px")
+    return rows
+
+
+def heldout(n_train: int, n_test: int) -> list:
+    ds = heldout_dataset(n_train + n_test, progress=False)
+    colors = ds.robot.colors
+    frames = [ds.frame(i) for i in range(n_train)]
+    pipes = {}
+    for name, make in ESTIMATORS.items():
+        method = "paper" if name == "paper's preset" else "cascade"
+        pipe = StereoPipeline(segment_colors=colors, method=method, estimator=None if method == "paper" else make())
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            pipes[name] = pipe.fit([f.left for f in frames], [f.right for f in frames], ds.targets[:n_train])
+    test = range(n_train, n_train + n_test)
+    E = ds.targets[n_train:n_train + n_test]
+    rows = []
+    for label, shift, strength in SHIFTS:
+        pairs = [shifted_frame(shift, strength, ds.robot, ds.rig, ds.shape(i), ds.seed, i, ds.render_options)
+                 for i in test]
+        for name, pipe in pipes.items():
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                P = pipe.predict_many([p[0] for p in pairs], [p[1] for p in pairs], progress=False)
+            warned = any("moved since fit" in str(w.message) for w in caught)
+            rows.append({**_row(f"{label}: {name}", P, E, ds.robot), "estimator": name, "shift": label,
+                         "drift_warning": warned})
+    return rows
+
+
+def main(argv=None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--train", type=int, default=600, help="held-out scene: training frames")
+    p.add_argument("--test", type=int, default=300, help="held-out scene: test frames per shift")
+    p.add_argument("--skip-standard", action="store_true")
+    args = p.parse_args(argv)
+    out = {}
+    if not args.skip_standard:
+        print("1. standard benchmark, 50 % training (1741 frames), median errors [deg]")
+        out["standard"] = standard()
+        _print(out["standard"])
+    print(f"\n2. held-out scene, {args.train} training frames, {args.test} test frames per shift [deg]")
+    out["heldout"] = heldout(args.train, args.test)
+    clean = {r["estimator"]: r["overall"] for r in out["heldout"] if r["shift"] == "clean"}
+    _print(out["heldout"], clean)
+    return out
+
+
+if __name__ == "__main__":
+    main()
