@@ -16,7 +16,8 @@ side by side in one run, for both and for the paper's preset:
 2. The held-out scene (``experiments.beyond.HELDOUT_SCENE``, nothing tuned on it): the
    pipelines fitted on the images of its first ``--train`` frames, tested on the next
    ``--test`` frames clean, with the rig turned by 1 deg and moved by 2 mm after fit
-   (``experiments.robustness.shifted_frame``, a random axis per frame); the same measures,
+   (``experiments.robustness.shifted_frame``, a random axis per frame, and one move for
+   the whole batch, as a bump gives); the same measures,
    the share of segment estimates refused (NaN), the ratio to the clean pooled median, and
    whether the drift check warns on the batch ("the cameras seem to have moved since fit").
 
@@ -36,12 +37,14 @@ from joblib import Parallel, delayed  # noqa: E402
 
 from snakelab import features, metrics  # noqa: E402
 from snakelab.cascade import CascadeEstimator  # noqa: E402
+from snakelab.dataset import frame_rng  # noqa: E402
 from snakelab.descriptors import describe_stereo  # noqa: E402
 from snakelab.estimation import ConfigurationEstimator  # noqa: E402
 from snakelab.experiments.beyond import beyond_data, heldout_dataset, standard_split  # noqa: E402
 from snakelab.experiments.common import benchmark_dataset  # noqa: E402
 from snakelab.experiments.robustness import shifted_frame  # noqa: E402
 from snakelab.pipeline import StereoPipeline  # noqa: E402
+from snakelab.render import render_shape  # noqa: E402
 from snakelab.rig_drift import BaseAnchor  # noqa: E402
 
 
@@ -58,6 +61,8 @@ ESTIMATORS = {
 }
 SHIFTS = (("clean", "none", None), ("rig turned 1 deg", "rig_rotation", 1.0),
           ("rig moved 2 mm", "rig_translation", 2.0))
+FIXED_MOVES = (("1 deg about one axis, whole batch", "fixed", {"rotation": np.radians([0.6, 0.8, 0.0])}),
+               ("2 mm in one direction, whole batch", "fixed", {"translation": [0.0016, 0.0, 0.0012]}))
 
 
 def _row(name, P, E, robot) -> dict:
@@ -132,9 +137,15 @@ def heldout(n_train: int, n_test: int) -> list:
     test = range(n_train, n_train + n_test)
     E = ds.targets[n_train:n_train + n_test]
     rows = []
-    for label, shift, strength in SHIFTS:
-        pairs = [shifted_frame(shift, strength, ds.robot, ds.rig, ds.shape(i), ds.seed, i, ds.render_options)
-                 for i in test]
+    for label, shift, strength in SHIFTS + FIXED_MOVES:
+        if shift == "fixed":  # one move of the whole rig for the batch, as a bump does
+            rig = ds.rig.moved(**strength)
+            pairs = [render_shape(ds.robot, rig, ds.shape(i), frame_rng(ds.seed, i), **ds.render_options)
+                     for i in test]
+            pairs = [(f.left, f.right) for f in pairs]
+        else:
+            pairs = [shifted_frame(shift, strength, ds.robot, ds.rig, ds.shape(i), ds.seed, i,
+                                   ds.render_options) for i in test]
         for name, pipe in pipes.items():
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")

@@ -54,18 +54,26 @@ own spread) in both cameras reads as a moved rig."""
 
 _MAX_RESIDUAL_PX = 2.5  # median distance of the registered template from the frame's edge: found
 _ITERATIONS = 12
+_SEARCH_PX = 12.0  # edge points this far around the template's first placement are searched
+_LAST_BATCH: dict = {}  # the last batch registered (an anchor is asked twice per batch by a pipeline)
 
 
-def _register(tree: cKDTree, points: np.ndarray, template: np.ndarray, start: np.ndarray) -> np.ndarray:
+def _register(points: np.ndarray, template: np.ndarray, start: np.ndarray) -> np.ndarray:
     """Translation taking ``template`` onto ``points`` (trimmed nearest-point iterations), NaN if
-    the template does not lie on the frame's edge afterwards."""
+    the template does not lie on the frame's edge afterwards. Only the edge points near the
+    template's first placement take part (a small tree)."""
     t = start.astype(float).copy()
+    lo, hi = template.min(axis=0) + t - _SEARCH_PX, template.max(axis=0) + t + _SEARCH_PX
+    near = points[np.all((points >= lo) & (points <= hi), axis=1)]
+    if len(near) < MIN_TEMPLATE_POINTS:
+        return np.full(2, np.nan)
+    tree = cKDTree(near)
     for _ in range(_ITERATIONS):
         d, j = tree.query(template + t)
-        keep = d <= max(2.0, float(np.quantile(d, 0.8)))
-        step = np.mean(points[j[keep]] - template[keep] - t, axis=0)
+        keep = d <= max(2.0, 2.0 * float(np.median(d)))
+        step = np.mean(near[j[keep]] - template[keep] - t, axis=0)
         t += step
-        if float(np.hypot(*step)) < 1e-3:
+        if float(np.hypot(*step)) < 0.01:
             break
     d, _ = tree.query(template + t)
     return t if float(np.median(d)) <= _MAX_RESIDUAL_PX else np.full(2, np.nan)
@@ -185,6 +193,10 @@ class BaseAnchor:
         out = np.full((len(descriptions), 2, 2), np.nan)
         if not self.active:
             return out
+        last = _LAST_BATCH.get("key")
+        if (last is not None and last[0] is self and len(last[1]) == len(descriptions)
+                and all(a is b for a, b in zip(last[1], descriptions, strict=True))):
+            return _LAST_BATCH["shifts"].copy()  # the same batch again (the checks, then the estimates)
         for i, d in enumerate(descriptions):
             for c, e in enumerate((d.left, d.right)):
                 p = e.points[0]
@@ -192,7 +204,8 @@ class BaseAnchor:
                     continue
                 nxt = e.points[1] if len(e.points) > 1 else np.empty((0, 2))
                 start = _coarse_start(p, nxt, self.far_reference[c])
-                out[i, c] = _register(cKDTree(p), p, self.templates[c], start)
+                out[i, c] = _register(p, self.templates[c], start)
+        _LAST_BATCH.update(key=(self, tuple(descriptions)), shifts=out.copy())
         return out
 
     def base_positions(self, shifts) -> np.ndarray:

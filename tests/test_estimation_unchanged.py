@@ -6,8 +6,9 @@ frame), the paper's method (pooled, per segment, whitened with (cos, sin) target
 look-up table on a tiny seeded synthetic set, written by the code as it was before. The
 geometry also holds the base found in each frame (jittered as a registration is, never
 beyond the training frames' own jitter in a test frame here), which the cascade must then
-leave where it learned it. The estimators of today must reproduce them bit for bit. Run this file as a script to see how the
-fixture was made (it writes ``estimators-before.npz`` beside the fixture, never over it).
+leave where it learned it. The estimators of today must reproduce them bit for bit. Run this
+file as a script to see how the fixture was made (it writes ``estimators-now.npz`` beside the
+fixture, never over it).
 """
 
 from pathlib import Path

@@ -49,6 +49,7 @@ from sklearn.neighbors import NearestNeighbors
 from .. import features, kinematics, metrics
 from .._checks import as_generator, check_positive_int
 from ..camera import StereoRig
+from ..cascade import frame_bases
 from ..dataset import Dataset, make_dataset, sample_workspace
 from ..estimation import ConfigurationEstimator, angles_to_rotations
 from ..features import dataset_geometry
@@ -301,7 +302,7 @@ def oracle_parent_predict(estimator: ConfigurationEstimator, H, E_true, G=None) 
         raise ValueError("oracle_parent_predict needs a fitted ConfigurationEstimator with cascade=True")
     H, E_true = check_study_data(H, E_true)
     R_true = angles_to_rotations(E_true)
-    J = (junction_features(G, None if estimator.anchor == "frame" else estimator.base_)
+    J = (junction_features(G, frame_bases(G, estimator.base_, getattr(estimator, "base_anchor_", None)))
          if estimator.junction_used_ else None)
     group_of = {k: g for g, segs in enumerate(estimator.groups_) for k in segs}
     out = np.full(E_true.shape, np.nan)

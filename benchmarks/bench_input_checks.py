@@ -1,0 +1,114 @@
+"""The default pipeline's input checks on the held-out scene: what each refuses, what it saves, what it costs.
+
+The default ``StereoPipeline()`` is fitted on the images of the first ``--train`` frames of
+``experiments.beyond.HELDOUT_SCENE`` (nothing tuned on it); the next ``--test`` frames are
+rendered clean and with one object of a colour near a marker's
+(``experiments.robustness.shifted_frame("near_marker", 1, ...)``). The fitted input model
+is then varied one check at a time (``dataclasses.replace`` of ``input_model_``: the novelty
+factor over a sweep, the stereo row check off) on the very same described frames. Printed,
+side by side in one run:
+
+1. Per check setting: the share of segment estimates refused (NaN) on the clean frames
+   (false refusals; target <= 0.5 %), and with the distractor the share of frames silently
+   wrong (some segment more than ``WRONG_DEG`` from its clean twin without being NaN) and
+   flagged (a segment NaN that the clean twin has).
+2. The per-frame cost of the checks (``InputModel.check`` + ``trusted`` + ``place_base``)
+   against ``predict_many`` of the whole pipeline on the same frames, and the ratio
+   (target <= 20 %); best of ``--rounds`` alternating rounds.
+
+    .venv/bin/python benchmarks/bench_input_checks.py [--train 600] [--test 200] [--rounds 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+import warnings
+from dataclasses import replace
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from snakelab.descriptors import describe_stereo  # noqa: E402
+from snakelab.experiments.beyond import heldout_dataset  # noqa: E402
+from snakelab.experiments.robustness import WRONG_DEG, frame_outcomes, shifted_frame  # noqa: E402
+from snakelab.geometry import stereo_geometry  # noqa: E402
+from snakelab.pipeline import StereoPipeline  # noqa: E402
+
+TARGET_REFUSED = 0.005
+TARGET_COST = 0.20
+NOVELTY = (1.5, 2.0, 2.5, 3.0, None)
+
+
+def _estimate(pipe, model, descs):
+    """The pipeline's estimates of described frames with another input model (its predict path)."""
+    H = model.trusted(descs, pipe.roi_)
+    G = np.stack([stereo_geometry(d) for d in descs])
+    model.place_base(G, descs)
+    G[~np.all(np.isfinite(H), axis=-1)] = np.nan
+    return pipe.estimator_.predict(H, geometry=G)
+
+
+def main(argv=None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--train", type=int, default=600)
+    p.add_argument("--test", type=int, default=200)
+    p.add_argument("--rounds", type=int, default=3)
+    args = p.parse_args(argv)
+    ds = heldout_dataset(args.train + args.test, progress=False)
+    frames = [ds.frame(i) for i in range(args.train)]
+    pipe = StereoPipeline(segment_colors=ds.robot.colors)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pipe.fit([f.left for f in frames], [f.right for f in frames], ds.targets[:args.train])
+    del frames
+    test = range(args.train, args.train + args.test)
+    pairs = {s: [shifted_frame(s, v, ds.robot, ds.rig, ds.shape(i), ds.seed, i, ds.render_options) for i in test]
+             for s, v in (("none", None), ("near_marker", 1))}
+    min_area = pipe.input_model_.min_area
+    descs = {s: [describe_stereo(a, b, pipe.segmenter_, min_area=min_area) for a, b in pp] for s, pp in pairs.items()}
+    base = pipe.input_model_
+    variants = {f"novelty {f}, rows on" if f else "novelty off, rows on": replace(base, max_novelty=f)
+                for f in NOVELTY}
+    no_rows = np.full_like(base.row_tolerance, np.inf)
+    variants["novelty 2.0 (default), rows off"] = replace(base, row_tolerance=no_rows)
+    variants["every check off"] = replace(base, max_novelty=None, row_tolerance=no_rows)
+    print(f"1. held-out scene, {args.train} training frames, {args.test} test frames (clean / one distractor "
+          f"near a marker colour); silently wrong: > {WRONG_DEG:.0f} deg from the clean twin, not NaN")
+    print(f"  {'input model':36s}  refused clean  silently wrong  flagged")
+    out = {"variants": {}}
+    seen = np.all(np.isfinite(ds.targets[args.train:args.train + args.test]), axis=2)
+    for name, model in variants.items():
+        clean = _estimate(pipe, model, descs["none"])
+        dist = _estimate(pipe, model, descs["near_marker"])
+        refused = float(np.mean(~np.isfinite(clean).all(axis=2)[seen]))
+        wrong, flagged = frame_outcomes(dist, clean)
+        out["variants"][name] = {"refused": refused, "wrong": float(wrong.mean()), "flagged": float(flagged.mean())}
+        n = len(wrong)
+        print(f"  {name:36s}  {100 * refused:9.2f} %  {int(wrong.sum()):4d} of {n} frames  "
+              f"{int(flagged.sum()):4d} of {n}")
+    L, R = [a for a, _ in pairs["none"]], [b for _, b in pairs["none"]]
+    best = {"predict_many": np.inf, "checks": np.inf}
+    for _ in range(args.rounds):
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            pipe.predict_many(L, R)
+        best["predict_many"] = min(best["predict_many"], time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        base.check(descs["none"], pipe.roi_)
+        base.trusted(descs["none"], pipe.roi_)
+        base.place_base(np.stack([stereo_geometry(d) for d in descs["none"]]), descs["none"])
+        best["checks"] = min(best["checks"], time.perf_counter() - t0)
+    n = len(L)
+    ratio = best["checks"] / best["predict_many"]
+    print(f"\n2. per frame: predict_many {1000 * best['predict_many'] / n:.2f} ms, the checks "
+          f"{1000 * best['checks'] / n:.2f} ms: {100 * ratio:.1f} % of predict (target <= {100 * TARGET_COST:.0f} %)")
+    out.update(best, ratio=ratio)
+    return out
+
+
+if __name__ == "__main__":
+    main()
