@@ -28,9 +28,9 @@ def _pairs(ds, indices):
 def exercise_1(sizes=(50, 100, 200), n_test: int = 50, cache_dir=None) -> dict:
     """How many training frames a rig needs: the held-out error against the training-set size.
 
-    The pipeline (default remedies, ``ConfigurationEstimator.paper()``) is fitted on the
-    first ``n`` frames of the benchmark for each ``n`` of ``sizes`` and scored on the same
-    ``n_test`` later frames. The error falls steeply at first and then ever more slowly
+    The default pipeline (``StereoPipeline()``: the remedies and the cascade, the model the
+    chapter fits) is fitted on the first ``n`` frames of the benchmark for each ``n`` of
+    ``sizes`` and scored on the same ``n_test`` later frames. The error falls steeply at first and then ever more slowly
     (chapter 07's training-size curve): each new frame fills less of the workspace that
     is not yet covered. A real rig needs a few hundred labelled frames spread over the
     workspace before extra frames stop paying.
@@ -58,8 +58,7 @@ def exercise_1(sizes=(50, 100, 200), n_test: int = 50, cache_dir=None) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for n in sizes:
-            pipe = StereoPipeline(estimator=ConfigurationEstimator.paper(), on_suspicious_input="ignore").fit(
-                L[:n], R[:n], ds.targets[:n])
+            pipe = StereoPipeline(on_suspicious_input="ignore").fit(L[:n], R[:n], ds.targets[:n])
             errors.append(float(median_rotational_error_deg(pipe.predict_many(TL, TR), ds.targets[test])))
     return {"n_train": sizes, "median_error_deg": errors}
 
