@@ -12,9 +12,10 @@ side by side in one run:
    (false refusals; target <= 0.5 %), and with the distractor the share of frames silently
    wrong (some segment more than ``WRONG_DEG`` from its clean twin without being NaN) and
    flagged (a segment NaN that the clean twin has).
-2. The per-frame cost of the checks (``InputModel.check`` + ``trusted`` + ``place_base``)
-   against ``predict_many`` of the whole pipeline on the same frames, and the ratio
-   (target <= 20 %); best of ``--rounds`` alternating rounds.
+2. The per-frame cost of the checks (``InputModel.check`` + ``trusted`` + ``place_base``,
+   which registers the base once per batch) against ``predict_many`` of the whole pipeline
+   (which runs them) on the same frames, and the ratio (target <= 20 %); best of
+   ``--rounds`` alternating rounds.
 
     .venv/bin/python benchmarks/bench_input_checks.py [--train 600] [--test 200] [--rounds 3]
 """
@@ -22,6 +23,7 @@ side by side in one run:
 from __future__ import annotations
 
 import argparse
+import copy
 import os
 import time
 import warnings
@@ -97,10 +99,11 @@ def main(argv=None) -> dict:
             warnings.simplefilter("ignore")
             pipe.predict_many(L, R)
         best["predict_many"] = min(best["predict_many"], time.perf_counter() - t0)
+        batch = [copy.copy(d) for d in descs["none"]]  # new objects: nothing of an earlier round is reused
         t0 = time.perf_counter()
-        base.check(descs["none"], pipe.roi_)
-        base.trusted(descs["none"], pipe.roi_)
-        base.place_base(np.stack([stereo_geometry(d) for d in descs["none"]]), descs["none"])
+        base.check(batch, pipe.roi_)
+        base.trusted(batch, pipe.roi_)
+        base.place_base(np.stack([stereo_geometry(d) for d in batch]), batch)
         best["checks"] = min(best["checks"], time.perf_counter() - t0)
     n = len(L)
     ratio = best["checks"] / best["predict_many"]
