@@ -21,7 +21,10 @@ side by side in one run, for both and for the paper's preset:
    the share of segment estimates refused (NaN), the ratio to the clean pooled median, and
    whether the drift check warns on the batch ("the cameras seem to have moved since fit").
 
-    .venv/bin/python benchmarks/bench_shift_invariance.py [--train 600] [--test 300]
+   ``--image-shifts`` adds the test frames blurred (Gaussian sigma 0.5-2 px) and JPEG-compressed
+   (quality 90-30), the pipelines fitted on sharp frames.
+
+    .venv/bin/python benchmarks/bench_shift_invariance.py [--train 600] [--test 300] [--image-shifts]
 """
 
 from __future__ import annotations
@@ -123,7 +126,12 @@ def standard(n_jobs: int = 2) -> list:
     return rows
 
 
-def heldout(n_train: int, n_test: int) -> list:
+IMAGE_SHIFTS = tuple((f"blur sigma {v} px", "blur", v) for v in (0.5, 1.0, 1.5, 2.0)) + tuple(
+    (f"JPEG quality {v}", "jpeg", v) for v in (90, 50, 30))
+"""``--image-shifts``: the camera's blur and codec, applied to the test frames of a set fitted sharp."""
+
+
+def heldout(n_train: int, n_test: int, image_shifts: bool = False) -> list:
     ds = heldout_dataset(n_train + n_test, progress=False)
     colors = ds.robot.colors
     frames = [ds.frame(i) for i in range(n_train)]
@@ -137,7 +145,7 @@ def heldout(n_train: int, n_test: int) -> list:
     test = range(n_train, n_train + n_test)
     E = ds.targets[n_train:n_train + n_test]
     rows = []
-    for label, shift, strength in SHIFTS + FIXED_MOVES:
+    for label, shift, strength in SHIFTS + FIXED_MOVES + (IMAGE_SHIFTS if image_shifts else ()):
         if shift == "fixed":  # one move of the whole rig for the batch, as a bump does
             rig = ds.rig.moved(**strength)
             pairs = [render_shape(ds.robot, rig, ds.shape(i), frame_rng(ds.seed, i), **ds.render_options)
@@ -161,6 +169,7 @@ def main(argv=None) -> dict:
     p.add_argument("--train", type=int, default=600, help="held-out scene: training frames")
     p.add_argument("--test", type=int, default=300, help="held-out scene: test frames per shift")
     p.add_argument("--skip-standard", action="store_true")
+    p.add_argument("--image-shifts", action="store_true", help="also blur sigma 0.5-2 px and JPEG quality 90-30")
     args = p.parse_args(argv)
     out = {}
     if not args.skip_standard:
@@ -168,7 +177,7 @@ def main(argv=None) -> dict:
         out["standard"] = standard()
         _print(out["standard"])
     print(f"\n2. held-out scene, {args.train} training frames, {args.test} test frames per shift [deg]")
-    out["heldout"] = heldout(args.train, args.test)
+    out["heldout"] = heldout(args.train, args.test, args.image_shifts)
     clean = {r["estimator"]: r["overall"] for r in out["heldout"] if r["shift"] == "clean"}
     _print(out["heldout"], clean)
     return out
