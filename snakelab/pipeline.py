@@ -807,10 +807,9 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
     def reanchor(self, lefts, rights) -> np.ndarray:
         """Make a moved rig the reference of the input checks, from a few of its unlabelled pairs.
 
-        The cameras were bumped or reset after ``fit``: segment 1's base, which does not move,
-        is found in these pairs (``InputModel.moved``), and the checks that hold image
-        positions (the base end, the rig drift warning, the region of interest) move with
-        it. The estimates need no re-anchoring: they take the base from each frame.
+        After the cameras were bumped: segment 1's base is found in these pairs (``InputModel.moved``)
+        and the checks that hold image positions (the base end, the rig drift warning, the region of
+        interest) move with it. The estimates take the base from each frame already.
 
         Parameters
         ----------
@@ -837,8 +836,7 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
 
         Parameters
         ----------
-        lefts, rights, E
-            As for ``evaluate``.
+        lefts, rights, E : see ``evaluate``
 
         Returns
         -------

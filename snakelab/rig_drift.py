@@ -55,7 +55,6 @@ own spread) in both cameras reads as a moved rig."""
 _MAX_RESIDUAL_PX = 2.5  # median distance of the registered template from the frame's edge: found
 _ITERATIONS = 12
 _SEARCH_PX = 12.0  # edge points this far around the template's first placement are searched
-_LAST_BATCH: dict = {}  # the last batch registered (an anchor is asked twice per batch by a pipeline)
 
 
 def _register(points: np.ndarray, template: np.ndarray, start: np.ndarray) -> np.ndarray:
@@ -193,10 +192,6 @@ class BaseAnchor:
         out = np.full((len(descriptions), 2, 2), np.nan)
         if not self.active:
             return out
-        last = _LAST_BATCH.get("key")
-        if (last is not None and last[0] is self and len(last[1]) == len(descriptions)
-                and all(a is b for a, b in zip(last[1], descriptions, strict=True))):
-            return _LAST_BATCH["shifts"].copy()  # the same batch again (the checks, then the estimates)
         for i, d in enumerate(descriptions):
             for c, e in enumerate((d.left, d.right)):
                 p = e.points[0]
@@ -205,7 +200,6 @@ class BaseAnchor:
                 nxt = e.points[1] if len(e.points) > 1 else np.empty((0, 2))
                 start = _coarse_start(p, nxt, self.far_reference[c])
                 out[i, c] = _register(p, self.templates[c], start)
-        _LAST_BATCH.update(key=(self, tuple(descriptions)), shifts=out.copy())
         return out
 
     def base_positions(self, shifts) -> np.ndarray:
