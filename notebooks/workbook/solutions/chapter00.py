@@ -58,8 +58,10 @@ def exercise_1(n_frames=None, cache_dir=None) -> dict:
 def exercise_2(n_frames=None, cache_dir=None) -> dict:
     """Per-segment median errors with 85 % and with 95 % of the variance kept.
 
-    More eigen-features keep more of the shape (chapter 05: the neighbours keep improving
-    up to a few dozen dimensions), and the distal segments, whose angles need the finest
+    More eigen-features keep more of the shape (chapter 05: the neighbour disagreement
+    falls steeply over the first dozen eigen-features and is then flat up to 120, so the
+    extra ones neither help nor hurt the nearest neighbours; whether they help the RBF is
+    what this exercise measures), and the distal segments, whose angles need the finest
     distinctions, gain the most degrees; segment 1 is already near its floor.
 
     Parameters
