@@ -106,7 +106,7 @@ DEFAULT_BENDING_STIFFNESS = 1.5e-3
 """Effective bending stiffness ``EI`` of one segment [N m^2].
 
 A central NiTi backbone and three secondary NiTi backbones of 0.6 mm diameter
-(``E`` about 60 GPa) give ``4 E pi d^4 / 64 = 1.5e-3 N m^2``. With the default disk
+(``E`` about 60 GPa) give ``4 E pi d^4 / 64`` of about 1.53e-3 N m^2, rounded here to 1.5e-3. With the default disk
 mass, gravity alone then tilts the end disks of the standard workspace (bends up to
 45 deg, robot pointing up) by about 1 deg (median; 2-3 deg at the 90th percentile) and a
 0.1 N tip load by about 5-7 deg (notebook 02b shows the figures).
