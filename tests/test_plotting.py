@@ -171,3 +171,68 @@ def test_the_radial_bins_figure_draws_coarse_and_fine_bins_and_their_histograms(
         assert len(axes[1, 0].patches) == 8        # one bar per coarse bin
     finally:
         plt.close(fig)
+
+
+def _study(variants=("before", "remedies"), n_test=40):
+    """A small robustness result with the study's layout (two families, five settings)."""
+    rng = np.random.default_rng(0)
+
+    def entry(k):
+        return {"overall": list(1.9 + 0.1 * rng.random(k)), "geodesic": list(2 + rng.random(k)),
+                "silently_wrong": [1 / n_test] * k, "flagged": [3 / n_test] * k,
+                "per_segment": [[0.2, 0.8, np.nan]] * k}
+    shifts = {"brightness": (0.7, 1.3), "blur": (1.0,), "rig_rotation": (0.5, 1.0)}
+    return {"variants": list(variants), "n_test": n_test,
+            "clean": {v: {"overall": 1.8, "geodesic": 1.9, "per_segment": [0.2, 0.7, 1.6]} for v in variants},
+            "shifts": {k: {"unit": "u", "strengths": list(s), **{v: entry(len(s)) for v in variants}}
+                       for k, s in shifts.items()}}
+
+
+def test_robustness_families_group_the_settings():
+    from snakelab.plotting import robustness as prob
+    groups = prob.families(_study())
+    assert [t for t, _ in groups] == ["the image", "the rig"]
+    assert [len(s) for _, s in groups] == [3, 2]
+    assert groups[0][1][0] == ("blur", 0, "blur\nsigma 1.0 px")
+
+
+def test_robustness_figure_is_one_grouped_panel_per_family_with_counts():
+    from snakelab.plotting import robustness as prob
+    fig = prob.plot_robustness(_study(), ("overall", "silently_wrong", "flagged"))
+    axes = [a for a in fig.axes if a.get_visible()]
+    assert len(axes) == 3 * 2                         # metric rows x family panels
+    image_err, rig_err, image_wrong, _, _, rig_flag = axes
+    assert len(image_err.patches) == 3 * 2 and len(rig_err.patches) == 2 * 2   # settings x variants
+    texts = [t.get_text() for t in image_wrong.texts]
+    assert texts == ["1 of 40"] * 6
+    assert [t.get_text() for t in rig_flag.texts] == ["3 of 40"] * 4
+    for a in axes:
+        lo, hi = a.get_ylim()
+        assert lo == 0 and hi > 1.0                   # from zero, never a 0.19-0.21 window
+    assert image_wrong.get_ylim()[1] >= 40
+    assert {t.get_text() for t in image_err.texts} >= {f"{v / 1.8:.2f}x" for v in
+                                                       _study()["shifts"]["blur"]["before"]["overall"]}
+    assert "[deg]" in image_err.get_ylabel() and "of 40" in image_wrong.get_ylabel()
+    assert [t.get_text() for t in image_err.get_legend().get_texts()] == ["before", "remedies"]
+    plt.close(fig)
+
+
+def test_robustness_figure_refuses_unknown_metric_or_variant():
+    from snakelab.plotting import robustness as prob
+    with pytest.raises(ValueError, match="metric must be one or more of"):
+        prob.plot_robustness(_study(), "speed")
+    with pytest.raises(ValueError, match="variants must be among"):
+        prob.plot_robustness(_study(), variants=["all"])
+
+
+def test_robustness_segments_figure_has_a_bar_per_segment_and_marks_nan():
+    from snakelab.plotting import robustness as prob
+    fig = prob.plot_robustness_segments(_study(), variants=("before", "remedies", "all"))
+    axes = [a for a in fig.axes if a.get_visible()]
+    assert len(axes) == 2 * 2                         # variants present x families
+    assert len(axes[0].patches) == 3 * 3              # settings x segments
+    assert [t.get_text() for t in axes[0].texts] == ["NaN"] * 3   # segment 3 is NaN everywhere
+    assert all(a.get_ylim()[0] == 0 and a.get_ylim()[1] >= 1.6 for a in axes)
+    plt.close(fig)
+    with pytest.raises(ValueError, match="variants must include"):
+        prob.plot_robustness_segments(_study(), variants=("all",))

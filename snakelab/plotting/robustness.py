@@ -1,7 +1,10 @@
-"""Figures of the robustness study: each shift's effect against its strength, per variant and segment.
+"""Figures of the robustness study: one grouped bar chart per family of shifts.
 
 Each function takes the tidy dict of ``snakelab.experiments.robustness_study`` and returns
-the ``Figure`` (one panel per shift; the clean error as a dotted line at the left).
+the ``Figure``. A family (``FAMILIES``: what the camera does to the image, what else is in
+the scene, how the rig moved) is one panel; each (shift, strength) setting is one group of
+bars, one bar per variant (or per segment). Errors start at 0 deg with the clean error as
+a dotted line; silently wrong and flagged frames are counted, each bar labelled "k of n".
 """
 
 from __future__ import annotations
@@ -13,44 +16,95 @@ import numpy as np
 
 from ..style import segment_color
 
-__all__ = ["METRICS", "plot_robustness", "plot_robustness_segments"]
+__all__ = ["FAMILIES", "METRICS", "families", "plot_robustness", "plot_robustness_segments"]
 
 METRICS = MappingProxyType({"overall": "median error [deg]", "geodesic": "median geodesic error [deg]",
-                            "silently_wrong": "frames silently wrong [%]", "flagged": "frames flagged [%]"})
+                            "silently_wrong": "frames silently wrong", "flagged": "frames flagged"})
 """What ``plot_robustness`` can draw, with its axis label (read-only)."""
 
-_VARIANT_STYLE = MappingProxyType({"before": ("0.35", "o", "-"), "remedies": ("tab:blue", "s", "-"),
-                  "remedies + white balance": ("tab:green", "^", "-"),
-                  "randomized": ("tab:orange", "v", "--"), "all": ("tab:purple", "D", "-")})
+FAMILIES = MappingProxyType({
+    "the image": ("noise", "blur", "brightness", "white_balance", "jpeg", "resolution"),
+    "the scene": ("background", "clutter", "near_marker", "occlusion"),
+    "the rig": ("rig_translation", "rig_rotation")})
+"""The shift families, each a panel: ``title -> shift names`` (read-only); a shift in none of
+them is drawn in a last panel, ``other``."""
+
+_SETTING = MappingProxyType({
+    "noise": "sigma {} grey", "blur": "sigma {} px", "brightness": "gain {}", "white_balance": "cast s={}",
+    "jpeg": "quality {}", "resolution": "{} x res.", "background": "{}", "clutter": "{} objects",
+    "near_marker": "{} object(s)", "occlusion": "radius {} mm", "rig_translation": "{} mm",
+    "rig_rotation": "{} deg"})
+
+_VARIANT_COLOR = MappingProxyType({"before": "0.55", "remedies": "tab:blue", "remedies + white balance": "tab:green",
+                                   "randomized": "tab:orange", "all": "tab:purple"})
 
 
-def _grid(result: dict):
-    names = list(result["shifts"])
-    cols = min(4, len(names)) or 1
-    rows = int(np.ceil(len(names) / cols)) or 1
-    fig, axes = plt.subplots(rows, cols, figsize=(3.3 * cols, 2.6 * rows), squeeze=False,
-                             constrained_layout=True)
-    for ax in axes.ravel()[len(names):]:
-        ax.set_visible(False)
-    return fig, names, axes.ravel()
+def families(result: dict) -> list:
+    """The study's settings grouped by family: ``[(title, [(shift, index of strength, tick), ...]), ...]``.
+
+    Parameters
+    ----------
+    result : dict
+        From ``experiments.robustness_study`` (only ``shifts`` is read).
+
+    Returns
+    -------
+    list of tuple
+        Non-empty families in ``FAMILIES`` order, then ``other``; ticks such as
+        ``"blur\\nsigma 1.0 px"``.
+
+    Examples
+    --------
+    >>> families({"shifts": {"blur": {"strengths": [1.0]}, "rig_rotation": {"strengths": [0.5, 1.0]}}})[1]
+    ('the rig', [('rig_rotation', 0, 'rig rotation\\n0.5 deg'), ('rig_rotation', 1, 'rig rotation\\n1.0 deg')])
+    """
+    shifts = result["shifts"]
+    known = {name for names in FAMILIES.values() for name in names}
+    groups = [*FAMILIES.items(), ("other", tuple(n for n in shifts if n not in known))]
+    out = []
+    for title, names in groups:
+        settings = [(n, i, n.replace("_", " ") + "\n" + _SETTING.get(n, "{}").format(s))
+                    for n in names if n in shifts for i, s in enumerate(shifts[n]["strengths"])]
+        if settings:
+            out.append((title, settings))
+    return out
 
 
-def _x(strengths):
-    """Positions of the strengths: numbers as they are, names (backgrounds) one apart."""
-    if all(isinstance(s, (int, float)) for s in strengths):
-        return np.asarray(strengths, float), None
-    return np.arange(len(strengths), dtype=float), [str(s) for s in strengths]
+def _panels(groups, n_rows: int, height: float = 2.4):
+    widths = [max(len(settings), 1.5) for _, settings in groups]
+    fig, axes = plt.subplots(n_rows, len(groups), figsize=(1.5 * sum(widths) + 1.2, height * n_rows + 0.6),
+                             squeeze=False, constrained_layout=True, gridspec_kw={"width_ratios": widths})
+    return fig, axes
 
 
-def plot_robustness(result: dict, metric: str = "overall", variants=None):
-    """One panel per shift: ``metric`` against the strength, one line per variant.
+def _bars(ax, values, labels, colors, texts=None):
+    """Grouped bars: ``values`` (settings, bars); NaN bars drawn as a "NaN" mark at 0."""
+    values = np.asarray(values, float)
+    n_set, n_bar = values.shape
+    width = 0.8 / n_bar
+    for j in range(n_bar):
+        x = np.arange(n_set) + (j - (n_bar - 1) / 2) * width
+        ax.bar(x, np.nan_to_num(values[:, j]), width, color=colors[j], label=labels[j], edgecolor="white", lw=0.4)
+        for i in range(n_set):
+            text = "NaN" if not np.isfinite(values[i, j]) else (None if texts is None else texts[i][j])
+            if text:
+                ax.annotate(text, (x[i], np.nan_to_num(values[i, j])), xytext=(0, 2), textcoords="offset points",
+                            ha="center", va="bottom", rotation=90, fontsize=6)
+
+
+def plot_robustness(result: dict, metric="overall", variants=None):
+    """Per shift family a panel of grouped bars, one bar per variant; one row per metric.
+
+    Errors start at 0 deg, with each variant's clean-frame error dotted and each bar labelled
+    with its ratio to it; frame counts run from 0 to the study's test frames per setting, each
+    bar labelled "k of n".
 
     Parameters
     ----------
     result : dict
         From ``experiments.robustness_study``.
-    metric : str
-        A key of ``METRICS``.
+    metric : str or sequence of str
+        Keys of ``METRICS``, one row each.
     variants : sequence of str or None
         Variants to draw (default all of the result's).
 
@@ -62,64 +116,90 @@ def plot_robustness(result: dict, metric: str = "overall", variants=None):
     Raises
     ------
     ValueError
-        An unknown metric.
+        An unknown metric, or a variant the result lacks.
     """
-    if metric not in METRICS:
-        raise ValueError(f"metric must be one of {sorted(METRICS)}, got {metric!r}")
+    metrics = [metric] if isinstance(metric, str) else list(metric)
+    bad = [m for m in metrics if m not in METRICS]
+    if bad or not metrics:
+        raise ValueError(f"metric must be one or more of {sorted(METRICS)}, got {metric!r}")
     variants = list(result["variants"]) if variants is None else list(variants)
-    scale = 100.0 if metric in ("silently_wrong", "flagged") else 1.0
-    fig, names, axes = _grid(result)
-    for ax, name in zip(axes, names, strict=False):
-        entry = result["shifts"][name]
-        x, labels = _x(entry["strengths"])
-        for v in variants:
-            color, marker, ls = _VARIANT_STYLE.get(v, ("k", ".", "-"))
-            ax.plot(x, scale * np.asarray(entry[v][metric], float), color=color, marker=marker,
-                    linestyle=ls, lw=1.2, ms=4, label=v)
-            clean = result["clean"][v][metric] if metric in ("overall", "geodesic") else 0.0
-            ax.axhline(scale * clean, color=color, lw=0.8, ls=":")
-        if labels:
-            ax.set_xticks(x, labels)
-        ax.set_title(name.replace("_", " "), fontsize=9)
-        ax.set_xlabel(entry["unit"], fontsize=7)
-        ax.tick_params(labelsize=7)
-    axes[0].set_ylabel(METRICS[metric])
-    axes[0].legend(fontsize=6, loc="best")
-    fig.suptitle(f"{METRICS[metric]} under each shift (dotted: clean frames)", fontsize=10)
+    if missing := [v for v in variants if v not in result["variants"]]:
+        raise ValueError(f"variants must be among the result's {list(result['variants'])}, got {missing}")
+    groups, n = families(result), int(result["n_test"])
+    fig, axes = _panels(groups, len(metrics))
+    colors = [_VARIANT_COLOR.get(v, f"C{k}") for k, v in enumerate(variants)]
+    for r, m in enumerate(metrics):
+        for c, (title, settings) in enumerate(groups):
+            ax = axes[r, c]
+            vals = np.array([[result["shifts"][s][v][m][i] for v in variants] for s, i, _ in settings], float)
+            if m in ("overall", "geodesic"):
+                clean = np.array([result["clean"][v][m] for v in variants], float)
+                texts = [[f"{x / cl:.2f}x" for x, cl in zip(row, clean, strict=True)] for row in vals]
+                _bars(ax, vals, variants, colors, texts)
+                for cl, col in zip(clean, colors, strict=True):
+                    ax.axhline(cl, color=col, ls=":", lw=1)
+                top = np.nanmax(np.r_[vals.ravel(), clean, 1.0])
+                ax.set_ylim(0, 1.3 * top)
+                ax.set_ylabel(METRICS[m] + "\n(bar: x clean, dotted: clean)", fontsize=7)
+            else:
+                counts = np.rint(vals * n)
+                _bars(ax, counts, variants, colors, [[f"{k:.0f} of {n}" for k in row] for row in counts])
+                ax.set_ylim(0, 1.3 * n)
+                ax.set_yticks(np.linspace(0, n, 5))
+                ax.set_ylabel(f"{METRICS[m]} [of {n} per setting]", fontsize=7)
+            ax.set_xticks(np.arange(len(settings)), [t for *_, t in settings] if r == len(metrics) - 1 else [])
+            ax.set_xlim(-0.6, len(settings) - 0.4)
+            ax.tick_params(labelsize=6.5)
+            if r == 0:
+                ax.set_title(f"shifts of {title}" if title != "other" else "other shifts", fontsize=9)
+    axes[0, 0].legend(fontsize=7, loc="upper left", title="variant", title_fontsize=7)
+    fig.supxlabel("shift and its strength (one group of bars per setting)", fontsize=8)
     return fig
 
 
 def plot_robustness_segments(result: dict, variants=("before", "all")):
-    """One panel per shift: each segment's median error against the strength, two variants.
+    """Per shift family a panel of grouped bars, one bar per segment; one row per variant.
 
     Parameters
     ----------
     result : dict
         From ``experiments.robustness_study``.
     variants : sequence of str
-        Drawn solid (the first) and dashed (the second), segments in their marker colours.
+        Variants drawn (those the result lacks are skipped), one row each; each segment's
+        clean-frame error is a dotted line in its marker colour.
 
     Returns
     -------
     matplotlib.figure.Figure
         The figure.
+
+    Raises
+    ------
+    ValueError
+        None of ``variants`` is in the result.
     """
     variants = [v for v in variants if v in result["variants"]]
-    fig, names, axes = _grid(result)
-    for ax, name in zip(axes, names, strict=False):
-        entry = result["shifts"][name]
-        x, labels = _x(entry["strengths"])
-        for j, v in enumerate(variants):
-            seg = np.asarray(entry[v]["per_segment"], float)   # (strengths, n_seg)
-            for k in range(seg.shape[1]):
-                ax.plot(x, seg[:, k], color=segment_color(k), ls="-" if j == 0 else "--", marker=".",
-                        lw=1.1, label=f"segment {k + 1}, {v}")
-        if labels:
-            ax.set_xticks(x, labels)
-        ax.set_title(name.replace("_", " "), fontsize=9)
-        ax.set_xlabel(entry["unit"], fontsize=7)
-        ax.tick_params(labelsize=7)
-    axes[0].set_ylabel("median error per segment [deg]")
-    axes[0].legend(fontsize=5, loc="best")
-    fig.suptitle(" (solid) vs ".join(variants) + " (dashed): per segment", fontsize=10)
+    if not variants:
+        raise ValueError(f"variants must include one of the result's {list(result['variants'])}")
+    groups = families(result)
+    n_seg = len(result["clean"][variants[0]]["per_segment"])
+    labels, colors = [f"segment {k + 1}" for k in range(n_seg)], [segment_color(k) for k in range(n_seg)]
+    fig, axes = _panels(groups, len(variants))
+    for r, v in enumerate(variants):
+        clean = np.asarray(result["clean"][v]["per_segment"], float)
+        for c, (title, settings) in enumerate(groups):
+            ax = axes[r, c]
+            vals = np.array([result["shifts"][s][v]["per_segment"][i] for s, i, _ in settings], float)
+            _bars(ax, vals, labels, colors)
+            for cl, col in zip(clean, colors, strict=True):
+                ax.axhline(cl, color=col, ls=":", lw=1)
+            ax.set_ylim(0, 1.15 * np.nanmax(np.r_[vals.ravel(), clean, 1.0]))
+            ax.set_xticks(np.arange(len(settings)), [t for *_, t in settings] if r == len(variants) - 1 else [])
+            ax.set_xlim(-0.6, len(settings) - 0.4)
+            ax.tick_params(labelsize=6.5)
+            ax.set_ylabel(f"{v}:\nmedian error [deg]", fontsize=7)
+            if r == 0:
+                ax.set_title(f"shifts of {title}" if title != "other" else "other shifts", fontsize=9)
+    axes[0, 0].legend(fontsize=7, loc="upper left", title="dotted: clean", title_fontsize=7)
+    fig.supxlabel("shift and its strength (one group of bars per setting)", fontsize=8)
     return fig
