@@ -232,7 +232,18 @@ def test_robustness_segments_figure_has_a_bar_per_segment_and_marks_nan():
     assert len(axes) == 2 * 2                         # variants present x families
     assert len(axes[0].patches) == 3 * 3              # settings x segments
     assert [t.get_text() for t in axes[0].texts] == ["NaN"] * 3   # segment 3 is NaN everywhere
-    assert all(a.get_ylim()[0] == 0 and a.get_ylim()[1] >= 1.6 for a in axes)
+    assert all(a.get_ylim()[0] == 0 and 1.6 <= a.get_ylim()[1] <= 1.25 * 1.6 for a in axes)   # NaN sets no limit
     plt.close(fig)
     with pytest.raises(ValueError, match="variants must include"):
         prob.plot_robustness_segments(_study(), variants=("all",))
+
+
+def test_robustness_segments_figure_cuts_a_far_off_bar_and_writes_its_value():
+    from snakelab.plotting import robustness as prob
+    study = _study()
+    study["shifts"]["blur"]["before"]["per_segment"] = [[0.2, 70.0, 1.0]]
+    fig = prob.plot_robustness_segments(study, variants=("before",))
+    image = fig.axes[0]
+    assert "70 deg" in [t.get_text() for t in image.texts]
+    assert image.get_ylim()[1] < 10                   # 4 x the largest clean error (1.6), not 70
+    plt.close(fig)

@@ -166,7 +166,8 @@ def plot_robustness_segments(result: dict, variants=("before", "all")):
         From ``experiments.robustness_study``.
     variants : sequence of str
         Variants drawn (those the result lacks are skipped), one row each; each segment's
-        clean-frame error is a dotted line in its marker colour.
+        clean-frame error is a dotted line in its marker colour. A bar beyond four times the
+        largest clean error is cut there and labelled with its value.
 
     Returns
     -------
@@ -190,10 +191,13 @@ def plot_robustness_segments(result: dict, variants=("before", "all")):
         for c, (title, settings) in enumerate(groups):
             ax = axes[r, c]
             vals = np.array([result["shifts"][s][v]["per_segment"][i] for s, i, _ in settings], float)
-            _bars(ax, vals, labels, colors)
+            cap = 4.0 * np.nanmax(np.r_[clean, 0.5])       # a far-off bar is cut there, its value written on it
+            texts = [[f"{x:.0f} deg" if x > cap else None for x in row] for row in vals]
+            vals = np.where(vals > cap, cap, vals)           # NaN stays NaN
+            _bars(ax, vals, labels, colors, texts)
             for cl, col in zip(clean, colors, strict=True):
                 ax.axhline(cl, color=col, ls=":", lw=1)
-            ax.set_ylim(0, 1.15 * np.nanmax(np.r_[vals.ravel(), clean, 1.0]))
+            ax.set_ylim(0, 1.25 * np.nanmax(np.r_[vals.ravel(), clean, 1.0]))
             ax.set_xticks(np.arange(len(settings)), [t for *_, t in settings] if r == len(variants) - 1 else [])
             ax.set_xlim(-0.6, len(settings) - 0.4)
             ax.tick_params(labelsize=6.5)
