@@ -247,3 +247,19 @@ def test_robustness_segments_figure_cuts_a_far_off_bar_and_writes_its_value():
     assert "70 deg" in [t.get_text() for t in image.texts]
     assert image.get_ylim()[1] < 10                   # 4 x the largest clean error (1.6), not 70
     plt.close(fig)
+
+
+def test_robustness_figure_stacks_the_families_of_a_large_study():
+    from snakelab.plotting import robustness as prob
+    study = _study()
+    for k in range(20):                               # a study with many settings: one row per family
+        study["shifts"]["brightness"]["strengths"].append(0.5 + k / 100)
+        for v in study["variants"]:
+            for value in study["shifts"]["brightness"][v].values():
+                value.append(value[0])
+    fig = prob.plot_robustness(study, "flagged")
+    image, rig = fig.axes
+    assert image.get_position().y0 > rig.get_position().y1        # stacked, not side by side
+    assert len(image.patches) == 23 * 2 and image.texts[0].get_text() == "3"   # dense: the count alone
+    assert "of 40" in image.get_ylabel() and image.get_title() == "shifts of the image"
+    plt.close(fig)

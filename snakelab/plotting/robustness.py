@@ -71,10 +71,16 @@ def families(result: dict) -> list:
 
 
 def _panels(groups, n_rows: int, height: float = 2.4):
+    """``axes[row, family]``: families side by side, or each its own block of rows when the
+    settings would not fit side by side (the full study's 30-odd)."""
     widths = [max(len(settings), 1.5) for _, settings in groups]
-    fig, axes = plt.subplots(n_rows, len(groups), figsize=(1.5 * sum(widths) + 1.2, height * n_rows + 0.6),
-                             squeeze=False, constrained_layout=True, gridspec_kw={"width_ratios": widths})
-    return fig, axes
+    if sum(widths) <= 16:
+        fig, axes = plt.subplots(n_rows, len(groups), figsize=(1.5 * sum(widths) + 1.2, height * n_rows + 0.6),
+                                 squeeze=False, constrained_layout=True, gridspec_kw={"width_ratios": widths})
+        return fig, axes
+    fig, stacked = plt.subplots(n_rows * len(groups), 1, figsize=(min(24.0, 1.1 * max(widths) + 1.2),
+                                height * n_rows * len(groups) + 0.6), squeeze=False, constrained_layout=True)
+    return fig, stacked[:, 0].reshape(len(groups), n_rows).T
 
 
 def _bars(ax, values, labels, colors, texts=None):
@@ -143,7 +149,8 @@ def plot_robustness(result: dict, metric="overall", variants=None):
                 ax.set_ylabel(METRICS[m] + "\n(bar: x clean, dotted: clean)", fontsize=7)
             else:
                 counts = np.rint(vals * n)
-                _bars(ax, counts, variants, colors, [[f"{k:.0f} of {n}" for k in row] for row in counts])
+                fmt = "{:.0f}" if counts.size > 24 else "{:.0f} of " + str(n)   # dense: the axis says "of n"
+                _bars(ax, counts, variants, colors, [[fmt.format(k) for k in row] for row in counts])
                 ax.set_ylim(0, 1.3 * n)
                 ax.set_yticks(np.linspace(0, n, 5))
                 ax.set_ylabel(f"{METRICS[m]} [of {n} per setting]", fontsize=7)
