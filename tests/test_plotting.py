@@ -171,3 +171,31 @@ def test_the_radial_bins_figure_draws_coarse_and_fine_bins_and_their_histograms(
         assert len(axes[1, 0].patches) == 8        # one bar per coarse bin
     finally:
         plt.close(fig)
+
+
+def test_outline_fit_draws_edges_and_every_configuration(ax):
+    """plot_outline_fit: the projected outline points (cv2.projectPoints oracle for the
+    camera model is tested elsewhere) drawn per label, pixel axes, a legend, the crop holding
+    every drawn point; a wrong camera or empty edges say which argument is wrong."""
+    from snakelab.camera import StereoRig
+    from snakelab.plotting import refinement as pref
+    from snakelab.refinement import outline_points
+    from snakelab.render import render_stereo
+    from snakelab.robot import Robot
+
+    robot, rig = Robot(), StereoRig.default()
+    truth, other = np.tile([np.pi / 2, 0.3], (3, 1)), np.tile([np.pi / 2 - 0.4, 1.0], (3, 1))
+    frame = render_stereo(robot, rig, truth[None])[0]
+    edges = [np.argwhere(m)[:, ::-1] for m in frame.masks_right]
+    drawn = pref.plot_outline_fit(ax, frame.right, edges, robot, rig, {"a": truth, "b": other}, camera=1)
+    expected = outline_points(robot, rig, other)[1].reshape(-1, 2)
+    np.testing.assert_allclose(drawn["b"], expected[np.isfinite(expected).all(axis=1)])
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["segment edges", "a", "b"]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("x [px]", "y [px]")
+    x0, x1, y1, y0 = limits(ax)
+    pts = np.vstack(list(drawn.values()))
+    assert x0 <= pts[:, 0].min() and pts[:, 0].max() <= x1 and y0 <= pts[:, 1].min() and pts[:, 1].max() <= y1
+    with pytest.raises(ValueError, match="camera must be 0"):
+        pref.plot_outline_fit(ax, frame.right, edges, robot, rig, {"a": truth}, camera=2)
+    with pytest.raises(ValueError, match="edges: no edge pixels"):
+        pref.plot_outline_fit(ax, frame.right, [np.empty((0, 2))], robot, rig, {"a": truth})

@@ -4,5 +4,5 @@ Each function draws on a given matplotlib ``Axes`` (or creates a figure), labels
 axes with units, and returns what it drew. Nothing here runs on import.
 """
 
-__all__ = ["beyond", "descriptors", "estimation", "experiments", "images", "kinematics", "physics", "robustness",
-           "segmentation", "stereo", "tracking"]
+__all__ = ["beyond", "descriptors", "estimation", "experiments", "images", "kinematics", "physics", "refinement",
+           "robustness", "segmentation", "stereo", "tracking"]
