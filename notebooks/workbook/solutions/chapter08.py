@@ -107,10 +107,12 @@ def _curve_points(points):
 def exercise_3(points=None, target_deg: float = 0.25) -> dict:
     """A power law ``e(n) = a n^-p`` through the learning curve: the gain per doubling, the frames a target needs.
 
-    Up to 30 000 training frames the cascade's error falls along a straight line in log-log
-    axes (no floor in sight yet): each doubling of the training frames removes a fixed
-    share ``1 - 2^-p`` of the error, and the target is reached at ``n = (target / a)^(-1/p)``
-    frames. The fit's largest relative residual says how well a power law describes it.
+    Up to 30 000 training frames the cascade's error falls close to a straight line in log-log
+    axes (no floor in sight yet). The stored curve bends slightly: from 1741 frames on, the
+    doublings remove 18 %, 15 % and 13 % of the error, and the last step (13 928 to 30 000
+    frames) about 12 %. A power law removes the same share ``1 - 2^-p`` at every doubling and
+    reaches the target at ``n = (target / a)^(-1/p)`` frames; the fit's largest relative
+    residual says how well it describes the curve.
 
     Parameters
     ----------
