@@ -5,18 +5,11 @@ import json
 import cv2
 import pytest
 from test_cli import assert_one_clear_line, snakelab
+from test_cli_own_robot import COLORS, ok
 
 from snakelab import persistence
 from snakelab.calibration_files import write_calibration
 from snakelab.camera import StereoRig
-
-COLORS = "40,40,230;40,200,40;230,110,30"
-
-
-def ok(run):
-    assert run.returncode == 0, run.stderr
-    assert "Traceback" not in run.stderr
-    return run
 
 
 @pytest.fixture(scope="module")
