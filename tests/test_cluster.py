@@ -61,12 +61,12 @@ def test_reproduce_quick_on_a_local_cluster_prints_the_same_table_and_summary(lo
     assert f"on dask scheduler {cluster.scheduler_address}" in run.stdout
     ours = json.loads((tmp_path / "results" / "summary.json").read_text())
     theirs = json.loads((root / "results" / "summary.json").read_text())
-    ours, theirs = without_timings(ours), without_timings(theirs)
+    same, other = without_timings(ours), without_timings(theirs)
     # The refinement's least-squares endpoints differ between processes in their last digits (1e-8 deg seen):
     # not bit-reproducible yet, so its figures are compared to 1e-6 relative; everything else exactly.
-    assert _close(ours["studies"].pop("refinement"), theirs["studies"].pop("refinement"))
-    assert _close(ours.pop("refinement"), theirs.pop("refinement"))  # its headline figures
-    assert ours == theirs
+    assert _close(same["studies"].pop("refinement"), other["studies"].pop("refinement"))
+    assert _close(same.pop("refinement"), other.pop("refinement"))  # its headline figures
+    assert same == other
     computed = sum(t["computed"] for t in ours["units"].values())
     assert len(given) == ours["units"]["tracking"]["units"] > 0
     assert computed == len(list((shared / "units").glob("*.json"))) - len(given) > 20  # the rest ran on the cluster
