@@ -105,6 +105,40 @@ def test_the_held_out_scene_is_another_scene(tmp_path):
     assert ds.robot == Robot(colors=B.HELDOUT_SCENE["colors"])
 
 
+def _hues(colors):
+    import cv2
+    return {int(cv2.cvtColor(np.uint8([[c]]), cv2.COLOR_BGR2HSV)[0, 0, 0]) * 2 for c in colors}
+
+
+def test_the_second_held_out_scene_differs_from_the_first_and_the_standard_one(tmp_path):
+    b = B.heldout_dataset(3, scene="B", cache_dir=tmp_path, n_jobs=1, progress=False)
+    for other in (B.heldout_dataset(3, cache_dir=tmp_path, n_jobs=1, progress=False),
+                  benchmark_dataset(3, cache_dir=tmp_path, n_jobs=1, progress=False)):
+        assert b.key != other.key and b.robot == Robot(colors=B.HELDOUT_SCENE_B["colors"])
+        # marker hues at least 25 deg from every marker hue of the other scene
+        gaps = [min(abs(h - g), 360 - abs(h - g)) for h in _hues(b.robot.colors) for g in _hues(other.robot.colors)]
+        assert min(gaps) >= 25
+        assert b.rig.left.K[0, 0] != other.rig.left.K[0, 0]
+        centres = [np.linalg.norm(b.rig.left.center - other.rig.left.center),
+                   np.linalg.norm(b.rig.right.center - other.rig.right.center)]
+        assert min(centres) > 0.05  # metres: another rig pose
+        assert b.render_options["background"] != other.render_options["background"]
+    assert B.HELDOUT_SCENES["B"] is B.HELDOUT_SCENE_B and B.HELDOUT_SCENES["A"] is B.HELDOUT_SCENE
+    f = b.frame(0)
+    seen = f.masks_left.sum(axis=(1, 2))
+    assert f.left.shape == (480, 640, 3) and (seen > 50).all()  # every segment is in view
+    for k, colour in enumerate(b.robot.colors):  # and drawn in its own colour
+        mean = f.left[f.masks_left[k]].mean(axis=0)
+        assert np.argmax(mean) == np.argmax(colour)
+
+
+def test_held_out_scene_names_are_checked(tmp_path):
+    with pytest.raises(ValueError, match="scene must be one of"):
+        B.heldout_dataset(2, scene="C", cache_dir=tmp_path)
+    with pytest.raises(ValueError, match="scene lacks the keys"):
+        B.heldout_dataset(2, scene={"colors": B.HELDOUT_SCENE["colors"]}, cache_dir=tmp_path)
+
+
 def test_held_out_scene_study_runs_both_pipelines(tmp_path):
     r = B.heldout_scene_study(30, 10, cache_dir=tmp_path, n_jobs=1, progress=False)
     assert set(r) >= {"default", "paper", "scene"} and len(r["default"]["per_segment"]) == 3

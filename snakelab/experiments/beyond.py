@@ -17,7 +17,8 @@ as tidy JSON dicts (degrees for angles, millimetres and % of length for position
   of training frames on one fixed test set.
 * ``heldout_scene_study`` -- ``HELDOUT_SCENE``, a scene the defaults were never tuned on
   (other marker colours, rig pose, focal length, background, lighting, noise): the
-  default ``StereoPipeline()`` from its images beside the paper's method.
+  default ``StereoPipeline()`` from its images beside the paper's method; ``HELDOUT_SCENE_B``
+  is a second one built apart from the first (``HELDOUT_SCENES`` names both).
 * ``STUDIES`` -- the four as study records of the reproduction; ``section_results`` runs
   them alone, ``reproduce_summary`` / ``reproduce_table_rows`` give their summary and rows.
 
@@ -59,7 +60,8 @@ from ..robot import DEFAULT_COLORS_BGR, Robot
 from ..studies import Need, Study, run, summarize, table_rows
 from .common import PAPER, benchmark_context, check_study_data, frame_splitter
 
-__all__ = ["FIXED_CASCADE", "HELDOUT_SCENE", "LEVELS", "STANDARD_DATA", "STUDIES", "VARIANTS", "beyond_data",
+__all__ = ["FIXED_CASCADE", "HELDOUT_SCENE", "HELDOUT_SCENES", "HELDOUT_SCENE_B", "LEVELS", "STANDARD_DATA",
+           "STUDIES", "VARIANTS", "beyond_data",
            "curve_unit", "distal_study", "fit_and_score", "heldout_dataset", "heldout_scene_study",
            "learning_curve_study",
            "oracle_parent_predict", "reproduce_summary", "reproduce_table_rows", "running_under_test",
@@ -104,6 +106,23 @@ HELDOUT_SCENE = MappingProxyType({
 """A scene snakelab's defaults were never tuned on: yellow / magenta / cyan markers, a rig
 raised to 28 deg and turned by 35 deg, 700 px focal length at 0.34 m with a 6 cm baseline,
 the plain background, darker, blurred and with other sensor noise (read-only)."""
+
+HELDOUT_SCENE_B = MappingProxyType({
+    "colors": ((20, 115, 240), (139, 230, 20), (230, 30, 90)), "focal_px": 560.0, "distance": 0.25,
+    "baseline": 0.09, "elevation_deg": 6.0, "azimuth_deg": -60.0, "background": "fabric", "noise_sigma": 4.0,
+    "blur_sigma": 0.9, "brightness": 1.1, "seed": 23, "workspace": "standard",
+})
+"""A second scene built apart from ``HELDOUT_SCENE`` and nothing tuned on either: orange /
+spring-green / violet markers (hues 26, 154 and 258 deg, at least 25 deg from every marker
+hue of the standard scene's red, green, blue and of the first held-out scene's yellow,
+magenta, cyan), a rig almost level
+(6 deg) and turned the other way (-60 deg), a wide lens (560 px focal length) close by
+(0.25 m) with a 9 cm baseline, the ``"fabric"`` background (soft blotches in every hue,
+where the standard scene has the bench and the first held-out scene the plain grey),
+brighter light, more blur and more sensor noise (read-only)."""
+
+HELDOUT_SCENES = MappingProxyType({"A": HELDOUT_SCENE, "B": HELDOUT_SCENE_B})
+"""The held-out scenes by name (read-only)."""
 
 LEVELS = MappingProxyType({
     "full": MappingProxyType({"sizes": (348, 871, 1741), "variants": tuple(VARIANTS), "heldout_train": 600,
@@ -748,13 +767,17 @@ def learning_curve_study(H, E, G, pool, test, sizes, robot: Robot, estimator=Non
 
 # ---------------------------------------------------------------- a scene never tuned on
 
-def heldout_dataset(n_frames: int, *, cache_dir=None, n_jobs: int = 2, progress: bool = True) -> Dataset:
-    """The frames of ``HELDOUT_SCENE`` (cached like any data set).
+def heldout_dataset(n_frames: int, *, scene=HELDOUT_SCENE, cache_dir=None, n_jobs: int = 2,
+                    progress: bool = True) -> Dataset:
+    """The frames of a held-out scene (cached like any data set).
 
     Parameters
     ----------
     n_frames : int
         Frames (a smaller set is a prefix of a larger one).
+    scene : mapping or str
+        ``HELDOUT_SCENE`` (the default), ``HELDOUT_SCENE_B``, a name of ``HELDOUT_SCENES``
+        or a mapping with the same keys.
     cache_dir : path or None
         Cache folder.
     n_jobs : int
@@ -766,8 +789,13 @@ def heldout_dataset(n_frames: int, *, cache_dir=None, n_jobs: int = 2, progress:
     -------
     snakelab.dataset.Dataset
         The held-out scene's frames.
+
+    Raises
+    ------
+    ValueError
+        An unknown scene name or a scene mapping without the keys of ``HELDOUT_SCENE``.
     """
-    s = HELDOUT_SCENE
+    s = _scene(scene)
     rig = StereoRig.default(focal_px=s["focal_px"], distance=s["distance"], baseline=s["baseline"],
                             elevation=np.radians(s["elevation_deg"]), azimuth=np.radians(s["azimuth_deg"]))
     return make_dataset(n_frames, s["seed"], s["workspace"], robot=Robot(colors=s["colors"]), rig=rig,
@@ -776,9 +804,20 @@ def heldout_dataset(n_frames: int, *, cache_dir=None, n_jobs: int = 2, progress:
                         cache_dir=cache_dir, n_jobs=n_jobs, progress=progress)
 
 
-def heldout_scene_study(n_train: int = 600, n_test: int = 600, *, cache_dir=None, n_jobs: int = 2,
-                        progress: bool = True) -> dict:
-    """The default ``StereoPipeline()`` and the paper's, trained and tested on ``HELDOUT_SCENE``.
+def _scene(scene):
+    if isinstance(scene, str):
+        if scene not in HELDOUT_SCENES:
+            raise ValueError(f"scene must be one of {sorted(HELDOUT_SCENES)} or a scene mapping, got {scene!r}")
+        return HELDOUT_SCENES[scene]
+    missing = sorted(set(HELDOUT_SCENE) - set(scene))
+    if missing:
+        raise ValueError(f"scene lacks the keys {missing} (a scene has those of HELDOUT_SCENE)")
+    return scene
+
+
+def heldout_scene_study(n_train: int = 600, n_test: int = 600, *, scene=HELDOUT_SCENE, cache_dir=None,
+                        n_jobs: int = 2, progress: bool = True) -> dict:
+    """The default ``StereoPipeline()`` and the paper's, trained and tested on a held-out scene.
 
     Both pipelines are fitted on the images of the first ``n_train`` frames (nothing of
     the scene is given to them but the images, the angles and the marker colours) and
@@ -788,6 +827,8 @@ def heldout_scene_study(n_train: int = 600, n_test: int = 600, *, cache_dir=None
     ----------
     n_train, n_test : int
         Training and test frames.
+    scene : mapping or str
+        The scene (``heldout_dataset``), ``HELDOUT_SCENE`` by default.
     cache_dir : path or None
         Cache folder of the scene's data set.
     n_jobs : int
@@ -799,11 +840,12 @@ def heldout_scene_study(n_train: int = 600, n_test: int = 600, *, cache_dir=None
     -------
     dict
         ``default`` and ``paper``: ``score_estimates`` of each pipeline, its ``fit_s``,
-        and the default's cross-validated ``best_params``; ``scene``: ``HELDOUT_SCENE``.
+        and the default's cross-validated ``best_params``; ``scene``: the scene's mapping.
     """
     n_train = check_positive_int(n_train, "n_train")
     n_test = check_positive_int(n_test, "n_test")
-    ds = heldout_dataset(n_train + n_test, cache_dir=cache_dir, n_jobs=n_jobs, progress=progress)
+    scene = _scene(scene)
+    ds = heldout_dataset(n_train + n_test, scene=scene, cache_dir=cache_dir, n_jobs=n_jobs, progress=progress)
     colors = ds.robot.colors
 
     def images(indices):
@@ -813,7 +855,7 @@ def heldout_scene_study(n_train: int = 600, n_test: int = 600, *, cache_dir=None
     train_l, train_r = images(range(n_train))
     test_l, test_r = images(range(n_train, n_train + n_test))
     E_train, E_test = ds.targets[:n_train], ds.targets[n_train:n_train + n_test]
-    out = {"study": "beyond_heldout", "scene": dict(HELDOUT_SCENE), "n_train": n_train, "n_test": n_test}
+    out = {"study": "beyond_heldout", "scene": dict(scene), "n_train": n_train, "n_test": n_test}
     for name, method in (("default", "cascade"), ("paper", "paper")):
         t0 = time.perf_counter()
         pipe = StereoPipeline(segment_colors=colors, method=method, on_suspicious_input="ignore")
