@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import time
 import warnings
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -39,13 +40,16 @@ import numpy as np  # noqa: E402
 from joblib import Parallel, delayed  # noqa: E402
 
 from snakelab import features, metrics  # noqa: E402
+from snakelab.augmentation import Augmentation  # noqa: E402
+from snakelab.camera import StereoRig  # noqa: E402
 from snakelab.cascade import CascadeEstimator  # noqa: E402
 from snakelab.dataset import frame_rng  # noqa: E402
 from snakelab.descriptors import describe_stereo  # noqa: E402
 from snakelab.estimation import ConfigurationEstimator  # noqa: E402
-from snakelab.experiments.beyond import beyond_data, heldout_dataset, standard_split  # noqa: E402
+from snakelab.experiments.beyond import HELDOUT_SCENES, beyond_data, heldout_dataset, standard_split  # noqa: E402
 from snakelab.experiments.common import benchmark_dataset  # noqa: E402
 from snakelab.experiments.robustness import shifted_frame  # noqa: E402
+from snakelab.geometry import stereo_geometry  # noqa: E402
 from snakelab.pipeline import StereoPipeline  # noqa: E402
 from snakelab.render import render_shape  # noqa: E402
 from snakelab.rig_drift import BaseAnchor  # noqa: E402
@@ -79,25 +83,39 @@ def _row(name, P, E, robot) -> dict:
 def _print(rows, clean=None) -> None:
     n_seg = len(rows[0]["segments"])
     head = "".join(f"  seg {k + 1:<4}" for k in range(n_seg))
-    print(f"  {'':50s}{head}  geodesic  tip[%L]  pooled  refused" + ("  x clean  'moved' warning" if clean else ""))
+    extra = "  x clean  wrong  flagged  'moved'" if clean else ""
+    print(f"  {'':50s}{head}  geodesic  tip[%L]  pooled  refused" + extra)
     for r in rows:
         segs = "".join(f"  {v:8.3f}" for v in r["segments"])
-        ratio = (f"  {r['overall'] / clean[r['estimator']]:6.2f}x  {'yes' if r['drift_warning'] else 'no'}"
-                 if clean else "")
+        ratio = (f"  {r['overall'] / clean[r['estimator']]:6.2f}x  {100 * r['silently_wrong']:4.1f} %"
+                 f"  {100 * r['flagged']:5.1f} %  {'yes' if r['drift_warning'] else 'no'}" if clean else "")
         print(f"  {r['name']:50s}{segs}  {r['geodesic']:8.3f}  {r['tip']:7.3f}  {r['overall']:6.3f}"
               f"  {100 * r['refused']:5.1f} %{ratio}")
 
 
-def _describe(indices, segmenter, anchor=None):
+def _describe(indices, segmenter, anchor=None, augment=None):
     ds = benchmark_dataset()
     out = []
     for i in indices:
         f = ds.frame(int(i))
-        out.append(describe_stereo(f.left, f.right, segmenter))
+        pair = (f.left, f.right) if augment is None else augment.copy_pair(f.left, f.right, int(i), 0)
+        out.append(describe_stereo(*pair, segmenter))
     return out if anchor is None else anchor.shifts(out)
 
 
-def standard(n_jobs: int = 2) -> list:
+def _augmented_training(train, seg, anchor, H, E, G, n_jobs):
+    """The training rows with one ``Augmentation()`` copy of every training frame appended."""
+    aug = Augmentation()
+    parts = Parallel(n_jobs=n_jobs)(delayed(_describe)(c, seg, None, aug) for c in np.array_split(train, 4 * n_jobs))
+    descs = [d for part in parts for d in part]
+    Hc = np.stack([d.descriptors for d in descs])
+    Gc = np.stack([stereo_geometry(d) for d in descs])
+    Gc[:, 0, :, 5:7] = anchor.base_positions(anchor.shifts(descs))
+    Gc[~np.isfinite(Hc).all(axis=-1)] = np.nan
+    return np.concatenate([H[train], Hc]), np.concatenate([E[train], E[train]]), np.concatenate([G[train], Gc])
+
+
+def standard(n_jobs: int = 2, augment: bool = False) -> list:
     """The standard split's cached descriptors and geometry; segment 1's base registered in each
     frame as a fitted pipeline does it (``BaseAnchor`` learned from the training frames)."""
     ds = benchmark_dataset()
@@ -118,8 +136,17 @@ def standard(n_jobs: int = 2) -> list:
     for name, make in ESTIMATORS.items():
         est = make()
         kw = (lambda rows: {}) if name == "paper's preset" else (lambda rows: {"geometry": G[rows]})
+        t0 = time.perf_counter()
         est.fit(H[train], E[train], **kw(train))
-        rows.append(_row(name, est.predict(H[test], **kw(test)), E[test], ds.robot))
+        rows.append({**_row(name, est.predict(H[test], **kw(test)), E[test], ds.robot),
+                     "fit_s": time.perf_counter() - t0})
+    if augment:  # the default fitted on the training frames and one perturbed copy of each
+        t0 = time.perf_counter()
+        Ha, Ea, Ga = _augmented_training(train, seg, anchor, H, E, G, n_jobs)
+        est = CascadeEstimator().fit(Ha, Ea, geometry=Ga)
+        rows.append({**_row("default + augmentation", est.predict(H[test], geometry=G[test]), E[test], ds.robot),
+                     "fit_s": time.perf_counter() - t0})
+    print("  fit time: " + ", ".join(f"{r['name']} {r['fit_s']:.1f} s" for r in rows))
     moved = np.hypot(*np.nanmean(S[test] - np.nanmean(S[train], axis=0), axis=1).T)
     print(f"  base registered in {100 * np.mean(np.isfinite(S).all(axis=(1, 2))):.1f} % of the frames; "
           f"training shifts RMS {np.round(anchor.spread, 2).tolist()} px; largest test shift {np.nanmax(moved):.2f} px")
@@ -130,37 +157,76 @@ IMAGE_SHIFTS = tuple((f"blur sigma {v} px", "blur", v) for v in (0.5, 1.0, 1.5, 
     (f"JPEG quality {v}", "jpeg", v) for v in (90, 50, 30))
 """``--image-shifts``: the camera's blur and codec, applied to the test frames of a set fitted sharp."""
 
+FOCAL_MOVES = (("focal length +2 %, whole batch", "focal", 1.02), ("focal length -2 %, whole batch", "focal", 0.98))
+"""The lens zoomed after fit (the whole batch)."""
 
-def heldout(n_train: int, n_test: int, image_shifts: bool = False) -> list:
-    ds = heldout_dataset(n_train + n_test, progress=False)
-    colors = ds.robot.colors
-    frames = [ds.frame(i) for i in range(n_train)]
-    pipes = {}
-    for name, make in ESTIMATORS.items():
+WRONG_DEG = 10.0
+"""A segment estimate off by more than this (geodesic) is wrong; a frame with one and no NaN is silently wrong."""
+
+
+def _frame_shares(P, E) -> dict:
+    """Per frame: silently wrong (a finite segment off by > ``WRONG_DEG``, none refused) and flagged (one refused)."""
+    err = np.degrees(metrics.geodesic_errors(P, E))
+    seen = np.isfinite(E).all(axis=2)
+    refused = (~np.isfinite(P).all(axis=2)) & seen
+    wrong = np.nan_to_num(err, nan=0.0) > WRONG_DEG
+    return {"silently_wrong": float(np.mean(wrong.any(axis=1) & ~refused.any(axis=1))),
+            "flagged": float(np.mean(refused.any(axis=1)))}
+
+
+def heldout_pipelines(colors, train_l, train_r, E, augment: bool) -> dict:
+    """The pipelines of the held-out rows, fitted on the training pairs, and their fit times [s]."""
+    makes = dict(ESTIMATORS)
+    if augment:
+        makes = {"default": CascadeEstimator, "default + augmentation": CascadeEstimator,
+                 "paper's preset": ConfigurationEstimator.paper}
+    pipes, times = {}, {}
+    for name, make in makes.items():
         method = "paper" if name == "paper's preset" else "cascade"
-        pipe = StereoPipeline(segment_colors=colors, method=method, estimator=None if method == "paper" else make())
+        pipe = StereoPipeline(segment_colors=colors, method=method, estimator=None if method == "paper" else make(),
+                              augment=Augmentation() if "augmentation" in name else None)
+        t0 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            pipes[name] = pipe.fit([f.left for f in frames], [f.right for f in frames], ds.targets[:n_train])
+            pipes[name] = pipe.fit(train_l, train_r, E)
+        times[name] = time.perf_counter() - t0
+    return pipes, times
+
+
+def _test_pairs(ds, scene, shift, strength, test):
+    if shift == "fixed":  # one move of the whole rig for the batch, as a bump does
+        rig = ds.rig.moved(**strength)
+    elif shift == "focal":
+        rig = StereoRig.default(focal_px=scene["focal_px"] * strength, distance=scene["distance"],
+                                baseline=scene["baseline"], elevation=np.radians(scene["elevation_deg"]),
+                                azimuth=np.radians(scene["azimuth_deg"]))
+    else:
+        return [shifted_frame(shift, strength, ds.robot, ds.rig, ds.shape(i), ds.seed, i, ds.render_options)
+                for i in test]
+    pairs = [render_shape(ds.robot, rig, ds.shape(i), frame_rng(ds.seed, i), **ds.render_options) for i in test]
+    return [(f.left, f.right) for f in pairs]
+
+
+def heldout(n_train: int, n_test: int, image_shifts: bool = False, scene: str = "A", augment: bool = False) -> list:
+    spec = HELDOUT_SCENES[scene]
+    ds = heldout_dataset(n_train + n_test, scene=spec, progress=False)
+    frames = [ds.frame(i) for i in range(n_train)]
+    pipes, times = heldout_pipelines(ds.robot.colors, [f.left for f in frames], [f.right for f in frames],
+                                     ds.targets[:n_train], augment)
+    del frames
+    print("  fit time: " + ", ".join(f"{k} {v:.1f} s" for k, v in times.items()))
     test = range(n_train, n_train + n_test)
     E = ds.targets[n_train:n_train + n_test]
     rows = []
-    for label, shift, strength in SHIFTS + FIXED_MOVES + (IMAGE_SHIFTS if image_shifts else ()):
-        if shift == "fixed":  # one move of the whole rig for the batch, as a bump does
-            rig = ds.rig.moved(**strength)
-            pairs = [render_shape(ds.robot, rig, ds.shape(i), frame_rng(ds.seed, i), **ds.render_options)
-                     for i in test]
-            pairs = [(f.left, f.right) for f in pairs]
-        else:
-            pairs = [shifted_frame(shift, strength, ds.robot, ds.rig, ds.shape(i), ds.seed, i,
-                                   ds.render_options) for i in test]
+    for label, shift, strength in SHIFTS + FIXED_MOVES + FOCAL_MOVES + (IMAGE_SHIFTS if image_shifts else ()):
+        pairs = _test_pairs(ds, spec, shift, strength, test)
         for name, pipe in pipes.items():
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 P = pipe.predict_many([p[0] for p in pairs], [p[1] for p in pairs], progress=False)
             warned = any("moved since fit" in str(w.message) for w in caught)
-            rows.append({**_row(f"{label}: {name}", P, E, ds.robot), "estimator": name, "shift": label,
-                         "drift_warning": warned})
+            rows.append({**_row(f"{label}: {name}", P, E, ds.robot), **_frame_shares(P, E), "estimator": name,
+                         "shift": label, "drift_warning": warned, "fit_s": times[name]})
     return rows
 
 
@@ -170,14 +236,17 @@ def main(argv=None) -> dict:
     p.add_argument("--test", type=int, default=300, help="held-out scene: test frames per shift")
     p.add_argument("--skip-standard", action="store_true")
     p.add_argument("--image-shifts", action="store_true", help="also blur sigma 0.5-2 px and JPEG quality 90-30")
+    p.add_argument("--scene", choices=sorted(HELDOUT_SCENES), default="A", help="held-out scene (HELDOUT_SCENES)")
+    p.add_argument("--augment", action="store_true",
+                   help="the default with training augmentation (Augmentation()) beside the default and the preset")
     args = p.parse_args(argv)
     out = {}
     if not args.skip_standard:
         print("1. standard benchmark, 50 % training (1741 frames), median errors [deg]")
-        out["standard"] = standard()
+        out["standard"] = standard(augment=args.augment)
         _print(out["standard"])
-    print(f"\n2. held-out scene, {args.train} training frames, {args.test} test frames per shift [deg]")
-    out["heldout"] = heldout(args.train, args.test, args.image_shifts)
+    print(f"\n2. held-out scene {args.scene}, {args.train} training frames, {args.test} test frames per shift [deg]")
+    out["heldout"] = heldout(args.train, args.test, args.image_shifts, args.scene, args.augment)
     clean = {r["estimator"]: r["overall"] for r in out["heldout"] if r["shift"] == "clean"}
     _print(out["heldout"], clean)
     return out

@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import inspect
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 
 import cv2
@@ -63,6 +63,7 @@ from tqdm.auto import tqdm
 
 from . import persistence
 from ._checks import as_float_array, check_angles_rad, check_int_range, check_number_range, check_pixel_box
+from .augmentation import Augmentation
 from .descriptors import StereoDescription, describe_stereo, get_descriptor
 from .estimation import as_frame_regressor, make_estimator
 from .geometry import stereo_geometry
@@ -109,6 +110,12 @@ def _on_suspicious(value) -> str:
     return value
 
 
+def _augmentation(value):
+    if value is not None and not isinstance(value, Augmentation):
+        raise TypeError(f"augment must be a snakelab.augmentation.Augmentation or None, got {type(value).__name__}")
+    return value
+
+
 _PARAMETERS = MappingProxyType({
     "min_area_fraction": lambda v: check_number_range(v, "min_area_fraction", 0.0, 1.0,
                                                       "(of the segment's median training area)"),
@@ -119,6 +126,7 @@ _PARAMETERS = MappingProxyType({
     "roi_margin": lambda v: check_int_range(v, "roi_margin", 0, 10_000),
     "progress": _flag("progress"),
     "refine": _flag("refine"),
+    "augment": _augmentation,
 })
 """The check of each scalar parameter of ``StereoPipeline`` (the parts are checked where they are built)."""
 
@@ -318,6 +326,22 @@ def _learn_checks(stage: _Describe, lefts, rights, settings: dict, image_size, w
     return model, H, descs, problems
 
 
+def _with_copies(augment, stage: _Describe, model, pairs, E, described, rig=None):
+    """The estimator's training set: the trusted descriptors of the training pairs (``described``:
+    ``(H, descriptions)``) and, with ``augment``, of their copies (``Augmentation.iter_copies``, the
+    warp through ``rig``'s cameras if given), described as at predict time and checked by ``model``
+    (learned from the originals), with the originals' angles ``E``."""
+    H, descs = described
+    if augment is None:
+        return H, E, descs
+    K = (rig.left.K, rig.right.K) if hasattr(getattr(rig, "left", None), "K") else None
+    at_predict = replace(stage, min_area=model.min_area)
+    copies = [at_predict.pair(a, b) for a, b in augment.iter_copies(*pairs, K)]
+    box = (0, 0) + tuple(stage.image_size) if stage.roi is None else stage.roi
+    return (np.concatenate([H, model.trusted(copies, box)]), np.concatenate([E] * (augment.copies + 1)),
+            descs + copies)
+
+
 def _geometry(descriptions, H, model=None) -> np.ndarray:
     """``geometry.stereo_geometry`` of described pairs, NaN where ``H`` is NaN, with segment 1's
     base registered in each frame by the input model (``InputModel.place_base``), if given."""
@@ -344,6 +368,19 @@ def _estimates(estimator, H, descriptions, model=None) -> np.ndarray:
     if len(H) == 0:
         return np.empty(H.shape[:2] + (3,))
     return estimator.predict(H, **_geometry_kwargs(estimator, "predict", descriptions, H, model))
+
+
+def _tracker_of(pipe, tracker, candidates):
+    """The tracker ``pipe.track`` runs: ``tracker``, or the fitted pipeline's own, checked (``_check_tracker``)."""
+    check_is_fitted(pipe, "estimator_")
+    if tracker is None:
+        tracker = getattr(pipe, "tracker_", None)
+        if tracker is None:
+            raise ValueError("this pipeline has no tracker of its own (made by from_fitted, fitted on "
+                             "too few frames to cross-validate, or saved before fit learned one): pass "
+                             "tracker=, a fitted ConfigurationTracker")
+    _check_tracker(tracker, candidates, pipe.n_segments_)
+    return tracker
 
 
 def _check_tracker(tracker, candidates, n_segments: int) -> None:
@@ -386,7 +423,8 @@ def _fitted_parts(pipe, lefts, rights, E) -> dict:
     roi = _region(pipe.roi, lefts, rights, seg, prep, frame_size, settings["roi_margin"], settings["progress"])
     stage = _Describe(seg, prep, image_size, roi, 0, pipe.descriptor, options)
     model, H, descs, problems = _learn_checks(stage, lefts, rights, settings, frame_size, "in the training frames")
-    est.fit(H, E, **_geometry_kwargs(est, "fit", descs, H, model))
+    Ha, Ea, descs_a = _with_copies(settings["augment"], stage, model, (lefts, rights), E, (H, descs), pipe.rig)
+    est.fit(Ha, Ea, **_geometry_kwargs(est, "fit", descs_a, Ha, model))
     refiner = fit_pipeline_refiner(pipe.rig, settings["refine"], descs, E)
 
     def fit_predict(train, test):  # the estimator refitted on some training frames, run on others
@@ -534,6 +572,9 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
     refine : bool
         Refine every estimate against both images through ``rig`` (analysis by synthesis,
         ``refinement.Refiner``; a failed refinement is NaN and a ``RefinementWarning``).
+    augment : snakelab.augmentation.Augmentation or None
+        Perturbed copies of every training pair (blur, light, noise, JPEG, a turned rig)
+        join the estimator's training set with its labels; the checks learn from the originals.
 
     Attributes
     ----------
@@ -577,7 +618,7 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
                  descriptor="radial", descriptor_options=None, preprocess=None, estimator=None, method="cascade",
                  min_area_fraction=0.2, max_novelty=DEFAULT_MAX_NOVELTY, stereo_check=True,
                  on_suspicious_input="warn", fit_frame=0, roi=None, roi_margin=16, progress=False, rig=None,
-                 refine=False):
+                 refine=False, augment=None):
         self.segment_colors = segment_colors
         self.n_clusters = n_clusters
         self.segmenter_options = segmenter_options
@@ -597,6 +638,7 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         self.progress = progress
         self.rig = rig
         self.refine = refine
+        self.augment = augment
 
     # ------------------------------------------------------------------ fitting
     def fit(self, lefts, rights, E):
@@ -791,14 +833,7 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         sklearn.exceptions.NotFittedError, TypeError, ValueError
             Before ``fit``; an unfitted tracker, of the wrong type or segments; bad images.
         """
-        check_is_fitted(self, "estimator_")
-        if tracker is None:
-            tracker = getattr(self, "tracker_", None)
-            if tracker is None:
-                raise ValueError("this pipeline has no tracker of its own (made by from_fitted, fitted on "
-                                 "too few frames to cross-validate, or saved before fit learned one): pass "
-                                 "tracker=, a fitted ConfigurationTracker")
-        _check_tracker(tracker, candidates, self.n_segments_)
+        tracker = _tracker_of(self, tracker, candidates)
         H, E, _ = self._run(lefts, rights, progress, "batch", estimate=True)
         if len(E) == 0:
             return E
