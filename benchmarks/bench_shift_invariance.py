@@ -21,10 +21,22 @@ side by side in one run, for both and for the paper's preset:
    the share of segment estimates refused (NaN), the ratio to the clean pooled median, and
    whether the drift check warns on the batch ("the cameras seem to have moved since fit").
 
+   The lens zoomed by +-2 % after fit is rendered for the whole batch. Per frame, the share
+   silently wrong (a segment off by more than 10 deg geodesic, none refused) and the share
+   flagged (a segment refused) are printed too.
+
    ``--image-shifts`` adds the test frames blurred (Gaussian sigma 0.5-2 px) and JPEG-compressed
-   (quality 90-30), the pipelines fitted on sharp frames.
+   (quality 90-30), the pipelines fitted on sharp frames. ``--scene B`` takes the second
+   held-out scene (``HELDOUT_SCENE_B``).
+
+``--augment`` compares, side by side in one run, the default with and without training
+augmentation (``StereoPipeline(augment=Augmentation())``: one perturbed copy of every training
+pair, ``snakelab.augmentation``) beside the paper's preset, with each one's fit time; on the
+standard benchmark it adds the default cascade fitted on the training descriptors and those of
+one copy of every training frame.
 
     .venv/bin/python benchmarks/bench_shift_invariance.py [--train 600] [--test 300] [--image-shifts]
+        [--scene A|B] [--augment] [--skip-standard] [--skip-heldout]
 """
 
 from __future__ import annotations
@@ -235,6 +247,7 @@ def main(argv=None) -> dict:
     p.add_argument("--train", type=int, default=600, help="held-out scene: training frames")
     p.add_argument("--test", type=int, default=300, help="held-out scene: test frames per shift")
     p.add_argument("--skip-standard", action="store_true")
+    p.add_argument("--skip-heldout", action="store_true")
     p.add_argument("--image-shifts", action="store_true", help="also blur sigma 0.5-2 px and JPEG quality 90-30")
     p.add_argument("--scene", choices=sorted(HELDOUT_SCENES), default="A", help="held-out scene (HELDOUT_SCENES)")
     p.add_argument("--augment", action="store_true",
@@ -245,6 +258,8 @@ def main(argv=None) -> dict:
         print("1. standard benchmark, 50 % training (1741 frames), median errors [deg]")
         out["standard"] = standard(augment=args.augment)
         _print(out["standard"])
+    if args.skip_heldout:
+        return out
     print(f"\n2. held-out scene {args.scene}, {args.train} training frames, {args.test} test frames per shift [deg]")
     out["heldout"] = heldout(args.train, args.test, args.image_shifts, args.scene, args.augment)
     clean = {r["estimator"]: r["overall"] for r in out["heldout"] if r["shift"] == "clean"}

@@ -5,8 +5,8 @@ same robot configuration, so that an estimator fitted on them is not thrown by w
 real camera does to a frame after training. Two families, both applied per copy:
 
 * **photometric** (``snakelab.shifts.randomize_pair``): Gaussian optical blur, a global
-  gain of the light, sensor noise and JPEG compression (``cv2.imencode`` / ``imdecode``),
-  strengths drawn uniformly from ``Augmentation.shifts``;
+  gain of the light, JPEG compression (``cv2.imencode`` / ``imdecode``),
+  and optionally sensor noise, strengths drawn uniformly from ``Augmentation.shifts``;
 * **geometric**: the rig turned about its cameras' centres by a small random rotation,
   and the focal length changed by a few per cent. A camera turned about its own centre
   by ``R`` (camera coordinates, ``x' = R x``) and zoomed by ``s`` sees the same scene
@@ -49,10 +49,11 @@ from .shifts import SHIFTS, randomize_pair
 
 __all__ = ["CAMERA_SHIFTS", "Augmentation", "pinhole_matrix", "rotation_homography", "turn_camera"]
 
-CAMERA_SHIFTS = MappingProxyType({"blur": (0.0, 1.5), "brightness": (0.8, 1.25), "noise": (0.0, 3.0),
-                                  "jpeg": (50, 100)})
+CAMERA_SHIFTS = MappingProxyType({"blur": (0.0, 1.5), "brightness": (0.8, 1.25), "jpeg": (50, 100)})
 """``Augmentation.shifts`` by default (read-only): blur sigma up to 1.5 px, a gain of the
-light of 0.8-1.25, sensor noise up to 3 grey levels and JPEG quality 50-100."""
+light of 0.8-1.25 and JPEG quality 50-100. Sensor noise (``"noise"``) is left out: the
+training frames carry their camera's own, and per-pixel random numbers cost more than
+every other shift together."""
 
 
 def pinhole_matrix(image_size, focal_px: float | None = None) -> np.ndarray:
