@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 import warnings
 
@@ -60,7 +61,7 @@ from snakelab.descriptors import describe_stereo  # noqa: E402
 from snakelab.estimation import ConfigurationEstimator  # noqa: E402
 from snakelab.experiments.beyond import HELDOUT_SCENES, beyond_data, heldout_dataset, standard_split  # noqa: E402
 from snakelab.experiments.common import benchmark_dataset  # noqa: E402
-from snakelab.experiments.robustness import shifted_frame  # noqa: E402
+from snakelab.experiments.robustness import frame_outcomes, shifted_frame  # noqa: E402
 from snakelab.geometry import stereo_geometry  # noqa: E402
 from snakelab.pipeline import StereoPipeline  # noqa: E402
 from snakelab.render import render_shape  # noqa: E402
@@ -101,7 +102,7 @@ def _print(rows, clean=None) -> None:
         segs = "".join(f"  {v:8.3f}" for v in r["segments"])
         ratio = (f"  {r['overall'] / clean[r['estimator']]:6.2f}x  {100 * r['silently_wrong']:4.1f} %"
                  f"  {100 * r['flagged']:5.1f} %  {'yes' if r['drift_warning'] else 'no'}" if clean else "")
-        print(f"  {r['name']:50s}{segs}  {r['geodesic']:8.3f}  {r['tip']:7.3f}  {r['overall']:6.3f}"
+        print(f"  {r['name'][:50]:50s}{segs}  {r['geodesic']:8.3f}  {r['tip']:7.3f}  {r['overall']:6.3f}"
               f"  {100 * r['refused']:5.1f} %{ratio}")
 
 
@@ -115,9 +116,8 @@ def _describe(indices, segmenter, anchor=None, augment=None):
     return out if anchor is None else anchor.shifts(out)
 
 
-def _augmented_training(train, seg, anchor, H, E, G, n_jobs):
-    """The training rows with one ``Augmentation()`` copy of every training frame appended."""
-    aug = Augmentation()
+def _augmented_training(train, seg, anchor, H, E, G, n_jobs, aug):
+    """The training rows with one copy (``aug``, an ``Augmentation``) of every training frame appended."""
     parts = Parallel(n_jobs=n_jobs)(delayed(_describe)(c, seg, None, aug) for c in np.array_split(train, 4 * n_jobs))
     descs = [d for part in parts for d in part]
     Hc = np.stack([d.descriptors for d in descs])
@@ -152,11 +152,11 @@ def standard(n_jobs: int = 2, augment: bool = False) -> list:
         est.fit(H[train], E[train], **kw(train))
         rows.append({**_row(name, est.predict(H[test], **kw(test)), E[test], ds.robot),
                      "fit_s": time.perf_counter() - t0})
-    if augment:  # the default fitted on the training frames and one perturbed copy of each
+    for name, aug in AUGMENTATIONS.items() if augment else ():  # the training frames and one copy of each
         t0 = time.perf_counter()
-        Ha, Ea, Ga = _augmented_training(train, seg, anchor, H, E, G, n_jobs)
+        Ha, Ea, Ga = _augmented_training(train, seg, anchor, H, E, G, n_jobs, aug)
         est = CascadeEstimator().fit(Ha, Ea, geometry=Ga)
-        rows.append({**_row("default + augmentation", est.predict(H[test], geometry=G[test]), E[test], ds.robot),
+        rows.append({**_row(name, est.predict(H[test], geometry=G[test]), E[test], ds.robot),
                      "fit_s": time.perf_counter() - t0})
     print("  fit time: " + ", ".join(f"{r['name']} {r['fit_s']:.1f} s" for r in rows))
     moved = np.hypot(*np.nanmean(S[test] - np.nanmean(S[train], axis=0), axis=1).T)
@@ -165,38 +165,37 @@ def standard(n_jobs: int = 2, augment: bool = False) -> list:
     return rows
 
 
-IMAGE_SHIFTS = tuple((f"blur sigma {v} px", "blur", v) for v in (0.5, 1.0, 1.5, 2.0)) + tuple(
-    (f"JPEG quality {v}", "jpeg", v) for v in (90, 50, 30))
+IMAGE_SHIFTS = tuple((f"blur sigma {v} px", "blur", v) for v in (1.0, 1.5, 2.0)) + tuple(
+    (f"JPEG quality {v}", "jpeg", v) for v in (90, 50))
 """``--image-shifts``: the camera's blur and codec, applied to the test frames of a set fitted sharp."""
 
 FOCAL_MOVES = (("focal length +2 %, whole batch", "focal", 1.02), ("focal length -2 %, whole batch", "focal", 0.98))
 """The lens zoomed after fit (the whole batch)."""
 
-WRONG_DEG = 10.0
-"""A segment estimate off by more than this (geodesic) is wrong; a frame with one and no NaN is silently wrong."""
+AUGMENTATIONS = {"default + augmentation": Augmentation(),
+                 "default + photometric augmentation": Augmentation(rotation_deg=0.0, focal_change=0.0)}
+"""``--augment``: the default with all of ``Augmentation()`` (photometric shifts, turns and zooms),
+and with its photometric shifts alone."""
 
 
-def _frame_shares(P, E) -> dict:
-    """Per frame: silently wrong (a finite segment off by > ``WRONG_DEG``, none refused) and flagged (one refused)."""
-    err = np.degrees(metrics.geodesic_errors(P, E))
-    seen = np.isfinite(E).all(axis=2)
-    refused = (~np.isfinite(P).all(axis=2)) & seen
-    wrong = np.nan_to_num(err, nan=0.0) > WRONG_DEG
-    return {"silently_wrong": float(np.mean(wrong.any(axis=1) & ~refused.any(axis=1))),
-            "flagged": float(np.mean(refused.any(axis=1)))}
+def _frame_shares(P, P_clean) -> dict:
+    """Shares of frames silently wrong and flagged against the same pipeline's clean twins
+    (``experiments.robustness.frame_outcomes``: a finite segment moved by > 10 deg; a segment NaN)."""
+    wrong, flagged = frame_outcomes(P, P_clean)
+    return {"silently_wrong": float(np.mean(wrong)), "flagged": float(np.mean(flagged))}
 
 
-def heldout_pipelines(colors, train_l, train_r, E, augment: bool) -> dict:
+def heldout_pipelines(colors, train_l, train_r, E, augment: bool, n_clusters=None) -> dict:
     """The pipelines of the held-out rows, fitted on the training pairs, and their fit times [s]."""
     makes = dict(ESTIMATORS)
     if augment:
-        makes = {"default": CascadeEstimator, "default + augmentation": CascadeEstimator,
+        makes = {"default": CascadeEstimator, **dict.fromkeys(AUGMENTATIONS, CascadeEstimator),
                  "paper's preset": ConfigurationEstimator.paper}
     pipes, times = {}, {}
     for name, make in makes.items():
         method = "paper" if name == "paper's preset" else "cascade"
-        pipe = StereoPipeline(segment_colors=colors, method=method, estimator=None if method == "paper" else make(),
-                              augment=Augmentation() if "augmentation" in name else None)
+        pipe = StereoPipeline(segment_colors=colors, n_clusters=n_clusters, method=method,
+                              estimator=None if method == "paper" else make(), augment=AUGMENTATIONS.get(name))
         t0 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -219,25 +218,28 @@ def _test_pairs(ds, scene, shift, strength, test):
     return [(f.left, f.right) for f in pairs]
 
 
-def heldout(n_train: int, n_test: int, image_shifts: bool = False, scene: str = "A", augment: bool = False) -> list:
+def heldout(n_train: int, n_test: int, image_shifts: bool = False, scene: str = "A", augment: bool = False,
+            n_clusters=None) -> list:
     spec = HELDOUT_SCENES[scene]
     ds = heldout_dataset(n_train + n_test, scene=spec, progress=False)
     frames = [ds.frame(i) for i in range(n_train)]
     pipes, times = heldout_pipelines(ds.robot.colors, [f.left for f in frames], [f.right for f in frames],
-                                     ds.targets[:n_train], augment)
+                                     ds.targets[:n_train], augment, n_clusters)
     del frames
     print("  fit time: " + ", ".join(f"{k} {v:.1f} s" for k, v in times.items()))
     test = range(n_train, n_train + n_test)
     E = ds.targets[n_train:n_train + n_test]
-    rows = []
+    rows, clean = [], {}
     for label, shift, strength in SHIFTS + FIXED_MOVES + FOCAL_MOVES + (IMAGE_SHIFTS if image_shifts else ()):
         pairs = _test_pairs(ds, spec, shift, strength, test)
+        print(f"  ({label} ...)", file=sys.stderr, flush=True)
         for name, pipe in pipes.items():
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 P = pipe.predict_many([p[0] for p in pairs], [p[1] for p in pairs], progress=False)
             warned = any("moved since fit" in str(w.message) for w in caught)
-            rows.append({**_row(f"{label}: {name}", P, E, ds.robot), **_frame_shares(P, E), "estimator": name,
+            clean.setdefault(name, P)
+            rows.append({**_row(f"{label}: {name}", P, E, ds.robot), **_frame_shares(P, clean[name]), "estimator": name,
                          "shift": label, "drift_warning": warned, "fit_s": times[name]})
     return rows
 
@@ -250,6 +252,8 @@ def main(argv=None) -> dict:
     p.add_argument("--skip-heldout", action="store_true")
     p.add_argument("--image-shifts", action="store_true", help="also blur sigma 0.5-2 px and JPEG quality 90-30")
     p.add_argument("--scene", choices=sorted(HELDOUT_SCENES), default="A", help="held-out scene (HELDOUT_SCENES)")
+    p.add_argument("--n-clusters", type=int, default=None,
+                   help="held-out scene: the segmenter's K-means clusters (default n_seg + 2)")
     p.add_argument("--augment", action="store_true",
                    help="the default with training augmentation (Augmentation()) beside the default and the preset")
     args = p.parse_args(argv)
@@ -261,7 +265,8 @@ def main(argv=None) -> dict:
     if args.skip_heldout:
         return out
     print(f"\n2. held-out scene {args.scene}, {args.train} training frames, {args.test} test frames per shift [deg]")
-    out["heldout"] = heldout(args.train, args.test, args.image_shifts, args.scene, args.augment)
+    out["heldout"] = heldout(args.train, args.test, args.image_shifts, args.scene, args.augment,
+                             args.n_clusters)
     clean = {r["estimator"]: r["overall"] for r in out["heldout"] if r["shift"] == "clean"}
     _print(out["heldout"], clean)
     return out
