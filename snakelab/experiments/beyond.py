@@ -119,7 +119,9 @@ magenta, cyan), a rig almost level
 (6 deg) and turned the other way (-60 deg), a wide lens (560 px focal length) close by
 (0.25 m) with a 9 cm baseline, the ``"fabric"`` background (soft blotches in every hue,
 where the standard scene has the bench and the first held-out scene the plain grey),
-brighter light, more blur and more sensor noise (read-only)."""
+brighter light, more blur and more sensor noise (read-only). On this background the
+segmenter's default ``n_seg + 2`` K-means clusters leave the orange and green markers without
+a cluster (their masks are empty and ``fit`` raises); ``n_clusters=10`` gives each its own."""
 
 HELDOUT_SCENES = MappingProxyType({"A": HELDOUT_SCENE, "B": HELDOUT_SCENE_B})
 """The held-out scenes by name (read-only)."""
