@@ -20,6 +20,12 @@ The labels (the robot's angles in its base frame) do not change under either fam
 point at the image centre and ``focal_px`` (the image width by default: a 53 deg field of
 view; a wrong focal length only rescales the turns' range).
 
+``StereoPipeline(augment=Augmentation())`` fits its estimator on the originals and the copies
+(its input checks learn from the originals alone). It is off by default: the copies make the
+estimates of blurred and compressed frames much better but cost accuracy on clean frames of
+the standard benchmark, and the turns do not make a turned rig's estimates better
+(``benchmarks/bench_shift_invariance.py --augment`` prints both side by side).
+
 Randomness: copy ``c`` of pair ``i`` draws from ``numpy.random.default_rng([seed, i, c])``,
 so the copies do not depend on the order or the number of workers.
 
