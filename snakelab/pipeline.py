@@ -573,7 +573,7 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         Refine every estimate against both images through ``rig`` (analysis by synthesis,
         ``refinement.Refiner``; a failed refinement is NaN and a ``RefinementWarning``).
     augment : snakelab.augmentation.Augmentation or None
-        Perturbed copies of every training pair (blur, light, noise, JPEG, a turned rig)
+        Perturbed copies of every training pair (blur, light, JPEG, a turned and zoomed rig)
         join the estimator's training set with its labels; the checks learn from the originals.
 
     Attributes
