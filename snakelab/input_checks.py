@@ -664,7 +664,26 @@ class InputModel:
                 out[i, k] = bool(np.any(dy > tol[k]))
         return out
 
-    def check(self, descriptions, box=None, first_frame: int = 0) -> list[str]:
+    def base_shifts(self, descriptions) -> np.ndarray | None:
+        """Segment 1's base registered in each frame (``rig_drift.BaseAnchor.shifts``), or None without an anchor.
+
+        A batch's shifts, found once, serve both ``check`` (the rig drift sentence) and
+        ``place_base`` (the base in each frame): give them to both as ``base_shifts``.
+
+        Parameters
+        ----------
+        descriptions : sequence of snakelab.descriptors.StereoDescription
+            The frames.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, 2, 2), or None
+            Per frame and camera ``(dx, dy)`` [px] (NaN where the base is not found or the
+            anchor is not active); None when the model has no anchor.
+        """
+        return None if self.base_anchor is None else self.base_anchor.shifts(descriptions)
+
+    def check(self, descriptions, box=None, first_frame: int = 0, base_shifts=None) -> list[str]:
         """What in these frames contradicts the training frames, or cannot be a whole stereo view.
 
         Parameters
@@ -677,6 +696,8 @@ class InputModel:
         first_frame : int
             Index of ``descriptions[0]`` in the whole sequence (a batch that is one chunk
             of a longer one), added to every frame index named.
+        base_shifts : numpy.ndarray, shape (n, 2, 2), or None
+            ``base_shifts(descriptions)`` if already found (None: found here).
 
         Returns
         -------
@@ -687,8 +708,10 @@ class InputModel:
         """
         first = int(first_frame)
         structure = _structure_problems(self, descriptions, first)
+        if base_shifts is None:
+            base_shifts = self.base_shifts(descriptions)
         drift = None if self.base_anchor is None else self.base_anchor.drift_problem(
-            self.base_anchor.shifts(descriptions), np.where(np.isfinite(self.base_tolerance), self.base_tolerance,
+            base_shifts, np.where(np.isfinite(self.base_tolerance), self.base_tolerance,
                                                             np.inf))
         if drift is not None:  # the base is elsewhere because the rig moved, not the colours
             structure = [drift] + [p for p in structure if "from its base end" not in p]
@@ -696,7 +719,7 @@ class InputModel:
                 + _order_problems(self.order_evidence(descriptions), first)
                 + ([] if box is None or not descriptions else _border_problems(at_border(descriptions, box), first)))
 
-    def place_base(self, geometry, descriptions) -> np.ndarray:
+    def place_base(self, geometry, descriptions, base_shifts=None) -> np.ndarray:
         """``geometry`` with segment 1's far end replaced by its base registered in each frame.
 
         Parameters
@@ -705,6 +728,8 @@ class InputModel:
             ``geometry.stereo_geometry`` of the described frames.
         descriptions : sequence of snakelab.descriptors.StereoDescription
             The same frames.
+        base_shifts : numpy.ndarray, shape (n, 2, 2), or None
+            ``base_shifts(descriptions)`` if already found (None: found here).
 
         Returns
         -------
@@ -714,7 +739,7 @@ class InputModel:
             when the anchor is off.
         """
         if self.base_anchor is not None and self.base_anchor.active and len(geometry):
-            shifts = self.base_anchor.shifts(descriptions)
+            shifts = self.base_shifts(descriptions) if base_shifts is None else base_shifts
             geometry[:, 0, :, 5:7] = self.base_anchor.base_positions(shifts)
         return geometry
 

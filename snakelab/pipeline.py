@@ -318,17 +318,18 @@ def _learn_checks(stage: _Describe, lefts, rights, settings: dict, image_size, w
     return model, H, descs, problems
 
 
-def _geometry(descriptions, H, model=None) -> np.ndarray:
+def _geometry(descriptions, H, model=None, shifts=None) -> np.ndarray:
     """``geometry.stereo_geometry`` of described pairs, NaN where ``H`` is NaN, with segment 1's
-    base registered in each frame by the input model (``InputModel.place_base``), if given."""
+    base registered in each frame by the input model (``InputModel.place_base``, its ``shifts``
+    if already found), if given."""
     G = np.stack([stereo_geometry(d) for d in descriptions])
     if model is not None:
-        model.place_base(G, descriptions)
+        model.place_base(G, descriptions, shifts)
     G[~np.all(np.isfinite(H), axis=-1)] = np.nan
     return G
 
 
-def _geometry_kwargs(estimator, method: str, descriptions, H, model=None) -> dict:
+def _geometry_kwargs(estimator, method: str, descriptions, H, model=None, shifts=None) -> dict:
     """``{"geometry": ...}`` if the estimator's ``method`` (``"fit"`` or ``"predict"``) takes
     ``geometry=``, else ``{}``: the protocol by which the segments' image position reaches an
     estimator that uses it."""
@@ -336,14 +337,14 @@ def _geometry_kwargs(estimator, method: str, descriptions, H, model=None) -> dic
         takes = "geometry" in inspect.signature(getattr(estimator, method)).parameters
     except (TypeError, ValueError):
         takes = False
-    return {"geometry": _geometry(descriptions, H, model)} if takes else {}
+    return {"geometry": _geometry(descriptions, H, model, shifts)} if takes else {}
 
 
-def _estimates(estimator, H, descriptions, model=None) -> np.ndarray:
+def _estimates(estimator, H, descriptions, model=None, shifts=None) -> np.ndarray:
     """The estimator's angles of trusted descriptors (``_geometry_kwargs`` for their geometry)."""
     if len(H) == 0:
         return np.empty(H.shape[:2] + (3,))
-    return estimator.predict(H, **_geometry_kwargs(estimator, "predict", descriptions, H, model))
+    return estimator.predict(H, **_geometry_kwargs(estimator, "predict", descriptions, H, model, shifts))
 
 
 def _check_tracker(tracker, candidates, n_segments: int) -> None:
@@ -386,13 +387,14 @@ def _fitted_parts(pipe, lefts, rights, E) -> dict:
     roi = _region(pipe.roi, lefts, rights, seg, prep, frame_size, settings["roi_margin"], settings["progress"])
     stage = _Describe(seg, prep, image_size, roi, 0, pipe.descriptor, options)
     model, H, descs, problems = _learn_checks(stage, lefts, rights, settings, frame_size, "in the training frames")
-    est.fit(H, E, **_geometry_kwargs(est, "fit", descs, H, model))
+    shifts = model.base_shifts(descs)  # segment 1's base, registered once for the fit and every fold
+    est.fit(H, E, **_geometry_kwargs(est, "fit", descs, H, model, shifts))
     refiner = fit_pipeline_refiner(pipe.rig, settings["refine"], descs, E)
 
     def fit_predict(train, test):  # the estimator refitted on some training frames, run on others
-        part = clone(est).fit(H[train], E[train], **_geometry_kwargs(est, "fit", [descs[i] for i in train],
-                                                                     H[train], model))
-        return _estimates(part, H[test], [descs[i] for i in test], model)
+        part = clone(est).fit(H[train], E[train], **_geometry_kwargs(
+            est, "fit", [descs[i] for i in train], H[train], model, None if shifts is None else shifts[train]))
+        return _estimates(part, H[test], [descs[i] for i in test], model, None if shifts is None else shifts[test])
     try:
         tracker = default_tracker(fit_predict, E)
     except ValueError:  # too few training frames to cross-validate: track() then asks for a tracker
@@ -436,20 +438,36 @@ def _assemble(pipe, segmenter, estimator, lefts, rights):
     return pipe
 
 
-def _check_batch(pipe, descs, check: str, first_frame: int) -> None:
+def _check_batch(pipe, descs, check: str, first_frame: int, shifts=None) -> None:
     """Report (``_report``) what the fitted ``pipe`` carries from its training frames and what
     its input model finds in the described batch ``descs`` (``check``: ``"pair"`` or ``"batch"``,
-    whose frames are named from ``first_frame``)."""
+    whose frames are named from ``first_frame``; ``shifts``: the batch's base, if found)."""
     action = _on_suspicious(pipe.on_suspicious_input)
     if action == "ignore":
         return
     _report(list(pipe.fit_suspicions_), "in the frames this model was fitted on (refit it on "
             "corrected frames; its estimates are not to be trusted)", action, stacklevel=5)
-    problems = pipe.input_model_.check(descs, pipe.roi_, 0 if check == "pair" else first_frame)
+    problems = pipe.input_model_.check(descs, pipe.roi_, 0 if check == "pair" else first_frame, shifts)
     if check == "pair":
         problems = [p.replace("frame(s) [0]: ", "") for p in problems]
     where = f"frames {first_frame}..{first_frame + len(descs) - 1}" if first_frame else f"{len(descs)} stereo pairs"
     _report(problems, "in this stereo pair" if check == "pair" else f"in {where}", action, stacklevel=5)
+
+
+def _checked_estimates(pipe, descs, check, first_frame: int, estimate: bool) -> tuple:
+    """The end of the one path on a described batch: the check (``_check_batch``; ``check``
+    None: none), the trusted descriptors and (``estimate``) their angles, refined if the
+    pipeline refines. Segment 1's base is registered once for the batch and serves both the
+    check and the estimator's geometry."""
+    model = pipe.input_model_
+    shifts = model.base_shifts(descs) if estimate or check is not None else None
+    if check is not None:
+        _check_batch(pipe, descs, check, check_int_range(first_frame, "first_frame", 0, 2**62), shifts)
+    H = model.trusted(descs, pipe.roi_)
+    E = _estimates(pipe.estimator_, H, descs, model, shifts) if estimate else None
+    if estimate and pipe.refine and getattr(pipe, "refiner_", None) is not None:
+        E = refine_descriptions(pipe.refiner_, E, descs, first_frame)
+    return H, E
 
 
 def _probe(pipe, seed: int = 0) -> np.ndarray:
@@ -685,13 +703,7 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
             length = get_descriptor(self.descriptor).length(self.descriptor_options_)
             H = np.empty((0, self.n_segments_, length))
             return H, np.empty((0, self.n_segments_, 3)) if estimate else None, descs
-        if check is not None:
-            _check_batch(self, descs, check, check_int_range(first_frame, "first_frame", 0, 2**62))
-        H = self.input_model_.trusted(descs, self.roi_)
-        E = _estimates(self.estimator_, H, descs, self.input_model_) if estimate else None
-        if estimate and self.refine and getattr(self, "refiner_", None) is not None:
-            E = refine_descriptions(self.refiner_, E, descs, first_frame)
-        return H, E, descs
+        return (*_checked_estimates(self, descs, check, first_frame, estimate), descs)
 
     def descriptors(self, left, right) -> np.ndarray:
         """Stereo descriptors of one pair, as the estimator sees them (NaN rows: not visible or not trusted).

@@ -57,6 +57,15 @@ _ITERATIONS = 12
 _SEARCH_PX = 12.0  # edge points this far around the template's first placement are searched
 
 
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a non-empty 1-D float array without NaN (the same value, less overhead)."""
+    n = len(values)
+    if n % 2:
+        return float(np.partition(values, n // 2)[n // 2])
+    part = np.partition(values, (n // 2 - 1, n // 2))
+    return float((part[n // 2 - 1] + part[n // 2]) / 2)
+
+
 def _register(points: np.ndarray, template: np.ndarray, start: np.ndarray) -> np.ndarray:
     """Translation taking ``template`` onto ``points`` (trimmed nearest-point iterations), NaN if
     the template does not lie on the frame's edge afterwards. Only the edge points near the
@@ -69,13 +78,13 @@ def _register(points: np.ndarray, template: np.ndarray, start: np.ndarray) -> np
     tree = cKDTree(near)
     for _ in range(_ITERATIONS):
         d, j = tree.query(template + t)
-        keep = d <= max(2.0, 2.0 * float(np.median(d)))
+        keep = d <= max(2.0, 2.0 * _median(d))
         step = np.mean(near[j[keep]] - template[keep] - t, axis=0)
         t += step
         if float(np.hypot(*step)) < 0.01:
             break
     d, _ = tree.query(template + t)
-    return t if float(np.median(d)) <= _MAX_RESIDUAL_PX else np.full(2, np.nan)
+    return t if _median(d) <= _MAX_RESIDUAL_PX else np.full(2, np.nan)
 
 
 def _coarse_start(points: np.ndarray, next_points: np.ndarray, far_reference: np.ndarray) -> np.ndarray:
