@@ -45,6 +45,12 @@ covered in the training frames (``roi="auto"``): the per-pixel colour conversion
 labelling dominate the cost of a frame, and the robot fills only part of the view. The
 segmenter is still fitted on the whole first frame, and labelling is per pixel, so a
 robot inside the region gets exactly the descriptors (and estimates) of the whole image.
+``track`` goes further: each frame of a sequence is labelled only in the box around the
+robot of the frame before (grown by a fixed margin), and labelled again in the whole
+region where the robot comes near a side of that box, a segment seen before is missing, or
+the frame before showed no robot. Its descriptors are those of the whole region, unless a
+blob of marker colours larger than the robot lies outside the box (the whole image would
+then take that blob for the robot).
 Pixel boxes are ``(x0, y0, x1, y1)``, half-open.
 """
 
@@ -252,7 +258,7 @@ class _Describe:
     descriptor: str
     options: dict
 
-    def pair(self, left, right, names=("left", "right")) -> StereoDescription:
+    def pair(self, left, right, names=("left", "right"), region=None) -> StereoDescription:
         for image, name in zip((left, right), names, strict=True):
             image = check_image(image, name)
             if (image.shape[1], image.shape[0]) != self.image_size:
@@ -260,13 +266,98 @@ class _Describe:
                                  f"{self.image_size}, got {(image.shape[1], image.shape[0])}")
         if self.preprocess is not None:
             left, right = self.preprocess.transform(left, right)
-        return describe_stereo(left, right, self.segmenter, descriptor=self.descriptor, region=self.roi,
-                               min_area=self.min_area, **self.options)
+        return describe_stereo(left, right, self.segmenter, descriptor=self.descriptor,
+                               region=self.roi if region is None else region, min_area=self.min_area, **self.options)
 
     def pairs(self, lefts, rights, progress: bool) -> list[StereoDescription]:
         lefts, rights = _image_pairs(lefts, rights)
         pairs = tqdm(zip(lefts, rights, strict=True), total=len(lefts), disable=not progress, desc="descriptors")
         return [self.pair(a, b, (f"lefts[{i}]", f"rights[{i}]")) for i, (a, b) in enumerate(pairs)]
+
+    def follow(self, lefts, rights, progress: bool) -> tuple[list[StereoDescription], np.ndarray]:
+        """``pairs`` of a sequence in time order, each frame labelled only in the box around the
+        robot of the frame before (``_follow_box``), and again in the whole window where the box
+        does not hold it (``_held``); also which frames were labelled again (or whole: the first,
+        one after a frame without the robot)."""
+        lefts, rights = _image_pairs(lefts, rights)
+        window = self.roi or (0, 0) + tuple(getattr(self.segmenter, "image_size_", self.image_size))
+        pairs = tqdm(zip(lefts, rights, strict=True), total=len(lefts), disable=not progress, desc="descriptors")
+        descs, whole, box = [], np.zeros(len(lefts), bool), None
+        for i, (a, b) in enumerate(pairs):
+            names = (f"lefts[{i}]", f"rights[{i}]")
+            d = None if box is None else self.pair(a, b, names, box)
+            if d is None or not _held(d, descs[-1], box, window, _guard(self.segmenter)):
+                d, whole[i] = self.pair(a, b, names), True
+            descs.append(d)
+            box = _follow_box(d, window, _FOLLOW_MARGIN_PX)
+        return descs, whole
+
+
+_FOLLOW_MARGIN_PX = 32
+"""While tracking, the box a frame is labelled in: the robot's extent in the frame before grown by
+this many pixels on each side (the robot may move about ``_FOLLOW_MARGIN_PX - _guard`` px per frame
+before a frame is labelled again in the whole window)."""
+
+
+def _guard(segmenter) -> int:
+    """Pixels a segment's edge must keep from a side of the box for the box's labels to be those of
+    the whole window: the reach of the mask cleaning and the Sobel band."""
+    return int(getattr(segmenter, "kernel_size", 3)) + 4
+
+
+def _extent(d: StereoDescription):
+    """``(lo, hi)``: the smallest and largest ``(x, y)`` of every segment's edge points in both
+    cameras (None: no segment seen)."""
+    pts = [p for e in (d.left, d.right) for p in e.points if len(p)]
+    if not pts:
+        return None
+    allp = np.concatenate(pts)
+    return allp.min(axis=0), allp.max(axis=0)
+
+
+def _follow_box(d: StereoDescription, window, margin: int):
+    """The ``(x0, y0, x1, y1)`` box to label the next frame in: the robot's extent in ``d`` grown
+    by ``margin``, inside ``window``, its corner on even pixels (the robot's blob is found on
+    2 x 2 blocks, ``segmentation``: the same blocks as the whole image's); None: no segment seen."""
+    ext = _extent(d)
+    if ext is None:
+        return None
+    (lx, ly), (hx, hy) = ext
+    x0, y0 = max(int(lx) - margin, window[0]), max(int(ly) - margin, window[1])
+    x0, y0 = x0 - (x0 - window[0]) % 2, y0 - (y0 - window[1]) % 2
+    return x0, y0, min(int(hx) + 1 + margin, window[2]), min(int(hy) + 1 + margin, window[3])
+
+
+def _held(d: StereoDescription, before: StereoDescription, box, window, guard: int) -> bool:
+    """Whether the box held the robot of frame ``d``: every segment seen in the frame before is seen
+    (in both cameras), and every edge point keeps ``guard`` pixels from each side of the box that is
+    not a side of ``window``."""
+    seen = [(e.areas > 0) for e in (d.left, d.right)]
+    if any(np.any((e.areas > 0) & ~s) for e, s in zip((before.left, before.right), seen, strict=True)):
+        return False
+    ext = _extent(d)
+    if ext is None:
+        return False
+    (lx, ly), (hx, hy) = ext
+    x0, y0, x1, y1 = box
+    return bool((x0 == window[0] or lx >= x0 + guard) and (y0 == window[1] or ly >= y0 + guard)
+                and (x1 == window[2] or hx <= x1 - 1 - guard) and (y1 == window[3] or hy <= y1 - 1 - guard))
+
+
+def _stage(pipe) -> _Describe:
+    """The describe stage of a fitted pipeline (its region ``roi_``, None when it is the whole frame)."""
+    whole = tuple(pipe.roi_) == (0, 0) + tuple(getattr(pipe.segmenter_, "image_size_", ()))
+    return _Describe(pipe.segmenter_, pipe.preprocess_, pipe.image_size_, None if whole else pipe.roi_,
+                     pipe.input_model_.min_area, pipe.descriptor, pipe.descriptor_options_)
+
+
+def _described(stage: _Describe, lefts, rights, progress: bool, follow: bool) -> list[StereoDescription]:
+    """``stage.pairs``, or with ``follow`` (a sequence in time order) ``stage.follow``: the same
+    descriptions, each frame labelled around the robot of the frame before. Not with a segmenter
+    that balances each image's colours (``white_balance``: the box's mean is not the image's)."""
+    if follow and not getattr(stage.segmenter, "white_balance", False):
+        return stage.follow(lefts, rights, progress)[0]
+    return stage.pairs(lefts, rights, progress)
 
 
 def _fit_segmenter(seg, image, n_seg: int, action: str):
@@ -688,17 +779,14 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         return _assemble(pipe, segmenter, estimator, lefts, rights)
 
     # ------------------------------------------------------------------ the one path
-    def _run(self, lefts, rights, progress=None, check=None, estimate=False, first_frame=0) -> tuple:
+    def _run(self, lefts, rights, progress=None, check=None, estimate=False, first_frame=0, follow=False) -> tuple:
         """The one path: preprocess, describe, check, and (``estimate``) estimate a batch.
 
         ``check``: None (no report), ``"pair"`` or ``"batch"`` (``_check_batch``). Returns the trusted
         descriptors, the angles (None without ``estimate``) and the ``StereoDescription`` of every pair.
         """
         check_is_fitted(self, "input_model_")
-        whole = tuple(self.roi_) == (0, 0) + tuple(getattr(self.segmenter_, "image_size_", ()))
-        stage = _Describe(self.segmenter_, self.preprocess_, self.image_size_, None if whole else self.roi_,
-                          self.input_model_.min_area, self.descriptor, self.descriptor_options_)
-        descs = stage.pairs(lefts, rights, self.progress if progress is None else progress)
+        descs = _described(_stage(self), lefts, rights, self.progress if progress is None else progress, follow)
         if not descs:
             length = get_descriptor(self.descriptor).length(self.descriptor_options_)
             H = np.empty((0, self.n_segments_, length))
@@ -779,6 +867,8 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
 
         The per-frame estimates (the same path and checks) feed a fitted
         ``snakelab.tracking.ConfigurationTracker``, run causally in a fresh ``TrackerRun``.
+        Each frame is labelled only in a box around the robot of the frame before, and in the
+        whole region again where the box does not hold it: the estimates of ``predict_many``.
 
         Parameters
         ----------
@@ -811,7 +901,7 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
                                  "too few frames to cross-validate, or saved before fit learned one): pass "
                                  "tracker=, a fitted ConfigurationTracker")
         _check_tracker(tracker, candidates, self.n_segments_)
-        H, E, _ = self._run(lefts, rights, progress, "batch", estimate=True)
+        H, E, _ = self._run(lefts, rights, progress, "batch", estimate=True, follow=True)
         if len(E) == 0:
             return E
         return tracker.run(E) if candidates is None else tracker.run(E, candidates.candidates(H))
