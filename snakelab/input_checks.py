@@ -96,17 +96,21 @@ def _gap(a: np.ndarray, b: np.ndarray) -> float:
     """Smallest distance [px] between two sets of integer edge pixels (inf if one is empty).
 
     Rasterised on the pair's bounding box: a distance transform of ``a`` read at ``b``'s
-    pixels (a k-d tree query of every point costs ten times more).
+    pixels (a k-d tree query of every point costs ten times more). Edge bands of segments
+    that touch share pixels, and then the gap is 0 without the transform.
     """
     if not len(a) or not len(b):
         return np.inf
-    lo = np.minimum(a.min(axis=0), b.min(axis=0)).astype(np.intp)
-    hi = np.maximum(a.max(axis=0), b.max(axis=0)).astype(np.intp) + 1
+    ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]  # per column: faster than axis=0 of (n, 2)
+    lo = np.array([min(ax.min(), bx.min()), min(ay.min(), by.min())]).astype(np.intp)
+    hi = np.array([max(ax.max(), bx.max()), max(ay.max(), by.max())]).astype(np.intp) + 1
     canvas = np.ones((hi[1] - lo[1], hi[0] - lo[0]), np.uint8)
     ia = a.astype(np.intp) - lo
     canvas[ia[:, 1], ia[:, 0]] = 0
-    dist = cv2.distanceTransform(canvas, cv2.DIST_L2, cv2.DIST_MASK_5)  # within ~2 % of exact
     ib = b.astype(np.intp) - lo
+    if not canvas[ib[:, 1], ib[:, 0]].all():  # a shared pixel
+        return 0.0
+    dist = cv2.distanceTransform(canvas, cv2.DIST_L2, cv2.DIST_MASK_5)  # within ~2 % of exact
     return float(dist[ib[:, 1], ib[:, 0]].min())
 
 

@@ -311,8 +311,8 @@ def _extent(d: StereoDescription):
     pts = [p for e in (d.left, d.right) for p in e.points if len(p)]
     if not pts:
         return None
-    allp = np.concatenate(pts)
-    return allp.min(axis=0), allp.max(axis=0)
+    x, y = np.concatenate([p[:, 0] for p in pts]), np.concatenate([p[:, 1] for p in pts])
+    return np.array([x.min(), y.min()]), np.array([x.max(), y.max()])
 
 
 def _follow_box(d: StereoDescription, window, margin: int):

@@ -71,8 +71,11 @@ def _register(points: np.ndarray, template: np.ndarray, start: np.ndarray) -> np
     the template does not lie on the frame's edge afterwards. Only the edge points near the
     template's first placement take part (a small tree)."""
     t = start.astype(float).copy()
-    lo, hi = template.min(axis=0) + t - _SEARCH_PX, template.max(axis=0) + t + _SEARCH_PX
-    near = points[np.all((points >= lo) & (points <= hi), axis=1)]
+    x, y = template[:, 0], template[:, 1]  # per column: a reduction over axis 0 of (n, 2) is slow
+    lo = np.array([x.min(), y.min()]) + t - _SEARCH_PX
+    hi = np.array([x.max(), y.max()]) + t + _SEARCH_PX
+    px, py = points[:, 0], points[:, 1]
+    near = points[(px >= lo[0]) & (px <= hi[0]) & (py >= lo[1]) & (py <= hi[1])]
     if len(near) < MIN_TEMPLATE_POINTS:
         return np.full(2, np.nan)
     tree = cKDTree(near)
@@ -91,7 +94,8 @@ def _coarse_start(points: np.ndarray, next_points: np.ndarray, far_reference: np
     """A first guess of the shift: segment 1's edge pixels farthest from segment 2, against training."""
     if len(next_points) == 0 or not np.all(np.isfinite(far_reference)):
         return np.zeros(2)
-    d = np.sum((points - np.median(next_points, axis=0)) ** 2, axis=1)
+    mx, my = np.median(next_points, axis=0)
+    d = (points[:, 0] - mx) ** 2 + (points[:, 1] - my) ** 2
     n_far = max(1, len(points) // 10)
     return points[np.argpartition(d, len(points) - n_far)[len(points) - n_far:]].mean(axis=0) - far_reference
 
