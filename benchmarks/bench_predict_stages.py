@@ -23,8 +23,9 @@ reference on the chunk's frames; each is the median over chunks of its ratio to 
 
 Printed: the median time per frame of each, its ratio to the reference, each stage's share of
 the per-frame cost (segment + describe + checks + estimator), the checks' share of ``predict``
-(target <= 20 %), the filter's share (target <= 10 %), and the frames ``track`` labelled in the
-whole region. One thread (``OMP_NUM_THREADS=1``, ``cv2.setNumThreads(1)``).
+(target <= 20 %), also without the base registration (the estimator's geometry needs it when
+every check is off), the filter's share (target <= 10 %), and the frames ``track`` labelled in
+the whole region. One thread (``OMP_NUM_THREADS=1``, ``cv2.setNumThreads(1)``).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_predict_stages.py [--train 300] [--frames 60] [--chunk 20]
 """
@@ -148,6 +149,8 @@ def main(argv=None):
     print(f"checks {100 * t['checks'] / t['predict']:.1f} % of predict (target <= 20 %: "
           f"{verdict[t['checks'] <= 0.2 * t['predict']]}); filter {100 * t['filter'] / per:.1f} % of the per-frame "
           f"cost (target <= 10 %: {verdict[t['filter'] <= 0.1 * per]})")
+    print(f"checks without the base registration (which the estimator's geometry needs with every check off): "
+          f"{100 * (t['checks'] - t['(base)']) / t['predict']:.1f} % of predict")
     print(f"track labelled {int(whole.sum())} of {len(whole)} frames in the whole region (the first, and where the "
           "box did not hold the robot)")
 
