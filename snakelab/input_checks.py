@@ -96,17 +96,21 @@ def _gap(a: np.ndarray, b: np.ndarray) -> float:
     """Smallest distance [px] between two sets of integer edge pixels (inf if one is empty).
 
     Rasterised on the pair's bounding box: a distance transform of ``a`` read at ``b``'s
-    pixels (a k-d tree query of every point costs ten times more).
+    pixels (a k-d tree query of every point costs ten times more). Edge bands of segments
+    that touch share pixels, and then the gap is 0 without the transform.
     """
     if not len(a) or not len(b):
         return np.inf
-    lo = np.minimum(a.min(axis=0), b.min(axis=0)).astype(np.intp)
-    hi = np.maximum(a.max(axis=0), b.max(axis=0)).astype(np.intp) + 1
+    ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]  # per column: faster than axis=0 of (n, 2)
+    lo = np.array([min(ax.min(), bx.min()), min(ay.min(), by.min())]).astype(np.intp)
+    hi = np.array([max(ax.max(), bx.max()), max(ay.max(), by.max())]).astype(np.intp) + 1
     canvas = np.ones((hi[1] - lo[1], hi[0] - lo[0]), np.uint8)
     ia = a.astype(np.intp) - lo
     canvas[ia[:, 1], ia[:, 0]] = 0
-    dist = cv2.distanceTransform(canvas, cv2.DIST_L2, cv2.DIST_MASK_5)  # within ~2 % of exact
     ib = b.astype(np.intp) - lo
+    if not canvas[ib[:, 1], ib[:, 0]].all():  # a shared pixel
+        return 0.0
+    dist = cv2.distanceTransform(canvas, cv2.DIST_L2, cv2.DIST_MASK_5)  # within ~2 % of exact
     return float(dist[ib[:, 1], ib[:, 0]].min())
 
 
@@ -664,7 +668,26 @@ class InputModel:
                 out[i, k] = bool(np.any(dy > tol[k]))
         return out
 
-    def check(self, descriptions, box=None, first_frame: int = 0) -> list[str]:
+    def base_shifts(self, descriptions) -> np.ndarray | None:
+        """Segment 1's base registered in each frame (``rig_drift.BaseAnchor.shifts``), or None without an anchor.
+
+        A batch's shifts, found once, serve both ``check`` (the rig drift sentence) and
+        ``place_base`` (the base in each frame): give them to both as ``base_shifts``.
+
+        Parameters
+        ----------
+        descriptions : sequence of snakelab.descriptors.StereoDescription
+            The frames.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, 2, 2), or None
+            Per frame and camera ``(dx, dy)`` [px] (NaN where the base is not found or the
+            anchor is not active); None when the model has no anchor.
+        """
+        return None if self.base_anchor is None else self.base_anchor.shifts(descriptions)
+
+    def check(self, descriptions, box=None, first_frame: int = 0, base_shifts=None) -> list[str]:
         """What in these frames contradicts the training frames, or cannot be a whole stereo view.
 
         Parameters
@@ -677,6 +700,8 @@ class InputModel:
         first_frame : int
             Index of ``descriptions[0]`` in the whole sequence (a batch that is one chunk
             of a longer one), added to every frame index named.
+        base_shifts : numpy.ndarray, shape (n, 2, 2), or None
+            ``base_shifts(descriptions)`` if already found (None: found here).
 
         Returns
         -------
@@ -687,8 +712,10 @@ class InputModel:
         """
         first = int(first_frame)
         structure = _structure_problems(self, descriptions, first)
+        if base_shifts is None:
+            base_shifts = self.base_shifts(descriptions)
         drift = None if self.base_anchor is None else self.base_anchor.drift_problem(
-            self.base_anchor.shifts(descriptions), np.where(np.isfinite(self.base_tolerance), self.base_tolerance,
+            base_shifts, np.where(np.isfinite(self.base_tolerance), self.base_tolerance,
                                                             np.inf))
         if drift is not None:  # the base is elsewhere because the rig moved, not the colours
             structure = [drift] + [p for p in structure if "from its base end" not in p]
@@ -696,7 +723,7 @@ class InputModel:
                 + _order_problems(self.order_evidence(descriptions), first)
                 + ([] if box is None or not descriptions else _border_problems(at_border(descriptions, box), first)))
 
-    def place_base(self, geometry, descriptions) -> np.ndarray:
+    def place_base(self, geometry, descriptions, base_shifts=None) -> np.ndarray:
         """``geometry`` with segment 1's far end replaced by its base registered in each frame.
 
         Parameters
@@ -705,6 +732,8 @@ class InputModel:
             ``geometry.stereo_geometry`` of the described frames.
         descriptions : sequence of snakelab.descriptors.StereoDescription
             The same frames.
+        base_shifts : numpy.ndarray, shape (n, 2, 2), or None
+            ``base_shifts(descriptions)`` if already found (None: found here).
 
         Returns
         -------
@@ -714,7 +743,7 @@ class InputModel:
             when the anchor is off.
         """
         if self.base_anchor is not None and self.base_anchor.active and len(geometry):
-            shifts = self.base_anchor.shifts(descriptions)
+            shifts = self.base_shifts(descriptions) if base_shifts is None else base_shifts
             geometry[:, 0, :, 5:7] = self.base_anchor.base_positions(shifts)
         return geometry
 

@@ -45,6 +45,12 @@ covered in the training frames (``roi="auto"``): the per-pixel colour conversion
 labelling dominate the cost of a frame, and the robot fills only part of the view. The
 segmenter is still fitted on the whole first frame, and labelling is per pixel, so a
 robot inside the region gets exactly the descriptors (and estimates) of the whole image.
+``track`` goes further: each frame of a sequence is labelled only in the box around the
+robot of the frame before (grown by a fixed margin), and labelled again in the whole
+region where the robot comes near a side of that box, a segment seen before is missing, or
+the frame before showed no robot. Its descriptors are those of the whole region, unless a
+blob of marker colours larger than the robot lies outside the box (the whole image would
+then take that blob for the robot).
 Pixel boxes are ``(x0, y0, x1, y1)``, half-open.
 """
 
@@ -252,7 +258,7 @@ class _Describe:
     descriptor: str
     options: dict
 
-    def pair(self, left, right, names=("left", "right")) -> StereoDescription:
+    def pair(self, left, right, names=("left", "right"), region=None) -> StereoDescription:
         for image, name in zip((left, right), names, strict=True):
             image = check_image(image, name)
             if (image.shape[1], image.shape[0]) != self.image_size:
@@ -260,13 +266,98 @@ class _Describe:
                                  f"{self.image_size}, got {(image.shape[1], image.shape[0])}")
         if self.preprocess is not None:
             left, right = self.preprocess.transform(left, right)
-        return describe_stereo(left, right, self.segmenter, descriptor=self.descriptor, region=self.roi,
-                               min_area=self.min_area, **self.options)
+        return describe_stereo(left, right, self.segmenter, descriptor=self.descriptor,
+                               region=self.roi if region is None else region, min_area=self.min_area, **self.options)
 
     def pairs(self, lefts, rights, progress: bool) -> list[StereoDescription]:
         lefts, rights = _image_pairs(lefts, rights)
         pairs = tqdm(zip(lefts, rights, strict=True), total=len(lefts), disable=not progress, desc="descriptors")
         return [self.pair(a, b, (f"lefts[{i}]", f"rights[{i}]")) for i, (a, b) in enumerate(pairs)]
+
+    def follow(self, lefts, rights, progress: bool) -> tuple[list[StereoDescription], np.ndarray]:
+        """``pairs`` of a sequence in time order, each frame labelled only in the box around the
+        robot of the frame before (``_follow_box``), and again in the whole window where the box
+        does not hold it (``_held``); also which frames were labelled again (or whole: the first,
+        one after a frame without the robot)."""
+        lefts, rights = _image_pairs(lefts, rights)
+        window = self.roi or (0, 0) + tuple(getattr(self.segmenter, "image_size_", self.image_size))
+        pairs = tqdm(zip(lefts, rights, strict=True), total=len(lefts), disable=not progress, desc="descriptors")
+        descs, whole, box = [], np.zeros(len(lefts), bool), None
+        for i, (a, b) in enumerate(pairs):
+            names = (f"lefts[{i}]", f"rights[{i}]")
+            d = None if box is None else self.pair(a, b, names, box)
+            if d is None or not _held(d, descs[-1], box, window, _guard(self.segmenter)):
+                d, whole[i] = self.pair(a, b, names), True
+            descs.append(d)
+            box = _follow_box(d, window, _FOLLOW_MARGIN_PX)
+        return descs, whole
+
+
+_FOLLOW_MARGIN_PX = 32
+"""While tracking, the box a frame is labelled in: the robot's extent in the frame before grown by
+this many pixels on each side (the robot may move about ``_FOLLOW_MARGIN_PX - _guard`` px per frame
+before a frame is labelled again in the whole window)."""
+
+
+def _guard(segmenter) -> int:
+    """Pixels a segment's edge must keep from a side of the box for the box's labels to be those of
+    the whole window: the reach of the mask cleaning and the Sobel band."""
+    return int(getattr(segmenter, "kernel_size", 3)) + 4
+
+
+def _extent(d: StereoDescription):
+    """``(lo, hi)``: the smallest and largest ``(x, y)`` of every segment's edge points in both
+    cameras (None: no segment seen)."""
+    pts = [p for e in (d.left, d.right) for p in e.points if len(p)]
+    if not pts:
+        return None
+    x, y = np.concatenate([p[:, 0] for p in pts]), np.concatenate([p[:, 1] for p in pts])
+    return np.array([x.min(), y.min()]), np.array([x.max(), y.max()])
+
+
+def _follow_box(d: StereoDescription, window, margin: int):
+    """The ``(x0, y0, x1, y1)`` box to label the next frame in: the robot's extent in ``d`` grown
+    by ``margin``, inside ``window``, its corner on even pixels (the robot's blob is found on
+    2 x 2 blocks, ``segmentation``: the same blocks as the whole image's); None: no segment seen."""
+    ext = _extent(d)
+    if ext is None:
+        return None
+    (lx, ly), (hx, hy) = ext
+    x0, y0 = max(int(lx) - margin, window[0]), max(int(ly) - margin, window[1])
+    x0, y0 = x0 - (x0 - window[0]) % 2, y0 - (y0 - window[1]) % 2
+    return x0, y0, min(int(hx) + 1 + margin, window[2]), min(int(hy) + 1 + margin, window[3])
+
+
+def _held(d: StereoDescription, before: StereoDescription, box, window, guard: int) -> bool:
+    """Whether the box held the robot of frame ``d``: every segment seen in the frame before is seen
+    (in both cameras), and every edge point keeps ``guard`` pixels from each side of the box that is
+    not a side of ``window``."""
+    seen = [(e.areas > 0) for e in (d.left, d.right)]
+    if any(np.any((e.areas > 0) & ~s) for e, s in zip((before.left, before.right), seen, strict=True)):
+        return False
+    ext = _extent(d)
+    if ext is None:
+        return False
+    (lx, ly), (hx, hy) = ext
+    x0, y0, x1, y1 = box
+    return bool((x0 == window[0] or lx >= x0 + guard) and (y0 == window[1] or ly >= y0 + guard)
+                and (x1 == window[2] or hx <= x1 - 1 - guard) and (y1 == window[3] or hy <= y1 - 1 - guard))
+
+
+def _stage(pipe) -> _Describe:
+    """The describe stage of a fitted pipeline (its region ``roi_``, None when it is the whole frame)."""
+    whole = tuple(pipe.roi_) == (0, 0) + tuple(getattr(pipe.segmenter_, "image_size_", ()))
+    return _Describe(pipe.segmenter_, pipe.preprocess_, pipe.image_size_, None if whole else pipe.roi_,
+                     pipe.input_model_.min_area, pipe.descriptor, pipe.descriptor_options_)
+
+
+def _described(stage: _Describe, lefts, rights, progress: bool, follow: bool) -> list[StereoDescription]:
+    """``stage.pairs``, or with ``follow`` (a sequence in time order) ``stage.follow``: the same
+    descriptions, each frame labelled around the robot of the frame before. Not with a segmenter
+    that balances each image's colours (``white_balance``: the box's mean is not the image's)."""
+    if follow and not getattr(stage.segmenter, "white_balance", False):
+        return stage.follow(lefts, rights, progress)[0]
+    return stage.pairs(lefts, rights, progress)
 
 
 def _fit_segmenter(seg, image, n_seg: int, action: str):
@@ -318,17 +409,18 @@ def _learn_checks(stage: _Describe, lefts, rights, settings: dict, image_size, w
     return model, H, descs, problems
 
 
-def _geometry(descriptions, H, model=None) -> np.ndarray:
+def _geometry(descriptions, H, model=None, shifts=None) -> np.ndarray:
     """``geometry.stereo_geometry`` of described pairs, NaN where ``H`` is NaN, with segment 1's
-    base registered in each frame by the input model (``InputModel.place_base``), if given."""
+    base registered in each frame by the input model (``InputModel.place_base``, its ``shifts``
+    if already found), if given."""
     G = np.stack([stereo_geometry(d) for d in descriptions])
     if model is not None:
-        model.place_base(G, descriptions)
+        model.place_base(G, descriptions, shifts)
     G[~np.all(np.isfinite(H), axis=-1)] = np.nan
     return G
 
 
-def _geometry_kwargs(estimator, method: str, descriptions, H, model=None) -> dict:
+def _geometry_kwargs(estimator, method: str, descriptions, H, model=None, shifts=None) -> dict:
     """``{"geometry": ...}`` if the estimator's ``method`` (``"fit"`` or ``"predict"``) takes
     ``geometry=``, else ``{}``: the protocol by which the segments' image position reaches an
     estimator that uses it."""
@@ -336,14 +428,14 @@ def _geometry_kwargs(estimator, method: str, descriptions, H, model=None) -> dic
         takes = "geometry" in inspect.signature(getattr(estimator, method)).parameters
     except (TypeError, ValueError):
         takes = False
-    return {"geometry": _geometry(descriptions, H, model)} if takes else {}
+    return {"geometry": _geometry(descriptions, H, model, shifts)} if takes else {}
 
 
-def _estimates(estimator, H, descriptions, model=None) -> np.ndarray:
+def _estimates(estimator, H, descriptions, model=None, shifts=None) -> np.ndarray:
     """The estimator's angles of trusted descriptors (``_geometry_kwargs`` for their geometry)."""
     if len(H) == 0:
         return np.empty(H.shape[:2] + (3,))
-    return estimator.predict(H, **_geometry_kwargs(estimator, "predict", descriptions, H, model))
+    return estimator.predict(H, **_geometry_kwargs(estimator, "predict", descriptions, H, model, shifts))
 
 
 def _check_tracker(tracker, candidates, n_segments: int) -> None:
@@ -386,13 +478,14 @@ def _fitted_parts(pipe, lefts, rights, E) -> dict:
     roi = _region(pipe.roi, lefts, rights, seg, prep, frame_size, settings["roi_margin"], settings["progress"])
     stage = _Describe(seg, prep, image_size, roi, 0, pipe.descriptor, options)
     model, H, descs, problems = _learn_checks(stage, lefts, rights, settings, frame_size, "in the training frames")
-    est.fit(H, E, **_geometry_kwargs(est, "fit", descs, H, model))
+    shifts = model.base_shifts(descs)  # segment 1's base, registered once for the fit and every fold
+    est.fit(H, E, **_geometry_kwargs(est, "fit", descs, H, model, shifts))
     refiner = fit_pipeline_refiner(pipe.rig, settings["refine"], descs, E)
 
     def fit_predict(train, test):  # the estimator refitted on some training frames, run on others
-        part = clone(est).fit(H[train], E[train], **_geometry_kwargs(est, "fit", [descs[i] for i in train],
-                                                                     H[train], model))
-        return _estimates(part, H[test], [descs[i] for i in test], model)
+        part = clone(est).fit(H[train], E[train], **_geometry_kwargs(
+            est, "fit", [descs[i] for i in train], H[train], model, None if shifts is None else shifts[train]))
+        return _estimates(part, H[test], [descs[i] for i in test], model, None if shifts is None else shifts[test])
     try:
         tracker = default_tracker(fit_predict, E)
     except ValueError:  # too few training frames to cross-validate: track() then asks for a tracker
@@ -436,20 +529,36 @@ def _assemble(pipe, segmenter, estimator, lefts, rights):
     return pipe
 
 
-def _check_batch(pipe, descs, check: str, first_frame: int) -> None:
+def _check_batch(pipe, descs, check: str, first_frame: int, shifts=None) -> None:
     """Report (``_report``) what the fitted ``pipe`` carries from its training frames and what
     its input model finds in the described batch ``descs`` (``check``: ``"pair"`` or ``"batch"``,
-    whose frames are named from ``first_frame``)."""
+    whose frames are named from ``first_frame``; ``shifts``: the batch's base, if found)."""
     action = _on_suspicious(pipe.on_suspicious_input)
     if action == "ignore":
         return
     _report(list(pipe.fit_suspicions_), "in the frames this model was fitted on (refit it on "
             "corrected frames; its estimates are not to be trusted)", action, stacklevel=5)
-    problems = pipe.input_model_.check(descs, pipe.roi_, 0 if check == "pair" else first_frame)
+    problems = pipe.input_model_.check(descs, pipe.roi_, 0 if check == "pair" else first_frame, shifts)
     if check == "pair":
         problems = [p.replace("frame(s) [0]: ", "") for p in problems]
     where = f"frames {first_frame}..{first_frame + len(descs) - 1}" if first_frame else f"{len(descs)} stereo pairs"
     _report(problems, "in this stereo pair" if check == "pair" else f"in {where}", action, stacklevel=5)
+
+
+def _checked_estimates(pipe, descs, check, first_frame: int, estimate: bool) -> tuple:
+    """The end of the one path on a described batch: the check (``_check_batch``; ``check``
+    None: none), the trusted descriptors and (``estimate``) their angles, refined if the
+    pipeline refines. Segment 1's base is registered once for the batch and serves both the
+    check and the estimator's geometry."""
+    model = pipe.input_model_
+    shifts = model.base_shifts(descs) if estimate or check is not None else None
+    if check is not None:
+        _check_batch(pipe, descs, check, check_int_range(first_frame, "first_frame", 0, 2**62), shifts)
+    H = model.trusted(descs, pipe.roi_)
+    E = _estimates(pipe.estimator_, H, descs, model, shifts) if estimate else None
+    if estimate and pipe.refine and getattr(pipe, "refiner_", None) is not None:
+        E = refine_descriptions(pipe.refiner_, E, descs, first_frame)
+    return H, E
 
 
 def _probe(pipe, seed: int = 0) -> np.ndarray:
@@ -670,28 +779,19 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         return _assemble(pipe, segmenter, estimator, lefts, rights)
 
     # ------------------------------------------------------------------ the one path
-    def _run(self, lefts, rights, progress=None, check=None, estimate=False, first_frame=0) -> tuple:
+    def _run(self, lefts, rights, progress=None, check=None, estimate=False, first_frame=0, follow=False) -> tuple:
         """The one path: preprocess, describe, check, and (``estimate``) estimate a batch.
 
         ``check``: None (no report), ``"pair"`` or ``"batch"`` (``_check_batch``). Returns the trusted
         descriptors, the angles (None without ``estimate``) and the ``StereoDescription`` of every pair.
         """
         check_is_fitted(self, "input_model_")
-        whole = tuple(self.roi_) == (0, 0) + tuple(getattr(self.segmenter_, "image_size_", ()))
-        stage = _Describe(self.segmenter_, self.preprocess_, self.image_size_, None if whole else self.roi_,
-                          self.input_model_.min_area, self.descriptor, self.descriptor_options_)
-        descs = stage.pairs(lefts, rights, self.progress if progress is None else progress)
+        descs = _described(_stage(self), lefts, rights, self.progress if progress is None else progress, follow)
         if not descs:
             length = get_descriptor(self.descriptor).length(self.descriptor_options_)
             H = np.empty((0, self.n_segments_, length))
             return H, np.empty((0, self.n_segments_, 3)) if estimate else None, descs
-        if check is not None:
-            _check_batch(self, descs, check, check_int_range(first_frame, "first_frame", 0, 2**62))
-        H = self.input_model_.trusted(descs, self.roi_)
-        E = _estimates(self.estimator_, H, descs, self.input_model_) if estimate else None
-        if estimate and self.refine and getattr(self, "refiner_", None) is not None:
-            E = refine_descriptions(self.refiner_, E, descs, first_frame)
-        return H, E, descs
+        return (*_checked_estimates(self, descs, check, first_frame, estimate), descs)
 
     def descriptors(self, left, right) -> np.ndarray:
         """Stereo descriptors of one pair, as the estimator sees them (NaN rows: not visible or not trusted).
@@ -767,6 +867,8 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
 
         The per-frame estimates (the same path and checks) feed a fitted
         ``snakelab.tracking.ConfigurationTracker``, run causally in a fresh ``TrackerRun``.
+        Each frame is labelled only in a box around the robot of the frame before, and in the
+        whole region again where the box does not hold it: the estimates of ``predict_many``.
 
         Parameters
         ----------
@@ -799,7 +901,7 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
                                  "too few frames to cross-validate, or saved before fit learned one): pass "
                                  "tracker=, a fitted ConfigurationTracker")
         _check_tracker(tracker, candidates, self.n_segments_)
-        H, E, _ = self._run(lefts, rights, progress, "batch", estimate=True)
+        H, E, _ = self._run(lefts, rights, progress, "batch", estimate=True, follow=True)
         if len(E) == 0:
             return E
         return tracker.run(E) if candidates is None else tracker.run(E, candidates.candidates(H))
