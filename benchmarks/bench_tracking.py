@@ -13,7 +13,7 @@ its own tracker (what ``track(lefts, rights)`` runs) on motions of the second ge
 (``trajectories.scripted_motion``) from 0.25x to 8x speed, beside the same tracker with
 its online adaptation and fallback off (the filter as it was).
 
-    .venv/bin/python benchmarks/bench_tracking.py [--level full|quick|chapter] [--seed 0]
+    .venv/bin/python benchmarks/bench_tracking.py [--level full|quick|chapter] [--seed 0] [--heldout-only]
 
 The machine may be shared: the cost is a ratio of two timings taken frame by frame in one
 loop, not an absolute figure.
@@ -39,7 +39,11 @@ def main(argv=None):
     parser.add_argument("--level", default="full", choices=list(X.LEVELS))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--n-jobs", type=int, default=2)
+    parser.add_argument("--heldout-only", action="store_true", help="only the held-out scene and motions")
     args = parser.parse_args(argv)
+    if args.heldout_only:
+        heldout(args.level)
+        return
     t0 = time.perf_counter()
     n_frames = None if args.level == "full" else 600
     ds = experiments.benchmark_dataset(n_frames, progress=False)
@@ -117,13 +121,16 @@ def heldout(level: str) -> None:
     print(f"\nheld-out scene and motions, level {level}: pipeline fitted on {h['n_train']} frames of "
           f"HELDOUT_SCENE, {len(h['motions'])} motions of {h['n_frames']} frames, {time.perf_counter() - t0:.0f} s")
     print("learned measurement sd per segment [deg]:", "; ".join(_fmt(s, 1) for s in h["noise"]["measurement_sd_deg"]))
+    print("(ratios on the segment-frames with a per-frame estimate; 'coasted': segment-frames the filter "
+          "predicted where the estimator gave none, and their median error)")
     print(f"{'motion':>12s} {'deg/s':>6s} {'per-frame med/p95':>18s}  {'new: median p95 jitter x':>25s} "
-          f"{'fallback':>8s}  {'old: median p95 jitter x':>25s}")
+          f"{'fallback':>8s} {'coasted (deg)':>14s}  {'old: median p95 jitter x':>25s}")
     for m in h["motions"]:
-        n, o, pf = m["new"]["ratios"], m["old"]["ratios"], m["new"]["per_frame"]
+        n, o, pf, c = m["new"]["ratios"], m["old"]["ratios"], m["new"]["per_frame"], m["new"]["coasted"]
         print(f"{m['kind'] + ' x' + format(m['speed'], 'g'):>12s} {m['max_speed_deg_s']:6.0f} "
               f"{pf['median_error_deg']:8.2f} {pf['p95_error_deg']:8.2f}  {n['median_error_deg']:9.2f} "
-              f"{n['p95_error_deg']:6.2f} {n['jitter_deg']:6.2f}  {m['fallback_fraction']:8.2f}  "
+              f"{n['p95_error_deg']:6.2f} {n['jitter_deg']:6.2f}  {m['fallback_fraction']:8.2f} "
+              f"{c['segment_frames']:5d} ({c['median_error_deg']:5.1f})  "
               f"{o['median_error_deg']:9.2f} {o['p95_error_deg']:6.2f} {o['jitter_deg']:6.2f}")
     sm = X.heldout_summary(h)
     a, b = sm["up_to_2x"], sm["above_2x"]
@@ -139,6 +146,10 @@ def heldout(level: str) -> None:
     print(f"  segment {o['segment']} hidden 15 frames: finite {o['finite']} ({_met(o['finite'])}), median error "
           f"{o['median_error_deg']:.2f} deg (<= 5: {_met(o['median_error_deg'] <= 5)}), back within "
           f"{o['recovery_frames']} frames (<= 3: {_met(o['recovery_frames'] <= 3)})")
+    t = h["timing"]
+    print(f"  cost: predict {1e3 * t['predict_s_per_frame']:.2f} ms/frame, a step of the pipeline's tracker "
+          f"{1e3 * t['filter_s_per_frame']:.2f} ms/frame: {100 * t['filter_overhead_fraction']:.1f} % (<= 10 %: "
+          f"{_met(t['filter_overhead_fraction'] <= 0.1)}; one run, medians of {X.TIMED_FRAMES} frames, shared machine)")
 
 
 if __name__ == "__main__":

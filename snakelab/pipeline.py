@@ -71,7 +71,7 @@ from .metrics import error_summary
 from .refinement import fit_pipeline_refiner, refine_descriptions
 from .rig_drift import moved_box
 from .segmentation import SuspiciousInputWarning, check_image, make_segmenter
-from .tracking import default_tracker
+from .tracking import TooFewFramesError, default_tracker
 
 __all__ = ["DEFAULT_MAX_NOVELTY", "ON_SUSPICIOUS_INPUT", "PAPER_SEGMENTATION", "ROBUST_SEGMENTATION",
            "InputModel", "StereoPipeline", "SuspiciousInputWarning"]
@@ -395,7 +395,7 @@ def _fitted_parts(pipe, lefts, rights, E) -> dict:
         return _estimates(part, H[test], [descs[i] for i in test], model)
     try:
         tracker = default_tracker(fit_predict, E)
-    except ValueError:  # too few training frames to cross-validate: track() then asks for a tracker
+    except TooFewFramesError:  # too few training frames to cross-validate: track() then asks for a tracker
         tracker = None
     return {"refiner_": refiner, "tracker_": tracker, "preprocess_": prep, "segmenter_": seg,
             "descriptor_options_": options, "input_model_": model, "estimator_": est, "n_segments_": n_seg,

@@ -53,7 +53,20 @@ the segment's process noise is raised online (a multiplier that returns to 1 onc
 bias is gone), and beyond the ``fallback`` quantile the segment's output is its
 per-frame estimate, flagged per frame in ``TrackingRecord.fallback`` and announced by a
 ``MotionModelWarning``, until the filter fits again (``adaptive=False, fallback=1.0``:
-the learned noise as it is, never falling back). ``ConfigurationTracker.run``
+the learned noise as it is, never falling back).
+
+The adaptive filter also keeps a hidden segment apart from the others' measurements: while
+a segment is not visible, its state is a consider state (Schmidt's filter: no measurement
+updates it, though its uncertainty enters theirs), and the measurements of the segments
+above it do not update those below it (in the bend-vector state they see the chain below
+only through the hidden segment's unknown bend). Its angles then follow the visible chain
+below it and its own last motion, not the estimates of its neighbours, which an occluder
+often biases; as it goes out of sight its rates are combined once with their prior (zero
+mean, the spread ``rate_sd_``), so a rate the filter is unsure of does not carry the
+prediction away. When it reappears and its measurement fails the gate, the filter starts it
+anew from that measurement at once, rather than after ``reset_after`` rejections. The
+transition is linear, so the adaptive filter predicts the state's mean and covariance
+exactly and draws the sigma points of the update once. ``ConfigurationTracker.run``
 filters a whole sequence causally (frame ``t`` sees only frames ``<= t``),
 ``run_detailed`` also returns the gate's decisions and the states (a
 ``TrackingRecord``), ``smooth`` adds the Rauch-Tung-Striebel backward pass (offline, for
@@ -92,9 +105,9 @@ from ._checks import as_float_array, check_angles_rad, check_int_range, check_nu
 from .kinematics import bend_from_euler, euler_from_bend, wrap_angle
 from .metrics import angle_errors
 
-__all__ = ["MODELS", "ConfigurationTracker", "MotionModelWarning", "NeighbourCandidates", "StepReport", "TrackerRun",
-           "TrackingRecord", "default_tracker", "error_autocorrelation", "error_run_lengths", "jitter_deg",
-           "lag_frames", "tracking_errors"]
+__all__ = ["MODELS", "ConfigurationTracker", "MotionModelWarning", "NeighbourCandidates", "StepReport",
+           "TooFewFramesError", "TrackerRun", "TrackingRecord", "default_tracker", "error_autocorrelation",
+           "error_run_lengths", "jitter_deg", "lag_frames", "tracking_errors"]
 
 MODELS = ("euler", "constant_curvature")
 """State models of ``ConfigurationTracker`` (see the module docstring)."""
@@ -483,6 +496,16 @@ class _SigmaPoints(MerweScaledSigmaPoints):
         x = np.asarray(x, float)
         return np.concatenate([x[None], x[None] + U, x[None] - U])
 
+    def sigma_points_fast(self, x, P):
+        """The same points from numpy's Cholesky factor (lower, transposed: the same factor), repaired
+        like ``_robust_sqrt`` if ``P`` lost definiteness."""
+        A = self.alpha ** 2 * (self.n + self.kappa) * P
+        try:
+            U = np.linalg.cholesky(A).T
+        except np.linalg.LinAlgError:
+            U = _robust_sqrt(A)
+        return np.concatenate([x[None], x[None] + U, x[None] - U])
+
 
 class _AngleUKF(UnscentedKalmanFilter):
     """filterpy's UKF with the sigma-point loops vectorised (same algebra).
@@ -541,6 +564,10 @@ class _EulerState:
         """``hx`` for filterpy's update loop over the rows of ``sigmas``."""
         return lambda x: x[idx]
 
+    def measure_all(self, sigmas: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """The measured components ``idx`` of every row of ``sigmas``."""
+        return sigmas[:, idx]
+
     def initial(self, e: np.ndarray, seen: np.ndarray, R: np.ndarray) -> tuple:
         """Positions and their variances ``(dim_pos,)`` of a first measurement."""
         return (np.where(seen[:, None], e, 0.0).ravel(),
@@ -573,6 +600,11 @@ class _BendState:
     def measure(self, x: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """The measured angles ``idx`` of a state."""
         return euler_from_bend(x[:self.dim_pos].reshape(self.n_segments, 2)).ravel()[idx]
+
+    def measure_all(self, sigmas: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """The measured angles ``idx`` of every row of ``sigmas``."""
+        return euler_from_bend(sigmas[:, :self.dim_pos].reshape(len(sigmas), self.n_segments, 2)).reshape(
+            len(sigmas), -1)[:, idx]
 
     def measure_sigmas(self, sigmas: np.ndarray, idx: np.ndarray):
         """``hx`` for filterpy's update loop, computed for all rows of ``sigmas`` at once.
@@ -646,7 +678,7 @@ def _measurement_noise(residuals: np.ndarray) -> tuple:
     for k in range(n_seg):
         r = residuals[:, k][np.all(np.isfinite(residuals[:, k]), axis=1)]
         if len(r) < 10:
-            raise ValueError(f"segment {k + 1} has {len(r)} finite held-out residuals; at least "
+            raise TooFewFramesError(f"segment {k + 1} has {len(r)} finite held-out residuals; at least "
                              "10 are needed to learn its measurement noise")
         try:
             with warnings.catch_warnings():
@@ -663,6 +695,23 @@ def _measurement_noise(residuals: np.ndarray) -> tuple:
     return R, outliers
 
 
+class TooFewFramesError(ValueError):
+    """Too few frames to learn a tracker's measurement noise from (``default_tracker``, ``fit``).
+
+    Fewer frames than the cross-validation needs, or a segment with fewer than 10 finite
+    residuals; ``StereoPipeline.fit`` then learns no tracker of its own.
+
+    Examples
+    --------
+    >>> E = np.zeros((4, 1, 3))
+    >>> try:
+    ...     default_tracker(lambda train, test: E[test], E)
+    ... except TooFewFramesError as err:
+    ...     print(err)
+    E_true has 4 frames; at least 2 n_splits = 6 are needed
+    """
+
+
 class MotionModelWarning(UserWarning):
     """The tracker's motion model did not fit a segment: its output there is the per-frame estimate.
 
@@ -675,8 +724,9 @@ class MotionModelWarning(UserWarning):
     """
 
 
+_REACQUIRE_GAP = 2     # frames out of sight after which a segment failing the gate is started anew
 _MIN_WINDOW = 5       # frames in the window before the watch judges a segment
-_CONFIRM = 2          # frames in a row beyond the bound before a segment falls back
+_CONFIRM = 1          # frames in a row beyond the bound before a segment falls back
 _SCALE_MAX = 1e4      # largest online process-noise multiplier
 _ADAPT_GAIN = 0.2     # log-multiplier rise per frame per unit log(z / _ADAPT_FROM)
 _ADAPT_FROM = float(chi2.ppf(0.9, 3))  # the bias statistic z above which the process noise rises
@@ -702,8 +752,8 @@ class _Consistency:
     once they are not (only rising on evidence matters: where the measurement noise
     dominates the innovation, its size hardly depends on ``s``). A segment not visible
     goes back to the learned noise (``s = 1``). The segment is *failing* (its output the
-    per-frame estimate) from ``z`` beyond the ``fallback`` chi-square quantile on two
-    frames in a row until ``z`` is below the median; while failing, its process noise
+    per-frame estimate) from the frame ``z`` exceeds the ``fallback`` chi-square quantile
+    until ``z`` is below the median; while failing, its process noise
     rises also on frames the gate rejects (the filter has lost the motion).
     """
 
@@ -726,8 +776,8 @@ class _Consistency:
         which of them the gate accepts; True if the multipliers changed."""
         seen = visible & np.all(np.isfinite(u), axis=1)
         w = len(self._buf)
-        for k in np.flatnonzero(seen):
-            self._buf[self._count[k] % w, k] = u[k]
+        ks = np.flatnonzero(seen)
+        self._buf[self._count[ks] % w, ks] = u[ks]
         self._count[seen] += 1
         n = np.minimum(self._count, w)
         z = np.zeros(len(n))
@@ -789,8 +839,10 @@ class ConfigurationTracker(BaseEstimator):
         None: ``"ml"`` when ``fit`` is given ``measured_sequences``, else 1.0.
     adaptive : bool
         Raise a segment's process noise online while its recent innovations are biased
-        (the prediction lags the motion), back to the learned noise once they are not;
-        False keeps the learned noise (see the module docstring).
+        (the prediction lags the motion), back to the learned noise once they are not,
+        and keep a hidden segment apart from its neighbours' measurements, re-acquiring it
+        at once when it reappears; False keeps the learned noise and the plain update
+        (see the module docstring).
     fallback : float
         Chi-square probability in ``(0, 1]``: where the bias statistic of a segment's
         whitened innovations over the last ``window`` frames exceeds this quantile, the
@@ -846,7 +898,7 @@ class ConfigurationTracker(BaseEstimator):
     }
 
     def __init__(self, model="constant_curvature", fps=30.0, gate=0.99, reset_after=15, max_coast=30,
-                 process_scale=None, adaptive=True, fallback=0.999, window=8):
+                 process_scale=None, adaptive=True, fallback=0.999, window=5):
         self.model = model
         self.fps = fps
         self.gate = gate
@@ -1094,8 +1146,11 @@ def default_tracker(fit_predict, E_true, *, n_splits: int = 3, max_frames: int =
 
     Raises
     ------
+    TooFewFramesError
+        Fewer than ``2 n_splits`` frames, or fewer than 10 finite residuals of a segment (a
+        ``ValueError``).
     ValueError
-        Bad arguments, or too few finite residuals of a segment (``ConfigurationTracker.fit``).
+        Bad arguments.
 
     Examples
     --------
@@ -1113,7 +1168,7 @@ def default_tracker(fit_predict, E_true, *, n_splits: int = 3, max_frames: int =
     n_splits = check_int_range(n_splits, "n_splits", 2, 20)
     max_frames = check_int_range(max_frames, "max_frames", 2 * n_splits, 10 ** 9)
     if len(E_true) < 2 * n_splits:
-        raise ValueError(f"E_true has {len(E_true)} frames; at least 2 n_splits = {2 * n_splits} are needed")
+        raise TooFewFramesError(f"E_true has {len(E_true)} frames; at least 2 n_splits = {2 * n_splits} are needed")
     rng = np.random.default_rng(seed)
     sample = np.sort(rng.choice(len(E_true), min(max_frames, len(E_true)), replace=False))
     E_cv = np.full((len(sample),) + E_true.shape[1:], np.nan)
@@ -1200,6 +1255,8 @@ class TrackerRun:
         self._seen = np.zeros(n_seg, bool)
         self._since = np.zeros(n_seg, int)      # frames since an accepted measurement
         self._streak = np.zeros(n_seg, int)     # rejections in a row
+        self._gap = np.zeros(n_seg, int)        # frames in a row not visible
+        self._gaps = adaptive and bool(tracker.adaptive)  # the hidden-segment handling (see _advance)
         self._history = [] if record else None
         self.n_frames = self.n_rejected = 0
         self.log_likelihood = 0.0
@@ -1268,22 +1325,41 @@ class TrackerRun:
         """Predict, then update with the segments that pass the gate (restarting the stuck ones)."""
         ukf, n_seg = self._ukf, self.n_segments
         d2, rejected, chosen, ll = np.full(n_seg, np.nan), np.zeros(n_seg, bool), np.full(n_seg, -1), 0.0
-        ukf.predict()
+        if self._gaps:  # the transition is linear: the prior exactly, then its sigma points once
+            gone = np.flatnonzero(~visible & (self._gap == 0) & self._seen)
+            if len(gone):
+                self._rest_prior(gone)
+            ukf.x = ukf.F @ ukf.x
+            ukf.P = ukf.F @ ukf.P @ ukf.F.T + ukf.Q
+            ukf.sigmas_f = ukf.points_fn.sigma_points_fast(ukf.x, ukf.P)
+        else:
+            ukf.predict()
         self._since += 1
+        gap, self._gap = self._gap, np.where(visible, 0, self._gap + 1)
         if visible.any():
             if candidates is not None:
                 e, chosen = self._select(e, _check_candidates(candidates, n_seg), visible)
             x0, P0 = ukf.x.copy(), ukf.P.copy()
-            self._update(e, visible)
-            d2, u = self._mahalanobis2(visible)
+            if self._gaps:  # the innovations once; the update then uses the accepted part of them
+                inn = self._innovation(e, visible)
+                d2, u = self._mahalanobis2(visible, inn[3], inn[1])
+            else:
+                self._update(e, visible)
+                d2, u = self._mahalanobis2(visible, ukf.y, ukf.S)
             bad = visible & (d2 > self._limit)
             if self._consistency.watch(u, visible, ~bad):
                 ukf.Q = self._consistency.process_noise()  # for the next predict
-            stuck = bad & (self._streak + 1 >= self._reset_after)
+            stuck = bad & ((self._streak + 1 >= self._reset_after) | (self._gaps & (gap >= _REACQUIRE_GAP)))
             self._streak = np.where(bad & ~stuck, self._streak + 1, 0)
             rejected = bad & ~stuck
             use = visible & ~rejected
-            if bad.any():
+            if self._gaps:
+                if stuck.any():  # the filter has lost these segments (or they are back from out of sight)
+                    self._reinitialise(e, visible, stuck)
+                    inn = self._innovation(e, visible)
+                if use.any():
+                    self._apply(inn, visible, use)
+            elif bad.any():
                 ukf.x, ukf.P = x0, P0
                 if stuck.any():  # the filter has lost these segments: start them anew
                     self._reinitialise(e, visible, stuck)
@@ -1294,6 +1370,17 @@ class TrackerRun:
             self._since[use] = 0
             self._seen |= use
         return StepReport(rejected, ~visible, d2, chosen, ll)
+
+    def _rest_prior(self, segments: np.ndarray):
+        """Combine the rates of segments going out of sight with the prior of the rates (zero
+        mean, the learned spread ``rate_sd_``): a rate the filter is unsure of shrinks."""
+        ukf, per, n = self._ukf, self._state.per_segment, self._state.dim_pos
+        r = n + (segments[:, None] * per + np.arange(per)[None]).ravel()
+        S = ukf.P[np.ix_(r, r)] + np.diag(self._rate_var[r - n])
+        K = np.linalg.solve(S, ukf.P[r, :]).T
+        ukf.x = ukf.x - K @ ukf.x[r]
+        P = ukf.P - K @ ukf.P[r, :]
+        ukf.P = 0.5 * (P + P.T)
 
     def _initial_state(self, e: np.ndarray, seen: np.ndarray) -> tuple:
         n = self._state.dim_pos
@@ -1327,10 +1414,50 @@ class TrackerRun:
                          hx=self._state.measure_sigmas(self._ukf.sigmas_f, idx))
         self._ukf.P = 0.5 * (self._ukf.P + self._ukf.P.T)
 
-    def _mahalanobis2(self, use: np.ndarray) -> tuple:
-        """Per used segment ``y_k^T S_kk^-1 y_k`` of the last update's innovation ``(n_seg,)``, and
-        the whitened innovation ``L_k^-1 y_k`` (``S_kk = L_k L_k^T``) ``(n_seg, 3)``; NaN where unused."""
-        y, S = self._ukf.y, self._ukf.S
+    def _innovation(self, e: np.ndarray, visible: np.ndarray) -> tuple:
+        """The unscented transform of the predicted sigma points for the visible segments'
+        angles: ``(zp, S, Pxz, y)`` (predicted measurement, its covariance with the noise, the
+        cross covariance with the state, the wrapped innovation). The same of a subset of
+        segments is the sub-blocks."""
+        ukf = self._ukf
+        idx = np.flatnonzero(np.repeat(visible, 3))
+        sig = ukf.sigmas_f
+        Zs = self._state.measure_all(sig, idx)
+        zp, S = _angle_unscented_transform(Zs, ukf.Wm, ukf.Wc, self._R_full[np.ix_(idx, idx)])
+        Pxz = ((sig - ukf.x[None]).T * ukf.Wc) @ wrap_angle(Zs - zp, residual=True)
+        return zp, S, Pxz, wrap_angle(e.ravel()[idx] - zp, residual=True)
+
+    def _apply(self, innovation: tuple, visible: np.ndarray, use: np.ndarray):
+        """The unscented update with the accepted segments ``use`` of an ``_innovation`` of ``visible``.
+
+        The gain is held at zero where a hidden segment breaks the chain: a segment out of
+        sight is not updated by the others' measurements (a consider state, Schmidt's filter),
+        and the measurements of segments above it do not update the segments below it (they
+        see them only through the hidden segment's unknown bend). The covariance is the
+        general form ``P - K Pxz^T - Pxz K^T + K S K^T``, right for any gain.
+        """
+        ukf = self._ukf
+        sub = np.repeat(use[visible], 3)
+        _, S, Pxz, y = innovation
+        S, Pxz, y = S[np.ix_(sub, sub)], Pxz[:, sub], y[sub]
+        K = np.linalg.solve(S, Pxz.T).T
+        hidden = np.flatnonzero(~visible)
+        if len(hidden):
+            per = self._state.per_segment
+            seg_x = np.tile(np.repeat(np.arange(self.n_segments), per), 2)[None, :, None]  # segment of a state entry
+            seg_z = np.repeat(np.flatnonzero(use), 3)[None, None, :]                       # ... of a measured angle
+            h = hidden[:, None, None]
+            K[np.any((seg_x == h) | ((seg_x < h) & (seg_z > h)), axis=0)] = 0.0
+        ukf.x = ukf.x + K @ y
+        P = ukf.P - K @ Pxz.T - Pxz @ K.T + K @ S @ K.T
+        ukf.P = 0.5 * (P + P.T)
+        ukf.y, ukf.S, ukf.K = y, S, K
+        ukf._log_likelihood = ukf._likelihood = ukf._mahalanobis = None
+
+    def _mahalanobis2(self, use: np.ndarray, y: np.ndarray, S: np.ndarray) -> tuple:
+        """Per used segment ``y_k^T S_kk^-1 y_k`` of an innovation ``y`` of covariance ``S``
+        ``(n_seg,)``, and the whitened innovation ``L_k^-1 y_k`` (``S_kk = L_k L_k^T``)
+        ``(n_seg, 3)``; NaN where unused."""
         m = len(y) // 3
         blocks = S.reshape(m, 3, m, 3)[np.arange(m), :, np.arange(m), :]  # (m, 3, 3) diagonal blocks
         yk = y.reshape(m, 3)

@@ -10,6 +10,7 @@ import pytest
 from snakelab import experiments, reproduce, studies
 from snakelab.engine import Engine
 from snakelab.experiments import tracking as X
+from snakelab.tracking import tracking_errors
 
 TINY = MappingProxyType({"n_frames": 40, "n_train": 1, "n_test": 1, "speeds": (1.0, 4.0), "sweep_frames": 30,
                          "occlusion_frames": 6, "timing_frames": 3})
@@ -113,12 +114,29 @@ def test_the_heldout_study_tracks_second_generator_motions_with_the_pipelines_ow
         assert m["new"]["per_frame"] == m["old"]["per_frame"]  # the same per-frame estimates
         assert 0.0 <= m["fallback_fraction"] <= 1.0
     assert r["occlusion"]["measurement_missing_frames"] == 15 and r["occlusion"]["finite"]
+    assert 0.0 < r["timing"]["filter_s_per_frame"] and 0.0 < r["timing"]["filter_overhead_fraction"]
     summary = X.STUDY.summary({"tracking": {**_fake_study_result(), "heldout": r}})["tracking"]["heldout"]
     assert summary["above_2x"]["n_motions"] == 1 and summary["up_to_2x"]["n_motions"] == 2
     assert summary["above_2x"]["worst_median_error_deg_ratio"] == fast["new"]["ratios"]["median_error_deg"]
     (row,) = X.STUDY.rows({"tracking": X.STUDY.summary({"tracking": {**_fake_study_result(), "heldout": r}})[
         "tracking"]})
     assert "held-out motions" in row[0] and "(2 + 1 motions)" in row[2] and row[2].startswith("<= 2x: median ")
+
+
+def test_filtered_and_per_frame_are_compared_on_the_same_segment_frames():
+    rng = np.random.default_rng(0)
+    true = rng.uniform(-0.5, 0.5, (40, 2, 3))
+    per_frame = true + np.radians(2.0) * rng.normal(size=true.shape)
+    per_frame[10:20, 1] = np.nan                          # the estimator gives nothing here ...
+    filtered = true + np.radians(1.0) * rng.normal(size=true.shape)
+    filtered[10:20, 1] = true[10:20, 1] + np.radians(30.0)  # ... and the filter's prediction is far off
+    s = X._pair_scores(per_frame, filtered, true)
+    alike = filtered.copy()
+    alike[10:20, 1] = np.nan
+    assert s["filtered"]["median_error_deg"] == tracking_errors(alike, true)["median"]   # scored apart
+    assert s["coasted"]["segment_frames"] == 10
+    assert s["coasted"]["median_error_deg"] == pytest.approx(30.0, abs=1e-6)
+    assert s["ratios"]["median_error_deg"] < 0.7
 
 
 def _fake_study_result():

@@ -217,6 +217,63 @@ def test_a_motion_faster_than_trained_falls_back_to_the_per_frame_estimate_and_s
     assert T.jitter_deg(rec.estimates[200:], E[200:]) < T.jitter_deg(Z[200:], E[200:]) / 2  # filtering again
 
 
+def test_the_default_tracker_beats_the_per_frame_estimate_on_point_to_point_moves_of_known_noise():
+    # minimum-jerk moves with pauses (a generator the motion prior knows nothing of), white noise of 2 deg
+    robot = Robot()
+    E = M.scripted_motion("moves", 300, 5).targets(robot)
+    train = M.scripted_motion("moves", 300, 6).targets(robot)[::3]   # frames of another motion, no order used
+    Z = noisy(E, 2.0, 3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", T.MotionModelWarning)
+        rec = T.ConfigurationTracker().fit(noisy(train, 2.0, 4), train).run_detailed(Z)
+    per_frame, filtered = T.tracking_errors(Z, E), T.tracking_errors(rec.estimates, E)
+    assert filtered["median"] < 0.5 * per_frame["median"] and filtered["p95"] < 0.6 * per_frame["p95"]
+    assert T.jitter_deg(rec.estimates, E) < T.jitter_deg(Z, E) / 3
+    assert rec.fallback.mean() < 0.05     # the motion model fits: it seldom hands back the estimate
+
+
+def hidden_middle_segment(jump_deg=0.0):
+    """A three-segment motion with segment 2 hidden in frames 50-64 (its bend plane turning by
+    ``jump_deg`` from frame 58, unseen), the tracker's fitting frames and the measurements."""
+    t = np.arange(120) / FPS
+    bend = np.radians([25.0, 30.0, 35.0])[None] * (1 + 0.3 * np.sin(2 * np.pi * 0.4 * t))[:, None]
+    delta = np.array([0.3, -1.0, 2.0])[None] + 0.8 * np.sin(2 * np.pi * 0.2 * t)[:, None]
+    delta[58:, 1] += np.radians(jump_deg)
+
+    def targets(b, d):
+        return Robot().euler_targets(np.stack([np.pi / 2 - b, np.arctan2(np.sin(d), np.cos(d))], axis=-1))
+    E, train = targets(bend, delta), targets(bend[::-1], delta[::-1] + 0.5)[::2]
+    Z = noisy(E, 1.5, 5)
+    Z[50:65, 1] = np.nan
+    return E, (noisy(train, 1.5, 6), train), Z
+
+
+def test_a_hidden_segment_is_not_pulled_by_a_biased_neighbour_and_is_reacquired_at_once():
+    E, fit, Z = hidden_middle_segment()
+    biased = Z.copy()
+    biased[50:65, 2] = wrap_angle(Z[50:65, 2] + np.radians([4.0, -3.0, 3.0]))  # an occluder biases segment 3
+    new = T.ConfigurationTracker().fit(*fit)
+    old = T.ConfigurationTracker(adaptive=False, fallback=1.0).fit(*fit)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", T.MotionModelWarning)
+        (a_new, b_new), (a_old, b_old) = ((t.run(Z), t.run(biased)) for t in (new, old))
+    hidden = slice(50, 65)
+    # while segment 2 is out of sight, it and segment 1 below it do not take segment 3's estimates (only
+    # through the noise adaptation's covariances, a trace)
+    assert np.abs(wrap_angle(b_new[hidden, :2] - a_new[hidden, :2])).max() < np.radians(0.1)
+    assert np.abs(wrap_angle(b_old[hidden, :2] - a_old[hidden, :2])).max() > np.radians(0.5)  # the old filter's do
+    err = err_deg(b_new, E)[hidden, 1].max(axis=-1)
+    assert np.all(np.isfinite(err)) and np.median(err) < 5.0
+    # the segment turned while unseen: the adaptive filter takes it back on its first frame in sight
+    E, fit, Z = hidden_middle_segment(jump_deg=40.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", T.MotionModelWarning)
+        rec_new, rec_old = (t.run_detailed(Z) for t in (new, old))
+    back_new, back_old = (err_deg(r.estimates, E)[65:70, 1].max(axis=-1) for r in (rec_new, rec_old))
+    assert not rec_new.rejected[65:70, 1].any() and np.all(back_new < 5.0)
+    assert rec_old.rejected[65:70, 1].all() and np.all(back_old > 10.0)   # the old filter gates it out
+
+
 def test_the_motion_watch_is_part_of_the_parameters():
     E = smooth_signal(60)
     with pytest.raises(ValueError, match="window"):

@@ -561,16 +561,30 @@ at each speed, and one robot sitting still)."""
 
 _HELDOUT_SEED = 4000
 
+TIMED_FRAMES = 30
+"""Frames of the held-out scene on which ``predict`` and a step of the tracker are timed side by side."""
+
 
 def _pair_scores(per_frame: np.ndarray, filtered: np.ndarray, true: np.ndarray) -> dict:
-    """Per-frame and filtered median, p95 and jitter of one sequence [deg], and their ratios."""
+    """Per-frame and filtered median, p95 and jitter of one sequence [deg], and their ratios.
+
+    Both are scored on the same segment-frames, those with a per-frame estimate: where the
+    estimator gives none (a segment not seen, or not trusted), the filter's prediction is
+    scored apart (``coasted``: how many segment-frames it filled and their median error),
+    so a ratio compares the two on equal terms.
+    """
+    seen = np.all(np.isfinite(per_frame), axis=-1)
     out = {}
-    for name, est in (("per_frame", per_frame), ("filtered", filtered)):
+    for name, est in (("per_frame", per_frame), ("filtered", np.where(seen[..., None], filtered, np.nan))):
         e = T.tracking_errors(est, true)
         out[name] = {"median_error_deg": e["median"], "p95_error_deg": e["p95"], "jitter_deg": T.jitter_deg(est, true)}
     a, b = out["per_frame"], out["filtered"]
     out["ratios"] = {k: b[k] / a[k] if a[k] > 0 else float("nan")
                      for k in ("median_error_deg", "p95_error_deg", "jitter_deg")}
+    coasted = ~seen & np.all(np.isfinite(filtered), axis=-1)
+    out["coasted"] = {"segment_frames": int(coasted.sum()),
+                      "median_error_deg": T.tracking_errors(np.where(coasted[..., None], filtered, np.nan),
+                                                            true)["median"]}
     return out
 
 
@@ -604,7 +618,8 @@ def heldout_motions_study(level: str = "quick", seed: int = 0, *, cache_dir=None
         ``motions``: one row per motion (``kind``, ``speed``, ``max_speed_deg_s``,
         ``fallback_fraction``, and ``_pair_scores`` of the default tracker, ``new``, and
         of the fixed one, ``old``); ``occlusion`` (``_occlusion_scores``); ``noise`` (the
-        learned measurement sd per segment [deg]); sizes.
+        learned measurement sd per segment [deg]); ``timing`` (``predict`` and a step of
+        the tracker per frame, side by side on a motion of ``TIMED_FRAMES`` frames); sizes.
 
     Raises
     ------
@@ -644,8 +659,18 @@ def heldout_motions_study(level: str = "quick", seed: int = 0, *, cache_dir=None
         occ = _occlusion_scores(new.run(est), est, traj.targets(ds.robot), start, start + 15, OCCLUDED_SEGMENT)
     return {"level": level, "seed": seed, "n_train": cfg["n_train"], "n_frames": cfg["n_frames"],
             "scene": "experiments.beyond.HELDOUT_SCENE", "motions": rows,
+            "timing": _heldout_timing(pipe, ds, seed),
             "occlusion": {k: v for k, v in occ.items() if not isinstance(v, list)},
             "noise": {"measurement_sd_deg": new.measurement_sd_deg_.tolist()}}
+
+
+def _heldout_timing(pipe: StereoPipeline, ds, seed: int) -> dict:
+    """``_timing`` of the pipeline and its tracker on a ``moves`` motion of ``TIMED_FRAMES`` frames in the scene."""
+    traj = M.scripted_motion("moves", TIMED_FRAMES, np.random.default_rng([_HELDOUT_SEED + seed, 999]))
+    frames = M.render_sequence(traj, ds.robot, ds.rig, seed=seed, render_options=ds.render_options)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", T.MotionModelWarning)
+        return _timing(pipe, pipe.tracker_, frames)
 
 
 def _sequence_estimates(pipe: StereoPipeline, traj, ds, seed: int, occlusion=None) -> np.ndarray:
