@@ -80,7 +80,7 @@ from .segmentation import SuspiciousInputWarning, check_image, make_segmenter
 from .tracking import TooFewFramesError, default_tracker
 
 __all__ = ["DEFAULT_MAX_NOVELTY", "ON_SUSPICIOUS_INPUT", "PAPER_SEGMENTATION", "ROBUST_SEGMENTATION",
-           "InputModel", "StereoPipeline", "SuspiciousInputWarning"]
+           "InputModel", "StereoPipeline", "SuspiciousInputWarning", "describe_stage", "stage_estimates"]
 
 ON_SUSPICIOUS_INPUT = ("warn", "raise", "ignore")
 """What ``StereoPipeline`` does when an input contradicts what it learned in training."""
@@ -973,3 +973,47 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         est = type(self.estimator_)
         return {"n_segments": int(self.n_segments_), "image_size": [int(v) for v in self.image_size_],
                 "descriptor": self.descriptor, "estimator": f"{est.__module__}.{est.__qualname__}"}
+
+
+# ---------------------------------------------------------------- the stages, for measuring them
+
+def describe_stage(pipe):
+    """The describe stage of a fitted pipeline, for timing it apart from the rest of the path.
+
+    Parameters
+    ----------
+    pipe : StereoPipeline
+        Fitted.
+
+    Returns
+    -------
+    object
+        The stage ``predict`` describes with: ``roi`` (the region labelled, None: the whole
+        frame), ``pair(left, right)`` and ``follow(lefts, rights, progress)`` (the descriptions
+        ``track`` uses and which frames it labelled in the whole region).
+    """
+    check_is_fitted(pipe, "input_model_")
+    return _stage(pipe)
+
+
+def stage_estimates(pipe, descriptions, H, shifts=None) -> np.ndarray:
+    """The fitted estimator's angles of trusted descriptors, as ``predict`` computes them (unrefined).
+
+    Parameters
+    ----------
+    pipe : StereoPipeline
+        Fitted.
+    descriptions : list of snakelab.descriptors.StereoDescription
+        The described pairs.
+    H : numpy.ndarray, shape (n, n_seg, d)
+        Their trusted descriptors (``InputModel.trusted``).
+    shifts : numpy.ndarray or None
+        Segment 1's base registered in each pair (``InputModel.base_shifts``; None: found here).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, n_seg, 3)
+        Angles [rad], NaN rows where ``H`` is NaN.
+    """
+    check_is_fitted(pipe, "estimator_")
+    return _estimates(pipe.estimator_, H, descriptions, pipe.input_model_, shifts)

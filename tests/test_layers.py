@@ -38,6 +38,7 @@ LAYERS = (
     ("products of a data set", {"features", "trajectories", "timing"}),
     ("filtering over sequences", {"tracking"}),
     ("images in, angles out", {"pipeline"}),
+    ("costs of a fitted pipeline", {"stage_costs"}),
     ("the study model", {"studies"}),
     ("studies", {"experiments", "experiments.*"}),
     ("figures", {"plotting", "plotting.*"}),
