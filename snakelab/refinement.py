@@ -205,10 +205,9 @@ class EdgeMaps:
                 outside[1:-1, 1:-1] = band
                 cv2.floodFill(band, outside, (0, 0), 2, flags=4 | (255 << 8) | cv2.FLOODFILL_MASK_ONLY)
                 out = (outside[2:-2, 2:-2] == 255)
-                d_out = cv2.distanceTransform(out.view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-                d_in = cv2.distanceTransform((~out).view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+                d_out, d_in = _exact_distances(out), _exact_distances(~out)
                 # the outline runs between the band's two pixels: 1.5 px inside the region outside it
-                row.append(d_out - d_in + np.where(out, np.float32(0.5), np.float32(1.5)))
+                row.append((d_out - d_in + np.where(out, 0.5, 1.5)).astype(np.float32))
                 origins[i, k] = lo
             maps.append(tuple(row))
         return cls(tuple(maps), origins)
@@ -241,6 +240,17 @@ class EdgeMaps:
         v = (dt[y, x] * (1 - f[:, 0]) * (1 - f[:, 1]) + dt[y, x + 1] * f[:, 0] * (1 - f[:, 1])
              + dt[y + 1, x] * (1 - f[:, 0]) * f[:, 1] + dt[y + 1, x + 1] * f[:, 0] * f[:, 1])
         return v + outside
+
+
+def _exact_distances(region: np.ndarray) -> np.ndarray:
+    """Euclidean distances [px] of a boolean region's pixels to the nearest pixel outside it, bit-reproducible.
+
+    ``cv2.distanceTransform`` (``DIST_MASK_PRECISE``: exact squared distances, which are
+    integers) returns float32 square roots whose last bit depends on the buffers' alignment;
+    the squares rounded back to integers and rooted in float64 do not.
+    """
+    d = cv2.distanceTransform(region.view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return np.sqrt(np.rint(np.square(d, dtype=np.float64)))
 
 
 def _distances(maps: EdgeMaps, uv_pair) -> np.ndarray:

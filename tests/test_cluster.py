@@ -27,17 +27,6 @@ def local_quick(quick_reproduction):
     return quick_reproduction
 
 
-def _close(a, b) -> bool:
-    """Equal structure and values; floats equal to 1e-6 relative (NaN equal to NaN)."""
-    if isinstance(a, dict):
-        return isinstance(b, dict) and a.keys() == b.keys() and all(_close(a[k], b[k]) for k in a)
-    if isinstance(a, list):
-        return isinstance(b, list) and len(a) == len(b) and all(_close(u, v) for u, v in zip(a, b, strict=True))
-    if isinstance(a, float) or isinstance(b, float):
-        return bool(np.isclose(a, b, rtol=1e-6, atol=0, equal_nan=True))
-    return a == b
-
-
 def _table(stdout: str) -> str:
     """The printed table "paper vs snakelab" (what comes before the timings)."""
     return stdout.split("\ncomputed this run:")[0]
@@ -61,12 +50,7 @@ def test_reproduce_quick_on_a_local_cluster_prints_the_same_table_and_summary(lo
     assert f"on dask scheduler {cluster.scheduler_address}" in run.stdout
     ours = json.loads((tmp_path / "results" / "summary.json").read_text())
     theirs = json.loads((root / "results" / "summary.json").read_text())
-    same, other = without_timings(ours), without_timings(theirs)
-    # The refinement's least-squares endpoints differ between processes in their last digits (1e-8 deg seen):
-    # not bit-reproducible yet, so its figures are compared to 1e-6 relative; everything else exactly.
-    assert _close(same["studies"].pop("refinement"), other["studies"].pop("refinement"))
-    assert _close(same.pop("refinement"), other.pop("refinement"))  # its headline figures
-    assert same == other
+    assert without_timings(ours) == without_timings(theirs)  # every study bit for bit, the refinement's too
     computed = sum(t["computed"] for t in ours["units"].values())
     assert len(given) == ours["units"]["tracking"]["units"] > 0
     assert computed == len(list((shared / "units").glob("*.json"))) - len(given) > 20  # the rest ran on the cluster

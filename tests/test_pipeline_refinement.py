@@ -56,8 +56,10 @@ def test_refined_predictions_differ_from_the_learned_ones_and_are_saved(fitted, 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         again = back.predict_many(lefts[40:], rights[40:])
-    # the optimiser stops within its tolerance: a start that differs in the last bits ends within 0.06 deg
-    np.testing.assert_allclose(again, refined, atol=1e-3)
+    np.testing.assert_array_equal(again, refined)  # bit for bit: the same maps, start and optimiser path
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        np.testing.assert_array_equal(fitted.predict_many(lefts[40:], rights[40:]), refined)  # and run again
 
 
 def test_refine_needs_a_rig(data):

@@ -62,6 +62,25 @@ def test_the_outline_lies_on_the_rendered_masks_outline(narrow):
         assert np.nanmedian(np.abs(d)) > 1.5
 
 
+def test_the_distance_maps_are_exact_and_bit_reproducible(narrow):
+    rig, frames = narrow
+    points = edges_of(frames[0])
+    maps = EdgeMaps.from_points(points)
+    for offset in range(1, 4):  # the same pixels in buffers of another alignment
+        buf = [[np.empty(p.size + offset)[offset:].reshape(p.shape) for p in cam] for cam in points]
+        for cam, src in zip(buf, points, strict=True):
+            for dst, p in zip(cam, src, strict=True):
+                dst[:] = p
+        again = EdgeMaps.from_points(buf)
+        for a, b in zip(maps.maps, again.maps, strict=True):
+            for u, v in zip(a, b, strict=True):
+                np.testing.assert_array_equal(u, v)
+    mask = np.zeros((60, 60), bool)
+    mask[20:40, 20:40] = True  # its band's outer pixels run along x = 19: pixel (10, 10) is 9 sqrt 2 px from (19, 19)
+    square = EdgeMaps.from_points([[sobel_edge_points(mask)], [sobel_edge_points(mask)]])
+    assert square.sample(0, 0, np.array([[10.0, 10.0]]))[0] == np.float32(np.sqrt(162.0) + 0.5)  # + half the band
+
+
 def test_a_known_configuration_is_recovered_from_a_perturbed_start(wide):
     rig, frames = wide
     for i, (cfg, f) in enumerate(zip(TRUTH, frames, strict=True)):
@@ -145,7 +164,7 @@ def test_a_refiner_saves_and_loads(narrow, tmp_path):
     back = persistence.load(persistence.save(refiner, tmp_path / "refiner"), kind=Refiner)
     start = ROBOT.euler_targets(perturbed(TRUTH, 0.01))
     for a, b in zip(refiner.refine_many(start, edges), back.refine_many(start, edges), strict=True):
-        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+        np.testing.assert_array_equal(a, b)  # bit for bit
     np.testing.assert_array_equal(back.base_pose_.rotation, refiner.base_pose_.rotation)
 
 
