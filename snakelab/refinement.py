@@ -54,7 +54,7 @@ __all__ = ["BasePose", "EdgeMaps", "RefinementResult", "RefinementWarning", "Ref
            "fit_pipeline_refiner", "outline_points", "refine_descriptions", "refine_configuration", "segment_residuals"]
 
 _EPS_DIR = 1e-3  # [m] along the backbone, for the image direction of a disk's axis
-_PAD = 24  # [px] around a segment's edges in its distance map
+_PAD = 16  # [px] around a segment's edges in its distance map (beyond it: plus the distance to the box)
 _BEND_BOUND = 2.2  # [rad] on each bend-vector component: the bend stays below pi (2.2 sqrt 2 = 3.11)
 
 
@@ -204,7 +204,7 @@ class EdgeMaps:
                 outside = np.zeros((h + 4, w + 4), np.uint8)  # floodFill's mask: the band, and what it reaches
                 outside[1:-1, 1:-1] = band
                 cv2.floodFill(band, outside, (0, 0), 2, flags=4 | (255 << 8) | cv2.FLOODFILL_MASK_ONLY)
-                out = (outside[2:-2, 2:-2] == 255)
+                out = outside[2:-2, 2:-2] == 255
                 d_out, d_in = _exact_distances(out), _exact_distances(~out)
                 # the outline runs between the band's two pixels: 1.5 px inside the region outside it
                 row.append((d_out - d_in + np.where(out, 0.5, 1.5)).astype(np.float32))
@@ -384,31 +384,103 @@ def refine_configuration(robot: Robot, rig: StereoRig, maps: EdgeMaps, configs, 
         raise ValueError(f"configs must be one finite ({robot.n_segments}, 2) configuration, got shape "
                          f"{configs.shape}")
     n_seg = robot.n_segments
-    step = 1e-3  # [rad] of bend: about 0.1 px at the tip, beyond the distance maps' pixel kinks
-
-    def distances(B):  # (m, 2 n_seg) bend vectors -> (m, n_seg, 2, n_points) signed distances
-        cfg = kinematics.configurations_from_bend(B.reshape(len(B), n_seg, 2))
-        return _distances(maps, outline_points(robot, rig, cfg))
-
-    b0 = kinematics.bend_vectors(configs).ravel()
-    prior = (np.zeros(0) if prior_sigma is None else
+    b0 = np.clip(kinematics.bend_vectors(configs).ravel(), -_BEND_BOUND, _BEND_BOUND)
+    prior = (np.zeros(b0.size) if prior_sigma is None else
              f_scale / np.repeat(np.broadcast_to(np.asarray(prior_sigma, dtype=float), (n_seg,)), 2))
+    packed = _Packed(maps, n_seg)
+    def evaluate(b, uv, J_uv, at):  # robust cost, residuals and their Jacobian on the linearised outline
+        d, grad = packed.distances(uv + np.tensordot(b - at, J_uv, axes=(0, 0)))
+        ok = np.isfinite(d)
+        r = np.where(ok, d, 0.0)
+        J = np.where(ok[:, None], np.einsum("nc,knc->nk", np.nan_to_num(grad), J_uv), 0.0)
+        cost = 2 * f_scale ** 2 * np.sum(np.sqrt(1 + (r / f_scale) ** 2) - 1) + np.sum((prior * (b - b0)) ** 2)
+        return cost, r, J
 
-    def fun(b):
-        r = np.nan_to_num(distances(b[None])[0].ravel())
-        return np.concatenate([r, prior * (b - b0)]) if prior.size else r
+    b, nfev, start, lam = b0.copy(), 0, None, _LAMBDA
+    for _ in range(_MAX_LINEARISATIONS):
+        at, small = b.copy(), False
+        uv, J_uv = _linearised_outline(robot, rig, at, n_seg)
+        if start is None:
+            start = segment_residuals(packed.distances(uv)[0].reshape(n_seg, 2, -1))
+        cost, r, J = evaluate(b, uv, J_uv, at)
+        while nfev < max_nfev:  # Levenberg-Marquardt, soft_l1 by iteratively reweighted least squares
+            w = 1.0 / np.sqrt(1.0 + (r / f_scale) ** 2)
+            A = (J * w[:, None]).T @ J + np.diag(prior ** 2)
+            g = (J * w[:, None]).T @ r + prior ** 2 * (b - b0)
+            step = np.linalg.solve(A + np.diag(lam * np.diag(A) + _DAMPING), -g)
+            step *= min(1.0, _MAX_STEP / max(np.max(np.abs(step)), 1e-300))
+            trial = np.clip(b + step, -_BEND_BOUND, _BEND_BOUND)
+            nfev += 1
+            c_new, r_new, J_new = evaluate(trial, uv, J_uv, at)
+            if c_new <= cost:
+                small = np.max(np.abs(step)) < _STEP_TOL or cost - c_new <= _COST_TOL * cost
+                b, cost, r, J, lam = trial, c_new, r_new, J_new, max(lam / 3, 1e-7)
+            else:
+                small, lam = np.max(np.abs(step)) < _STEP_TOL, lam * 4
+            if small:
+                break
+        if not small or np.max(np.abs(b - at)) < _RELINEARISE:
+            break
+    final = kinematics.configurations_from_bend(b.reshape(n_seg, 2))
+    d = _distances(maps, outline_points(robot, rig, final))
+    return RefinementResult(final, segment_residuals(d), start, bool(small), int(nfev))
 
-    def jac(b):  # central differences, every column in one batched evaluation
-        probes = b + step * np.concatenate([np.eye(b.size), -np.eye(b.size)])
-        r = np.nan_to_num(distances(probes).reshape(2 * b.size, -1))
-        J = ((r[:b.size] - r[b.size:]) / (2 * step)).T
-        return np.vstack([J, np.diag(prior)]) if prior.size else J
 
-    start = segment_residuals(distances(b0[None])[0])
-    sol = least_squares(fun, np.clip(b0, -_BEND_BOUND, _BEND_BOUND), jac=jac, loss="soft_l1", f_scale=f_scale,
-                        max_nfev=max_nfev, x_scale=0.05, xtol=1e-5, ftol=1e-6, bounds=(-_BEND_BOUND, _BEND_BOUND))
-    return RefinementResult(kinematics.configurations_from_bend(sol.x.reshape(n_seg, 2)),
-                            segment_residuals(distances(sol.x[None])[0]), start, bool(sol.status > 0), int(sol.nfev))
+_STEP = 1e-3  # [rad] of bend for the outline's central differences: about 0.1 px at the tip
+_MAX_LINEARISATIONS = 4  # outline re-projections per refinement
+_RELINEARISE = 5e-3  # [rad]: a move below it is within the outline's linear range
+_STEP_TOL = 1e-4  # [rad]: a step below it (0.006 deg) has converged
+_MAX_STEP = 0.05  # [rad] per step and bend component
+_DAMPING = 1e-2  # [px^2 / rad^2]: keeps the normal equations regular where nothing is seen
+_LAMBDA = 1e-3  # Levenberg-Marquardt's first damping (relative to the normal equations' diagonal)
+_COST_TOL = 1e-4  # relative decrease of the cost below which it has converged
+
+
+def _linearised_outline(robot, rig, b, n_seg):
+    """Outline points ``(n, 2)`` (both cameras, all segments) at bend vectors ``b``, their derivatives ``(k, n, 2)``."""
+    probes = b + _STEP * np.concatenate([np.zeros((1, b.size)), np.eye(b.size), -np.eye(b.size)])
+    uv = outline_points(robot, rig, kinematics.configurations_from_bend(probes.reshape(-1, n_seg, 2)))
+    flat = np.stack([uv[0], uv[1]], axis=2).reshape(len(probes), -1, 2)  # (segment, camera, point) order
+    return flat[0], (flat[1:b.size + 1] - flat[b.size + 1:]) / (2 * _STEP)
+
+
+class _Packed:
+    """The maps of a frame in one buffer, sampled (bilinear, with the gradient) in one call per evaluation."""
+
+    def __init__(self, maps: EdgeMaps, n_seg: int):
+        parts, meta, at = [], [], 0
+        for k in range(n_seg):
+            for cam in range(2):
+                dt = maps.maps[cam][k]
+                h, w = (1, 1) if dt is None else dt.shape
+                parts.append(np.full(1, np.nan, np.float32) if dt is None else dt.ravel())
+                meta.append((at, w, h, *maps.origins[cam, k]))
+                at += h * w
+        self.buf = np.concatenate(parts).astype(np.float64)
+        self.meta = np.array(meta, dtype=float)  # per (segment, camera): offset, width, height, x0, y0
+
+    def distances(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distances ``(n,)`` and gradients ``(n, 2)`` of points ``(n, 2)`` in (segment, camera, point) order."""
+        per = len(uv) // len(self.meta)
+        m = np.repeat(self.meta, per, axis=0)
+        q = uv - m[:, 3:5]
+        hi = np.stack([m[:, 1], m[:, 2]], axis=1) - 1.001
+        inside = np.clip(np.nan_to_num(q, nan=0.0), 0.0, np.maximum(hi, 0.0))
+        out_vec = q - inside
+        outside = np.linalg.norm(out_vec, axis=-1)
+        i0 = inside.astype(int)
+        f = inside - i0
+        wi = m[:, 1].astype(int)
+        base = m[:, 0].astype(int) + i0[:, 1] * wi + i0[:, 0]
+        v00, v01 = self.buf[base], self.buf[np.minimum(base + 1, len(self.buf) - 1)]
+        v10 = self.buf[np.minimum(base + wi, len(self.buf) - 1)]
+        v11 = self.buf[np.minimum(base + wi + 1, len(self.buf) - 1)]
+        fx, fy = f[:, 0], f[:, 1]
+        v = v00 * (1 - fx) * (1 - fy) + v01 * fx * (1 - fy) + v10 * (1 - fx) * fy + v11 * fx * fy
+        gx = (v01 - v00) * (1 - fy) + (v11 - v10) * fy
+        gy = (v10 - v00) * (1 - fx) + (v11 - v01) * fx
+        grad = np.stack([gx, gy], axis=1) + out_vec / np.maximum(outside, 1e-12)[:, None] * (outside > 0)[:, None]
+        return v + outside, grad
 
 
 # ---------------------------------------------------------------- the robot's base in the rig's frame
