@@ -48,7 +48,7 @@ from snakelab.estimation import ConfigurationEstimator  # noqa: E402
 from snakelab.experiments import PHYSICS_BENCHMARK, STANDARD_BENCHMARK  # noqa: E402
 from snakelab.experiments.beyond import heldout_dataset, standard_split  # noqa: E402
 from snakelab.metrics import error_summary  # noqa: E402
-from snakelab.refinement import RefinementWarning, Refiner  # noqa: E402
+from snakelab.refinement import RefinementWarning, Refiner, held_out_estimates, learned_prior  # noqa: E402
 
 
 def fmt(s: dict) -> str:
@@ -67,11 +67,13 @@ def edges_of(seg, ds, idx):
 
 
 def learned(H, E, G, train, which):
-    if which == "cascade":
-        est = ConfigurationEstimator().fit(H[train], E[train], geometry=G[train])
-        return lambda idx: est.predict(H[idx], geometry=G[idx])
-    est = ConfigurationEstimator.paper().fit(H[train], E[train])
-    return lambda idx: est.predict(H[idx])
+    """The estimator fitted on ``train``, run on frames ``idx``; and its prior (``learned_prior``)."""
+    def fit_predict(tr, te):
+        if which == "cascade":
+            return ConfigurationEstimator().fit(H[tr], E[tr], geometry=G[tr]).predict(H[te], geometry=G[te])
+        return ConfigurationEstimator.paper().fit(H[tr], E[tr]).predict(H[te])
+    sample, cv = held_out_estimates(lambda tr, te: fit_predict(train[tr], train[te]), len(train))
+    return (lambda idx: fit_predict(train, idx)), learned_prior(cv, E[train[sample]])
 
 
 def refined(refiner, P, edges):
@@ -107,11 +109,18 @@ def compare(title, ds, train, test, args, methods=("cascade", "paper"), no_prior
     edges = edges_of(seg, ds, test)
     out = {"refiner": refiner, "edges": edges, "seg": seg}
     for which in methods:
-        P = learned(H, E, G, train, which)(test)
+        predict, sigma = learned(H, E, G, train, which)
+        P = predict(test)
         print(f"  {which + ' learned':<28}{fmt(error_summary(P, E[test], ds.robot))}")
         R, res, dt, n_warn = refined(refiner, P, edges)
-        print(f"  {which + ' refined (prior)':<28}{fmt(error_summary(R, E[test], ds.robot))}  "
+        print(f"  {which + ' refined (0.01 prior)':<28}{fmt(error_summary(R, E[test], ds.robot))}  "
               f"[{dt * 1e3:.0f} ms/frame, residual median {np.nanmedian(res):.2f} px]")
+        refiner.prior_sigma_ = sigma  # the prior of this estimator's own held-out errors
+        R, res, dt, n_warn = refined(refiner, P, edges)
+        refiner.prior_sigma_ = refiner.prior_sigma
+        out.setdefault("sigma", {})[which] = sigma
+        print(f"  {which + ' refined (learned prior)':<28}{fmt(error_summary(R, E[test], ds.robot))}  "
+              f"[sigma {', '.join(f'{v:.4f}' for v in sigma)} rad; residual median {np.nanmedian(res):.2f} px]")
         if no_prior:
             alone = Refiner(refiner.rig, robot=ds.robot, prior_sigma=None,
                             base_pose=(refiner.base_pose_.rotation, refiner.base_pose_.translation))
@@ -123,17 +132,19 @@ def compare(title, ds, train, test, args, methods=("cascade", "paper"), no_prior
     return out
 
 
-def cost(ds, seg, refiner, P, edges) -> None:
-    f = ds.frame(0)
-    n = 20
-    t = time.perf_counter()
-    for _ in range(n):
+def cost(ds, seg, refiner, P, edges, test) -> None:
+    """Medians over frames, each frame's refinement timed beside two cvtColor calls of its own images."""
+    ours, two = [], []
+    for i in range(min(40, len(P))):
+        f = ds.frame(int(test[i]))
+        t = time.perf_counter()
         cv2.cvtColor(f.left, cv2.COLOR_BGR2LAB)
         cv2.cvtColor(f.right, cv2.COLOR_BGR2LAB)
-    two = (time.perf_counter() - t) / n
-    _, _, dt, _ = refined(refiner, P[:n], edges[:n])
-    print(f"\n== 4. cost on one core: refinement {dt * 1e3:.1f} ms per stereo frame; two cv2.cvtColor(BGR2LAB) "
-          f"{two * 1e3:.2f} ms; ratio {dt / two:.1f} ==")
+        two.append(time.perf_counter() - t)
+        ours.append(refined(refiner, P[i:i + 1], edges[i:i + 1])[2])
+    dt, c = np.median(ours), np.median(two)
+    print(f"\n== 4. cost on one core (median of {len(ours)} frames): refinement {dt * 1e3:.1f} ms per stereo frame; "
+          f"two cv2.cvtColor(BGR2LAB) {c * 1e3:.2f} ms; ratio {dt / c:.1f} ==")
 
 
 def wrong_calibration(ds, seg, train, E_all, refiner, P, edges, E, n_pose) -> None:
@@ -146,9 +157,10 @@ def wrong_calibration(ds, seg, train, E_all, refiner, P, edges, E, n_pose) -> No
         K[1, 1] *= 1.01
     off = StereoRig.from_opencv(K1, c["D1"], K2, c["D2"], turn @ c["R"], turn @ c["T"], c["image_size"])
     pose_idx = train[np.linspace(0, len(train) - 1, n_pose).round().astype(int)]
-    wrong = Refiner(off, robot=ds.robot).fit(edges_of(seg, ds, pose_idx), E_all[pose_idx])  # base placed through it
+    wrong = Refiner(off, robot=ds.robot, prior_sigma=refiner.prior_sigma_)  # the base placed through it
+    wrong.fit(edges_of(seg, ds, pose_idx), E_all[pose_idx])
     moved = Refiner(refiner.rig, robot=ds.robot)
-    for name in ("robot_", "base_pose_", "max_residual_", "train_residuals_"):
+    for name in ("robot_", "base_pose_", "max_residual_", "train_residuals_", "prior_sigma_"):
         setattr(moved, name, getattr(refiner, name))
     moved.rig_ = refiner.rig_.moved(rotation=[0.0, 0.0, np.deg2rad(0.5)])
     print(f"    wrong calibration: base pose outline residual {wrong.base_pose_.outline_residual:.2f} px at fit "
@@ -179,7 +191,8 @@ def main() -> None:
     train, test = standard_split(len(ds))
     test_sub = np.sort(rng.choice(test, min(args.test, len(test)), replace=False))
     std = compare("1. standard benchmark, 50 % training", ds, train, test_sub, args)
-    cost(ds, std["seg"], std["refiner"], std["cascade"], std["edges"])
+    std["refiner"].prior_sigma_ = std["sigma"]["cascade"]  # the cascade's refinement from here on
+    cost(ds, std["seg"], std["refiner"], std["cascade"], std["edges"], test_sub)
     if "wrong" not in args.skip:
         wrong_calibration(ds, std["seg"], train, ds.targets, std["refiner"], std["cascade"], std["edges"], std["E"],
                           args.pose_frames)

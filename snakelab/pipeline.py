@@ -368,6 +368,15 @@ def _probe_pair(image_size, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(pair[0]), np.ascontiguousarray(pair[1])
 
 
+def _tracked(pipe, tracker, candidates, H, E, descs) -> np.ndarray:
+    """``track``'s filtered estimates of a batch, each refined against its images when the pipeline refines."""
+    if len(E) == 0:
+        return E
+    F = tracker.run(E) if candidates is None else tracker.run(E, candidates.candidates(H))
+    refiner = getattr(pipe, "refiner_", None)  # none in a pipeline saved before it had one
+    return refine_descriptions(refiner, F, descs) if pipe.refine and refiner is not None else F
+
+
 def _fitted_parts(pipe, lefts, rights, E) -> dict:
     """Every learned attribute of ``pipe.fit`` on checked training data, ``pipe`` left untouched."""
     n_seg = E.shape[1]
@@ -387,12 +396,12 @@ def _fitted_parts(pipe, lefts, rights, E) -> dict:
     stage = _Describe(seg, prep, image_size, roi, 0, pipe.descriptor, options)
     model, H, descs, problems = _learn_checks(stage, lefts, rights, settings, frame_size, "in the training frames")
     est.fit(H, E, **_geometry_kwargs(est, "fit", descs, H, model))
-    refiner = fit_pipeline_refiner(pipe.rig, settings["refine"], descs, E)
 
     def fit_predict(train, test):  # the estimator refitted on some training frames, run on others
         part = clone(est).fit(H[train], E[train], **_geometry_kwargs(est, "fit", [descs[i] for i in train],
                                                                      H[train], model))
         return _estimates(part, H[test], [descs[i] for i in test], model)
+    refiner = fit_pipeline_refiner(pipe.rig, settings["refine"], descs, E, fit_predict)
     try:
         tracker = default_tracker(fit_predict, E)
     except ValueError:  # too few training frames to cross-validate: track() then asks for a tracker
@@ -766,7 +775,8 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         """Filtered ZYX Euler angles of a stereo sequence: ``predict_many``, then a tracker.
 
         The per-frame estimates (the same path and checks) feed a fitted
-        ``snakelab.tracking.ConfigurationTracker``, run causally in a fresh ``TrackerRun``.
+        ``snakelab.tracking.ConfigurationTracker``, run causally in a fresh ``TrackerRun``;
+        with ``rig`` and ``refine``, each filtered estimate is refined against its own images.
 
         Parameters
         ----------
@@ -799,10 +809,8 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
                                  "too few frames to cross-validate, or saved before fit learned one): pass "
                                  "tracker=, a fitted ConfigurationTracker")
         _check_tracker(tracker, candidates, self.n_segments_)
-        H, E, _ = self._run(lefts, rights, progress, "batch", estimate=True)
-        if len(E) == 0:
-            return E
-        return tracker.run(E) if candidates is None else tracker.run(E, candidates.candidates(H))
+        H, E, descs = self._run(lefts, rights, progress, "batch", estimate=True)
+        return _tracked(self, tracker, candidates, H, E, descs)
 
     def reanchor(self, lefts, rights) -> np.ndarray:
         """Make a moved rig the reference of the input checks, from a few of its unlabelled pairs.

@@ -51,7 +51,8 @@ from .camera import StereoRig
 from .robot import Robot
 
 __all__ = ["BasePose", "EdgeMaps", "RefinementResult", "RefinementWarning", "Refiner", "estimate_base_pose",
-           "fit_pipeline_refiner", "outline_points", "refine_descriptions", "refine_configuration", "segment_residuals"]
+           "fit_pipeline_refiner", "held_out_estimates", "learned_prior", "outline_points", "refine_descriptions",
+           "refine_configuration", "segment_residuals"]
 
 _EPS_DIR = 1e-3  # [m] along the backbone, for the image direction of a disk's axis
 _PAD = 16  # [px] around a segment's edges in its distance map (beyond it: plus the distance to the box)
@@ -388,42 +389,55 @@ def refine_configuration(robot: Robot, rig: StereoRig, maps: EdgeMaps, configs, 
     prior = (np.zeros(b0.size) if prior_sigma is None else
              f_scale / np.repeat(np.broadcast_to(np.asarray(prior_sigma, dtype=float), (n_seg,)), 2))
     packed = _Packed(maps, n_seg)
-    def evaluate(b, uv, J_uv, at):  # robust cost, residuals and their Jacobian on the linearised outline
-        d, grad = packed.distances(uv + np.tensordot(b - at, J_uv, axes=(0, 0)))
-        ok = np.isfinite(d)
-        r = np.where(ok, d, 0.0)
-        J = np.where(ok[:, None], np.einsum("nc,knc->nk", np.nan_to_num(grad), J_uv), 0.0)
-        cost = 2 * f_scale ** 2 * np.sum(np.sqrt(1 + (r / f_scale) ** 2) - 1) + np.sum((prior * (b - b0)) ** 2)
-        return cost, r, J
-
     b, nfev, start, lam = b0.copy(), 0, None, _LAMBDA
     for _ in range(_MAX_LINEARISATIONS):
-        at, small = b.copy(), False
+        at = b.copy()
         uv, J_uv = _linearised_outline(robot, rig, at, n_seg)
         if start is None:
             start = segment_residuals(packed.distances(uv)[0].reshape(n_seg, 2, -1))
-        cost, r, J = evaluate(b, uv, J_uv, at)
-        while nfev < max_nfev:  # Levenberg-Marquardt, soft_l1 by iteratively reweighted least squares
-            w = 1.0 / np.sqrt(1.0 + (r / f_scale) ** 2)
-            A = (J * w[:, None]).T @ J + np.diag(prior ** 2)
-            g = (J * w[:, None]).T @ r + prior ** 2 * (b - b0)
-            step = np.linalg.solve(A + np.diag(lam * np.diag(A) + _DAMPING), -g)
-            step *= min(1.0, _MAX_STEP / max(np.max(np.abs(step)), 1e-300))
-            trial = np.clip(b + step, -_BEND_BOUND, _BEND_BOUND)
-            nfev += 1
-            c_new, r_new, J_new = evaluate(trial, uv, J_uv, at)
-            if c_new <= cost:
-                small = np.max(np.abs(step)) < _STEP_TOL or cost - c_new <= _COST_TOL * cost
-                b, cost, r, J, lam = trial, c_new, r_new, J_new, max(lam / 3, 1e-7)
-            else:
-                small, lam = np.max(np.abs(step)) < _STEP_TOL, lam * 4
-            if small:
-                break
+
+        def linear(x, uv=uv, J_uv=J_uv, at=at):  # distances and their Jacobian on the linearised outline
+            d, grad = packed.distances(uv + np.tensordot(x - at, J_uv, axes=(0, 0)))
+            return d, np.einsum("nc,knc->nk", np.nan_to_num(grad), J_uv)
+
+        b, d, used, small, lam = _levenberg_marquardt(linear, b, b0, prior, f_scale, max_nfev - nfev, lam)
+        nfev += used
         if not small or np.max(np.abs(b - at)) < _RELINEARISE:
             break
     final = kinematics.configurations_from_bend(b.reshape(n_seg, 2))
-    d = _distances(maps, outline_points(robot, rig, final))
-    return RefinementResult(final, segment_residuals(d), start, bool(small), int(nfev))
+    if not np.max(np.abs(b - at)) < _RELINEARISE:  # beyond the linear range: the outline of the end itself
+        d = packed.distances(np.stack(outline_points(robot, rig, final), axis=1).reshape(-1, 2))[0]
+    return RefinementResult(final, segment_residuals(d.reshape(n_seg, 2, -1)), start, bool(small), int(nfev))
+
+
+def _levenberg_marquardt(linear, b, b0, prior, f_scale, max_nfev, lam):
+    """Levenberg-Marquardt from ``b``, ``soft_l1`` by iteratively reweighted least squares, a Gaussian prior on ``b0``.
+
+    Returns the end, its distances, the evaluations used, whether a tolerance stopped it and the damping.
+    """
+    def evaluate(x):
+        d, J = linear(x)
+        ok = np.isfinite(d)
+        r, J = np.where(ok, d, 0.0), np.where(ok[:, None], J, 0.0)
+        return 2 * f_scale ** 2 * np.sum(np.sqrt(1 + (r / f_scale) ** 2) - 1) + np.sum((prior * (x - b0)) ** 2), d, r, J
+
+    cost, d, r, J = evaluate(b)
+    small, used = False, 0
+    while used < max_nfev and not small:
+        w = 1.0 / np.sqrt(1.0 + (r / f_scale) ** 2)
+        A = (J * w[:, None]).T @ J + np.diag(prior ** 2)
+        g = (J * w[:, None]).T @ r + prior ** 2 * (b - b0)
+        step = np.linalg.solve(A + np.diag(lam * np.diag(A) + _DAMPING), -g)
+        step *= min(1.0, _MAX_STEP / max(np.max(np.abs(step)), 1e-300))
+        trial = np.clip(b + step, -_BEND_BOUND, _BEND_BOUND)
+        used += 1
+        c_new, d_new, r_new, J_new = evaluate(trial)
+        if c_new <= cost:
+            small = np.max(np.abs(step)) < _STEP_TOL or cost - c_new <= _COST_TOL * cost
+            b, cost, d, r, J, lam = trial, c_new, d_new, r_new, J_new, max(lam / 3, 1e-7)
+        else:
+            small, lam = np.max(np.abs(step)) < _STEP_TOL, lam * 4
+    return b, d, used, small, lam
 
 
 _STEP = 1e-3  # [rad] of bend for the outline's central differences: about 0.1 px at the tip
@@ -622,10 +636,12 @@ class Refiner:
         The geometry; None: ``Robot()`` with as many segments as ``fit``'s labels.
     base_pose : tuple of (array_like (3, 3), array_like (3,)) or None
         The base's rotation and origin [m] in the rig's frame, if known; None: estimated.
-    prior_sigma : float, sequence of float or None
+    prior_sigma : float, sequence of float, "learned" or None
         ``refine_configuration``'s prior on the learned estimate [rad] (one, or one per
-        segment); None: none. The default, 0.01 rad, is about the learned estimate's error on
-        the workbook's benchmark: the outline moves what it sees, the rest stays.
+        segment); None: none; ``"learned"``: each segment's spread of the learned estimator's
+        own errors (``learned_prior``, from ``fit``'s ``estimates``). The default, 0.01 rad,
+        is about the learned estimate's error on the workbook's benchmark: the outline moves
+        what it sees, the rest stays.
     f_scale : float
         The robust loss's scale [px].
     max_nfev : int
@@ -644,6 +660,8 @@ class Refiner:
         The rig with its world frame at the robot's base.
     max_residual_ : float
         The poor-fit threshold [px].
+    prior_sigma_ : float, numpy.ndarray of shape (n_seg,) or None
+        The prior used [rad].
 
     Examples
     --------
@@ -671,7 +689,7 @@ class Refiner:
         self.max_nfev = max_nfev
         self.residual_factor = residual_factor
 
-    def fit(self, edges, E) -> Refiner:
+    def fit(self, edges, E, estimates=None, estimates_true=None) -> Refiner:
         """Place the base and learn the residual scale from labelled frames; return ``self``.
 
         Parameters
@@ -680,6 +698,12 @@ class Refiner:
             Per frame, each camera's edge pixels of every segment (``SegmentEdges.points``).
         E : array_like, shape (n, n_seg, 3)
             The frames' ZYX Euler angles [rad].
+        estimates : array_like, shape (m, n_seg, 3), or None
+            With ``prior_sigma="learned"``: the learned estimator's estimates of labelled
+            frames it was not fitted on (cross-validated) ...
+        estimates_true : array_like, shape (m, n_seg, 3), or None
+            ... and those frames' true angles [rad] (None: ``E``, the estimates being of the
+            same frames).
 
         Returns
         -------
@@ -690,7 +714,8 @@ class Refiner:
         ------
         TypeError, ValueError
             ``rig`` not a ``StereoRig``, ``robot`` not a ``Robot`` of the labels' segments,
-            a malformed ``base_pose``, or too few segments seen.
+            a malformed ``base_pose``, too few segments seen, or ``prior_sigma="learned"``
+            without ``estimates``.
         """
         if not isinstance(self.rig, StereoRig):
             raise TypeError(f"rig must be a snakelab.camera.StereoRig, got {type(self.rig).__name__}")
@@ -721,6 +746,13 @@ class Refiner:
         d = _outline_distances(robot, self.rig_, [EdgeMaps.from_points(edges[i]) for i in pick], configs[pick])
         self.train_residuals_ = segment_residuals(d)
         self.max_residual_ = float(self.residual_factor * np.nanpercentile(self.train_residuals_, 95))
+        self.prior_sigma_ = self.prior_sigma
+        if isinstance(self.prior_sigma, str):
+            if self.prior_sigma != "learned" or estimates is None:
+                raise ValueError(f"prior_sigma={self.prior_sigma!r} needs fit(..., estimates=) (the learned "
+                                 "estimator's cross-validated estimates); prior_sigma is a float, per-segment "
+                                 "floats, 'learned' or None")
+            self.prior_sigma_ = learned_prior(estimates, E if estimates_true is None else estimates_true)
         return self
 
     def refine_many(self, E, edges, first_frame: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -755,7 +787,7 @@ class Refiner:
             if not np.all(np.isfinite(cfg)):
                 continue
             r = refine_configuration(self.robot_, self.rig_, EdgeMaps.from_points(edge), cfg, f_scale=self.f_scale,
-                                     max_nfev=self.max_nfev, prior_sigma=self.prior_sigma)
+                                     max_nfev=self.max_nfev, prior_sigma=self.prior_sigma_)
             out[i], res[i] = self.robot_.euler_targets(r.configs), r.residuals
             bad = ~(r.residuals <= self.max_residual_)
             if not r.converged:
@@ -774,13 +806,60 @@ class Refiner:
         return out, res
 
 
+def learned_prior(estimates, E) -> np.ndarray:
+    """Each segment's spread [rad] of a learned estimator's errors, as a prior for the refinement.
+
+    The errors' bend vectors (``kinematics.bend_vectors``) scattered as a 2-D Gaussian of
+    standard deviation sigma per component have a Rayleigh-distributed length of median
+    ``sigma sqrt(2 ln 2)``: sigma is the median error length over that (robust to a few
+    failed estimates).
+
+    Parameters
+    ----------
+    estimates, E : array_like, shape (n, n_seg, 3)
+        Estimates of frames the estimator was not fitted on (cross-validated) and their true
+        ZYX Euler angles [rad]; non-finite rows are left out.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_seg,)
+        sigma per segment [rad], at least 1e-4.
+
+    Raises
+    ------
+    ValueError
+        Mismatched shapes, or a segment without a finite estimate.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> E = np.tile([0.3, 0.2, 0.1], (2000, 1, 1))
+    >>> cfg = kinematics.configurations_from_euler(E)
+    >>> off = kinematics.configurations_from_bend(kinematics.bend_vectors(cfg) + rng.normal(0, 0.02, (2000, 1, 2)))
+    >>> bool(abs(learned_prior(Robot(n_segments=1).euler_targets(off), E)[0] - 0.02) < 0.002)
+    True
+    """
+    estimates, E = np.asarray(estimates, dtype=float), np.asarray(E, dtype=float)
+    if estimates.shape != E.shape or estimates.ndim != 3:
+        raise ValueError(f"estimates and E must be (n, n_seg, 3) alike, got {estimates.shape} and {E.shape}")
+    db = np.linalg.norm(kinematics.bend_vectors(kinematics.configurations_from_euler(estimates))
+                        - kinematics.bend_vectors(kinematics.configurations_from_euler(E)), axis=-1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sigma = np.nanmedian(db, axis=0) / np.sqrt(2 * np.log(2))
+    if not np.all(np.isfinite(sigma)):
+        raise ValueError(f"estimates must hold a finite estimate of every segment, got none for segment(s) "
+                         f"{np.flatnonzero(~np.isfinite(sigma)).tolist()}")
+    return np.maximum(sigma, 1e-4)
+
+
 # ---------------------------------------------------------------- the pipeline's use of it
 
 def _edges(descriptions) -> list:
     return [(d.left.points, d.right.points) for d in descriptions]
 
 
-def fit_pipeline_refiner(rig, refine: bool, descriptions, E):
+def fit_pipeline_refiner(rig, refine: bool, descriptions, E, fit_predict=None):
     """The fitted ``Refiner`` of a ``StereoPipeline(rig=..., refine=...)``, or None without a rig.
 
     Parameters
@@ -794,6 +873,11 @@ def fit_pipeline_refiner(rig, refine: bool, descriptions, E):
         The training frames' descriptions (their edge pixels).
     E : numpy.ndarray, shape (n, n_seg, 3)
         The training frames' angles [rad].
+    fit_predict : callable or None
+        ``fit_predict(train, test)``: the estimator refitted on training frames ``train``, its
+        estimates of frames ``test`` (as for ``tracking.default_tracker``). Given, a rig's
+        refiner takes its prior from the estimator's errors (``prior_sigma="learned"``,
+        ``held_out_estimates``); None: 0.01 rad.
 
     Returns
     -------
@@ -815,11 +899,55 @@ def fit_pipeline_refiner(rig, refine: bool, descriptions, E):
         params = {k: v for k, v in params.items() if not k.endswith("_")}
         refiner = Refiner(**params)
     elif isinstance(rig, StereoRig):
-        refiner = Refiner(rig)
+        refiner = Refiner(rig, prior_sigma="learned" if fit_predict is not None else 0.01)
     else:
         raise TypeError(f"rig must be a snakelab.camera.StereoRig, a snakelab.refinement.Refiner or None, "
                         f"got {type(rig).__name__}")
-    return refiner.fit(_edges(descriptions), E)
+    if refiner.prior_sigma != "learned" or fit_predict is None:
+        return refiner.fit(_edges(descriptions), E)
+    sample, estimates = held_out_estimates(fit_predict, len(E))
+    return refiner.fit(_edges(descriptions), E, estimates=estimates, estimates_true=E[sample])
+
+
+def held_out_estimates(fit_predict, n: int, max_frames: int = 300, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Estimates of a sample of training frames by the estimator refitted on the others (for ``learned_prior``).
+
+    Parameters
+    ----------
+    fit_predict : callable
+        ``fit_predict(train, test)``: the estimator refitted on frames ``train`` (an index
+        array), its estimates ``(len(test), n_seg, 3)`` [rad] of frames ``test``.
+    n : int
+        Training frames (at least 5).
+    max_frames : int
+        The sample: ``min(max_frames, n // 5)`` frames drawn with ``seed``, so that the
+        refitted estimator sees at least 80 % of the training set.
+    seed : int
+        The sample's seed.
+
+    Returns
+    -------
+    sample : numpy.ndarray of int
+        The held-out frames, sorted.
+    estimates : numpy.ndarray, shape (len(sample), n_seg, 3)
+        Their estimates [rad].
+
+    Raises
+    ------
+    ValueError
+        Fewer than 5 frames.
+
+    Examples
+    --------
+    >>> sample, est = held_out_estimates(lambda train, test: np.zeros((len(test), 1, 3)), 50)
+    >>> len(sample), est.shape
+    (10, (10, 1, 3))
+    """
+    if n < 5:
+        raise ValueError(f"n must be at least 5 training frames to hold some out, got {n}")
+    sample = np.sort(np.random.default_rng(seed).choice(n, max(1, min(max_frames, n // 5)), replace=False))
+    rest = np.setdiff1d(np.arange(n), sample)
+    return sample, np.asarray(fit_predict(rest, sample), dtype=float)
 
 
 def refine_descriptions(refiner, E, descriptions, first_frame: int = 0) -> np.ndarray:

@@ -62,6 +62,21 @@ def test_refined_predictions_differ_from_the_learned_ones_and_are_saved(fitted, 
         np.testing.assert_array_equal(fitted.predict_many(lefts[40:], rights[40:]), refined)  # and run again
 
 
+def test_track_refines_each_filtered_estimate(fitted, data):
+    lefts, rights, E = data
+    assert fitted.tracker_ is not None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        tracked = fitted.track(lefts[40:], rights[40:])
+        per_frame = fitted.predict_many(lefts[40:], rights[40:])  # refined: what the tracker filters
+        filtered = fitted.tracker_.run(per_frame)
+        edges = [(d.left.points, d.right.points) for d in fitted._run(lefts[40:], rights[40:], False)[2]]
+        expected, _ = fitted.refiner_.refine_many(filtered, edges)
+    np.testing.assert_array_equal(tracked, expected)
+    both = np.isfinite(tracked) & np.isfinite(filtered)
+    assert both.any() and not np.allclose(tracked[both], filtered[both])  # the filter's output was moved
+
+
 def test_refine_needs_a_rig(data):
     lefts, rights, E = data
     with pytest.raises(ValueError, match="refine=True needs a calibrated rig"):

@@ -13,6 +13,8 @@ from snakelab.refinement import (
     RefinementWarning,
     Refiner,
     estimate_base_pose,
+    held_out_estimates,
+    learned_prior,
     outline_points,
     refine_configuration,
 )
@@ -157,6 +159,22 @@ def test_the_base_pose_is_found_from_labelled_frames(narrow):
         estimate_base_pose(calibrated, ROBOT, TRUTH[:2], [edges_of(f) for f in frames])
 
 
+def test_the_learned_prior_is_the_estimators_error_spread(narrow):
+    rig, frames = narrow
+    edges = [edges_of(f) for f in frames]
+    E = ROBOT.euler_targets(TRUTH)
+    off = [0.004, 0.02, 0.05]  # [rad] per segment, along a bend-vector component: a Rayleigh median of 1.18 sigma
+    rng = np.random.default_rng(1)
+    configs = np.repeat(TRUTH, 300, axis=0)
+    b = kinematics.bend_vectors(configs)
+    noisy = kinematics.configurations_from_bend(b + rng.normal(0.0, 1.0, b.shape) * np.array(off)[:, None])
+    refiner = Refiner(StereoRig.from_opencv(**rig.to_opencv()), prior_sigma="learned")
+    refiner.fit(edges, E, estimates=ROBOT.euler_targets(noisy), estimates_true=ROBOT.euler_targets(configs))
+    np.testing.assert_allclose(refiner.prior_sigma_, off, rtol=0.1)
+    sample, estimates = held_out_estimates(lambda train, test: np.full((len(test), 3, 3), float(len(train))), 40)
+    assert len(sample) == 8 and np.all(estimates == 32)  # refitted on the other 32 frames
+
+
 def test_a_refiner_saves_and_loads(narrow, tmp_path):
     rig, frames = narrow
     edges = [edges_of(f) for f in frames]
@@ -178,5 +196,11 @@ def test_bad_refiner_arguments_are_named(narrow):
         Refiner(rig, robot=Robot(n_segments=2)).fit(edges, E)
     with pytest.raises(ValueError, match="base_pose must be"):
         Refiner(rig, base_pose=np.eye(3)).fit(edges, E)
+    with pytest.raises(ValueError, match="prior_sigma='learned' needs fit"):
+        Refiner(rig, prior_sigma="learned").fit(edges, E)
+    with pytest.raises(ValueError, match="estimates and E must be"):
+        learned_prior(E[:2], E)
+    with pytest.raises(ValueError, match="n must be at least 5"):
+        held_out_estimates(lambda train, test: E[test], 4)
     with pytest.raises(ValueError, match="prior_sigma must be positive"):
         refine_configuration(ROBOT, rig, EdgeMaps.from_points(edges[0]), TRUTH[0], prior_sigma=-1.0)

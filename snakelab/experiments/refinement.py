@@ -23,7 +23,7 @@ from .. import features
 from ..camera import StereoRig
 from ..estimation import ConfigurationEstimator
 from ..kinematics import rotation_angle
-from ..refinement import RefinementWarning, Refiner
+from ..refinement import RefinementWarning, Refiner, held_out_estimates
 from ..studies import Study
 from .beyond import STANDARD_DATA, score_estimates
 
@@ -68,13 +68,15 @@ def refinement_study(dataset, H, E, G, train, test, *, n_test: int = 200, pose_f
     dict
         ``n_test``, ``n_train``, the base pose (``base_error_deg``, ``base_error_mm``,
         ``base_outline_residual_px``) and per estimator (``default``, ``paper``) the
-        ``learned`` and ``refined`` scores (``beyond.score_estimates``) and the number of
-        ``warnings``.
+        ``learned`` and ``refined`` scores (``beyond.score_estimates``; refined with the prior
+        of the estimator's own errors, ``refinement.learned_prior`` of ``held_out_estimates``),
+        its ``prior_sigma`` [rad] per segment and the number of ``warnings``.
     """
     seg = features.fit_segmenter(dataset)
     pose_idx = train[np.linspace(0, len(train) - 1, min(pose_frames, len(train))).round().astype(int)]
     refiner = Refiner(StereoRig.from_opencv(**dataset.rig.to_opencv()), robot=dataset.robot)
-    refiner.fit(_edges(seg, dataset, pose_idx), E[pose_idx])
+    pose_edges = _edges(seg, dataset, pose_idx)
+    refiner.fit(pose_edges, E[pose_idx])
     pose = refiner.base_pose_
     idx = np.sort(np.random.default_rng(seed).choice(test, min(n_test, len(test)), replace=False))
     edges = _edges(seg, dataset, idx)
@@ -82,14 +84,22 @@ def refinement_study(dataset, H, E, G, train, test, *, n_test: int = 200, pose_f
            "base_error_deg": float(np.rad2deg(rotation_angle(pose.rotation, dataset.rig.left.R))),
            "base_error_mm": float(np.linalg.norm(pose.translation - dataset.rig.left.t) * 1e3),
            "base_outline_residual_px": float(pose.outline_residual)}
-    default = ConfigurationEstimator().fit(H[train], E[train], geometry=G[train])
-    paper = ConfigurationEstimator.paper().fit(H[train], E[train])
-    for name, P in (("default", default.predict(H[idx], geometry=G[idx])), ("paper", paper.predict(H[idx]))):
+    makers = {"default": (ConfigurationEstimator, True), "paper": (ConfigurationEstimator.paper, False)}
+    for name, (make, geometry) in makers.items():
+        def fit_predict(tr, te, make=make, geometry=geometry):
+            est = make().fit(H[tr], E[tr], **({"geometry": G[tr]} if geometry else {}))
+            return est.predict(H[te], **({"geometry": G[te]} if geometry else {}))
+        P = fit_predict(train, idx)
+        sample, cv = held_out_estimates(lambda tr, te, f=fit_predict: f(train[tr], train[te]), len(train))
+        prior = Refiner(refiner.rig, robot=dataset.robot, base_pose=(pose.rotation, pose.translation),
+                        prior_sigma="learned")
+        prior.fit(pose_edges, E[pose_idx], estimates=cv, estimates_true=E[train[sample]])
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", RefinementWarning)
-            R, _ = refiner.refine_many(P, edges)
+            R, _ = prior.refine_many(P, edges)
         out[name] = {"learned": score_estimates(P, E[idx], dataset.robot),
-                     "refined": score_estimates(R, E[idx], dataset.robot), "warnings": len(caught)}
+                     "refined": score_estimates(R, E[idx], dataset.robot), "warnings": len(caught),
+                     "prior_sigma": [float(v) for v in prior.prior_sigma_]}
     return out
 
 
