@@ -660,6 +660,10 @@ class Refiner:
         The rig with its world frame at the robot's base.
     max_residual_ : float
         The poor-fit threshold [px].
+    label_fit_ : float
+        The labelled frames' median outline residual refined from their labels over the one at
+        the labels: well below 1 (under 0.85: a ``RefinementWarning`` at ``fit``) says the
+        calibration does not fit the images (the outline at the labels is off).
     prior_sigma_ : float, numpy.ndarray of shape (n_seg,) or None
         The prior used [rad].
 
@@ -724,6 +728,13 @@ class Refiner:
         if not isinstance(robot, Robot) or robot.n_segments != E.shape[1]:
             raise TypeError(f"robot must be a snakelab.robot.Robot of {E.shape[1]} segments (the labels'), "
                             f"got {robot!r}")
+        self.prior_sigma_ = self.prior_sigma
+        if isinstance(self.prior_sigma, str):
+            if self.prior_sigma != "learned" or estimates is None:
+                raise ValueError(f"prior_sigma={self.prior_sigma!r} needs fit(..., estimates=) (the learned "
+                                 "estimator's cross-validated estimates); prior_sigma is a float, per-segment "
+                                 "floats, 'learned' or None")
+            self.prior_sigma_ = learned_prior(estimates, E if estimates_true is None else estimates_true)
         configs = kinematics.configurations_from_euler(E)
         keep = np.all(np.isfinite(configs), axis=(1, 2))
         configs, edges = configs[keep], [e for e, k in zip(edges, keep, strict=True) if k]
@@ -743,16 +754,10 @@ class Refiner:
         self.robot_, self.base_pose_ = robot, pose
         self.rig_ = self.rig.placed(pose.rotation, pose.translation)
         pick = np.unique(np.linspace(0, len(edges) - 1, min(40, len(edges))).round().astype(int))
-        d = _outline_distances(robot, self.rig_, [EdgeMaps.from_points(edges[i]) for i in pick], configs[pick])
-        self.train_residuals_ = segment_residuals(d)
+        maps = [EdgeMaps.from_points(edges[i]) for i in pick]
+        self.train_residuals_ = segment_residuals(_outline_distances(robot, self.rig_, maps, configs[pick]))
         self.max_residual_ = float(self.residual_factor * np.nanpercentile(self.train_residuals_, 95))
-        self.prior_sigma_ = self.prior_sigma
-        if isinstance(self.prior_sigma, str):
-            if self.prior_sigma != "learned" or estimates is None:
-                raise ValueError(f"prior_sigma={self.prior_sigma!r} needs fit(..., estimates=) (the learned "
-                                 "estimator's cross-validated estimates); prior_sigma is a float, per-segment "
-                                 "floats, 'learned' or None")
-            self.prior_sigma_ = learned_prior(estimates, E if estimates_true is None else estimates_true)
+        self.label_fit_ = _label_fit(self, maps, configs[pick])
         return self
 
     def refine_many(self, E, edges, first_frame: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -851,6 +856,31 @@ def learned_prior(estimates, E) -> np.ndarray:
         raise ValueError(f"estimates must hold a finite estimate of every segment, got none for segment(s) "
                          f"{np.flatnonzero(~np.isfinite(sigma)).tolist()}")
     return np.maximum(sigma, 1e-4)
+
+
+def _label_fit(refiner: Refiner, maps, configs) -> float:
+    """The labelled frames' outline residual refined from their labels, over it at the labels; warns below 0.85.
+
+    Through a calibration that fits, the labels are as good a fit as the images allow (up to the
+    segmentation's noise), so refining from them barely lowers the residual (a few %); through
+    one that does not, the outline at the labels is off and a refinement moves it onto the edges
+    by bending the configuration wrongly (0.5 deg and 1 % focal off: about 25 % lower).
+    """
+    prior = 0.01 if refiner.prior_sigma_ is None else refiner.prior_sigma_
+    refined = [refine_configuration(refiner.robot_, refiner.rig_, m, c, f_scale=refiner.f_scale,
+                                    max_nfev=refiner.max_nfev, prior_sigma=prior).residuals
+               for m, c in zip(maps, configs, strict=True)]
+    at_labels, after = np.nanmedian(refiner.train_residuals_), np.nanmedian(refined)
+    ratio = float(after / at_labels)
+    if ratio < _LABEL_FIT:
+        warnings.warn(f"the calibration no longer fits the images: refined from their labels, the labelled frames' "
+                      f"median outline residual drops from {at_labels:.2f} to {after:.2f} px ({100 * (1 - ratio):.0f} "
+                      f"% lower; a calibration that fits leaves it within {100 * (1 - _LABEL_FIT):.0f} %): "
+                      "recalibrate the rig, or check the labels", RefinementWarning, stacklevel=3)
+    return ratio
+
+
+_LABEL_FIT = 0.85  # the least ratio of refined to labelled residuals a fitting calibration shows
 
 
 # ---------------------------------------------------------------- the pipeline's use of it

@@ -4,6 +4,7 @@ import warnings
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from snakelab import kinematics, persistence
 from snakelab.camera import StereoRig
@@ -146,6 +147,25 @@ def test_non_convergence_and_poor_fits_are_nan_with_a_warning(narrow):
     out, res = Refiner(refiner.rig, base_pose=(refiner.base_pose_.rotation, refiner.base_pose_.translation)
                        ).fit(edges, E).refine_many(nan_start, edges)
     assert np.array_equal(out[1], nan_start[1], equal_nan=True) and np.isnan(res[1]).all()
+
+
+def test_a_calibration_that_no_longer_fits_is_flagged_at_fit(narrow):
+    rig, frames = narrow
+    edges = [edges_of(f) for f in frames]
+    E = ROBOT.euler_targets(TRUTH)
+    c = rig.to_opencv()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        good = Refiner(StereoRig.from_opencv(**c)).fit(edges, E)
+    assert good.label_fit_ > 0.9
+    turn = Rotation.from_euler("y", 0.5, degrees=True).as_matrix()  # the right camera 0.5 deg off, focal 1 % long
+    K1, K2 = c["K1"].copy(), c["K2"].copy()
+    for K in (K1, K2):
+        K[[0, 1], [0, 1]] *= 1.01
+    off = StereoRig.from_opencv(K1, c["D1"], K2, c["D2"], turn @ c["R"], turn @ c["T"], c["image_size"])
+    with pytest.warns(RefinementWarning, match="the calibration no longer fits the images"):
+        bad = Refiner(off).fit(edges, E)
+    assert bad.label_fit_ < 0.85
 
 
 def test_the_base_pose_is_found_from_labelled_frames(narrow):
