@@ -164,7 +164,9 @@ def wrong_calibration(ds, seg, train, E_all, refiner, P, edges, E, n_pose) -> No
         setattr(moved, name, getattr(refiner, name))
     moved.rig_ = refiner.rig_.moved(rotation=[0.0, 0.0, np.deg2rad(0.5)])
     print(f"    wrong calibration: base pose outline residual {wrong.base_pose_.outline_residual:.2f} px at fit "
-          f"(as made: {refiner.base_pose_.outline_residual:.2f} px), threshold {wrong.max_residual_:.2f} px")
+          f"(as made: {refiner.base_pose_.outline_residual:.2f} px), threshold {wrong.max_residual_:.2f} px; labelled "
+          f"frames refined from their labels / at them {wrong.label_fit_:.2f} (as made {refiner.label_fit_:.2f}; "
+          f"below 0.85 flagged at fit: {'flagged' if wrong.label_fit_ < 0.85 else 'NOT flagged'})")
     print(f"  {'learned (no calibration needed)':<42}{fmt(error_summary(P, E, ds.robot))}")
     for name, r in (("calibration as made", refiner), ("wrong calibration (0.5 deg, 1 % focal)", wrong),
                     ("rig moved 0.5 deg after calibration", moved)):
