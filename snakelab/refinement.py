@@ -284,10 +284,11 @@ def segment_residuals(d: np.ndarray) -> np.ndarray:
     >>> segment_residuals(np.array([[[0.5, -1.0], [2.0, np.nan]]])).tolist()
     [1.0]
     """
-    flat = np.abs(d.reshape(d.shape[:-2] + (-1,)))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # a segment without edges: NaN
-        return np.nanmedian(flat, axis=-1)
+    flat = np.sort(np.abs(d.reshape(d.shape[:-2] + (-1,))), axis=-1)  # NaN sorts last
+    n = np.sum(np.isfinite(flat), axis=-1, keepdims=True)
+    lo = np.take_along_axis(flat, np.maximum((n - 1) // 2, 0), axis=-1)
+    hi = np.take_along_axis(flat, np.minimum(n // 2, flat.shape[-1] - 1), axis=-1)
+    return np.where(n > 0, (lo + hi) / 2, np.nan)[..., 0]
 
 
 # ---------------------------------------------------------------- refinement of one frame
@@ -447,7 +448,7 @@ _STEP_TOL = 1e-4  # [rad]: a step below it (0.006 deg) has converged
 _MAX_STEP = 0.05  # [rad] per step and bend component
 _DAMPING = 1e-2  # [px^2 / rad^2]: keeps the normal equations regular where nothing is seen
 _LAMBDA = 1e-3  # Levenberg-Marquardt's first damping (relative to the normal equations' diagonal)
-_COST_TOL = 1e-4  # relative decrease of the cost below which it has converged
+_COST_TOL = 1e-3  # relative decrease of the cost below which it has converged
 
 
 def _linearised_outline(robot, rig, b, n_seg):
