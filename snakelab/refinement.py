@@ -441,7 +441,7 @@ def _levenberg_marquardt(linear, b, b0, prior, f_scale, max_nfev, lam):
     return b, d, used, small, lam
 
 
-_STEP = 1e-3  # [rad] of bend for the outline's central differences: about 0.1 px at the tip
+_STEP = 1e-3  # [rad] of bend for the outline's forward differences: about 0.1 px at the tip
 _MAX_LINEARISATIONS = 4  # outline re-projections per refinement
 _RELINEARISE = 5e-3  # [rad]: a move below it is within the outline's linear range
 _STEP_TOL = 1e-4  # [rad]: a step below it (0.006 deg) has converged
@@ -453,10 +453,10 @@ _COST_TOL = 1e-3  # relative decrease of the cost below which it has converged
 
 def _linearised_outline(robot, rig, b, n_seg):
     """Outline points ``(n, 2)`` (both cameras, all segments) at bend vectors ``b``, their derivatives ``(k, n, 2)``."""
-    probes = b + _STEP * np.concatenate([np.zeros((1, b.size)), np.eye(b.size), -np.eye(b.size)])
+    probes = b + _STEP * np.concatenate([np.zeros((1, b.size)), np.eye(b.size)])
     uv = outline_points(robot, rig, kinematics.configurations_from_bend(probes.reshape(-1, n_seg, 2)))
     flat = np.stack([uv[0], uv[1]], axis=2).reshape(len(probes), -1, 2)  # (segment, camera, point) order
-    return flat[0], (flat[1:b.size + 1] - flat[b.size + 1:]) / (2 * _STEP)
+    return flat[0], (flat[1:] - flat[0]) / _STEP
 
 
 class _Packed:
