@@ -789,11 +789,12 @@ class Refiner:
         out, res = E.copy(), np.full(E.shape[:2], np.nan)
         configs = kinematics.configurations_from_euler(E)
         failed, poor = [], []
+        prior = getattr(self, "prior_sigma_", self.prior_sigma)  # a refiner saved before it learned its prior
         for i, (cfg, edge) in enumerate(zip(configs, edges, strict=True)):
             if not np.all(np.isfinite(cfg)):
                 continue
             r = refine_configuration(self.robot_, self.rig_, EdgeMaps.from_points(edge), cfg, f_scale=self.f_scale,
-                                     max_nfev=self.max_nfev, prior_sigma=self.prior_sigma_)
+                                     max_nfev=self.max_nfev, prior_sigma=prior)
             out[i], res[i] = self.robot_.euler_targets(r.configs), r.residuals
             bad = ~(r.residuals <= self.max_residual_)
             if not r.converged:
