@@ -497,6 +497,15 @@ def _probe_pair(image_size, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(pair[0]), np.ascontiguousarray(pair[1])
 
 
+def _tracked(pipe, tracker, candidates, H, E, descs) -> np.ndarray:
+    """``track``'s filtered estimates of a batch, each refined against its images when the pipeline refines."""
+    if len(E) == 0:
+        return E
+    F = tracker.run(E) if candidates is None else tracker.run(E, candidates.candidates(H))
+    refiner = getattr(pipe, "refiner_", None)  # none in a pipeline saved before it had one
+    return refine_descriptions(refiner, F, descs) if pipe.refine and refiner is not None else F
+
+
 def _fitted_parts(pipe, lefts, rights, E) -> dict:
     """Every learned attribute of ``pipe.fit`` on checked training data, ``pipe`` left untouched."""
     n_seg = E.shape[1]
@@ -518,12 +527,12 @@ def _fitted_parts(pipe, lefts, rights, E) -> dict:
     shifts = model.base_shifts(descs)  # segment 1's base, registered once for the fit and every fold
     Ha, Ea, descs_a = _with_copies(settings["augment"], stage, model, (lefts, rights), E, (H, descs), pipe.rig)
     est.fit(Ha, Ea, **_geometry_kwargs(est, "fit", descs_a, Ha, model, shifts if Ha is H else None))
-    refiner = fit_pipeline_refiner(pipe.rig, settings["refine"], descs, E)
 
     def fit_predict(train, test):  # the estimator refitted on some training frames, run on others
         part = clone(est).fit(H[train], E[train], **_geometry_kwargs(
             est, "fit", [descs[i] for i in train], H[train], model, None if shifts is None else shifts[train]))
         return _estimates(part, H[test], [descs[i] for i in test], model, None if shifts is None else shifts[test])
+    refiner = fit_pipeline_refiner(pipe.rig, settings["refine"], descs, E, fit_predict)
     try:
         tracker = default_tracker(fit_predict, E)
     except TooFewFramesError:  # too few training frames to cross-validate: track() then asks for a tracker
@@ -910,7 +919,8 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
         The per-frame estimates (the same path and checks) feed a fitted
         ``snakelab.tracking.ConfigurationTracker``, run causally in a fresh ``TrackerRun``.
         Each frame is labelled only in a box around the robot of the frame before, and in the
-        whole region again where the box does not hold it: the estimates of ``predict_many``.
+        whole region again where the box does not hold it: the estimates of ``predict_many``;
+        with ``rig`` and ``refine``, each filtered estimate is refined against its own images.
 
         Parameters
         ----------
@@ -936,10 +946,8 @@ class StereoPipeline(persistence.Saveable, BaseEstimator):
             Before ``fit``; an unfitted tracker, of the wrong type or segments; bad images.
         """
         tracker = _tracker_of(self, tracker, candidates)
-        H, E, _ = self._run(lefts, rights, progress, "batch", estimate=True, follow=True)
-        if len(E) == 0:
-            return E
-        return tracker.run(E) if candidates is None else tracker.run(E, candidates.candidates(H))
+        H, E, descs = self._run(lefts, rights, progress, "batch", estimate=True, follow=True)
+        return _tracked(self, tracker, candidates, H, E, descs)
 
     def reanchor(self, lefts, rights) -> np.ndarray:
         """Make a moved rig the reference of the input checks, from a few of its unlabelled pairs.

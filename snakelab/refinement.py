@@ -51,10 +51,11 @@ from .camera import StereoRig
 from .robot import Robot
 
 __all__ = ["BasePose", "EdgeMaps", "RefinementResult", "RefinementWarning", "Refiner", "estimate_base_pose",
-           "fit_pipeline_refiner", "outline_points", "refine_descriptions", "refine_configuration", "segment_residuals"]
+           "fit_pipeline_refiner", "held_out_estimates", "learned_prior", "outline_points", "refine_descriptions",
+           "refine_configuration", "segment_residuals"]
 
 _EPS_DIR = 1e-3  # [m] along the backbone, for the image direction of a disk's axis
-_PAD = 24  # [px] around a segment's edges in its distance map
+_PAD = 16  # [px] around a segment's edges in its distance map (beyond it: plus the distance to the box)
 _BEND_BOUND = 2.2  # [rad] on each bend-vector component: the bend stays below pi (2.2 sqrt 2 = 3.11)
 
 
@@ -204,11 +205,10 @@ class EdgeMaps:
                 outside = np.zeros((h + 4, w + 4), np.uint8)  # floodFill's mask: the band, and what it reaches
                 outside[1:-1, 1:-1] = band
                 cv2.floodFill(band, outside, (0, 0), 2, flags=4 | (255 << 8) | cv2.FLOODFILL_MASK_ONLY)
-                out = (outside[2:-2, 2:-2] == 255)
-                d_out = cv2.distanceTransform(out.view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-                d_in = cv2.distanceTransform((~out).view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+                out = outside[2:-2, 2:-2] == 255
+                d_out, d_in = _exact_distances(out), _exact_distances(~out)
                 # the outline runs between the band's two pixels: 1.5 px inside the region outside it
-                row.append(d_out - d_in + np.where(out, np.float32(0.5), np.float32(1.5)))
+                row.append((d_out - d_in + np.where(out, 0.5, 1.5)).astype(np.float32))
                 origins[i, k] = lo
             maps.append(tuple(row))
         return cls(tuple(maps), origins)
@@ -243,6 +243,17 @@ class EdgeMaps:
         return v + outside
 
 
+def _exact_distances(region: np.ndarray) -> np.ndarray:
+    """Euclidean distances [px] of a boolean region's pixels to the nearest pixel outside it, bit-reproducible.
+
+    ``cv2.distanceTransform`` (``DIST_MASK_PRECISE``: exact squared distances, which are
+    integers) returns float32 square roots whose last bit depends on the buffers' alignment;
+    the squares rounded back to integers and rooted in float64 do not.
+    """
+    d = cv2.distanceTransform(region.view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return np.sqrt(np.rint(np.square(d, dtype=np.float64)))
+
+
 def _distances(maps: EdgeMaps, uv_pair) -> np.ndarray:
     """``(..., n_seg, 2 cameras, n_points)`` distances of outline points to their own segment's edges."""
     uv_l = uv_pair[0]
@@ -273,10 +284,11 @@ def segment_residuals(d: np.ndarray) -> np.ndarray:
     >>> segment_residuals(np.array([[[0.5, -1.0], [2.0, np.nan]]])).tolist()
     [1.0]
     """
-    flat = np.abs(d.reshape(d.shape[:-2] + (-1,)))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # a segment without edges: NaN
-        return np.nanmedian(flat, axis=-1)
+    flat = np.sort(np.abs(d.reshape(d.shape[:-2] + (-1,))), axis=-1)  # NaN sorts last
+    n = np.sum(np.isfinite(flat), axis=-1, keepdims=True)
+    lo = np.take_along_axis(flat, np.maximum((n - 1) // 2, 0), axis=-1)
+    hi = np.take_along_axis(flat, np.minimum(n // 2, flat.shape[-1] - 1), axis=-1)
+    return np.where(n > 0, (lo + hi) / 2, np.nan)[..., 0]
 
 
 # ---------------------------------------------------------------- refinement of one frame
@@ -374,31 +386,116 @@ def refine_configuration(robot: Robot, rig: StereoRig, maps: EdgeMaps, configs, 
         raise ValueError(f"configs must be one finite ({robot.n_segments}, 2) configuration, got shape "
                          f"{configs.shape}")
     n_seg = robot.n_segments
-    step = 1e-3  # [rad] of bend: about 0.1 px at the tip, beyond the distance maps' pixel kinks
-
-    def distances(B):  # (m, 2 n_seg) bend vectors -> (m, n_seg, 2, n_points) signed distances
-        cfg = kinematics.configurations_from_bend(B.reshape(len(B), n_seg, 2))
-        return _distances(maps, outline_points(robot, rig, cfg))
-
-    b0 = kinematics.bend_vectors(configs).ravel()
-    prior = (np.zeros(0) if prior_sigma is None else
+    b0 = np.clip(kinematics.bend_vectors(configs).ravel(), -_BEND_BOUND, _BEND_BOUND)
+    prior = (np.zeros(b0.size) if prior_sigma is None else
              f_scale / np.repeat(np.broadcast_to(np.asarray(prior_sigma, dtype=float), (n_seg,)), 2))
+    packed = _Packed(maps, n_seg)
+    b, nfev, start, lam = b0.copy(), 0, None, _LAMBDA
+    for _ in range(_MAX_LINEARISATIONS):
+        at = b.copy()
+        uv, J_uv = _linearised_outline(robot, rig, at, n_seg)
+        if start is None:
+            start = segment_residuals(packed.distances(uv)[0].reshape(n_seg, 2, -1))
 
-    def fun(b):
-        r = np.nan_to_num(distances(b[None])[0].ravel())
-        return np.concatenate([r, prior * (b - b0)]) if prior.size else r
+        def linear(x, uv=uv, J_uv=J_uv, at=at):  # distances and their Jacobian on the linearised outline
+            d, grad = packed.distances(uv + np.tensordot(x - at, J_uv, axes=(0, 0)))
+            return d, np.einsum("nc,knc->nk", np.nan_to_num(grad), J_uv)
 
-    def jac(b):  # central differences, every column in one batched evaluation
-        probes = b + step * np.concatenate([np.eye(b.size), -np.eye(b.size)])
-        r = np.nan_to_num(distances(probes).reshape(2 * b.size, -1))
-        J = ((r[:b.size] - r[b.size:]) / (2 * step)).T
-        return np.vstack([J, np.diag(prior)]) if prior.size else J
+        b, d, used, small, lam = _levenberg_marquardt(linear, b, b0, prior, f_scale, max_nfev - nfev, lam)
+        nfev += used
+        if not small or np.max(np.abs(b - at)) < _RELINEARISE:
+            break
+    final = kinematics.configurations_from_bend(b.reshape(n_seg, 2))
+    if not np.max(np.abs(b - at)) < _RELINEARISE:  # beyond the linear range: the outline of the end itself
+        d = packed.distances(np.stack(outline_points(robot, rig, final), axis=1).reshape(-1, 2))[0]
+    return RefinementResult(final, segment_residuals(d.reshape(n_seg, 2, -1)), start, bool(small), int(nfev))
 
-    start = segment_residuals(distances(b0[None])[0])
-    sol = least_squares(fun, np.clip(b0, -_BEND_BOUND, _BEND_BOUND), jac=jac, loss="soft_l1", f_scale=f_scale,
-                        max_nfev=max_nfev, x_scale=0.05, xtol=1e-5, ftol=1e-6, bounds=(-_BEND_BOUND, _BEND_BOUND))
-    return RefinementResult(kinematics.configurations_from_bend(sol.x.reshape(n_seg, 2)),
-                            segment_residuals(distances(sol.x[None])[0]), start, bool(sol.status > 0), int(sol.nfev))
+
+def _levenberg_marquardt(linear, b, b0, prior, f_scale, max_nfev, lam):
+    """Levenberg-Marquardt from ``b``, ``soft_l1`` by iteratively reweighted least squares, a Gaussian prior on ``b0``.
+
+    Returns the end, its distances, the evaluations used, whether a tolerance stopped it and the damping.
+    """
+    def evaluate(x):
+        d, J = linear(x)
+        ok = np.isfinite(d)
+        r, J = np.where(ok, d, 0.0), np.where(ok[:, None], J, 0.0)
+        return 2 * f_scale ** 2 * np.sum(np.sqrt(1 + (r / f_scale) ** 2) - 1) + np.sum((prior * (x - b0)) ** 2), d, r, J
+
+    cost, d, r, J = evaluate(b)
+    small, used = False, 0
+    while used < max_nfev and not small:
+        w = 1.0 / np.sqrt(1.0 + (r / f_scale) ** 2)
+        A = (J * w[:, None]).T @ J + np.diag(prior ** 2)
+        g = (J * w[:, None]).T @ r + prior ** 2 * (b - b0)
+        step = np.linalg.solve(A + np.diag(lam * np.diag(A) + _DAMPING), -g)
+        step *= min(1.0, _MAX_STEP / max(np.max(np.abs(step)), 1e-300))
+        trial = np.clip(b + step, -_BEND_BOUND, _BEND_BOUND)
+        used += 1
+        c_new, d_new, r_new, J_new = evaluate(trial)
+        if c_new <= cost:
+            small = np.max(np.abs(step)) < _STEP_TOL or cost - c_new <= _COST_TOL * cost
+            b, cost, d, r, J, lam = trial, c_new, d_new, r_new, J_new, max(lam / 3, 1e-7)
+        else:
+            small, lam = np.max(np.abs(step)) < _STEP_TOL, lam * 4
+    return b, d, used, small, lam
+
+
+_STEP = 1e-3  # [rad] of bend for the outline's forward differences: about 0.1 px at the tip
+_MAX_LINEARISATIONS = 4  # outline re-projections per refinement
+_RELINEARISE = 5e-3  # [rad]: a move below it is within the outline's linear range
+_STEP_TOL = 1e-4  # [rad]: a step below it (0.006 deg) has converged
+_MAX_STEP = 0.05  # [rad] per step and bend component
+_DAMPING = 1e-2  # [px^2 / rad^2]: keeps the normal equations regular where nothing is seen
+_LAMBDA = 1e-3  # Levenberg-Marquardt's first damping (relative to the normal equations' diagonal)
+_COST_TOL = 1e-3  # relative decrease of the cost below which it has converged
+
+
+def _linearised_outline(robot, rig, b, n_seg):
+    """Outline points ``(n, 2)`` (both cameras, all segments) at bend vectors ``b``, their derivatives ``(k, n, 2)``."""
+    probes = b + _STEP * np.concatenate([np.zeros((1, b.size)), np.eye(b.size)])
+    uv = outline_points(robot, rig, kinematics.configurations_from_bend(probes.reshape(-1, n_seg, 2)))
+    flat = np.stack([uv[0], uv[1]], axis=2).reshape(len(probes), -1, 2)  # (segment, camera, point) order
+    return flat[0], (flat[1:] - flat[0]) / _STEP
+
+
+class _Packed:
+    """The maps of a frame in one buffer, sampled (bilinear, with the gradient) in one call per evaluation."""
+
+    def __init__(self, maps: EdgeMaps, n_seg: int):
+        parts, meta, at = [], [], 0
+        for k in range(n_seg):
+            for cam in range(2):
+                dt = maps.maps[cam][k]
+                h, w = (1, 1) if dt is None else dt.shape
+                parts.append(np.full(1, np.nan, np.float32) if dt is None else dt.ravel())
+                meta.append((at, w, h, *maps.origins[cam, k]))
+                at += h * w
+        self.buf = np.concatenate(parts).astype(np.float64)
+        self.meta = np.array(meta, dtype=float)  # per (segment, camera): offset, width, height, x0, y0
+
+    def distances(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distances ``(n,)`` and gradients ``(n, 2)`` of points ``(n, 2)`` in (segment, camera, point) order."""
+        per = len(uv) // len(self.meta)
+        m = np.repeat(self.meta, per, axis=0)
+        q = uv - m[:, 3:5]
+        hi = np.stack([m[:, 1], m[:, 2]], axis=1) - 1.001
+        inside = np.clip(np.nan_to_num(q, nan=0.0), 0.0, np.maximum(hi, 0.0))
+        out_vec = q - inside
+        outside = np.linalg.norm(out_vec, axis=-1)
+        i0 = inside.astype(int)
+        f = inside - i0
+        wi = m[:, 1].astype(int)
+        base = m[:, 0].astype(int) + i0[:, 1] * wi + i0[:, 0]
+        v00, v01 = self.buf[base], self.buf[np.minimum(base + 1, len(self.buf) - 1)]
+        v10 = self.buf[np.minimum(base + wi, len(self.buf) - 1)]
+        v11 = self.buf[np.minimum(base + wi + 1, len(self.buf) - 1)]
+        fx, fy = f[:, 0], f[:, 1]
+        v = v00 * (1 - fx) * (1 - fy) + v01 * fx * (1 - fy) + v10 * (1 - fx) * fy + v11 * fx * fy
+        gx = (v01 - v00) * (1 - fy) + (v11 - v10) * fy
+        gy = (v10 - v00) * (1 - fx) + (v11 - v01) * fx
+        grad = np.stack([gx, gy], axis=1) + out_vec / np.maximum(outside, 1e-12)[:, None] * (outside > 0)[:, None]
+        return v + outside, grad
 
 
 # ---------------------------------------------------------------- the robot's base in the rig's frame
@@ -540,10 +637,12 @@ class Refiner:
         The geometry; None: ``Robot()`` with as many segments as ``fit``'s labels.
     base_pose : tuple of (array_like (3, 3), array_like (3,)) or None
         The base's rotation and origin [m] in the rig's frame, if known; None: estimated.
-    prior_sigma : float, sequence of float or None
+    prior_sigma : float, sequence of float, "learned" or None
         ``refine_configuration``'s prior on the learned estimate [rad] (one, or one per
-        segment); None: none. The default, 0.01 rad, is about the learned estimate's error on
-        the workbook's benchmark: the outline moves what it sees, the rest stays.
+        segment); None: none; ``"learned"``: each segment's spread of the learned estimator's
+        own errors (``learned_prior``, from ``fit``'s ``estimates``). The default, 0.01 rad,
+        is about the learned estimate's error on the workbook's benchmark: the outline moves
+        what it sees, the rest stays.
     f_scale : float
         The robust loss's scale [px].
     max_nfev : int
@@ -562,6 +661,12 @@ class Refiner:
         The rig with its world frame at the robot's base.
     max_residual_ : float
         The poor-fit threshold [px].
+    label_fit_ : float
+        The labelled frames' median outline residual refined from their labels over the one at
+        the labels: well below 1 (under 0.85: a ``RefinementWarning`` at ``fit``) says the
+        calibration does not fit the images (the outline at the labels is off).
+    prior_sigma_ : float, numpy.ndarray of shape (n_seg,) or None
+        The prior used [rad].
 
     Examples
     --------
@@ -589,7 +694,7 @@ class Refiner:
         self.max_nfev = max_nfev
         self.residual_factor = residual_factor
 
-    def fit(self, edges, E) -> Refiner:
+    def fit(self, edges, E, estimates=None, estimates_true=None) -> Refiner:
         """Place the base and learn the residual scale from labelled frames; return ``self``.
 
         Parameters
@@ -598,6 +703,12 @@ class Refiner:
             Per frame, each camera's edge pixels of every segment (``SegmentEdges.points``).
         E : array_like, shape (n, n_seg, 3)
             The frames' ZYX Euler angles [rad].
+        estimates : array_like, shape (m, n_seg, 3), or None
+            With ``prior_sigma="learned"``: the learned estimator's estimates of labelled
+            frames it was not fitted on (cross-validated) ...
+        estimates_true : array_like, shape (m, n_seg, 3), or None
+            ... and those frames' true angles [rad] (None: ``E``, the estimates being of the
+            same frames).
 
         Returns
         -------
@@ -608,7 +719,8 @@ class Refiner:
         ------
         TypeError, ValueError
             ``rig`` not a ``StereoRig``, ``robot`` not a ``Robot`` of the labels' segments,
-            a malformed ``base_pose``, or too few segments seen.
+            a malformed ``base_pose``, too few segments seen, or ``prior_sigma="learned"``
+            without ``estimates``.
         """
         if not isinstance(self.rig, StereoRig):
             raise TypeError(f"rig must be a snakelab.camera.StereoRig, got {type(self.rig).__name__}")
@@ -617,6 +729,13 @@ class Refiner:
         if not isinstance(robot, Robot) or robot.n_segments != E.shape[1]:
             raise TypeError(f"robot must be a snakelab.robot.Robot of {E.shape[1]} segments (the labels'), "
                             f"got {robot!r}")
+        self.prior_sigma_ = self.prior_sigma
+        if isinstance(self.prior_sigma, str):
+            if self.prior_sigma != "learned" or estimates is None:
+                raise ValueError(f"prior_sigma={self.prior_sigma!r} needs fit(..., estimates=) (the learned "
+                                 "estimator's cross-validated estimates); prior_sigma is a float, per-segment "
+                                 "floats, 'learned' or None")
+            self.prior_sigma_ = learned_prior(estimates, E if estimates_true is None else estimates_true)
         configs = kinematics.configurations_from_euler(E)
         keep = np.all(np.isfinite(configs), axis=(1, 2))
         configs, edges = configs[keep], [e for e, k in zip(edges, keep, strict=True) if k]
@@ -636,9 +755,10 @@ class Refiner:
         self.robot_, self.base_pose_ = robot, pose
         self.rig_ = self.rig.placed(pose.rotation, pose.translation)
         pick = np.unique(np.linspace(0, len(edges) - 1, min(40, len(edges))).round().astype(int))
-        d = _outline_distances(robot, self.rig_, [EdgeMaps.from_points(edges[i]) for i in pick], configs[pick])
-        self.train_residuals_ = segment_residuals(d)
+        maps = [EdgeMaps.from_points(edges[i]) for i in pick]
+        self.train_residuals_ = segment_residuals(_outline_distances(robot, self.rig_, maps, configs[pick]))
         self.max_residual_ = float(self.residual_factor * np.nanpercentile(self.train_residuals_, 95))
+        self.label_fit_ = _label_fit(self, maps, configs[pick])
         return self
 
     def refine_many(self, E, edges, first_frame: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -669,11 +789,12 @@ class Refiner:
         out, res = E.copy(), np.full(E.shape[:2], np.nan)
         configs = kinematics.configurations_from_euler(E)
         failed, poor = [], []
+        prior = getattr(self, "prior_sigma_", self.prior_sigma)  # a refiner saved before it learned its prior
         for i, (cfg, edge) in enumerate(zip(configs, edges, strict=True)):
             if not np.all(np.isfinite(cfg)):
                 continue
             r = refine_configuration(self.robot_, self.rig_, EdgeMaps.from_points(edge), cfg, f_scale=self.f_scale,
-                                     max_nfev=self.max_nfev, prior_sigma=self.prior_sigma)
+                                     max_nfev=self.max_nfev, prior_sigma=prior)
             out[i], res[i] = self.robot_.euler_targets(r.configs), r.residuals
             bad = ~(r.residuals <= self.max_residual_)
             if not r.converged:
@@ -692,13 +813,85 @@ class Refiner:
         return out, res
 
 
+def learned_prior(estimates, E) -> np.ndarray:
+    """Each segment's spread [rad] of a learned estimator's errors, as a prior for the refinement.
+
+    The errors' bend vectors (``kinematics.bend_vectors``) scattered as a 2-D Gaussian of
+    standard deviation sigma per component have a Rayleigh-distributed length of median
+    ``sigma sqrt(2 ln 2)``: sigma is the median error length over that (robust to a few
+    failed estimates).
+
+    Parameters
+    ----------
+    estimates, E : array_like, shape (n, n_seg, 3)
+        Estimates of frames the estimator was not fitted on (cross-validated) and their true
+        ZYX Euler angles [rad]; non-finite rows are left out.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_seg,)
+        sigma per segment [rad], at least 1e-4.
+
+    Raises
+    ------
+    ValueError
+        Mismatched shapes, or a segment without a finite estimate.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> E = np.tile([0.3, 0.2, 0.1], (2000, 1, 1))
+    >>> cfg = kinematics.configurations_from_euler(E)
+    >>> off = kinematics.configurations_from_bend(kinematics.bend_vectors(cfg) + rng.normal(0, 0.02, (2000, 1, 2)))
+    >>> bool(abs(learned_prior(Robot(n_segments=1).euler_targets(off), E)[0] - 0.02) < 0.002)
+    True
+    """
+    estimates, E = np.asarray(estimates, dtype=float), np.asarray(E, dtype=float)
+    if estimates.shape != E.shape or estimates.ndim != 3:
+        raise ValueError(f"estimates and E must be (n, n_seg, 3) alike, got {estimates.shape} and {E.shape}")
+    db = np.linalg.norm(kinematics.bend_vectors(kinematics.configurations_from_euler(estimates))
+                        - kinematics.bend_vectors(kinematics.configurations_from_euler(E)), axis=-1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sigma = np.nanmedian(db, axis=0) / np.sqrt(2 * np.log(2))
+    if not np.all(np.isfinite(sigma)):
+        raise ValueError(f"estimates must hold a finite estimate of every segment, got none for segment(s) "
+                         f"{np.flatnonzero(~np.isfinite(sigma)).tolist()}")
+    return np.maximum(sigma, 1e-4)
+
+
+def _label_fit(refiner: Refiner, maps, configs) -> float:
+    """The labelled frames' outline residual refined from their labels, over it at the labels; warns below 0.85.
+
+    Through a calibration that fits, the labels are as good a fit as the images allow (up to the
+    segmentation's noise), so refining from them barely lowers the residual (a few %); through
+    one that does not, the outline at the labels is off and a refinement moves it onto the edges
+    by bending the configuration wrongly (0.5 deg and 1 % focal off: about 25 % lower).
+    """
+    prior = 0.01 if refiner.prior_sigma_ is None else refiner.prior_sigma_
+    refined = [refine_configuration(refiner.robot_, refiner.rig_, m, c, f_scale=refiner.f_scale,
+                                    max_nfev=refiner.max_nfev, prior_sigma=prior).residuals
+               for m, c in zip(maps, configs, strict=True)]
+    at_labels, after = np.nanmedian(refiner.train_residuals_), np.nanmedian(refined)
+    ratio = float(after / at_labels)
+    if ratio < _LABEL_FIT:
+        warnings.warn(f"the calibration no longer fits the images: refined from their labels, the labelled frames' "
+                      f"median outline residual drops from {at_labels:.2f} to {after:.2f} px ({100 * (1 - ratio):.0f} "
+                      f"% lower; a calibration that fits leaves it within {100 * (1 - _LABEL_FIT):.0f} %): "
+                      "recalibrate the rig, or check the labels", RefinementWarning, stacklevel=3)
+    return ratio
+
+
+_LABEL_FIT = 0.85  # the least ratio of refined to labelled residuals a fitting calibration shows
+
+
 # ---------------------------------------------------------------- the pipeline's use of it
 
 def _edges(descriptions) -> list:
     return [(d.left.points, d.right.points) for d in descriptions]
 
 
-def fit_pipeline_refiner(rig, refine: bool, descriptions, E):
+def fit_pipeline_refiner(rig, refine: bool, descriptions, E, fit_predict=None):
     """The fitted ``Refiner`` of a ``StereoPipeline(rig=..., refine=...)``, or None without a rig.
 
     Parameters
@@ -712,6 +905,11 @@ def fit_pipeline_refiner(rig, refine: bool, descriptions, E):
         The training frames' descriptions (their edge pixels).
     E : numpy.ndarray, shape (n, n_seg, 3)
         The training frames' angles [rad].
+    fit_predict : callable or None
+        ``fit_predict(train, test)``: the estimator refitted on training frames ``train``, its
+        estimates of frames ``test`` (as for ``tracking.default_tracker``). Given, a rig's
+        refiner takes its prior from the estimator's errors (``prior_sigma="learned"``,
+        ``held_out_estimates``); None: 0.01 rad.
 
     Returns
     -------
@@ -733,11 +931,55 @@ def fit_pipeline_refiner(rig, refine: bool, descriptions, E):
         params = {k: v for k, v in params.items() if not k.endswith("_")}
         refiner = Refiner(**params)
     elif isinstance(rig, StereoRig):
-        refiner = Refiner(rig)
+        refiner = Refiner(rig, prior_sigma="learned" if fit_predict is not None else 0.01)
     else:
         raise TypeError(f"rig must be a snakelab.camera.StereoRig, a snakelab.refinement.Refiner or None, "
                         f"got {type(rig).__name__}")
-    return refiner.fit(_edges(descriptions), E)
+    if refiner.prior_sigma != "learned" or fit_predict is None:
+        return refiner.fit(_edges(descriptions), E)
+    sample, estimates = held_out_estimates(fit_predict, len(E))
+    return refiner.fit(_edges(descriptions), E, estimates=estimates, estimates_true=E[sample])
+
+
+def held_out_estimates(fit_predict, n: int, max_frames: int = 300, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Estimates of a sample of training frames by the estimator refitted on the others (for ``learned_prior``).
+
+    Parameters
+    ----------
+    fit_predict : callable
+        ``fit_predict(train, test)``: the estimator refitted on frames ``train`` (an index
+        array), its estimates ``(len(test), n_seg, 3)`` [rad] of frames ``test``.
+    n : int
+        Training frames (at least 5).
+    max_frames : int
+        The sample: ``min(max_frames, n // 5)`` frames drawn with ``seed``, so that the
+        refitted estimator sees at least 80 % of the training set.
+    seed : int
+        The sample's seed.
+
+    Returns
+    -------
+    sample : numpy.ndarray of int
+        The held-out frames, sorted.
+    estimates : numpy.ndarray, shape (len(sample), n_seg, 3)
+        Their estimates [rad].
+
+    Raises
+    ------
+    ValueError
+        Fewer than 5 frames.
+
+    Examples
+    --------
+    >>> sample, est = held_out_estimates(lambda train, test: np.zeros((len(test), 1, 3)), 50)
+    >>> len(sample), est.shape
+    (10, (10, 1, 3))
+    """
+    if n < 5:
+        raise ValueError(f"n must be at least 5 training frames to hold some out, got {n}")
+    sample = np.sort(np.random.default_rng(seed).choice(n, max(1, min(max_frames, n // 5)), replace=False))
+    rest = np.setdiff1d(np.arange(n), sample)
+    return sample, np.asarray(fit_predict(rest, sample), dtype=float)
 
 
 def refine_descriptions(refiner, E, descriptions, first_frame: int = 0) -> np.ndarray:

@@ -4,6 +4,7 @@ import warnings
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from snakelab import kinematics, persistence
 from snakelab.camera import StereoRig
@@ -13,6 +14,8 @@ from snakelab.refinement import (
     RefinementWarning,
     Refiner,
     estimate_base_pose,
+    held_out_estimates,
+    learned_prior,
     outline_points,
     refine_configuration,
 )
@@ -60,6 +63,25 @@ def test_the_outline_lies_on_the_rendered_masks_outline(narrow):
         moved = outline_points(ROBOT, rig.moved(translation=[0.001, 0.0, 0.0]), cfg)  # 1 mm: about 3 px
         d = np.concatenate([maps.sample(c, k, moved[c][k]) for c in range(2) for k in range(3)])
         assert np.nanmedian(np.abs(d)) > 1.5
+
+
+def test_the_distance_maps_are_exact_and_bit_reproducible(narrow):
+    rig, frames = narrow
+    points = edges_of(frames[0])
+    maps = EdgeMaps.from_points(points)
+    for offset in range(1, 4):  # the same pixels in buffers of another alignment
+        buf = [[np.empty(p.size + offset)[offset:].reshape(p.shape) for p in cam] for cam in points]
+        for cam, src in zip(buf, points, strict=True):
+            for dst, p in zip(cam, src, strict=True):
+                dst[:] = p
+        again = EdgeMaps.from_points(buf)
+        for a, b in zip(maps.maps, again.maps, strict=True):
+            for u, v in zip(a, b, strict=True):
+                np.testing.assert_array_equal(u, v)
+    mask = np.zeros((60, 60), bool)
+    mask[20:40, 20:40] = True  # its band's outer pixels run along x = 19: pixel (10, 10) is 9 sqrt 2 px from (19, 19)
+    square = EdgeMaps.from_points([[sobel_edge_points(mask)], [sobel_edge_points(mask)]])
+    assert square.sample(0, 0, np.array([[10.0, 10.0]]))[0] == np.float32(np.sqrt(162.0) + 0.5)  # + half the band
 
 
 def test_a_known_configuration_is_recovered_from_a_perturbed_start(wide):
@@ -127,6 +149,25 @@ def test_non_convergence_and_poor_fits_are_nan_with_a_warning(narrow):
     assert np.array_equal(out[1], nan_start[1], equal_nan=True) and np.isnan(res[1]).all()
 
 
+def test_a_calibration_that_no_longer_fits_is_flagged_at_fit(narrow):
+    rig, frames = narrow
+    edges = [edges_of(f) for f in frames]
+    E = ROBOT.euler_targets(TRUTH)
+    c = rig.to_opencv()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        good = Refiner(StereoRig.from_opencv(**c)).fit(edges, E)
+    assert good.label_fit_ > 0.9
+    turn = Rotation.from_euler("y", 0.5, degrees=True).as_matrix()  # the right camera 0.5 deg off, focal 1 % long
+    K1, K2 = c["K1"].copy(), c["K2"].copy()
+    for K in (K1, K2):
+        K[[0, 1], [0, 1]] *= 1.01
+    off = StereoRig.from_opencv(K1, c["D1"], K2, c["D2"], turn @ c["R"], turn @ c["T"], c["image_size"])
+    with pytest.warns(RefinementWarning, match="the calibration no longer fits the images"):
+        bad = Refiner(off).fit(edges, E)
+    assert bad.label_fit_ < 0.85
+
+
 def test_the_base_pose_is_found_from_labelled_frames(narrow):
     rig, frames = narrow
     calibrated = StereoRig.from_opencv(**rig.to_opencv())  # no world frame: the left camera's
@@ -138,6 +179,22 @@ def test_the_base_pose_is_found_from_labelled_frames(narrow):
         estimate_base_pose(calibrated, ROBOT, TRUTH[:2], [edges_of(f) for f in frames])
 
 
+def test_the_learned_prior_is_the_estimators_error_spread(narrow):
+    rig, frames = narrow
+    edges = [edges_of(f) for f in frames]
+    E = ROBOT.euler_targets(TRUTH)
+    off = [0.004, 0.02, 0.05]  # [rad] per segment, along a bend-vector component: a Rayleigh median of 1.18 sigma
+    rng = np.random.default_rng(1)
+    configs = np.repeat(TRUTH, 300, axis=0)
+    b = kinematics.bend_vectors(configs)
+    noisy = kinematics.configurations_from_bend(b + rng.normal(0.0, 1.0, b.shape) * np.array(off)[:, None])
+    refiner = Refiner(StereoRig.from_opencv(**rig.to_opencv()), prior_sigma="learned")
+    refiner.fit(edges, E, estimates=ROBOT.euler_targets(noisy), estimates_true=ROBOT.euler_targets(configs))
+    np.testing.assert_allclose(refiner.prior_sigma_, off, rtol=0.1)
+    sample, estimates = held_out_estimates(lambda train, test: np.full((len(test), 3, 3), float(len(train))), 40)
+    assert len(sample) == 8 and np.all(estimates == 32)  # refitted on the other 32 frames
+
+
 def test_a_refiner_saves_and_loads(narrow, tmp_path):
     rig, frames = narrow
     edges = [edges_of(f) for f in frames]
@@ -145,7 +202,7 @@ def test_a_refiner_saves_and_loads(narrow, tmp_path):
     back = persistence.load(persistence.save(refiner, tmp_path / "refiner"), kind=Refiner)
     start = ROBOT.euler_targets(perturbed(TRUTH, 0.01))
     for a, b in zip(refiner.refine_many(start, edges), back.refine_many(start, edges), strict=True):
-        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+        np.testing.assert_array_equal(a, b)  # bit for bit
     np.testing.assert_array_equal(back.base_pose_.rotation, refiner.base_pose_.rotation)
 
 
@@ -159,5 +216,11 @@ def test_bad_refiner_arguments_are_named(narrow):
         Refiner(rig, robot=Robot(n_segments=2)).fit(edges, E)
     with pytest.raises(ValueError, match="base_pose must be"):
         Refiner(rig, base_pose=np.eye(3)).fit(edges, E)
+    with pytest.raises(ValueError, match="prior_sigma='learned' needs fit"):
+        Refiner(rig, prior_sigma="learned").fit(edges, E)
+    with pytest.raises(ValueError, match="estimates and E must be"):
+        learned_prior(E[:2], E)
+    with pytest.raises(ValueError, match="n must be at least 5"):
+        held_out_estimates(lambda train, test: E[test], 4)
     with pytest.raises(ValueError, match="prior_sigma must be positive"):
         refine_configuration(ROBOT, rig, EdgeMaps.from_points(edges[0]), TRUTH[0], prior_sigma=-1.0)
