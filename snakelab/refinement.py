@@ -390,7 +390,7 @@ def refine_configuration(robot: Robot, rig: StereoRig, maps: EdgeMaps, configs, 
     prior = (np.zeros(b0.size) if prior_sigma is None else
              f_scale / np.repeat(np.broadcast_to(np.asarray(prior_sigma, dtype=float), (n_seg,)), 2))
     packed = _Packed(maps, n_seg)
-    b, nfev, start, lam = b0.copy(), 0, None, _LAMBDA
+    b, nfev, start = b0.copy(), 0, None
     for _ in range(_MAX_LINEARISATIONS):
         at = b.copy()
         uv, J_uv = _linearised_outline(robot, rig, at, n_seg)
@@ -401,7 +401,7 @@ def refine_configuration(robot: Robot, rig: StereoRig, maps: EdgeMaps, configs, 
             d, grad = packed.distances(uv + np.tensordot(x - at, J_uv, axes=(0, 0)))
             return d, np.einsum("nc,knc->nk", np.nan_to_num(grad), J_uv)
 
-        b, d, used, small, lam = _levenberg_marquardt(linear, b, b0, prior, f_scale, max_nfev - nfev, lam)
+        b, d, used, small = _solve_linearised(linear, b, b0, prior, f_scale, max_nfev - nfev)
         nfev += used
         if not small or np.max(np.abs(b - at)) < _RELINEARISE:
             break
@@ -411,43 +411,35 @@ def refine_configuration(robot: Robot, rig: StereoRig, maps: EdgeMaps, configs, 
     return RefinementResult(final, segment_residuals(d.reshape(n_seg, 2, -1)), start, bool(small), int(nfev))
 
 
-def _levenberg_marquardt(linear, b, b0, prior, f_scale, max_nfev, lam):
-    """Levenberg-Marquardt from ``b``, ``soft_l1`` by iteratively reweighted least squares, a Gaussian prior on ``b0``.
+def _solve_linearised(linear, b, b0, prior, f_scale, max_nfev):
+    """``scipy.optimize.least_squares`` (``trf``, ``soft_l1``) on the linearised outline from ``b``, a prior on ``b0``.
 
-    Returns the end, its distances, the evaluations used, whether a tolerance stopped it and the damping.
+    The residuals are the outline points' distances (a point without edges, NaN, counts 0 with
+    no gradient) and the prior's ``prior * (x - b0)``. Returns the end, its distances, the
+    evaluations used and whether a tolerance (not ``max_nfev``) stopped it.
     """
-    def evaluate(x):
-        d, J = linear(x)
-        ok = np.isfinite(d)
-        r, J = np.where(ok, d, 0.0), np.where(ok[:, None], J, 0.0)
-        return 2 * f_scale ** 2 * np.sum(np.sqrt(1 + (r / f_scale) ** 2) - 1) + np.sum((prior * (x - b0)) ** 2), d, r, J
+    memo = {}
 
-    cost, d, r, J = evaluate(b)
-    small, used = False, 0
-    while used < max_nfev and not small:
-        w = 1.0 / np.sqrt(1.0 + (r / f_scale) ** 2)
-        A = (J * w[:, None]).T @ J + np.diag(prior ** 2)
-        g = (J * w[:, None]).T @ r + prior ** 2 * (b - b0)
-        step = np.linalg.solve(A + np.diag(lam * np.diag(A) + _DAMPING), -g)
-        step *= min(1.0, _MAX_STEP / max(np.max(np.abs(step)), 1e-300))
-        trial = np.clip(b + step, -_BEND_BOUND, _BEND_BOUND)
-        used += 1
-        c_new, d_new, r_new, J_new = evaluate(trial)
-        if c_new <= cost:
-            small = np.max(np.abs(step)) < _STEP_TOL or cost - c_new <= _COST_TOL * cost
-            b, cost, d, r, J, lam = trial, c_new, d_new, r_new, J_new, max(lam / 3, 1e-7)
-        else:
-            small, lam = np.max(np.abs(step)) < _STEP_TOL, lam * 4
-    return b, d, used, small, lam
+    def evaluate(x):
+        key = x.tobytes()
+        if key not in memo:
+            memo.clear()
+            d, J = linear(x)
+            ok = np.isfinite(d)
+            memo[key] = (d, np.concatenate([np.where(ok, d, 0.0), prior * (x - b0)]),
+                         np.vstack([np.where(ok[:, None], J, 0.0), np.diag(prior)]))
+        return memo[key]
+
+    sol = least_squares(lambda x: evaluate(x)[1], b, jac=lambda x: evaluate(x)[2], bounds=(-_BEND_BOUND, _BEND_BOUND),
+                        method="trf", loss="soft_l1", f_scale=f_scale, max_nfev=max(int(max_nfev), 1),
+                        ftol=_COST_TOL, xtol=_STEP_TOL, gtol=1e-10, x_scale=1.0)
+    return sol.x, evaluate(sol.x)[0], int(sol.nfev), bool(sol.status > 0)
 
 
 _STEP = 1e-3  # [rad] of bend for the outline's forward differences: about 0.1 px at the tip
 _MAX_LINEARISATIONS = 4  # outline re-projections per refinement
 _RELINEARISE = 5e-3  # [rad]: a move below it is within the outline's linear range
-_STEP_TOL = 1e-4  # [rad]: a step below it (0.006 deg) has converged
-_MAX_STEP = 0.05  # [rad] per step and bend component
-_DAMPING = 1e-2  # [px^2 / rad^2]: keeps the normal equations regular where nothing is seen
-_LAMBDA = 1e-3  # Levenberg-Marquardt's first damping (relative to the normal equations' diagonal)
+_STEP_TOL = 1e-4  # least_squares' xtol: a step below it (relative to the bends, about 0.006 deg) has converged
 _COST_TOL = 1e-3  # relative decrease of the cost below which it has converged
 
 
