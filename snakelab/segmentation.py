@@ -636,7 +636,10 @@ class ColorSegmenter(BaseEstimator):
         component stays labelled only if it comes within ``connected_gap`` pixels of it
         or shows a segment the largest one does not (the far side of an occluder). The
         others (a distractor of a marker's colour elsewhere in the view, specks of noise)
-        become background. None: off.
+        become background. Then the chain: of each segment's pieces, the one touching the
+        kept piece of the segment before it (else the largest) stays, with the pieces
+        within ``CHAIN_REACH + connected_gap`` pixels of it, so an object of a marker's
+        colour touching the robot beside another segment goes too. None: off.
     white_balance : bool
         Chroma normalisation per frame (grey world): before labelling, each channel of a
         frame is scaled so that its mean equals the fit frame's (``channel_means_``),
@@ -787,7 +790,8 @@ class ColorSegmenter(BaseEstimator):
         labels = _table_labels(image, self.label_lut_, self._bgr_lut)
         if self.connected_gap is None:
             return labels
-        return _keep_connected(labels, int(self.connected_gap))
+        gap = int(self.connected_gap)
+        return _keep_chain(_keep_connected(labels, gap), self.n_segments_, CHAIN_REACH + gap)
 
     def _mask(self, labels, k: int) -> np.ndarray:
         """Segment k's 0/1 uint8 mask (cleaned if ``morphology`` is on)."""
@@ -1176,6 +1180,53 @@ def _shading_labels(cluster_segment, centers, n_seg, max_distance, min_frac) -> 
         best[better] = d[better]
         label[better] = cluster_segment[c] + 1
     return label.reshape(256, 256)
+
+
+CHAIN_REACH = 4
+"""Pixels [px] within which another piece of a segment's colour joins that segment's own piece
+(``_keep_chain``): the gaps between a segment's disks seen edge-on."""
+
+
+def _keep_chain(labels: np.ndarray, n_seg: int, reach: int = CHAIN_REACH) -> np.ndarray:
+    """``labels`` with the pieces of a segment's colour that are not on the robot's chain made background.
+
+    The robot is a chain: segment k's pixels form one piece that touches segment k - 1's. Per
+    segment in chain order, of the 8-connected pieces of its label the one kept is the largest
+    of those touching (one pixel apart) what was kept of the segment before it, or the largest
+    of all when none does (segment 1, or a segment whose predecessor is hidden); other pieces
+    stay when they come within ``reach`` pixels of it (disks seen edge-on; the segmenter passes
+    ``CHAIN_REACH`` plus its ``connected_gap``). A marker-coloured
+    object touching the robot next to another segment than its colour's thus goes, which the
+    robot's blob (``_keep_connected``) cannot tell apart. Runs on the segments' bounding box;
+    a segment in one piece costs one ``cv2.connectedComponents``.
+    """
+    box = _bbox((labels > 0).view(np.uint8), reach + 2)
+    if box is None:
+        return labels
+    x0, y0, x1, y1 = box
+    crop = labels[y0:y1, x0:x1]
+    out, prev = None, None
+    near = _structuring_element(3)
+    for k in range(1, n_seg + 1):
+        m = (crop == k).view(np.uint8)
+        n, comp, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8, ltype=cv2.CV_32S)
+        if n <= 2:
+            prev = m if n == 2 else prev
+            continue
+        areas = stats[1:, cv2.CC_STAT_AREA]
+        touching = np.unique(comp[(cv2.dilate(prev, near) > 0) & (m > 0)]) if prev is not None else []
+        pool = np.asarray([c for c in touching if c > 0], int)
+        main = int(pool[np.argmax(areas[pool - 1])]) if pool.size else int(np.argmax(areas)) + 1
+        dist = cv2.distanceTransform((comp != main).view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_5)
+        keep = np.zeros(n, bool)
+        keep[np.unique(comp[dist <= reach])] = True
+        keep[0] = False
+        drop = (comp > 0) & ~keep[comp]
+        if drop.any():
+            out = labels.copy() if out is None else out
+            out[y0:y1, x0:x1][drop] = 0
+        prev = (m & keep[comp].view(np.uint8))
+    return labels if out is None else out
 
 
 def _keep_connected(labels: np.ndarray, gap: int) -> np.ndarray:

@@ -145,3 +145,40 @@ def test_a_distractor_on_a_real_frame_is_removed_by_the_blob_filter():
     robust = make_segmenter(3, segmenter_options={"max_pixel_distance": 30.0, "connected_gap": 0}).fit(clean.left)
     assert np.sum(paper.predict(other.left) != paper.predict(clean.left)) > 100
     np.testing.assert_array_equal(robust.predict(other.left), robust.predict(clean.left))
+
+
+def test_a_marker_coloured_object_touching_another_segment_is_not_on_the_chain():
+    # green (segment 2's colour) touching the blue bar (segment 3) on its side, 15 px from the green bar
+    stray = ((86, 35, 95, 45), COLORS[1])
+    image = _scene([stray])
+    seg = ColorSegmenter(segment_colors=COLORS, n_clusters=6, connected_gap=0).fit(_scene())
+    labels = seg.predict(image)
+    assert np.all(labels[35:46, 86:96] == 0)            # off the chain: background
+    np.testing.assert_array_equal(labels, seg.predict(_scene()))
+    # the same object touching its own colour's bar is part of that segment's piece: kept
+    own = ((86, 65, 95, 75), COLORS[1])
+    assert np.all(seg.predict(_scene([own]))[65:76, 86:96] == 2)
+    # the paper's labelling and the robot's blob alone (no chain) keep the stray object
+    paper = ColorSegmenter(segment_colors=COLORS, n_clusters=6).fit(_scene())
+    assert np.all(paper.predict(image)[35:46, 86:96] == 2)
+
+
+def test_a_rendered_distractor_touching_the_robot_off_its_colours_segment_is_dropped():
+    shape = ROBOT.shape(np.array([[np.pi / 2 - 0.4, 0.3]] * 3))
+    clean = render_shape(ROBOT, RIG, shape, rng=1)
+    robust = make_segmenter(3, segmenter_options={"max_pixel_distance": 30.0, "connected_gap": 0}).fit(clean.left)
+    # an object of segment 1's colour touching the middle of segment 3, across its image direction
+    cam = RIG.left
+    p, q = shape.disk_centers[2, 4], shape.disk_centers[2, 6]
+    t = cam.R[:2] @ (q - p)
+    side = cam.R[:2].T @ (np.array([-t[1], t[0]]) / np.linalg.norm(t))
+    radius = 0.004
+    cap = Distractor(p + side * (ROBOT.disk_radius + radius), radius=radius, height=0.008,
+                     color=tuple(int(c) for c in ROBOT.colors[0]))
+    other = render_shape(ROBOT, RIG, shape, rng=1, clutter=[cap])
+    changed = np.any(other.left != clean.left, axis=2)
+    assert changed.sum() > 100                      # the object is in view, beside segment 3
+    labels, before = robust.predict(other.left), robust.predict(clean.left)
+    assert np.sum((labels == 1) & (before != 1)) == 0      # none of it joins segment 1
+    # only where the object hides the robot do the labels differ
+    assert np.all(changed[labels != before])

@@ -1,30 +1,39 @@
 """How the pipeline degrades when the images differ from the training ones, and what fixes it.
 
 One job: the robustness study (``robustness_study``) and its study record for the reproduction (``STUDY``).
-Pipelines are trained on clean frames of the standard benchmark (the first
-``n_train`` frames of ``experiments.STANDARD_BENCHMARK``: bench top, sensor noise 3) and
-predict the last ``n_test`` frames under each shift of ``SHIFTS`` at each strength:
+Pipelines are trained on clean frames of a data set (the reproduction's: the first ``n_train``
+frames of ``experiments.STANDARD_BENCHMARK``, bench top, sensor noise 3; any other, e.g.
+``experiments.beyond.heldout_dataset()``) and predict its last ``n_test`` frames under each shift
+of ``SHIFTS`` at each strength, grouped in families (``FAMILIES``):
 
-* image-level (``snakelab.shifts``): more sensor noise, blur, brightness, white balance,
+* the image (``snakelab.shifts``): more sensor noise, blur, brightness, white balance,
   JPEG, another camera resolution (rendered at that size, resized to the trained one);
-* scene-level (``snakelab.render`` / ``snakelab.camera``): another background (plain grey,
-  a coloured fabric), clutter of other colours, objects of a colour near a marker, an
-  occluding shaft, the rig moved or turned after training.
+* the scene (``snakelab.render``): another background (plain grey, a coloured fabric), clutter
+  of other colours, objects of a colour near a marker at random places, an occluding shaft;
+* distractors (``marker_distractors``, render's ``Distractor``): objects of a marker's colour
+  beside the robot, swept one setting at a time around ``DISTRACTOR`` over their width in
+  pixels, their gap to the robot (touching to 100 px), their colour's distance to the marker's
+  (identical to clearly different), their count, and seen by one camera instead of both;
+* the rig (``snakelab.camera``): both cameras moved or turned after training, the left camera
+  alone turned, the focal length +-2 %, the principal point moved, and the robot pushed partly
+  out of the frame (the principal point moved along its base-to-tip direction).
 
 Every shifted frame has a *clean twin*: the same frame as the benchmark renders it, so a
 shift's effect is told apart from the estimator's own error. Per frame (``frame_outcomes``)
 a pipeline is *silently wrong* when some segment's estimate moved by more than
 ``WRONG_DEG`` (geodesic angle) from its estimate on the clean twin and is not NaN, and
 *flagged* when a segment estimated on the clean twin is NaN (not visible, or not trusted).
-The errors (overall, per segment, geodesic; ``snakelab.metrics``) are against the truth.
+The errors (overall, per segment, geodesic; ``snakelab.metrics``) are against the truth;
+``family_summary`` gives each family's worst setting, the reproduction's rows.
 
-The variants (``VARIANTS``) are the remedies, measured the same way: ``before`` is the
-pipeline as it was before this study (the paper's whole-frame labelling, no novelty check);
-``remedies`` the default pipeline (``pipeline.ROBUST_SEGMENTATION``, the novelty check and the
-stereo row check);
-``remedies + white balance`` adds the grey-world chroma normalisation of the segmenter;
-``randomized`` is ``before`` trained with domain randomisation (``randomized_frame``: random
-backgrounds, clutter, occluders, rig moves, resolutions and image shifts on the training
+The variants (``VARIANTS``): ``default`` is ``StereoPipeline()`` as a user gets it (the
+cascade, the robust segmentation, every input check) and ``paper's preset`` is
+``StereoPipeline(method="paper")``. The remedies' variants keep the paper's estimator and vary
+the rest: ``before`` is the paper's whole-frame labelling without the novelty check;
+``remedies`` the robust segmentation (``pipeline.ROBUST_SEGMENTATION``, the novelty check and the
+stereo row check); ``remedies + white balance`` adds the grey-world chroma normalisation of the
+segmenter; ``randomized`` is ``before`` trained with domain randomisation (``randomized_frame``:
+random backgrounds, clutter, occluders, rig moves, resolutions and image shifts on the training
 frames); ``all`` combines them. Each (shift, strength) is one ``snakelab.engine`` unit
 (``shift_unit``: render the test frames under it, predict them with every pipeline), seeded
 by the frame indices only and cached under the fitted pipelines' key, so the engine runs
@@ -43,57 +52,91 @@ import warnings
 from dataclasses import dataclass
 from types import MappingProxyType
 
+import cv2
 import numpy as np
 from joblib import Parallel, delayed
 
 from .. import metrics, shifts
+from .._checks import as_generator, check_int_range, check_number_range
 from ..camera import PinholeCamera, StereoRig
 from ..dataset import Dataset, frame_rng
 from ..estimation import ConfigurationEstimator
 from ..pipeline import PAPER_SEGMENTATION, StereoPipeline
-from ..render import Clutter, Occluder, render_shape
+from ..render import Clutter, Distractor, Occluder, render_shape
 from ..robot import Robot
 from ..studies import Study
 from .common import STANDARD_BENCHMARK, progress_bar
 
-__all__ = ["LEVELS", "SHIFTS", "STUDY", "TARGETS", "VARIANTS", "WRONG_DEG", "PipelinesRef", "check_targets",
-           "frame_outcomes", "randomized_frame", "robustness_rows", "robustness_study", "robustness_summary",
-           "shift_unit", "shifted_frame"]
+__all__ = ["DISTRACTOR", "FAMILIES", "LEVELS", "SHIFTS", "STUDY", "TARGETS", "VARIANTS", "WRONG_DEG", "PipelinesRef",
+           "check_targets", "family_summary", "frame_outcomes", "marker_distractors", "randomized_frame",
+           "robustness_rows", "robustness_study", "robustness_summary", "shift_unit", "shifted_frame"]
 
 WRONG_DEG = 10.0
 """A segment whose estimate moved more than this [deg] from its clean twin's is wrong."""
 
 SHIFTS = MappingProxyType({
     "noise": ("added sensor noise sigma [grey levels]", (2.0, 4.0, 8.0)),
-    "blur": ("blur sigma [px]", (0.5, 1.0, 2.0)),
+    "blur": ("blur sigma [px]", (0.5, 1.0, 1.5, 2.0)),
     "brightness": ("gain", (0.6, 0.7, 0.85, 1.15, 1.3, 1.4)),
     "white_balance": ("white-balance shift s, gains (1-s, 1, 1+s)", (0.05, 0.1, 0.2)),
-    "jpeg": ("JPEG quality", (90, 60, 30)),
+    "jpeg": ("JPEG quality", (90, 70, 50, 30)),
     "resolution": ("camera resolution / trained resolution", (0.5, 0.75, 1.5)),
     "background": ("background (trained: bench)", ("plain", "fabric")),
     "clutter": ("objects of other colours", (2, 4, 8)),
     "near_marker": ("objects of a colour near a marker", (1, 2, 3)),
     "occlusion": ("occluding shaft radius [mm]", (2.0, 3.5, 5.0)),
-    "rig_translation": ("rig moved after training [mm]", (1.0, 3.0, 5.0)),
+    "distractor_size": ("a marker-coloured object's width [px], 20 px from the robot", (5, 10, 20, 40)),
+    "distractor_gap": ("a marker-coloured object's gap to the robot [px], 10 px wide", (0, 5, 20, 50, 100)),
+    "distractor_color": ("the object's colour: CIELAB (a, b) distance from a marker's", (0, 5, 10, 20, 40)),
+    "distractor_count": ("marker-coloured objects, 10 px wide, 20 px from the robot", (1, 2, 3)),
+    "distractor_one_camera": ("a marker-coloured object in the left image only: gap [px]", (0, 20, 100)),
+    "rig_translation": ("rig moved after training [mm]", (1.0, 2.0, 5.0)),
     "rig_rotation": ("rig turned after training [deg]", (0.5, 1.0, 2.0)),
+    "camera_rotation": ("the left camera alone turned after training [deg]", (0.5, 1.0, 2.0)),
+    "focal_length": ("focal length / trained focal length", (0.98, 1.02)),
+    "principal_point": ("principal point moved [px], both cameras", (2.0, 5.0, 10.0)),
+    "out_of_frame": ("share of the robot's image extent pushed out of the frame", (0.1, 0.25)),
 })
 """The study's shifts: ``name -> (what the strength is, strengths)``, read-only."""
+
+FAMILIES = MappingProxyType({
+    "the image": ("noise", "blur", "brightness", "white_balance", "jpeg", "resolution"),
+    "the scene": ("background", "clutter", "near_marker", "occlusion"),
+    "distractors": ("distractor_size", "distractor_gap", "distractor_color", "distractor_count",
+                    "distractor_one_camera"),
+    "the rig": ("rig_translation", "rig_rotation", "camera_rotation", "focal_length", "principal_point",
+                "out_of_frame")})
+"""The shift families: ``title -> shift names`` (read-only), one table row and one chart panel each."""
+
+DISTRACTOR = MappingProxyType({"size": 10.0, "gap": 20.0, "color_distance": 0.0, "count": 1, "cameras": 2})
+"""The distractor sweep's fixed settings (each ``distractor_*`` shift varies one): width and gap to
+the robot [px in the left image], CIELAB (a, b) distance of its colour from a marker's, how many,
+in how many cameras."""
 
 LEVELS = MappingProxyType({
     "full": MappingProxyType({"n_train": 600, "n_test": 100, "strengths": None, "variants": None}),
     "quick": MappingProxyType({"n_train": 60, "n_test": 10, "strengths": MappingProxyType({
-        "brightness": (0.7, 1.3), "rig_rotation": (1.0,), "near_marker": (1,)}),
-        "variants": ("before", "remedies")}),
+        "blur": (1.5,), "brightness": (0.7, 1.3), "jpeg": (50,), "near_marker": (1,), "distractor_gap": (5,),
+        "distractor_one_camera": (20,), "rig_rotation": (1.0,), "camera_rotation": (1.0,),
+        "rig_translation": (2.0,), "focal_length": (1.02,), "out_of_frame": (0.25,)}),
+        "variants": ("default", "paper's preset")}),
     "chapter": MappingProxyType({"n_train": 300, "n_test": 40, "strengths": MappingProxyType({
-        "noise": (8.0,), "blur": (1.0,), "brightness": (0.7, 1.3), "white_balance": (0.2,), "jpeg": (30,),
-        "background": ("fabric",), "near_marker": (1,), "occlusion": (3.5,), "rig_rotation": (1.0,)}),
-        "variants": ("before", "remedies")}),
+        "blur": (0.5, 1.0, 2.0), "brightness": (0.7, 1.3), "jpeg": (90, 50, 30), "background": ("fabric",),
+        "near_marker": (1,), "occlusion": (3.5,), "distractor_size": (5, 20, 40), "distractor_gap": (0, 20, 100),
+        "distractor_color": (0, 10, 40), "distractor_count": (3,), "distractor_one_camera": (20,),
+        "rig_translation": (2.0, 5.0), "rig_rotation": (0.5, 1.0, 2.0), "camera_rotation": (1.0,),
+        "focal_length": (0.98, 1.02), "principal_point": (5.0,), "out_of_frame": (0.25,)}),
+        "variants": ("default", "paper's preset")}),
 })
 """Sizes of the study: training and test frames, strengths (None: ``SHIFTS``) and variants (None:
-``VARIANTS``). ``full`` and ``quick`` are the reproduction's; ``chapter`` is chapter 10's
-small run (the targets' settings and one strength of most shifts, a minute or two)."""
+``VARIANTS``). ``full`` and ``quick`` are the reproduction's (``quick``: one or two settings of each
+family); ``chapter`` is chapter 10's run (the ends and middle of every sweep)."""
 
 VARIANTS = MappingProxyType({
+    "default": MappingProxyType({"method": None, "segmentation": "robust", "white_balance": False,
+                                 "randomized": False}),
+    "paper's preset": MappingProxyType({"method": "paper", "segmentation": "robust", "white_balance": False,
+                                        "randomized": False}),
     "before": MappingProxyType({"segmentation": "paper", "white_balance": False, "randomized": False}),
     "remedies": MappingProxyType({"segmentation": "robust", "white_balance": False, "randomized": False}),
     "remedies + white balance": MappingProxyType({"segmentation": "robust", "white_balance": True,
@@ -101,8 +144,11 @@ VARIANTS = MappingProxyType({
     "randomized": MappingProxyType({"segmentation": "paper", "white_balance": False, "randomized": True}),
     "all": MappingProxyType({"segmentation": "robust", "white_balance": True, "randomized": True}),
 })
-"""The pipelines compared: segmentation (the paper's or ``pipeline.ROBUST_SEGMENTATION`` with
-the novelty check), grey-world white balance, training with domain randomisation."""
+"""The pipelines compared. ``default`` is ``StereoPipeline()`` as a user gets it (the cascade) and
+``paper's preset`` is ``StereoPipeline(method="paper")``, both with the data set's marker colours.
+The others keep the estimator given to the study (the paper's by default) and vary the rest:
+segmentation (the paper's or ``pipeline.ROBUST_SEGMENTATION`` with the novelty check), grey-world
+white balance, training with domain randomisation."""
 
 TARGETS = MappingProxyType({"brightness": (0.7, 1.3), "rig_rotation": 1.0, "error_ratio": 1.3,
                             "near_marker": 1, "silently_wrong": 0.02})
@@ -227,33 +273,174 @@ def shifted_frame(shift: str, strength, robot: Robot, rig: StereoRig, shape, see
     >>> left.shape
     (480, 640, 3)
     """
-    opts = dict(render_options)
     rng = np.random.default_rng([seed, index, 11])  # what the shift draws, apart from the frame's
-    moved_rig = rig
-    if shift == "background":
-        opts["background"] = str(strength)
-    elif shift in ("clutter", "near_marker"):
-        n = int(strength)
-        opts["clutter"] = Clutter(n_objects=n, n_near_marker=n if shift == "near_marker" else 0)
-    elif shift == "occlusion":
-        r = float(strength) / 1000.0
-        opts["occluder"] = Occluder.random(rng, rig, shape, disk_radius=robot.disk_radius, radius=(r, r))
-    elif shift == "rig_translation":
-        moved_rig = rig.moved(translation=_unit_vector(rng) * float(strength) / 1000.0)
-    elif shift == "rig_rotation":
-        moved_rig = rig.moved(rotation=_unit_vector(rng) * np.radians(float(strength)))
-    elif shift == "resolution":
-        moved_rig = _scaled_rig(rig, float(strength))
-    elif shift != "none" and shift not in shifts.SHIFTS:
+    if shift != "none" and shift not in SHIFTS and shift not in shifts.SHIFTS:
         raise ValueError(f"shift must be 'none' or one of {sorted(SHIFTS)}, got {shift!r}")
-    frame = render_shape(robot, moved_rig, shape, frame_rng(seed, index), **opts)
+    view, opts = _scene(shift, strength, robot, rig, shape, rng, dict(render_options))
+    frame = render_shape(robot, view, shape, frame_rng(seed, index), **opts)
     left, right = frame.left, frame.right
+    if shift == "distractor_one_camera":  # the object hides from the right camera: its clean view
+        right = render_shape(robot, view, shape, frame_rng(seed, index), **render_options).right
     if shift == "resolution":
         left, right = shifts.resize(left, rig.image_size), shifts.resize(right, rig.image_size)
     elif shift in shifts.SHIFTS:
         left = shifts.apply_shift(shift, left, strength, rng)
         right = shifts.apply_shift(shift, right, strength, rng)
     return left, right
+
+
+def _scene(shift: str, strength, robot: Robot, rig: StereoRig, shape, rng, opts: dict):
+    """``(rig, render options)`` of a scene-level shift (the trained ones for an image-level one)."""
+    if shift == "background":
+        opts["background"] = str(strength)
+    elif shift in ("clutter", "near_marker"):
+        n = int(strength)
+        opts["clutter"] = Clutter(n_objects=n, n_near_marker=n if shift == "near_marker" else 0)
+    elif shift.startswith("distractor_"):
+        setting = dict(DISTRACTOR)
+        key = {"distractor_size": "size", "distractor_gap": "gap", "distractor_color": "color_distance",
+               "distractor_count": "count", "distractor_one_camera": "gap"}[shift]
+        setting[key] = float(strength)
+        opts["clutter"] = marker_distractors(rng, robot, rig, shape, size=setting["size"], gap=setting["gap"],
+                                             color_distance=setting["color_distance"], count=int(setting["count"]))
+    elif shift == "occlusion":
+        r = float(strength) / 1000.0
+        opts["occluder"] = Occluder.random(rng, rig, shape, disk_radius=robot.disk_radius, radius=(r, r))
+    elif shift == "rig_translation":
+        rig = rig.moved(translation=_unit_vector(rng) * float(strength) / 1000.0)
+    elif shift == "rig_rotation":
+        rig = rig.moved(rotation=_unit_vector(rng) * np.radians(float(strength)))
+    elif shift == "camera_rotation":
+        rig = _turned_left_camera(rig, _unit_vector(rng) * np.radians(float(strength)))
+    elif shift == "focal_length":
+        rig = _intrinsics_changed(rig, focal=float(strength))
+    elif shift == "principal_point":
+        angle = rng.uniform(0, 2 * np.pi)
+        rig = _intrinsics_changed(rig, shift=float(strength) * np.array([np.cos(angle), np.sin(angle)]))
+    elif shift == "out_of_frame":
+        rig = _intrinsics_changed(rig, shift=_out_of_frame_shift(rig, shape, float(strength)))
+    elif shift == "resolution":
+        rig = _scaled_rig(rig, float(strength))
+    return rig, opts
+
+
+def _intrinsics_changed(rig: StereoRig, focal: float = 1.0, shift=(0.0, 0.0)) -> StereoRig:
+    """Both cameras with ``focal`` times the focal length and the principal point moved by ``shift`` [px]."""
+    cams = []
+    for cam in rig.cameras:
+        K = np.array(cam.K, dtype=float)
+        K[0, 0] *= focal
+        K[1, 1] *= focal
+        K[:2, 2] += np.asarray(shift, dtype=float)
+        cams.append(PinholeCamera(K, cam.dist, cam.image_size, cam.R, cam.t))
+    return StereoRig(*cams)
+
+
+def _turned_left_camera(rig: StereoRig, rotation) -> StereoRig:
+    """The rig with its left camera alone turned about its optical centre by a world-frame rotation vector."""
+    cam = rig.left
+    Q = cv2.Rodrigues(np.asarray(rotation, dtype=float).reshape(3, 1))[0]
+    R = np.asarray(cam.R, dtype=float) @ Q.T
+    return StereoRig(PinholeCamera(cam.K, cam.dist, cam.image_size, R, -R @ cam.center), rig.right)
+
+
+def _out_of_frame_shift(rig: StereoRig, shape, fraction: float) -> np.ndarray:
+    """The principal-point shift [px] that pushes ``fraction`` of the robot's extent in the left image,
+    along its base-to-tip direction, past the image border on the tip's side."""
+    if not 0.0 < fraction < 1.0:
+        raise ValueError(f"out_of_frame strength must lie in (0, 1), got {fraction!r}")
+    pts = np.asarray(shape.disk_centers, dtype=float).reshape(-1, 3)
+    uv = rig.left.project(pts)
+    direction = uv[-1] - rig.left.project(np.asarray(shape.base_position, dtype=float))
+    axis = int(np.argmax(np.abs(direction)))
+    lo, hi = uv[:, axis].min(), uv[:, axis].max()
+    border = rig.image_size[axis] - 0.5
+    out = np.zeros(2)
+    out[axis] = (border - (hi - fraction * (hi - lo))) if direction[axis] >= 0 else (-0.5 - (lo + fraction * (hi - lo)))
+    return out
+
+
+def marker_distractors(rng, robot: Robot, rig: StereoRig, shape, *, size: float = 10.0, gap: float = 20.0,
+                       color_distance: float = 0.0, count: int = 1) -> list:
+    """Upright cylinders of a marker's colour beside the robot, placed in pixels of the left image.
+
+    Each object takes a random segment's marker colour, moved by ``color_distance`` in a random
+    direction of CIELAB's (a, b) plane, and stands beside a random disk of the robot (of any
+    segment, drawn apart from the colour): at that
+    disk's depth, across the robot's image direction there, with ``gap`` pixels between the
+    disk's rim and its own, ``size`` pixels wide and high (both measured in the left image).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator or int
+        Draws the disks, sides and colour directions.
+    robot : snakelab.robot.Robot
+        The robot (its marker colours and disk radius).
+    rig : snakelab.camera.StereoRig
+        The rig the frame is rendered with.
+    shape : snakelab.robot.RobotShape
+        The frame's shape.
+    size : float
+        Width and height [px], in ``[1, 200]``.
+    gap : float
+        Gap to the robot's rim [px], in ``[0, 400]`` (0: touching).
+    color_distance : float
+        (a, b) distance of the colour from the marker's, in ``[0, 100]``.
+    count : int
+        How many objects, in ``[1, 16]``.
+
+    Returns
+    -------
+    list of snakelab.render.Distractor
+        The objects, for ``render_shape(..., clutter=...)``.
+
+    Raises
+    ------
+    ValueError
+        A setting out of range (named in the message).
+
+    Examples
+    --------
+    >>> from snakelab.robot import Robot
+    >>> robot, rig = Robot(), StereoRig.default()
+    >>> shape = robot.shape(np.array([[np.pi / 2 - 0.4, 0.3]] * 3))
+    >>> [type(d).__name__ for d in marker_distractors(0, robot, rig, shape, count=2)]
+    ['Distractor', 'Distractor']
+    """
+    size = check_number_range(size, "size", 1.0, 200.0, "px")
+    gap = check_number_range(gap, "gap", 0.0, 400.0, "px")
+    color_distance = check_number_range(color_distance, "color_distance", 0.0, 100.0, "CIELAB units")
+    count = check_int_range(count, "count", 1, 16)
+    rng = as_generator(rng)
+    cam = rig.left
+    centers = np.asarray(shape.disk_centers, dtype=float)          # (n_seg, n_disks, 3)
+    n_seg, n_disks = centers.shape[:2]
+    axes = np.asarray(cam.R, dtype=float)[:2]                         # camera x, y in world coordinates
+    focal = float(np.asarray(cam.K, dtype=float)[0, 0])
+    out = []
+    for _ in range(count):
+        seg, at, k = int(rng.integers(n_seg)), int(rng.integers(n_seg)), int(rng.integers(n_disks))
+        p = centers[at, k]
+        along = centers[at, min(k + 1, n_disks - 1)] - centers[at, max(k - 1, 0)]
+        t = axes @ along
+        t = t / np.linalg.norm(t) if np.linalg.norm(t) > 0 else np.array([1.0, 0.0])
+        side = np.array([-t[1], t[0]]) * rng.choice([-1.0, 1.0])
+        m_per_px = float(cam.depth(p)) / focal
+        radius = 0.5 * size * m_per_px
+        center = p + (side @ axes) * (robot.disk_radius + gap * m_per_px + radius)
+        out.append(Distractor(center, radius=radius, height=size * m_per_px,
+                              color=_moved_color(robot.colors[seg], color_distance, rng.uniform(0, 2 * np.pi))))
+    return out
+
+
+def _moved_color(bgr, distance: float, angle: float) -> tuple:
+    """A BGR colour moved by ``distance`` along ``angle`` in CIELAB's (a, b) plane (lightness kept)."""
+    if distance == 0:
+        return tuple(int(c) for c in bgr)   # the marker's own (a round trip through 8-bit Lab is not exact)
+    lab = cv2.cvtColor(np.uint8([[bgr]]), cv2.COLOR_BGR2LAB).astype(float)
+    lab[0, 0, 1:] += distance * np.array([np.cos(angle), np.sin(angle)])
+    moved = cv2.cvtColor(np.clip(np.rint(lab), 0, 255).astype(np.uint8), cv2.COLOR_LAB2BGR)
+    return tuple(int(c) for c in moved[0, 0])
 
 
 def randomized_frame(robot: Robot, rig: StereoRig, shape, seed: int, index: int,
@@ -314,12 +501,17 @@ def randomized_frame(robot: Robot, rig: StereoRig, shape, seed: int, index: int,
     return shifts.randomize_pair(left, right, rng)
 
 
-def _pipeline(spec, estimator) -> StereoPipeline:
+def _pipeline(spec, estimator, colors=None) -> StereoPipeline:
+    if "method" in spec:  # as a user builds it (method None: the default's), its own estimator
+        method = {} if spec["method"] is None else {"method": spec["method"]}
+        return StereoPipeline(segment_colors=colors, on_suspicious_input="ignore", **method)
     seg = {"white_balance": True} if spec["white_balance"] else {}
     if spec["segmentation"] == "paper":
-        return StereoPipeline(segmenter_options={**PAPER_SEGMENTATION, **seg}, max_novelty=None,
-                              stereo_check=False, estimator=estimator, on_suspicious_input="ignore")
-    return StereoPipeline(segmenter_options=seg or None, estimator=estimator, on_suspicious_input="ignore")
+        return StereoPipeline(segment_colors=colors, segmenter_options={**PAPER_SEGMENTATION, **seg},
+                              max_novelty=None, stereo_check=False, estimator=estimator,
+                              on_suspicious_input="ignore")
+    return StereoPipeline(segment_colors=colors, segmenter_options=seg or None, estimator=estimator,
+                          on_suspicious_input="ignore")
 
 
 @dataclass(frozen=True, eq=False)
@@ -442,8 +634,9 @@ def robustness_study(dataset: Dataset, n_train: int = 600, n_test: int = 100, *,
     variants : sequence of str or None
         Names from ``VARIANTS`` (None: all).
     estimator : ConfigurationEstimator or None
-        The estimator of every pipeline (cloned); None: ``ConfigurationEstimator.paper()``,
-        so that the study does not move when the pipeline's default estimator does.
+        The estimator of the variants that do not name a method (cloned); None:
+        ``ConfigurationEstimator.paper()``, so that they do not move when the pipeline's default
+        estimator does. ``default`` and ``paper's preset`` use their method's own.
     n_jobs : int
         joblib workers over the (shift, strength) units (without ``engine``).
     progress : bool
@@ -495,7 +688,7 @@ def robustness_study(dataset: Dataset, n_train: int = 600, n_test: int = 100, *,
     train_idx = np.arange(n_train)
     test_idx = np.arange(n - n_test, n)
     E_train, E_test = dataset.targets[:n_train], dataset.targets[test_idx]
-    pipelines = {}
+    pipelines, colors = {}, dataset.robot.colors
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for randomized in progress_bar((False, True), 2, "robustness: training", progress):
@@ -503,7 +696,7 @@ def robustness_study(dataset: Dataset, n_train: int = 600, n_test: int = 100, *,
             if group:  # one set of training images in memory at a time
                 L, R = _train(dataset, train_idx, randomized, n_jobs)
                 for name in group:
-                    pipelines[name] = _pipeline(VARIANTS[name], est).fit(L, R, E_train)
+                    pipelines[name] = _pipeline(VARIANTS[name], est, colors).fit(L, R, E_train)
                 del L, R
     pipelines = {v: pipelines[v] for v in names}
     from .. import cache
@@ -606,6 +799,49 @@ def _robustness(ctx) -> dict:
                             n_jobs=ctx.n_jobs, progress=ctx.progress, cache_dir=ctx.cache_dir, engine=ctx.engine)
 
 
+def family_summary(result: dict) -> dict:
+    """Per variant and shift family: the worst setting's error ratio, silently wrong and flagged frames.
+
+    Parameters
+    ----------
+    result : dict
+        As returned by ``robustness_study``.
+
+    Returns
+    -------
+    dict
+        ``{variant: {family: {...}}}`` over the families of ``FAMILIES`` the study ran, each with
+        ``error_ratio`` (the largest overall error over the clean one) and its ``setting``
+        (``"shift strength"``), ``silently_wrong`` and ``flagged`` (the largest counts of frames
+        of one setting) with theirs, and ``n`` (test frames per setting).
+
+    Examples
+    --------
+    >>> family_summary({"variants": [], "shifts": {}, "clean": {}, "n_test": 4})
+    {}
+    """
+    n = int(result["n_test"])
+    out = {}
+    for v in result["variants"]:
+        clean = result["clean"][v]["overall"]
+        rows = {}
+        for family, names in FAMILIES.items():
+            settings = [(k, i, s) for k in names if k in result["shifts"]
+                        for i, s in enumerate(result["shifts"][k]["strengths"])]
+            if not settings:
+                continue
+            row = {"n": n}
+            for field, scale in (("error_ratio", 1.0 / clean), ("silently_wrong", n), ("flagged", n)):
+                key = "overall" if field == "error_ratio" else field
+                values = [float(result["shifts"][k][v][key][i]) * scale for k, i, _ in settings]
+                j = int(np.nanargmax(values)) if np.any(np.isfinite(values)) else 0
+                row[field] = float(values[j]) if field == "error_ratio" else int(round(values[j]))
+                row[field.replace("error_ratio", "ratio") + "_setting"] = f"{settings[j][0]} {settings[j][2]}"
+            rows[family] = row
+        out[v] = rows
+    return out
+
+
 def robustness_summary(results: dict) -> dict:
     """Headline figures of the study for ``results/summary.json``.
 
@@ -618,8 +854,9 @@ def robustness_summary(results: dict) -> dict:
     -------
     dict
         ``robustness_clean_error_deg`` (per variant), ``robustness_brightness_ratio``,
-        ``robustness_rotation_ratio``, ``robustness_near_marker_wrong`` (per variant) and
-        ``robustness_targets_met`` (per variant).
+        ``robustness_rotation_ratio``, ``robustness_near_marker_wrong``,
+        ``robustness_targets_met`` (per variant) and ``robustness_families``
+        (``family_summary``).
     """
     r = results["robustness"]
     t = r["targets"]
@@ -627,11 +864,12 @@ def robustness_summary(results: dict) -> dict:
             "robustness_brightness_ratio": {v: t[v]["brightness_error_ratio"] for v in r["variants"]},
             "robustness_rotation_ratio": {v: t[v]["rotation_error_ratio"] for v in r["variants"]},
             "robustness_near_marker_wrong": {v: t[v]["near_marker_silently_wrong"] for v in r["variants"]},
-            "robustness_targets_met": {v: t[v]["met"] for v in r["variants"]}}
+            "robustness_targets_met": {v: t[v]["met"] for v in r["variants"]},
+            "robustness_families": family_summary(r)}
 
 
 def robustness_rows(summary: dict) -> list[tuple[str, str, str]]:
-    """Rows of the side-by-side table: the targets, before and with the remedies.
+    """Rows of the side-by-side table: per variant the clean error, then per shift family its worst setting.
 
     Parameters
     ----------
@@ -641,19 +879,21 @@ def robustness_rows(summary: dict) -> list[tuple[str, str, str]]:
     Returns
     -------
     list of tuple of str
-        ``(quantity, paper, snakelab)``.
+        ``(quantity, paper, snakelab)``: for the default, the paper's preset and the remedies'
+        variants the study ran, the clean error, and per family the largest error ratio and the
+        most frames silently wrong (> ``WRONG_DEG`` from the clean twin) and flagged of a setting.
     """
     s = summary
     rows = []
-    for v in ("before", "remedies", "all"):
+    for v in ("default", "paper's preset", "before", "remedies", "all"):
         if v not in s["robustness_clean_error_deg"]:
             continue
-        rows.append((f"robustness [{v}]: clean error; brightness 0.7-1.3 / 1 deg rotation error ratio",
-                     "- (target <= 1.3 x)",
-                     f"{s['robustness_clean_error_deg'][v]:.2f} deg; {s['robustness_brightness_ratio'][v]:.2f} x"
-                     f" / {s['robustness_rotation_ratio'][v]:.2f} x"))
-        rows.append((f"robustness [{v}]: frames silently wrong > 10 deg, 1 distractor near a marker",
-                     "- (target <= 2 %)", f"{100 * s['robustness_near_marker_wrong'][v]:.1f} %"))
+        rows.append((f"robustness [{v}]: clean error", "-", f"{s['robustness_clean_error_deg'][v]:.2f} deg"))
+        for family, f in s["robustness_families"][v].items():
+            rows.append((f"robustness [{v}], {family}: worst error ratio; most frames silently wrong / flagged",
+                         "- (<= 1.3 x; <= 2 %)",
+                         f"{f['error_ratio']:.2f} x ({f['ratio_setting']}); {f['silently_wrong']} of {f['n']} "
+                         f"({f['silently_wrong_setting']}) / {f['flagged']} of {f['n']} ({f['flagged_setting']})"))
     return rows
 
 

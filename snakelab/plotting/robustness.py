@@ -2,7 +2,7 @@
 
 Each function takes the tidy dict of ``snakelab.experiments.robustness_study`` and returns
 the ``Figure``. A family (``FAMILIES``: what the camera does to the image, what else is in
-the scene, how the rig moved) is one panel; each (shift, strength) setting is one group of
+the scene, marker-coloured distractors, how the rig moved) is one panel; each (shift, strength) setting is one group of
 bars, one bar per variant (or per segment). Errors start at 0 deg with the clean error as
 a dotted line; silently wrong and flagged frames are counted, each bar labelled "k of n".
 """
@@ -14,6 +14,7 @@ from types import MappingProxyType
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ..experiments import robustness
 from ..style import segment_color
 
 __all__ = ["FAMILIES", "METRICS", "families", "plot_robustness", "plot_robustness_segments"]
@@ -22,20 +23,21 @@ METRICS = MappingProxyType({"overall": "median error [deg]", "geodesic": "median
                             "silently_wrong": "frames silently wrong", "flagged": "frames flagged"})
 """What ``plot_robustness`` can draw, with its axis label (read-only)."""
 
-FAMILIES = MappingProxyType({
-    "the image": ("noise", "blur", "brightness", "white_balance", "jpeg", "resolution"),
-    "the scene": ("background", "clutter", "near_marker", "occlusion"),
-    "the rig": ("rig_translation", "rig_rotation")})
-"""The shift families, each a panel: ``title -> shift names`` (read-only); a shift in none of
-them is drawn in a last panel, ``other``."""
+FAMILIES = robustness.FAMILIES
+"""The shift families, each a panel: ``title -> shift names`` (read-only, the study's
+``experiments.robustness.FAMILIES``); a shift in none of them is drawn in a last panel, ``other``."""
 
 _SETTING = MappingProxyType({
     "noise": "sigma {} grey", "blur": "sigma {} px", "brightness": "gain {}", "white_balance": "cast s={}",
     "jpeg": "quality {}", "resolution": "{} x res.", "background": "{}", "clutter": "{} objects",
     "near_marker": "{} object(s)", "occlusion": "radius {} mm", "rig_translation": "{} mm",
-    "rig_rotation": "{} deg"})
+    "rig_rotation": "{} deg", "camera_rotation": "left, {} deg", "focal_length": "{} x f",
+    "principal_point": "{} px", "out_of_frame": "{} out", "distractor_size": "{} px wide",
+    "distractor_gap": "gap {} px", "distractor_color": "dist. {}", "distractor_count": "{} objects",
+    "distractor_one_camera": "gap {} px"})
 
-_VARIANT_COLOR = MappingProxyType({"before": "0.55", "remedies": "tab:blue", "remedies + white balance": "tab:green",
+_VARIANT_COLOR = MappingProxyType({"default": "tab:red", "paper's preset": "0.35",
+                                   "before": "0.55", "remedies": "tab:blue", "remedies + white balance": "tab:green",
                                    "randomized": "tab:orange", "all": "tab:purple"})
 
 
@@ -164,7 +166,7 @@ def plot_robustness(result: dict, metric="overall", variants=None):
     return fig
 
 
-def plot_robustness_segments(result: dict, variants=("before", "all")):
+def plot_robustness_segments(result: dict, variants=("default", "paper's preset", "before", "all")):
     """Per shift family a panel of grouped bars, one bar per segment; one row per variant.
 
     Parameters
