@@ -217,6 +217,18 @@ def test_robustness_figure_is_one_grouped_panel_per_family_with_counts():
     plt.close(fig)
 
 
+def test_robustness_figure_of_one_family_is_one_chart():
+    from snakelab.plotting import robustness as prob
+    fig = prob.plot_robustness(_study(("default", "paper's preset")), ("overall", "silently_wrong"), family="the rig")
+    axes = [a for a in fig.axes if a.get_visible()]
+    assert len(axes) == 2 and axes[0].get_title() == "shifts of the rig"
+    assert len(axes[1].patches) == 2 * 2 and [t.get_text() for t in axes[1].texts] == ["1 of 40"] * 4
+    assert [t.get_text() for t in axes[0].get_legend().get_texts()] == ["default", "paper's preset"]
+    plt.close(fig)
+    with pytest.raises(ValueError, match=r"family must be one of the result's \['the image', 'the rig'\]"):
+        prob.plot_robustness(_study(), family="distractors")
+
+
 def test_robustness_figure_refuses_unknown_metric_or_variant():
     from snakelab.plotting import robustness as prob
     with pytest.raises(ValueError, match="metric must be one or more of"):

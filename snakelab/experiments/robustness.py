@@ -880,8 +880,9 @@ def robustness_rows(summary: dict) -> list[tuple[str, str, str]]:
     -------
     list of tuple of str
         ``(quantity, paper, snakelab)``: for the default, the paper's preset and the remedies'
-        variants the study ran, the clean error, and per family the largest error ratio and the
-        most frames silently wrong (> ``WRONG_DEG`` from the clean twin) and flagged of a setting.
+        variants the study ran, the clean error, and per family the largest error ratio (its
+        setting), the most frames silently wrong (> ``WRONG_DEG`` from the clean twin) of one
+        setting (its setting) and the most flagged.
     """
     s = summary
     rows = []
@@ -890,10 +891,10 @@ def robustness_rows(summary: dict) -> list[tuple[str, str, str]]:
             continue
         rows.append((f"robustness [{v}]: clean error", "-", f"{s['robustness_clean_error_deg'][v]:.2f} deg"))
         for family, f in s["robustness_families"][v].items():
-            rows.append((f"robustness [{v}], {family}: worst error ratio; most frames silently wrong / flagged",
+            rows.append((f"robustness [{v}], {family}: worst error ratio; frames silently wrong, flagged",
                          "- (<= 1.3 x; <= 2 %)",
                          f"{f['error_ratio']:.2f} x ({f['ratio_setting']}); {f['silently_wrong']} of {f['n']} "
-                         f"({f['silently_wrong_setting']}) / {f['flagged']} of {f['n']} ({f['flagged_setting']})"))
+                         f"({f['silently_wrong_setting']}), {f['flagged']}"))
     return rows
 
 

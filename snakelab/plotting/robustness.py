@@ -100,7 +100,7 @@ def _bars(ax, values, labels, colors, texts=None):
                             ha="center", va="bottom", rotation=90, fontsize=6)
 
 
-def plot_robustness(result: dict, metric="overall", variants=None):
+def plot_robustness(result: dict, metric="overall", variants=None, family=None):
     """Per shift family a panel of grouped bars, one bar per variant; one row per metric.
 
     Errors start at 0 deg, with each variant's clean-frame error dotted and each bar labelled
@@ -115,6 +115,8 @@ def plot_robustness(result: dict, metric="overall", variants=None):
         Keys of ``METRICS``, one row each.
     variants : sequence of str or None
         Variants to draw (default all of the result's).
+    family : str or None
+        One family of ``FAMILIES`` alone, one chart (default: every family the result has).
 
     Returns
     -------
@@ -124,7 +126,7 @@ def plot_robustness(result: dict, metric="overall", variants=None):
     Raises
     ------
     ValueError
-        An unknown metric, or a variant the result lacks.
+        An unknown metric, a variant the result lacks, or a family it does not have.
     """
     metrics = [metric] if isinstance(metric, str) else list(metric)
     bad = [m for m in metrics if m not in METRICS]
@@ -134,6 +136,10 @@ def plot_robustness(result: dict, metric="overall", variants=None):
     if missing := [v for v in variants if v not in result["variants"]]:
         raise ValueError(f"variants must be among the result's {list(result['variants'])}, got {missing}")
     groups, n = families(result), int(result["n_test"])
+    if family is not None:
+        groups = [g for g in groups if g[0] == family]
+        if not groups:
+            raise ValueError(f"family must be one of the result's {[t for t, _ in families(result)]}, got {family!r}")
     fig, axes = _panels(groups, len(metrics))
     colors = [_VARIANT_COLOR.get(v, f"C{k}") for k, v in enumerate(variants)]
     for r, m in enumerate(metrics):
@@ -162,6 +168,8 @@ def plot_robustness(result: dict, metric="overall", variants=None):
             if r == 0:
                 ax.set_title(f"shifts of {title}" if title != "other" else "other shifts", fontsize=9)
     axes[0, 0].legend(fontsize=7, loc="upper left", title="variant", title_fontsize=7)
+    if family is not None:
+        fig.suptitle(f"{family}: {n} test frames per setting", fontsize=9)
     fig.supxlabel("shift and its strength (one group of bars per setting)", fontsize=8)
     return fig
 
