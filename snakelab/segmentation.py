@@ -636,10 +636,8 @@ class ColorSegmenter(BaseEstimator):
         component stays labelled only if it comes within ``connected_gap`` pixels of it
         or shows a segment the largest one does not (the far side of an occluder). The
         others (a distractor of a marker's colour elsewhere in the view, specks of noise)
-        become background. Then the chain: of each segment's pieces, the one touching the
-        kept piece of the segment before it (else the largest) stays, with the pieces
-        within ``CHAIN_REACH + connected_gap`` pixels of it, so an object of a marker's
-        colour touching the robot beside another segment goes too. None: off.
+        become background, and so does a piece of a segment's colour off the robot's chain
+        (``_keep_chain``). None: off.
     white_balance : bool
         Chroma normalisation per frame (grey world): before labelling, each channel of a
         frame is scaled so that its mean equals the fit frame's (``channel_means_``),
@@ -788,10 +786,8 @@ class ColorSegmenter(BaseEstimator):
         if self.white_balance:
             image = _white_balanced(image, self.channel_means_)
         labels = _table_labels(image, self.label_lut_, self._bgr_lut)
-        if self.connected_gap is None:
-            return labels
-        gap = int(self.connected_gap)
-        return _keep_chain(_keep_connected(labels, gap), self.n_segments_, CHAIN_REACH + gap)
+        gap = self.connected_gap
+        return labels if gap is None else _keep_chain(_keep_connected(labels, gap), self.n_segments_, CHAIN_REACH + gap)
 
     def _mask(self, labels, k: int) -> np.ndarray:
         """Segment k's 0/1 uint8 mask (cleaned if ``morphology`` is on)."""

@@ -114,7 +114,8 @@ the robot [px in the left image], CIELAB (a, b) distance of its colour from a ma
 in how many cameras."""
 
 LEVELS = MappingProxyType({
-    "full": MappingProxyType({"n_train": 600, "n_test": 100, "strengths": None, "variants": None}),
+    "full": MappingProxyType({"n_train": 600, "n_test": 100, "strengths": None,
+                              "variants": ("default", "paper's preset", "before", "all")}),
     "quick": MappingProxyType({"n_train": 60, "n_test": 10, "strengths": MappingProxyType({
         "blur": (1.5,), "brightness": (0.7, 1.3), "jpeg": (50,), "near_marker": (1,), "distractor_gap": (5,),
         "distractor_one_camera": (20,), "rig_rotation": (1.0,), "camera_rotation": (1.0,),
@@ -129,7 +130,8 @@ LEVELS = MappingProxyType({
         "variants": ("default", "paper's preset")}),
 })
 """Sizes of the study: training and test frames, strengths (None: ``SHIFTS``) and variants (None:
-``VARIANTS``). ``full`` and ``quick`` are the reproduction's (``quick``: one or two settings of each
+``VARIANTS``). ``full`` and ``quick`` are the reproduction's (``full``: every setting, the default
+and the paper's preset beside the remedies' two ends; ``quick``: one or two settings of each
 family); ``chapter`` is chapter 10's run (the ends and middle of every sweep)."""
 
 VARIANTS = MappingProxyType({
