@@ -1178,7 +1178,7 @@ def _shading_labels(cluster_segment, centers, n_seg, max_distance, min_frac) -> 
     return label.reshape(256, 256)
 
 
-CHAIN_REACH = 4
+CHAIN_REACH = 1
 """Pixels [px] within which another piece of a segment's colour joins that segment's own piece
 (``_keep_chain``): the gaps between a segment's disks seen edge-on."""
 

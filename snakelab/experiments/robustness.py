@@ -122,17 +122,17 @@ LEVELS = MappingProxyType({
         "rig_translation": (2.0,), "focal_length": (1.02,), "out_of_frame": (0.25,)}),
         "variants": ("default", "paper's preset")}),
     "chapter": MappingProxyType({"n_train": 300, "n_test": 40, "strengths": MappingProxyType({
-        "blur": (0.5, 1.0, 2.0), "brightness": (0.7, 1.3), "jpeg": (90, 50, 30), "background": ("fabric",),
-        "near_marker": (1,), "occlusion": (3.5,), "distractor_size": (5, 20, 40), "distractor_gap": (0, 20, 100),
-        "distractor_color": (0, 10, 40), "distractor_count": (3,), "distractor_one_camera": (20,),
-        "rig_translation": (2.0, 5.0), "rig_rotation": (0.5, 1.0, 2.0), "camera_rotation": (1.0,),
-        "focal_length": (0.98, 1.02), "principal_point": (5.0,), "out_of_frame": (0.25,)}),
+        "blur": (1.0, 2.0), "brightness": (0.7, 1.3), "jpeg": (90, 30), "background": ("fabric",),
+        "near_marker": (1,), "occlusion": (3.5,), "distractor_size": (5, 40), "distractor_gap": (0, 100),
+        "distractor_color": (0, 40), "distractor_count": (3,), "distractor_one_camera": (0,),
+        "rig_translation": (2.0,), "rig_rotation": (1.0, 2.0), "camera_rotation": (1.0,),
+        "focal_length": (1.02,), "principal_point": (5.0,), "out_of_frame": (0.25,)}),
         "variants": ("default", "paper's preset")}),
 })
 """Sizes of the study: training and test frames, strengths (None: ``SHIFTS``) and variants (None:
 ``VARIANTS``). ``full`` and ``quick`` are the reproduction's (``full``: every setting, the default
 and the paper's preset beside the remedies' two ends; ``quick``: one or two settings of each
-family); ``chapter`` is chapter 10's run (the ends and middle of every sweep)."""
+family); ``chapter`` is chapter 10's run (the ends of every sweep)."""
 
 VARIANTS = MappingProxyType({
     "default": MappingProxyType({"method": None, "segmentation": "robust", "white_balance": False,
