@@ -1194,7 +1194,7 @@ def _keep_chain(labels: np.ndarray, n_seg: int, reach: int = CHAIN_REACH) -> np.
     ``CHAIN_REACH`` plus its ``connected_gap``). A marker-coloured
     object touching the robot next to another segment than its colour's thus goes, which the
     robot's blob (``_keep_connected``) cannot tell apart. Runs on the segments' bounding box;
-    a segment in one piece costs one ``cv2.connectedComponents``.
+    a segment in one piece costs one ``cv2.connectedComponents`` on its own bounding box.
     """
     box = _bbox((labels > 0).view(np.uint8), reach + 2)
     if box is None:
@@ -1205,10 +1205,13 @@ def _keep_chain(labels: np.ndarray, n_seg: int, reach: int = CHAIN_REACH) -> np.
     near = _structuring_element(3)
     for k in range(1, n_seg + 1):
         m = (crop == k).view(np.uint8)
-        n, comp, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8, ltype=cv2.CV_32S)
-        if n <= 2:
-            prev = m if n == 2 else prev
+        x, y, w, h = cv2.boundingRect(m)
+        if w == 0:
             continue
+        if cv2.connectedComponents(m[y:y + h, x:x + w], connectivity=8, ltype=cv2.CV_32S)[0] <= 2:
+            prev = m          # one piece (counted on its own bounding box: the common case, cheap)
+            continue
+        n, comp, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8, ltype=cv2.CV_32S)
         areas = stats[1:, cv2.CC_STAT_AREA]
         touching = np.unique(comp[(cv2.dilate(prev, near) > 0) & (m > 0)]) if prev is not None else []
         pool = np.asarray([c for c in touching if c > 0], int)
