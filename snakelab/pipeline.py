@@ -71,6 +71,7 @@ from . import persistence
 from ._checks import as_float_array, check_angles_rad, check_int_range, check_number_range, check_pixel_box
 from .augmentation import Augmentation
 from .descriptors import StereoDescription, describe_stereo, get_descriptor
+from .eigen_rbf import TooFewSamplesError
 from .estimation import as_frame_regressor, make_estimator
 from .geometry import stereo_geometry
 from .input_checks import DEFAULT_MAX_NOVELTY, InputModel
@@ -506,6 +507,25 @@ def _tracked(pipe, tracker, candidates, H, E, descs) -> np.ndarray:
     return refine_descriptions(refiner, F, descs) if pipe.refine and refiner is not None else F
 
 
+def _own_tracker(fit_predict, E):
+    """``tracking.default_tracker`` of the training frames; None where they are too few to cross-validate.
+
+    Too few: ``TooFewFramesError``, or a fold's refit refused by the RBF (``eigen_rbf.TooFewSamplesError``,
+    or an error raised from one); ``track()`` then asks for a tracker. Any other error is raised.
+    """
+    try:
+        return default_tracker(fit_predict, E)
+    except TooFewFramesError:
+        return None
+    except ValueError as exc:
+        cause = exc
+        while cause is not None and not isinstance(cause, TooFewSamplesError):
+            cause = cause.__cause__
+        if cause is None:
+            raise
+        return None
+
+
 def _fitted_parts(pipe, lefts, rights, E) -> dict:
     """Every learned attribute of ``pipe.fit`` on checked training data, ``pipe`` left untouched."""
     n_seg = E.shape[1]
@@ -533,11 +553,7 @@ def _fitted_parts(pipe, lefts, rights, E) -> dict:
             est, "fit", [descs[i] for i in train], H[train], model, None if shifts is None else shifts[train]))
         return _estimates(part, H[test], [descs[i] for i in test], model, None if shifts is None else shifts[test])
     refiner = fit_pipeline_refiner(pipe.rig, settings["refine"], descs, E, fit_predict)
-    try:
-        tracker = default_tracker(fit_predict, E)
-    except TooFewFramesError:  # too few training frames to cross-validate: track() then asks for a tracker
-        tracker = None
-    return {"refiner_": refiner, "tracker_": tracker, "preprocess_": prep, "segmenter_": seg,
+    return {"refiner_": refiner, "tracker_": _own_tracker(fit_predict, E), "preprocess_": prep, "segmenter_": seg,
             "descriptor_options_": options, "input_model_": model, "estimator_": est, "n_segments_": n_seg,
             "image_size_": image_size,
             "roi_": (0, 0) + frame_size if roi is None else roi, "n_train_frames_": len(E),

@@ -102,7 +102,6 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from ._checks import as_float_array, check_angles_rad, check_int_range, check_number_range
-from .eigen_rbf import TooFewSamplesError
 from .kinematics import bend_from_euler, euler_from_bend, wrap_angle
 from .metrics import angle_errors
 
@@ -1148,11 +1147,10 @@ def default_tracker(fit_predict, E_true, *, n_splits: int = 3, max_frames: int =
     Raises
     ------
     TooFewFramesError
-        Fewer than ``2 n_splits`` frames, a fold too small for the estimator (its refit raised
-        ``eigen_rbf.TooFewSamplesError``, or an error raised from one), or fewer than 10 finite
-        residuals of a segment (a ``ValueError``).
+        Fewer than ``2 n_splits`` frames, or fewer than 10 finite residuals of a segment (a
+        ``ValueError``).
     ValueError
-        Bad arguments; any other error of a fold's refit, as it was raised.
+        Bad arguments.
 
     Examples
     --------
@@ -1175,23 +1173,8 @@ def default_tracker(fit_predict, E_true, *, n_splits: int = 3, max_frames: int =
     sample = np.sort(rng.choice(len(E_true), min(max_frames, len(E_true)), replace=False))
     E_cv = np.full((len(sample),) + E_true.shape[1:], np.nan)
     for train, test in KFold(n_splits, shuffle=True, random_state=seed).split(sample):
-        try:
-            E_cv[test] = fit_predict(sample[train], sample[test])
-        except ValueError as exc:
-            if not _too_few_samples(exc):
-                raise
-            raise TooFewFramesError(f"a cross-validation fold of {len(train)} training frames is too small for "
-                                    f"the estimator ({exc})") from exc
+        E_cv[test] = fit_predict(sample[train], sample[test])
     return ConfigurationTracker(**params).fit(E_cv, E_true[sample])
-
-
-def _too_few_samples(exc: BaseException) -> bool:
-    """Whether ``exc`` or an error it was raised from is the RBF's ``TooFewSamplesError`` (a fold too small)."""
-    while exc is not None:
-        if isinstance(exc, TooFewSamplesError):
-            return True
-        exc = exc.__cause__
-    return False
 
 
 # ====================================================================== one sequence's filter state

@@ -569,3 +569,24 @@ def test_size_like_options_are_bounded(drawn_set, kwargs, exc, match):
     lefts, rights, E, _ = drawn_set
     with pytest.raises(exc, match=match):
         StereoPipeline(segment_colors=COLORS, **kwargs).fit(lefts[:10], rights[:10], E[:10])
+
+
+def test_fit_leaves_no_tracker_only_where_the_training_folds_are_too_small():
+    from snakelab import pipeline as P
+    from snakelab.eigen_rbf import TooFewSamplesError
+    E = np.zeros((30, 2, 3))
+
+    def too_small(train, test):  # as the cascade raises it: a ValueError from the RBF's own error
+        try:
+            raise TooFewSamplesError(16, len(train), 1, 15)
+        except TooFewSamplesError as exc:
+            raise ValueError(f"segment(s) 1: fit needs at least 16 training frames, got {len(train)}") from exc
+
+    def broken(train, test):
+        raise ValueError("a bug in the refit")
+    assert P._own_tracker(too_small, E) is None
+    assert P._own_tracker(lambda train, test: E[test], E[:4]) is None  # fewer frames than 2 n_splits
+    with pytest.raises(ValueError, match="a bug in the refit"):
+        P._own_tracker(broken, E)
+    assert P._own_tracker(lambda train, test: E[test] + 0.01 * np.cos(np.arange(test.size))[:, None, None],
+                          E).measurement_sd_deg_.shape == (2, 3)

@@ -649,25 +649,6 @@ def test_the_default_tracker_learns_the_noise_of_estimates_it_did_not_fit():
         T.default_tracker(fit_predict, E[:5])
 
 
-def test_a_fold_too_small_for_the_estimator_is_too_few_frames_and_any_other_fold_error_is_raised():
-    from snakelab.eigen_rbf import TooFewSamplesError
-    E = np.zeros((30, 2, 3))
-
-    def too_small(train, test):  # as the cascade raises it: a ValueError from the RBF's error
-        try:
-            raise TooFewSamplesError(16, len(train), 1, 15)
-        except TooFewSamplesError as exc:
-            raise ValueError(f"segment(s) 1: fit needs at least 16 training frames, got {len(train)}") from exc
-
-    def broken(train, test):
-        raise ValueError("a bug in the refit")
-    with pytest.raises(T.TooFewFramesError, match="fold of 20 training frames is too small"):
-        T.default_tracker(too_small, E)
-    with pytest.raises(ValueError, match="a bug in the refit") as info:
-        T.default_tracker(broken, E)
-    assert not isinstance(info.value, T.TooFewFramesError)
-
-
 def test_track_refuses_what_is_not_a_fitted_tracker(small_pipeline):
     pipe, frames, E, seq, E_seq = small_pipeline
     lefts, rights = [f.left for f in seq], [f.right for f in seq]
